@@ -1,0 +1,58 @@
+# armplan: planner-and-control service for a LIDAR-guided CrustCrawler AX-18A arm.
+cmake_minimum_required(VERSION 3.22)
+project(armplan VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(ARMPLAN_WERROR "Treat compiler warnings as errors" OFF)
+set(ARMPLAN_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+option(ARMPLAN_BUILD_SERVICE "Build the gRPC service, clients and their tests" ON)
+option(ARMPLAN_BUILD_BENCHMARKS "Build the benchmarks under tests/perf" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# Warnings for the project's own targets (not for generated code).
+add_library(armplan_warnings INTERFACE)
+target_compile_options(armplan_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<BOOL:${ARMPLAN_WERROR}>:-Werror>)
+
+if(ARMPLAN_SANITIZE)
+  add_compile_options(-fsanitize=${ARMPLAN_SANITIZE} -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${ARMPLAN_SANITIZE})
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+
+enable_testing()
+include(GoogleTest)
+
+# Every unit-test executable joins this target so sanitizer builds can build just them.
+add_custom_target(armplan_unit_tests)
+function(armplan_add_unit_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE armplan_warnings GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  add_dependencies(armplan_unit_tests ${name})
+endfunction()
+
+add_subdirectory(planner)
+add_subdirectory(drivers)
+if(ARMPLAN_BUILD_SERVICE)
+  add_subdirectory(proto)
+  add_subdirectory(server)
+  add_subdirectory(clients)
+endif()
+add_subdirectory(tests)

@@ -1,0 +1,1 @@
+# Device drivers and emulators: no gRPC here (ARCHITECTURE.md).

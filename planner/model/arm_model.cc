@@ -1,0 +1,187 @@
+// Gripper geometry and validation of an ArmModel.
+#include "planner/model/arm_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+namespace armplan {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+bool PositiveFinite(double v) { return std::isfinite(v) && v > 0; }
+
+}  // namespace
+
+std::string_view JointName(Joint joint) {
+  switch (joint) {
+    case Joint::kBaseYaw: return "base_yaw";
+    case Joint::kShoulder: return "shoulder";
+    case Joint::kElbow: return "elbow";
+    case Joint::kWristRoll: return "wrist_roll";
+    case Joint::kGripper: return "gripper";
+  }
+  return "unknown";
+}
+
+double ArmModel::JawOpeningFromGripperAngle(double gripper_rad) const {
+  const GripperGeometry& g = geometry.gripper;
+  return 2.0 * (g.pivot_offset_m + g.finger_length_m * std::sin(gripper_rad));
+}
+
+double ArmModel::GripperAngleFromJawOpening(double jaw_opening_m) const {
+  const GripperGeometry& g = geometry.gripper;
+  const double s = (0.5 * jaw_opening_m - g.pivot_offset_m) / g.finger_length_m;
+  return std::asin(std::clamp(s, -1.0, 1.0));
+}
+
+double ArmModel::GripperReachFromGripperAngle(double gripper_rad) const {
+  const GripperGeometry& g = geometry.gripper;
+  return g.palm_reach_m + g.finger_length_m * std::cos(gripper_rad);
+}
+
+double ArmModel::GripperReachFromJawOpening(double jaw_opening_m) const {
+  // Seed Fig. 6: the finger centre moves on a circle of radius L about its pivot, so its forward
+  // reach beyond the pivot line is sqrt(L^2 - (w/2 - e)^2).
+  const GripperGeometry& g = geometry.gripper;
+  const double lateral = 0.5 * jaw_opening_m - g.pivot_offset_m;
+  const double forward_sq = g.finger_length_m * g.finger_length_m - lateral * lateral;
+  return g.palm_reach_m + std::sqrt(std::max(0.0, forward_sq));
+}
+
+std::array<double, 2> ArmModel::JawOpeningRange() const {
+  const JointSpec& j = joint(Joint::kGripper);
+  return {JawOpeningFromGripperAngle(j.min_rad), JawOpeningFromGripperAngle(j.max_rad)};
+}
+
+Status ArmModel::Validate() const {
+  auto bad = [](const std::string& key, const std::string& expected, double got) {
+    return InvalidArgumentError(key + ": expected " + expected + ", got " + Num(got));
+  };
+  const ArmGeometry& g = geometry;
+  const std::pair<const char*, double> lengths[] = {
+      {"geometry.shoulder_offset_m", g.shoulder_offset_m},
+      {"geometry.upper_arm_m", g.upper_arm_m},
+      {"geometry.forearm_m", g.forearm_m},
+      {"geometry.gripper.palm_reach_m", g.gripper.palm_reach_m},
+      {"geometry.gripper.finger_length_m", g.gripper.finger_length_m},
+      {"geometry.gripper.finger_width_m", g.gripper.finger_width_m},
+  };
+  for (const auto& [key, value] : lengths) {
+    if (!PositiveFinite(value) || value > 10.0) {
+      return bad(key, "a length in metres in (0, 10]", value);
+    }
+  }
+  if (!std::isfinite(g.gripper.pivot_offset_m) || g.gripper.pivot_offset_m < 0 ||
+      g.gripper.pivot_offset_m > 1.0) {
+    return bad("geometry.gripper.pivot_offset_m", "a length in metres in [0, 1]",
+               g.gripper.pivot_offset_m);
+  }
+  const double half_pi = std::numbers::pi / 2;
+  if (!std::isfinite(g.shoulder_elevation_rad) || std::abs(g.shoulder_elevation_rad) > half_pi) {
+    return bad("geometry.shoulder_elevation_rad", "an angle in [-pi/2, pi/2] rad",
+               g.shoulder_elevation_rad);
+  }
+
+  const ServoModel& s = servo;
+  if (s.model_name.empty()) return InvalidArgumentError("servo.model: expected a model name, got \"\"");
+  if (s.min_ticks < 0 || s.max_ticks <= s.min_ticks || s.max_ticks > 65535) {
+    return InvalidArgumentError("servo.min_ticks/max_ticks: expected 0 <= min < max <= 65535, got " +
+                                std::to_string(s.min_ticks) + " and " +
+                                std::to_string(s.max_ticks));
+  }
+  if (s.center_ticks <= s.min_ticks || s.center_ticks >= s.max_ticks) {
+    return InvalidArgumentError("servo.center_ticks: expected a value strictly between " +
+                                std::to_string(s.min_ticks) + " and " +
+                                std::to_string(s.max_ticks) + ", got " +
+                                std::to_string(s.center_ticks));
+  }
+  if (!PositiveFinite(s.range_rad) || s.range_rad > 2 * std::numbers::pi) {
+    return bad("servo.range_rad", "an angle in (0, 2 pi] rad", s.range_rad);
+  }
+
+  std::set<int> ids;
+  for (std::size_t i = 0; i < kNumJoints; ++i) {
+    const JointSpec& j = joints[i];
+    const std::string key = "joints." + std::string(JointName(i));
+    if (!std::isfinite(j.min_rad) || !std::isfinite(j.max_rad) || j.min_rad >= j.max_rad) {
+      return InvalidArgumentError(key + ": expected finite min_rad < max_rad, got min_rad " +
+                                  Num(j.min_rad) + " and max_rad " + Num(j.max_rad));
+    }
+    if (!PositiveFinite(j.max_velocity_rad_per_s)) {
+      return bad(key + ".max_velocity_rad_per_s", "a positive velocity in rad/s",
+                 j.max_velocity_rad_per_s);
+    }
+    if (!PositiveFinite(j.max_acceleration_rad_per_s2)) {
+      return bad(key + ".max_acceleration_rad_per_s2", "a positive acceleration in rad/s^2",
+                 j.max_acceleration_rad_per_s2);
+    }
+    if (j.servos.empty() || j.servos.size() > 2) {
+      return InvalidArgumentError(key + ".servos: expected one servo or a mirrored pair, got " +
+                                  std::to_string(j.servos.size()) + " servos");
+    }
+    for (std::size_t k = 0; k < j.servos.size(); ++k) {
+      const ServoSpec& sv = j.servos[k];
+      const std::string skey = key + ".servos[" + std::to_string(k) + "]";
+      if (sv.id < 0 || sv.id > 253) {
+        return InvalidArgumentError(skey + ".id: expected a Dynamixel ID in 0..253, got " +
+                                    std::to_string(sv.id));
+      }
+      if (!ids.insert(sv.id).second) {
+        return InvalidArgumentError(skey + ".id: expected a unique ID, got " +
+                                    std::to_string(sv.id) + " which another servo already uses");
+      }
+      if (sv.direction != 1 && sv.direction != -1) {
+        return InvalidArgumentError(skey + ".direction: expected 1 or -1, got " +
+                                    std::to_string(sv.direction));
+      }
+      // Both joint limits must map to ticks the servo can reach.
+      for (double limit : {j.min_rad, j.max_rad}) {
+        const double ticks =
+            s.center_ticks + sv.direction * limit / s.rad_per_tick() + sv.zero_offset_ticks;
+        if (ticks < s.min_ticks - 0.5 || ticks > s.max_ticks + 0.5) {
+          return InvalidArgumentError(
+              skey + ": joint limit " + Num(limit) + " rad maps to " + Num(ticks) +
+              " ticks; expected ticks in [" + std::to_string(s.min_ticks) + ", " +
+              std::to_string(s.max_ticks) + "] (narrow the joint limits or fix zero_offset_ticks)");
+        }
+      }
+    }
+    if (j.servos.size() == 2 && j.servos[0].direction == j.servos[1].direction) {
+      return InvalidArgumentError(key + ".servos: a mirrored pair needs opposite directions, got " +
+                                  std::to_string(j.servos[0].direction) + " for both");
+    }
+    if (neutral_rad[i] < j.min_rad || neutral_rad[i] > j.max_rad || !std::isfinite(neutral_rad[i])) {
+      return InvalidArgumentError("neutral_rad." + std::string(JointName(i)) + ": expected a value in [" +
+                                  Num(j.min_rad) + ", " + Num(j.max_rad) + "] rad, got " +
+                                  Num(neutral_rad[i]));
+    }
+  }
+  const JointSpec& grip = joint(Joint::kGripper);
+  if (grip.min_rad <= -half_pi || grip.max_rad >= half_pi) {
+    return InvalidArgumentError(
+        "joints.gripper: expected limits inside (-pi/2, pi/2) rad so that the jaw opening grows "
+        "monotonically with the angle, got [" + Num(grip.min_rad) + ", " + Num(grip.max_rad) + "]");
+  }
+  if (JawOpeningFromGripperAngle(grip.min_rad) < 0) {
+    return InvalidArgumentError("joints.gripper.min_rad: fingers cross at " + Num(grip.min_rad) +
+                                " rad (jaw opening " +
+                                Num(JawOpeningFromGripperAngle(grip.min_rad)) +
+                                " m); expected an opening >= 0");
+  }
+  const MountTransform& m = lidar_mount;
+  for (double v : {m.x_m, m.y_m, m.z_m, m.yaw_rad}) {
+    if (!std::isfinite(v)) return bad("lidar_mount", "finite numbers", v);
+  }
+  return OkStatus();
+}
+
+}  // namespace armplan
