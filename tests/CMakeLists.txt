@@ -1,4 +1,7 @@
 add_subdirectory(planner)
+if(ARMPLAN_BUILD_SERVICE)
+  add_subdirectory(integration)
+endif()
 if(ARMPLAN_BUILD_BENCHMARKS)
   add_subdirectory(perf)
 endif()

@@ -91,8 +91,12 @@ std::string IkResult::Message() const {
                 r.value, r.limit);
         break;
       case IkStatus::kTooFar:
-        m = Fmt("target %.4f m from the shoulder; the arm reaches %.4f m (%.4f m too far)",
-                r.value, r.limit, r.value - r.limit);
+        m = r.level_gripper
+                ? Fmt("with the gripper level the upper arm would have to span %.4f m "
+                      "horizontally; it is %.4f m long (%.4f m too far)", r.value, r.limit,
+                      r.value - r.limit)
+                : Fmt("target %.4f m from the shoulder; the arm reaches %.4f m (%.4f m too far)",
+                      r.value, r.limit, r.value - r.limit);
         break;
       case IkStatus::kTooClose:
         m = Fmt("target %.4f m from the shoulder; the arm folds no closer than %.4f m (%.4f m "
@@ -218,9 +222,10 @@ IkResult ArmKinematics::SolveFourVector(const Eigen::Vector2d& xy,
     const double span = (side == 0 ? rxy : -rxy) - a_r_m_ - d;
     const double v = span / b;  // sin(shoulder) = cos(elevation of B), Fig. 8(c)
     if (v > 1 || v < -1) {
-      const bool far = v > 1;
-      result.AddRejection({far ? IkStatus::kTooFar : IkStatus::kTooClose, MakeBranch(side, true),
-                           Joint::kShoulder, std::abs(span), b});
+      // |span| > |B| either way: the target lies beyond the upper arm's horizontal reach (a
+      // level gripper can always fold closer, so there is no "too close" here).
+      result.AddRejection({IkStatus::kTooFar, MakeBranch(side, true), Joint::kShoulder,
+                           std::abs(span), b, /*level_gripper=*/true});
       continue;
     }
     const double q1_up = std::asin(v);          // elbow above the shoulder axis

@@ -57,6 +57,8 @@ struct IkRejection {
   Joint joint = Joint::kBaseYaw;  //!< For kJointLimits.
   double value = 0;               //!< What was found (m or rad, see IkStatus).
   double limit = 0;               //!< The bound it broke (m or rad).
+  //! Four-vector reach: value is the horizontal span the upper arm would need, limit is |B|.
+  bool level_gripper = false;
 };
 
 struct IkSolution {

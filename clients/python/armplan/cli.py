@@ -1,0 +1,162 @@
+"""armctl: command line for an armplan-server.
+
+    armctl [--server HOST:PORT] [--timeout S] [--json] COMMAND ...
+      health                      serving status (exit 1 unless SERVING)
+      services                    services listed by server reflection
+      model                       geometry, joint limits and servo map
+      fk J0 J1 J2 J3 [--jaw M]    joints [rad] -> gripper centre, frames, ticks
+      ik X Y [Z] [--model four|three] [--jaw M | --width M] [--height MIN MAX] [--front-only]
+
+Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+from google.protobuf import json_format
+
+from armplan.client import ArmPlannerClient, ArmplanError
+
+
+def _to_json(msg):
+    return json_format.MessageToDict(msg, preserving_proto_field_name=True,
+                                     including_default_value_fields=True)
+
+
+def _deg(rad):
+    return math.degrees(rad)
+
+
+def _print_model(m):
+    print(f"arm {m.name}: servo {m.servo_model}, ticks {m.servo_min_ticks}-{m.servo_max_ticks} "
+          f"over {_deg(m.servo_range_rad):.0f} deg")
+    print(f"  |A| {m.shoulder_offset_m:.4f} m at alpha {_deg(m.shoulder_elevation_rad):.1f} deg, "
+          f"|B| {m.upper_arm_m:.4f} m, |C_new| {m.forearm_m:.4f} m")
+    print(f"  gripper D0 {m.palm_reach_m:.4f} m, finger {m.finger_length_m:.4f} m, pivot offset "
+          f"{m.pivot_offset_m:.4f} m, jaw {m.min_jaw_opening_m:.4f}-{m.max_jaw_opening_m:.4f} m")
+    print(f"  reach from the shoulder {m.max_reach_from_shoulder_m:.4f} m")
+    for j in m.joints:
+        servos = ", ".join(f"id {s.id} dir {s.direction:+d} offset {s.zero_offset_ticks}"
+                           for s in j.servos)
+        print(f"  {j.name:<10} [{j.min_rad:+.3f}, {j.max_rad:+.3f}] rad, "
+              f"{j.max_velocity_rad_per_s:.1f} rad/s, neutral {j.neutral_rad:+.3f}; {servos}")
+
+
+def _print_fk(r):
+    g = r.gripper_center
+    print(f"gripper centre ({g.x_m:+.4f}, {g.y_m:+.4f}, {g.z_m:+.4f}) m, tilt "
+          f"{_deg(r.tilt_rad):+.2f} deg, |D| {r.gripper_reach_m:.4f} m")
+    for f in r.frames:
+        p = f.pose.position
+        print(f"  {f.name:<10} ({p.x_m:+.4f}, {p.y_m:+.4f}, {p.z_m:+.4f}) m")
+    if r.within_limits:
+        ticks = " ".join(f"{t.id}:{t.ticks}" for t in r.servo_ticks)
+        print(f"  servo ticks {ticks}; quantisation moves the gripper "
+              f"{r.quantization_error_m * 1000:.3f} mm")
+    else:
+        print(f"  outside limits: {r.limits_message}")
+
+
+def _print_ik(r):
+    from armplan._stubs import pb
+    print(f"{len(r.solutions)} solution(s), jaw {r.jaw_opening_m:.4f} m, |D| "
+          f"{r.gripper_reach_m:.4f} m")
+    for s in r.solutions:
+        g = s.gripper_center
+        joints = " ".join(f"{v:+.4f}" for v in s.joints_rad)
+        print(f"  {pb.IkBranch.Name(s.branch).removeprefix('IK_BRANCH_').lower():<17} "
+              f"joints [{joints}] rad  centre ({g.x_m:+.4f}, {g.y_m:+.4f}, {g.z_m:+.4f}) m  "
+              f"tilt {_deg(s.tilt_rad):+.2f} deg")
+        if s.servo_ticks:
+            ticks = " ".join(f"{t.id}:{t.ticks}" for t in s.servo_ticks)
+            print(f"    ticks {ticks}  (quantisation {s.quantization_error_m * 1000:.3f} mm)")
+    for rej in r.rejections:
+        print(f"  dropped {pb.IkBranch.Name(rej.branch).removeprefix('IK_BRANCH_').lower()}: "
+              f"{pb.IkStatus.Name(rej.status).removeprefix('IK_STATUS_')}"
+              + (f" ({rej.joint} {rej.value:+.4f}, limit {rej.limit:+.4f})" if rej.joint else ""))
+
+
+def _finite(text):
+    v = float(text)
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
+    return v
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="armctl", description="Command line for armplan-server.")
+    p.add_argument("--server", default=os.environ.get("ARMPLAN_SERVER", "127.0.0.1:50051"),
+                   help="HOST:PORT of armplan-server (env ARMPLAN_SERVER; default %(default)s)")
+    p.add_argument("--timeout", type=float, default=5.0, metavar="S",
+                   help="deadline of every call in seconds (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print responses as JSON")
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("health", help="serving status")
+    sub.add_parser("services", help="services listed by reflection")
+    sub.add_parser("model", help="geometry, limits and servo map")
+    fk = sub.add_parser("fk", help="forward kinematics")
+    # Joints are parsed as plain floats so that 'nan' reaches the server, which says what is wrong.
+    fk.add_argument("joints", type=float, nargs="*", metavar="J",
+                    help="base_yaw shoulder elbow wrist_roll [rad]")
+    fk.add_argument("--jaw", type=float, metavar="M", help="jaw opening [m]")
+    ik = sub.add_parser("ik", help="analytic inverse kinematics")
+    ik.add_argument("x", type=float, help="target x [m], arm base frame")
+    ik.add_argument("y", type=float, help="target y [m]")
+    ik.add_argument("z", type=float, nargs="?", default=0.0,
+                    help="target z [m] (three-vector model; the four-vector model ignores it)")
+    ik.add_argument("--model", choices=["four", "three"], default="four",
+                    help="four: gripper level (default); three: position only")
+    grip = ik.add_mutually_exclusive_group()
+    grip.add_argument("--jaw", type=float, metavar="M", help="jaw opening [m]")
+    grip.add_argument("--width", type=_finite, metavar="M",
+                      help="target width [m]; the jaws open to width + 0.02 m")
+    ik.add_argument("--height", type=float, nargs=2, metavar=("MIN", "MAX"),
+                    help="grasp height window [m] (four-vector model)")
+    ik.add_argument("--roll", type=float, default=0.0, metavar="RAD", help="wrist roll [rad]")
+    ik.add_argument("--front-only", action="store_true", help="skip over-the-back branches")
+    return p
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
+        print(f"armctl: --timeout: expected a positive number of seconds, got {args.timeout}",
+              file=sys.stderr)
+        return 2
+    try:
+        with ArmPlannerClient(args.server, timeout_s=args.timeout) as arm:
+            if args.command == "health":
+                status = arm.health()
+                print(json.dumps({"status": status}) if args.json else status)
+                return 0 if status == "SERVING" else 1
+            if args.command == "services":
+                names = arm.services()
+                print(json.dumps(names) if args.json else "\n".join(names))
+                return 0
+            if args.command == "model":
+                m = arm.model()
+                print(json.dumps(_to_json(m), indent=2)) if args.json else _print_model(m)
+                return 0
+            if args.command == "fk":
+                r = arm.fk(args.joints, jaw_opening_m=args.jaw)
+                print(json.dumps(_to_json(r), indent=2)) if args.json else _print_fk(r)
+                return 0
+            if args.command == "ik":
+                r = arm.ik(args.x, args.y, args.z, model=args.model, jaw_opening_m=args.jaw,
+                           target_width_m=args.width,
+                           height_window_m=tuple(args.height) if args.height else None,
+                           wrist_roll_rad=args.roll, front_only=args.front_only)
+                print(json.dumps(_to_json(r), indent=2)) if args.json else _print_ik(r)
+                return 0
+    except ArmplanError as e:
+        if args.json:
+            print(json.dumps({"error": e.code, "message": e.details}))
+        print(f"armctl: {e.code}: {e.details}", file=sys.stderr)
+        return 1
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""A small client library over the generated armplan.v1 stubs: one method per RPC, timeouts on
+every call, errors as ArmplanError carrying the gRPC status name."""
+import math
+
+import grpc
+
+from armplan._stubs import health_pb2, health_pb2_grpc, pb, pb_grpc
+from armplan._stubs import reflection_pb2, reflection_pb2_grpc
+
+MODELS = {"three": pb.IK_MODEL_THREE_VECTOR, "four": pb.IK_MODEL_FOUR_VECTOR}
+
+
+class ArmplanError(Exception):
+    """A failed call: `code` is the gRPC status name (e.g. "OUT_OF_RANGE")."""
+
+    def __init__(self, code, details):
+        super().__init__(f"{code}: {details}")
+        self.code = code
+        self.details = details
+
+
+def _wrap(fn):
+    def call(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except grpc.RpcError as e:
+            raise ArmplanError(e.code().name, e.details()) from None
+    call.__doc__ = fn.__doc__
+    call.__name__ = fn.__name__
+    return call
+
+
+class ArmPlannerClient:
+    """Connection to one armplan-server. timeout_s bounds every call."""
+
+    def __init__(self, address="127.0.0.1:50051", timeout_s=5.0):
+        if not (timeout_s > 0 and math.isfinite(timeout_s)):
+            raise ValueError(f"timeout_s: expected a positive number of seconds, got {timeout_s}")
+        self.address = address
+        self.timeout_s = timeout_s
+        self._channel = grpc.insecure_channel(address)
+        self._stub = pb_grpc.ArmPlannerStub(self._channel)
+
+    def close(self):
+        self._channel.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @_wrap
+    def health(self, service=""):
+        """Serving status name of the whole server (or one service): "SERVING", ..."""
+        stub = health_pb2_grpc.HealthStub(self._channel)
+        res = stub.Check(health_pb2.HealthCheckRequest(service=service), timeout=self.timeout_s)
+        return health_pb2.HealthCheckResponse.ServingStatus.Name(res.status)
+
+    @_wrap
+    def services(self):
+        """Service names the server lists through reflection."""
+        stub = reflection_pb2_grpc.ServerReflectionStub(self._channel)
+        req = reflection_pb2.ServerReflectionRequest(list_services="")
+        for res in stub.ServerReflectionInfo(iter([req]), timeout=self.timeout_s):
+            return sorted(s.name for s in res.list_services_response.service)
+        return []
+
+    @_wrap
+    def model(self):
+        return self._stub.GetArmModel(pb.GetArmModelRequest(), timeout=self.timeout_s)
+
+    @_wrap
+    def fk(self, joints_rad, jaw_opening_m=None):
+        req = pb.ComputeFkRequest(joints_rad=list(joints_rad))
+        if jaw_opening_m is not None:
+            req.jaw_opening_m = jaw_opening_m
+        return self._stub.ComputeFk(req, timeout=self.timeout_s)
+
+    @staticmethod
+    def ik_request(x_m, y_m, z_m=0.0, model="four", jaw_opening_m=None, target_width_m=None,
+                   height_window_m=None, wrist_roll_rad=0.0, front_only=False,
+                   omit_servo_ticks=False):
+        if model not in MODELS:
+            raise ValueError(f"model: expected one of {sorted(MODELS)}, got {model!r}")
+        req = pb.ComputeIkRequest(model=MODELS[model], wrist_roll_rad=wrist_roll_rad,
+                                  front_only=front_only, omit_servo_ticks=omit_servo_ticks)
+        req.target.x_m, req.target.y_m, req.target.z_m = x_m, y_m, z_m
+        if jaw_opening_m is not None:
+            req.jaw_opening_m = jaw_opening_m
+        if target_width_m is not None:
+            req.target_width_m = target_width_m
+        if height_window_m is not None:
+            req.height_window.min_height_m, req.height_window.max_height_m = height_window_m
+        return req
+
+    @_wrap
+    def ik(self, x_m, y_m, z_m=0.0, **options):
+        """Analytic IK; raises ArmplanError("OUT_OF_RANGE", why) for an unreachable target."""
+        return self._stub.ComputeIk(self.ik_request(x_m, y_m, z_m, **options),
+                                    timeout=self.timeout_s)
+
+    @_wrap
+    def ik_batch(self, requests):
+        return self._stub.ComputeIkBatch(pb.ComputeIkBatchRequest(requests=requests),
+                                         timeout=self.timeout_s)

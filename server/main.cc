@@ -1,0 +1,89 @@
+// armplan-server: the arm planner-and-control service.
+//
+//   armplan-server --config config/crustcrawler_ax18a.yaml [--listen 127.0.0.1:50051]
+//
+// Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
+// port); stops cleanly on SIGINT or SIGTERM.
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <string>
+#include <thread>
+
+#include "planner/kinematics/arm_kinematics.h"
+#include "planner/model/arm_config.h"
+#include "server/rpc/server.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: armplan-server --config FILE [--listen HOST:PORT]\n"
+    "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
+    "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n";
+
+int Fail(const std::string& message, int code = 2) {
+  std::cerr << "armplan-server: " << message << "\n";
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config_path, listen = "127.0.0.1:50051";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&](const char* name) -> const char* {
+      if (i + 1 >= argc) return nullptr;
+      (void)name;
+      return argv[++i];
+    };
+    if (arg == "--config") {
+      const char* v = value("--config");
+      if (!v) return Fail("--config: expected a file name\n" + std::string(kUsage));
+      config_path = v;
+    } else if (arg == "--listen") {
+      const char* v = value("--listen");
+      if (!v) return Fail("--listen: expected HOST:PORT\n" + std::string(kUsage));
+      listen = v;
+    } else if (arg == "--help" || arg == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else {
+      return Fail("unknown argument '" + arg + "'\n" + kUsage);
+    }
+  }
+  if (config_path.empty()) return Fail("--config is required\n" + std::string(kUsage));
+
+  armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(config_path);
+  if (!model.ok()) return Fail(model.status().ToString());
+
+  // Handle SIGINT/SIGTERM on a thread of our own: block them before gRPC starts its threads.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto server = armplan::rpc::StartServer(*model, {.listen_address = listen});
+  if (!server.ok()) return Fail(server.status().ToString(), 1);
+
+  const armplan::ArmKinematics kin(*model);
+  const auto jaw = model->JawOpeningRange();
+  std::fprintf(stderr,
+               "armplan-server %s: config %s (arm %s, servo %s, reach %.3f m from the shoulder, "
+               "jaw %.3f-%.3f m)\n",
+               ARMPLAN_VERSION, config_path.c_str(), model->name.c_str(),
+               model->servo.model_name.c_str(),
+               kin.MaxReachFromShoulder(model->GripperReachFromJawOpening(jaw[0])), jaw[0], jaw[1]);
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  std::printf("armplan-server: listening on %s:%d\n", host.c_str(), (*server)->port());
+  std::fflush(stdout);
+
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  std::fprintf(stderr, "armplan-server: %s received, shutting down\n", strsignal(signal_number));
+  (*server)->Shutdown();
+  std::fprintf(stderr, "armplan-server: stopped\n");
+  return 0;
+}

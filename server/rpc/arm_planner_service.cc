@@ -1,0 +1,314 @@
+// ArmPlanner handlers: validate at the edge ("expected X, got Y"), call planner/, map results.
+#include "server/rpc/arm_planner_service.h"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "planner/model/servo_map.h"
+#include "server/rpc/status_mapping.h"
+
+namespace armplan::rpc {
+namespace {
+
+constexpr double kDefaultJawMarginM = 0.02;
+
+std::string Fmt(const char* format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+Status NotFinite(const std::string& field, double v) {
+  return InvalidArgumentError(field + ": expected a finite number, got " + Fmt("%g", v));
+}
+
+void SetPoint(const Eigen::Vector3d& p, v1::Point3* out) {
+  out->set_x_m(p.x());
+  out->set_y_m(p.y());
+  out->set_z_m(p.z());
+}
+
+void SetPose(const Eigen::Isometry3d& t, v1::Pose* out) {
+  SetPoint(t.translation(), out->mutable_position());
+  const Eigen::Quaterniond q(t.linear());
+  out->mutable_orientation()->set_x(q.x());
+  out->mutable_orientation()->set_y(q.y());
+  out->mutable_orientation()->set_z(q.z());
+  out->mutable_orientation()->set_w(q.w());
+}
+
+v1::IkBranch ToProto(IkBranch b) { return static_cast<v1::IkBranch>(static_cast<int>(b) + 1); }
+v1::IkStatus ToProto(IkStatus s) { return static_cast<v1::IkStatus>(static_cast<int>(s) + 1); }
+
+// Ticks for all servos of q plus the gripper, and how far rounding to ticks moves the gripper.
+bool FillTicks(const ArmModel& model, const ArmKinematics& kin, const ArmJoints& q,
+               double gripper_rad, double reach_m,
+               google::protobuf::RepeatedPtrField<v1::ServoTicks>* ticks, double* error_m) {
+  const JointVector full = {q[0], q[1], q[2], q[3], gripper_rad};
+  StatusOr<std::vector<ServoGoal>> goals = JointsToServoGoals(model, full);
+  if (!goals.ok()) return false;
+  for (const ServoGoal& g : *goals) {
+    v1::ServoTicks* t = ticks->Add();
+    t->set_id(g.id);
+    t->set_ticks(g.ticks);
+  }
+  const JointVector qq = QuantizeJoints(model, full);
+  const double quantized_reach_m = model.GripperReachFromGripperAngle(qq[4]);
+  *error_m = (kin.GripperCenter({qq[0], qq[1], qq[2], qq[3]}, quantized_reach_m) -
+              kin.GripperCenter(q, reach_m)).norm();
+  return true;
+}
+
+v1::ArmModel BuildModelMessage(const ArmModel& m, const ArmKinematics& kin) {
+  v1::ArmModel out;
+  out.set_name(m.name);
+  const ArmGeometry& g = m.geometry;
+  out.set_shoulder_offset_m(g.shoulder_offset_m);
+  out.set_shoulder_elevation_rad(g.shoulder_elevation_rad);
+  out.set_upper_arm_m(g.upper_arm_m);
+  out.set_forearm_m(g.forearm_m);
+  out.set_palm_reach_m(g.gripper.palm_reach_m);
+  out.set_finger_length_m(g.gripper.finger_length_m);
+  out.set_pivot_offset_m(g.gripper.pivot_offset_m);
+  const auto jaw = m.JawOpeningRange();
+  out.set_min_jaw_opening_m(jaw[0]);
+  out.set_max_jaw_opening_m(jaw[1]);
+  for (std::size_t i = 0; i < kNumJoints; ++i) {
+    const JointSpec& j = m.joints[i];
+    v1::JointInfo* info = out.add_joints();
+    info->set_name(std::string(JointName(i)));
+    info->set_min_rad(j.min_rad);
+    info->set_max_rad(j.max_rad);
+    info->set_max_velocity_rad_per_s(j.max_velocity_rad_per_s);
+    info->set_max_acceleration_rad_per_s2(j.max_acceleration_rad_per_s2);
+    info->set_neutral_rad(m.neutral_rad[i]);
+    for (const ServoSpec& s : j.servos) {
+      v1::Servo* sv = info->add_servos();
+      sv->set_id(s.id);
+      sv->set_direction(s.direction);
+      sv->set_zero_offset_ticks(s.zero_offset_ticks);
+    }
+  }
+  out.set_servo_model(m.servo.model_name);
+  out.set_servo_min_ticks(m.servo.min_ticks);
+  out.set_servo_max_ticks(m.servo.max_ticks);
+  out.set_servo_center_ticks(m.servo.center_ticks);
+  out.set_servo_range_rad(m.servo.range_rad);
+  Eigen::Isometry3d mount = Eigen::Isometry3d::Identity();
+  mount.translation() = Eigen::Vector3d(m.lidar_mount.x_m, m.lidar_mount.y_m, m.lidar_mount.z_m);
+  mount.linear() = Eigen::AngleAxisd(m.lidar_mount.yaw_rad, Eigen::Vector3d::UnitZ()).matrix();
+  SetPose(mount, out.mutable_lidar_mount());
+  out.set_max_reach_from_shoulder_m(
+      kin.MaxReachFromShoulder(m.GripperReachFromJawOpening(jaw[0])));
+  return out;
+}
+
+template <typename Fn>
+grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Fn&& fn) {
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  reactor->Finish(ToGrpcStatus(fn()));
+  return reactor;
+}
+
+}  // namespace
+
+ArmPlannerService::ArmPlannerService(const ArmModel& model)
+    : model_(model),
+      kinematics_(model_),
+      default_jaw_opening_m_(model_.JawOpeningFromGripperAngle(
+          model_.neutral_rad[static_cast<int>(Joint::kGripper)])),
+      model_message_(BuildModelMessage(model_, kinematics_)) {}
+
+Status ArmPlannerService::Fk(const v1::ComputeFkRequest& req, v1::ComputeFkResponse* res) const {
+  if (req.joints_rad_size() != static_cast<int>(kNumArmJoints)) {
+    return InvalidArgumentError(
+        "joints_rad: expected 4 values (base_yaw, shoulder, elbow, wrist_roll), got " +
+        std::to_string(req.joints_rad_size()));
+  }
+  ArmJoints q;
+  for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+    q[i] = req.joints_rad(static_cast<int>(i));
+    if (!std::isfinite(q[i])) {
+      return NotFinite("joints_rad[" + std::to_string(i) + "] (" + std::string(JointName(i)) + ")",
+                       q[i]);
+    }
+  }
+  const double jaw_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
+  const auto range = model_.JawOpeningRange();
+  if (!std::isfinite(jaw_m) || jaw_m < range[0] || jaw_m > range[1]) {
+    return InvalidArgumentError("jaw_opening_m: expected an opening in [" + Fmt("%.4f", range[0]) +
+                                ", " + Fmt("%.4f", range[1]) + "] m, got " + Fmt("%g", jaw_m));
+  }
+  const double reach_m = model_.GripperReachFromJawOpening(jaw_m);
+  const LinkFrames f = kinematics_.Frames(q, reach_m);
+  SetPoint(f.tool.translation(), res->mutable_gripper_center());
+  res->set_tilt_rad(ArmKinematics::GripperTilt(q));
+  res->set_gripper_reach_m(reach_m);
+  const std::pair<const char*, const Eigen::Isometry3d*> frames[] = {
+      {"turntable", &f.turntable}, {"upper_arm", &f.upper_arm}, {"forearm", &f.forearm},
+      {"gripper", &f.gripper}, {"tool", &f.tool}};
+  for (const auto& [name, pose] : frames) {
+    v1::LinkFrame* lf = res->add_frames();
+    lf->set_name(name);
+    SetPose(*pose, lf->mutable_pose());
+  }
+  const Eigen::Matrix<double, 3, 4> j = kinematics_.PositionJacobian(q, reach_m);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 4; ++c) res->add_jacobian(j(r, c));
+  }
+  const double gripper_rad = model_.GripperAngleFromJawOpening(jaw_m);
+  StatusOr<std::vector<ServoGoal>> goals =
+      JointsToServoGoals(model_, {q[0], q[1], q[2], q[3], gripper_rad});
+  res->set_within_limits(goals.ok());
+  if (!goals.ok()) {
+    res->set_limits_message(goals.status().message());
+  } else {
+    double error_m = 0;
+    FillTicks(model_, kinematics_, q, gripper_rad, reach_m, res->mutable_servo_ticks(), &error_m);
+    res->set_quantization_error_m(error_m);
+  }
+  return OkStatus();
+}
+
+Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkResponse* res,
+                             int batch_index) const {
+  // Built only on the error path: a batch item must not pay for a string.
+  auto prefix = [batch_index] {
+    return batch_index < 0 ? std::string() : "requests[" + std::to_string(batch_index) + "].";
+  };
+  const v1::Point3& t = req.target();
+  const std::pair<const char*, double> numbers[] = {
+      {"target.x_m", t.x_m()}, {"target.y_m", t.y_m()}, {"target.z_m", t.z_m()},
+      {"wrist_roll_rad", req.wrist_roll_rad()}};
+  for (const auto& [field, v] : numbers) {
+    if (!std::isfinite(v)) return NotFinite(prefix() + field, v);
+  }
+  double jaw_m = default_jaw_opening_m_;
+  if (req.has_jaw_opening_m()) {
+    jaw_m = req.jaw_opening_m();
+  } else if (req.has_target_width_m()) {
+    const double margin_m = req.has_jaw_margin_m() ? req.jaw_margin_m() : kDefaultJawMarginM;
+    if (!std::isfinite(req.target_width_m()) || req.target_width_m() <= 0) {
+      return InvalidArgumentError(prefix() + "target_width_m: expected a positive width in m, got " +
+                                  Fmt("%g", req.target_width_m()));
+    }
+    if (!std::isfinite(margin_m) || margin_m < 0) {
+      return InvalidArgumentError(prefix() + "jaw_margin_m: expected a margin >= 0 m, got " +
+                                  Fmt("%g", margin_m));
+    }
+    jaw_m = req.target_width_m() + margin_m;
+  }
+  const auto range = model_.JawOpeningRange();
+  if (!std::isfinite(jaw_m) || jaw_m < range[0] || jaw_m > range[1]) {
+    return InvalidArgumentError(prefix() + "jaw opening: expected an opening in [" +
+                                Fmt("%.4f", range[0]) + ", " + Fmt("%.4f", range[1]) +
+                                "] m, got " + Fmt("%g", jaw_m) +
+                                (req.has_jaw_opening_m() ? "" : " (target width + margin)"));
+  }
+  const double reach_m = model_.GripperReachFromJawOpening(jaw_m);
+  IkResult ik;
+  if (req.model() == v1::IK_MODEL_THREE_VECTOR) {
+    ik = kinematics_.SolveThreeVector(
+        {t.x_m(), t.y_m(), t.z_m()},
+        {.jaw_opening_m = jaw_m, .wrist_roll_rad = req.wrist_roll_rad(),
+         .allow_back = !req.front_only()});
+  } else if (req.model() == v1::IK_MODEL_FOUR_VECTOR || req.model() == v1::IK_MODEL_UNSPECIFIED) {
+    FourVectorOptions opt{.jaw_opening_m = jaw_m, .wrist_roll_rad = req.wrist_roll_rad(),
+                          .allow_back = !req.front_only()};
+    if (req.has_height_window()) {
+      const v1::HeightWindow& w = req.height_window();
+      if (std::isnan(w.min_height_m()) || std::isnan(w.max_height_m()) ||
+          w.min_height_m() > w.max_height_m()) {
+        return InvalidArgumentError(prefix() + "height_window: expected min_height_m <= max_height_m, got [" +
+                                    Fmt("%g", w.min_height_m()) + ", " +
+                                    Fmt("%g", w.max_height_m()) + "] m");
+      }
+      opt.min_height_m = w.min_height_m();
+      opt.max_height_m = w.max_height_m();
+    }
+    ik = kinematics_.SolveFourVector({t.x_m(), t.y_m()}, opt);
+  } else {
+    return InvalidArgumentError(prefix() + "model: expected IK_MODEL_THREE_VECTOR or "
+                                "IK_MODEL_FOUR_VECTOR, got " + std::to_string(req.model()));
+  }
+
+  res->set_status(ToProto(ik.status()));
+  res->set_jaw_opening_m(jaw_m);
+  res->set_gripper_reach_m(reach_m);
+  const double gripper_rad = model_.GripperAngleFromJawOpening(jaw_m);
+  for (const IkSolution& s : ik.solutions()) {
+    v1::IkSolution* out = res->add_solutions();
+    out->set_branch(ToProto(s.branch));
+    for (double v : s.joints_rad) out->add_joints_rad(v);
+    SetPoint(s.gripper_center_m, out->mutable_gripper_center());
+    out->set_tilt_rad(ArmKinematics::GripperTilt(s.joints_rad));
+    if (!req.omit_servo_ticks()) {
+      double error_m = 0;
+      if (FillTicks(model_, kinematics_, s.joints_rad, gripper_rad, reach_m,
+                    out->mutable_servo_ticks(), &error_m)) {
+        out->set_quantization_error_m(error_m);
+      }
+    }
+  }
+  for (const IkRejection& r : ik.rejections()) {
+    v1::IkRejection* out = res->add_rejections();
+    out->set_status(ToProto(r.status));
+    out->set_branch(ToProto(r.branch));
+    if (r.status == IkStatus::kJointLimits) out->set_joint(std::string(JointName(r.joint)));
+    out->set_value(r.value);
+    out->set_limit(r.limit);
+  }
+  if (!ik.ok()) res->set_message(ik.Message());
+  return OkStatus();
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::GetArmModel(grpc::CallbackServerContext* ctx,
+                                                         const v1::GetArmModelRequest*,
+                                                         v1::ArmModel* response) {
+  return Answer(ctx, [&] {
+    *response = model_message_;
+    return OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::ComputeFk(grpc::CallbackServerContext* ctx,
+                                                       const v1::ComputeFkRequest* request,
+                                                       v1::ComputeFkResponse* response) {
+  return Answer(ctx, [&] { return Fk(*request, response); });
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::ComputeIk(grpc::CallbackServerContext* ctx,
+                                                       const v1::ComputeIkRequest* request,
+                                                       v1::ComputeIkResponse* response) {
+  return Answer(ctx, [&] {
+    Status s = Ik(*request, response);
+    if (!s.ok()) return s;
+    const StatusCode code = IkStatusToCode(static_cast<IkStatus>(response->status() - 1));
+    if (code != StatusCode::kOk) return Status(code, response->message());
+    return OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkBatch(
+    grpc::CallbackServerContext* ctx, const v1::ComputeIkBatchRequest* request,
+    v1::ComputeIkBatchResponse* response) {
+  return Answer(ctx, [&]() -> Status {
+    if (request->requests_size() > kMaxBatchSize) {
+      return InvalidArgumentError("requests: expected at most " + std::to_string(kMaxBatchSize) +
+                                  " targets per call, got " +
+                                  std::to_string(request->requests_size()));
+    }
+    response->mutable_responses()->Reserve(request->requests_size());
+    for (int i = 0; i < request->requests_size(); ++i) {
+      Status s = Ik(request->requests(i), response->add_responses(), i);
+      if (!s.ok()) {
+        response->Clear();
+        return s;
+      }
+    }
+    return OkStatus();
+  });
+}
+
+}  // namespace armplan::rpc

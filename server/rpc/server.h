@@ -1,0 +1,48 @@
+// Builds and starts the armplan gRPC server: ArmPlanner, grpc.health.v1.Health, reflection.
+//
+//   StatusOr<std::unique_ptr<RunningServer>> s = StartServer(model, {.listen_address = "127.0.0.1:0"});
+//   std::cout << (*s)->port();
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <memory>
+#include <string>
+
+#include "planner/common/status.h"
+#include "server/rpc/arm_planner_service.h"
+
+namespace armplan::rpc {
+
+struct ServerOptions {
+  std::string listen_address = "127.0.0.1:50051";  //!< host:port; port 0 picks a free one.
+};
+
+class RunningServer {
+ public:
+  RunningServer(std::unique_ptr<ArmPlannerService> service, std::unique_ptr<grpc::Server> server,
+                int port)
+      : service_(std::move(service)), server_(std::move(server)), port_(port) {}
+  ~RunningServer() { Shutdown(); }
+
+  int port() const { return port_; }
+  grpc::Server* server() { return server_.get(); }
+  //! Marks the server NOT_SERVING, lets calls in flight finish (up to grace_s), then stops.
+  void Shutdown(double grace_s = 2.0);
+
+ private:
+  std::unique_ptr<ArmPlannerService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  int port_;
+  bool stopped_ = false;
+};
+
+//! True for 127.0.0.0/8, localhost and [::1] addresses (host part of host:port).
+bool IsLoopbackAddress(const std::string& listen_address);
+
+//! Refuses a non-loopback bind: without TLS or tokens anyone who reaches the port could command
+//! the arm (docs/SECURITY.md).
+StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
+                                                      const ServerOptions& options);
+
+}  // namespace armplan::rpc

@@ -1,0 +1,7 @@
+# pytest against a real server process; needs the Python stubs.
+add_test(NAME integration_pytest
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(integration_pytest PROPERTIES
+  LABELS integration TIMEOUT 600
+  ENVIRONMENT "ARMPLAN_SERVER_BIN=$<TARGET_FILE:armplan-server>")

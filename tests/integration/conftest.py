@@ -1,0 +1,85 @@
+"""Fixtures: a real armplan-server process on a free loopback port, and armctl runs."""
+import os
+import pathlib
+import select
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "clients" / "python"))
+SERVER_BIN = os.environ.get("ARMPLAN_SERVER_BIN", str(ROOT / "build" / "server" / "armplan-server"))
+CONFIG = str(ROOT / "config" / "crustcrawler_ax18a.yaml")
+ARMCTL = str(ROOT / "clients" / "python" / "armctl")
+
+
+class Server:
+    """armplan-server started with port 0; the port is read from its 'listening on' line."""
+
+    def __init__(self, *extra_args, config=CONFIG):
+        self.proc = subprocess.Popen([SERVER_BIN, "--config", config, "--listen", "127.0.0.1:0",
+                                      *extra_args],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.address = self._wait_listening(timeout_s=20.0)
+        self._wait_serving(timeout_s=10.0)
+
+    def _wait_listening(self, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.proc.stdout], [], [], 0.2)
+            if ready:
+                line = self.proc.stdout.readline()
+                if "listening on" in line:
+                    return line.strip().rsplit(" ", 1)[-1]
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited {self.proc.returncode}: {self.proc.stderr.read()}")
+        self.stop()
+        raise TimeoutError("server did not print 'listening on' in time")
+
+    def _wait_serving(self, timeout_s):
+        from armplan import ArmPlannerClient, ArmplanError
+        deadline = time.monotonic() + timeout_s
+        with ArmPlannerClient(self.address, timeout_s=1.0) as c:
+            while time.monotonic() < deadline:
+                try:
+                    if c.health() == "SERVING":
+                        return
+                except ArmplanError:
+                    time.sleep(0.05)
+        raise TimeoutError("server never reported SERVING")
+
+    def stop(self, sig=None):
+        """Stops the server (SIGTERM) and returns (exit code, stderr)."""
+        if self.proc.poll() is None:
+            self.proc.terminate() if sig is None else self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode, self.proc.stderr.read()
+
+
+@pytest.fixture(scope="module")
+def server():
+    s = Server()
+    yield s
+    s.stop()
+
+
+@pytest.fixture
+def armctl(server):
+    """Runs armctl against the server; returns CompletedProcess."""
+    def run(*args, timeout_s=30):
+        return subprocess.run(["/usr/bin/python3", ARMCTL, "--server", server.address, *args],
+                              capture_output=True, text=True, timeout=timeout_s)
+    return run
+
+
+@pytest.fixture
+def client(server):
+    from armplan import ArmPlannerClient
+    with ArmPlannerClient(server.address, timeout_s=5.0) as c:
+        yield c

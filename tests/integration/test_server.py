@@ -1,0 +1,140 @@
+"""A real armplan-server process driven by armctl and the Python client library."""
+import json
+import math
+import signal
+import subprocess
+
+import pytest
+
+from armplan import ArmplanError
+from conftest import ARMCTL, CONFIG, SERVER_BIN, Server
+
+
+def test_health_is_serving(armctl):
+    r = armctl("health")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "SERVING"
+
+
+def test_reflection_lists_the_service(armctl):
+    r = armctl("services")
+    assert r.returncode == 0, r.stderr
+    names = r.stdout.split()
+    assert "armplan.v1.ArmPlanner" in names
+    assert "grpc.health.v1.Health" in names
+
+
+def test_model_reports_geometry_and_servo_map(armctl):
+    r = armctl("--json", "model")
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)
+    assert m["servo_model"] == "AX-18A"
+    shoulder = next(j for j in m["joints"] if j["name"] == "shoulder")
+    assert [s["id"] for s in shoulder["servos"]] == [2, 3]
+    assert [s["direction"] for s in shoulder["servos"]] == [1, -1]
+    assert 0.35 <= m["max_reach_from_shoulder_m"] <= 0.45
+
+
+@pytest.mark.parametrize("model,target", [("four", (0.25, 0.05, 0.0)),
+                                          ("four", (-0.05, 0.22, 0.0)),
+                                          ("three", (0.2, -0.1, 0.3)),
+                                          ("three", (0.15, 0.15, 0.05))])
+def test_ik_then_fk_round_trip(armctl, model, target):
+    r = armctl("--json", "ik", *map(str, target), "--model", model, "--jaw", "0.05")
+    assert r.returncode == 0, r.stderr
+    ik = json.loads(r.stdout)
+    assert ik["status"] == "IK_STATUS_SOLVED"
+    assert ik["solutions"]
+    for s in ik["solutions"]:
+        f = armctl("--json", "fk", *map(str, s["joints_rad"]), "--jaw", "0.05")
+        assert f.returncode == 0, f.stderr
+        fk = json.loads(f.stdout)
+        g = fk["gripper_center"]
+        got = (g["x_m"], g["y_m"], g["z_m"])
+        want = (s["gripper_center"]["x_m"], s["gripper_center"]["y_m"],
+                s["gripper_center"]["z_m"])
+        # JSON carries doubles exactly (shortest round-trip repr).
+        assert math.dist(got, want) <= 1e-9
+        assert math.dist(got[:2], target[:2]) <= 1e-9
+        if model == "three":
+            assert math.dist(got, target) <= 1e-9
+        else:
+            assert abs(fk["tilt_rad"]) <= 1e-12
+        assert fk["within_limits"]
+        assert len(fk["servo_ticks"]) == 7
+
+
+def test_human_output_names_branches_and_ticks(armctl):
+    r = armctl("ik", "0.25", "0.05")
+    assert r.returncode == 0, r.stderr
+    assert "front_elbow_up" in r.stdout
+    assert "ticks 1:" in r.stdout
+    assert "quantisation" in r.stdout
+
+
+@pytest.mark.parametrize("args,code,words", [
+    (("fk", "0", "0", "0"), "INVALID_ARGUMENT", "expected 4 values"),
+    (("fk", "0", "nan", "0", "0"), "INVALID_ARGUMENT", "joints_rad[1] (shoulder): expected a finite"),
+    (("fk", "0", "0", "0", "0", "--jaw", "0.5"), "INVALID_ARGUMENT", "jaw_opening_m: expected"),
+    (("ik", "inf", "0"), "INVALID_ARGUMENT", "target.x_m: expected a finite number"),
+    (("ik", "0.2", "0", "--jaw", "0.3"), "INVALID_ARGUMENT", "jaw opening: expected an opening"),
+    (("ik", "2.0", "0"), "OUT_OF_RANGE", "too far"),
+    (("ik", "0.6", "0", "0.2", "--model", "three"), "OUT_OF_RANGE", "the arm reaches"),
+    (("ik", "0.25", "0", "--height", "1.0", "2.0"), "OUT_OF_RANGE", "height window"),
+    (("ik", "0.25", "0", "--height", "2.0", "1.0"), "INVALID_ARGUMENT", "min_height_m <= max_height_m"),
+])
+def test_bad_input_gives_status_and_message(armctl, args, code, words):
+    r = armctl(*args)
+    assert r.returncode == 1
+    assert f"armctl: {code}:" in r.stderr, r.stderr
+    assert words in r.stderr, r.stderr
+    # ... and the server keeps serving.
+    assert armctl("health").stdout.strip() == "SERVING"
+
+
+def test_batch_answers_each_target_and_names_a_bad_one(client):
+    reqs = [client.ik_request(0.25, 0.0), client.ik_request(2.0, 0.0),
+            client.ik_request(0.1, 0.2, 0.2, model="three")]
+    res = client.ik_batch(reqs)
+    assert [r.status for r in res.responses] == [1, 3, 1]  # SOLVED, TOO_FAR, SOLVED
+    assert "too far" in res.responses[1].message
+    bad = reqs + [client.ik_request(float("nan"), 0.0)]
+    with pytest.raises(ArmplanError) as e:
+        client.ik_batch(bad)
+    assert e.value.code == "INVALID_ARGUMENT"
+    assert "requests[3].target.x_m" in e.value.details
+
+
+def test_deadline_is_honoured():
+    # Nothing listens on this port: the call must fail within its deadline, as UNAVAILABLE or
+    # DEADLINE_EXCEEDED, not hang.
+    r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", "127.0.0.1:1", "--timeout", "0.5",
+                        "health"], capture_output=True, text=True, timeout=20)
+    assert r.returncode == 1
+    assert "UNAVAILABLE" in r.stderr or "DEADLINE_EXCEEDED" in r.stderr
+
+
+def test_clean_shutdown_on_sigterm_and_sigint():
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        s = Server()
+        code, err = s.stop(sig)
+        assert code == 0, err
+        assert "stopped" in err
+        assert "config " in err and "crustcrawler_ax18a" in err  # the start log line
+
+
+def test_non_loopback_bind_is_refused():
+    r = subprocess.run([SERVER_BIN, "--config", CONFIG, "--listen", "0.0.0.0:0"],
+                       capture_output=True, text=True, timeout=20)
+    assert r.returncode == 1
+    assert "expected a loopback address" in r.stderr
+
+
+def test_broken_config_is_refused_with_the_key(tmp_path):
+    text = open(CONFIG).read().replace("upper_arm_m: 0.22", "upper_arm_m: -1")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    r = subprocess.run([SERVER_BIN, "--config", str(bad)], capture_output=True, text=True,
+                       timeout=20)
+    assert r.returncode == 2
+    assert "geometry.upper_arm_m: expected a length" in r.stderr
