@@ -73,7 +73,10 @@ def _print_ik(r):
             ticks = " ".join(f"{t.id}:{t.ticks}" for t in s.servo_ticks)
             print(f"    ticks {ticks}  (quantisation {s.quantization_error_m * 1000:.3f} mm)")
     for rej in r.rejections:
-        print(f"  dropped {pb.IkBranch.Name(rej.branch).removeprefix('IK_BRANCH_').lower()}: "
+        where = pb.IkBranch.Name(rej.branch).removeprefix('IK_BRANCH_').lower()
+        if rej.status in (pb.IK_STATUS_TOO_FAR, pb.IK_STATUS_TOO_CLOSE):
+            where = where.split("_")[0]  # reach fails for both elbow branches of a side
+        print(f"  dropped {where}: "
               f"{pb.IkStatus.Name(rej.status).removeprefix('IK_STATUS_')}"
               + (f" ({rej.joint} {rej.value:+.4f}, limit {rej.limit:+.4f})" if rej.joint else ""))
 
