@@ -7,6 +7,7 @@
 //   * Fig. 8(a)'s budget subtracts |C| cos(pi/2 - delta) = |C| sin(delta) = |D|, the horizontal
 //     shadow of C when C_new hangs straight down; Fig. 8(c) then gives the elevation of B as
 //     +-acos(budget / |B|): two branches, and the grasp height is an output.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -66,15 +67,26 @@ const char* IkStatusName(IkStatus status) {
 
 IkStatus IkResult::status() const {
   if (ok()) return IkStatus::kSolved;
-  // The most telling reason: a bad request first, then a reachable target that a limit or the
-  // height window refused, then plain reach.
-  for (IkStatus s : {IkStatus::kInvalidInput, IkStatus::kJawOutOfRange, IkStatus::kJointLimits,
-                     IkStatus::kOutsideHeightWindow}) {
-    for (const IkRejection& r : rejections()) {
-      if (r.status == s) return s;
+  // The most telling reason is the one that got furthest: a bad request first, then a limit
+  // on the shoulder or elbow, the height window, plain reach, and last a base-yaw limit (which
+  // only says that a side was not even tried).
+  auto rank = [](const IkRejection& r) {
+    switch (r.status) {
+      case IkStatus::kInvalidInput: return 6;
+      case IkStatus::kJawOutOfRange: return 5;
+      case IkStatus::kJointLimits: return r.joint == Joint::kBaseYaw ? 1 : 4;
+      case IkStatus::kOutsideHeightWindow: return 3;
+      case IkStatus::kTooFar:
+      case IkStatus::kTooClose: return 2;
+      case IkStatus::kSolved: return 0;
     }
+    return 0;
+  };
+  const IkRejection* best = nullptr;
+  for (const IkRejection& r : rejections()) {
+    if (!best || rank(r) > rank(*best)) best = &r;
   }
-  return num_rejected_ > 0 ? rejections_[0].status : IkStatus::kInvalidInput;
+  return best ? best->status : IkStatus::kInvalidInput;
 }
 
 std::string IkResult::Message() const {
@@ -162,15 +174,22 @@ IkResult ArmKinematics::SolveThreeVector(const Eigen::Vector3d& p,
   }
   if (!JawOk(opt.jaw_opening_m, &result)) return result;
   const double d = model_.GripperReachFromJawOpening(opt.jaw_opening_m);
-  const double c = std::hypot(c_new_m_, d);  // |C|, elbow to gripper centre
-  const double delta = std::atan2(d, c_new_m_);  // angle of C from the forearm axis
+  const double c = std::sqrt(c_new_m_ * c_new_m_ + d * d);  // |C|, elbow to gripper centre
+  const double delta = std::atan(d / c_new_m_);  // angle of C from the forearm axis, (0, pi/2)
   const double b = b_m_;
-  const double rxy = std::hypot(p.x(), p.y());
+  const double rxy = std::sqrt(p.x() * p.x() + p.y() * p.y());
   const double theta = rxy > 0 ? std::atan2(p.y(), p.x()) : 0.0;  // Fig. 5(a), corrected
   const double pz = p.z() - a_z_m_;
 
   for (int side = 0; side < (opt.allow_back ? 2 : 1); ++side) {
     const double yaw = side == 0 ? theta : Wrap(theta + kPi);
+    // The base yaw is known before any trigonometry: a side whose yaw is outside the limits
+    // costs nothing more.
+    if (yaw < min_rad_[0] - kLimitSlackRad || yaw > max_rad_[0] + kLimitSlackRad) {
+      result.AddRejection({IkStatus::kJointLimits, MakeBranch(side, true), Joint::kBaseYaw, yaw,
+                           yaw < min_rad_[0] ? min_rad_[0] : max_rad_[0]});
+      continue;
+    }
     const double pr = (side == 0 ? rxy : -rxy) - a_r_m_;  // P_A = P - A in the arm's plane
     const double l2 = pr * pr + pz * pz;
     // Law of cosines in the triangle S-E-G (Fig. 5c): k is the angle from B to C.
@@ -181,10 +200,11 @@ IkResult ArmKinematics::SolveThreeVector(const Eigen::Vector3d& p,
                            Joint::kElbow, std::sqrt(l2), far ? b + c : std::abs(b - c)});
       continue;
     }
-    const double sk = std::sqrt(1 - ck * ck);
-    const double k0 = std::atan2(sk, ck);
-    // Angle at S between P_A and B (Fig. 5e, corrected: atan2, not asin over |P|).
-    const double beta0 = std::atan2(c * sk, b + c * ck);
+    const double l = std::sqrt(l2);
+    const double k0 = std::acos(ck);
+    // Angle at S between P_A and B (Fig. 5e, corrected: in the triangle |B + C| = |P_A|, so
+    // cos(beta) = (|B| + |C| cos k) / |P_A|; the printed asin over |P| is wrong twice).
+    const double beta0 = l > 0 ? std::acos(std::clamp((b + c * ck) / l, -1.0, 1.0)) : 0.0;
     const double phi_a = std::atan2(pz, pr);
     for (int sigma : {-1, 1}) {  // sigma = -1: elbow up (k < 0)
       ArmJoints q;
@@ -211,12 +231,17 @@ IkResult ArmKinematics::SolveFourVector(const Eigen::Vector2d& xy,
   }
   if (!JawOk(opt.jaw_opening_m, &result)) return result;
   const double d = model_.GripperReachFromJawOpening(opt.jaw_opening_m);
-  const double rxy = std::hypot(xy.x(), xy.y());
+  const double rxy = std::sqrt(xy.x() * xy.x() + xy.y() * xy.y());
   const double theta = rxy > 0 ? std::atan2(xy.y(), xy.x()) : 0.0;
   const double b = b_m_;
 
   for (int side = 0; side < (opt.allow_back ? 2 : 1); ++side) {
     const double yaw = side == 0 ? theta : Wrap(theta + kPi);
+    if (yaw < min_rad_[0] - kLimitSlackRad || yaw > max_rad_[0] + kLimitSlackRad) {
+      result.AddRejection({IkStatus::kJointLimits, MakeBranch(side, true), Joint::kBaseYaw, yaw,
+                           yaw < min_rad_[0] ? min_rad_[0] : max_rad_[0]});
+      continue;
+    }
     // Fig. 8(a), the "budget": what the upper arm must span horizontally once A's shadow and
     // D (horizontal, C_new vertical) are taken off.
     const double span = (side == 0 ? rxy : -rxy) - a_r_m_ - d;

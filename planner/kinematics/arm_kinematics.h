@@ -52,19 +52,20 @@ const char* IkStatusName(IkStatus status);
 
 //! One rejected candidate: what failed, by how much.
 struct IkRejection {
-  IkStatus status = IkStatus::kSolved;
-  IkBranch branch = IkBranch::kFrontElbowUp;
-  Joint joint = Joint::kBaseYaw;  //!< For kJointLimits.
-  double value = 0;               //!< What was found (m or rad, see IkStatus).
-  double limit = 0;               //!< The bound it broke (m or rad).
+  IkStatus status;
+  IkBranch branch;
+  Joint joint;    //!< For kJointLimits.
+  double value;   //!< What was found (m or rad, see IkStatus).
+  double limit;   //!< The bound it broke (m or rad).
   //! Four-vector reach: value is the horizontal span the upper arm would need, limit is |B|.
   bool level_gripper = false;
 };
 
+// Members are left uninitialised by default so that an IkResult costs nothing to create.
 struct IkSolution {
-  ArmJoints joints_rad{};
-  IkBranch branch = IkBranch::kFrontElbowUp;
-  Eigen::Vector3d gripper_center_m = Eigen::Vector3d::Zero();  //!< Arm base frame [m].
+  ArmJoints joints_rad;
+  IkBranch branch;
+  Eigen::Vector3d gripper_center_m;  //!< Arm base frame [m].
 };
 
 //! All solutions of one solve, at most one per branch, in branch order. No heap allocation.
@@ -84,8 +85,8 @@ class IkResult {
   }
 
  private:
-  std::array<IkSolution, kNumIkBranches> solutions_{};
-  std::array<IkRejection, kNumIkBranches> rejections_{};
+  std::array<IkSolution, kNumIkBranches> solutions_;
+  std::array<IkRejection, kNumIkBranches> rejections_;
   std::size_t num_solutions_ = 0;
   std::size_t num_rejected_ = 0;
 };

@@ -166,7 +166,12 @@ TEST_F(KinematicsTest, VerdictsAgreeWithAnIndependentReachCheck) {
     const IkResult ik = kin_.SolveThreeVector(p, {.jaw_opening_m = jaw, .allow_back = false});
     const double dist = std::hypot(std::hypot(p.x(), p.y()) - ar, p.z() - az);
     const bool in_annulus = dist <= g.upper_arm_m + c && dist >= std::abs(g.upper_arm_m - c);
-    if (!in_annulus) {
+    if (std::abs(std::atan2(p.y(), p.x())) > model_.joint(Joint::kBaseYaw).max_rad) {
+      EXPECT_FALSE(ik.ok());  // behind the arm: the base cannot turn that far
+      EXPECT_EQ(ik.status(), IkStatus::kJointLimits);
+      ASSERT_EQ(ik.rejections().size(), 1u);
+      EXPECT_EQ(ik.rejections()[0].joint, Joint::kBaseYaw);
+    } else if (!in_annulus) {
       EXPECT_FALSE(ik.ok());
       EXPECT_TRUE(ik.status() == IkStatus::kTooFar || ik.status() == IkStatus::kTooClose);
     } else if (!ik.ok()) {
