@@ -30,6 +30,17 @@ inline double Wrap(double a) {
   return a;
 }
 
+// atan2(y, x) for a known r = |(x, y)| > 0, through whichever of asin and acos is well
+// conditioned (argument within +-1/sqrt(2)); agrees with atan2 to a few ulp and is cheaper.
+inline double Atan2WithNorm(double y, double x, double r) {
+  if (std::abs(x) >= std::abs(y)) {
+    const double a = std::asin(y / r);
+    return x >= 0 ? a : (y >= 0 ? kPi - a : -kPi - a);
+  }
+  const double a = std::acos(x / r);
+  return y >= 0 ? a : -a;
+}
+
 inline IkBranch MakeBranch(int side, bool elbow_up) {
   return static_cast<IkBranch>(2 * side + (elbow_up ? 0 : 1));
 }
@@ -178,7 +189,7 @@ IkResult ArmKinematics::SolveThreeVector(const Eigen::Vector3d& p,
   const double delta = std::atan(d / c_new_m_);  // angle of C from the forearm axis, (0, pi/2)
   const double b = b_m_;
   const double rxy = std::sqrt(p.x() * p.x() + p.y() * p.y());
-  const double theta = rxy > 0 ? std::atan2(p.y(), p.x()) : 0.0;  // Fig. 5(a), corrected
+  const double theta = rxy > 0 ? Atan2WithNorm(p.y(), p.x(), rxy) : 0.0;  // Fig. 5(a), corrected
   const double pz = p.z() - a_z_m_;
 
   for (int side = 0; side < (opt.allow_back ? 2 : 1); ++side) {
@@ -232,7 +243,7 @@ IkResult ArmKinematics::SolveFourVector(const Eigen::Vector2d& xy,
   if (!JawOk(opt.jaw_opening_m, &result)) return result;
   const double d = model_.GripperReachFromJawOpening(opt.jaw_opening_m);
   const double rxy = std::sqrt(xy.x() * xy.x() + xy.y() * xy.y());
-  const double theta = rxy > 0 ? std::atan2(xy.y(), xy.x()) : 0.0;
+  const double theta = rxy > 0 ? Atan2WithNorm(xy.y(), xy.x(), rxy) : 0.0;
   const double b = b_m_;
 
   for (int side = 0; side < (opt.allow_back ? 2 : 1); ++side) {

@@ -150,7 +150,7 @@ void Figures() {
   Metric("ik.kdl_lma.solve_rate", double(kdl_solved) / kdl_n, "ratio", "KDL LMA solutions within 1e-5 m, from the neutral seed");
   Metric("ik.kdl_chain.fk_mismatch_m", kdl_max_fk_mismatch_m, "m", "KDL chain FK vs ours (proves it is the same arm)");
   Metric("ik.speedup_vs_kdl", kdl.median / a3.median, "ratio", "KDL LMA median / analytic three-vector median");
-  Metric("ik.roundtrip.max_error_m", max_error_m, "m", "max |FK(IK(p)) - p| over all targets and branches");
+  Metric("ik.roundtrip.max_error_m", max_error_m, "m", "largest FK(IK(p)) position error over all targets and branches");
   Metric("ik.roundtrip.cases", 2.0 * n, "count", "targets in the round-trip check (both models)");
 
   // gRPC: a real server on a loopback port in this process, a sync client, and the same
