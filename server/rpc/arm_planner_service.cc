@@ -171,18 +171,14 @@ Status ArmPlannerService::Fk(const v1::ComputeFkRequest& req, v1::ComputeFkRespo
   return OkStatus();
 }
 
-Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkResponse* res,
-                             int batch_index) const {
+Status ArmPlannerService::PrepareIk(const v1::ComputeIkRequest& req, int batch_index,
+                                    IkOptions* out) const {
   // Built only on the error path: a batch item must not pay for a string.
   auto prefix = [batch_index] {
     return batch_index < 0 ? std::string() : "requests[" + std::to_string(batch_index) + "].";
   };
-  const v1::Point3& t = req.target();
-  const std::pair<const char*, double> numbers[] = {
-      {"target.x_m", t.x_m()}, {"target.y_m", t.y_m()}, {"target.z_m", t.z_m()},
-      {"wrist_roll_rad", req.wrist_roll_rad()}};
-  for (const auto& [field, v] : numbers) {
-    if (!std::isfinite(v)) return NotFinite(prefix() + field, v);
+  if (!std::isfinite(req.wrist_roll_rad())) {
+    return NotFinite(prefix() + "wrist_roll_rad", req.wrist_roll_rad());
   }
   double jaw_m = default_jaw_opening_m_;
   if (req.has_jaw_opening_m()) {
@@ -206,33 +202,58 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
                                 "] m, got " + Fmt("%g", jaw_m) +
                                 (req.has_jaw_opening_m() ? "" : " (target width + margin)"));
   }
-  const double reach_m = model_.GripperReachFromJawOpening(jaw_m);
-  IkResult ik;
+  out->jaw_opening_m = jaw_m;
   if (req.model() == v1::IK_MODEL_THREE_VECTOR) {
-    ik = kinematics_.SolveThreeVector(
-        {t.x_m(), t.y_m(), t.z_m()},
-        {.jaw_opening_m = jaw_m, .wrist_roll_rad = req.wrist_roll_rad(),
-         .allow_back = !req.front_only()});
-  } else if (req.model() == v1::IK_MODEL_FOUR_VECTOR || req.model() == v1::IK_MODEL_UNSPECIFIED) {
-    FourVectorOptions opt{.jaw_opening_m = jaw_m, .wrist_roll_rad = req.wrist_roll_rad(),
-                          .allow_back = !req.front_only()};
-    if (req.has_height_window()) {
-      const v1::HeightWindow& w = req.height_window();
-      if (std::isnan(w.min_height_m()) || std::isnan(w.max_height_m()) ||
-          w.min_height_m() > w.max_height_m()) {
-        return InvalidArgumentError(prefix() + "height_window: expected min_height_m <= max_height_m, got [" +
-                                    Fmt("%g", w.min_height_m()) + ", " +
-                                    Fmt("%g", w.max_height_m()) + "] m");
-      }
-      opt.min_height_m = w.min_height_m();
-      opt.max_height_m = w.max_height_m();
-    }
-    ik = kinematics_.SolveFourVector({t.x_m(), t.y_m()}, opt);
-  } else {
+    out->three_vector = true;
+    out->three = {.jaw_opening_m = jaw_m, .wrist_roll_rad = req.wrist_roll_rad(),
+                  .allow_back = !req.front_only()};
+    return OkStatus();
+  }
+  if (req.model() != v1::IK_MODEL_FOUR_VECTOR && req.model() != v1::IK_MODEL_UNSPECIFIED) {
     return InvalidArgumentError(prefix() + "model: expected IK_MODEL_THREE_VECTOR or "
                                 "IK_MODEL_FOUR_VECTOR, got " + std::to_string(req.model()));
   }
+  out->three_vector = false;
+  out->four = {.jaw_opening_m = jaw_m, .wrist_roll_rad = req.wrist_roll_rad(),
+               .allow_back = !req.front_only()};
+  if (req.has_height_window()) {
+    const v1::HeightWindow& w = req.height_window();
+    if (std::isnan(w.min_height_m()) || std::isnan(w.max_height_m()) ||
+        w.min_height_m() > w.max_height_m()) {
+      return InvalidArgumentError(prefix() +
+                                  "height_window: expected min_height_m <= max_height_m, got [" +
+                                  Fmt("%g", w.min_height_m()) + ", " +
+                                  Fmt("%g", w.max_height_m()) + "] m");
+    }
+    out->four.min_height_m = w.min_height_m();
+    out->four.max_height_m = w.max_height_m();
+  }
+  return OkStatus();
+}
 
+IkResult ArmPlannerService::SolveIk(const IkOptions& o, double x_m, double y_m,
+                                    double z_m) const {
+  return o.three_vector ? kinematics_.SolveThreeVector({x_m, y_m, z_m}, o.three)
+                        : kinematics_.SolveFourVector({x_m, y_m}, o.four);
+}
+
+Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkResponse* res,
+                             int batch_index) const {
+  const v1::Point3& t = req.target();
+  const std::pair<const char*, double> coordinates[] = {
+      {"target.x_m", t.x_m()}, {"target.y_m", t.y_m()}, {"target.z_m", t.z_m()}};
+  for (const auto& [field, v] : coordinates) {
+    if (!std::isfinite(v)) {
+      return NotFinite(
+          (batch_index < 0 ? "" : "requests[" + std::to_string(batch_index) + "].") + field, v);
+    }
+  }
+  IkOptions options;
+  if (Status s = PrepareIk(req, batch_index, &options); !s.ok()) return s;
+  const IkResult ik = SolveIk(options, t.x_m(), t.y_m(), t.z_m());
+
+  const double jaw_m = options.jaw_opening_m;
+  const double reach_m = model_.GripperReachFromJawOpening(jaw_m);
   res->set_status(ToProto(ik.status()));
   res->set_jaw_opening_m(jaw_m);
   res->set_gripper_reach_m(reach_m);
@@ -260,6 +281,47 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
     out->set_limit(r.limit);
   }
   if (!ik.ok()) res->set_message(ik.Message());
+  return OkStatus();
+}
+
+Status ArmPlannerService::IkPacked(const v1::ComputeIkPackedRequest& req,
+                                   v1::ComputeIkPackedResponse* res) const {
+  const int n_values = req.targets_m_size();
+  if (n_values % 3 != 0) {
+    return InvalidArgumentError("targets_m: expected x, y, z per target (a multiple of 3 values), "
+                                "got " + std::to_string(n_values) + " values");
+  }
+  const int n = n_values / 3;
+  if (n > kMaxPackedTargets) {
+    return InvalidArgumentError("targets_m: expected at most " + std::to_string(kMaxPackedTargets) +
+                                " targets per call, got " + std::to_string(n));
+  }
+  const double* xyz = req.targets_m().data();
+  for (int i = 0; i < n_values; ++i) {
+    if (!std::isfinite(xyz[i])) {
+      static constexpr const char* kAxis[] = {"x", "y", "z"};
+      return InvalidArgumentError("targets_m[" + std::to_string(i) + "] (target " +
+                                  std::to_string(i / 3) + ", " + kAxis[i % 3] +
+                                  "): expected a finite number, got " + Fmt("%g", xyz[i]));
+    }
+  }
+  IkOptions options;
+  if (Status s = PrepareIk(req.options(), -1, &options); !s.ok()) {
+    return InvalidArgumentError("options." + s.message());
+  }
+  res->set_jaw_opening_m(options.jaw_opening_m);
+  res->mutable_status()->Reserve(n);
+  res->mutable_solution_count()->Reserve(n);
+  for (int i = 0; i < n; ++i) {
+    const IkResult ik = SolveIk(options, xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+    res->add_status(ToProto(ik.status()));
+    res->add_solution_count(static_cast<std::uint32_t>(ik.solutions().size()));
+    for (const IkSolution& s : ik.solutions()) {
+      res->add_branch(ToProto(s.branch));
+      for (double v : s.joints_rad) res->add_joints_rad(v);
+      res->add_gripper_center_z_m(s.gripper_center_m.z());
+    }
+  }
   return OkStatus();
 }
 
@@ -308,6 +370,17 @@ grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkBatch(
       }
     }
     return OkStatus();
+  });
+}
+
+
+grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkPacked(
+    grpc::CallbackServerContext* ctx, const v1::ComputeIkPackedRequest* request,
+    v1::ComputeIkPackedResponse* response) {
+  return Answer(ctx, [&] {
+    Status s = IkPacked(*request, response);
+    if (!s.ok()) response->Clear();
+    return s;
   });
 }
 

@@ -27,16 +27,34 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* ComputeIkBatch(grpc::CallbackServerContext* ctx,
                                            const v1::ComputeIkBatchRequest* request,
                                            v1::ComputeIkBatchResponse* response) override;
+  grpc::ServerUnaryReactor* ComputeIkPacked(grpc::CallbackServerContext* ctx,
+                                            const v1::ComputeIkPackedRequest* request,
+                                            v1::ComputeIkPackedResponse* response) override;
 
   //! The handlers' logic without gRPC transport, for tests and the in-process benchmark
   //! baseline. batch_index >= 0 names the item in error messages ("requests[3].target.x_m").
   Status Fk(const v1::ComputeFkRequest& request, v1::ComputeFkResponse* response) const;
   Status Ik(const v1::ComputeIkRequest& request, v1::ComputeIkResponse* response,
             int batch_index = -1) const;
+  Status IkPacked(const v1::ComputeIkPackedRequest& request,
+                  v1::ComputeIkPackedResponse* response) const;
 
   static constexpr int kMaxBatchSize = 100000;
+  static constexpr int kMaxPackedTargets = 100000;
+  //! Largest request the server accepts (a full packed request is 2.4 MB) [bytes].
+  static constexpr int kMaxRequestBytes = 16 << 20;
 
  private:
+  // A request's options, checked and resolved once (jaw opening, model, height window).
+  struct IkOptions {
+    bool three_vector = false;
+    double jaw_opening_m = 0;
+    ThreeVectorOptions three;
+    FourVectorOptions four;
+  };
+  Status PrepareIk(const v1::ComputeIkRequest& request, int batch_index, IkOptions* out) const;
+  IkResult SolveIk(const IkOptions& options, double x_m, double y_m, double z_m) const;
+
   ArmModel model_;
   ArmKinematics kinematics_;
   double default_jaw_opening_m_;

@@ -45,6 +45,7 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &port);
+  builder.SetMaxReceiveMessageSize(ArmPlannerService::kMaxRequestBytes);
   builder.RegisterService(service.get());
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {

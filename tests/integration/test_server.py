@@ -138,3 +138,29 @@ def test_broken_config_is_refused_with_the_key(tmp_path):
                        timeout=20)
     assert r.returncode == 2
     assert "geometry.upper_arm_m: expected a length" in r.stderr
+
+
+def test_packed_form_matches_single_calls(client):
+    targets = [(0.25, 0.0, 0.0), (0.1, 0.2, 0.0), (2.0, 0.0, 0.0), (-0.05, 0.22, 0.0)]
+    packed = client.ik_packed(targets, jaw_opening_m=0.05)
+    assert [p[0] for p in packed] == ["IK_STATUS_SOLVED", "IK_STATUS_SOLVED", "IK_STATUS_TOO_FAR",
+                                      "IK_STATUS_SOLVED"]
+    for (x, y, z), (status, sols) in zip(targets, packed):
+        if status != "IK_STATUS_SOLVED":
+            continue
+        single = client.ik(x, y, z, jaw_opening_m=0.05)
+        assert len(single.solutions) == len(sols)
+        for s, (branch, joints, z_m) in zip(single.solutions, sols):
+            assert joints == list(s.joints_rad)
+            assert z_m == s.gripper_center.z_m
+
+
+def test_packed_form_rejects_bad_input(client):
+    with pytest.raises(ArmplanError) as e:
+        client.ik_packed([(0.2, 0.0, float("inf"))])
+    assert e.value.code == "INVALID_ARGUMENT"
+    assert "targets_m[2] (target 0, z): expected a finite number" in e.value.details
+    with pytest.raises(ArmplanError) as e:
+        client.ik_packed([(0.2, 0.0, 0.0)], jaw_opening_m=1.0)
+    assert e.value.code == "INVALID_ARGUMENT"
+    assert e.value.details.startswith("options.jaw opening: expected")

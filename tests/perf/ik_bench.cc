@@ -208,6 +208,25 @@ void Figures() {
     }
   }
   const double batch_per_s = batch_calls * kBatchTargets / (NowSeconds() - t0);
+
+  // Packed form: the same targets as flat arrays, one set of options.
+  v1::ComputeIkPackedRequest packed;
+  packed.mutable_options()->set_jaw_opening_m(kJawM);
+  for (int i = 0; i < kBatchTargets; ++i) {
+    packed.add_targets_m(t.level_xy[i % n].x());
+    packed.add_targets_m(t.level_xy[i % n].y());
+    packed.add_targets_m(0.0);
+  }
+  const double t1 = NowSeconds();
+  for (int c = 0; c < batch_calls * 4; ++c) {
+    v1::ComputeIkPackedResponse res;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    if (!stub->ComputeIkPacked(&ctx, packed, &res).ok() || res.status_size() != kBatchTargets) {
+      ++rpc_errors;
+    }
+  }
+  const double packed_per_s = batch_calls * 4 * kBatchTargets / (NowSeconds() - t1);
   (*server)->Shutdown();
 
   Metric("grpc.ik.p50_us", rtt.median / 1e3, "us", "ComputeIk round trip, loopback, sync client");
@@ -215,6 +234,7 @@ void Figures() {
   Metric("grpc.ik.inprocess_us", inproc.median / 1e3, "us", "same handler called in-process (baseline)");
   Metric("grpc.ik.overhead_ratio", rtt.median / inproc.median, "ratio", "round trip / in-process call");
   Metric("grpc.ik_batch.per_s", batch_per_s, "per_s", "IK per second through ComputeIkBatch (10k targets a call)");
+  Metric("grpc.ik_packed.per_s", packed_per_s, "per_s", "IK per second through ComputeIkPacked (10k targets a call)");
   Metric("grpc.errors", rpc_errors, "count", "failed calls in the gRPC measurements");
 }
 

@@ -38,7 +38,9 @@ class ArmPlannerClient:
             raise ValueError(f"timeout_s: expected a positive number of seconds, got {timeout_s}")
         self.address = address
         self.timeout_s = timeout_s
-        self._channel = grpc.insecure_channel(address)
+        # Packed IK answers for 100k targets reach ~16 MB; gRPC's default limit is 4 MB.
+        self._channel = grpc.insecure_channel(
+            address, options=[("grpc.max_receive_message_length", 64 << 20)])
         self._stub = pb_grpc.ArmPlannerStub(self._channel)
 
     def close(self):
@@ -104,3 +106,25 @@ class ArmPlannerClient:
     def ik_batch(self, requests):
         return self._stub.ComputeIkBatch(pb.ComputeIkBatchRequest(requests=requests),
                                          timeout=self.timeout_s)
+
+    @_wrap
+    def ik_packed(self, targets_m, **options):
+        """Many targets [(x, y, z), ...] with one set of options (see ik_request).
+
+        Returns a list with, per target, (status name, [(branch name, joints_rad, z_m), ...]).
+        """
+        req = pb.ComputeIkPackedRequest(options=self.ik_request(0.0, 0.0, 0.0, **options))
+        for t in targets_m:
+            if len(t) != 3:
+                raise ValueError(f"targets_m: expected (x, y, z) per target, got {t!r}")
+            req.targets_m.extend(t)
+        res = self._stub.ComputeIkPacked(req, timeout=self.timeout_s)
+        out, k = [], 0
+        for status, count in zip(res.status, res.solution_count):
+            sols = []
+            for j in range(k, k + count):
+                sols.append((pb.IkBranch.Name(res.branch[j]), list(res.joints_rad[4 * j:4 * j + 4]),
+                             res.gripper_center_z_m[j]))
+            k += count
+            out.append((pb.IkStatus.Name(status), sols))
+        return out
