@@ -160,8 +160,11 @@ void Figures() {
     std::fprintf(stderr, "%s\n", server.status().ToString().c_str());
     return;
   }
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string((*server)->port()),
-                                     grpc::InsecureChannelCredentials());
+  // ARMPLAN_BENCH_SERVER=HOST:PORT measures an armplan-server in another process instead.
+  const char* external = std::getenv("ARMPLAN_BENCH_SERVER");
+  const std::string address =
+      external ? external : "127.0.0.1:" + std::to_string((*server)->port());
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
   auto stub = v1::ArmPlanner::NewStub(channel);
   auto make_request = [&](int i) {
     v1::ComputeIkRequest req;
