@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <regex>
 #include <sstream>
 
 #include "planner/model/arm_config.h"
@@ -19,13 +18,20 @@ std::string ReferenceText() {
   return s.str();
 }
 
-// Replaces the first match of `pattern` in the reference file and parses the result.
-Status ParseEdited(const std::string& pattern, const std::string& replacement) {
-  const std::string text = ReferenceText();
-  const std::string edited = std::regex_replace(text, std::regex(pattern), replacement,
-                                                std::regex_constants::format_first_only);
-  EXPECT_NE(edited, text) << "pattern did not match: " << pattern;
-  StatusOr<ArmModel> m = ParseArmModel(edited, "edited.yaml");
+// Replaces the first occurrence of `find` in the reference file and parses the result; an empty
+// `replacement` with drop_line removes the whole line instead.
+Status ParseEdited(const std::string& find, const std::string& replacement, bool drop_line = false) {
+  std::string text = ReferenceText();
+  const std::size_t at = text.find(find);
+  EXPECT_NE(at, std::string::npos) << "not in the reference file: " << find;
+  if (at == std::string::npos) return InternalError("pattern not found");
+  if (drop_line) {
+    const std::size_t begin = text.rfind('\n', at) + 1;
+    text.erase(begin, text.find('\n', at) + 1 - begin);
+  } else {
+    text.replace(at, find.size(), replacement);
+  }
+  StatusOr<ArmModel> m = ParseArmModel(text, "edited.yaml");
   return m.ok() ? OkStatus() : m.status();
 }
 
@@ -55,8 +61,8 @@ TEST(ArmConfigTest, MissingFileIsNotFound) {
 
 struct BrokenCase {
   const char* name;
-  const char* pattern;
-  const char* replacement;
+  const char* find;
+  const char* replacement;  // nullptr: drop the line
   const char* expected_in_message;
 };
 
@@ -64,7 +70,8 @@ class BrokenConfigTest : public ::testing::TestWithParam<BrokenCase> {};
 
 TEST_P(BrokenConfigTest, IsRefusedWithTheKeyNamed) {
   const BrokenCase& c = GetParam();
-  const Status s = ParseEdited(c.pattern, c.replacement);
+  const Status s = c.replacement ? ParseEdited(c.find, c.replacement)
+                                 : ParseEdited(c.find, "", /*drop_line=*/true);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find(c.expected_in_message), std::string::npos) << s.message();
   EXPECT_EQ(s.message().rfind("edited.yaml: ", 0), 0u) << s.message();
@@ -77,7 +84,7 @@ INSTANTIATE_TEST_SUITE_P(
                    "geometry.upper_arm_m: expected a length"},
         BrokenCase{"NotANumber", "forearm_m: 0.08", "forearm_m: long",
                    "geometry.forearm_m: expected a number, got 'long'"},
-        BrokenCase{"MissingKey", "  forearm_m: 0.08[^\n]*\n", "",
+        BrokenCase{"MissingKey", "  forearm_m: 0.08", nullptr,
                    "geometry.forearm_m: expected a value (the key is missing)"},
         BrokenCase{"UnknownKey", "forearm_m: 0.08", "forearm_m: 0.08\n  forarm_m: 0.08",
                    "geometry.forarm_m: unknown key; expected one of:"},
