@@ -5,6 +5,7 @@
 
 #include <kdl/chainfksolverpos_recursive.hpp>
 #include <kdl/chainiksolverpos_lma.hpp>
+#include <atomic>
 #include <random>
 #include <thread>
 
@@ -230,6 +231,33 @@ void Figures() {
     }
   }
   const double packed_per_s = batch_calls * 4 * kBatchTargets / (NowSeconds() - t1);
+  // 64 concurrent clients, each with its own channel, a fixed number of calls each.
+  constexpr int kClients = 64;
+  const int calls_per_client = Quick() ? 50 : 200;
+  std::atomic<int> concurrent_errors{0};
+  const double t2 = NowSeconds();
+  {
+    std::vector<std::thread> clients;
+    for (int k = 0; k < kClients; ++k) {
+      clients.emplace_back([&, k] {
+        grpc::ChannelArguments args;
+        args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);  // a connection per client
+        auto ch = grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+        auto client_stub = v1::ArmPlanner::NewStub(ch);
+        for (int i = 0; i < calls_per_client; ++i) {
+          v1::ComputeIkResponse res;
+          grpc::ClientContext ctx;
+          ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+          if (!client_stub->ComputeIk(&ctx, make_request((k * calls_per_client + i) % n), &res)
+                   .ok()) {
+            ++concurrent_errors;
+          }
+        }
+      });
+    }
+    for (std::thread& c : clients) c.join();
+  }
+  const double concurrent_per_s = kClients * calls_per_client / (NowSeconds() - t2);
   (*server)->Shutdown();
 
   Metric("grpc.ik.p50_us", rtt.median / 1e3, "us", "ComputeIk round trip, loopback, sync client");
@@ -238,6 +266,8 @@ void Figures() {
   Metric("grpc.ik.overhead_ratio", rtt.median / inproc.median, "ratio", "round trip / in-process call");
   Metric("grpc.ik_batch.per_s", batch_per_s, "per_s", "IK per second through ComputeIkBatch (10k targets a call)");
   Metric("grpc.ik_packed.per_s", packed_per_s, "per_s", "IK per second through ComputeIkPacked (10k targets a call)");
+  Metric("grpc.ik.concurrent64.per_s", concurrent_per_s, "per_s", "ComputeIk calls per second from 64 concurrent clients");
+  Metric("grpc.ik.concurrent64.errors", concurrent_errors.load(), "count", "failed calls among the 64 concurrent clients");
   Metric("grpc.errors", rpc_errors, "count", "failed calls in the gRPC measurements");
 }
 
