@@ -6,9 +6,11 @@ add_library(armplan_planner
   model/servo_map.cc
   kinematics/forward_kinematics.cc
   kinematics/analytic_ik.cc
+  kinematics/ik_refinement.cc
 )
 add_library(armplan::planner ALIAS armplan_planner)
 target_include_directories(armplan_planner PUBLIC ${PROJECT_SOURCE_DIR})
+find_package(NLopt 2.7 REQUIRED CONFIG)
 target_link_libraries(armplan_planner
   PUBLIC Eigen3::Eigen
-  PRIVATE armplan_warnings yaml-cpp)
+  PRIVATE armplan_warnings yaml-cpp NLopt::nlopt)
