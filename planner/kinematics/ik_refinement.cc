@@ -105,9 +105,9 @@ std::string IkSolveResult::Message() const {
                Fmt(": requested %.4f rad is beyond its limit %.4f rad", invalid_value, limit_rad);
       }
       return std::string(JointName(limiting_joint)) +
-             Fmt(" at its limit %.4f rad stops the arm %.4f m short of the target", limit_rad,
-                 distance_m) +
-             where;
+             Fmt(" at its limit %.4f rad keeps the gripper centre %.4f m from the target (tilt "
+                 "%.4f rad there)",
+                 limit_rad, distance_m, tilt_rad);
     case IkFailure::kTimeout:
       return Fmt("no solution within the cap after %.0f evaluations in %.1f us", iterations,
                  time_s * 1e6) +
@@ -166,7 +166,7 @@ struct IkRefiner::Problem {
   bool allow_back = true;
   ArmJoints seed{};
   Clock::time_point deadline;
-  int evaluations = 0, max_evaluations = 0;
+  int evaluations = 0, max_evaluations = 0, starts = 0;
   bool cut_short = false;
 
   // Best point of the reach phase that meets the tilt and height constraints.
@@ -329,6 +329,7 @@ struct IkRefiner::Problem {
       return;
     }
     for (int i = 0; i < kNumVars; ++i) x[i] = std::clamp(start[i], lower[i], upper[i]);
+    ++starts;
     active = &o;
     o.set_maxtime(remaining_s);
     o.set_maxeval(max_evaluations - evaluations);
@@ -440,6 +441,7 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
   p.deadline = t0 + std::chrono::duration_cast<Clock::duration>(
                         std::chrono::duration<double>(req.time_cap_s));
   p.evaluations = 0;
+  p.starts = 0;
   p.max_evaluations = req.max_evaluations;
   p.cut_short = false;
   p.best_reach_err_sq = kInf;
@@ -472,6 +474,7 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     out.objective_value = p.ObjectiveValue(q.data(), nullptr);
     out.branch = p.BranchOf(out.joints_rad);
     out.iterations = p.evaluations;
+    out.starts = p.starts;
     out.cut_short = p.cut_short;
   };
 
@@ -584,6 +587,7 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
 
   // --- no configuration meets the tolerance: classify ---
   out.iterations = p.evaluations;
+  out.starts = p.starts;
   out.cut_short = p.cut_short;
   const bool have_best = std::isfinite(closest_err_sq);
   if (have_best) {

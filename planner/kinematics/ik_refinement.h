@@ -52,7 +52,7 @@ struct IkRequest {
   double min_height_m = -std::numeric_limits<double>::infinity();  //!< Gripper-centre z window
   double max_height_m = std::numeric_limits<double>::infinity();   //!< [m].
   IkObjective objective = IkObjective::kNone;
-  std::optional<ArmJoints> seed_rad;    //!< For kNearestSeed and as the first start; default:
+  std::optional<ArmJoints> seed_rad{};  //!< For kNearestSeed and as the first start; default:
                                         //!< the model's neutral pose.
   bool allow_back = true;               //!< Allow over-the-back configurations.
   bool allow_approximate = false;       //!< Out of reach: return the closest configuration ...
