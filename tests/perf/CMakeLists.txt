@@ -10,3 +10,10 @@ function(armplan_add_benchmark name)
   add_executable(armplan_bench_${name} ${ARGN})
   target_link_libraries(armplan_bench_${name} PRIVATE armplan_bench_metrics armplan_warnings)
 endfunction()
+
+# NLopt refinement vs orocos KDL NR_JL (issue 3).
+find_package(orocos_kdl REQUIRED)
+armplan_add_benchmark(refine refine_bench.cc)
+target_include_directories(armplan_bench_refine PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+target_link_libraries(armplan_bench_refine PRIVATE armplan::planner ${orocos_kdl_LIBRARIES})
+target_compile_definitions(armplan_bench_refine PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,218 @@
+// TRAC-IK-style benchmark of the NLopt refinement (issue 3): random configurations inside the
+// joint limits -> FK -> solve, with the analytic path disabled, with the full path, and with
+// orocos KDL ChainIkSolverPos_NR_JL on the same targets in the same run.
+//
+//   build/tests/perf/armplan_bench_refine [--quick] [--metrics_out=FILE]
+#include <benchmark/benchmark.h>
+
+#include <kdl/chain.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/chainiksolverpos_nr_jl.hpp>
+#include <kdl/chainiksolvervel_pinv.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <vector>
+
+#include "planner/kinematics/ik_refinement.h"
+#include "planner/model/arm_config.h"
+#include "tests/perf/bench_metrics.h"
+
+namespace armplan {
+namespace {
+
+constexpr double kJawOpeningM = 0.05;
+constexpr double kToleranceM = 1e-5;  // TRAC-IK's default epsilon, for every solver here
+
+ArmModel LoadModel() {
+  StatusOr<ArmModel> m = LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) +
+                                      "/config/crustcrawler_ax18a.yaml");
+  if (!m.ok()) {
+    std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
+    std::exit(1);
+  }
+  return *m;
+}
+
+// The arm as a KDL chain of its three position joints (the wrist roll does not move the gripper
+// centre), with frames as in planner/kinematics/forward_kinematics.cc.
+KDL::Chain MakeChain(const ArmModel& m, double gripper_reach_m) {
+  const ArmGeometry& g = m.geometry;
+  KDL::Chain chain;
+  chain.addSegment(KDL::Segment(
+      KDL::Joint(KDL::Joint::RotZ),
+      KDL::Frame(KDL::Vector(g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad), 0,
+                             g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad)))));
+  chain.addSegment(
+      KDL::Segment(KDL::Joint(KDL::Joint::RotY), KDL::Frame(KDL::Vector(0, 0, g.upper_arm_m))));
+  chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotY),
+                                KDL::Frame(KDL::Vector(g.forearm_m, 0, gripper_reach_m))));
+  return chain;
+}
+
+struct Case {
+  ArmJoints q{};
+  Eigen::Vector3d target_m = Eigen::Vector3d::Zero();
+};
+
+std::vector<Case> MakeCases(const ArmModel& m, int n) {
+  const ArmKinematics kin(m);
+  const double d = m.GripperReachFromJawOpening(kJawOpeningM);
+  std::mt19937_64 rng(20261213);
+  std::vector<Case> cases(n);
+  for (Case& c : cases) {
+    for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+      c.q[j] = std::uniform_real_distribution<>(m.joints[j].min_rad, m.joints[j].max_rad)(rng);
+    }
+    c.target_m = kin.GripperCenter(c.q, d);
+  }
+  return cases;
+}
+
+double Us(double s) { return s * 1e6; }
+
+// The q-quantile of samples (bench::Distribution stops at p95/p99).
+double Percentile(std::vector<double> samples, double q) {
+  if (samples.empty()) return 0;
+  std::sort(samples.begin(), samples.end());
+  const auto i = static_cast<std::size_t>(std::ceil(q * samples.size())) - 1;
+  return samples[std::min(i, samples.size() - 1)];
+}
+
+void BM_RefineOne(benchmark::State& state) {
+  static const ArmModel model = LoadModel();
+  static IkRefiner refiner(model);
+  static const std::vector<Case> cases = MakeCases(model, 1000);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const Case& c = cases[i++ % cases.size()];
+    benchmark::DoNotOptimize(refiner.Refine({.target_m = c.target_m, .wrist_roll_rad = c.q[3]}));
+  }
+}
+BENCHMARK(BM_RefineOne);
+
+void Figures() {
+  const ArmModel model = LoadModel();
+  IkRefiner refiner(model);
+  const int n = bench::Quick() ? 2000 : 10000;
+  const std::vector<Case> cases = MakeCases(model, n);
+  const std::string set = std::to_string(n) + " random configurations inside the joint limits";
+
+  // --- refinement alone (analytic seeds disabled) ---
+  std::vector<double> refine_us, refine_us_per_eval, evaluations;
+  int refine_ok = 0, refine_timeouts = 0;
+  for (const Case& c : cases) {
+    const IkSolveResult r = refiner.Refine({.target_m = c.target_m, .wrist_roll_rad = c.q[3]});
+    refine_us.push_back(Us(r.time_s));
+    evaluations.push_back(r.iterations);
+    if (r.iterations > 0) refine_us_per_eval.push_back(Us(r.time_s) / r.iterations);
+    refine_ok += r.ok() && r.position_error_m <= kToleranceM;
+    refine_timeouts += r.failure == IkFailure::kTimeout;
+  }
+  const bench::Distribution rd = bench::Summarize(refine_us);
+  bench::Metric("ik.refine.solve_rate", 100.0 * refine_ok / n, "%",
+                "NLopt SLSQP, analytic path disabled, 1 ms cap, tol 1e-5 m; " + set);
+  bench::Metric("ik.refine.timeouts", refine_timeouts, "count",
+                "refinement failures that were the 1 ms wall-time cap (a preempted process "
+                "on a shared machine lands here)");
+  bench::Metric("ik.refine.evaluations_median", bench::Summarize(evaluations).median, "count",
+                "objective evaluations per solve, all starts");
+  bench::Metric("ik.refine.median_us", rd.median, "us", "refinement alone, one solve");
+  bench::Metric("ik.refine.p95_us", rd.p95, "us", "refinement alone, one solve");
+  bench::Metric("ik.refine.p99_us", rd.p99, "us", "refinement alone, one solve");
+  bench::Metric("ik.refine.max_us", rd.max, "us", "refinement alone, one solve");
+  bench::Metric("ik.refine.mean_us", rd.mean, "us", "refinement alone, including failures");
+
+  // --- the cap: a 20 us cap on the same targets; how far past it does a solve return? ---
+  const double cap_s = 20e-6;
+  std::vector<double> overrun_us;
+  for (const Case& c : cases) {
+    const IkSolveResult r = refiner.Refine(
+        {.target_m = c.target_m, .wrist_roll_rad = c.q[3], .time_cap_s = cap_s});
+    if (r.cut_short) overrun_us.push_back(Us(r.time_s - cap_s));
+  }
+  const bench::Distribution od = bench::Summarize(overrun_us);
+  const bench::Distribution ed = bench::Summarize(refine_us_per_eval);
+  const std::string cut = std::to_string(od.count) + " solves cut short by a 20 us cap";
+  bench::Metric("ik.refine.cap20us_overrun_median_us", od.median, "us",
+                "time past the cap when it cut the search, median of " + cut);
+  bench::Metric("ik.refine.cap20us_overrun_p90_us", Percentile(overrun_us, 0.9), "us",
+                "time past the cap, p90 of " + cut);
+  bench::Metric("ik.refine.cap20us_overrun_max_us", od.max, "us",
+                "time past the cap, worst of " + cut + " (a preemption shows here)");
+  bench::Metric("ik.refine.iteration_p99_us", ed.p99, "us",
+                "one SLSQP evaluation incl. its QP step, p99 (the allowed overrun)");
+
+  // --- the full path: analytic first, refinement as fallback ---
+  std::vector<double> full_us;
+  int full_ok = 0, full_analytic = 0;
+  for (const Case& c : cases) {
+    const IkSolveResult r = refiner.SolveIk({.target_m = c.target_m, .wrist_roll_rad = c.q[3]});
+    full_us.push_back(Us(r.time_s));
+    full_ok += r.ok() && r.position_error_m <= kToleranceM;
+    full_analytic += r.path == IkPath::kAnalytic;
+  }
+  const bench::Distribution fd = bench::Summarize(full_us);
+  bench::Metric("ik.full.solve_rate", 100.0 * full_ok / n, "%",
+                "SolveIk (analytic, then refinement); " + std::to_string(full_analytic) +
+                    " answered analytically; " + set);
+  bench::Metric("ik.full.median_us", fd.median, "us", "SolveIk, one solve");
+  bench::Metric("ik.full.p99_us", fd.p99, "us", "SolveIk, one solve");
+
+  // --- orocos KDL ChainIkSolverPos_NR_JL on the same targets ---
+  const double d = model.GripperReachFromJawOpening(kJawOpeningM);
+  const KDL::Chain chain = MakeChain(model, d);
+  KDL::JntArray q_min(3), q_max(3), seed(3), q_out(3), q_true(3);
+  for (unsigned j = 0; j < 3; ++j) {
+    q_min(j) = model.joints[j].min_rad;
+    q_max(j) = model.joints[j].max_rad;
+    seed(j) = model.neutral_rad[j];  // the refinement's last restart is the neutral pose too
+  }
+  KDL::ChainFkSolverPos_recursive fk(chain);
+  KDL::ChainIkSolverVel_pinv ik_vel(chain);
+  KDL::ChainIkSolverPos_NR_JL ik(chain, q_min, q_max, fk, ik_vel, 100, kToleranceM);
+  std::vector<double> kdl_us;
+  int kdl_ok = 0;
+  double chain_mismatch_m = 0;
+  for (const Case& c : cases) {
+    for (unsigned j = 0; j < 3; ++j) q_true(j) = c.q[j];
+    // TRAC-IK style: the target is the chain's full FK frame (a 3-joint chain cannot match an
+    // arbitrary orientation, but it matches its own).
+    KDL::Frame target;
+    fk.JntToCart(q_true, target);
+    chain_mismatch_m = std::max(
+        chain_mismatch_m,
+        (Eigen::Vector3d(target.p.x(), target.p.y(), target.p.z()) - c.target_m).norm());
+    const double t0 = bench::NowSeconds();
+    const int rc = ik.CartToJnt(seed, target, q_out);
+    kdl_us.push_back(Us(bench::NowSeconds() - t0));
+    KDL::Frame reached;
+    fk.JntToCart(q_out, reached);
+    const bool within = [&] {
+      for (unsigned j = 0; j < 3; ++j) {
+        if (q_out(j) < q_min(j) || q_out(j) > q_max(j)) return false;
+      }
+      return true;
+    }();
+    kdl_ok += rc >= 0 && within && (reached.p - target.p).Norm() <= kToleranceM;
+  }
+  if (chain_mismatch_m > 1e-12) {
+    std::fprintf(stderr, "KDL chain disagrees with ArmKinematics by %g m\n", chain_mismatch_m);
+    std::exit(1);
+  }
+  const bench::Distribution kd = bench::Summarize(kdl_us);
+  bench::Metric("ik.kdl_nrjl.solve_rate", 100.0 * kdl_ok / n, "%",
+                "KDL ChainIkSolverPos_NR_JL (pinv, 100 iterations, eps 1e-5), seed = neutral, "
+                "target = full FK frame of the 3-joint chain; same targets");
+  bench::Metric("ik.kdl_nrjl.median_us", kd.median, "us", "KDL NR_JL, one solve");
+  bench::Metric("ik.kdl_nrjl.p99_us", kd.p99, "us", "KDL NR_JL, one solve");
+  bench::Metric("ik.refine_vs_kdl_nrjl.median_ratio", kd.median / rd.median, "ratio",
+                "KDL NR_JL median / refinement median, same run");
+}
+
+}  // namespace
+}  // namespace armplan
+
+int main(int argc, char** argv) { return armplan::bench::Main(argc, argv, armplan::Figures); }
