@@ -7,6 +7,7 @@ add_library(armplan_planner
   kinematics/forward_kinematics.cc
   kinematics/analytic_ik.cc
   kinematics/ik_refinement.cc
+  calibration/calibration.cc
 )
 add_library(armplan::planner ALIAS armplan_planner)
 target_include_directories(armplan_planner PUBLIC ${PROJECT_SOURCE_DIR})
