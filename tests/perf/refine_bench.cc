@@ -1,6 +1,7 @@
 // TRAC-IK-style benchmark of the NLopt refinement (issue 3): random configurations inside the
 // joint limits -> FK -> solve, with the analytic path disabled, with the full path, and with
-// orocos KDL ChainIkSolverPos_NR_JL on the same targets in the same run.
+// orocos KDL ChainIkSolverPos_NR_JL on the same targets in the same run; and the calibration's
+// residual on held-out samples of a perturbed arm.
 //
 //   build/tests/perf/armplan_bench_refine [--quick] [--metrics_out=FILE]
 #include <benchmark/benchmark.h>
@@ -11,11 +12,13 @@
 #include <kdl/chainiksolvervel_pinv.hpp>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <vector>
 
+#include "planner/calibration/calibration.h"
 #include "planner/kinematics/ik_refinement.h"
 #include "planner/model/arm_config.h"
 #include "tests/perf/bench_metrics.h"
@@ -92,6 +95,8 @@ void BM_RefineOne(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_RefineOne);
+
+void CalibrationFigures();
 
 void Figures() {
   const ArmModel model = LoadModel();
@@ -210,6 +215,85 @@ void Figures() {
   bench::Metric("ik.kdl_nrjl.p99_us", kd.p99, "us", "KDL NR_JL, one solve");
   bench::Metric("ik.refine_vs_kdl_nrjl.median_ratio", kd.median / rd.median, "ratio",
                 "KDL NR_JL median / refinement median, same run");
+
+  CalibrationFigures();
+}
+
+// Samples of an arm that differs from the config by millimetres and centimetre-radians, as
+// tests/planner/calibration_test.cc: 0.5 mm noise in the base frame, 2 mm on LIDAR centres.
+std::vector<CalibrationSample> PerturbedArmSamples(const ArmModel& nominal, const ArmModel& truth,
+                                                   const std::array<double, 3>& offset_rad,
+                                                   int n_base, int n_lidar, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<>(lo, hi)(rng); };
+  const auto jaw = nominal.JawOpeningRange();
+  std::vector<CalibrationSample> out;
+  for (int i = 0; i < n_base + n_lidar; ++i) {
+    CalibrationSample s;
+    for (int j = 0; j < 4; ++j) {
+      s.joints_rad[j] = 0.8 * uniform(nominal.joints[j].min_rad, nominal.joints[j].max_rad);
+    }
+    s.jaw_opening_m = uniform(jaw[0], jaw[1]);
+    s.frame = i < n_base ? SampleFrame::kArmBase : SampleFrame::kLidar;
+    CalibrationSample physical = s;
+    for (int j = 0; j < 3; ++j) physical.joints_rad[j] += offset_rad[j];
+    s.observed_m = PredictObservation(truth, physical);
+    std::normal_distribution<> noise(0, i < n_base ? 0.5e-3 : 2e-3);
+    s.observed_m.x() += noise(rng);
+    s.observed_m.y() += noise(rng);
+    if (i < n_base) s.observed_m.z() += noise(rng);
+    out.push_back(s);
+  }
+  return out;
+}
+
+void CalibrationFigures() {
+  const ArmModel nominal = LoadModel();
+  ArmModel truth = nominal;
+  truth.geometry.shoulder_offset_m += 0.004;
+  truth.geometry.shoulder_elevation_rad -= 0.03;
+  truth.geometry.upper_arm_m -= 0.005;
+  truth.geometry.forearm_m += 0.003;
+  truth.lidar_mount.x_m += 0.012;
+  truth.lidar_mount.y_m -= 0.009;
+  truth.lidar_mount.yaw_rad += 0.025;
+  const std::array<double, 3> offset_rad = {0.02, -0.035, 0.018};
+  const std::vector<CalibrationSample> train =
+      PerturbedArmSamples(nominal, truth, offset_rad, 40, 30, 1);
+  const std::vector<CalibrationSample> test =
+      PerturbedArmSamples(nominal, truth, offset_rad, 200, 0, 2);
+  const double t0 = bench::NowSeconds();
+  const StatusOr<CalibrationReport> rep = Calibrate(nominal, train);
+  const double fit_s = bench::NowSeconds() - t0;
+  if (!rep.ok()) {
+    std::fprintf(stderr, "calibration failed: %s\n", rep.status().ToString().c_str());
+    std::exit(1);
+  }
+  // Held-out base-frame samples, commanded through the calibrated config's ticks.
+  auto rms = [&](const ArmModel& m) {
+    const double rpt = nominal.servo.rad_per_tick();
+    double ssr = 0;
+    for (const CalibrationSample& s : test) {
+      CalibrationSample commanded = s;
+      for (int j = 0; j < 3; ++j) {
+        const ServoSpec& a = nominal.joints[j].servos[0];
+        const ServoSpec& b = m.joints[j].servos[0];
+        commanded.joints_rad[j] += -a.direction * (b.zero_offset_ticks - a.zero_offset_ticks) * rpt;
+      }
+      ssr += (PredictObservation(m, commanded) - s.observed_m).squaredNorm();
+    }
+    return std::sqrt(ssr / (3.0 * test.size()));
+  };
+  bench::Metric("calib.residual_rms_m", rms(rep->model), "m",
+                "per-axis residual RMS on 200 held-out base-frame samples (0.5 mm noise), "
+                "calibrated config with offsets rounded to ticks; fit on 40 base + 30 LIDAR");
+  bench::Metric("calib.residual_rms_nominal_m", rms(nominal), "m",
+                "the same held-out samples with the uncalibrated config");
+  bench::Metric("calib.fit_rms_m", rep->rms_after_m, "m",
+                "residual RMS of the fit itself (base 0.5 mm and LIDAR 2 mm noise mixed)");
+  bench::Metric("calib.condition_number", rep->condition_number, "ratio",
+                "column-normalised Jacobian at the optimum, 10 parameters");
+  bench::Metric("calib.fit_ms", fit_s * 1e3, "ms", "one Calibrate() call, 70 samples");
 }
 
 }  // namespace
