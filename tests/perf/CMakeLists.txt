@@ -11,8 +11,17 @@ function(armplan_add_benchmark name)
   target_link_libraries(armplan_bench_${name} PRIVATE armplan_bench_metrics armplan_warnings)
 endfunction()
 
+# orocos KDL is the same-run baseline of the IK benchmarks.
+find_package(orocos_kdl REQUIRED)
+
+# NLopt refinement vs orocos KDL NR_JL (issue 3).
+armplan_add_benchmark(refine refine_bench.cc)
+target_include_directories(armplan_bench_refine PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+target_link_libraries(armplan_bench_refine PRIVATE armplan::planner ${orocos_kdl_LIBRARIES})
+target_compile_definitions(armplan_bench_refine PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Analytic IK vs KDL LMA, and ComputeIk through gRPC (issue 2).
 if(ARMPLAN_BUILD_SERVICE)
-  find_package(orocos_kdl REQUIRED)
   armplan_add_benchmark(ik ik_bench.cc)
   target_include_directories(armplan_bench_ik PRIVATE ${orocos_kdl_INCLUDE_DIRS})
   target_link_libraries(armplan_bench_ik PRIVATE armplan::service ${orocos_kdl_LIBRARIES})
