@@ -1,7 +1,10 @@
 // ArmPlanner handlers: validate at the edge ("expected X, got Y"), call planner/, map results.
 #include "server/rpc/arm_planner_service.h"
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <string>
 
@@ -12,9 +15,12 @@ namespace armplan::rpc {
 namespace {
 
 constexpr double kDefaultJawMarginM = 0.02;
+constexpr double kDefaultPositionToleranceM = 1e-5;
+constexpr double kDefaultTiltToleranceRad = 0.02;
+constexpr double kDefaultTimeCapS = 1e-3;
 
 std::string Fmt(const char* format, double v) {
-  char buf[64];
+  char buf[256];
   std::snprintf(buf, sizeof buf, format, v);
   return buf;
 }
@@ -102,6 +108,15 @@ v1::ArmModel BuildModelMessage(const ArmModel& m, const ArmKinematics& kin) {
   out.set_max_reach_from_shoulder_m(
       kin.MaxReachFromShoulder(m.GripperReachFromJawOpening(jaw[0])));
   return out;
+}
+
+// What is left of the client's deadline [s] (infinity without one).
+double SecondsLeft(grpc::CallbackServerContext* ctx) {
+  const auto deadline = ctx->deadline();
+  if (deadline == std::chrono::system_clock::time_point::max()) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return std::chrono::duration<double>(deadline - std::chrono::system_clock::now()).count();
 }
 
 template <typename Fn>
@@ -231,6 +246,51 @@ Status ArmPlannerService::PrepareIk(const v1::ComputeIkRequest& req, int batch_i
   return OkStatus();
 }
 
+Status ArmPlannerService::CheckRefinementOptions(const v1::IkRefinementOptions& r,
+                                                 int batch_index) const {
+  const std::string prefix = (batch_index < 0 ? std::string()
+                                              : "requests[" + std::to_string(batch_index) + "].") +
+                             "refinement.";
+  auto positive = [&](bool has, double v, const char* field, double max) -> Status {
+    if (has && !(std::isfinite(v) && v > 0 && v <= max)) {
+      return InvalidArgumentError(prefix + field + ": expected a value in (0, " + Fmt("%g", max) +
+                                  "], got " + Fmt("%g", v));
+    }
+    return OkStatus();
+  };
+  if (Status s = positive(r.has_position_tolerance_m(), r.position_tolerance_m(),
+                          "position_tolerance_m", 0.1); !s.ok()) return s;
+  if (Status s = positive(r.has_tilt_tolerance_rad(), r.tilt_tolerance_rad(), "tilt_tolerance_rad",
+                          3.15); !s.ok()) return s;
+  if (Status s = positive(r.has_time_cap_s(), r.time_cap_s(), "time_cap_s", 10.0); !s.ok()) return s;
+  if (r.has_max_evaluations() && (r.max_evaluations() <= 0 || r.max_evaluations() > 1000000)) {
+    return InvalidArgumentError(prefix + "max_evaluations: expected 1..1000000, got " +
+                                std::to_string(r.max_evaluations()));
+  }
+  if (!std::isfinite(r.max_deviation_m()) || r.max_deviation_m() < 0) {
+    return InvalidArgumentError(prefix + "max_deviation_m: expected a distance >= 0 m, got " +
+                                Fmt("%g", r.max_deviation_m()));
+  }
+  if (r.seed_joints_rad_size() != 0 && r.seed_joints_rad_size() != static_cast<int>(kNumArmJoints)) {
+    return InvalidArgumentError(prefix + "seed_joints_rad: expected 0 or 4 values, got " +
+                                std::to_string(r.seed_joints_rad_size()));
+  }
+  for (int i = 0; i < r.seed_joints_rad_size(); ++i) {
+    if (!std::isfinite(r.seed_joints_rad(i))) {
+      return NotFinite(prefix + "seed_joints_rad[" + std::to_string(i) + "]", r.seed_joints_rad(i));
+    }
+  }
+  if (r.objective() == v1::IK_OBJECTIVE_NEAREST_SEED && r.seed_joints_rad_size() == 0) {
+    return InvalidArgumentError(prefix + "objective: IK_OBJECTIVE_NEAREST_SEED expects "
+                                "seed_joints_rad (4 values), got none");
+  }
+  if (!v1::IkObjective_IsValid(r.objective())) {
+    return InvalidArgumentError(prefix + "objective: expected an IkObjective, got " +
+                                std::to_string(r.objective()));
+  }
+  return OkStatus();
+}
+
 IkResult ArmPlannerService::SolveIk(const IkOptions& o, double x_m, double y_m,
                                     double z_m) const {
   return o.three_vector ? kinematics_.SolveThreeVector({x_m, y_m, z_m}, o.three)
@@ -238,7 +298,7 @@ IkResult ArmPlannerService::SolveIk(const IkOptions& o, double x_m, double y_m,
 }
 
 Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkResponse* res,
-                             int batch_index) const {
+                             int batch_index, double time_budget_s) const {
   const v1::Point3& t = req.target();
   const std::pair<const char*, double> coordinates[] = {
       {"target.x_m", t.x_m()}, {"target.y_m", t.y_m()}, {"target.z_m", t.z_m()}};
@@ -250,7 +310,21 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
   }
   IkOptions options;
   if (Status s = PrepareIk(req, batch_index, &options); !s.ok()) return s;
+  const v1::IkRefinementOptions& refinement = req.refinement();
+  if (Status s = CheckRefinementOptions(refinement, batch_index); !s.ok()) return s;
+  if (!options.three_vector && refinement.exact_height()) {
+    // The analytic answer counts only at the requested height.
+    const double tol_m = refinement.has_position_tolerance_m() ? refinement.position_tolerance_m()
+                                                               : kDefaultPositionToleranceM;
+    options.four.min_height_m = std::max(options.four.min_height_m, t.z_m() - tol_m);
+    options.four.max_height_m = std::min(options.four.max_height_m, t.z_m() + tol_m);
+  }
   const IkResult ik = SolveIk(options, t.x_m(), t.y_m(), t.z_m());
+  if (!refinement.disabled() &&
+      (!ik.ok() || refinement.objective() != v1::IK_OBJECTIVE_UNSPECIFIED)) {
+    return Refine(req, options, ik, time_budget_s, res);
+  }
+  res->set_path(ik.ok() ? v1::IK_PATH_ANALYTIC : v1::IK_PATH_UNSPECIFIED);
 
   const double jaw_m = options.jaw_opening_m;
   const double reach_m = model_.GripperReachFromJawOpening(jaw_m);
@@ -281,6 +355,124 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
     out->set_limit(r.limit);
   }
   if (!ik.ok()) res->set_message(ik.Message());
+  return OkStatus();
+}
+
+std::unique_ptr<IkRefiner> ArmPlannerService::RefinerPool::Acquire() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!free_.empty()) {
+      std::unique_ptr<IkRefiner> r = std::move(free_.back());
+      free_.pop_back();
+      return r;
+    }
+  }
+  return std::make_unique<IkRefiner>(model_);
+}
+
+void ArmPlannerService::RefinerPool::Release(std::unique_ptr<IkRefiner> refiner) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  free_.push_back(std::move(refiner));
+}
+
+Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOptions& options,
+                                 const IkResult& analytic, double time_budget_s,
+                                 v1::ComputeIkResponse* res) const {
+  const v1::IkRefinementOptions& o = req.refinement();
+  const v1::Point3& t = req.target();
+  IkRequest r;
+  r.target_m = {t.x_m(), t.y_m(), t.z_m()};
+  r.kind = options.three_vector || o.exact_height() ? IkTargetKind::kPoint : IkTargetKind::kColumn;
+  r.jaw_opening_m = options.jaw_opening_m;
+  r.wrist_roll_rad = req.wrist_roll_rad();
+  r.position_tolerance_m =
+      o.has_position_tolerance_m() ? o.position_tolerance_m() : kDefaultPositionToleranceM;
+  if (options.three_vector) {
+    if (o.has_tilt_tolerance_rad()) r.max_tilt_rad = o.tilt_tolerance_rad();
+  } else {
+    r.max_tilt_rad = o.has_tilt_tolerance_rad() ? o.tilt_tolerance_rad() : kDefaultTiltToleranceRad;
+    r.min_height_m = options.four.min_height_m;
+    r.max_height_m = options.four.max_height_m;
+  }
+  r.objective = static_cast<IkObjective>(o.objective());
+  if (o.seed_joints_rad_size() == static_cast<int>(kNumArmJoints)) {
+    r.seed_rad = ArmJoints{o.seed_joints_rad(0), o.seed_joints_rad(1), o.seed_joints_rad(2),
+                           o.seed_joints_rad(3)};
+  }
+  r.allow_back = !req.front_only();
+  r.allow_approximate = o.allow_approximate();
+  r.max_deviation_m = o.max_deviation_m();
+  r.time_cap_s = std::min(o.has_time_cap_s() ? o.time_cap_s() : kDefaultTimeCapS,
+                          std::max(time_budget_s, 1e-6));
+  if (o.has_max_evaluations()) r.max_evaluations = o.max_evaluations();
+
+  res->set_jaw_opening_m(options.jaw_opening_m);
+  res->set_gripper_reach_m(model_.GripperReachFromJawOpening(options.jaw_opening_m));
+  if (!r.allow_approximate) {
+    // Beyond the arm's outer reach no constraint can be met: say so without searching. (A point
+    // is measured from the shoulder axis in the arm's plane, a column horizontally.)
+    const double reach_m = kinematics_.MaxReachFromShoulder(res->gripper_reach_m());
+    const ArmGeometry& g = model_.geometry;
+    const double a_r = g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad);
+    const double a_z = g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad);
+    const double rxy = std::hypot(t.x_m(), t.y_m());
+    const double dz = r.kind == IkTargetKind::kPoint ? t.z_m() - a_z : 0.0;
+    const double nearest_m = std::min(std::hypot(rxy - a_r, dz), std::hypot(rxy + a_r, dz));
+    if (nearest_m > reach_m) {
+      res->set_status(analytic.ok() ? v1::IK_STATUS_UNREACHABLE : ToProto(analytic.status()));
+      res->set_message((analytic.ok() ? std::string() : analytic.Message() + "; ") +
+                       Fmt("refinement not tried: the target is %.4f m from the shoulder axis, ",
+                           nearest_m) +
+                       Fmt("beyond the arm's outer reach of %.4f m", reach_m));
+      return OkStatus();
+    }
+  }
+  std::unique_ptr<IkRefiner> refiner = refiners_.Acquire();
+  const IkSolveResult out = refiner->SolveIk(r);
+  refiners_.Release(std::move(refiner));
+
+  res->set_refine_evaluations(out.iterations);
+  res->set_refine_time_s(out.time_s);
+  res->set_refine_cut_short(out.cut_short);
+  for (const IkRejection& rej : analytic.rejections()) {
+    v1::IkRejection* p = res->add_rejections();
+    p->set_status(ToProto(rej.status));
+    p->set_branch(ToProto(rej.branch));
+    if (rej.status == IkStatus::kJointLimits) p->set_joint(std::string(JointName(rej.joint)));
+    p->set_value(rej.value);
+    p->set_limit(rej.limit);
+  }
+  if (out.ok()) {
+    res->set_status(v1::IK_STATUS_SOLVED);
+    res->set_path(static_cast<v1::IkPath>(out.path));
+    res->set_position_error_m(out.position_error_m);
+    v1::IkSolution* sol = res->add_solutions();
+    sol->set_branch(ToProto(out.branch));
+    for (double v : out.joints_rad) sol->add_joints_rad(v);
+    SetPoint(out.gripper_center_m, sol->mutable_gripper_center());
+    sol->set_tilt_rad(out.tilt_rad);
+    if (!req.omit_servo_ticks()) {
+      double error_m = 0;
+      if (FillTicks(model_, kinematics_, out.joints_rad,
+                    model_.GripperAngleFromJawOpening(options.jaw_opening_m),
+                    res->gripper_reach_m(), sol->mutable_servo_ticks(), &error_m)) {
+        sol->set_quantization_error_m(error_m);
+      }
+    }
+    if (out.path == IkPath::kApproximate) res->set_message(out.Message());
+    return OkStatus();
+  }
+  switch (out.failure) {
+    case IkFailure::kInvalidInput:
+      return InvalidArgumentError("refinement: " + out.Message());
+    case IkFailure::kTimeout: res->set_status(v1::IK_STATUS_TIMEOUT); break;
+    case IkFailure::kJointLimits: res->set_status(v1::IK_STATUS_JOINT_LIMITS); break;
+    case IkFailure::kUnreachable:
+    case IkFailure::kNone: res->set_status(v1::IK_STATUS_UNREACHABLE); break;
+  }
+  res->set_path(v1::IK_PATH_UNSPECIFIED);
+  res->set_message((analytic.ok() ? std::string("analytic: solved") : "analytic: " + analytic.Message()) +
+                   "; refinement: " + out.Message());
   return OkStatus();
 }
 
@@ -344,9 +536,9 @@ grpc::ServerUnaryReactor* ArmPlannerService::ComputeIk(grpc::CallbackServerConte
                                                        const v1::ComputeIkRequest* request,
                                                        v1::ComputeIkResponse* response) {
   return Answer(ctx, [&] {
-    Status s = Ik(*request, response);
+    Status s = Ik(*request, response, -1, SecondsLeft(ctx));
     if (!s.ok()) return s;
-    const StatusCode code = IkStatusToCode(static_cast<IkStatus>(response->status() - 1));
+    const StatusCode code = IkResponseCode(response->status());
     if (code != StatusCode::kOk) return Status(code, response->message());
     return OkStatus();
   });
@@ -363,7 +555,7 @@ grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkBatch(
     }
     response->mutable_responses()->Reserve(request->requests_size());
     for (int i = 0; i < request->requests_size(); ++i) {
-      Status s = Ik(request->requests(i), response->add_responses(), i);
+      Status s = Ik(request->requests(i), response->add_responses(), i, SecondsLeft(ctx));
       if (!s.ok()) {
         response->Clear();
         return s;

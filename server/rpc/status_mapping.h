@@ -3,6 +3,7 @@
 
 #include <grpcpp/support/status.h>
 
+#include "armplan/v1/arm_planner.pb.h"
 #include "planner/common/status.h"
 #include "planner/kinematics/arm_kinematics.h"
 
@@ -14,5 +15,8 @@ grpc::Status ToGrpcStatus(const Status& status);
 //! An analytic IK verdict as a call status: OK when solved, INVALID_ARGUMENT for a malformed
 //! request (NaN, jaw outside its range), OUT_OF_RANGE for a valid target the arm cannot reach.
 StatusCode IkStatusToCode(IkStatus status);
+//! The same for a ComputeIk answer, refinement's verdicts included: UNREACHABLE and JOINT_LIMITS
+//! are OUT_OF_RANGE, TIMEOUT is DEADLINE_EXCEEDED.
+StatusCode IkResponseCode(v1::IkStatus status);
 
 }  // namespace armplan::rpc

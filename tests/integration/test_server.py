@@ -164,3 +164,53 @@ def test_packed_form_rejects_bad_input(client):
         client.ik_packed([(0.2, 0.0, 0.0)], jaw_opening_m=1.0)
     assert e.value.code == "INVALID_ARGUMENT"
     assert e.value.details.startswith("options.jaw opening: expected")
+
+
+def test_exact_height_is_refined_within_the_tilt_tolerance(armctl):
+    # The level gripper reaches (0.25, 0.05) only at z = 0.156 m; 0.12 m needs a slight tilt.
+    r = armctl("--json", "ik", "0.25", "0.05", "0.12", "--exact-height", "--tilt-tol", "0.2")
+    assert r.returncode == 0, r.stderr
+    ik = json.loads(r.stdout)
+    # Inside 0.2 rad a three-vector branch may already do; either way the constraints hold.
+    assert ik["path"] in ("IK_PATH_ANALYTIC", "IK_PATH_REFINED")
+    (s,) = ik["solutions"]
+    g = s["gripper_center"]
+    assert math.dist((g["x_m"], g["y_m"], g["z_m"]), (0.25, 0.05, 0.12)) <= 1e-5
+    assert abs(s["tilt_rad"]) <= 0.2 + 1e-9
+    f = json.loads(armctl("--json", "fk", *map(str, s["joints_rad"]), "--jaw",
+                          str(ik["jaw_opening_m"])).stdout)
+    assert math.dist((f["gripper_center"]["x_m"], f["gripper_center"]["y_m"],
+                      f["gripper_center"]["z_m"]), (0.25, 0.05, 0.12)) <= 1e-5
+    # Within the default 0.02 rad the height moves by millimetres only: 2 mm below the level
+    # height (0.1541 m) is refined, 34 mm below is unreachable.
+    strict = json.loads(armctl("--json", "ik", "0.25", "0.05", "0.152", "--exact-height").stdout)
+    assert strict["path"] in ("IK_PATH_ANALYTIC", "IK_PATH_REFINED"), strict
+    assert abs(strict["solutions"][0]["tilt_rad"]) <= 0.02 + 1e-9
+    assert abs(strict["solutions"][0]["gripper_center"]["z_m"] - 0.152) <= 1e-5
+    r = armctl("ik", "0.25", "0.05", "0.12", "--exact-height")
+    assert r.returncode == 1 and "OUT_OF_RANGE" in r.stderr
+    assert "no configuration meets the tilt/height constraints" in r.stderr
+    # Without refinement the same request is out of range, and says why.
+    r = armctl("ik", "0.25", "0.05", "0.12", "--exact-height", "--analytic-only")
+    assert r.returncode == 1 and "OUT_OF_RANGE" in r.stderr and "height window" in r.stderr
+
+
+def test_out_of_reach_is_approximated_only_when_allowed(armctl):
+    r = armctl("ik", "0.45", "0", "0.1", "--model", "three")
+    assert r.returncode == 1 and "OUT_OF_RANGE" in r.stderr
+    assert "refinement not tried: the target is 0.4428 m from the shoulder axis" in r.stderr
+    r = armctl("--json", "ik", "0.45", "0", "0.1", "--model", "three", "--approximate", "0.2")
+    assert r.returncode == 0, r.stderr
+    ik = json.loads(r.stdout)
+    assert ik["path"] == "IK_PATH_APPROXIMATE"
+    assert 0 < ik["position_error_m"] <= 0.2
+    r = armctl("ik", "0.45", "0", "0.1", "--model", "three", "--approximate", "0.01")
+    assert r.returncode == 1 and "OUT_OF_RANGE" in r.stderr
+
+
+def test_refinement_options_are_validated(armctl):
+    r = armctl("ik", "0.25", "0", "--objective", "nearest-seed")
+    assert r.returncode == 1 and "INVALID_ARGUMENT" in r.stderr
+    assert "refinement.objective: IK_OBJECTIVE_NEAREST_SEED expects seed_joints_rad" in r.stderr
+    r = armctl("ik", "0.25", "0", "--time-cap", "-1")
+    assert r.returncode == 1 and "refinement.time_cap_s: expected a value in (0, 10]" in r.stderr

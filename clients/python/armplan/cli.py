@@ -6,6 +6,7 @@
       model                       geometry, joint limits and servo map
       fk J0 J1 J2 J3 [--jaw M]    joints [rad] -> gripper centre, frames, ticks
       ik X Y [Z] [--model four|three] [--jaw M | --width M] [--height MIN MAX] [--front-only]
+         [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -61,8 +62,14 @@ def _print_fk(r):
 
 def _print_ik(r):
     from armplan._stubs import pb
-    print(f"{len(r.solutions)} solution(s), jaw {r.jaw_opening_m:.4f} m, |D| "
+    path = pb.IkPath.Name(r.path).removeprefix("IK_PATH_").lower()
+    print(f"{len(r.solutions)} solution(s) by the {path} path, jaw {r.jaw_opening_m:.4f} m, |D| "
           f"{r.gripper_reach_m:.4f} m")
+    if r.path in (pb.IK_PATH_REFINED, pb.IK_PATH_APPROXIMATE):
+        print(f"  position error {r.position_error_m:.3g} m, {r.refine_evaluations} evaluations "
+              f"in {r.refine_time_s * 1e6:.0f} us")
+    if r.message:
+        print(f"  {r.message}")
     for s in r.solutions:
         g = s.gripper_center
         joints = " ".join(f"{v:+.4f}" for v in s.joints_rad)
@@ -119,6 +126,20 @@ def _parser():
                     help="grasp height window [m] (four-vector model)")
     ik.add_argument("--roll", type=float, default=0.0, metavar="RAD", help="wrist roll [rad]")
     ik.add_argument("--front-only", action="store_true", help="skip over-the-back branches")
+    ref = ik.add_argument_group("refinement (NLopt, behind the analytic path)")
+    ref.add_argument("--exact-height", action="store_true",
+                     help="four-vector: reach Z too, tilting the gripper within --tilt-tol")
+    ref.add_argument("--tilt-tol", type=float, metavar="RAD",
+                     help="largest gripper tilt [rad] (four-vector default 0.02)")
+    ref.add_argument("--pos-tol", type=float, metavar="M", help="position tolerance [m] (1e-5)")
+    ref.add_argument("--objective", choices=["nearest-seed", "max-margin", "least-tilt"],
+                     help="refine toward this objective")
+    ref.add_argument("--seed", type=float, nargs=4, metavar="J",
+                     help="seed joints [rad] for nearest-seed")
+    ref.add_argument("--approximate", type=float, metavar="M",
+                     help="out of reach: accept the closest configuration up to M metres away")
+    ref.add_argument("--time-cap", type=float, metavar="S", help="refinement cap [s] (0.001)")
+    ref.add_argument("--analytic-only", action="store_true", help="no refinement")
     return p
 
 
@@ -147,10 +168,20 @@ def main(argv=None):
                 print(json.dumps(_to_json(r), indent=2)) if args.json else _print_fk(r)
                 return 0
             if args.command == "ik":
+                refinement = {"disabled": args.analytic_only, "exact_height": args.exact_height}
+                for key, value in (("tilt_tolerance_rad", args.tilt_tol),
+                                   ("position_tolerance_m", args.pos_tol),
+                                   ("objective", args.objective), ("seed_joints_rad", args.seed),
+                                   ("time_cap_s", args.time_cap)):
+                    if value is not None:
+                        refinement[key] = value
+                if args.approximate is not None:
+                    refinement.update(allow_approximate=True, max_deviation_m=args.approximate)
                 r = arm.ik(args.x, args.y, args.z, model=args.model, jaw_opening_m=args.jaw,
                            target_width_m=args.width,
                            height_window_m=tuple(args.height) if args.height else None,
-                           wrist_roll_rad=args.roll, front_only=args.front_only)
+                           wrist_roll_rad=args.roll, front_only=args.front_only,
+                           refinement=refinement)
                 print(json.dumps(_to_json(r), indent=2)) if args.json else _print_ik(r)
                 return 0
     except ArmplanError as e:

@@ -8,6 +8,8 @@ from armplan._stubs import health_pb2, health_pb2_grpc, pb, pb_grpc
 from armplan._stubs import reflection_pb2, reflection_pb2_grpc
 
 MODELS = {"three": pb.IK_MODEL_THREE_VECTOR, "four": pb.IK_MODEL_FOUR_VECTOR}
+OBJECTIVES = {"none": pb.IK_OBJECTIVE_UNSPECIFIED, "nearest-seed": pb.IK_OBJECTIVE_NEAREST_SEED,
+              "max-margin": pb.IK_OBJECTIVE_MAX_LIMIT_MARGIN, "least-tilt": pb.IK_OBJECTIVE_LEAST_TILT}
 
 
 class ArmplanError(Exception):
@@ -82,11 +84,22 @@ class ArmPlannerClient:
     @staticmethod
     def ik_request(x_m, y_m, z_m=0.0, model="four", jaw_opening_m=None, target_width_m=None,
                    height_window_m=None, wrist_roll_rad=0.0, front_only=False,
-                   omit_servo_ticks=False):
+                   omit_servo_ticks=False, refinement=None):
+        """refinement: a dict of IkRefinementOptions fields, e.g. {"exact_height": True,
+        "objective": "least-tilt", "allow_approximate": True, "max_deviation_m": 0.05}."""
         if model not in MODELS:
             raise ValueError(f"model: expected one of {sorted(MODELS)}, got {model!r}")
         req = pb.ComputeIkRequest(model=MODELS[model], wrist_roll_rad=wrist_roll_rad,
                                   front_only=front_only, omit_servo_ticks=omit_servo_ticks)
+        for key, value in (refinement or {}).items():
+            if key == "objective":
+                if value not in OBJECTIVES:
+                    raise ValueError(f"objective: expected one of {sorted(OBJECTIVES)}, got {value!r}")
+                req.refinement.objective = OBJECTIVES[value]
+            elif key == "seed_joints_rad":
+                req.refinement.seed_joints_rad.extend(value)
+            else:
+                setattr(req.refinement, key, value)
         req.target.x_m, req.target.y_m, req.target.z_m = x_m, y_m, z_m
         if jaw_opening_m is not None:
             req.jaw_opening_m = jaw_opening_m
