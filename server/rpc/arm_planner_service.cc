@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <string>
 
+#include "planner/calibration/calibration.h"
+#include "planner/model/arm_config.h"
 #include "planner/model/servo_map.h"
 #include "server/rpc/status_mapping.h"
 
@@ -358,6 +360,76 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
   return OkStatus();
 }
 
+Status ArmPlannerService::Calibrate(const v1::CalibrateRequest& req,
+                                    v1::CalibrateResponse* res) const {
+  if (req.samples_size() > 0 && !req.samples_csv().empty()) {
+    return InvalidArgumentError("expected samples or samples_csv, got both");
+  }
+  std::vector<CalibrationSample> samples;
+  if (!req.samples_csv().empty()) {
+    StatusOr<std::vector<CalibrationSample>> parsed =
+        ParseCalibrationCsv(req.samples_csv(), "samples_csv", model_);
+    if (!parsed.ok()) return parsed.status();
+    samples = std::move(*parsed);
+  }
+  for (int i = 0; i < req.samples_size(); ++i) {
+    const v1::CalibrationSample& in = req.samples(i);
+    const std::string field = "samples[" + std::to_string(i) + "]";
+    if (in.joints_rad_size() != static_cast<int>(kNumArmJoints)) {
+      return InvalidArgumentError(field + ".joints_rad: expected 4 values, got " +
+                                  std::to_string(in.joints_rad_size()));
+    }
+    CalibrationSample out;
+    for (std::size_t k = 0; k < kNumArmJoints; ++k) out.joints_rad[k] = in.joints_rad(k);
+    out.jaw_opening_m = in.jaw_opening_m();
+    out.frame = in.frame() == v1::SAMPLE_FRAME_LIDAR ? SampleFrame::kLidar : SampleFrame::kArmBase;
+    out.observed_m = {in.observed().x_m(), in.observed().y_m(), in.observed().z_m()};
+    for (double v : {out.joints_rad[0], out.joints_rad[1], out.joints_rad[2], out.joints_rad[3],
+                     out.jaw_opening_m, out.observed_m.x(), out.observed_m.y(),
+                     out.observed_m.z()}) {
+      if (!std::isfinite(v)) return NotFinite(field, v);
+    }
+    samples.push_back(out);
+  }
+  CalibrationOptions options;
+  options.fit_link_lengths = !req.hold_link_lengths();
+  options.fit_palm_reach = req.fit_palm_reach();
+  options.fit_shoulder_elevation = !req.hold_shoulder_elevation();
+  options.fit_joint_offsets = !req.hold_joint_offsets();
+  options.fit_lidar_mount = !req.hold_lidar_mount();
+  if (req.has_max_condition_number()) {
+    if (!(req.max_condition_number() > 1)) {
+      return InvalidArgumentError("max_condition_number: expected a number > 1, got " +
+                                  Fmt("%g", req.max_condition_number()));
+    }
+    options.max_condition_number = req.max_condition_number();
+  }
+  StatusOr<CalibrationReport> report = armplan::Calibrate(model_, samples, options);
+  if (!report.ok()) return report.status();
+  for (const CalibrationParameterEstimate& p : report->parameters) {
+    v1::CalibrationEstimate* e = res->add_parameters();
+    e->set_name(CalibrationParamName(p.param));
+    e->set_fitted(p.fitted);
+    e->set_nominal(p.nominal);
+    e->set_estimate(p.estimate);
+    e->set_sigma(p.sigma);
+  }
+  for (const ServoOffsetChange& c : report->servo_offsets) {
+    v1::ServoTicks* t = res->add_new_zero_offset_ticks();
+    t->set_id(c.id);
+    t->set_ticks(c.after_ticks);
+  }
+  res->set_rms_before_m(report->rms_before_m);
+  res->set_rms_after_m(report->rms_after_m);
+  res->set_rms_after_rounding_m(report->rms_after_rounding_m);
+  res->set_max_after_m(report->max_after_m);
+  res->set_condition_number(report->condition_number);
+  res->set_num_samples(report->num_samples);
+  res->set_summary(report->Summary());
+  res->set_calibrated_config_yaml(ArmModelToYaml(report->model));
+  return OkStatus();
+}
+
 std::unique_ptr<IkRefiner> ArmPlannerService::RefinerPool::Acquire() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -565,6 +637,12 @@ grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkBatch(
   });
 }
 
+
+grpc::ServerUnaryReactor* ArmPlannerService::Calibrate(grpc::CallbackServerContext* ctx,
+                                                       const v1::CalibrateRequest* request,
+                                                       v1::CalibrateResponse* response) {
+  return Answer(ctx, [&] { return Calibrate(*request, response); });
+}
 
 grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkPacked(
     grpc::CallbackServerContext* ctx, const v1::ComputeIkPackedRequest* request,

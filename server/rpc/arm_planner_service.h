@@ -31,6 +31,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* ComputeIkBatch(grpc::CallbackServerContext* ctx,
                                            const v1::ComputeIkBatchRequest* request,
                                            v1::ComputeIkBatchResponse* response) override;
+  grpc::ServerUnaryReactor* Calibrate(grpc::CallbackServerContext* ctx,
+                                      const v1::CalibrateRequest* request,
+                                      v1::CalibrateResponse* response) override;
   grpc::ServerUnaryReactor* ComputeIkPacked(grpc::CallbackServerContext* ctx,
                                             const v1::ComputeIkPackedRequest* request,
                                             v1::ComputeIkPackedResponse* response) override;
@@ -44,6 +47,7 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
             double time_budget_s = std::numeric_limits<double>::infinity()) const;
   Status IkPacked(const v1::ComputeIkPackedRequest& request,
                   v1::ComputeIkPackedResponse* response) const;
+  Status Calibrate(const v1::CalibrateRequest& request, v1::CalibrateResponse* response) const;
 
   static constexpr int kMaxBatchSize = 100000;
   static constexpr int kMaxPackedTargets = 100000;

@@ -7,6 +7,7 @@
       fk J0 J1 J2 J3 [--jaw M]    joints [rad] -> gripper centre, frames, ticks
       ik X Y [Z] [--model four|three] [--jaw M | --width M] [--height MIN MAX] [--front-only]
          [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
+      calibrate SAMPLES.csv --out FILE.yaml [--hold-lengths] [--hold-offsets] [--hold-lidar]
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -140,6 +141,15 @@ def _parser():
                      help="out of reach: accept the closest configuration up to M metres away")
     ref.add_argument("--time-cap", type=float, metavar="S", help="refinement cap [s] (0.001)")
     ref.add_argument("--analytic-only", action="store_true", help="no refinement")
+    cal = sub.add_parser("calibrate", help="fit the arm model to measured samples")
+    cal.add_argument("samples", help="CSV of samples (docs/CALIBRATION.md)")
+    cal.add_argument("--out", required=True, metavar="FILE.yaml",
+                     help="where to write the calibrated config")
+    cal.add_argument("--hold-lengths", action="store_true", help="keep |A|, |B|, |C_new|")
+    cal.add_argument("--fit-palm-reach", action="store_true", help="also fit D0")
+    cal.add_argument("--hold-alpha", action="store_true", help="keep the shoulder elevation")
+    cal.add_argument("--hold-offsets", action="store_true", help="keep the servo zero offsets")
+    cal.add_argument("--hold-lidar", action="store_true", help="keep the LIDAR mount")
     return p
 
 
@@ -183,6 +193,26 @@ def main(argv=None):
                            wrist_roll_rad=args.roll, front_only=args.front_only,
                            refinement=refinement)
                 print(json.dumps(_to_json(r), indent=2)) if args.json else _print_ik(r)
+                return 0
+            if args.command == "calibrate":
+                try:
+                    with open(args.samples) as f:
+                        text = f.read()
+                except OSError as e:
+                    print(f"armctl: {args.samples}: {e.strerror}", file=sys.stderr)
+                    return 2
+                r = arm.calibrate(text, hold_link_lengths=args.hold_lengths,
+                                  fit_palm_reach=args.fit_palm_reach,
+                                  hold_shoulder_elevation=args.hold_alpha,
+                                  hold_joint_offsets=args.hold_offsets,
+                                  hold_lidar_mount=args.hold_lidar)
+                with open(args.out, "w") as f:
+                    f.write(r.calibrated_config_yaml)
+                if args.json:
+                    print(json.dumps(_to_json(r), indent=2))
+                else:
+                    print(r.summary)
+                    print(f"wrote {args.out}; restart armplan-server with --config {args.out}")
                 return 0
     except ArmplanError as e:
         if args.json:

@@ -141,3 +141,10 @@ class ArmPlannerClient:
             k += count
             out.append((pb.IkStatus.Name(status), sols))
         return out
+
+    @_wrap
+    def calibrate(self, samples_csv, **options):
+        """Fits the arm model to CSV samples (docs/CALIBRATION.md); options are CalibrateRequest
+        fields (hold_link_lengths, fit_palm_reach, hold_joint_offsets, ...)."""
+        req = pb.CalibrateRequest(samples_csv=samples_csv, **options)
+        return self._stub.Calibrate(req, timeout=self.timeout_s)
