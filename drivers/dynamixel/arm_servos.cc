@@ -1,0 +1,271 @@
+// Joint-level access to the arm's AX-18A servos.
+#include "drivers/dynamixel/arm_servos.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <thread>
+
+#include "drivers/dynamixel/ax18a.h"
+
+namespace armplan::dynamixel {
+namespace {
+
+constexpr int kAddrModel = 0, kAddrReturnDelay = 5, kAddrStatusReturnLevel = 16;
+constexpr int kAddrTorqueEnable = 24, kAddrGoal = 30, kAddrMovingSpeed = 32, kAddrPresent = 36;
+
+std::string Format(const char* fmt, auto... args) {
+  char buf[300];
+  std::snprintf(buf, sizeof buf, fmt, args...);
+  return buf;
+}
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+bool StartupReport::all_ok() const {
+  for (const ServoStartup& s : servos) {
+    if (!s.problem.empty()) return false;
+  }
+  return true;
+}
+
+std::string StartupReport::ToString() const {
+  std::string out;
+  for (const ServoStartup& s : servos) {
+    if (!s.answered) {
+      out += Format("servo %d: %s\n", s.id, s.problem.c_str());
+      continue;
+    }
+    out += Format("servo %d: %s (model %d, firmware %d); return delay %d us -> %d us; status "
+                  "return level %d -> %d",
+                  s.id, s.model_number == ax18a::kModelNumber ? "AX-18A" : "not an AX-18A",
+                  s.model_number, s.firmware_version, 2 * s.return_delay_before,
+                  2 * s.return_delay_after, s.status_return_level_before,
+                  s.status_return_level_after);
+    if (s.alarm_bits) out += "; alarms: " + DescribeErrorBits(s.alarm_bits);
+    if (!s.problem.empty()) out += "; PROBLEM: " + s.problem;
+    out += "\n";
+  }
+  return out;
+}
+
+ArmServos::ArmServos(Bus& bus, const ArmModel& model, ArmServosOptions options)
+    : bus_(bus), model_(model), options_(options) {}
+
+std::vector<int> ArmServos::ServoIds() const {
+  std::vector<int> ids;
+  for (const JointSpec& j : model_.joints) {
+    for (const ServoSpec& s : j.servos) ids.push_back(s.id);
+  }
+  return ids;
+}
+
+StatusOr<StartupReport> ArmServos::Configure() {
+  if (options_.return_delay_code < 0 || options_.return_delay_code > 254) {
+    return InvalidArgumentError(Format("return_delay_code: expected 0..254, got %d",
+                                       options_.return_delay_code));
+  }
+  if (options_.status_return_level < 0 || options_.status_return_level > 2) {
+    return InvalidArgumentError(Format("status_return_level: expected 0..2, got %d",
+                                       options_.status_return_level));
+  }
+  StartupReport report;
+  for (int id : ServoIds()) {
+    ServoStartup s;
+    s.id = id;
+    StatusOr<ServoReply> ping = bus_.Ping(id);
+    if (!ping.ok()) {
+      s.problem = ping.status().message();
+      report.servos.push_back(s);
+      continue;
+    }
+    s.answered = true;
+    s.alarm_bits = ping->error_bits;
+    // READ goes unanswered at status return level 0: then that is the level it has.
+    bus_.SetStatusReturnLevel(id, 2);
+    StatusOr<ServoReply> head = bus_.Read(id, kAddrModel, 3);
+    if (head.ok()) {
+      s.model_number = head->data[0] | (head->data[1] << 8);
+      s.firmware_version = head->data[2];
+      StatusOr<int> srl = bus_.Read1(id, kAddrStatusReturnLevel);
+      StatusOr<int> delay = bus_.Read1(id, kAddrReturnDelay);
+      if (!srl.ok() || !delay.ok()) {
+        s.problem = (!srl.ok() ? srl.status() : delay.status()).message();
+        report.servos.push_back(s);
+        continue;
+      }
+      s.status_return_level_before = *srl;
+      s.return_delay_before = *delay;
+    } else if (head.status().code() == StatusCode::kDeadlineExceeded) {
+      s.status_return_level_before = 0;
+    } else {
+      s.problem = head.status().message();
+      report.servos.push_back(s);
+      continue;
+    }
+    bus_.SetStatusReturnLevel(id, s.status_return_level_before);
+    if (StatusOr<ServoReply> w = bus_.Write1(id, kAddrReturnDelay, options_.return_delay_code);
+        !w.ok()) {
+      s.problem = w.status().message();
+      report.servos.push_back(s);
+      continue;
+    }
+    if (s.status_return_level_before != options_.status_return_level) {
+      // Whether the reply to this write follows the old or the new level is not documented:
+      // expect none, and let the next transaction's input flush drop one that does come.
+      bus_.SetStatusReturnLevel(id, 0);
+      if (StatusOr<ServoReply> w =
+              bus_.Write1(id, kAddrStatusReturnLevel, options_.status_return_level);
+          !w.ok()) {
+        s.problem = w.status().message();
+        report.servos.push_back(s);
+        continue;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    bus_.SetStatusReturnLevel(id, options_.status_return_level);
+    if (options_.status_return_level >= 1) {
+      StatusOr<int> srl = bus_.Read1(id, kAddrStatusReturnLevel);
+      StatusOr<int> delay = bus_.Read1(id, kAddrReturnDelay);
+      if (!srl.ok() || !delay.ok()) {
+        s.problem = (!srl.ok() ? srl.status() : delay.status()).message();
+        report.servos.push_back(s);
+        continue;
+      }
+      s.status_return_level_after = *srl;
+      s.return_delay_after = *delay;
+      if (*srl != options_.status_return_level || *delay != options_.return_delay_code) {
+        s.problem = Format("read back status return level %d and return delay %d; expected %d "
+                           "and %d",
+                           *srl, *delay, options_.status_return_level, options_.return_delay_code);
+      }
+    } else {
+      s.status_return_level_after = 0;
+      s.return_delay_after = options_.return_delay_code;  // written, not verifiable at level 0
+    }
+    if (s.problem.empty() && s.model_number != 0 && s.model_number != ax18a::kModelNumber) {
+      s.problem = Format("expected model number %d (AX-18A), got %d", ax18a::kModelNumber,
+                         s.model_number);
+    }
+    report.servos.push_back(s);
+  }
+  return report;
+}
+
+Status ArmServos::SetGoalJoints(const JointVector& q_rad) {
+  StatusOr<std::vector<ServoGoal>> goals = JointsToServoGoals(model_, q_rad);
+  if (!goals.ok()) return goals.status();
+  std::vector<SyncWriteEntry> entries;
+  entries.reserve(goals->size());
+  for (const ServoGoal& g : *goals) {
+    entries.push_back({static_cast<uint8_t>(g.id),
+                       {static_cast<uint8_t>(g.ticks & 0xFF), static_cast<uint8_t>(g.ticks >> 8)}});
+  }
+  return bus_.SyncWrite(kAddrGoal, 2, entries);
+}
+
+Status ArmServos::SetMovingSpeed(int moving_speed) {
+  if (Status s = ax18a::CheckValue(*ax18a::FindField("moving_speed"), moving_speed); !s.ok()) {
+    return s;
+  }
+  std::vector<SyncWriteEntry> entries;
+  for (int id : ServoIds()) {
+    entries.push_back({static_cast<uint8_t>(id),
+                       {static_cast<uint8_t>(moving_speed & 0xFF),
+                        static_cast<uint8_t>(moving_speed >> 8)}});
+  }
+  return bus_.SyncWrite(kAddrMovingSpeed, 2, entries);
+}
+
+Status ArmServos::SetTorqueEnabled(bool enabled) {
+  std::vector<SyncWriteEntry> entries;
+  for (int id : ServoIds()) entries.push_back({static_cast<uint8_t>(id), {enabled ? uint8_t{1} : uint8_t{0}}});
+  return bus_.SyncWrite(kAddrTorqueEnable, 1, entries);
+}
+
+StatusOr<ArmFeedback> ArmServos::ReadFeedback() {
+  ArmFeedback fb;
+  for (std::size_t j = 0; j < kNumJoints; ++j) {
+    const JointSpec& joint = model_.joints[j];
+    double first_rad = 0;
+    for (std::size_t k = 0; k < joint.servos.size(); ++k) {
+      const ServoSpec& spec = joint.servos[k];
+      StatusOr<ServoReply> r = bus_.Read(spec.id, kAddrPresent, 6);
+      if (!r.ok()) return r.status();
+      ServoFeedback s;
+      s.id = spec.id;
+      s.position_ticks = r->data[0] | (r->data[1] << 8);
+      s.speed = ax18a::DecodeSigned(r->data[2] | (r->data[3] << 8));
+      s.load = ax18a::DecodeSigned(r->data[4] | (r->data[5] << 8));
+      s.alarm_bits = r->error_bits;
+      const double rad = TicksToJoint(model_.servo, spec, s.position_ticks);
+      if (k == 0) {
+        first_rad = rad;
+        fb.joints_rad[j] = rad;
+      } else {
+        fb.max_pair_mismatch_rad = std::max(fb.max_pair_mismatch_rad, std::abs(rad - first_rad));
+      }
+      fb.servos.push_back(s);
+    }
+  }
+  return fb;
+}
+
+StatusOr<GripResult> ArmServos::CloseGripperUntilLoad() {
+  const JointSpec& joint = model_.joint(Joint::kGripper);
+  const ServoSpec& spec = joint.servos.front();
+  const int closed_ticks =
+      static_cast<int>(std::lround(JointToTicksExact(model_.servo, spec, joint.min_rad)));
+  StatusOr<int> start = bus_.Read2(spec.id, kAddrPresent);
+  if (!start.ok()) return start.status();
+  // The motor pushes toward the closed end; only load in that direction is the object's grip.
+  const int closing_sign = closed_ticks < *start ? -1 : 1;
+  if (StatusOr<ServoReply> w = bus_.Write1(spec.id, kAddrTorqueEnable, 1); !w.ok()) {
+    return w.status();
+  }
+  if (StatusOr<ServoReply> w = bus_.Write2(spec.id, kAddrMovingSpeed, options_.gripper_moving_speed);
+      !w.ok()) {
+    return w.status();
+  }
+  if (StatusOr<ServoReply> w = bus_.Write2(spec.id, kAddrGoal, closed_ticks); !w.ok()) {
+    return w.status();
+  }
+  const double deadline = Now() + options_.gripper_close_timeout_s;
+  GripResult result;
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(options_.gripper_poll_period_s));
+    StatusOr<ServoReply> r = bus_.Read(spec.id, kAddrPresent, 6);
+    if (!r.ok()) return r.status();
+    const int position = r->data[0] | (r->data[1] << 8);
+    const int load = ax18a::DecodeSigned(r->data[4] | (r->data[5] << 8));
+    result.gripper_rad = TicksToJoint(model_.servo, spec, position);
+    result.load = load;
+    if (load * closing_sign >= options_.gripper_load_threshold) {
+      // Hold here: pushing on would only squeeze (or tip) the target harder.
+      if (StatusOr<ServoReply> w = bus_.Write2(spec.id, kAddrGoal, position); !w.ok()) {
+        return w.status();
+      }
+      result.load_reached = true;
+      break;
+    }
+    if (std::abs(position - closed_ticks) <= 1) break;  // closed on nothing
+    if (Now() > deadline) {
+      return DeadlineExceededError(Format(
+          "gripper (servo %d) did not close within %.1f s: at %d ticks, goal %d, load %d; "
+          "expected load %d or the closed position",
+          spec.id, options_.gripper_close_timeout_s, position, closed_ticks, load,
+          options_.gripper_load_threshold));
+    }
+  }
+  const double phi = std::clamp(result.gripper_rad, joint.min_rad, joint.max_rad);
+  result.jaw_opening_m = model_.JawOpeningFromGripperAngle(phi);
+  return result;
+}
+
+}  // namespace armplan::dynamixel

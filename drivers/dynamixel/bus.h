@@ -1,0 +1,110 @@
+// One Dynamixel Protocol 1.0 bus: transactions with bounded retries, one at a time.
+//
+//   Bus bus(std::move(port));
+//   StatusOr<ServoReply> r = bus.Read(3, 36, 2);   // present position of servo 3
+//   bus.SyncWrite(30, 2, entries);                  // goal positions of many servos at once
+//
+// Every reply is checked against its request (ID, parameter count). Transport failures (no reply,
+// bad checksum, a reply that does not fit) are retried up to max_attempts; a servo's refusal
+// (instruction, range, angle limit bits) is not, and comes back as an error naming the bits.
+// Alarm bits (overload, overheating, input voltage) do not fail a call: they are in the reply.
+// Codes: DEADLINE_EXCEEDED no reply, DATA_LOSS bad checksum or malformed reply, OUT_OF_RANGE
+// range/angle-limit refusal, INVALID_ARGUMENT instruction refusal or bad arguments, UNAVAILABLE
+// the port itself failed.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "drivers/dynamixel/protocol1.h"
+#include "drivers/dynamixel/serial_port.h"
+#include "planner/common/status.h"
+
+namespace armplan::dynamixel {
+
+struct BusOptions {
+  int max_attempts = 3;               //!< Tries per transaction, >= 1.
+  //! Added to every reply timeout for the host's USB and scheduling latency [s]. An FTDI
+  //! adapter's latency timer, when detected, is added on top.
+  double latency_allowance_s = 0.004;
+  //! The longest return delay a servo may use [s]: 254 * 2 us, the register's maximum.
+  double max_return_delay_s = 508e-6;
+};
+
+//! A status packet that passed the checks: the servo's error byte and its parameters.
+struct ServoReply {
+  uint8_t error_bits = 0;      //!< Alarm bits only (refusals become an error Status).
+  std::vector<uint8_t> data;
+};
+
+//! Counters since construction (for the `dxl` tool and tests).
+struct BusStats {
+  long transactions = 0;
+  long retries = 0;
+  long timeouts = 0;
+  long bad_checksums = 0;
+  long mismatched_replies = 0;
+  long bytes_written = 0;
+  long bytes_read = 0;
+};
+
+class Bus {
+ public:
+  explicit Bus(std::unique_ptr<SerialPort> port, BusOptions options = {});
+
+  //! PING; answers even at status return level 0.
+  StatusOr<ServoReply> Ping(int id);
+  //! IDs in [first_id, last_id] that answer a single PING each.
+  StatusOr<std::vector<int>> Scan(int first_id = 0, int last_id = kMaxId);
+  //! READ length bytes at address.
+  StatusOr<ServoReply> Read(int id, int address, int length);
+  StatusOr<int> Read1(int id, int address);
+  StatusOr<int> Read2(int id, int address);  //!< Little-endian 16-bit field.
+  //! WRITE data at address (a reply is awaited only at status return level 2).
+  StatusOr<ServoReply> Write(int id, int address, std::span<const uint8_t> data);
+  StatusOr<ServoReply> Write1(int id, int address, int value);
+  StatusOr<ServoReply> Write2(int id, int address, int value);
+  //! REG_WRITE: held by the servo until ACTION.
+  StatusOr<ServoReply> RegWrite(int id, int address, std::span<const uint8_t> data);
+  //! ACTION; broadcast (the default) gets no reply.
+  Status Action(int id = kBroadcastId);
+  //! FACTORY_RESET: every register to its factory value, ID 1 included.
+  StatusOr<ServoReply> FactoryReset(int id);
+  //! SYNC_WRITE data_length bytes at address to each entry's servo; no reply.
+  Status SyncWrite(int address, int data_length, std::span<const SyncWriteEntry> entries);
+  //! Any instruction, for instructions the bus has no call for (e.g. BULK_READ probes).
+  StatusOr<ServoReply> Transact(int id, uint8_t instruction, std::span<const uint8_t> params,
+                                std::size_t expected_reply_params);
+
+  //! Tells the bus a servo's status return level, so it waits only for replies that will come.
+  void SetStatusReturnLevel(int id, int level);
+  int StatusReturnLevel(int id) const { return status_return_level_[id & 0xFF]; }
+
+  BusStats stats() const;
+  SerialPort& port() { return *port_; }
+  const BusOptions& options() const { return options_; }
+
+ private:
+  bool ExpectsReply(int id, uint8_t instruction) const;
+  StatusOr<ServoReply> TransactLocked(int id, uint8_t instruction, std::span<const uint8_t> params,
+                                      std::size_t expected_reply_params, int max_attempts);
+  enum class Outcome { kOk, kTimeout, kBadChecksum, kMismatch, kTransport };
+  Outcome ReceiveLocked(int id, std::size_t expected_params, double timeout_s, ServoReply& reply,
+                        std::string& detail);
+
+  std::unique_ptr<SerialPort> port_;
+  BusOptions options_;
+  mutable std::mutex mutex_;
+  std::array<int, 256> status_return_level_;
+  BusStats stats_;
+};
+
+//! "servo 3: range error (error byte 0x08)".
+std::string DescribeServoError(int id, uint8_t error_bits);
+
+}  // namespace armplan::dynamixel

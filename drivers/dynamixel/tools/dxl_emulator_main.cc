@@ -1,0 +1,117 @@
+// armplan-dxl-emulator: a virtual AX-18A bus on a pseudo-terminal, for any Protocol 1.0 client.
+//
+//   armplan-dxl-emulator --link /tmp/dxl [--ids 1-7] [--baud-timing] [--baud 1000000]
+//   dxl --port /tmp/dxl scan
+#include <signal.h>
+
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "drivers/dynamixel/emulator.h"
+#include "drivers/dynamixel/protocol1.h"
+
+namespace {
+
+using armplan::StatusOr;
+
+bool ParseInt(std::string_view s, int& out) {
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
+  return ec == std::errc() && end == s.data() + s.size();
+}
+
+// "1-7", "1,2,5" or "1-3,7".
+StatusOr<std::vector<int>> ParseIds(std::string_view text) {
+  std::vector<int> ids;
+  while (!text.empty()) {
+    const std::size_t comma = text.find(',');
+    const std::string_view part = text.substr(0, comma);
+    const std::size_t dash = part.find('-');
+    int first = 0, last = 0;
+    if (dash == std::string_view::npos ? !ParseInt(part, first)
+                                       : !ParseInt(part.substr(0, dash), first) ||
+                                             !ParseInt(part.substr(dash + 1), last)) {
+      return armplan::InvalidArgumentError("--ids: expected e.g. 1-7 or 1,2,5, got '" +
+                                           std::string(part) + "'");
+    }
+    if (dash == std::string_view::npos) last = first;
+    if (first < 0 || last > armplan::dynamixel::kMaxId || first > last) {
+      return armplan::InvalidArgumentError("--ids: expected IDs in 0..253 with first <= last, got '" +
+                                           std::string(part) + "'");
+    }
+    for (int id = first; id <= last; ++id) ids.push_back(id);
+    text = comma == std::string_view::npos ? std::string_view() : text.substr(comma + 1);
+  }
+  return ids;
+}
+
+int Usage() {
+  std::fprintf(stderr,
+               "usage: armplan-dxl-emulator --link PATH [--ids 1-7] [--baud-timing] "
+               "[--baud BPS] [--return-delay CODE]\n"
+               "  Serves emulated AX-18A servos on a pseudo-terminal; PATH becomes a symlink to "
+               "it.\n  Stops on SIGINT or SIGTERM.\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  armplan::dynamixel::EmulatorOptions options;
+  std::string link;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (arg == "--link" && has_value) {
+      link = argv[++i];
+    } else if (arg == "--ids" && has_value) {
+      StatusOr<std::vector<int>> ids = ParseIds(argv[++i]);
+      if (!ids.ok()) {
+        std::fprintf(stderr, "%s\n", ids.status().message().c_str());
+        return 2;
+      }
+      options.ids = *ids;
+    } else if (arg == "--baud-timing") {
+      options.baud_timing = true;
+    } else if (arg == "--baud" && has_value) {
+      if (!ParseInt(argv[++i], options.baud_bps) || options.baud_bps <= 0) return Usage();
+    } else if (arg == "--return-delay" && has_value) {
+      if (!ParseInt(argv[++i], options.return_delay_code) || options.return_delay_code < 0 ||
+          options.return_delay_code > 254) {
+        return Usage();
+      }
+    } else {
+      return Usage();
+    }
+  }
+  if (link.empty()) return Usage();
+
+  // Block the stop signals before any thread starts, then wait for one of them.
+  sigset_t stop;
+  sigemptyset(&stop);
+  sigaddset(&stop, SIGINT);
+  sigaddset(&stop, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop, nullptr);
+
+  StatusOr<std::unique_ptr<armplan::dynamixel::Emulator>> emulator =
+      armplan::dynamixel::Emulator::Start(options);
+  if (!emulator.ok()) {
+    std::fprintf(stderr, "armplan-dxl-emulator: %s\n", emulator.status().message().c_str());
+    return 1;
+  }
+  if (armplan::Status s = (*emulator)->Link(link); !s.ok()) {
+    std::fprintf(stderr, "armplan-dxl-emulator: %s\n", s.message().c_str());
+    return 1;
+  }
+  std::printf("armplan-dxl-emulator: %zu AX-18A servos on %s (linked from %s)%s\n",
+              options.ids.size(), (*emulator)->slave_path().c_str(), link.c_str(),
+              options.baud_timing ? ", byte timing on" : "");
+  std::fflush(stdout);
+  int signal_number = 0;
+  sigwait(&stop, &signal_number);
+  std::printf("armplan-dxl-emulator: %s, stopping\n", strsignal(signal_number));
+  return 0;
+}
