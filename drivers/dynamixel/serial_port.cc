@@ -113,7 +113,10 @@ StatusOr<std::size_t> SerialPort::Read(std::span<uint8_t> out, double timeout_s)
     pollfd p{fd_, POLLIN, 0};
     const timespec ts = ToTimespec(left);
     const int r = ::ppoll(&p, 1, &ts, nullptr);
-    if (r > 0 && (p.revents & (POLLHUP | POLLERR)) && !(p.revents & POLLIN)) {
+    if (r > 0 && (p.revents & (POLLHUP | POLLERR))) {
+      // Hung up: take what is still buffered, then report the loss instead of spinning.
+      const ssize_t last = ::read(fd_, out.data(), out.size());
+      if (last > 0) return static_cast<std::size_t>(last);
       return UnavailableError("read from " + path_ + ": the other end hung up");
     }
   }
