@@ -10,3 +10,6 @@ function(armplan_add_benchmark name)
   add_executable(armplan_bench_${name} ${ARGN})
   target_link_libraries(armplan_bench_${name} PRIVATE armplan_bench_metrics armplan_warnings)
 endfunction()
+
+armplan_add_benchmark(dxl dxl_bench.cc)
+target_link_libraries(armplan_bench_dxl PRIVATE armplan::dynamixel)
