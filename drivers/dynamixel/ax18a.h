@@ -83,6 +83,9 @@ inline int EncodeSigned(int value) {
   return (magnitude > 1023 ? 1023 : magnitude) | (value < 0 ? kDirectionBit : 0);
 }
 
+//! The baud-register codes of the rates ROBOTIS lists for the AX series (1 Mbps ... 9615 bps).
+inline constexpr int kStandardBaudCodes[] = {1, 3, 4, 7, 9, 16, 34, 103, 207};
+
 //! Baud rate of a baud-register code [bit/s].
 inline double BaudFromCode(int code) { return 2'000'000.0 / (code + 1); }
 

@@ -38,6 +38,11 @@ void Bus::SetStatusReturnLevel(int id, int level) {
   status_return_level_[id & 0xFF] = level;
 }
 
+int Bus::StatusReturnLevel(int id) const {
+  std::lock_guard lock(mutex_);
+  return status_return_level_[id & 0xFF];
+}
+
 BusStats Bus::stats() const {
   std::lock_guard lock(mutex_);
   return stats_;
@@ -193,6 +198,30 @@ StatusOr<std::vector<int>> Bus::Scan(int first_id, int last_id) {
       return r.status();  // the port itself failed
     }
   }
+  return found;
+}
+
+StatusOr<std::vector<Bus::FoundServo>> Bus::ScanBaudRates(std::span<const int> bauds_bps,
+                                                          int first_id, int last_id) {
+  const int original_bps = port_->baud_bps();
+  std::vector<FoundServo> found;
+  Status failure;
+  for (int baud : bauds_bps) {
+    {
+      std::lock_guard lock(mutex_);
+      failure = port_->SetBaud(baud);
+    }
+    if (!failure.ok()) break;
+    StatusOr<std::vector<int>> ids = Scan(first_id, last_id);
+    if (!ids.ok()) {
+      failure = ids.status();
+      break;
+    }
+    for (int id : *ids) found.push_back({id, baud});
+  }
+  std::lock_guard lock(mutex_);
+  if (Status s = port_->SetBaud(original_bps); failure.ok() && !s.ok()) failure = s;
+  if (!failure.ok()) return failure;
   return found;
 }
 

@@ -61,6 +61,13 @@ class Bus {
   StatusOr<ServoReply> Ping(int id);
   //! IDs in [first_id, last_id] that answer a single PING each.
   StatusOr<std::vector<int>> Scan(int first_id = 0, int last_id = kMaxId);
+  struct FoundServo {
+    int id = 0;
+    int baud_bps = 0;
+  };
+  //! Scan() at each baud rate in turn; the port is set back to its rate afterwards.
+  StatusOr<std::vector<FoundServo>> ScanBaudRates(std::span<const int> bauds_bps, int first_id = 0,
+                                                  int last_id = kMaxId);
   //! READ length bytes at address.
   StatusOr<ServoReply> Read(int id, int address, int length);
   StatusOr<int> Read1(int id, int address);
@@ -83,7 +90,7 @@ class Bus {
 
   //! Tells the bus a servo's status return level, so it waits only for replies that will come.
   void SetStatusReturnLevel(int id, int level);
-  int StatusReturnLevel(int id) const { return status_return_level_[id & 0xFF]; }
+  int StatusReturnLevel(int id) const;
 
   BusStats stats() const;
   SerialPort& port() { return *port_; }

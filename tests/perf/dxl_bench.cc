@@ -114,6 +114,8 @@ int main(int argc, char** argv) {
            "same cycle's bytes at 1 Mbps, 10 bits/byte, no gaps");
     Metric("dxl.wire_fraction", fast.cycle_hz / wire_limit_hz, "ratio",
            "cycle_hz / wire_limit_hz (target >= 0.8)");
+    Metric("dxl.wire_fraction_median", wire_s * 1e6 / fast.cycle_us.median, "ratio",
+           "wire time / median cycle time (less sensitive to a shared machine's stalls)");
     Metric("dxl.bytes_per_cycle", fast.bytes_per_cycle, "count", "bytes on the wire per cycle");
     Metric("dxl.cycle_median_us", fast.cycle_us.median, "us", "one cycle, median");
     Metric("dxl.cycle_p99_us", fast.cycle_us.p99, "us", "one cycle, p99");

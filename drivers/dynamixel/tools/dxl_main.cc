@@ -78,21 +78,18 @@ int Scan(Bus& bus, int first, int last, bool all_bauds) {
   std::vector<int> bauds = {bus.port().baud_bps()};
   if (all_bauds) {
     bauds.clear();
-    for (int code : {1, 3, 4, 7, 9, 16, 34, 103, 207}) {
+    for (int code : ax18a::kStandardBaudCodes) {
       bauds.push_back(static_cast<int>(ax18a::BaudFromCode(code)));
     }
   }
-  int total = 0;
-  for (int baud : bauds) {
-    if (Status s = bus.port().SetBaud(baud); !s.ok()) return Fail(s.message());
-    StatusOr<std::vector<int>> ids = bus.Scan(first, last);
-    if (!ids.ok()) return Fail(ids.status().message());
-    for (int id : *ids) {
-      std::printf("ID %3d at %7d bps: %s\n", id, baud, Describe(bus, id).c_str());
-    }
-    total += static_cast<int>(ids->size());
+  StatusOr<std::vector<Bus::FoundServo>> found = bus.ScanBaudRates(bauds, first, last);
+  if (!found.ok()) return Fail(found.status().message());
+  for (const Bus::FoundServo& f : *found) {
+    if (Status s = bus.port().SetBaud(f.baud_bps); !s.ok()) return Fail(s.message());
+    std::printf("ID %3d at %7d bps: %s\n", f.id, f.baud_bps, Describe(bus, f.id).c_str());
   }
-  std::printf("%d servo%s found (IDs %d..%d)\n", total, total == 1 ? "" : "s", first, last);
+  const std::size_t total = found->size();
+  std::printf("%zu servo%s found (IDs %d..%d)\n", total, total == 1 ? "" : "s", first, last);
   return total > 0 ? 0 : 1;
 }
 

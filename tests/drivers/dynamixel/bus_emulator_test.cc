@@ -28,6 +28,19 @@ TEST_F(EmulatedBus, PingAndScanFindExactlyTheServosThere) {
   EXPECT_EQ(*found, (std::vector<int>{1, 2, 3, 4, 5, 6, 7}));
 }
 
+TEST_F(EmulatedBus, ScanOverBaudRatesRestoresThePortRate) {
+  // A pty has no line speed, so the emulated servos answer at every rate tried.
+  const int bauds[] = {1'000'000, 57'142};
+  StatusOr<std::vector<Bus::FoundServo>> found = bus_->ScanBaudRates(bauds, 1, 3);
+  ASSERT_TRUE(found.ok()) << found.status().ToString();
+  ASSERT_EQ(found->size(), 6u);
+  EXPECT_EQ((*found)[0].id, 1);
+  EXPECT_EQ((*found)[0].baud_bps, 1'000'000);
+  EXPECT_EQ((*found)[5].id, 3);
+  EXPECT_EQ((*found)[5].baud_bps, 57'142);
+  EXPECT_EQ(bus_->port().baud_bps(), 1'000'000);
+}
+
 TEST_F(EmulatedBus, AbsentServoIsNoReplyAfterBoundedRetries) {
   StatusOr<ServoReply> r = bus_->Ping(42);
   ASSERT_FALSE(r.ok());
