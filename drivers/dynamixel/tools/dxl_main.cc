@@ -28,7 +28,8 @@ volatile sig_atomic_t g_stop = 0;
 
 int Usage() {
   std::fprintf(stderr,
-               "usage: dxl --port PATH [--baud BPS] [--attempts N] COMMAND\n"
+               "usage: dxl --port PATH [--baud BPS] [--attempts N] [--latency-ms MS] COMMAND\n"
+               "  --latency-ms: allowance added to every reply timeout (default 4)\n"
                "commands:\n"
                "  scan [FIRST LAST] [--all-bauds]   ping every ID (0..253), optionally at every AX baud\n"
                "  ping ID\n"
@@ -199,6 +200,10 @@ int main(int argc, char** argv) {
       port_path = argv[++i];
     } else if (a == "--baud" && i + 1 < argc) {
       if (!ParseInt(argv[++i], baud) || baud <= 0) return Usage();
+    } else if (a == "--latency-ms" && i + 1 < argc) {
+      int ms = 0;
+      if (!ParseInt(argv[++i], ms) || ms < 0) return Usage();
+      options.latency_allowance_s = ms * 1e-3;
     } else if (a == "--attempts" && i + 1 < argc) {
       if (!ParseInt(argv[++i], options.max_attempts) || options.max_attempts < 1) return Usage();
     } else {

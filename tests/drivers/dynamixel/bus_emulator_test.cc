@@ -238,11 +238,11 @@ TEST_F(EmulatedBus, DelayedReplies) {
   EXPECT_TRUE(bus_->Ping(5).ok());
   EXPECT_EQ(bus_->stats().retries, 0);
   // Later than every attempt's timeout: a clear no-reply error, then the bus recovers.
-  ASSERT_TRUE(emulator_->DelayReplies(5, 1, 0.5).ok());
+  ASSERT_TRUE(emulator_->DelayReplies(5, 1, 3 * testing::kTestLatencyAllowanceS + 0.3).ok());
   StatusOr<ServoReply> r = bus_->Ping(5);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kDeadlineExceeded);
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  std::this_thread::sleep_for(std::chrono::duration<double>(0.5));  // the late replies land
   StatusOr<int> v = bus_->Read2(5, 0);
   ASSERT_TRUE(v.ok()) << v.status().ToString();
   EXPECT_EQ(*v, 18);

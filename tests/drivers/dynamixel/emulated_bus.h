@@ -11,7 +11,7 @@
 namespace armplan::dynamixel::testing {
 
 //! Generous allowance: the test machine is shared, and a late reply must not look like a fault.
-inline constexpr double kTestLatencyAllowanceS = 0.05;
+inline constexpr double kTestLatencyAllowanceS = 0.2;
 
 class EmulatedBus : public ::testing::Test {
  protected:

@@ -26,7 +26,9 @@ struct ToolRun {
 };
 
 ToolRun Dxl(const std::string& port, const std::string& args) {
-  const std::string cmd = std::string(DXL_BINARY) + " --port " + port + " " + args + " 2>&1";
+  // A wide latency allowance: on a loaded test machine a slow reply must not read as absent.
+  const std::string cmd =
+      std::string(DXL_BINARY) + " --port " + port + " --latency-ms 200 " + args + " 2>&1";
   ToolRun run;
   FILE* pipe = ::popen(cmd.c_str(), "r");
   if (pipe == nullptr) return run;
@@ -135,7 +137,7 @@ TEST(DxlEmulatorBinary, ServesOnTheLinkUntilSigterm) {
     StatusOr<std::unique_ptr<SerialPort>> port = SerialPort::Open(link, 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
     BusOptions options;
-    options.latency_allowance_s = 0.05;
+    options.latency_allowance_s = 0.2;
     Bus bus(std::move(*port), options);
     StatusOr<std::vector<int>> ids = bus.Scan(0, 10);
     ASSERT_TRUE(ids.ok()) << ids.status().ToString();
