@@ -6,6 +6,7 @@ add_library(armplan_drivers_dynamixel
   bus.cc
   ax18a.cc
   arm_servos.cc
+  bus_config.cc
   emulator.cc
 )
 add_library(armplan::dynamixel ALIAS armplan_drivers_dynamixel)
@@ -13,7 +14,7 @@ target_include_directories(armplan_drivers_dynamixel PUBLIC ${PROJECT_SOURCE_DIR
 # The planner only for the arm model and its joint <-> tick mapping.
 target_link_libraries(armplan_drivers_dynamixel
   PUBLIC armplan::planner Threads::Threads util
-  PRIVATE armplan_warnings)
+  PRIVATE armplan_warnings yaml-cpp)
 
 add_executable(armplan-dxl-emulator tools/dxl_emulator_main.cc)
 target_link_libraries(armplan-dxl-emulator PRIVATE armplan::dynamixel armplan_warnings)

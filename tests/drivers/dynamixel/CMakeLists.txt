@@ -1,10 +1,12 @@
 # Dynamixel driver tests: vendor vectors, parser properties, driver <-> emulator over real ptys.
 foreach(t protocol1_test protocol2_test ax18a_test serial_port_test bus_emulator_test
-          arm_servos_test tools_test)
+          arm_servos_test tools_test bus_config_test)
   armplan_add_unit_test(${t} ${t}.cc)
   target_link_libraries(${t} PRIVATE armplan::dynamixel util)
 endforeach()
-target_compile_definitions(arm_servos_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+foreach(t arm_servos_test bus_config_test)
+  target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endforeach()
 target_compile_definitions(tools_test PRIVATE DXL_BINARY="$<TARGET_FILE:dxl>"
                            DXL_EMULATOR_BINARY="$<TARGET_FILE:armplan-dxl-emulator>")
 add_dependencies(tools_test dxl armplan-dxl-emulator)
