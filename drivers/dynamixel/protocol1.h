@@ -95,7 +95,7 @@ struct ParseEvent {
 //! Streaming framer for either direction. Feed it bytes in any split; Next() pops events.
 //! It hunts for FF FF, takes ID (0xFF is treated as more header), LEN >= 2, then LEN bytes.
 //! A bad checksum is reported and the search restarts one byte after the header, so a real
-//! packet hidden behind noise is still found. It holds at most one packet's worth of bytes.
+//! packet hidden behind noise is still found. It keeps only the bytes not yet part of an event.
 class PacketParser {
  public:
   void Feed(std::span<const uint8_t> bytes);
