@@ -27,3 +27,7 @@ if(ARMPLAN_BUILD_SERVICE)
   target_link_libraries(armplan_bench_ik PRIVATE armplan::service ${orocos_kdl_LIBRARIES})
   target_compile_definitions(armplan_bench_ik PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# Dynamixel control cycle on the baud-timed emulator (issue 5).
+armplan_add_benchmark(dxl dxl_bench.cc)
+target_link_libraries(armplan_bench_dxl PRIVATE armplan::dynamixel)
