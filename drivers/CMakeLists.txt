@@ -1,1 +1,2 @@
 # Device drivers and emulators: no gRPC here (ARCHITECTURE.md).
+add_subdirectory(hokuyo)

@@ -1,4 +1,5 @@
 add_subdirectory(planner)
+add_subdirectory(drivers/hokuyo)
 if(ARMPLAN_BUILD_BENCHMARKS)
   add_subdirectory(perf)
 endif()

@@ -1,0 +1,133 @@
+// Loads the emulator's scene YAML (format in docs/LIDAR.md), strictly: unknown keys are errors.
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "drivers/hokuyo/emulator.h"
+
+namespace armplan::hokuyo {
+namespace {
+
+struct Ctx {
+  std::string source;
+  Status error;
+  bool failed() const { return !error.ok(); }
+  void Fail(const std::string& key, const std::string& msg) {
+    if (!failed()) error = InvalidArgumentError(source + ": " + key + ": " + msg);
+  }
+};
+
+void CheckKeys(const YAML::Node& node, const std::string& where, const std::set<std::string>& allowed,
+               Ctx* ctx) {
+  if (!node.IsMap()) return ctx->Fail(where, "expected a map");
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    if (!allowed.count(key)) ctx->Fail(where + "." + key, "unknown key");
+  }
+}
+
+double Number(const YAML::Node& map, const std::string& key, const std::string& where, Ctx* ctx,
+              bool positive) {
+  const YAML::Node n = map[key];
+  if (!n) {
+    ctx->Fail(where + "." + key, "missing");
+    return 0;
+  }
+  double v = 0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    ctx->Fail(where + "." + key, "expected a number, got '" + n.as<std::string>("?") + "'");
+    return 0;
+  }
+  if (!std::isfinite(v) || (positive && v <= 0)) {
+    ctx->Fail(where + "." + key,
+              std::string("expected a finite number") + (positive ? " > 0" : "") + ", got " +
+                  n.as<std::string>("?"));
+  }
+  return v;
+}
+
+}  // namespace
+
+StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::string& source_name) {
+  Ctx ctx{source_name, OkStatus()};
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    return InvalidArgumentError(source_name + ": YAML: " + e.what());
+  }
+  SceneFile out;
+  if (!root || root.IsNull()) return InvalidArgumentError(source_name + ": expected a map, got nothing");
+  try {
+    CheckKeys(root, "scene", {"frame", "noise", "cylinders", "boxes", "walls"}, &ctx);
+    if (root["frame"] && root["frame"].as<std::string>() != "lidar") {
+      ctx.Fail("frame", "expected 'lidar', got '" + root["frame"].as<std::string>() + "'");
+    }
+    if (const YAML::Node noise = root["noise"]) {
+      CheckKeys(noise, "noise", {"sigma_m", "bias_m", "seed", "max_range_m"}, &ctx);
+      if (noise["sigma_m"]) out.noise.sigma_m = Number(noise, "sigma_m", "noise", &ctx, false);
+      if (noise["bias_m"]) out.noise.bias_m = Number(noise, "bias_m", "noise", &ctx, false);
+      if (noise["max_range_m"]) {
+        out.noise.max_range_m = Number(noise, "max_range_m", "noise", &ctx, true);
+      }
+      if (noise["seed"]) out.noise.seed = noise["seed"].as<std::uint64_t>();
+      if (out.noise.sigma_m < 0) ctx.Fail("noise.sigma_m", "expected >= 0, got a negative value");
+    }
+    auto list = [&](const char* key) -> YAML::Node {
+      const YAML::Node n = root[key];
+      if (n && !n.IsSequence()) ctx.Fail(key, "expected a list");
+      return n;
+    };
+    if (const YAML::Node cyl = list("cylinders"); cyl && cyl.IsSequence()) {
+      for (std::size_t i = 0; i < cyl.size(); ++i) {
+        const std::string w = "cylinders[" + std::to_string(i) + "]";
+        CheckKeys(cyl[i], w, {"x_m", "y_m", "radius_m"}, &ctx);
+        out.scene.cylinders.push_back({Number(cyl[i], "x_m", w, &ctx, false),
+                                       Number(cyl[i], "y_m", w, &ctx, false),
+                                       Number(cyl[i], "radius_m", w, &ctx, true)});
+      }
+    }
+    if (const YAML::Node boxes = list("boxes"); boxes && boxes.IsSequence()) {
+      for (std::size_t i = 0; i < boxes.size(); ++i) {
+        const std::string w = "boxes[" + std::to_string(i) + "]";
+        CheckKeys(boxes[i], w, {"x_m", "y_m", "size_x_m", "size_y_m", "yaw_rad"}, &ctx);
+        perception::SceneBox b;
+        b.center_x_m = Number(boxes[i], "x_m", w, &ctx, false);
+        b.center_y_m = Number(boxes[i], "y_m", w, &ctx, false);
+        b.size_x_m = Number(boxes[i], "size_x_m", w, &ctx, true);
+        b.size_y_m = Number(boxes[i], "size_y_m", w, &ctx, true);
+        if (boxes[i]["yaw_rad"]) b.yaw_rad = Number(boxes[i], "yaw_rad", w, &ctx, false);
+        out.scene.boxes.push_back(b);
+      }
+    }
+    if (const YAML::Node walls = list("walls"); walls && walls.IsSequence()) {
+      for (std::size_t i = 0; i < walls.size(); ++i) {
+        const std::string w = "walls[" + std::to_string(i) + "]";
+        CheckKeys(walls[i], w, {"x1_m", "y1_m", "x2_m", "y2_m"}, &ctx);
+        out.scene.walls.push_back({Number(walls[i], "x1_m", w, &ctx, false),
+                                   Number(walls[i], "y1_m", w, &ctx, false),
+                                   Number(walls[i], "x2_m", w, &ctx, false),
+                                   Number(walls[i], "y2_m", w, &ctx, false)});
+      }
+    }
+  } catch (const YAML::Exception& e) {
+    ctx.Fail("scene", std::string("YAML: ") + e.what());
+  }
+  if (ctx.failed()) return ctx.error;
+  return out;
+}
+
+StatusOr<SceneFile> LoadSceneFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return NotFoundError("scene file " + path + ": cannot open");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseSceneYaml(ss.str(), path);
+}
+
+}  // namespace armplan::hokuyo
