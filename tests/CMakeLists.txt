@@ -1,5 +1,6 @@
 add_subdirectory(planner)
 add_subdirectory(drivers/hokuyo)
+add_subdirectory(planner/perception)
 if(ARMPLAN_BUILD_BENCHMARKS)
   add_subdirectory(perf)
 endif()

@@ -2,6 +2,9 @@
 add_library(armplan_perception
   laser_scan.cc
   planar_scene.cc
+  circle_fit.cc
+  target_detector.cc
+  seed_detector.cc
 )
 add_library(armplan::perception ALIAS armplan_perception)
 target_include_directories(armplan_perception PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,302 @@
+// Our detector: adaptive-breakpoint segmentation, circle/line fits, verdicts, the chosen target.
+#include "planner/perception/target_detector.h"
+
+#include <limits>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "planner/perception/circle_fit.h"
+
+namespace armplan::perception {
+namespace {
+
+std::string Mm(double m) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f m", m);
+  return buf;
+}
+
+double LargestEigenvalue(const Eigen::Matrix2d& m) {
+  const double tr = m.trace(), det = m.determinant();
+  const double disc = std::sqrt(std::max(0.25 * tr * tr - det, 0.0));
+  return 0.5 * tr + disc;
+}
+
+}  // namespace
+
+std::string_view DetectionMethodName(DetectionMethod method) {
+  return method == DetectionMethod::kSeed ? "seed" : "fit";
+}
+
+std::string_view TargetShapeName(TargetShape shape) {
+  switch (shape) {
+    case TargetShape::kCircle: return "circle";
+    case TargetShape::kLine: return "line";
+    case TargetShape::kEdges: return "edges";
+    case TargetShape::kPoints: return "points";
+  }
+  return "unknown";
+}
+
+std::string_view TargetVerdictName(TargetVerdict verdict) {
+  switch (verdict) {
+    case TargetVerdict::kGraspable: return "graspable";
+    case TargetVerdict::kTooFewPoints: return "too_few_points";
+    case TargetVerdict::kFlatFace: return "flat_face";
+    case TargetVerdict::kTooWide: return "too_wide";
+    case TargetVerdict::kTooNarrow: return "too_narrow";
+    case TargetVerdict::kOutOfReach: return "out_of_reach";
+    case TargetVerdict::kFitFailed: return "fit_failed";
+  }
+  return "unknown";
+}
+
+std::string VerdictMessage(const Target& t) {
+  switch (t.verdict) {
+    case TargetVerdict::kGraspable: return "graspable";
+    case TargetVerdict::kTooFewPoints:
+      return "too few points: " + std::to_string(static_cast<int>(t.verdict_value)) +
+             " valid rays; a target needs " + std::to_string(static_cast<int>(t.verdict_limit));
+    case TargetVerdict::kFlatFace:
+      return "flat face " + Mm(t.verdict_value) + " long, not a cylinder";
+    case TargetVerdict::kTooWide:
+      return "too wide: " + Mm(t.verdict_value) + " with clearance; the jaws open to " +
+             Mm(t.verdict_limit);
+    case TargetVerdict::kTooNarrow:
+      return "too narrow: " + Mm(t.verdict_value) + "; the jaws close to " + Mm(t.verdict_limit);
+    case TargetVerdict::kOutOfReach:
+      return "out of reach: centre " + Mm(t.verdict_value) +
+             " from the yaw axis; no level-gripper (four-vector) solution" +
+             (t.verdict_limit > 0 ? "; the arm reaches " + Mm(t.verdict_limit) : std::string());
+    case TargetVerdict::kFitFailed: return "circle fit failed";
+  }
+  return "unknown";
+}
+
+TargetDetector::TargetDetector(const ArmModel& model, DetectorOptions options)
+    : kinematics_(model), options_(options), jaw_range_m_(model.JawOpeningRange()) {
+  const MountTransform& m = model.lidar_mount;
+  mount_rotation_ << std::cos(m.yaw_rad), -std::sin(m.yaw_rad), std::sin(m.yaw_rad),
+      std::cos(m.yaw_rad);
+  mount_translation_m_ = Eigen::Vector2d(m.x_m, m.y_m);
+  // The seed's gate: the arm's outer reach from its yaw axis, seen from the LIDAR.
+  const double reach_m =
+      model.geometry.shoulder_offset_m * std::cos(model.geometry.shoulder_elevation_rad) +
+      kinematics_.MaxReachFromShoulder(model.GripperReachFromJawOpening(jaw_range_m_[1]));
+  seed_min_range_m_ = options_.seed_min_range_m > 0 ? options_.seed_min_range_m : 0.0;
+  seed_max_range_m_ = options_.seed_max_range_m > 0 ? options_.seed_max_range_m
+                                                    : reach_m + mount_translation_m_.norm();
+}
+
+Eigen::Vector2d TargetDetector::SensorToArm(const Eigen::Vector2d& p) const {
+  return mount_translation_m_ + mount_rotation_ * p;
+}
+
+StatusOr<Detection> TargetDetector::Detect(const LaserScan& scan, DetectionMethod method) const {
+  return method == DetectionMethod::kSeed ? DetectSeed(scan) : DetectFit(scan);
+}
+
+void TargetDetector::Judge(Target* t) const {
+  t->center_arm_m = SensorToArm(t->center_sensor_m);
+  t->range_m = t->center_sensor_m.norm();
+  t->reach_m = t->center_arm_m.norm();
+  const double needed_m = t->width_m + options_.jaw_clearance_m;
+  if (needed_m > jaw_range_m_[1]) {
+    t->verdict = TargetVerdict::kTooWide;
+    t->verdict_value = needed_m;
+    t->verdict_limit = jaw_range_m_[1];
+    return;
+  }
+  if (t->width_m < jaw_range_m_[0]) {
+    t->verdict = TargetVerdict::kTooNarrow;
+    t->verdict_value = t->width_m;
+    t->verdict_limit = jaw_range_m_[0];
+    return;
+  }
+  FourVectorOptions ik_options;
+  ik_options.jaw_opening_m = std::clamp(needed_m, jaw_range_m_[0], jaw_range_m_[1]);
+  const IkResult ik = kinematics_.SolveFourVector(t->center_arm_m, ik_options);
+  if (!ik.ok()) {
+    t->verdict = TargetVerdict::kOutOfReach;
+    t->verdict_value = t->reach_m;
+    t->verdict_limit = 0;
+    for (const IkRejection& r : ik.rejections()) {
+      if (r.status == IkStatus::kTooFar || r.status == IkStatus::kTooClose) {
+        t->verdict_limit = r.limit;
+        break;
+      }
+    }
+    return;
+  }
+  t->verdict = TargetVerdict::kGraspable;
+}
+
+void TargetDetector::ChooseNearest(Detection* d) const {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < d->targets.size(); ++i) {
+    const Target& t = d->targets[i];
+    if (t.graspable() && t.reach_m < best) {
+      best = t.reach_m;
+      d->chosen_index = static_cast<int>(i);
+    }
+  }
+}
+
+StatusOr<Detection> TargetDetector::DetectFit(const LaserScan& scan) const {
+  if (Status s = ValidateLaserScan(scan); !s.ok()) return s;
+  const std::size_t n = scan.ranges_m.size();
+  const DetectorOptions& o = options_;
+
+  // Valid rays as points in the LIDAR frame, in ray order. cos/sin by rotation recurrence,
+  // re-anchored every 128 rays: ~30x cheaper than sincos per ray at < 1e-14 rad drift.
+  std::vector<Eigen::Vector2d> points;
+  std::vector<std::uint32_t> ray_of_point;
+  points.reserve(n);
+  ray_of_point.reserve(n);
+  const double dc = std::cos(scan.angle_increment_rad), ds = std::sin(scan.angle_increment_rad);
+  double c = 0, s = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i % 128 == 0) {
+      c = std::cos(RayAngle(scan, i));
+      s = std::sin(RayAngle(scan, i));
+    } else {
+      const double c_next = c * dc - s * ds;
+      s = s * dc + c * ds;
+      c = c_next;
+    }
+    const double r = scan.ranges_m[i];
+    if (r > o.max_range_m || ClassifyRay(scan, i) != RayStatus::kValid) continue;
+    points.emplace_back(r * c, r * s);
+    ray_of_point.push_back(static_cast<std::uint32_t>(i));
+  }
+
+  Detection out;
+  out.method = DetectionMethod::kFit;
+  const double sin_inc = std::sin(scan.angle_increment_rad);
+  auto breaks = [&](std::size_t a, std::size_t b) {
+    // Borges & Aldon's adaptive threshold for points gap+1 rays apart.
+    const std::uint32_t rays = ray_of_point[b] - ray_of_point[a];
+    if (rays > static_cast<std::uint32_t>(o.max_gap_rays) + 1) return true;
+    const double dphi = rays * scan.angle_increment_rad;
+    const double ra = scan.ranges_m[ray_of_point[a]];
+    const double sin_d = rays == 1 ? sin_inc : std::sin(dphi);
+    // 4 sigma of one range is 2.8 sigma of a difference of two: rare on one surface.
+    const double d_max = ra * sin_d / std::sin(o.breakpoint_lambda_rad - dphi) + 4 * o.range_sigma_m;
+    return (points[b] - points[a]).squaredNorm() > d_max * d_max;
+  };
+  // The last ray still on the object beyond a segment end, when that end is a silhouette (the
+  // next ray sees nothing or a surface far behind), or nothing (an occluder, the field's edge).
+  // Rays grazing the object may have split off as a short tail of rising ranges: walk over it.
+  const double background_jump_m = std::max(0.05, 5 * o.range_sigma_m);
+  auto silhouette = [&](std::size_t edge_ray, int dir) -> long {
+    long last = static_cast<long>(edge_ray);
+    for (int step = 0; step < 4; ++step) {
+      const long nb = last + dir;
+      if (nb < 0 || nb >= static_cast<long>(n)) return -1;
+      const std::size_t i = static_cast<std::size_t>(nb);
+      const RayStatus st = ClassifyRay(scan, i);
+      if (st != RayStatus::kValid) {
+        const bool empty = st == RayStatus::kNoObject || st == RayStatus::kAboveRangeMax ||
+                           st == RayStatus::kNotANumber;
+        return empty ? last : -1;
+      }
+      const double dr = scan.ranges_m[i] - scan.ranges_m[static_cast<std::size_t>(last)];
+      if (dr > background_jump_m) return last;
+      if (dr < -3 * o.range_sigma_m) return -1;
+      last = nb;
+    }
+    return -1;
+  };
+
+  std::size_t begin = 0;
+  CircleFitOptions fit_options;
+  fit_options.point_sigma_m = o.range_sigma_m;
+  for (std::size_t k = 1; k <= points.size(); ++k) {
+    // A break must hold against the point after too, so that one noisy range cannot split a
+    // surface in two.
+    if (k < points.size() &&
+        (!breaks(k - 1, k) || (k + 1 < points.size() && !breaks(k - 1, k + 1)))) {
+      continue;
+    }
+    const std::span<const Eigen::Vector2d> seg(points.data() + begin, k - begin);
+    Target t;
+    t.first_ray = ray_of_point[begin];
+    t.last_ray = ray_of_point[k - 1];
+    t.num_points = seg.size();
+    begin = k;
+    if (seg.size() < o.min_points) {
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (const auto& p : seg) mean += p;
+      t.center_sensor_m = mean / static_cast<double>(seg.size());
+      t.center_arm_m = SensorToArm(t.center_sensor_m);
+      t.range_m = t.center_sensor_m.norm();
+      t.reach_m = t.center_arm_m.norm();
+      t.verdict = TargetVerdict::kTooFewPoints;
+      t.verdict_value = static_cast<double>(seg.size());
+      t.verdict_limit = static_cast<double>(o.min_points);
+      out.targets.push_back(t);
+      continue;
+    }
+    const LineFit line = FitLine(seg);
+    auto as_line = [&] {
+      t.shape = TargetShape::kLine;
+      t.center_sensor_m = line.centroid_m;
+      t.center_arm_m = SensorToArm(t.center_sensor_m);
+      t.range_m = t.center_sensor_m.norm();
+      t.reach_m = t.center_arm_m.norm();
+      t.width_m = line.length_m;
+      t.radius_m = 0.5 * line.length_m;
+      t.fit_rms_m = line.rms_residual_m;
+      t.verdict = TargetVerdict::kFlatFace;
+      t.verdict_value = line.length_m;
+      out.targets.push_back(t);
+    };
+    // Long and straight: a wall or a box side; no circle fit needed.
+    if (line.length_m > 2 * o.max_circle_radius_m && line.rms_residual_m < 3 * o.range_sigma_m) {
+      as_line();
+      continue;
+    }
+    TangentRay tangents[2];
+    std::size_t num_tangents = 0;
+    if (o.use_silhouette_tangents) {
+      const double inc = scan.angle_increment_rad;
+      const long lo = silhouette(t.first_ray, -1), hi = silhouette(t.last_ray, +1);
+      if (lo >= 0) {
+        const std::size_t r = static_cast<std::size_t>(lo);
+        tangents[num_tangents++] = {RayAngle(scan, r) - 0.5 * inc,
+                                    scan.ranges_m[r] * inc / std::sqrt(12.0)};
+      }
+      if (hi >= 0) {
+        const std::size_t r = static_cast<std::size_t>(hi);
+        tangents[num_tangents++] = {RayAngle(scan, r) + 0.5 * inc,
+                                    scan.ranges_m[r] * inc / std::sqrt(12.0)};
+      }
+    }
+    const CircleFit circle =
+        FitCircle(seg, std::span<const TangentRay>(tangents, num_tangents), fit_options);
+    const double dof = static_cast<double>(seg.size()) - 3.0;
+    const double f = circle.ok && circle.rss_m2 > 0
+                         ? (line.rss_m2 - circle.rss_m2) / (circle.rss_m2 / std::max(dof, 1.0))
+                         : (circle.ok ? std::numeric_limits<double>::infinity() : 0.0);
+    if (!circle.ok || circle.radius_m > o.max_circle_radius_m || f < o.circle_f_threshold) {
+      as_line();
+      continue;
+    }
+    t.shape = TargetShape::kCircle;
+    t.center_sensor_m = circle.center_m;
+    t.radius_m = circle.radius_m;
+    t.width_m = 2 * circle.radius_m;
+    t.fit_rms_m = circle.rms_residual_m;
+    t.center_covariance_m2 =
+        mount_rotation_ * circle.covariance_m2.topLeftCorner<2, 2>() * mount_rotation_.transpose();
+    t.center_sigma_m = std::sqrt(LargestEigenvalue(t.center_covariance_m2));
+    t.radius_sigma_m = std::sqrt(std::max(circle.covariance_m2(2, 2), 0.0));
+    Judge(&t);
+    out.targets.push_back(t);
+  }
+  ChooseNearest(&out);
+  return out;
+}
+
+}  // namespace armplan::perception

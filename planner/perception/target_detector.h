@@ -1,0 +1,142 @@
+// Finds graspable cylinders in a LaserScan, two ways: the seed's method (§3.3) kept as the
+// reference, and ours (adaptive-breakpoint segmentation, circle fit with uncertainty, line fit for
+// flat faces, rejection with a reason, the LIDAR mount transform, the nearest graspable chosen).
+//
+//   TargetDetector detector(model);                    // ArmModel from config/
+//   StatusOr<Detection> d = detector.Detect(scan, DetectionMethod::kFit);
+//   if (d.ok() && d->chosen()) { const Target& t = *d->chosen(); t.center_arm_m ... }
+//   for (const Target& t : d->targets) std::cout << VerdictMessage(t);
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <numbers>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "planner/common/status.h"
+#include "planner/kinematics/arm_kinematics.h"
+#include "planner/model/arm_model.h"
+#include "planner/perception/laser_scan.h"
+
+namespace armplan::perception {
+
+enum class DetectionMethod : std::uint8_t {
+  kSeed = 0,  //!< Seed §3.3: nearest point, neighbour-jump edges, midpoint of the extremes.
+  kFit = 1,   //!< Ours: segmentation + circle/line fits.
+};
+std::string_view DetectionMethodName(DetectionMethod method);  // "seed", "fit"
+
+enum class TargetShape : std::uint8_t {
+  kCircle = 0,  //!< A circle fit: a cylinder's cross-section.
+  kLine = 1,    //!< A flat face (box side, wall).
+  kEdges = 2,   //!< The seed's two extremes; no shape model.
+  kPoints = 3,  //!< Too few points for any model.
+};
+std::string_view TargetShapeName(TargetShape shape);
+
+//! Why a target is or is not graspable. value/limit in Target say by how much.
+enum class TargetVerdict : std::uint8_t {
+  kGraspable = 0,
+  kTooFewPoints,  //!< value = points, limit = minimum.
+  kFlatFace,      //!< A line, not a cylinder; value = face length [m].
+  kTooWide,       //!< value = width + clearance [m], limit = widest jaw opening [m].
+  kTooNarrow,     //!< value = width [m], limit = narrowest jaw opening [m].
+  kOutOfReach,    //!< value = distance from the yaw axis [m] (four-vector IK found no solution).
+  kFitFailed,     //!< The circle fit did not converge.
+};
+std::string_view TargetVerdictName(TargetVerdict verdict);
+
+struct Target {
+  TargetShape shape = TargetShape::kPoints;
+  std::size_t first_ray = 0, last_ray = 0;  //!< Inclusive ray indices in the scan.
+  std::size_t num_points = 0;               //!< Valid rays used.
+  Eigen::Vector2d center_sensor_m = Eigen::Vector2d::Zero();  //!< LIDAR frame [m].
+  Eigen::Vector2d center_arm_m = Eigen::Vector2d::Zero();     //!< Arm base frame [m].
+  double radius_m = 0;        //!< Circle: fitted; seed: width / 2; line: half the length [m].
+  double width_m = 0;         //!< What the jaws must span: 2 r, the seed's projection [m].
+  double range_m = 0;         //!< LIDAR origin to the centre [m].
+  double reach_m = 0;         //!< Arm yaw axis to the centre, horizontal [m].
+  //! Covariance of the centre in the arm frame [m^2]; zero for the seed (it has no model).
+  Eigen::Matrix2d center_covariance_m2 = Eigen::Matrix2d::Zero();
+  double center_sigma_m = 0;  //!< sqrt of the largest eigenvalue of the covariance [m].
+  double radius_sigma_m = 0;  //!< [m].
+  double fit_rms_m = 0;       //!< RMS residual of the shape fit [m].
+  TargetVerdict verdict = TargetVerdict::kGraspable;
+  double verdict_value = 0, verdict_limit = 0;
+  bool graspable() const { return verdict == TargetVerdict::kGraspable; }
+};
+//! "graspable", or e.g. "too wide: 0.130 m with clearance; the jaws open to 0.117 m".
+std::string VerdictMessage(const Target& target);
+
+struct Detection {
+  DetectionMethod method = DetectionMethod::kFit;
+  std::vector<Target> targets;   //!< Every segment (fit) or the one object (seed), in ray order.
+  int chosen_index = -1;         //!< Index of the nearest graspable target, -1 for none.
+  const Target* chosen() const {
+    return chosen_index < 0 ? nullptr : &targets[static_cast<std::size_t>(chosen_index)];
+  }
+};
+
+struct DetectorOptions {
+  // Both methods.
+  double jaw_clearance_m = 0.01;  //!< Width + clearance must fit the widest jaw opening [m].
+
+  // The seed's method (§3.3).
+  double seed_field_of_view_rad = std::numbers::pi;  //!< Front arc considered [rad].
+  //! Range gate in the LIDAR frame [m]; <= 0 derives it from the arm's reach and mount.
+  double seed_min_range_m = 0;
+  double seed_max_range_m = 0;
+  int seed_moving_average_rays = 5;  //!< Window of the moving-average filter (odd).
+  double seed_edge_jump_m = 0.05;    //!< Neighbour range jump that marks an edge [m].
+
+  // Ours.
+  double range_sigma_m = 0.01;  //!< Range noise of the sensor [m] (UTM-30LX: ~10 mm).
+  //! Adaptive breakpoint (Borges & Aldon 2004): the smallest incidence angle at which a surface
+  //! still counts as continuous [rad].
+  double breakpoint_lambda_rad = 10.0 * std::numbers::pi / 180.0;
+  int max_gap_rays = 1;          //!< Invalid rays bridged inside one object.
+  double max_range_m = 5.0;      //!< Rays beyond are background [m].
+  std::size_t min_points = 5;    //!< Fewer valid rays: kTooFewPoints.
+  double max_circle_radius_m = 0.25;  //!< Larger fits are flat faces [m].
+  //! A segment is a circle when the circle explains it better than a line by this F statistic
+  //! ((rss_line - rss_circle) / (rss_circle / (n - 3))).
+  double circle_f_threshold = 2.0;
+  //! Use the silhouette rays (the last ray on the object next to a farther or empty ray) as
+  //! tangency constraints: on a 0.25 deg grid they pin the radius far better than range noise.
+  bool use_silhouette_tangents = true;
+};
+
+class TargetDetector {
+ public:
+  explicit TargetDetector(const ArmModel& model, DetectorOptions options = {});
+
+  //! INVALID_ARGUMENT for a malformed scan (ValidateLaserScan); otherwise the targets found.
+  StatusOr<Detection> Detect(const LaserScan& scan, DetectionMethod method) const;
+  StatusOr<Detection> DetectSeed(const LaserScan& scan) const;
+  StatusOr<Detection> DetectFit(const LaserScan& scan) const;
+
+  //! LIDAR frame -> arm base frame (the model's lidar_mount).
+  Eigen::Vector2d SensorToArm(const Eigen::Vector2d& p_sensor_m) const;
+  //! The seed's range gate in the LIDAR frame actually used [m].
+  double seed_min_range_m() const { return seed_min_range_m_; }
+  double seed_max_range_m() const { return seed_max_range_m_; }
+  const DetectorOptions& options() const { return options_; }
+  const ArmModel& model() const { return kinematics_.model(); }
+
+ private:
+  // Fills the verdict of a target whose centre and width are set; circles and seed targets.
+  void Judge(Target* t) const;
+  void ChooseNearest(Detection* d) const;
+
+  ArmKinematics kinematics_;
+  DetectorOptions options_;
+  std::array<double, 2> jaw_range_m_;
+  double seed_min_range_m_, seed_max_range_m_;
+  Eigen::Matrix2d mount_rotation_;
+  Eigen::Vector2d mount_translation_m_;
+};
+
+}  // namespace armplan::perception
