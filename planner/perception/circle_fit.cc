@@ -3,6 +3,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 
 namespace armplan::perception {
 namespace {
@@ -20,21 +21,34 @@ struct Normal {
   double rss_points = 0;
 };
 
-// Normal equations of the geometric problem at (c, r).
+// Normal equations of the geometric problem at (c, r), accumulated in scalars (the symmetric
+// 3x3 by its six entries): this loop is the detector's hot spot.
 Normal Accumulate(std::span<const Eigen::Vector2d> points, std::span<const TangentRay> tangents,
                   const Eigen::Vector2d& c, double r, double point_sigma_m) {
-  Normal n;
+  double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, b0 = 0, b1 = 0, b2 = 0, rss = 0;
+  const double cx = c.x(), cy = c.y();
   for (const auto& p : points) {
-    const Eigen::Vector2d d = p - c;
-    const double dist = d.norm();
+    const double dx = p.x() - cx, dy = p.y() - cy;
+    const double dist = std::sqrt(dx * dx + dy * dy);
     if (dist < 1e-12) continue;
     const double e = dist - r;
-    const Eigen::Vector3d j(-d.x() / dist, -d.y() / dist, -1.0);
-    n.jtj.noalias() += j * j.transpose();
-    n.jte.noalias() += j * e;
-    n.cost += e * e;
-    n.rss_points += e * e;
+    const double jx = -dx / dist, jy = -dy / dist;  // d e / d(cx, cy); d e / dr = -1
+    a00 += jx * jx;
+    a01 += jx * jy;
+    a02 -= jx;
+    a11 += jy * jy;
+    a12 -= jy;
+    b0 += jx * e;
+    b1 += jy * e;
+    b2 -= e;
+    rss += e * e;
   }
+  Normal n;
+  const double count = static_cast<double>(points.size());
+  n.jtj << a00, a01, a02, a01, a11, a12, a02, a12, count;
+  n.jte << b0, b1, b2;
+  n.cost = rss;
+  n.rss_points = rss;
   for (const TangentRay& t : tangents) {
     // Signed distance of c from the ray's line through the origin; it must equal r.
     const double s = c.x() * std::sin(t.angle_rad) - c.y() * std::cos(t.angle_rad);
@@ -107,11 +121,12 @@ Solution Refine(std::span<const Eigen::Vector2d> points, std::span<const Tangent
     }
     const Normal n_new = Accumulate(points, tangents, c_new, r_new, options.point_sigma_m);
     if (n_new.cost <= n.cost) {
+      lambda = std::max(lambda * 0.1, 1e-9);
+      const bool settled = n.cost - n_new.cost <= 1e-6 * n.cost;  // 0.0001 % of the cost
       c = c_new;
       r = r_new;
       n = n_new;
-      lambda = std::max(lambda * 0.1, 1e-9);
-      if (step.norm() < options.tolerance_m) break;
+      if (step.norm() < options.tolerance_m || settled) break;
     } else {
       lambda *= 10;
       if (lambda > 1e8) break;
@@ -138,10 +153,25 @@ CircleFit FitCircle(std::span<const Eigen::Vector2d> points, std::span<const Tan
   auto convex = [&](const Eigen::Vector2d& c) {
     return !convex_toward_origin || c.norm() > mean_range;
   };
-  const CircleFit start = FitCircleAlgebraic(points);
   Solution best;
-  if (start.ok && start.radius_m < 10 * chord + 1 && convex(start.center_m)) {
-    best = Refine(points, tangents, options, start.center_m, start.radius_m);
+  if (tangents.size() == 2) {
+    // Two silhouettes give bearing and half-angle a; with the nearest range r_near:
+    // d - R = r_near and R = d sin a, a start within noise of the answer.
+    const double a1 = tangents[0].angle_rad, a2 = tangents[1].angle_rad;
+    const double half = 0.5 * std::abs(a2 - a1), bearing = 0.5 * (a1 + a2);
+    double r_near = std::numeric_limits<double>::infinity();
+    for (const auto& p : points) r_near = std::min(r_near, p.norm());
+    const double d = r_near / (1 - std::sin(half));
+    if (half > 0 && half < 1.5 && std::isfinite(d)) {
+      best = Refine(points, tangents, options,
+                    d * Eigen::Vector2d(std::cos(bearing), std::sin(bearing)), d * std::sin(half));
+    }
+  }
+  if (!best.ok || !convex(best.c)) {
+    const CircleFit start = FitCircleAlgebraic(points);
+    if (start.ok && start.radius_m < 10 * chord + 1 && convex(start.center_m)) {
+      best = Refine(points, tangents, options, start.center_m, start.radius_m);
+    }
   }
   if (!best.ok || !convex(best.c)) {
     // Behind the points along the line of sight, radius half the chord.

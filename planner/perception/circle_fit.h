@@ -20,8 +20,8 @@ struct TangentRay {
 
 struct CircleFitOptions {
   double point_sigma_m = 0.01;  //!< Expected radial noise of a point [m]; weighs tangent rays.
-  int max_iterations = 30;
-  double tolerance_m = 1e-7;    //!< Stop when an update moves the circle less than this [m].
+  int max_iterations = 15;
+  double tolerance_m = 1e-6;    //!< Stop when an update moves the circle less than this [m].
 };
 
 struct CircleFit {

@@ -3,6 +3,7 @@
 
 #include <limits>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 
@@ -166,23 +167,30 @@ StatusOr<Detection> TargetDetector::DetectFit(const LaserScan& scan) const {
       c = c_next;
     }
     const double r = scan.ranges_m[i];
-    if (r > o.max_range_m || ClassifyRay(scan, i) != RayStatus::kValid) continue;
+    // ClassifyRay's test, inlined: NaN fails both comparisons.
+    const bool valid = r >= scan.range_min_m && r <= scan.range_max_m && r <= o.max_range_m &&
+                       (scan.ray_status.empty() || scan.ray_status[i] == RayStatus::kValid);
+    if (!valid) continue;
     points.emplace_back(r * c, r * s);
     ray_of_point.push_back(static_cast<std::uint32_t>(i));
   }
 
   Detection out;
   out.method = DetectionMethod::kFit;
-  const double sin_inc = std::sin(scan.angle_increment_rad);
+  // Borges & Aldon's adaptive threshold for points k rays apart: r sin(k dphi) /
+  // sin(lambda - k dphi) + noise; the factors for k = 1 .. max_gap + 1, computed once.
+  const std::size_t max_rays = static_cast<std::size_t>(std::max(o.max_gap_rays, 0)) + 1;
+  std::array<double, 8> factor{};
+  for (std::size_t k = 1; k <= std::min<std::size_t>(max_rays, factor.size() - 1); ++k) {
+    const double dphi = static_cast<double>(k) * scan.angle_increment_rad;
+    factor[k] = std::sin(dphi) / std::sin(o.breakpoint_lambda_rad - dphi);
+  }
+  // 4 sigma of one range is 2.8 sigma of a difference of two: rare on one surface.
+  const double noise_m = 4 * o.range_sigma_m;
   auto breaks = [&](std::size_t a, std::size_t b) {
-    // Borges & Aldon's adaptive threshold for points gap+1 rays apart.
     const std::uint32_t rays = ray_of_point[b] - ray_of_point[a];
-    if (rays > static_cast<std::uint32_t>(o.max_gap_rays) + 1) return true;
-    const double dphi = rays * scan.angle_increment_rad;
-    const double ra = scan.ranges_m[ray_of_point[a]];
-    const double sin_d = rays == 1 ? sin_inc : std::sin(dphi);
-    // 4 sigma of one range is 2.8 sigma of a difference of two: rare on one surface.
-    const double d_max = ra * sin_d / std::sin(o.breakpoint_lambda_rad - dphi) + 4 * o.range_sigma_m;
+    if (rays > max_rays || rays >= factor.size()) return true;
+    const double d_max = scan.ranges_m[ray_of_point[a]] * factor[rays] + noise_m;
     return (points[b] - points[a]).squaredNorm() > d_max * d_max;
   };
   // The last ray still on the object beyond a segment end, when that end is a silhouette (the

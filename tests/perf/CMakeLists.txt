@@ -10,3 +10,7 @@ function(armplan_add_benchmark name)
   add_executable(armplan_bench_${name} ${ARGN})
   target_link_libraries(armplan_bench_${name} PRIVATE armplan_bench_metrics armplan_warnings)
 endfunction()
+
+armplan_add_benchmark(perception perception_bench.cc)
+target_link_libraries(armplan_bench_perception PRIVATE armplan::perception)
+target_compile_definitions(armplan_bench_perception PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
