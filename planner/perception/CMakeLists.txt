@@ -5,6 +5,7 @@ add_library(armplan_perception
   circle_fit.cc
   target_detector.cc
   seed_detector.cc
+  target_tracker.cc
 )
 add_library(armplan::perception ALIAS armplan_perception)
 target_include_directories(armplan_perception PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,4 +1,4 @@
-foreach(t target_detector_test)
+foreach(t target_detector_test target_tracker_test)
   armplan_add_unit_test(${t} ${t}.cc)
   target_link_libraries(${t} PRIVATE armplan::perception)
   target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

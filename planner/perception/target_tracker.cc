@@ -1,0 +1,157 @@
+// Constant-velocity Kalman tracking with gated nearest-neighbour association; the chase gate.
+#include "planner/perception/target_tracker.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+namespace armplan::perception {
+
+TargetTracker::TargetTracker(TrackerOptions options) : options_(options) {}
+
+const Track* TargetTracker::Find(int id) const {
+  for (const Track& t : tracks_) {
+    if (t.id == id) return &t;
+  }
+  return nullptr;
+}
+
+const Track* TargetTracker::Nearest(const Eigen::Vector2d& p) const {
+  const Track* best = nullptr;
+  for (const Track& t : tracks_) {
+    if (!best || (t.position_m() - p).norm() < (best->position_m() - p).norm()) best = &t;
+  }
+  return best;
+}
+
+void TargetTracker::Predict(Track* t, double stamp_s) const {
+  const double dt = std::max(stamp_s - t->stamp_s, 0.0);
+  Eigen::Matrix4d f = Eigen::Matrix4d::Identity();
+  f(0, 2) = f(1, 3) = dt;
+  // Discrete white-noise acceleration (Bar-Shalom): q [dt^4/4 dt^3/2; dt^3/2 dt^2] per axis.
+  const double q = options_.accel_sigma_m_per_s2 * options_.accel_sigma_m_per_s2;
+  Eigen::Matrix4d qm = Eigen::Matrix4d::Zero();
+  for (int axis = 0; axis < 2; ++axis) {
+    qm(axis, axis) = q * dt * dt * dt * dt / 4;
+    qm(axis, axis + 2) = qm(axis + 2, axis) = q * dt * dt * dt / 2;
+    qm(axis + 2, axis + 2) = q * dt * dt;
+  }
+  t->state = f * t->state;
+  t->covariance = f * t->covariance * f.transpose() + qm;
+  t->stamp_s = stamp_s;
+}
+
+void TargetTracker::Update(const Detection& detection, double stamp_s) {
+  if (stamp_s < last_stamp_s_) return;
+  last_stamp_s_ = stamp_s;
+  for (Track& t : tracks_) Predict(&t, stamp_s);
+
+  // Measurements: circles (and the seed's objects) in the arm frame with their covariance.
+  struct Meas {
+    Eigen::Vector2d z;
+    Eigen::Matrix2d r;
+    double radius_m;
+    bool used = false;
+  };
+  std::vector<Meas> meas;
+  const double floor2 = options_.min_measurement_sigma_m * options_.min_measurement_sigma_m;
+  for (const Target& t : detection.targets) {
+    if (t.shape != TargetShape::kCircle && t.shape != TargetShape::kEdges) continue;
+    Eigen::Matrix2d r = t.center_covariance_m2;
+    r.diagonal().array() += floor2;
+    meas.push_back({t.center_arm_m, r, t.radius_m});
+  }
+  // Greedy global nearest neighbour on the Mahalanobis distance.
+  struct Pair {
+    double d2;
+    std::size_t track, meas;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t i = 0; i < tracks_.size(); ++i) {
+    const Track& t = tracks_[i];
+    for (std::size_t j = 0; j < meas.size(); ++j) {
+      if (std::abs(meas[j].radius_m - t.radius_m) > options_.max_radius_change_m) continue;
+      const Eigen::Vector2d innov = meas[j].z - t.position_m();
+      const Eigen::Matrix2d s = t.covariance.topLeftCorner<2, 2>() + meas[j].r;
+      const double d2 = innov.dot(s.inverse() * innov);
+      if (d2 <= options_.gate_chi2) pairs.push_back({d2, i, j});
+    }
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d2 < b.d2; });
+  std::vector<bool> track_used(tracks_.size(), false);
+  for (const Pair& p : pairs) {
+    if (track_used[p.track] || meas[p.meas].used) continue;
+    track_used[p.track] = true;
+    meas[p.meas].used = true;
+    Track& t = tracks_[p.track];
+    Eigen::Matrix<double, 2, 4> h = Eigen::Matrix<double, 2, 4>::Zero();
+    h(0, 0) = h(1, 1) = 1;
+    const Eigen::Matrix2d s = h * t.covariance * h.transpose() + meas[p.meas].r;
+    const Eigen::Matrix<double, 4, 2> k = t.covariance * h.transpose() * s.inverse();
+    t.state += k * (meas[p.meas].z - h * t.state);
+    // Joseph form keeps the covariance symmetric positive definite.
+    const Eigen::Matrix4d ikh = Eigen::Matrix4d::Identity() - k * h;
+    t.covariance = ikh * t.covariance * ikh.transpose() + k * meas[p.meas].r * k.transpose();
+    ++t.hits;
+    t.misses = 0;
+    t.radius_m += (meas[p.meas].radius_m - t.radius_m) / std::min(t.hits, 20);
+  }
+  for (std::size_t i = 0; i < tracks_.size(); ++i) {
+    if (!track_used[i]) ++tracks_[i].misses;
+  }
+  std::erase_if(tracks_, [&](const Track& t) { return t.misses > options_.max_misses; });
+  for (const Meas& m : meas) {
+    if (m.used) continue;
+    Track t;
+    t.id = next_id_++;
+    t.state << m.z, 0, 0;
+    t.covariance = Eigen::Matrix4d::Zero();
+    t.covariance.topLeftCorner<2, 2>() = m.r;
+    const double v2 = options_.initial_speed_sigma_m_per_s * options_.initial_speed_sigma_m_per_s;
+    t.covariance(2, 2) = t.covariance(3, 3) = v2;
+    t.radius_m = m.radius_m;
+    t.hits = 1;
+    t.stamp_s = stamp_s;
+    tracks_.push_back(t);
+  }
+}
+
+ChaseVerdict ChaseGate::Evaluate(const Track& target, const Eigen::Vector2d& gripper_xy_m,
+                                 double now_s) {
+  ChaseVerdict v;
+  const double distance_m = (target.position_m() - gripper_xy_m).norm();
+  if (distance_m > target.radius_m + options_.engage_margin_m) {
+    // Not at the target (or retreated): a moving target may be followed (seed §3.5).
+    engaged_ = holding_ = false;
+    return v;
+  }
+  if (!engaged_) {
+    engaged_ = true;
+    engage_position_m_ = target.position_m();
+    engage_velocity_m_per_s_ = target.velocity_m_per_s();
+    engage_s_ = now_s;
+  }
+  v.engaged = true;
+  // Where the target would be on its own, and how far beyond that it went away from the arm.
+  const Eigen::Vector2d expected =
+      engage_position_m_ + engage_velocity_m_per_s_ * (now_s - engage_s_);
+  const Eigen::Vector2d away = target.position_m().norm() > 1e-9
+                                   ? Eigen::Vector2d(target.position_m().normalized())
+                                   : Eigen::Vector2d::UnitX();
+  v.pushed_m = (target.position_m() - expected).dot(away);
+  if (v.pushed_m > options_.max_push_m) holding_ = true;
+  if (holding_) {
+    v.decision = ChaseDecision::kHold;
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "target receded %.3f m beyond its own motion once the gripper reached it "
+                  "(limit %.3f m): it is being pushed; not chasing (seed §4)",
+                  v.pushed_m, options_.max_push_m);
+    v.reason = buf;
+  }
+  return v;
+}
+
+}  // namespace armplan::perception
