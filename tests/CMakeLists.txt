@@ -1,6 +1,7 @@
 add_subdirectory(planner)
 add_subdirectory(drivers/hokuyo)
 add_subdirectory(planner/perception)
+add_subdirectory(fuzz)
 if(ARMPLAN_BUILD_BENCHMARKS)
   add_subdirectory(perf)
 endif()
