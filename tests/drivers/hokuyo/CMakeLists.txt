@@ -1,4 +1,4 @@
-foreach(t scip_test emulator_driver_test)
+foreach(t scip_test emulator_driver_test lidar_pipeline_test)
   armplan_add_unit_test(${t} ${t}.cc)
   target_link_libraries(${t} PRIVATE armplan::hokuyo)
   target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
