@@ -1,2 +1,3 @@
 # Device drivers and emulators: no gRPC here (ARCHITECTURE.md).
 add_subdirectory(dynamixel)
+add_subdirectory(hokuyo)

@@ -15,3 +15,4 @@ find_package(NLopt 2.7 REQUIRED CONFIG)
 target_link_libraries(armplan_planner
   PUBLIC Eigen3::Eigen
   PRIVATE armplan_warnings yaml-cpp NLopt::nlopt)
+add_subdirectory(perception)

@@ -1,11 +1,11 @@
 add_subdirectory(planner)
-<<<<<<< HEAD
+add_subdirectory(planner/perception)
+add_subdirectory(drivers/dynamixel)
+add_subdirectory(drivers/hokuyo)
+add_subdirectory(fuzz)
 if(ARMPLAN_BUILD_SERVICE)
   add_subdirectory(integration)
 endif()
-=======
-add_subdirectory(drivers/dynamixel)
->>>>>>> dxl
 if(ARMPLAN_BUILD_BENCHMARKS)
   add_subdirectory(perf)
 endif()

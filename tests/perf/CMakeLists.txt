@@ -31,3 +31,8 @@ endif()
 # Dynamixel control cycle on the baud-timed emulator (issue 5).
 armplan_add_benchmark(dxl dxl_bench.cc)
 target_link_libraries(armplan_bench_dxl PRIVATE armplan::dynamixel)
+
+# Perception on synthetic scans, ours vs the seed's method (issue 6).
+armplan_add_benchmark(perception perception_bench.cc)
+target_link_libraries(armplan_bench_perception PRIVATE armplan::perception)
+target_compile_definitions(armplan_bench_perception PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,24 @@
+# libFuzzer targets (clang only: -fsanitize=fuzzer). Each compiles the code under test into the
+# target itself so that libFuzzer's coverage instrumentation sees it. The ctest entry (label
+# `fuzz`) runs a bounded number of executions over the seed corpus in tests/fuzz/corpus/NAME;
+# new inputs go to the build tree. Run a binary by hand for longer.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES Clang)
+  return()
+endif()
+
+function(armplan_add_fuzzer name runs)
+  add_executable(armplan_fuzz_${name} ${ARGN} ${PROJECT_SOURCE_DIR}/planner/common/status.cc)
+  target_include_directories(armplan_fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(armplan_fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(armplan_fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(armplan_fuzz_${name} PRIVATE armplan_warnings)
+  set(work_corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus_${name})
+  file(MAKE_DIRECTORY ${work_corpus})
+  add_test(NAME fuzz_${name}
+           COMMAND armplan_fuzz_${name} -runs=${runs} -max_len=4096 ${work_corpus}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+  set_tests_properties(fuzz_${name} PROPERTIES LABELS fuzz TIMEOUT 300)
+endfunction()
+
+armplan_add_fuzzer(dxl_status 200000 dxl_status_fuzz.cc ${PROJECT_SOURCE_DIR}/drivers/dynamixel/protocol1.cc)
+armplan_add_fuzzer(scip_reply 200000 scip_reply_fuzz.cc ${PROJECT_SOURCE_DIR}/drivers/hokuyo/scip.cc)
