@@ -26,7 +26,7 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kNumVars = 3;              // base yaw, shoulder, elbow
 constexpr double kActiveBoundRad = 1e-7;  // a joint this close to a limit counts as on it
-constexpr int kMaxStarts = 16;
+constexpr int kMaxStarts = 20;  // 8 analytic branches + seed + 8 restarts + neutral
 
 std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
   char buf[240];

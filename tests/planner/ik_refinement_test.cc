@@ -126,6 +126,9 @@ TEST_F(IkRefinementTest, NoReturnedConfigurationEverLeavesTheJointLimits) {
     req.allow_back = i % 6 != 0;
     req.allow_approximate = i % 2 == 0;
     req.max_deviation_m = Uniform(0, 0.05);
+    // Mostly uncapped (the counts below must not depend on the machine's load), some with a
+    // 20 us cap so that cut-short answers are checked too.
+    req.time_cap_s = i % 10 == 9 ? 20e-6 : kNoCap;
     const IkSolveResult r = i % 2 ? refiner_.SolveIk(req) : refiner_.Refine(req);
     const std::string context = "case " + std::to_string(i) + ": " + r.Message();
     ASSERT_NE(r.failure, IkFailure::kInvalidInput) << context;
@@ -351,14 +354,16 @@ TEST_F(IkRefinementTest, ObjectivesPickWhatTheyPromise) {
 
 TEST_F(IkRefinementTest, FailuresSayWhichJointAndWhatWasWrong) {
   // Straight down below the turntable: inside the reach annulus, but only beyond the limits.
-  const IkSolveResult below = refiner_.SolveIk({.target_m = {0.02, 0.0, -0.25}});
+  const IkSolveResult below =
+      refiner_.SolveIk({.target_m = {0.02, 0.0, -0.25}, .time_cap_s = kNoCap});
   EXPECT_EQ(below.failure, IkFailure::kJointLimits) << below.Message();
   ASSERT_TRUE(below.has_joints);
   ExpectWithinLimits(below.joints_rad, "below");
   EXPECT_NE(below.Message().find(std::string(JointName(below.limiting_joint))), std::string::npos);
   EXPECT_NE(below.Message().find("at its limit"), std::string::npos) << below.Message();
 
-  const IkSolveResult far = refiner_.SolveIk({.target_m = {1.0, 0.0, 0.1}});
+  const IkSolveResult far =
+      refiner_.SolveIk({.target_m = {1.0, 0.0, 0.1}, .time_cap_s = kNoCap});
   EXPECT_EQ(far.failure, IkFailure::kUnreachable) << far.Message();
   EXPECT_GT(far.distance_m, 0.5);
 
