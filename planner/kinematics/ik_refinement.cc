@@ -87,10 +87,9 @@ std::string IkSolveResult::Message() const {
              Fmt(": position error %.3g m, tilt %.4f rad, %.0f evaluations", position_error_m,
                  tilt_rad, iterations);
     case IkFailure::kInvalidInput:
-      return std::string(invalid_field) + ": expected " +
-             (std::string(invalid_field) == "jaw_opening_m"
-                  ? Fmt("a jaw opening in [%.4f, %.4f] m", limit_rad, distance_m)
-                  : std::string("a finite, positive value")) +
+      return std::string(invalid_field) + ": expected " + invalid_expected +
+             (valid_min < valid_max ? Fmt(" in [%.4f, %.4f] m", valid_min, valid_max)
+                                    : std::string()) +
              Fmt(", got %g", invalid_value);
     case IkFailure::kUnreachable:
       if (!has_joints) {
@@ -371,9 +370,10 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
   IkSolveResult out;
   const ArmModel& model = kin_.model();
   auto finish_time = [&] { out.time_s = std::chrono::duration<double>(Clock::now() - t0).count(); };
-  auto invalid = [&](const char* field, double value) {
+  auto invalid = [&](const char* field, const char* expected, double value) {
     out.failure = IkFailure::kInvalidInput;
     out.invalid_field = field;
+    out.invalid_expected = expected;
     out.invalid_value = value;
     finish_time();
     return out;
@@ -381,36 +381,42 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
 
   // --- validate at the API edge ---
   for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(req.target_m[i])) return invalid("target_m", req.target_m[i]);
+    if (!std::isfinite(req.target_m[i])) {
+      return invalid("target_m", "finite coordinates in m", req.target_m[i]);
+    }
   }
   if (!std::isfinite(req.position_tolerance_m) || req.position_tolerance_m <= 0) {
-    return invalid("position_tolerance_m", req.position_tolerance_m);
+    return invalid("position_tolerance_m", "a finite tolerance > 0 m", req.position_tolerance_m);
   }
   if (std::isnan(req.max_tilt_rad) || req.max_tilt_rad < 0) {
-    return invalid("max_tilt_rad", req.max_tilt_rad);
+    return invalid("max_tilt_rad", "an angle >= 0 rad (infinity: no bound)", req.max_tilt_rad);
   }
   if (std::isnan(req.min_height_m) || std::isnan(req.max_height_m) ||
       req.min_height_m > req.max_height_m) {
-    return invalid("min_height_m", req.min_height_m);
+    return invalid("min_height_m", "a height window with min_height_m <= max_height_m",
+                   req.min_height_m);
   }
   if (!std::isfinite(req.time_cap_s) || req.time_cap_s <= 0) {
-    return invalid("time_cap_s", req.time_cap_s);
+    return invalid("time_cap_s", "a finite cap > 0 s", req.time_cap_s);
   }
-  if (req.max_evaluations <= 0) return invalid("max_evaluations", req.max_evaluations);
+  if (req.max_evaluations <= 0) {
+    return invalid("max_evaluations", "a budget > 0", req.max_evaluations);
+  }
   if (!std::isfinite(req.max_deviation_m) || req.max_deviation_m < 0) {
-    return invalid("max_deviation_m", req.max_deviation_m);
+    return invalid("max_deviation_m", "a finite deviation >= 0 m", req.max_deviation_m);
   }
-  if (!std::isfinite(req.wrist_roll_rad)) return invalid("wrist_roll_rad", req.wrist_roll_rad);
+  if (!std::isfinite(req.wrist_roll_rad)) {
+    return invalid("wrist_roll_rad", "a finite angle in rad", req.wrist_roll_rad);
+  }
   const auto jaw_range = model.JawOpeningRange();
   if (!(req.jaw_opening_m >= jaw_range[0] - 1e-12 && req.jaw_opening_m <= jaw_range[1] + 1e-12)) {
-    invalid("jaw_opening_m", req.jaw_opening_m);
-    out.limit_rad = jaw_range[0];  // Message() prints the range from these two fields
-    out.distance_m = jaw_range[1];
-    return out;
+    out.valid_min = jaw_range[0];
+    out.valid_max = jaw_range[1];
+    return invalid("jaw_opening_m", "a jaw opening", req.jaw_opening_m);
   }
   if (req.seed_rad) {
     for (double v : *req.seed_rad) {
-      if (!std::isfinite(v)) return invalid("seed_rad", v);
+      if (!std::isfinite(v)) return invalid("seed_rad", "finite joint angles in rad", v);
     }
   }
   const JointSpec& roll_spec = model.joint(Joint::kWristRoll);

@@ -103,8 +103,10 @@ struct IkSolveResult {
   int starts = 0;          //!< Refinement starts run.
   double time_s = 0;       //!< Wall time of the solve [s].
   bool cut_short = false;     //!< The wall-time cap or the evaluation budget cut the search.
-  double invalid_value = 0;   //!< INVALID_INPUT: the offending number.
-  const char* invalid_field = "";  //!< INVALID_INPUT: the request field.
+  double invalid_value = 0;          //!< INVALID_INPUT: the offending number.
+  const char* invalid_field = "";     //!< INVALID_INPUT: the request field, e.g. "target_m".
+  const char* invalid_expected = "";  //!< INVALID_INPUT: what the field must be.
+  double valid_min = 0, valid_max = 0;  //!< INVALID_INPUT: the accepted range [m], if any.
 
   //! "target 0.0123 m beyond the closest reachable configuration (shoulder at its limit ...)".
   std::string Message() const;

@@ -379,7 +379,15 @@ TEST_F(IkRefinementTest, FailuresSayWhichJointAndWhatWasWrong) {
   EXPECT_NE(nan.Message().find("target_m"), std::string::npos) << nan.Message();
   const IkSolveResult jaw = refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .jaw_opening_m = 0.5});
   EXPECT_EQ(jaw.failure, IkFailure::kInvalidInput);
-  EXPECT_NE(jaw.Message().find("got 0.5"), std::string::npos) << jaw.Message();
+  EXPECT_NE(jaw.Message().find("jaw_opening_m: expected a jaw opening in [0.0041, 0.1172] m, "
+                               "got 0.5"),
+            std::string::npos)
+      << jaw.Message();
+  const IkSolveResult window = refiner_.SolveIk(
+      {.target_m = {0.2, 0, 0.1}, .min_height_m = 0.2, .max_height_m = 0.1});
+  EXPECT_EQ(window.failure, IkFailure::kInvalidInput);
+  EXPECT_NE(window.Message().find("min_height_m <= max_height_m"), std::string::npos)
+      << window.Message();
   const IkSolveResult cap =
       refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .time_cap_s = -1});
   EXPECT_EQ(cap.failure, IkFailure::kInvalidInput);
