@@ -18,6 +18,8 @@
 #include <numbers>
 #include <vector>
 
+#include "planner/model/servo_map.h"
+
 namespace armplan {
 namespace {
 
@@ -469,6 +471,40 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     c.feasible = c.err <= p.tol && p.SideConstraintsMet();
     return c;
   };
+  // Best of the 8 floor/ceil tick combinations of yaw, shoulder and elbow (first servo of each
+  // joint defines the angle it holds, as QuantizeJoints); the wrist roll rounds to nearest.
+  auto quantize = [&](const std::array<double, kNumVars>& q, IkSolveResult* r) {
+    std::array<std::array<double, 2>, kNumVars> options{};
+    for (int i = 0; i < kNumVars; ++i) {
+      const ServoSpec& servo = model.joints[i].servos.front();
+      const double exact = JointToTicksExact(model.servo, servo, q[i]);
+      options[i] = {TicksToJoint(model.servo, servo, static_cast<int>(std::floor(exact))),
+                    TicksToJoint(model.servo, servo, static_cast<int>(std::ceil(exact)))};
+    }
+    const ServoSpec& roll_servo = model.joints[3].servos.front();
+    const double roll_exact = JointToTicksExact(model.servo, roll_servo, p.roll);
+    double roll_q = TicksToJoint(model.servo, roll_servo, static_cast<int>(std::lround(roll_exact)));
+    if (roll_q < model.joints[3].min_rad || roll_q > model.joints[3].max_rad) {
+      // Nearest tick is past the limit: the tick on the other side of the exact value is inside.
+      const double other = std::lround(roll_exact) > roll_exact ? std::floor(roll_exact)
+                                                                : std::ceil(roll_exact);
+      roll_q = TicksToJoint(model.servo, roll_servo, static_cast<int>(other));
+    }
+    r->has_tick_joints = false;
+    for (int combo = 0; combo < 8; ++combo) {
+      const std::array<double, kNumVars> t = {options[0][combo & 1], options[1][(combo >> 1) & 1],
+                                              options[2][(combo >> 2) & 1]};
+      if (!p.WithinBounds(t.data())) continue;
+      p.Evaluate(t.data());
+      if (!p.SideConstraintsMet()) continue;
+      const double err = p.e.norm();
+      if (!r->has_tick_joints || err < r->tick_position_error_m) {
+        r->has_tick_joints = true;
+        r->tick_position_error_m = err;
+        r->tick_joints_rad = {t[0], t[1], t[2], roll_q};
+      }
+    }
+  };
   auto fill = [&](const std::array<double, kNumVars>& q, IkPath path) {
     out.joints_rad = p.Joints(q.data());
     out.has_joints = true;
@@ -482,6 +518,7 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     out.iterations = p.evaluations;
     out.starts = p.starts;
     out.cut_short = p.cut_short;
+    if (req.quantize_to_ticks) quantize(q, &out);
   };
 
   std::array<std::array<double, kNumVars>, kMaxStarts> starts{};

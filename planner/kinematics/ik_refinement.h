@@ -57,6 +57,9 @@ struct IkRequest {
   bool allow_back = true;               //!< Allow over-the-back configurations.
   bool allow_approximate = false;       //!< Out of reach: return the closest configuration ...
   double max_deviation_m = 0;           //!< ... if it is at most this far from the target [m].
+  //! Also return the best whole-tick configuration next to the answer (the servos hold ticks,
+  //! 0.29 deg: up to ~1 mm at full reach): the best of the floor/ceil tick combinations.
+  bool quantize_to_ticks = false;
   double time_cap_s = 1e-3;             //!< Hard wall-time cap of one solve [s]; > 0.
   int max_evaluations = 2000;           //!< Deterministic budget: objective evaluations, all starts.
 };
@@ -94,6 +97,11 @@ struct IkSolveResult {
   Eigen::Vector3d gripper_center_m = Eigen::Vector3d::Zero();  //!< FK of joints_rad [m].
   double position_error_m = std::numeric_limits<double>::infinity();  //!< To the target [m].
   double tilt_rad = 0;            //!< GripperTilt(joints_rad) [rad], 0 = level.
+  //! IkRequest::quantize_to_ticks: joints_rad moved to whole ticks of each joint's first servo
+  //! (within the limits and the tilt / height constraints), and its position error [m].
+  bool has_tick_joints = false;
+  ArmJoints tick_joints_rad{};
+  double tick_position_error_m = std::numeric_limits<double>::infinity();
   double objective_value = 0;     //!< The request's objective at joints_rad (0 for kNone).
   //! Failures and APPROXIMATE: distance from the target to the closest configuration found [m].
   double distance_m = 0;
@@ -127,7 +135,8 @@ class IkRefiner {
   //! analytic branch meets the request (or the request asks for an objective).
   IkSolveResult SolveIk(const IkRequest& request);
   //! Refinement alone, seeded only from the request's seed, the neutral pose and deterministic
-  //! restarts (no analytic seeds): the benchmark's "analytic path disabled".
+  //! restarts (no analytic seeds): the benchmark's "analytic path disabled". (The three-vector
+  //! reach check still runs, only to tell UNREACHABLE from JOINT_LIMITS on failure.)
   IkSolveResult Refine(const IkRequest& request);
 
  private:

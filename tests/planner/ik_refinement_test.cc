@@ -9,6 +9,7 @@
 #include <numbers>
 #include <random>
 
+#include "planner/model/servo_map.h"
 #include "tests/planner/test_model.h"
 
 namespace armplan {
@@ -129,6 +130,7 @@ TEST_F(IkRefinementTest, NoReturnedConfigurationEverLeavesTheJointLimits) {
     // Mostly uncapped (the counts below must not depend on the machine's load), some with a
     // 20 us cap so that cut-short answers are checked too.
     req.time_cap_s = i % 10 == 9 ? 20e-6 : kNoCap;
+    req.quantize_to_ticks = i % 8 == 0;
     const IkSolveResult r = i % 2 ? refiner_.SolveIk(req) : refiner_.Refine(req);
     const std::string context = "case " + std::to_string(i) + ": " + r.Message();
     ASSERT_NE(r.failure, IkFailure::kInvalidInput) << context;
@@ -138,6 +140,7 @@ TEST_F(IkRefinementTest, NoReturnedConfigurationEverLeavesTheJointLimits) {
       continue;
     }
     ExpectWithinLimits(r.joints_rad, context);
+    if (r.has_tick_joints) ExpectWithinLimits(r.tick_joints_rad, "ticks " + context);
     EXPECT_EQ(r.joints_rad[3], req.wrist_roll_rad);
     // The reported figures are the truth about the returned joints.
     const Eigen::Vector3d g = kin_.GripperCenter(r.joints_rad, Reach(req.jaw_opening_m));
@@ -350,6 +353,45 @@ TEST_F(IkRefinementTest, ObjectivesPickWhatTheyPromise) {
   EXPECT_LT(slack.objective_value, exact.objective_value - 1e-3);
   EXPECT_EQ(slack.path, IkPath::kRefined);
   EXPECT_LE(slack.position_error_m, 0.02);
+}
+
+TEST_F(IkRefinementTest, TickQuantisedAnswersAreWholeTicksAndBeatNearestRounding) {
+  double worst_m = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const ArmJoints q = RandomJoints();
+    const Eigen::Vector3d p = kin_.GripperCenter(q, Reach(0.05));
+    const IkSolveResult r = refiner_.SolveIk(
+        {.target_m = p, .wrist_roll_rad = q[3], .quantize_to_ticks = true, .time_cap_s = kNoCap});
+    ASSERT_TRUE(r.ok()) << r.Message();
+    if (!r.has_tick_joints) continue;  // every tick combination around it leaves the limits
+    ExpectWithinLimits(r.tick_joints_rad, "ticks");
+    for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+      const double ticks =
+          JointToTicksExact(model_.servo, model_.joints[j].servos.front(), r.tick_joints_rad[j]);
+      EXPECT_NEAR(ticks, std::round(ticks), 1e-6) << JointName(j);
+      EXPECT_LE(std::abs(r.tick_joints_rad[j] - r.joints_rad[j]), model_.servo.rad_per_tick());
+    }
+    const Eigen::Vector3d g = kin_.GripperCenter(r.tick_joints_rad, Reach(0.05));
+    EXPECT_NEAR((g - p).norm(), r.tick_position_error_m, 1e-12);
+    // Rounding each joint to its nearest tick is one of the eight candidates.
+    JointVector full{};
+    for (std::size_t j = 0; j < kNumArmJoints; ++j) full[j] = r.joints_rad[j];
+    const JointVector nearest = QuantizeJoints(model_, full);
+    const ArmJoints nearest_arm = {nearest[0], nearest[1], nearest[2], nearest[3]};
+    bool nearest_inside = true;
+    for (std::size_t j = 0; j < 3; ++j) {
+      nearest_inside = nearest_inside && nearest[j] >= model_.joints[j].min_rad &&
+                       nearest[j] <= model_.joints[j].max_rad;
+    }
+    if (nearest_inside) {
+      EXPECT_LE(r.tick_position_error_m,
+                (kin_.GripperCenter(nearest_arm, Reach(0.05)) - p).norm() + 1e-12);
+    }
+    worst_m = std::max(worst_m, r.tick_position_error_m);
+  }
+  // 0.29 deg per joint at ~0.4 m of lever: about a millimetre.
+  EXPECT_LT(worst_m, 2e-3);
+  EXPECT_GT(worst_m, 1e-4);
 }
 
 TEST_F(IkRefinementTest, FailuresSayWhichJointAndWhatWasWrong) {
