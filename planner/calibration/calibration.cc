@@ -29,9 +29,9 @@ namespace {
 constexpr int kN = kNumCalibrationParams;
 using Params = std::array<double, kN>;
 using Row = Eigen::Matrix<double, 1, kN>;
-constexpr double kScale = 0.01;              // parameter step of order one: 1 cm or 10 mrad
-constexpr double kCostScale = 1e-6;          // residuals of order 1 mm give a cost of order one
-constexpr double kDistinctPoseRad = 0.02;    // two samples closer than this are one pose
+constexpr double kScale = 0.01;            // parameter step of order one: 1 cm or 10 mrad
+constexpr double kCostScale = 1e-6;        // residuals of order 1 mm give a cost of order one
+constexpr double kDistinctPoseRad = 0.02;  // two samples closer than this are one pose
 
 int Idx(CalibrationParam p) { return static_cast<int>(p); }
 
@@ -211,8 +211,8 @@ Conditioning Condition(const Eigen::MatrixXd& j) {
   }
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(n, Eigen::ComputeThinV);
   const Eigen::VectorXd& sv = svd.singularValues();
-  c.condition = sv[sv.size() - 1] > 0 ? sv[0] / sv[sv.size() - 1]
-                                       : std::numeric_limits<double>::infinity();
+  c.condition =
+      sv[sv.size() - 1] > 0 ? sv[0] / sv[sv.size() - 1] : std::numeric_limits<double>::infinity();
   const Eigen::VectorXd v = svd.matrixV().col(sv.size() - 1).cwiseAbs();
   v.maxCoeff(&c.worst);
   double second = -1;
@@ -231,26 +231,37 @@ double Rms(double ssr, int rows) { return rows > 0 ? std::sqrt(ssr / rows) : 0; 
 
 const char* CalibrationParamName(CalibrationParam p) {
   switch (p) {
-    case CalibrationParam::kShoulderOffset: return "geometry.shoulder_offset_m";
-    case CalibrationParam::kShoulderElevation: return "geometry.shoulder_elevation_rad";
-    case CalibrationParam::kUpperArm: return "geometry.upper_arm_m";
-    case CalibrationParam::kForearm: return "geometry.forearm_m";
-    case CalibrationParam::kPalmReach: return "geometry.gripper.palm_reach_m";
-    case CalibrationParam::kBaseYawZero: return "joints.base_yaw.zero_offset_rad";
-    case CalibrationParam::kShoulderZero: return "joints.shoulder.zero_offset_rad";
-    case CalibrationParam::kElbowZero: return "joints.elbow.zero_offset_rad";
-    case CalibrationParam::kLidarX: return "lidar_mount.x_m";
-    case CalibrationParam::kLidarY: return "lidar_mount.y_m";
-    case CalibrationParam::kLidarYaw: return "lidar_mount.yaw_rad";
+    case CalibrationParam::kShoulderOffset:
+      return "geometry.shoulder_offset_m";
+    case CalibrationParam::kShoulderElevation:
+      return "geometry.shoulder_elevation_rad";
+    case CalibrationParam::kUpperArm:
+      return "geometry.upper_arm_m";
+    case CalibrationParam::kForearm:
+      return "geometry.forearm_m";
+    case CalibrationParam::kPalmReach:
+      return "geometry.gripper.palm_reach_m";
+    case CalibrationParam::kBaseYawZero:
+      return "joints.base_yaw.zero_offset_rad";
+    case CalibrationParam::kShoulderZero:
+      return "joints.shoulder.zero_offset_rad";
+    case CalibrationParam::kElbowZero:
+      return "joints.elbow.zero_offset_rad";
+    case CalibrationParam::kLidarX:
+      return "lidar_mount.x_m";
+    case CalibrationParam::kLidarY:
+      return "lidar_mount.y_m";
+    case CalibrationParam::kLidarYaw:
+      return "lidar_mount.yaw_rad";
   }
   return "unknown";
 }
 
 Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSample& sample) {
-  SampleModel s{sample.joints_rad,
-                model.GripperReachFromJawOpening(sample.jaw_opening_m) -
-                    model.geometry.gripper.palm_reach_m,
-                sample.frame == SampleFrame::kLidar, Eigen::Vector3d::Zero()};
+  SampleModel s{
+      sample.joints_rad,
+      model.GripperReachFromJawOpening(sample.jaw_opening_m) - model.geometry.gripper.palm_reach_m,
+      sample.frame == SampleFrame::kLidar, Eigen::Vector3d::Zero()};
   double res[3] = {0, 0, 0};
   Residual(s, NominalParams(model), res, nullptr);
   return {res[0], res[1], s.lidar ? 0.0 : res[2]};
@@ -309,11 +320,11 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
     const P p = static_cast<P>(k);
     const bool mount = p == P::kLidarX || p == P::kLidarY || p == P::kLidarYaw;
     const bool offset = p == P::kBaseYawZero || p == P::kShoulderZero || p == P::kElbowZero;
-    const bool fitted = mount ? options.fit_lidar_mount && lidar_samples > 0
-                      : offset ? options.fit_joint_offsets
-                      : p == P::kShoulderElevation ? options.fit_shoulder_elevation
-                      : p == P::kPalmReach ? options.fit_palm_reach
-                                           : options.fit_link_lengths;
+    const bool fitted = mount                        ? options.fit_lidar_mount && lidar_samples > 0
+                        : offset                     ? options.fit_joint_offsets
+                        : p == P::kShoulderElevation ? options.fit_shoulder_elevation
+                        : p == P::kPalmReach         ? options.fit_palm_reach
+                                                     : options.fit_link_lengths;
     if (fitted) fit.free.push_back(k);
   }
   fit.base = NominalParams(nominal);
@@ -359,8 +370,8 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
     const P p = static_cast<P>(fit.free[c.worst]);
     const P q = static_cast<P>(fit.free[c.partner]);
     return FailedPreconditionError(
-        std::string("calibration: ") + CalibrationParamName(p) + " and " +
-        CalibrationParamName(q) + " cannot be told apart by these samples (" + when +
+        std::string("calibration: ") + CalibrationParamName(p) + " and " + CalibrationParamName(q) +
+        " cannot be told apart by these samples (" + when +
         Fmt("): condition number %.3g, expected at most %.3g; to identify them, ", c.condition,
             options.max_condition_number) +
         Hint(p) + (Hint(p) != Hint(q) ? std::string("; ") + Hint(q) : std::string()));
@@ -377,10 +388,14 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
     const double v = fit.base[fit.free[k]];
     double lo, hi;
     switch (p) {
-      case P::kShoulderOffset: case P::kUpperArm: case P::kForearm: case P::kPalmReach:
+      case P::kShoulderOffset:
+      case P::kUpperArm:
+      case P::kForearm:
+      case P::kPalmReach:
         lo = 0.5 * v, hi = 1.5 * v;  // a length off by half is a wrong config, not calibration
         break;
-      case P::kLidarX: case P::kLidarY:
+      case P::kLidarX:
+      case P::kLidarY:
         lo = v - 0.3, hi = v + 0.3;
         break;
       default:  // angles
@@ -489,7 +504,8 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
       servos[k].zero_offset_ticks = after;
       if (after != before) rep.servo_offsets.push_back({servos[k].id, before, after});
       // The first servo defines the joint angle the model reads back (TicksToJoint).
-      if (k == 0) rounded[Idx(offsets[jnt])] = -servos[k].direction * (after - before) * rad_per_tick;
+      if (k == 0)
+        rounded[Idx(offsets[jnt])] = -servos[k].direction * (after - before) * rad_per_tick;
     }
   }
   rep.rms_after_rounding_m = Rms(fit.Evaluate(rounded, nullptr, nullptr), fit.rows);
@@ -545,10 +561,21 @@ StatusOr<std::vector<CalibrationSample>> ParseCalibrationCsv(std::string_view te
     const std::vector<std::string> cells = SplitCsvLine(line);
     const std::string where = src + ":" + std::to_string(line_no) + ": ";
     if (col.empty()) {
-      static const std::vector<std::string> known = {
-          "frame", "x_m", "y_m", "z_m", "base_yaw_rad", "base_yaw_ticks", "shoulder_rad",
-          "shoulder_ticks", "elbow_rad", "elbow_ticks", "wrist_roll_rad", "wrist_roll_ticks",
-          "jaw_opening_m", "gripper_rad", "gripper_ticks"};
+      static const std::vector<std::string> known = {"frame",
+                                                     "x_m",
+                                                     "y_m",
+                                                     "z_m",
+                                                     "base_yaw_rad",
+                                                     "base_yaw_ticks",
+                                                     "shoulder_rad",
+                                                     "shoulder_ticks",
+                                                     "elbow_rad",
+                                                     "elbow_ticks",
+                                                     "wrist_roll_rad",
+                                                     "wrist_roll_ticks",
+                                                     "jaw_opening_m",
+                                                     "gripper_rad",
+                                                     "gripper_ticks"};
       for (std::size_t i = 0; i < cells.size(); ++i) {
         if (std::find(known.begin(), known.end(), cells[i]) == known.end()) {
           return InvalidArgumentError(where + "unknown column \"" + cells[i] +
@@ -570,11 +597,10 @@ StatusOr<std::vector<CalibrationSample>> ParseCalibrationCsv(std::string_view te
                                       n + "_ticks\" in the header");
         }
       }
-      if (col.count("jaw_opening_m") + col.count("gripper_rad") + col.count("gripper_ticks") !=
-          1) {
-        return InvalidArgumentError(
-            where + "expected exactly one of \"jaw_opening_m\", \"gripper_rad\", "
-                    "\"gripper_ticks\" in the header");
+      if (col.count("jaw_opening_m") + col.count("gripper_rad") + col.count("gripper_ticks") != 1) {
+        return InvalidArgumentError(where +
+                                    "expected exactly one of \"jaw_opening_m\", \"gripper_rad\", "
+                                    "\"gripper_ticks\" in the header");
       }
       continue;
     }
@@ -625,8 +651,9 @@ StatusOr<std::vector<CalibrationSample>> ParseCalibrationCsv(std::string_view te
     if (st.ok()) st = number("y_m", &s.observed_m.y());
     if (st.ok() && s.frame == SampleFrame::kArmBase) {
       if (!col.count("z_m")) {
-        return InvalidArgumentError(where + "z_m: expected a height for a \"base\" sample, but "
-                                            "the header has no z_m column");
+        return InvalidArgumentError(where +
+                                    "z_m: expected a height for a \"base\" sample, but "
+                                    "the header has no z_m column");
       }
       st = number("z_m", &s.observed_m.z());
     }

@@ -24,36 +24,37 @@ namespace armplan {
 //! Where an observation was measured.
 enum class SampleFrame : int {
   kArmBase = 0,  //!< Gripper centre (x, y, z) in the arm base frame (e.g. a tape measure, a jig).
-  kLidar = 1,    //!< Centre (x, y) of a target held by the gripper, in the LIDAR scan frame; z unused.
+  kLidar =
+      1,  //!< Centre (x, y) of a target held by the gripper, in the LIDAR scan frame; z unused.
 };
 
 struct CalibrationSample {
-  ArmJoints joints_rad{};        //!< Commanded joints as the nominal model maps ticks [rad].
-  double jaw_opening_m = 0.05;   //!< Jaw opening at the sample (sets |D|) [m].
+  ArmJoints joints_rad{};       //!< Commanded joints as the nominal model maps ticks [rad].
+  double jaw_opening_m = 0.05;  //!< Jaw opening at the sample (sets |D|) [m].
   SampleFrame frame = SampleFrame::kArmBase;
   Eigen::Vector3d observed_m = Eigen::Vector3d::Zero();  //!< In `frame` [m].
 };
 
 //! The fitted parameters, in this order in CalibrationReport::parameters.
 enum class CalibrationParam : int {
-  kShoulderOffset = 0,   //!< |A| [m]
-  kShoulderElevation,    //!< alpha [rad]
-  kUpperArm,             //!< |B| [m]
-  kForearm,              //!< |C_new| [m]
-  kPalmReach,            //!< D0 [m]
-  kBaseYawZero,          //!< base_yaw zero offset [rad] (true angle = commanded + offset)
-  kShoulderZero,         //!< shoulder zero offset [rad]
-  kElbowZero,            //!< elbow zero offset [rad]
-  kLidarX,               //!< lidar_mount.x_m [m]
-  kLidarY,               //!< lidar_mount.y_m [m]
-  kLidarYaw,             //!< lidar_mount.yaw_rad [rad]
+  kShoulderOffset = 0,  //!< |A| [m]
+  kShoulderElevation,   //!< alpha [rad]
+  kUpperArm,            //!< |B| [m]
+  kForearm,             //!< |C_new| [m]
+  kPalmReach,           //!< D0 [m]
+  kBaseYawZero,         //!< base_yaw zero offset [rad] (true angle = commanded + offset)
+  kShoulderZero,        //!< shoulder zero offset [rad]
+  kElbowZero,           //!< elbow zero offset [rad]
+  kLidarX,              //!< lidar_mount.x_m [m]
+  kLidarY,              //!< lidar_mount.y_m [m]
+  kLidarYaw,            //!< lidar_mount.yaw_rad [rad]
 };
 inline constexpr int kNumCalibrationParams = 11;
 //! Config-style name, e.g. "geometry.upper_arm_m" or "joints.shoulder.zero_offset_rad".
 const char* CalibrationParamName(CalibrationParam p);
 
 struct CalibrationOptions {
-  bool fit_link_lengths = true;        //!< |A|, |B|, |C_new|.
+  bool fit_link_lengths = true;  //!< |A|, |B|, |C_new|.
   //! D0 (wrist centre to finger pivots). Off by default: D0, |C_new| and the elbow zero offset
   //! describe one 2-D vector (elbow to gripper centre), told apart only by how |D| changes with
   //! the jaw opening (about 3 cm over the range). Measure D0 with calipers instead.
@@ -63,15 +64,15 @@ struct CalibrationOptions {
   bool fit_lidar_mount = true;         //!< x, y, yaw; only when there are LIDAR samples.
   //! Refuse when the column-normalised Jacobian's condition number exceeds this.
   double max_condition_number = 1e4;
-  int max_evaluations = 2000;          //!< NLopt budget.
+  int max_evaluations = 2000;  //!< NLopt budget.
 };
 
 struct CalibrationParameterEstimate {
   CalibrationParam param = CalibrationParam::kShoulderOffset;
-  bool fitted = false;      //!< false: held at the nominal value (option off or no data).
-  double nominal = 0;       //!< Value in the input model (offsets: 0) [m or rad].
-  double estimate = 0;      //!< Fitted value [m or rad].
-  double sigma = 0;         //!< 1-sigma uncertainty, sigma^2 (J^T J)^-1 at the optimum.
+  bool fitted = false;  //!< false: held at the nominal value (option off or no data).
+  double nominal = 0;   //!< Value in the input model (offsets: 0) [m or rad].
+  double estimate = 0;  //!< Fitted value [m or rad].
+  double sigma = 0;     //!< 1-sigma uncertainty, sigma^2 (J^T J)^-1 at the optimum.
 };
 
 //! A servo whose zero_offset_ticks the calibration changed.

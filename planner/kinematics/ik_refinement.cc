@@ -26,9 +26,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr double kPi = std::numbers::pi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kNumVars = 3;              // base yaw, shoulder, elbow
+constexpr int kNumVars = 3;               // base yaw, shoulder, elbow
 constexpr double kActiveBoundRad = 1e-7;  // a joint this close to a limit counts as on it
-constexpr int kMaxStarts = 20;  // 8 analytic branches + seed + 8 restarts + neutral
+constexpr int kMaxStarts = 20;            // 8 analytic branches + seed + 8 restarts + neutral
 
 std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
   char buf[240];
@@ -38,38 +38,51 @@ std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
 
 // Deterministic restart postures (shoulder, elbow) [rad]: elbow-up forward, stretched, folded
 // and elbow-down, tried at the target's heading (front) and opposite it (back).
-constexpr std::array<std::array<double, 2>, 4> kRestartPostures = {{
-    {0.6, 0.9}, {1.2, -0.6}, {-0.4, 2.0}, {0.2, 0.2}}};
+constexpr std::array<std::array<double, 2>, 4> kRestartPostures = {
+    {{0.6, 0.9}, {1.2, -0.6}, {-0.4, 2.0}, {0.2, 0.2}}};
 
 }  // namespace
 
 const char* IkObjectiveName(IkObjective objective) {
   switch (objective) {
-    case IkObjective::kNone: return "NONE";
-    case IkObjective::kNearestSeed: return "NEAREST_SEED";
-    case IkObjective::kMaxLimitMargin: return "MAX_LIMIT_MARGIN";
-    case IkObjective::kLeastTilt: return "LEAST_TILT";
+    case IkObjective::kNone:
+      return "NONE";
+    case IkObjective::kNearestSeed:
+      return "NEAREST_SEED";
+    case IkObjective::kMaxLimitMargin:
+      return "MAX_LIMIT_MARGIN";
+    case IkObjective::kLeastTilt:
+      return "LEAST_TILT";
   }
   return "UNKNOWN";
 }
 
 const char* IkPathName(IkPath path) {
   switch (path) {
-    case IkPath::kNone: return "NONE";
-    case IkPath::kAnalytic: return "ANALYTIC";
-    case IkPath::kRefined: return "REFINED";
-    case IkPath::kApproximate: return "APPROXIMATE";
+    case IkPath::kNone:
+      return "NONE";
+    case IkPath::kAnalytic:
+      return "ANALYTIC";
+    case IkPath::kRefined:
+      return "REFINED";
+    case IkPath::kApproximate:
+      return "APPROXIMATE";
   }
   return "UNKNOWN";
 }
 
 const char* IkFailureName(IkFailure failure) {
   switch (failure) {
-    case IkFailure::kNone: return "NONE";
-    case IkFailure::kInvalidInput: return "INVALID_INPUT";
-    case IkFailure::kUnreachable: return "UNREACHABLE";
-    case IkFailure::kJointLimits: return "JOINT_LIMITS";
-    case IkFailure::kTimeout: return "TIMEOUT";
+    case IkFailure::kNone:
+      return "NONE";
+    case IkFailure::kInvalidInput:
+      return "INVALID_INPUT";
+    case IkFailure::kUnreachable:
+      return "UNREACHABLE";
+    case IkFailure::kJointLimits:
+      return "JOINT_LIMITS";
+    case IkFailure::kTimeout:
+      return "TIMEOUT";
   }
   return "UNKNOWN";
 }
@@ -81,9 +94,10 @@ std::string IkSolveResult::Message() const {
   switch (failure) {
     case IkFailure::kNone:
       if (path == IkPath::kApproximate) {
-        return Fmt("approximate: closest reachable configuration is %.4f m from the target, "
-                   "tilt %.4f rad",
-                   distance_m, tilt_rad);
+        return Fmt(
+            "approximate: closest reachable configuration is %.4f m from the target, "
+            "tilt %.4f rad",
+            distance_m, tilt_rad);
       }
       return std::string(IkPathName(path)) +
              Fmt(": position error %.3g m, tilt %.4f rad, %.0f evaluations", position_error_m,
@@ -97,9 +111,10 @@ std::string IkSolveResult::Message() const {
       if (!has_joints) {
         return "target unreachable: no configuration meets the tilt/height constraints";
       }
-      return Fmt("target unreachable: the closest configuration within the joint limits and the "
-                 "request's tilt/height constraints is %.4f m away (its tilt %.4f rad)",
-                 distance_m, tilt_rad);
+      return Fmt(
+          "target unreachable: the closest configuration within the joint limits and the "
+          "request's tilt/height constraints is %.4f m away (its tilt %.4f rad)",
+          distance_m, tilt_rad);
     case IkFailure::kJointLimits:
       if (!has_joints) {
         return std::string(JointName(limiting_joint)) +
@@ -350,7 +365,7 @@ struct IkRefiner::Problem {
     const Eigen::Vector3d c = kin.GripperCenter(q, d_m);
     const double r = c.x() * std::cos(q[0]) + c.y() * std::sin(q[0]);
     const double er = b() * std::sin(q[1]), ez = b() * std::cos(q[1]);  // E - S
-    const double gr = r - a_r, gz = c.z() - a_z;                          // G - S
+    const double gr = r - a_r, gz = c.z() - a_z;                        // G - S
     const bool elbow_up = gr * ez - gz * er > 0;  // E on the counter-clockwise side of S->G
     // Front: the gripper centre lies ahead of the yaw axis along the arm's heading.
     const bool front = r >= 0;
@@ -483,11 +498,12 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     }
     const ServoSpec& roll_servo = model.joints[3].servos.front();
     const double roll_exact = JointToTicksExact(model.servo, roll_servo, p.roll);
-    double roll_q = TicksToJoint(model.servo, roll_servo, static_cast<int>(std::lround(roll_exact)));
+    double roll_q =
+        TicksToJoint(model.servo, roll_servo, static_cast<int>(std::lround(roll_exact)));
     if (roll_q < model.joints[3].min_rad || roll_q > model.joints[3].max_rad) {
       // Nearest tick is past the limit: the tick on the other side of the exact value is inside.
-      const double other = std::lround(roll_exact) > roll_exact ? std::floor(roll_exact)
-                                                                : std::ceil(roll_exact);
+      const double other =
+          std::lround(roll_exact) > roll_exact ? std::floor(roll_exact) : std::ceil(roll_exact);
       roll_q = TicksToJoint(model.servo, roll_servo, static_cast<int>(other));
     }
     r->has_tick_joints = false;
@@ -530,21 +546,22 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
   // --- the analytic path: both models' branches as candidates and as seeds ---
   IkStatus three_vector_status = IkStatus::kSolved;
   {
-    const double hint_z =
-        p.column ? std::clamp(req.target_m.z(), req.min_height_m, req.max_height_m)
-                 : req.target_m.z();
+    const double hint_z = p.column
+                              ? std::clamp(req.target_m.z(), req.min_height_m, req.max_height_m)
+                              : req.target_m.z();
     const Eigen::Vector3d p3(req.target_m.x(), req.target_m.y(),
                              std::isfinite(hint_z) ? hint_z : 0.0);
-    const IkResult three = kin_.SolveThreeVector(
-        p3, {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = req.wrist_roll_rad,
-             .allow_back = req.allow_back});
+    const IkResult three = kin_.SolveThreeVector(p3, {.jaw_opening_m = req.jaw_opening_m,
+                                                      .wrist_roll_rad = req.wrist_roll_rad,
+                                                      .allow_back = req.allow_back});
     three_vector_status = three.status();
     if (use_analytic) {
-      const IkResult four = kin_.SolveFourVector(
-          req.target_m.head<2>(),
-          {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = req.wrist_roll_rad,
-           .allow_back = req.allow_back, .min_height_m = req.min_height_m,
-           .max_height_m = req.max_height_m});
+      const IkResult four =
+          kin_.SolveFourVector(req.target_m.head<2>(), {.jaw_opening_m = req.jaw_opening_m,
+                                                        .wrist_roll_rad = req.wrist_roll_rad,
+                                                        .allow_back = req.allow_back,
+                                                        .min_height_m = req.min_height_m,
+                                                        .max_height_m = req.max_height_m});
       Candidate best;
       IkBranch best_branch = IkBranch::kFrontElbowUp;
       for (const IkResult* r : {&four, &three}) {  // level gripper first
@@ -645,8 +662,8 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     out.failure = IkFailure::kUnreachable;
     // JOINT_LIMITS when the target lies inside the unconstrained reach and a joint sits on a
     // limit that the error pushes against (moving it outward would bring the arm closer).
-    const bool geometrically_reachable = three_vector_status != IkStatus::kTooFar &&
-                                         three_vector_status != IkStatus::kTooClose;
+    const bool geometrically_reachable =
+        three_vector_status != IkStatus::kTooFar && three_vector_status != IkStatus::kTooClose;
     if (have_best && geometrically_reachable) {
       p.Evaluate(closest.data());
       const Eigen::Vector3d grad = 2 * p.jac.leftCols<3>().transpose() * p.e;

@@ -44,11 +44,11 @@ const char* IkObjectiveName(IkObjective objective);
 struct IkRequest {
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Gripper centre, arm base frame [m].
   IkTargetKind kind = IkTargetKind::kPoint;
-  double jaw_opening_m = 0.05;          //!< Sets |D| (seed Fig. 6) [m].
-  double wrist_roll_rad = 0;            //!< Copied into the answer; must be within its limits.
-  double position_tolerance_m = 1e-5;   //!< Solved when |gripper centre - target| <= this [m]
-                                        //!< (horizontal distance for kColumn); > 0.
-  double max_tilt_rad = std::numeric_limits<double>::infinity();  //!< |GripperTilt| bound [rad].
+  double jaw_opening_m = 0.05;         //!< Sets |D| (seed Fig. 6) [m].
+  double wrist_roll_rad = 0;           //!< Copied into the answer; must be within its limits.
+  double position_tolerance_m = 1e-5;  //!< Solved when |gripper centre - target| <= this [m]
+                                       //!< (horizontal distance for kColumn); > 0.
+  double max_tilt_rad = std::numeric_limits<double>::infinity();   //!< |GripperTilt| bound [rad].
   double min_height_m = -std::numeric_limits<double>::infinity();  //!< Gripper-centre z window
   double max_height_m = std::numeric_limits<double>::infinity();   //!< [m].
   IkObjective objective = IkObjective::kNone;
@@ -60,8 +60,8 @@ struct IkRequest {
   //! Also return the best whole-tick configuration next to the answer (the servos hold ticks,
   //! 0.29 deg: up to ~1 mm at full reach): the best of the floor/ceil tick combinations.
   bool quantize_to_ticks = false;
-  double time_cap_s = 1e-3;             //!< Hard wall-time cap of one solve [s]; > 0.
-  int max_evaluations = 2000;           //!< Deterministic budget: objective evaluations, all starts.
+  double time_cap_s = 1e-3;    //!< Hard wall-time cap of one solve [s]; > 0.
+  int max_evaluations = 2000;  //!< Deterministic budget: objective evaluations, all starts.
 };
 
 //! Which path produced the answer.
@@ -94,15 +94,15 @@ struct IkSolveResult {
   ArmJoints joints_rad{};
   bool has_joints = false;
   IkBranch branch = IkBranch::kFrontElbowUp;  //!< Branch (analytic) or side/elbow of the answer.
-  Eigen::Vector3d gripper_center_m = Eigen::Vector3d::Zero();  //!< FK of joints_rad [m].
+  Eigen::Vector3d gripper_center_m = Eigen::Vector3d::Zero();         //!< FK of joints_rad [m].
   double position_error_m = std::numeric_limits<double>::infinity();  //!< To the target [m].
-  double tilt_rad = 0;            //!< GripperTilt(joints_rad) [rad], 0 = level.
+  double tilt_rad = 0;  //!< GripperTilt(joints_rad) [rad], 0 = level.
   //! IkRequest::quantize_to_ticks: joints_rad moved to whole ticks of each joint's first servo
   //! (within the limits and the tilt / height constraints), and its position error [m].
   bool has_tick_joints = false;
   ArmJoints tick_joints_rad{};
   double tick_position_error_m = std::numeric_limits<double>::infinity();
-  double objective_value = 0;     //!< The request's objective at joints_rad (0 for kNone).
+  double objective_value = 0;  //!< The request's objective at joints_rad (0 for kNone).
   //! Failures and APPROXIMATE: distance from the target to the closest configuration found [m].
   double distance_m = 0;
   Joint limiting_joint = Joint::kBaseYaw;  //!< JOINT_LIMITS (and invalid wrist roll).
@@ -110,10 +110,10 @@ struct IkSolveResult {
   int iterations = 0;      //!< Objective evaluations (SLSQP evaluates value and gradient together).
   int starts = 0;          //!< Refinement starts run.
   double time_s = 0;       //!< Wall time of the solve [s].
-  bool cut_short = false;     //!< The wall-time cap or the evaluation budget cut the search.
-  double invalid_value = 0;          //!< INVALID_INPUT: the offending number.
-  const char* invalid_field = "";     //!< INVALID_INPUT: the request field, e.g. "target_m".
-  const char* invalid_expected = "";  //!< INVALID_INPUT: what the field must be.
+  bool cut_short = false;  //!< The wall-time cap or the evaluation budget cut the search.
+  double invalid_value = 0;             //!< INVALID_INPUT: the offending number.
+  const char* invalid_field = "";       //!< INVALID_INPUT: the request field, e.g. "target_m".
+  const char* invalid_expected = "";    //!< INVALID_INPUT: what the field must be.
   double valid_min = 0, valid_max = 0;  //!< INVALID_INPUT: the accepted range [m], if any.
 
   //! "target 0.0123 m beyond the closest reachable configuration (shoulder at its limit ...)".

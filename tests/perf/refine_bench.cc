@@ -6,15 +6,15 @@
 //   build/tests/perf/armplan_bench_refine [--quick] [--metrics_out=FILE]
 #include <benchmark/benchmark.h>
 
-#include <kdl/chain.hpp>
-#include <kdl/chainfksolverpos_recursive.hpp>
-#include <kdl/chainiksolverpos_nr_jl.hpp>
-#include <kdl/chainiksolvervel_pinv.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <kdl/chain.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/chainiksolverpos_nr_jl.hpp>
+#include <kdl/chainiksolvervel_pinv.hpp>
 #include <random>
 #include <vector>
 
@@ -30,8 +30,8 @@ constexpr double kJawOpeningM = 0.05;
 constexpr double kToleranceM = 1e-5;  // TRAC-IK's default epsilon, for every solver here
 
 ArmModel LoadModel() {
-  StatusOr<ArmModel> m = LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) +
-                                      "/config/crustcrawler_ax18a.yaml");
+  StatusOr<ArmModel> m =
+      LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
   if (!m.ok()) {
     std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
     std::exit(1);
@@ -134,8 +134,8 @@ void Figures() {
   const double cap_s = 20e-6;
   std::vector<double> overrun_us;
   for (const Case& c : cases) {
-    const IkSolveResult r = refiner.Refine(
-        {.target_m = c.target_m, .wrist_roll_rad = c.q[3], .time_cap_s = cap_s});
+    const IkSolveResult r =
+        refiner.Refine({.target_m = c.target_m, .wrist_roll_rad = c.q[3], .time_cap_s = cap_s});
     if (r.cut_short) overrun_us.push_back(Us(r.time_s - cap_s));
   }
   const bench::Distribution od = bench::Summarize(overrun_us);
@@ -187,9 +187,9 @@ void Figures() {
     // arbitrary orientation, but it matches its own).
     KDL::Frame target;
     fk.JntToCart(q_true, target);
-    chain_mismatch_m = std::max(
-        chain_mismatch_m,
-        (Eigen::Vector3d(target.p.x(), target.p.y(), target.p.z()) - c.target_m).norm());
+    chain_mismatch_m =
+        std::max(chain_mismatch_m,
+                 (Eigen::Vector3d(target.p.x(), target.p.y(), target.p.z()) - c.target_m).norm());
     const double t0 = bench::NowSeconds();
     const int rc = ik.CartToJnt(seed, target, q_out);
     kdl_us.push_back(Us(bench::NowSeconds() - t0));
@@ -225,7 +225,9 @@ std::vector<CalibrationSample> PerturbedArmSamples(const ArmModel& nominal, cons
                                                    const std::array<double, 3>& offset_rad,
                                                    int n_base, int n_lidar, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
-  auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<>(lo, hi)(rng); };
+  auto uniform = [&](double lo, double hi) {
+    return std::uniform_real_distribution<>(lo, hi)(rng);
+  };
   const auto jaw = nominal.JawOpeningRange();
   std::vector<CalibrationSample> out;
   for (int i = 0; i < n_base + n_lidar; ++i) {

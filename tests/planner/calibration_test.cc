@@ -4,6 +4,7 @@
 #include "planner/calibration/calibration.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -11,8 +12,6 @@
 #include <numbers>
 #include <random>
 #include <sstream>
-
-#include <unistd.h>
 
 #include "planner/model/arm_config.h"
 #include "planner/model/servo_map.h"
@@ -25,8 +24,8 @@ using P = CalibrationParam;
 
 // The perturbation the arm "really" has relative to the config.
 struct Truth {
-  ArmModel model;                       // geometry and mount of the real arm
-  std::array<double, 3> offset_rad{};   // true angle = commanded + offset
+  ArmModel model;                      // geometry and mount of the real arm
+  std::array<double, 3> offset_rad{};  // true angle = commanded + offset
 };
 
 class CalibrationTest : public ::testing::Test {
@@ -74,17 +73,28 @@ class CalibrationTest : public ::testing::Test {
   double TrueValue(P p) const {
     const ArmModel& m = truth_.model;
     switch (p) {
-      case P::kShoulderOffset: return m.geometry.shoulder_offset_m;
-      case P::kShoulderElevation: return m.geometry.shoulder_elevation_rad;
-      case P::kUpperArm: return m.geometry.upper_arm_m;
-      case P::kForearm: return m.geometry.forearm_m;
-      case P::kPalmReach: return m.geometry.gripper.palm_reach_m;
-      case P::kBaseYawZero: return truth_.offset_rad[0];
-      case P::kShoulderZero: return truth_.offset_rad[1];
-      case P::kElbowZero: return truth_.offset_rad[2];
-      case P::kLidarX: return m.lidar_mount.x_m;
-      case P::kLidarY: return m.lidar_mount.y_m;
-      case P::kLidarYaw: return m.lidar_mount.yaw_rad;
+      case P::kShoulderOffset:
+        return m.geometry.shoulder_offset_m;
+      case P::kShoulderElevation:
+        return m.geometry.shoulder_elevation_rad;
+      case P::kUpperArm:
+        return m.geometry.upper_arm_m;
+      case P::kForearm:
+        return m.geometry.forearm_m;
+      case P::kPalmReach:
+        return m.geometry.gripper.palm_reach_m;
+      case P::kBaseYawZero:
+        return truth_.offset_rad[0];
+      case P::kShoulderZero:
+        return truth_.offset_rad[1];
+      case P::kElbowZero:
+        return truth_.offset_rad[2];
+      case P::kLidarX:
+        return m.lidar_mount.x_m;
+      case P::kLidarY:
+        return m.lidar_mount.y_m;
+      case P::kLidarYaw:
+        return m.lidar_mount.yaw_rad;
     }
     return 0;
   }
@@ -150,7 +160,8 @@ TEST_F(CalibrationTest, RecoversAPerturbedModelWithinItsStatedUncertainty) {
     for (std::size_t k = 0; k < nominal_.joints[j].servos.size(); ++k) {
       const ServoSpec& before = nominal_.joints[j].servos[k];
       const ServoSpec& after = rep->model.joints[j].servos[k];
-      const double expected = before.zero_offset_ticks - before.direction * truth_.offset_rad[j] / rpt;
+      const double expected =
+          before.zero_offset_ticks - before.direction * truth_.offset_rad[j] / rpt;
       EXPECT_LE(std::abs(after.zero_offset_ticks - expected), 1.0) << JointName(j) << " " << k;
     }
   }
@@ -266,9 +277,11 @@ TEST_F(CalibrationTest, CsvSamplesParseInRadiansOrTicksAndErrorsNameTheLine) {
     const auto r = ParseCalibrationCsv(t, "bad.csv", nominal_);
     return r.ok() ? std::string("ok") : r.status().message();
   };
-  const std::string header = "frame,base_yaw_rad,shoulder_rad,elbow_rad,jaw_opening_m,x_m,y_m,z_m\n";
-  EXPECT_NE(error(header + "base,0,0,0,0.05,0.2,abc,0.1\n").find("bad.csv:2: y_m: expected a "
-                                                                 "finite number, got \"abc\""),
+  const std::string header =
+      "frame,base_yaw_rad,shoulder_rad,elbow_rad,jaw_opening_m,x_m,y_m,z_m\n";
+  EXPECT_NE(error(header + "base,0,0,0,0.05,0.2,abc,0.1\n")
+                .find("bad.csv:2: y_m: expected a "
+                      "finite number, got \"abc\""),
             std::string::npos);
   EXPECT_NE(error(header + "robot,0,0,0,0.05,0.2,0,0.1\n").find("frame: expected"),
             std::string::npos);
@@ -276,8 +289,7 @@ TEST_F(CalibrationTest, CsvSamplesParseInRadiansOrTicksAndErrorsNameTheLine) {
             std::string::npos);
   EXPECT_NE(error("frame,x_m,y_m,z_m,knee_rad\n").find("unknown column \"knee_rad\""),
             std::string::npos);
-  EXPECT_NE(error("frame,x_m,y_m,z_m,base_yaw_rad,shoulder_rad,jaw_opening_m\n")
-                .find("elbow_rad"),
+  EXPECT_NE(error("frame,x_m,y_m,z_m,base_yaw_rad,shoulder_rad,jaw_opening_m\n").find("elbow_rad"),
             std::string::npos);
   EXPECT_NE(error("").find("expected a header row"), std::string::npos);
 }

@@ -61,9 +61,11 @@ TEST_F(IkRefinementTest, RefinementAgreesWithTheAnalyticModelWhereBothAnswer) {
     const IkResult analytic =
         kin_.SolveThreeVector(p, {.jaw_opening_m = jaw, .wrist_roll_rad = q[3]});
     ASSERT_TRUE(analytic.ok()) << analytic.Message();
-    const IkSolveResult refined = refiner_.Refine(
-        {.target_m = p, .jaw_opening_m = jaw, .wrist_roll_rad = q[3],
-         .position_tolerance_m = 1e-9, .time_cap_s = kNoCap});
+    const IkSolveResult refined = refiner_.Refine({.target_m = p,
+                                                   .jaw_opening_m = jaw,
+                                                   .wrist_roll_rad = q[3],
+                                                   .position_tolerance_m = 1e-9,
+                                                   .time_cap_s = kNoCap});
     ASSERT_TRUE(refined.ok()) << "case " << i << ": " << refined.Message();
     ASSERT_EQ(refined.path, IkPath::kRefined);
     EXPECT_LE((kin_.GripperCenter(refined.joints_rad, Reach(jaw)) - p).norm(), 1e-9);
@@ -195,8 +197,7 @@ TEST_F(IkRefinementTest, CapsAreHonouredAndTheBestSoFarStaysInsideTheLimits) {
   ASSERT_TRUE(some.has_joints);
   ExpectWithinLimits(some.joints_rad, "budget");
   EXPECT_GT(some.position_error_m, req.position_tolerance_m);
-  EXPECT_NE(some.Message().find("no solution within the cap"), std::string::npos)
-      << some.Message();
+  EXPECT_NE(some.Message().find("no solution within the cap"), std::string::npos) << some.Message();
 
   // Same request, same answer, bit for bit.
   req.max_evaluations = 2000;
@@ -220,9 +221,11 @@ TEST_F(IkRefinementTest, AHeightTheFourVectorModelCannotHitIsReachedWithinTheTil
   ASSERT_FALSE(windowed.ok());
 
   const double max_tilt = 0.15;
-  const IkSolveResult r = refiner_.Refine(
-      {.target_m = p, .jaw_opening_m = jaw, .max_tilt_rad = max_tilt,
-       .objective = IkObjective::kLeastTilt, .time_cap_s = kNoCap});
+  const IkSolveResult r = refiner_.Refine({.target_m = p,
+                                           .jaw_opening_m = jaw,
+                                           .max_tilt_rad = max_tilt,
+                                           .objective = IkObjective::kLeastTilt,
+                                           .time_cap_s = kNoCap});
   ASSERT_TRUE(r.ok()) << r.Message();
   EXPECT_EQ(r.path, IkPath::kRefined);
   EXPECT_LE(r.position_error_m, 1e-5);
@@ -231,10 +234,14 @@ TEST_F(IkRefinementTest, AHeightTheFourVectorModelCannotHitIsReachedWithinTheTil
 
   // The same height as a column target with a height window: the level answer is outside the
   // window, so the refinement tilts the gripper just enough to enter it.
-  const IkSolveResult c = refiner_.SolveIk(
-      {.target_m = p, .kind = IkTargetKind::kColumn, .jaw_opening_m = jaw,
-       .max_tilt_rad = max_tilt, .min_height_m = p.z() - 2e-3, .max_height_m = p.z() + 2e-3,
-       .objective = IkObjective::kLeastTilt, .time_cap_s = kNoCap});
+  const IkSolveResult c = refiner_.SolveIk({.target_m = p,
+                                            .kind = IkTargetKind::kColumn,
+                                            .jaw_opening_m = jaw,
+                                            .max_tilt_rad = max_tilt,
+                                            .min_height_m = p.z() - 2e-3,
+                                            .max_height_m = p.z() + 2e-3,
+                                            .objective = IkObjective::kLeastTilt,
+                                            .time_cap_s = kNoCap});
   ASSERT_TRUE(c.ok()) << c.Message();
   EXPECT_LE(c.position_error_m, 1e-5);
   EXPECT_LE(std::abs(c.tilt_rad), max_tilt);
@@ -258,8 +265,11 @@ TEST_F(IkRefinementTest, FullPathFallsBackToRefinementWhenNoBranchMeetsTheReques
   for (const IkSolution& s : exact.solutions()) {
     ASSERT_GT(std::abs(ArmKinematics::GripperTilt(s.joints_rad)), max_tilt);
   }
-  const IkRequest req{.target_m = p, .jaw_opening_m = jaw, .position_tolerance_m = 5e-3,
-                      .max_tilt_rad = max_tilt, .time_cap_s = kNoCap};
+  const IkRequest req{.target_m = p,
+                      .jaw_opening_m = jaw,
+                      .position_tolerance_m = 5e-3,
+                      .max_tilt_rad = max_tilt,
+                      .time_cap_s = kNoCap};
   const IkSolveResult r = refiner_.SolveIk(req);
   ASSERT_TRUE(r.ok()) << r.Message();
   EXPECT_EQ(r.path, IkPath::kRefined);
@@ -290,8 +300,11 @@ TEST_F(IkRefinementTest, ApproximateModeRespectsTheDeviationCap) {
   ASSERT_NEAR((g - s).norm(), kin_.MaxReachFromShoulder(d), 1e-9);
   const Eigen::Vector3d p = g + 0.01 * (g - s).normalized();
 
-  IkRequest req{.target_m = p, .jaw_opening_m = jaw, .allow_approximate = true,
-                .max_deviation_m = 0.02, .time_cap_s = kNoCap};
+  IkRequest req{.target_m = p,
+                .jaw_opening_m = jaw,
+                .allow_approximate = true,
+                .max_deviation_m = 0.02,
+                .time_cap_s = kNoCap};
   const IkSolveResult ok = refiner_.SolveIk(req);
   ASSERT_TRUE(ok.ok()) << ok.Message();
   EXPECT_EQ(ok.path, IkPath::kApproximate);
@@ -323,9 +336,12 @@ TEST_F(IkRefinementTest, ObjectivesPickWhatTheyPromise) {
     // Nearest to the seed: with a tight tolerance the answer is the analytic branch nearest the
     // seed (the configuration that produced the target, seeded slightly off).
     const ArmJoints seed = {q[0] + 0.01, q[1] - 0.01, q[2] + 0.01, 0};
-    const IkSolveResult near = refiner_.SolveIk(
-        {.target_m = p, .jaw_opening_m = jaw, .position_tolerance_m = 1e-8,
-         .objective = IkObjective::kNearestSeed, .seed_rad = seed, .time_cap_s = kNoCap});
+    const IkSolveResult near = refiner_.SolveIk({.target_m = p,
+                                                 .jaw_opening_m = jaw,
+                                                 .position_tolerance_m = 1e-8,
+                                                 .objective = IkObjective::kNearestSeed,
+                                                 .seed_rad = seed,
+                                                 .time_cap_s = kNoCap});
     ASSERT_TRUE(near.ok()) << near.Message();
     double best = 1e9;
     for (const IkSolution& s : analytic.solutions()) {
@@ -337,18 +353,20 @@ TEST_F(IkRefinementTest, ObjectivesPickWhatTheyPromise) {
     EXPECT_LE(JointDistance(near.joints_rad, q), 1e-3) << "case " << i;
   }
   // Least tilt on a column target without a window is the level gripper.
-  const IkSolveResult level = refiner_.SolveIk(
-      {.target_m = {0.25, 0.1, 0.3}, .kind = IkTargetKind::kColumn,
-       .objective = IkObjective::kLeastTilt, .time_cap_s = kNoCap});
+  const IkSolveResult level = refiner_.SolveIk({.target_m = {0.25, 0.1, 0.3},
+                                                .kind = IkTargetKind::kColumn,
+                                                .objective = IkObjective::kLeastTilt,
+                                                .time_cap_s = kNoCap});
   ASSERT_TRUE(level.ok()) << level.Message();
   EXPECT_LE(std::abs(level.tilt_rad), 1e-6);
   // Largest margin with 2 cm of slack moves away from the limits compared to the exact branch.
   const Eigen::Vector3d p = kin_.GripperCenter({2.3, 1.5, -0.5, 0}, Reach(0.05));
   const IkSolveResult exact = refiner_.SolveIk(
       {.target_m = p, .objective = IkObjective::kMaxLimitMargin, .time_cap_s = kNoCap});
-  const IkSolveResult slack = refiner_.SolveIk(
-      {.target_m = p, .position_tolerance_m = 0.02, .objective = IkObjective::kMaxLimitMargin,
-       .time_cap_s = kNoCap});
+  const IkSolveResult slack = refiner_.SolveIk({.target_m = p,
+                                                .position_tolerance_m = 0.02,
+                                                .objective = IkObjective::kMaxLimitMargin,
+                                                .time_cap_s = kNoCap});
   ASSERT_TRUE(exact.ok() && slack.ok());
   EXPECT_LT(slack.objective_value, exact.objective_value - 1e-3);
   EXPECT_EQ(slack.path, IkPath::kRefined);
@@ -404,8 +422,7 @@ TEST_F(IkRefinementTest, FailuresSayWhichJointAndWhatWasWrong) {
   EXPECT_NE(below.Message().find(std::string(JointName(below.limiting_joint))), std::string::npos);
   EXPECT_NE(below.Message().find("at its limit"), std::string::npos) << below.Message();
 
-  const IkSolveResult far =
-      refiner_.SolveIk({.target_m = {1.0, 0.0, 0.1}, .time_cap_s = kNoCap});
+  const IkSolveResult far = refiner_.SolveIk({.target_m = {1.0, 0.0, 0.1}, .time_cap_s = kNoCap});
   EXPECT_EQ(far.failure, IkFailure::kUnreachable) << far.Message();
   EXPECT_GT(far.distance_m, 0.5);
 
@@ -425,13 +442,12 @@ TEST_F(IkRefinementTest, FailuresSayWhichJointAndWhatWasWrong) {
                                "got 0.5"),
             std::string::npos)
       << jaw.Message();
-  const IkSolveResult window = refiner_.SolveIk(
-      {.target_m = {0.2, 0, 0.1}, .min_height_m = 0.2, .max_height_m = 0.1});
+  const IkSolveResult window =
+      refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .min_height_m = 0.2, .max_height_m = 0.1});
   EXPECT_EQ(window.failure, IkFailure::kInvalidInput);
   EXPECT_NE(window.Message().find("min_height_m <= max_height_m"), std::string::npos)
       << window.Message();
-  const IkSolveResult cap =
-      refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .time_cap_s = -1});
+  const IkSolveResult cap = refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .time_cap_s = -1});
   EXPECT_EQ(cap.failure, IkFailure::kInvalidInput);
   EXPECT_NE(cap.Message().find("time_cap_s: expected"), std::string::npos) << cap.Message();
 }
