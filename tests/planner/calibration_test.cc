@@ -211,7 +211,14 @@ TEST_F(CalibrationTest, DegenerateSampleSetsAreRefusedWithWhatWouldHelp) {
       << flat.status().message();
   EXPECT_NE(flat.status().message().find("to identify them"), std::string::npos);
 
-  // The same set is fine once the link lengths are held at the config's values.
+  // LIDAR samples alone see no heights: |A| and alpha (the shoulder's height) are lost.
+  const StatusOr<CalibrationReport> lidar_only = Calibrate(nominal_, Samples(0, 40, 0, 2e-3));
+  ASSERT_FALSE(lidar_only.ok());
+  EXPECT_NE(lidar_only.status().message().find("geometry.shoulder"), std::string::npos)
+      << lidar_only.status().message();
+  EXPECT_NE(lidar_only.status().message().find("arm-base-frame samples"), std::string::npos);
+
+  // The level set is fine once the link lengths are held at the config's values.
   CalibrationOptions hold;
   hold.fit_link_lengths = false;
   hold.fit_shoulder_elevation = false;
