@@ -116,7 +116,8 @@ struct IkSolveResult {
   const char* invalid_expected = "";    //!< INVALID_INPUT: what the field must be.
   double valid_min = 0, valid_max = 0;  //!< INVALID_INPUT: the accepted range [m], if any.
 
-  //! "target 0.0123 m beyond the closest reachable configuration (shoulder at its limit ...)".
+  //! E.g. "shoulder at its limit 1.7500 rad keeps the gripper centre 0.1887 m from the target
+  //! (tilt -1.6561 rad there)". Built on demand (allocates).
   std::string Message() const;
 };
 
