@@ -18,15 +18,17 @@
 #include <numbers>
 #include <vector>
 
+#include "planner/model/servo_map.h"
+
 namespace armplan {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kPi = std::numbers::pi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kNumVars = 3;              // base yaw, shoulder, elbow
+constexpr int kNumVars = 3;               // base yaw, shoulder, elbow
 constexpr double kActiveBoundRad = 1e-7;  // a joint this close to a limit counts as on it
-constexpr int kMaxStarts = 16;
+constexpr int kMaxStarts = 20;            // 8 analytic branches + seed + 8 restarts + neutral
 
 std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
   char buf[240];
@@ -36,38 +38,51 @@ std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
 
 // Deterministic restart postures (shoulder, elbow) [rad]: elbow-up forward, stretched, folded
 // and elbow-down, tried at the target's heading (front) and opposite it (back).
-constexpr std::array<std::array<double, 2>, 4> kRestartPostures = {{
-    {0.6, 0.9}, {1.2, -0.6}, {-0.4, 2.0}, {0.2, 0.2}}};
+constexpr std::array<std::array<double, 2>, 4> kRestartPostures = {
+    {{0.6, 0.9}, {1.2, -0.6}, {-0.4, 2.0}, {0.2, 0.2}}};
 
 }  // namespace
 
 const char* IkObjectiveName(IkObjective objective) {
   switch (objective) {
-    case IkObjective::kNone: return "NONE";
-    case IkObjective::kNearestSeed: return "NEAREST_SEED";
-    case IkObjective::kMaxLimitMargin: return "MAX_LIMIT_MARGIN";
-    case IkObjective::kLeastTilt: return "LEAST_TILT";
+    case IkObjective::kNone:
+      return "NONE";
+    case IkObjective::kNearestSeed:
+      return "NEAREST_SEED";
+    case IkObjective::kMaxLimitMargin:
+      return "MAX_LIMIT_MARGIN";
+    case IkObjective::kLeastTilt:
+      return "LEAST_TILT";
   }
   return "UNKNOWN";
 }
 
 const char* IkPathName(IkPath path) {
   switch (path) {
-    case IkPath::kNone: return "NONE";
-    case IkPath::kAnalytic: return "ANALYTIC";
-    case IkPath::kRefined: return "REFINED";
-    case IkPath::kApproximate: return "APPROXIMATE";
+    case IkPath::kNone:
+      return "NONE";
+    case IkPath::kAnalytic:
+      return "ANALYTIC";
+    case IkPath::kRefined:
+      return "REFINED";
+    case IkPath::kApproximate:
+      return "APPROXIMATE";
   }
   return "UNKNOWN";
 }
 
 const char* IkFailureName(IkFailure failure) {
   switch (failure) {
-    case IkFailure::kNone: return "NONE";
-    case IkFailure::kInvalidInput: return "INVALID_INPUT";
-    case IkFailure::kUnreachable: return "UNREACHABLE";
-    case IkFailure::kJointLimits: return "JOINT_LIMITS";
-    case IkFailure::kTimeout: return "TIMEOUT";
+    case IkFailure::kNone:
+      return "NONE";
+    case IkFailure::kInvalidInput:
+      return "INVALID_INPUT";
+    case IkFailure::kUnreachable:
+      return "UNREACHABLE";
+    case IkFailure::kJointLimits:
+      return "JOINT_LIMITS";
+    case IkFailure::kTimeout:
+      return "TIMEOUT";
   }
   return "UNKNOWN";
 }
@@ -79,26 +94,27 @@ std::string IkSolveResult::Message() const {
   switch (failure) {
     case IkFailure::kNone:
       if (path == IkPath::kApproximate) {
-        return Fmt("approximate: closest reachable configuration is %.4f m from the target, "
-                   "tilt %.4f rad",
-                   distance_m, tilt_rad);
+        return Fmt(
+            "approximate: closest reachable configuration is %.4f m from the target, "
+            "tilt %.4f rad",
+            distance_m, tilt_rad);
       }
       return std::string(IkPathName(path)) +
              Fmt(": position error %.3g m, tilt %.4f rad, %.0f evaluations", position_error_m,
                  tilt_rad, iterations);
     case IkFailure::kInvalidInput:
-      return std::string(invalid_field) + ": expected " +
-             (std::string(invalid_field) == "jaw_opening_m"
-                  ? Fmt("a jaw opening in [%.4f, %.4f] m", limit_rad, distance_m)
-                  : std::string("a finite, positive value")) +
+      return std::string(invalid_field) + ": expected " + invalid_expected +
+             (valid_min < valid_max ? Fmt(" in [%.4f, %.4f] m", valid_min, valid_max)
+                                    : std::string()) +
              Fmt(", got %g", invalid_value);
     case IkFailure::kUnreachable:
       if (!has_joints) {
         return "target unreachable: no configuration meets the tilt/height constraints";
       }
-      return Fmt("target unreachable: the closest configuration within the joint limits and the "
-                 "request's tilt/height constraints is %.4f m away (its tilt %.4f rad)",
-                 distance_m, tilt_rad);
+      return Fmt(
+          "target unreachable: the closest configuration within the joint limits and the "
+          "request's tilt/height constraints is %.4f m away (its tilt %.4f rad)",
+          distance_m, tilt_rad);
     case IkFailure::kJointLimits:
       if (!has_joints) {
         return std::string(JointName(limiting_joint)) +
@@ -349,7 +365,7 @@ struct IkRefiner::Problem {
     const Eigen::Vector3d c = kin.GripperCenter(q, d_m);
     const double r = c.x() * std::cos(q[0]) + c.y() * std::sin(q[0]);
     const double er = b() * std::sin(q[1]), ez = b() * std::cos(q[1]);  // E - S
-    const double gr = r - a_r, gz = c.z() - a_z;                          // G - S
+    const double gr = r - a_r, gz = c.z() - a_z;                        // G - S
     const bool elbow_up = gr * ez - gz * er > 0;  // E on the counter-clockwise side of S->G
     // Front: the gripper centre lies ahead of the yaw axis along the arm's heading.
     const bool front = r >= 0;
@@ -371,9 +387,10 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
   IkSolveResult out;
   const ArmModel& model = kin_.model();
   auto finish_time = [&] { out.time_s = std::chrono::duration<double>(Clock::now() - t0).count(); };
-  auto invalid = [&](const char* field, double value) {
+  auto invalid = [&](const char* field, const char* expected, double value) {
     out.failure = IkFailure::kInvalidInput;
     out.invalid_field = field;
+    out.invalid_expected = expected;
     out.invalid_value = value;
     finish_time();
     return out;
@@ -381,36 +398,42 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
 
   // --- validate at the API edge ---
   for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(req.target_m[i])) return invalid("target_m", req.target_m[i]);
+    if (!std::isfinite(req.target_m[i])) {
+      return invalid("target_m", "finite coordinates in m", req.target_m[i]);
+    }
   }
   if (!std::isfinite(req.position_tolerance_m) || req.position_tolerance_m <= 0) {
-    return invalid("position_tolerance_m", req.position_tolerance_m);
+    return invalid("position_tolerance_m", "a finite tolerance > 0 m", req.position_tolerance_m);
   }
   if (std::isnan(req.max_tilt_rad) || req.max_tilt_rad < 0) {
-    return invalid("max_tilt_rad", req.max_tilt_rad);
+    return invalid("max_tilt_rad", "an angle >= 0 rad (infinity: no bound)", req.max_tilt_rad);
   }
   if (std::isnan(req.min_height_m) || std::isnan(req.max_height_m) ||
       req.min_height_m > req.max_height_m) {
-    return invalid("min_height_m", req.min_height_m);
+    return invalid("min_height_m", "a height window with min_height_m <= max_height_m",
+                   req.min_height_m);
   }
   if (!std::isfinite(req.time_cap_s) || req.time_cap_s <= 0) {
-    return invalid("time_cap_s", req.time_cap_s);
+    return invalid("time_cap_s", "a finite cap > 0 s", req.time_cap_s);
   }
-  if (req.max_evaluations <= 0) return invalid("max_evaluations", req.max_evaluations);
+  if (req.max_evaluations <= 0) {
+    return invalid("max_evaluations", "a budget > 0", req.max_evaluations);
+  }
   if (!std::isfinite(req.max_deviation_m) || req.max_deviation_m < 0) {
-    return invalid("max_deviation_m", req.max_deviation_m);
+    return invalid("max_deviation_m", "a finite deviation >= 0 m", req.max_deviation_m);
   }
-  if (!std::isfinite(req.wrist_roll_rad)) return invalid("wrist_roll_rad", req.wrist_roll_rad);
+  if (!std::isfinite(req.wrist_roll_rad)) {
+    return invalid("wrist_roll_rad", "a finite angle in rad", req.wrist_roll_rad);
+  }
   const auto jaw_range = model.JawOpeningRange();
   if (!(req.jaw_opening_m >= jaw_range[0] - 1e-12 && req.jaw_opening_m <= jaw_range[1] + 1e-12)) {
-    invalid("jaw_opening_m", req.jaw_opening_m);
-    out.limit_rad = jaw_range[0];  // Message() prints the range from these two fields
-    out.distance_m = jaw_range[1];
-    return out;
+    out.valid_min = jaw_range[0];
+    out.valid_max = jaw_range[1];
+    return invalid("jaw_opening_m", "a jaw opening", req.jaw_opening_m);
   }
   if (req.seed_rad) {
     for (double v : *req.seed_rad) {
-      if (!std::isfinite(v)) return invalid("seed_rad", v);
+      if (!std::isfinite(v)) return invalid("seed_rad", "finite joint angles in rad", v);
     }
   }
   const JointSpec& roll_spec = model.joint(Joint::kWristRoll);
@@ -463,6 +486,41 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     c.feasible = c.err <= p.tol && p.SideConstraintsMet();
     return c;
   };
+  // Best of the 8 floor/ceil tick combinations of yaw, shoulder and elbow (first servo of each
+  // joint defines the angle it holds, as QuantizeJoints); the wrist roll rounds to nearest.
+  auto quantize = [&](const std::array<double, kNumVars>& q, IkSolveResult* r) {
+    std::array<std::array<double, 2>, kNumVars> options{};
+    for (int i = 0; i < kNumVars; ++i) {
+      const ServoSpec& servo = model.joints[i].servos.front();
+      const double exact = JointToTicksExact(model.servo, servo, q[i]);
+      options[i] = {TicksToJoint(model.servo, servo, static_cast<int>(std::floor(exact))),
+                    TicksToJoint(model.servo, servo, static_cast<int>(std::ceil(exact)))};
+    }
+    const ServoSpec& roll_servo = model.joints[3].servos.front();
+    const double roll_exact = JointToTicksExact(model.servo, roll_servo, p.roll);
+    double roll_q =
+        TicksToJoint(model.servo, roll_servo, static_cast<int>(std::lround(roll_exact)));
+    if (roll_q < model.joints[3].min_rad || roll_q > model.joints[3].max_rad) {
+      // Nearest tick is past the limit: the tick on the other side of the exact value is inside.
+      const double other =
+          std::lround(roll_exact) > roll_exact ? std::floor(roll_exact) : std::ceil(roll_exact);
+      roll_q = TicksToJoint(model.servo, roll_servo, static_cast<int>(other));
+    }
+    r->has_tick_joints = false;
+    for (int combo = 0; combo < 8; ++combo) {
+      const std::array<double, kNumVars> t = {options[0][combo & 1], options[1][(combo >> 1) & 1],
+                                              options[2][(combo >> 2) & 1]};
+      if (!p.WithinBounds(t.data())) continue;
+      p.Evaluate(t.data());
+      if (!p.SideConstraintsMet()) continue;
+      const double err = p.e.norm();
+      if (!r->has_tick_joints || err < r->tick_position_error_m) {
+        r->has_tick_joints = true;
+        r->tick_position_error_m = err;
+        r->tick_joints_rad = {t[0], t[1], t[2], roll_q};
+      }
+    }
+  };
   auto fill = [&](const std::array<double, kNumVars>& q, IkPath path) {
     out.joints_rad = p.Joints(q.data());
     out.has_joints = true;
@@ -476,6 +534,7 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     out.iterations = p.evaluations;
     out.starts = p.starts;
     out.cut_short = p.cut_short;
+    if (req.quantize_to_ticks) quantize(q, &out);
   };
 
   std::array<std::array<double, kNumVars>, kMaxStarts> starts{};
@@ -487,21 +546,22 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
   // --- the analytic path: both models' branches as candidates and as seeds ---
   IkStatus three_vector_status = IkStatus::kSolved;
   {
-    const double hint_z =
-        p.column ? std::clamp(req.target_m.z(), req.min_height_m, req.max_height_m)
-                 : req.target_m.z();
+    const double hint_z = p.column
+                              ? std::clamp(req.target_m.z(), req.min_height_m, req.max_height_m)
+                              : req.target_m.z();
     const Eigen::Vector3d p3(req.target_m.x(), req.target_m.y(),
                              std::isfinite(hint_z) ? hint_z : 0.0);
-    const IkResult three = kin_.SolveThreeVector(
-        p3, {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = req.wrist_roll_rad,
-             .allow_back = req.allow_back});
+    const IkResult three = kin_.SolveThreeVector(p3, {.jaw_opening_m = req.jaw_opening_m,
+                                                      .wrist_roll_rad = req.wrist_roll_rad,
+                                                      .allow_back = req.allow_back});
     three_vector_status = three.status();
     if (use_analytic) {
-      const IkResult four = kin_.SolveFourVector(
-          req.target_m.head<2>(),
-          {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = req.wrist_roll_rad,
-           .allow_back = req.allow_back, .min_height_m = req.min_height_m,
-           .max_height_m = req.max_height_m});
+      const IkResult four =
+          kin_.SolveFourVector(req.target_m.head<2>(), {.jaw_opening_m = req.jaw_opening_m,
+                                                        .wrist_roll_rad = req.wrist_roll_rad,
+                                                        .allow_back = req.allow_back,
+                                                        .min_height_m = req.min_height_m,
+                                                        .max_height_m = req.max_height_m});
       Candidate best;
       IkBranch best_branch = IkBranch::kFrontElbowUp;
       for (const IkResult* r : {&four, &three}) {  // level gripper first
@@ -602,8 +662,8 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
     out.failure = IkFailure::kUnreachable;
     // JOINT_LIMITS when the target lies inside the unconstrained reach and a joint sits on a
     // limit that the error pushes against (moving it outward would bring the arm closer).
-    const bool geometrically_reachable = three_vector_status != IkStatus::kTooFar &&
-                                         three_vector_status != IkStatus::kTooClose;
+    const bool geometrically_reachable =
+        three_vector_status != IkStatus::kTooFar && three_vector_status != IkStatus::kTooClose;
     if (have_best && geometrically_reachable) {
       p.Evaluate(closest.data());
       const Eigen::Vector3d grad = 2 * p.jac.leftCols<3>().transpose() * p.e;

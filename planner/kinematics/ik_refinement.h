@@ -44,11 +44,11 @@ const char* IkObjectiveName(IkObjective objective);
 struct IkRequest {
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Gripper centre, arm base frame [m].
   IkTargetKind kind = IkTargetKind::kPoint;
-  double jaw_opening_m = 0.05;          //!< Sets |D| (seed Fig. 6) [m].
-  double wrist_roll_rad = 0;            //!< Copied into the answer; must be within its limits.
-  double position_tolerance_m = 1e-5;   //!< Solved when |gripper centre - target| <= this [m]
-                                        //!< (horizontal distance for kColumn); > 0.
-  double max_tilt_rad = std::numeric_limits<double>::infinity();  //!< |GripperTilt| bound [rad].
+  double jaw_opening_m = 0.05;         //!< Sets |D| (seed Fig. 6) [m].
+  double wrist_roll_rad = 0;           //!< Copied into the answer; must be within its limits.
+  double position_tolerance_m = 1e-5;  //!< Solved when |gripper centre - target| <= this [m]
+                                       //!< (horizontal distance for kColumn); > 0.
+  double max_tilt_rad = std::numeric_limits<double>::infinity();   //!< |GripperTilt| bound [rad].
   double min_height_m = -std::numeric_limits<double>::infinity();  //!< Gripper-centre z window
   double max_height_m = std::numeric_limits<double>::infinity();   //!< [m].
   IkObjective objective = IkObjective::kNone;
@@ -57,8 +57,11 @@ struct IkRequest {
   bool allow_back = true;               //!< Allow over-the-back configurations.
   bool allow_approximate = false;       //!< Out of reach: return the closest configuration ...
   double max_deviation_m = 0;           //!< ... if it is at most this far from the target [m].
-  double time_cap_s = 1e-3;             //!< Hard wall-time cap of one solve [s]; > 0.
-  int max_evaluations = 2000;           //!< Deterministic budget: objective evaluations, all starts.
+  //! Also return the best whole-tick configuration next to the answer (the servos hold ticks,
+  //! 0.29 deg: up to ~1 mm at full reach): the best of the floor/ceil tick combinations.
+  bool quantize_to_ticks = false;
+  double time_cap_s = 1e-3;    //!< Hard wall-time cap of one solve [s]; > 0.
+  int max_evaluations = 2000;  //!< Deterministic budget: objective evaluations, all starts.
 };
 
 //! Which path produced the answer.
@@ -91,10 +94,15 @@ struct IkSolveResult {
   ArmJoints joints_rad{};
   bool has_joints = false;
   IkBranch branch = IkBranch::kFrontElbowUp;  //!< Branch (analytic) or side/elbow of the answer.
-  Eigen::Vector3d gripper_center_m = Eigen::Vector3d::Zero();  //!< FK of joints_rad [m].
+  Eigen::Vector3d gripper_center_m = Eigen::Vector3d::Zero();         //!< FK of joints_rad [m].
   double position_error_m = std::numeric_limits<double>::infinity();  //!< To the target [m].
-  double tilt_rad = 0;            //!< GripperTilt(joints_rad) [rad], 0 = level.
-  double objective_value = 0;     //!< The request's objective at joints_rad (0 for kNone).
+  double tilt_rad = 0;  //!< GripperTilt(joints_rad) [rad], 0 = level.
+  //! IkRequest::quantize_to_ticks: joints_rad moved to whole ticks of each joint's first servo
+  //! (within the limits and the tilt / height constraints), and its position error [m].
+  bool has_tick_joints = false;
+  ArmJoints tick_joints_rad{};
+  double tick_position_error_m = std::numeric_limits<double>::infinity();
+  double objective_value = 0;  //!< The request's objective at joints_rad (0 for kNone).
   //! Failures and APPROXIMATE: distance from the target to the closest configuration found [m].
   double distance_m = 0;
   Joint limiting_joint = Joint::kBaseYaw;  //!< JOINT_LIMITS (and invalid wrist roll).
@@ -102,11 +110,14 @@ struct IkSolveResult {
   int iterations = 0;      //!< Objective evaluations (SLSQP evaluates value and gradient together).
   int starts = 0;          //!< Refinement starts run.
   double time_s = 0;       //!< Wall time of the solve [s].
-  bool cut_short = false;     //!< The wall-time cap or the evaluation budget cut the search.
-  double invalid_value = 0;   //!< INVALID_INPUT: the offending number.
-  const char* invalid_field = "";  //!< INVALID_INPUT: the request field.
+  bool cut_short = false;  //!< The wall-time cap or the evaluation budget cut the search.
+  double invalid_value = 0;             //!< INVALID_INPUT: the offending number.
+  const char* invalid_field = "";       //!< INVALID_INPUT: the request field, e.g. "target_m".
+  const char* invalid_expected = "";    //!< INVALID_INPUT: what the field must be.
+  double valid_min = 0, valid_max = 0;  //!< INVALID_INPUT: the accepted range [m], if any.
 
-  //! "target 0.0123 m beyond the closest reachable configuration (shoulder at its limit ...)".
+  //! E.g. "shoulder at its limit 1.7500 rad keeps the gripper centre 0.1887 m from the target
+  //! (tilt -1.6561 rad there)". Built on demand (allocates).
   std::string Message() const;
 };
 
@@ -125,7 +136,8 @@ class IkRefiner {
   //! analytic branch meets the request (or the request asks for an objective).
   IkSolveResult SolveIk(const IkRequest& request);
   //! Refinement alone, seeded only from the request's seed, the neutral pose and deterministic
-  //! restarts (no analytic seeds): the benchmark's "analytic path disabled".
+  //! restarts (no analytic seeds): the benchmark's "analytic path disabled". (The three-vector
+  //! reach check still runs, only to tell UNREACHABLE from JOINT_LIMITS on failure.)
   IkSolveResult Refine(const IkRequest& request);
 
  private:

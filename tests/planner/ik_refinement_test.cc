@@ -9,6 +9,7 @@
 #include <numbers>
 #include <random>
 
+#include "planner/model/servo_map.h"
 #include "tests/planner/test_model.h"
 
 namespace armplan {
@@ -60,9 +61,11 @@ TEST_F(IkRefinementTest, RefinementAgreesWithTheAnalyticModelWhereBothAnswer) {
     const IkResult analytic =
         kin_.SolveThreeVector(p, {.jaw_opening_m = jaw, .wrist_roll_rad = q[3]});
     ASSERT_TRUE(analytic.ok()) << analytic.Message();
-    const IkSolveResult refined = refiner_.Refine(
-        {.target_m = p, .jaw_opening_m = jaw, .wrist_roll_rad = q[3],
-         .position_tolerance_m = 1e-9, .time_cap_s = kNoCap});
+    const IkSolveResult refined = refiner_.Refine({.target_m = p,
+                                                   .jaw_opening_m = jaw,
+                                                   .wrist_roll_rad = q[3],
+                                                   .position_tolerance_m = 1e-9,
+                                                   .time_cap_s = kNoCap});
     ASSERT_TRUE(refined.ok()) << "case " << i << ": " << refined.Message();
     ASSERT_EQ(refined.path, IkPath::kRefined);
     EXPECT_LE((kin_.GripperCenter(refined.joints_rad, Reach(jaw)) - p).norm(), 1e-9);
@@ -126,6 +129,10 @@ TEST_F(IkRefinementTest, NoReturnedConfigurationEverLeavesTheJointLimits) {
     req.allow_back = i % 6 != 0;
     req.allow_approximate = i % 2 == 0;
     req.max_deviation_m = Uniform(0, 0.05);
+    // Mostly uncapped (the counts below must not depend on the machine's load), some with a
+    // 20 us cap so that cut-short answers are checked too.
+    req.time_cap_s = i % 10 == 9 ? 20e-6 : kNoCap;
+    req.quantize_to_ticks = i % 8 == 0;
     const IkSolveResult r = i % 2 ? refiner_.SolveIk(req) : refiner_.Refine(req);
     const std::string context = "case " + std::to_string(i) + ": " + r.Message();
     ASSERT_NE(r.failure, IkFailure::kInvalidInput) << context;
@@ -135,6 +142,7 @@ TEST_F(IkRefinementTest, NoReturnedConfigurationEverLeavesTheJointLimits) {
       continue;
     }
     ExpectWithinLimits(r.joints_rad, context);
+    if (r.has_tick_joints) ExpectWithinLimits(r.tick_joints_rad, "ticks " + context);
     EXPECT_EQ(r.joints_rad[3], req.wrist_roll_rad);
     // The reported figures are the truth about the returned joints.
     const Eigen::Vector3d g = kin_.GripperCenter(r.joints_rad, Reach(req.jaw_opening_m));
@@ -189,8 +197,7 @@ TEST_F(IkRefinementTest, CapsAreHonouredAndTheBestSoFarStaysInsideTheLimits) {
   ASSERT_TRUE(some.has_joints);
   ExpectWithinLimits(some.joints_rad, "budget");
   EXPECT_GT(some.position_error_m, req.position_tolerance_m);
-  EXPECT_NE(some.Message().find("no solution within the cap"), std::string::npos)
-      << some.Message();
+  EXPECT_NE(some.Message().find("no solution within the cap"), std::string::npos) << some.Message();
 
   // Same request, same answer, bit for bit.
   req.max_evaluations = 2000;
@@ -214,9 +221,11 @@ TEST_F(IkRefinementTest, AHeightTheFourVectorModelCannotHitIsReachedWithinTheTil
   ASSERT_FALSE(windowed.ok());
 
   const double max_tilt = 0.15;
-  const IkSolveResult r = refiner_.Refine(
-      {.target_m = p, .jaw_opening_m = jaw, .max_tilt_rad = max_tilt,
-       .objective = IkObjective::kLeastTilt, .time_cap_s = kNoCap});
+  const IkSolveResult r = refiner_.Refine({.target_m = p,
+                                           .jaw_opening_m = jaw,
+                                           .max_tilt_rad = max_tilt,
+                                           .objective = IkObjective::kLeastTilt,
+                                           .time_cap_s = kNoCap});
   ASSERT_TRUE(r.ok()) << r.Message();
   EXPECT_EQ(r.path, IkPath::kRefined);
   EXPECT_LE(r.position_error_m, 1e-5);
@@ -225,10 +234,14 @@ TEST_F(IkRefinementTest, AHeightTheFourVectorModelCannotHitIsReachedWithinTheTil
 
   // The same height as a column target with a height window: the level answer is outside the
   // window, so the refinement tilts the gripper just enough to enter it.
-  const IkSolveResult c = refiner_.SolveIk(
-      {.target_m = p, .kind = IkTargetKind::kColumn, .jaw_opening_m = jaw,
-       .max_tilt_rad = max_tilt, .min_height_m = p.z() - 2e-3, .max_height_m = p.z() + 2e-3,
-       .objective = IkObjective::kLeastTilt, .time_cap_s = kNoCap});
+  const IkSolveResult c = refiner_.SolveIk({.target_m = p,
+                                            .kind = IkTargetKind::kColumn,
+                                            .jaw_opening_m = jaw,
+                                            .max_tilt_rad = max_tilt,
+                                            .min_height_m = p.z() - 2e-3,
+                                            .max_height_m = p.z() + 2e-3,
+                                            .objective = IkObjective::kLeastTilt,
+                                            .time_cap_s = kNoCap});
   ASSERT_TRUE(c.ok()) << c.Message();
   EXPECT_LE(c.position_error_m, 1e-5);
   EXPECT_LE(std::abs(c.tilt_rad), max_tilt);
@@ -252,8 +265,11 @@ TEST_F(IkRefinementTest, FullPathFallsBackToRefinementWhenNoBranchMeetsTheReques
   for (const IkSolution& s : exact.solutions()) {
     ASSERT_GT(std::abs(ArmKinematics::GripperTilt(s.joints_rad)), max_tilt);
   }
-  const IkRequest req{.target_m = p, .jaw_opening_m = jaw, .position_tolerance_m = 5e-3,
-                      .max_tilt_rad = max_tilt, .time_cap_s = kNoCap};
+  const IkRequest req{.target_m = p,
+                      .jaw_opening_m = jaw,
+                      .position_tolerance_m = 5e-3,
+                      .max_tilt_rad = max_tilt,
+                      .time_cap_s = kNoCap};
   const IkSolveResult r = refiner_.SolveIk(req);
   ASSERT_TRUE(r.ok()) << r.Message();
   EXPECT_EQ(r.path, IkPath::kRefined);
@@ -284,8 +300,11 @@ TEST_F(IkRefinementTest, ApproximateModeRespectsTheDeviationCap) {
   ASSERT_NEAR((g - s).norm(), kin_.MaxReachFromShoulder(d), 1e-9);
   const Eigen::Vector3d p = g + 0.01 * (g - s).normalized();
 
-  IkRequest req{.target_m = p, .jaw_opening_m = jaw, .allow_approximate = true,
-                .max_deviation_m = 0.02, .time_cap_s = kNoCap};
+  IkRequest req{.target_m = p,
+                .jaw_opening_m = jaw,
+                .allow_approximate = true,
+                .max_deviation_m = 0.02,
+                .time_cap_s = kNoCap};
   const IkSolveResult ok = refiner_.SolveIk(req);
   ASSERT_TRUE(ok.ok()) << ok.Message();
   EXPECT_EQ(ok.path, IkPath::kApproximate);
@@ -317,9 +336,12 @@ TEST_F(IkRefinementTest, ObjectivesPickWhatTheyPromise) {
     // Nearest to the seed: with a tight tolerance the answer is the analytic branch nearest the
     // seed (the configuration that produced the target, seeded slightly off).
     const ArmJoints seed = {q[0] + 0.01, q[1] - 0.01, q[2] + 0.01, 0};
-    const IkSolveResult near = refiner_.SolveIk(
-        {.target_m = p, .jaw_opening_m = jaw, .position_tolerance_m = 1e-8,
-         .objective = IkObjective::kNearestSeed, .seed_rad = seed, .time_cap_s = kNoCap});
+    const IkSolveResult near = refiner_.SolveIk({.target_m = p,
+                                                 .jaw_opening_m = jaw,
+                                                 .position_tolerance_m = 1e-8,
+                                                 .objective = IkObjective::kNearestSeed,
+                                                 .seed_rad = seed,
+                                                 .time_cap_s = kNoCap});
     ASSERT_TRUE(near.ok()) << near.Message();
     double best = 1e9;
     for (const IkSolution& s : analytic.solutions()) {
@@ -331,34 +353,76 @@ TEST_F(IkRefinementTest, ObjectivesPickWhatTheyPromise) {
     EXPECT_LE(JointDistance(near.joints_rad, q), 1e-3) << "case " << i;
   }
   // Least tilt on a column target without a window is the level gripper.
-  const IkSolveResult level = refiner_.SolveIk(
-      {.target_m = {0.25, 0.1, 0.3}, .kind = IkTargetKind::kColumn,
-       .objective = IkObjective::kLeastTilt, .time_cap_s = kNoCap});
+  const IkSolveResult level = refiner_.SolveIk({.target_m = {0.25, 0.1, 0.3},
+                                                .kind = IkTargetKind::kColumn,
+                                                .objective = IkObjective::kLeastTilt,
+                                                .time_cap_s = kNoCap});
   ASSERT_TRUE(level.ok()) << level.Message();
   EXPECT_LE(std::abs(level.tilt_rad), 1e-6);
   // Largest margin with 2 cm of slack moves away from the limits compared to the exact branch.
   const Eigen::Vector3d p = kin_.GripperCenter({2.3, 1.5, -0.5, 0}, Reach(0.05));
   const IkSolveResult exact = refiner_.SolveIk(
       {.target_m = p, .objective = IkObjective::kMaxLimitMargin, .time_cap_s = kNoCap});
-  const IkSolveResult slack = refiner_.SolveIk(
-      {.target_m = p, .position_tolerance_m = 0.02, .objective = IkObjective::kMaxLimitMargin,
-       .time_cap_s = kNoCap});
+  const IkSolveResult slack = refiner_.SolveIk({.target_m = p,
+                                                .position_tolerance_m = 0.02,
+                                                .objective = IkObjective::kMaxLimitMargin,
+                                                .time_cap_s = kNoCap});
   ASSERT_TRUE(exact.ok() && slack.ok());
   EXPECT_LT(slack.objective_value, exact.objective_value - 1e-3);
   EXPECT_EQ(slack.path, IkPath::kRefined);
   EXPECT_LE(slack.position_error_m, 0.02);
 }
 
+TEST_F(IkRefinementTest, TickQuantisedAnswersAreWholeTicksAndBeatNearestRounding) {
+  double worst_m = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const ArmJoints q = RandomJoints();
+    const Eigen::Vector3d p = kin_.GripperCenter(q, Reach(0.05));
+    const IkSolveResult r = refiner_.SolveIk(
+        {.target_m = p, .wrist_roll_rad = q[3], .quantize_to_ticks = true, .time_cap_s = kNoCap});
+    ASSERT_TRUE(r.ok()) << r.Message();
+    if (!r.has_tick_joints) continue;  // every tick combination around it leaves the limits
+    ExpectWithinLimits(r.tick_joints_rad, "ticks");
+    for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+      const double ticks =
+          JointToTicksExact(model_.servo, model_.joints[j].servos.front(), r.tick_joints_rad[j]);
+      EXPECT_NEAR(ticks, std::round(ticks), 1e-6) << JointName(j);
+      EXPECT_LE(std::abs(r.tick_joints_rad[j] - r.joints_rad[j]), model_.servo.rad_per_tick());
+    }
+    const Eigen::Vector3d g = kin_.GripperCenter(r.tick_joints_rad, Reach(0.05));
+    EXPECT_NEAR((g - p).norm(), r.tick_position_error_m, 1e-12);
+    // Rounding each joint to its nearest tick is one of the eight candidates.
+    JointVector full{};
+    for (std::size_t j = 0; j < kNumArmJoints; ++j) full[j] = r.joints_rad[j];
+    const JointVector nearest = QuantizeJoints(model_, full);
+    const ArmJoints nearest_arm = {nearest[0], nearest[1], nearest[2], nearest[3]};
+    bool nearest_inside = true;
+    for (std::size_t j = 0; j < 3; ++j) {
+      nearest_inside = nearest_inside && nearest[j] >= model_.joints[j].min_rad &&
+                       nearest[j] <= model_.joints[j].max_rad;
+    }
+    if (nearest_inside) {
+      EXPECT_LE(r.tick_position_error_m,
+                (kin_.GripperCenter(nearest_arm, Reach(0.05)) - p).norm() + 1e-12);
+    }
+    worst_m = std::max(worst_m, r.tick_position_error_m);
+  }
+  // 0.29 deg per joint at ~0.4 m of lever: about a millimetre.
+  EXPECT_LT(worst_m, 2e-3);
+  EXPECT_GT(worst_m, 1e-4);
+}
+
 TEST_F(IkRefinementTest, FailuresSayWhichJointAndWhatWasWrong) {
   // Straight down below the turntable: inside the reach annulus, but only beyond the limits.
-  const IkSolveResult below = refiner_.SolveIk({.target_m = {0.02, 0.0, -0.25}});
+  const IkSolveResult below =
+      refiner_.SolveIk({.target_m = {0.02, 0.0, -0.25}, .time_cap_s = kNoCap});
   EXPECT_EQ(below.failure, IkFailure::kJointLimits) << below.Message();
   ASSERT_TRUE(below.has_joints);
   ExpectWithinLimits(below.joints_rad, "below");
   EXPECT_NE(below.Message().find(std::string(JointName(below.limiting_joint))), std::string::npos);
   EXPECT_NE(below.Message().find("at its limit"), std::string::npos) << below.Message();
 
-  const IkSolveResult far = refiner_.SolveIk({.target_m = {1.0, 0.0, 0.1}});
+  const IkSolveResult far = refiner_.SolveIk({.target_m = {1.0, 0.0, 0.1}, .time_cap_s = kNoCap});
   EXPECT_EQ(far.failure, IkFailure::kUnreachable) << far.Message();
   EXPECT_GT(far.distance_m, 0.5);
 
@@ -374,9 +438,16 @@ TEST_F(IkRefinementTest, FailuresSayWhichJointAndWhatWasWrong) {
   EXPECT_NE(nan.Message().find("target_m"), std::string::npos) << nan.Message();
   const IkSolveResult jaw = refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .jaw_opening_m = 0.5});
   EXPECT_EQ(jaw.failure, IkFailure::kInvalidInput);
-  EXPECT_NE(jaw.Message().find("got 0.5"), std::string::npos) << jaw.Message();
-  const IkSolveResult cap =
-      refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .time_cap_s = -1});
+  EXPECT_NE(jaw.Message().find("jaw_opening_m: expected a jaw opening in [0.0041, 0.1172] m, "
+                               "got 0.5"),
+            std::string::npos)
+      << jaw.Message();
+  const IkSolveResult window =
+      refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .min_height_m = 0.2, .max_height_m = 0.1});
+  EXPECT_EQ(window.failure, IkFailure::kInvalidInput);
+  EXPECT_NE(window.Message().find("min_height_m <= max_height_m"), std::string::npos)
+      << window.Message();
+  const IkSolveResult cap = refiner_.SolveIk({.target_m = {0.2, 0, 0.1}, .time_cap_s = -1});
   EXPECT_EQ(cap.failure, IkFailure::kInvalidInput);
   EXPECT_NE(cap.Message().find("time_cap_s: expected"), std::string::npos) << cap.Message();
 }
