@@ -22,6 +22,7 @@
 #include "planner/kinematics/ik_refinement.h"
 #include "planner/model/arm_config.h"
 #include "tests/perf/bench_metrics.h"
+#include "tests/perf/kdl_chain.h"
 
 namespace armplan {
 namespace {
@@ -37,22 +38,6 @@ ArmModel LoadModel() {
     std::exit(1);
   }
   return *m;
-}
-
-// The arm as a KDL chain of its three position joints (the wrist roll does not move the gripper
-// centre), with frames as in planner/kinematics/forward_kinematics.cc.
-KDL::Chain MakeChain(const ArmModel& m, double gripper_reach_m) {
-  const ArmGeometry& g = m.geometry;
-  KDL::Chain chain;
-  chain.addSegment(KDL::Segment(
-      KDL::Joint(KDL::Joint::RotZ),
-      KDL::Frame(KDL::Vector(g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad), 0,
-                             g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad)))));
-  chain.addSegment(
-      KDL::Segment(KDL::Joint(KDL::Joint::RotY), KDL::Frame(KDL::Vector(0, 0, g.upper_arm_m))));
-  chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotY),
-                                KDL::Frame(KDL::Vector(g.forearm_m, 0, gripper_reach_m))));
-  return chain;
 }
 
 struct Case {
@@ -168,7 +153,7 @@ void Figures() {
 
   // --- orocos KDL ChainIkSolverPos_NR_JL on the same targets ---
   const double d = model.GripperReachFromJawOpening(kJawOpeningM);
-  const KDL::Chain chain = MakeChain(model, d);
+  const KDL::Chain chain = bench::MakeKdlChain(model, d);
   KDL::JntArray q_min(3), q_max(3), seed(3), q_out(3), q_true(3);
   for (unsigned j = 0; j < 3; ++j) {
     q_min(j) = model.joints[j].min_rad;
