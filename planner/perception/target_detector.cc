@@ -69,7 +69,8 @@ std::string VerdictMessage(const Target& t) {
     case TargetVerdict::kOutOfReach:
       return "out of reach: centre " + Mm(t.verdict_value) +
              " from the yaw axis; no level-gripper (four-vector) solution" +
-             (t.verdict_limit > 0 ? "; the arm reaches " + Mm(t.verdict_limit) : std::string());
+             (t.verdict_limit > 0 ? "; with the gripper level it reaches " + Mm(t.verdict_limit)
+                                  : std::string());
     case TargetVerdict::kFitFailed: return "circle fit failed";
   }
   return "unknown";
@@ -123,8 +124,11 @@ void TargetDetector::Judge(Target* t) const {
     t->verdict_value = t->reach_m;
     t->verdict_limit = 0;
     for (const IkRejection& r : ik.rejections()) {
-      if (r.status == IkStatus::kTooFar || r.status == IkStatus::kTooClose) {
-        t->verdict_limit = r.limit;
+      // A four-vector TOO_FAR gives the horizontal span the upper arm would need (value) and
+      // its length (limit); the level-gripper reach from the yaw axis is the reach less the excess.
+      if (r.status == IkStatus::kTooFar && r.level_gripper &&
+          (r.branch == IkBranch::kFrontElbowUp || r.branch == IkBranch::kFrontElbowDown)) {
+        t->verdict_limit = t->reach_m - (r.value - r.limit);
         break;
       }
     }

@@ -430,6 +430,62 @@ Status ArmPlannerService::Calibrate(const v1::CalibrateRequest& req,
   return OkStatus();
 }
 
+Status ArmPlannerService::Detect(const v1::DetectTargetsRequest& req,
+                                 v1::DetectTargetsResponse* res) const {
+  if (!req.has_scan()) {
+    return FailedPreconditionError(
+        "scan: expected a LaserScan in the request; this server has no live LIDAR connected");
+  }
+  const v1::LaserScan& in = req.scan();
+  if (in.ranges_m_size() > kMaxScanRays) {
+    return InvalidArgumentError("scan.ranges_m: expected at most " + std::to_string(kMaxScanRays) +
+                                " rays, got " + std::to_string(in.ranges_m_size()));
+  }
+  perception::LaserScan scan;
+  scan.angle_min_rad = in.angle_min_rad();
+  if (in.has_angle_max_rad()) scan.angle_max_rad = in.angle_max_rad();
+  scan.angle_increment_rad = in.angle_increment_rad();
+  scan.time_increment_s = in.time_increment_s();
+  scan.scan_time_s = in.scan_time_s();
+  scan.range_min_m = in.range_min_m();
+  scan.range_max_m = in.range_max_m();
+  scan.ranges_m.assign(in.ranges_m().begin(), in.ranges_m().end());
+  perception::DetectionMethod method = perception::DetectionMethod::kFit;
+  if (req.method() == v1::DETECTION_METHOD_SEED) {
+    method = perception::DetectionMethod::kSeed;
+  } else if (req.method() != v1::DETECTION_METHOD_FIT &&
+             req.method() != v1::DETECTION_METHOD_UNSPECIFIED) {
+    return InvalidArgumentError("method: expected DETECTION_METHOD_FIT or DETECTION_METHOD_SEED, got " +
+                                std::to_string(req.method()));
+  }
+  StatusOr<perception::Detection> d = detector_.Detect(scan, method);
+  if (!d.ok()) return d.status();
+  res->set_method(method == perception::DetectionMethod::kSeed ? v1::DETECTION_METHOD_SEED
+                                                               : v1::DETECTION_METHOD_FIT);
+  res->set_chosen_index(d->chosen_index);
+  for (const perception::Target& t : d->targets) {
+    v1::DetectedTarget* out = res->add_targets();
+    out->set_shape(std::string(perception::TargetShapeName(t.shape)));
+    out->set_first_ray(static_cast<std::uint32_t>(t.first_ray));
+    out->set_last_ray(static_cast<std::uint32_t>(t.last_ray));
+    out->set_num_points(static_cast<std::uint32_t>(t.num_points));
+    SetPoint({t.center_sensor_m.x(), t.center_sensor_m.y(), 0.0}, out->mutable_center_sensor());
+    SetPoint({t.center_arm_m.x(), t.center_arm_m.y(), model_.lidar_mount.z_m},
+             out->mutable_center_arm());
+    out->set_radius_m(t.radius_m);
+    out->set_width_m(t.width_m);
+    out->set_range_m(t.range_m);
+    out->set_reach_m(t.reach_m);
+    out->set_center_sigma_m(t.center_sigma_m);
+    out->set_radius_sigma_m(t.radius_sigma_m);
+    out->set_fit_rms_m(t.fit_rms_m);
+    out->set_graspable(t.graspable());
+    out->set_verdict(std::string(perception::TargetVerdictName(t.verdict)));
+    out->set_reason(perception::VerdictMessage(t));
+  }
+  return OkStatus();
+}
+
 std::unique_ptr<IkRefiner> ArmPlannerService::RefinerPool::Acquire() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -642,6 +698,12 @@ grpc::ServerUnaryReactor* ArmPlannerService::Calibrate(grpc::CallbackServerConte
                                                        const v1::CalibrateRequest* request,
                                                        v1::CalibrateResponse* response) {
   return Answer(ctx, [&] { return Calibrate(*request, response); });
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::DetectTargets(
+    grpc::CallbackServerContext* ctx, const v1::DetectTargetsRequest* request,
+    v1::DetectTargetsResponse* response) {
+  return Answer(ctx, [&] { return Detect(*request, response); });
 }
 
 grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkPacked(

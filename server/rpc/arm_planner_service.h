@@ -12,6 +12,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/kinematics/ik_refinement.h"
 #include "planner/model/arm_model.h"
+#include "planner/perception/target_detector.h"
 
 namespace armplan::rpc {
 
@@ -34,6 +35,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* Calibrate(grpc::CallbackServerContext* ctx,
                                       const v1::CalibrateRequest* request,
                                       v1::CalibrateResponse* response) override;
+  grpc::ServerUnaryReactor* DetectTargets(grpc::CallbackServerContext* ctx,
+                                          const v1::DetectTargetsRequest* request,
+                                          v1::DetectTargetsResponse* response) override;
   grpc::ServerUnaryReactor* ComputeIkPacked(grpc::CallbackServerContext* ctx,
                                             const v1::ComputeIkPackedRequest* request,
                                             v1::ComputeIkPackedResponse* response) override;
@@ -48,6 +52,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   Status IkPacked(const v1::ComputeIkPackedRequest& request,
                   v1::ComputeIkPackedResponse* response) const;
   Status Calibrate(const v1::CalibrateRequest& request, v1::CalibrateResponse* response) const;
+  Status Detect(const v1::DetectTargetsRequest& request, v1::DetectTargetsResponse* response) const;
+
+  static constexpr int kMaxScanRays = 100000;
 
   static constexpr int kMaxBatchSize = 100000;
   static constexpr int kMaxPackedTargets = 100000;
@@ -88,6 +95,7 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   double default_jaw_opening_m_;
   v1::ArmModel model_message_;
   mutable RefinerPool refiners_{model_};
+  perception::TargetDetector detector_{model_};
 };
 
 }  // namespace armplan::rpc

@@ -8,6 +8,7 @@
       ik X Y [Z] [--model four|three] [--jaw M | --width M] [--height MIN MAX] [--front-only]
          [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
       calibrate SAMPLES.csv --out FILE.yaml [--hold-lengths] [--hold-offsets] [--hold-lidar]
+      detect --scan FILE.json [--method fit|seed] [--plot PNG]
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -89,6 +90,18 @@ def _print_ik(r):
               + (f" ({rej.joint} {rej.value:+.4f}, limit {rej.limit:+.4f})" if rej.joint else ""))
 
 
+def _print_detection(r):
+    print(f"{len(r.targets)} object(s); "
+          + (f"chosen: #{r.chosen_index}" if r.chosen_index >= 0 else "no graspable target"))
+    for k, t in enumerate(r.targets):
+        c = t.center_arm
+        mark = "*" if k == r.chosen_index else " "
+        print(f" {mark}#{k} {t.shape:<6} centre ({c.x_m:+.4f}, {c.y_m:+.4f}) m arm frame, "
+              f"width {t.width_m * 1000:.1f} mm, reach {t.reach_m:.3f} m"
+              + (f", sigma {t.center_sigma_m * 1000:.1f} mm" if t.center_sigma_m else "")
+              + f": {t.reason}")
+
+
 def _finite(text):
     v = float(text)
     if not math.isfinite(v):
@@ -141,6 +154,12 @@ def _parser():
                      help="out of reach: accept the closest configuration up to M metres away")
     ref.add_argument("--time-cap", type=float, metavar="S", help="refinement cap [s] (0.001)")
     ref.add_argument("--analytic-only", action="store_true", help="no refinement")
+    det = sub.add_parser("detect", help="targets in a LIDAR scan")
+    det.add_argument("--scan", required=True, metavar="FILE.json",
+                     help="LaserScan as JSON (docs/LIDAR.md)")
+    det.add_argument("--method", choices=["fit", "seed"], default="fit",
+                     help="fit: ours (default); seed: the seed paper's method")
+    det.add_argument("--plot", metavar="PNG", help="draw the scan, targets and reach")
     cal = sub.add_parser("calibrate", help="fit the arm model to measured samples")
     cal.add_argument("samples", help="CSV of samples (docs/CALIBRATION.md)")
     cal.add_argument("--out", required=True, metavar="FILE.yaml",
@@ -193,6 +212,28 @@ def main(argv=None):
                            wrist_roll_rad=args.roll, front_only=args.front_only,
                            refinement=refinement)
                 print(json.dumps(_to_json(r), indent=2)) if args.json else _print_ik(r)
+                return 0
+            if args.command == "detect":
+                from armplan.client import scan_from_json
+                try:
+                    with open(args.scan) as f:
+                        scan = scan_from_json(json.load(f))
+                except OSError as e:
+                    print(f"armctl: {args.scan}: {e.strerror}", file=sys.stderr)
+                    return 2
+                except (ValueError, TypeError) as e:
+                    print(f"armctl: {args.scan}: {e}", file=sys.stderr)
+                    return 2
+                r = arm.detect(scan, method=args.method)
+                if args.plot:
+                    from armplan.plot import plot_detection
+                    plot_detection(scan, r, arm.model(), args.plot)
+                if args.json:
+                    print(json.dumps(_to_json(r), indent=2))
+                else:
+                    _print_detection(r)
+                    if args.plot:
+                        print(f"wrote {args.plot}")
                 return 0
             if args.command == "calibrate":
                 try:

@@ -12,6 +12,34 @@ OBJECTIVES = {"none": pb.IK_OBJECTIVE_UNSPECIFIED, "nearest-seed": pb.IK_OBJECTI
               "max-margin": pb.IK_OBJECTIVE_MAX_LIMIT_MARGIN, "least-tilt": pb.IK_OBJECTIVE_LEAST_TILT}
 
 
+def scan_from_json(doc):
+    """A LaserScan message from the JSON scan format of docs/LIDAR.md: sensor_msgs/LaserScan keys
+    (angle_min, angle_increment, range_min, range_max, ranges; optional angle_max,
+    time_increment, scan_time), with or without the _rad/_m/_s suffixes; null ranges are NaN."""
+    def get(key, suffix, default=None):
+        for k in (key + suffix, key):
+            if k in doc:
+                return doc[k]
+        if default is None:
+            raise ValueError(f"scan: expected the key '{key}' (or '{key}{suffix}'), got keys "
+                             f"{sorted(doc)}")
+        return default
+    ranges = get("ranges", "_m")
+    if not isinstance(ranges, list):
+        raise ValueError(f"scan.ranges: expected a list of ranges in metres, got {type(ranges).__name__}")
+    scan = pb.LaserScan(
+        angle_min_rad=float(get("angle_min", "_rad")),
+        angle_increment_rad=float(get("angle_increment", "_rad")),
+        time_increment_s=float(get("time_increment", "_s", 0.0)),
+        scan_time_s=float(get("scan_time", "_s", 0.0)),
+        range_min_m=float(get("range_min", "_m")),
+        range_max_m=float(get("range_max", "_m")),
+        ranges_m=[float("nan") if r is None else float(r) for r in ranges])
+    if "angle_max" in doc or "angle_max_rad" in doc:
+        scan.angle_max_rad = float(get("angle_max", "_rad"))
+    return scan
+
+
 class ArmplanError(Exception):
     """A failed call: `code` is the gRPC status name (e.g. "OUT_OF_RANGE")."""
 
@@ -148,3 +176,12 @@ class ArmPlannerClient:
         fields (hold_link_lengths, fit_palm_reach, hold_joint_offsets, ...)."""
         req = pb.CalibrateRequest(samples_csv=samples_csv, **options)
         return self._stub.Calibrate(req, timeout=self.timeout_s)
+
+    @_wrap
+    def detect(self, scan, method="fit"):
+        """Targets in a LaserScan message (see scan_from_json); method "fit" (ours) or "seed"."""
+        methods = {"fit": pb.DETECTION_METHOD_FIT, "seed": pb.DETECTION_METHOD_SEED}
+        if method not in methods:
+            raise ValueError(f"method: expected one of {sorted(methods)}, got {method!r}")
+        req = pb.DetectTargetsRequest(scan=scan, method=methods[method])
+        return self._stub.DetectTargets(req, timeout=self.timeout_s)

@@ -1,0 +1,56 @@
+"""Plots for armctl (matplotlib, no display needed): the seed's Fig. 10 done well."""
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def plot_detection(scan, detection, model, path):
+    """Scan points in the arm base frame, each object's segment, fitted circles, the chosen
+    target highlighted and the arm's reach drawn."""
+    mount = model.lidar_mount
+    yaw = 2 * math.atan2(mount.orientation.z, mount.orientation.w)
+    ox, oy = mount.position.x_m, mount.position.y_m
+    def to_arm(r, a):
+        x, y = r * math.cos(a), r * math.sin(a)
+        return ox + x * math.cos(yaw) - y * math.sin(yaw), oy + x * math.sin(yaw) + y * math.cos(yaw)
+    pts = []
+    for i, r in enumerate(scan.ranges_m):
+        if math.isfinite(r) and scan.range_min_m <= r <= scan.range_max_m:
+            pts.append((i, *to_arm(r, scan.angle_min_rad + i * scan.angle_increment_rad)))
+    fig, ax = plt.subplots(figsize=(7, 7))
+    ax.scatter([p[1] for p in pts], [p[2] for p in pts], s=2, c="0.6", label="scan")
+    for k, t in enumerate(detection.targets):
+        seg = [p for p in pts if t.first_ray <= p[0] <= t.last_ray]
+        chosen = k == detection.chosen_index
+        color = "red" if chosen else ("tab:blue" if t.graspable else "tab:orange")
+        ax.scatter([p[1] for p in seg], [p[2] for p in seg], s=4, c=color)
+        c = t.center_arm
+        if t.shape == "circle":
+            ax.add_patch(plt.Circle((c.x_m, c.y_m), t.radius_m, fill=False, color=color,
+                                    lw=2 if chosen else 1))
+        ax.plot(c.x_m, c.y_m, "+", color=color, ms=10 if chosen else 6)
+        if chosen or not t.graspable:
+            ax.annotate(("chosen: " if chosen else "") + t.verdict, (c.x_m, c.y_m),
+                        textcoords="offset points", xytext=(6, 6), fontsize=8, color=color)
+    reach = model.max_reach_from_shoulder_m + model.shoulder_offset_m * math.cos(
+        model.shoulder_elevation_rad)
+    ax.add_patch(plt.Circle((0, 0), reach, fill=False, ls="--", color="green",
+                            label=f"reach {reach:.2f} m"))
+    ax.plot(0, 0, "k^", label="arm base")
+    ax.plot(ox, oy, "ks", ms=5, label="LIDAR")
+    ax.set_aspect("equal")
+    lim = max([reach * 1.3] + [math.hypot(p[1], p[2]) for p in pts if math.hypot(p[1], p[2]) < 2])
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_xlabel("x [m] (forward)")
+    ax.set_ylabel("y [m] (left)")
+    name = {1: "ours (fit)", 2: "seed"}.get(detection.method, "")
+    ax.set_title(f"targets in the arm base frame, method {name}")
+    ax.legend(loc="lower left", fontsize=8)
+    ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
