@@ -141,6 +141,19 @@ std::string FormatValue(const Field& field, int raw) {
   return buf;
 }
 
+StatusOr<int> ReadField(Bus& bus, int id, const Field& field, uint8_t* alarm_bits) {
+  StatusOr<ServoReply> r = bus.Read(id, field.address, field.size_bytes);
+  if (!r.ok()) return r.status();
+  if (alarm_bits != nullptr) *alarm_bits = r->error_bits;
+  return field.size_bytes == 2 ? r->data[0] | (r->data[1] << 8) : r->data[0];
+}
+
+StatusOr<ServoReply> WriteField(Bus& bus, int id, const Field& field, int value) {
+  if (Status s = CheckValue(field, value); !s.ok()) return s;
+  return field.size_bytes == 2 ? bus.Write2(id, field.address, value)
+                               : bus.Write1(id, field.address, value);
+}
+
 StatusOr<int> ParseValue(const Field& field, std::string_view text) {
   if (field.unit == kBool) {
     if (text == "on") return 1;

@@ -5,6 +5,7 @@
 //   const Field* f = FindField("goal_position");
 //   if (Status s = CheckValue(*f, 512); !s.ok()) ...
 //   FormatValue(*f, 512)  // "512 ticks (150.1 deg)"
+//   WriteField(bus, 3, *f, 512);  // checked, then written
 #pragma once
 
 #include <cstdint>
@@ -12,6 +13,7 @@
 #include <string>
 #include <string_view>
 
+#include "drivers/dynamixel/bus.h"
 #include "planner/common/status.h"
 
 namespace armplan::dynamixel::ax18a {
@@ -71,6 +73,12 @@ Status CheckValue(const Field& field, int value);
 std::string FormatValue(const Field& field, int raw);
 //! Parses a user's value for a field: a number, or "on"/"off" for booleans. No range check.
 StatusOr<int> ParseValue(const Field& field, std::string_view text);
+
+//! A field's raw value from a servo (1 or 2 bytes as the field needs). Alarm bits, if any, go to
+//! *alarm_bits when given.
+StatusOr<int> ReadField(Bus& bus, int id, const Field& field, uint8_t* alarm_bits = nullptr);
+//! Checks value against the field (read-only, range) and only then writes it.
+StatusOr<ServoReply> WriteField(Bus& bus, int id, const Field& field, int value);
 
 //! Present speed/load with bit 10 as the sign: CCW positive, CW negative (magnitude 0..1023).
 inline int DecodeSigned(int raw) {

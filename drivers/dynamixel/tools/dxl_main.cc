@@ -94,19 +94,17 @@ int Scan(Bus& bus, int first, int last, bool all_bauds) {
   return total > 0 ? 0 : 1;
 }
 
-int ReadField(Bus& bus, int id, const ax18a::Field& f) {
-  StatusOr<ServoReply> r = bus.Read(id, f.address, f.size_bytes);
-  if (!r.ok()) return Fail(r.status().message());
-  const int raw = f.size_bytes == 2 ? r->data[0] | (r->data[1] << 8) : r->data[0];
+int PrintField(Bus& bus, int id, const ax18a::Field& f) {
+  uint8_t alarms = 0;
+  StatusOr<int> raw = ax18a::ReadField(bus, id, f, &alarms);
+  if (!raw.ok()) return Fail(raw.status().message());
   std::printf("servo %d %-22.*s = %s%s\n", id, static_cast<int>(f.name.size()), f.name.data(),
-              ax18a::FormatValue(f, raw).c_str(), AlarmNote(r->error_bits).c_str());
+              ax18a::FormatValue(f, *raw).c_str(), AlarmNote(alarms).c_str());
   return 0;
 }
 
-int WriteField(Bus& bus, int id, const ax18a::Field& f, int value) {
-  if (Status s = ax18a::CheckValue(f, value); !s.ok()) return Fail(s.message());
-  StatusOr<ServoReply> r = f.size_bytes == 2 ? bus.Write2(id, f.address, value)
-                                             : bus.Write1(id, f.address, value);
+int SetField(Bus& bus, int id, const ax18a::Field& f, int value) {
+  StatusOr<ServoReply> r = ax18a::WriteField(bus, id, f, value);
   if (!r.ok()) return Fail(r.status().message());
   std::printf("servo %d %.*s <- %s%s\n", id, static_cast<int>(f.name.size()), f.name.data(),
               ax18a::FormatValue(f, value).c_str(), AlarmNote(r->error_bits).c_str());
@@ -256,17 +254,17 @@ int main(int argc, char** argv) {
     if (!id.ok()) return Fail(id.status().message());
     if (cmd == "read" && args[2] == "all") {
       int rc = 0;
-      for (const ax18a::Field& f : ax18a::ControlTable()) rc |= ReadField(bus, *id, f);
+      for (const ax18a::Field& f : ax18a::ControlTable()) rc |= PrintField(bus, *id, f);
       return rc;
     }
     const ax18a::Field* f = ax18a::FindField(args[2]);
     if (f == nullptr) {
       return Fail("unknown field '" + std::string(args[2]) + "'; `dxl fields` lists them");
     }
-    if (cmd == "read") return ReadField(bus, *id, *f);
+    if (cmd == "read") return PrintField(bus, *id, *f);
     StatusOr<int> value = ax18a::ParseValue(*f, args[3]);
     if (!value.ok()) return Fail(value.status().message());
-    return WriteField(bus, *id, *f, *value);
+    return SetField(bus, *id, *f, *value);
   }
   if (cmd == "set-id" && args.size() == 3) {
     StatusOr<int> old_id = ParseId(args[1]), new_id = ParseId(args[2]);
@@ -277,7 +275,7 @@ int main(int argc, char** argv) {
   if (cmd == "led" && args.size() == 3 && (args[2] == "on" || args[2] == "off")) {
     StatusOr<int> id = ParseId(args[1]);
     if (!id.ok()) return Fail(id.status().message());
-    return WriteField(bus, *id, *ax18a::FindField("led"), args[2] == "on" ? 1 : 0);
+    return SetField(bus, *id, *ax18a::FindField("led"), args[2] == "on" ? 1 : 0);
   }
   if (cmd == "monitor" && args.size() >= 2) {
     std::vector<int> ids;

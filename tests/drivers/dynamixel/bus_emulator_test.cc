@@ -294,6 +294,19 @@ TEST_F(EmulatedBus, ConcurrentCallersGetTheirOwnReplies) {
   EXPECT_EQ(bus_->stats().mismatched_replies, 0);
 }
 
+TEST_F(EmulatedBus, FieldsByNameAreCheckedBeforeWriting) {
+  const ax18a::Field& goal = *ax18a::FindField("goal_position");
+  StatusOr<ServoReply> big = ax18a::WriteField(*bus_, 2, goal, 1024);
+  EXPECT_EQ(big.status().message(), "goal_position: expected a value in [0, 1023], got 1024");
+  StatusOr<ServoReply> ro = ax18a::WriteField(*bus_, 2, *ax18a::FindField("moving"), 1);
+  EXPECT_EQ(ro.status().code(), StatusCode::kPermissionDenied);
+  EXPECT_EQ(bus_->stats().bytes_written, 0);  // refused before anything went on the wire
+  ASSERT_TRUE(ax18a::WriteField(*bus_, 2, goal, 1023).ok());
+  EXPECT_EQ(*ax18a::ReadField(*bus_, 2, goal), 1023);
+  EXPECT_EQ(*ax18a::ReadField(*bus_, 2, *ax18a::FindField("model_number")), 18);
+  EXPECT_EQ(*ax18a::ReadField(*bus_, 2, *ax18a::FindField("status_return_level")), 2);
+}
+
 TEST_F(EmulatedBus, RejectsBadArgumentsBeforeSending) {
   EXPECT_EQ(bus_->Ping(254).status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(bus_->Read(1, 0, 0).status().code(), StatusCode::kInvalidArgument);
