@@ -200,6 +200,21 @@ TEST_F(EmulatedBus, CorruptedInstructionGetsTheChecksumBitAndIsRetried) {
   EXPECT_EQ(emulator_->BadChecksumCount(), 1);
 }
 
+// PROTOCOLS.md: a gap of > 100 ms between bytes makes the servo drop the packet.
+TEST_F(EmulatedBus, AGapOfMoreThan100msDropsAHalfPacket) {
+  const std::vector<uint8_t> head = {0xFF, 0xFF, 0x01, 0x04, 0x03, 0x19};  // WRITE LED ...
+  const std::vector<uint8_t> tail = {0x01, 0xDD};                          // ... = 1, checksum
+  ASSERT_TRUE(bus_->port().Write(head).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  ASSERT_TRUE(bus_->port().Write(tail).ok());
+  EXPECT_EQ(*bus_->Read1(1, 25), 0) << "the servo joined bytes across a 250 ms gap";
+  // Without the gap the same bytes are one packet.
+  std::vector<uint8_t> whole = head;
+  whole.insert(whole.end(), tail.begin(), tail.end());
+  ASSERT_TRUE(bus_->port().Write(whole).ok());
+  EXPECT_EQ(*bus_->Read1(1, 25), 1);
+}
+
 TEST_F(EmulatedBus, DroppedReplyIsRetried) {
   ASSERT_TRUE(emulator_->DropReplies(3, 1).ok());
   StatusOr<int> v = bus_->Read2(3, 0);
