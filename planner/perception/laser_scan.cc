@@ -32,17 +32,6 @@ std::string_view RayStatusName(RayStatus status) {
   return "unknown";
 }
 
-RayStatus ClassifyRay(const LaserScan& scan, std::size_t i) {
-  if (!scan.ray_status.empty() && scan.ray_status[i] != RayStatus::kValid) {
-    return scan.ray_status[i];
-  }
-  const double r = scan.ranges_m[i];
-  if (std::isnan(r)) return RayStatus::kNotANumber;
-  if (r < scan.range_min_m) return RayStatus::kBelowRangeMin;
-  if (r > scan.range_max_m) return RayStatus::kAboveRangeMax;
-  return RayStatus::kValid;
-}
-
 Status ValidateLaserScan(const LaserScan& scan) {
   const std::size_t n = scan.ranges_m.size();
   if (n == 0) return InvalidArgumentError("scan.ranges_m: expected at least 1 ray, got 0");

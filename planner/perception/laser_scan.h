@@ -54,7 +54,16 @@ inline double RayAngle(const LaserScan& scan, std::size_t i) {
 }
 
 //! The reason ray i is invalid, or kValid: ray_status when given, else from the range limits.
-RayStatus ClassifyRay(const LaserScan& scan, std::size_t i);
+inline RayStatus ClassifyRay(const LaserScan& scan, std::size_t i) {
+  if (!scan.ray_status.empty() && scan.ray_status[i] != RayStatus::kValid) {
+    return scan.ray_status[i];
+  }
+  const double r = scan.ranges_m[i];
+  if (r != r) return RayStatus::kNotANumber;  // NaN; <cmath> stays out of this header
+  if (r < scan.range_min_m) return RayStatus::kBelowRangeMin;
+  if (r > scan.range_max_m) return RayStatus::kAboveRangeMax;
+  return RayStatus::kValid;
+}
 inline bool RayValid(const LaserScan& scan, std::size_t i) {
   return ClassifyRay(scan, i) == RayStatus::kValid;
 }
