@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <numbers>
 
 #include "drivers/hokuyo/scip.h"
 
@@ -44,7 +45,7 @@ void AnalyticSceneSource::Measure(double /*scan_start_s*/, const SensorParameter
   const int n = sensor.amax - sensor.amin + 1;
   readings->resize(static_cast<std::size_t>(n));
   std::normal_distribution<double> gauss(0.0, 1.0);
-  const double step_rad = 2 * M_PI / sensor.ares;
+  const double step_rad = 2 * std::numbers::pi / sensor.ares;
   for (int k = 0; k < n; ++k) {
     const double angle = (sensor.amin + k - sensor.afrt) * step_rad;
     const double truth_m = scene_.CastRay(angle);
