@@ -1,6 +1,6 @@
-foreach(t scip_test emulator_driver_test lidar_pipeline_test)
+foreach(t scip_test emulator_driver_test lidar_pipeline_test driver_noisy_link_test)
   armplan_add_unit_test(${t} ${t}.cc)
-  target_link_libraries(${t} PRIVATE armplan::hokuyo)
+  target_link_libraries(${t} PRIVATE armplan::hokuyo util)
   target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 
