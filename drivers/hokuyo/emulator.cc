@@ -21,8 +21,7 @@ namespace armplan::hokuyo {
 namespace {
 
 double SteadyNowS() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 bool AllDigits(std::string_view s) {
@@ -72,10 +71,11 @@ StatusOr<std::unique_ptr<Emulator>> Emulator::Start(EmulatorOptions options,
   if (!source) return InvalidArgumentError("emulator: expected a range source, got null");
   if (s.amin < 0 || s.amax < s.amin || s.afrt < s.amin || s.afrt > s.amax || s.ares <= 0 ||
       s.scan_rpm <= 0 || s.dmin_mm <= 5 || s.dmax_mm <= s.dmin_mm) {
-    return InvalidArgumentError("emulator sensor parameters: expected 0 <= AMIN <= AFRT <= AMAX, "
-                                "ARES > 0, SCAN > 0, 5 < DMIN < DMAX, got AMIN " +
-                                std::to_string(s.amin) + " AFRT " + std::to_string(s.afrt) +
-                                " AMAX " + std::to_string(s.amax));
+    return InvalidArgumentError(
+        "emulator sensor parameters: expected 0 <= AMIN <= AFRT <= AMAX, "
+        "ARES > 0, SCAN > 0, 5 < DMIN < DMAX, got AMIN " +
+        std::to_string(s.amin) + " AFRT " + std::to_string(s.afrt) + " AMAX " +
+        std::to_string(s.amax));
   }
   std::unique_ptr<Emulator> emu(new Emulator(std::move(options), std::move(source)));
   char name[256] = {};
@@ -138,13 +138,12 @@ void Emulator::Send(const std::string& bytes) {
 
 void Emulator::MeasureScan(double scan_start_s) {
   source_->Measure(scan_start_s, options_.sensor, &readings_);
-  const std::size_t n =
-      static_cast<std::size_t>(options_.sensor.amax - options_.sensor.amin + 1);
+  const std::size_t n = static_cast<std::size_t>(options_.sensor.amax - options_.sensor.amin + 1);
   readings_.resize(n, 1);  // a source that returns too few readings reports "no object"
 }
 
-void Emulator::SendMeasurement(const std::string& echo, char kind, int start, int end,
-                               int cluster, double scan_start_s) {
+void Emulator::SendMeasurement(const std::string& echo, char kind, int start, int end, int cluster,
+                               double scan_start_s) {
   const SensorParameters& s = options_.sensor;
   const int chars = (kind == 'S') ? 2 : 3;
   const std::uint32_t max_value = (chars == 2) ? 4095u : 262143u;
@@ -192,8 +191,11 @@ void Emulator::HandleLine(const std::string& raw, double now_s) {
     if (!params.empty()) return reply(status::kUndefinedCommand);
     std::vector<std::pair<std::string, std::string>> kv;
     if (cmd == "VV") {
-      kv = {{"VEND", s.vendor}, {"PROD", s.product}, {"FIRM", s.firmware},
-            {"PROT", s.protocol}, {"SERI", s.serial}};
+      kv = {{"VEND", s.vendor},
+            {"PROD", s.product},
+            {"FIRM", s.firmware},
+            {"PROT", s.protocol},
+            {"SERI", s.serial}};
     } else if (cmd == "PP") {
       kv = {{"MODL", s.model},
             {"DMIN", std::to_string(s.dmin_mm)},
@@ -298,13 +300,12 @@ void Emulator::Serve() {
       if (!stream_.unlimited) --stream_.remaining;
       char count[16];
       std::snprintf(count, sizeof count, "%02d", stream_.unlimited ? 0 : stream_.remaining);
-      SendMeasurement(stream_.command + count + stream_.tag, stream_.kind,
-                      stream_.start, stream_.end, stream_.cluster, t0_s_ + scan * period_s);
+      SendMeasurement(stream_.command + count + stream_.tag, stream_.kind, stream_.start,
+                      stream_.end, stream_.cluster, t0_s_ + scan * period_s);
       stream_.next_scan = scan + 1 + stream_.skip;
       if (!stream_.unlimited && stream_.remaining <= 0) stream_.active = false;
     }
-    const double next_boundary_s =
-        t0_s_ + (static_cast<double>(completed) + 2.0) * period_s;
+    const double next_boundary_s = t0_s_ + (static_cast<double>(completed) + 2.0) * period_s;
     int wait_ms = static_cast<int>(std::ceil((next_boundary_s - SteadyNowS()) * 1000.0));
     wait_ms = std::clamp(wait_ms, 1, 10);
     pollfd p{master_fd_, POLLIN, 0};

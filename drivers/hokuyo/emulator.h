@@ -31,13 +31,13 @@ struct SensorParameters {
   std::string protocol = "SCIP 2.0";
   std::string serial = "EMU00001";
   std::string model = "UTM-30LX";
-  int dmin_mm = 23;       //!< Shortest valid reading; smaller values are error codes [mm].
-  int dmax_mm = 60000;    //!< Longest reading [mm].
-  int ares = 1440;        //!< Steps per revolution.
-  int amin = 0;           //!< First measurable step.
-  int amax = 1080;        //!< Last measurable step.
-  int afrt = 540;         //!< Step pointing along +x.
-  int scan_rpm = 2400;    //!< Motor speed [rpm]; one scan per revolution.
+  int dmin_mm = 23;     //!< Shortest valid reading; smaller values are error codes [mm].
+  int dmax_mm = 60000;  //!< Longest reading [mm].
+  int ares = 1440;      //!< Steps per revolution.
+  int amin = 0;         //!< First measurable step.
+  int amax = 1080;      //!< Last measurable step.
+  int afrt = 540;       //!< Step pointing along +x.
+  int scan_rpm = 2400;  //!< Motor speed [rpm]; one scan per revolution.
   double ScanPeriodS() const { return 60.0 / scan_rpm; }
 };
 
@@ -82,7 +82,7 @@ StatusOr<SceneFile> LoadSceneFile(const std::string& path);
 StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::string& source_name);
 
 struct EmulatorOptions {
-  std::string link_path;       //!< Symlink made to the pty's slave; empty for none.
+  std::string link_path;  //!< Symlink made to the pty's slave; empty for none.
   SensorParameters sensor;
 };
 
@@ -113,19 +113,19 @@ class Emulator {
 
   struct Stream {
     bool active = false;
-    char kind = 'D';         // 'D' 3-char, 'S' 2-char
+    char kind = 'D';  // 'D' 3-char, 'S' 2-char
     int start = 0, end = 0, cluster = 1, skip = 0;
-    int remaining = 0;       // 0 with unlimited = true streams until QT
+    int remaining = 0;  // 0 with unlimited = true streams until QT
     bool unlimited = false;
-    std::string command;     // echo without the count digits: "MD0000108001" + skip digit
+    std::string command;  // echo without the count digits: "MD0000108001" + skip digit
     std::string tag;
-    long next_scan = 0;      // index of the next scan to send
+    long next_scan = 0;  // index of the next scan to send
   };
   struct PendingSingle {
     std::string echo;
     char kind = 'D';
     int start = 0, end = 0, cluster = 1;
-    long scan = 0;           // reply once this scan has been measured
+    long scan = 0;  // reply once this scan has been measured
   };
 
   EmulatorOptions options_;

@@ -20,8 +20,8 @@ struct Ctx {
   }
 };
 
-void CheckKeys(const YAML::Node& node, const std::string& where, const std::set<std::string>& allowed,
-               Ctx* ctx) {
+void CheckKeys(const YAML::Node& node, const std::string& where,
+               const std::set<std::string>& allowed, Ctx* ctx) {
   if (!node.IsMap()) return ctx->Fail(where, "expected a map");
   for (const auto& kv : node) {
     const std::string key = kv.first.as<std::string>();
@@ -44,9 +44,8 @@ double Number(const YAML::Node& map, const std::string& key, const std::string& 
     return 0;
   }
   if (!std::isfinite(v) || (positive && v <= 0)) {
-    ctx->Fail(where + "." + key,
-              std::string("expected a finite number") + (positive ? " > 0" : "") + ", got " +
-                  n.as<std::string>("?"));
+    ctx->Fail(where + "." + key, std::string("expected a finite number") +
+                                     (positive ? " > 0" : "") + ", got " + n.as<std::string>("?"));
   }
   return v;
 }
@@ -62,7 +61,8 @@ StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::stri
     return InvalidArgumentError(source_name + ": YAML: " + e.what());
   }
   SceneFile out;
-  if (!root || root.IsNull()) return InvalidArgumentError(source_name + ": expected a map, got nothing");
+  if (!root || root.IsNull())
+    return InvalidArgumentError(source_name + ": expected a map, got nothing");
   try {
     CheckKeys(root, "scene", {"frame", "noise", "cylinders", "boxes", "walls"}, &ctx);
     if (root["frame"] && root["frame"].as<std::string>() != "lidar") {
@@ -109,10 +109,9 @@ StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::stri
       for (std::size_t i = 0; i < walls.size(); ++i) {
         const std::string w = "walls[" + std::to_string(i) + "]";
         CheckKeys(walls[i], w, {"x1_m", "y1_m", "x2_m", "y2_m"}, &ctx);
-        out.scene.walls.push_back({Number(walls[i], "x1_m", w, &ctx, false),
-                                   Number(walls[i], "y1_m", w, &ctx, false),
-                                   Number(walls[i], "x2_m", w, &ctx, false),
-                                   Number(walls[i], "y2_m", w, &ctx, false)});
+        out.scene.walls.push_back(
+            {Number(walls[i], "x1_m", w, &ctx, false), Number(walls[i], "y1_m", w, &ctx, false),
+             Number(walls[i], "x2_m", w, &ctx, false), Number(walls[i], "y2_m", w, &ctx, false)});
       }
     }
   } catch (const YAML::Exception& e) {

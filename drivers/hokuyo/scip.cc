@@ -146,10 +146,9 @@ StatusOr<ScipReply> ParseReply(std::string_view block) {
     }
     const std::string_view payload = line.substr(0, line.size() - 1);
     if (!SumMatches(payload, line.back())) {
-      return Status(StatusCode::kDataLoss, "SCIP data line " + std::to_string(i - 1) +
-                                               ": expected sum '" +
-                                               std::string(1, ScipSum(payload)) + "', got " +
-                                               Quote(line));
+      return Status(StatusCode::kDataLoss,
+                    "SCIP data line " + std::to_string(i - 1) + ": expected sum '" +
+                        std::string(1, ScipSum(payload)) + "', got " + Quote(line));
     }
     reply.lines.emplace_back(payload);
   }
@@ -193,7 +192,8 @@ std::optional<std::string> ReplyAssembler::NextBlock() {
 
 StatusOr<MeasurementData> DecodeMeasurement(const ScipReply& reply, int chars_per_reading) {
   if (reply.status != status::kOk && reply.status != status::kScanData) {
-    return FailedPreconditionError("SCIP " + std::string(reply.command()) + ": expected status 00 or 99, got " +
+    return FailedPreconditionError("SCIP " + std::string(reply.command()) +
+                                   ": expected status 00 or 99, got " +
                                    DescribeStatus(reply.command(), reply.status));
   }
   if (chars_per_reading < 2 || chars_per_reading > 4) {
@@ -201,9 +201,9 @@ StatusOr<MeasurementData> DecodeMeasurement(const ScipReply& reply, int chars_pe
                                 std::to_string(chars_per_reading));
   }
   if (reply.lines.empty() || reply.lines[0].size() != 4) {
-    return InvalidArgumentError("SCIP measurement: expected a 4-char timestamp line, got " +
-                                (reply.lines.empty() ? std::string("none")
-                                                     : Quote(reply.lines[0])));
+    return InvalidArgumentError(
+        "SCIP measurement: expected a 4-char timestamp line, got " +
+        (reply.lines.empty() ? std::string("none") : Quote(reply.lines[0])));
   }
   MeasurementData out;
   StatusOr<std::uint32_t> ts = DecodeValue(reply.lines[0]);
@@ -227,7 +227,8 @@ StatusOr<MeasurementData> DecodeMeasurement(const ScipReply& reply, int chars_pe
 
 StatusOr<std::map<std::string, std::string>> ParseKeyValueReply(const ScipReply& reply) {
   if (reply.status != status::kOk) {
-    return FailedPreconditionError("SCIP " + std::string(reply.command()) + ": expected status 00, got " +
+    return FailedPreconditionError("SCIP " + std::string(reply.command()) +
+                                   ": expected status 00, got " +
                                    DescribeStatus(reply.command(), reply.status));
   }
   std::map<std::string, std::string> out;
@@ -298,8 +299,8 @@ std::string DescribeStatus(std::string_view command, std::string_view code) {
     meaning = "laser off";
   } else if (measure && code.size() == 2 && code[0] == '0' && code[1] >= '1' && code[1] <= '7') {
     static constexpr const char* kMeasureErrors[] = {
-        "start step not numeric", "end step not numeric", "cluster count not numeric",
-        "end step out of range", "end step before start step", "scan interval not numeric",
+        "start step not numeric",     "end step not numeric",       "cluster count not numeric",
+        "end step out of range",      "end step before start step", "scan interval not numeric",
         "number of scans not numeric"};
     meaning = kMeasureErrors[code[1] - '1'];
   } else if (code == "0C") {

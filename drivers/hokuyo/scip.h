@@ -59,10 +59,10 @@ struct ScanRequest {
   Kind kind = Kind::kGD;
   int start_step = 0;
   int end_step = 0;
-  int cluster = 1;       //!< 0-99; groups of `cluster` steps report their minimum.
-  int skip_scans = 0;    //!< MD/MS only, 0-9: scans skipped between two sent.
-  int num_scans = 0;     //!< MD/MS only, 0-99; 0 streams until QT.
-  std::string tag;       //!< Optional, <= 16 chars, echoed back.
+  int cluster = 1;     //!< 0-99; groups of `cluster` steps report their minimum.
+  int skip_scans = 0;  //!< MD/MS only, 0-9: scans skipped between two sent.
+  int num_scans = 0;   //!< MD/MS only, 0-99; 0 streams until QT.
+  std::string tag;     //!< Optional, <= 16 chars, echoed back.
 };
 //! Characters per reading: 3 for GD/MD, 2 for GS/MS.
 int CharsPerReading(ScanRequest::Kind kind);
@@ -73,9 +73,9 @@ std::string BuildSimpleCommand(std::string_view name, std::string_view tag = {})
 
 //! One reply, with every sum verified and removed.
 struct ScipReply {
-  std::string echo;                    //!< The command as echoed (MD/MS: remaining count).
-  std::string status;                  //!< Two characters, e.g. "00", "99", "0C".
-  std::vector<std::string> lines;      //!< Data line payloads, sums stripped.
+  std::string echo;                //!< The command as echoed (MD/MS: remaining count).
+  std::string status;              //!< Two characters, e.g. "00", "99", "0C".
+  std::vector<std::string> lines;  //!< Data line payloads, sums stripped.
   //! The command letters of the echo ("GD", "MD", ...).
   std::string_view command() const { return std::string_view(echo).substr(0, 2); }
 };
@@ -106,8 +106,8 @@ class ReplyAssembler {
 
 //! A decoded measurement reply: timestamp and raw readings (mm, or error codes below DMIN).
 struct MeasurementData {
-  std::uint32_t timestamp_ms = 0;        //!< Sensor clock, 24 bits, wraps every 4.66 hours.
-  std::vector<std::uint32_t> readings;   //!< One per (clustered) step.
+  std::uint32_t timestamp_ms = 0;       //!< Sensor clock, 24 bits, wraps every 4.66 hours.
+  std::vector<std::uint32_t> readings;  //!< One per (clustered) step.
 };
 //! Decodes the timestamp line and the joined data lines (a reading may straddle two lines).
 //! Expects status "00" (GD/GS) or "99" (MD/MS data); the status otherwise is an error.

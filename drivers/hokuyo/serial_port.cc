@@ -24,7 +24,8 @@ int RemainingMs(std::chrono::steady_clock::time_point deadline) {
 
 SerialPort::~SerialPort() { Close(); }
 
-SerialPort::SerialPort(SerialPort&& other) noexcept : fd_(other.fd_), path_(std::move(other.path_)) {
+SerialPort::SerialPort(SerialPort&& other) noexcept
+    : fd_(other.fd_), path_(std::move(other.path_)) {
   other.fd_ = -1;
 }
 

@@ -3,7 +3,8 @@
 //
 //   StatusOr<SerialPort> port = SerialPort::Open("/dev/ttyACM0");
 //   Status w = port->Write("VV\n", std::chrono::milliseconds(100));
-//   StatusOr<std::size_t> n = port->Read(buf, sizeof buf, std::chrono::milliseconds(100));  // 0 = timeout
+//   StatusOr<std::size_t> n = port->Read(buf, sizeof buf, std::chrono::milliseconds(100));  // 0 =
+//   timeout
 #pragma once
 
 #include <chrono>

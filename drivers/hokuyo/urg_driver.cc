@@ -18,11 +18,16 @@ double SteadyNowS() {
 
 perception::RayStatus RayStatusFromCode(std::uint32_t code) {
   switch (code) {
-    case 1: return perception::RayStatus::kNoObject;
-    case 2: return perception::RayStatus::kTooNear;
-    case 3: return perception::RayStatus::kMeasurementError;
-    case 4: return perception::RayStatus::kOutOfRangeNear;
-    default: return perception::RayStatus::kOtherError;
+    case 1:
+      return perception::RayStatus::kNoObject;
+    case 2:
+      return perception::RayStatus::kTooNear;
+    case 3:
+      return perception::RayStatus::kMeasurementError;
+    case 4:
+      return perception::RayStatus::kOutOfRangeNear;
+    default:
+      return perception::RayStatus::kOtherError;
   }
 }
 
@@ -31,8 +36,7 @@ StatusOr<int> IntParameter(const std::map<std::string, std::string>& pp, const s
   if (it == pp.end()) {
     std::string keys;
     for (const auto& [k, v] : pp) keys += (keys.empty() ? "" : ",") + k;
-    return Status(StatusCode::kDataLoss,
-                  "PP: expected key " + key + ", got keys {" + keys + "}");
+    return Status(StatusCode::kDataLoss, "PP: expected key " + key + ", got keys {" + keys + "}");
   }
   try {
     std::size_t used = 0;
@@ -95,11 +99,13 @@ Status UrgDriver::Connect() {
     if (!v.ok()) return v.status();
     *f.dst = *v;
   }
-  if (info.ares <= 0 || info.scan_rpm <= 0 || info.amax < info.amin || info.dmax_mm <= info.dmin_mm) {
+  if (info.ares <= 0 || info.scan_rpm <= 0 || info.amax < info.amin ||
+      info.dmax_mm <= info.dmin_mm) {
     return Status(StatusCode::kDataLoss,
                   "PP: expected ARES > 0, SCAN > 0, AMIN <= AMAX, DMIN < DMAX, got ARES " +
                       std::to_string(info.ares) + ", SCAN " + std::to_string(info.scan_rpm) +
-                      ", AMIN " + std::to_string(info.amin) + ", AMAX " + std::to_string(info.amax));
+                      ", AMIN " + std::to_string(info.amin) + ", AMAX " +
+                      std::to_string(info.amax));
   }
   info_ = std::move(info);
   const int first = first_step(), last = last_step();
@@ -148,7 +154,8 @@ StatusOr<ScipReply> UrgDriver::ReadReply(std::string_view expected_echo_prefix,
       if (!reply.ok()) continue;
       if (reply->echo.starts_with(expected_echo_prefix)) return reply;
     }
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     if (left.count() <= 0) {
       return DeadlineExceededError("SCIP: expected a reply to '" +
                                    std::string(expected_echo_prefix) + "' within " +
@@ -208,11 +215,10 @@ StatusOr<perception::LaserScan> UrgDriver::ToLaserScan(const MeasurementData& m,
   const int first = first_step(), last = last_step(), cluster = options_.cluster;
   const std::size_t expected = static_cast<std::size_t>((last - first + cluster) / cluster);
   if (m.readings.size() != expected) {
-    return Status(StatusCode::kDataLoss, "scan: expected " + std::to_string(expected) +
-                                             " readings for steps " + std::to_string(first) +
-                                             ".." + std::to_string(last) + " / " +
-                                             std::to_string(cluster) + ", got " +
-                                             std::to_string(m.readings.size()));
+    return Status(StatusCode::kDataLoss,
+                  "scan: expected " + std::to_string(expected) + " readings for steps " +
+                      std::to_string(first) + ".." + std::to_string(last) + " / " +
+                      std::to_string(cluster) + ", got " + std::to_string(m.readings.size()));
   }
   perception::LaserScan scan;
   const double step = info_.StepRad();
@@ -295,7 +301,8 @@ Status UrgDriver::StartStreaming(int num_scans) {
   StatusOr<ScipReply> ack = Transact(*cmd);
   if (!ack.ok()) return ack.status();
   if (ack->status != status::kOk) {
-    return FailedPreconditionError("MD: expected status 00, got " + DescribeStatus("MD", ack->status));
+    return FailedPreconditionError("MD: expected status 00, got " +
+                                   DescribeStatus("MD", ack->status));
   }
   stream_echo_prefix_ = cmd->substr(0, 13);  // "MD" + start, end, cluster, interval
   stream_num_scans_ = num_scans;
@@ -319,8 +326,8 @@ StatusOr<perception::LaserScan> UrgDriver::ReadStreamedScan() {
     }
     // A scan comes every (skip + 1) periods; allow that plus the reply timeout.
     const auto wait = options_.reply_timeout +
-                      std::chrono::milliseconds(static_cast<int>(
-                          1000 * info_.ScanPeriodS() * (options_.skip_scans + 1)));
+                      std::chrono::milliseconds(
+                          static_cast<int>(1000 * info_.ScanPeriodS() * (options_.skip_scans + 1)));
     for (;;) {
       StatusOr<ScipReply> reply = ReadReply(stream_echo_prefix_, wait);
       if (!reply.ok()) {

@@ -32,12 +32,12 @@ struct SensorInfo {
 };
 
 struct DriverOptions {
-  std::string port_path;                            //!< e.g. /dev/ttyACM0 or a pty link.
-  std::chrono::milliseconds reply_timeout{1000};    //!< Per command reply.
-  int first_step = -1;   //!< -1: the sensor's AMIN.
-  int last_step = -1;    //!< -1: the sensor's AMAX.
-  int cluster = 1;       //!< Steps per reported ray (1-99).
-  int skip_scans = 0;    //!< MD: scans skipped between two sent (0-9).
+  std::string port_path;                          //!< e.g. /dev/ttyACM0 or a pty link.
+  std::chrono::milliseconds reply_timeout{1000};  //!< Per command reply.
+  int first_step = -1;                            //!< -1: the sensor's AMIN.
+  int last_step = -1;                             //!< -1: the sensor's AMAX.
+  int cluster = 1;                                //!< Steps per reported ray (1-99).
+  int skip_scans = 0;                             //!< MD: scans skipped between two sent (0-9).
   //! Reconnect attempts on UNAVAILABLE within one call, each after reconnect_delay.
   int reconnect_attempts = 3;
   std::chrono::milliseconds reconnect_delay{100};

@@ -17,7 +17,7 @@ Eigen::Vector2d Centroid(std::span<const Eigen::Vector2d> points) {
 struct Normal {
   Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
   Eigen::Vector3d jte = Eigen::Vector3d::Zero();
-  double cost = 0;      // points and tangents, weighted
+  double cost = 0;  // points and tangents, weighted
   double rss_points = 0;
 };
 
@@ -55,7 +55,8 @@ Normal Accumulate(std::span<const Eigen::Vector2d> points, std::span<const Tange
     const double sign = s >= 0 ? 1.0 : -1.0;
     const double w = point_sigma_m / t.sigma_m;  // in units of a point's noise
     const double e = w * (sign * s - r);
-    const Eigen::Vector3d j(w * sign * std::sin(t.angle_rad), -w * sign * std::cos(t.angle_rad), -w);
+    const Eigen::Vector3d j(w * sign * std::sin(t.angle_rad), -w * sign * std::cos(t.angle_rad),
+                            -w);
     n.jtj.noalias() += j * j.transpose();
     n.jte.noalias() += j * e;
     n.cost += e * e;
@@ -177,7 +178,8 @@ CircleFit FitCircle(std::span<const Eigen::Vector2d> points, std::span<const Tan
     // Behind the points along the line of sight, radius half the chord.
     const double r0 = std::max(0.5 * chord, 1e-3);
     const Solution behind = Refine(points, tangents, options, mean + r0 * mean.normalized(), r0);
-    if (behind.ok && convex(behind.c) && (!best.ok || !convex(best.c) || behind.n.cost < best.n.cost)) {
+    if (behind.ok && convex(behind.c) &&
+        (!best.ok || !convex(best.c) || behind.n.cost < best.n.cost)) {
       best = behind;
     }
   }
@@ -192,8 +194,8 @@ CircleFit FitCircle(std::span<const Eigen::Vector2d> points, std::span<const Tan
   // A posteriori noise, never below the stated sigma: too-clean residuals on few points would
   // otherwise claim more certainty than the sensor has.
   const double dof = static_cast<double>(points.size()) - 3.0;
-  const double s2 = std::max(dof > 0 ? n.rss_points / dof : 0.0,
-                             options.point_sigma_m * options.point_sigma_m);
+  const double s2 =
+      std::max(dof > 0 ? n.rss_points / dof : 0.0, options.point_sigma_m * options.point_sigma_m);
   const Eigen::Matrix3d inv = n.jtj.inverse();
   fit.covariance_m2 = inv.allFinite() ? Eigen::Matrix3d(s2 * inv)
                                       : Eigen::Matrix3d(Eigen::Matrix3d::Identity() * 1e6);

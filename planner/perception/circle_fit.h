@@ -21,17 +21,17 @@ struct TangentRay {
 struct CircleFitOptions {
   double point_sigma_m = 0.01;  //!< Expected radial noise of a point [m]; weighs tangent rays.
   int max_iterations = 15;
-  double tolerance_m = 1e-6;    //!< Stop when an update moves the circle less than this [m].
+  double tolerance_m = 1e-6;  //!< Stop when an update moves the circle less than this [m].
 };
 
 struct CircleFit {
-  bool ok = false;                     //!< False when the points define no circle.
+  bool ok = false;  //!< False when the points define no circle.
   Eigen::Vector2d center_m = Eigen::Vector2d::Zero();
   double radius_m = 0;
   //! Covariance of (cx, cy, r) [m^2], from the Gauss-Newton normal matrix and the residuals.
   Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Zero();
-  double rms_residual_m = 0;           //!< RMS geometric residual of the points [m].
-  double rss_m2 = 0;                   //!< Sum of squared point residuals [m^2].
+  double rms_residual_m = 0;  //!< RMS geometric residual of the points [m].
+  double rss_m2 = 0;          //!< Sum of squared point residuals [m^2].
   int iterations = 0;
 };
 
@@ -49,8 +49,8 @@ struct LineFit {
   bool ok = false;
   Eigen::Vector2d centroid_m = Eigen::Vector2d::Zero();
   Eigen::Vector2d direction = Eigen::Vector2d::UnitX();  //!< Unit vector along the line.
-  double length_m = 0;         //!< Extent of the points along the line [m].
-  double rms_residual_m = 0;   //!< RMS perpendicular distance [m].
+  double length_m = 0;        //!< Extent of the points along the line [m].
+  double rms_residual_m = 0;  //!< RMS perpendicular distance [m].
   double rss_m2 = 0;
 };
 //! Total least squares line (principal axis of the points).

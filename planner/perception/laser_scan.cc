@@ -19,15 +19,24 @@ std::string Num(double v) {
 
 std::string_view RayStatusName(RayStatus status) {
   switch (status) {
-    case RayStatus::kValid: return "valid";
-    case RayStatus::kNoObject: return "no_object";
-    case RayStatus::kTooNear: return "too_near";
-    case RayStatus::kMeasurementError: return "measurement_error";
-    case RayStatus::kOutOfRangeNear: return "out_of_range_near";
-    case RayStatus::kOtherError: return "other_error";
-    case RayStatus::kBelowRangeMin: return "below_range_min";
-    case RayStatus::kAboveRangeMax: return "above_range_max";
-    case RayStatus::kNotANumber: return "not_a_number";
+    case RayStatus::kValid:
+      return "valid";
+    case RayStatus::kNoObject:
+      return "no_object";
+    case RayStatus::kTooNear:
+      return "too_near";
+    case RayStatus::kMeasurementError:
+      return "measurement_error";
+    case RayStatus::kOutOfRangeNear:
+      return "out_of_range_near";
+    case RayStatus::kOtherError:
+      return "other_error";
+    case RayStatus::kBelowRangeMin:
+      return "below_range_min";
+    case RayStatus::kAboveRangeMax:
+      return "above_range_max";
+    case RayStatus::kNotANumber:
+      return "not_a_number";
   }
   return "unknown";
 }
@@ -51,18 +60,17 @@ Status ValidateLaserScan(const LaserScan& scan) {
   const double span_rad = static_cast<double>(n - 1) * scan.angle_increment_rad;
   if (span_rad > 2 * std::numbers::pi + 0.5 * scan.angle_increment_rad) {
     return InvalidArgumentError("scan: expected rays spanning <= 2 pi, got " + std::to_string(n) +
-                                " rays x " + Num(scan.angle_increment_rad) + " rad = " +
-                                Num(span_rad) + " rad");
+                                " rays x " + Num(scan.angle_increment_rad) +
+                                " rad = " + Num(span_rad) + " rad");
   }
   if (!std::isnan(scan.angle_max_rad)) {
     const double expected_rays =
         (scan.angle_max_rad - scan.angle_min_rad) / scan.angle_increment_rad + 1;
     if (!std::isfinite(expected_rays) || std::abs(expected_rays - static_cast<double>(n)) > 0.5) {
       return InvalidArgumentError(
-          "scan.ranges_m: expected " + Num(std::round(expected_rays)) +
-          " rays for angle_min_rad " + Num(scan.angle_min_rad) + ", angle_max_rad " +
-          Num(scan.angle_max_rad) + ", angle_increment_rad " + Num(scan.angle_increment_rad) +
-          ", got " + std::to_string(n));
+          "scan.ranges_m: expected " + Num(std::round(expected_rays)) + " rays for angle_min_rad " +
+          Num(scan.angle_min_rad) + ", angle_max_rad " + Num(scan.angle_max_rad) +
+          ", angle_increment_rad " + Num(scan.angle_increment_rad) + ", got " + std::to_string(n));
     }
   }
   if (!scan.ray_status.empty() && scan.ray_status.size() != n) {

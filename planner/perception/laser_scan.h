@@ -33,7 +33,7 @@ std::string_view RayStatusName(RayStatus status);
 //! Angles are CCW about the sensor's +z from its +x (REP-103). Ray i points at
 //! angle_min_rad + i * angle_increment_rad.
 struct LaserScan {
-  double angle_min_rad = 0;        //!< Angle of the first ray [rad].
+  double angle_min_rad = 0;  //!< Angle of the first ray [rad].
   //! Angle of the last ray [rad]; NaN means "derive it from the ray count".
   double angle_max_rad = std::numeric_limits<double>::quiet_NaN();
   double angle_increment_rad = 0;  //!< Angle between rays [rad], > 0.
@@ -44,7 +44,7 @@ struct LaserScan {
   std::vector<double> ranges_m;    //!< One per ray [m]; NaN where there is no range.
   //! Empty, or one per ray: why a ray is invalid (kValid where ranges_m holds a range).
   std::vector<RayStatus> ray_status;
-  double stamp_s = 0;              //!< Host steady-clock time of the first ray [s]; 0 unknown.
+  double stamp_s = 0;  //!< Host steady-clock time of the first ray [s]; 0 unknown.
   std::uint32_t sensor_timestamp_ms = 0;  //!< The sensor's own clock at the scan [ms].
 };
 

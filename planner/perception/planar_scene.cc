@@ -14,8 +14,8 @@ double RaySegment(double dx, double dy, double ax, double ay, double bx, double 
   const double ex = bx - ax, ey = by - ay;
   const double denom = dx * ey - dy * ex;  // cross(d, e)
   if (std::abs(denom) < 1e-15) return kInf;
-  const double t = (ax * ey - ay * ex) / denom;   // cross(a, e) / cross(d, e)
-  const double u = (ax * dy - ay * dx) / denom;   // cross(a, d) / cross(d, e)
+  const double t = (ax * ey - ay * ex) / denom;  // cross(a, e) / cross(d, e)
+  const double u = (ax * dy - ay * dx) / denom;  // cross(a, d) / cross(d, e)
   if (t <= 0 || u < 0 || u > 1) return kInf;
   return t;
 }
@@ -28,8 +28,8 @@ double PlanarScene::CastRay(double angle_rad) const {
   for (const SceneCylinder& c : cylinders) {
     // |t d - c|^2 = R^2  ->  t^2 - 2 t (d.c) + |c|^2 - R^2 = 0; the nearer root in front.
     const double b = dx * c.center_x_m + dy * c.center_y_m;
-    const double cc = c.center_x_m * c.center_x_m + c.center_y_m * c.center_y_m -
-                      c.radius_m * c.radius_m;
+    const double cc =
+        c.center_x_m * c.center_x_m + c.center_y_m * c.center_y_m - c.radius_m * c.radius_m;
     const double disc = b * b - cc;
     if (disc < 0) continue;
     const double s = std::sqrt(disc);

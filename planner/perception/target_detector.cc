@@ -1,11 +1,11 @@
 // Our detector: adaptive-breakpoint segmentation, circle/line fits, verdicts, the chosen target.
 #include "planner/perception/target_detector.h"
 
-#include <limits>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "planner/perception/circle_fit.h"
 
@@ -32,30 +32,42 @@ std::string_view DetectionMethodName(DetectionMethod method) {
 
 std::string_view TargetShapeName(TargetShape shape) {
   switch (shape) {
-    case TargetShape::kCircle: return "circle";
-    case TargetShape::kLine: return "line";
-    case TargetShape::kEdges: return "edges";
-    case TargetShape::kPoints: return "points";
+    case TargetShape::kCircle:
+      return "circle";
+    case TargetShape::kLine:
+      return "line";
+    case TargetShape::kEdges:
+      return "edges";
+    case TargetShape::kPoints:
+      return "points";
   }
   return "unknown";
 }
 
 std::string_view TargetVerdictName(TargetVerdict verdict) {
   switch (verdict) {
-    case TargetVerdict::kGraspable: return "graspable";
-    case TargetVerdict::kTooFewPoints: return "too_few_points";
-    case TargetVerdict::kFlatFace: return "flat_face";
-    case TargetVerdict::kTooWide: return "too_wide";
-    case TargetVerdict::kTooNarrow: return "too_narrow";
-    case TargetVerdict::kOutOfReach: return "out_of_reach";
-    case TargetVerdict::kFitFailed: return "fit_failed";
+    case TargetVerdict::kGraspable:
+      return "graspable";
+    case TargetVerdict::kTooFewPoints:
+      return "too_few_points";
+    case TargetVerdict::kFlatFace:
+      return "flat_face";
+    case TargetVerdict::kTooWide:
+      return "too_wide";
+    case TargetVerdict::kTooNarrow:
+      return "too_narrow";
+    case TargetVerdict::kOutOfReach:
+      return "out_of_reach";
+    case TargetVerdict::kFitFailed:
+      return "fit_failed";
   }
   return "unknown";
 }
 
 std::string VerdictMessage(const Target& t) {
   switch (t.verdict) {
-    case TargetVerdict::kGraspable: return "graspable";
+    case TargetVerdict::kGraspable:
+      return "graspable";
     case TargetVerdict::kTooFewPoints:
       return "too few points: " + std::to_string(static_cast<int>(t.verdict_value)) +
              " valid rays; a target needs " + std::to_string(static_cast<int>(t.verdict_limit));
@@ -70,7 +82,8 @@ std::string VerdictMessage(const Target& t) {
       return "out of reach: centre " + Mm(t.verdict_value) +
              " from the yaw axis; no level-gripper (four-vector) solution" +
              (t.verdict_limit > 0 ? "; the arm reaches " + Mm(t.verdict_limit) : std::string());
-    case TargetVerdict::kFitFailed: return "circle fit failed";
+    case TargetVerdict::kFitFailed:
+      return "circle fit failed";
   }
   return "unknown";
 }

@@ -55,10 +55,10 @@ struct Target {
   std::size_t num_points = 0;               //!< Valid rays used.
   Eigen::Vector2d center_sensor_m = Eigen::Vector2d::Zero();  //!< LIDAR frame [m].
   Eigen::Vector2d center_arm_m = Eigen::Vector2d::Zero();     //!< Arm base frame [m].
-  double radius_m = 0;        //!< Circle: fitted; seed: width / 2; line: half the length [m].
-  double width_m = 0;         //!< What the jaws must span: 2 r, the seed's projection [m].
-  double range_m = 0;         //!< LIDAR origin to the centre [m].
-  double reach_m = 0;         //!< Arm yaw axis to the centre, horizontal [m].
+  double radius_m = 0;  //!< Circle: fitted; seed: width / 2; line: half the length [m].
+  double width_m = 0;   //!< What the jaws must span: 2 r, the seed's projection [m].
+  double range_m = 0;   //!< LIDAR origin to the centre [m].
+  double reach_m = 0;   //!< Arm yaw axis to the centre, horizontal [m].
   //! Covariance of the centre in the arm frame [m^2]; zero for the seed (it has no model).
   Eigen::Matrix2d center_covariance_m2 = Eigen::Matrix2d::Zero();
   double center_sigma_m = 0;  //!< sqrt of the largest eigenvalue of the covariance [m].
@@ -73,8 +73,8 @@ std::string VerdictMessage(const Target& target);
 
 struct Detection {
   DetectionMethod method = DetectionMethod::kFit;
-  std::vector<Target> targets;   //!< Every segment (fit) or the one object (seed), in ray order.
-  int chosen_index = -1;         //!< Index of the nearest graspable target, -1 for none.
+  std::vector<Target> targets;  //!< Every segment (fit) or the one object (seed), in ray order.
+  int chosen_index = -1;        //!< Index of the nearest graspable target, -1 for none.
   const Target* chosen() const {
     return chosen_index < 0 ? nullptr : &targets[static_cast<std::size_t>(chosen_index)];
   }
@@ -97,9 +97,9 @@ struct DetectorOptions {
   //! Adaptive breakpoint (Borges & Aldon 2004): the smallest incidence angle at which a surface
   //! still counts as continuous [rad].
   double breakpoint_lambda_rad = 10.0 * std::numbers::pi / 180.0;
-  int max_gap_rays = 1;          //!< Invalid rays bridged inside one object.
-  double max_range_m = 5.0;      //!< Rays beyond are background [m].
-  std::size_t min_points = 5;    //!< Fewer valid rays: kTooFewPoints.
+  int max_gap_rays = 1;               //!< Invalid rays bridged inside one object.
+  double max_range_m = 5.0;           //!< Rays beyond are background [m].
+  std::size_t min_points = 5;         //!< Fewer valid rays: kTooFewPoints.
   double max_circle_radius_m = 0.25;  //!< Larger fits are flat faces [m].
   //! A segment is a circle when the circle explains it better than a line by this F statistic
   //! ((rss_line - rss_circle) / (rss_circle / (n - 3))).

@@ -19,11 +19,11 @@
 namespace armplan::perception {
 
 struct TrackerOptions {
-  double accel_sigma_m_per_s2 = 0.5;  //!< White-noise acceleration of a target [m/s^2].
+  double accel_sigma_m_per_s2 = 0.5;       //!< White-noise acceleration of a target [m/s^2].
   double min_measurement_sigma_m = 0.002;  //!< Floor on a detection's centre sigma [m].
-  double gate_chi2 = 9.21;            //!< Association gate (99 % for 2 dof).
-  double max_radius_change_m = 0.015; //!< A detection this much wider/narrower is another object.
-  int max_misses = 5;                 //!< Scans without a detection before a track is dropped.
+  double gate_chi2 = 9.21;                 //!< Association gate (99 % for 2 dof).
+  double max_radius_change_m = 0.015;  //!< A detection this much wider/narrower is another object.
+  int max_misses = 5;                  //!< Scans without a detection before a track is dropped.
   double initial_speed_sigma_m_per_s = 0.5;  //!< Velocity uncertainty of a new track [m/s].
 };
 
@@ -32,10 +32,10 @@ struct Track {
   int id = 0;
   Eigen::Vector4d state = Eigen::Vector4d::Zero();  //!< x, y [m], vx, vy [m/s].
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Identity();
-  double radius_m = 0;       //!< Running mean of the detections' radii [m].
-  int hits = 0;              //!< Detections associated.
-  int misses = 0;            //!< Consecutive scans without one.
-  double stamp_s = 0;        //!< Time of the state [s].
+  double radius_m = 0;  //!< Running mean of the detections' radii [m].
+  int hits = 0;         //!< Detections associated.
+  int misses = 0;       //!< Consecutive scans without one.
+  double stamp_s = 0;   //!< Time of the state [s].
   Eigen::Vector2d position_m() const { return state.head<2>(); }
   Eigen::Vector2d velocity_m_per_s() const { return state.tail<2>(); }
 };
@@ -71,9 +71,9 @@ enum class ChaseDecision { kFollow, kHold };
 
 struct ChaseVerdict {
   ChaseDecision decision = ChaseDecision::kFollow;
-  bool engaged = false;   //!< The gripper is at the target.
-  double pushed_m = 0;    //!< Recession away from the arm beyond the target's own motion [m].
-  std::string reason;     //!< Why kHold; empty for kFollow.
+  bool engaged = false;  //!< The gripper is at the target.
+  double pushed_m = 0;   //!< Recession away from the arm beyond the target's own motion [m].
+  std::string reason;    //!< Why kHold; empty for kFollow.
 };
 
 //! Stateful per approach: call every control cycle with the tracked target and the gripper.

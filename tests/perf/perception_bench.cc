@@ -20,7 +20,8 @@ using armplan::perception::TargetDetector;
 namespace synth = armplan::perception::testing;
 
 armplan::ArmModel Model() {
-  auto m = armplan::LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
+  auto m =
+      armplan::LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
   if (!m.ok()) {
     std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
     std::exit(1);
@@ -76,7 +77,8 @@ void Figures() {
     benchmark::DoNotOptimize(detector.DetectFit(scans[static_cast<std::size_t>(i) % scans.size()]));
   });
   const auto seed = bench::TimeEach(n_time, [&](int i) {
-    benchmark::DoNotOptimize(detector.DetectSeed(scans[static_cast<std::size_t>(i) % scans.size()]));
+    benchmark::DoNotOptimize(
+        detector.DetectSeed(scans[static_cast<std::size_t>(i) % scans.size()]));
   });
   bench::Metric("perception.scan.median_us", fit.median / 1e3, "us",
                 "ours (segment + circle/line fits + verdicts), one 1081-ray scan, 5 objects");

@@ -57,9 +57,14 @@ class FakeSensor {
       out = EncodeKeyValueReply(line, "00", {{"VEND", "fake"}, {"PROT", "SCIP 2.0"}});
     } else if (line == "PP") {
       out = EncodeKeyValueReply(line, "00",
-                                {{"MODL", "UTM-30LX"}, {"DMIN", "23"}, {"DMAX", "60000"},
-                                 {"ARES", "1440"}, {"AMIN", "0"}, {"AMAX", "1080"},
-                                 {"AFRT", "540"}, {"SCAN", "2400"}});
+                                {{"MODL", "UTM-30LX"},
+                                 {"DMIN", "23"},
+                                 {"DMAX", "60000"},
+                                 {"ARES", "1440"},
+                                 {"AMIN", "0"},
+                                 {"AMAX", "1080"},
+                                 {"AFRT", "540"},
+                                 {"SCAN", "2400"}});
     } else if (line == "II") {
       out = EncodeKeyValueReply(line, "00", {{"LASR", "OFF"}});
     } else if (line == "GD0000108001") {
@@ -117,7 +122,8 @@ TEST(DriverNoisyLink, GarbageCorruptionAndDribbledBytesStillGiveTheExactScan) {
     ASSERT_EQ(scan->ranges_m.size(), 1081u);
     EXPECT_EQ(scan->sensor_timestamp_ms, 4242u);
     for (int s = 0; s <= 1080; ++s) {
-      ASSERT_DOUBLE_EQ(scan->ranges_m[static_cast<std::size_t>(s)], FakeSensor::ReadingMm(s) / 1000.0)
+      ASSERT_DOUBLE_EQ(scan->ranges_m[static_cast<std::size_t>(s)],
+                       FakeSensor::ReadingMm(s) / 1000.0)
           << s;
     }
   }

@@ -36,9 +36,12 @@ TEST(EmulatorBinary, ServesUntilSigtermAndCleansUp) {
   const std::string link = std::string(dir) + "/lidar";
   const std::string scene = std::string(ARMPLAN_SOURCE_DIR) + "/config/scenes/default.yaml";
   std::string binary = ARMPLAN_EMULATOR_BINARY;
-  std::vector<char*> argv = {binary.data(), const_cast<char*>("--link"),
-                             const_cast<char*>(link.c_str()), const_cast<char*>("--scene"),
-                             const_cast<char*>(scene.c_str()), nullptr};
+  std::vector<char*> argv = {binary.data(),
+                             const_cast<char*>("--link"),
+                             const_cast<char*>(link.c_str()),
+                             const_cast<char*>("--scene"),
+                             const_cast<char*>(scene.c_str()),
+                             nullptr};
   pid_t pid = 0;
   ASSERT_EQ(::posix_spawn(&pid, binary.c_str(), nullptr, nullptr, argv.data(), environ), 0);
   struct stat st {};
@@ -71,9 +74,12 @@ TEST(EmulatorBinary, ServesUntilSigtermAndCleansUp) {
 
 TEST(EmulatorBinary, RefusesABadSceneFile) {
   std::string binary = ARMPLAN_EMULATOR_BINARY;
-  std::vector<char*> argv = {binary.data(), const_cast<char*>("--link"),
-                             const_cast<char*>("/tmp/armplan_never"), const_cast<char*>("--scene"),
-                             const_cast<char*>("/nonexistent.yaml"), nullptr};
+  std::vector<char*> argv = {binary.data(),
+                             const_cast<char*>("--link"),
+                             const_cast<char*>("/tmp/armplan_never"),
+                             const_cast<char*>("--scene"),
+                             const_cast<char*>("/nonexistent.yaml"),
+                             nullptr};
   pid_t pid = 0;
   ASSERT_EQ(::posix_spawn(&pid, binary.c_str(), nullptr, nullptr, argv.data(), environ), 0);
   const int status = WaitExit(pid, std::chrono::seconds(10));

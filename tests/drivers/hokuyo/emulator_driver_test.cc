@@ -175,19 +175,19 @@ TEST_F(EmulatorDriverTest, BadParametersGetTheirErrorStatus) {
     ASSERT_TRUE(connected.ok()) << connected.ToString();
   }
   const std::pair<const char*, const char*> cases[] = {
-      {"GD0540054001\n", "10"},    // laser off
+      {"GD0540054001\n", "10"},  // laser off
       {"BM\n", "00"},
-      {"BM\n", "02"},              // already on
-      {"GD0000200001\n", "04"},    // end step beyond AMAX
-      {"GD0600050001\n", "05"},    // end before start
+      {"BM\n", "02"},            // already on
+      {"GD0000200001\n", "04"},  // end step beyond AMAX
+      {"GD0600050001\n", "05"},  // end before start
       {"GDx000108001\n", "01"},
       {"GD0000x08001\n", "02"},
       {"GD000010800x\n", "03"},
-      {"MD00001080010x1\n", "07"}, // interval '0' is fine, count 'x1' is not
+      {"MD00001080010x1\n", "07"},  // interval '0' is fine, count 'x1' is not
       {"MD0000108001x01\n", "06"},
       {"MD000010800100x\n", "07"},
-      {"GD00001080\n", "0C"},      // too few parameters
-      {"ZZ\n", "0E"},              // undefined command
+      {"GD00001080\n", "0C"},  // too few parameters
+      {"ZZ\n", "0E"},          // undefined command
       {"QT\n", "00"},
   };
   for (const auto& [cmd, expected] : cases) {

@@ -56,8 +56,13 @@ TEST(ScipCommand, BuildsTheWorkedExampleAndStreams) {
   gd.start_step = 540;
   gd.end_step = 540;
   EXPECT_EQ(*BuildScanCommand(gd), "GD0540054001\n");
-  ScanRequest md{.kind = ScanRequest::Kind::kMD, .start_step = 0, .end_step = 1080, .cluster = 1,
-                 .skip_scans = 2, .num_scans = 5, .tag = "abc"};
+  ScanRequest md{.kind = ScanRequest::Kind::kMD,
+                 .start_step = 0,
+                 .end_step = 1080,
+                 .cluster = 1,
+                 .skip_scans = 2,
+                 .num_scans = 5,
+                 .tag = "abc"};
   EXPECT_EQ(*BuildScanCommand(md), "MD0000108001205;abc\n");
   md.end_step = -1;
   const auto bad = BuildScanCommand(md);

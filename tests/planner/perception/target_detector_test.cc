@@ -314,7 +314,8 @@ TEST_F(TargetDetectorTest, MalformedScansAreInvalidArgumentWithAMessage) {
   s.ray_status.assign(s.ranges_m.size(), RayStatus::kNoObject);
   s.ray_status[540] = RayStatus::kValid;
   s.ranges_m[540] = std::numeric_limits<double>::quiet_NaN();
-  cases.push_back({"NaN marked valid", s, "ranges_m[540]: expected a range for a ray marked valid"});
+  cases.push_back(
+      {"NaN marked valid", s, "ranges_m[540]: expected a range for a ray marked valid"});
   s = good;
   s.ray_status.resize(3);
   cases.push_back({"status length", s, "ray_status: expected 0 or 1081 entries, got 3"});
