@@ -33,7 +33,7 @@ std::string_view RayStatusName(RayStatus status);
 //! Angles are CCW about the sensor's +z from its +x (REP-103). Ray i points at
 //! angle_min_rad + i * angle_increment_rad.
 struct LaserScan {
-  double angle_min_rad = 0;        //!< Angle of the first ray [rad].
+  double angle_min_rad = 0;  //!< Angle of the first ray [rad].
   //! Angle of the last ray [rad]; NaN means "derive it from the ray count".
   double angle_max_rad = std::numeric_limits<double>::quiet_NaN();
   double angle_increment_rad = 0;  //!< Angle between rays [rad], > 0.
@@ -44,7 +44,7 @@ struct LaserScan {
   std::vector<double> ranges_m;    //!< One per ray [m]; NaN where there is no range.
   //! Empty, or one per ray: why a ray is invalid (kValid where ranges_m holds a range).
   std::vector<RayStatus> ray_status;
-  double stamp_s = 0;              //!< Host steady-clock time of the first ray [s]; 0 unknown.
+  double stamp_s = 0;  //!< Host steady-clock time of the first ray [s]; 0 unknown.
   std::uint32_t sensor_timestamp_ms = 0;  //!< The sensor's own clock at the scan [ms].
 };
 
@@ -54,7 +54,16 @@ inline double RayAngle(const LaserScan& scan, std::size_t i) {
 }
 
 //! The reason ray i is invalid, or kValid: ray_status when given, else from the range limits.
-RayStatus ClassifyRay(const LaserScan& scan, std::size_t i);
+inline RayStatus ClassifyRay(const LaserScan& scan, std::size_t i) {
+  if (!scan.ray_status.empty() && scan.ray_status[i] != RayStatus::kValid) {
+    return scan.ray_status[i];
+  }
+  const double r = scan.ranges_m[i];
+  if (r != r) return RayStatus::kNotANumber;  // NaN; <cmath> stays out of this header
+  if (r < scan.range_min_m) return RayStatus::kBelowRangeMin;
+  if (r > scan.range_max_m) return RayStatus::kAboveRangeMax;
+  return RayStatus::kValid;
+}
 inline bool RayValid(const LaserScan& scan, std::size_t i) {
   return ClassifyRay(scan, i) == RayStatus::kValid;
 }
