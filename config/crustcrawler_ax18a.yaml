@@ -64,3 +64,18 @@ neutral_rad: {base_yaw: 0.0, shoulder: 0.0, elbow: 1.5707963267948966, wrist_rol
 
 # Pose of the LIDAR scan frame in the arm base frame (seed §3.4: above and behind the arm).
 lidar_mount: {x_m: -0.10, y_m: 0.0, z_m: 0.25, yaw_rad: 0.0}
+
+# Collision model (docs/MOTION.md). Links are capsules about their kinematic axis; padding is
+# added when checking and should be at least half the workspace resolution, so that the real
+# arm stays clear between two checked states. Boxes are in the arm base frame.
+collision:
+  links:
+    upper_arm: {radius_m: 0.022, padding_m: 0.005}   # AX-18A body is 32 x 50 mm in brackets
+    forearm: {radius_m: 0.022, padding_m: 0.005}
+    palm: {radius_m: 0.02, padding_m: 0.005}         # wrist servo and the gripper servo
+    finger_padding_m: 0.004
+    finger_tip_beyond_center_m: 0.015
+  ground_z_m: -0.13                # the arm base sits on the vehicle deck, 13 cm above ground
+  chassis: {x_min_m: -0.32, x_max_m: 0.06, y_min_m: -0.16, y_max_m: 0.16, z_min_m: -0.12, z_max_m: -0.01, padding_m: 0.005}
+  lidar_housing: {x_min_m: -0.135, x_max_m: -0.065, y_min_m: -0.035, y_max_m: 0.035, z_min_m: -0.01, z_max_m: 0.285, padding_m: 0.005}   # mast and Hokuyo head
+  workspace_resolution_m: 0.01     # no arm point moves more than 1 cm between checked states

@@ -12,3 +12,5 @@ target_include_directories(armplan_planner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_planner
   PUBLIC Eigen3::Eigen
   PRIVATE armplan_warnings yaml-cpp)
+
+add_subdirectory(collision)

@@ -1,4 +1,5 @@
 add_subdirectory(planner)
+add_subdirectory(planner/motion)
 if(ARMPLAN_BUILD_SERVICE)
   add_subdirectory(integration)
 endif()

@@ -66,6 +66,14 @@ class MapReader {
     return n && n.IsSequence() ? n : YAML::Node(YAML::NodeType::Sequence);
   }
 
+  //! True when the optional key is present (and marks it as known).
+  bool Has(const std::string& key) {
+    used_.insert(key);
+    if (!error_->ok() || !node_.IsMap()) return false;
+    YAML::Node n = node_[key];
+    return n && !n.IsNull();
+  }
+
   std::string Key(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
   //! Reports keys present in the file that no one asked for.
@@ -129,6 +137,64 @@ JointSpec ReadJoint(MapReader joint, Status* error) {
   return j;
 }
 
+LinkShape ReadLink(MapReader link) {
+  LinkShape l;
+  l.radius_m = link.Double("radius_m");
+  l.padding_m = link.Double("padding_m");
+  link.RejectUnknownKeys();
+  return l;
+}
+
+AlignedBoxSpec ReadBox(MapReader box) {
+  AlignedBoxSpec b;
+  b.x_min_m = box.Double("x_min_m");
+  b.x_max_m = box.Double("x_max_m");
+  b.y_min_m = box.Double("y_min_m");
+  b.y_max_m = box.Double("y_max_m");
+  b.z_min_m = box.Double("z_min_m");
+  b.z_max_m = box.Double("z_max_m");
+  b.padding_m = box.Double("padding_m");
+  box.RejectUnknownKeys();
+  return b;
+}
+
+CollisionGeometry ReadCollision(MapReader c) {
+  CollisionGeometry g;
+  g.configured = true;
+  MapReader links = c.Map("links");
+  g.upper_arm = ReadLink(links.Map("upper_arm"));
+  g.forearm = ReadLink(links.Map("forearm"));
+  g.palm = ReadLink(links.Map("palm"));
+  g.finger_padding_m = links.Double("finger_padding_m");
+  g.finger_tip_beyond_center_m = links.Double("finger_tip_beyond_center_m");
+  links.RejectUnknownKeys();
+  g.ground_z_m = c.Double("ground_z_m");
+  g.chassis = ReadBox(c.Map("chassis"));
+  g.lidar_housing = ReadBox(c.Map("lidar_housing"));
+  g.workspace_resolution_m = c.Double("workspace_resolution_m");
+  c.RejectUnknownKeys();
+  return g;
+}
+
+void WriteLink(YAML::Emitter& out, const char* key, const LinkShape& l) {
+  out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;
+  out << YAML::Key << "radius_m" << YAML::Value << l.radius_m;
+  out << YAML::Key << "padding_m" << YAML::Value << l.padding_m;
+  out << YAML::EndMap;
+}
+
+void WriteBox(YAML::Emitter& out, const char* key, const AlignedBoxSpec& b) {
+  out << YAML::Key << key << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "x_min_m" << YAML::Value << b.x_min_m;
+  out << YAML::Key << "x_max_m" << YAML::Value << b.x_max_m;
+  out << YAML::Key << "y_min_m" << YAML::Value << b.y_min_m;
+  out << YAML::Key << "y_max_m" << YAML::Value << b.y_max_m;
+  out << YAML::Key << "z_min_m" << YAML::Value << b.z_min_m;
+  out << YAML::Key << "z_max_m" << YAML::Value << b.z_max_m;
+  out << YAML::Key << "padding_m" << YAML::Value << b.padding_m;
+  out << YAML::EndMap;
+}
+
 }  // namespace
 
 StatusOr<ArmModel> ParseArmModel(std::string_view yaml_text, std::string_view source_name) {
@@ -188,6 +254,8 @@ StatusOr<ArmModel> ParseArmModel(std::string_view yaml_text, std::string_view so
     m.lidar_mount.yaw_rad = mount.Double("yaw_rad");
     mount.RejectUnknownKeys();
   }
+  // Optional so that configs written before the collision model still load.
+  if (top.Has("collision")) m.collision = ReadCollision(top.Map("collision"));
   top.RejectUnknownKeys();
   if (error.ok()) error = m.Validate();
   if (!error.ok()) return InvalidArgumentError(prefix + error.message());
@@ -254,6 +322,23 @@ std::string ArmModelToYaml(const ArmModel& m) {
   out << YAML::Key << "z_m" << YAML::Value << m.lidar_mount.z_m;
   out << YAML::Key << "yaw_rad" << YAML::Value << m.lidar_mount.yaw_rad;
   out << YAML::EndMap;
+  if (m.collision.configured) {
+    const CollisionGeometry& c = m.collision;
+    out << YAML::Key << "collision" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "links" << YAML::Value << YAML::BeginMap;
+    WriteLink(out, "upper_arm", c.upper_arm);
+    WriteLink(out, "forearm", c.forearm);
+    WriteLink(out, "palm", c.palm);
+    out << YAML::Key << "finger_padding_m" << YAML::Value << c.finger_padding_m;
+    out << YAML::Key << "finger_tip_beyond_center_m" << YAML::Value
+        << c.finger_tip_beyond_center_m;
+    out << YAML::EndMap;
+    out << YAML::Key << "ground_z_m" << YAML::Value << c.ground_z_m;
+    WriteBox(out, "chassis", c.chassis);
+    WriteBox(out, "lidar_housing", c.lidar_housing);
+    out << YAML::Key << "workspace_resolution_m" << YAML::Value << c.workspace_resolution_m;
+    out << YAML::EndMap;
+  }
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }

@@ -19,6 +19,55 @@ std::string Num(double v) {
 
 bool PositiveFinite(double v) { return std::isfinite(v) && v > 0; }
 
+Status ValidateCollision(const CollisionGeometry& c) {
+  if (!c.configured) return OkStatus();
+  auto bad = [](const std::string& key, const std::string& expected, double got) {
+    return InvalidArgumentError("collision." + key + ": expected " + expected + ", got " + Num(got));
+  };
+  auto padding_ok = [](double p) { return std::isfinite(p) && p >= 0 && p <= 0.1; };
+  const std::pair<const char*, const LinkShape*> links[] = {
+      {"links.upper_arm", &c.upper_arm}, {"links.forearm", &c.forearm}, {"links.palm", &c.palm}};
+  for (const auto& [key, link] : links) {
+    if (!PositiveFinite(link->radius_m) || link->radius_m > 0.2) {
+      return bad(std::string(key) + ".radius_m", "a radius in (0, 0.2] m", link->radius_m);
+    }
+    if (!padding_ok(link->padding_m)) {
+      return bad(std::string(key) + ".padding_m", "a padding in [0, 0.1] m", link->padding_m);
+    }
+  }
+  if (!padding_ok(c.finger_padding_m)) {
+    return bad("links.finger_padding_m", "a padding in [0, 0.1] m", c.finger_padding_m);
+  }
+  if (!std::isfinite(c.finger_tip_beyond_center_m) || c.finger_tip_beyond_center_m < 0 ||
+      c.finger_tip_beyond_center_m > 0.2) {
+    return bad("links.finger_tip_beyond_center_m", "a length in [0, 0.2] m",
+               c.finger_tip_beyond_center_m);
+  }
+  if (!std::isfinite(c.ground_z_m) || c.ground_z_m >= 0 || c.ground_z_m < -5) {
+    return bad("ground_z_m", "a height in [-5, 0) m below the arm base", c.ground_z_m);
+  }
+  const std::pair<const char*, const AlignedBoxSpec*> boxes[] = {
+      {"chassis", &c.chassis}, {"lidar_housing", &c.lidar_housing}};
+  for (const auto& [key, b] : boxes) {
+    const double lo[] = {b->x_min_m, b->y_min_m, b->z_min_m};
+    const double hi[] = {b->x_max_m, b->y_max_m, b->z_max_m};
+    for (int k = 0; k < 3; ++k) {
+      if (!std::isfinite(lo[k]) || !std::isfinite(hi[k]) || lo[k] >= hi[k]) {
+        return InvalidArgumentError("collision." + std::string(key) + ": expected finite min < max "
+                                    "on every axis, got " + Num(lo[k]) + " and " + Num(hi[k]) +
+                                    " on axis " + "xyz"[k]);
+      }
+    }
+    if (!padding_ok(b->padding_m)) {
+      return bad(std::string(key) + ".padding_m", "a padding in [0, 0.1] m", b->padding_m);
+    }
+  }
+  if (!PositiveFinite(c.workspace_resolution_m) || c.workspace_resolution_m > 0.1) {
+    return bad("workspace_resolution_m", "a distance in (0, 0.1] m", c.workspace_resolution_m);
+  }
+  return OkStatus();
+}
+
 }  // namespace
 
 std::string_view JointName(Joint joint) {
@@ -181,7 +230,7 @@ Status ArmModel::Validate() const {
   for (double v : {m.x_m, m.y_m, m.z_m, m.yaw_rad}) {
     if (!std::isfinite(v)) return bad("lidar_mount", "finite numbers", v);
   }
-  return OkStatus();
+  return ValidateCollision(collision);
 }
 
 }  // namespace armplan

@@ -88,12 +88,45 @@ struct MountTransform {
   double yaw_rad = 0;                //!< Rotation about z, [rad] (the scan plane is horizontal).
 };
 
+//! One arm link's collision capsule: radius about the link's axis and a safety padding added to
+//! it when checking, [m].
+struct LinkShape {
+  double radius_m = 0;
+  double padding_m = 0;
+};
+
+//! A box aligned with the arm base frame, [m]; padding inflates it when checking.
+struct AlignedBoxSpec {
+  double x_min_m = 0, x_max_m = 0;
+  double y_min_m = 0, y_max_m = 0;
+  double z_min_m = 0, z_max_m = 0;
+  double padding_m = 0;
+};
+
+//! The collision model (docs/MOTION.md): arm links as capsules, the vehicle as boxes, the
+//! ground as a plane. Optional in the config: `configured` is false when the file has no
+//! `collision` section, and the collision world then refuses to build.
+struct CollisionGeometry {
+  bool configured = false;
+  LinkShape upper_arm;             //!< Shoulder axis to elbow axis.
+  LinkShape forearm;               //!< Elbow axis to wrist centre.
+  LinkShape palm;                  //!< Wrist centre to the finger pivot line.
+  double finger_padding_m = 0;     //!< Fingers are capsules of radius finger_width_m / 2.
+  double finger_tip_beyond_center_m = 0;  //!< Finger paddle beyond its centre, along the finger.
+  double ground_z_m = 0;           //!< Ground plane height in the arm base frame, [m] (< 0).
+  AlignedBoxSpec chassis;          //!< Vehicle body under the arm.
+  AlignedBoxSpec lidar_housing;    //!< The LIDAR and its housing.
+  //! Motion validity: no point of the arm moves more than this between two checked states, [m].
+  double workspace_resolution_m = 0;
+};
+
 struct ArmModel {
   std::string name;
   ArmGeometry geometry;
   std::array<JointSpec, kNumJoints> joints;
   ServoModel servo;
   MountTransform lidar_mount;
+  CollisionGeometry collision;
   std::array<double, kNumJoints> neutral_rad{};  //!< Neutral (home) pose, [rad].
 
   const JointSpec& joint(Joint j) const { return joints[static_cast<int>(j)]; }

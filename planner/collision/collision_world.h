@@ -1,0 +1,143 @@
+// The collision world of one arm (docs/MOTION.md, "Collision model"): link capsules from the
+// config, fingers that follow the jaw opening, the vehicle (chassis, LIDAR housing) and the
+// ground, world obstacles (vertical cylinders, boxes) and an object held in the gripper.
+//
+//   StatusOr<CollisionWorld> world = CollisionWorld::Create(model);
+//   world->SetScene(scene, /*jaw_opening_m=*/0.06);
+//   if (!world->IsValid(q)) std::cout << world->Check(q).Describe(world->scene());
+//
+// Checks run cheap bounds first (segment AABBs, a 2-D bound for vertical cylinders, analytic
+// capsule tests against the ground and between links) and call FCL only for pairs that may
+// touch. FCL stays behind this header: users need neither its headers nor its library.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "planner/common/status.h"
+#include "planner/kinematics/arm_kinematics.h"
+#include "planner/model/arm_model.h"
+
+namespace armplan {
+
+//! A vertical cylinder standing in the arm base frame (a perception target or an obstacle).
+struct CylinderObstacle {
+  std::string name;
+  double x_m = 0, y_m = 0;           //!< Axis position [m].
+  double z_min_m = 0, z_max_m = 0;   //!< Bottom and top [m].
+  double radius_m = 0;
+  double padding_m = 0;              //!< Added to the radius and both ends when checking [m].
+};
+
+//! A box turned by yaw about z, in the arm base frame.
+struct BoxObstacle {
+  std::string name;
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();  //!< Full edge lengths [m].
+  double yaw_rad = 0;
+  double padding_m = 0;
+};
+
+//! A cylinder held between the fingers: centred at the gripper centre, its axis along the tool
+//! frame's y (vertical when the gripper is level and the wrist roll is +-pi/2, the jaws then
+//! being horizontal).
+struct AttachedCylinder {
+  double radius_m = 0;
+  double height_m = 0;
+  double padding_m = 0;
+};
+
+struct Scene {
+  std::vector<CylinderObstacle> cylinders;
+  std::vector<BoxObstacle> boxes;
+  std::optional<AttachedCylinder> attached;
+};
+
+//! Every body the world knows. Arm bodies first, in the order LinkCapsules returns them.
+enum class BodyKind : std::uint8_t {
+  kUpperArm = 0,
+  kForearm,
+  kPalm,
+  kLeftFinger,    //!< The finger on the tool frame's +x side.
+  kRightFinger,
+  kAttachedObject,
+  kGround,
+  kChassis,
+  kLidarHousing,
+  kCylinder,      //!< Scene cylinder; index into Scene::cylinders.
+  kBox,           //!< Scene box; index into Scene::boxes.
+};
+inline constexpr int kNumLinkCapsules = 5;  //!< Upper arm, forearm, palm, two fingers.
+
+struct BodyRef {
+  BodyKind kind = BodyKind::kGround;
+  int index = -1;  //!< For kCylinder and kBox.
+};
+//! "forearm", "cylinder 3 'target'", ...
+std::string BodyName(BodyRef body, const Scene& scene);
+
+//! A capsule: the points within radius_m of the segment a-b [m], padding included.
+struct Capsule {
+  Eigen::Vector3d a_m, b_m;
+  double radius_m = 0;
+};
+
+struct CollisionReport {
+  bool in_collision = false;
+  BodyRef a, b;
+  //! "forearm collides with cylinder 2 'c2'" or "free".
+  std::string Describe(const Scene& scene) const;
+};
+
+struct ClearanceReport {
+  double distance_m = 0;  //!< Smallest distance between checked pairs, padding included; 0 if touching.
+  BodyRef a, b;           //!< The closest pair.
+};
+
+class CollisionWorld {
+ public:
+  //! Fails when the model has no collision section.
+  static StatusOr<CollisionWorld> Create(const ArmModel& model);
+  CollisionWorld(CollisionWorld&&) noexcept;
+  CollisionWorld& operator=(CollisionWorld&&) noexcept;
+  ~CollisionWorld();
+
+  //! Replaces the world obstacles and the held object and sets the jaw opening [m] (it shapes
+  //! the fingers). Refuses non-finite or non-positive sizes with the offending value.
+  Status SetScene(const Scene& scene, double jaw_opening_m);
+  const Scene& scene() const;
+  double jaw_opening_m() const;
+  //! Lets the fingers touch one scene cylinder (the grasp target during the final approach);
+  //! -1 checks every pair again.
+  void AllowFingerContact(int cylinder_index);
+
+  //! True when no checked pair touches (joint limits are not checked here). The hot path.
+  bool IsValid(const ArmJoints& q) const;
+  //! The first touching pair found, for messages.
+  CollisionReport Check(const ArmJoints& q) const;
+  //! Distance between the closest checked pair.
+  ClearanceReport Clearance(const ArmJoints& q) const;
+
+  //! Padded link capsules for q, in BodyKind order (kNumLinkCapsules entries).
+  std::array<Capsule, kNumLinkCapsules> LinkCapsules(const ArmJoints& q) const;
+  //! Largest distance any point of the arm (and held object) can lie from each joint's axis,
+  //! [m]; a joint step dq moves no point more than sum_i radius_i |dq_i|.
+  std::array<double, kNumArmJoints> JointLeverArms_m() const;
+
+  const ArmKinematics& kinematics() const;
+  //! States checked since creation (IsValid, Check and Clearance calls).
+  std::uint64_t num_checks() const;
+
+  struct Impl;
+
+ private:
+  explicit CollisionWorld(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace armplan

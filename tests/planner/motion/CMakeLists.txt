@@ -1,0 +1,6 @@
+foreach(t collision_world_test)
+  armplan_add_unit_test(${t} ${t}.cc)
+  target_link_libraries(${t} PRIVATE armplan::collision)
+  target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR})
+endforeach()

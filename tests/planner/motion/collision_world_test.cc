@@ -1,0 +1,221 @@
+// CollisionWorld against an independent point-sampled model, and constructed contacts: fingers
+// that follow the jaw, the held object, the vehicle, the ground, and the lever-arm bound.
+#include "planner/collision/collision_world.h"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+#include <random>
+
+#include "tests/planner/motion/reference_geometry.h"
+#include "tests/planner/test_model.h"
+
+namespace armplan {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+ArmJoints RandomJoints(const ArmModel& m, std::mt19937_64& rng) {
+  ArmJoints q;
+  for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+    q[i] = std::uniform_real_distribution<double>(m.joints[i].min_rad, m.joints[i].max_rad)(rng);
+  }
+  return q;
+}
+
+Scene ClutteredScene(int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Scene s;
+  for (int i = 0; i < n; ++i) {
+    const double r = 0.12 + 0.25 * (0.5 + 0.5 * u(rng)), a = kPi * u(rng);
+    std::string name = "c";
+    name += std::to_string(i);
+    s.cylinders.push_back({name, r * std::cos(a), r * std::sin(a), -0.13,
+                           -0.13 + 0.15 + 0.15 * (0.5 + 0.5 * u(rng)), 0.015 + 0.02 * (0.5 + 0.5 * u(rng)),
+                           0.003});
+  }
+  s.boxes.push_back({"crate", {0.05, 0.3, 0.0}, {0.1, 0.08, 0.12}, 0.4, 0.002});
+  return s;
+}
+
+StatusOr<CollisionWorld> World(const Scene& scene, double jaw_m) {
+  StatusOr<CollisionWorld> w = CollisionWorld::Create(testing::ReferenceModel());
+  if (w.ok()) {
+    Status s = w->SetScene(scene, jaw_m);
+    if (!s.ok()) return s;
+  }
+  return w;
+}
+
+TEST(CollisionWorldTest, RefusesAModelWithoutACollisionSection) {
+  ArmModel m = testing::ReferenceModel();
+  m.collision.configured = false;
+  StatusOr<CollisionWorld> w = CollisionWorld::Create(m);
+  EXPECT_EQ(w.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(w.status().message().find("no collision section"), std::string::npos);
+}
+
+TEST(CollisionWorldTest, NeutralPoseIsFreeWithPositiveClearance) {
+  const ArmModel m = testing::ReferenceModel();
+  StatusOr<CollisionWorld> w = World({}, 0.06);
+  ASSERT_TRUE(w.ok()) << w.status().ToString();
+  const ArmJoints q{m.neutral_rad[0], m.neutral_rad[1], m.neutral_rad[2], m.neutral_rad[3]};
+  EXPECT_TRUE(w->IsValid(q)) << w->Check(q).Describe(w->scene());
+  EXPECT_GT(w->Clearance(q).distance_m, 0.01);
+}
+
+// Both models agree on every state whose reference margin is clear of the 1 mm sampling band;
+// the scenes exercise the linear scan (few obstacles) and the DynamicAABBTree (many).
+void ExpectAgreesWithReference(int num_cylinders, std::uint64_t seed) {
+  const ArmModel m = testing::ReferenceModel();
+  const Scene scene = ClutteredScene(num_cylinders, seed);
+  std::mt19937_64 rng(seed);
+  int free = 0, hit = 0;
+  StatusOr<CollisionWorld> w = World(scene, 0.05);
+  ASSERT_TRUE(w.ok()) << w.status().ToString();
+  for (int i = 0; i < 300; ++i) {
+    const double jaw = std::uniform_real_distribution<double>(0.01, 0.11)(rng);
+    ASSERT_TRUE(w->SetScene(scene, jaw).ok());
+    const testing::ReferenceGeometry ref(m, scene, jaw, /*padded=*/true);
+    const ArmJoints q = RandomJoints(m, rng);
+    const double margin = ref.Margin(q);
+    if (std::abs(margin) < 0.001) continue;
+    const bool valid = w->IsValid(q);
+    EXPECT_EQ(valid, margin > 0) << "state " << i << " margin " << margin << " m: "
+                                 << w->Check(q).Describe(scene);
+    (valid ? free : hit)++;
+    if (margin > 0) {
+      EXPECT_NEAR(w->Clearance(q).distance_m, margin, 0.0015) << "state " << i;
+    } else {
+      EXPECT_EQ(w->Clearance(q).distance_m, 0.0) << "state " << i;
+    }
+  }
+  EXPECT_GT(free, 50);
+  EXPECT_GT(hit, 50);
+}
+
+TEST(CollisionWorldTest, AgreesWithPointSampledReferenceFewObstacles) {
+  ExpectAgreesWithReference(8, 11);
+}
+
+TEST(CollisionWorldTest, AgreesWithPointSampledReferenceManyObstaclesThroughTheTree) {
+  ExpectAgreesWithReference(30, 12);
+}
+
+// A level gripper, jaws horizontal, at (0.25, 0): a thin cylinder at the gripper centre fits
+// between open fingers and is hit when they close.
+TEST(CollisionWorldTest, FingersFollowTheJawOpening) {
+  const ArmModel m = testing::ReferenceModel();
+  const ArmKinematics kin(m);
+  for (double jaw : {0.08, 0.012}) {
+    FourVectorOptions opt{.jaw_opening_m = jaw, .wrist_roll_rad = kPi / 2, .allow_back = false};
+    IkResult ik = kin.SolveFourVector({0.25, 0.0}, opt);
+    ASSERT_TRUE(ik.ok()) << ik.Message();
+    const IkSolution& s = ik.solutions()[0];
+    Scene scene;
+    scene.cylinders.push_back({"post", 0.25, 0.0, s.gripper_center_m.z() - 0.05,
+                               s.gripper_center_m.z() + 0.05, 0.01, 0.0});
+    StatusOr<CollisionWorld> w = World(scene, jaw);
+    ASSERT_TRUE(w.ok());
+    const CollisionReport r = w->Check(s.joints_rad);
+    if (jaw > 0.05) {
+      EXPECT_FALSE(r.in_collision) << r.Describe(scene);
+    } else {
+      ASSERT_TRUE(r.in_collision);
+      EXPECT_TRUE(r.a.kind == BodyKind::kLeftFinger || r.a.kind == BodyKind::kRightFinger)
+          << r.Describe(scene);
+      EXPECT_EQ(r.b.kind, BodyKind::kCylinder);
+      EXPECT_NE(r.Describe(scene).find("'post'"), std::string::npos);
+      w->AllowFingerContact(0);
+      EXPECT_TRUE(w->IsValid(s.joints_rad));
+    }
+  }
+}
+
+// The held object hangs below the jaws: a low box the empty gripper clears stops the loaded one.
+TEST(CollisionWorldTest, HeldObjectMovesWithTheGripper) {
+  const ArmModel m = testing::ReferenceModel();
+  const ArmKinematics kin(m);
+  FourVectorOptions opt{.jaw_opening_m = 0.06, .wrist_roll_rad = kPi / 2, .allow_back = false};
+  IkResult ik = kin.SolveFourVector({0.28, 0.0}, opt);
+  ASSERT_TRUE(ik.ok()) << ik.Message();
+  const IkSolution& s = ik.solutions()[0];
+  Scene scene;
+  const double z = s.gripper_center_m.z();
+  scene.boxes.push_back({"shelf", {0.28, 0.0, z - 0.06}, {0.1, 0.1, 0.02}, 0.0, 0.0});
+  StatusOr<CollisionWorld> w = World(scene, 0.06);
+  ASSERT_TRUE(w.ok());
+  EXPECT_TRUE(w->IsValid(s.joints_rad)) << w->Check(s.joints_rad).Describe(scene);
+  scene.attached = AttachedCylinder{0.025, 0.12, 0.0};
+  ASSERT_TRUE(w->SetScene(scene, 0.06).ok());
+  const CollisionReport r = w->Check(s.joints_rad);
+  ASSERT_TRUE(r.in_collision);
+  EXPECT_EQ(r.a.kind, BodyKind::kAttachedObject);
+  EXPECT_EQ(r.b.kind, BodyKind::kBox);
+  // The reference model agrees.
+  EXPECT_LT(testing::ReferenceGeometry(m, scene, 0.06, true).Margin(s.joints_rad), 0.0);
+}
+
+TEST(CollisionWorldTest, VehicleGroundAndSelfContactsAreNamed) {
+  StatusOr<CollisionWorld> w = World({}, 0.06);
+  ASSERT_TRUE(w.ok());
+  // Facing backwards and leaning down over the deck: the chassis or the LIDAR mast.
+  CollisionReport back = w->Check({kPi * 0.8, 1.5, 0.3, 0});
+  ASSERT_TRUE(back.in_collision);
+  EXPECT_TRUE(back.b.kind == BodyKind::kChassis || back.b.kind == BodyKind::kLidarHousing)
+      << back.Describe(w->scene());
+  // Leaning far forward with the gripper pointing down: the ground.
+  CollisionReport ground = w->Check({0, 1.7, 1.2, 0});
+  ASSERT_TRUE(ground.in_collision);
+  EXPECT_EQ(ground.b.kind, BodyKind::kGround) << ground.Describe(w->scene());
+  // Elbow folded fully: the fingers come back onto the upper arm.
+  CollisionReport self = w->Check({0, 0.5, 2.2, 0});
+  ASSERT_TRUE(self.in_collision);
+  EXPECT_EQ(self.a.kind, BodyKind::kUpperArm) << self.Describe(w->scene());
+}
+
+TEST(CollisionWorldTest, RejectsBadObstaclesWithTheValue) {
+  StatusOr<CollisionWorld> w = World({}, 0.06);
+  ASSERT_TRUE(w.ok());
+  Scene scene;
+  scene.cylinders.push_back({"bad", 0.2, 0.0, 0.0, 0.1, -0.02, 0.0});
+  const Status s = w->SetScene(scene, 0.06);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("cylinders[0].radius_m"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("-0.02"), std::string::npos) << s.message();
+  const Status jaw = w->SetScene({}, 0.5);
+  EXPECT_NE(jaw.message().find("got 0.5"), std::string::npos) << jaw.message();
+}
+
+// No sampled point of the arm moves more than sum_i lever_i |dq_i| for a joint step.
+TEST(CollisionWorldTest, LeverArmsBoundEveryPointsDisplacement) {
+  const ArmModel m = testing::ReferenceModel();
+  Scene scene;
+  scene.attached = AttachedCylinder{0.03, 0.15, 0.002};
+  StatusOr<CollisionWorld> w = World(scene, 0.07);
+  ASSERT_TRUE(w.ok());
+  const std::array<double, kNumArmJoints> lever = w->JointLeverArms_m();
+  const testing::ReferenceGeometry ref(m, scene, 0.07, true);
+  std::mt19937_64 rng(5);
+  for (int i = 0; i < 2000; ++i) {
+    const ArmJoints a = RandomJoints(m, rng);
+    ArmJoints b = a;
+    double bound = 0;
+    for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+      const double dq = std::uniform_real_distribution<double>(-0.05, 0.05)(rng);
+      b[j] += dq;
+      bound += lever[j] * std::abs(dq);
+    }
+    const auto sa = ref.Segments(a), sb = ref.Segments(b);
+    for (std::size_t k = 0; k < sa.size(); ++k) {
+      // Surface points too: the axis end plus radius in any direction moves at most as much
+      // as a point at that distance; the ends bound the segment (rigid links).
+      const double move = std::max((sa[k].a - sb[k].a).norm(), (sa[k].b - sb[k].b).norm());
+      EXPECT_LE(move, bound) << "link " << k << " state " << i;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace armplan

@@ -1,0 +1,150 @@
+// An independent collision check for tests: the arm as points sampled every 1 mm along each
+// link axis, the held object as points on its surface, and plain point-to-shape distances. It
+// shares nothing with planner/collision but the forward kinematics (tested on its own).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "planner/collision/collision_world.h"
+#include "planner/kinematics/arm_kinematics.h"
+#include "planner/model/arm_model.h"
+
+namespace armplan::testing {
+
+struct RefSegment {
+  Eigen::Vector3d a, b;
+  double radius;
+};
+
+//! The reference model: padded (as the planner checks) or real (radius only, no padding).
+class ReferenceGeometry {
+ public:
+  ReferenceGeometry(const ArmModel& model, const Scene& scene, double jaw_m, bool padded)
+      : model_(model), kin_(model), scene_(scene), jaw_m_(jaw_m), padded_(padded) {}
+
+  //! Link segments (upper arm, forearm, palm, two fingers) with their radii.
+  std::vector<RefSegment> Segments(const ArmJoints& q) const {
+    const CollisionGeometry& c = model_.collision;
+    const GripperGeometry& g = model_.geometry.gripper;
+    const double d = model_.GripperReachFromJawOpening(jaw_m_);
+    const LinkFrames f = kin_.Frames(q, d);
+    const Eigen::Vector3d x = f.gripper.linear().col(0), z = f.gripper.linear().col(2);
+    const Eigen::Vector3d wrist = f.gripper.translation();
+    const Eigen::Vector3d palm_end = wrist + g.palm_reach_m * z;
+    auto pad = [&](double p) { return padded_ ? p : 0.0; };
+    std::vector<RefSegment> s = {
+        {f.upper_arm.translation(), f.forearm.translation(), c.upper_arm.radius_m + pad(c.upper_arm.padding_m)},
+        {f.forearm.translation(), wrist, c.forearm.radius_m + pad(c.forearm.padding_m)},
+        {wrist, palm_end, c.palm.radius_m + pad(c.palm.padding_m)}};
+    // Finger: lateral offset w/2 at its centre (seed Fig. 6), so its direction follows the jaw.
+    const double lateral = 0.5 * jaw_m_ - g.pivot_offset_m;
+    const double forward = std::sqrt(g.finger_length_m * g.finger_length_m - lateral * lateral);
+    for (double sign : {1.0, -1.0}) {
+      const Eigen::Vector3d pivot = palm_end + sign * g.pivot_offset_m * x;
+      const Eigen::Vector3d dir = (forward * z + sign * lateral * x) / g.finger_length_m;
+      s.push_back({pivot, pivot + (g.finger_length_m + c.finger_tip_beyond_center_m) * dir,
+                   0.5 * g.finger_width_m + pad(c.finger_padding_m)});
+    }
+    return s;
+  }
+
+  //! Smallest (distance - radius) over every checked pair [m]; negative means collision.
+  double Margin(const ArmJoints& q) const {
+    const std::vector<RefSegment> segs = Segments(q);
+    double m = std::numeric_limits<double>::infinity();
+    const std::vector<Eigen::Vector3d> held = HeldSurface(q);
+    for (std::size_t k = 0; k < segs.size(); ++k) {
+      const RefSegment& s = segs[k];
+      const double len = (s.b - s.a).norm();
+      const int n = std::max(1, static_cast<int>(std::ceil(len / 0.001)));
+      for (int i = 0; i <= n; ++i) {
+        const Eigen::Vector3d p = s.a + (s.b - s.a) * (static_cast<double>(i) / n);
+        m = std::min(m, WorldDistance(p) - s.radius);
+        if (k == 0) {  // upper arm against the fingers (the palm passes beside it)
+          for (std::size_t j = 3; j < segs.size(); ++j) {
+            m = std::min(m, PointSegment(p, segs[j].a, segs[j].b) - s.radius - segs[j].radius);
+          }
+        }
+      }
+    }
+    for (const Eigen::Vector3d& p : held) {
+      double d = WorldDistance(p);
+      m = std::min(m, d <= 0 ? -0.001 : d);
+      m = std::min(m, PointSegment(p, segs[0].a, segs[0].b) - segs[0].radius);
+    }
+    return m;
+  }
+
+  //! Distance from a point to the nearest world body (ground, vehicle, obstacles); 0 inside.
+  double WorldDistance(const Eigen::Vector3d& p) const {
+    const CollisionGeometry& c = model_.collision;
+    double d = p.z() - c.ground_z_m;
+    for (const AlignedBoxSpec* b : {&c.chassis, &c.lidar_housing}) {
+      BoxObstacle box;
+      box.center_m = {0.5 * (b->x_min_m + b->x_max_m), 0.5 * (b->y_min_m + b->y_max_m),
+                      0.5 * (b->z_min_m + b->z_max_m)};
+      box.size_m = {b->x_max_m - b->x_min_m, b->y_max_m - b->y_min_m, b->z_max_m - b->z_min_m};
+      box.padding_m = b->padding_m;
+      d = std::min(d, BoxDistance(p, box));
+    }
+    for (const CylinderObstacle& cyl : scene_.cylinders) {
+      const double pad = padded_ ? cyl.padding_m : 0.0;
+      const double dr = std::max(0.0, std::hypot(p.x() - cyl.x_m, p.y() - cyl.y_m) - cyl.radius_m - pad);
+      const double dz = std::max({0.0, cyl.z_min_m - pad - p.z(), p.z() - cyl.z_max_m - pad});
+      d = std::min(d, std::hypot(dr, dz));
+    }
+    for (const BoxObstacle& b : scene_.boxes) d = std::min(d, BoxDistance(p, b));
+    return d;
+  }
+
+ private:
+  double BoxDistance(const Eigen::Vector3d& p, const BoxObstacle& b) const {
+    const Eigen::Matrix3d rot = Eigen::AngleAxisd(b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d local = rot.transpose() * (p - b.center_m);
+    const Eigen::Vector3d half = 0.5 * b.size_m + Eigen::Vector3d::Constant(padded_ ? b.padding_m : 0.0);
+    return (local.cwiseAbs() - half).cwiseMax(0.0).norm();
+  }
+
+  static double PointSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                             const Eigen::Vector3d& b) {
+    const Eigen::Vector3d ab = b - a;
+    const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    return (a + t * ab - p).norm();
+  }
+
+  // Points on the held cylinder's surface, about 2 mm apart.
+  std::vector<Eigen::Vector3d> HeldSurface(const ArmJoints& q) const {
+    std::vector<Eigen::Vector3d> pts;
+    if (!scene_.attached) return pts;
+    const AttachedCylinder& a = *scene_.attached;
+    const double r = a.radius_m + (padded_ ? a.padding_m : 0.0);
+    const double h = 0.5 * a.height_m + (padded_ ? a.padding_m : 0.0);
+    const LinkFrames f = kin_.Frames(q, model_.GripperReachFromJawOpening(jaw_m_));
+    const Eigen::Vector3d c = f.tool.translation(), ax = f.tool.linear().col(1),
+                          u = f.tool.linear().col(0), v = f.tool.linear().col(2);
+    const int na = std::max(8, static_cast<int>(2 * M_PI * r / 0.002));
+    const int nh = std::max(2, static_cast<int>(2 * h / 0.002));
+    for (int i = 0; i < na; ++i) {
+      const double t = 2 * M_PI * i / na;
+      const Eigen::Vector3d radial = std::cos(t) * u + std::sin(t) * v;
+      for (int j = 0; j <= nh; ++j) pts.push_back(c + (-h + 2 * h * j / nh) * ax + r * radial);
+      for (int j = 0; j <= 5; ++j) {  // end caps
+        pts.push_back(c + h * ax + r * j / 5.0 * radial);
+        pts.push_back(c - h * ax + r * j / 5.0 * radial);
+      }
+    }
+    return pts;
+  }
+
+  ArmModel model_;
+  ArmKinematics kin_;
+  Scene scene_;
+  double jaw_m_;
+  bool padded_;
+};
+
+}  // namespace armplan::testing
