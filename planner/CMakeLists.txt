@@ -14,3 +14,4 @@ target_link_libraries(armplan_planner
   PRIVATE armplan_warnings yaml-cpp)
 
 add_subdirectory(collision)
+add_subdirectory(motion)

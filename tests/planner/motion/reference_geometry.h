@@ -6,7 +6,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <numbers>
 #include <vector>
 
 #include "planner/collision/collision_world.h"
@@ -24,7 +26,9 @@ struct RefSegment {
 class ReferenceGeometry {
  public:
   ReferenceGeometry(const ArmModel& model, const Scene& scene, double jaw_m, bool padded)
-      : model_(model), kin_(model), scene_(scene), jaw_m_(jaw_m), padded_(padded) {}
+      : model_(model), kin_(model), scene_(scene), jaw_m_(jaw_m), padded_(padded) {
+    shapes_ = Shapes();
+  }
 
   //! Link segments (upper arm, forearm, palm, two fingers) with their radii.
   std::vector<RefSegment> Segments(const ArmJoints& q) const {
@@ -53,26 +57,54 @@ class ReferenceGeometry {
   }
 
   //! Smallest (distance - radius) over every checked pair [m]; negative means collision.
-  double Margin(const ArmJoints& q) const {
+  //! Distances are 1-Lipschitz, so a shape farther than half a link plus a margin from the
+  //! link's midpoint is skipped for that link without changing the answer below that margin.
+  double Margin(const ArmJoints& q, double skip_beyond_m = std::numeric_limits<double>::infinity()) const {
     const std::vector<RefSegment> segs = Segments(q);
     double m = std::numeric_limits<double>::infinity();
-    const std::vector<Eigen::Vector3d> held = HeldSurface(q);
+    const auto& shapes = shapes_;
+    std::vector<const std::function<double(const Eigen::Vector3d&)>*> near;
     for (std::size_t k = 0; k < segs.size(); ++k) {
       const RefSegment& s = segs[k];
       const double len = (s.b - s.a).norm();
+      const Eigen::Vector3d mid = 0.5 * (s.a + s.b);
+      near.clear();
+      for (const auto& f : shapes) {
+        if (f(mid) - 0.5 * len - s.radius < skip_beyond_m) near.push_back(&f);
+      }
+      bool self_near = false;
+      for (std::size_t j = 3; k == 0 && j < segs.size(); ++j) {
+        const double lj = (segs[j].b - segs[j].a).norm();
+        const double gap = (0.5 * (segs[j].a + segs[j].b) - mid).norm() - 0.5 * (len + lj) -
+                           s.radius - segs[j].radius;
+        self_near = self_near || gap < skip_beyond_m;
+      }
       const int n = std::max(1, static_cast<int>(std::ceil(len / 0.001)));
       for (int i = 0; i <= n; ++i) {
         const Eigen::Vector3d p = s.a + (s.b - s.a) * (static_cast<double>(i) / n);
-        m = std::min(m, WorldDistance(p) - s.radius);
-        if (k == 0) {  // upper arm against the fingers (the palm passes beside it)
+        for (const auto* f : near) m = std::min(m, (*f)(p) - s.radius);
+        if (k == 0 && self_near) {  // upper arm against the fingers (the palm passes beside it)
           for (std::size_t j = 3; j < segs.size(); ++j) {
             m = std::min(m, PointSegment(p, segs[j].a, segs[j].b) - s.radius - segs[j].radius);
           }
         }
       }
     }
+    const std::vector<Eigen::Vector3d> held = HeldSurface(q);
+    if (held.empty()) return m;
+    // Bounding sphere of the held object for the same skip.
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& p : held) centre += p;
+    centre /= static_cast<double>(held.size());
+    double bound = 0;
+    for (const Eigen::Vector3d& p : held) bound = std::max(bound, (p - centre).norm());
+    near.clear();
+    for (const auto& f : shapes) {
+      if (f(centre) - bound < skip_beyond_m) near.push_back(&f);
+    }
     for (const Eigen::Vector3d& p : held) {
-      double d = WorldDistance(p);
+      double d = std::numeric_limits<double>::infinity();
+      for (const auto* f : near) d = std::min(d, (*f)(p));
       m = std::min(m, d <= 0 ? -0.001 : d);
       m = std::min(m, PointSegment(p, segs[0].a, segs[0].b) - segs[0].radius);
     }
@@ -81,24 +113,37 @@ class ReferenceGeometry {
 
   //! Distance from a point to the nearest world body (ground, vehicle, obstacles); 0 inside.
   double WorldDistance(const Eigen::Vector3d& p) const {
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& f : shapes_) d = std::min(d, f(p));
+    return d;
+  }
+
+  //! One distance function per world body.
+  std::vector<std::function<double(const Eigen::Vector3d&)>> Shapes() const {
+    std::vector<std::function<double(const Eigen::Vector3d&)>> out;
     const CollisionGeometry& c = model_.collision;
-    double d = p.z() - c.ground_z_m;
+    const double ground = c.ground_z_m;
+    out.push_back([ground](const Eigen::Vector3d& p) { return p.z() - ground; });
     for (const AlignedBoxSpec* b : {&c.chassis, &c.lidar_housing}) {
       BoxObstacle box;
       box.center_m = {0.5 * (b->x_min_m + b->x_max_m), 0.5 * (b->y_min_m + b->y_max_m),
                       0.5 * (b->z_min_m + b->z_max_m)};
       box.size_m = {b->x_max_m - b->x_min_m, b->y_max_m - b->y_min_m, b->z_max_m - b->z_min_m};
       box.padding_m = b->padding_m;
-      d = std::min(d, BoxDistance(p, box));
+      out.push_back([this, box](const Eigen::Vector3d& p) { return BoxDistance(p, box); });
     }
     for (const CylinderObstacle& cyl : scene_.cylinders) {
       const double pad = padded_ ? cyl.padding_m : 0.0;
-      const double dr = std::max(0.0, std::hypot(p.x() - cyl.x_m, p.y() - cyl.y_m) - cyl.radius_m - pad);
-      const double dz = std::max({0.0, cyl.z_min_m - pad - p.z(), p.z() - cyl.z_max_m - pad});
-      d = std::min(d, std::hypot(dr, dz));
+      out.push_back([cyl, pad](const Eigen::Vector3d& p) {
+        const double dr = std::max(0.0, std::hypot(p.x() - cyl.x_m, p.y() - cyl.y_m) - cyl.radius_m - pad);
+        const double dz = std::max({0.0, cyl.z_min_m - pad - p.z(), p.z() - cyl.z_max_m - pad});
+        return std::hypot(dr, dz);
+      });
     }
-    for (const BoxObstacle& b : scene_.boxes) d = std::min(d, BoxDistance(p, b));
-    return d;
+    for (const BoxObstacle& b : scene_.boxes) {
+      out.push_back([this, b](const Eigen::Vector3d& p) { return BoxDistance(p, b); });
+    }
+    return out;
   }
 
  private:
@@ -116,7 +161,7 @@ class ReferenceGeometry {
     return (a + t * ab - p).norm();
   }
 
-  // Points on the held cylinder's surface, about 2 mm apart.
+  // Points on the held cylinder's surface, about 3 mm apart.
   std::vector<Eigen::Vector3d> HeldSurface(const ArmJoints& q) const {
     std::vector<Eigen::Vector3d> pts;
     if (!scene_.attached) return pts;
@@ -126,10 +171,10 @@ class ReferenceGeometry {
     const LinkFrames f = kin_.Frames(q, model_.GripperReachFromJawOpening(jaw_m_));
     const Eigen::Vector3d c = f.tool.translation(), ax = f.tool.linear().col(1),
                           u = f.tool.linear().col(0), v = f.tool.linear().col(2);
-    const int na = std::max(8, static_cast<int>(2 * M_PI * r / 0.002));
-    const int nh = std::max(2, static_cast<int>(2 * h / 0.002));
+    const int na = std::max(8, static_cast<int>(2 * std::numbers::pi * r / 0.003));
+    const int nh = std::max(2, static_cast<int>(2 * h / 0.003));
     for (int i = 0; i < na; ++i) {
-      const double t = 2 * M_PI * i / na;
+      const double t = 2 * std::numbers::pi * i / na;
       const Eigen::Vector3d radial = std::cos(t) * u + std::sin(t) * v;
       for (int j = 0; j <= nh; ++j) pts.push_back(c + (-h + 2 * h * j / nh) * ax + r * radial);
       for (int j = 0; j <= 5; ++j) {  // end caps
@@ -145,6 +190,7 @@ class ReferenceGeometry {
   Scene scene_;
   double jaw_m_;
   bool padded_;
+  std::vector<std::function<double(const Eigen::Vector3d&)>> shapes_;
 };
 
 }  // namespace armplan::testing

@@ -1,0 +1,305 @@
+// MotionPlanner end to end: every returned trajectory re-checked every 1 mm of motion with the
+// independent point-sampled model (real, unpadded geometry), limits at every sample, same seed
+// -> same path, the codes of constructed impossible cases, and a level straight approach.
+#include "planner/motion/motion_planner.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "tests/planner/motion/reference_geometry.h"
+#include "tests/planner/motion/scenes.h"
+#include "tests/planner/test_model.h"
+
+namespace armplan {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+std::unique_ptr<MotionPlanner> MakePlanner() {
+  StatusOr<std::unique_ptr<MotionPlanner>> p = MotionPlanner::Create(testing::ReferenceModel());
+  EXPECT_TRUE(p.ok()) << p.status().ToString();
+  return p.ok() ? std::move(*p) : nullptr;
+}
+
+// Every 1 mm of motion (by the lever-arm bound) between consecutive samples, linearly
+// interpolated as the servos would: the real arm touches nothing.
+void ExpectDenselyClear(const MotionPlanner& planner, const PlanRequest& req,
+                        const JointTrajectory& t, const std::string& what) {
+  const testing::ReferenceGeometry ref(planner.model(), req.scene, req.jaw_opening_m, /*padded=*/false);
+  const std::array<double, kNumArmJoints> lever = planner.world().JointLeverArms_m();
+  int states = 0;
+  for (std::size_t j = 1; j < t.points.size(); ++j) {
+    const ArmJoints& a = t.points[j - 1].positions_rad;
+    const ArmJoints& b = t.points[j].positions_rad;
+    double move = 0;
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) move += lever[i] * std::abs(b[i] - a[i]);
+    const int n = std::max(1, static_cast<int>(std::ceil(move / 0.001)));
+    for (int k = (j == 1 ? 0 : 1); k <= n; ++k) {
+      ArmJoints q;
+      for (std::size_t i = 0; i < kNumArmJoints; ++i) q[i] = a[i] + (b[i] - a[i]) * k / n;
+      ++states;
+      const double margin = ref.Margin(q, 0.001);
+      ASSERT_GT(margin, 0.0) << what << ": collision at sample " << j << " step " << k << "/" << n
+                             << ", margin " << margin << " m";
+    }
+  }
+  EXPECT_GT(states, 0);
+}
+
+void ExpectWithinLimits(const ArmModel& m, const PlanRequest& req, const JointTrajectory& t,
+                        double velocity_scaling, const std::string& what) {
+  const JointLimits l = LimitsFromModel(m, velocity_scaling, req.acceleration_scaling);
+  for (std::size_t j = 0; j < t.points.size(); ++j) {
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      const double q = t.points[j].positions_rad[i];
+      ASSERT_GE(q, m.joints[i].min_rad - 1e-9) << what;
+      ASSERT_LE(q, m.joints[i].max_rad + 1e-9) << what;
+      ASSERT_LE(std::abs(t.points[j].velocities_rad_per_s[i]), l.max_velocity_rad_per_s[i] * (1 + 1e-9))
+          << what << " sample " << j << " joint " << i;
+      if (j == 0) continue;
+      const double h = t.points[j].time_from_start_s - t.points[j - 1].time_from_start_s;
+      const double a = (t.points[j].velocities_rad_per_s[i] - t.points[j - 1].velocities_rad_per_s[i]) / h;
+      ASSERT_LE(std::abs(a), l.max_acceleration_rad_per_s2[i] * (1 + 1e-6)) << what << " sample " << j;
+    }
+  }
+}
+
+TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
+  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  testing::ProblemGenerator gen(planner.get(), 2024);
+  int planned = 0, sampled = 0;
+  for (const std::string& family : testing::PlanFamilies()) {
+    int ok = 0;
+    for (int k = 0; k < 4; ++k) {
+      testing::PlanProblem p = gen.Make(family);
+      p.request.append_approach = family == "one_target" || family == "cluttered";
+      p.request.velocity_scaling = k % 2 ? 0.6 : 1.0;
+      const PlanResult r = planner->Plan(p.request);
+      const std::string what = family + " #" + std::to_string(k) + " " + PlanCodeName(r.code) + " " + r.message;
+      if (r.code == PlanCode::kGoalInCollision) continue;  // generated infeasible; the bench counts these
+      ASSERT_EQ(r.code, PlanCode::kSuccess) << what;
+      ++ok;
+      sampled += r.stats.direct_connection ? 0 : 1;
+      EXPECT_EQ(r.trajectory.points.front().positions_rad, p.request.start_rad) << what;
+      EXPECT_EQ(r.trajectory.points.back().positions_rad, r.path_rad.back()) << what;
+      EXPECT_NEAR(ArmKinematics::GripperTilt(r.path_rad.back()), 0.0, 1e-9) << what;
+      ExpectDenselyClear(*planner, p.request, r.trajectory, what);
+      ExpectWithinLimits(planner->model(), p.request, r.trajectory, p.request.velocity_scaling, what);
+      if (p.request.append_approach) {
+        ASSERT_GE(r.approach.points.size(), 2u) << what;
+        EXPECT_EQ(r.approach.points.front().positions_rad, r.path_rad.back()) << what;
+        ExpectDenselyClear(*planner, p.request, r.approach, what + " approach");
+        ExpectWithinLimits(planner->model(), p.request, r.approach,
+                           p.request.velocity_scaling * p.request.approach_velocity_scaling, what);
+      }
+    }
+    EXPECT_GE(ok, 2) << family;
+    planned += ok;
+  }
+  EXPECT_GE(planned, 12);
+  EXPECT_GE(sampled, 1) << "no problem needed the sampling planner";
+}
+
+// A problem the direct line cannot solve: a wall 0.2 m high along the x axis between a level
+// start at yaw -0.6 and a level grasp at yaw +0.6; the arm must lift over it.
+PlanRequest HardProblem(const ArmModel& m) {
+  PlanRequest r;
+  r.jaw_opening_m = 0.07;
+  const ArmKinematics kin(m);
+  IkResult start = kin.SolveFourVector({0.27 * std::cos(-0.6), 0.27 * std::sin(-0.6)},
+                                       {.jaw_opening_m = 0.07, .wrist_roll_rad = kPi / 2, .allow_back = false});
+  EXPECT_TRUE(start.ok()) << start.Message();
+  if (start.ok()) r.start_rad = start.solutions()[0].joints_rad;
+  r.goal = PlanGoal::LevelGrasp({0.27 * std::cos(0.6), 0.27 * std::sin(0.6)}, 0.06);
+  const double ground = m.collision.ground_z_m;
+  r.scene.boxes.push_back({"wall", {0.305, 0.0, 0.5 * (ground + 0.2)}, {0.29, 0.02, 0.2 - ground}, 0.0, 0.0});
+  return r;
+}
+
+// The re-check is not vacuous: the straight joint-space line of the hard problem crosses the wall.
+TEST(MotionPlannerTest, TheDenseRecheckSeesACollidingLine) {
+  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  const PlanRequest req = HardProblem(planner->model());
+  IkResult goal = planner->world().kinematics().SolveFourVector(
+      req.goal.grasp_xy_m * (1 - req.goal.approach_distance_m / req.goal.grasp_xy_m.norm()),
+      {.jaw_opening_m = 0.07, .wrist_roll_rad = kPi / 2, .allow_back = false});
+  ASSERT_TRUE(goal.ok());
+  const testing::ReferenceGeometry ref(planner->model(), req.scene, req.jaw_opening_m, false);
+  double worst = 1;
+  for (int k = 0; k <= 100; ++k) {
+    ArmJoints q;
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      q[i] = req.start_rad[i] + (goal.solutions()[0].joints_rad[i] - req.start_rad[i]) * k / 100;
+    }
+    worst = std::min(worst, ref.Margin(q, 0.001));
+  }
+  EXPECT_LT(worst, 0.0);
+  EXPECT_GT(ref.Margin(req.start_rad), 0.0);
+}
+
+TEST(MotionPlannerTest, SameSeedGivesTheSamePath) {
+  std::unique_ptr<MotionPlanner> a = MakePlanner(), b = MakePlanner();
+  ASSERT_TRUE(a && b);
+  PlanRequest req = HardProblem(a->model());
+  req.seed = 7;
+  ExpectDenselyClear(*a, req, a->Plan(req).trajectory, "hard problem");
+  const PlanResult r1 = a->Plan(req);
+  ASSERT_EQ(r1.code, PlanCode::kSuccess) << r1.message;
+  ASSERT_FALSE(r1.stats.direct_connection) << "the test needs a problem that samples";
+  EXPECT_EQ(r1.stats.seed, 7u);
+  const PlanResult r2 = a->Plan(req);  // the same planner again
+  const PlanResult r3 = b->Plan(req);  // a fresh one
+  EXPECT_EQ(r1.path_rad, r2.path_rad);
+  EXPECT_EQ(r1.path_rad, r3.path_rad);
+  EXPECT_EQ(r1.trajectory.points.size(), r3.trajectory.points.size());
+  req.seed.reset();
+  const PlanResult r4 = a->Plan(req);
+  ASSERT_EQ(r4.code, PlanCode::kSuccess);
+  req.seed = r4.stats.seed;  // the returned seed replays the plan
+  EXPECT_EQ(a->Plan(req).path_rad, r4.path_rad);
+}
+
+TEST(MotionPlannerTest, RrtStarWithAnIterationCapIsReproducibleAndValid) {
+  std::unique_ptr<MotionPlanner> a = MakePlanner();
+  ASSERT_TRUE(a);
+  PlanRequest req = HardProblem(a->model());
+  req.planner = PlannerId::kRrtStar;
+  req.seed = 11;
+  req.max_planner_iterations = 600;
+  req.time_budget_s = 20;
+  const PlanResult r1 = a->Plan(req);
+  ASSERT_EQ(r1.code, PlanCode::kSuccess) << r1.message;
+  EXPECT_EQ(a->Plan(req).path_rad, r1.path_rad);
+  ExpectDenselyClear(*a, req, r1.trajectory, "RRTstar");
+}
+
+TEST(MotionPlannerTest, ImpossibleCasesReturnTheirCodes) {
+  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  const ArmModel& m = planner->model();
+  const double ground = m.collision.ground_z_m;
+  const ArmJoints home{0, 0, kPi / 2, 0};
+  PlanRequest base;
+  base.start_rad = home;
+  base.jaw_opening_m = 0.07;
+  base.seed = 1;
+  base.goal = PlanGoal::LevelGrasp({0.27, 0.05}, 0.06);
+
+  {  // Target inside a thick cylinder: every branch of the pre-grasp is inside it too.
+    PlanRequest r = base;
+    r.scene.cylinders.push_back({"drum", 0.25, 0.05, ground, 0.3, 0.08, 0.0});
+    const PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, PlanCode::kGoalInCollision) << res.message;
+    EXPECT_NE(res.message.find("'drum'"), std::string::npos) << res.message;
+    EXPECT_EQ(res.stats.collision_checks, 1u + 2u) << "rejected before any sampling";
+  }
+  {  // Start in collision.
+    PlanRequest r = base;
+    const std::array<Capsule, kNumLinkCapsules> caps = planner->world().LinkCapsules(home);
+    const Eigen::Vector3d mid = 0.5 * (caps[1].a_m + caps[1].b_m);  // on the forearm
+    r.scene.cylinders.push_back({"post", mid.x(), mid.y(), ground, 0.4, 0.01, 0.0});
+    const PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, PlanCode::kStartStateInCollision) << res.message;
+    EXPECT_NE(res.message.find("collides with cylinder 0 'post'"), std::string::npos) << res.message;
+  }
+  {  // A slot narrower than the forearm in a wall in front of the target.
+    PlanRequest r = base;
+    const double forearm_d = 2 * m.collision.forearm.radius_m;
+    const double gap = 0.6 * forearm_d;
+    const Eigen::Vector2d dir = base.goal.grasp_xy_m.normalized(), side(-dir.y(), dir.x());
+    const Eigen::Vector2d at = base.goal.grasp_xy_m - 0.1 * dir;
+    for (double s : {-1.0, 1.0}) {
+      const Eigen::Vector2d c = at + s * (0.5 * gap + 0.08) * side;
+      r.scene.boxes.push_back({"wall", {c.x(), c.y(), 0.5 * (ground + 0.3)}, {0.02, 0.16, 0.3 - ground},
+                               std::atan2(dir.y(), dir.x()), 0.0});
+    }
+    const PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, PlanCode::kGoalInCollision) << res.message;
+    EXPECT_NE(res.message.find("box"), std::string::npos) << res.message;
+  }
+  {  // Out of reach.
+    PlanRequest r = base;
+    r.goal = PlanGoal::LevelGrasp({0.9, 0.0}, 0.06);
+    const PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, PlanCode::kNoIkSolution) << res.message;
+    EXPECT_NE(res.message.find("0.9"), std::string::npos) << res.message;
+  }
+  {  // Joint goal outside the limits.
+    PlanRequest r = base;
+    r.goal = PlanGoal::Joints({0, 2.5, 0, 0});
+    const PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, PlanCode::kInvalidGoal) << res.message;
+    EXPECT_NE(res.message.find("shoulder = 2.5 rad"), std::string::npos) << res.message;
+  }
+  {  // Malformed requests.
+    PlanRequest r = base;
+    r.start_rad[2] = std::nan("");
+    EXPECT_EQ(planner->Plan(r).code, PlanCode::kInvalidRequest);
+    r = base;
+    r.time_budget_s = 0;
+    const PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, PlanCode::kInvalidRequest);
+    EXPECT_NE(res.message.find("got 0"), std::string::npos) << res.message;
+    EXPECT_FALSE(ParsePlannerId("PRM").ok());
+    EXPECT_EQ(*ParsePlannerId("rrtstar"), PlannerId::kRrtStar);
+  }
+  {  // A feasible problem that needs sampling, with no time to sample.
+    PlanRequest r = HardProblem(m);
+    r.time_budget_s = 1e-5;
+    const PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, PlanCode::kTimedOut) << res.message;
+    EXPECT_LT(res.stats.total_s, 1.0);  // not a timing assertion: a hung deadline would be minutes
+  }
+}
+
+// Along the approach the gripper stays level and its centre near the straight radial line, and
+// the approach ends at the grasp point.
+TEST(MotionPlannerTest, ApproachIsStraightAndLevel) {
+  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  const ArmKinematics& kin = planner->world().kinematics();
+  testing::ProblemGenerator gen(planner.get(), 5);
+  int checked = 0;
+  for (int k = 0; k < 6; ++k) {
+    PlanRequest req = gen.Make("one_target").request;
+    req.append_approach = true;
+    const PlanResult r = planner->Plan(req);
+    if (r.code == PlanCode::kGoalInCollision) continue;
+    ASSERT_EQ(r.code, PlanCode::kSuccess) << r.message;
+    const double d = planner->model().GripperReachFromJawOpening(req.jaw_opening_m);
+    const Eigen::Vector3d a = kin.GripperCenter(r.approach.points.front().positions_rad, d);
+    const Eigen::Vector3d b = kin.GripperCenter(r.approach.points.back().positions_rad, d);
+    EXPECT_NEAR(std::hypot(b.x(), b.y()), req.goal.grasp_xy_m.norm(), 1e-9);
+    EXPECT_NEAR((b - a).head<2>().norm(), req.goal.approach_distance_m, 1e-9);
+    const Eigen::Vector3d dir = (b - a).normalized();
+    for (const TrajectoryPoint& p : r.approach.points) {
+      EXPECT_NEAR(ArmKinematics::GripperTilt(p.positions_rad), 0.0, 1e-9);
+      const Eigen::Vector3d off = kin.GripperCenter(p.positions_rad, d) - a;
+      EXPECT_LE((off - off.dot(dir) * dir).norm(), req.max_approach_deviation_m);
+      // Radial: no sideways motion.
+      EXPECT_NEAR(p.positions_rad[0], r.approach.points.front().positions_rad[0], 1e-9);
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 3);
+}
+
+TEST(MotionPlannerTest, CheckStateReportsValidityAndClearance) {
+  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  Scene scene;
+  scene.cylinders.push_back({"c", 0.3, 0.0, -0.13, 0.2, 0.02, 0.0});
+  const StateCheckResult free = planner->CheckState({0, 0, kPi / 2, 0}, 0.07, scene);
+  EXPECT_TRUE(free.valid) << free.message;
+  EXPECT_GT(free.clearance.distance_m, 0.0);
+  const StateCheckResult out = planner->CheckState({0, 3.0, 0, 0}, 0.07, scene);
+  EXPECT_FALSE(out.valid);
+  EXPECT_NE(out.message.find("shoulder = 3 rad outside"), std::string::npos) << out.message;
+}
+
+}  // namespace
+}  // namespace armplan
