@@ -11,6 +11,14 @@ function(armplan_add_benchmark name)
   target_link_libraries(armplan_bench_${name} PRIVATE armplan_bench_metrics armplan_warnings)
 endfunction()
 
+# Motion planning against the OMPL-defaults baseline (docs/MOTION.md).
+find_package(ompl REQUIRED)
+find_package(fcl REQUIRED)
+armplan_add_benchmark(plan plan_bench.cc)
+target_include_directories(armplan_bench_plan SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(armplan_bench_plan PRIVATE armplan::motion fcl ${OMPL_LIBRARIES})
+target_compile_definitions(armplan_bench_plan PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 if(ARMPLAN_BUILD_SERVICE)
   find_package(orocos_kdl REQUIRED)
   armplan_add_benchmark(ik ik_bench.cc)

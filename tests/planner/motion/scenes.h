@@ -53,7 +53,15 @@ class ProblemGenerator {
     p.family = family;
     PlanRequest& r = p.request;
     r.jaw_opening_m = 0.07;
+    // Half start at home (random yaw), half where a previous grasp left the arm: extended, level.
     r.start_rad = {U(-1.5, 1.5), 0.0, std::numbers::pi / 2, 0.0};
+    if (U(0, 1) < 0.5) {
+      const Target before = RandomTarget(0.15, 0.33);
+      IkResult ik = kin_.SolveFourVector({before.x, before.y},
+                                         {.jaw_opening_m = 0.07, .wrist_roll_rad = std::numbers::pi / 2,
+                                          .allow_back = false});
+      if (ik.ok()) r.start_rad = ik.solutions()[0].joints_rad;
+    }
     r.goal.kind = PlanGoal::Kind::kLevelGrasp;
     r.goal.approach_distance_m = 0.06;
     r.seed = static_cast<std::uint32_t>(rng_());
@@ -110,7 +118,9 @@ class ProblemGenerator {
       const Eigen::Vector2d xy(r * std::cos(yaw), r * std::sin(yaw));
       IkResult ik = kin_.SolveFourVector(xy, {.jaw_opening_m = 0.07, .allow_back = false});
       if (!ik.ok()) continue;
-      return {xy.x(), xy.y(), ik.solutions()[0].gripper_center_m.z(), U(0.015, 0.025)};
+      // Radius: the palm's front is 19 mm behind the finger centres (config), so thicker
+      // cylinders cannot reach the grasp point.
+      return {xy.x(), xy.y(), ik.solutions()[0].gripper_center_m.z(), U(0.01, 0.016)};
     }
   }
 
