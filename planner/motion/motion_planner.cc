@@ -11,7 +11,6 @@
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/base/terminationconditions/IterationTerminationCondition.h>
 #include <ompl/geometric/PathGeometric.h>
-#include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
 #include <ompl/util/Console.h>
@@ -74,6 +73,8 @@ double JointDistance(const ArmJoints& a, const ArmJoints& b) {
 // RRT* finds exact goal states only through goal samples, which it draws from its own
 // (unseedable) RNG; this sampler draws them instead, from the seeded one.
 constexpr double kRrtStarGoalBias = 0.05;
+// Corner-cutting passes of the smoothing; three make a corner into eight short chords.
+constexpr int kSmoothingPasses = 3;
 
 }  // namespace
 
@@ -143,7 +144,6 @@ struct MotionPlanner::Impl {
   ob::ProblemDefinitionPtr pdef;
   std::shared_ptr<ob::GoalStates> goal_states;
   ob::PlannerPtr rrt_connect, rrt_star;
-  std::unique_ptr<og::PathSimplifier> simplifier;
   ob::State* scratch_a = nullptr;
 
   // Per-plan inputs of the sampler allocator.
@@ -325,7 +325,6 @@ StatusOr<std::unique_ptr<MotionPlanner>> MotionPlanner::Create(const ArmModel& m
     planner->setProblemDefinition(p->pdef);
     planner->setup();
   }
-  p->simplifier = std::make_unique<og::PathSimplifier>(p->si);
   p->scratch_a = p->si->allocState();
   return std::unique_ptr<MotionPlanner>(new MotionPlanner(std::move(impl)));
 }
@@ -523,8 +522,8 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
   return PlanCode::kSuccess;
 }
 
-// Greedy vertex reduction, seeded random shortcuts, then OMPL's B-spline smoothing; every
-// change is motion-checked, so the path stays valid.
+// Greedy vertex reduction, seeded random shortcuts, then B-spline smoothing by corner cutting;
+// every change is motion-checked, so the path stays valid.
 void MotionPlanner::Impl::Simplify(std::vector<ArmJoints>* path, bool smooth, std::uint32_t s,
                                    Clock::time_point deadline) {
   auto late = [&] { return Clock::now() >= deadline; };
@@ -561,17 +560,22 @@ void MotionPlanner::Impl::Simplify(std::vector<ArmJoints>* path, bool smooth, st
     next.insert(next.end(), p.begin() + j + 1, p.end());
     p = std::move(next);
   }
-  if (!smooth || p.size() < 3 || late()) return;
-  og::PathGeometric geo(si);
-  for (const ArmJoints& q : p) {
-    FromJoints(q, scratch_a);
-    geo.append(scratch_a);
+  if (!smooth) return;
+  // Chaikin corner cutting: each pass replaces a corner by points a quarter of the way along its
+  // two segments, so the path converges to the quadratic B-spline of its vertices. Only the new
+  // cut needs a check (the rest lies on validated segments); a blocked cut keeps its corner.
+  for (int pass = 0; pass < kSmoothingPasses && p.size() > 2 && !late(); ++pass) {
+    std::vector<ArmJoints> next = {p.front()};
+    for (std::size_t i = 1; i + 1 < p.size(); ++i) {
+      const ArmJoints a = Lerp(p[i - 1], p[i], i == 1 ? 0.5 : 0.75);
+      const ArmJoints b = Lerp(p[i], p[i + 1], i + 2 == p.size() ? 0.5 : 0.25);
+      next.push_back(a);
+      if (!MotionValid(a, b)) next.push_back(p[i]);
+      next.push_back(b);
+    }
+    next.push_back(p.back());
+    p = std::move(next);
   }
-  simplifier->smoothBSpline(geo, 3);
-  std::vector<ArmJoints> smoothed;
-  for (std::size_t k = 0; k < geo.getStateCount(); ++k) smoothed.push_back(ToJoints(geo.getState(k)));
-  // smoothBSpline checks each move it makes; check the whole path once more to be sure.
-  if (PathValid(smoothed)) p = std::move(smoothed);
 }
 
 PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {

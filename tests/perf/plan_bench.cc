@@ -224,6 +224,7 @@ void Figures() {
   std::vector<double> total_us, infeasible_us, ours_on_baseline_set, baseline_us;
   int feasible = 0, solved = 0, direct = 0, baseline_solved = 0, baseline_n = 0;
   std::map<std::string, std::vector<double>> by_family;
+  std::vector<double> sampled_plan_us, sampled_simplify_us, sampled_param_us, sampled_checks;
   std::map<std::string, int> codes;
   for (const std::string& family : testing::PlanFamilies()) {
     for (int k = 0; k < per_family; ++k) {
@@ -244,6 +245,12 @@ void Figures() {
       if (r.code == PlanCode::kSuccess) {
         ++solved;
         direct += r.stats.direct_connection;
+        if (!r.stats.direct_connection) {
+          sampled_plan_us.push_back(r.stats.planning_s * 1e6);
+          sampled_simplify_us.push_back(r.stats.simplify_s * 1e6);
+          sampled_param_us.push_back(r.stats.parameterize_s * 1e6);
+          sampled_checks.push_back(static_cast<double>(r.stats.collision_checks));
+        }
       } else {
         std::fprintf(stderr, "plan_bench: %s #%d: %s: %s\n", family.c_str(), k, PlanCodeName(r.code),
                      r.message.c_str());
@@ -285,6 +292,14 @@ void Figures() {
   for (const auto& [family, v] : by_family) {
     bench::Metric("plan." + family + ".median_us", bench::Summarize(v).median, "us", "median of the family");
   }
+  bench::Metric("plan.sampled.planning.median_us", bench::Summarize(sampled_plan_us).median, "us",
+                "problems that needed the sampler: IK, direct try and RRTConnect");
+  bench::Metric("plan.sampled.simplify.median_us", bench::Summarize(sampled_simplify_us).median, "us",
+                "problems that needed the sampler: shortcut, vertex reduction, B-spline");
+  bench::Metric("plan.sampled.parameterize.median_us", bench::Summarize(sampled_param_us).median, "us",
+                "problems that needed the sampler: time parameterisation");
+  bench::Metric("plan.sampled.collision_checks.median", bench::Summarize(sampled_checks).median, "count",
+                "problems that needed the sampler: states checked per plan");
   bench::Metric("plan.infeasible.median_us", inf.median, "us",
                 "rejected before sampling (goal in collision / no IK), " + std::to_string(inf.count) + " problems");
   bench::Metric("plan.baseline.total.median_us", base.median, "us",
