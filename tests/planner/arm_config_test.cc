@@ -99,5 +99,31 @@ INSTANTIATE_TEST_SUITE_P(
                    "servo.range_rad: expected an angle"}),
     [](const ::testing::TestParamInfo<BrokenCase>& info) { return info.param.name; });
 
+// The collision section is optional (older configs load without it) and checked when present.
+TEST(ArmConfigTest, CollisionSectionIsOptionalAndRoundTrips) {
+  const ArmModel m = testing::ReferenceModel();
+  EXPECT_TRUE(m.collision.configured);
+  EXPECT_EQ(m.collision.forearm.radius_m, 0.022);
+  StatusOr<ArmModel> back = ParseArmModel(ArmModelToYaml(m), "written.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->collision.chassis.x_min_m, m.collision.chassis.x_min_m);
+  EXPECT_EQ(back->collision.workspace_resolution_m, m.collision.workspace_resolution_m);
+  const std::string text = ReferenceText();
+  StatusOr<ArmModel> without = ParseArmModel(text.substr(0, text.find("\ncollision:")), "old.yaml");
+  ASSERT_TRUE(without.ok()) << without.status().ToString();
+  EXPECT_FALSE(without->collision.configured);
+}
+
+TEST(ArmConfigTest, BrokenCollisionSectionIsRefusedWithTheKeyNamed) {
+  Status s = ParseEdited("upper_arm: \\{radius_m: 0.022", "upper_arm: {radius_m: -0.01");
+  EXPECT_NE(s.message().find("collision.links.upper_arm.radius_m: expected a radius"), std::string::npos)
+      << s.message();
+  s = ParseEdited("workspace_resolution_m: 0.01", "workspace_resolution_m: 0");
+  EXPECT_NE(s.message().find("collision.workspace_resolution_m: expected a distance"), std::string::npos)
+      << s.message();
+  s = ParseEdited("ground_z_m: -0.13", "ground_z_m: -0.13\n  groundz_m: 1");
+  EXPECT_NE(s.message().find("collision.groundz_m: unknown key"), std::string::npos) << s.message();
+}
+
 }  // namespace
 }  // namespace armplan
