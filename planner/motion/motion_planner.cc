@@ -228,6 +228,8 @@ struct MotionPlanner::Impl {
                        std::vector<ArmJoints>* out);
   void Simplify(std::vector<ArmJoints>* path, bool smooth, std::uint32_t seed,
                 Clock::time_point deadline);
+  std::string LiftAndRetreat(const PlanRequest& req, const ArmJoints& grasp,
+                             std::vector<ArmJoints>* lift, std::vector<ArmJoints>* retreat);
 };
 
 namespace {
@@ -383,6 +385,13 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
   if (g.kind != PlanGoal::Kind::kLevelGrasp && req.append_approach) {
     return "append_approach: expected a level-grasp goal";
   }
+  if (req.append_lift_retreat && (!req.append_approach || req.grasp_cylinder_index < 0)) {
+    return "append_lift_retreat: expected append_approach and a grasp cylinder index";
+  }
+  if (req.append_lift_retreat &&
+      (!std::isfinite(req.lift_height_m) || req.lift_height_m <= 0 || req.lift_height_m > 0.3)) {
+    return "lift height: expected a value in (0, 0.3] m, got " + Num(req.lift_height_m);
+  }
   if (!std::isfinite(g.wrist_roll_rad)) return "goal wrist roll: expected a finite angle";
   return {};
 }
@@ -433,6 +442,62 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const IkSoluti
   }
   world.AllowFingerContact(-1);
   return error;
+}
+
+// Straight lines in the base frame by position-only IK, taking at each step the solution
+// nearest the previous joints, holding the object (the grasped cylinder leaves the scene).
+std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const ArmJoints& grasp,
+                                                std::vector<ArmJoints>* lift,
+                                                std::vector<ArmJoints>* retreat) {
+  Scene held = req.scene;
+  held.cylinders.erase(held.cylinders.begin() + req.grasp_cylinder_index);
+  held.attached = req.held_object;
+  if (Status s = world.SetScene(held, req.jaw_opening_m); !s.ok()) return "held object: " + s.message();
+  lever_m = world.JointLeverArms_m();
+  const ArmKinematics& kin = world.kinematics();
+  const double d = model.GripperReachFromJawOpening(req.jaw_opening_m);
+  const Eigen::Vector3d start = kin.GripperCenter(grasp, d);
+  const Eigen::Vector2d radial = start.head<2>().normalized();
+  const ThreeVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                               .wrist_roll_rad = req.goal.wrist_roll_rad,
+                               .allow_back = req.goal.allow_back};
+  auto line = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& to, const char* what,
+                  std::vector<ArmJoints>* out) -> std::string {
+    const int n = std::max(1, static_cast<int>(std::ceil((to - from).norm() / req.approach_step_m)));
+    for (int k = 1; k <= n; ++k) {
+      const Eigen::Vector3d p = from + (to - from) * (static_cast<double>(k) / n);
+      IkResult ik = kin.SolveThreeVector(p, opt);
+      const IkSolution* best = nullptr;
+      for (const IkSolution& s : ik.solutions()) {
+        if (!best || JointDistance(s.joints_rad, out->back()) < JointDistance(best->joints_rad, out->back())) best = &s;
+      }
+      if (!best) return std::string(what) + ": no IK solution at height " + Num(p.z()) + " m: " + ik.Message();
+      const double tilt = std::abs(ArmKinematics::GripperTilt(best->joints_rad));
+      if (tilt > req.max_lift_tilt_rad) {
+        return std::string(what) + ": the gripper would tilt " + Num(tilt) + " rad; the bound is " +
+               Num(req.max_lift_tilt_rad) + " rad";
+      }
+      if (!MotionValid(out->back(), best->joints_rad)) {
+        return std::string(what) + " blocked at (" + Num(p.x()) + ", " + Num(p.y()) + ", " + Num(p.z()) +
+               ") m: " + world.Check(best->joints_rad).Describe(world.scene());
+      }
+      out->push_back(best->joints_rad);
+    }
+    return {};
+  };
+  const Eigen::Vector3d top = start + Eigen::Vector3d(0, 0, req.lift_height_m);
+  Eigen::Vector3d back = top;
+  back.head<2>() -= req.goal.approach_distance_m * radial;
+  lift->assign(1, grasp);
+  std::string why = line(start, top, "lift", lift);
+  if (why.empty()) {
+    retreat->assign(1, lift->back());
+    why = line(top, back, "retreat", retreat);
+  }
+  // Leave the world as the request described it (CheckState and clearance read it).
+  if (Status s = world.SetScene(req.scene, req.jaw_opening_m); !s.ok() && why.empty()) why = s.message();
+  lever_m = world.JointLeverArms_m();
+  return why;
 }
 
 PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCandidate>* goals,
@@ -716,6 +781,26 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
     }
     r.approach = std::move(*approach);
     r.approach_path_rad = reached->approach;
+  }
+  if (req.append_lift_retreat) {
+    std::string why = LiftAndRetreat(req, reached->approach.back(), &r.lift_path_rad, &r.retreat_path_rad);
+    const JointLimits slow = LimitsFromModel(model, req.velocity_scaling * req.approach_velocity_scaling,
+                                             req.acceleration_scaling);
+    StatusOr<JointTrajectory> lift = InternalError("not timed");
+    StatusOr<JointTrajectory> retreat = InternalError("not timed");
+    if (why.empty()) {
+      lift = TimeParameterize(r.lift_path_rad, slow, req.control_period_s);
+      retreat = TimeParameterize(r.retreat_path_rad, slow, req.control_period_s);
+      if (!lift.ok() || !retreat.ok()) why = "lift/retreat timing: " + (lift.ok() ? retreat : lift).status().message();
+    }
+    if (!why.empty()) {
+      r.code = PlanCode::kPlanningFailed;
+      r.message = why;
+      Finish(&r, t0, checks0);
+      return r;
+    }
+    r.lift = std::move(*lift);
+    r.retreat = std::move(*retreat);
   }
   r.stats.parameterize_s = Seconds(t_simplify, Clock::now());
   r.stats.final_waypoints = path.size();

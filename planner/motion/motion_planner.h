@@ -97,6 +97,14 @@ struct PlanRequest {
   double max_approach_deviation_m = 0.01;    //!< Bound on the gripper centre's distance from the line [m].
   double approach_velocity_scaling = 0.3;    //!< The approach is slower than the transfer.
   bool report_clearance = false;             //!< Fill stats.min_clearance_m (costs FCL distance calls).
+  //! With append_approach and a grasp cylinder: after the grasp, lift the object straight up by
+  //! lift_height_m, then retreat radially by the approach distance. The grasp cylinder leaves
+  //! the scene and `held_object` is attached for both segments.
+  bool append_lift_retreat = false;
+  AttachedCylinder held_object{0.015, 0.08, 0.002};
+  double lift_height_m = 0.04;
+  //! The lift and retreat use position-only IK, so the gripper may tilt; this bounds it [rad].
+  double max_lift_tilt_rad = 0.35;
 };
 
 struct PlanStats {
@@ -120,6 +128,8 @@ struct PlanResult {
   JointTrajectory trajectory;        //!< Start to goal (the pre-grasp for kLevelGrasp).
   std::vector<ArmJoints> approach_path_rad;  //!< Pre-grasp to grasp, when append_approach.
   JointTrajectory approach;          //!< Timed approach (starts and ends at rest).
+  std::vector<ArmJoints> lift_path_rad, retreat_path_rad;  //!< When append_lift_retreat.
+  JointTrajectory lift, retreat;     //!< Timed, each from rest to rest, holding the object.
   PlanStats stats;
 };
 

@@ -76,6 +76,10 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
     for (int k = 0; k < 4; ++k) {
       testing::PlanProblem p = gen.Make(family);
       p.request.append_approach = family == "one_target" || family == "cluttered";
+      p.request.append_lift_retreat = family == "one_target";
+      if (p.request.append_lift_retreat) {
+        p.request.held_object = {p.request.scene.cylinders[0].radius_m, 0.06, 0.002};
+      }
       p.request.velocity_scaling = k % 2 ? 0.6 : 1.0;
       const PlanResult r = planner->Plan(p.request);
       const std::string what = family + " #" + std::to_string(k) + " " + PlanCodeName(r.code) + " " + r.message;
@@ -93,6 +97,19 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
         EXPECT_EQ(r.approach.points.front().positions_rad, r.path_rad.back()) << what;
         ExpectDenselyClear(*planner, p.request, r.approach, what + " approach");
         ExpectWithinLimits(planner->model(), p.request, r.approach,
+                           p.request.velocity_scaling * p.request.approach_velocity_scaling, what);
+      }
+      if (p.request.append_lift_retreat) {
+        // Holding the object: the grasped cylinder is gone, the held one moves with the gripper.
+        PlanRequest held = p.request;
+        held.scene.cylinders.erase(held.scene.cylinders.begin());
+        held.scene.attached = held.held_object;
+        ASSERT_GE(r.lift.points.size(), 2u) << what;
+        EXPECT_EQ(r.lift.points.front().positions_rad, r.approach.points.back().positions_rad);
+        EXPECT_EQ(r.retreat.points.front().positions_rad, r.lift.points.back().positions_rad);
+        ExpectDenselyClear(*planner, held, r.lift, what + " lift");
+        ExpectDenselyClear(*planner, held, r.retreat, what + " retreat");
+        ExpectWithinLimits(planner->model(), p.request, r.retreat,
                            p.request.velocity_scaling * p.request.approach_velocity_scaling, what);
       }
     }
@@ -283,6 +300,20 @@ TEST(MotionPlannerTest, ApproachIsStraightAndLevel) {
       // Radial: no sideways motion.
       EXPECT_NEAR(p.positions_rad[0], r.approach.points.front().positions_rad[0], 1e-9);
     }
+    // Lift: straight up from the grasp by the lift height; retreat: radially back at that height.
+    req.append_lift_retreat = true;
+    const PlanResult lr = planner->Plan(req);
+    ASSERT_EQ(lr.code, PlanCode::kSuccess) << lr.message;
+    for (const ArmJoints& q : lr.lift_path_rad) {
+      const Eigen::Vector3d c = kin.GripperCenter(q, d);
+      EXPECT_NEAR((c - b).head<2>().norm(), 0.0, 1e-9);
+      EXPECT_LE(std::abs(ArmKinematics::GripperTilt(q)), req.max_lift_tilt_rad);
+    }
+    const Eigen::Vector3d top = kin.GripperCenter(lr.lift_path_rad.back(), d);
+    EXPECT_NEAR(top.z() - b.z(), req.lift_height_m, 1e-9);
+    const Eigen::Vector3d back = kin.GripperCenter(lr.retreat_path_rad.back(), d);
+    EXPECT_NEAR(back.z(), top.z(), 1e-9);
+    EXPECT_NEAR(top.head<2>().norm() - back.head<2>().norm(), req.goal.approach_distance_m, 1e-9);
     ++checked;
   }
   EXPECT_GE(checked, 3);
