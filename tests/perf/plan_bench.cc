@@ -17,6 +17,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <map>
 
 #include "planner/model/arm_config.h"
@@ -33,6 +35,14 @@ namespace og = ompl::geometric;
 using Clock = std::chrono::steady_clock;
 double Us(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::micro>(b - a).count();
+}
+
+// CPU time of this thread [us]: unlike wall time it leaves out preemption by other processes,
+// which on this shared 2-core machine comes in 4 ms scheduler slices and sets the wall tail.
+double ThreadCpuUs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
 }
 
 ArmModel Model() {
@@ -85,10 +95,17 @@ class BaselineChecker {
       : planner_(planner) {
     const ArmModel& m = planner.model();
     const CollisionGeometry& c = m.collision;
-    const std::array<Capsule, kNumLinkCapsules> caps = planner.world().LinkCapsules({0, 0, 0, 0});
+    // Meshes are built once per process (a user loads them at start-up); the rest per query.
+    static const std::vector<std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>>> meshes = [&] {
+      std::vector<std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>>> out;
+      const std::array<Capsule, kNumLinkCapsules> caps = planner.world().LinkCapsules({0, 0, 0, 0});
+      for (int k = 0; k < kNumLinkCapsules; ++k) {
+        out.push_back(CapsuleMesh(caps[k].radius_m, (caps[k].b_m - caps[k].a_m).norm()));
+      }
+      return out;
+    }();
     for (int k = 0; k < kNumLinkCapsules; ++k) {
-      links_.push_back(std::make_unique<fcl::CollisionObjectd>(
-          CapsuleMesh(caps[k].radius_m, (caps[k].b_m - caps[k].a_m).norm())));
+      links_.push_back(std::make_unique<fcl::CollisionObjectd>(meshes[k]));
     }
     auto add = [&](std::shared_ptr<fcl::CollisionGeometryd> g, const fcl::Transform3d& tf) {
       world_.push_back(std::make_unique<fcl::CollisionObjectd>(g, tf));
@@ -221,6 +238,7 @@ void Figures() {
   const int per_family = bench::Quick() ? 30 : 100;
   const int baseline_every = bench::Quick() ? 5 : 2;
   testing::ProblemGenerator gen(planner.get(), 4242);
+  std::vector<double> total_cpu_us;
   std::vector<double> total_us, infeasible_us, ours_on_baseline_set, baseline_us;
   int feasible = 0, solved = 0, direct = 0, baseline_solved = 0, baseline_n = 0;
   std::map<std::string, std::vector<double>> by_family;
@@ -229,9 +247,11 @@ void Figures() {
   for (const std::string& family : testing::PlanFamilies()) {
     for (int k = 0; k < per_family; ++k) {
       testing::PlanProblem p = gen.Make(family);
+      const double cpu0 = ThreadCpuUs();
       const Clock::time_point t0 = Clock::now();
       const PlanResult r = planner->Plan(p.request);
       const double us = Us(t0, Clock::now());
+      const double cpu_us = ThreadCpuUs() - cpu0;
       ++codes[PlanCodeName(r.code)];
       const bool rejected = r.code == PlanCode::kGoalInCollision || r.code == PlanCode::kNoIkSolution ||
                             r.code == PlanCode::kStartStateInCollision;
@@ -241,6 +261,13 @@ void Figures() {
       }
       ++feasible;
       total_us.push_back(us);
+      total_cpu_us.push_back(cpu_us);
+      if (us > 2000 && std::getenv("ARMPLAN_PLAN_BENCH_VERBOSE")) {
+        std::fprintf(stderr, "plan_bench: slow %s #%d %.0f us (cpu %.0f): plan %.0f simplify %.0f time %.0f, %llu checks, %zu -> %zu waypoints, direct %d\n",
+                     family.c_str(), k, us, cpu_us, r.stats.planning_s * 1e6, r.stats.simplify_s * 1e6,
+                     r.stats.parameterize_s * 1e6, static_cast<unsigned long long>(r.stats.collision_checks),
+                     r.stats.raw_waypoints, r.stats.final_waypoints, r.stats.direct_connection);
+      }
       by_family[family].push_back(us);
       if (r.code == PlanCode::kSuccess) {
         ++solved;
@@ -255,7 +282,8 @@ void Figures() {
         std::fprintf(stderr, "plan_bench: %s #%d: %s: %s\n", family.c_str(), k, PlanCodeName(r.code),
                      r.message.c_str());
       }
-      if (k % baseline_every == 0) {
+      // ARMPLAN_PLAN_BENCH_NO_BASELINE=1 leaves the baseline out (for profiling our planner).
+      if (k % baseline_every == 0 && !std::getenv("ARMPLAN_PLAN_BENCH_NO_BASELINE")) {
         const BaselineOutcome b = RunBaseline(*planner, p.request, ValidGoals(*planner, p.request));
         ++baseline_n;
         baseline_solved += b.solved;
@@ -289,6 +317,9 @@ void Figures() {
   bench::Metric("plan.total.p95_us", all.p95, "us", "plan + simplify + time-parameterise");
   bench::Metric("plan.total.p99_us", all.p99, "us", "plan + simplify + time-parameterise");
   bench::Metric("plan.total.max_us", all.max, "us", "plan + simplify + time-parameterise");
+  const bench::Distribution cpu = bench::Summarize(total_cpu_us);
+  bench::Metric("plan.total.cpu_median_us", cpu.median, "us", "thread CPU time of the same calls (no preemption)");
+  bench::Metric("plan.total.cpu_p99_us", cpu.p99, "us", "thread CPU time of the same calls (no preemption)");
   for (const auto& [family, v] : by_family) {
     bench::Metric("plan." + family + ".median_us", bench::Summarize(v).median, "us", "median of the family");
   }
