@@ -16,3 +16,5 @@ target_link_libraries(armplan_planner
   PUBLIC Eigen3::Eigen
   PRIVATE armplan_warnings yaml-cpp NLopt::nlopt)
 add_subdirectory(perception)
+add_subdirectory(collision)
+add_subdirectory(motion)
