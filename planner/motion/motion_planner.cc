@@ -580,8 +580,8 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
     goals->push_back(std::move(c));
   }
   if (goals->empty()) {
-    *msg = "all " + std::to_string(pre_solutions.size()) +
-           " IK branches of the goal collide; first: " + first_reason;
+    *msg = "every IK branch of the goal collides (" + std::to_string(pre_solutions.size()) +
+           " tried); first: " + first_reason;
     return PlanCode::kGoalInCollision;
   }
   return PlanCode::kSuccess;

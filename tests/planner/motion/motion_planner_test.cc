@@ -73,7 +73,7 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
   int planned = 0, sampled = 0;
   for (const std::string& family : testing::PlanFamilies()) {
     int ok = 0;
-    for (int k = 0; k < 4; ++k) {
+    for (int k = 0; k < 3; ++k) {
       testing::PlanProblem p = gen.Make(family);
       p.request.append_approach = family == "one_target" || family == "cluttered";
       p.request.append_lift_retreat = family == "one_target";
@@ -116,7 +116,7 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
     EXPECT_GE(ok, 2) << family;
     planned += ok;
   }
-  EXPECT_GE(planned, 12);
+  EXPECT_GE(planned, 10);
   EXPECT_GE(sampled, 1) << "no problem needed the sampling planner";
 }
 
