@@ -89,15 +89,24 @@ fcl::Transform3d SegmentTransform(const Vector3d& a, const Vector3d& b, const Ma
 
 std::string BodyName(BodyRef body, const Scene& scene) {
   switch (body.kind) {
-    case BodyKind::kUpperArm: return "upper arm";
-    case BodyKind::kForearm: return "forearm";
-    case BodyKind::kPalm: return "palm";
-    case BodyKind::kLeftFinger: return "left finger";
-    case BodyKind::kRightFinger: return "right finger";
-    case BodyKind::kAttachedObject: return "held object";
-    case BodyKind::kGround: return "ground";
-    case BodyKind::kChassis: return "chassis";
-    case BodyKind::kLidarHousing: return "LIDAR housing";
+    case BodyKind::kUpperArm:
+      return "upper arm";
+    case BodyKind::kForearm:
+      return "forearm";
+    case BodyKind::kPalm:
+      return "palm";
+    case BodyKind::kLeftFinger:
+      return "left finger";
+    case BodyKind::kRightFinger:
+      return "right finger";
+    case BodyKind::kAttachedObject:
+      return "held object";
+    case BodyKind::kGround:
+      return "ground";
+    case BodyKind::kChassis:
+      return "chassis";
+    case BodyKind::kLidarHousing:
+      return "LIDAR housing";
     case BodyKind::kCylinder: {
       std::string s = "cylinder " + std::to_string(body.index);
       if (body.index >= 0 && body.index < static_cast<int>(scene.cylinders.size())) {
@@ -164,8 +173,8 @@ struct CollisionWorld::Impl {
 
   explicit Impl(const ArmModel& m) : model(m), kin(m) {
     const CollisionGeometry& c = m.collision;
-    radius = {c.upper_arm.radius_m + c.upper_arm.padding_m, c.forearm.radius_m + c.forearm.padding_m,
-              c.palm.radius_m + c.palm.padding_m,
+    radius = {c.upper_arm.radius_m + c.upper_arm.padding_m,
+              c.forearm.radius_m + c.forearm.padding_m, c.palm.radius_m + c.palm.padding_m,
               0.5 * m.geometry.gripper.finger_width_m + c.finger_padding_m,
               0.5 * m.geometry.gripper.finger_width_m + c.finger_padding_m};
     finger_reach_m = m.geometry.gripper.finger_length_m + c.finger_tip_beyond_center_m;
@@ -302,8 +311,7 @@ struct CollisionWorld::Impl {
       const Vector3d r = Vector3d::Constant(c.radius_m);
       if (!Overlap(a.cwiseMin(b) - r, a.cwiseMax(b) + r, -o.half, o.half)) return false;
     }
-    return Narrow(link_geometry[link].get(),
-                  SegmentTransform(c.a_m, c.b_m, p.rotations[link]), o);
+    return Narrow(link_geometry[link].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[link]), o);
   }
 
   bool AttachedHits(const ArmPose& p, const Obstacle& o) const {
@@ -380,9 +388,9 @@ struct CollisionWorld::Impl {
     auto* o = static_cast<const Obstacle*>(a->getUserData());
     if (o == nullptr) o = static_cast<const Obstacle*>(b->getUserData());
     if (o == nullptr) return false;
-    const bool hit = q->link == kNumLinkCapsules
-                         ? q->impl->AttachedHits(*q->pose, *o)
-                         : !q->impl->SkipPair(q->link, *o) && q->impl->CapsuleHits(*q->pose, q->link, *o);
+    const bool hit = q->link == kNumLinkCapsules ? q->impl->AttachedHits(*q->pose, *o)
+                                                 : !q->impl->SkipPair(q->link, *o) &&
+                                                       q->impl->CapsuleHits(*q->pose, q->link, *o);
     if (hit) q->hit = o;
     return hit;
   }
@@ -393,8 +401,7 @@ struct CollisionWorld::Impl {
       for (int k = 0; k < bodies; ++k) {
         fcl::CollisionObjectd* obj = link_objects[k].get();
         if (k < kNumLinkCapsules) {
-          obj->setTransform(
-              SegmentTransform(p.capsules[k].a_m, p.capsules[k].b_m, p.rotations[k]));
+          obj->setTransform(SegmentTransform(p.capsules[k].a_m, p.capsules[k].b_m, p.rotations[k]));
         } else {
           obj->setTransform(p.attached_tf);
         }
@@ -442,8 +449,8 @@ struct CollisionWorld::Impl {
       if (o.vertical_cylinder) {
         const double z_lo = std::min(c.a_m.z(), c.b_m.z()), z_hi = std::max(c.a_m.z(), c.b_m.z());
         if (z_lo >= o.z_min && z_hi <= o.z_max) {
-          return std::max(
-              0.0, PointSegmentDistance2d(o.cx, o.cy, c.a_m, c.b_m) - o.radius - c.radius_m);
+          return std::max(0.0,
+                          PointSegmentDistance2d(o.cx, o.cy, c.a_m, c.b_m) - o.radius - c.radius_m);
         }
       }
       g = link_geometry[body].get();
@@ -485,8 +492,7 @@ struct CollisionWorld::Impl {
     for (const Obstacle& o : obstacles) {
       for (int k = 0; k < bodies; ++k) {
         if (k < kNumLinkCapsules && SkipPair(k, o)) continue;
-        consider(BodyObstacleDistance(p, k, o, best.distance_m), {static_cast<BodyKind>(k)},
-                 o.ref);
+        consider(BodyObstacleDistance(p, k, o, best.distance_m), {static_cast<BodyKind>(k)}, o.ref);
       }
     }
     return best;
@@ -523,32 +529,41 @@ Status CollisionWorld::SetScene(const Scene& scene, double jaw_opening_m) {
   }
   auto bad_size = [](const std::string& what, double v) {
     return std::isfinite(v) && v > 0 ? OkStatus()
-                                     : InvalidArgumentError(what + ": expected a positive finite "
-                                                            "size in m, got " + Num(v));
+                                     : InvalidArgumentError(what +
+                                                            ": expected a positive finite "
+                                                            "size in m, got " +
+                                                            Num(v));
   };
   auto bad_pad = [](const std::string& what, double v) {
     return std::isfinite(v) && v >= 0 ? OkStatus()
-                                      : InvalidArgumentError(what + ": expected a padding >= 0 m, "
-                                                             "got " + Num(v));
+                                      : InvalidArgumentError(what +
+                                                             ": expected a padding >= 0 m, "
+                                                             "got " +
+                                                             Num(v));
   };
   for (std::size_t i = 0; i < scene.cylinders.size(); ++i) {
     const CylinderObstacle& c = scene.cylinders[i];
     const std::string key = "cylinders[" + std::to_string(i) + "]";
     for (double v : {c.x_m, c.y_m, c.z_min_m, c.z_max_m}) {
-      if (!std::isfinite(v)) return InvalidArgumentError(key + ": expected finite numbers, got " + Num(v));
+      if (!std::isfinite(v))
+        return InvalidArgumentError(key + ": expected finite numbers, got " + Num(v));
     }
     if (Status s = bad_size(key + ".radius_m", c.radius_m); !s.ok()) return s;
-    if (Status s = bad_size(key + " height (z_max_m - z_min_m)", c.z_max_m - c.z_min_m); !s.ok()) return s;
+    if (Status s = bad_size(key + " height (z_max_m - z_min_m)", c.z_max_m - c.z_min_m); !s.ok())
+      return s;
     if (Status s = bad_pad(key + ".padding_m", c.padding_m); !s.ok()) return s;
   }
   for (std::size_t i = 0; i < scene.boxes.size(); ++i) {
     const BoxObstacle& b = scene.boxes[i];
     const std::string key = "boxes[" + std::to_string(i) + "]";
     for (int k = 0; k < 3; ++k) {
-      if (!std::isfinite(b.center_m[k])) return InvalidArgumentError(key + ".center_m: expected finite numbers, got " + Num(b.center_m[k]));
+      if (!std::isfinite(b.center_m[k]))
+        return InvalidArgumentError(key + ".center_m: expected finite numbers, got " +
+                                    Num(b.center_m[k]));
       if (Status s = bad_size(key + ".size_m", b.size_m[k]); !s.ok()) return s;
     }
-    if (!std::isfinite(b.yaw_rad)) return InvalidArgumentError(key + ".yaw_rad: expected a finite angle, got " + Num(b.yaw_rad));
+    if (!std::isfinite(b.yaw_rad))
+      return InvalidArgumentError(key + ".yaw_rad: expected a finite angle, got " + Num(b.yaw_rad));
     if (Status s = bad_pad(key + ".padding_m", b.padding_m); !s.ok()) return s;
   }
   if (scene.attached) {
@@ -565,15 +580,16 @@ Status CollisionWorld::SetScene(const Scene& scene, double jaw_opening_m) {
   m.finger_contact_cylinder = -1;
   m.obstacles.resize(2);  // keep the vehicle
   for (std::size_t i = 0; i < scene.cylinders.size(); ++i) {
-    m.obstacles.push_back(Impl::MakeCylinder(scene.cylinders[i], {BodyKind::kCylinder, static_cast<int>(i)}));
+    m.obstacles.push_back(
+        Impl::MakeCylinder(scene.cylinders[i], {BodyKind::kCylinder, static_cast<int>(i)}));
   }
   for (std::size_t i = 0; i < scene.boxes.size(); ++i) {
     m.obstacles.push_back(Impl::MakeBox(scene.boxes[i], {BodyKind::kBox, static_cast<int>(i)}));
   }
   if (scene.attached) {
-    m.attached_geometry = std::make_shared<fcl::Cylinderd>(
-        scene.attached->radius_m + scene.attached->padding_m,
-        scene.attached->height_m + 2 * scene.attached->padding_m);
+    m.attached_geometry =
+        std::make_shared<fcl::Cylinderd>(scene.attached->radius_m + scene.attached->padding_m,
+                                         scene.attached->height_m + 2 * scene.attached->padding_m);
     m.link_objects[kNumLinkCapsules] = std::make_unique<fcl::CollisionObjectd>(m.attached_geometry);
   }
   m.RebuildTree();
@@ -610,9 +626,11 @@ std::array<double, kNumArmJoints> CollisionWorld::JointLeverArms_m() const {
     held = std::hypot(0.5 * a.height_m + a.padding_m, a.radius_m + a.padding_m);
   }
   // Farthest point of the gripper from the wrist centre, and from the gripper's own axis.
-  const double finger_tip = g.gripper.palm_reach_m + m.finger_reach_m + g.gripper.pivot_offset_m + m.radius[3];
+  const double finger_tip =
+      g.gripper.palm_reach_m + m.finger_reach_m + g.gripper.pivot_offset_m + m.radius[3];
   const double from_wrist = std::max(finger_tip, m.gripper_reach_m + held) + r_max;
-  const double from_axis = std::max({m.radius[2], g.gripper.pivot_offset_m + m.finger_reach_m + m.radius[3], held});
+  const double from_axis =
+      std::max({m.radius[2], g.gripper.pivot_offset_m + m.finger_reach_m + m.radius[3], held});
   const double from_elbow = g.forearm_m + from_wrist;
   const double from_shoulder = g.upper_arm_m + from_elbow;
   const double from_yaw = g.shoulder_offset_m + from_shoulder;

@@ -28,10 +28,10 @@ namespace armplan {
 //! A vertical cylinder standing in the arm base frame (a perception target or an obstacle).
 struct CylinderObstacle {
   std::string name;
-  double x_m = 0, y_m = 0;           //!< Axis position [m].
-  double z_min_m = 0, z_max_m = 0;   //!< Bottom and top [m].
+  double x_m = 0, y_m = 0;          //!< Axis position [m].
+  double z_min_m = 0, z_max_m = 0;  //!< Bottom and top [m].
   double radius_m = 0;
-  double padding_m = 0;              //!< Added to the radius and both ends when checking [m].
+  double padding_m = 0;  //!< Added to the radius and both ends when checking [m].
 };
 
 //! A box turned by yaw about z, in the arm base frame.
@@ -63,14 +63,14 @@ enum class BodyKind : std::uint8_t {
   kUpperArm = 0,
   kForearm,
   kPalm,
-  kLeftFinger,    //!< The finger on the tool frame's +x side.
+  kLeftFinger,  //!< The finger on the tool frame's +x side.
   kRightFinger,
   kAttachedObject,
   kGround,
   kChassis,
   kLidarHousing,
-  kCylinder,      //!< Scene cylinder; index into Scene::cylinders.
-  kBox,           //!< Scene box; index into Scene::boxes.
+  kCylinder,  //!< Scene cylinder; index into Scene::cylinders.
+  kBox,       //!< Scene box; index into Scene::boxes.
 };
 inline constexpr int kNumLinkCapsules = 5;  //!< Upper arm, forearm, palm, two fingers.
 
@@ -95,8 +95,9 @@ struct CollisionReport {
 };
 
 struct ClearanceReport {
-  double distance_m = 0;  //!< Smallest distance between checked pairs, padding included; 0 if touching.
-  BodyRef a, b;           //!< The closest pair.
+  double distance_m =
+      0;         //!< Smallest distance between checked pairs, padding included; 0 if touching.
+  BodyRef a, b;  //!< The closest pair.
 };
 
 class CollisionWorld {

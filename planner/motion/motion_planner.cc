@@ -80,14 +80,22 @@ constexpr int kSmoothingPasses = 3;
 
 const char* PlanCodeName(PlanCode code) {
   switch (code) {
-    case PlanCode::kSuccess: return "SUCCESS";
-    case PlanCode::kStartStateInCollision: return "START_STATE_IN_COLLISION";
-    case PlanCode::kGoalInCollision: return "GOAL_IN_COLLISION";
-    case PlanCode::kNoIkSolution: return "NO_IK_SOLUTION";
-    case PlanCode::kPlanningFailed: return "PLANNING_FAILED";
-    case PlanCode::kTimedOut: return "TIMED_OUT";
-    case PlanCode::kInvalidGoal: return "INVALID_GOAL";
-    case PlanCode::kInvalidRequest: return "INVALID_REQUEST";
+    case PlanCode::kSuccess:
+      return "SUCCESS";
+    case PlanCode::kStartStateInCollision:
+      return "START_STATE_IN_COLLISION";
+    case PlanCode::kGoalInCollision:
+      return "GOAL_IN_COLLISION";
+    case PlanCode::kNoIkSolution:
+      return "NO_IK_SOLUTION";
+    case PlanCode::kPlanningFailed:
+      return "PLANNING_FAILED";
+    case PlanCode::kTimedOut:
+      return "TIMED_OUT";
+    case PlanCode::kInvalidGoal:
+      return "INVALID_GOAL";
+    case PlanCode::kInvalidRequest:
+      return "INVALID_REQUEST";
   }
   return "UNKNOWN";
 }
@@ -344,10 +352,10 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
   if (!std::isfinite(req.time_budget_s) || req.time_budget_s <= 0 || req.time_budget_s > 600) {
     return "time budget: expected a value in (0, 600] s, got " + Num(req.time_budget_s);
   }
-  for (const auto& [name, v] : {std::pair{"velocity scaling", req.velocity_scaling},
-                                std::pair{"acceleration scaling", req.acceleration_scaling},
-                                std::pair{"approach velocity scaling",
-                                          req.approach_velocity_scaling}}) {
+  for (const auto& [name, v] :
+       {std::pair{"velocity scaling", req.velocity_scaling},
+        std::pair{"acceleration scaling", req.acceleration_scaling},
+        std::pair{"approach velocity scaling", req.approach_velocity_scaling}}) {
     if (!std::isfinite(v) || v <= 0 || v > 1) {
       return std::string(name) + ": expected a value in (0, 1], got " + Num(v);
     }
@@ -378,8 +386,7 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
     if (!g.grasp_xy_m.allFinite()) return "goal grasp point: expected finite numbers";
     if (!std::isfinite(g.approach_distance_m) || g.approach_distance_m < 0 ||
         g.approach_distance_m > 0.3) {
-      return "approach distance: expected a value in [0, 0.3] m, got " +
-             Num(g.approach_distance_m);
+      return "approach distance: expected a value in [0, 0.3] m, got " + Num(g.approach_distance_m);
     }
   }
   if (g.kind != PlanGoal::Kind::kLevelGrasp && req.append_approach) {
@@ -408,7 +415,8 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const IkSoluti
   const Eigen::Vector3d a = pre.gripper_center_m, b = grasp.gripper_center_m;
   const Eigen::Vector3d dir = (b - a).normalized();
   const ArmKinematics& kin = world.kinematics();
-  FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = g.wrist_roll_rad,
+  FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                        .wrist_roll_rad = g.wrist_roll_rad,
                         .allow_back = g.allow_back};
   out->assign(1, pre.joints_rad);
   world.AllowFingerContact(req.grasp_cylinder_index);
@@ -428,14 +436,13 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const IkSoluti
     const Eigen::Vector3d off = same->gripper_center_m - a;
     const double deviation = (off - off.dot(dir) * dir).norm();
     if (deviation > req.max_approach_deviation_m) {
-      error = "approach: the gripper centre leaves the line by " + Num(deviation) +
-              " m at reach " + Num(reach) + " m; the bound is " +
-              Num(req.max_approach_deviation_m) + " m";
+      error = "approach: the gripper centre leaves the line by " + Num(deviation) + " m at reach " +
+              Num(reach) + " m; the bound is " + Num(req.max_approach_deviation_m) + " m";
       break;
     }
     if (!MotionValid(out->back(), same->joints_rad)) {
-      error = "approach blocked at reach " + Num(reach) + " m: " +
-              world.Check(same->joints_rad).Describe(world.scene());
+      error = "approach blocked at reach " + Num(reach) +
+              " m: " + world.Check(same->joints_rad).Describe(world.scene());
       break;
     }
     out->push_back(same->joints_rad);
@@ -452,7 +459,8 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
   Scene held = req.scene;
   held.cylinders.erase(held.cylinders.begin() + req.grasp_cylinder_index);
   held.attached = req.held_object;
-  if (Status s = world.SetScene(held, req.jaw_opening_m); !s.ok()) return "held object: " + s.message();
+  if (Status s = world.SetScene(held, req.jaw_opening_m); !s.ok())
+    return "held object: " + s.message();
   lever_m = world.JointLeverArms_m();
   const ArmKinematics& kin = world.kinematics();
   const double d = model.GripperReachFromJawOpening(req.jaw_opening_m);
@@ -463,23 +471,28 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
                                .allow_back = req.goal.allow_back};
   auto line = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& to, const char* what,
                   std::vector<ArmJoints>* out) -> std::string {
-    const int n = std::max(1, static_cast<int>(std::ceil((to - from).norm() / req.approach_step_m)));
+    const int n =
+        std::max(1, static_cast<int>(std::ceil((to - from).norm() / req.approach_step_m)));
     for (int k = 1; k <= n; ++k) {
       const Eigen::Vector3d p = from + (to - from) * (static_cast<double>(k) / n);
       IkResult ik = kin.SolveThreeVector(p, opt);
       const IkSolution* best = nullptr;
       for (const IkSolution& s : ik.solutions()) {
-        if (!best || JointDistance(s.joints_rad, out->back()) < JointDistance(best->joints_rad, out->back())) best = &s;
+        if (!best ||
+            JointDistance(s.joints_rad, out->back()) < JointDistance(best->joints_rad, out->back()))
+          best = &s;
       }
-      if (!best) return std::string(what) + ": no IK solution at height " + Num(p.z()) + " m: " + ik.Message();
+      if (!best)
+        return std::string(what) + ": no IK solution at height " + Num(p.z()) +
+               " m: " + ik.Message();
       const double tilt = std::abs(ArmKinematics::GripperTilt(best->joints_rad));
       if (tilt > req.max_lift_tilt_rad) {
         return std::string(what) + ": the gripper would tilt " + Num(tilt) + " rad; the bound is " +
                Num(req.max_lift_tilt_rad) + " rad";
       }
       if (!MotionValid(out->back(), best->joints_rad)) {
-        return std::string(what) + " blocked at (" + Num(p.x()) + ", " + Num(p.y()) + ", " + Num(p.z()) +
-               ") m: " + world.Check(best->joints_rad).Describe(world.scene());
+        return std::string(what) + " blocked at (" + Num(p.x()) + ", " + Num(p.y()) + ", " +
+               Num(p.z()) + ") m: " + world.Check(best->joints_rad).Describe(world.scene());
       }
       out->push_back(best->joints_rad);
     }
@@ -495,7 +508,8 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
     why = line(top, back, "retreat", retreat);
   }
   // Leave the world as the request described it (CheckState and clearance read it).
-  if (Status s = world.SetScene(req.scene, req.jaw_opening_m); !s.ok() && why.empty()) why = s.message();
+  if (Status s = world.SetScene(req.scene, req.jaw_opening_m); !s.ok() && why.empty())
+    why = s.message();
   lever_m = world.JointLeverArms_m();
   return why;
 }
@@ -535,8 +549,10 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
              Num(g.approach_distance_m) + " m";
       return PlanCode::kNoIkSolution;
     }
-    FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = g.wrist_roll_rad,
-                          .allow_back = g.allow_back, .min_height_m = g.min_height_m,
+    FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                          .wrist_roll_rad = g.wrist_roll_rad,
+                          .allow_back = g.allow_back,
+                          .min_height_m = g.min_height_m,
                           .max_height_m = g.max_height_m};
     IkResult grasp = kin.SolveFourVector(g.grasp_xy_m, opt);
     opt.min_height_m = -std::numeric_limits<double>::infinity();
@@ -551,10 +567,9 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
       }
     }
     if (pre_solutions.empty()) {
-      *msg = "level grasp at (" + Num(g.grasp_xy_m.x()) + ", " + Num(g.grasp_xy_m.y()) +
-             ") m: " + (grasp.ok() ? "pre-grasp " + Num(g.approach_distance_m) +
-                                          " m short: " + pre.Message()
-                                    : grasp.Message());
+      *msg = "level grasp at (" + Num(g.grasp_xy_m.x()) + ", " + Num(g.grasp_xy_m.y()) + ") m: " +
+             (grasp.ok() ? "pre-grasp " + Num(g.approach_distance_m) + " m short: " + pre.Message()
+                         : grasp.Message());
       return PlanCode::kNoIkSolution;
     }
   }
@@ -654,8 +669,8 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
     Finish(&r, t0, checks0);
     return r;
   }
-  const Clock::time_point deadline =
-      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(req.time_budget_s));
+  const Clock::time_point deadline = t0 + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double>(req.time_budget_s));
   if (Status s = world.SetScene(req.scene, req.jaw_opening_m); !s.ok()) {
     r.code = PlanCode::kInvalidRequest;
     r.message = "scene: " + s.message();
@@ -679,7 +694,8 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
   // Nearest goal (by how far the arm's points move) first, for the direct connection.
   auto move_m = [&](const ArmJoints& q) {
     double m = 0;
-    for (std::size_t i = 0; i < kNumArmJoints; ++i) m += lever_m[i] * std::abs(q[i] - req.start_rad[i]);
+    for (std::size_t i = 0; i < kNumArmJoints; ++i)
+      m += lever_m[i] * std::abs(q[i] - req.start_rad[i]);
     return m;
   };
   std::stable_sort(goals.begin(), goals.end(), [&](const GoalCandidate& a, const GoalCandidate& b) {
@@ -738,7 +754,8 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
       return r;
     }
     const auto* geo = pdef->getSolutionPath()->as<og::PathGeometric>();
-    for (std::size_t k = 0; k < geo->getStateCount(); ++k) path.push_back(ToJoints(geo->getState(k)));
+    for (std::size_t k = 0; k < geo->getStateCount(); ++k)
+      path.push_back(ToJoints(geo->getState(k)));
     // The goal reached is the branch nearest to the path's end.
     double best = std::numeric_limits<double>::infinity();
     for (const GoalCandidate& g : goals) {
@@ -757,9 +774,9 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
   const Clock::time_point t_simplify = Clock::now();
   r.stats.simplify_s = Seconds(t_plan, t_simplify);
 
-  StatusOr<JointTrajectory> traj = TimeParameterize(
-      path, LimitsFromModel(model, req.velocity_scaling, req.acceleration_scaling),
-      req.control_period_s);
+  StatusOr<JointTrajectory> traj =
+      TimeParameterize(path, LimitsFromModel(model, req.velocity_scaling, req.acceleration_scaling),
+                       req.control_period_s);
   if (!traj.ok()) {
     r.code = PlanCode::kPlanningFailed;
     r.message = traj.status().message();
@@ -783,15 +800,17 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
     r.approach_path_rad = reached->approach;
   }
   if (req.append_lift_retreat) {
-    std::string why = LiftAndRetreat(req, reached->approach.back(), &r.lift_path_rad, &r.retreat_path_rad);
-    const JointLimits slow = LimitsFromModel(model, req.velocity_scaling * req.approach_velocity_scaling,
-                                             req.acceleration_scaling);
+    std::string why =
+        LiftAndRetreat(req, reached->approach.back(), &r.lift_path_rad, &r.retreat_path_rad);
+    const JointLimits slow = LimitsFromModel(
+        model, req.velocity_scaling * req.approach_velocity_scaling, req.acceleration_scaling);
     StatusOr<JointTrajectory> lift = InternalError("not timed");
     StatusOr<JointTrajectory> retreat = InternalError("not timed");
     if (why.empty()) {
       lift = TimeParameterize(r.lift_path_rad, slow, req.control_period_s);
       retreat = TimeParameterize(r.retreat_path_rad, slow, req.control_period_s);
-      if (!lift.ok() || !retreat.ok()) why = "lift/retreat timing: " + (lift.ok() ? retreat : lift).status().message();
+      if (!lift.ok() || !retreat.ok())
+        why = "lift/retreat timing: " + (lift.ok() ? retreat : lift).status().message();
     }
     if (!why.empty()) {
       r.code = PlanCode::kPlanningFailed;
@@ -804,7 +823,8 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
   }
   r.stats.parameterize_s = Seconds(t_simplify, Clock::now());
   r.stats.final_waypoints = path.size();
-  for (std::size_t k = 1; k < path.size(); ++k) r.stats.path_length_rad += JointDistance(path[k - 1], path[k]);
+  for (std::size_t k = 1; k < path.size(); ++k)
+    r.stats.path_length_rad += JointDistance(path[k - 1], path[k]);
   if (req.report_clearance) {
     double c = std::numeric_limits<double>::infinity();
     for (const ArmJoints& q : path) c = std::min(c, world.Clearance(q).distance_m);

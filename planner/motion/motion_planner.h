@@ -57,13 +57,13 @@ const char* PlannerName(PlannerId id);
 struct PlanGoal {
   enum class Kind : std::uint8_t { kJoints, kPosition, kLevelGrasp };
   Kind kind = Kind::kJoints;
-  ArmJoints joints_rad{};                               //!< kJoints.
-  Eigen::Vector3d position_m = Eigen::Vector3d::Zero(); //!< kPosition: gripper centre, base frame.
-  Eigen::Vector2d grasp_xy_m = Eigen::Vector2d::Zero(); //!< kLevelGrasp: the object's axis.
+  ArmJoints joints_rad{};                                //!< kJoints.
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  //!< kPosition: gripper centre, base frame.
+  Eigen::Vector2d grasp_xy_m = Eigen::Vector2d::Zero();  //!< kLevelGrasp: the object's axis.
   //! kLevelGrasp: the plan ends this far short of the grasp along the radial line (pre-grasp).
   double approach_distance_m = 0.05;
-  double wrist_roll_rad = 1.5707963267948966;  //!< IK goals; pi/2 puts the jaws horizontal.
-  bool allow_back = true;                      //!< IK goals: also try over-the-back branches.
+  double wrist_roll_rad = 1.5707963267948966;      //!< IK goals; pi/2 puts the jaws horizontal.
+  bool allow_back = true;                          //!< IK goals: also try over-the-back branches.
   double min_height_m = -1e9, max_height_m = 1e9;  //!< kLevelGrasp: grasp height window [m].
 
   static PlanGoal Joints(const ArmJoints& q);
@@ -75,7 +75,7 @@ struct PlanRequest {
   ArmJoints start_rad{};
   double jaw_opening_m = 0.06;  //!< Held fixed during the plan; shapes the fingers [m].
   PlanGoal goal;
-  Scene scene;                  //!< World obstacles and the held object.
+  Scene scene;  //!< World obstacles and the held object.
   PlannerId planner = PlannerId::kRrtConnect;
   //! Wall-clock cap for the whole call (validation, IK, planning, simplification) [s]; the
   //! server passes min(request budget, time left to the gRPC deadline).
@@ -93,10 +93,11 @@ struct PlanRequest {
   bool append_approach = false;
   //! The scene cylinder being grasped (its fingers may touch it during the approach), or -1.
   int grasp_cylinder_index = -1;
-  double approach_step_m = 0.005;            //!< IK samples along the approach line [m].
-  double max_approach_deviation_m = 0.01;    //!< Bound on the gripper centre's distance from the line [m].
-  double approach_velocity_scaling = 0.3;    //!< The approach is slower than the transfer.
-  bool report_clearance = false;             //!< Fill stats.min_clearance_m (costs FCL distance calls).
+  double approach_step_m = 0.005;  //!< IK samples along the approach line [m].
+  double max_approach_deviation_m =
+      0.01;  //!< Bound on the gripper centre's distance from the line [m].
+  double approach_velocity_scaling = 0.3;  //!< The approach is slower than the transfer.
+  bool report_clearance = false;  //!< Fill stats.min_clearance_m (costs FCL distance calls).
   //! With append_approach and a grasp cylinder: after the grasp, lift the object straight up by
   //! lift_height_m, then retreat radially by the approach distance. The grasp cylinder leaves
   //! the scene and `held_object` is attached for both segments.
@@ -108,35 +109,35 @@ struct PlanRequest {
 };
 
 struct PlanStats {
-  double total_s = 0;           //!< Whole call.
-  double planning_s = 0;        //!< Validation, IK, direct connection and the OMPL planner.
-  double simplify_s = 0;        //!< Shortcutting, vertex reduction and smoothing.
-  double parameterize_s = 0;    //!< Time parameterisation (and the approach).
-  std::uint32_t seed = 0;       //!< The seed used (given or drawn).
+  double total_s = 0;              //!< Whole call.
+  double planning_s = 0;           //!< Validation, IK, direct connection and the OMPL planner.
+  double simplify_s = 0;           //!< Shortcutting, vertex reduction and smoothing.
+  double parameterize_s = 0;       //!< Time parameterisation (and the approach).
+  std::uint32_t seed = 0;          //!< The seed used (given or drawn).
   bool direct_connection = false;  //!< The straight joint-space line was valid: no sampling.
-  int goal_branch = -1;         //!< IkBranch of the goal reached, -1 for a joint goal.
+  int goal_branch = -1;            //!< IkBranch of the goal reached, -1 for a joint goal.
   std::size_t raw_waypoints = 0, final_waypoints = 0;
-  double path_length_rad = 0;   //!< Euclidean joint-space length of the final path.
-  double min_clearance_m = -1;  //!< Over the final waypoints when report_clearance, else -1.
+  double path_length_rad = 0;          //!< Euclidean joint-space length of the final path.
+  double min_clearance_m = -1;         //!< Over the final waypoints when report_clearance, else -1.
   std::uint64_t collision_checks = 0;  //!< States checked during this call.
 };
 
 struct PlanResult {
   PlanCode code = PlanCode::kPlanningFailed;
-  std::string message;               //!< Why, with numbers; empty on success.
-  std::vector<ArmJoints> path_rad;   //!< Final (simplified, smoothed) waypoints, start first.
-  JointTrajectory trajectory;        //!< Start to goal (the pre-grasp for kLevelGrasp).
+  std::string message;              //!< Why, with numbers; empty on success.
+  std::vector<ArmJoints> path_rad;  //!< Final (simplified, smoothed) waypoints, start first.
+  JointTrajectory trajectory;       //!< Start to goal (the pre-grasp for kLevelGrasp).
   std::vector<ArmJoints> approach_path_rad;  //!< Pre-grasp to grasp, when append_approach.
-  JointTrajectory approach;          //!< Timed approach (starts and ends at rest).
+  JointTrajectory approach;                  //!< Timed approach (starts and ends at rest).
   std::vector<ArmJoints> lift_path_rad, retreat_path_rad;  //!< When append_lift_retreat.
-  JointTrajectory lift, retreat;     //!< Timed, each from rest to rest, holding the object.
+  JointTrajectory lift, retreat;  //!< Timed, each from rest to rest, holding the object.
   PlanStats stats;
 };
 
 //! Validity and clearance of one state, for CheckState.
 struct StateCheckResult {
   bool valid = false;
-  std::string message;       //!< "free", the colliding pair, or what is out of limits.
+  std::string message;  //!< "free", the colliding pair, or what is out of limits.
   ClearanceReport clearance;
   std::string closest_pair;  //!< "forearm - cylinder 0 'c0' ..."
 };

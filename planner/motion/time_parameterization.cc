@@ -24,8 +24,8 @@ constexpr int kMinGridSteps = 200;
 
 struct Grid {
   std::vector<ArmJoints> q;
-  std::vector<double> s;          // arc length in joint space [rad]
-  std::vector<double> x;          // sdot^2 at each grid point
+  std::vector<double> s;  // arc length in joint space [rad]
+  std::vector<double> x;  // sdot^2 at each grid point
 };
 
 double Norm(const ArmJoints& a, const ArmJoints& b) {
@@ -164,8 +164,8 @@ void Worst(const JointTrajectory& t, const JointLimits& lim, double* v_ratio, do
   *a_ratio = 0;
   for (std::size_t j = 0; j < t.points.size(); ++j) {
     for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-      *v_ratio = std::max(*v_ratio, std::abs(t.points[j].velocities_rad_per_s[i]) /
-                                        lim.max_velocity_rad_per_s[i]);
+      *v_ratio = std::max(
+          *v_ratio, std::abs(t.points[j].velocities_rad_per_s[i]) / lim.max_velocity_rad_per_s[i]);
       if (j == 0) continue;
       const double h = t.points[j].time_from_start_s - t.points[j - 1].time_from_start_s;
       if (h <= 0) continue;
@@ -182,8 +182,9 @@ JointLimits LimitsFromModel(const ArmModel& model, double velocity_scaling,
                             double acceleration_scaling) {
   JointLimits l;
   for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-    l.max_velocity_rad_per_s[i] = std::min(model.joints[i].max_velocity_rad_per_s,
-                                           kAx18MaxVelocityRadPerS) * velocity_scaling;
+    l.max_velocity_rad_per_s[i] =
+        std::min(model.joints[i].max_velocity_rad_per_s, kAx18MaxVelocityRadPerS) *
+        velocity_scaling;
     l.max_acceleration_rad_per_s2[i] =
         model.joints[i].max_acceleration_rad_per_s2 * acceleration_scaling;
   }

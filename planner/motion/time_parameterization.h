@@ -22,8 +22,8 @@ namespace armplan {
 inline constexpr double kAx18RpmPerSpeedUnit = 0.111;
 inline constexpr int kAx18MaxSpeedUnits = 1023;
 //! The fastest an AX-18A can be asked to move, 1023 units = 114 rpm, [rad/s].
-inline constexpr double kAx18MaxVelocityRadPerS = kAx18MaxSpeedUnits * kAx18RpmPerSpeedUnit * 2 *
-                                                  3.14159265358979323846 / 60.0;
+inline constexpr double kAx18MaxVelocityRadPerS =
+    kAx18MaxSpeedUnits * kAx18RpmPerSpeedUnit * 2 * 3.14159265358979323846 / 60.0;
 
 struct JointLimits {
   std::array<double, kNumArmJoints> max_velocity_rad_per_s{};

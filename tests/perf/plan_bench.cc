@@ -46,7 +46,8 @@ double ThreadCpuUs() {
 }
 
 ArmModel Model() {
-  StatusOr<ArmModel> m = LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
+  StatusOr<ArmModel> m =
+      LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
   if (!m.ok()) {
     std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
     std::exit(1);
@@ -76,7 +77,8 @@ std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> CapsuleMesh(double radius, double l
   }
   for (std::size_t k = 0; k + 1 < profile.size(); ++k) {
     for (int i = 0; i < around; ++i) {
-      const int a = static_cast<int>(k) * around + i, b = static_cast<int>(k) * around + (i + 1) % around;
+      const int a = static_cast<int>(k) * around + i,
+                b = static_cast<int>(k) * around + (i + 1) % around;
       t.emplace_back(a, b, a + around);
       t.emplace_back(b, b + around, a + around);
     }
@@ -115,17 +117,20 @@ class BaselineChecker {
     tf.translation() = Eigen::Vector3d(0, 0, c.ground_z_m - 0.5);
     add(std::make_shared<fcl::Boxd>(4.0, 4.0, 1.0), tf);
     for (const AlignedBoxSpec* b : {&c.chassis, &c.lidar_housing}) {
-      tf.translation() = Eigen::Vector3d(0.5 * (b->x_min_m + b->x_max_m), 0.5 * (b->y_min_m + b->y_max_m),
-                                         0.5 * (b->z_min_m + b->z_max_m));
+      tf.translation() =
+          Eigen::Vector3d(0.5 * (b->x_min_m + b->x_max_m), 0.5 * (b->y_min_m + b->y_max_m),
+                          0.5 * (b->z_min_m + b->z_max_m));
       add(std::make_shared<fcl::Boxd>(b->x_max_m - b->x_min_m + 2 * b->padding_m,
                                       b->y_max_m - b->y_min_m + 2 * b->padding_m,
-                                      b->z_max_m - b->z_min_m + 2 * b->padding_m), tf);
+                                      b->z_max_m - b->z_min_m + 2 * b->padding_m),
+          tf);
     }
     for (const CylinderObstacle& cyl : scene.cylinders) {
       tf.setIdentity();
       tf.translation() = Eigen::Vector3d(cyl.x_m, cyl.y_m, 0.5 * (cyl.z_min_m + cyl.z_max_m));
       add(std::make_shared<fcl::Cylinderd>(cyl.radius_m + cyl.padding_m,
-                                           cyl.z_max_m - cyl.z_min_m + 2 * cyl.padding_m), tf);
+                                           cyl.z_max_m - cyl.z_min_m + 2 * cyl.padding_m),
+          tf);
     }
     for (const BoxObstacle& b : scene.boxes) {
       tf.setIdentity();
@@ -142,7 +147,8 @@ class BaselineChecker {
     for (int k = 0; k < kNumLinkCapsules; ++k) {
       const Eigen::Vector3d dir = (caps[k].b_m - caps[k].a_m).normalized();
       fcl::Transform3d tf = fcl::Transform3d::Identity();
-      tf.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), dir).toRotationMatrix();
+      tf.linear() =
+          Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), dir).toRotationMatrix();
       tf.translation() = 0.5 * (caps[k].a_m + caps[k].b_m);
       links_[k]->setTransform(tf);
       links_[k]->computeAABB();
@@ -220,7 +226,8 @@ std::vector<ArmJoints> ValidGoals(MotionPlanner& planner, const PlanRequest& req
       xy * ((r - req.goal.approach_distance_m) / r),
       {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = req.goal.wrist_roll_rad});
   for (const IkSolution& s : ik.solutions()) {
-    if (planner.CheckState(s.joints_rad, req.jaw_opening_m, req.scene).valid) out.push_back(s.joints_rad);
+    if (planner.CheckState(s.joints_rad, req.jaw_opening_m, req.scene).valid)
+      out.push_back(s.joints_rad);
   }
   return out;
 }
@@ -253,7 +260,8 @@ void Figures() {
       const double us = Us(t0, Clock::now());
       const double cpu_us = ThreadCpuUs() - cpu0;
       ++codes[PlanCodeName(r.code)];
-      const bool rejected = r.code == PlanCode::kGoalInCollision || r.code == PlanCode::kNoIkSolution ||
+      const bool rejected = r.code == PlanCode::kGoalInCollision ||
+                            r.code == PlanCode::kNoIkSolution ||
                             r.code == PlanCode::kStartStateInCollision;
       if (rejected) {
         infeasible_us.push_back(us);
@@ -263,9 +271,12 @@ void Figures() {
       total_us.push_back(us);
       total_cpu_us.push_back(cpu_us);
       if (us > 2000 && std::getenv("ARMPLAN_PLAN_BENCH_VERBOSE")) {
-        std::fprintf(stderr, "plan_bench: slow %s #%d %.0f us (cpu %.0f): plan %.0f simplify %.0f time %.0f, %llu checks, %zu -> %zu waypoints, direct %d\n",
-                     family.c_str(), k, us, cpu_us, r.stats.planning_s * 1e6, r.stats.simplify_s * 1e6,
-                     r.stats.parameterize_s * 1e6, static_cast<unsigned long long>(r.stats.collision_checks),
+        std::fprintf(stderr,
+                     "plan_bench: slow %s #%d %.0f us (cpu %.0f): plan %.0f simplify %.0f time "
+                     "%.0f, %llu checks, %zu -> %zu waypoints, direct %d\n",
+                     family.c_str(), k, us, cpu_us, r.stats.planning_s * 1e6,
+                     r.stats.simplify_s * 1e6, r.stats.parameterize_s * 1e6,
+                     static_cast<unsigned long long>(r.stats.collision_checks),
                      r.stats.raw_waypoints, r.stats.final_waypoints, r.stats.direct_connection);
       }
       by_family[family].push_back(us);
@@ -279,8 +290,8 @@ void Figures() {
           sampled_checks.push_back(static_cast<double>(r.stats.collision_checks));
         }
       } else {
-        std::fprintf(stderr, "plan_bench: %s #%d: %s: %s\n", family.c_str(), k, PlanCodeName(r.code),
-                     r.message.c_str());
+        std::fprintf(stderr, "plan_bench: %s #%d: %s: %s\n", family.c_str(), k,
+                     PlanCodeName(r.code), r.message.c_str());
       }
       // ARMPLAN_PLAN_BENCH_NO_BASELINE=1 leaves the baseline out (for profiling our planner).
       if (k % baseline_every == 0 && !std::getenv("ARMPLAN_PLAN_BENCH_NO_BASELINE")) {
@@ -310,36 +321,43 @@ void Figures() {
   const bench::Distribution base = bench::Summarize(baseline_us);
   for (const auto& [code, n] : codes) std::fprintf(stderr, "plan_bench: %s %d\n", code.c_str(), n);
   bench::Metric("plan.success_rate", feasible ? double(solved) / feasible : 0, "ratio",
-                "SUCCESS over problems not rejected before sampling (" + std::to_string(feasible) + " problems, 5 families)");
+                "SUCCESS over problems not rejected before sampling (" + std::to_string(feasible) +
+                    " problems, 5 families)");
   bench::Metric("plan.direct_fraction", feasible ? double(direct) / feasible : 0, "ratio",
                 "feasible problems solved by the straight joint-space line, no sampling");
-  bench::Metric("plan.total.median_us", all.median, "us", "plan + simplify + time-parameterise, one call");
+  bench::Metric("plan.total.median_us", all.median, "us",
+                "plan + simplify + time-parameterise, one call");
   bench::Metric("plan.total.p95_us", all.p95, "us", "plan + simplify + time-parameterise");
   bench::Metric("plan.total.p99_us", all.p99, "us", "plan + simplify + time-parameterise");
   bench::Metric("plan.total.max_us", all.max, "us", "plan + simplify + time-parameterise");
   const bench::Distribution cpu = bench::Summarize(total_cpu_us);
-  bench::Metric("plan.total.cpu_median_us", cpu.median, "us", "thread CPU time of the same calls (no preemption)");
-  bench::Metric("plan.total.cpu_p99_us", cpu.p99, "us", "thread CPU time of the same calls (no preemption)");
+  bench::Metric("plan.total.cpu_median_us", cpu.median, "us",
+                "thread CPU time of the same calls (no preemption)");
+  bench::Metric("plan.total.cpu_p99_us", cpu.p99, "us",
+                "thread CPU time of the same calls (no preemption)");
   for (const auto& [family, v] : by_family) {
-    bench::Metric("plan." + family + ".median_us", bench::Summarize(v).median, "us", "median of the family");
+    bench::Metric("plan." + family + ".median_us", bench::Summarize(v).median, "us",
+                  "median of the family");
   }
   bench::Metric("plan.sampled.planning.median_us", bench::Summarize(sampled_plan_us).median, "us",
                 "problems that needed the sampler: IK, direct try and RRTConnect");
-  bench::Metric("plan.sampled.simplify.median_us", bench::Summarize(sampled_simplify_us).median, "us",
-                "problems that needed the sampler: shortcut, vertex reduction, B-spline");
-  bench::Metric("plan.sampled.parameterize.median_us", bench::Summarize(sampled_param_us).median, "us",
-                "problems that needed the sampler: time parameterisation");
-  bench::Metric("plan.sampled.collision_checks.median", bench::Summarize(sampled_checks).median, "count",
-                "problems that needed the sampler: states checked per plan");
+  bench::Metric("plan.sampled.simplify.median_us", bench::Summarize(sampled_simplify_us).median,
+                "us", "problems that needed the sampler: shortcut, vertex reduction, B-spline");
+  bench::Metric("plan.sampled.parameterize.median_us", bench::Summarize(sampled_param_us).median,
+                "us", "problems that needed the sampler: time parameterisation");
+  bench::Metric("plan.sampled.collision_checks.median", bench::Summarize(sampled_checks).median,
+                "count", "problems that needed the sampler: states checked per plan");
   bench::Metric("plan.infeasible.median_us", inf.median, "us",
-                "rejected before sampling (goal in collision / no IK), " + std::to_string(inf.count) + " problems");
-  bench::Metric("plan.baseline.total.median_us", base.median, "us",
-                "OMPL RRTConnect defaults, new SimpleSetup per query, default resolution, FCL mesh links (" +
-                    std::to_string(baseline_n) + " problems)");
-  bench::Metric("plan.baseline.success_rate", baseline_n ? double(baseline_solved) / baseline_n : 0, "ratio",
-                "baseline SUCCESS within 1 s on the same problems");
-  bench::Metric("plan.speedup_vs_baseline", ours_b.median > 0 ? base.median / ours_b.median : 0, "ratio",
-                "baseline median over ours on the same problems");
+                "rejected before sampling (goal in collision / no IK), " +
+                    std::to_string(inf.count) + " problems");
+  bench::Metric(
+      "plan.baseline.total.median_us", base.median, "us",
+      "OMPL RRTConnect defaults, new SimpleSetup per query, default resolution, FCL mesh links (" +
+          std::to_string(baseline_n) + " problems)");
+  bench::Metric("plan.baseline.success_rate", baseline_n ? double(baseline_solved) / baseline_n : 0,
+                "ratio", "baseline SUCCESS within 1 s on the same problems");
+  bench::Metric("plan.speedup_vs_baseline", ours_b.median > 0 ? base.median / ours_b.median : 0,
+                "ratio", "baseline median over ours on the same problems");
 }
 
 }  // namespace

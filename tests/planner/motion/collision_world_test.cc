@@ -32,8 +32,8 @@ Scene ClutteredScene(int n, std::uint64_t seed) {
     std::string name = "c";
     name += std::to_string(i);
     s.cylinders.push_back({name, r * std::cos(a), r * std::sin(a), -0.13,
-                           -0.13 + 0.15 + 0.15 * (0.5 + 0.5 * u(rng)), 0.015 + 0.02 * (0.5 + 0.5 * u(rng)),
-                           0.003});
+                           -0.13 + 0.15 + 0.15 * (0.5 + 0.5 * u(rng)),
+                           0.015 + 0.02 * (0.5 + 0.5 * u(rng)), 0.003});
   }
   s.boxes.push_back({"crate", {0.05, 0.3, 0.0}, {0.1, 0.08, 0.12}, 0.4, 0.002});
   return s;
@@ -82,8 +82,8 @@ void ExpectAgreesWithReference(int num_cylinders, std::uint64_t seed) {
     const double margin = ref.Margin(q);
     if (std::abs(margin) < 0.001) continue;
     const bool valid = w->IsValid(q);
-    EXPECT_EQ(valid, margin > 0) << "state " << i << " margin " << margin << " m: "
-                                 << w->Check(q).Describe(scene);
+    EXPECT_EQ(valid, margin > 0) << "state " << i << " margin " << margin
+                                 << " m: " << w->Check(q).Describe(scene);
     (valid ? free : hit)++;
     if (margin > 0) {
       EXPECT_NEAR(w->Clearance(q).distance_m, margin, 0.0015) << "state " << i;

@@ -27,7 +27,8 @@ std::unique_ptr<MotionPlanner> MakePlanner() {
 // interpolated as the servos would: the real arm touches nothing.
 void ExpectDenselyClear(const MotionPlanner& planner, const PlanRequest& req,
                         const JointTrajectory& t, const std::string& what) {
-  const testing::ReferenceGeometry ref(planner.model(), req.scene, req.jaw_opening_m, /*padded=*/false);
+  const testing::ReferenceGeometry ref(planner.model(), req.scene, req.jaw_opening_m,
+                                       /*padded=*/false);
   const std::array<double, kNumArmJoints> lever = planner.world().JointLeverArms_m();
   int states = 0;
   for (std::size_t j = 1; j < t.points.size(); ++j) {
@@ -56,12 +57,15 @@ void ExpectWithinLimits(const ArmModel& m, const PlanRequest& req, const JointTr
       const double q = t.points[j].positions_rad[i];
       ASSERT_GE(q, m.joints[i].min_rad - 1e-9) << what;
       ASSERT_LE(q, m.joints[i].max_rad + 1e-9) << what;
-      ASSERT_LE(std::abs(t.points[j].velocities_rad_per_s[i]), l.max_velocity_rad_per_s[i] * (1 + 1e-9))
+      ASSERT_LE(std::abs(t.points[j].velocities_rad_per_s[i]),
+                l.max_velocity_rad_per_s[i] * (1 + 1e-9))
           << what << " sample " << j << " joint " << i;
       if (j == 0) continue;
       const double h = t.points[j].time_from_start_s - t.points[j - 1].time_from_start_s;
-      const double a = (t.points[j].velocities_rad_per_s[i] - t.points[j - 1].velocities_rad_per_s[i]) / h;
-      ASSERT_LE(std::abs(a), l.max_acceleration_rad_per_s2[i] * (1 + 1e-6)) << what << " sample " << j;
+      const double a =
+          (t.points[j].velocities_rad_per_s[i] - t.points[j - 1].velocities_rad_per_s[i]) / h;
+      ASSERT_LE(std::abs(a), l.max_acceleration_rad_per_s2[i] * (1 + 1e-6))
+          << what << " sample " << j;
     }
   }
 }
@@ -82,8 +86,10 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
       }
       p.request.velocity_scaling = k % 2 ? 0.6 : 1.0;
       const PlanResult r = planner->Plan(p.request);
-      const std::string what = family + " #" + std::to_string(k) + " " + PlanCodeName(r.code) + " " + r.message;
-      if (r.code == PlanCode::kGoalInCollision) continue;  // generated infeasible; the bench counts these
+      const std::string what =
+          family + " #" + std::to_string(k) + " " + PlanCodeName(r.code) + " " + r.message;
+      if (r.code == PlanCode::kGoalInCollision)
+        continue;  // generated infeasible; the bench counts these
       ASSERT_EQ(r.code, PlanCode::kSuccess) << what;
       ++ok;
       sampled += r.stats.direct_connection ? 0 : 1;
@@ -91,7 +97,8 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
       EXPECT_EQ(r.trajectory.points.back().positions_rad, r.path_rad.back()) << what;
       EXPECT_NEAR(ArmKinematics::GripperTilt(r.path_rad.back()), 0.0, 1e-9) << what;
       ExpectDenselyClear(*planner, p.request, r.trajectory, what);
-      ExpectWithinLimits(planner->model(), p.request, r.trajectory, p.request.velocity_scaling, what);
+      ExpectWithinLimits(planner->model(), p.request, r.trajectory, p.request.velocity_scaling,
+                         what);
       if (p.request.append_approach) {
         ASSERT_GE(r.approach.points.size(), 2u) << what;
         EXPECT_EQ(r.approach.points.front().positions_rad, r.path_rad.back()) << what;
@@ -126,13 +133,15 @@ PlanRequest HardProblem(const ArmModel& m) {
   PlanRequest r;
   r.jaw_opening_m = 0.07;
   const ArmKinematics kin(m);
-  IkResult start = kin.SolveFourVector({0.27 * std::cos(-0.6), 0.27 * std::sin(-0.6)},
-                                       {.jaw_opening_m = 0.07, .wrist_roll_rad = kPi / 2, .allow_back = false});
+  IkResult start =
+      kin.SolveFourVector({0.27 * std::cos(-0.6), 0.27 * std::sin(-0.6)},
+                          {.jaw_opening_m = 0.07, .wrist_roll_rad = kPi / 2, .allow_back = false});
   EXPECT_TRUE(start.ok()) << start.Message();
   if (start.ok()) r.start_rad = start.solutions()[0].joints_rad;
   r.goal = PlanGoal::LevelGrasp({0.27 * std::cos(0.6), 0.27 * std::sin(0.6)}, 0.06);
   const double ground = m.collision.ground_z_m;
-  r.scene.boxes.push_back({"wall", {0.305, 0.0, 0.5 * (ground + 0.2)}, {0.29, 0.02, 0.2 - ground}, 0.0, 0.0});
+  r.scene.boxes.push_back(
+      {"wall", {0.305, 0.0, 0.5 * (ground + 0.2)}, {0.29, 0.02, 0.2 - ground}, 0.0, 0.0});
   return r;
 }
 
@@ -221,7 +230,8 @@ TEST(MotionPlannerTest, ImpossibleCasesReturnTheirCodes) {
     r.scene.cylinders.push_back({"post", mid.x(), mid.y(), ground, 0.4, 0.01, 0.0});
     const PlanResult res = planner->Plan(r);
     EXPECT_EQ(res.code, PlanCode::kStartStateInCollision) << res.message;
-    EXPECT_NE(res.message.find("collides with cylinder 0 'post'"), std::string::npos) << res.message;
+    EXPECT_NE(res.message.find("collides with cylinder 0 'post'"), std::string::npos)
+        << res.message;
   }
   {  // A slot narrower than the forearm in a wall in front of the target.
     PlanRequest r = base;
@@ -231,8 +241,11 @@ TEST(MotionPlannerTest, ImpossibleCasesReturnTheirCodes) {
     const Eigen::Vector2d at = base.goal.grasp_xy_m - 0.1 * dir;
     for (double s : {-1.0, 1.0}) {
       const Eigen::Vector2d c = at + s * (0.5 * gap + 0.08) * side;
-      r.scene.boxes.push_back({"wall", {c.x(), c.y(), 0.5 * (ground + 0.3)}, {0.02, 0.16, 0.3 - ground},
-                               std::atan2(dir.y(), dir.x()), 0.0});
+      r.scene.boxes.push_back({"wall",
+                               {c.x(), c.y(), 0.5 * (ground + 0.3)},
+                               {0.02, 0.16, 0.3 - ground},
+                               std::atan2(dir.y(), dir.x()),
+                               0.0});
     }
     const PlanResult res = planner->Plan(r);
     EXPECT_EQ(res.code, PlanCode::kGoalInCollision) << res.message;

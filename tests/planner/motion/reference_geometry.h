@@ -41,7 +41,8 @@ class ReferenceGeometry {
     const Eigen::Vector3d palm_end = wrist + g.palm_reach_m * z;
     auto pad = [&](double p) { return padded_ ? p : 0.0; };
     std::vector<RefSegment> s = {
-        {f.upper_arm.translation(), f.forearm.translation(), c.upper_arm.radius_m + pad(c.upper_arm.padding_m)},
+        {f.upper_arm.translation(), f.forearm.translation(),
+         c.upper_arm.radius_m + pad(c.upper_arm.padding_m)},
         {f.forearm.translation(), wrist, c.forearm.radius_m + pad(c.forearm.padding_m)},
         {wrist, palm_end, c.palm.radius_m + pad(c.palm.padding_m)}};
     // Finger: lateral offset w/2 at its centre (seed Fig. 6), so its direction follows the jaw.
@@ -59,7 +60,8 @@ class ReferenceGeometry {
   //! Smallest (distance - radius) over every checked pair [m]; negative means collision.
   //! Distances are 1-Lipschitz, so a shape farther than half a link plus a margin from the
   //! link's midpoint is skipped for that link without changing the answer below that margin.
-  double Margin(const ArmJoints& q, double skip_beyond_m = std::numeric_limits<double>::infinity()) const {
+  double Margin(const ArmJoints& q,
+                double skip_beyond_m = std::numeric_limits<double>::infinity()) const {
     const std::vector<RefSegment> segs = Segments(q);
     double m = std::numeric_limits<double>::infinity();
     const auto& shapes = shapes_;
@@ -82,7 +84,7 @@ class ReferenceGeometry {
       const int n = std::max(1, static_cast<int>(std::ceil(len / 0.001)));
       for (int i = 0; i <= n; ++i) {
         const Eigen::Vector3d p = s.a + (s.b - s.a) * (static_cast<double>(i) / n);
-        for (const auto* f : near) m = std::min(m, (*f)(p) - s.radius);
+        for (const auto* f : near) m = std::min(m, (*f)(p)-s.radius);
         if (k == 0 && self_near) {  // upper arm against the fingers (the palm passes beside it)
           for (std::size_t j = 3; j < segs.size(); ++j) {
             m = std::min(m, PointSegment(p, segs[j].a, segs[j].b) - s.radius - segs[j].radius);
@@ -135,7 +137,8 @@ class ReferenceGeometry {
     for (const CylinderObstacle& cyl : scene_.cylinders) {
       const double pad = padded_ ? cyl.padding_m : 0.0;
       out.push_back([cyl, pad](const Eigen::Vector3d& p) {
-        const double dr = std::max(0.0, std::hypot(p.x() - cyl.x_m, p.y() - cyl.y_m) - cyl.radius_m - pad);
+        const double dr =
+            std::max(0.0, std::hypot(p.x() - cyl.x_m, p.y() - cyl.y_m) - cyl.radius_m - pad);
         const double dz = std::max({0.0, cyl.z_min_m - pad - p.z(), p.z() - cyl.z_max_m - pad});
         return std::hypot(dr, dz);
       });
@@ -148,9 +151,11 @@ class ReferenceGeometry {
 
  private:
   double BoxDistance(const Eigen::Vector3d& p, const BoxObstacle& b) const {
-    const Eigen::Matrix3d rot = Eigen::AngleAxisd(b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d rot =
+        Eigen::AngleAxisd(b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const Eigen::Vector3d local = rot.transpose() * (p - b.center_m);
-    const Eigen::Vector3d half = 0.5 * b.size_m + Eigen::Vector3d::Constant(padded_ ? b.padding_m : 0.0);
+    const Eigen::Vector3d half =
+        0.5 * b.size_m + Eigen::Vector3d::Constant(padded_ ? b.padding_m : 0.0);
     return (local.cwiseAbs() - half).cwiseMax(0.0).norm();
   }
 

@@ -57,9 +57,9 @@ class ProblemGenerator {
     r.start_rad = {U(-1.5, 1.5), 0.0, std::numbers::pi / 2, 0.0};
     if (U(0, 1) < 0.5) {
       const Target before = RandomTarget(0.15, 0.33);
-      IkResult ik = kin_.SolveFourVector({before.x, before.y},
-                                         {.jaw_opening_m = 0.07, .wrist_roll_rad = std::numbers::pi / 2,
-                                          .allow_back = false});
+      IkResult ik = kin_.SolveFourVector(
+          {before.x, before.y},
+          {.jaw_opening_m = 0.07, .wrist_roll_rad = std::numbers::pi / 2, .allow_back = false});
       if (ik.ok()) r.start_rad = ik.solutions()[0].joints_rad;
     }
     r.goal.kind = PlanGoal::Kind::kLevelGrasp;
@@ -80,7 +80,8 @@ class ProblemGenerator {
                                    t.grasp_z + U(0.0, 0.08), U(0.015, 0.025), 0.002});
       return p;
     }
-    r.scene.cylinders.push_back({"target", t.x, t.y, ground, t.grasp_z + U(0.02, 0.05), t.radius, 0.002});
+    r.scene.cylinders.push_back(
+        {"target", t.x, t.y, ground, t.grasp_z + U(0.02, 0.05), t.radius, 0.002});
     r.grasp_cylinder_index = 0;
     if (family == "cluttered") {
       const int n = 10 + static_cast<int>(rng_() % 11);
@@ -92,21 +93,23 @@ class ProblemGenerator {
           if (x < 0.08 && std::abs(y) < 0.18) continue;  // on the deck
           std::string name = "c";
           name += std::to_string(i);
-          r.scene.cylinders.push_back({name, x, y, ground, U(-0.05, 0.25),
-                                       U(0.012, 0.03), 0.002});
+          r.scene.cylinders.push_back({name, x, y, ground, U(-0.05, 0.25), U(0.012, 0.03), 0.002});
           break;
         }
       }
     } else if (family == "narrow_passage") {
       // A wall across the radial line to the target with a slot for the forearm and palm.
       const double yaw = std::atan2(t.y, t.x), rr = std::hypot(t.x, t.y) - 0.1;
-      const double gap = 2 * (model_.collision.forearm.radius_m + model_.collision.forearm.padding_m) + 0.02;
+      const double gap =
+          2 * (model_.collision.forearm.radius_m + model_.collision.forearm.padding_m) + 0.02;
       for (double side : {-1.0, 1.0}) {
         const double off = side * (0.5 * gap + 0.08);
         r.scene.boxes.push_back({side < 0 ? "wall_right" : "wall_left",
                                  {rr * std::cos(yaw) - off * std::sin(yaw),
                                   rr * std::sin(yaw) + off * std::cos(yaw), 0.5 * (ground + 0.14)},
-                                 {0.02, 0.16, 0.14 - ground}, yaw, 0.002});
+                                 {0.02, 0.16, 0.14 - ground},
+                                 yaw,
+                                 0.002});
       }
     }
     return p;

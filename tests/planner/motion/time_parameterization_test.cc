@@ -22,13 +22,16 @@ double RestToRest(double d, double v, double a) {
 void ExpectWithinLimits(const JointTrajectory& t, const JointLimits& l) {
   for (std::size_t j = 0; j < t.points.size(); ++j) {
     for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-      EXPECT_LE(std::abs(t.points[j].velocities_rad_per_s[i]), l.max_velocity_rad_per_s[i] * (1 + 1e-9))
+      EXPECT_LE(std::abs(t.points[j].velocities_rad_per_s[i]),
+                l.max_velocity_rad_per_s[i] * (1 + 1e-9))
           << "sample " << j << " joint " << i;
       if (j == 0) continue;
       const double h = t.points[j].time_from_start_s - t.points[j - 1].time_from_start_s;
       ASSERT_GT(h, 0);
-      const double a = (t.points[j].velocities_rad_per_s[i] - t.points[j - 1].velocities_rad_per_s[i]) / h;
-      EXPECT_LE(std::abs(a), l.max_acceleration_rad_per_s2[i] * (1 + 1e-6)) << "sample " << j << " joint " << i;
+      const double a =
+          (t.points[j].velocities_rad_per_s[i] - t.points[j - 1].velocities_rad_per_s[i]) / h;
+      EXPECT_LE(std::abs(a), l.max_acceleration_rad_per_s2[i] * (1 + 1e-6))
+          << "sample " << j << " joint " << i;
     }
   }
 }
@@ -39,7 +42,8 @@ TEST(TimeParameterizationTest, SingleJointMatchesTheAnalyticRestToRestTime) {
     StatusOr<JointTrajectory> t = TimeParameterize({{0, 0, 0, 0}, {0, d, 0, 0}}, l, 0.01);
     ASSERT_TRUE(t.ok()) << t.status().ToString();
     // Near time-optimal: within 0.5 % of the analytic optimum, never faster.
-    const double best = RestToRest(d, l.max_velocity_rad_per_s[1], l.max_acceleration_rad_per_s2[1]);
+    const double best =
+        RestToRest(d, l.max_velocity_rad_per_s[1], l.max_acceleration_rad_per_s2[1]);
     EXPECT_GE(t->duration_s, best * (1 - 1e-9)) << d;
     EXPECT_LE(t->duration_s, best * 1.005) << d;
     ExpectWithinLimits(*t, l);
@@ -56,7 +60,8 @@ TEST(TimeParameterizationTest, JointsAreSynchronised) {
   ASSERT_TRUE(t.ok());
   double slowest = 0;
   for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-    slowest = std::max(slowest, RestToRest(std::abs(goal[i]), l.max_velocity_rad_per_s[i], l.max_acceleration_rad_per_s2[i]));
+    slowest = std::max(slowest, RestToRest(std::abs(goal[i]), l.max_velocity_rad_per_s[i],
+                                           l.max_acceleration_rad_per_s2[i]));
   }
   EXPECT_GE(t->duration_s, slowest * (1 - 1e-9));
   EXPECT_LE(t->duration_s, slowest * 1.005);
