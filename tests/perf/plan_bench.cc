@@ -247,6 +247,7 @@ void Figures() {
   testing::ProblemGenerator gen(planner.get(), 4242);
   std::vector<double> total_cpu_us;
   std::vector<double> total_us, infeasible_us, ours_on_baseline_set, baseline_us;
+  std::vector<double> sampled_baseline_us, sampled_ours_us;  // problems our planner sampled
   int feasible = 0, solved = 0, direct = 0, baseline_solved = 0, baseline_n = 0;
   std::map<std::string, std::vector<double>> by_family;
   std::vector<double> sampled_plan_us, sampled_simplify_us, sampled_param_us, sampled_checks;
@@ -300,6 +301,10 @@ void Figures() {
         baseline_solved += b.solved;
         baseline_us.push_back(b.total_us);
         ours_on_baseline_set.push_back(us);
+        if (r.code == PlanCode::kSuccess && !r.stats.direct_connection) {
+          sampled_baseline_us.push_back(b.total_us);
+          sampled_ours_us.push_back(us);
+        }
       }
     }
   }
@@ -356,6 +361,11 @@ void Figures() {
           std::to_string(baseline_n) + " problems)");
   bench::Metric("plan.baseline.success_rate", baseline_n ? double(baseline_solved) / baseline_n : 0,
                 "ratio", "baseline SUCCESS within 1 s on the same problems");
+  const double sampled_ours = bench::Summarize(sampled_ours_us).median;
+  bench::Metric("plan.sampled.speedup_vs_baseline",
+                sampled_ours > 0 ? bench::Summarize(sampled_baseline_us).median / sampled_ours : 0, "ratio",
+                "the same ratio on the problems the direct line could not solve (" +
+                    std::to_string(sampled_ours_us.size()) + " problems)");
   bench::Metric("plan.speedup_vs_baseline", ours_b.median > 0 ? base.median / ours_b.median : 0,
                 "ratio", "baseline median over ours on the same problems");
 }
