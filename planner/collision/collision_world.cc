@@ -637,6 +637,20 @@ std::array<double, kNumArmJoints> CollisionWorld::JointLeverArms_m() const {
   return {from_yaw, from_shoulder, from_elbow, from_axis};
 }
 
+double CollisionWorld::YawLeverArm_m(const ArmJoints& q) const {
+  // The horizontal distance is convex, so a capsule's largest is at a segment end plus radius.
+  const ArmPose p = impl_->Pose(q);
+  double r = 0;
+  for (const Capsule& c : p.capsules) {
+    r = std::max({r, c.a_m.head<2>().norm() + c.radius_m, c.b_m.head<2>().norm() + c.radius_m});
+  }
+  if (p.has_attached) {  // the farthest corner of its bounding box
+    const Eigen::Vector3d far = p.attached_lo.cwiseAbs().cwiseMax(p.attached_hi.cwiseAbs());
+    r = std::max(r, far.head<2>().norm());
+  }
+  return r;
+}
+
 const ArmKinematics& CollisionWorld::kinematics() const { return impl_->kin; }
 std::uint64_t CollisionWorld::num_checks() const { return impl_->checks; }
 

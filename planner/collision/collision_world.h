@@ -129,6 +129,9 @@ class CollisionWorld {
   //! Largest distance any point of the arm (and held object) can lie from each joint's axis,
   //! [m]; a joint step dq moves no point more than sum_i radius_i |dq_i|.
   std::array<double, kNumArmJoints> JointLeverArms_m() const;
+  //! Largest horizontal distance of any point of the arm (and held object) from the base yaw
+  //! axis at q [m]: the base yaw's lever arm at q, never more than JointLeverArms_m()[0].
+  double YawLeverArm_m(const ArmJoints& q) const;
 
   const ArmKinematics& kinematics() const;
   //! States checked since creation (IsValid, Check and Clearance calls).

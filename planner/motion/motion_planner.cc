@@ -172,10 +172,17 @@ struct MotionPlanner::Impl {
   }
 
   // Steps so that no point moves more than the resolution between checked states.
+  // The base yaw's lever is the arm's horizontal reach, which along the motion exceeds its
+  // value at a by at most what the other joints move a point; a small yaw step skips the FK.
   int Steps(const ArmJoints& a, const ArmJoints& b) const {
-    double move = 0;
-    for (std::size_t i = 0; i < kNumArmJoints; ++i) move += lever_m[i] * std::abs(b[i] - a[i]);
-    return std::max(1, static_cast<int>(std::ceil(move / resolution_m)));
+    double rest = 0;
+    for (std::size_t i = 1; i < kNumArmJoints; ++i) rest += lever_m[i] * std::abs(b[i] - a[i]);
+    const double dyaw = std::abs(b[0] - a[0]);
+    double yaw_lever = lever_m[0];
+    if (dyaw * lever_m[0] > 2 * resolution_m) {
+      yaw_lever = std::min(lever_m[0], std::min(world.YawLeverArm_m(a), world.YawLeverArm_m(b)) + rest);
+    }
+    return std::max(1, static_cast<int>(std::ceil((yaw_lever * dyaw + rest) / resolution_m)));
   }
 
   // b and every intermediate state, coarse to fine (bisection order) so that a blocked motion

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "tests/planner/motion/reference_geometry.h"
 #include "tests/planner/motion/scenes.h"
@@ -330,6 +331,54 @@ TEST(MotionPlannerTest, ApproachIsStraightAndLevel) {
     ++checked;
   }
   EXPECT_GE(checked, 3);
+}
+
+// The motion check's step count: between consecutive checked states of a motion no sampled
+// point of the arm or the held object moves more than the workspace resolution.
+TEST(MotionPlannerTest, CheckedStatesAreAtMostTheResolutionApart) {
+  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  const ArmModel& m = planner->model();
+  Scene scene;
+  scene.attached = AttachedCylinder{0.02, 0.1, 0.002};
+  ASSERT_TRUE(planner->CheckState({0, 0, kPi / 2, 0}, 0.07, scene).valid);  // sets the scene
+  const testing::ReferenceGeometry ref(m, scene, 0.07, true);
+  const double res = m.collision.workspace_resolution_m;
+  std::mt19937_64 rng(21);
+  double worst = 0;
+  for (int c = 0; c < 300; ++c) {
+    ArmJoints a, b;
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      std::uniform_real_distribution<double> u(m.joints[i].min_rad, m.joints[i].max_rad);
+      a[i] = u(rng);
+      b[i] = c % 3 == 0 ? u(rng) : a[i] + 0.3 * (u(rng) - a[i]);
+    }
+    const int n = planner->MotionSteps(a, b);
+    for (int k = 0; k < n; ++k) {
+      ArmJoints qa, qb;
+      for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+        qa[i] = a[i] + (b[i] - a[i]) * k / n;
+        qb[i] = a[i] + (b[i] - a[i]) * (k + 1) / n;
+      }
+      // Fine sub-steps: a point's path between the two checked states, not just its chord.
+      double path = 0;
+      std::vector<testing::RefSegment> prev = ref.Segments(qa);
+      for (int s = 1; s <= 8; ++s) {
+        ArmJoints q;
+        for (std::size_t i = 0; i < kNumArmJoints; ++i) q[i] = qa[i] + (qb[i] - qa[i]) * s / 8;
+        const std::vector<testing::RefSegment> cur = ref.Segments(q);
+        double step = 0;
+        for (std::size_t j = 0; j < cur.size(); ++j) {
+          step = std::max({step, (cur[j].a - prev[j].a).norm(), (cur[j].b - prev[j].b).norm()});
+        }
+        path += step;
+        prev = cur;
+      }
+      worst = std::max(worst, path / res);
+    }
+  }
+  EXPECT_LE(worst, 1.0);
+  EXPECT_GT(worst, 0.5) << "the bound should not be wildly loose";
 }
 
 TEST(MotionPlannerTest, CheckStateReportsValidityAndClearance) {
