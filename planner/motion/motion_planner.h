@@ -94,8 +94,8 @@ struct PlanRequest {
   //! The scene cylinder being grasped (its fingers may touch it during the approach), or -1.
   int grasp_cylinder_index = -1;
   double approach_step_m = 0.005;  //!< IK samples along the approach line [m].
-  double max_approach_deviation_m =
-      0.01;  //!< Bound on the gripper centre's distance from the line [m].
+  //! Bound on the gripper centre's distance from the approach line [m].
+  double max_approach_deviation_m = 0.01;
   double approach_velocity_scaling = 0.3;  //!< The approach is slower than the transfer.
   bool report_clearance = false;  //!< Fill stats.min_clearance_m (costs FCL distance calls).
   //! With append_approach and a grasp cylinder: after the grasp, lift the object straight up by
