@@ -486,21 +486,23 @@ Status ArmPlannerService::Detect(const v1::DetectTargetsRequest& req,
   return OkStatus();
 }
 
-std::unique_ptr<IkRefiner> ArmPlannerService::RefinerPool::Acquire() {
+template <typename T>
+StatusOr<std::unique_ptr<T>> ArmPlannerService::Pool<T>::Acquire() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!free_.empty()) {
-      std::unique_ptr<IkRefiner> r = std::move(free_.back());
+      std::unique_ptr<T> item = std::move(free_.back());
       free_.pop_back();
-      return r;
+      return item;
     }
   }
-  return std::make_unique<IkRefiner>(model_);
+  return factory_(model_);
 }
 
-void ArmPlannerService::RefinerPool::Release(std::unique_ptr<IkRefiner> refiner) {
+template <typename T>
+void ArmPlannerService::Pool<T>::Release(std::unique_ptr<T> item) {
   std::lock_guard<std::mutex> lock(mutex_);
-  free_.push_back(std::move(refiner));
+  free_.push_back(std::move(item));
 }
 
 Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOptions& options,
@@ -555,9 +557,10 @@ Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOption
       return OkStatus();
     }
   }
-  std::unique_ptr<IkRefiner> refiner = refiners_.Acquire();
-  const IkSolveResult out = refiner->SolveIk(r);
-  refiners_.Release(std::move(refiner));
+  StatusOr<std::unique_ptr<IkRefiner>> refiner = refiners_.Acquire();
+  if (!refiner.ok()) return refiner.status();
+  const IkSolveResult out = (*refiner)->SolveIk(r);
+  refiners_.Release(std::move(*refiner));
 
   res->set_refine_evaluations(out.iterations);
   res->set_refine_time_s(out.time_s);
@@ -601,6 +604,258 @@ Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOption
   res->set_path(v1::IK_PATH_UNSPECIFIED);
   res->set_message((analytic.ok() ? std::string("analytic: solved") : "analytic: " + analytic.Message()) +
                    "; refinement: " + out.Message());
+  return OkStatus();
+}
+
+namespace {
+
+// Reads exactly 4 finite joint angles.
+Status ReadJoints(const google::protobuf::RepeatedField<double>& in, const std::string& field,
+                  ArmJoints* out) {
+  if (in.size() != static_cast<int>(kNumArmJoints)) {
+    return InvalidArgumentError(field + ": expected 4 values (base_yaw, shoulder, elbow, "
+                                "wrist_roll), got " + std::to_string(in.size()));
+  }
+  for (int i = 0; i < in.size(); ++i) {
+    if (!std::isfinite(in[i])) return NotFinite(field + "[" + std::to_string(i) + "]", in[i]);
+    (*out)[i] = in[i];
+  }
+  return OkStatus();
+}
+
+void FillTrajectory(const JointTrajectory& in, v1::JointTrajectory* out) {
+  out->set_duration_s(in.duration_s);
+  out->mutable_points()->Reserve(static_cast<int>(in.points.size()));
+  for (const TrajectoryPoint& p : in.points) {
+    v1::TrajectoryPoint* q = out->add_points();
+    q->set_time_from_start_s(p.time_from_start_s);
+    for (double v : p.positions_rad) q->add_positions_rad(v);
+    for (double v : p.velocities_rad_per_s) q->add_velocities_rad_per_s(v);
+  }
+}
+
+}  // namespace
+
+Status ArmPlannerService::ReadScene(const v1::Scene& in, Scene* out) const {
+  if (in.cylinders_size() > kMaxSceneObjects || in.boxes_size() > kMaxSceneObjects) {
+    return InvalidArgumentError("scene: expected at most " + std::to_string(kMaxSceneObjects) +
+                                " cylinders and boxes each, got " +
+                                std::to_string(in.cylinders_size()) + " and " +
+                                std::to_string(in.boxes_size()));
+  }
+  for (int i = 0; i < in.cylinders_size(); ++i) {
+    const v1::CylinderObstacle& c = in.cylinders(i);
+    const std::string f = "scene.cylinders[" + std::to_string(i) + "]";
+    for (double v : {c.x_m(), c.y_m(), c.z_min_m(), c.z_max_m(), c.radius_m(), c.padding_m()}) {
+      if (!std::isfinite(v)) return NotFinite(f, v);
+    }
+    if (c.radius_m() <= 0 || c.padding_m() < 0 || c.z_min_m() >= c.z_max_m()) {
+      return InvalidArgumentError(f + ": expected radius_m > 0, padding_m >= 0 and z_min_m < "
+                                  "z_max_m, got radius " + Fmt("%g", c.radius_m()) + " m, padding " +
+                                  Fmt("%g", c.padding_m()) + " m, z [" + Fmt("%g", c.z_min_m()) +
+                                  ", " + Fmt("%g", c.z_max_m()) + "] m");
+    }
+    out->cylinders.push_back({c.name().empty() ? "c" + std::to_string(i) : c.name(), c.x_m(),
+                              c.y_m(), c.z_min_m(), c.z_max_m(), c.radius_m(), c.padding_m()});
+  }
+  for (int i = 0; i < in.boxes_size(); ++i) {
+    const v1::BoxObstacle& b = in.boxes(i);
+    const std::string f = "scene.boxes[" + std::to_string(i) + "]";
+    for (double v : {b.center().x_m(), b.center().y_m(), b.center().z_m(), b.size_x_m(),
+                     b.size_y_m(), b.size_z_m(), b.yaw_rad(), b.padding_m()}) {
+      if (!std::isfinite(v)) return NotFinite(f, v);
+    }
+    if (b.size_x_m() <= 0 || b.size_y_m() <= 0 || b.size_z_m() <= 0 || b.padding_m() < 0) {
+      return InvalidArgumentError(f + ": expected positive sizes and padding_m >= 0");
+    }
+    BoxObstacle box;
+    box.name = b.name().empty() ? "b" + std::to_string(i) : b.name();
+    box.center_m = {b.center().x_m(), b.center().y_m(), b.center().z_m()};
+    box.size_m = {b.size_x_m(), b.size_y_m(), b.size_z_m()};
+    box.yaw_rad = b.yaw_rad();
+    box.padding_m = b.padding_m();
+    out->boxes.push_back(box);
+  }
+  if (in.has_held_object()) {
+    const v1::HeldObject& h = in.held_object();
+    if (!(h.radius_m() > 0 && h.height_m() > 0 && h.padding_m() >= 0) ||
+        !std::isfinite(h.radius_m() + h.height_m() + h.padding_m())) {
+      return InvalidArgumentError("scene.held_object: expected radius_m > 0, height_m > 0, "
+                                  "padding_m >= 0");
+    }
+    out->attached = AttachedCylinder{h.radius_m(), h.height_m(), h.padding_m()};
+  }
+  return OkStatus();
+}
+
+Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanResponse* res,
+                               double time_budget_s) const {
+  PlanRequest r;
+  if (Status s = ReadJoints(req.start_joints_rad(), "start_joints_rad", &r.start_rad); !s.ok()) {
+    return s;
+  }
+  r.jaw_opening_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
+  const auto jaw = model_.JawOpeningRange();
+  if (!(r.jaw_opening_m >= jaw[0] && r.jaw_opening_m <= jaw[1])) {
+    return InvalidArgumentError("jaw_opening_m: expected an opening in [" + Fmt("%.4f", jaw[0]) +
+                                ", " + Fmt("%.4f", jaw[1]) + "] m, got " +
+                                Fmt("%g", r.jaw_opening_m));
+  }
+  const v1::MotionGoal& g = req.goal();
+  switch (g.goal_case()) {
+    case v1::MotionGoal::kJoints:
+      r.goal.kind = PlanGoal::Kind::kJoints;
+      if (Status s = ReadJoints(g.joints().joints_rad(), "goal.joints.joints_rad",
+                                &r.goal.joints_rad); !s.ok()) {
+        return s;
+      }
+      break;
+    case v1::MotionGoal::kPosition: {
+      const v1::Point3& p = g.position();
+      if (!std::isfinite(p.x_m() + p.y_m() + p.z_m())) {
+        return InvalidArgumentError("goal.position: expected finite coordinates");
+      }
+      r.goal = PlanGoal::Position({p.x_m(), p.y_m(), p.z_m()});
+      break;
+    }
+    case v1::MotionGoal::kLevelGrasp: {
+      const v1::LevelGraspGoal& l = g.level_grasp();
+      const double approach_m = l.has_approach_distance_m() ? l.approach_distance_m() : 0.05;
+      if (!std::isfinite(l.x_m() + l.y_m()) || !(approach_m >= 0 && approach_m <= 0.3)) {
+        return InvalidArgumentError("goal.level_grasp: expected finite x_m, y_m and "
+                                    "approach_distance_m in [0, 0.3] m, got approach " +
+                                    Fmt("%g", approach_m) + " m");
+      }
+      r.goal = PlanGoal::LevelGrasp({l.x_m(), l.y_m()}, approach_m);
+      if (l.has_height_window()) {
+        if (!(l.height_window().min_height_m() <= l.height_window().max_height_m())) {
+          return InvalidArgumentError("goal.level_grasp.height_window: expected min_height_m <= "
+                                      "max_height_m");
+        }
+        r.goal.min_height_m = l.height_window().min_height_m();
+        r.goal.max_height_m = l.height_window().max_height_m();
+      }
+      break;
+    }
+    case v1::MotionGoal::GOAL_NOT_SET:
+      return InvalidArgumentError("goal: expected joints, position or level_grasp, got none");
+  }
+  if (g.has_wrist_roll_rad()) {
+    if (!std::isfinite(g.wrist_roll_rad())) return NotFinite("goal.wrist_roll_rad", g.wrist_roll_rad());
+    r.goal.wrist_roll_rad = g.wrist_roll_rad();
+  }
+  r.goal.allow_back = !g.front_only();
+  if (Status s = ReadScene(req.scene(), &r.scene); !s.ok()) return s;
+  StatusOr<PlannerId> planner = ParsePlannerId(req.planner_id());
+  if (!planner.ok()) return InvalidArgumentError("planner_id: " + planner.status().message());
+  r.planner = *planner;
+  const double budget_s = req.has_time_budget_s() ? req.time_budget_s() : 1.0;
+  if (!(budget_s > 0 && budget_s <= 60)) {
+    return InvalidArgumentError("time_budget_s: expected a value in (0, 60] s, got " +
+                                Fmt("%g", budget_s));
+  }
+  const bool deadline_bound = time_budget_s < budget_s;
+  r.time_budget_s = std::max(std::min(budget_s, time_budget_s), 1e-4);
+  if (req.has_seed()) r.seed = req.seed();
+  r.max_planner_iterations = req.max_planner_iterations();
+  auto scaling = [](bool has, double v, const char* field, double* out) -> Status {
+    if (!has) return OkStatus();
+    if (!(v > 0 && v <= 1)) {
+      return InvalidArgumentError(std::string(field) + ": expected a value in (0, 1], got " +
+                                  Fmt("%g", v));
+    }
+    *out = v;
+    return OkStatus();
+  };
+  if (Status s = scaling(req.has_velocity_scaling(), req.velocity_scaling(), "velocity_scaling",
+                         &r.velocity_scaling); !s.ok()) return s;
+  if (Status s = scaling(req.has_acceleration_scaling(), req.acceleration_scaling(),
+                         "acceleration_scaling", &r.acceleration_scaling); !s.ok()) return s;
+  if (req.has_control_period_s()) {
+    if (!(req.control_period_s() >= 0.001 && req.control_period_s() <= 1)) {
+      return InvalidArgumentError("control_period_s: expected a period in [0.001, 1] s, got " +
+                                  Fmt("%g", req.control_period_s()));
+    }
+    r.control_period_s = req.control_period_s();
+  }
+  r.simplify = !req.skip_simplify();
+  r.smooth = !req.skip_smooth();
+  r.append_approach = req.append_approach();
+  if (req.has_grasp_cylinder_index()) {
+    if (req.grasp_cylinder_index() < 0 ||
+        req.grasp_cylinder_index() >= static_cast<int>(r.scene.cylinders.size())) {
+      return InvalidArgumentError("grasp_cylinder_index: expected an index into scene.cylinders "
+                                  "(0.." + std::to_string(r.scene.cylinders.size()) + "), got " +
+                                  std::to_string(req.grasp_cylinder_index()));
+    }
+    r.grasp_cylinder_index = req.grasp_cylinder_index();
+  }
+  r.append_lift_retreat = req.append_lift_retreat();
+  if (req.has_lift_height_m()) r.lift_height_m = req.lift_height_m();
+  r.report_clearance = req.report_clearance();
+
+  StatusOr<std::unique_ptr<MotionPlanner>> planner_obj = planners_.Acquire();
+  if (!planner_obj.ok()) {
+    return FailedPreconditionError("motion planning needs the config's collision section: " +
+                                   planner_obj.status().message());
+  }
+  const PlanResult out = (*planner_obj)->Plan(r);
+  planners_.Release(std::move(*planner_obj));
+
+  if (out.code == PlanCode::kInvalidRequest) return InvalidArgumentError(out.message);
+  if (out.code == PlanCode::kTimedOut && deadline_bound) {
+    return DeadlineExceededError("the call's deadline ended planning: " + out.message);
+  }
+  res->set_code(static_cast<v1::PlanCode>(static_cast<int>(out.code) + 1));
+  res->set_message(out.message);
+  for (const ArmJoints& q : out.path_rad) {
+    v1::Waypoint* w = res->add_path();
+    for (double v : q) w->add_joints_rad(v);
+  }
+  FillTrajectory(out.trajectory, res->mutable_trajectory());
+  if (!out.approach.points.empty()) FillTrajectory(out.approach, res->mutable_approach());
+  if (!out.lift.points.empty()) FillTrajectory(out.lift, res->mutable_lift());
+  if (!out.retreat.points.empty()) FillTrajectory(out.retreat, res->mutable_retreat());
+  v1::PlanStats* st = res->mutable_stats();
+  st->set_total_s(out.stats.total_s);
+  st->set_planning_s(out.stats.planning_s);
+  st->set_simplify_s(out.stats.simplify_s);
+  st->set_parameterize_s(out.stats.parameterize_s);
+  st->set_seed(out.stats.seed);
+  st->set_direct_connection(out.stats.direct_connection);
+  if (out.stats.goal_branch >= 0) {
+    st->set_goal_branch(ToProto(static_cast<IkBranch>(out.stats.goal_branch)));
+  }
+  st->set_path_length_rad(out.stats.path_length_rad);
+  st->set_min_clearance_m(out.stats.min_clearance_m);
+  st->set_collision_checks(out.stats.collision_checks);
+  st->set_planner_id(PlannerName(r.planner));
+  return OkStatus();
+}
+
+Status ArmPlannerService::Check(const v1::CheckStateRequest& req,
+                                v1::CheckStateResponse* res) const {
+  ArmJoints q;
+  if (Status s = ReadJoints(req.joints_rad(), "joints_rad", &q); !s.ok()) return s;
+  const double jaw_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
+  const auto jaw = model_.JawOpeningRange();
+  if (!(jaw_m >= jaw[0] && jaw_m <= jaw[1])) {
+    return InvalidArgumentError("jaw_opening_m: expected an opening in [" + Fmt("%.4f", jaw[0]) +
+                                ", " + Fmt("%.4f", jaw[1]) + "] m, got " + Fmt("%g", jaw_m));
+  }
+  Scene scene;
+  if (Status s = ReadScene(req.scene(), &scene); !s.ok()) return s;
+  StatusOr<std::unique_ptr<MotionPlanner>> planner = planners_.Acquire();
+  if (!planner.ok()) {
+    return FailedPreconditionError("state checks need the config's collision section: " +
+                                   planner.status().message());
+  }
+  const StateCheckResult out = (*planner)->CheckState(q, jaw_m, scene);
+  planners_.Release(std::move(*planner));
+  res->set_valid(out.valid);
+  res->set_message(out.message);
+  res->set_clearance_m(out.clearance.distance_m);
+  res->set_closest_pair(out.closest_pair);
   return OkStatus();
 }
 
@@ -704,6 +959,18 @@ grpc::ServerUnaryReactor* ArmPlannerService::DetectTargets(
     grpc::CallbackServerContext* ctx, const v1::DetectTargetsRequest* request,
     v1::DetectTargetsResponse* response) {
   return Answer(ctx, [&] { return Detect(*request, response); });
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::PlanMotion(grpc::CallbackServerContext* ctx,
+                                                        const v1::MotionPlanRequest* request,
+                                                        v1::MotionPlanResponse* response) {
+  return Answer(ctx, [&] { return Plan(*request, response, SecondsLeft(ctx)); });
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::CheckState(grpc::CallbackServerContext* ctx,
+                                                        const v1::CheckStateRequest* request,
+                                                        v1::CheckStateResponse* response) {
+  return Answer(ctx, [&] { return Check(*request, response); });
 }
 
 grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkPacked(

@@ -12,6 +12,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/kinematics/ik_refinement.h"
 #include "planner/model/arm_model.h"
+#include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
 
 namespace armplan::rpc {
@@ -38,6 +39,12 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* DetectTargets(grpc::CallbackServerContext* ctx,
                                           const v1::DetectTargetsRequest* request,
                                           v1::DetectTargetsResponse* response) override;
+  grpc::ServerUnaryReactor* PlanMotion(grpc::CallbackServerContext* ctx,
+                                       const v1::MotionPlanRequest* request,
+                                       v1::MotionPlanResponse* response) override;
+  grpc::ServerUnaryReactor* CheckState(grpc::CallbackServerContext* ctx,
+                                       const v1::CheckStateRequest* request,
+                                       v1::CheckStateResponse* response) override;
   grpc::ServerUnaryReactor* ComputeIkPacked(grpc::CallbackServerContext* ctx,
                                             const v1::ComputeIkPackedRequest* request,
                                             v1::ComputeIkPackedResponse* response) override;
@@ -54,7 +61,13 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   Status Calibrate(const v1::CalibrateRequest& request, v1::CalibrateResponse* response) const;
   Status Detect(const v1::DetectTargetsRequest& request, v1::DetectTargetsResponse* response) const;
 
+  //! time_budget_s: what is left of the caller's deadline.
+  Status Plan(const v1::MotionPlanRequest& request, v1::MotionPlanResponse* response,
+              double time_budget_s = std::numeric_limits<double>::infinity()) const;
+  Status Check(const v1::CheckStateRequest& request, v1::CheckStateResponse* response) const;
+
   static constexpr int kMaxScanRays = 100000;
+  static constexpr int kMaxSceneObjects = 256;
 
   static constexpr int kMaxBatchSize = 100000;
   static constexpr int kMaxPackedTargets = 100000;
@@ -77,24 +90,32 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
                 v1::ComputeIkResponse* response) const;
   Status CheckRefinementOptions(const v1::IkRefinementOptions& options, int batch_index) const;
 
-  // IkRefiner holds NLopt state and is single-threaded: calls borrow one from this pool.
-  class RefinerPool {
+  // IkRefiner and MotionPlanner hold solver state and are single-threaded: each call borrows
+  // one from a pool, which grows to the number of concurrent calls.
+  template <typename T>
+  class Pool {
    public:
-    explicit RefinerPool(const ArmModel& model) : model_(model) {}
-    std::unique_ptr<IkRefiner> Acquire();
-    void Release(std::unique_ptr<IkRefiner> refiner);
+    using Factory = StatusOr<std::unique_ptr<T>> (*)(const ArmModel&);
+    Pool(const ArmModel& model, Factory factory) : model_(model), factory_(factory) {}
+    StatusOr<std::unique_ptr<T>> Acquire();
+    void Release(std::unique_ptr<T> item);
 
    private:
     const ArmModel& model_;
+    Factory factory_;
     std::mutex mutex_;
-    std::vector<std::unique_ptr<IkRefiner>> free_;
+    std::vector<std::unique_ptr<T>> free_;
   };
+  Status ReadScene(const v1::Scene& in, Scene* out) const;
 
   ArmModel model_;
   ArmKinematics kinematics_;
   double default_jaw_opening_m_;
   v1::ArmModel model_message_;
-  mutable RefinerPool refiners_{model_};
+  mutable Pool<IkRefiner> refiners_{model_, [](const ArmModel& m) -> StatusOr<std::unique_ptr<IkRefiner>> {
+    return std::make_unique<IkRefiner>(m);
+  }};
+  mutable Pool<MotionPlanner> planners_{model_, &MotionPlanner::Create};
   perception::TargetDetector detector_{model_};
 };
 

@@ -9,6 +9,9 @@
          [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
       calibrate SAMPLES.csv --out FILE.yaml [--hold-lengths] [--hold-offsets] [--hold-lidar]
       detect --scan FILE.json [--method fit|seed] [--plot PNG]
+      plan (--joints J J J J | --position X Y Z | --grasp X Y) [--start J J J J]
+           [--scene FILE.json] [--planner RRTConnect|RRTstar] [--seed N] [--plot PNG]
+      check J J J J [--scene FILE.json]
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -20,6 +23,7 @@ import sys
 
 from google.protobuf import json_format
 
+from armplan._stubs import pb
 from armplan.client import ArmPlannerClient, ArmplanError
 
 
@@ -63,7 +67,6 @@ def _print_fk(r):
 
 
 def _print_ik(r):
-    from armplan._stubs import pb
     path = pb.IkPath.Name(r.path).removeprefix("IK_PATH_").lower()
     print(f"{len(r.solutions)} solution(s) by the {path} path, jaw {r.jaw_opening_m:.4f} m, |D| "
           f"{r.gripper_reach_m:.4f} m")
@@ -160,6 +163,27 @@ def _parser():
     det.add_argument("--method", choices=["fit", "seed"], default="fit",
                      help="fit: ours (default); seed: the seed paper's method")
     det.add_argument("--plot", metavar="PNG", help="draw the scan, targets and reach")
+    plan = sub.add_parser("plan", help="plan a collision-free trajectory")
+    goal = plan.add_mutually_exclusive_group(required=True)
+    goal.add_argument("--joints", type=float, nargs=4, metavar="J", help="goal joints [rad]")
+    goal.add_argument("--position", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                      help="goal gripper centre [m]")
+    goal.add_argument("--grasp", type=float, nargs=2, metavar=("X", "Y"),
+                      help="level grasp of a vertical object at (X, Y) [m]: ends at the pre-grasp")
+    plan.add_argument("--start", type=float, nargs=4, metavar="J",
+                      help="start joints [rad] (default: the neutral pose)")
+    plan.add_argument("--scene", metavar="FILE.json",
+                      help='{"cylinders": [{x_m, y_m, z_min_m, z_max_m, radius_m}], "boxes": [...]}')
+    plan.add_argument("--planner", default="", help="RRTConnect (default) or RRTstar")
+    plan.add_argument("--seed", type=int, help="fixed seed: same path every time")
+    plan.add_argument("--budget", type=float, metavar="S", help="time budget [s] (default 1)")
+    plan.add_argument("--approach", action="store_true", help="with --grasp: also the approach")
+    plan.add_argument("--grasp-cylinder", type=int, metavar="I",
+                      help="index of the scene cylinder being grasped (the fingers may touch it)")
+    plan.add_argument("--plot", metavar="PNG", help="joint positions and velocities vs time")
+    chk = sub.add_parser("check", help="validity and clearance of one state")
+    chk.add_argument("joints", type=float, nargs=4, metavar="J")
+    chk.add_argument("--scene", metavar="FILE.json")
     cal = sub.add_parser("calibrate", help="fit the arm model to measured samples")
     cal.add_argument("samples", help="CSV of samples (docs/CALIBRATION.md)")
     cal.add_argument("--out", required=True, metavar="FILE.yaml",
@@ -235,6 +259,58 @@ def main(argv=None):
                     if args.plot:
                         print(f"wrote {args.plot}")
                 return 0
+            if args.command in ("plan", "check"):
+                scene = None
+                if args.scene:
+                    try:
+                        with open(args.scene) as f:
+                            doc = json.load(f)
+                        scene = arm.scene(doc.get("cylinders", ()), doc.get("boxes", ()),
+                                          doc.get("held_object"))
+                    except OSError as e:
+                        print(f"armctl: {args.scene}: {e.strerror}", file=sys.stderr)
+                        return 2
+                    except (ValueError, TypeError, KeyError, AttributeError) as e:
+                        print(f"armctl: {args.scene}: {e}", file=sys.stderr)
+                        return 2
+                if args.command == "check":
+                    r = arm.check_state(args.joints, scene=scene)
+                    print(json.dumps(_to_json(r), indent=2) if args.json else
+                          f"{'valid' if r.valid else 'INVALID'}: {r.message}; clearance "
+                          f"{r.clearance_m * 1000:.1f} mm ({r.closest_pair})")
+                    return 0 if r.valid else 1
+                start = args.start
+                if start is None:
+                    start = [j.neutral_rad for j in arm.model().joints][:4]
+                options = {"planner_id": args.planner, "append_approach": args.approach}
+                if args.grasp_cylinder is not None:
+                    options["grasp_cylinder_index"] = args.grasp_cylinder
+                if args.seed is not None:
+                    options["seed"] = args.seed
+                if args.budget is not None:
+                    options["time_budget_s"] = args.budget
+                r = arm.plan(start, joints_rad=args.joints, position_m=args.position,
+                             level_grasp_xy_m=args.grasp, scene=scene, **options)
+                if args.plot and r.trajectory.points:
+                    from armplan.plot import plot_trajectory
+                    plot_trajectory(r, arm.model(), args.plot)
+                if args.json:
+                    print(json.dumps(_to_json(r), indent=2))
+                else:
+                    st = r.stats
+                    print(f"{pb.PlanCode.Name(r.code).removeprefix('PLAN_CODE_')}"
+                          + (f": {r.message}" if r.message else ""))
+                    if r.code == pb.PLAN_CODE_SUCCESS:
+                        print(f"  {len(r.path)} waypoints, {r.trajectory.duration_s:.2f} s of "
+                              f"motion, {len(r.trajectory.points)} samples; planned in "
+                              f"{st.total_s * 1e6:.0f} us ({st.planner_id}, seed {st.seed}"
+                              + (", direct" if st.direct_connection else "")
+                              + f", {st.collision_checks} checks)")
+                        if r.approach.points:
+                            print(f"  approach {r.approach.duration_s:.2f} s")
+                    if args.plot and r.trajectory.points:
+                        print(f"wrote {args.plot}")
+                return 0 if r.code == pb.PLAN_CODE_SUCCESS else 1
             if args.command == "calibrate":
                 try:
                     with open(args.samples) as f:

@@ -185,3 +185,47 @@ class ArmPlannerClient:
             raise ValueError(f"method: expected one of {sorted(methods)}, got {method!r}")
         req = pb.DetectTargetsRequest(scan=scan, method=methods[method])
         return self._stub.DetectTargets(req, timeout=self.timeout_s)
+
+    @staticmethod
+    def scene(cylinders=(), boxes=(), held_object=None):
+        """A Scene message from dicts: cylinders {name, x_m, y_m, z_min_m, z_max_m, radius_m,
+        padding_m}, boxes {name, center (x, y, z), size_m (x, y, z), yaw_rad, padding_m}."""
+        sc = pb.Scene()
+        for c in cylinders:
+            sc.cylinders.add(**c)
+        for b in boxes:
+            b = dict(b)
+            cx, cy, cz = b.pop("center")
+            sx, sy, sz = b.pop("size_m")
+            sc.boxes.add(center=pb.Point3(x_m=cx, y_m=cy, z_m=cz), size_x_m=sx, size_y_m=sy,
+                         size_z_m=sz, **b)
+        if held_object:
+            sc.held_object.CopyFrom(pb.HeldObject(**held_object))
+        return sc
+
+    @_wrap
+    def plan(self, start_joints_rad, joints_rad=None, position_m=None, level_grasp_xy_m=None,
+             scene=None, approach_distance_m=None, **options):
+        """PlanMotion to one goal: joints_rad, position_m (x, y, z) or level_grasp_xy_m (x, y).
+        options are MotionPlanRequest fields (planner_id, seed, time_budget_s, ...)."""
+        req = pb.MotionPlanRequest(start_joints_rad=list(start_joints_rad), **options)
+        if joints_rad is not None:
+            req.goal.joints.joints_rad.extend(joints_rad)
+        elif position_m is not None:
+            req.goal.position.x_m, req.goal.position.y_m, req.goal.position.z_m = position_m
+        elif level_grasp_xy_m is not None:
+            req.goal.level_grasp.x_m, req.goal.level_grasp.y_m = level_grasp_xy_m
+            if approach_distance_m is not None:
+                req.goal.level_grasp.approach_distance_m = approach_distance_m
+        if scene is not None:
+            req.scene.CopyFrom(scene)
+        return self._stub.PlanMotion(req, timeout=self.timeout_s)
+
+    @_wrap
+    def check_state(self, joints_rad, scene=None, jaw_opening_m=None):
+        req = pb.CheckStateRequest(joints_rad=list(joints_rad))
+        if jaw_opening_m is not None:
+            req.jaw_opening_m = jaw_opening_m
+        if scene is not None:
+            req.scene.CopyFrom(scene)
+        return self._stub.CheckState(req, timeout=self.timeout_s)

@@ -54,3 +54,38 @@ def plot_detection(scan, detection, model, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_trajectory(response, model, path):
+    """Joint positions and velocities against time for every segment of a plan, with the
+    configured velocity limits."""
+    segments = [("transfer", response.trajectory), ("approach", response.approach),
+                ("lift", response.lift), ("retreat", response.retreat)]
+    names = ["base_yaw", "shoulder", "elbow", "wrist_roll"]
+    fig, (ax_q, ax_v) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    t0 = 0.0
+    for label, traj in segments:
+        if not traj.points:
+            continue
+        t = [t0 + p.time_from_start_s for p in traj.points]
+        for j in range(4):
+            ax_q.plot(t, [p.positions_rad[j] for p in traj.points], color=f"C{j}",
+                      label=names[j] if label == "transfer" else None)
+            ax_v.plot(t, [p.velocities_rad_per_s[j] for p in traj.points], color=f"C{j}")
+        ax_q.axvline(t0, color="0.8", lw=0.8)
+        ax_q.annotate(label, (t0, ax_q.get_ylim()[1]), fontsize=8, va="top")
+        t0 = t[-1]
+    for j, jinfo in enumerate(list(model.joints)[:4]):
+        ax_v.axhline(jinfo.max_velocity_rad_per_s, color=f"C{j}", ls=":", lw=0.8)
+        ax_v.axhline(-jinfo.max_velocity_rad_per_s, color=f"C{j}", ls=":", lw=0.8)
+    ax_q.set_ylabel("position [rad]")
+    ax_v.set_ylabel("velocity [rad/s]")
+    ax_v.set_xlabel("time [s]")
+    ax_q.legend(fontsize=8, loc="best")
+    ax_q.set_title(f"plan: {response.stats.planner_id}, {len(response.path)} waypoints, "
+                   f"planning {response.stats.total_s * 1e3:.2f} ms")
+    for ax in (ax_q, ax_v):
+        ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,87 @@
+"""PlanMotion and CheckState through a real server and armctl."""
+import json
+import math
+
+import pytest
+
+SCENE = {"cylinders": [
+    {"name": "target", "x_m": 0.25, "y_m": 0.05, "z_min_m": -0.13, "z_max_m": 0.3,
+     "radius_m": 0.015},
+    {"name": "post", "x_m": 0.15, "y_m": -0.15, "z_min_m": -0.13, "z_max_m": 0.4,
+     "radius_m": 0.03}]}
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    p = tmp_path / "scene.json"
+    p.write_text(json.dumps(SCENE))
+    return str(p)
+
+
+def test_grasp_plan_is_timed_within_limits_and_reproducible(armctl, scene_file, tmp_path):
+    model = json.loads(armctl("--json", "model").stdout)
+    limits = [(j["min_rad"], j["max_rad"], j["max_velocity_rad_per_s"]) for j in model["joints"]]
+    args = ("--json", "plan", "--grasp", "0.25", "0.05", "--scene", scene_file, "--approach",
+            "--grasp-cylinder", "0", "--seed", "11")
+    png = tmp_path / "traj.png"
+    r = armctl(*args, "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    plan = json.loads(r.stdout)
+    assert plan["code"] == "PLAN_CODE_SUCCESS"
+    assert plan["stats"]["seed"] == 11
+    for seg in ("trajectory", "approach"):
+        pts = plan[seg]["points"]
+        assert len(pts) >= 2
+        times = [p["time_from_start_s"] for p in pts]
+        assert times == sorted(times) and times[0] == 0
+        assert abs(times[-1] - plan[seg]["duration_s"]) < 1e-9
+        for p in pts:
+            for q, v, (lo, hi, vmax) in zip(p["positions_rad"], p["velocities_rad_per_s"], limits):
+                assert lo - 1e-9 <= q <= hi + 1e-9
+                assert abs(v) <= vmax + 1e-9
+        assert all(abs(v) < 1e-9 for v in pts[-1]["velocities_rad_per_s"])  # ends at rest
+    # The approach ends with the gripper level at the target, checked by FK.
+    end = plan["approach"]["points"][-1]["positions_rad"]
+    fk = json.loads(armctl("--json", "fk", *map(str, end)).stdout)
+    g = fk["gripper_center"]
+    assert math.dist((g["x_m"], g["y_m"]), (0.25, 0.05)) < 0.005
+    assert abs(fk["tilt_rad"]) < 1e-6
+    assert png.stat().st_size > 10000
+    # Same seed, same path.
+    again = json.loads(armctl(*args).stdout)
+    assert again["path"] == plan["path"]
+
+
+def test_impossible_plans_say_why(armctl, scene_file, client):
+    # Goal inside the post.
+    r = armctl("plan", "--position", "0.15", "-0.15", "0.1", "--scene", scene_file)
+    assert r.returncode == 1, r.stdout
+    assert r.stdout.startswith(("GOAL_IN_COLLISION", "NO_IK_SOLUTION")), r.stdout
+    # Start inside the post: find a configuration there by IK.
+    ik = client.ik(0.15, -0.15, 0.1, model="three", front_only=True)
+    start = list(ik.solutions[0].joints_rad)
+    r = armctl("plan", "--joints", "0", "0", "1.5707963", "0", "--start", *map(str, start),
+               "--scene", scene_file)
+    assert r.returncode == 1 and r.stdout.startswith("START_STATE_IN_COLLISION"), r.stdout
+    r = armctl("plan", "--grasp", "0.9", "0", "--scene", scene_file)
+    assert r.returncode == 1 and r.stdout.startswith("NO_IK_SOLUTION"), r.stdout
+
+
+@pytest.mark.parametrize("args,words", [
+    (("plan", "--joints", "0", "0", "0", "0", "--planner", "PRM"), "planner_id"),
+    (("plan", "--joints", "0", "nan", "0", "0"), "goal.joints.joints_rad[1]: expected a finite"),
+    (("plan", "--joints", "0", "0", "0", "0", "--budget", "0"), "time_budget_s: expected"),
+])
+def test_malformed_plan_requests_are_invalid_argument(armctl, args, words):
+    r = armctl(*args)
+    assert r.returncode == 1 and "INVALID_ARGUMENT" in r.stderr and words in r.stderr, r.stderr
+
+
+def test_check_state_reports_collisions_and_clearance(armctl, scene_file, client):
+    r = armctl("check", "0", "0", "1.5707963", "0", "--scene", scene_file)
+    assert r.returncode == 0 and r.stdout.startswith("valid: free"), r.stdout
+    ik = client.ik(0.15, -0.15, 0.1, model="three", front_only=True)
+    r = armctl("--json", "check", *map(str, ik.solutions[0].joints_rad), "--scene", scene_file)
+    assert r.returncode == 1
+    assert json.loads(r.stdout)["valid"] is False
+    assert "post" in json.loads(r.stdout)["message"]
