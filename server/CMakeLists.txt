@@ -7,7 +7,7 @@ add_library(armplan_service
 add_library(armplan::service ALIAS armplan_service)
 target_include_directories(armplan_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_service
-  PUBLIC armplan::planner armplan::perception armplan::motion armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
 
 add_executable(armplan-server main.cc)

@@ -18,9 +18,10 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: armplan-server --config FILE [--listen HOST:PORT]\n"
+    "usage: armplan-server --config FILE [--listen HOST:PORT] [--lidar-port PATH]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
-    "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n";
+    "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n"
+    "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -30,22 +31,22 @@ int Fail(const std::string& message, int code = 2) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string config_path, listen = "127.0.0.1:50051";
+  std::string config_path, listen = "127.0.0.1:50051", lidar_port;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    auto value = [&](const char* name) -> const char* {
-      if (i + 1 >= argc) return nullptr;
-      (void)name;
-      return argv[++i];
-    };
+    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     if (arg == "--config") {
-      const char* v = value("--config");
+      const char* v = value();
       if (!v) return Fail("--config: expected a file name\n" + std::string(kUsage));
       config_path = v;
     } else if (arg == "--listen") {
-      const char* v = value("--listen");
+      const char* v = value();
       if (!v) return Fail("--listen: expected HOST:PORT\n" + std::string(kUsage));
       listen = v;
+    } else if (arg == "--lidar-port") {
+      const char* v = value();
+      if (!v) return Fail("--lidar-port: expected a device path\n" + std::string(kUsage));
+      lidar_port = v;
     } else if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;
@@ -65,7 +66,8 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  auto server = armplan::rpc::StartServer(*model, {.listen_address = listen});
+  auto server =
+      armplan::rpc::StartServer(*model, {.listen_address = listen, .lidar_port = lidar_port});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   const armplan::ArmKinematics kin(*model);
@@ -76,6 +78,7 @@ int main(int argc, char** argv) {
                ARMPLAN_VERSION, config_path.c_str(), model->name.c_str(),
                model->servo.model_name.c_str(),
                kin.MaxReachFromShoulder(model->GripperReachFromJawOpening(jaw[0])), jaw[0], jaw[1]);
+  if (!lidar_port.empty()) std::fprintf(stderr, "armplan-server: LIDAR on %s\n", lidar_port.c_str());
   const std::string host = listen.substr(0, listen.rfind(':'));
   std::printf("armplan-server: listening on %s:%d\n", host.c_str(), (*server)->port());
   std::fflush(stdout);

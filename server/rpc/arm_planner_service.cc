@@ -137,6 +137,11 @@ ArmPlannerService::ArmPlannerService(const ArmModel& model)
           model_.neutral_rad[static_cast<int>(Joint::kGripper)])),
       model_message_(BuildModelMessage(model_, kinematics_)) {}
 
+void ArmPlannerService::AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar) {
+  std::lock_guard<std::mutex> lock(lidar_mutex_);
+  lidar_ = std::move(lidar);
+}
+
 Status ArmPlannerService::Fk(const v1::ComputeFkRequest& req, v1::ComputeFkResponse* res) const {
   if (req.joints_rad_size() != static_cast<int>(kNumArmJoints)) {
     return InvalidArgumentError(
@@ -432,24 +437,44 @@ Status ArmPlannerService::Calibrate(const v1::CalibrateRequest& req,
 
 Status ArmPlannerService::Detect(const v1::DetectTargetsRequest& req,
                                  v1::DetectTargetsResponse* res) const {
-  if (!req.has_scan()) {
-    return FailedPreconditionError(
-        "scan: expected a LaserScan in the request; this server has no live LIDAR connected");
-  }
-  const v1::LaserScan& in = req.scan();
-  if (in.ranges_m_size() > kMaxScanRays) {
-    return InvalidArgumentError("scan.ranges_m: expected at most " + std::to_string(kMaxScanRays) +
-                                " rays, got " + std::to_string(in.ranges_m_size()));
-  }
   perception::LaserScan scan;
-  scan.angle_min_rad = in.angle_min_rad();
-  if (in.has_angle_max_rad()) scan.angle_max_rad = in.angle_max_rad();
-  scan.angle_increment_rad = in.angle_increment_rad();
-  scan.time_increment_s = in.time_increment_s();
-  scan.scan_time_s = in.scan_time_s();
-  scan.range_min_m = in.range_min_m();
-  scan.range_max_m = in.range_max_m();
-  scan.ranges_m.assign(in.ranges_m().begin(), in.ranges_m().end());
+  if (!req.has_scan()) {
+    std::lock_guard<std::mutex> lock(lidar_mutex_);
+    if (!lidar_) {
+      return FailedPreconditionError(
+          "scan: expected a LaserScan in the request; this server has no live LIDAR "
+          "(start it with --lidar-port)");
+    }
+    StatusOr<perception::LaserScan> live = lidar_->GrabScan();
+    if (!live.ok()) {
+      return UnavailableError("live LIDAR: " + live.status().message());
+    }
+    scan = std::move(*live);
+    v1::LaserScan* out = res->mutable_live_scan();
+    out->set_angle_min_rad(scan.angle_min_rad);
+    if (std::isfinite(scan.angle_max_rad)) out->set_angle_max_rad(scan.angle_max_rad);
+    out->set_angle_increment_rad(scan.angle_increment_rad);
+    out->set_time_increment_s(scan.time_increment_s);
+    out->set_scan_time_s(scan.scan_time_s);
+    out->set_range_min_m(scan.range_min_m);
+    out->set_range_max_m(scan.range_max_m);
+    out->mutable_ranges_m()->Add(scan.ranges_m.begin(), scan.ranges_m.end());
+  } else {
+    const v1::LaserScan& in = req.scan();
+    if (in.ranges_m_size() > kMaxScanRays) {
+      return InvalidArgumentError("scan.ranges_m: expected at most " +
+                                  std::to_string(kMaxScanRays) + " rays, got " +
+                                  std::to_string(in.ranges_m_size()));
+    }
+    scan.angle_min_rad = in.angle_min_rad();
+    if (in.has_angle_max_rad()) scan.angle_max_rad = in.angle_max_rad();
+    scan.angle_increment_rad = in.angle_increment_rad();
+    scan.time_increment_s = in.time_increment_s();
+    scan.scan_time_s = in.scan_time_s();
+    scan.range_min_m = in.range_min_m();
+    scan.range_max_m = in.range_max_m();
+    scan.ranges_m.assign(in.ranges_m().begin(), in.ranges_m().end());
+  }
   perception::DetectionMethod method = perception::DetectionMethod::kFit;
   if (req.method() == v1::DETECTION_METHOD_SEED) {
     method = perception::DetectionMethod::kSeed;

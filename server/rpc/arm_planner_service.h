@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "armplan/v1/arm_planner.grpc.pb.h"
+#include "drivers/hokuyo/urg_driver.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/kinematics/ik_refinement.h"
 #include "planner/model/arm_model.h"
@@ -20,6 +21,9 @@ namespace armplan::rpc {
 class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
  public:
   explicit ArmPlannerService(const ArmModel& model);
+
+  //! The live LIDAR that DetectTargets uses when a request carries no scan.
+  void AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar);
 
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
@@ -117,6 +121,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   }};
   mutable Pool<MotionPlanner> planners_{model_, &MotionPlanner::Create};
   perception::TargetDetector detector_{model_};
+  mutable std::mutex lidar_mutex_;  // one transaction on the sensor at a time
+  std::unique_ptr<hokuyo::UrgDriver> lidar_;
 };
 
 }  // namespace armplan::rpc

@@ -42,6 +42,13 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
   auto service = std::make_unique<ArmPlannerService>(model);
+  if (!options.lidar_port.empty()) {
+    auto lidar = std::make_unique<hokuyo::UrgDriver>(hokuyo::DriverOptions{.port_path = options.lidar_port});
+    if (Status s = lidar->Connect(); !s.ok()) {
+      return UnavailableError("LIDAR on " + options.lidar_port + ": " + s.message());
+    }
+    service->AttachLidar(std::move(lidar));
+  }
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &port);

@@ -16,6 +16,7 @@ namespace armplan::rpc {
 
 struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";  //!< host:port; port 0 picks a free one.
+  std::string lidar_port;  //!< SCIP 2.0 sensor (e.g. /dev/ttyACM0 or an emulator link); "" none.
 };
 
 class RunningServer {
@@ -40,6 +41,7 @@ class RunningServer {
 //! True for 127.0.0.0/8, localhost and [::1] addresses (host part of host:port).
 bool IsLoopbackAddress(const std::string& listen_address);
 
+//! Connects the LIDAR when one is given (failing if it does not answer the handshake).
 //! Refuses a non-loopback bind: without TLS or tokens anyone who reaches the port could command
 //! the arm (docs/SECURITY.md).
 StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,

@@ -1,8 +1,18 @@
 """armctl detect against a real server on scans ray-cast here (independently of the emulator)."""
 import json
 import math
+import os
+import signal
+import subprocess
+import time
 
 import pytest
+import yaml
+
+from conftest import ARMCTL, ROOT, SERVER_BIN, Server
+
+LIDAR_EMULATOR = os.environ.get(
+    "ARMPLAN_LIDAR_EMULATOR_BIN", str(ROOT / "build" / "drivers" / "hokuyo" / "armplan-lidar-emulator"))
 
 
 def cast_scan(cylinders, n=1081, angle_min=-3 * math.pi / 4, increment=math.pi / 720):
@@ -83,3 +93,51 @@ def test_scan_file_errors_are_usage_errors(armctl, tmp_path):
     assert r.returncode == 2 and "expected the key 'angle_min'" in r.stderr
     r = armctl("detect", "--scan", str(tmp_path / "missing.json"))
     assert r.returncode == 2 and "missing.json" in r.stderr
+
+
+def test_live_scan_from_the_emulated_lidar_finds_the_scene(tmp_path):
+    """armplan-server --lidar-port on the UTM-30LX emulator's pty: armctl scan sees the scene's
+    cylinders where the scene file puts them (LIDAR frame -> arm frame by the mount)."""
+    scene_path = ROOT / "config" / "scenes" / "default.yaml"
+    link = tmp_path / "lidar"
+    emu = subprocess.Popen([LIDAR_EMULATOR, "--link", str(link), "--scene", str(scene_path)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 10
+        while not link.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert link.exists(), emu.stderr.read() if emu.poll() is not None else "no link"
+        server = Server("--lidar-port", str(link))
+        try:
+            png = tmp_path / "live.png"
+            r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", server.address, "--json",
+                                "scan", "--plot", str(png)], capture_output=True, text=True,
+                               timeout=60)
+            assert r.returncode == 0, r.stderr
+            d = json.loads(r.stdout)
+            assert len(d["live_scan"]["ranges_m"]) == 1081
+            found = [(t["center_sensor"]["x_m"], t["center_sensor"]["y_m"]) for t in d["targets"]
+                     if t["shape"] == "circle"]
+            for c in yaml.safe_load(scene_path.read_text())["cylinders"]:
+                # sigma = 10 mm range noise: the fit is good to a few millimetres.
+                assert min(math.dist(f, (c["x_m"], c["y_m"])) for f in found) < 0.01, found
+            chosen = d["targets"][d["chosen_index"]]
+            assert abs(chosen["center_arm"]["x_m"] - (chosen["center_sensor"]["x_m"] - 0.10)) < 1e-9
+            assert png.stat().st_size > 10000
+        finally:
+            server.stop()
+    finally:
+        emu.send_signal(signal.SIGTERM)
+        emu.wait(timeout=10)
+
+
+def test_scan_without_a_live_lidar_is_a_failed_precondition(armctl):
+    r = armctl("scan")
+    assert r.returncode == 1 and "FAILED_PRECONDITION" in r.stderr and "--lidar-port" in r.stderr
+
+
+def test_server_refuses_a_lidar_that_does_not_answer(tmp_path):
+    r = subprocess.run([SERVER_BIN, "--config", str(ROOT / "config" / "crustcrawler_ax18a.yaml"),
+                        "--listen", "127.0.0.1:0", "--lidar-port", str(tmp_path / "none")],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1 and "LIDAR on" in r.stderr, r.stderr

@@ -156,7 +156,9 @@ void Figures() {
 
   // gRPC: a real server on a loopback port in this process, a sync client, and the same
   // handler called directly as the baseline.
-  auto server = rpc::StartServer(m, {.listen_address = "127.0.0.1:0"});
+  rpc::ServerOptions options;
+  options.listen_address = "127.0.0.1:0";
+  auto server = rpc::StartServer(m, options);
   if (!server.ok()) {
     std::fprintf(stderr, "%s\n", server.status().ToString().c_str());
     return;

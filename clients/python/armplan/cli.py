@@ -9,6 +9,7 @@
          [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
       calibrate SAMPLES.csv --out FILE.yaml [--hold-lengths] [--hold-offsets] [--hold-lidar]
       detect --scan FILE.json [--method fit|seed] [--plot PNG]
+      scan [--method fit|seed] [--plot PNG]   the server's live LIDAR (--lidar-port)
       plan (--joints J J J J | --position X Y Z | --grasp X Y) [--start J J J J]
            [--scene FILE.json] [--planner RRTConnect|RRTstar] [--seed N] [--plot PNG]
       check J J J J [--scene FILE.json]
@@ -163,6 +164,9 @@ def _parser():
     det.add_argument("--method", choices=["fit", "seed"], default="fit",
                      help="fit: ours (default); seed: the seed paper's method")
     det.add_argument("--plot", metavar="PNG", help="draw the scan, targets and reach")
+    live = sub.add_parser("scan", help="targets in a scan from the server's live LIDAR")
+    live.add_argument("--method", choices=["fit", "seed"], default="fit")
+    live.add_argument("--plot", metavar="PNG", help="draw the scan, targets and reach")
     plan = sub.add_parser("plan", help="plan a collision-free trajectory")
     goal = plan.add_mutually_exclusive_group(required=True)
     goal.add_argument("--joints", type=float, nargs=4, metavar="J", help="goal joints [rad]")
@@ -237,18 +241,22 @@ def main(argv=None):
                            refinement=refinement)
                 print(json.dumps(_to_json(r), indent=2)) if args.json else _print_ik(r)
                 return 0
-            if args.command == "detect":
-                from armplan.client import scan_from_json
-                try:
-                    with open(args.scan) as f:
-                        scan = scan_from_json(json.load(f))
-                except OSError as e:
-                    print(f"armctl: {args.scan}: {e.strerror}", file=sys.stderr)
-                    return 2
-                except (ValueError, TypeError) as e:
-                    print(f"armctl: {args.scan}: {e}", file=sys.stderr)
-                    return 2
+            if args.command in ("detect", "scan"):
+                scan = None
+                if args.command == "detect":
+                    from armplan.client import scan_from_json
+                    try:
+                        with open(args.scan) as f:
+                            scan = scan_from_json(json.load(f))
+                    except OSError as e:
+                        print(f"armctl: {args.scan}: {e.strerror}", file=sys.stderr)
+                        return 2
+                    except (ValueError, TypeError) as e:
+                        print(f"armctl: {args.scan}: {e}", file=sys.stderr)
+                        return 2
                 r = arm.detect(scan, method=args.method)
+                if scan is None:
+                    scan = r.live_scan
                 if args.plot:
                     from armplan.plot import plot_detection
                     plot_detection(scan, r, arm.model(), args.plot)

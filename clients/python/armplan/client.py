@@ -178,12 +178,15 @@ class ArmPlannerClient:
         return self._stub.Calibrate(req, timeout=self.timeout_s)
 
     @_wrap
-    def detect(self, scan, method="fit"):
-        """Targets in a LaserScan message (see scan_from_json); method "fit" (ours) or "seed"."""
+    def detect(self, scan=None, method="fit"):
+        """Targets in a LaserScan message (see scan_from_json), or in a scan the server grabs
+        from its live sensor when scan is None; method "fit" (ours) or "seed"."""
         methods = {"fit": pb.DETECTION_METHOD_FIT, "seed": pb.DETECTION_METHOD_SEED}
         if method not in methods:
             raise ValueError(f"method: expected one of {sorted(methods)}, got {method!r}")
-        req = pb.DetectTargetsRequest(scan=scan, method=methods[method])
+        req = pb.DetectTargetsRequest(method=methods[method])
+        if scan is not None:
+            req.scan.CopyFrom(scan)
         return self._stub.DetectTargets(req, timeout=self.timeout_s)
 
     @staticmethod
