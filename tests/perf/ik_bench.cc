@@ -14,23 +14,14 @@
 #include "server/rpc/server.h"
 #include "tests/perf/bench_metrics.h"
 #include "tests/perf/kdl_chain.h"
+#include "tests/perf/reference_model.h"
 
 namespace armplan::bench {
 namespace {
 
 constexpr double kJawM = 0.05;
 
-const ArmModel& Model() {
-  static const ArmModel model = [] {
-    StatusOr<ArmModel> m = LoadArmModel(ARMPLAN_SOURCE_DIR "/config/crustcrawler_ax18a.yaml");
-    if (!m.ok()) {
-      std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
-      std::exit(1);
-    }
-    return *m;
-  }();
-  return model;
-}
+const ArmModel& Model() { return ReferenceModel(); }
 
 struct Targets {
   std::vector<Eigen::Vector3d> points;      // three-vector targets

@@ -9,6 +9,7 @@
 #include "planner/model/arm_config.h"
 #include "planner/perception/target_detector.h"
 #include "tests/perf/bench_metrics.h"
+#include "tests/perf/reference_model.h"
 #include "tests/planner/perception/synthetic_scan.h"
 
 namespace {
@@ -19,15 +20,7 @@ using armplan::perception::PlanarScene;
 using armplan::perception::TargetDetector;
 namespace synth = armplan::perception::testing;
 
-armplan::ArmModel Model() {
-  auto m =
-      armplan::LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
-  if (!m.ok()) {
-    std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
-    std::exit(1);
-  }
-  return *m;
-}
+const armplan::ArmModel& Model() { return armplan::bench::ReferenceModel(); }
 
 armplan::perception::DetectorOptions Options() {
   armplan::perception::DetectorOptions o;

@@ -24,6 +24,7 @@
 #include "planner/model/arm_config.h"
 #include "planner/motion/motion_planner.h"
 #include "tests/perf/bench_metrics.h"
+#include "tests/perf/reference_model.h"
 #include "tests/planner/motion/scenes.h"
 
 namespace armplan {
@@ -45,15 +46,7 @@ double ThreadCpuUs() {
   return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
 }
 
-ArmModel Model() {
-  StatusOr<ArmModel> m =
-      LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
-  if (!m.ok()) {
-    std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
-    std::exit(1);
-  }
-  return *m;
-}
+const ArmModel& Model() { return bench::ReferenceModel(); }
 
 // A capsule as a triangle mesh (12 around, 4 rings per cap), centred, along z.
 std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> CapsuleMesh(double radius, double length) {

@@ -23,6 +23,7 @@
 #include "planner/model/arm_config.h"
 #include "tests/perf/bench_metrics.h"
 #include "tests/perf/kdl_chain.h"
+#include "tests/perf/reference_model.h"
 
 namespace armplan {
 namespace {
@@ -30,15 +31,7 @@ namespace {
 constexpr double kJawOpeningM = 0.05;
 constexpr double kToleranceM = 1e-5;  // TRAC-IK's default epsilon, for every solver here
 
-ArmModel LoadModel() {
-  StatusOr<ArmModel> m =
-      LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
-  if (!m.ok()) {
-    std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
-    std::exit(1);
-  }
-  return *m;
-}
+const ArmModel& LoadModel() { return bench::ReferenceModel(); }
 
 struct Case {
   ArmJoints q{};
@@ -70,7 +63,7 @@ double Percentile(std::vector<double> samples, double q) {
 }
 
 void BM_RefineOne(benchmark::State& state) {
-  static const ArmModel model = LoadModel();
+  static const ArmModel& model = LoadModel();
   static IkRefiner refiner(model);
   static const std::vector<Case> cases = MakeCases(model, 1000);
   std::size_t i = 0;
