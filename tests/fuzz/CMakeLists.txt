@@ -6,12 +6,15 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES Clang)
   return()
 endif()
 
+# armplan_add_fuzzer(name runs sources... [LIBS libraries...])
 function(armplan_add_fuzzer name runs)
-  add_executable(armplan_fuzz_${name} ${ARGN} ${PROJECT_SOURCE_DIR}/planner/common/status.cc)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "" "" "LIBS")
+  add_executable(armplan_fuzz_${name} ${arg_UNPARSED_ARGUMENTS}
+                 ${PROJECT_SOURCE_DIR}/planner/common/status.cc)
   target_include_directories(armplan_fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(armplan_fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(armplan_fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(armplan_fuzz_${name} PRIVATE armplan_warnings)
+  target_link_libraries(armplan_fuzz_${name} PRIVATE armplan_warnings ${arg_LIBS})
   set(work_corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus_${name})
   file(MAKE_DIRECTORY ${work_corpus})
   add_test(NAME fuzz_${name}
@@ -22,3 +25,9 @@ endfunction()
 
 armplan_add_fuzzer(dxl_status 200000 dxl_status_fuzz.cc ${PROJECT_SOURCE_DIR}/drivers/dynamixel/protocol1.cc)
 armplan_add_fuzzer(scip_reply 200000 scip_reply_fuzz.cc ${PROJECT_SOURCE_DIR}/drivers/hokuyo/scip.cc)
+armplan_add_fuzzer(dxl2_packet 200000 dxl2_packet_fuzz.cc
+                   ${PROJECT_SOURCE_DIR}/drivers/dynamixel/protocol2.cc)
+armplan_add_fuzzer(arm_config 20000 arm_config_fuzz.cc
+                   ${PROJECT_SOURCE_DIR}/planner/model/arm_config.cc
+                   ${PROJECT_SOURCE_DIR}/planner/model/arm_model.cc
+                   LIBS yaml-cpp Eigen3::Eigen)

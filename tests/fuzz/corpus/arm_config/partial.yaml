@@ -1,0 +1,2 @@
+name: x
+geometry: {shoulder_offset_m: 1}
