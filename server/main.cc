@@ -6,6 +6,7 @@
 // port); stops cleanly on SIGINT or SIGTERM.
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -19,9 +20,11 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: armplan-server --config FILE [--listen HOST:PORT] [--lidar-port PATH]\n"
+    "                      [--max-concurrent-plans N]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n"
-    "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n";
+    "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n"
+    "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -32,6 +35,7 @@ int Fail(const std::string& message, int code = 2) {
 
 int main(int argc, char** argv) {
   std::string config_path, listen = "127.0.0.1:50051", lidar_port;
+  int max_concurrent_plans = 2;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -47,6 +51,15 @@ int main(int argc, char** argv) {
       const char* v = value();
       if (!v) return Fail("--lidar-port: expected a device path\n" + std::string(kUsage));
       lidar_port = v;
+    } else if (arg == "--max-concurrent-plans") {
+      const char* v = value();
+      char* end = nullptr;
+      const long n = v ? std::strtol(v, &end, 10) : 0;
+      if (!v || *end != '\0' || n < 1 || n > 1000) {
+        return Fail("--max-concurrent-plans: expected a count in 1..1000, got '" +
+                    std::string(v ? v : "") + "'");
+      }
+      max_concurrent_plans = static_cast<int>(n);
     } else if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;
@@ -67,7 +80,9 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   auto server =
-      armplan::rpc::StartServer(*model, {.listen_address = listen, .lidar_port = lidar_port});
+      armplan::rpc::StartServer(*model, {.listen_address = listen,
+                                         .lidar_port = lidar_port,
+                                         .max_concurrent_plans = max_concurrent_plans});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   const armplan::ArmKinematics kin(*model);

@@ -130,12 +130,13 @@ grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Fn&& fn) {
 
 }  // namespace
 
-ArmPlannerService::ArmPlannerService(const ArmModel& model)
+ArmPlannerService::ArmPlannerService(const ArmModel& model, int max_concurrent_plans)
     : model_(model),
       kinematics_(model_),
       default_jaw_opening_m_(model_.JawOpeningFromGripperAngle(
           model_.neutral_rad[static_cast<int>(Joint::kGripper)])),
-      model_message_(BuildModelMessage(model_, kinematics_)) {}
+      model_message_(BuildModelMessage(model_, kinematics_)),
+      max_concurrent_plans_(max_concurrent_plans) {}
 
 void ArmPlannerService::AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar) {
   std::lock_guard<std::mutex> lock(lidar_mutex_);
@@ -819,6 +820,17 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
   if (req.has_lift_height_m()) r.lift_height_m = req.lift_height_m();
   r.report_clearance = req.report_clearance();
 
+  // Each plan holds a gRPC callback thread for up to its budget: refuse beyond the cap rather
+  // than queue behind it.
+  struct InFlight {
+    std::atomic<int>& count;
+    ~InFlight() { --count; }
+  } in_flight{plans_in_flight_};
+  if (++plans_in_flight_ > max_concurrent_plans_) {
+    return Status(StatusCode::kResourceExhausted,
+                  "expected at most " + std::to_string(max_concurrent_plans_) +
+                      " PlanMotion calls at once, got another while they run; retry later");
+  }
   StatusOr<std::unique_ptr<MotionPlanner>> planner_obj = planners_.Acquire();
   if (!planner_obj.ok()) {
     return FailedPreconditionError("motion planning needs the config's collision section: " +

@@ -3,6 +3,7 @@
 // what keeps a ComputeIk round trip in tens of microseconds.
 #pragma once
 
+#include <atomic>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -20,7 +21,8 @@ namespace armplan::rpc {
 
 class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
  public:
-  explicit ArmPlannerService(const ArmModel& model);
+  //! max_concurrent_plans bounds PlanMotion calls in flight (each holds a gRPC thread).
+  explicit ArmPlannerService(const ArmModel& model, int max_concurrent_plans = 2);
 
   //! The live LIDAR that DetectTargets uses when a request carries no scan.
   void AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar);
@@ -121,6 +123,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   }};
   mutable Pool<MotionPlanner> planners_{model_, &MotionPlanner::Create};
   perception::TargetDetector detector_{model_};
+  const int max_concurrent_plans_;
+  mutable std::atomic<int> plans_in_flight_{0};
   mutable std::mutex lidar_mutex_;  // one transaction on the sensor at a time
   std::unique_ptr<hokuyo::UrgDriver> lidar_;
 };

@@ -41,7 +41,11 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
-  auto service = std::make_unique<ArmPlannerService>(model);
+  if (options.max_concurrent_plans < 1) {
+    return InvalidArgumentError("max_concurrent_plans: expected at least 1, got " +
+                                std::to_string(options.max_concurrent_plans));
+  }
+  auto service = std::make_unique<ArmPlannerService>(model, options.max_concurrent_plans);
   if (!options.lidar_port.empty()) {
     auto lidar = std::make_unique<hokuyo::UrgDriver>(hokuyo::DriverOptions{.port_path = options.lidar_port});
     if (Status s = lidar->Connect(); !s.ok()) {

@@ -17,6 +17,7 @@ namespace armplan::rpc {
 struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";  //!< host:port; port 0 picks a free one.
   std::string lidar_port;  //!< SCIP 2.0 sensor (e.g. /dev/ttyACM0 or an emulator link); "" none.
+  int max_concurrent_plans = 2;  //!< PlanMotion calls in flight; more get RESOURCE_EXHAUSTED.
 };
 
 class RunningServer {

@@ -1,8 +1,13 @@
 """PlanMotion and CheckState through a real server and armctl."""
 import json
 import math
+import threading
+import time
 
 import pytest
+
+from armplan import ArmPlannerClient, ArmplanError
+from conftest import Server
 
 SCENE = {"cylinders": [
     {"name": "target", "x_m": 0.25, "y_m": 0.05, "z_min_m": -0.13, "z_max_m": 0.3,
@@ -85,3 +90,34 @@ def test_check_state_reports_collisions_and_clearance(armctl, scene_file, client
     assert r.returncode == 1
     assert json.loads(r.stdout)["valid"] is False
     assert "post" in json.loads(r.stdout)["message"]
+
+
+def test_plans_beyond_the_concurrency_cap_are_refused():
+    # A post blocks the straight swing, so the planner runs; RRT* keeps improving until its
+    # budget ends, so the first call holds its slot for 3 s.
+    s = Server("--max-concurrent-plans", "1")
+    try:
+        first = {}
+        post = ArmPlannerClient.scene([{"name": "post", "x_m": 0.25, "y_m": 0.0, "z_min_m": -0.13,
+                                        "z_max_m": 0.5, "radius_m": 0.03}])
+
+        def long_plan():
+            with ArmPlannerClient(s.address, timeout_s=20) as c:
+                first["r"] = c.plan([-1.0, 0.5, 0.8, 0.0], joints_rad=[1.0, 0.5, 0.8, 0.0],
+                                    scene=post, planner_id="RRTstar", time_budget_s=3.0, seed=3)
+
+        t = threading.Thread(target=long_plan)
+        t.start()
+        time.sleep(0.5)
+        with ArmPlannerClient(s.address, timeout_s=20) as c:
+            with pytest.raises(ArmplanError) as e:
+                c.plan([0, 0, 1.5707963, 0], joints_rad=[-1.0, 0.5, 0.8, 0.0])
+            assert e.value.code == "RESOURCE_EXHAUSTED"
+            assert "at most 1 PlanMotion calls at once" in e.value.details
+        t.join(timeout=30)
+        assert first["r"].code == 1, first["r"].message  # PLAN_CODE_SUCCESS
+        assert not first["r"].stats.direct_connection
+        with ArmPlannerClient(s.address, timeout_s=20) as c:  # the slot is free again
+            assert c.plan([0, 0, 1.5707963, 0], joints_rad=[-1.0, 0.5, 0.8, 0.0]).code == 1
+    finally:
+        s.stop()
