@@ -75,6 +75,18 @@ StatusOr<StartupReport> ArmServos::Configure() {
     return InvalidArgumentError(Format("status_return_level: expected 0..2, got %d",
                                        options_.status_return_level));
   }
+  // Status return level and return delay of one servo; false with the reason on a failed read.
+  auto read_levels = [this](int id, int* level, int* delay_code, std::string* problem) {
+    StatusOr<int> srl = bus_.Read1(id, kAddrStatusReturnLevel);
+    StatusOr<int> delay = bus_.Read1(id, kAddrReturnDelay);
+    if (!srl.ok() || !delay.ok()) {
+      *problem = (!srl.ok() ? srl.status() : delay.status()).message();
+      return false;
+    }
+    *level = *srl;
+    *delay_code = *delay;
+    return true;
+  };
   StartupReport report;
   for (int id : ServoIds()) {
     ServoStartup s;
@@ -93,15 +105,10 @@ StatusOr<StartupReport> ArmServos::Configure() {
     if (head.ok()) {
       s.model_number = head->data[0] | (head->data[1] << 8);
       s.firmware_version = head->data[2];
-      StatusOr<int> srl = bus_.Read1(id, kAddrStatusReturnLevel);
-      StatusOr<int> delay = bus_.Read1(id, kAddrReturnDelay);
-      if (!srl.ok() || !delay.ok()) {
-        s.problem = (!srl.ok() ? srl.status() : delay.status()).message();
+      if (!read_levels(id, &s.status_return_level_before, &s.return_delay_before, &s.problem)) {
         report.servos.push_back(s);
         continue;
       }
-      s.status_return_level_before = *srl;
-      s.return_delay_before = *delay;
     } else if (head.status().code() == StatusCode::kDeadlineExceeded) {
       s.status_return_level_before = 0;
     } else {
@@ -131,19 +138,16 @@ StatusOr<StartupReport> ArmServos::Configure() {
     }
     bus_.SetStatusReturnLevel(id, options_.status_return_level);
     if (options_.status_return_level >= 1) {
-      StatusOr<int> srl = bus_.Read1(id, kAddrStatusReturnLevel);
-      StatusOr<int> delay = bus_.Read1(id, kAddrReturnDelay);
-      if (!srl.ok() || !delay.ok()) {
-        s.problem = (!srl.ok() ? srl.status() : delay.status()).message();
+      if (!read_levels(id, &s.status_return_level_after, &s.return_delay_after, &s.problem)) {
         report.servos.push_back(s);
         continue;
       }
-      s.status_return_level_after = *srl;
-      s.return_delay_after = *delay;
-      if (*srl != options_.status_return_level || *delay != options_.return_delay_code) {
+      if (s.status_return_level_after != options_.status_return_level ||
+          s.return_delay_after != options_.return_delay_code) {
         s.problem = Format("read back status return level %d and return delay %d; expected %d "
                            "and %d",
-                           *srl, *delay, options_.status_return_level, options_.return_delay_code);
+                           s.status_return_level_after, s.return_delay_after,
+                           options_.status_return_level, options_.return_delay_code);
       }
     } else {
       s.status_return_level_after = 0;
