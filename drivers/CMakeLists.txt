@@ -1,3 +1,4 @@
 # Device drivers and emulators: no gRPC here (ARCHITECTURE.md).
 add_subdirectory(dynamixel)
 add_subdirectory(hokuyo)
+add_subdirectory(twin)

@@ -148,6 +148,10 @@ struct Emulator::Servo {
     c.moving_speed = Get(table, 32, 2);
     c.torque_limit = Get(table, 34, 2);
     c.torque_enabled = table[24] != 0;
+    c.cw_compliance_margin = table[26];
+    c.ccw_compliance_margin = table[27];
+    c.cw_compliance_slope = table[28];
+    c.ccw_compliance_slope = table[29];
     return c;
   }
 
@@ -488,6 +492,7 @@ void Emulator::Serve() {
         if (bad && (e->packet.id == kBroadcastId || FindLocked(e->packet.id) == nullptr)) continue;
         StepPlantsLocked(Now());
         HandlePacketLocked(e->packet.id, e->packet.code, e->packet.params, bad, replies, delays_s);
+        for (auto& s : servos_) s->plant->OnCommand(s->Command());
       }
     }
     for (std::size_t i = 0; i < replies.size(); ++i) {

@@ -32,6 +32,10 @@ struct PlantCommand {
   int moving_speed = 0;      //!< 0.111 rpm per unit; 0 = as fast as possible.
   int torque_limit = 1023;   //!< 0.1 % of stall torque per unit.
   bool torque_enabled = false;
+  int cw_compliance_margin = 1;    //!< Dead band below the goal [ticks] (factory 1).
+  int ccw_compliance_margin = 1;   //!< Dead band above the goal [ticks].
+  int cw_compliance_slope = 32;    //!< Error over which torque ramps to the limit [ticks].
+  int ccw_compliance_slope = 32;
 };
 
 //! What the motor reports back into the control table.
@@ -50,6 +54,9 @@ class Plant {
   //! Advances by dt_s under command; returns the new state.
   virtual PlantState Step(const PlantCommand& command, double dt_s) = 0;
   virtual PlantState State() const = 0;
+  //! Told after every packet that may have changed the command, so a plant that runs on its own
+  //! clock (the MuJoCo twin) sees a new goal at once rather than at the next packet.
+  virtual void OnCommand(const PlantCommand& /*command*/) {}
 };
 
 //! Moves toward the goal with time constant tau, no faster than the moving speed (or the

@@ -72,9 +72,26 @@ class AnalyticSceneSource : public RangeSource {
   std::mt19937_64 rng_;
 };
 
+//! What the MuJoCo twin needs beyond the planar outline of a scene object (docs/TWIN.md).
+//! The analytic LIDAR source ignores it; every key is optional in the file.
+struct ObjectPhysics {
+  double height_m = 0;    //!< Standing on the ground, [m].
+  double mass_kg = 0;     //!< [kg]; unused for a static object.
+  double friction = 0.8;  //!< Sliding friction coefficient (MuJoCo's first friction value).
+  bool is_static = false; //!< true: fixed to the world; false: a free body that can tip and slide.
+};
+//! Defaults when a file leaves the physical keys out: tall light tubes that can fall over, and
+//! boxes that are fixed obstacles (old scene files keep loading and mean what they meant).
+inline constexpr ObjectPhysics kDefaultCylinderPhysics{0.45, 0.15, 0.8, false};
+inline constexpr ObjectPhysics kDefaultBoxPhysics{0.5, 2.0, 0.8, true};
+inline constexpr double kDefaultWallHeightM = 1.0;
+
 struct SceneFile {
   perception::PlanarScene scene;
   NoiseModel noise;
+  std::vector<ObjectPhysics> cylinder_physics;  //!< One per scene.cylinders entry.
+  std::vector<ObjectPhysics> box_physics;       //!< One per scene.boxes entry.
+  double wall_height_m = kDefaultWallHeightM;   //!< Walls are static, [m].
 };
 //! Loads a scene YAML (cylinders, boxes, walls, noise; docs/LIDAR.md). Unknown keys, missing
 //! keys and bad values are INVALID_ARGUMENT with the file and key in the message.

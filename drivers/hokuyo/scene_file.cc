@@ -50,6 +50,22 @@ double Number(const YAML::Node& map, const std::string& key, const std::string& 
   return v;
 }
 
+// The optional physical keys of a cylinder or box (height, mass, friction, static).
+ObjectPhysics Physics(const YAML::Node& map, const std::string& where, ObjectPhysics out,
+                      Ctx* ctx) {
+  if (map["height_m"]) out.height_m = Number(map, "height_m", where, ctx, true);
+  if (map["mass_kg"]) out.mass_kg = Number(map, "mass_kg", where, ctx, true);
+  if (map["friction"]) out.friction = Number(map, "friction", where, ctx, true);
+  if (const YAML::Node s = map["static"]) {
+    try {
+      out.is_static = s.as<bool>();
+    } catch (const YAML::Exception&) {
+      ctx->Fail(where + ".static", "expected true or false, got '" + s.as<std::string>("?") + "'");
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::string& source_name) {
@@ -64,7 +80,11 @@ StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::stri
   if (!root || root.IsNull())
     return InvalidArgumentError(source_name + ": expected a map, got nothing");
   try {
-    CheckKeys(root, "scene", {"frame", "noise", "cylinders", "boxes", "walls"}, &ctx);
+    CheckKeys(root, "scene", {"frame", "noise", "cylinders", "boxes", "walls", "wall_height_m"},
+              &ctx);
+    if (root["wall_height_m"]) {
+      out.wall_height_m = Number(root, "wall_height_m", "scene", &ctx, true);
+    }
     if (root["frame"] && root["frame"].as<std::string>() != "lidar") {
       ctx.Fail("frame", "expected 'lidar', got '" + root["frame"].as<std::string>() + "'");
     }
@@ -86,16 +106,21 @@ StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::stri
     if (const YAML::Node cyl = list("cylinders"); cyl && cyl.IsSequence()) {
       for (std::size_t i = 0; i < cyl.size(); ++i) {
         const std::string w = "cylinders[" + std::to_string(i) + "]";
-        CheckKeys(cyl[i], w, {"x_m", "y_m", "radius_m"}, &ctx);
+        CheckKeys(cyl[i], w,
+                  {"x_m", "y_m", "radius_m", "height_m", "mass_kg", "friction", "static"}, &ctx);
         out.scene.cylinders.push_back({Number(cyl[i], "x_m", w, &ctx, false),
                                        Number(cyl[i], "y_m", w, &ctx, false),
                                        Number(cyl[i], "radius_m", w, &ctx, true)});
+        out.cylinder_physics.push_back(Physics(cyl[i], w, kDefaultCylinderPhysics, &ctx));
       }
     }
     if (const YAML::Node boxes = list("boxes"); boxes && boxes.IsSequence()) {
       for (std::size_t i = 0; i < boxes.size(); ++i) {
         const std::string w = "boxes[" + std::to_string(i) + "]";
-        CheckKeys(boxes[i], w, {"x_m", "y_m", "size_x_m", "size_y_m", "yaw_rad"}, &ctx);
+        CheckKeys(boxes[i], w,
+                  {"x_m", "y_m", "size_x_m", "size_y_m", "yaw_rad", "height_m", "mass_kg",
+                   "friction", "static"},
+                  &ctx);
         perception::SceneBox b;
         b.center_x_m = Number(boxes[i], "x_m", w, &ctx, false);
         b.center_y_m = Number(boxes[i], "y_m", w, &ctx, false);
@@ -103,6 +128,7 @@ StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::stri
         b.size_y_m = Number(boxes[i], "size_y_m", w, &ctx, true);
         if (boxes[i]["yaw_rad"]) b.yaw_rad = Number(boxes[i], "yaw_rad", w, &ctx, false);
         out.scene.boxes.push_back(b);
+        out.box_physics.push_back(Physics(boxes[i], w, kDefaultBoxPhysics, &ctx));
       }
     }
     if (const YAML::Node walls = list("walls"); walls && walls.IsSequence()) {
