@@ -67,6 +67,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     return InvalidArgumentError("twin: expected a timestep in (0, 0.01] s, got " +
                                 N(o.timestep_s));
   }
+  if (!(o.contact_time_constant_s >= 2 * o.timestep_s)) {
+    return InvalidArgumentError("twin: expected a contact time constant >= 2 timesteps (" +
+                                N(2 * o.timestep_s) + " s), got " +
+                                N(o.contact_time_constant_s));
+  }
   const ArmGeometry& g = model.geometry;
   const GripperGeometry& gr = g.gripper;
   const double a_r = g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad);
@@ -117,8 +122,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     << QuatAboutY(-pi / 2) << "\">\n"
     << "<joint name=\"wrist_roll\" type=\"hinge\" axis=\"0 0 1\" "
     << JointAttributes(J[3], o, o.armature_kg_m2) << "/>\n"
-    << "<geom name=\"palm\" type=\"capsule\" fromto=\"0 0 0 0 0 " << N(gr.palm_reach_m)
-    << "\" size=\"" << N(c.palm.radius_m) << "\" mass=\"" << N(o.palm_mass_kg) << "\"/>\n"
+    // The wrist and gripper servos end at the finger pivot line: a box there, not the
+    // planner's capsule, whose round cap would reach into the jaws.
+    << "<geom name=\"palm\" type=\"box\" pos=\"0 0 " << N(gr.palm_reach_m / 2) << "\" size=\""
+    << V3(c.palm.radius_m, c.palm.radius_m, gr.palm_reach_m / 2) << "\" mass=\""
+    << N(o.palm_mass_kg) << "\"/>\n"
     << "<site name=\"tool_axis\" pos=\"0 0 0\" size=\"0.005\"/>\n";
   for (int side : {+1, -1}) {
     const std::string name = side > 0 ? "finger_right" : "finger_left";
@@ -132,7 +140,8 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
       << JointAttributes(J[4], o, armature) << "/>\n"
       << "<geom name=\"" << name << "\" type=\"box\" pos=\"0 0 " << N(finger_len / 2)
       << "\" size=\"" << V3(gr.finger_width_m / 2, o.finger_paddle_depth_m / 2, finger_len / 2)
-      << "\" condim=\"4\" friction=\"" << N(o.finger_friction) << " 0.005 0.0001\" mass=\""
+      << "\" condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
+      << N(o.finger_friction) << " 0.005 0.0001\" mass=\""
       << N(o.finger_mass_kg) << "\" rgba=\"0.8 0.5 0.2 1\"/>\n"
       << "<site name=\"" << name << "_center\" pos=\"0 0 " << N(gr.finger_length_m)
       << "\" size=\"0.003\"/>\n"
@@ -154,7 +163,8 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     x << "<body name=\"" << name << "\" pos=\"" << V3(xy[0], xy[1], c.ground_z_m + p.height_m / 2)
       << "\">" << (p.is_static ? "" : "<freejoint/>") << "<geom name=\"" << name
       << "\" type=\"cylinder\" size=\"" << N(cyl.radius_m) << " " << N(p.height_m / 2)
-      << "\" condim=\"4\" friction=\"" << N(p.friction) << " 0.005 0.0001\" mass=\""
+      << "\" condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
+      << N(p.friction) << " 0.005 0.0001\" mass=\""
       << N(p.mass_kg) << "\" rgba=\"0.2 0.4 0.8 1\"/></body>\n";
   }
   for (std::size_t i = 0; i < scene.scene.boxes.size(); ++i) {

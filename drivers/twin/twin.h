@@ -47,6 +47,10 @@ struct TwinOptions {
   //! Paddle extent along the finger pivot axis (the jaw's depth), [m].
   double finger_paddle_depth_m = 0.03;
   double finger_friction = 1.0;       //!< Rubber-padded paddles.
+  //! Stiffness of finger and object contacts (MuJoCo solref time constant) [s]: MuJoCo's
+  //! default 0.02 s lets a 6 mm paddle driven through the geared servo sink through a
+  //! cylinder's wall; at least two timesteps.
+  double contact_time_constant_s = 0.004;
   //! Motor rotor inertia reflected through the gearbox (dominates the link inertia) [kg m^2].
   double armature_kg_m2 = 0.003;
   double gear_damping_n_m_s = 0.01;   //!< Viscous gearbox friction [N m s / rad].
