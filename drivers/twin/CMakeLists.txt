@@ -14,3 +14,6 @@ target_link_libraries(armplan_drivers_twin
   PUBLIC armplan::dynamixel armplan::hokuyo Eigen3::Eigen
   PRIVATE armplan_warnings ${MUJOCO_LIBRARY})
 target_include_directories(armplan_drivers_twin SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
+
+add_executable(armplan-twin twin_main.cc)
+target_link_libraries(armplan-twin PRIVATE armplan::twin armplan_warnings)

@@ -249,17 +249,24 @@ void Twin::UpdateEventsLocked() {
       touching.emplace_back(g1, g2);
     }
   }
-  std::sort(touching.begin(), touching.end());
-  touching.erase(std::unique(touching.begin(), touching.end()), touching.end());
+  // A contact that flickers (a finger resting on the ground) is one collision: a pair is
+  // reported again only after it has been apart for kCollisionGapS.
+  constexpr double kCollisionGapS = 0.2;
   for (const auto& p : touching) {
-    if (!std::binary_search(touching_.begin(), touching_.end(), p)) {
+    auto it = std::find_if(touching_.begin(), touching_.end(),
+                           [&](const auto& seen) { return seen.first == p; });
+    if (it == touching_.end() || now - it->second > kCollisionGapS) {
       const char* a = mj_id2name(m_, mjOBJ_GEOM, p.first);
       const char* b = mj_id2name(m_, mjOBJ_GEOM, p.second);
       events_.push_back({now, EventKind::kCollision, a ? a : "?",
                          std::string(a ? a : "?") + " - " + (b ? b : "?")});
     }
+    if (it == touching_.end()) {
+      touching_.emplace_back(p, now);
+    } else {
+      it->second = now;
+    }
   }
-  touching_ = std::move(touching);
 
   for (std::size_t i = 0; i < objects_.size(); ++i) {
     Object& o = objects_[i];

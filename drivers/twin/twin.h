@@ -174,7 +174,8 @@ class Twin {
   int left_finger_qpos_ = -1, left_finger_dof_ = -1;
   int lidar_site_ = -1, lidar_body_ = -1;
   std::vector<int> geom_role_;  // per geom: see twin.cc
-  std::vector<std::pair<int, int>> touching_;  // arm-world geom pairs in contact last step
+  //! Arm-world geom pairs that have touched, with the last time they did [s].
+  std::vector<std::pair<std::pair<int, int>, double>> touching_;
 };
 
 }  // namespace armplan::twin

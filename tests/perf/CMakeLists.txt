@@ -44,3 +44,8 @@ target_link_libraries(armplan_bench_dxl PRIVATE armplan::dynamixel)
 armplan_add_benchmark(perception perception_bench.cc)
 target_link_libraries(armplan_bench_perception PRIVATE armplan::perception)
 target_compile_definitions(armplan_bench_perception PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# MuJoCo twin, simulated seconds per wall second (issue 7).
+armplan_add_benchmark(twin twin_bench.cc)
+target_link_libraries(armplan_bench_twin PRIVATE armplan::twin)
+target_compile_definitions(armplan_bench_twin PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,150 @@
+// armplan-twin standalone: both ptys serve the real drivers, a goal moves the simulated arm,
+// ground truth and events arrive as JSON lines, and SIGTERM exits 0 and removes the links.
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "drivers/dynamixel/arm_servos.h"
+#include "drivers/hokuyo/urg_driver.h"
+#include "planner/model/arm_config.h"
+
+extern char** environ;
+
+namespace armplan::twin {
+namespace {
+
+int WaitExit(pid_t pid, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  int status = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (::waitpid(pid, &status, WNOHANG) == pid) return status;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, &status, 0);
+  return -1;
+}
+
+bool WaitForLink(const std::string& path) {
+  struct stat st {};
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (::lstat(path.c_str(), &st) != 0) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+TEST(TwinBinary, ServesBothDevicesWritesTruthAndStopsCleanly) {
+  char dir[] = "/tmp/armplan_twinbin_XXXXXX";
+  ASSERT_NE(::mkdtemp(dir), nullptr);
+  const std::string arm_link = std::string(dir) + "/arm", lidar_link = std::string(dir) + "/lidar",
+                    truth = std::string(dir) + "/truth.jsonl";
+  const std::string config = std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml";
+  const std::string scene = std::string(ARMPLAN_SOURCE_DIR) + "/config/scenes/default.yaml";
+  std::string binary = ARMPLAN_TWIN_BINARY;
+  std::vector<std::string> args = {binary,       "--config",     config,    "--scene",
+                                   scene,        "--servo-link", arm_link,  "--lidar-link",
+                                   lidar_link,   "--truth",      truth,     "--realtime",
+                                   "--seed",     "5"};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(::posix_spawn(&pid, binary.c_str(), nullptr, nullptr, argv.data(), environ), 0);
+  ASSERT_TRUE(WaitForLink(arm_link) && WaitForLink(lidar_link)) << "no links after 10 s";
+
+  StatusOr<ArmModel> model = LoadArmModel(config);
+  ASSERT_TRUE(model.ok());
+  {
+    auto port = dynamixel::SerialPort::Open(arm_link, 1'000'000);
+    ASSERT_TRUE(port.ok()) << port.status().ToString();
+    dynamixel::Bus bus(std::move(*port), {.latency_allowance_s = 0.2});
+    dynamixel::ArmServos arm(bus, *model);
+    StatusOr<dynamixel::StartupReport> r = arm.Configure();
+    ASSERT_TRUE(r.ok() && r->all_ok()) << (r.ok() ? r->ToString() : r.status().ToString());
+    JointVector q = model->neutral_rad;
+    q[0] = 0.5;
+    ASSERT_TRUE(arm.SetMovingSpeed(0).ok());
+    ASSERT_TRUE(arm.SetGoalJoints(q).ok());
+    ASSERT_TRUE(arm.SetTorqueEnabled(true).ok());
+    double yaw = 0;
+    for (int i = 0; i < 300 && std::abs(yaw - 0.5) > 0.01; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      StatusOr<dynamixel::ArmFeedback> fb = arm.ReadFeedback();
+      ASSERT_TRUE(fb.ok()) << fb.status().ToString();
+      yaw = fb->joints_rad[0];
+    }
+    EXPECT_NEAR(yaw, 0.5, 0.01);
+  }
+  {
+    hokuyo::DriverOptions opt;
+    opt.port_path = lidar_link;
+    hokuyo::UrgDriver lidar(opt);
+    ASSERT_TRUE(lidar.Connect().ok());
+    StatusOr<perception::LaserScan> scan = lidar.GrabScan();
+    ASSERT_TRUE(scan.ok()) << scan.status().ToString();
+    EXPECT_EQ(scan->ranges_m.size(), 1081u);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  const int status = WaitExit(pid, std::chrono::seconds(10));
+  ASSERT_TRUE(WIFEXITED(status)) << "status " << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  struct stat st {};
+  EXPECT_NE(::lstat(arm_link.c_str(), &st), 0) << "servo link left behind";
+  EXPECT_NE(::lstat(lidar_link.c_str(), &st), 0) << "LIDAR link left behind";
+
+  // Truth: state lines with both cylinders and the base yaw the driver commanded.
+  std::ifstream in(truth);
+  std::string line, last_state;
+  int states = 0;
+  while (std::getline(in, line)) {
+    if (line.find("\"type\":\"state\"") != std::string::npos) {
+      ++states;
+      last_state = line;
+    }
+  }
+  EXPECT_GT(states, 3);
+  EXPECT_NE(last_state.find("\"name\":\"cylinder0\""), std::string::npos) << last_state;
+  EXPECT_NE(last_state.find("\"name\":\"cylinder1\""), std::string::npos) << last_state;
+  const std::size_t j = last_state.find("\"joints_rad\":[");
+  ASSERT_NE(j, std::string::npos);
+  EXPECT_NEAR(std::stod(last_state.substr(j + 14)), 0.5, 0.01) << last_state;
+  ::unlink(truth.c_str());
+  ::rmdir(dir);
+}
+
+TEST(TwinBinary, RefusesAMissingArgumentAndABadConfig) {
+  std::string binary = ARMPLAN_TWIN_BINARY;
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{"--config", "/nonexistent.yaml", "--scene", "/nonexistent.yaml",
+                                 "--servo-link", "/tmp/x", "--lidar-link", "/tmp/y"},
+        std::vector<std::string>{"--fast"}}) {
+    std::vector<std::string> args = {binary};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t quiet;
+    posix_spawn_file_actions_init(&quiet);
+    posix_spawn_file_actions_addopen(&quiet, 2, "/dev/null", O_WRONLY, 0);
+    pid_t pid = 0;
+    ASSERT_EQ(::posix_spawn(&pid, binary.c_str(), &quiet, nullptr, argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&quiet);
+    const int status = WaitExit(pid, std::chrono::seconds(10));
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_NE(WEXITSTATUS(status), 0);
+  }
+}
+
+}  // namespace
+}  // namespace armplan::twin
