@@ -84,7 +84,7 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     << "<compiler angle=\"radian\"/>\n"
     // Elliptic cones with a high impratio keep a friction grasp from creeping.
     << "<option timestep=\"" << N(o.timestep_s)
-    << "\" integrator=\"Euler\" cone=\"elliptic\" impratio=\"10\"/>\n"
+    << "\" integrator=\"Euler\" cone=\"elliptic\" impratio=\"10\" noslip_iterations=\"" << o.noslip_iterations << "\"/>\n"
     << "<size nconmax=\"400\" njmax=\"2000\"/>\n"
     << "<default><geom friction=\"0.6 0.005 0.0001\" rgba=\"0.6 0.6 0.6 1\"/></default>\n"
     << "<worldbody>\n"

@@ -50,7 +50,10 @@ struct TwinOptions {
   //! Stiffness of finger and object contacts (MuJoCo solref time constant) [s]: MuJoCo's
   //! default 0.02 s lets a 6 mm paddle driven through the geared servo sink through a
   //! cylinder's wall; at least two timesteps.
-  double contact_time_constant_s = 0.004;
+  double contact_time_constant_s = 0.002;
+  //! MuJoCo's no-slip post-solver passes: without them a squeezed cylinder creeps out of the
+  //! jaws over tens of seconds (soft friction), which a real rubber pad does not do.
+  int noslip_iterations = 3;
   //! Motor rotor inertia reflected through the gearbox (dominates the link inertia) [kg m^2].
   double armature_kg_m2 = 0.003;
   double gear_damping_n_m_s = 0.01;   //!< Viscous gearbox friction [N m s / rad].

@@ -76,6 +76,15 @@ class TwinBus : public ::testing::Test {
     ASSERT_TRUE(arm_->SetMovingSpeed(moving_speed).ok());
     ASSERT_TRUE(arm_->SetGoalJoints(q).ok());
     ASSERT_TRUE(arm_->SetTorqueEnabled(true).ok());
+    Flush();
+  }
+  //! SYNC_WRITE has no reply: the driver returns before the emulator has read the packet. A
+  //! READ after it is answered only once everything before it was handled, so lockstep time
+  //! does not advance under a command still in the pty.
+  void Flush() { ASSERT_TRUE(bus_->Read1(twin_->ServoIds()[0], 3).ok()); }
+  void SetGoals(const JointVector& q) {
+    ASSERT_TRUE(arm_->SetGoalJoints(q).ok());
+    Flush();
   }
 
   //! Lockstep: simulated time advances only here, between bus transactions.

@@ -30,7 +30,7 @@ TEST_F(TwinServoTest, GoalMovesTheMujocoJointThereAtTheMovingSpeed) {
     SCOPED_TRACE(std::string(JointName(joint)));
     const double from = q[joint], to = from + 0.8;
     q[joint] = to;
-    ASSERT_TRUE(arm_->SetGoalJoints(q).ok());
+    SetGoals(q);
     const double t0 = twin_->time_s();
     double t_quarter = -1, t_three_quarters = -1;
     int mid_speed = 0;
@@ -51,8 +51,10 @@ TEST_F(TwinServoTest, GoalMovesTheMujocoJointThereAtTheMovingSpeed) {
     const double speed = 0.5 * (to - from) / (t_three_quarters - t_quarter);
     EXPECT_NEAR(speed, 100 * kRadPerSpeedUnit, 0.05 * 100 * kRadPerSpeedUnit);
     EXPECT_NEAR(std::abs(mid_speed), 100, 10);
-    // Arrived and holding within a few ticks (the shoulder carries the arm's weight).
-    EXPECT_NEAR(fb.joints_rad[joint], to, 4 * tick_rad);
+    // Arrived and holding. The base within 2 ticks; the shoulder pair sags under the arm's
+    // weight (~0.5 N m at 0.8 rad, 0.25 N m a servo: 1 + 0.25 / 1.8 x 32 = 5.4 ticks of
+    // compliance), as a real AX-18A does.
+    EXPECT_NEAR(fb.joints_rad[joint], to, (joint == 0 ? 2 : 7) * tick_rad);
     EXPECT_NEAR(twin_->JointPositions()[joint], fb.joints_rad[joint], 1.0 * tick_rad);
     EXPECT_LT(fb.max_pair_mismatch_rad, 2 * tick_rad);
   }
@@ -65,7 +67,7 @@ TEST_F(TwinServoTest, MovingSpeedZeroIsCappedByTheMotorsNoLoadSpeed) {
   ASSERT_TRUE(twin_->ResetJoints(q).ok());
   Hold(q, 0);
   q[0] = 2.0;
-  ASSERT_TRUE(arm_->SetGoalJoints(q).ok());
+  SetGoals(q);
   double fastest = 0;
   for (int i = 0; i < 100; ++i) {
     const dynamixel::ArmFeedback fb = StepAndRead(0.005);
@@ -97,7 +99,7 @@ TEST_F(TwinServoTest, LoadRisesWhenTheGripperClosesOnACylinder) {
     dynamixel::ArmFeedback fb = StepAndRead(0.2);
     EXPECT_LT(std::abs(Servo(fb, 7).load), 100) << "open jaws should not be loaded";
     q[4] = model.GripperAngleFromJawOpening(0.03);
-    ASSERT_TRUE(arm_->SetGoalJoints(q).ok());
+    SetGoals(q);
     for (int i = 0; i < 100; ++i) fb = StepAndRead(0.01);
     const int load = Servo(fb, 7).load;
     const double jaw = model.JawOpeningFromGripperAngle(fb.joints_rad[4]);
@@ -108,9 +110,31 @@ TEST_F(TwinServoTest, LoadRisesWhenTheGripperClosesOnACylinder) {
   // torque limit (closing is the CW direction, so the load is negative); on air they close to
   // the goal and the load falls back.
   EXPECT_LT(load_on_cylinder, -500);
-  EXPECT_NEAR(jaw_on_cylinder, 0.06 + model.geometry.gripper.finger_width_m, 0.006);
+  // The fingers swing on circles (seed Fig. 6) and meet the cylinder's near side a little before
+  // they reach its diameter.
+  EXPECT_GT(jaw_on_cylinder, 0.06 + model.geometry.gripper.finger_width_m - 0.002);
+  EXPECT_LT(jaw_on_cylinder, 0.08);
   EXPECT_LT(std::abs(load_on_air), 100);
   EXPECT_NEAR(jaw_on_air, 0.03, 0.003);
+}
+
+TEST_F(TwinServoTest, AStalledGripperWarmsUpAndAnIdleServoDoesNot) {
+  const ArmModel model = armplan::testing::ReferenceModel();
+  Start(model, model, testing::OneCylinderScene());
+  JointVector q = testing::LevelPose(model, testing::kCylinderAxisM, 0.08);
+  ASSERT_TRUE(twin_->ResetJoints(q).ok());
+  Hold(q, 0);
+  auto temperature = [&](int id) { return *bus_->Read1(id, 43); };  // present temperature, deg C
+  const int gripper_before = temperature(7), wrist_before = temperature(6);
+  q[4] = model.GripperAngleFromJawOpening(0.03);  // squeeze the cylinder at full torque
+  SetGoals(q);
+  dynamixel::ArmFeedback fb;
+  for (int i = 0; i < 12; ++i) fb = StepAndRead(10.0);  // two simulated minutes
+  EXPECT_LT(Servo(fb, 7).load, -900) << "still squeezing the cylinder";
+  // Heat goes with torque squared: the stalled gripper climbs toward 25 + 3 K/W x 26 W; the
+  // unloaded wrist stays at ambient.
+  EXPECT_GT(temperature(7), gripper_before + 15);
+  EXPECT_LE(std::abs(temperature(6) - wrist_before), 1);
 }
 
 TEST_F(TwinServoTest, CloseGripperUntilLoadStopsOnTheCylinderWithTheRunnerInRealTime) {
