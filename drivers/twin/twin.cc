@@ -102,10 +102,19 @@ StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model,
     t->joint_dof_[j] = m->jnt_dofadr[jid];
   }
   const int left = mj_name2id(m, mjOBJ_JOINT, "gripper_left");
-  t->left_finger_qpos_ = m->jnt_qposadr[left];
-  t->left_finger_dof_ = m->jnt_dofadr[left];
   t->lidar_site_ = mj_name2id(m, mjOBJ_SITE, "lidar");
   t->lidar_body_ = mj_name2id(m, mjOBJ_BODY, "lidar_housing");
+  for (const char* geom : {"turntable", "upper_arm", "forearm", "palm", "finger_right",
+                           "finger_left"}) {
+    if (mj_name2id(m, mjOBJ_GEOM, geom) < 0) {
+      return InternalError(std::string("twin: generated model lacks geom ") + geom);
+    }
+  }
+  if (left < 0 || t->lidar_site_ < 0 || t->lidar_body_ < 0) {
+    return InternalError("twin: generated model lacks the left finger joint or the LIDAR");
+  }
+  t->left_finger_qpos_ = m->jnt_qposadr[left];
+  t->left_finger_dof_ = m->jnt_dofadr[left];
 
   for (std::size_t j = 0; j < kNumJoints; ++j) {
     for (const ServoSpec& spec : model.joints[j].servos) {
