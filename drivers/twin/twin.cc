@@ -89,6 +89,7 @@ StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model,
     char error[1000] = "";
     t->m_ = mj_loadXML(kName, vfs.get(), error, sizeof error);
     mj_deleteVFS(vfs.get());
+    mj_freeLastXML();  // the parser keeps the last model for mj_saveLastXML; we never save
     if (!t->m_) return InternalError(std::string("twin: MuJoCo refused the model: ") + error);
   }
   mjModel* m = t->m_;
