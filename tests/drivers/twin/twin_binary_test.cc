@@ -123,6 +123,43 @@ TEST(TwinBinary, ServesBothDevicesWritesTruthAndStopsCleanly) {
   ::rmdir(dir);
 }
 
+TEST(TwinBinary, FastModeRunsItsDurationAndExitsByItself) {
+  char dir[] = "/tmp/armplan_twinfast_XXXXXX";
+  ASSERT_NE(::mkdtemp(dir), nullptr);
+  const std::string d = dir;
+  std::string binary = ARMPLAN_TWIN_BINARY;
+  std::vector<std::string> args = {
+      binary,         "--config",     std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml",
+      "--scene",      std::string(ARMPLAN_SOURCE_DIR) + "/config/scenes/default.yaml",
+      "--servo-link", d + "/arm",     "--lidar-link", d + "/lidar", "--truth", d + "/truth.jsonl",
+      "--fast",       "--duration",   "5",            "--truth-period", "0.5"};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t quiet;
+  posix_spawn_file_actions_init(&quiet);
+  posix_spawn_file_actions_addopen(&quiet, 1, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  ASSERT_EQ(::posix_spawn(&pid, binary.c_str(), &quiet, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&quiet);
+  // Generous bound only so a broken binary cannot hang the suite; speed is the benchmark's job.
+  const int status = WaitExit(pid, std::chrono::seconds(120));
+  ASSERT_TRUE(WIFEXITED(status)) << "status " << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  std::ifstream in(d + "/truth.jsonl");
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (line.find("\"type\":\"state\"") != std::string::npos) last = line;
+  }
+  ASSERT_EQ(last.rfind("{\"t_s\":", 0), 0u) << last;
+  // The last state line is within one truth period of the end.
+  EXPECT_GE(std::stod(last.substr(7)), 4.5) << last;
+  // Untouched, the arm keeps the neutral pose and the cylinders stand.
+  EXPECT_EQ(last.find("\"tipped\":true"), std::string::npos) << last;
+  ::unlink((d + "/truth.jsonl").c_str());
+  ::rmdir(dir);
+}
+
 TEST(TwinBinary, RefusesAMissingArgumentAndABadConfig) {
   std::string binary = ARMPLAN_TWIN_BINARY;
   for (const std::vector<std::string>& extra :
