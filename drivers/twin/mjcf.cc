@@ -23,12 +23,8 @@ std::string N(double v) {
 }
 std::string V3(double x, double y, double z) { return N(x) + " " + N(y) + " " + N(z); }
 // Quaternion (w x y z) of a rotation by angle about +y or +z.
-std::string QuatAboutY(double a) {
-  return N(std::cos(a / 2)) + " 0 " + N(std::sin(a / 2)) + " 0";
-}
-std::string QuatAboutZ(double a) {
-  return N(std::cos(a / 2)) + " 0 0 " + N(std::sin(a / 2));
-}
+std::string QuatAboutY(double a) { return N(std::cos(a / 2)) + " 0 " + N(std::sin(a / 2)) + " 0"; }
+std::string QuatAboutZ(double a) { return N(std::cos(a / 2)) + " 0 0 " + N(std::sin(a / 2)); }
 
 std::string JointAttributes(const JointSpec& j, const TwinOptions& o, double armature) {
   return "limited=\"true\" range=\"" + N(j.min_rad) + " " + N(j.max_rad) + "\" armature=\"" +
@@ -38,11 +34,9 @@ std::string JointAttributes(const JointSpec& j, const TwinOptions& o, double arm
 
 std::string BoxGeom(const std::string& name, const AlignedBoxSpec& b, const char* rgba) {
   return "<geom name=\"" + name + "\" type=\"box\" pos=\"" +
-         V3((b.x_min_m + b.x_max_m) / 2, (b.y_min_m + b.y_max_m) / 2,
-            (b.z_min_m + b.z_max_m) / 2) +
+         V3((b.x_min_m + b.x_max_m) / 2, (b.y_min_m + b.y_max_m) / 2, (b.z_min_m + b.z_max_m) / 2) +
          "\" size=\"" +
-         V3((b.x_max_m - b.x_min_m) / 2, (b.y_max_m - b.y_min_m) / 2,
-            (b.z_max_m - b.z_min_m) / 2) +
+         V3((b.x_max_m - b.x_min_m) / 2, (b.y_max_m - b.y_min_m) / 2, (b.z_max_m - b.z_min_m) / 2) +
          "\" rgba=\"" + rgba + "\"/>\n";
 }
 
@@ -64,13 +58,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
                                 std::to_string(scene.scene.cylinders.size()) + " cylinders");
   }
   if (!(o.timestep_s > 0 && o.timestep_s <= 0.01)) {
-    return InvalidArgumentError("twin: expected a timestep in (0, 0.01] s, got " +
-                                N(o.timestep_s));
+    return InvalidArgumentError("twin: expected a timestep in (0, 0.01] s, got " + N(o.timestep_s));
   }
   if (!(o.contact_time_constant_s >= 2 * o.timestep_s)) {
     return InvalidArgumentError("twin: expected a contact time constant >= 2 timesteps (" +
-                                N(2 * o.timestep_s) + " s), got " +
-                                N(o.contact_time_constant_s));
+                                N(2 * o.timestep_s) + " s), got " + N(o.contact_time_constant_s));
   }
   const ArmGeometry& g = model.geometry;
   const GripperGeometry& gr = g.gripper;
@@ -84,15 +76,15 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     << "<compiler angle=\"radian\"/>\n"
     // Elliptic cones with a high impratio keep a friction grasp from creeping.
     << "<option timestep=\"" << N(o.timestep_s)
-    << "\" integrator=\"Euler\" cone=\"elliptic\" impratio=\"10\" noslip_iterations=\"" << o.noslip_iterations << "\"/>\n"
+    << "\" integrator=\"Euler\" cone=\"elliptic\" impratio=\"10\" noslip_iterations=\""
+    << o.noslip_iterations << "\"/>\n"
     << "<size nconmax=\"400\" njmax=\"2000\"/>\n"
     << "<default><geom friction=\"0.6 0.005 0.0001\" rgba=\"0.6 0.6 0.6 1\"/></default>\n"
     << "<worldbody>\n"
     << "<geom name=\"ground\" type=\"plane\" size=\"10 10 0.1\" pos=\"0 0 " << N(c.ground_z_m)
     << "\" rgba=\"0.3 0.35 0.3 1\"/>\n"
-    << BoxGeom("chassis", c.chassis, "0.2 0.2 0.25 1")
-    << "<body name=\"lidar_housing\">" << BoxGeom("lidar_housing", c.lidar_housing, "0.1 0.1 0.1 1")
-    << "</body>\n"
+    << BoxGeom("chassis", c.chassis, "0.2 0.2 0.25 1") << "<body name=\"lidar_housing\">"
+    << BoxGeom("lidar_housing", c.lidar_housing, "0.1 0.1 0.1 1") << "</body>\n"
     << "<site name=\"lidar\" pos=\""
     << V3(model.lidar_mount.x_m, model.lidar_mount.y_m, model.lidar_mount.z_m) << "\" quat=\""
     << QuatAboutZ(model.lidar_mount.yaw_rad) << "\" size=\"0.01\"/>\n";
@@ -101,7 +93,8 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
   const auto& J = model.joints;
   x << "<body name=\"turntable\">\n"
     << "<joint name=\"base_yaw\" type=\"hinge\" axis=\"0 0 1\" "
-    << JointAttributes(J[0], o, o.armature_kg_m2) << "/>\n"
+    << JointAttributes(J[0], o, o.armature_kg_m2)
+    << "/>\n"
     // The turntable sits in the chassis deck: inertia only, no contacts.
     << "<geom name=\"turntable\" type=\"cylinder\" size=\"0.03 0.005\" pos=\"0 0 -0.005\" "
        "contype=\"0\" conaffinity=\"0\" mass=\""
@@ -110,18 +103,18 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     << "<joint name=\"shoulder\" type=\"hinge\" axis=\"0 1 0\" "
     << JointAttributes(J[1], o, 2 * o.armature_kg_m2) << "/>\n"
     << "<geom name=\"upper_arm\" type=\"capsule\" fromto=\"0 0 0 0 0 " << N(g.upper_arm_m)
-    << "\" size=\"" << N(c.upper_arm.radius_m) << "\" mass=\"" << N(o.upper_arm_mass_kg)
-    << "\"/>\n"
-    << "<body name=\"forearm\" pos=\"0 0 " << N(g.upper_arm_m) << "\" quat=\""
-    << QuatAboutY(pi / 2) << "\">\n"
+    << "\" size=\"" << N(c.upper_arm.radius_m) << "\" mass=\"" << N(o.upper_arm_mass_kg) << "\"/>\n"
+    << "<body name=\"forearm\" pos=\"0 0 " << N(g.upper_arm_m) << "\" quat=\"" << QuatAboutY(pi / 2)
+    << "\">\n"
     << "<joint name=\"elbow\" type=\"hinge\" axis=\"0 1 0\" "
     << JointAttributes(J[2], o, 2 * o.armature_kg_m2) << "/>\n"
     << "<geom name=\"forearm\" type=\"capsule\" fromto=\"0 0 0 0 0 " << N(g.forearm_m)
     << "\" size=\"" << N(c.forearm.radius_m) << "\" mass=\"" << N(o.forearm_mass_kg) << "\"/>\n"
-    << "<body name=\"gripper\" pos=\"0 0 " << N(g.forearm_m) << "\" quat=\""
-    << QuatAboutY(-pi / 2) << "\">\n"
+    << "<body name=\"gripper\" pos=\"0 0 " << N(g.forearm_m) << "\" quat=\"" << QuatAboutY(-pi / 2)
+    << "\">\n"
     << "<joint name=\"wrist_roll\" type=\"hinge\" axis=\"0 0 1\" "
-    << JointAttributes(J[3], o, o.armature_kg_m2) << "/>\n"
+    << JointAttributes(J[3], o, o.armature_kg_m2)
+    << "/>\n"
     // The wrist and gripper servos end at the finger pivot line: a box there, not the
     // planner's capsule, whose round cap would reach into the jaws.
     << "<geom name=\"palm\" type=\"box\" pos=\"0 0 " << N(gr.palm_reach_m / 2) << "\" size=\""
@@ -141,8 +134,8 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
       << "<geom name=\"" << name << "\" type=\"box\" pos=\"0 0 " << N(finger_len / 2)
       << "\" size=\"" << V3(gr.finger_width_m / 2, o.finger_paddle_depth_m / 2, finger_len / 2)
       << "\" condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
-      << N(o.finger_friction) << " 0.005 0.0001\" mass=\""
-      << N(o.finger_mass_kg) << "\" rgba=\"0.8 0.5 0.2 1\"/>\n"
+      << N(o.finger_friction) << " 0.005 0.0001\" mass=\"" << N(o.finger_mass_kg)
+      << "\" rgba=\"0.8 0.5 0.2 1\"/>\n"
       << "<site name=\"" << name << "_center\" pos=\"0 0 " << N(gr.finger_length_m)
       << "\" size=\"0.003\"/>\n"
       << "</body>\n";
@@ -164,8 +157,8 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
       << "\">" << (p.is_static ? "" : "<freejoint/>") << "<geom name=\"" << name
       << "\" type=\"cylinder\" size=\"" << N(cyl.radius_m) << " " << N(p.height_m / 2)
       << "\" condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
-      << N(p.friction) << " 0.005 0.0001\" mass=\""
-      << N(p.mass_kg) << "\" rgba=\"0.2 0.4 0.8 1\"/></body>\n";
+      << N(p.friction) << " 0.005 0.0001\" mass=\"" << N(p.mass_kg)
+      << "\" rgba=\"0.2 0.4 0.8 1\"/></body>\n";
   }
   for (std::size_t i = 0; i < scene.scene.boxes.size(); ++i) {
     const perception::SceneBox& b = scene.scene.boxes[i];
@@ -174,10 +167,9 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     const std::string name = "box" + std::to_string(i);
     x << "<body name=\"" << name << "\" pos=\"" << V3(xy[0], xy[1], c.ground_z_m + p.height_m / 2)
       << "\" quat=\"" << QuatAboutZ(b.yaw_rad + mt.yaw_rad) << "\">"
-      << (p.is_static ? "" : "<freejoint/>") << "<geom name=\"" << name
-      << "\" type=\"box\" size=\"" << V3(b.size_x_m / 2, b.size_y_m / 2, p.height_m / 2)
-      << "\" friction=\"" << N(p.friction) << " 0.005 0.0001\" mass=\"" << N(p.mass_kg)
-      << "\" rgba=\"0.7 0.5 0.3 1\"/></body>\n";
+      << (p.is_static ? "" : "<freejoint/>") << "<geom name=\"" << name << "\" type=\"box\" size=\""
+      << V3(b.size_x_m / 2, b.size_y_m / 2, p.height_m / 2) << "\" friction=\"" << N(p.friction)
+      << " 0.005 0.0001\" mass=\"" << N(p.mass_kg) << "\" rgba=\"0.7 0.5 0.3 1\"/></body>\n";
   }
   for (std::size_t i = 0; i < scene.scene.walls.size(); ++i) {
     const perception::SceneWall& w = scene.scene.walls[i];

@@ -29,12 +29,18 @@ constexpr double kRpmPerSpeedUnit = 0.111;  // AX-18A moving speed / present spe
 
 const char* EventKindName(EventKind kind) {
   switch (kind) {
-    case EventKind::kTipped: return "tipped";
-    case EventKind::kPushed: return "pushed";
-    case EventKind::kGrasped: return "grasped";
-    case EventKind::kReleased: return "released";
-    case EventKind::kDropped: return "dropped";
-    case EventKind::kCollision: return "collision";
+    case EventKind::kTipped:
+      return "tipped";
+    case EventKind::kPushed:
+      return "pushed";
+    case EventKind::kGrasped:
+      return "grasped";
+    case EventKind::kReleased:
+      return "released";
+    case EventKind::kDropped:
+      return "dropped";
+    case EventKind::kCollision:
+      return "collision";
   }
   return "unknown";
 }
@@ -45,8 +51,8 @@ struct Twin::Servo {
   ServoSpec spec;
   int actuator = -1;
   dynamixel::PlantCommand command;
-  double setpoint_ticks = 512;   // the moving-speed profile's position
-  double torque_n_m = 0;         // motor torque in the servo's own sense (+ = ticks increasing)
+  double setpoint_ticks = 512;  // the moving-speed profile's position
+  double torque_n_m = 0;        // motor torque in the servo's own sense (+ = ticks increasing)
   double temperature_c = 25;
   bool was_enabled = false;
 };
@@ -55,8 +61,8 @@ struct Twin::Object {
   std::string name;
   bool is_static = false;
   int body = -1;
-  int qpos = -1, dof = -1;      // free joint addresses (-1 when static)
-  double rest_z_m = 0;          // height of the centre when standing
+  int qpos = -1, dof = -1;                                 // free joint addresses (-1 when static)
+  double rest_z_m = 0;                                     // height of the centre when standing
   Eigen::Vector2d reference_xy = Eigen::Vector2d::Zero();  // where it last came to rest
   bool reference_valid = true;
   bool push_reported = false;
@@ -64,8 +70,7 @@ struct Twin::Object {
   bool tipped = false;
 };
 
-StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model,
-                                             const hokuyo::SceneFile& scene,
+StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo::SceneFile& scene,
                                              const TwinOptions& options) {
   StatusOr<std::string> mjcf = GenerateMjcf(model, scene, options);
   if (!mjcf.ok()) return mjcf.status();
@@ -98,15 +103,16 @@ StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model,
 
   for (std::size_t j = 0; j < kNumJoints; ++j) {
     const int jid = mj_name2id(m, mjOBJ_JOINT, std::string(JointName(j)).c_str());
-    if (jid < 0) return InternalError("twin: generated model lacks joint " + std::string(JointName(j)));
+    if (jid < 0)
+      return InternalError("twin: generated model lacks joint " + std::string(JointName(j)));
     t->joint_qpos_[j] = m->jnt_qposadr[jid];
     t->joint_dof_[j] = m->jnt_dofadr[jid];
   }
   const int left = mj_name2id(m, mjOBJ_JOINT, "gripper_left");
   t->lidar_site_ = mj_name2id(m, mjOBJ_SITE, "lidar");
   t->lidar_body_ = mj_name2id(m, mjOBJ_BODY, "lidar_housing");
-  for (const char* geom : {"turntable", "upper_arm", "forearm", "palm", "finger_right",
-                           "finger_left"}) {
+  for (const char* geom :
+       {"turntable", "upper_arm", "forearm", "palm", "finger_right", "finger_left"}) {
     if (mj_name2id(m, mjOBJ_GEOM, geom) < 0) {
       return InternalError(std::string("twin: generated model lacks geom ") + geom);
     }
@@ -209,8 +215,8 @@ void Twin::ApplyServoLawLocked() {
       s.setpoint_ticks = ticks;
     } else {
       if (!s.was_enabled) s.setpoint_ticks = ticks;  // torque on holds where the horn is
-      const double goal = std::clamp<double>(c.goal_position_ticks, model_.servo.min_ticks,
-                                             model_.servo.max_ticks);
+      const double goal =
+          std::clamp<double>(c.goal_position_ticks, model_.servo.min_ticks, model_.servo.max_ticks);
       if (c.moving_speed == 0) {
         s.setpoint_ticks = goal;  // "as fast as possible": only the motor limits the speed
       } else {
@@ -246,7 +252,8 @@ void Twin::UpdateEventsLocked() {
   for (int i = 0; i < d_->ncon; ++i) {
     const mjContact& con = d_->contact[i];
     int g1 = con.geom1, g2 = con.geom2;
-    int r1 = geom_role_[static_cast<std::size_t>(g1)], r2 = geom_role_[static_cast<std::size_t>(g2)];
+    int r1 = geom_role_[static_cast<std::size_t>(g1)],
+        r2 = geom_role_[static_cast<std::size_t>(g2)];
     if (r1 > r2) std::swap(r1, r2), std::swap(g1, g2);
     if (r2 >= kObjectRoleBase) {
       const std::size_t obj = static_cast<std::size_t>(r2 - kObjectRoleBase);
@@ -283,9 +290,9 @@ void Twin::UpdateEventsLocked() {
     if (o.is_static) continue;
     const double* p = d_->xpos + 3 * o.body;
     const double tilt = std::acos(std::clamp(d_->xmat[9 * o.body + 8], -1.0, 1.0));
-    const double speed = std::sqrt(d_->qvel[o.dof] * d_->qvel[o.dof] +
-                                   d_->qvel[o.dof + 1] * d_->qvel[o.dof + 1] +
-                                   d_->qvel[o.dof + 2] * d_->qvel[o.dof + 2]);
+    const double speed =
+        std::sqrt(d_->qvel[o.dof] * d_->qvel[o.dof] + d_->qvel[o.dof + 1] * d_->qvel[o.dof + 1] +
+                  d_->qvel[o.dof + 2] * d_->qvel[o.dof + 2]);
     const Eigen::Vector2d xy(p[0], p[1]);
     const bool grasped = right[i] && left[i];
     if (grasped && !o.grasped) events_.push_back({now, EventKind::kGrasped, o.name, ""});
@@ -336,7 +343,8 @@ const Twin::Servo* Twin::FindServo(int id) const {
 Status Twin::SetServoCommand(int id, const dynamixel::PlantCommand& command) {
   std::lock_guard lock(mutex_);
   Servo* s = FindServo(id);
-  if (!s) return NotFoundError("twin: expected a servo ID of the arm config, got " + std::to_string(id));
+  if (!s)
+    return NotFoundError("twin: expected a servo ID of the arm config, got " + std::to_string(id));
   s->command = command;
   return OkStatus();
 }
@@ -344,7 +352,8 @@ Status Twin::SetServoCommand(int id, const dynamixel::PlantCommand& command) {
 StatusOr<dynamixel::PlantState> Twin::ServoState(int id) const {
   std::lock_guard lock(mutex_);
   const Servo* s = FindServo(id);
-  if (!s) return NotFoundError("twin: expected a servo ID of the arm config, got " + std::to_string(id));
+  if (!s)
+    return NotFoundError("twin: expected a servo ID of the arm config, got " + std::to_string(id));
   dynamixel::PlantState st;
   st.position_ticks = ServoTicksLocked(*s);
   st.speed_ticks_per_s =
@@ -432,8 +441,9 @@ void Twin::CastScan(const hokuyo::SensorParameters& sensor, std::vector<std::uin
     std::uint32_t value = 1;
     if (std::isfinite(truth_m) && truth_m <= noise_.max_range_m) {
       const double mm = std::round((truth_m + noise_.bias_m + noise_.sigma_m * gauss(rng_)) * 1000);
-      value = mm < sensor.dmin_mm ? 2u
-                                  : static_cast<std::uint32_t>(std::min<double>(mm, sensor.dmax_mm));
+      value = mm < sensor.dmin_mm
+                  ? 2u
+                  : static_cast<std::uint32_t>(std::min<double>(mm, sensor.dmax_mm));
     }
     (*readings)[static_cast<std::size_t>(k)] = value;
   }
@@ -452,7 +462,8 @@ std::vector<ObjectState> Twin::Objects() const {
     s.orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
     s.tilt_rad = std::acos(std::clamp(d_->xmat[9 * o.body + 8], -1.0, 1.0));
     if (o.dof >= 0) {
-      s.speed_m_per_s = Eigen::Vector3d(d_->qvel[o.dof], d_->qvel[o.dof + 1], d_->qvel[o.dof + 2]).norm();
+      s.speed_m_per_s =
+          Eigen::Vector3d(d_->qvel[o.dof], d_->qvel[o.dof + 1], d_->qvel[o.dof + 2]).norm();
     }
     s.grasped = o.grasped;
     s.tipped = o.tipped;
@@ -484,7 +495,8 @@ StatusOr<Eigen::Vector3d> Twin::SitePosition(const std::string& site) const {
   std::lock_guard lock(mutex_);
   const int id = mj_name2id(m_, mjOBJ_SITE, site.c_str());
   if (id < 0) return NotFoundError("twin: expected a site name, got '" + site + "'");
-  return Eigen::Vector3d(d_->site_xpos[3 * id], d_->site_xpos[3 * id + 1], d_->site_xpos[3 * id + 2]);
+  return Eigen::Vector3d(d_->site_xpos[3 * id], d_->site_xpos[3 * id + 1],
+                         d_->site_xpos[3 * id + 2]);
 }
 
 }  // namespace armplan::twin

@@ -40,15 +40,15 @@ namespace armplan::twin {
 //! and limits; these are masses and the servo's motor). Defaults are plausible for the
 //! CrustCrawler with AX-18A servos (54.5 g each, brackets, 254:1 gearbox).
 struct TwinOptions {
-  double timestep_s = 0.001;          //!< Physics step [s].
-  double turntable_mass_kg = 0.10;    //!< Base servo horn and turntable plate [kg].
-  double upper_arm_mass_kg = 0.17;    //!< Brackets plus the elbow pair's two servos [kg].
-  double forearm_mass_kg = 0.08;      //!< Bracket plus the wrist servo [kg].
-  double palm_mass_kg = 0.08;         //!< Gripper servo and its frame [kg].
-  double finger_mass_kg = 0.01;       //!< Each finger paddle [kg].
+  double timestep_s = 0.001;        //!< Physics step [s].
+  double turntable_mass_kg = 0.10;  //!< Base servo horn and turntable plate [kg].
+  double upper_arm_mass_kg = 0.17;  //!< Brackets plus the elbow pair's two servos [kg].
+  double forearm_mass_kg = 0.08;    //!< Bracket plus the wrist servo [kg].
+  double palm_mass_kg = 0.08;       //!< Gripper servo and its frame [kg].
+  double finger_mass_kg = 0.01;     //!< Each finger paddle [kg].
   //! Paddle extent along the finger pivot axis (the jaw's depth), [m].
   double finger_paddle_depth_m = 0.03;
-  double finger_friction = 1.0;       //!< Rubber-padded paddles.
+  double finger_friction = 1.0;  //!< Rubber-padded paddles.
   //! Stiffness of finger and object contacts (MuJoCo solref time constant) [s]: MuJoCo's
   //! default 0.02 s lets a 6 mm paddle driven through the geared servo sink through a
   //! cylinder's wall; at least two timesteps.
@@ -66,7 +66,7 @@ struct TwinOptions {
   //! Winding temperature rise per watt and its time constant (a first-order thermal model).
   double thermal_resistance_k_per_w = 3.0;
   double thermal_time_constant_s = 300.0;
-  double stall_power_w = 26.0;        //!< 12 V x 2.2 A stall current.
+  double stall_power_w = 26.0;  //!< 12 V x 2.2 A stall current.
   // Events.
   double tip_threshold_rad = 0.52;    //!< Tilt past which an object counts as tipped (30 deg).
   double push_threshold_m = 0.01;     //!< Horizontal displacement that counts as a push [m].
@@ -86,19 +86,19 @@ enum class EventKind {
 const char* EventKindName(EventKind kind);
 
 struct TwinEvent {
-  double time_s = 0;    //!< Simulated time [s].
+  double time_s = 0;  //!< Simulated time [s].
   EventKind kind = EventKind::kTipped;
-  std::string object;   //!< Object name (e.g. "cylinder0"), or the arm geom for a collision.
-  std::string detail;   //!< e.g. "tilt 0.61 rad", "forearm - ground".
+  std::string object;  //!< Object name (e.g. "cylinder0"), or the arm geom for a collision.
+  std::string detail;  //!< e.g. "tilt 0.61 rad", "forearm - ground".
 };
 
 //! Ground truth of one scene object in the arm base frame.
 struct ObjectState {
-  std::string name;           //!< cylinder<i>, box<i>, wall<i> in scene order.
+  std::string name;  //!< cylinder<i>, box<i>, wall<i> in scene order.
   bool is_static = false;
-  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();   //!< Centre of mass [m].
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  //!< Centre of mass [m].
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
-  double tilt_rad = 0;        //!< Angle of the object's axis from vertical.
+  double tilt_rad = 0;  //!< Angle of the object's axis from vertical.
   double speed_m_per_s = 0;
   bool grasped = false;
   bool tipped = false;

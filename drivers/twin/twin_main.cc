@@ -89,7 +89,8 @@ int main(int argc, char** argv) {
     } else if (arg == "--fast") {
       fast = true;
     } else if ((arg == "--config" || arg == "--scene" || arg == "--servo-link" ||
-                arg == "--lidar-link" || arg == "--truth") && (v = value())) {
+                arg == "--lidar-link" || arg == "--truth") &&
+               (v = value())) {
       (arg == "--config"       ? config
        : arg == "--scene"      ? scene_path
        : arg == "--servo-link" ? servo_link
@@ -167,9 +168,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", s.ToString().c_str());
     return 1;
   }
-  auto lidar = armplan::hokuyo::Emulator::Start(
-      {.link_path = lidar_link, .sensor = {}},
-      std::make_unique<armplan::twin::TwinRangeSource>(twin));
+  auto lidar =
+      armplan::hokuyo::Emulator::Start({.link_path = lidar_link, .sensor = {}},
+                                       std::make_unique<armplan::twin::TwinRangeSource>(twin));
   if (!lidar.ok()) {
     std::fprintf(stderr, "%s\n", lidar.status().ToString().c_str());
     return 1;
@@ -177,10 +178,13 @@ int main(int argc, char** argv) {
   const double factor = fast ? (speed != 1.0 ? speed : 0.0) : 1.0;
   auto runner = std::make_unique<armplan::twin::TwinRunner>(
       twin, armplan::twin::RunnerOptions{.speed_factor = factor});
-  std::printf("armplan-twin: servo bus %s (link %s), LIDAR %s (link %s), %s; SIGINT/SIGTERM stops\n",
-              (*bus)->slave_path().c_str(), servo_link.c_str(), (*lidar)->device_path().c_str(),
-              lidar_link.c_str(),
-              factor == 1.0 ? "real time" : factor == 0 ? "as fast as possible" : "k x real time");
+  std::printf(
+      "armplan-twin: servo bus %s (link %s), LIDAR %s (link %s), %s; SIGINT/SIGTERM stops\n",
+      (*bus)->slave_path().c_str(), servo_link.c_str(), (*lidar)->device_path().c_str(),
+      lidar_link.c_str(),
+      factor == 1.0 ? "real time"
+      : factor == 0 ? "as fast as possible"
+                    : "k x real time");
   std::fflush(stdout);
 
   double next_truth_s = 0;
@@ -193,8 +197,8 @@ int main(int argc, char** argv) {
       for (const armplan::twin::TwinEvent& e : twin->DrainEvents()) {
         char buf[96];
         std::snprintf(buf, sizeof buf, "{\"t_s\":%.4f,\"type\":\"event\",\"event\":", e.time_s);
-        truth << buf << Json(armplan::twin::EventKindName(e.kind)) << ",\"object\":"
-              << Json(e.object) << ",\"detail\":" << Json(e.detail) << "}\n";
+        truth << buf << Json(armplan::twin::EventKindName(e.kind))
+              << ",\"object\":" << Json(e.object) << ",\"detail\":" << Json(e.detail) << "}\n";
       }
       if (now >= next_truth_s) {
         WriteState(truth, *twin, now);

@@ -1,7 +1,7 @@
 // armplan-twin standalone: both ptys serve the real drivers, a goal moves the simulated arm,
 // ground truth and events arrive as JSON lines, and SIGTERM exits 0 and removes the links.
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
@@ -51,10 +51,9 @@ TEST(TwinBinary, ServesBothDevicesWritesTruthAndStopsCleanly) {
   const std::string config = std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml";
   const std::string scene = std::string(ARMPLAN_SOURCE_DIR) + "/config/scenes/default.yaml";
   std::string binary = ARMPLAN_TWIN_BINARY;
-  std::vector<std::string> args = {binary,       "--config",     config,    "--scene",
-                                   scene,        "--servo-link", arm_link,  "--lidar-link",
-                                   lidar_link,   "--truth",      truth,     "--realtime",
-                                   "--seed",     "5"};
+  std::vector<std::string> args = {
+      binary,         "--config", config,    "--scene", scene,        "--servo-link", arm_link,
+      "--lidar-link", lidar_link, "--truth", truth,     "--realtime", "--seed",       "5"};
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -129,10 +128,22 @@ TEST(TwinBinary, FastModeRunsItsDurationAndExitsByItself) {
   const std::string d = dir;
   std::string binary = ARMPLAN_TWIN_BINARY;
   std::vector<std::string> args = {
-      binary,         "--config",     std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml",
-      "--scene",      std::string(ARMPLAN_SOURCE_DIR) + "/config/scenes/default.yaml",
-      "--servo-link", d + "/arm",     "--lidar-link", d + "/lidar", "--truth", d + "/truth.jsonl",
-      "--fast",       "--duration",   "5",            "--truth-period", "0.5"};
+      binary,
+      "--config",
+      std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml",
+      "--scene",
+      std::string(ARMPLAN_SOURCE_DIR) + "/config/scenes/default.yaml",
+      "--servo-link",
+      d + "/arm",
+      "--lidar-link",
+      d + "/lidar",
+      "--truth",
+      d + "/truth.jsonl",
+      "--fast",
+      "--duration",
+      "5",
+      "--truth-period",
+      "0.5"};
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

@@ -48,9 +48,9 @@ std::string Describe(const std::vector<TwinEvent>& events) {
 // model. It reaches the point but leaves the gripper tilted.
 JointVector ThreeVectorPose(const ArmModel& model, double r_m, double z_m, double jaw_m) {
   const ArmKinematics kin(model);
-  IkResult ik = kin.SolveThreeVector({r_m, 0, z_m}, {.jaw_opening_m = jaw_m,
-                                                     .wrist_roll_rad = kUprightRollRad,
-                                                     .allow_back = false});
+  IkResult ik = kin.SolveThreeVector(
+      {r_m, 0, z_m},
+      {.jaw_opening_m = jaw_m, .wrist_roll_rad = kUprightRollRad, .allow_back = false});
   EXPECT_TRUE(ik.ok()) << ik.Message();
   if (!ik.ok()) return model.neutral_rad;
   const ArmJoints& a = ik.solutions()[0].joints_rad;
@@ -152,8 +152,8 @@ TEST(TwinEvents, DrivingIntoTheGroundIsACollision) {
   std::unique_ptr<Twin> twin = MakeTwin(model);
   ASSERT_NE(twin, nullptr);
   JointVector q = model.neutral_rad;
-  q[0] = -1.2;        // away from the cylinder
-  q[1] = 1.7;         // lean far forward and down
+  q[0] = -1.2;  // away from the cylinder
+  q[1] = 1.7;   // lean far forward and down
   q[2] = 0.3;
   MoveTo(*twin, q, 2.0, 200);
   const std::vector<TwinEvent> events = twin->DrainEvents();

@@ -27,15 +27,14 @@ inline hokuyo::SceneFile Scene(const std::string& yaml) {
 inline hokuyo::SceneFile OneCylinderScene() {
   return Scene("cylinders:\n  - {x_m: 0.35, y_m: 0.0, radius_m: 0.03}\n");
 }
-inline constexpr double kCylinderAxisM = 0.25;   // from the yaw axis, arm base frame
+inline constexpr double kCylinderAxisM = 0.25;  // from the yaw axis, arm base frame
 inline constexpr double kUprightRollRad = std::numbers::pi / 2;  // jaws open horizontally
 
 //! The level (four-vector) pose with the gripper centre at horizontal distance r_m ahead.
 inline JointVector LevelPose(const ArmModel& model, double r_m, double jaw_m, double y_m = 0) {
   const ArmKinematics kin(model);
-  IkResult ik = kin.SolveFourVector({r_m, y_m}, {.jaw_opening_m = jaw_m,
-                                                 .wrist_roll_rad = kUprightRollRad,
-                                                 .allow_back = false});
+  IkResult ik = kin.SolveFourVector(
+      {r_m, y_m}, {.jaw_opening_m = jaw_m, .wrist_roll_rad = kUprightRollRad, .allow_back = false});
   EXPECT_TRUE(ik.ok()) << ik.Message();
   JointVector q = model.neutral_rad;
   if (!ik.ok()) return q;

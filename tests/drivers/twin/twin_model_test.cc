@@ -68,8 +68,8 @@ TEST(TwinModel, SceneObjectsStandWhereTheLidarMountPutsThem) {
   ASSERT_TRUE(twin.ok()) << twin.status().ToString();
   const perception::TargetDetector detector(model);
   const std::vector<ObjectState> objects = (*twin)->Objects();
-  ASSERT_EQ(objects.size(), scene.scene.cylinders.size() + scene.scene.boxes.size() +
-                                scene.scene.walls.size());
+  ASSERT_EQ(objects.size(),
+            scene.scene.cylinders.size() + scene.scene.boxes.size() + scene.scene.walls.size());
   for (std::size_t i = 0; i < scene.scene.cylinders.size(); ++i) {
     const perception::SceneCylinder& c = scene.scene.cylinders[i];
     const Eigen::Vector2d arm_xy = detector.SensorToArm({c.center_x_m, c.center_y_m});
@@ -117,9 +117,8 @@ TEST(TwinModel, OldSceneFilesLoadWithPhysicalDefaultsAndNewKeysAreChecked) {
   EXPECT_DOUBLE_EQ(s->cylinder_physics[1].friction, 0.4);
   EXPECT_TRUE(s->cylinder_physics[1].is_static);
   EXPECT_TRUE(s->box_physics[0].is_static);
-  StatusOr<hokuyo::SceneFile> bad =
-      hokuyo::ParseSceneYaml("cylinders:\n  - {x_m: 0.3, y_m: 0, radius_m: 0.03, mass_kg: -1}\n",
-                             "<test>");
+  StatusOr<hokuyo::SceneFile> bad = hokuyo::ParseSceneYaml(
+      "cylinders:\n  - {x_m: 0.3, y_m: 0, radius_m: 0.03, mass_kg: -1}\n", "<test>");
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("cylinders[0].mass_kg"), std::string::npos);
   bad = hokuyo::ParseSceneYaml(
