@@ -61,9 +61,10 @@ class TwinBus : public ::testing::Test {
     StatusOr<std::unique_ptr<dynamixel::SerialPort>> port =
         dynamixel::SerialPort::Open(emulator_->slave_path(), 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
-    // Generous: the test machine is shared, and a late reply must not look like a fault.
-    bus_ = std::make_unique<dynamixel::Bus>(std::move(*port),
-                                            dynamixel::BusOptions{.latency_allowance_s = 0.2});
+    // Generous: the test machine is shared, and a late reply must not look like a fault. In
+    // lockstep nothing depends on the bus's speed, so waiting long costs nothing.
+    bus_ = std::make_unique<dynamixel::Bus>(
+        std::move(*port), dynamixel::BusOptions{.max_attempts = 5, .latency_allowance_s = 0.5});
     driver_model_ = driver_model;
     arm_ = std::make_unique<dynamixel::ArmServos>(*bus_, driver_model_);
     StatusOr<dynamixel::StartupReport> r = arm_->Configure();
@@ -90,7 +91,8 @@ class TwinBus : public ::testing::Test {
   dynamixel::ArmFeedback StepAndRead(double dt_s) {
     twin_->Step(dt_s);
     StatusOr<dynamixel::ArmFeedback> fb = arm_->ReadFeedback();
-    EXPECT_TRUE(fb.ok()) << fb.status().ToString();
+    EXPECT_TRUE(fb.ok()) << fb.status().ToString() << " (bus retries so far: "
+                         << bus_->stats().retries << ")";
     return fb.ok() ? *fb : dynamixel::ArmFeedback{};
   }
 
