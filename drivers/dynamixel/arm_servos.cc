@@ -174,6 +174,36 @@ Status ArmServos::SetGoalJoints(const JointVector& q_rad) {
   return bus_.SyncWrite(kAddrGoal, 2, entries);
 }
 
+Status ArmServos::SetGoalJointsAndSpeeds(const JointVector& q_rad,
+                                         const std::array<int, kNumJoints>& moving_speed_units) {
+  for (std::size_t j = 0; j < kNumJoints; ++j) {
+    if (moving_speed_units[j] < 0 || moving_speed_units[j] > 1023) {
+      return InvalidArgumentError(Format("moving speed of %s: expected 0..1023 units, got %d",
+                                         std::string(JointName(j)).c_str(),
+                                         moving_speed_units[j]));
+    }
+  }
+  StatusOr<std::vector<ServoGoal>> goals = JointsToServoGoals(model_, q_rad);
+  if (!goals.ok()) return goals.status();
+  // JointsToServoGoals lists servos in config order, joint by joint.
+  std::vector<int> speed_of_servo;
+  for (std::size_t j = 0; j < kNumJoints; ++j) {
+    for (std::size_t k = 0; k < model_.joints[j].servos.size(); ++k) {
+      speed_of_servo.push_back(moving_speed_units[j]);
+    }
+  }
+  std::vector<SyncWriteEntry> entries;
+  entries.reserve(goals->size());
+  for (std::size_t i = 0; i < goals->size(); ++i) {
+    const ServoGoal& g = (*goals)[i];
+    const int v = speed_of_servo[i];
+    entries.push_back({static_cast<uint8_t>(g.id),
+                       {static_cast<uint8_t>(g.ticks & 0xFF), static_cast<uint8_t>(g.ticks >> 8),
+                        static_cast<uint8_t>(v & 0xFF), static_cast<uint8_t>(v >> 8)}});
+  }
+  return bus_.SyncWrite(kAddrGoal, 4, entries);
+}
+
 Status ArmServos::SetMovingSpeed(int moving_speed) {
   if (Status s = ax18a::CheckValue(*ax18a::FindField("moving_speed"), moving_speed); !s.ok()) {
     return s;

@@ -82,6 +82,11 @@ class ArmServos {
   StatusOr<StartupReport> Configure();
   //! Goal positions for all joints in one SYNC_WRITE (so a mirrored pair never fights).
   Status SetGoalJoints(const JointVector& q_rad);
+  //! Goal position and moving speed of every servo in one 4-byte SYNC_WRITE (addresses 30-33),
+  //! so a trajectory step sets where and how fast together. moving_speed_units per joint,
+  //! 0..1023 (0.111 rpm per unit; 0 = the servo's maximum), copied to both servos of a pair.
+  Status SetGoalJointsAndSpeeds(const JointVector& q_rad,
+                                const std::array<int, kNumJoints>& moving_speed_units);
   //! Moving speed (0.111 rpm per unit) for every servo in one SYNC_WRITE.
   Status SetMovingSpeed(int moving_speed);
   //! Torque on/off for every servo in one SYNC_WRITE.

@@ -1,9 +1,11 @@
 // armplan-dxl-emulator: a virtual AX-18A bus on a pseudo-terminal, for any Protocol 1.0 client.
 //
 //   armplan-dxl-emulator --link /tmp/dxl [--ids 1-7] [--baud-timing] [--baud 1000000]
+//                        [--gripper-object-ticks 560 [--gripper-id 7] [--gripper-closes-up]]
 //   dxl --port /tmp/dxl scan
 #include <signal.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
@@ -52,8 +54,15 @@ int Usage() {
   std::fprintf(stderr,
                "usage: armplan-dxl-emulator --link PATH [--ids 1-7] [--baud-timing] "
                "[--baud BPS] [--return-delay CODE]\n"
+               "       [--gripper-object-ticks N [--gripper-id ID] [--gripper-closes-up]]\n"
                "  Serves emulated AX-18A servos on a pseudo-terminal; PATH becomes a symlink to "
-               "it.\n  Stops on SIGINT or SIGTERM.\n");
+               "it.\n"
+               "  --gripper-object-ticks N: an object between the fingers: closing the gripper "
+               "servo\n"
+               "    (ID 7 unless --gripper-id) past N ticks meets a spring that stalls it; it "
+               "closes\n"
+               "    toward lower ticks unless --gripper-closes-up.\n"
+               "  Stops on SIGINT or SIGTERM.\n");
   return 2;
 }
 
@@ -62,6 +71,8 @@ int Usage() {
 int main(int argc, char** argv) {
   armplan::dynamixel::EmulatorOptions options;
   std::string link;
+  int object_ticks = -1, gripper_id = 7;
+  bool closes_up = false;
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     const bool has_value = i + 1 < argc;
@@ -83,6 +94,14 @@ int main(int argc, char** argv) {
           options.return_delay_code > 254) {
         return Usage();
       }
+    } else if (arg == "--gripper-object-ticks" && has_value) {
+      if (!ParseInt(argv[++i], object_ticks) || object_ticks < 0 || object_ticks > 1023) {
+        return Usage();
+      }
+    } else if (arg == "--gripper-id" && has_value) {
+      if (!ParseInt(argv[++i], gripper_id)) return Usage();
+    } else if (arg == "--gripper-closes-up") {
+      closes_up = true;
     } else {
       return Usage();
     }
@@ -101,6 +120,24 @@ int main(int argc, char** argv) {
   if (!emulator.ok()) {
     std::fprintf(stderr, "armplan-dxl-emulator: %s\n", emulator.status().message().c_str());
     return 1;
+  }
+  if (object_ticks >= 0) {
+    // A stiff object: 5 % of stall torque per tick of squeeze, so the servo stalls ~20 ticks in.
+    constexpr double kStiffnessPerTick = 0.05;
+    const double contact = object_ticks;
+    const double sign = closes_up ? -1.0 : 1.0;  // the object pushes back toward open
+    armplan::Status s = (*emulator)->WithPlant(gripper_id, [&](armplan::dynamixel::Plant& p) {
+      auto* plant = dynamic_cast<armplan::dynamixel::FirstOrderPlant*>(&p);
+      if (plant == nullptr) return;
+      plant->SetExternalTorque([=](double ticks) {
+        const double squeeze = closes_up ? ticks - contact : contact - ticks;
+        return squeeze > 0 ? sign * std::min(1.0, kStiffnessPerTick * squeeze) : 0.0;
+      });
+    });
+    if (!s.ok()) {
+      std::fprintf(stderr, "armplan-dxl-emulator: --gripper-id: %s\n", s.message().c_str());
+      return 1;
+    }
   }
   if (armplan::Status s = (*emulator)->Link(link); !s.ok()) {
     std::fprintf(stderr, "armplan-dxl-emulator: %s\n", s.message().c_str());

@@ -1,0 +1,11 @@
+# armplan::grab - trajectory executor and grab state machine: plain C++, no gRPC.
+add_library(armplan_grab
+  clock.cc
+  executor.cc
+  grab_controller.cc
+)
+add_library(armplan::grab ALIAS armplan_grab)
+target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(armplan_grab
+  PUBLIC armplan::planner armplan::perception armplan::motion armplan::dynamixel armplan::hokuyo
+  PRIVATE armplan_warnings)

@@ -1,0 +1,127 @@
+// Streams a time-parameterised joint trajectory to the servos at the control rate: every cycle
+// one SYNC_WRITE of goals and moving speeds, then a read-back of every servo. Aborts on a
+// tracking error, servo alarm bits or a servo that stops answering; refuses any command outside
+// the joint limits before it leaves. Stop (from any thread) preempts within one cycle.
+//
+//   TrajectoryExecutor exec(model, io, clock, ExecutorOptions{});
+//   ExecutionResult r = exec.Execute(plan.trajectory, /*gripper_rad=*/0.4);
+//   if (r.code != ExecutionCode::kFinished) ... r.message
+//   exec.RequestStop();   // another thread: the running Execute returns kStopped
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <functional>
+#include <mutex>
+#include <string>
+
+#include "drivers/dynamixel/arm_servos.h"
+#include "planner/common/status.h"
+#include "planner/model/arm_model.h"
+#include "planner/motion/time_parameterization.h"
+#include "server/grab/clock.h"
+#include "server/grab/servo_io.h"
+
+namespace armplan::grab {
+
+enum class StopMode { kHoldPosition, kDisableTorque };
+
+struct ExecutorOptions {
+  double control_period_s = 0.02;  //!< One SYNC_WRITE + read-back per period [s].
+  //! Largest |present - commanded one cycle earlier| of any arm joint before aborting [rad].
+  //! The servo lags its goal by about one period plus its time constant.
+  double max_tracking_error_rad = 0.25;
+  //! After the last point: every joint within this of its goal ... [rad]
+  double settle_tolerance_rad = 0.03;
+  double settle_timeout_s = 1.0;  //!< ... within this long, else a tracking error [s].
+  StopMode stop_mode = StopMode::kHoldPosition;
+  //! Gripper close: present-load magnitude that counts as holding the object (0.1 % units).
+  int gripper_load_threshold = 300;
+  int gripper_moving_speed_units = 100;  //!< Closing speed (0.111 rpm per unit).
+  double gripper_close_timeout_s = 4.0;  //!< [s]
+  //! The gripper is "closed on nothing" within this of its closed limit [rad].
+  double gripper_closed_tolerance_rad = 0.03;
+};
+
+enum class ExecutionCode {
+  kFinished = 0,
+  kStopped,          //!< RequestStop(): held or torque off as configured.
+  kTrackingError,    //!< A joint lagged its command beyond the bound, or did not settle.
+  kServoAlarm,       //!< A servo reported overload, overheating or input voltage bits.
+  kServoLost,        //!< A servo did not answer (after the bus's retries).
+  kLimitViolation,   //!< A command outside the joint limits: refused, nothing sent.
+  kIoError,          //!< Any other bus failure.
+  kInvalidInput,     //!< Empty trajectory, NaN.
+};
+//! "FINISHED", "STOPPED", "TRACKING_ERROR", ...
+const char* ExecutionCodeName(ExecutionCode code);
+
+struct ExecutionResult {
+  ExecutionCode code = ExecutionCode::kFinished;
+  std::string message;  //!< Empty when finished; what broke, with numbers, otherwise.
+  int cycles = 0;       //!< Control cycles run (writes sent).
+  dynamixel::ArmFeedback last_feedback;  //!< The last successful read-back.
+  bool has_feedback = false;
+  JointVector last_command_rad{};  //!< The last goal sent (or the start when none was).
+};
+
+//! Outcome of CloseGripper.
+struct GripperCloseResult {
+  ExecutionResult execution;  //!< kFinished when it stopped on load or on the closed limit.
+  bool load_reached = false;  //!< False: closed on nothing (a miss).
+  double gripper_rad = 0;     //!< Where it stopped [rad].
+  int load = 0;               //!< Signed present load of the gripper servo there.
+};
+
+class TrajectoryExecutor {
+ public:
+  //! model, io and clock must outlive the executor.
+  TrajectoryExecutor(const ArmModel& model, ServoIo& io, Clock& clock, ExecutorOptions options);
+
+  //! Follows the trajectory's points at their times, the gripper held at gripper_rad; then waits
+  //! for the joints to settle on the last point. on_cycle (optional) sees every read-back.
+  ExecutionResult Execute(const JointTrajectory& trajectory, double gripper_rad,
+                          const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
+  //! Moves the gripper to gripper_rad at moving_speed_units with the arm held at arm_rad, until
+  //! it is within tolerance (or, with stop_on_load, until its load passes the threshold in the
+  //! closing direction: it then holds where it is).
+  GripperCloseResult MoveGripper(const ArmJoints& arm_rad, double gripper_rad,
+                                 int moving_speed_units, bool stop_on_load,
+                                 const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
+  //! Closes the gripper toward its closed limit until the load threshold (seed §3.1).
+  GripperCloseResult CloseGripper(const ArmJoints& arm_rad,
+                                  const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
+
+  //! Any thread: the running (or next) motion stops within one control cycle. Sticky until
+  //! ClearStop().
+  void RequestStop(StopMode mode);
+  void RequestStop() { RequestStop(options_.stop_mode); }
+  void ClearStop() { stop_requested_.store(false); }
+  bool stop_requested() const { return stop_requested_.load(); }
+
+  //! Holds every joint where the read-back says it is (a SYNC_WRITE; best effort: no reply is
+  //! needed, so it reaches every servo still listening); clamps q into the limits first.
+  Status HoldAt(const JointVector& q_rad);
+  //! Checks q against the joint limits: "shoulder: expected [-1.9, 1.9] rad, got 2.1 rad".
+  Status CheckLimits(const JointVector& q_rad) const;
+
+  const ExecutorOptions& options() const { return options_; }
+  Clock& clock() { return clock_; }
+
+ private:
+  // One cycle's command, checked; then the read-back, checked. Empty result.message: go on.
+  bool SendChecked(const JointVector& goal_rad, const std::array<int, kNumJoints>& speeds,
+                   ExecutionResult* result);
+  bool ReadChecked(ExecutionResult* result);
+  // Applies the stop mode; fills result as kStopped.
+  void StopNow(ExecutionResult* result);
+
+  const ArmModel& model_;
+  ServoIo& io_;
+  Clock& clock_;
+  ExecutorOptions options_;
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<StopMode> stop_mode_{StopMode::kHoldPosition};
+};
+
+}  // namespace armplan::grab

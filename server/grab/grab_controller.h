@@ -1,0 +1,183 @@
+// The grab state machine (seed §3: the six stages, plus FAULT) over the executor, perception and
+// the motion planner. Plain C++: the gRPC service and the twin's campaign drive it alike.
+//
+//   StatusOr<std::unique_ptr<GrabController>> c = GrabController::Create(model, io, &scans, clock);
+//   (*c)->Home(sink);
+//   StatusOr<GrabResult> r = (*c)->Grab({.nearest = true}, [](const GrabEvent& e) { ... });
+//   (*c)->Stop(StopMode::kHoldPosition);   // from another thread
+//
+// NEUTRAL -> APPROACH (track the target, re-plan while it moves) -> GRIP (close until the load
+// threshold; a miss backs off to APPROACH) -> LIFT -> PLACE (to the requested position, or wait
+// for Place) -> RELEASE -> NEUTRAL; FAULT from anywhere, holding where the arm is. Every
+// transition carries a named condition (docs/GRAB.md lists them) and goes to the sink and the log.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "drivers/dynamixel/arm_servos.h"
+#include "planner/common/status.h"
+#include "planner/kinematics/arm_kinematics.h"
+#include "planner/model/arm_model.h"
+#include "planner/motion/motion_planner.h"
+#include "planner/perception/target_detector.h"
+#include "planner/perception/target_tracker.h"
+#include "server/grab/clock.h"
+#include "server/grab/executor.h"
+#include "server/grab/scan_source.h"
+#include "server/grab/servo_io.h"
+
+namespace armplan::grab {
+
+enum class GrabState { kNeutral = 0, kApproach, kGrip, kLift, kPlace, kRelease, kFault };
+//! "NEUTRAL", "APPROACH", ...
+const char* GrabStateName(GrabState state);
+
+enum class GrabOutcome {
+  kSucceeded = 0,  //!< Placed, released and back at neutral.
+  kMissed,         //!< Every grip closed on nothing; the arm went back to neutral.
+  kAborted,        //!< No plan, or the target was lost or left the reach; back to neutral.
+  kStopped,        //!< Stop: the arm holds (or is limp) where it was.
+  kFaulted,        //!< A device fault: FAULT state, holding where the arm is.
+};
+const char* GrabOutcomeName(GrabOutcome outcome);
+
+//! One transition (or a note within a state, e.g. "target_moved").
+struct GrabEvent {
+  GrabState state = GrabState::kNeutral;     //!< The state entered (or stayed in).
+  GrabState previous = GrabState::kNeutral;
+  std::string condition;                     //!< Named condition, e.g. "load_threshold_reached".
+  std::string message;                       //!< Numbers behind the condition.
+  bool has_target = false;
+  Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Arm base frame [m].
+  JointVector joints_rad{};                            //!< Read back at the event.
+  double time_s = 0;                                   //!< Controller clock [s].
+  bool final = false;                                  //!< The last event of a Grab or Home.
+  GrabOutcome outcome = GrabOutcome::kSucceeded;       //!< When final.
+};
+using EventSink = std::function<void(const GrabEvent&)>;
+
+struct GrabRequest {
+  bool nearest = true;  //!< The nearest graspable cylinder of a live scan ...
+  //! ... or the cylinder at this point (arm base frame [m]). The level grasp sets the height:
+  //! only x and y are used.
+  Eigen::Vector3d target_m = Eigen::Vector3d::Zero();
+  //! Where to put it (x, y used the same way); empty: wait in PLACE for Place().
+  std::optional<Eigen::Vector3d> place_m;
+  int max_grip_attempts = 0;  //!< 0: the controller's option.
+};
+
+struct GrabResult {
+  GrabOutcome outcome = GrabOutcome::kSucceeded;
+  std::string message;
+  int grip_attempts = 0;
+  int replans = 0;
+};
+
+struct GrabOptions {
+  ExecutorOptions executor;
+  double approach_distance_m = 0.05;  //!< Pre-grasp this far short of the target [m].
+  double jaw_clearance_m = 0.02;      //!< Jaw opening = target width + this [m].
+  double replan_threshold_m = 0.01;   //!< Target moved farther than this: re-plan [m].
+  int max_replans = 5;
+  int max_grip_attempts = 2;
+  //! A point target takes the detected cylinder within this distance [m]; else it is modelled
+  //! as a cylinder of default_target_radius_m.
+  double target_association_m = 0.05;
+  double default_target_radius_m = 0.015;
+  double target_top_z_m = 0.30;  //!< Detected cylinders are obstacles up to this height [m].
+  double plan_time_budget_s = 1.0;
+  double velocity_scaling = 0.5;  //!< Of the configured joint limits, (0, 1].
+  double acceleration_scaling = 0.5;
+  double lift_height_m = 0.04;
+};
+
+//! What WatchState shows.
+struct ArmSnapshot {
+  GrabState state = GrabState::kNeutral;
+  bool busy = false;   //!< A Grab or Home is running.
+  bool homed = false;  //!< At neutral after Home or a finished grab; Stop and FAULT clear it.
+  bool has_target = false;
+  Eigen::Vector3d target_m = Eigen::Vector3d::Zero();
+  bool has_feedback = false;
+  dynamixel::ArmFeedback feedback;
+  double feedback_time_s = 0;
+  std::string fault_reason;  //!< In FAULT: why.
+  std::string feedback_error;  //!< The last read's failure, when it failed.
+};
+
+class GrabController {
+ public:
+  //! model, io, scans (may be null: no LIDAR) and clock must outlive the controller.
+  static StatusOr<std::unique_ptr<GrabController>> Create(const ArmModel& model, ServoIo& io,
+                                                          ScanSource* scans, Clock& clock,
+                                                          GrabOptions options = {});
+  ~GrabController();
+
+  //! Runs a whole grab on the caller's thread, events to sink. Refused before any motion:
+  //! FAILED_PRECONDITION while another motion runs or when not homed, INVALID_ARGUMENT for NaN,
+  //! OUT_OF_RANGE for an unreachable target or place, NOT_FOUND without a graspable target,
+  //! UNAVAILABLE when the LIDAR or the servos do not answer.
+  StatusOr<GrabResult> Grab(const GrabRequest& request, const EventSink& sink);
+  //! Moves to the neutral pose (a planned joint motion); the arm is then homed.
+  StatusOr<GrabResult> Home(const EventSink& sink);
+  //! Gives a grab waiting in PLACE its place position; FAILED_PRECONDITION otherwise.
+  Status Place(const Eigen::Vector3d& place_m);
+  //! Preempts the running motion within one control cycle; idle, it applies the mode at once.
+  Status Stop(StopMode mode);
+
+  //! The latest state; reads the servos itself when no motion is running.
+  ArmSnapshot Snapshot();
+  void SetLogger(std::function<void(const std::string&)> log) { log_ = std::move(log); }
+  const GrabOptions& options() const { return options_; }
+
+ private:
+  GrabController(const ArmModel& model, ServoIo& io, ScanSource* scans, Clock& clock,
+                 GrabOptions options, std::unique_ptr<MotionPlanner> planner);
+  struct Run;  // one grab's working state
+  bool TryBegin(std::string* why_not, bool need_homed);
+  void End();
+  void Emit(Run& run, GrabState state, const std::string& condition, const std::string& message,
+            bool final = false, GrabOutcome outcome = GrabOutcome::kSucceeded);
+  void Observe(const dynamixel::ArmFeedback& fb);
+  // Perception: a fresh scan, detection and tracker update.
+  StatusOr<perception::Detection> Look(Run& run);
+  Status ResolveTarget(const GrabRequest& request, Run& run);
+  Status UpdateTarget(Run& run, bool* lost);
+  StatusOr<dynamixel::ArmFeedback> ReadNow();
+  // Ends a motion that did not finish: STOPPED or FAULT. Returns the result to hand back.
+  GrabResult Interrupted(Run& run, const ExecutionResult& exec);
+  GrabResult Fault(Run& run, const std::string& condition, const std::string& message,
+                   const JointVector& hold_rad);
+  // Plans to neutral and goes there (gripper to its neutral angle).
+  bool GoNeutral(Run& run, GrabResult* result);
+  Scene BuildScene(const Run& run, int* grasp_index) const;
+
+  const ArmModel& model_;
+  ServoIo& io_;
+  ScanSource* scans_;
+  Clock& clock_;
+  GrabOptions options_;
+  std::unique_ptr<MotionPlanner> planner_;
+  ArmKinematics kinematics_;
+  perception::TargetDetector detector_;
+  TrajectoryExecutor executor_;
+  std::function<void(const std::string&)> log_;
+
+  std::mutex mutex_;  // guards everything below
+  std::condition_variable place_cv_;
+  bool busy_ = false;
+  bool homed_ = false;
+  bool waiting_for_place_ = false;
+  bool stop_requested_ = false;
+  std::optional<Eigen::Vector3d> place_given_m_;
+  ArmSnapshot snapshot_;
+};
+
+}  // namespace armplan::grab
