@@ -300,7 +300,18 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   StatusOr<perception::Detection> d = Look(run);
   if (!d.ok()) return d.status();
   const perception::Track* t = run.track_id >= 0 ? run.tracker.Find(run.track_id) : nullptr;
-  if (t == nullptr) t = run.tracker.Nearest(run.target_xy_m);
+  if (t == nullptr || t->misses > 0) {
+    // Not seen in this scan (a jump beyond the gate starts a new track): the nearest track that
+    // was seen now takes over.
+    const perception::Track* best = nullptr;
+    for (const perception::Track& c : run.tracker.tracks()) {
+      if (c.misses == 0 && (!best || (c.position_m() - run.target_xy_m).norm() <
+                                         (best->position_m() - run.target_xy_m).norm())) {
+        best = &c;
+      }
+    }
+    t = best;
+  }
   if (t == nullptr || (t->position_m() - run.target_xy_m).norm() > 3 * options_.target_association_m) {
     *lost = true;
     return OkStatus();
@@ -425,6 +436,10 @@ StatusOr<GrabResult> GrabController::Home(const EventSink& sink) {
   StatusOr<dynamixel::ArmFeedback> fb = ReadNow();
   if (!fb.ok()) return UnavailableError("servos: " + fb.status().message());
   run.joints_rad = fb->joints_rad;
+  // Torque may be off: at power-up, or after a Stop that disabled it.
+  if (Status s = io_.SetTorqueEnabled(true); !s.ok()) {
+    return UnavailableError("servos: torque enable failed: " + s.message());
+  }
   Emit(run, GrabState::kNeutral, "home_requested", "moving to the neutral pose");
   GrabResult result;
   if (!GoNeutral(run, &result)) return result;

@@ -71,6 +71,20 @@ struct GrabRequest {
   //! Where to put it (x, y used the same way); empty: wait in PLACE for Place().
   std::optional<Eigen::Vector3d> place_m;
   int max_grip_attempts = 0;  //!< 0: the controller's option.
+
+  static GrabRequest Nearest(std::optional<Eigen::Vector3d> place_m = std::nullopt) {
+    GrabRequest r;
+    r.place_m = place_m;
+    return r;
+  }
+  static GrabRequest AtPoint(const Eigen::Vector3d& target_m,
+                             std::optional<Eigen::Vector3d> place_m = std::nullopt) {
+    GrabRequest r;
+    r.nearest = false;
+    r.target_m = target_m;
+    r.place_m = place_m;
+    return r;
+  }
 };
 
 struct GrabResult {

@@ -1,0 +1,341 @@
+// The grab state machine against the emulated AX-18A bus and the emulated UTM-30LX, both on real
+// ptys, in real time: a full grab, a refused unreachable target, a miss retried then reported,
+// Stop mid-motion, a servo lost mid-grab, a concurrent Grab refused, and re-planning when the
+// target moves.
+#include "server/grab/grab_controller.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "drivers/hokuyo/emulator.h"
+#include "drivers/hokuyo/urg_driver.h"
+#include "tests/server/grab/arm_on_pty.h"
+
+namespace armplan::grab {
+namespace {
+
+// One cylinder in the LIDAR frame; once `moved` is set it sits `moved_x_m` further out.
+class MovingCylinder : public hokuyo::RangeSource {
+ public:
+  MovingCylinder(double x_m, double y_m, double radius_m, double moved_x_m,
+                 std::atomic<bool>* moved)
+      : x_m_(x_m), y_m_(y_m), radius_m_(radius_m), dx_m_(moved_x_m), moved_(moved) {}
+  void Measure(double scan_start_s, const hokuyo::SensorParameters& sensor,
+               std::vector<std::uint32_t>* readings) override {
+    perception::PlanarScene scene;
+    scene.cylinders.push_back({x_m_ + (moved_->load() ? dx_m_ : 0.0), y_m_, radius_m_});
+    scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
+    hokuyo::AnalyticSceneSource(scene, {.sigma_m = 0.002, .seed = 7})
+        .Measure(scan_start_s, sensor, readings);
+  }
+
+ private:
+  double x_m_, y_m_, radius_m_;
+  double dx_m_;
+  std::atomic<bool>* moved_;
+};
+
+// The target cylinder: 0.35 m in front of the LIDAR = 0.25 m in front of the arm's yaw axis.
+constexpr double kTargetLidarXM = 0.35, kTargetRadiusM = 0.015;
+
+class GrabControllerTest : public testing::ArmOnPty {
+ protected:
+  void StartLidar(double moved_x_m = 0) {
+    StatusOr<std::unique_ptr<hokuyo::Emulator>> emu = hokuyo::Emulator::Start(
+        {}, std::make_unique<MovingCylinder>(kTargetLidarXM, 0.0, kTargetRadiusM, moved_x_m,
+                                             &target_moved_));
+    ASSERT_TRUE(emu.ok()) << emu.status().ToString();
+    lidar_emulator_ = std::move(*emu);
+    lidar_ = std::make_unique<hokuyo::UrgDriver>(
+        hokuyo::DriverOptions{.port_path = lidar_emulator_->device_path()});
+    ASSERT_TRUE(lidar_->Connect().ok());
+    scans_ = std::make_unique<UrgScanSource>(*lidar_, lidar_mutex_);
+  }
+  void MakeController(GrabOptions options = {}) {
+    StatusOr<std::unique_ptr<GrabController>> c =
+        GrabController::Create(model_, *io_, scans_.get(), clock_, options);
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    controller_ = std::move(*c);
+    controller_->SetLogger([](const std::string&) {});
+  }
+  void SetUp() override {
+    ArmOnPty::SetUp();
+    StartLidar();
+  }
+  void HomeArm() {
+    StatusOr<GrabResult> home = controller_->Home({});
+    ASSERT_TRUE(home.ok()) << home.status().ToString();
+    ASSERT_EQ(home->outcome, GrabOutcome::kSucceeded) << home->message;
+  }
+  // An object between the fingers as wide as the target.
+  void ObjectOfTargetWidth() {
+    const auto& spec = model_.joint(Joint::kGripper).servos.front();
+    PutObjectInGripper(JointToTicksExact(model_.servo, spec,
+                                         model_.GripperAngleFromJawOpening(2 * kTargetRadiusM)));
+  }
+  // Every event of one call, in order (the sink runs on the grabbing thread).
+  struct Recorder {
+    std::mutex mutex;
+    std::vector<GrabEvent> events;
+    EventSink Sink() {
+      return [this](const GrabEvent& e) {
+        std::lock_guard<std::mutex> lock(mutex);
+        events.push_back(e);
+      };
+    }
+    std::vector<std::string> Conditions() {
+      std::lock_guard<std::mutex> lock(mutex);
+      std::vector<std::string> out;
+      for (const GrabEvent& e : events) out.push_back(std::string(GrabStateName(e.state)) + ":" + e.condition);
+      return out;
+    }
+  };
+  static std::string Join(const std::vector<std::string>& v) {
+    std::string s;
+    for (const std::string& x : v) s += x + " ";
+    return s;
+  }
+
+  SteadyClock clock_;
+  std::atomic<bool> target_moved_{false};
+  std::unique_ptr<hokuyo::Emulator> lidar_emulator_;
+  std::unique_ptr<hokuyo::UrgDriver> lidar_;
+  std::mutex lidar_mutex_;
+  std::unique_ptr<UrgScanSource> scans_;
+  std::unique_ptr<GrabController> controller_;
+};
+
+TEST_F(GrabControllerTest, GrabsTheNearestCylinderPlacesItAndReturnsToNeutral) {
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  Recorder rec;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.20, 0.12, 0)),
+                                             rec.Sink());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message << "\n" << Join(rec.Conditions());
+  EXPECT_EQ(r->grip_attempts, 1);
+  const std::vector<std::string> expected = {
+      "APPROACH:grab_accepted",  "GRIP:at_grasp_pose",       "LIFT:load_threshold_reached",
+      "PLACE:lifted",            "RELEASE:at_place_position", "NEUTRAL:released",
+      "NEUTRAL:at_neutral"};
+  EXPECT_EQ(rec.Conditions(), expected) << Join(rec.Conditions());
+  ASSERT_FALSE(rec.events.empty());
+  EXPECT_TRUE(rec.events.back().final);
+  // The target was found where the scene put it (arm frame: LIDAR x - 0.10 m).
+  ASSERT_TRUE(rec.events.front().has_target);
+  EXPECT_NEAR(rec.events.front().target_m.x(), kTargetLidarXM - 0.10, 0.01);
+  EXPECT_NEAR(rec.events.front().target_m.y(), 0.0, 0.01);
+  // Back at neutral and homed again.
+  const ArmSnapshot s = controller_->Snapshot();
+  EXPECT_TRUE(s.homed);
+  EXPECT_FALSE(s.busy);
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+    EXPECT_NEAR(s.feedback.joints_rad[j], model_.neutral_rad[j], 0.05) << JointName(j);
+  }
+}
+
+TEST_F(GrabControllerTest, WaitsInPlaceForAPlacePosition) {
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  Recorder rec;
+  EXPECT_EQ(controller_->Place({0.2, 0.1, 0}).code(), StatusCode::kFailedPrecondition);
+  std::thread placer;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(), [&](const GrabEvent& e) {
+    rec.Sink()(e);
+    if (e.condition == "lifted_waiting_for_place") {
+      placer = std::thread([this] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        EXPECT_EQ(controller_->Place({0.9, 0.0, 0}).code(), StatusCode::kOutOfRange);
+        EXPECT_TRUE(controller_->Place({0.2, -0.12, 0}).ok());
+      });
+    }
+  });
+  if (placer.joinable()) placer.join();
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message;
+  const std::vector<std::string> c = rec.Conditions();
+  EXPECT_NE(std::find(c.begin(), c.end(), "PLACE:lifted_waiting_for_place"), c.end()) << Join(c);
+  EXPECT_NE(std::find(c.begin(), c.end(), "PLACE:place_received"), c.end()) << Join(c);
+}
+
+TEST_F(GrabControllerTest, ATargetOutOfReachIsRefusedWithAReasonBeforeAnythingMoves) {
+  MakeController();
+  HomeArm();
+  const int writes = SyncWrites();
+  Recorder rec;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::AtPoint({0.9, 0.1, 0.0}),
+                                             rec.Sink());
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kOutOfRange);
+  EXPECT_NE(r.status().message().find("target (0.900, 0.100) m:"), std::string::npos)
+      << r.status().message();
+  EXPECT_NE(r.status().message().find("too far"), std::string::npos) << r.status().message();
+  EXPECT_TRUE(rec.events.empty());
+  EXPECT_EQ(SyncWrites(), writes);
+  // An unreachable place is refused the same way.
+  r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.0, 0.9, 0.0)), rec.Sink());
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kOutOfRange);
+  EXPECT_NE(r.status().message().find("place (0.000, 0.900) m:"), std::string::npos);
+  EXPECT_EQ(SyncWrites(), writes);
+}
+
+TEST_F(GrabControllerTest, GrabBeforeHomeIsAPreconditionFailure) {
+  MakeController();
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(), {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.status().message().find("not homed"), std::string::npos) << r.status().message();
+}
+
+TEST_F(GrabControllerTest, AMissIsRetriedThenReported) {
+  MakeController();
+  HomeArm();  // no object between the fingers: every close runs to the closed limit
+  Recorder rec;
+  StatusOr<GrabResult> r = [&] {
+    GrabRequest req = GrabRequest::Nearest();
+    req.max_grip_attempts = 2;
+    return controller_->Grab(req, rec.Sink());
+  }();
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kMissed) << r->message;
+  EXPECT_EQ(r->grip_attempts, 2);
+  EXPECT_NE(r->message.find("missed the target on all 2 grip attempts"), std::string::npos)
+      << r->message;
+  const std::vector<std::string> expected = {
+      "APPROACH:grab_accepted", "GRIP:at_grasp_pose", "APPROACH:grip_missed_retry",
+      "GRIP:at_grasp_pose",     "NEUTRAL:grip_missed_retries_exhausted", "NEUTRAL:at_neutral"};
+  EXPECT_EQ(rec.Conditions(), expected) << Join(rec.Conditions());
+  EXPECT_TRUE(controller_->Snapshot().homed);  // a miss is no fault: back at neutral
+}
+
+TEST_F(GrabControllerTest, StopMidMotionHaltsAndLeavesTheArmUnhomed) {
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  Recorder rec;
+  std::thread stopper;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(), [&](const GrabEvent& e) {
+    rec.Sink()(e);
+    if (e.condition == "grab_accepted") {
+      stopper = std::thread([this] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
+        EXPECT_TRUE(controller_->Stop(StopMode::kHoldPosition).ok());
+      });
+    }
+  });
+  if (stopper.joinable()) stopper.join();
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kStopped) << r->message;
+  ASSERT_FALSE(rec.events.empty());
+  EXPECT_EQ(rec.events.back().condition, "stop_requested");
+  EXPECT_EQ(rec.events.back().state, GrabState::kApproach);
+  // Holding: the base's goal register is where the base is, and it stays there.
+  const ArmSnapshot s = controller_->Snapshot();
+  EXPECT_FALSE(s.homed);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const ArmSnapshot later = controller_->Snapshot();
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+    EXPECT_NEAR(later.feedback.joints_rad[j], s.feedback.joints_rad[j], 0.02) << JointName(j);
+  }
+  StatusOr<GrabResult> again = controller_->Grab(GrabRequest::Nearest(), {});
+  ASSERT_FALSE(again.ok());
+  EXPECT_EQ(again.status().code(), StatusCode::kFailedPrecondition);
+}
+
+TEST_F(GrabControllerTest, AServoThatStopsAnsweringMidGrabLeadsToFaultAndAHold) {
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  Recorder rec;
+  std::thread cutter;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(), [&](const GrabEvent& e) {
+    rec.Sink()(e);
+    if (e.condition == "grab_accepted") {
+      cutter = std::thread([this] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
+        EXPECT_TRUE(emulator_->SetConnected(4, false).ok());
+      });
+    }
+  });
+  if (cutter.joinable()) cutter.join();
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kFaulted) << r->message;
+  ASSERT_FALSE(rec.events.empty());
+  const GrabEvent& last = rec.events.back();
+  EXPECT_EQ(last.state, GrabState::kFault);
+  EXPECT_EQ(last.condition, "servo_not_answering");
+  EXPECT_NE(last.message.find("servo 4"), std::string::npos) << last.message;
+  EXPECT_NE(last.message.find("holding position"), std::string::npos) << last.message;
+  // The servos still listening hold still: base goal = base position.
+  const int base_goal = TableValue(1, 30, 2);
+  const int base_now = TableValue(1, 36, 2);
+  EXPECT_NEAR(base_goal, base_now, 3);
+  const ArmSnapshot s = controller_->Snapshot();
+  EXPECT_EQ(s.state, GrabState::kFault);
+  EXPECT_NE(s.fault_reason.find("servo_not_answering"), std::string::npos);
+  EXPECT_FALSE(s.homed);
+}
+
+TEST_F(GrabControllerTest, ASecondGrabWhileOneRunsIsRefused) {
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  std::atomic<bool> refused{false};
+  std::string why;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(), [&](const GrabEvent& e) {
+    if (e.condition != "grab_accepted") return;
+    // Another caller (the sink runs on the first grab's thread, so ask from a second one).
+    std::thread second([&] {
+      StatusOr<GrabResult> r2 = controller_->Grab(GrabRequest::Nearest(), {});
+      refused = !r2.ok() && r2.status().code() == StatusCode::kFailedPrecondition;
+      if (!r2.ok()) why = r2.status().message();
+      StatusOr<GrabResult> h = controller_->Home({});
+      refused = refused && !h.ok() && h.status().code() == StatusCode::kFailedPrecondition;
+      EXPECT_TRUE(controller_->Stop(StopMode::kHoldPosition).ok());
+    });
+    second.join();
+  });
+  EXPECT_TRUE(refused) << why;
+  EXPECT_NE(why.find("already running (state APPROACH)"), std::string::npos) << why;
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->outcome, GrabOutcome::kStopped);
+}
+
+TEST_F(GrabControllerTest, ATargetThatMovesDuringTheApproachIsTrackedAndReplanned) {
+  lidar_.reset();
+  lidar_emulator_.reset();
+  StartLidar(/*moved_x_m=*/0.03);
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  Recorder rec;
+  // The cylinder is pushed 3 cm away as soon as the grab has picked it.
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.2, 0.12, 0)),
+                                             [&](const GrabEvent& e) {
+                                               rec.Sink()(e);
+                                               if (e.condition == "grab_accepted") target_moved_ = true;
+                                             });
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message << "\n" << Join(rec.Conditions());
+  EXPECT_GE(r->replans, 1);
+  const std::vector<std::string> c = rec.Conditions();
+  EXPECT_NE(std::find(c.begin(), c.end(), "APPROACH:target_moved"), c.end()) << Join(c);
+  // The grasp happened at the new position.
+  for (const GrabEvent& e : rec.events) {
+    if (e.condition == "at_grasp_pose") {
+      EXPECT_NEAR(e.target_m.x(), kTargetLidarXM + 0.03 - 0.10, 0.01);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace armplan::grab
