@@ -4,11 +4,12 @@ add_library(armplan_service
   rpc/status_mapping.cc
   rpc/arm_planner_service.cc
   rpc/server.cc
+  rpc/motion_rpcs.cc
 )
 add_library(armplan::service ALIAS armplan_service)
 target_include_directories(armplan_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_service
-  PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::grab armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
 
 add_executable(armplan-server main.cc)

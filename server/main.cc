@@ -1,6 +1,7 @@
 // armplan-server: the arm planner-and-control service.
 //
 //   armplan-server --config config/crustcrawler_ax18a.yaml [--listen 127.0.0.1:50051]
+//                  [--servo-port /dev/ttyUSB0 --lidar-port /dev/ttyACM0]
 //
 // Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
 // port); stops cleanly on SIGINT or SIGTERM.
@@ -20,11 +21,15 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: armplan-server --config FILE [--listen HOST:PORT] [--lidar-port PATH]\n"
-    "                      [--max-concurrent-plans N]\n"
+    "                      [--max-concurrent-plans N] [--servo-port PATH]\n"
+    "                      [--bus-config FILE] [--stop-mode hold|disable-torque]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n"
     "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n"
-    "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n";
+    "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n"
+    "  --servo-port PATH   Dynamixel bus (USB2Dynamixel or an emulator link) for Grab, Home, ...\n"
+    "  --bus-config FILE   bus settings, e.g. config/dynamixel_bus.yaml (default: built-in)\n"
+    "  --stop-mode MODE    what Stop does without a mode: hold (default) or disable-torque\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -36,6 +41,7 @@ int Fail(const std::string& message, int code = 2) {
 int main(int argc, char** argv) {
   std::string config_path, listen = "127.0.0.1:50051", lidar_port;
   int max_concurrent_plans = 2;
+  armplan::rpc::MotionOptions motion;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -60,6 +66,15 @@ int main(int argc, char** argv) {
                     std::string(v ? v : "") + "'");
       }
       max_concurrent_plans = static_cast<int>(n);
+    } else if (arg == "--servo-port" || arg == "--bus-config") {
+      const char* v = value();
+      if (!v) return Fail(arg + ": expected a path\n" + std::string(kUsage));
+      (arg == "--servo-port" ? motion.servo_port : motion.bus_config_path) = v;
+    } else if (arg == "--stop-mode") {
+      const char* v = value();
+      auto mode = armplan::rpc::ParseStopMode(v ? v : "");
+      if (!mode.ok()) return Fail("--stop-mode: " + mode.status().message());
+      motion.stop_mode = *mode;
     } else if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;
@@ -82,7 +97,8 @@ int main(int argc, char** argv) {
   auto server =
       armplan::rpc::StartServer(*model, {.listen_address = listen,
                                          .lidar_port = lidar_port,
-                                         .max_concurrent_plans = max_concurrent_plans});
+                                         .max_concurrent_plans = max_concurrent_plans,
+                                         .motion = motion});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   const armplan::ArmKinematics kin(*model);

@@ -17,15 +17,40 @@
 #include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
 
+namespace grpc {
+class HealthCheckServiceInterface;
+}
+
 namespace armplan::rpc {
+
+struct MotionDevices;     // server/rpc/motion_rpcs.cc: servo bus, executor, grab controller
+struct MotionOptions;     // server/rpc/motion_rpcs.h
 
 class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
  public:
   //! max_concurrent_plans bounds PlanMotion calls in flight (each holds a gRPC thread).
   explicit ArmPlannerService(const ArmModel& model, int max_concurrent_plans = 2);
 
+  ~ArmPlannerService() override;
   //! The live LIDAR that DetectTargets uses when a request carries no scan.
   void AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar);
+  //! The servo bus behind Grab, Place, Stop, Home and WatchState (motion_rpcs.cc); after
+  //! AttachLidar, so the grab sees the live scan. UNAVAILABLE when the port does not open.
+  Status AttachServos(const MotionOptions& options);
+  //! Health follows the devices from here on: NOT_SERVING while a servo does not answer.
+  void MonitorHealth(grpc::HealthCheckServiceInterface* health);
+
+  // Motion RPCs (motion_rpcs.cc).
+  grpc::ServerWriteReactor<v1::GrabEvent>* Grab(grpc::CallbackServerContext* ctx,
+                                                const v1::GrabRequest* request) override;
+  grpc::ServerUnaryReactor* Place(grpc::CallbackServerContext* ctx, const v1::PlaceRequest* request,
+                                  v1::PlaceResponse* response) override;
+  grpc::ServerUnaryReactor* Stop(grpc::CallbackServerContext* ctx, const v1::StopRequest* request,
+                                 v1::StopResponse* response) override;
+  grpc::ServerUnaryReactor* Home(grpc::CallbackServerContext* ctx, const v1::HomeRequest* request,
+                                 v1::HomeResponse* response) override;
+  grpc::ServerWriteReactor<v1::ArmState>* WatchState(grpc::CallbackServerContext* ctx,
+                                                     const v1::WatchStateRequest* request) override;
 
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
@@ -127,6 +152,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   mutable std::atomic<int> plans_in_flight_{0};
   mutable std::mutex lidar_mutex_;  // one transaction on the sensor at a time
   std::unique_ptr<hokuyo::UrgDriver> lidar_;
+  // shared_ptr: its deleter is bound where MotionDevices is complete (motion_rpcs.cc).
+  std::shared_ptr<MotionDevices> motion_;  // null without --servo-port
 };
 
 }  // namespace armplan::rpc

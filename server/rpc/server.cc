@@ -53,6 +53,9 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
     }
     service->AttachLidar(std::move(lidar));
   }
+  if (!options.motion.servo_port.empty()) {
+    if (Status s = service->AttachServos(options.motion); !s.ok()) return s;
+  }
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &port);
@@ -66,6 +69,7 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   auto* health = server->GetHealthCheckService();
   health->SetServingStatus("", true);
   health->SetServingStatus(v1::ArmPlanner::service_full_name(), true);
+  service->MonitorHealth(health);
   return std::make_unique<RunningServer>(std::move(service), std::move(server), port);
 }
 

@@ -11,6 +11,7 @@
 
 #include "planner/common/status.h"
 #include "server/rpc/arm_planner_service.h"
+#include "server/rpc/motion_rpcs.h"
 
 namespace armplan::rpc {
 
@@ -18,6 +19,7 @@ struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";  //!< host:port; port 0 picks a free one.
   std::string lidar_port;  //!< SCIP 2.0 sensor (e.g. /dev/ttyACM0 or an emulator link); "" none.
   int max_concurrent_plans = 2;  //!< PlanMotion calls in flight; more get RESOURCE_EXHAUSTED.
+  MotionOptions motion;  //!< motion.servo_port "" : no servos (motion RPCs are UNAVAILABLE).
 };
 
 class RunningServer {

@@ -13,6 +13,13 @@
       plan (--joints J J J J | --position X Y Z | --grasp X Y) [--start J J J J]
            [--scene FILE.json] [--planner RRTConnect|RRTstar] [--seed N] [--plot PNG]
       check J J J J [--scene FILE.json]
+      home                        move to the neutral pose (needed before a grab)
+      grab (--nearest | --point X Y Z) [--place X Y Z] [--attempts N] [--watch [--rate HZ]]
+                                  prints each state as it happens and the outcome (exit 0 on
+                                  SUCCEEDED); Ctrl-C cancels the stream, which stops the arm
+      place X Y Z                 the place position for a grab waiting in PLACE
+      stop [--mode hold|disable-torque]
+      watch [--rate HZ] [--count N]   joints, servo status, state and target
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -197,7 +204,95 @@ def _parser():
     cal.add_argument("--hold-alpha", action="store_true", help="keep the shoulder elevation")
     cal.add_argument("--hold-offsets", action="store_true", help="keep the servo zero offsets")
     cal.add_argument("--hold-lidar", action="store_true", help="keep the LIDAR mount")
+    grab = sub.add_parser("grab", help="grab a cylinder: prints each state as it happens")
+    target = grab.add_mutually_exclusive_group(required=True)
+    target.add_argument("--nearest", action="store_true",
+                        help="the nearest graspable cylinder in a live scan")
+    target.add_argument("--point", type=_finite, nargs=3, metavar=("X", "Y", "Z"),
+                        help="the cylinder at this point, arm base frame [m]")
+    grab.add_argument("--place", type=_finite, nargs=3, metavar=("X", "Y", "Z"),
+                      help="where to put it [m]; without it the grab waits for `armctl place`")
+    grab.add_argument("--attempts", type=int, metavar="N", help="grip attempts before giving up")
+    grab.add_argument("--watch", action="store_true",
+                      help="also print the joints as they move (WatchState)")
+    grab.add_argument("--rate", type=_finite, default=2.0, metavar="HZ",
+                      help="--watch rate (default %(default)s)")
+    pl = sub.add_parser("place", help="the place position for a grab waiting in PLACE")
+    pl.add_argument("xyz", type=_finite, nargs=3, metavar="X")
+    st = sub.add_parser("stop", help="stop the arm now")
+    st.add_argument("--mode", choices=("default", "hold", "disable-torque"), default="default")
+    sub.add_parser("home", help="move to the neutral pose")
+    w = sub.add_parser("watch", help="joints, servo status and state as they change")
+    w.add_argument("--rate", type=_finite, default=5.0, metavar="HZ")
+    w.add_argument("--count", type=int, default=0, metavar="N", help="stop after N (0: never)")
     return p
+
+
+def _fmt_point(p):
+    return f"({p.x_m:.3f}, {p.y_m:.3f}, {p.z_m:.3f})"
+
+
+def _print_event(e):
+    state = pb.GrabState.Name(e.state)
+    target = f" target {_fmt_point(e.target)} m" if e.HasField("target") else ""
+    print(f"{e.time_s:10.3f}  {state:<8} {e.condition}: {e.message}{target}", flush=True)
+
+
+def _print_state(s):
+    joints = " ".join(f"{q:+.3f}" for q in s.joints_rad)
+    alarms = [f"{v.id}:0x{v.alarm_bits:02x}" for v in s.servos if v.alarm_bits]
+    line = (f"{s.time_s:10.3f}  {pb.GrabState.Name(s.state):<8} "
+            f"{'busy' if s.busy else 'idle'} {'homed' if s.homed else 'not homed'}  "
+            f"joints [{joints}] rad")
+    if s.HasField("target"):
+        line += f"  target {_fmt_point(s.target)}"
+    if alarms:
+        line += "  alarms " + ",".join(alarms)
+    if s.fault_reason:
+        line += f"  fault: {s.fault_reason}"
+    if s.feedback_error:
+        line += f"  servo read failed: {s.feedback_error}"
+    print(line, flush=True)
+
+
+def _run_grab(arm, args):
+    watcher = None
+    stream = None
+    if args.watch:
+        import threading
+        stream = arm.watch(args.rate)
+
+        def watch():
+            try:
+                for s in stream:
+                    print("   watch  ", end="")
+                    _print_state(s)
+            except ArmplanError:
+                pass  # cancelled at the end of the grab
+        watcher = threading.Thread(target=watch, daemon=True)
+        watcher.start()
+    final = None
+    events = []
+    try:
+        for e in arm.grab(nearest=args.nearest, point_m=args.point, place_m=args.place,
+                          max_grip_attempts=args.attempts):
+            events.append(e)
+            if args.json:
+                print(json.dumps(_to_json(e)), flush=True)
+            else:
+                _print_event(e)
+            if e.final:
+                final = e
+    finally:
+        if stream is not None:
+            stream.cancel()
+    if final is None:
+        print("armctl: the grab stream ended without a final event", file=sys.stderr)
+        return 1
+    outcome = pb.GrabOutcome.Name(final.outcome)
+    if not args.json:
+        print(f"outcome: {outcome}: {final.message}")
+    return 0 if final.outcome == pb.SUCCEEDED else 1
 
 
 def main(argv=None):
@@ -319,6 +414,29 @@ def main(argv=None):
                     if args.plot and r.trajectory.points:
                         print(f"wrote {args.plot}")
                 return 0 if r.code == pb.PLAN_CODE_SUCCESS else 1
+            if args.command == "grab":
+                return _run_grab(arm, args)
+            if args.command == "place":
+                arm.place(args.xyz)
+                print("place position sent")
+                return 0
+            if args.command == "stop":
+                r = arm.stop(args.mode)
+                print("stopped" + (" the running motion" if r.motion_was_running else
+                                   " (no motion was running)"))
+                return 0
+            if args.command == "home":
+                r = arm.home()
+                print(r.message)
+                return 0
+            if args.command == "watch":
+                n = 0
+                for s in arm.watch(args.rate):
+                    print(json.dumps(_to_json(s)), flush=True) if args.json else _print_state(s)
+                    n += 1
+                    if args.count and n >= args.count:
+                        break
+                return 0
             if args.command == "calibrate":
                 try:
                     with open(args.samples) as f:

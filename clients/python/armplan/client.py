@@ -60,7 +60,74 @@ def _wrap(fn):
     return call
 
 
-class ArmPlannerClient:
+STOP_MODES = {"default": pb.STOP_MODE_UNSPECIFIED, "hold": pb.HOLD,
+              "disable-torque": pb.DISABLE_TORQUE}
+
+
+class _Stream:
+    """A server stream: iterate it (a failure mid-stream raises ArmplanError too), or cancel()
+    it (a cancelled Grab stops the arm)."""
+
+    def __init__(self, call):
+        self._call = call
+
+    def __iter__(self):
+        try:
+            yield from self._call
+        except grpc.RpcError as e:
+            if e.code() == grpc.StatusCode.CANCELLED and self._call.cancelled():
+                return
+            raise ArmplanError(e.code().name, e.details()) from None
+
+    def cancel(self):
+        self._call.cancel()
+
+
+def _point(xyz):
+    x, y, z = (float(v) for v in xyz)
+    return pb.Point3(x_m=x, y_m=y, z_m=z)
+
+
+class MotionMixin:
+    """Grab, Place, Stop, Home and WatchState (docs/GRAB.md); mixed into ArmPlannerClient."""
+
+    def grab(self, nearest=True, point_m=None, place_m=None, max_grip_attempts=None,
+             timeout_s=600.0):
+        """Yields GrabEvent messages as the server moves through the states; the last has
+        final = True and the outcome. Refusals (OUT_OF_RANGE, FAILED_PRECONDITION, ...) raise
+        ArmplanError before any event."""
+        req = pb.GrabRequest()
+        if point_m is not None:
+            req.point.CopyFrom(_point(point_m))
+        else:
+            req.nearest = bool(nearest)
+        if place_m is not None:
+            req.place.CopyFrom(_point(place_m))
+        if max_grip_attempts is not None:
+            req.options.max_grip_attempts = int(max_grip_attempts)
+        return _Stream(self._stub.Grab(req, timeout=timeout_s))
+
+    @_wrap
+    def place(self, place_m):
+        return self._stub.Place(pb.PlaceRequest(place=_point(place_m)), timeout=self.timeout_s)
+
+    @_wrap
+    def stop(self, mode="default"):
+        if mode not in STOP_MODES:
+            raise ValueError(f"mode: expected one of {sorted(STOP_MODES)}, got {mode!r}")
+        return self._stub.Stop(pb.StopRequest(mode=STOP_MODES[mode]), timeout=self.timeout_s)
+
+    @_wrap
+    def home(self, timeout_s=120.0):
+        return self._stub.Home(pb.HomeRequest(), timeout=timeout_s)
+
+    def watch(self, rate_hz=10.0, timeout_s=None):
+        """Yields ArmState messages at rate_hz until the caller stops iterating."""
+        return _Stream(self._stub.WatchState(pb.WatchStateRequest(rate_hz=rate_hz),
+                                             timeout=timeout_s))
+
+
+class ArmPlannerClient(MotionMixin):
     """Connection to one armplan-server. timeout_s bounds every call."""
 
     def __init__(self, address="127.0.0.1:50051", timeout_s=5.0):
@@ -232,3 +299,4 @@ class ArmPlannerClient:
         if scene is not None:
             req.scene.CopyFrom(scene)
         return self._stub.CheckState(req, timeout=self.timeout_s)
+

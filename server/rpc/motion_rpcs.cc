@@ -1,0 +1,382 @@
+// Motion RPCs: Grab (stream of state events), Place, Stop, Home, WatchState, and the device
+// health monitor. The grab itself runs on its own thread; gRPC threads only hand over.
+#include "server/rpc/motion_rpcs.h"
+
+#include <grpcpp/health_check_service_interface.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#include "drivers/dynamixel/bus_config.h"
+#include "drivers/dynamixel/serial_port.h"
+#include "server/grab/clock.h"
+#include "server/grab/scan_source.h"
+#include "server/grab/servo_io.h"
+#include "server/rpc/arm_planner_service.h"
+#include "server/rpc/status_mapping.h"
+
+namespace armplan::rpc {
+
+struct MotionDevices {
+  std::unique_ptr<dynamixel::Bus> bus;
+  std::unique_ptr<dynamixel::ArmServos> servos;
+  std::unique_ptr<grab::ArmServosIo> io;
+  grab::SteadyClock clock;
+  std::unique_ptr<grab::UrgScanSource> scans;
+  std::unique_ptr<grab::GrabController> controller;
+  grab::StopMode default_stop_mode = grab::StopMode::kHoldPosition;
+  double health_period_s = 0.5;
+  // Health monitor.
+  std::mutex monitor_mutex;
+  std::condition_variable monitor_cv;
+  bool monitor_quit = false;
+  std::thread monitor;
+
+  ~MotionDevices() {
+    // Threads of Grab and Home borrow this: stop the motion and let them wind down first.
+    if (controller) {
+      (void)controller->Stop(grab::StopMode::kHoldPosition);
+      for (int i = 0; i < 300 && controller->Snapshot().busy; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+    {
+      std::lock_guard<std::mutex> lock(monitor_mutex);
+      monitor_quit = true;
+    }
+    monitor_cv.notify_all();
+    if (monitor.joinable()) monitor.join();
+  }
+};
+
+namespace {
+
+// A server stream written from a thread of its own: body() calls Write, which blocks until gRPC
+// has taken the message (or returns false once the client is gone), and returns the status the
+// stream finishes with. Deletes itself when gRPC is done with it.
+template <typename T>
+class ThreadedWriter final : public grpc::ServerWriteReactor<T> {
+ public:
+  using Body = std::function<grpc::Status(ThreadedWriter*)>;
+  ThreadedWriter(Body body, std::function<void()> on_cancel) : on_cancel_(std::move(on_cancel)) {
+    std::thread([this, body = std::move(body)] {
+      const grpc::Status status = body(this);
+      this->Finish(status);  // the last touch: OnDone may delete this at once
+    }).detach();
+  }
+
+  bool Write(const T& message) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (cancelled_ || failed_) return false;
+    message_ = message;
+    pending_ = true;
+    lock.unlock();
+    this->StartWrite(&message_);  // outside the lock: OnWriteDone may run inline
+    lock.lock();
+    cv_.wait(lock, [this] { return !pending_; });
+    return !failed_ && !cancelled_;
+  }
+  bool cancelled() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return cancelled_;
+  }
+
+  void OnWriteDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_ = false;
+    if (!ok) failed_ = true;
+    cv_.notify_all();
+  }
+  void OnCancel() override {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      cancelled_ = true;
+      cv_.notify_all();
+    }
+    if (on_cancel_) on_cancel_();
+  }
+  void OnDone() override { delete this; }
+
+ private:
+  std::function<void()> on_cancel_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  T message_;
+  bool pending_ = false, failed_ = false, cancelled_ = false;
+};
+
+void SetPoint(const Eigen::Vector3d& p, v1::Point3* out) {
+  out->set_x_m(p.x());
+  out->set_y_m(p.y());
+  out->set_z_m(p.z());
+}
+
+v1::GrabState ToProto(grab::GrabState s) { return static_cast<v1::GrabState>(static_cast<int>(s) + 1); }
+v1::GrabOutcome ToProto(grab::GrabOutcome o) {
+  return static_cast<v1::GrabOutcome>(static_cast<int>(o) + 1);
+}
+
+StatusOr<Eigen::Vector3d> ReadPoint(const v1::Point3& p, const std::string& field) {
+  const Eigen::Vector3d v(p.x_m(), p.y_m(), p.z_m());
+  if (!v.allFinite()) {
+    return InvalidArgumentError(field + ": expected finite x_m, y_m, z_m, got (" +
+                                std::to_string(v.x()) + ", " + std::to_string(v.y()) + ", " +
+                                std::to_string(v.z()) + ")");
+  }
+  return v;
+}
+
+Status NoServos() {
+  return UnavailableError(
+      "no servo bus: expected armplan-server started with --servo-port (motion RPCs need it)");
+}
+
+}  // namespace
+
+StatusOr<grab::StopMode> ParseStopMode(const std::string& text) {
+  if (text == "hold") return grab::StopMode::kHoldPosition;
+  if (text == "disable-torque") return grab::StopMode::kDisableTorque;
+  return InvalidArgumentError("stop mode: expected 'hold' or 'disable-torque', got '" + text + "'");
+}
+
+ArmPlannerService::~ArmPlannerService() = default;
+
+Status ArmPlannerService::AttachServos(const MotionOptions& options) {
+  dynamixel::DynamixelConfig config;
+  if (!options.bus_config_path.empty()) {
+    StatusOr<dynamixel::DynamixelConfig> c = dynamixel::LoadDynamixelConfig(options.bus_config_path);
+    if (!c.ok()) return c.status();
+    config = *c;
+  }
+  StatusOr<std::unique_ptr<dynamixel::SerialPort>> port =
+      dynamixel::SerialPort::Open(options.servo_port, config.baud_bps);
+  if (!port.ok()) {
+    return UnavailableError("servo port " + options.servo_port + ": " + port.status().message());
+  }
+  auto m = std::make_unique<MotionDevices>();
+  m->bus = std::make_unique<dynamixel::Bus>(std::move(*port), config.bus);
+  m->servos = std::make_unique<dynamixel::ArmServos>(*m->bus, model_, config.arm);
+  StatusOr<dynamixel::StartupReport> report = m->servos->Configure();
+  if (!report.ok()) return report.status();
+  std::fprintf(stderr, "armplan-server: servos on %s:\n%s", options.servo_port.c_str(),
+               report->ToString().c_str());
+  m->io = std::make_unique<grab::ArmServosIo>(*m->servos);
+  if (lidar_) m->scans = std::make_unique<grab::UrgScanSource>(*lidar_, lidar_mutex_);
+  grab::GrabOptions grab_options = options.grab;
+  grab_options.executor.stop_mode = options.stop_mode;
+  grab_options.executor.gripper_load_threshold = config.arm.gripper_load_threshold;
+  grab_options.executor.gripper_moving_speed_units = config.arm.gripper_moving_speed;
+  StatusOr<std::unique_ptr<grab::GrabController>> controller =
+      grab::GrabController::Create(model_, *m->io, m->scans.get(), m->clock, grab_options);
+  if (!controller.ok()) return controller.status();
+  m->controller = std::move(*controller);
+  m->default_stop_mode = options.stop_mode;
+  m->health_period_s = options.health_period_s;
+  motion_ = std::shared_ptr<MotionDevices>(std::move(m));
+  return OkStatus();
+}
+
+void ArmPlannerService::MonitorHealth(grpc::HealthCheckServiceInterface* health) {
+  if (!motion_ || health == nullptr) return;
+  MotionDevices* m = motion_.get();
+  const std::string service_name = v1::ArmPlanner::service_full_name();
+  m->monitor = std::thread([m, health, service_name] {
+    bool last = true;
+    std::unique_lock<std::mutex> lock(m->monitor_mutex);
+    while (!m->monitor_quit) {
+      lock.unlock();
+      // Idle, Snapshot reads every servo; during a motion it reports the executor's last read.
+      const grab::ArmSnapshot s = m->controller->Snapshot();
+      const bool serving = s.feedback_error.empty() && s.state != grab::GrabState::kFault;
+      if (serving != last) {
+        health->SetServingStatus("", serving);
+        health->SetServingStatus(service_name, serving);
+        std::fprintf(stderr, "armplan-server: health %s%s\n", serving ? "SERVING" : "NOT_SERVING",
+                     serving ? "" : (": " + (s.feedback_error.empty() ? s.fault_reason
+                                                                      : s.feedback_error)).c_str());
+        last = serving;
+      }
+      lock.lock();
+      m->monitor_cv.wait_for(lock, std::chrono::duration<double>(m->health_period_s),
+                             [m] { return m->monitor_quit; });
+    }
+  });
+}
+
+grpc::ServerWriteReactor<v1::GrabEvent>* ArmPlannerService::Grab(grpc::CallbackServerContext*,
+                                                                 const v1::GrabRequest* request) {
+  MotionDevices* m = motion_.get();
+  const v1::GrabRequest req = *request;
+  // A client that goes away mid-grab stops the arm rather than leaving it unattended.
+  auto on_cancel = [m] {
+    if (m) (void)m->controller->Stop(grab::StopMode::kHoldPosition);
+  };
+  return new ThreadedWriter<v1::GrabEvent>(
+      [m, req](ThreadedWriter<v1::GrabEvent>* writer) -> grpc::Status {
+        if (!m) return ToGrpcStatus(NoServos());
+        grab::GrabRequest g;
+        switch (req.target_case()) {
+          case v1::GrabRequest::kPoint: {
+            StatusOr<Eigen::Vector3d> p = ReadPoint(req.point(), "point");
+            if (!p.ok()) return ToGrpcStatus(p.status());
+            g = grab::GrabRequest::AtPoint(*p);
+            break;
+          }
+          case v1::GrabRequest::kNearest:
+            if (!req.nearest()) {
+              return ToGrpcStatus(InvalidArgumentError("nearest: expected true, got false"));
+            }
+            g = grab::GrabRequest::Nearest();
+            break;
+          default:
+            return ToGrpcStatus(
+                InvalidArgumentError("target: expected a point or nearest = true, got neither"));
+        }
+        if (req.has_place()) {
+          StatusOr<Eigen::Vector3d> p = ReadPoint(req.place(), "place");
+          if (!p.ok()) return ToGrpcStatus(p.status());
+          g.place_m = *p;
+        }
+        if (req.options().has_max_grip_attempts()) {
+          const int n = req.options().max_grip_attempts();
+          if (n < 1 || n > 10) {
+            return ToGrpcStatus(InvalidArgumentError(
+                "options.max_grip_attempts: expected 1..10, got " + std::to_string(n)));
+          }
+          g.max_grip_attempts = n;
+        }
+        StatusOr<grab::GrabResult> result =
+            m->controller->Grab(g, [writer](const grab::GrabEvent& e) {
+              v1::GrabEvent out;
+              out.set_state(ToProto(e.state));
+              out.set_previous_state(ToProto(e.previous));
+              out.set_condition(e.condition);
+              out.set_message(e.message);
+              if (e.has_target) SetPoint(e.target_m, out.mutable_target());
+              for (double q : e.joints_rad) out.add_joints_rad(q);
+              out.set_time_s(e.time_s);
+              out.set_final(e.final);
+              if (e.final) out.set_outcome(ToProto(e.outcome));
+              // A client gone mid-grab is handled by OnCancel (Stop); the grab winds down.
+              writer->Write(out);
+            });
+        if (!result.ok()) return ToGrpcStatus(result.status());
+        return grpc::Status::OK;
+      },
+      on_cancel);
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::Place(grpc::CallbackServerContext* ctx,
+                                                   const v1::PlaceRequest* request,
+                                                   v1::PlaceResponse*) {
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  Status s = [&]() -> Status {
+    if (!motion_) return NoServos();
+    if (!request->has_place()) return InvalidArgumentError("place: expected a point, got none");
+    StatusOr<Eigen::Vector3d> p = ReadPoint(request->place(), "place");
+    if (!p.ok()) return p.status();
+    return motion_->controller->Place(*p);
+  }();
+  reactor->Finish(ToGrpcStatus(s));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::Stop(grpc::CallbackServerContext* ctx,
+                                                  const v1::StopRequest* request,
+                                                  v1::StopResponse* response) {
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  Status s = [&]() -> Status {
+    if (!motion_) return NoServos();
+    grab::StopMode mode = motion_->default_stop_mode;
+    switch (request->mode()) {
+      case v1::HOLD: mode = grab::StopMode::kHoldPosition; break;
+      case v1::DISABLE_TORQUE: mode = grab::StopMode::kDisableTorque; break;
+      case v1::STOP_MODE_UNSPECIFIED: break;
+      default:
+        return InvalidArgumentError("mode: expected HOLD or DISABLE_TORQUE, got " +
+                                    std::to_string(request->mode()));
+    }
+    response->set_motion_was_running(motion_->controller->Snapshot().busy);
+    return motion_->controller->Stop(mode);
+  }();
+  reactor->Finish(ToGrpcStatus(s));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::Home(grpc::CallbackServerContext* ctx,
+                                                  const v1::HomeRequest*,
+                                                  v1::HomeResponse* response) {
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  if (!motion_) {
+    reactor->Finish(ToGrpcStatus(NoServos()));
+    return reactor;
+  }
+  // The move takes seconds: not on a gRPC thread.
+  MotionDevices* m = motion_.get();
+  std::thread([m, reactor, response] {
+    StatusOr<grab::GrabResult> r = m->controller->Home({});
+    Status s = r.ok() ? OkStatus() : r.status();
+    if (r.ok()) {
+      response->set_message(r->message.empty() ? "at the neutral pose" : r->message);
+      if (r->outcome == grab::GrabOutcome::kStopped) {
+        s = Status(StatusCode::kAborted, "home was stopped: " + r->message);
+      } else if (r->outcome != grab::GrabOutcome::kSucceeded) {
+        s = Status(StatusCode::kAborted, "home failed: " + r->message);
+      }
+    }
+    reactor->Finish(ToGrpcStatus(s));
+  }).detach();
+  return reactor;
+}
+
+grpc::ServerWriteReactor<v1::ArmState>* ArmPlannerService::WatchState(
+    grpc::CallbackServerContext*, const v1::WatchStateRequest* request) {
+  MotionDevices* m = motion_.get();
+  const double rate_hz = request->rate_hz();
+  return new ThreadedWriter<v1::ArmState>(
+      [m, rate_hz](ThreadedWriter<v1::ArmState>* writer) -> grpc::Status {
+        if (!m) return ToGrpcStatus(NoServos());
+        if (!std::isfinite(rate_hz) || rate_hz < 0 || rate_hz > 100) {
+          return ToGrpcStatus(InvalidArgumentError(
+              "rate_hz: expected (0, 100] (0 for 10), got " + std::to_string(rate_hz)));
+        }
+        const double period_s = 1.0 / (rate_hz == 0 ? 10.0 : rate_hz);
+        auto next = std::chrono::steady_clock::now();
+        while (!writer->cancelled()) {
+          const grab::ArmSnapshot s = m->controller->Snapshot();
+          v1::ArmState out;
+          out.set_state(ToProto(s.state));
+          out.set_busy(s.busy);
+          out.set_homed(s.homed);
+          if (s.has_target) SetPoint(s.target_m, out.mutable_target());
+          if (s.has_feedback) {
+            for (double q : s.feedback.joints_rad) out.add_joints_rad(q);
+            for (const dynamixel::ServoFeedback& f : s.feedback.servos) {
+              v1::ServoStatus* st = out.add_servos();
+              st->set_id(f.id);
+              st->set_position_ticks(f.position_ticks);
+              st->set_speed(f.speed);
+              st->set_load(f.load);
+              st->set_alarm_bits(f.alarm_bits);
+            }
+          }
+          out.set_fault_reason(s.fault_reason);
+          out.set_feedback_error(s.feedback_error);
+          out.set_time_s(s.feedback_time_s);
+          if (!writer->Write(out)) break;
+          next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+              std::chrono::duration<double>(period_s));
+          std::this_thread::sleep_until(next);
+        }
+        return grpc::Status::CANCELLED;
+      },
+      {});
+}
+
+}  // namespace armplan::rpc
