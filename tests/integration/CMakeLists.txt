@@ -4,4 +4,4 @@ add_test(NAME integration_pytest
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(integration_pytest PROPERTIES
   LABELS integration TIMEOUT 600
-  ENVIRONMENT "ARMPLAN_SERVER_BIN=$<TARGET_FILE:armplan-server>;ARMPLAN_LIDAR_EMULATOR_BIN=$<TARGET_FILE:armplan-lidar-emulator>")
+  ENVIRONMENT "ARMPLAN_SERVER_BIN=$<TARGET_FILE:armplan-server>;ARMPLAN_LIDAR_EMULATOR_BIN=$<TARGET_FILE:armplan-lidar-emulator>;ARMPLAN_DXL_EMULATOR_BIN=$<TARGET_FILE:armplan-dxl-emulator>")

@@ -1,0 +1,145 @@
+"""A grab in hardware mode: armplan-dxl-emulator and armplan-lidar-emulator on ptys, the server
+started with --servo-port and --lidar-port, and the real armctl / Python client driving it."""
+import os
+import subprocess
+import threading
+import time
+
+import pytest
+
+from conftest import ARMCTL, ROOT, Server
+
+LIDAR_EMULATOR = os.environ.get(
+    "ARMPLAN_LIDAR_EMULATOR_BIN", str(ROOT / "build" / "drivers" / "hokuyo" / "armplan-lidar-emulator"))
+DXL_EMULATOR = os.environ.get(
+    "ARMPLAN_DXL_EMULATOR_BIN", str(ROOT / "build" / "drivers" / "dynamixel" / "armplan-dxl-emulator"))
+SCENE = str(ROOT / "config" / "scenes" / "grab.yaml")
+# The target of grab.yaml is 30 mm wide: the gripper servo meets it at 524 ticks.
+OBJECT_TICKS = "524"
+
+
+def _start_device(cmd, link):
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 10
+    while not os.path.exists(link):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            raise RuntimeError(f"{cmd[0]} did not create {link}: {proc.stderr.read()}")
+        time.sleep(0.05)
+    return proc
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    """The two emulated devices and a server on them; yields the server."""
+    d = tmp_path_factory.mktemp("rig")
+    dxl = _start_device([DXL_EMULATOR, "--link", str(d / "dxl"), "--gripper-object-ticks",
+                         OBJECT_TICKS], str(d / "dxl"))
+    lidar = _start_device([LIDAR_EMULATOR, "--link", str(d / "lidar"), "--scene", SCENE],
+                          str(d / "lidar"))
+    server = Server("--servo-port", str(d / "dxl"), "--lidar-port", str(d / "lidar"),
+                    "--bus-config", str(ROOT / "config" / "dynamixel_bus.yaml"))
+    yield server
+    server.stop()
+    for p in (dxl, lidar):
+        p.terminate()
+        p.wait(timeout=10)
+
+
+def armctl(server, *args, timeout_s=120):
+    return subprocess.run(["/usr/bin/python3", ARMCTL, "--server", server.address, *args],
+                          capture_output=True, text=True, timeout=timeout_s)
+
+
+@pytest.fixture
+def client(rig):
+    from armplan import ArmPlannerClient
+    with ArmPlannerClient(rig.address, timeout_s=10.0) as c:
+        yield c
+
+
+def test_grab_nearest_runs_to_completion_with_armctl(rig):
+    r = armctl(rig, "home")
+    assert r.returncode == 0, r.stderr
+    r = armctl(rig, "grab", "--nearest", "--place", "0.2", "0.12", "0", "--watch", "--rate", "2")
+    assert r.returncode == 0, r.stdout + r.stderr
+    lines = [l for l in r.stdout.splitlines() if not l.lstrip().startswith("watch")]
+    # Each state printed as it happened, in the order of the state machine.
+    order = ["APPROACH grab_accepted", "GRIP     at_grasp_pose", "LIFT     load_threshold_reached",
+             "PLACE    lifted", "RELEASE  at_place_position", "NEUTRAL  released",
+             "NEUTRAL  at_neutral"]
+    found = [next((i for i, l in enumerate(lines) if o in l), None) for o in order]
+    assert None not in found, r.stdout
+    assert found == sorted(found), r.stdout
+    assert "outcome: SUCCEEDED" in r.stdout
+    # The target of the scene: 0.25 m in front of the arm.
+    assert "target (0.25" in lines[found[0]] or "target (0.24" in lines[found[0]], lines[found[0]]
+    assert any("watch" in l and "busy" in l for l in r.stdout.splitlines()), r.stdout
+
+
+def test_unreachable_target_is_refused_with_a_reason(rig, client):
+    from armplan import ArmplanError
+    client.home()
+    with pytest.raises(ArmplanError) as e:
+        list(client.grab(point_m=(0.9, 0.0, 0.0)))
+    assert e.value.code == "OUT_OF_RANGE"
+    assert "too far" in e.value.details
+    r = armctl(rig, "grab", "--point", "nan", "0", "0")
+    assert r.returncode == 2  # armctl refuses NaN itself
+
+
+def test_concurrent_grab_is_refused_and_stop_halts(rig, client):
+    from armplan import ArmplanError, ArmPlannerClient
+    client.home()
+    events = []
+    done = threading.Event()
+
+    def first():
+        with ArmPlannerClient(rig.address, timeout_s=10.0) as c:
+            for e in c.grab(nearest=True):
+                events.append(e)
+        done.set()
+    t = threading.Thread(target=first)
+    t.start()
+    deadline = time.monotonic() + 30
+    while not events and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert events, "the first grab sent no event"
+    with pytest.raises(ArmplanError) as e:
+        list(client.grab(nearest=True))
+    assert e.value.code == "FAILED_PRECONDITION"
+    assert "already running" in e.value.details
+    r = armctl(rig, "stop")
+    assert r.returncode == 0, r.stderr
+    assert "stopped the running motion" in r.stdout
+    assert done.wait(10), "the grab did not end after Stop"
+    t.join()
+    last = events[-1]
+    from armplan._stubs import pb
+    assert last.final and last.outcome == pb.STOPPED, last
+    assert last.condition == "stop_requested"
+    # Stopped means holding still, and not homed until Home.
+    states = [s for _, s in zip(range(3), client.watch(rate_hz=10))]
+    assert not states[-1].busy and not states[-1].homed
+    assert max(abs(a - b) for a, b in zip(states[0].joints_rad, states[-1].joints_rad)) < 0.02
+    with pytest.raises(ArmplanError) as e:
+        list(client.grab(nearest=True))
+    assert e.value.code == "FAILED_PRECONDITION" and "not homed" in e.value.details
+    assert armctl(rig, "home").returncode == 0
+
+
+def test_place_without_a_waiting_grab_is_a_precondition_failure(rig):
+    r = armctl(rig, "place", "0.2", "0.1", "0")
+    assert r.returncode == 1
+    assert "FAILED_PRECONDITION" in r.stderr
+
+
+def test_motion_rpcs_without_servos_are_unavailable(tmp_path):
+    s = Server()
+    try:
+        r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", s.address, "home"],
+                           capture_output=True, text=True, timeout=30)
+        assert r.returncode == 1
+        assert "UNAVAILABLE" in r.stderr and "--servo-port" in r.stderr
+    finally:
+        s.stop()
