@@ -75,6 +75,17 @@ Status TrajectoryExecutor::HoldAt(const JointVector& q_rad) {
   return io_.WriteGoals(q, speeds);
 }
 
+bool TrajectoryExecutor::SleepUntilOrStop(double t_s) {
+  const double slice_s = options_.stop_poll_period_s > 0 ? options_.stop_poll_period_s
+                                                         : options_.control_period_s;
+  for (;;) {
+    if (stop_requested()) return false;
+    const double now_s = clock_.NowS();
+    if (now_s >= t_s) return true;
+    clock_.SleepUntil(std::min(t_s, now_s + slice_s));
+  }
+}
+
 void TrajectoryExecutor::StopNow(ExecutionResult* result) {
   const StopMode mode = stop_mode_.load();
   result->code = ExecutionCode::kStopped;
@@ -181,13 +192,15 @@ ExecutionResult TrajectoryExecutor::Execute(
   const double t0_s = clock_.NowS();
   JointVector previous_goal = result.last_command_rad;
   for (std::size_t i = 0; i < segments.size(); ++i) {
-    clock_.SleepUntil(t0_s + trajectory.points[i].time_from_start_s);
-    if (stop_requested()) {
+    if (!SleepUntilOrStop(t0_s + trajectory.points[i].time_from_start_s)) {
       StopNow(&result);
       return result;
     }
     std::array<int, kNumJoints> speeds;
-    for (std::size_t j = 0; j < kNumArmJoints; ++j) speeds[j] = segments[i].moving_speed_units[j];
+    const int floor_units = MovingSpeedUnits(options_.min_moving_speed_rad_per_s);
+    for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+      speeds[j] = std::max(segments[i].moving_speed_units[j], floor_units);
+    }
     speeds[kGripper] = gripper_speed;
     const JointVector goal = WithGripper(segments[i].goal_rad, gripper_rad);
     if (!SendChecked(goal, speeds, &result)) return result;
@@ -209,10 +222,14 @@ ExecutionResult TrajectoryExecutor::Execute(
   }
   // Settle on the last point (a single-point trajectory is a "go and hold there").
   const JointVector final_goal = WithGripper(trajectory.points.back().positions_rad, gripper_rad);
-  if (segments.empty()) {
+  {
+    // A single-point trajectory goes there at the joints' speed limits; a longer one re-sends
+    // its last goal at the settle speed.
     std::array<int, kNumJoints> speeds;
     for (std::size_t j = 0; j < kNumJoints; ++j) {
-      speeds[j] = MovingSpeedUnits(model_.joints[j].max_velocity_rad_per_s);
+      speeds[j] = MovingSpeedUnits(segments.empty() ? model_.joints[j].max_velocity_rad_per_s
+                                                    : std::min(options_.settle_speed_rad_per_s,
+                                                               model_.joints[j].max_velocity_rad_per_s));
     }
     if (!SendChecked(final_goal, speeds, &result)) return result;
   }
@@ -220,8 +237,7 @@ ExecutionResult TrajectoryExecutor::Execute(
   double next_s = settle_start_s;
   for (;;) {
     next_s += options_.control_period_s;
-    clock_.SleepUntil(next_s);
-    if (stop_requested()) {
+    if (!SleepUntilOrStop(next_s)) {
       StopNow(&result);
       return result;
     }
@@ -278,8 +294,7 @@ GripperCloseResult TrajectoryExecutor::MoveGripper(
   double next_s = start_s;
   for (;;) {
     next_s += options_.control_period_s;
-    clock_.SleepUntil(next_s);
-    if (stop_requested()) {
+    if (!SleepUntilOrStop(next_s)) {
       StopNow(&result);
       return out;
     }

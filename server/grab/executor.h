@@ -34,7 +34,16 @@ struct ExecutorOptions {
   //! After the last point: every joint within this of its goal ... [rad]
   double settle_tolerance_rad = 0.03;
   double settle_timeout_s = 1.0;  //!< ... within this long, else a tracking error [s].
+  //! Floor on every commanded moving speed [rad/s]: the trajectory's own speed near its ends is
+  //! nearly zero (1 unit = 0.012 rad/s), and a servo a little behind would then creep to its goal
+  //! for seconds. The goals still follow the trajectory; the floor only lets a lagging servo
+  //! catch up. The settle phase re-sends the last goal at settle_speed_rad_per_s.
+  double min_moving_speed_rad_per_s = 0.2;
+  double settle_speed_rad_per_s = 0.5;
   StopMode stop_mode = StopMode::kHoldPosition;
+  //! Between cycles the executor sleeps in slices this long, checking for Stop after each, so a
+  //! Stop lands within this (plus the hold's bus time), well inside one control period [s].
+  double stop_poll_period_s = 0.002;
   //! Gripper close: present-load magnitude that counts as holding the object (0.1 % units).
   int gripper_load_threshold = 300;
   int gripper_moving_speed_units = 100;  //!< Closing speed (0.111 rpm per unit).
@@ -115,6 +124,8 @@ class TrajectoryExecutor {
   bool ReadChecked(ExecutionResult* result);
   // Applies the stop mode; fills result as kStopped.
   void StopNow(ExecutionResult* result);
+  // Sleeps until t_s in stop_poll_period_s slices; false (early) when a stop was requested.
+  bool SleepUntilOrStop(double t_s);
 
   const ArmModel& model_;
   ServoIo& io_;

@@ -46,7 +46,8 @@ TEST_F(ExecutorTest, FollowsTheTrajectoryAndSettlesOnItsLastPoint) {
     ++cycle;
   });
   ASSERT_EQ(r.code, ExecutionCode::kFinished) << r.message;
-  EXPECT_EQ(r.cycles, static_cast<int>(t.points.size()) - 1);  // one write per segment
+  // One write per segment, and the last goal once more at the settle speed.
+  EXPECT_EQ(r.cycles, static_cast<int>(t.points.size()));
   EXPECT_EQ(SyncWrites() - writes_before, r.cycles);            // and nothing else
   EXPECT_LT(worst_lag, exec.options().max_tracking_error_rad);
   for (std::size_t j = 0; j < kNumArmJoints; ++j) {

@@ -57,8 +57,9 @@ TEST(LockstepExecutorTest, StopLandsOnTheNextCycleAndTheClockSaysSo) {
     // The pre-read is on_cycle's first call, so `stop_at` calls = stop_at - 1 trajectory writes.
     EXPECT_EQ(r.cycles, stop_at - 1);
     EXPECT_EQ(arm.writes() - writes_before, stop_at);  // ... plus the hold
-    // And it came within one control period of the request.
-    EXPECT_LE(clock.NowS() - stop_time_s, exec.options().control_period_s + 1e-9) << stop_at;
+    // And it came within one stop-poll slice of the request, well inside a control period.
+    EXPECT_LE(clock.NowS() - stop_time_s, exec.options().stop_poll_period_s + 1e-9) << stop_at;
+    EXPECT_LT(exec.options().stop_poll_period_s, exec.options().control_period_s);
     EXPECT_GE(clock.NowS(), t0_s);
   }
 }
