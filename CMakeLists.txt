@@ -50,6 +50,9 @@ endfunction()
 
 add_subdirectory(planner)
 add_subdirectory(drivers)
+# The executor and grab state machine are plain C++ (no gRPC): built and unit-tested without the
+# service too, so the sanitizer build covers them.
+add_subdirectory(server/grab)
 if(ARMPLAN_BUILD_SERVICE)
   find_package(Protobuf REQUIRED)
   find_package(gRPC CONFIG REQUIRED)

@@ -1,5 +1,4 @@
 # armplan::service - the gRPC service (the only module that knows gRPC) and armplan-server.
-add_subdirectory(grab)
 add_library(armplan_service
   rpc/status_mapping.cc
   rpc/arm_planner_service.cc

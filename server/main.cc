@@ -23,13 +23,15 @@ constexpr const char* kUsage =
     "usage: armplan-server --config FILE [--listen HOST:PORT] [--lidar-port PATH]\n"
     "                      [--max-concurrent-plans N] [--servo-port PATH]\n"
     "                      [--bus-config FILE] [--stop-mode hold|disable-torque]\n"
+    "                      [--max-tracking-error-rad R]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n"
     "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n"
     "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n"
     "  --servo-port PATH   Dynamixel bus (USB2Dynamixel or an emulator link) for Grab, Home, ...\n"
     "  --bus-config FILE   bus settings, e.g. config/dynamixel_bus.yaml (default: built-in)\n"
-    "  --stop-mode MODE    what Stop does without a mode: hold (default) or disable-torque\n";
+    "  --stop-mode MODE    what Stop does without a mode: hold (default) or disable-torque\n"
+    "  --max-tracking-error-rad R  a joint this far behind its command aborts the motion (0.25)\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -75,6 +77,15 @@ int main(int argc, char** argv) {
       auto mode = armplan::rpc::ParseStopMode(v ? v : "");
       if (!mode.ok()) return Fail("--stop-mode: " + mode.status().message());
       motion.stop_mode = *mode;
+    } else if (arg == "--max-tracking-error-rad") {
+      const char* v = value();
+      char* end = nullptr;
+      const double r = v ? std::strtod(v, &end) : 0;
+      if (!v || *end != '\0' || !(r > 0 && r <= 3.14)) {
+        return Fail("--max-tracking-error-rad: expected (0, 3.14] rad, got '" +
+                    std::string(v ? v : "") + "'");
+      }
+      motion.grab.executor.max_tracking_error_rad = r;
     } else if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <deque>
 #include <cstdio>
 #include <functional>
 #include <mutex>
@@ -251,22 +252,64 @@ grpc::ServerWriteReactor<v1::GrabEvent>* ArmPlannerService::Grab(grpc::CallbackS
           }
           g.max_grip_attempts = n;
         }
-        StatusOr<grab::GrabResult> result =
-            m->controller->Grab(g, [writer](const grab::GrabEvent& e) {
-              v1::GrabEvent out;
-              out.set_state(ToProto(e.state));
-              out.set_previous_state(ToProto(e.previous));
-              out.set_condition(e.condition);
-              out.set_message(e.message);
-              if (e.has_target) SetPoint(e.target_m, out.mutable_target());
-              for (double q : e.joints_rad) out.add_joints_rad(q);
-              out.set_time_s(e.time_s);
-              out.set_final(e.final);
-              if (e.final) out.set_outcome(ToProto(e.outcome));
-              // A client gone mid-grab is handled by OnCancel (Stop); the grab winds down.
-              writer->Write(out);
-            });
-        if (!result.ok()) return ToGrpcStatus(result.status());
+        // The grab runs on a thread of its own and hands events over through a queue: a slow
+        // client never holds the arm between two stages.
+        struct Handoff {
+          std::mutex mutex;
+          std::condition_variable cv;
+          std::deque<v1::GrabEvent> events;
+          bool done = false;
+          Status status;
+        };
+        auto handoff = std::make_shared<Handoff>();
+        std::thread runner([m, g, handoff] {
+          StatusOr<grab::GrabResult> result =
+              m->controller->Grab(g, [handoff](const grab::GrabEvent& e) {
+                v1::GrabEvent out;
+                out.set_state(ToProto(e.state));
+                out.set_previous_state(ToProto(e.previous));
+                out.set_condition(e.condition);
+                out.set_message(e.message);
+                if (e.has_target) SetPoint(e.target_m, out.mutable_target());
+                for (double q : e.joints_rad) out.add_joints_rad(q);
+                out.set_time_s(e.time_s);
+                out.set_final(e.final);
+                if (e.final) out.set_outcome(ToProto(e.outcome));
+                std::lock_guard<std::mutex> lock(handoff->mutex);
+                handoff->events.push_back(std::move(out));
+                handoff->cv.notify_all();
+              });
+          std::lock_guard<std::mutex> lock(handoff->mutex);
+          if (result.ok()) {
+            for (v1::GrabEvent& e : handoff->events) {
+              if (e.final()) {
+                e.set_grip_attempts(result->grip_attempts);
+                e.set_replans(result->replans);
+              }
+            }
+          } else {
+            handoff->status = result.status();
+          }
+          handoff->done = true;
+          handoff->cv.notify_all();
+        });
+        bool client_gone = false;
+        for (;;) {
+          std::unique_lock<std::mutex> lock(handoff->mutex);
+          handoff->cv.wait(lock, [&] { return handoff->done || !handoff->events.empty(); });
+          if (handoff->events.empty()) break;  // done, all written
+          // The final event waits for the grab's end, which fills its counters.
+          if (handoff->events.front().final() && !handoff->done) {
+            handoff->cv.wait(lock, [&] { return handoff->done; });
+          }
+          v1::GrabEvent e = std::move(handoff->events.front());
+          handoff->events.pop_front();
+          lock.unlock();
+          // A client gone mid-grab is handled by OnCancel (Stop); keep draining until the end.
+          if (!client_gone && !writer->Write(e)) client_gone = true;
+        }
+        runner.join();
+        if (!handoff->status.ok()) return ToGrpcStatus(handoff->status);
         return grpc::Status::OK;
       },
       on_cancel);

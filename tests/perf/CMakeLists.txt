@@ -46,8 +46,6 @@ target_link_libraries(armplan_bench_perception PRIVATE armplan::perception)
 target_compile_definitions(armplan_bench_perception PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Executor cycle, Stop latency and lockstep grab speed (issue 8).
-if(ARMPLAN_BUILD_SERVICE)
-  armplan_add_benchmark(grab grab_bench.cc)
-  target_link_libraries(armplan_bench_grab PRIVATE armplan::grab)
-  target_compile_definitions(armplan_bench_grab PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
+armplan_add_benchmark(grab grab_bench.cc)
+target_link_libraries(armplan_bench_grab PRIVATE armplan::grab)
+target_compile_definitions(armplan_bench_grab PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

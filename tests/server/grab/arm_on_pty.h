@@ -27,9 +27,10 @@ class ArmOnPty : public ::testing::Test {
     StatusOr<std::unique_ptr<dynamixel::SerialPort>> port =
         dynamixel::SerialPort::Open(emulator_->slave_path(), 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
-    // Generous: the test machine is shared, and a late reply must not look like a lost servo.
+    // Generous: the test machine is shared (the emulator's thread can be descheduled for tens
+    // of milliseconds), and a late reply must not look like a lost servo.
     bus_ = std::make_unique<dynamixel::Bus>(std::move(*port),
-                                            dynamixel::BusOptions{.latency_allowance_s = 0.05});
+                                            dynamixel::BusOptions{.latency_allowance_s = 0.2});
     servos_ = std::make_unique<dynamixel::ArmServos>(*bus_, model_);
     io_ = std::make_unique<ArmServosIo>(*servos_);
     ASSERT_TRUE(io_->SetTorqueEnabled(true).ok());

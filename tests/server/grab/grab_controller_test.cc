@@ -57,7 +57,16 @@ class GrabControllerTest : public testing::ArmOnPty {
     ASSERT_TRUE(lidar_->Connect().ok());
     scans_ = std::make_unique<UrgScanSource>(*lidar_, lidar_mutex_);
   }
-  void MakeController(GrabOptions options = {}) {
+  // The emulated servos move in the emulator thread's real time: on a loaded machine a joint can
+  // lag by a few tenths of a radian without anything being wrong. These tests are about the
+  // state machine; executor_test covers the tracking bound itself.
+  static GrabOptions Tolerant() {
+    GrabOptions o;
+    o.executor.max_tracking_error_rad = 0.8;
+    o.executor.settle_timeout_s = 3.0;
+    return o;
+  }
+  void MakeController(GrabOptions options = Tolerant()) {
     StatusOr<std::unique_ptr<GrabController>> c =
         GrabController::Create(model_, *io_, scans_.get(), clock_, options);
     ASSERT_TRUE(c.ok()) << c.status().ToString();
