@@ -148,6 +148,11 @@ class GrabController {
 
   //! The latest state; reads the servos itself when no motion is running.
   ArmSnapshot Snapshot();
+  //! A Grab or Home is running (no bus traffic, unlike Snapshot).
+  bool busy() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return busy_;
+  }
   void SetLogger(std::function<void(const std::string&)> log) { log_ = std::move(log); }
   const GrabOptions& options() const { return options_; }
 

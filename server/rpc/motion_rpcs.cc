@@ -43,7 +43,7 @@ struct MotionDevices {
     // Threads of Grab and Home borrow this: stop the motion and let them wind down first.
     if (controller) {
       (void)controller->Stop(grab::StopMode::kHoldPosition);
-      for (int i = 0; i < 300 && controller->Snapshot().busy; ++i) {
+      for (int i = 0; i < 300 && controller->busy(); ++i) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
     }
@@ -345,7 +345,7 @@ grpc::ServerUnaryReactor* ArmPlannerService::Stop(grpc::CallbackServerContext* c
         return InvalidArgumentError("mode: expected HOLD or DISABLE_TORQUE, got " +
                                     std::to_string(request->mode()));
     }
-    response->set_motion_was_running(motion_->controller->Snapshot().busy);
+    response->set_motion_was_running(motion_->controller->busy());
     return motion_->controller->Stop(mode);
   }();
   reactor->Finish(ToGrpcStatus(s));
