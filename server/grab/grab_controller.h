@@ -72,16 +72,22 @@ struct GrabRequest {
   std::optional<Eigen::Vector3d> place_m;
   int max_grip_attempts = 0;  //!< 0: the controller's option.
 
-  static GrabRequest Nearest(std::optional<Eigen::Vector3d> place_m = std::nullopt) {
+  // Overloads rather than a std::optional default argument: GCC 12 with ASan warns (falsely)
+  // that the optional's Eigen storage may be used uninitialised.
+  static GrabRequest Nearest() { return GrabRequest(); }
+  static GrabRequest Nearest(const Eigen::Vector3d& place_m) {
     GrabRequest r;
     r.place_m = place_m;
     return r;
   }
-  static GrabRequest AtPoint(const Eigen::Vector3d& target_m,
-                             std::optional<Eigen::Vector3d> place_m = std::nullopt) {
+  static GrabRequest AtPoint(const Eigen::Vector3d& target_m) {
     GrabRequest r;
     r.nearest = false;
     r.target_m = target_m;
+    return r;
+  }
+  static GrabRequest AtPoint(const Eigen::Vector3d& target_m, const Eigen::Vector3d& place_m) {
+    GrabRequest r = AtPoint(target_m);
     r.place_m = place_m;
     return r;
   }
