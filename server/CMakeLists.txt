@@ -1,6 +1,7 @@
 # armplan::service - the gRPC service (the only module that knows gRPC) and armplan-server.
 add_library(armplan_service
   rpc/status_mapping.cc
+  rpc/auth.cc
   rpc/arm_planner_service.cc
   rpc/server.cc
 )

@@ -1,9 +1,12 @@
 // armplan-server: the arm planner-and-control service.
 //
 //   armplan-server --config config/crustcrawler_ax18a.yaml [--listen 127.0.0.1:50051]
+//   ARMPLAN_AUTH_TOKEN=... armplan-server --config ... --listen 0.0.0.0:50051 --tls-cert c.pem --tls-key k.pem
 //
 // Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
 // port); stops cleanly on SIGINT or SIGTERM.
+#include <sys/stat.h>
+
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -14,15 +17,22 @@
 
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
+#include "server/rpc/auth.h"
 #include "server/rpc/server.h"
 
 namespace {
 
 constexpr const char* kUsage =
     "usage: armplan-server --config FILE [--listen HOST:PORT] [--lidar-port PATH]\n"
-    "                      [--max-concurrent-plans N]\n"
+    "                      [--max-concurrent-plans N] [--auth-token-file PATH]\n"
+    "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
-    "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n"
+    "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
+    "                      than loopback only with TLS or a token\n"
+    "  --auth-token-file PATH  bearer token every ArmPlanner call but Stop must carry (or the\n"
+    "                      environment variable ARMPLAN_AUTH_TOKEN; not both)\n"
+    "  --tls-cert PEM --tls-key PEM  serve TLS with this certificate chain and key\n"
+    "  --tls-client-ca PEM require client certificates signed by this CA (mutual TLS)\n"
     "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n"
     "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n";
 
@@ -36,6 +46,7 @@ int Fail(const std::string& message, int code = 2) {
 int main(int argc, char** argv) {
   std::string config_path, listen = "127.0.0.1:50051", lidar_port;
   int max_concurrent_plans = 2;
+  std::string token_file, tls_cert, tls_key, tls_client_ca;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -60,6 +71,14 @@ int main(int argc, char** argv) {
                     std::string(v ? v : "") + "'");
       }
       max_concurrent_plans = static_cast<int>(n);
+    } else if (arg == "--auth-token-file" || arg == "--tls-cert" || arg == "--tls-key" ||
+               arg == "--tls-client-ca") {
+      const char* v = value();
+      if (!v) return Fail(arg + ": expected a file name\n" + std::string(kUsage));
+      (arg == "--auth-token-file" ? token_file
+       : arg == "--tls-cert"      ? tls_cert
+       : arg == "--tls-key"       ? tls_key
+                                  : tls_client_ca) = v;
     } else if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;
@@ -68,6 +87,30 @@ int main(int argc, char** argv) {
     }
   }
   if (config_path.empty()) return Fail("--config is required\n" + std::string(kUsage));
+
+  // The token: from a file (preferred: it stays out of the process table and the environment of
+  // children) or ARMPLAN_AUTH_TOKEN. Its value is never printed.
+  std::string token;
+  const char* env_token = std::getenv("ARMPLAN_AUTH_TOKEN");
+  if (env_token && *env_token && !token_file.empty()) {
+    return Fail("token: expected --auth-token-file or ARMPLAN_AUTH_TOKEN, got both");
+  }
+  if (!token_file.empty()) {
+    armplan::StatusOr<std::string> t = armplan::rpc::ReadTokenFile(token_file);
+    if (!t.ok()) return Fail(t.status().ToString());
+    token = *t;
+    struct stat st {};
+    if (stat(token_file.c_str(), &st) == 0 && (st.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
+      std::fprintf(stderr, "armplan-server: warning: token file %s is readable by group or others "
+                   "(chmod 600 it)\n", token_file.c_str());
+    }
+  } else if (env_token && *env_token) {
+    if (armplan::Status s = armplan::rpc::ValidateToken(env_token, "ARMPLAN_AUTH_TOKEN");
+        !s.ok()) {
+      return Fail(s.ToString());
+    }
+    token = env_token;
+  }
 
   armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(config_path);
   if (!model.ok()) return Fail(model.status().ToString());
@@ -82,7 +125,11 @@ int main(int argc, char** argv) {
   auto server =
       armplan::rpc::StartServer(*model, {.listen_address = listen,
                                          .lidar_port = lidar_port,
-                                         .max_concurrent_plans = max_concurrent_plans});
+                                         .max_concurrent_plans = max_concurrent_plans,
+                                         .auth_token = token,
+                                         .tls_cert_path = tls_cert,
+                                         .tls_key_path = tls_key,
+                                         .tls_client_ca_path = tls_client_ca});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   const armplan::ArmKinematics kin(*model);
@@ -94,6 +141,9 @@ int main(int argc, char** argv) {
                model->servo.model_name.c_str(),
                kin.MaxReachFromShoulder(model->GripperReachFromJawOpening(jaw[0])), jaw[0], jaw[1]);
   if (!lidar_port.empty()) std::fprintf(stderr, "armplan-server: LIDAR on %s\n", lidar_port.c_str());
+  std::fprintf(stderr, "armplan-server: %s, %s\n",
+               tls_cert.empty() ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mutual TLS",
+               token.empty() ? "no token check" : "bearer token required (all calls but Stop)");
   const std::string host = listen.substr(0, listen.rfind(':'));
   std::printf("armplan-server: listening on %s:%d\n", host.c_str(), (*server)->port());
   std::fflush(stdout);

@@ -11,6 +11,7 @@
 #include "planner/calibration/calibration.h"
 #include "planner/model/arm_config.h"
 #include "planner/model/servo_map.h"
+#include "server/rpc/auth.h"
 #include "server/rpc/status_mapping.h"
 
 namespace armplan::rpc {
@@ -124,7 +125,9 @@ double SecondsLeft(grpc::CallbackServerContext* ctx) {
 template <typename Fn>
 grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Fn&& fn) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  reactor->Finish(ToGrpcStatus(fn()));
+  // The token interceptor's verdict comes first: a refused call does no work (server/rpc/auth.h).
+  Status allowed = CallAuthorized(ctx);
+  reactor->Finish(ToGrpcStatus(allowed.ok() ? fn() : allowed));
   return reactor;
 }
 

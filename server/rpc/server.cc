@@ -5,6 +5,10 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include <chrono>
+#include <fstream>
+#include <sstream>
+
+#include "server/rpc/auth.h"
 
 namespace armplan::rpc {
 
@@ -21,6 +25,49 @@ bool IsLoopbackAddress(const std::string& address) {
   return host == "localhost" || host.rfind("127.", 0) == 0;
 }
 
+namespace {
+
+StatusOr<std::string> ReadPem(const std::string& path, const char* what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return NotFoundError(std::string(what) + " " + path + ": expected a readable PEM file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (text.str().find("-----BEGIN ") == std::string::npos) {
+    return InvalidArgumentError(std::string(what) + " " + path +
+                                ": expected PEM ('-----BEGIN ...'), got none");
+  }
+  return text.str();
+}
+
+// Plaintext, or TLS from the option's PEM files (client certificates required with a CA).
+StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const ServerOptions& o) {
+  if (o.tls_cert_path.empty() != o.tls_key_path.empty()) {
+    return InvalidArgumentError("TLS: expected both a certificate and a key, got only the " +
+                                std::string(o.tls_cert_path.empty() ? "key" : "certificate"));
+  }
+  if (o.tls_cert_path.empty()) {
+    if (!o.tls_client_ca_path.empty()) {
+      return InvalidArgumentError("TLS client CA: expected a server certificate and key with it");
+    }
+    return grpc::InsecureServerCredentials();
+  }
+  StatusOr<std::string> cert = ReadPem(o.tls_cert_path, "TLS certificate");
+  if (!cert.ok()) return cert.status();
+  StatusOr<std::string> key = ReadPem(o.tls_key_path, "TLS key");
+  if (!key.ok()) return key.status();
+  grpc::SslServerCredentialsOptions ssl(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+  ssl.pem_key_cert_pairs.push_back({*key, *cert});
+  if (!o.tls_client_ca_path.empty()) {
+    StatusOr<std::string> ca = ReadPem(o.tls_client_ca_path, "TLS client CA");
+    if (!ca.ok()) return ca.status();
+    ssl.pem_root_certs = *ca;
+    ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  return grpc::SslServerCredentials(ssl);
+}
+
+}  // namespace
+
 void RunningServer::Shutdown(double grace_s) {
   if (stopped_ || !server_) return;
   stopped_ = true;
@@ -32,12 +79,18 @@ void RunningServer::Shutdown(double grace_s) {
 
 StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
                                                       const ServerOptions& options) {
-  if (!IsLoopbackAddress(options.listen_address)) {
+  const bool tls = !options.tls_cert_path.empty();
+  if (!IsLoopbackAddress(options.listen_address) && !tls && options.auth_token.empty()) {
     return FailedPreconditionError(
         "listen address " + options.listen_address +
-        ": expected a loopback address (127.0.0.1, localhost, [::1]); binding other interfaces "
-        "needs TLS or a token, which this version does not offer yet (docs/SECURITY.md)");
+        ": expected a loopback address (127.0.0.1, localhost, [::1]), or TLS or a bearer token "
+        "for any other interface (docs/SECURITY.md)");
   }
+  if (!options.auth_token.empty()) {
+    if (Status s = ValidateToken(options.auth_token, "auth token"); !s.ok()) return s;
+  }
+  StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials(options);
+  if (!credentials.ok()) return credentials.status();
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
@@ -55,7 +108,10 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   }
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &port);
+  builder.AddListeningPort(options.listen_address, *credentials, &port);
+  if (!options.auth_token.empty()) {
+    builder.experimental().SetInterceptorCreators(MakeTokenInterceptors(options.auth_token));
+  }
   builder.SetMaxReceiveMessageSize(ArmPlannerService::kMaxRequestBytes);
   builder.RegisterService(service.get());
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();

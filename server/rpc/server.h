@@ -18,6 +18,13 @@ struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";  //!< host:port; port 0 picks a free one.
   std::string lidar_port;  //!< SCIP 2.0 sensor (e.g. /dev/ttyACM0 or an emulator link); "" none.
   int max_concurrent_plans = 2;  //!< PlanMotion calls in flight; more get RESOURCE_EXHAUSTED.
+  //! Bearer token every ArmPlanner call but Stop must carry ("" = no check). Never logged.
+  std::string auth_token;
+  //! PEM files: server certificate chain and key serve TLS instead of plaintext ("" = none).
+  std::string tls_cert_path;
+  std::string tls_key_path;
+  //! PEM CA bundle: when set, clients must present a certificate it signed (mutual TLS).
+  std::string tls_client_ca_path;
 };
 
 class RunningServer {
@@ -43,7 +50,7 @@ class RunningServer {
 bool IsLoopbackAddress(const std::string& listen_address);
 
 //! Connects the LIDAR when one is given (failing if it does not answer the handshake).
-//! Refuses a non-loopback bind: without TLS or tokens anyone who reaches the port could command
+//! Refuses a non-loopback bind without TLS or a token: anyone who reaches the port could command
 //! the arm (docs/SECURITY.md).
 StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
                                                       const ServerOptions& options);

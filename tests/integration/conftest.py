@@ -18,10 +18,13 @@ ARMCTL = str(ROOT / "clients" / "python" / "armctl")
 class Server:
     """armplan-server started with port 0; the port is read from its 'listening on' line."""
 
-    def __init__(self, *extra_args, config=CONFIG):
+    def __init__(self, *extra_args, config=CONFIG, client_options=None, env=None):
+        """client_options: ArmPlannerClient keywords the readiness check needs (TLS)."""
+        self.client_options = client_options or {}
         self.proc = subprocess.Popen([SERVER_BIN, "--config", config, "--listen", "127.0.0.1:0",
                                       *extra_args],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     env=env)
         self.address = self._wait_listening(timeout_s=20.0)
         self._wait_serving(timeout_s=10.0)
 
@@ -41,7 +44,7 @@ class Server:
     def _wait_serving(self, timeout_s):
         from armplan import ArmPlannerClient, ArmplanError
         deadline = time.monotonic() + timeout_s
-        with ArmPlannerClient(self.address, timeout_s=1.0) as c:
+        with ArmPlannerClient(self.address, timeout_s=1.0, **self.client_options) as c:
             while time.monotonic() < deadline:
                 try:
                     if c.health() == "SERVING":

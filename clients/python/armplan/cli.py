@@ -1,6 +1,7 @@
 """armctl: command line for an armplan-server.
 
-    armctl [--server HOST:PORT] [--timeout S] [--json] COMMAND ...
+    armctl [--server HOST:PORT] [--timeout S] [--json] [--token-file PATH]
+           [--tls-ca PEM [--tls-cert PEM --tls-key PEM] [--tls-server-name NAME]] COMMAND ...
       health                      serving status (exit 1 unless SERVING)
       services                    services listed by server reflection
       model                       geometry, joint limits and servo map
@@ -25,7 +26,7 @@ import sys
 from google.protobuf import json_format
 
 from armplan._stubs import pb
-from armplan.client import ArmPlannerClient, ArmplanError
+from armplan.client import ArmPlannerClient, ArmplanError, read_token_file
 
 
 def _to_json(msg):
@@ -120,6 +121,14 @@ def _parser():
     p.add_argument("--timeout", type=float, default=5.0, metavar="S",
                    help="deadline of every call in seconds (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print responses as JSON")
+    p.add_argument("--token-file", metavar="PATH",
+                   default=os.environ.get("ARMPLAN_TOKEN_FILE"),
+                   help="bearer token the server requires (env ARMPLAN_TOKEN_FILE)")
+    p.add_argument("--tls-ca", metavar="PEM", help="CA of the server certificate: use TLS")
+    p.add_argument("--tls-cert", metavar="PEM", help="client certificate (mutual TLS)")
+    p.add_argument("--tls-key", metavar="PEM", help="client key (mutual TLS)")
+    p.add_argument("--tls-server-name", metavar="NAME",
+                   help="name in the server certificate, when not the --server host")
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("health", help="serving status")
     sub.add_parser("services", help="services listed by reflection")
@@ -207,7 +216,17 @@ def main(argv=None):
               file=sys.stderr)
         return 2
     try:
-        with ArmPlannerClient(args.server, timeout_s=args.timeout) as arm:
+        token = read_token_file(args.token_file) if args.token_file else None
+    except OSError as e:
+        print(f"armctl: --token-file: expected a readable file, got {e.strerror}", file=sys.stderr)
+        return 2
+    if (args.tls_cert is None) != (args.tls_key is None) or (args.tls_cert and not args.tls_ca):
+        print("armctl: --tls-cert and --tls-key: expected both, with --tls-ca", file=sys.stderr)
+        return 2
+    try:
+        with ArmPlannerClient(args.server, timeout_s=args.timeout, token=token, tls_ca=args.tls_ca,
+                              tls_cert=args.tls_cert, tls_key=args.tls_key,
+                              tls_server_name=args.tls_server_name) as arm:
             if args.command == "health":
                 status = arm.health()
                 print(json.dumps({"status": status}) if args.json else status)

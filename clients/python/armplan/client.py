@@ -60,17 +60,85 @@ def _wrap(fn):
     return call
 
 
-class ArmPlannerClient:
-    """Connection to one armplan-server. timeout_s bounds every call."""
+class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,
+                   grpc.StreamUnaryClientInterceptor, grpc.StreamStreamClientInterceptor):
+    """Adds "authorization: Bearer <token>" to every call (also over plaintext loopback, where
+    gRPC's call credentials are not allowed)."""
 
-    def __init__(self, address="127.0.0.1:50051", timeout_s=5.0):
+    def __init__(self, token):
+        self._metadata = ("authorization", "Bearer " + token)
+
+    def _details(self, details):
+        metadata = list(details.metadata or []) + [self._metadata]
+        return _CallDetails(details.method, details.timeout, metadata, details.credentials,
+                            getattr(details, "wait_for_ready", None),
+                            getattr(details, "compression", None))
+
+    def intercept_unary_unary(self, continuation, details, request):
+        return continuation(self._details(details), request)
+
+    def intercept_unary_stream(self, continuation, details, request):
+        return continuation(self._details(details), request)
+
+    def intercept_stream_unary(self, continuation, details, request_iterator):
+        return continuation(self._details(details), request_iterator)
+
+    def intercept_stream_stream(self, continuation, details, request_iterator):
+        return continuation(self._details(details), request_iterator)
+
+
+class _CallDetails(grpc.ClientCallDetails):
+    def __init__(self, method, timeout, metadata, credentials, wait_for_ready, compression):
+        self.method = method
+        self.timeout = timeout
+        self.metadata = metadata
+        self.credentials = credentials
+        self.wait_for_ready = wait_for_ready
+        self.compression = compression
+
+
+def read_token_file(path):
+    """The token in a file, without its trailing newline."""
+    with open(path, encoding="ascii") as f:
+        return f.read().rstrip()
+
+
+class ArmPlannerClient:
+    """Connection to one armplan-server. timeout_s bounds every call.
+
+    token: bearer token sent with every call (the server's --auth-token-file).
+    tls_ca: PEM file of the CA that signed the server's certificate; TLS instead of plaintext.
+    tls_cert, tls_key: this client's certificate and key, for servers that require them.
+    tls_server_name: the name to check the server certificate against, when it is not the
+    address's host (e.g. "localhost" when dialling 127.0.0.1)."""
+
+    def __init__(self, address="127.0.0.1:50051", timeout_s=5.0, token=None, tls_ca=None,
+                 tls_cert=None, tls_key=None, tls_server_name=None):
         if not (timeout_s > 0 and math.isfinite(timeout_s)):
             raise ValueError(f"timeout_s: expected a positive number of seconds, got {timeout_s}")
+        if (tls_cert is None) != (tls_key is None):
+            raise ValueError("tls_cert, tls_key: expected both or neither")
+        if tls_cert is not None and tls_ca is None:
+            raise ValueError("tls_cert: expected tls_ca too (client certificates need TLS)")
         self.address = address
         self.timeout_s = timeout_s
         # Packed IK answers for 100k targets reach ~16 MB; gRPC's default limit is 4 MB.
-        self._channel = grpc.insecure_channel(
-            address, options=[("grpc.max_receive_message_length", 64 << 20)])
+        options = [("grpc.max_receive_message_length", 64 << 20)]
+        if tls_ca is None:
+            self._channel = grpc.insecure_channel(address, options=options)
+        else:
+            def read(path):
+                with open(path, "rb") as f:
+                    return f.read()
+            creds = grpc.ssl_channel_credentials(
+                root_certificates=read(tls_ca),
+                private_key=read(tls_key) if tls_key else None,
+                certificate_chain=read(tls_cert) if tls_cert else None)
+            if tls_server_name:
+                options.append(("grpc.ssl_target_name_override", tls_server_name))
+            self._channel = grpc.secure_channel(address, creds, options=options)
+        if token is not None:
+            self._channel = grpc.intercept_channel(self._channel, _BearerToken(token))
         self._stub = pb_grpc.ArmPlannerStub(self._channel)
 
     def close(self):
