@@ -41,10 +41,18 @@ include(GoogleTest)
 
 # Every unit-test executable joins this target so sanitizer builds can build just them.
 add_custom_target(armplan_unit_tests)
+# armplan_add_unit_test(name sources... [LABELS extra...]): a gtest binary whose cases are labelled
+# "unit"; with extra labels (e.g. "concurrency", which the TSan job runs) the whole binary is also
+# one test named <name>_all under those labels.
 function(armplan_add_unit_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(ARG "" "" "LABELS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE armplan_warnings GTest::gtest GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  if(ARG_LABELS)
+    add_test(NAME ${name}_all COMMAND ${name})
+    set_tests_properties(${name}_all PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT 600)
+  endif()
   add_dependencies(armplan_unit_tests ${name})
 endfunction()
 

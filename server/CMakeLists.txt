@@ -2,6 +2,7 @@
 add_library(armplan_service
   rpc/status_mapping.cc
   rpc/auth.cc
+  rpc/limits.cc
   rpc/arm_planner_service.cc
   rpc/server.cc
 )

@@ -24,7 +24,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: armplan-server --config FILE [--listen HOST:PORT] [--lidar-port PATH]\n"
-    "                      [--max-concurrent-plans N] [--auth-token-file PATH]\n"
+    "                      [--max-... N] [--auth-token-file PATH]\n"
     "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
@@ -34,7 +34,13 @@ constexpr const char* kUsage =
     "  --tls-cert PEM --tls-key PEM  serve TLS with this certificate chain and key\n"
     "  --tls-client-ca PEM require client certificates signed by this CA (mutual TLS)\n"
     "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n"
-    "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n";
+    "Limits (docs/API.md; beyond them a call fails with a status naming the limit):\n"
+    "  --max-request-bytes N     largest request message (default 16777216)\n"
+    "  --max-scene-objects N     cylinders, and boxes, per scene (default 256)\n"
+    "  --max-scan-rays N         rays in a request's scan (default 100000)\n"
+    "  --max-planning-time S     largest PlanMotion time_budget_s (default 60)\n"
+    "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n"
+    "  --max-streams N           streaming calls open at once (default 8); more: RESOURCE_EXHAUSTED\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -45,7 +51,7 @@ int Fail(const std::string& message, int code = 2) {
 
 int main(int argc, char** argv) {
   std::string config_path, listen = "127.0.0.1:50051", lidar_port;
-  int max_concurrent_plans = 2;
+  armplan::rpc::ServiceLimits limits;
   std::string token_file, tls_cert, tls_key, tls_client_ca;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -62,15 +68,28 @@ int main(int argc, char** argv) {
       const char* v = value();
       if (!v) return Fail("--lidar-port: expected a device path\n" + std::string(kUsage));
       lidar_port = v;
-    } else if (arg == "--max-concurrent-plans") {
+    } else if (arg == "--max-concurrent-plans" || arg == "--max-streams" ||
+               arg == "--max-request-bytes" || arg == "--max-scene-objects" ||
+               arg == "--max-scan-rays") {
       const char* v = value();
       char* end = nullptr;
       const long n = v ? std::strtol(v, &end, 10) : 0;
-      if (!v || *end != '\0' || n < 1 || n > 1000) {
-        return Fail("--max-concurrent-plans: expected a count in 1..1000, got '" +
-                    std::string(v ? v : "") + "'");
+      if (!v || *end != '\0' || n < 1 || n > (1L << 30)) {
+        return Fail(arg + ": expected a positive count, got '" + std::string(v ? v : "") + "'");
       }
-      max_concurrent_plans = static_cast<int>(n);
+      (arg == "--max-concurrent-plans" ? limits.max_concurrent_plans
+       : arg == "--max-streams"        ? limits.max_streams
+       : arg == "--max-request-bytes"  ? limits.max_request_bytes
+       : arg == "--max-scene-objects"  ? limits.max_scene_objects
+                                       : limits.max_scan_rays) = static_cast<int>(n);
+    } else if (arg == "--max-planning-time") {
+      const char* v = value();
+      char* end = nullptr;
+      const double t_s = v ? std::strtod(v, &end) : 0;
+      if (!v || *end != '\0') {
+        return Fail(arg + ": expected seconds, got '" + std::string(v ? v : "") + "'");
+      }
+      limits.max_planning_time_s = t_s;
     } else if (arg == "--auth-token-file" || arg == "--tls-cert" || arg == "--tls-key" ||
                arg == "--tls-client-ca") {
       const char* v = value();
@@ -125,7 +144,7 @@ int main(int argc, char** argv) {
   auto server =
       armplan::rpc::StartServer(*model, {.listen_address = listen,
                                          .lidar_port = lidar_port,
-                                         .max_concurrent_plans = max_concurrent_plans,
+                                         .limits = limits,
                                          .auth_token = token,
                                          .tls_cert_path = tls_cert,
                                          .tls_key_path = tls_key,

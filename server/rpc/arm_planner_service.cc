@@ -133,13 +133,13 @@ grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Fn&& fn) {
 
 }  // namespace
 
-ArmPlannerService::ArmPlannerService(const ArmModel& model, int max_concurrent_plans)
+ArmPlannerService::ArmPlannerService(const ArmModel& model, const ServiceLimits& limits)
     : model_(model),
       kinematics_(model_),
       default_jaw_opening_m_(model_.JawOpeningFromGripperAngle(
           model_.neutral_rad[static_cast<int>(Joint::kGripper)])),
       model_message_(BuildModelMessage(model_, kinematics_)),
-      max_concurrent_plans_(max_concurrent_plans) {}
+      limits_(limits) {}
 
 void ArmPlannerService::AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar) {
   std::lock_guard<std::mutex> lock(lidar_mutex_);
@@ -465,9 +465,9 @@ Status ArmPlannerService::Detect(const v1::DetectTargetsRequest& req,
     out->mutable_ranges_m()->Add(scan.ranges_m.begin(), scan.ranges_m.end());
   } else {
     const v1::LaserScan& in = req.scan();
-    if (in.ranges_m_size() > kMaxScanRays) {
+    if (in.ranges_m_size() > limits_.max_scan_rays) {
       return InvalidArgumentError("scan.ranges_m: expected at most " +
-                                  std::to_string(kMaxScanRays) + " rays, got " +
+                                  std::to_string(limits_.max_scan_rays) + " rays, got " +
                                   std::to_string(in.ranges_m_size()));
     }
     scan.angle_min_rad = in.angle_min_rad();
@@ -666,8 +666,10 @@ void FillTrajectory(const JointTrajectory& in, v1::JointTrajectory* out) {
 }  // namespace
 
 Status ArmPlannerService::ReadScene(const v1::Scene& in, Scene* out) const {
-  if (in.cylinders_size() > kMaxSceneObjects || in.boxes_size() > kMaxSceneObjects) {
-    return InvalidArgumentError("scene: expected at most " + std::to_string(kMaxSceneObjects) +
+  if (in.cylinders_size() > limits_.max_scene_objects ||
+      in.boxes_size() > limits_.max_scene_objects) {
+    return InvalidArgumentError("scene: expected at most " +
+                                std::to_string(limits_.max_scene_objects) +
                                 " cylinders and boxes each, got " +
                                 std::to_string(in.cylinders_size()) + " and " +
                                 std::to_string(in.boxes_size()));
@@ -778,9 +780,11 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
   StatusOr<PlannerId> planner = ParsePlannerId(req.planner_id());
   if (!planner.ok()) return InvalidArgumentError("planner_id: " + planner.status().message());
   r.planner = *planner;
-  const double budget_s = req.has_time_budget_s() ? req.time_budget_s() : 1.0;
-  if (!(budget_s > 0 && budget_s <= 60)) {
-    return InvalidArgumentError("time_budget_s: expected a value in (0, 60] s, got " +
+  const double budget_s =
+      req.has_time_budget_s() ? req.time_budget_s() : std::min(1.0, limits_.max_planning_time_s);
+  if (!(budget_s > 0 && budget_s <= limits_.max_planning_time_s)) {
+    return InvalidArgumentError("time_budget_s: expected a value in (0, " +
+                                Fmt("%g", limits_.max_planning_time_s) + "] s, got " +
                                 Fmt("%g", budget_s));
   }
   const bool deadline_bound = time_budget_s < budget_s;
@@ -825,15 +829,8 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
 
   // Each plan holds a gRPC callback thread for up to its budget: refuse beyond the cap rather
   // than queue behind it.
-  struct InFlight {
-    std::atomic<int>& count;
-    ~InFlight() { --count; }
-  } in_flight{plans_in_flight_};
-  if (++plans_in_flight_ > max_concurrent_plans_) {
-    return Status(StatusCode::kResourceExhausted,
-                  "expected at most " + std::to_string(max_concurrent_plans_) +
-                      " PlanMotion calls at once, got another while they run; retry later");
-  }
+  StatusOr<ConcurrencyLimit::Slot> in_flight = plans_.Acquire();
+  if (!in_flight.ok()) return in_flight.status();
   StatusOr<std::unique_ptr<MotionPlanner>> planner_obj = planners_.Acquire();
   if (!planner_obj.ok()) {
     return FailedPreconditionError("motion planning needs the config's collision section: " +

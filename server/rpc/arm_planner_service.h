@@ -16,13 +16,20 @@
 #include "planner/model/arm_model.h"
 #include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
+#include "server/rpc/limits.h"
 
 namespace armplan::rpc {
 
 class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
  public:
-  //! max_concurrent_plans bounds PlanMotion calls in flight (each holds a gRPC thread).
-  explicit ArmPlannerService(const ArmModel& model, int max_concurrent_plans = 2);
+  //! limits: scene, scan and planning-time bounds, and the caps on calls in flight (each long
+  //! call holds a gRPC thread). Expects limits.Validate() to be OK.
+  explicit ArmPlannerService(const ArmModel& model, const ServiceLimits& limits = {});
+
+  const ServiceLimits& limits() const { return limits_; }
+  //! The cap on server-streaming calls open at once (limits().max_streams): a streaming handler
+  //! holds a Slot from Acquire() for the stream's life and finishes with its status when full.
+  ConcurrencyLimit& stream_limit() const { return streams_; }
 
   //! The live LIDAR that DetectTargets uses when a request carries no scan.
   void AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar);
@@ -72,13 +79,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
               double time_budget_s = std::numeric_limits<double>::infinity()) const;
   Status Check(const v1::CheckStateRequest& request, v1::CheckStateResponse* response) const;
 
-  static constexpr int kMaxScanRays = 100000;
-  static constexpr int kMaxSceneObjects = 256;
-
   static constexpr int kMaxBatchSize = 100000;
   static constexpr int kMaxPackedTargets = 100000;
-  //! Largest request the server accepts (a full packed request is 2.4 MB) [bytes].
-  static constexpr int kMaxRequestBytes = 16 << 20;
 
  private:
   // A request's options, checked and resolved once (jaw opening, model, height window).
@@ -123,8 +125,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   }};
   mutable Pool<MotionPlanner> planners_{model_, &MotionPlanner::Create};
   perception::TargetDetector detector_{model_};
-  const int max_concurrent_plans_;
-  mutable std::atomic<int> plans_in_flight_{0};
+  const ServiceLimits limits_;
+  mutable ConcurrencyLimit plans_{"PlanMotion calls", limits_.max_concurrent_plans};
+  mutable ConcurrencyLimit streams_{"streaming calls", limits_.max_streams};
   mutable std::mutex lidar_mutex_;  // one transaction on the sensor at a time
   std::unique_ptr<hokuyo::UrgDriver> lidar_;
 };

@@ -94,11 +94,8 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
-  if (options.max_concurrent_plans < 1) {
-    return InvalidArgumentError("max_concurrent_plans: expected at least 1, got " +
-                                std::to_string(options.max_concurrent_plans));
-  }
-  auto service = std::make_unique<ArmPlannerService>(model, options.max_concurrent_plans);
+  if (Status s = options.limits.Validate(); !s.ok()) return s;
+  auto service = std::make_unique<ArmPlannerService>(model, options.limits);
   if (!options.lidar_port.empty()) {
     auto lidar = std::make_unique<hokuyo::UrgDriver>(hokuyo::DriverOptions{.port_path = options.lidar_port});
     if (Status s = lidar->Connect(); !s.ok()) {
@@ -112,7 +109,7 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   if (!options.auth_token.empty()) {
     builder.experimental().SetInterceptorCreators(MakeTokenInterceptors(options.auth_token));
   }
-  builder.SetMaxReceiveMessageSize(ArmPlannerService::kMaxRequestBytes);
+  builder.SetMaxReceiveMessageSize(options.limits.max_request_bytes);
   builder.RegisterService(service.get());
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {

@@ -11,13 +11,15 @@
 
 #include "planner/common/status.h"
 #include "server/rpc/arm_planner_service.h"
+#include "server/rpc/limits.h"
 
 namespace armplan::rpc {
 
 struct ServerOptions {
   std::string listen_address = "127.0.0.1:50051";  //!< host:port; port 0 picks a free one.
   std::string lidar_port;  //!< SCIP 2.0 sensor (e.g. /dev/ttyACM0 or an emulator link); "" none.
-  int max_concurrent_plans = 2;  //!< PlanMotion calls in flight; more get RESOURCE_EXHAUSTED.
+  //! Message size, scene, scan and planning-time bounds; caps on plans and streams in flight.
+  ServiceLimits limits;
   //! Bearer token every ArmPlanner call but Stop must carry ("" = no check). Never logged.
   std::string auth_token;
   //! PEM files: server certificate chain and key serve TLS instead of plaintext ("" = none).

@@ -1,0 +1,5 @@
+# The service's own pieces (limits, token checks) and an in-process server hit from many threads:
+# labelled "concurrency" for the ThreadSanitizer job.
+armplan_add_unit_test(server_test server_test.cc LABELS concurrency)
+target_link_libraries(server_test PRIVATE armplan::service)
+target_compile_definitions(server_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
