@@ -369,8 +369,8 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
   return OkStatus();
 }
 
-Status ArmPlannerService::Calibrate(const v1::CalibrateRequest& req,
-                                    v1::CalibrateResponse* res) const {
+Status ArmPlannerService::Fit(const v1::CalibrateRequest& req,
+                             v1::CalibrateResponse* res) const {
   if (req.samples_size() > 0 && !req.samples_csv().empty()) {
     return InvalidArgumentError("expected samples or samples_csv, got both");
   }
@@ -989,7 +989,7 @@ grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkBatch(
 grpc::ServerUnaryReactor* ArmPlannerService::Calibrate(grpc::CallbackServerContext* ctx,
                                                        const v1::CalibrateRequest* request,
                                                        v1::CalibrateResponse* response) {
-  return Answer(ctx, [&] { return Calibrate(*request, response); });
+  return Answer(ctx, [&] { return Fit(*request, response); });
 }
 
 grpc::ServerUnaryReactor* ArmPlannerService::DetectTargets(

@@ -71,7 +71,7 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
             double time_budget_s = std::numeric_limits<double>::infinity()) const;
   Status IkPacked(const v1::ComputeIkPackedRequest& request,
                   v1::ComputeIkPackedResponse* response) const;
-  Status Calibrate(const v1::CalibrateRequest& request, v1::CalibrateResponse* response) const;
+  Status Fit(const v1::CalibrateRequest& request, v1::CalibrateResponse* response) const;
   Status Detect(const v1::DetectTargetsRequest& request, v1::DetectTargetsResponse* response) const;
 
   //! time_budget_s: what is left of the caller's deadline.

@@ -31,3 +31,17 @@ armplan_add_fuzzer(arm_config 20000 arm_config_fuzz.cc
                    ${PROJECT_SOURCE_DIR}/planner/model/arm_config.cc
                    ${PROJECT_SOURCE_DIR}/planner/model/arm_model.cc
                    LIBS yaml-cpp Eigen3::Eigen)
+
+# Each RPC's request validation: protobuf bytes into the handler's core. The service and the
+# libraries under it are instrumented when the fuzz build sets ARMPLAN_SANITIZE to
+# fuzzer-no-link,address,undefined (.ci/run, scripts/fuzz); runs are few per CI test because a
+# served call does real IK, planning or fitting.
+if(TARGET armplan::service)
+  foreach(rpc ComputeFk ComputeIk ComputeIkBatch ComputeIkPacked Calibrate DetectTargets
+              PlanMotion CheckState)
+    armplan_add_fuzzer(rpc_${rpc} 5000 rpc_request_fuzz.cc LIBS armplan::service)
+    target_compile_definitions(armplan_fuzz_rpc_${rpc} PRIVATE ARMPLAN_FUZZ_RPC=${rpc}
+                               ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    file(MAKE_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/corpus/rpc_${rpc})
+  endforeach()
+endif()
