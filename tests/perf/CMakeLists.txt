@@ -44,3 +44,12 @@ target_link_libraries(armplan_bench_dxl PRIVATE armplan::dynamixel)
 armplan_add_benchmark(perception perception_bench.cc)
 target_link_libraries(armplan_bench_perception PRIVATE armplan::perception)
 target_compile_definitions(armplan_bench_perception PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Load and soak against an armplan-server process: 64 clients, mixed calls, server RSS (issue 9).
+if(ARMPLAN_BUILD_SERVICE)
+  armplan_add_benchmark(load load_bench.cc)
+  target_link_libraries(armplan_bench_load PRIVATE armplan::proto gRPC::grpc++ Threads::Threads)
+  target_compile_definitions(armplan_bench_load PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             ARMPLAN_SERVER_BIN="$<TARGET_FILE:armplan-server>")
+  add_dependencies(armplan_bench_load armplan-server)
+endif()
