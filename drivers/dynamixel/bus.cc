@@ -190,10 +190,9 @@ StatusOr<std::vector<int>> Bus::Scan(int first_id, int last_id) {
     std::lock_guard lock(mutex_);  // per ping: other callers may use the bus between pings
     StatusOr<ServoReply> r =
         TransactLocked(id, static_cast<uint8_t>(Instruction::kPing), {}, 0, 1);
-    if (r.ok()) {
+    // DATA_LOSS: something answered, garbled; report it rather than hide it.
+    if (r.ok() || r.status().code() == StatusCode::kDataLoss) {
       found.push_back(id);
-    } else if (r.status().code() == StatusCode::kDataLoss) {
-      found.push_back(id);  // something answered, garbled: report it rather than hide it
     } else if (r.status().code() != StatusCode::kDeadlineExceeded) {
       return r.status();  // the port itself failed
     }

@@ -138,7 +138,7 @@ void Emulator::Send(const std::string& bytes) {
 
 void Emulator::MeasureScan(double scan_start_s) {
   source_->Measure(scan_start_s, options_.sensor, &readings_);
-  const std::size_t n = static_cast<std::size_t>(options_.sensor.amax - options_.sensor.amin + 1);
+  const std::size_t n = static_cast<std::size_t>(options_.sensor.amax - options_.sensor.amin) + 1;
   readings_.resize(n, 1);  // a source that returns too few readings reports "no object"
 }
 

@@ -925,7 +925,8 @@ Status ArmPlannerService::IkPacked(const v1::ComputeIkPackedRequest& req,
   res->mutable_status()->Reserve(n);
   res->mutable_solution_count()->Reserve(n);
   for (int i = 0; i < n; ++i) {
-    const IkResult ik = SolveIk(options, xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+    const double* p = xyz + 3 * static_cast<std::ptrdiff_t>(i);
+    const IkResult ik = SolveIk(options, p[0], p[1], p[2]);
     res->add_status(ToProto(ik.status()));
     res->add_solution_count(static_cast<std::uint32_t>(ik.solutions().size()));
     for (const IkSolution& s : ik.solutions()) {

@@ -68,6 +68,17 @@ StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const ServerOptio
 
 }  // namespace
 
+Status CheckListenPolicy(const ServerOptions& options) {
+  const bool tls = !options.tls_cert_path.empty();
+  if (!IsLoopbackAddress(options.listen_address) && !tls && options.auth_token.empty()) {
+    return FailedPreconditionError(
+        "listen address " + options.listen_address +
+        ": expected a loopback address (127.0.0.1, localhost, [::1]), or TLS or a bearer token "
+        "for any other interface (docs/SECURITY.md)");
+  }
+  return OkStatus();
+}
+
 void RunningServer::Shutdown(double grace_s) {
   if (stopped_ || !server_) return;
   stopped_ = true;
@@ -79,13 +90,7 @@ void RunningServer::Shutdown(double grace_s) {
 
 StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
                                                       const ServerOptions& options) {
-  const bool tls = !options.tls_cert_path.empty();
-  if (!IsLoopbackAddress(options.listen_address) && !tls && options.auth_token.empty()) {
-    return FailedPreconditionError(
-        "listen address " + options.listen_address +
-        ": expected a loopback address (127.0.0.1, localhost, [::1]), or TLS or a bearer token "
-        "for any other interface (docs/SECURITY.md)");
-  }
+  if (Status s = CheckListenPolicy(options); !s.ok()) return s;
   if (!options.auth_token.empty()) {
     if (Status s = ValidateToken(options.auth_token, "auth token"); !s.ok()) return s;
   }

@@ -51,6 +51,9 @@ class RunningServer {
 //! True for 127.0.0.0/8, localhost and [::1] addresses (host part of host:port).
 bool IsLoopbackAddress(const std::string& listen_address);
 
+//! The bind rule: loopback always; any other address only with TLS or a bearer token.
+Status CheckListenPolicy(const ServerOptions& options);
+
 //! Connects the LIDAR when one is given (failing if it does not answer the handshake).
 //! Refuses a non-loopback bind without TLS or a token: anyone who reaches the port could command
 //! the arm (docs/SECURITY.md).

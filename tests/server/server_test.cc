@@ -16,6 +16,23 @@
 namespace armplan::rpc {
 namespace {
 
+// Debian's gRPC, protobuf and abseil are not built with ThreadSanitizer, so TSan cannot see the
+// synchronisation inside them and reports every request handed from a transport thread to a
+// handler (about a thousand reports per run, all inside gRPC's call path). Under TSan the
+// through-gRPC tests are skipped; ServiceCoreFromManyThreads covers the service's own shared
+// state (pools, limits, detector) without the transport.
+#if defined(__SANITIZE_THREAD__)
+constexpr bool kThreadSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+constexpr bool kThreadSanitizer = true;
+#else
+constexpr bool kThreadSanitizer = false;
+#endif
+#else
+constexpr bool kThreadSanitizer = false;
+#endif
+
 constexpr const char* kToken = "0123456789abcdef-test-token";
 
 TEST(ConcurrencyLimit, GrantsUpToMaxAndNamesTheCapWhenFull) {
@@ -43,6 +60,7 @@ TEST(ConcurrencyLimit, NeverGrantsMoreThanMaxUnderContention) {
   ConcurrencyLimit limit("calls", 3);
   std::atomic<int> holding{0}, most{0}, refused{0};
   std::vector<std::thread> threads;
+  threads.reserve(8);
   for (int t = 0; t < 8; ++t) {
     threads.emplace_back([&] {
       for (int i = 0; i < 2000; ++i) {
@@ -103,6 +121,80 @@ TEST(Auth, ValidateTokenNeverQuotesTheToken) {
   EXPECT_EQ(spaced.message().find("Zq7xW"), std::string::npos);
 }
 
+TEST(Server, NonLoopbackBindNeedsTlsOrAToken) {
+  ServerOptions o;
+  for (const char* address : {"127.0.0.1:50051", "localhost:0", "[::1]:50051", "127.3.4.5:1"}) {
+    o.listen_address = address;
+    EXPECT_TRUE(CheckListenPolicy(o).ok()) << address;
+  }
+  for (const char* address : {"0.0.0.0:50051", "192.168.1.5:50051", "[::]:50051", "robot:1"}) {
+    o = {};
+    o.listen_address = address;
+    const Status refused = CheckListenPolicy(o);
+    EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition) << address;
+    EXPECT_NE(refused.message().find("or TLS or a bearer token"), std::string::npos);
+    o.auth_token = kToken;
+    EXPECT_TRUE(CheckListenPolicy(o).ok()) << address;
+    o.auth_token.clear();
+    o.tls_cert_path = "server.pem";
+    o.tls_key_path = "server.key";
+    EXPECT_TRUE(CheckListenPolicy(o).ok()) << address;
+  }
+}
+
+// The handlers' cores from many threads on one service, as gRPC's callback threads call them:
+// the refiner and planner pools, the plan cap, the detector and the model are shared.
+TEST(Server, ServiceCoreFromManyThreads) {
+  const ArmModel model = armplan::testing::ReferenceModel();
+  ServiceLimits limits;
+  limits.max_concurrent_plans = 3;
+  ArmPlannerService service(model, limits);
+  v1::LaserScan scan;
+  scan.set_angle_min_rad(-1.0);
+  scan.set_angle_increment_rad(0.01);
+  scan.set_range_min_m(0.02);
+  scan.set_range_max_m(30);
+  for (int i = 0; i < 200; ++i) scan.add_ranges_m(i > 90 && i < 110 ? 0.4f : 2.0f);
+  std::atomic<int> failures{0}, plans_ok{0}, plans_refused{0};
+  std::vector<std::thread> threads;
+  threads.reserve(6);
+  for (int t = 0; t < 6; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 30; ++i) {
+        v1::ComputeIkRequest ik;
+        ik.mutable_target()->set_x_m(0.15 + 0.004 * i);
+        ik.mutable_target()->set_z_m(0.3);  // not level-reachable: refinement runs
+        ik.mutable_refinement()->set_exact_height(true);
+        v1::ComputeIkResponse ik_res;
+        if (!service.Ik(ik, &ik_res, -1, 0.01).ok()) ++failures;
+        v1::DetectTargetsRequest detect;
+        *detect.mutable_scan() = scan;
+        v1::DetectTargetsResponse detect_res;
+        if (!service.Detect(detect, &detect_res).ok()) ++failures;
+        v1::MotionPlanRequest plan;
+        for (double q : {0.0, 0.0, 1.5707963, 0.0}) plan.add_start_joints_rad(q);
+        for (double q : {-1.0 + 0.05 * t, 0.5, 0.8, 0.0}) {
+          plan.mutable_goal()->mutable_joints()->add_joints_rad(q);
+        }
+        plan.set_time_budget_s(0.05);
+        v1::MotionPlanResponse plan_res;
+        const Status p = service.Plan(plan, &plan_res);
+        if (p.ok() && plan_res.code() == v1::PLAN_CODE_SUCCESS) {
+          ++plans_ok;
+        } else if (p.code() == StatusCode::kResourceExhausted) {
+          ++plans_refused;
+        } else {
+          ++failures;
+        }
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(failures.load(), 0);
+  EXPECT_EQ(plans_ok.load() + plans_refused.load(), 180);
+  EXPECT_GT(plans_ok.load(), 0);
+}
+
 // ComputeIk through a real channel with the given token ("" none).
 grpc::Status CallIk(v1::ArmPlanner::Stub& stub, const std::string& token,
                     v1::ComputeIkResponse* response) {
@@ -116,6 +208,7 @@ grpc::Status CallIk(v1::ArmPlanner::Stub& stub, const std::string& token,
 }
 
 TEST(Server, ManyClientThreadsWithRightAndWrongTokens) {
+  if (kThreadSanitizer) GTEST_SKIP() << "gRPC is not TSan-instrumented here";
   const ArmModel model = armplan::testing::ReferenceModel();
   ServerOptions options;
   options.listen_address = "127.0.0.1:0";
@@ -126,6 +219,7 @@ TEST(Server, ManyClientThreadsWithRightAndWrongTokens) {
                                      grpc::InsecureChannelCredentials());
   std::atomic<int> served{0}, refused{0}, unexpected{0};
   std::vector<std::thread> threads;
+  threads.reserve(8);
   for (int t = 0; t < 8; ++t) {
     threads.emplace_back([&, t] {
       v1::ArmPlanner::Stub stub(channel);
@@ -153,6 +247,7 @@ TEST(Server, ManyClientThreadsWithRightAndWrongTokens) {
 }
 
 TEST(Server, PlanCapRefusesBeyondTheLimitUnderConcurrentCalls) {
+  if (kThreadSanitizer) GTEST_SKIP() << "gRPC is not TSan-instrumented here";
   const ArmModel model = armplan::testing::ReferenceModel();
   ServerOptions options;
   options.listen_address = "127.0.0.1:0";
@@ -163,6 +258,7 @@ TEST(Server, PlanCapRefusesBeyondTheLimitUnderConcurrentCalls) {
                                      grpc::InsecureChannelCredentials());
   std::atomic<int> ok{0}, exhausted{0}, other{0};
   std::vector<std::thread> threads;
+  threads.reserve(4);
   for (int t = 0; t < 4; ++t) {
     threads.emplace_back([&] {
       v1::ArmPlanner::Stub stub(channel);
