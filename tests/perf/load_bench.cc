@@ -3,7 +3,8 @@
 // fixed number of calls (or, with --soak-minutes M, as many as fit in M minutes), and the server's
 // RSS from /proc/PID/status over the run.
 //
-//   build/tests/perf/armplan_bench_load [--quick] [--soak-minutes 10] [--metrics_out=FILE]
+//   build/tests/perf/armplan_bench_load [--quick] [--soak-minutes 10] [--rss-log rss.csv]
+//                                       [--metrics_out=FILE]
 //
 // Metrics: load.errors (target 0), load.ik.p99_us, load.rss_growth_fraction (target <= 0.05:
 // RSS at the end against RSS after the warm-up pass, when pools and arenas have grown).
@@ -174,10 +175,23 @@ struct Results {
   std::atomic<long> errors{0}, calls{0};
 };
 
-// Each client: its own connection, kinds in a fixed interleaving by weight, until `calls` done
+// One connection per client, kept for the warm-up and the run: RSS is compared with the same
+// 64 connections open (their buffers are a few MB that closing them would give back).
+std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> Connect(const std::string& address) {
+  std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> stubs;
+  for (int c = 0; c < kClients; ++c) {
+    grpc::ChannelArguments args;
+    args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);  // a connection per client
+    stubs.push_back(v1::ArmPlanner::NewStub(
+        grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
+  }
+  return stubs;
+}
+
+// Each client on its connection, kinds in a fixed interleaving by weight, until `calls` done
 // or `until_s` (steady clock) passes.
-void RunClients(const std::string& address, const std::vector<Kind>& kinds, int calls,
-                double until_s, Results* results) {
+void RunClients(const std::vector<std::unique_ptr<v1::ArmPlanner::Stub>>& stubs,
+                const std::vector<Kind>& kinds, int calls, double until_s, Results* results) {
   std::vector<int> schedule;
   for (std::size_t k = 0; k < kinds.size(); ++k) {
     for (int w = 0; w < kinds[k].weight; ++w) schedule.push_back(static_cast<int>(k));
@@ -185,10 +199,7 @@ void RunClients(const std::string& address, const std::vector<Kind>& kinds, int 
   std::vector<std::thread> clients;
   for (int c = 0; c < kClients; ++c) {
     clients.emplace_back([&, c] {
-      grpc::ChannelArguments args;
-      args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);  // a connection per client
-      auto channel = grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
-      auto stub = v1::ArmPlanner::NewStub(channel);
+      v1::ArmPlanner::Stub* stub = stubs[static_cast<std::size_t>(c)].get();
       std::vector<std::vector<double>> mine(kinds.size());
       std::vector<long> kind_errors(kinds.size(), 0);
       long errors = 0;
@@ -216,6 +227,7 @@ void RunClients(const std::string& address, const std::vector<Kind>& kinds, int 
 }
 
 double g_soak_minutes = 0;
+std::string g_rss_log;  // --rss-log FILE: the 1 Hz RSS samples as CSV
 
 void LoadFigures() {
   ServerProcess server;
@@ -228,11 +240,17 @@ void LoadFigures() {
   const bool quick = armplan::bench::Quick();
   const double forever = std::numeric_limits<double>::infinity();
 
-  // Warm-up: every client through the whole schedule a few times; then the RSS baseline.
+  // Warm-up: every client through the whole schedule a few times (a soak: for its first minute,
+  // until thread pools and allocator arenas have grown); then the RSS baseline.
+  auto stubs = Connect(server.address);
   Results warm;
   warm.latency_us.resize(kinds.size());
   warm.kind_errors.resize(kinds.size());
-  RunClients(server.address, kinds, 40, forever, &warm);
+  if (g_soak_minutes > 0) {
+    RunClients(stubs, kinds, std::numeric_limits<int>::max(), NowSeconds() + 60, &warm);
+  } else {
+    RunClients(stubs, kinds, 40, forever, &warm);
+  }
   const double rss_start_mb = server.RssMb();
 
   // The measured run, sampling RSS once a second on the side.
@@ -241,20 +259,24 @@ void LoadFigures() {
   run.kind_errors.resize(kinds.size());
   std::atomic<bool> done{false};
   double rss_max_mb = rss_start_mb;
+  std::vector<std::pair<double, double>> rss_samples;  // (s since the run started, MB)
+  const double t0 = NowSeconds();
   std::thread sampler([&] {
     while (!done) {
-      rss_max_mb = std::max(rss_max_mb, server.RssMb());
+      const double mb = server.RssMb();
+      rss_max_mb = std::max(rss_max_mb, mb);
+      rss_samples.emplace_back(NowSeconds() - t0, mb);
       for (int i = 0; i < 10 && !done; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
   });
   const int calls = g_soak_minutes > 0 ? std::numeric_limits<int>::max() : (quick ? 100 : 400);
   const double until_s = g_soak_minutes > 0 ? NowSeconds() + 60 * g_soak_minutes : forever;
-  const double t0 = NowSeconds();
-  RunClients(server.address, kinds, calls, until_s, &run);
+  RunClients(stubs, kinds, calls, until_s, &run);
   const double elapsed_s = NowSeconds() - t0;
   done = true;
   sampler.join();
-  const double rss_end_mb = server.RssMb();
+  const double rss_end_mb = server.RssMb();  // the connections are still open
+  stubs.clear();
   server.Stop();
 
   const std::string span = g_soak_minutes > 0
@@ -277,9 +299,28 @@ void LoadFigures() {
   }
   Metric("load.server_rss_mb", rss_end_mb, "MB", "server RSS at the end of the run");
   Metric("load.rss_growth_fraction", (rss_end_mb - rss_start_mb) / rss_start_mb, "ratio",
-         "server RSS end / after warm-up - 1, " + span + " (target <= 0.05)");
+         "server RSS at the end / after the warm-up - 1, 64 connections open both times, " + span +
+             " (target <= 0.05)");
   Metric("load.rss_peak_growth_fraction", (rss_max_mb - rss_start_mb) / rss_start_mb, "ratio",
          "largest RSS sampled (1 Hz) / after warm-up - 1");
+  // Where the growth happens: RSS at the end against the sample half-way in (a leak keeps
+  // growing through the second half; allocator arenas and thread stacks level off).
+  auto rss_at = [&](double t_s) {
+    for (const auto& [t, mb] : rss_samples) {
+      if (t >= t_s) return mb;
+    }
+    return rss_end_mb;
+  };
+  if (g_soak_minutes > 0) {
+    Metric("load.rss_growth_second_half_fraction",
+           (rss_end_mb - rss_at(elapsed_s / 2)) / rss_at(elapsed_s / 2), "ratio",
+           "server RSS end / RSS half-way through the soak - 1");
+  }
+  if (!g_rss_log.empty()) {
+    std::ofstream log(g_rss_log);
+    log << "t_s,rss_mb\n";
+    for (const auto& [t, mb] : rss_samples) log << t << "," << mb << "\n";
+  }
 }
 
 }  // namespace
@@ -294,6 +335,8 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "--soak-minutes: expected (0, 1440], got %s\n", argv[i]);
         return 2;
       }
+    } else if (std::strcmp(argv[i], "--rss-log") == 0 && i + 1 < argc) {
+      g_rss_log = argv[++i];
     } else {
       rest.push_back(argv[i]);
     }
