@@ -30,6 +30,13 @@ if(ARMPLAN_SANITIZE)
                       -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${ARMPLAN_SANITIZE})
 endif()
+if(ARMPLAN_SANITIZE MATCHES "address")
+  # Under ASan Eigen switches to its hand-made aligned allocator (Eigen/src/Core/util/Memory.h),
+  # while OMPL, built without ASan, allocates with plain malloc: the template instances the two
+  # share (JacobiSVD in ProjectionMatrix::ComputeRandom) then free each other's blocks ("bad-free"
+  # in MotionPlanner::Create). glibc's malloc is 16-byte aligned on x86-64, all Eigen needs here.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)

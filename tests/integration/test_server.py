@@ -80,7 +80,9 @@ def test_human_output_names_branches_and_ticks(armctl):
     (("ik", "0.2", "0", "--jaw", "0.3"), "INVALID_ARGUMENT", "jaw opening: expected an opening"),
     (("ik", "2.0", "0"), "OUT_OF_RANGE", "too far"),
     (("ik", "0.6", "0", "0.2", "--model", "three"), "OUT_OF_RANGE", "the arm reaches"),
-    (("ik", "0.25", "0", "--height", "1.0", "2.0"), "OUT_OF_RANGE", "height window"),
+    # A generous refinement cap: the verdict must come from the evaluation budget, not the clock.
+    (("ik", "0.25", "0", "--height", "1.0", "2.0", "--time-cap", "0.5"), "OUT_OF_RANGE",
+     "height window"),
     (("ik", "0.25", "0", "--height", "2.0", "1.0"), "INVALID_ARGUMENT", "min_height_m <= max_height_m"),
 ])
 def test_bad_input_gives_status_and_message(armctl, args, code, words):
