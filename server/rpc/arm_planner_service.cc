@@ -11,6 +11,7 @@
 #include "planner/calibration/calibration.h"
 #include "planner/model/arm_config.h"
 #include "planner/model/servo_map.h"
+#include "server/rpc/auth.h"
 #include "server/rpc/status_mapping.h"
 
 namespace armplan::rpc {
@@ -124,19 +125,21 @@ double SecondsLeft(grpc::CallbackServerContext* ctx) {
 template <typename Fn>
 grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Fn&& fn) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  reactor->Finish(ToGrpcStatus(fn()));
+  // The token interceptor's verdict comes first: a refused call does no work (server/rpc/auth.h).
+  Status allowed = CallAuthorized(ctx);
+  reactor->Finish(ToGrpcStatus(allowed.ok() ? fn() : allowed));
   return reactor;
 }
 
 }  // namespace
 
-ArmPlannerService::ArmPlannerService(const ArmModel& model, int max_concurrent_plans)
+ArmPlannerService::ArmPlannerService(const ArmModel& model, const ServiceLimits& limits)
     : model_(model),
       kinematics_(model_),
       default_jaw_opening_m_(model_.JawOpeningFromGripperAngle(
           model_.neutral_rad[static_cast<int>(Joint::kGripper)])),
       model_message_(BuildModelMessage(model_, kinematics_)),
-      max_concurrent_plans_(max_concurrent_plans) {}
+      limits_(limits) {}
 
 void ArmPlannerService::AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar) {
   std::lock_guard<std::mutex> lock(lidar_mutex_);
@@ -366,8 +369,8 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
   return OkStatus();
 }
 
-Status ArmPlannerService::Calibrate(const v1::CalibrateRequest& req,
-                                    v1::CalibrateResponse* res) const {
+Status ArmPlannerService::Fit(const v1::CalibrateRequest& req,
+                             v1::CalibrateResponse* res) const {
   if (req.samples_size() > 0 && !req.samples_csv().empty()) {
     return InvalidArgumentError("expected samples or samples_csv, got both");
   }
@@ -462,9 +465,9 @@ Status ArmPlannerService::Detect(const v1::DetectTargetsRequest& req,
     out->mutable_ranges_m()->Add(scan.ranges_m.begin(), scan.ranges_m.end());
   } else {
     const v1::LaserScan& in = req.scan();
-    if (in.ranges_m_size() > kMaxScanRays) {
+    if (in.ranges_m_size() > limits_.max_scan_rays) {
       return InvalidArgumentError("scan.ranges_m: expected at most " +
-                                  std::to_string(kMaxScanRays) + " rays, got " +
+                                  std::to_string(limits_.max_scan_rays) + " rays, got " +
                                   std::to_string(in.ranges_m_size()));
     }
     scan.angle_min_rad = in.angle_min_rad();
@@ -663,8 +666,10 @@ void FillTrajectory(const JointTrajectory& in, v1::JointTrajectory* out) {
 }  // namespace
 
 Status ArmPlannerService::ReadScene(const v1::Scene& in, Scene* out) const {
-  if (in.cylinders_size() > kMaxSceneObjects || in.boxes_size() > kMaxSceneObjects) {
-    return InvalidArgumentError("scene: expected at most " + std::to_string(kMaxSceneObjects) +
+  if (in.cylinders_size() > limits_.max_scene_objects ||
+      in.boxes_size() > limits_.max_scene_objects) {
+    return InvalidArgumentError("scene: expected at most " +
+                                std::to_string(limits_.max_scene_objects) +
                                 " cylinders and boxes each, got " +
                                 std::to_string(in.cylinders_size()) + " and " +
                                 std::to_string(in.boxes_size()));
@@ -775,9 +780,11 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
   StatusOr<PlannerId> planner = ParsePlannerId(req.planner_id());
   if (!planner.ok()) return InvalidArgumentError("planner_id: " + planner.status().message());
   r.planner = *planner;
-  const double budget_s = req.has_time_budget_s() ? req.time_budget_s() : 1.0;
-  if (!(budget_s > 0 && budget_s <= 60)) {
-    return InvalidArgumentError("time_budget_s: expected a value in (0, 60] s, got " +
+  const double budget_s =
+      req.has_time_budget_s() ? req.time_budget_s() : std::min(1.0, limits_.max_planning_time_s);
+  if (!(budget_s > 0 && budget_s <= limits_.max_planning_time_s)) {
+    return InvalidArgumentError("time_budget_s: expected a value in (0, " +
+                                Fmt("%g", limits_.max_planning_time_s) + "] s, got " +
                                 Fmt("%g", budget_s));
   }
   const bool deadline_bound = time_budget_s < budget_s;
@@ -822,15 +829,8 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
 
   // Each plan holds a gRPC callback thread for up to its budget: refuse beyond the cap rather
   // than queue behind it.
-  struct InFlight {
-    std::atomic<int>& count;
-    ~InFlight() { --count; }
-  } in_flight{plans_in_flight_};
-  if (++plans_in_flight_ > max_concurrent_plans_) {
-    return Status(StatusCode::kResourceExhausted,
-                  "expected at most " + std::to_string(max_concurrent_plans_) +
-                      " PlanMotion calls at once, got another while they run; retry later");
-  }
+  StatusOr<ConcurrencyLimit::Slot> in_flight = plans_.Acquire();
+  if (!in_flight.ok()) return in_flight.status();
   StatusOr<std::unique_ptr<MotionPlanner>> planner_obj = planners_.Acquire();
   if (!planner_obj.ok()) {
     return FailedPreconditionError("motion planning needs the config's collision section: " +
@@ -925,7 +925,8 @@ Status ArmPlannerService::IkPacked(const v1::ComputeIkPackedRequest& req,
   res->mutable_status()->Reserve(n);
   res->mutable_solution_count()->Reserve(n);
   for (int i = 0; i < n; ++i) {
-    const IkResult ik = SolveIk(options, xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+    const double* p = xyz + 3 * static_cast<std::ptrdiff_t>(i);
+    const IkResult ik = SolveIk(options, p[0], p[1], p[2]);
     res->add_status(ToProto(ik.status()));
     res->add_solution_count(static_cast<std::uint32_t>(ik.solutions().size()));
     for (const IkSolution& s : ik.solutions()) {
@@ -989,7 +990,7 @@ grpc::ServerUnaryReactor* ArmPlannerService::ComputeIkBatch(
 grpc::ServerUnaryReactor* ArmPlannerService::Calibrate(grpc::CallbackServerContext* ctx,
                                                        const v1::CalibrateRequest* request,
                                                        v1::CalibrateResponse* response) {
-  return Answer(ctx, [&] { return Calibrate(*request, response); });
+  return Answer(ctx, [&] { return Fit(*request, response); });
 }
 
 grpc::ServerUnaryReactor* ArmPlannerService::DetectTargets(

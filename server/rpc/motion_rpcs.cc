@@ -11,7 +11,9 @@
 #include <deque>
 #include <cstdio>
 #include <functional>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "drivers/dynamixel/bus_config.h"
@@ -20,6 +22,7 @@
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
 #include "server/rpc/arm_planner_service.h"
+#include "server/rpc/auth.h"
 #include "server/rpc/status_mapping.h"
 
 namespace armplan::rpc {
@@ -210,16 +213,23 @@ void ArmPlannerService::MonitorHealth(grpc::HealthCheckServiceInterface* health)
   });
 }
 
-grpc::ServerWriteReactor<v1::GrabEvent>* ArmPlannerService::Grab(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::GrabEvent>* ArmPlannerService::Grab(grpc::CallbackServerContext* ctx,
                                                                  const v1::GrabRequest* request) {
-  MotionDevices* m = motion_.get();
+  // The token interceptor's verdict and the stream cap come before anything moves.
+  Status allowed = CallAuthorized(ctx);
+  StatusOr<ConcurrencyLimit::Slot> slot = stream_limit().Acquire();
+  if (allowed.ok() && !slot.ok()) allowed = slot.status();
+  MotionDevices* m = allowed.ok() ? motion_.get() : nullptr;
   const v1::GrabRequest req = *request;
   // A client that goes away mid-grab stops the arm rather than leaving it unattended.
   auto on_cancel = [m] {
     if (m) (void)m->controller->Stop(grab::StopMode::kHoldPosition);
   };
+  auto held = std::make_shared<std::optional<ConcurrencyLimit::Slot>>();
+  if (slot.ok()) held->emplace(std::move(*slot));
   return new ThreadedWriter<v1::GrabEvent>(
-      [m, req](ThreadedWriter<v1::GrabEvent>* writer) -> grpc::Status {
+      [m, req, allowed, held](ThreadedWriter<v1::GrabEvent>* writer) -> grpc::Status {
+        if (!allowed.ok()) return ToGrpcStatus(allowed);
         if (!m) return ToGrpcStatus(NoServos());
         grab::GrabRequest g;
         switch (req.target_case()) {
@@ -320,6 +330,7 @@ grpc::ServerUnaryReactor* ArmPlannerService::Place(grpc::CallbackServerContext* 
                                                    v1::PlaceResponse*) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
   Status s = [&]() -> Status {
+    if (Status allowed = CallAuthorized(ctx); !allowed.ok()) return allowed;
     if (!motion_) return NoServos();
     if (!request->has_place()) return InvalidArgumentError("place: expected a point, got none");
     StatusOr<Eigen::Vector3d> p = ReadPoint(request->place(), "place");
@@ -356,6 +367,10 @@ grpc::ServerUnaryReactor* ArmPlannerService::Home(grpc::CallbackServerContext* c
                                                   const v1::HomeRequest*,
                                                   v1::HomeResponse* response) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  if (Status allowed = CallAuthorized(ctx); !allowed.ok()) {
+    reactor->Finish(ToGrpcStatus(allowed));
+    return reactor;
+  }
   if (!motion_) {
     reactor->Finish(ToGrpcStatus(NoServos()));
     return reactor;
@@ -379,11 +394,17 @@ grpc::ServerUnaryReactor* ArmPlannerService::Home(grpc::CallbackServerContext* c
 }
 
 grpc::ServerWriteReactor<v1::ArmState>* ArmPlannerService::WatchState(
-    grpc::CallbackServerContext*, const v1::WatchStateRequest* request) {
+    grpc::CallbackServerContext* ctx, const v1::WatchStateRequest* request) {
+  Status allowed = CallAuthorized(ctx);
+  StatusOr<ConcurrencyLimit::Slot> slot = stream_limit().Acquire();
+  if (allowed.ok() && !slot.ok()) allowed = slot.status();
   MotionDevices* m = motion_.get();
   const double rate_hz = request->rate_hz();
+  auto held = std::make_shared<std::optional<ConcurrencyLimit::Slot>>();
+  if (slot.ok()) held->emplace(std::move(*slot));
   return new ThreadedWriter<v1::ArmState>(
-      [m, rate_hz](ThreadedWriter<v1::ArmState>* writer) -> grpc::Status {
+      [m, rate_hz, allowed, held](ThreadedWriter<v1::ArmState>* writer) -> grpc::Status {
+        if (!allowed.ok()) return ToGrpcStatus(allowed);
         if (!m) return ToGrpcStatus(NoServos());
         if (!std::isfinite(rate_hz) || rate_hz < 0 || rate_hz > 100) {
           return ToGrpcStatus(InvalidArgumentError(

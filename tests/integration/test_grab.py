@@ -151,3 +151,37 @@ def test_motion_rpcs_without_servos_are_unavailable(tmp_path):
         assert "UNAVAILABLE" in r.stderr and "--servo-port" in r.stderr
     finally:
         s.stop()
+
+
+def test_motion_rpcs_without_the_token_move_nothing(tmp_path):
+    """With a token set, Home, Grab and Place without it are UNAUTHENTICATED and the servos never
+    leave where they are; Stop is still served; with the token Home moves the arm."""
+    from armplan import ArmPlannerClient, ArmplanError
+    token = "motion-token-0123456789abcdef"
+    (tmp_path / "token").write_text(token + "\n")
+    dxl = _start_device([DXL_EMULATOR, "--link", str(tmp_path / "dxl")], str(tmp_path / "dxl"))
+    server = Server("--servo-port", str(tmp_path / "dxl"), "--auth-token-file",
+                    str(tmp_path / "token"), "--max-tracking-error-rad", "0.8")
+    try:
+        with ArmPlannerClient(server.address, timeout_s=10.0, token=token) as owner, \
+                ArmPlannerClient(server.address, timeout_s=10.0) as stranger:
+            before = next(iter(owner.watch(rate_hz=10)))
+            for call in (lambda: stranger.home(timeout_s=10),
+                         lambda: list(stranger.grab(nearest=True, timeout_s=10)),
+                         lambda: stranger.place((0.2, 0.1, 0.0))):
+                with pytest.raises(ArmplanError) as e:
+                    call()
+                assert e.value.code == "UNAUTHENTICATED", e.value
+            time.sleep(0.5)
+            after = next(iter(owner.watch(rate_hz=10)))
+            assert not after.busy and not after.homed
+            assert [s.position_ticks for s in after.servos] == \
+                [s.position_ticks for s in before.servos]
+            stranger.stop()  # always allowed
+            owner.home()
+            homed = next(iter(owner.watch(rate_hz=10)))
+            assert homed.homed
+    finally:
+        server.stop()
+        dxl.terminate()
+        dxl.wait(timeout=10)
