@@ -49,3 +49,8 @@ target_compile_definitions(armplan_bench_perception PRIVATE ARMPLAN_SOURCE_DIR="
 armplan_add_benchmark(twin twin_bench.cc)
 target_link_libraries(armplan_bench_twin PRIVATE armplan::twin)
 target_compile_definitions(armplan_bench_twin PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Executor cycle, Stop latency and lockstep grab speed (issue 8).
+armplan_add_benchmark(grab grab_bench.cc)
+target_link_libraries(armplan_bench_grab PRIVATE armplan::grab)
+target_compile_definitions(armplan_bench_grab PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
