@@ -2,6 +2,10 @@
 //
 //   armplan-server --config config/crustcrawler_ax18a.yaml [--listen 127.0.0.1:50051]
 //                  [--servo-port /dev/ttyUSB0 --lidar-port /dev/ttyACM0]
+//   armplan-server --config config/crustcrawler_ax18a.yaml --sim [--scene FILE] [--sim-speed K]
+//
+// --sim starts the MuJoCo twin in-process and connects the real drivers to its emulators' ptys,
+// exactly as --servo-port and --lidar-port would (docs/TWIN.md, docs/GRAB.md).
 //
 // Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
 // port); stops cleanly on SIGINT or SIGTERM.
@@ -13,6 +17,10 @@
 #include <string>
 #include <thread>
 
+#include <memory>
+#include <sys/stat.h>
+
+#include "drivers/twin/sim_world.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
 #include "server/rpc/server.h"
@@ -24,6 +32,7 @@ constexpr const char* kUsage =
     "                      [--max-concurrent-plans N] [--servo-port PATH]\n"
     "                      [--bus-config FILE] [--stop-mode hold|disable-torque]\n"
     "                      [--max-tracking-error-rad R]\n"
+    "                      [--sim [--scene FILE] [--sim-speed K]]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  loopback address to serve on (default 127.0.0.1:50051; port 0 = any)\n"
     "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n"
@@ -31,7 +40,12 @@ constexpr const char* kUsage =
     "  --servo-port PATH   Dynamixel bus (USB2Dynamixel or an emulator link) for Grab, Home, ...\n"
     "  --bus-config FILE   bus settings, e.g. config/dynamixel_bus.yaml (default: built-in)\n"
     "  --stop-mode MODE    what Stop does without a mode: hold (default) or disable-torque\n"
-    "  --max-tracking-error-rad R  a joint this far behind its command aborts the motion (0.25)\n";
+    "  --max-tracking-error-rad R  a joint this far behind its command aborts the motion (0.25)\n"
+    "  --sim               the MuJoCo twin in-process as the servos and the LIDAR (not with\n"
+    "                      --servo-port or --lidar-port); GetSimTruth and InjectSimFault work\n"
+    "  --scene FILE        the twin's scene (default config/scenes/sim_default.yaml)\n"
+    "  --sim-speed K       simulated seconds per wall second (default 1 = real time)\n"
+    "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -44,6 +58,9 @@ int main(int argc, char** argv) {
   std::string config_path, listen = "127.0.0.1:50051", lidar_port;
   int max_concurrent_plans = 2;
   armplan::rpc::MotionOptions motion;
+  bool sim = false;
+  std::string scene_path;
+  double sim_speed = 1.0;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -86,6 +103,21 @@ int main(int argc, char** argv) {
                     std::string(v ? v : "") + "'");
       }
       motion.grab.executor.max_tracking_error_rad = r;
+    } else if (arg == "--sim") {
+      sim = true;
+    } else if (arg == "--scene") {
+      const char* v = value();
+      if (!v) return Fail("--scene: expected a scene file\n" + std::string(kUsage));
+      scene_path = v;
+    } else if (arg == "--sim-speed") {
+      const char* v = value();
+      char* end = nullptr;
+      const double k = v ? std::strtod(v, &end) : 0;
+      if (!v || *end != '\0' || !(k > 0 && k <= 100)) {
+        return Fail("--sim-speed: expected a factor in (0, 100], got '" +
+                    std::string(v ? v : "") + "'");
+      }
+      sim_speed = k;
     } else if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;
@@ -95,8 +127,44 @@ int main(int argc, char** argv) {
   }
   if (config_path.empty()) return Fail("--config is required\n" + std::string(kUsage));
 
+  if (!sim && (!scene_path.empty() || sim_speed != 1.0)) {
+    return Fail("--scene and --sim-speed: expected --sim too");
+  }
+  if (sim && (!lidar_port.empty() || !motion.servo_port.empty())) {
+    return Fail("--sim: expected no --servo-port or --lidar-port (the twin provides both)");
+  }
+
   armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(config_path);
   if (!model.ok()) return Fail(model.status().ToString());
+
+  // Sim mode: the twin's emulators are ptys; from here on the server takes the same path as
+  // with real devices.
+  std::shared_ptr<armplan::twin::SimWorld> world;
+  if (sim) {
+    if (scene_path.empty()) {
+      scene_path = "config/scenes/sim_default.yaml";
+      struct stat st {};
+      if (stat(scene_path.c_str(), &st) != 0) {
+        scene_path = std::string(ARMPLAN_SOURCE_DIR) + "/" + scene_path;  // run from elsewhere
+      }
+    }
+    armplan::StatusOr<armplan::hokuyo::SceneFile> scene = armplan::hokuyo::LoadSceneFile(scene_path);
+    if (!scene.ok()) return Fail("--scene: " + scene.status().ToString());
+    auto started = armplan::twin::SimWorld::Start(*model, *scene, {.speed_factor = sim_speed, .twin = {}});
+    if (!started.ok()) return Fail("--sim: " + started.status().ToString(), 1);
+    world = std::move(*started);
+    if (motion.bus_config_path.empty()) {
+      motion.bus_config_path = std::string(ARMPLAN_SOURCE_DIR) + "/config/dynamixel_bus_sim.yaml";
+      struct stat st {};
+      if (stat("config/dynamixel_bus_sim.yaml", &st) == 0) {
+        motion.bus_config_path = "config/dynamixel_bus_sim.yaml";
+      }
+    }
+    lidar_port = world->lidar_path();
+    motion.servo_port = world->servo_path();
+    std::fprintf(stderr, "armplan-server: sim mode, scene %s, %.3g x real time (servos %s, LIDAR %s)\n",
+                 scene_path.c_str(), sim_speed, motion.servo_port.c_str(), lidar_port.c_str());
+  }
 
   // Handle SIGINT/SIGTERM on a thread of our own: block them before gRPC starts its threads.
   sigset_t signals;
@@ -109,7 +177,8 @@ int main(int argc, char** argv) {
       armplan::rpc::StartServer(*model, {.listen_address = listen,
                                          .lidar_port = lidar_port,
                                          .max_concurrent_plans = max_concurrent_plans,
-                                         .motion = motion});
+                                         .motion = motion,
+                                         .sim = world});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   const armplan::ArmKinematics kin(*model);

@@ -7,6 +7,7 @@ add_library(armplan_drivers_twin
   mjcf.cc
   twin.cc
   twin_devices.cc
+  sim_world.cc
 )
 add_library(armplan::twin ALIAS armplan_drivers_twin)
 target_include_directories(armplan_drivers_twin PUBLIC ${PROJECT_SOURCE_DIR})

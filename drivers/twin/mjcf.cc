@@ -192,7 +192,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
       << V3(len / 2, t, scene.wall_height_m / 2) << "\" rgba=\"0.8 0.8 0.8 1\"/></body>\n";
   }
   x << "</worldbody>\n"
-    << "<contact><exclude body1=\"finger_left\" body2=\"finger_right\"/></contact>\n"
+    // The upper arm and the palm do not collide: the forearm and wrist U-brackets straddle the
+    // upper arm (the neutral pose folds the forearm down beside it), as in the planner's
+    // collision model (docs/MOTION.md); with the pair in contact the arm could not reach neutral.
+    << "<contact><exclude body1=\"finger_left\" body2=\"finger_right\"/>"
+       "<exclude body1=\"upper_arm\" body2=\"gripper\"/></contact>\n"
     << "<equality><joint joint1=\"gripper_left\" joint2=\"gripper\" polycoef=\"0 1 0 0 0\"/>"
        "</equality>\n"
     << "<actuator>\n";

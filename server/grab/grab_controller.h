@@ -110,6 +110,9 @@ struct GrabOptions {
   double velocity_scaling = 0.5;  //!< Of the configured joint limits, (0, 1].
   double acceleration_scaling = 0.5;
   double lift_height_m = 0.04;
+  //! A segment this close to where an arm link crosses the scan plane (beyond both radii) is
+  //! the arm itself, not a target [m].
+  double self_filter_margin_m = 0.02;
 };
 
 //! What WatchState shows.
@@ -167,6 +170,9 @@ class GrabController {
   void Observe(const dynamixel::ArmFeedback& fb);
   // Perception: a fresh scan, detection and tracker update.
   StatusOr<perception::Detection> Look(Run& run);
+  // Removes the segments that are the arm itself crossing the scan plane at joints q (the LIDAR
+  // sees the upper arm at neutral as a 22 mm "cylinder"), re-choosing the nearest graspable.
+  void DropArmSegments(const JointVector& q, perception::Detection* d) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
   StatusOr<dynamixel::ArmFeedback> ReadNow();

@@ -25,6 +25,11 @@ namespace armplan::rpc {
 
 struct MotionDevices;     // server/rpc/motion_rpcs.cc: servo bus, executor, grab controller
 struct MotionOptions;     // server/rpc/motion_rpcs.h
+}  // namespace armplan::rpc
+namespace armplan::twin {
+class SimWorld;  // drivers/twin/sim_world.h: armplan-server --sim
+}  // namespace armplan::twin
+namespace armplan::rpc {
 
 class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
  public:
@@ -37,6 +42,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   //! The servo bus behind Grab, Place, Stop, Home and WatchState (motion_rpcs.cc); after
   //! AttachLidar, so the grab sees the live scan. UNAVAILABLE when the port does not open.
   Status AttachServos(const MotionOptions& options);
+  //! Sim mode: the twin behind the devices, for GetSimTruth and InjectSimFault (sim_rpcs.cc).
+  void AttachSim(std::shared_ptr<twin::SimWorld> sim) { sim_ = std::move(sim); }
   //! Health follows the devices from here on: NOT_SERVING while a servo does not answer.
   void MonitorHealth(grpc::HealthCheckServiceInterface* health);
 
@@ -51,6 +58,13 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
                                  v1::HomeResponse* response) override;
   grpc::ServerWriteReactor<v1::ArmState>* WatchState(grpc::CallbackServerContext* ctx,
                                                      const v1::WatchStateRequest* request) override;
+  // Sim-only RPCs (sim_rpcs.cc).
+  grpc::ServerUnaryReactor* GetSimTruth(grpc::CallbackServerContext* ctx,
+                                        const v1::GetSimTruthRequest* request,
+                                        v1::SimTruth* response) override;
+  grpc::ServerUnaryReactor* InjectSimFault(grpc::CallbackServerContext* ctx,
+                                           const v1::InjectSimFaultRequest* request,
+                                           v1::InjectSimFaultResponse* response) override;
 
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
@@ -154,6 +168,7 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   std::unique_ptr<hokuyo::UrgDriver> lidar_;
   // shared_ptr: its deleter is bound where MotionDevices is complete (motion_rpcs.cc).
   std::shared_ptr<MotionDevices> motion_;  // null without --servo-port
+  std::shared_ptr<twin::SimWorld> sim_;     // null unless --sim
 };
 
 }  // namespace armplan::rpc

@@ -46,6 +46,7 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
                                 std::to_string(options.max_concurrent_plans));
   }
   auto service = std::make_unique<ArmPlannerService>(model, options.max_concurrent_plans);
+  if (options.sim) service->AttachSim(options.sim);
   if (!options.lidar_port.empty()) {
     auto lidar = std::make_unique<hokuyo::UrgDriver>(hokuyo::DriverOptions{.port_path = options.lidar_port});
     if (Status s = lidar->Connect(); !s.ok()) {

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "drivers/twin/sim_world.h"
 #include "planner/common/status.h"
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/motion_rpcs.h"
@@ -20,6 +21,9 @@ struct ServerOptions {
   std::string lidar_port;  //!< SCIP 2.0 sensor (e.g. /dev/ttyACM0 or an emulator link); "" none.
   int max_concurrent_plans = 2;  //!< PlanMotion calls in flight; more get RESOURCE_EXHAUSTED.
   MotionOptions motion;  //!< motion.servo_port "" : no servos (motion RPCs are UNAVAILABLE).
+  //! Sim mode: the twin whose ptys lidar_port and motion.servo_port name (GetSimTruth,
+  //! InjectSimFault); null otherwise. The server shares ownership.
+  std::shared_ptr<twin::SimWorld> sim;
 };
 
 class RunningServer {
