@@ -308,9 +308,12 @@ GripperCloseResult TrajectoryExecutor::MoveGripper(
     out.gripper_rad = at_rad;
     out.load = load;
     if (stop_on_load && load * pushing_sign >= options_.gripper_load_threshold) {
-      // Hold here: pushing on would only squeeze (or tip) the target harder.
+      // Hold a little past here: enough to keep the grip, not enough to crush or tip it.
       JointVector hold = goal;
-      hold[kGripper] = std::clamp(at_rad, gripper.min_rad, gripper.max_rad);
+      const double closing = gripper_rad < start_rad ? -1.0 : 1.0;
+      hold[kGripper] = std::clamp(at_rad + closing * options_.gripper_squeeze_rad, gripper.min_rad,
+                                  gripper.max_rad);
+      out.hold_rad = hold[kGripper];
       if (!SendChecked(hold, speeds, &result)) return out;
       out.load_reached = true;
       result.code = ExecutionCode::kFinished;

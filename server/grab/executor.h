@@ -31,8 +31,10 @@ struct ExecutorOptions {
   //! Largest |present - commanded one cycle earlier| of any arm joint before aborting [rad].
   //! The servo lags its goal by about one period plus its time constant.
   double max_tracking_error_rad = 0.25;
-  //! After the last point: every joint within this of its goal ... [rad]
-  double settle_tolerance_rad = 0.03;
+  //! After the last point: every joint within this of its goal ... [rad]. Under load a servo
+  //! rests inside its compliance slope: the shoulder pair holding a 0.15 kg cylinder at reach
+  //! sags ~0.035 rad in the twin, so 0.03 faulted every lift there.
+  double settle_tolerance_rad = 0.06;
   double settle_timeout_s = 1.0;  //!< ... within this long, else a tracking error [s].
   //! Floor on every commanded moving speed [rad/s]: the trajectory's own speed near its ends is
   //! nearly zero (1 unit = 0.012 rad/s), and a servo a little behind would then creep to its goal
@@ -50,6 +52,11 @@ struct ExecutorOptions {
   double gripper_close_timeout_s = 4.0;  //!< [s]
   //! The gripper is "closed on nothing" within this of its closed limit [rad].
   double gripper_closed_tolerance_rad = 0.03;
+  //! Held past the contact after the load threshold: a goal at the contact itself leaves the
+  //! servo inside its compliance margin, pressing with almost nothing, and the object slips out
+  //! on the lift (seen in the twin). 0.06 rad is ~12 AX-18A ticks, a third of the default
+  //! compliance slope: about a third of the stall torque [rad].
+  double gripper_squeeze_rad = 0.06;
 };
 
 enum class ExecutionCode {
@@ -79,6 +86,9 @@ struct GripperCloseResult {
   ExecutionResult execution;  //!< kFinished when it stopped on load or on the closed limit.
   bool load_reached = false;  //!< False: closed on nothing (a miss).
   double gripper_rad = 0;     //!< Where it stopped [rad].
+  //! The gripper goal it holds after load: gripper_squeeze_rad past the contact, toward closed,
+  //! so the motor keeps pressing [rad]. Later motions should keep this goal.
+  double hold_rad = 0;
   int load = 0;               //!< Signed present load of the gripper servo there.
 };
 

@@ -660,7 +660,7 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
     if (grip.execution.code != ExecutionCode::kFinished) return Interrupted(run, grip.execution);
     run.joints_rad = grip.execution.last_feedback.joints_rad;
     if (grip.load_reached) {
-      grip_rad = grip.gripper_rad;
+      grip_rad = grip.hold_rad;
       Emit(run, GrabState::kLift, "load_threshold_reached",
            Format("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
                   options_.executor.gripper_load_threshold));
