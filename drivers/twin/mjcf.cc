@@ -156,9 +156,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     x << "<body name=\"" << name << "\" pos=\"" << V3(xy[0], xy[1], c.ground_z_m + p.height_m / 2)
       << "\">" << (p.is_static ? "" : "<freejoint/>") << "<geom name=\"" << name
       << "\" type=\"cylinder\" size=\"" << N(cyl.radius_m) << " " << N(p.height_m / 2)
-      << "\" condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
-      << N(p.friction) << " 0.005 0.0001\" mass=\"" << N(p.mass_kg)
-      << "\" rgba=\"0.2 0.4 0.8 1\"/></body>\n";
+      // condim 6 with rolling friction: without it a cylinder set down a little tilted rolls
+      // on its rim for minutes (a precessing coin) instead of settling as a real one does.
+      << "\" condim=\"6\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
+      << N(p.friction) << " 0.005 " << N(o.object_rolling_friction_m) << "\" mass=\""
+      << N(p.mass_kg) << "\" rgba=\"0.2 0.4 0.8 1\"/></body>\n";
   }
   for (std::size_t i = 0; i < scene.scene.boxes.size(); ++i) {
     const perception::SceneBox& b = scene.scene.boxes[i];

@@ -56,6 +56,8 @@ struct TwinOptions {
   //! MuJoCo's no-slip post-solver passes: without them a squeezed cylinder creeps out of the
   //! jaws over tens of seconds (soft friction), which a real rubber pad does not do.
   int noslip_iterations = 3;
+  //! Rolling friction of free cylinders [m] (MuJoCo: torque per normal force).
+  double object_rolling_friction_m = 0.002;
   //! Motor rotor inertia reflected through the gearbox (dominates the link inertia) [kg m^2].
   double armature_kg_m2 = 0.003;
   double gear_damping_n_m_s = 0.01;   //!< Viscous gearbox friction [N m s / rad].

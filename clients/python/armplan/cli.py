@@ -18,6 +18,7 @@
                                   prints each state as it happens and the outcome (exit 0 on
                                   SUCCEEDED); Ctrl-C cancels the stream, which stops the arm
       place X Y Z                 the place position for a grab waiting in PLACE
+      truth [--since SEQ]         sim mode: objects, joints and twin events (ground truth)
       stop [--mode hold|disable-torque]
       watch [--rate HZ] [--count N]   joints, servo status, state and target
 
@@ -222,6 +223,9 @@ def _parser():
     st = sub.add_parser("stop", help="stop the arm now")
     st.add_argument("--mode", choices=("default", "hold", "disable-torque"), default="default")
     sub.add_parser("home", help="move to the neutral pose")
+    tr = sub.add_parser("truth", help="the twin's ground truth and events (--sim servers)")
+    tr.add_argument("--since", type=int, default=0, metavar="SEQ",
+                    help="only events after this sequence number")
     w = sub.add_parser("watch", help="joints, servo status and state as they change")
     w.add_argument("--rate", type=_finite, default=5.0, metavar="HZ")
     w.add_argument("--count", type=int, default=0, metavar="N", help="stop after N (0: never)")
@@ -292,7 +296,43 @@ def _run_grab(arm, args):
     outcome = pb.GrabOutcome.Name(final.outcome)
     if not args.json:
         print(f"outcome: {outcome}: {final.message}")
+        _print_sim_objects(arm)
     return 0 if final.outcome == pb.SUCCEEDED else 1
+
+
+def _print_sim_objects(arm):
+    """In sim mode, where the twin's movable objects ended up (ground truth)."""
+    try:
+        truth = arm.sim_truth(events_after=2**63)  # objects only
+    except ArmplanError as e:
+        if e.code == "FAILED_PRECONDITION":
+            return  # real devices: no ground truth
+        raise
+    for o in truth.objects:
+        if o.is_static:
+            continue
+        upright = "upright" if o.tilt_rad < 0.1 else ("TIPPED" if o.tipped else "tilted")
+        print(f"sim: {o.name} at ({o.position.x_m:.3f}, {o.position.y_m:.3f}, "
+              f"{o.position.z_m:.3f}) m, tilt {o.tilt_rad:.3f} rad ({upright})"
+              f"{', grasped' if o.grasped else ''}", flush=True)
+
+
+def _run_truth(arm, args):
+    t = arm.sim_truth(events_after=args.since)
+    if args.json:
+        print(json.dumps({
+            "time_s": t.time_s, "joints_rad": list(t.joints_rad), "last_seq": t.last_seq,
+            "objects": [{"name": o.name, "static": o.is_static, "x_m": o.position.x_m,
+                         "y_m": o.position.y_m, "z_m": o.position.z_m, "tilt_rad": o.tilt_rad,
+                         "grasped": o.grasped, "tipped": o.tipped} for o in t.objects],
+            "events": [{"seq": e.seq, "time_s": e.time_s, "kind": e.kind, "object": e.object,
+                        "detail": e.detail} for e in t.events]}))
+        return 0
+    print(f"sim time {t.time_s:.3f} s, joints " + " ".join(f"{q:.3f}" for q in t.joints_rad))
+    for e in t.events:
+        print(f"event {e.seq} t={e.time_s:.3f} s {e.kind} {e.object} {e.detail}".rstrip())
+    _print_sim_objects(arm)
+    return 0
 
 
 def main(argv=None):
@@ -416,6 +456,8 @@ def main(argv=None):
                 return 0 if r.code == pb.PLAN_CODE_SUCCESS else 1
             if args.command == "grab":
                 return _run_grab(arm, args)
+            if args.command == "truth":
+                return _run_truth(arm, args)
             if args.command == "place":
                 arm.place(args.xyz)
                 print("place position sent")

@@ -127,7 +127,31 @@ class MotionMixin:
                                              timeout=timeout_s))
 
 
-class ArmPlannerClient(MotionMixin):
+SIM_FAULTS = {"disconnect": pb.SERVO_DISCONNECT, "reconnect": pb.SERVO_RECONNECT,
+              "drop-replies": pb.SERVO_DROP_REPLIES}
+
+
+class SimMixin:
+    """The twin's ground truth and fault injection (armplan-server --sim only; elsewhere they
+    raise ArmplanError FAILED_PRECONDITION)."""
+
+    @_wrap
+    def sim_truth(self, events_after=0):
+        """SimTruth: simulated time, joints, objects (arm base frame) and events with seq >
+        events_after; pass last_seq back as the next cursor."""
+        return self._stub.GetSimTruth(pb.GetSimTruthRequest(events_after=int(events_after)),
+                                      timeout=self.timeout_s)
+
+    @_wrap
+    def inject_sim_fault(self, kind, servo_id, count=1):
+        if kind not in SIM_FAULTS:
+            raise ValueError(f"kind: expected one of {sorted(SIM_FAULTS)}, got {kind!r}")
+        return self._stub.InjectSimFault(
+            pb.InjectSimFaultRequest(kind=SIM_FAULTS[kind], servo_id=int(servo_id),
+                                     count=int(count)), timeout=self.timeout_s)
+
+
+class ArmPlannerClient(MotionMixin, SimMixin):
     """Connection to one armplan-server. timeout_s bounds every call."""
 
     def __init__(self, address="127.0.0.1:50051", timeout_s=5.0):

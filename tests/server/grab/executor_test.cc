@@ -171,8 +171,13 @@ TEST_F(ExecutorTest, CloseGripperStopsOnLoadOrClosesFullyOnNothing) {
   EXPECT_LE(grip.load, -exec.options().gripper_load_threshold);
   EXPECT_LT(grip.gripper_rad, 0.3);
   EXPECT_GT(grip.gripper_rad, 0.3 - 25 * model_.servo.rad_per_tick());  // stalls ~20 ticks in
-  // It holds there: the goal register is where it stopped, not the closed limit.
-  EXPECT_NEAR(TableValue(spec.id, 30, 2), JointToTicksExact(model_.servo, spec, grip.gripper_rad), 2);
+  // It holds just past where it stopped (gripper_squeeze_rad toward closed, so the motor keeps
+  // pressing), not at the closed limit.
+  EXPECT_NEAR(grip.hold_rad, grip.gripper_rad - exec.options().gripper_squeeze_rad, 1e-9);
+  EXPECT_NEAR(TableValue(spec.id, 30, 2), JointToTicksExact(model_.servo, spec, grip.hold_rad), 2);
+  EXPECT_GT(std::abs(TableValue(spec.id, 30, 2) -
+                     JointToTicksExact(model_.servo, spec, model_.joint(Joint::kGripper).min_rad)),
+            50);
 
   // Without the object the same close runs to the closed limit: a miss.
   ASSERT_TRUE(emulator_->WithPlant(spec.id, [](dynamixel::Plant& p) {
