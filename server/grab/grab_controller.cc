@@ -353,6 +353,9 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   if (scans_ == nullptr) return OkStatus();
   StatusOr<perception::Detection> d = Look(run);
   if (!d.ok()) return d.status();
+  // A point target with nothing seen there at the start is gone to blind (GrabRequest): there is
+  // no track to follow or to lose.
+  if (run.track_id < 0) return OkStatus();
   const perception::Track* t = run.track_id >= 0 ? run.tracker.Find(run.track_id) : nullptr;
   if (t == nullptr || t->misses > 0) {
     // Not seen in this scan (a jump beyond the gate starts a new track): the nearest track that

@@ -1,0 +1,251 @@
+"""The grab in the MuJoCo twin: a real `armplan-server --sim` process and the real Python client,
+judged by the twin's ground truth (GetSimTruth), not by what the server says about itself.
+
+Each test starts its own server (its own twin) so one test's arm pose or fault cannot leak into
+the next. --sim-speed 2: the twin steps at twice real time, which the server's control loop (50 Hz
+of wall time) still tracks; every condition below is judged on simulated physics.
+"""
+import math
+import tempfile
+import time
+
+import pytest
+
+from conftest import ARMCTL, Server
+from armplan import ArmPlannerClient, ArmplanError
+from armplan._stubs import pb
+
+SPEED = "2"
+PLACE = (0.22, -0.12, 0.0)  # arm base frame; the default scene's cylinder stands at (0.22, 0.12)
+
+
+class SimServer(Server):
+    """Server with --sim; its log goes to a file (a grab logs every transition, and a full pipe
+    would block the server)."""
+
+    def __init__(self, *extra_args):
+        self.log = tempfile.NamedTemporaryFile("w+", prefix="armplan_sim_", suffix=".log")
+        import subprocess
+        from conftest import CONFIG, SERVER_BIN
+        self.proc = subprocess.Popen(
+            [SERVER_BIN, "--config", CONFIG, "--listen", "127.0.0.1:0", "--sim",
+             "--sim-speed", SPEED, *extra_args],
+            stdout=subprocess.PIPE, stderr=self.log, text=True)
+        self.address = self._wait_listening(timeout_s=30.0)
+        self._wait_serving(timeout_s=20.0)
+
+    def stop(self, sig=None):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=15)
+            except Exception:  # noqa: BLE001 - a hung server is killed, the test then fails
+                self.proc.kill()
+                self.proc.wait()
+        self.log.seek(0)
+        text = self.log.read()
+        self.log.close()
+        return self.proc.returncode, text
+
+
+@pytest.fixture
+def sim():
+    s = SimServer()
+    with ArmPlannerClient(s.address, timeout_s=10.0) as c:
+        c.home()
+        yield c
+    code, log = s.stop()
+    assert code == 0, log[-2000:]
+
+
+def neutral(c):
+    return [j.neutral_rad for j in c.model().joints]
+
+
+def cylinder(truth, name="cylinder0"):
+    return next(o for o in truth.objects if o.name == name)
+
+
+def run_grab(c, **kwargs):
+    events = list(c.grab(**kwargs))
+    assert events and events[-1].final, "the stream must end with a final event"
+    return events
+
+
+def wait_for_state(stream_iter, state):
+    for e in stream_iter:
+        if e.state == state:
+            return e
+    raise AssertionError(f"the grab never entered {pb.GrabState.Name(state)}")
+
+
+def joints(c):
+    return list(c.sim_truth(events_after=2**63).joints_rad)
+
+
+def assert_holds(c, at_stop):
+    """The arm comes to rest near where it was stopped (it does not go on toward a goal, and it
+    does not slump) and then stays there."""
+    time.sleep(0.5)  # one simulated second: the hold absorbs the arm's momentum
+    b = joints(c)
+    time.sleep(0.5)
+    d = joints(c)
+    assert max(abs(x - y) for x, y in zip(at_stop, d)) < 0.08, (at_stop, d)
+    assert max(abs(x - y) for x, y in zip(b, d)) < 0.01, (b, d)
+
+
+def test_full_grab_places_the_cylinder_upright_and_the_arm_ends_at_neutral(sim):
+    start = cylinder(sim.sim_truth())
+    assert math.hypot(start.position.x_m - 0.22, start.position.y_m - 0.12) < 0.005
+    events = run_grab(sim, nearest=True, place_m=PLACE)
+    final = events[-1]
+    assert final.outcome == pb.SUCCEEDED, final.message
+    states = [e.state for e in events]
+    for s in (pb.APPROACH, pb.GRIP, pb.LIFT, pb.PLACE, pb.RELEASE, pb.NEUTRAL):
+        assert s in states, f"{pb.GrabState.Name(s)} missing from {states}"
+    time.sleep(1.0)  # let it come to rest (2 s simulated)
+    truth = sim.sim_truth()
+    cyl = cylinder(truth)
+    # At the place position (the gripper centre's error plus the jaws' play), upright, free.
+    assert math.hypot(cyl.position.x_m - PLACE[0], cyl.position.y_m - PLACE[1]) < 0.025, cyl
+    assert cyl.tilt_rad < 0.1 and not cyl.tipped and not cyl.grasped, cyl
+    assert cyl.speed_m_per_s < 0.01, cyl
+    kinds = [e.kind for e in truth.events]
+    assert "grasped" in kinds and "tipped" not in kinds, kinds
+    assert not any(e.kind == "collision" and "ground" in e.detail for e in truth.events), kinds
+    # The arm is back at neutral (the gripper at its neutral opening too).
+    for q, q0 in zip(truth.joints_rad, neutral(sim)):
+        assert abs(q - q0) < 0.06, (list(truth.joints_rad), neutral(sim))
+
+
+def test_armctl_grab_nearest_prints_each_state_and_where_the_cylinder_ended(sim):
+    import subprocess
+    r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", sim.address, "grab", "--nearest",
+                        "--place", *map(str, PLACE)], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    lines = r.stdout.splitlines()
+    order = [s for s in ("APPROACH", "GRIP", "LIFT", "PLACE", "RELEASE", "NEUTRAL")
+             if any(f" {s} " in f" {line} " for line in lines)]
+    assert order == ["APPROACH", "GRIP", "LIFT", "PLACE", "RELEASE", "NEUTRAL"], r.stdout
+    assert any(line.startswith("outcome: SUCCEEDED") for line in lines), r.stdout
+    where = [line for line in lines if line.startswith("sim: cylinder0 at (")]
+    assert len(where) == 1 and "(upright)" in where[0], r.stdout
+    x, y = (float(v) for v in where[0].split("(")[1].split(")")[0].split(",")[:2])
+    assert math.hypot(x - PLACE[0], y - PLACE[1]) < 0.025, where[0]
+
+
+def test_a_target_out_of_reach_is_refused_with_a_reason_and_nothing_moves(sim):
+    before = list(sim.sim_truth().joints_rad)
+    with pytest.raises(ArmplanError) as e:
+        run_grab(sim, point_m=(0.60, 0.0, 0.0))
+    assert e.value.code == "OUT_OF_RANGE", e.value
+    assert "0.600" in e.value.details, e.value.details  # names the target
+    with pytest.raises(ArmplanError) as e:
+        run_grab(sim, nearest=True, place_m=(0.0, 0.7, 0.0))
+    assert e.value.code == "OUT_OF_RANGE" and "place" in e.value.details, e.value
+    after = list(sim.sim_truth().joints_rad)
+    assert max(abs(a - b) for a, b in zip(before, after)) < 0.01, (before, after)
+    assert not any(e.kind in ("pushed", "tipped", "grasped") for e in sim.sim_truth().events)
+
+
+def test_a_miss_is_retried_then_reported_and_the_arm_returns_to_neutral(sim):
+    # A point with nothing there: modelled as a default cylinder, the jaws close on air.
+    events = run_grab(sim, point_m=(0.20, -0.14, 0.0), place_m=PLACE, max_grip_attempts=2)
+    final = events[-1]
+    assert final.outcome == pb.MISSED, final.message
+    assert final.grip_attempts == 2, final
+    grips = [e for e in events if e.state == pb.GRIP]
+    assert len(grips) == 2, [pb.GrabState.Name(e.state) for e in events]
+    assert any(e.state == pb.APPROACH and e.previous_state == pb.GRIP for e in events), \
+        "a miss backs off to APPROACH before the second attempt"
+    truth = sim.sim_truth()
+    cyl = cylinder(truth)
+    assert math.hypot(cyl.position.x_m - 0.22, cyl.position.y_m - 0.12) < 0.005, cyl
+    for q, q0 in zip(truth.joints_rad, neutral(sim)):
+        assert abs(q - q0) < 0.06, list(truth.joints_rad)
+
+
+def test_stop_mid_motion_halts_the_arm_where_it_is(sim):
+    stream = iter(sim.grab(nearest=True, place_m=PLACE))
+    wait_for_state(stream, pb.APPROACH)
+    time.sleep(0.4)  # under way toward the target
+    a = joints(sim)
+    time.sleep(0.1)
+    assert max(abs(x - y) for x, y in zip(a, joints(sim))) > 0.005, "expected the arm moving"
+    r = sim.stop(mode="hold")
+    at_stop = joints(sim)
+    assert r.motion_was_running
+    rest = list(stream)
+    assert rest and rest[-1].final and rest[-1].outcome == pb.STOPPED, rest[-1:]
+    assert_holds(sim, at_stop)
+    # It stopped short of the grasp: nothing was grasped, and Home is needed again.
+    assert not cylinder(sim.sim_truth()).grasped
+    with pytest.raises(ArmplanError) as e:
+        run_grab(sim, nearest=True, place_m=PLACE)
+    assert e.value.code == "FAILED_PRECONDITION", e.value
+    sim.home()
+
+
+def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
+    stream = iter(sim.grab(nearest=True, place_m=PLACE))
+    wait_for_state(stream, pb.APPROACH)
+    time.sleep(0.3)
+    sim.inject_sim_fault("disconnect", servo_id=6)  # the wrist roll servo falls silent
+    at_fault = joints(sim)
+    rest = list(stream)
+    final = rest[-1]
+    assert final.final and final.outcome == pb.FAULTED, final
+    assert any(e.state == pb.FAULT for e in rest), rest
+    assert "servo" in final.message, final.message
+    # Safe pose: the arm holds where it was (no slump onto the ground), nothing tipped.
+    assert_holds(sim, at_fault)
+    truth = sim.sim_truth()
+    assert not cylinder(truth).tipped
+    assert not any(e.kind == "collision" and "ground" in e.detail for e in truth.events)
+    # Still serving RPCs that need no servo; health says a device is down.
+    assert sim.fk(neutral(sim)[:4]).gripper_center.x_m > 0
+    deadline = time.monotonic() + 10
+    while sim.health() != "NOT_SERVING" and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert sim.health() == "NOT_SERVING"
+    # The servo back: health recovers and Home brings the arm out of FAULT.
+    sim.inject_sim_fault("reconnect", servo_id=6)
+    sim.home()
+    deadline = time.monotonic() + 10
+    while sim.health() != "SERVING" and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert sim.health() == "SERVING"
+
+
+def test_a_concurrent_grab_is_refused_while_one_runs(sim):
+    stream = iter(sim.grab(nearest=True, place_m=PLACE))
+    wait_for_state(stream, pb.APPROACH)
+    with pytest.raises(ArmplanError) as e:
+        run_grab(sim, nearest=True, place_m=PLACE)
+    assert e.value.code == "FAILED_PRECONDITION", e.value
+    rest = list(stream)  # the first grab is unaffected
+    assert rest[-1].outcome == pb.SUCCEEDED, rest[-1].message
+
+
+def test_sim_rpcs_are_refused_outside_sim_mode():
+    s = Server()
+    try:
+        with ArmPlannerClient(s.address) as c:
+            with pytest.raises(ArmplanError) as e:
+                c.sim_truth()
+            assert e.value.code == "FAILED_PRECONDITION" and "--sim" in e.value.details
+            with pytest.raises(ArmplanError) as e:
+                c.inject_sim_fault("disconnect", servo_id=1)
+            assert e.value.code == "FAILED_PRECONDITION"
+    finally:
+        s.stop()
+
+
+def test_bad_sim_faults_are_invalid(sim):
+    with pytest.raises(ArmplanError) as e:
+        sim.inject_sim_fault("disconnect", servo_id=42)
+    assert e.value.code == "NOT_FOUND", e.value
+    with pytest.raises(ArmplanError) as e:
+        sim.inject_sim_fault("drop-replies", servo_id=1, count=0)
+    assert e.value.code == "INVALID_ARGUMENT", e.value
