@@ -79,11 +79,14 @@ struct ObjectPhysics {
   double mass_kg = 0;     //!< [kg]; unused for a static object.
   double friction = 0.8;  //!< Sliding friction coefficient (MuJoCo's first friction value).
   bool is_static = false; //!< true: fixed to the world; false: a free body that can tip and slide.
+  //! Cylinders in the twin: carried across the ground at this horizontal velocity (scene frame)
+  //! until the arm first touches it, as on a slow conveyor [m/s] (docs/TWIN.md).
+  double velocity_x_m_per_s = 0, velocity_y_m_per_s = 0;
 };
 //! Defaults when a file leaves the physical keys out: tall light tubes that can fall over, and
 //! boxes that are fixed obstacles (old scene files keep loading and mean what they meant).
-inline constexpr ObjectPhysics kDefaultCylinderPhysics{0.45, 0.15, 0.8, false};
-inline constexpr ObjectPhysics kDefaultBoxPhysics{0.5, 2.0, 0.8, true};
+inline constexpr ObjectPhysics kDefaultCylinderPhysics{0.45, 0.15, 0.8, false, 0, 0};
+inline constexpr ObjectPhysics kDefaultBoxPhysics{0.5, 2.0, 0.8, true, 0, 0};
 inline constexpr double kDefaultWallHeightM = 1.0;
 
 struct SceneFile {

@@ -107,11 +107,31 @@ StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::stri
       for (std::size_t i = 0; i < cyl.size(); ++i) {
         const std::string w = "cylinders[" + std::to_string(i) + "]";
         CheckKeys(cyl[i], w,
-                  {"x_m", "y_m", "radius_m", "height_m", "mass_kg", "friction", "static"}, &ctx);
+                  {"x_m", "y_m", "radius_m", "height_m", "mass_kg", "friction", "static",
+                   "velocity_m_per_s"},
+                  &ctx);
         out.scene.cylinders.push_back({Number(cyl[i], "x_m", w, &ctx, false),
                                        Number(cyl[i], "y_m", w, &ctx, false),
                                        Number(cyl[i], "radius_m", w, &ctx, true)});
         out.cylinder_physics.push_back(Physics(cyl[i], w, kDefaultCylinderPhysics, &ctx));
+        if (const YAML::Node v = cyl[i]["velocity_m_per_s"]) {
+          // [vx, vy], slow: a target the arm is meant to follow, not a thrown one.
+          bool ok = v.IsSequence() && v.size() == 2;
+          double vx = 0, vy = 0;
+          try {
+            if (ok) vx = v[0].as<double>(), vy = v[1].as<double>();
+          } catch (const YAML::Exception&) {
+            ok = false;
+          }
+          if (!ok || !std::isfinite(vx) || !std::isfinite(vy) || std::hypot(vx, vy) > 0.5) {
+            ctx.Fail(w + ".velocity_m_per_s", "expected [vx, vy] with a speed of at most 0.5 m/s");
+          } else if (out.cylinder_physics.back().is_static && (vx != 0 || vy != 0)) {
+            ctx.Fail(w + ".velocity_m_per_s", "expected a free cylinder (static: false)");
+          } else {
+            out.cylinder_physics.back().velocity_x_m_per_s = vx;
+            out.cylinder_physics.back().velocity_y_m_per_s = vy;
+          }
+        }
       }
     }
     if (const YAML::Node boxes = list("boxes"); boxes && boxes.IsSequence()) {

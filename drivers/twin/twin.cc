@@ -68,6 +68,10 @@ struct Twin::Object {
   bool push_reported = false;
   bool grasped = false;
   bool tipped = false;
+  // Carried at this velocity (world frame) until the arm first touches it ("conveyor").
+  Eigen::Vector2d carry_m_per_s = Eigen::Vector2d::Zero();
+  bool carried = false;
+  std::array<double, 4> carry_quat{1, 0, 0, 0};  // held while carried
 };
 
 StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo::SceneFile& scene,
@@ -159,6 +163,13 @@ StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo
             kObjectRoleBase + static_cast<int>(t->objects_.size());
       }
       o.reference_xy = Eigen::Vector2d(m->body_pos[3 * o.body], m->body_pos[3 * o.body + 1]);
+      if (physics && !o.is_static) {
+        // Scene frame (LIDAR) to the world (arm base) frame: a rotation by the mount's yaw.
+        const double c = std::cos(model.lidar_mount.yaw_rad), s = std::sin(model.lidar_mount.yaw_rad);
+        const double vx = (*physics)[i].velocity_x_m_per_s, vy = (*physics)[i].velocity_y_m_per_s;
+        o.carry_m_per_s = Eigen::Vector2d(c * vx - s * vy, s * vx + c * vy);
+        o.carried = o.carry_m_per_s.squaredNorm() > 0;
+      }
       t->objects_.push_back(o);
     }
   };
@@ -188,6 +199,14 @@ void Twin::AdvanceTo(double t_s) {
 }
 
 void Twin::StepLocked() {
+  // A carried object slides at its velocity without turning (the conveyor holds it upright).
+  for (const Object& o : objects_) {
+    if (!o.carried) continue;
+    d_->qvel[o.dof] = o.carry_m_per_s.x();
+    d_->qvel[o.dof + 1] = o.carry_m_per_s.y();
+    d_->qvel[o.dof + 3] = d_->qvel[o.dof + 4] = d_->qvel[o.dof + 5] = 0;
+    for (int k = 0; k < 4; ++k) d_->qpos[o.qpos + 3 + k] = o.carry_quat[static_cast<std::size_t>(k)];
+  }
   ApplyServoLawLocked();
   mj_step(m_, d_);
   UpdateEventsLocked();
@@ -262,6 +281,8 @@ void Twin::UpdateEventsLocked() {
       if (r1 == kWorld || r1 >= kObjectRoleBase) supported[obj] = 1;
       if (r1 >= kObjectRoleBase) supported[static_cast<std::size_t>(r1 - kObjectRoleBase)] = 1;
       if (r1 == kArmLink) touching.emplace_back(g1, g2);
+      // The arm's first touch takes a carried object off its conveyor.
+      if (r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) objects_[obj].carried = false;
     } else if ((r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) && r2 == kWorld) {
       touching.emplace_back(g1, g2);
     }

@@ -84,6 +84,9 @@ struct GrabController::Run {
   double jaw_opening_m = 0;   // for the approach
   double gripper_open_rad = 0;
   perception::Detection detection;  // the latest, for the scene
+  double last_seen_s = -1;          // controller clock when the target was last in a scan
+  Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
+  Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
   JointVector joints_rad{};
   GrabResult result;
 };
@@ -369,10 +372,22 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
     }
     t = best;
   }
+  const double now_s = clock_.NowS();
   if (t == nullptr || (t->position_m() - run.target_xy_m).norm() > 3 * options_.target_association_m) {
-    *lost = true;
+    // The arm itself hides the target from the LIDAR as it closes in (and its own segments are
+    // dropped with whatever they touch): lost only when unseen for a while.
+    // Meanwhile it goes on as last seen (a slowly pushed target keeps moving).
+    if (run.last_seen_s < 0) {
+      run.last_seen_s = now_s;
+      run.seen_xy_m = run.target_xy_m;
+    }
+    run.target_xy_m = run.seen_xy_m + run.seen_velocity_m_per_s * (now_s - run.last_seen_s);
+    *lost = now_s - run.last_seen_s > options_.target_unseen_timeout_s;
     return OkStatus();
   }
+  run.last_seen_s = now_s;
+  run.seen_xy_m = t->position_m();
+  run.seen_velocity_m_per_s = t->velocity_m_per_s();
   run.track_id = t->id;
   run.target_xy_m = t->position_m();
   return OkStatus();

@@ -113,6 +113,8 @@ struct GrabOptions {
   //! A segment this close to where an arm link crosses the scan plane (beyond both radii) is
   //! the arm itself, not a target [m].
   double self_filter_margin_m = 0.02;
+  //! A tracked target not seen for this long is lost (the arm hides it as it closes in) [s].
+  double target_unseen_timeout_s = 1.0;
 };
 
 //! What WatchState shows.
