@@ -54,9 +54,10 @@ struct ExecutorOptions {
   double gripper_closed_tolerance_rad = 0.03;
   //! Held past the contact after the load threshold: a goal at the contact itself leaves the
   //! servo inside its compliance margin, pressing with almost nothing, and the object slips out
-  //! on the lift (seen in the twin). 0.06 rad is ~12 AX-18A ticks, a third of the default
-  //! compliance slope: about a third of the stall torque [rad].
-  double gripper_squeeze_rad = 0.06;
+  //! on the lift (seen in the twin). The load can trip the threshold a little before the
+  //! paddles press (a start-up spike), so the margin is generous: 0.1 rad is ~20 AX-18A ticks,
+  //! about half the stall torque at the default compliance slope once pressing [rad].
+  double gripper_squeeze_rad = 0.1;
 };
 
 enum class ExecutionCode {

@@ -461,9 +461,10 @@ GrabResult GrabController::Interrupted(Run& run, const ExecutionResult& exec) {
   return Fault(run, FaultCondition(exec.code), exec.message, hold);
 }
 
-bool GrabController::GoNeutral(Run& run, GrabResult* result) {
+bool GrabController::GoNeutral(Run& run, GrabResult* result, const Scene* scene) {
   PlanRequest req;
   req.start_rad = ArmPart(run.joints_rad);
+  if (scene != nullptr) req.scene = *scene;
   req.goal = PlanGoal::Joints(ArmPart(model_.neutral_rad));
   req.jaw_opening_m = model_.JawOpeningFromGripperAngle(
       std::clamp(run.joints_rad[kGripper], model_.joints[kGripper].min_rad,
@@ -782,8 +783,44 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
   run.joints_rad = open.execution.last_feedback.joints_rad;
 
   Emit(run, GrabState::kNeutral, "released", "returning to the neutral pose");
+  // Back out the way the jaws came in, then to neutral around the placed cylinder: a direct
+  // path to neutral swept the open jaws sideways through it and knocked it over (the twin).
+  Scene placed;
+  CylinderObstacle c;
+  c.name = "target";
+  c.x_m = place->x();
+  c.y_m = place->y();
+  c.z_min_m = model_.collision.configured ? model_.collision.ground_z_m : -0.2;
+  c.z_max_m = options_.target_top_z_m;
+  c.radius_m = run.target_radius_m;
+  placed.cylinders.push_back(c);
+  bool backed_out = false;
+  {
+    PlanRequest req;
+    req.start_rad = ArmPart(run.joints_rad);
+    req.jaw_opening_m = run.jaw_opening_m;
+    req.goal = PlanGoal::LevelGrasp(place->head<2>(), options_.approach_distance_m);
+    req.scene = placed;
+    req.grasp_cylinder_index = 0;
+    req.time_budget_s = options_.plan_time_budget_s;
+    req.velocity_scaling = options_.velocity_scaling;
+    req.acceleration_scaling = options_.acceleration_scaling;
+    req.control_period_s = options_.executor.control_period_s;
+    const PlanResult back = planner_->Plan(req);
+    if (back.code == PlanCode::kSuccess) {
+      exec = executor_.Execute(back.trajectory, run.gripper_open_rad, progress);
+      if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
+      run.joints_rad = exec.last_feedback.joints_rad;
+      backed_out = true;
+    } else if (log_) {
+      log_(std::string("grab: no retreat plan from the place pose (") + PlanCodeName(back.code) +
+           ": " + back.message + "); straight to neutral");
+    }
+  }
   GrabResult failed;
-  if (!GoNeutral(run, &failed)) return failed;
+  // Without the back-out (the jaws still touch the cylinder in the planner's model, so every
+  // plan from here starts in collision) the direct way is all there is.
+  if (!GoNeutral(run, &failed, backed_out ? &placed : nullptr)) return failed;
   run.result.outcome = GrabOutcome::kSucceeded;
   run.result.message = Format("grabbed and placed after %d grip attempt(s), %d re-plan(s)",
                               run.result.grip_attempts, run.result.replans);

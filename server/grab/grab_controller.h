@@ -183,7 +183,8 @@ class GrabController {
   GrabResult Fault(Run& run, const std::string& condition, const std::string& message,
                    const JointVector& hold_rad);
   // Plans to neutral and goes there (gripper to its neutral angle).
-  bool GoNeutral(Run& run, GrabResult* result);
+  // scene: what to keep clear of on the way (none: the arm's own envelope only).
+  bool GoNeutral(Run& run, GrabResult* result, const Scene* scene = nullptr);
   Scene BuildScene(const Run& run, int* grasp_index) const;
 
   const ArmModel& model_;

@@ -54,3 +54,8 @@ target_compile_definitions(armplan_bench_twin PRIVATE ARMPLAN_SOURCE_DIR="${PROJ
 armplan_add_benchmark(grab grab_bench.cc)
 target_link_libraries(armplan_bench_grab PRIVATE armplan::grab)
 target_compile_definitions(armplan_bench_grab PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Grab campaign in the twin, lockstep (issue 8).
+armplan_add_benchmark(grab_campaign grab_campaign.cc)
+target_link_libraries(armplan_bench_grab_campaign PRIVATE armplan::grab armplan::twin)
+target_compile_definitions(armplan_bench_grab_campaign PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
