@@ -800,7 +800,10 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
     req.start_rad = ArmPart(run.joints_rad);
     req.jaw_opening_m = run.jaw_opening_m;
     req.goal = PlanGoal::LevelGrasp(place->head<2>(), options_.approach_distance_m);
+    // The jaws stand around it, within the place error: the back-out's copy is thinner so that
+    // the start (fingers beside the cylinder) is not already a collision in the model.
     req.scene = placed;
+    req.scene.cylinders[0].radius_m = std::max(0.002, c.radius_m - options_.jaw_clearance_m / 2);
     req.grasp_cylinder_index = 0;
     req.time_budget_s = options_.plan_time_budget_s;
     req.velocity_scaling = options_.velocity_scaling;
