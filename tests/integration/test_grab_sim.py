@@ -249,3 +249,37 @@ def test_bad_sim_faults_are_invalid(sim):
     with pytest.raises(ArmplanError) as e:
         sim.inject_sim_fault("drop-replies", servo_id=1, count=0)
     assert e.value.code == "INVALID_ARGUMENT", e.value
+
+
+def test_a_target_pushed_slowly_across_the_reach_is_followed_and_grabbed():
+    # config/scenes/sim_moving.yaml: carried at 5 mm/s toward the arm's right until touched.
+    # Judged up to the lift: after placing, the retreat sometimes knocks this one over (the grasp
+    # on a moving target sits off-centre in the jaws; docs/GRAB.md), which this does not cover.
+    from conftest import ROOT
+    s = SimServer("--scene", str(ROOT / "config" / "scenes" / "sim_moving.yaml"))
+    try:
+        with ArmPlannerClient(s.address, timeout_s=10.0) as c:
+            c.home()
+            before = cylinder(c.sim_truth())
+            time.sleep(0.5)
+            assert cylinder(c.sim_truth()).position.y_m < before.position.y_m - 0.002
+            at_start = cylinder(c.sim_truth()).position
+            at_grip = lifted = None
+            events = []
+            for e in c.grab(nearest=True, place_m=PLACE):
+                events.append(e)
+                if e.state == pb.GRIP and at_grip is None:
+                    at_grip = cylinder(c.sim_truth()).position
+                if e.state == pb.PLACE and lifted is None:
+                    lifted = cylinder(c.sim_truth())
+            final = events[-1]
+            assert final.final and final.outcome == pb.SUCCEEDED, final.message
+            # Followed: it had moved on by the time the jaws closed, and they caught it: it is
+            # held off the ground when the arm sets off to the place.
+            assert at_grip is not None and at_grip.y_m < at_start.y_m - 0.005, (at_start, at_grip)
+            assert lifted is not None and lifted.grasped, lifted
+            assert lifted.position.z_m > at_start.z_m + 0.015, (at_start, lifted)
+            assert lifted.tilt_rad < 0.15, lifted
+    finally:
+        code, log = s.stop()
+        assert code == 0, log[-2000:]
