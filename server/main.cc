@@ -3,6 +3,10 @@
 //   armplan-server --config config/crustcrawler_ax18a.yaml [--listen 127.0.0.1:50051]
 //                  [--servo-port /dev/ttyUSB0 --lidar-port /dev/ttyACM0]
 //   ARMPLAN_AUTH_TOKEN=... armplan-server --config ... --listen 0.0.0.0:50051 --tls-cert c.pem --tls-key k.pem
+//   armplan-server --config config/crustcrawler_ax18a.yaml --sim [--scene FILE] [--sim-speed K]
+//
+// --sim starts the MuJoCo twin in-process and connects the real drivers to its emulators' ptys,
+// exactly as --servo-port and --lidar-port would (docs/TWIN.md, docs/GRAB.md).
 //
 // Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
 // port); stops cleanly on SIGINT or SIGTERM.
@@ -16,6 +20,10 @@
 #include <string>
 #include <thread>
 
+#include <memory>
+#include <sys/stat.h>
+
+#include "drivers/twin/sim_world.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
 #include "server/rpc/auth.h"
@@ -29,6 +37,7 @@ constexpr const char* kUsage =
     "                      [--stop-mode hold|disable-torque] [--max-tracking-error-rad R]\n"
     "                      [--max-... N] [--auth-token-file PATH]\n"
     "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
+    "                      [--sim [--scene FILE] [--sim-speed K]]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
     "                      than loopback only with TLS or a token\n"
@@ -47,7 +56,12 @@ constexpr const char* kUsage =
     "  --max-scan-rays N         rays in a request's scan (default 100000)\n"
     "  --max-planning-time S     largest PlanMotion time_budget_s (default 60)\n"
     "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n"
-    "  --max-streams N           streaming calls open at once (default 8); more: RESOURCE_EXHAUSTED\n";
+    "  --max-streams N           streaming calls open at once (default 8); more: RESOURCE_EXHAUSTED\n"
+    "  --sim               the MuJoCo twin in-process as the servos and the LIDAR (not with\n"
+    "                      --servo-port or --lidar-port); GetSimTruth and InjectSimFault work\n"
+    "  --scene FILE        the twin's scene (default config/scenes/sim_default.yaml)\n"
+    "  --sim-speed K       simulated seconds per wall second (default 1 = real time)\n"
+    "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -61,6 +75,9 @@ int main(int argc, char** argv) {
   armplan::rpc::ServiceLimits limits;
   armplan::rpc::MotionOptions motion;
   std::string token_file, tls_cert, tls_key, tls_client_ca;
+  bool sim = false;
+  std::string scene_path;
+  double sim_speed = 1.0;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -124,6 +141,21 @@ int main(int argc, char** argv) {
        : arg == "--tls-cert"      ? tls_cert
        : arg == "--tls-key"       ? tls_key
                                   : tls_client_ca) = v;
+    } else if (arg == "--sim") {
+      sim = true;
+    } else if (arg == "--scene") {
+      const char* v = value();
+      if (!v) return Fail("--scene: expected a scene file\n" + std::string(kUsage));
+      scene_path = v;
+    } else if (arg == "--sim-speed") {
+      const char* v = value();
+      char* end = nullptr;
+      const double k = v ? std::strtod(v, &end) : 0;
+      if (!v || *end != '\0' || !(k > 0 && k <= 100)) {
+        return Fail("--sim-speed: expected a factor in (0, 100], got '" +
+                    std::string(v ? v : "") + "'");
+      }
+      sim_speed = k;
     } else if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;
@@ -156,9 +188,44 @@ int main(int argc, char** argv) {
     }
     token = env_token;
   }
+  if (!sim && (!scene_path.empty() || sim_speed != 1.0)) {
+    return Fail("--scene and --sim-speed: expected --sim too");
+  }
+  if (sim && (!lidar_port.empty() || !motion.servo_port.empty())) {
+    return Fail("--sim: expected no --servo-port or --lidar-port (the twin provides both)");
+  }
 
   armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(config_path);
   if (!model.ok()) return Fail(model.status().ToString());
+
+  // Sim mode: the twin's emulators are ptys; from here on the server takes the same path as
+  // with real devices.
+  std::shared_ptr<armplan::twin::SimWorld> world;
+  if (sim) {
+    if (scene_path.empty()) {
+      scene_path = "config/scenes/sim_default.yaml";
+      struct stat st {};
+      if (stat(scene_path.c_str(), &st) != 0) {
+        scene_path = std::string(ARMPLAN_SOURCE_DIR) + "/" + scene_path;  // run from elsewhere
+      }
+    }
+    armplan::StatusOr<armplan::hokuyo::SceneFile> scene = armplan::hokuyo::LoadSceneFile(scene_path);
+    if (!scene.ok()) return Fail("--scene: " + scene.status().ToString());
+    auto started = armplan::twin::SimWorld::Start(*model, *scene, {.speed_factor = sim_speed, .twin = {}});
+    if (!started.ok()) return Fail("--sim: " + started.status().ToString(), 1);
+    world = std::move(*started);
+    if (motion.bus_config_path.empty()) {
+      motion.bus_config_path = std::string(ARMPLAN_SOURCE_DIR) + "/config/dynamixel_bus_sim.yaml";
+      struct stat st {};
+      if (stat("config/dynamixel_bus_sim.yaml", &st) == 0) {
+        motion.bus_config_path = "config/dynamixel_bus_sim.yaml";
+      }
+    }
+    lidar_port = world->lidar_path();
+    motion.servo_port = world->servo_path();
+    std::fprintf(stderr, "armplan-server: sim mode, scene %s, %.3g x real time (servos %s, LIDAR %s)\n",
+                 scene_path.c_str(), sim_speed, motion.servo_port.c_str(), lidar_port.c_str());
+  }
 
   // Handle SIGINT/SIGTERM on a thread of our own: block them before gRPC starts its threads.
   sigset_t signals;
@@ -175,7 +242,8 @@ int main(int argc, char** argv) {
                                          .auth_token = token,
                                          .tls_cert_path = tls_cert,
                                          .tls_key_path = tls_key,
-                                         .tls_client_ca_path = tls_client_ca});
+                                         .tls_client_ca_path = tls_client_ca,
+                                         .sim = world});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   const armplan::ArmKinematics kin(*model);

@@ -156,9 +156,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     x << "<body name=\"" << name << "\" pos=\"" << V3(xy[0], xy[1], c.ground_z_m + p.height_m / 2)
       << "\">" << (p.is_static ? "" : "<freejoint/>") << "<geom name=\"" << name
       << "\" type=\"cylinder\" size=\"" << N(cyl.radius_m) << " " << N(p.height_m / 2)
-      << "\" condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
-      << N(p.friction) << " 0.005 0.0001\" mass=\"" << N(p.mass_kg)
-      << "\" rgba=\"0.2 0.4 0.8 1\"/></body>\n";
+      // condim 6 with rolling friction: without it a cylinder set down a little tilted rolls
+      // on its rim for minutes (a precessing coin) instead of settling as a real one does.
+      << "\" condim=\"6\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
+      << N(p.friction) << " 0.005 " << N(o.object_rolling_friction_m) << "\" mass=\""
+      << N(p.mass_kg) << "\" rgba=\"0.2 0.4 0.8 1\"/></body>\n";
   }
   for (std::size_t i = 0; i < scene.scene.boxes.size(); ++i) {
     const perception::SceneBox& b = scene.scene.boxes[i];
@@ -192,7 +194,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
       << V3(len / 2, t, scene.wall_height_m / 2) << "\" rgba=\"0.8 0.8 0.8 1\"/></body>\n";
   }
   x << "</worldbody>\n"
-    << "<contact><exclude body1=\"finger_left\" body2=\"finger_right\"/></contact>\n"
+    // The upper arm and the palm do not collide: the forearm and wrist U-brackets straddle the
+    // upper arm (the neutral pose folds the forearm down beside it), as in the planner's
+    // collision model (docs/MOTION.md); with the pair in contact the arm could not reach neutral.
+    << "<contact><exclude body1=\"finger_left\" body2=\"finger_right\"/>"
+       "<exclude body1=\"upper_arm\" body2=\"gripper\"/></contact>\n"
     << "<equality><joint joint1=\"gripper_left\" joint2=\"gripper\" polycoef=\"0 1 0 0 0\"/>"
        "</equality>\n"
     << "<actuator>\n";

@@ -84,6 +84,9 @@ struct GrabController::Run {
   double jaw_opening_m = 0;   // for the approach
   double gripper_open_rad = 0;
   perception::Detection detection;  // the latest, for the scene
+  double last_seen_s = -1;          // controller clock when the target was last in a scan
+  Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
+  Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
   JointVector joints_rad{};
   GrabResult result;
 };
@@ -201,11 +204,65 @@ StatusOr<dynamixel::ArmFeedback> GrabController::ReadNow() {
   return fb;
 }
 
+void GrabController::DropArmSegments(const JointVector& q, perception::Detection* d) const {
+  // Where each link's axis crosses the scan plane (links nearly parallel to it are skipped:
+  // they cross nowhere or everywhere, and the neutral pose's links are steep).
+  const double scan_z_m = model_.lidar_mount.z_m;
+  const LinkFrames f = kinematics_.Frames(ArmPart(q), model_.GripperReachFromJawOpening(
+                                                          model_.JawOpeningFromGripperAngle(q[4])));
+  const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 3> links = {{
+      {f.upper_arm.translation(), f.forearm.translation()},
+      {f.forearm.translation(), f.gripper.translation()},
+      {f.gripper.translation(), f.tool.translation()},
+  }};
+  const std::array<double, 3> radius_m = {model_.collision.upper_arm.radius_m,
+                                          model_.collision.forearm.radius_m,
+                                          model_.collision.palm.radius_m};
+  std::vector<Eigen::Vector2d> crossings;
+  std::vector<double> crossing_radius_m;
+  for (std::size_t k = 0; k < links.size(); ++k) {
+    const auto& [a, b] = links[k];
+    const double dz = b.z() - a.z();
+    if (std::abs(dz) < 1e-6) continue;
+    const double t = (scan_z_m - a.z()) / dz;
+    if (t < -0.2 || t > 1.2) continue;  // a little past the ends: the brackets and servo bodies
+    crossings.push_back((a + std::clamp(t, 0.0, 1.0) * (b - a)).head<2>());
+    crossing_radius_m.push_back(radius_m[k]);
+  }
+  if (crossings.empty()) return;
+  const perception::Target* chosen = d->chosen();
+  std::vector<perception::Target> kept;
+  int chosen_index = -1;
+  for (const perception::Target& t : d->targets) {
+    bool arm = false;
+    for (std::size_t c = 0; c < crossings.size(); ++c) {
+      arm = arm || (t.center_arm_m - crossings[c]).norm() <
+                       crossing_radius_m[c] + t.radius_m + options_.self_filter_margin_m;
+    }
+    if (arm) continue;
+    if (&t == chosen) chosen_index = static_cast<int>(kept.size());
+    kept.push_back(t);
+  }
+  if (chosen != nullptr && chosen_index < 0) {
+    // The arm itself was the nearest "cylinder": take the nearest graspable one that is left.
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      if (kept[i].shape == perception::TargetShape::kCircle &&
+          kept[i].verdict == perception::TargetVerdict::kGraspable &&
+          (chosen_index < 0 || kept[i].reach_m < kept[static_cast<std::size_t>(chosen_index)].reach_m)) {
+        chosen_index = static_cast<int>(i);
+      }
+    }
+  }
+  d->targets = std::move(kept);
+  d->chosen_index = chosen_index;
+}
+
 StatusOr<perception::Detection> GrabController::Look(Run& run) {
   StatusOr<perception::LaserScan> scan = scans_->NextScan();
   if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
   StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
   if (!d.ok()) return d.status();
+  DropArmSegments(run.joints_rad, &*d);
   run.tracker.Update(*d, scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS());
   run.detection = *d;
   return d;
@@ -299,6 +356,9 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   if (scans_ == nullptr) return OkStatus();
   StatusOr<perception::Detection> d = Look(run);
   if (!d.ok()) return d.status();
+  // A point target with nothing seen there at the start is gone to blind (GrabRequest): there is
+  // no track to follow or to lose.
+  if (run.track_id < 0) return OkStatus();
   const perception::Track* t = run.track_id >= 0 ? run.tracker.Find(run.track_id) : nullptr;
   if (t == nullptr || t->misses > 0) {
     // Not seen in this scan (a jump beyond the gate starts a new track): the nearest track that
@@ -312,10 +372,22 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
     }
     t = best;
   }
+  const double now_s = clock_.NowS();
   if (t == nullptr || (t->position_m() - run.target_xy_m).norm() > 3 * options_.target_association_m) {
-    *lost = true;
+    // The arm itself hides the target from the LIDAR as it closes in (and its own segments are
+    // dropped with whatever they touch): lost only when unseen for a while.
+    // Meanwhile it goes on as last seen (a slowly pushed target keeps moving).
+    if (run.last_seen_s < 0) {
+      run.last_seen_s = now_s;
+      run.seen_xy_m = run.target_xy_m;
+    }
+    run.target_xy_m = run.seen_xy_m + run.seen_velocity_m_per_s * (now_s - run.last_seen_s);
+    *lost = now_s - run.last_seen_s > options_.target_unseen_timeout_s;
     return OkStatus();
   }
+  run.last_seen_s = now_s;
+  run.seen_xy_m = t->position_m();
+  run.seen_velocity_m_per_s = t->velocity_m_per_s();
   run.track_id = t->id;
   run.target_xy_m = t->position_m();
   return OkStatus();
@@ -389,9 +461,10 @@ GrabResult GrabController::Interrupted(Run& run, const ExecutionResult& exec) {
   return Fault(run, FaultCondition(exec.code), exec.message, hold);
 }
 
-bool GrabController::GoNeutral(Run& run, GrabResult* result) {
+bool GrabController::GoNeutral(Run& run, GrabResult* result, const Scene* scene) {
   PlanRequest req;
   req.start_rad = ArmPart(run.joints_rad);
+  if (scene != nullptr) req.scene = *scene;
   req.goal = PlanGoal::Joints(ArmPart(model_.neutral_rad));
   req.jaw_opening_m = model_.JawOpeningFromGripperAngle(
       std::clamp(run.joints_rad[kGripper], model_.joints[kGripper].min_rad,
@@ -606,7 +679,7 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
     if (grip.execution.code != ExecutionCode::kFinished) return Interrupted(run, grip.execution);
     run.joints_rad = grip.execution.last_feedback.joints_rad;
     if (grip.load_reached) {
-      grip_rad = grip.gripper_rad;
+      grip_rad = grip.hold_rad;
       Emit(run, GrabState::kLift, "load_threshold_reached",
            Format("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
                   options_.executor.gripper_load_threshold));
@@ -710,8 +783,47 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
   run.joints_rad = open.execution.last_feedback.joints_rad;
 
   Emit(run, GrabState::kNeutral, "released", "returning to the neutral pose");
+  // Back out the way the jaws came in, then to neutral around the placed cylinder: a direct
+  // path to neutral swept the open jaws sideways through it and knocked it over (the twin).
+  Scene placed;
+  CylinderObstacle c;
+  c.name = "target";
+  c.x_m = place->x();
+  c.y_m = place->y();
+  c.z_min_m = model_.collision.configured ? model_.collision.ground_z_m : -0.2;
+  c.z_max_m = options_.target_top_z_m;
+  c.radius_m = run.target_radius_m;
+  placed.cylinders.push_back(c);
+  bool backed_out = false;
+  {
+    PlanRequest req;
+    req.start_rad = ArmPart(run.joints_rad);
+    req.jaw_opening_m = run.jaw_opening_m;
+    req.goal = PlanGoal::LevelGrasp(place->head<2>(), options_.approach_distance_m);
+    // The jaws stand around it, within the place error: the back-out's copy is thinner so that
+    // the start (fingers beside the cylinder) is not already a collision in the model.
+    req.scene = placed;
+    req.scene.cylinders[0].radius_m = std::max(0.002, c.radius_m - options_.jaw_clearance_m / 2);
+    req.grasp_cylinder_index = 0;
+    req.time_budget_s = options_.plan_time_budget_s;
+    req.velocity_scaling = options_.velocity_scaling;
+    req.acceleration_scaling = options_.acceleration_scaling;
+    req.control_period_s = options_.executor.control_period_s;
+    const PlanResult back = planner_->Plan(req);
+    if (back.code == PlanCode::kSuccess) {
+      exec = executor_.Execute(back.trajectory, run.gripper_open_rad, progress);
+      if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
+      run.joints_rad = exec.last_feedback.joints_rad;
+      backed_out = true;
+    } else if (log_) {
+      log_(std::string("grab: no retreat plan from the place pose (") + PlanCodeName(back.code) +
+           ": " + back.message + "); straight to neutral");
+    }
+  }
   GrabResult failed;
-  if (!GoNeutral(run, &failed)) return failed;
+  // Without the back-out (the jaws still touch the cylinder in the planner's model, so every
+  // plan from here starts in collision) the direct way is all there is.
+  if (!GoNeutral(run, &failed, backed_out ? &placed : nullptr)) return failed;
   run.result.outcome = GrabOutcome::kSucceeded;
   run.result.message = Format("grabbed and placed after %d grip attempt(s), %d re-plan(s)",
                               run.result.grip_attempts, run.result.replans);

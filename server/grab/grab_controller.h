@@ -116,6 +116,11 @@ struct GrabOptions {
   double velocity_scaling = 0.5;  //!< Of the configured joint limits, (0, 1].
   double acceleration_scaling = 0.5;
   double lift_height_m = 0.04;
+  //! A segment this close to where an arm link crosses the scan plane (beyond both radii) is
+  //! the arm itself, not a target [m].
+  double self_filter_margin_m = 0.02;
+  //! A tracked target not seen for this long is lost (the arm hides it as it closes in) [s].
+  double target_unseen_timeout_s = 1.0;
 };
 
 //! What WatchState shows.
@@ -173,6 +178,9 @@ class GrabController {
   void Observe(const dynamixel::ArmFeedback& fb);
   // Perception: a fresh scan, detection and tracker update.
   StatusOr<perception::Detection> Look(Run& run);
+  // Removes the segments that are the arm itself crossing the scan plane at joints q (the LIDAR
+  // sees the upper arm at neutral as a 22 mm "cylinder"), re-choosing the nearest graspable.
+  void DropArmSegments(const JointVector& q, perception::Detection* d) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
   StatusOr<dynamixel::ArmFeedback> ReadNow();
@@ -181,7 +189,8 @@ class GrabController {
   GrabResult Fault(Run& run, const std::string& condition, const std::string& message,
                    const JointVector& hold_rad);
   // Plans to neutral and goes there (gripper to its neutral angle).
-  bool GoNeutral(Run& run, GrabResult* result);
+  // scene: what to keep clear of on the way (none: the arm's own envelope only).
+  bool GoNeutral(Run& run, GrabResult* result, const Scene* scene = nullptr);
   Scene BuildScene(const Run& run, int* grasp_index) const;
 
   const ArmModel& model_;

@@ -101,6 +101,7 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
 
   if (Status s = options.limits.Validate(); !s.ok()) return s;
   auto service = std::make_unique<ArmPlannerService>(model, options.limits);
+  if (options.sim) service->AttachSim(options.sim);
   if (!options.lidar_port.empty()) {
     auto lidar = std::make_unique<hokuyo::UrgDriver>(hokuyo::DriverOptions{.port_path = options.lidar_port});
     if (Status s = lidar->Connect(); !s.ok()) {

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "drivers/twin/sim_world.h"
 #include "planner/common/status.h"
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/motion_rpcs.h"
@@ -29,6 +30,9 @@ struct ServerOptions {
   std::string tls_key_path;
   //! PEM CA bundle: when set, clients must present a certificate it signed (mutual TLS).
   std::string tls_client_ca_path;
+  //! Sim mode: the twin whose ptys lidar_port and motion.servo_port name (GetSimTruth,
+  //! InjectSimFault); null otherwise. The server shares ownership.
+  std::shared_ptr<twin::SimWorld> sim;
 };
 
 class RunningServer {

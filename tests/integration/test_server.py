@@ -189,7 +189,8 @@ def test_exact_height_is_refined_within_the_tilt_tolerance(armctl):
     assert strict["path"] in ("IK_PATH_ANALYTIC", "IK_PATH_REFINED"), strict
     assert abs(strict["solutions"][0]["tilt_rad"]) <= 0.02 + 1e-9
     assert abs(strict["solutions"][0]["gripper_center"]["z_m"] - 0.152) <= 1e-5
-    r = armctl("ik", "0.25", "0.05", "0.12", "--exact-height")
+    # A generous time cap: the verdict must not depend on how busy the machine is (ASan in CI).
+    r = armctl("ik", "0.25", "0.05", "0.12", "--exact-height", "--time-cap", "0.5")
     assert r.returncode == 1 and "OUT_OF_RANGE" in r.stderr
     assert "no configuration meets the tilt/height constraints" in r.stderr
     # Without refinement the same request is out of range, and says why.

@@ -63,3 +63,8 @@ if(ARMPLAN_BUILD_SERVICE)
                              ARMPLAN_SERVER_BIN="$<TARGET_FILE:armplan-server>")
   add_dependencies(armplan_bench_load armplan-server)
 endif()
+
+# Grab campaign in the twin, lockstep (issue 8).
+armplan_add_benchmark(grab_campaign grab_campaign.cc)
+target_link_libraries(armplan_bench_grab_campaign PRIVATE armplan::grab armplan::twin)
+target_compile_definitions(armplan_bench_grab_campaign PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
