@@ -202,12 +202,15 @@ def test_out_of_reach_is_approximated_only_when_allowed(armctl):
     r = armctl("ik", "0.45", "0", "0.1", "--model", "three")
     assert r.returncode == 1 and "OUT_OF_RANGE" in r.stderr
     assert "refinement not tried: the target is 0.4428 m from the shoulder axis" in r.stderr
-    r = armctl("--json", "ik", "0.45", "0", "0.1", "--model", "three", "--approximate", "0.2")
+    # Generous time caps: the verdicts must not depend on how busy the machine is (ASan in CI).
+    r = armctl("--json", "ik", "0.45", "0", "0.1", "--model", "three", "--approximate", "0.2",
+               "--time-cap", "0.5")
     assert r.returncode == 0, r.stderr
     ik = json.loads(r.stdout)
     assert ik["path"] == "IK_PATH_APPROXIMATE"
     assert 0 < ik["position_error_m"] <= 0.2
-    r = armctl("ik", "0.45", "0", "0.1", "--model", "three", "--approximate", "0.01")
+    r = armctl("ik", "0.45", "0", "0.1", "--model", "three", "--approximate", "0.01",
+               "--time-cap", "0.5")
     assert r.returncode == 1 and "OUT_OF_RANGE" in r.stderr
 
 
