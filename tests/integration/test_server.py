@@ -170,7 +170,8 @@ def test_packed_form_rejects_bad_input(client):
 
 def test_exact_height_is_refined_within_the_tilt_tolerance(armctl):
     # The level gripper reaches (0.25, 0.05) only at z = 0.156 m; 0.12 m needs a slight tilt.
-    r = armctl("--json", "ik", "0.25", "0.05", "0.12", "--exact-height", "--tilt-tol", "0.2")
+    r = armctl("--json", "ik", "0.25", "0.05", "0.12", "--exact-height", "--tilt-tol", "0.2",
+               "--time-cap", "0.5")
     assert r.returncode == 0, r.stderr
     ik = json.loads(r.stdout)
     # Inside 0.2 rad a three-vector branch may already do; either way the constraints hold.
@@ -185,7 +186,8 @@ def test_exact_height_is_refined_within_the_tilt_tolerance(armctl):
                       f["gripper_center"]["z_m"]), (0.25, 0.05, 0.12)) <= 1e-5
     # Within the default 0.02 rad the height moves by millimetres only: 2 mm below the level
     # height (0.1541 m) is refined, 34 mm below is unreachable.
-    strict = json.loads(armctl("--json", "ik", "0.25", "0.05", "0.152", "--exact-height").stdout)
+    strict = json.loads(armctl("--json", "ik", "0.25", "0.05", "0.152", "--exact-height",
+                               "--time-cap", "0.5").stdout)
     assert strict["path"] in ("IK_PATH_ANALYTIC", "IK_PATH_REFINED"), strict
     assert abs(strict["solutions"][0]["tilt_rad"]) <= 0.02 + 1e-9
     assert abs(strict["solutions"][0]["gripper_center"]["z_m"] - 0.152) <= 1e-5
