@@ -6,7 +6,7 @@
 import sys, math, pathlib
 sys.path.insert(0, "clients/python")
 from armplan import ArmPlannerClient
-from armplan._stubs import pb
+from armplan._generated import pb
 C = pathlib.Path("tests/fuzz/corpus")
 def put(rpc, name, msg):
     d = C / f"rpc_{rpc}"; d.mkdir(parents=True, exist_ok=True)

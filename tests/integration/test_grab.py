@@ -123,7 +123,7 @@ def test_concurrent_grab_is_refused_and_stop_halts(rig, client):
     assert done.wait(10), "the grab did not end after Stop"
     t.join()
     last = events[-1]
-    from armplan._stubs import pb
+    from armplan._generated import pb
     assert last.final and last.outcome == pb.STOPPED, last
     assert last.condition == "stop_requested"
     # Stopped means holding still, and not homed until Home.

@@ -13,7 +13,7 @@ import pytest
 
 from conftest import ARMCTL, Server
 from armplan import ArmPlannerClient, ArmplanError
-from armplan._stubs import pb
+from armplan._generated import pb
 
 SPEED = "2"
 PLACE = (0.22, -0.12, 0.0)  # arm base frame; the default scene's cylinder stands at (0.22, 0.12)

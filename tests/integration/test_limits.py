@@ -43,7 +43,7 @@ def test_scene_with_more_objects_than_the_limit(small):
 
 def test_scan_longer_than_the_limit(small):
     from armplan import ArmPlannerClient, ArmplanError
-    from armplan._stubs import pb
+    from armplan._generated import pb
 
     def scan(n):
         return pb.LaserScan(angle_min_rad=-1.0, angle_increment_rad=2.0 / n, range_min_m=0.02,

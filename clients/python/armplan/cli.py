@@ -33,7 +33,7 @@ import sys
 
 from google.protobuf import json_format
 
-from armplan._stubs import pb
+from armplan._generated import pb
 from armplan.client import ArmPlannerClient, ArmplanError, read_token_file
 
 

@@ -4,8 +4,8 @@ import math
 
 import grpc
 
-from armplan._stubs import health_pb2, health_pb2_grpc, pb, pb_grpc
-from armplan._stubs import reflection_pb2, reflection_pb2_grpc
+from armplan._generated import health_pb2, health_pb2_grpc, pb, pb_grpc
+from armplan._generated import reflection_pb2, reflection_pb2_grpc
 
 MODELS = {"three": pb.IK_MODEL_THREE_VECTOR, "four": pb.IK_MODEL_FOUR_VECTOR}
 OBJECTIVES = {"none": pb.IK_OBJECTIVE_UNSPECIFIED, "nearest-seed": pb.IK_OBJECTIVE_NEAREST_SEED,
@@ -105,25 +105,25 @@ class MotionMixin:
             req.place.CopyFrom(_point(place_m))
         if max_grip_attempts is not None:
             req.options.max_grip_attempts = int(max_grip_attempts)
-        return _Stream(self._stub.Grab(req, timeout=timeout_s))
+        return _Stream(self._rpc.Grab(req, timeout=timeout_s))
 
     @_wrap
     def place(self, place_m):
-        return self._stub.Place(pb.PlaceRequest(place=_point(place_m)), timeout=self.timeout_s)
+        return self._rpc.Place(pb.PlaceRequest(place=_point(place_m)), timeout=self.timeout_s)
 
     @_wrap
     def stop(self, mode="default"):
         if mode not in STOP_MODES:
             raise ValueError(f"mode: expected one of {sorted(STOP_MODES)}, got {mode!r}")
-        return self._stub.Stop(pb.StopRequest(mode=STOP_MODES[mode]), timeout=self.timeout_s)
+        return self._rpc.Stop(pb.StopRequest(mode=STOP_MODES[mode]), timeout=self.timeout_s)
 
     @_wrap
     def home(self, timeout_s=120.0):
-        return self._stub.Home(pb.HomeRequest(), timeout=timeout_s)
+        return self._rpc.Home(pb.HomeRequest(), timeout=timeout_s)
 
     def watch(self, rate_hz=10.0, timeout_s=None):
         """Yields ArmState messages at rate_hz until the caller stops iterating."""
-        return _Stream(self._stub.WatchState(pb.WatchStateRequest(rate_hz=rate_hz),
+        return _Stream(self._rpc.WatchState(pb.WatchStateRequest(rate_hz=rate_hz),
                                              timeout=timeout_s))
 
 
@@ -139,14 +139,14 @@ class SimMixin:
     def sim_truth(self, events_after=0):
         """SimTruth: simulated time, joints, objects (arm base frame) and events with seq >
         events_after; pass last_seq back as the next cursor."""
-        return self._stub.GetSimTruth(pb.GetSimTruthRequest(events_after=int(events_after)),
+        return self._rpc.GetSimTruth(pb.GetSimTruthRequest(events_after=int(events_after)),
                                       timeout=self.timeout_s)
 
     @_wrap
     def inject_sim_fault(self, kind, servo_id, count=1):
         if kind not in SIM_FAULTS:
             raise ValueError(f"kind: expected one of {sorted(SIM_FAULTS)}, got {kind!r}")
-        return self._stub.InjectSimFault(
+        return self._rpc.InjectSimFault(
             pb.InjectSimFaultRequest(kind=SIM_FAULTS[kind], servo_id=int(servo_id),
                                      count=int(count)), timeout=self.timeout_s)
 
@@ -230,7 +230,7 @@ class ArmPlannerClient(MotionMixin, SimMixin):
             self._channel = grpc.secure_channel(address, creds, options=options)
         if token is not None:
             self._channel = grpc.intercept_channel(self._channel, _BearerToken(token))
-        self._stub = pb_grpc.ArmPlannerStub(self._channel)
+        self._rpc = pb_grpc.ArmPlannerStub(self._channel)
 
     def close(self):
         self._channel.close()
@@ -259,14 +259,14 @@ class ArmPlannerClient(MotionMixin, SimMixin):
 
     @_wrap
     def model(self):
-        return self._stub.GetArmModel(pb.GetArmModelRequest(), timeout=self.timeout_s)
+        return self._rpc.GetArmModel(pb.GetArmModelRequest(), timeout=self.timeout_s)
 
     @_wrap
     def fk(self, joints_rad, jaw_opening_m=None):
         req = pb.ComputeFkRequest(joints_rad=list(joints_rad))
         if jaw_opening_m is not None:
             req.jaw_opening_m = jaw_opening_m
-        return self._stub.ComputeFk(req, timeout=self.timeout_s)
+        return self._rpc.ComputeFk(req, timeout=self.timeout_s)
 
     @staticmethod
     def ik_request(x_m, y_m, z_m=0.0, model="four", jaw_opening_m=None, target_width_m=None,
@@ -299,12 +299,12 @@ class ArmPlannerClient(MotionMixin, SimMixin):
     @_wrap
     def ik(self, x_m, y_m, z_m=0.0, **options):
         """Analytic IK; raises ArmplanError("OUT_OF_RANGE", why) for an unreachable target."""
-        return self._stub.ComputeIk(self.ik_request(x_m, y_m, z_m, **options),
+        return self._rpc.ComputeIk(self.ik_request(x_m, y_m, z_m, **options),
                                     timeout=self.timeout_s)
 
     @_wrap
     def ik_batch(self, requests):
-        return self._stub.ComputeIkBatch(pb.ComputeIkBatchRequest(requests=requests),
+        return self._rpc.ComputeIkBatch(pb.ComputeIkBatchRequest(requests=requests),
                                          timeout=self.timeout_s)
 
     @_wrap
@@ -318,7 +318,7 @@ class ArmPlannerClient(MotionMixin, SimMixin):
             if len(t) != 3:
                 raise ValueError(f"targets_m: expected (x, y, z) per target, got {t!r}")
             req.targets_m.extend(t)
-        res = self._stub.ComputeIkPacked(req, timeout=self.timeout_s)
+        res = self._rpc.ComputeIkPacked(req, timeout=self.timeout_s)
         out, k = [], 0
         for status, count in zip(res.status, res.solution_count):
             sols = []
@@ -334,7 +334,7 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         """Fits the arm model to CSV samples (docs/CALIBRATION.md); options are CalibrateRequest
         fields (hold_link_lengths, fit_palm_reach, hold_joint_offsets, ...)."""
         req = pb.CalibrateRequest(samples_csv=samples_csv, **options)
-        return self._stub.Calibrate(req, timeout=self.timeout_s)
+        return self._rpc.Calibrate(req, timeout=self.timeout_s)
 
     @_wrap
     def detect(self, scan=None, method="fit"):
@@ -346,7 +346,7 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         req = pb.DetectTargetsRequest(method=methods[method])
         if scan is not None:
             req.scan.CopyFrom(scan)
-        return self._stub.DetectTargets(req, timeout=self.timeout_s)
+        return self._rpc.DetectTargets(req, timeout=self.timeout_s)
 
     @staticmethod
     def scene(cylinders=(), boxes=(), held_object=None):
@@ -381,7 +381,7 @@ class ArmPlannerClient(MotionMixin, SimMixin):
                 req.goal.level_grasp.approach_distance_m = approach_distance_m
         if scene is not None:
             req.scene.CopyFrom(scene)
-        return self._stub.PlanMotion(req, timeout=self.timeout_s)
+        return self._rpc.PlanMotion(req, timeout=self.timeout_s)
 
     @_wrap
     def check_state(self, joints_rad, scene=None, jaw_opening_m=None):
@@ -390,5 +390,5 @@ class ArmPlannerClient(MotionMixin, SimMixin):
             req.jaw_opening_m = jaw_opening_m
         if scene is not None:
             req.scene.CopyFrom(scene)
-        return self._stub.CheckState(req, timeout=self.timeout_s)
+        return self._rpc.CheckState(req, timeout=self.timeout_s)
 

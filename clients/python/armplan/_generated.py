@@ -1,4 +1,4 @@
-"""Imports the generated stubs, with a clear message when the build has not made them yet."""
+"""Imports the protoc-generated modules, with a clear message when the build has not made them yet."""
 import os
 import sys
 
