@@ -17,11 +17,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <thread>
-
-#include <memory>
-#include <sys/stat.h>
 
 #include "drivers/twin/sim_world.h"
 #include "planner/kinematics/arm_kinematics.h"

@@ -5,12 +5,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <numbers>
 
 namespace armplan::twin {
 namespace {
+
+// Row i of a MuJoCo array of N-vectors (body_pos, xpos, xquat, site_xmat, ...), indexed in
+// ptrdiff_t so the offset never overflows int.
+template <std::ptrdiff_t N, typename T>
+T* RowOf(T* array, int i) {
+  return array + N * i;
+}
 
 // mj_loadXML keeps global parser state.
 std::mutex& LoadMutex() {
@@ -162,7 +170,8 @@ StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo
         t->geom_role_[static_cast<std::size_t>(geom)] =
             kObjectRoleBase + static_cast<int>(t->objects_.size());
       }
-      o.reference_xy = Eigen::Vector2d(m->body_pos[3 * o.body], m->body_pos[3 * o.body + 1]);
+      const mjtNum* body_pos = RowOf<3>(m->body_pos, o.body);
+      o.reference_xy = Eigen::Vector2d(body_pos[0], body_pos[1]);
       if (physics && !o.is_static) {
         // Scene frame (LIDAR) to the world (arm base) frame: a rotation by the mount's yaw.
         const double c = std::cos(model.lidar_mount.yaw_rad), s = std::sin(model.lidar_mount.yaw_rad);
@@ -309,8 +318,8 @@ void Twin::UpdateEventsLocked() {
   for (std::size_t i = 0; i < objects_.size(); ++i) {
     Object& o = objects_[i];
     if (o.is_static) continue;
-    const double* p = d_->xpos + 3 * o.body;
-    const double tilt = std::acos(std::clamp(d_->xmat[9 * o.body + 8], -1.0, 1.0));
+    const double* p = RowOf<3>(d_->xpos, o.body);
+    const double tilt = std::acos(std::clamp(RowOf<9>(d_->xmat, o.body)[8], -1.0, 1.0));
     const double speed =
         std::sqrt(d_->qvel[o.dof] * d_->qvel[o.dof] + d_->qvel[o.dof + 1] * d_->qvel[o.dof + 1] +
                   d_->qvel[o.dof + 2] * d_->qvel[o.dof + 2]);
@@ -434,8 +443,8 @@ JointVector Twin::JointPositions() const {
 }
 
 double Twin::TrueRangeLocked(double angle_rad) const {
-  const double* origin = d_->site_xpos + 3 * lidar_site_;
-  const double* r = d_->site_xmat + 9 * lidar_site_;
+  const double* origin = RowOf<3>(d_->site_xpos, lidar_site_);
+  const double* r = RowOf<9>(d_->site_xmat, lidar_site_);
   const double cx = std::cos(angle_rad), sx = std::sin(angle_rad);
   // Direction (cos a, sin a, 0) in the LIDAR frame, turned into the world.
   const mjtNum dir[3] = {r[0] * cx + r[1] * sx, r[3] * cx + r[4] * sx, r[6] * cx + r[7] * sx};
@@ -477,11 +486,11 @@ std::vector<ObjectState> Twin::Objects() const {
     ObjectState s;
     s.name = o.name;
     s.is_static = o.is_static;
-    const double* p = d_->xpos + 3 * o.body;
-    const double* q = d_->xquat + 4 * o.body;
+    const double* p = RowOf<3>(d_->xpos, o.body);
+    const double* q = RowOf<4>(d_->xquat, o.body);
     s.position_m = Eigen::Vector3d(p[0], p[1], p[2]);
     s.orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
-    s.tilt_rad = std::acos(std::clamp(d_->xmat[9 * o.body + 8], -1.0, 1.0));
+    s.tilt_rad = std::acos(std::clamp(RowOf<9>(d_->xmat, o.body)[8], -1.0, 1.0));
     if (o.dof >= 0) {
       s.speed_m_per_s =
           Eigen::Vector3d(d_->qvel[o.dof], d_->qvel[o.dof + 1], d_->qvel[o.dof + 2]).norm();
@@ -506,8 +515,8 @@ StatusOr<Eigen::Isometry3d> Twin::BodyPose(const std::string& body) const {
   if (id < 0) return NotFoundError("twin: expected a body name, got '" + body + "'");
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   for (int r = 0; r < 3; ++r) {
-    t.translation()[r] = d_->xpos[3 * id + r];
-    for (int c = 0; c < 3; ++c) t.linear()(r, c) = d_->xmat[9 * id + 3 * r + c];
+    t.translation()[r] = RowOf<3>(d_->xpos, id)[r];
+    for (int c = 0; c < 3; ++c) t.linear()(r, c) = RowOf<9>(d_->xmat, id)[3 * r + c];
   }
   return t;
 }
@@ -516,8 +525,8 @@ StatusOr<Eigen::Vector3d> Twin::SitePosition(const std::string& site) const {
   std::lock_guard lock(mutex_);
   const int id = mj_name2id(m_, mjOBJ_SITE, site.c_str());
   if (id < 0) return NotFoundError("twin: expected a site name, got '" + site + "'");
-  return Eigen::Vector3d(d_->site_xpos[3 * id], d_->site_xpos[3 * id + 1],
-                         d_->site_xpos[3 * id + 2]);
+  const double* p = RowOf<3>(d_->site_xpos, id);
+  return Eigen::Vector3d(p[0], p[1], p[2]);
 }
 
 }  // namespace armplan::twin
