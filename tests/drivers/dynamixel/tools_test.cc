@@ -14,6 +14,7 @@
 
 #include "drivers/dynamixel/bus.h"
 #include "drivers/dynamixel/emulator.h"
+#include "tests/drivers/child_process.h"
 
 extern char** environ;
 
@@ -128,11 +129,8 @@ TEST(DxlEmulatorBinary, ServesOnTheLinkUntilSigterm) {
   const char* argv[] = {DXL_EMULATOR_BINARY, "--link", link.c_str(), "--ids", "1-3,9", nullptr};
   pid_t pid = 0;
   ASSERT_EQ(::posix_spawn(&pid, DXL_EMULATOR_BINARY, nullptr, nullptr, const_cast<char**>(argv), environ), 0);
+  ASSERT_TRUE(testing::WaitForLink(link, std::chrono::seconds(5))) << "no link after 5 s";
   struct stat st;
-  for (int i = 0; i < 500 && ::lstat(link.c_str(), &st) != 0; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_EQ(::lstat(link.c_str(), &st), 0) << "no link after 5 s";
   {
     StatusOr<std::unique_ptr<SerialPort>> port = SerialPort::Open(link, 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();

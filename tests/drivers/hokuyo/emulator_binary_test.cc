@@ -11,24 +11,15 @@
 #include <thread>
 
 #include "drivers/hokuyo/urg_driver.h"
+#include "tests/drivers/child_process.h"
 
 extern char** environ;
 
 namespace armplan::hokuyo {
 namespace {
 
-// Waits for a child without hanging the test: SIGKILL after the deadline.
-int WaitExit(pid_t pid, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  int status = 0;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (::waitpid(pid, &status, WNOHANG) == pid) return status;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ::kill(pid, SIGKILL);
-  ::waitpid(pid, &status, 0);
-  return -1;
-}
+using armplan::testing::WaitExit;
+using armplan::testing::WaitForLink;
 
 TEST(EmulatorBinary, ServesUntilSigtermAndCleansUp) {
   char dir[] = "/tmp/armplan_emubin_XXXXXX";
@@ -44,12 +35,9 @@ TEST(EmulatorBinary, ServesUntilSigtermAndCleansUp) {
                              nullptr};
   pid_t pid = 0;
   ASSERT_EQ(::posix_spawn(&pid, binary.c_str(), nullptr, nullptr, argv.data(), environ), 0);
+  ASSERT_TRUE(WaitForLink(link)) << "no link after 10 s";
   struct stat st {};
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (::lstat(link.c_str(), &st) != 0 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_EQ(::lstat(link.c_str(), &st), 0) << "no link after 10 s";
+  ASSERT_EQ(::lstat(link.c_str(), &st), 0);
   EXPECT_TRUE(S_ISLNK(st.st_mode));
 
   DriverOptions opt;

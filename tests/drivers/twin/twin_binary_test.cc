@@ -15,33 +15,15 @@
 #include "drivers/dynamixel/arm_servos.h"
 #include "drivers/hokuyo/urg_driver.h"
 #include "planner/model/arm_config.h"
+#include "tests/drivers/child_process.h"
 
 extern char** environ;
 
 namespace armplan::twin {
 namespace {
 
-int WaitExit(pid_t pid, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  int status = 0;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (::waitpid(pid, &status, WNOHANG) == pid) return status;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ::kill(pid, SIGKILL);
-  ::waitpid(pid, &status, 0);
-  return -1;
-}
-
-bool WaitForLink(const std::string& path) {
-  struct stat st {};
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (::lstat(path.c_str(), &st) != 0) {
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return true;
-}
+using armplan::testing::WaitExit;
+using armplan::testing::WaitForLink;
 
 TEST(TwinBinary, ServesBothDevicesWritesTruthAndStopsCleanly) {
   char dir[] = "/tmp/armplan_twinbin_XXXXXX";
