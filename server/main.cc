@@ -209,7 +209,9 @@ int main(int argc, char** argv) {
     }
     armplan::StatusOr<armplan::hokuyo::SceneFile> scene = armplan::hokuyo::LoadSceneFile(scene_path);
     if (!scene.ok()) return Fail("--scene: " + scene.status().ToString());
-    auto started = armplan::twin::SimWorld::Start(*model, *scene, {.speed_factor = sim_speed, .twin = {}});
+    armplan::twin::SimWorldOptions sim_options;
+    sim_options.speed_factor = sim_speed;
+    auto started = armplan::twin::SimWorld::Start(*model, *scene, sim_options);
     if (!started.ok()) return Fail("--sim: " + started.status().ToString(), 1);
     world = std::move(*started);
     if (motion.bus_config_path.empty()) {

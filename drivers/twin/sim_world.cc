@@ -28,12 +28,15 @@ StatusOr<std::unique_ptr<SimWorld>> SimWorld::Start(const ArmModel& model,
   auto bus = dynamixel::Emulator::Start(bus_options);
   if (!bus.ok()) return bus.status();
   w->bus_ = std::move(*bus);
+  if (!options.servo_link.empty()) {
+    if (Status s = w->bus_->Link(options.servo_link); !s.ok()) return s;
+  }
   for (int id : w->twin_->ServoIds()) {
     if (Status s = w->bus_->SetPlant(id, std::make_unique<TwinServoPlant>(w->twin_, id)); !s.ok()) {
       return s;
     }
   }
-  auto lidar = hokuyo::Emulator::Start({.link_path = "", .sensor = {}},
+  auto lidar = hokuyo::Emulator::Start({.link_path = options.lidar_link, .sensor = {}},
                                        std::make_unique<TwinRangeSource>(w->twin_));
   if (!lidar.ok()) return lidar.status();
   w->lidar_ = std::move(*lidar);

@@ -1,5 +1,6 @@
-// The twin with its two emulated devices in-process, for `armplan-server --sim`: the server
-// opens servo_path() and lidar_path() like any serial device and never knows it is the twin.
+// The twin with its two emulated devices in-process, for `armplan-server --sim` and `armplan-twin`:
+// a client opens servo_path() and lidar_path() like any serial device and never knows it is the
+// twin.
 //
 //   StatusOr<std::unique_ptr<SimWorld>> w = SimWorld::Start(model, scene, {.speed_factor = 1});
 //   options.motion.servo_port = (*w)->servo_path();  options.lidar_port = (*w)->lidar_path();
@@ -26,6 +27,9 @@ struct SimWorldOptions {
   //! Powered and holding the neutral pose when the server connects, like an arm its operator
   //! switched on at rest; false: limp, as the emulator's power-up control table says.
   bool hold_neutral_at_start = true;
+  //! Symlinks made to the two ptys (e.g. /tmp/arm, /tmp/lidar), "" for none; removed on stop.
+  std::string servo_link;
+  std::string lidar_link;
 };
 
 //! One twin event with its place in the world's log (1, 2, ...).

@@ -15,13 +15,13 @@
 #include <memory>
 #include <string>
 
-#include "drivers/twin/twin.h"
-#include "drivers/twin/twin_devices.h"
+#include "drivers/twin/sim_world.h"
 #include "planner/model/arm_config.h"
 
 namespace {
 
-using armplan::twin::Twin;
+using armplan::twin::SimTruth;
+using armplan::twin::SimWorld;
 
 int Usage(const char* argv0, int code) {
   std::fprintf(code ? stderr : stdout,
@@ -46,18 +46,17 @@ std::string Json(const std::string& s) {
   return out + "\"";
 }
 
-void WriteState(std::ofstream& out, const Twin& twin, double t_s) {
+void WriteState(std::ofstream& out, const SimTruth& t) {
   char buf[256];
-  std::snprintf(buf, sizeof buf, "{\"t_s\":%.4f,\"type\":\"state\",\"joints_rad\":[", t_s);
+  std::snprintf(buf, sizeof buf, "{\"t_s\":%.4f,\"type\":\"state\",\"joints_rad\":[", t.time_s);
   out << buf;
-  const armplan::JointVector q = twin.JointPositions();
-  for (std::size_t j = 0; j < q.size(); ++j) {
-    std::snprintf(buf, sizeof buf, "%s%.6f", j ? "," : "", q[j]);
+  for (std::size_t j = 0; j < t.joints_rad.size(); ++j) {
+    std::snprintf(buf, sizeof buf, "%s%.6f", j ? "," : "", t.joints_rad[j]);
     out << buf;
   }
   out << "],\"objects\":[";
   bool first = true;
-  for (const armplan::twin::ObjectState& o : twin.Objects()) {
+  for (const armplan::twin::ObjectState& o : t.objects) {
     if (o.is_static) continue;
     std::snprintf(buf, sizeof buf,
                   "%s{\"name\":%s,\"x_m\":%.5f,\"y_m\":%.5f,\"z_m\":%.5f,\"qw\":%.6f,\"qx\":%.6f,"
@@ -132,12 +131,6 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (have_seed) scene->noise.seed = seed;
-  auto created = Twin::Create(*model, *scene);
-  if (!created.ok()) {
-    std::fprintf(stderr, "%s\n", created.status().ToString().c_str());
-    return 1;
-  }
-  std::shared_ptr<Twin> twin(std::move(*created));
   std::ofstream truth;
   if (!truth_path.empty()) {
     truth.open(truth_path);
@@ -154,33 +147,22 @@ int main(int argc, char** argv) {
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
-  armplan::dynamixel::EmulatorOptions bus_options;
-  bus_options.ids = twin->ServoIds();
-  auto bus = armplan::dynamixel::Emulator::Start(bus_options);
-  if (!bus.ok()) {
-    std::fprintf(stderr, "%s\n", bus.status().ToString().c_str());
-    return 1;
-  }
-  for (int id : twin->ServoIds()) {
-    (void)(*bus)->SetPlant(id, std::make_unique<armplan::twin::TwinServoPlant>(twin, id));
-  }
-  if (armplan::Status s = (*bus)->Link(servo_link); !s.ok()) {
-    std::fprintf(stderr, "%s\n", s.ToString().c_str());
-    return 1;
-  }
-  auto lidar =
-      armplan::hokuyo::Emulator::Start({.link_path = lidar_link, .sensor = {}},
-                                       std::make_unique<armplan::twin::TwinRangeSource>(twin));
-  if (!lidar.ok()) {
-    std::fprintf(stderr, "%s\n", lidar.status().ToString().c_str());
-    return 1;
-  }
   const double factor = fast ? (speed != 1.0 ? speed : 0.0) : 1.0;
-  auto runner = std::make_unique<armplan::twin::TwinRunner>(
-      twin, armplan::twin::RunnerOptions{.speed_factor = factor});
+  // Standalone the arm powers up limp, as the emulator's control table says (docs/TWIN.md).
+  auto started = SimWorld::Start(*model, *scene,
+                                 {.speed_factor = factor,
+                                  .twin = {},
+                                  .hold_neutral_at_start = false,
+                                  .servo_link = servo_link,
+                                  .lidar_link = lidar_link});
+  if (!started.ok()) {
+    std::fprintf(stderr, "%s\n", started.status().ToString().c_str());
+    return 1;
+  }
+  std::unique_ptr<SimWorld> world = std::move(*started);
   std::printf(
       "armplan-twin: servo bus %s (link %s), LIDAR %s (link %s), %s; SIGINT/SIGTERM stops\n",
-      (*bus)->slave_path().c_str(), servo_link.c_str(), (*lidar)->device_path().c_str(),
+      world->servo_path().c_str(), servo_link.c_str(), world->lidar_path().c_str(),
       lidar_link.c_str(),
       factor == 1.0 ? "real time"
       : factor == 0 ? "as fast as possible"
@@ -188,28 +170,32 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
 
   double next_truth_s = 0;
+  std::uint64_t cursor = 0;  // events already written
+  double now_s = 0;
   const timespec poll{0, 10'000'000};  // 10 ms
   while (true) {
     const int sig = sigtimedwait(&stop_signals, nullptr, &poll);
     if (sig == SIGINT || sig == SIGTERM) break;
-    const double now = twin->time_s();
+    const SimTruth t = world->Truth(cursor);
+    cursor = t.last_seq;
+    now_s = t.time_s;
     if (truth.is_open()) {
-      for (const armplan::twin::TwinEvent& e : twin->DrainEvents()) {
+      for (const armplan::twin::SimEvent& s : t.events) {
+        const armplan::twin::TwinEvent& e = s.event;
         char buf[96];
         std::snprintf(buf, sizeof buf, "{\"t_s\":%.4f,\"type\":\"event\",\"event\":", e.time_s);
         truth << buf << Json(armplan::twin::EventKindName(e.kind))
               << ",\"object\":" << Json(e.object) << ",\"detail\":" << Json(e.detail) << "}\n";
       }
-      if (now >= next_truth_s) {
-        WriteState(truth, *twin, now);
-        next_truth_s = now + truth_period_s;
+      if (now_s >= next_truth_s) {
+        WriteState(truth, t);
+        next_truth_s = now_s + truth_period_s;
       }
       truth.flush();
     }
-    if (duration_s > 0 && now >= duration_s) break;
+    if (duration_s > 0 && now_s >= duration_s) break;
   }
-  runner.reset();
-  (*lidar)->Stop();
-  std::printf("armplan-twin: stopped at %.3f s simulated\n", twin->time_s());
+  world.reset();  // the runner first, then the devices (their links go with them)
+  std::printf("armplan-twin: stopped at %.3f s simulated\n", now_s);
   return 0;
 }
