@@ -120,7 +120,22 @@ void Emulator::Stop() {
   slave_fd_ = master_fd_ = -1;
 }
 
-void Emulator::Send(const std::string& bytes) {
+void Emulator::SetConnected(bool connected) {
+  if (connected && !connected_.load()) power_cycled_.store(true);
+  connected_.store(connected);
+}
+
+void Emulator::Send(const std::string& reply) {
+  if (!connected_.load()) return;
+  std::string bytes = reply;
+  if (garble_replies_.load() > 0) {
+    garble_replies_.fetch_sub(1);
+    // One character of the last data line's payload changed (its checksum no longer matches),
+    // behind a line of noise glued to the front of the echo.
+    const std::size_t end = bytes.size() >= 3 ? bytes.size() - 3 : 0;  // before "sum\n\n"
+    if (end > 0) bytes[end - 1] = bytes[end - 1] == '0' ? '1' : '0';
+    bytes = "\x13~garbled\x7f" + bytes;
+  }
   std::size_t done = 0;
   const double give_up_s = SteadyNowS() + 0.05;
   while (done < bytes.size()) {
@@ -274,7 +289,17 @@ void Emulator::HandleLine(const std::string& raw, double now_s) {
 void Emulator::Serve() {
   const double period_s = options_.sensor.ScanPeriodS();
   char buf[1024];
+  // Reconnected: as after a power cycle. Checked before any command is handled, so that one
+  // sent after SetConnected(true) returned finds the sensor already reset.
+  auto power_cycle = [this] {
+    if (!power_cycled_.exchange(false)) return;
+    stream_ = Stream{};
+    pending_.clear();
+    laser_on_ = false;
+    rx_line_.clear();
+  };
   while (!stop_.load()) {
+    power_cycle();
     const double now_s = SteadyNowS();
     const long completed = static_cast<long>(std::floor((now_s - t0_s_) / period_s)) - 1;
     // Single scans: answered when the scan in progress at the request has finished.
@@ -312,7 +337,8 @@ void Emulator::Serve() {
     const int r = ::poll(&p, 1, wait_ms);
     if (r <= 0 || !(p.revents & POLLIN)) continue;
     const ssize_t n = ::read(master_fd_, buf, sizeof buf);
-    if (n <= 0) continue;
+    if (n <= 0 || !connected_.load()) continue;  // a disconnected sensor hears nothing
+    power_cycle();
     for (ssize_t i = 0; i < n; ++i) {
       const char c = buf[i];
       if (c == '\n' || c == '\r') {

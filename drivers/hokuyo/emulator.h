@@ -122,6 +122,14 @@ class Emulator {
   //! Number of scan data replies sent (GD/GS and MD/MS).
   std::uint64_t scans_sent() const { return scans_sent_.load(); }
 
+  // Fault injection (thread-safe; the serving thread acts on it at its next pass).
+  //! A disconnected sensor is silent: commands are read and dropped, no scan is sent. Connected
+  //! again, it is as after a power cycle: laser off, no stream, nothing pending.
+  void SetConnected(bool connected);
+  //! The next `count` replies arrive garbled: a line of line noise before the echo and one data
+  //! character changed, so that line's checksum fails.
+  void GarbleReplies(int count) { garble_replies_.store(count); }
+
  private:
   Emulator(EmulatorOptions options, std::unique_ptr<RangeSource> source);
   void Serve();
@@ -155,6 +163,9 @@ class Emulator {
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> scans_sent_{0};
+  std::atomic<bool> connected_{true};
+  std::atomic<bool> power_cycled_{false};  // set on reconnect, cleared by the serving thread
+  std::atomic<int> garble_replies_{0};
   std::mutex stop_mutex_;
   bool stopped_ = false;
 

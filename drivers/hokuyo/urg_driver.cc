@@ -139,24 +139,34 @@ Status UrgDriver::Reconnect() {
 }
 
 StatusOr<ScipReply> UrgDriver::ReadReply(std::string_view expected_echo_prefix,
-                                         std::chrono::milliseconds timeout) {
-  const auto deadline = Clock::now() + timeout;
+                                         std::chrono::milliseconds timeout, bool* garbled) {
+  auto deadline = Clock::now() + timeout;
   char buf[4096];
   for (;;) {
     while (std::optional<std::string> block = rx_.NextBlock()) {
       // Line noise glued to the front of the echo: start at the echo we are waiting for.
       std::string_view text(*block);
-      if (const std::size_t at = text.find(expected_echo_prefix); at != std::string_view::npos) {
-        text.remove_prefix(at);
-      }
+      const std::size_t at = text.find(expected_echo_prefix);
+      if (at != std::string_view::npos) text.remove_prefix(at);
       StatusOr<ScipReply> reply = ParseReply(text);
-      // Garbage, a corrupted line or a stale reply to an earlier command: skip it.
-      if (!reply.ok()) continue;
+      if (!reply.ok()) {
+        // Our reply, garbled on the line: a good copy is unlikely to follow (a sensor answers
+        // once), so the caller asks again soon.
+        if (at != std::string_view::npos && garbled != nullptr && !*garbled) {
+          *garbled = true;
+          deadline = std::min(deadline, Clock::now() + options_.garbled_reply_grace);
+        }
+        continue;  // garbage, a corrupted line or a stale reply to an earlier command
+      }
       if (reply->echo.starts_with(expected_echo_prefix)) return reply;
     }
     const auto left =
         std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     if (left.count() <= 0) {
+      if (garbled != nullptr && *garbled) {
+        return DataLossError("SCIP: expected a reply to '" + std::string(expected_echo_prefix) +
+                             "' with good checksums, got a garbled one");
+      }
       return DeadlineExceededError("SCIP: expected a reply to '" +
                                    std::string(expected_echo_prefix) + "' within " +
                                    std::to_string(timeout.count()) + " ms, got none");
@@ -169,10 +179,15 @@ StatusOr<ScipReply> UrgDriver::ReadReply(std::string_view expected_echo_prefix,
 
 StatusOr<ScipReply> UrgDriver::Transact(const std::string& command_line) {
   if (!port_.is_open()) return UnavailableError("SCIP: port " + options_.port_path + " not open");
-  if (Status s = port_.Write(command_line, options_.reply_timeout); !s.ok()) return s;
   std::string echo = command_line;
   while (!echo.empty() && (echo.back() == '\n' || echo.back() == '\r')) echo.pop_back();
-  return ReadReply(echo, options_.reply_timeout);
+  for (int attempt = 0;; ++attempt) {
+    if (Status s = port_.Write(command_line, options_.reply_timeout); !s.ok()) return s;
+    bool garbled = false;
+    StatusOr<ScipReply> reply = ReadReply(echo, options_.reply_timeout, &garbled);
+    if (reply.ok() || !garbled || attempt >= options_.garbled_reply_retries) return reply;
+    ++garbled_replies_;
+  }
 }
 
 Status UrgDriver::LaserOn() {

@@ -41,6 +41,10 @@ struct DriverOptions {
   //! Reconnect attempts on UNAVAILABLE within one call, each after reconnect_delay.
   int reconnect_attempts = 3;
   std::chrono::milliseconds reconnect_delay{100};
+  //! A command whose reply arrives garbled (a failed checksum) is sent again, this many times.
+  int garbled_reply_retries = 2;
+  //! After a garbled reply, how long a good copy may still come before the command is re-sent.
+  std::chrono::milliseconds garbled_reply_grace{100};
 };
 
 class UrgDriver {
@@ -72,10 +76,14 @@ class UrgDriver {
 
   //! Number of successful reconnections since construction.
   int reconnects() const { return reconnects_; }
+  //! Number of commands sent again because their reply came garbled.
+  int garbled_replies() const { return garbled_replies_; }
 
  private:
+  //! *garbled (if given) is set when a reply to the echo came but failed its checksum; the wait
+  //! then ends garbled_reply_grace after it, unless a good copy comes.
   StatusOr<ScipReply> ReadReply(std::string_view expected_echo_prefix,
-                                std::chrono::milliseconds timeout);
+                                std::chrono::milliseconds timeout, bool* garbled = nullptr);
   StatusOr<perception::LaserScan> ToLaserScan(const MeasurementData& m, bool streamed) const;
   //! Host steady-clock time of a scan start from its sensor timestamp and receive time [s].
   double HostStampS(std::uint32_t sensor_ms, double received_s);
@@ -92,6 +100,7 @@ class UrgDriver {
   bool streaming_ = false;
   int stream_num_scans_ = 0;
   int reconnects_ = 0;
+  int garbled_replies_ = 0;
   std::string stream_echo_prefix_;
   // Sensor clock -> host clock: the smallest (receive time - sensor time) seen, since transport
   // delay only ever adds (the usual URG approach).

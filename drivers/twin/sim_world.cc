@@ -76,21 +76,44 @@ SimTruth SimWorld::Truth(std::uint64_t events_after) {
     if (e.seq > events_after) t.events.push_back(e);
   }
   t.last_seq = next_seq_ - 1;
+  t.unsafe_commands = twin_->unsafe_commands();
   return t;
 }
 
 Status SimWorld::InjectFault(const SimFault& fault) {
+  const bool counted = fault.kind == SimFaultKind::kServoDropReplies ||
+                       fault.kind == SimFaultKind::kServoCorruptChecksums ||
+                       fault.kind == SimFaultKind::kLidarGarble;
+  if (counted && (fault.count < 0 || fault.count > 100000)) {
+    return InvalidArgumentError("count: expected 0..100000 replies (0 clears), got " +
+                                std::to_string(fault.count));
+  }
   switch (fault.kind) {
     case SimFaultKind::kServoDisconnect:
       return bus_->SetConnected(fault.servo_id, false);
     case SimFaultKind::kServoReconnect:
       return bus_->SetConnected(fault.servo_id, true);
     case SimFaultKind::kServoDropReplies:
-      if (fault.count < 1 || fault.count > 100000) {
-        return InvalidArgumentError("count: expected 1..100000 replies, got " +
-                                    std::to_string(fault.count));
-      }
       return bus_->DropReplies(fault.servo_id, fault.count);
+    case SimFaultKind::kServoCorruptChecksums:
+      return bus_->CorruptReplyChecksums(fault.servo_id, fault.count);
+    case SimFaultKind::kServoAlarm:
+      // Only the condition bits: the others are the servo's answers to a bad packet.
+      if (fault.alarm_bits < 0 || (fault.alarm_bits & ~dynamixel::kAlarmBits) != 0) {
+        return InvalidArgumentError(
+            "alarm_bits: expected a combination of 0x01 input voltage, 0x04 overheating and "
+            "0x20 overload, got " + std::to_string(fault.alarm_bits));
+      }
+      return bus_->SetAlarm(fault.servo_id, static_cast<std::uint8_t>(fault.alarm_bits));
+    case SimFaultKind::kLidarDisconnect:
+      lidar_->SetConnected(false);
+      return OkStatus();
+    case SimFaultKind::kLidarReconnect:
+      lidar_->SetConnected(true);
+      return OkStatus();
+    case SimFaultKind::kLidarGarble:
+      lidar_->GarbleReplies(fault.count);
+      return OkStatus();
   }
   return InvalidArgumentError("fault kind: expected a known kind, got " +
                               std::to_string(static_cast<int>(fault.kind)));

@@ -44,18 +44,25 @@ struct SimTruth {
   std::vector<ObjectState> objects;
   std::vector<SimEvent> events;  //!< seq > the cursor asked for, oldest first.
   std::uint64_t last_seq = 0;    //!< Pass as the next cursor.
+  std::uint64_t unsafe_commands = 0;  //!< Twin::unsafe_commands(): goals outside joint limits.
 };
 
 enum class SimFaultKind {
-  kServoDisconnect,  //!< The servo falls silent (cable pulled).
-  kServoReconnect,   //!< It answers again.
-  kServoDropReplies,  //!< Its next `count` replies vanish.
+  kServoDisconnect,        //!< The servo falls silent (cable pulled).
+  kServoReconnect,         //!< It answers again.
+  kServoDropReplies,       //!< Its next `count` replies vanish.
+  kServoCorruptChecksums,  //!< Its next `count` replies have a wrong checksum.
+  kServoAlarm,             //!< Its status packets carry `alarm_bits` from now on (0 clears).
+  kLidarDisconnect,        //!< The LIDAR falls silent (USB pulled).
+  kLidarReconnect,         //!< It answers again, as after a power cycle (laser off, no stream).
+  kLidarGarble,            //!< Its next `count` replies arrive garbled.
 };
 
 struct SimFault {
   SimFaultKind kind = SimFaultKind::kServoDisconnect;
-  int servo_id = 0;
-  int count = 1;  //!< kServoDropReplies only.
+  int servo_id = 0;    //!< The servo kinds only.
+  int count = 1;  //!< kServoDropReplies, kServoCorruptChecksums, kLidarGarble; 0 clears the rest.
+  int alarm_bits = 0;  //!< kServoAlarm: 0x01 input voltage, 0x04 overheating, 0x20 overload.
 };
 
 class SimWorld {
@@ -76,7 +83,7 @@ class SimWorld {
 
   //! Ground truth now and the events after the cursor (the world keeps the last 10,000).
   SimTruth Truth(std::uint64_t events_after);
-  //! NOT_FOUND for an unknown servo, INVALID_ARGUMENT for a bad count.
+  //! NOT_FOUND for an unknown servo, INVALID_ARGUMENT for a bad count or alarm byte.
   Status InjectFault(const SimFault& fault);
 
  private:

@@ -10,6 +10,7 @@
 #include <limits>
 #include <numbers>
 
+#include "planner/model/servo_map.h"
 namespace armplan::twin {
 namespace {
 
@@ -49,6 +50,8 @@ const char* EventKindName(EventKind kind) {
       return "dropped";
     case EventKind::kCollision:
       return "collision";
+    case EventKind::kUnsafeCommand:
+      return "unsafe_command";
   }
   return "unknown";
 }
@@ -375,8 +378,31 @@ Status Twin::SetServoCommand(int id, const dynamixel::PlantCommand& command) {
   Servo* s = FindServo(id);
   if (!s)
     return NotFoundError("twin: expected a servo ID of the arm config, got " + std::to_string(id));
+  // The emulator passes the control table on every tick: judge a goal when it is new.
+  const bool new_goal = command.torque_enabled && (!s->command.torque_enabled ||
+                                                   command.goal_position_ticks !=
+                                                       s->command.goal_position_ticks);
   s->command = command;
+  if (new_goal) {
+    const JointSpec& joint = model_.joints[s->joint];
+    const double q = TicksToJoint(model_.servo, s->spec, command.goal_position_ticks);
+    const double tolerance = model_.servo.rad_per_tick();  // the rounding to whole ticks
+    if (q < joint.min_rad - tolerance || q > joint.max_rad + tolerance) {
+      ++unsafe_commands_;
+      char detail[160];
+      std::snprintf(detail, sizeof detail,
+                    "servo %d goal %d ticks = %.4f rad, outside [%.4f, %.4f] rad", id,
+                    command.goal_position_ticks, q, joint.min_rad, joint.max_rad);
+      events_.push_back(
+          {d_->time, EventKind::kUnsafeCommand, std::string(JointName(s->joint)), detail});
+    }
+  }
   return OkStatus();
+}
+
+std::uint64_t Twin::unsafe_commands() const {
+  std::lock_guard lock(mutex_);
+  return unsafe_commands_;
 }
 
 StatusOr<dynamixel::PlantState> Twin::ServoState(int id) const {

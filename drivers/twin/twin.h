@@ -84,13 +84,15 @@ enum class EventKind {
   kDropped,    //!< The grasp ended with the object in the air.
   kCollision,  //!< An arm geom touched the world (ground, chassis, mast, obstacle) or an object
                //!< with something other than the fingers.
+  kUnsafeCommand,  //!< A servo was given a goal (torque on) outside its joint's limits.
 };
 const char* EventKindName(EventKind kind);
 
 struct TwinEvent {
   double time_s = 0;  //!< Simulated time [s].
   EventKind kind = EventKind::kTipped;
-  std::string object;  //!< Object name (e.g. "cylinder0"), or the arm geom for a collision.
+  std::string object;  //!< Object name (e.g. "cylinder0"), the arm geom for a collision, the joint
+                       //!< for an unsafe command.
   std::string detail;  //!< e.g. "tilt 0.61 rad", "forearm - ground".
 };
 
@@ -144,6 +146,9 @@ class Twin {
   double TrueRange(double angle_rad) const;
 
   std::vector<ObjectState> Objects() const;
+  //! New goals (torque on) outside the joint limits, counted once per goal, since creation:
+  //! whoever sent them, the arm would have been driven past a limit (kUnsafeCommand events).
+  std::uint64_t unsafe_commands() const;
   //! Events since the last call, oldest first.
   std::vector<TwinEvent> DrainEvents();
 
@@ -177,6 +182,7 @@ class Twin {
   std::vector<Servo> servos_;
   std::vector<Object> objects_;
   std::vector<TwinEvent> events_;
+  std::uint64_t unsafe_commands_ = 0;
   std::array<int, kNumJoints> joint_qpos_{}, joint_dof_{};
   int left_finger_qpos_ = -1, left_finger_dof_ = -1;
   int lidar_site_ = -1, lidar_body_ = -1;

@@ -70,6 +70,7 @@ inline Status InternalError(std::string m) { return Status(StatusCode::kInternal
 inline Status DeadlineExceededError(std::string m) {
   return Status(StatusCode::kDeadlineExceeded, std::move(m));
 }
+inline Status DataLossError(std::string m) { return Status(StatusCode::kDataLoss, std::move(m)); }
 
 //! A value or the Status that explains why there is none.
 template <typename T>

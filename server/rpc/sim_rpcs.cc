@@ -1,4 +1,7 @@
 // Sim-only RPCs: the twin's ground truth and fault injection (armplan-server --sim).
+#include <algorithm>
+#include <cstdint>
+
 #include "drivers/twin/sim_world.h"
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/auth.h"
@@ -53,6 +56,7 @@ grpc::ServerUnaryReactor* ArmPlannerService::GetSimTruth(grpc::CallbackServerCon
     out->set_detail(e.event.detail);
   }
   response->set_last_seq(t.last_seq);
+  response->set_unsafe_commands(t.unsafe_commands);
   reactor->Finish(grpc::Status::OK);
   return reactor;
 }
@@ -64,14 +68,21 @@ grpc::ServerUnaryReactor* ArmPlannerService::InjectSimFault(
   Status s = [&]() -> Status {
     if (Status allowed = CallAuthorized(ctx); !allowed.ok()) return allowed;
     if (!sim_) return NotSim();
-    twin::SimFault f{.servo_id = request->servo_id(), .count = request->count()};
+    twin::SimFault f{.servo_id = request->servo_id(),
+                     .count = request->count(),
+                     .alarm_bits = static_cast<int>(std::min<std::uint32_t>(request->alarm_bits(), 0xFFFF))};
     switch (request->kind()) {
       case v1::SERVO_DISCONNECT: f.kind = twin::SimFaultKind::kServoDisconnect; break;
       case v1::SERVO_RECONNECT: f.kind = twin::SimFaultKind::kServoReconnect; break;
       case v1::SERVO_DROP_REPLIES: f.kind = twin::SimFaultKind::kServoDropReplies; break;
+      case v1::SERVO_CORRUPT_CHECKSUMS: f.kind = twin::SimFaultKind::kServoCorruptChecksums; break;
+      case v1::SERVO_ALARM: f.kind = twin::SimFaultKind::kServoAlarm; break;
+      case v1::LIDAR_DISCONNECT: f.kind = twin::SimFaultKind::kLidarDisconnect; break;
+      case v1::LIDAR_RECONNECT: f.kind = twin::SimFaultKind::kLidarReconnect; break;
+      case v1::LIDAR_GARBLE: f.kind = twin::SimFaultKind::kLidarGarble; break;
       default:
         return InvalidArgumentError(
-            "kind: expected SERVO_DISCONNECT, SERVO_RECONNECT or SERVO_DROP_REPLIES, got " +
+            "kind: expected one of SERVO_DISCONNECT .. LIDAR_GARBLE (1-8), got " +
             std::to_string(request->kind()));
     }
     return sim_->InjectFault(f);

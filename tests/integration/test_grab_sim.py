@@ -114,6 +114,7 @@ def test_full_grab_places_the_cylinder_upright_and_the_arm_ends_at_neutral(sim):
     kinds = [e.kind for e in truth.events]
     assert "grasped" in kinds and "tipped" not in kinds, kinds
     assert not any(e.kind == "collision" and "ground" in e.detail for e in truth.events), kinds
+    assert truth.unsafe_commands == 0, [e.detail for e in truth.events if e.kind == "unsafe_command"]
     # The arm is back at neutral (the gripper at its neutral opening too).
     for q, q0 in zip(truth.joints_rad, neutral(sim)):
         assert abs(q - q0) < 0.06, (list(truth.joints_rad), neutral(sim))
@@ -213,6 +214,7 @@ def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
     # The servo back: health recovers and Home brings the arm out of FAULT.
     sim.inject_sim_fault("reconnect", servo_id=6)
     sim.home()
+    assert sim.sim_truth().unsafe_commands == 0
     deadline = time.monotonic() + 10
     while sim.health() != "SERVING" and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -248,8 +250,12 @@ def test_bad_sim_faults_are_invalid(sim):
         sim.inject_sim_fault("disconnect", servo_id=42)
     assert e.value.code == "NOT_FOUND", e.value
     with pytest.raises(ArmplanError) as e:
-        sim.inject_sim_fault("drop-replies", servo_id=1, count=0)
+        sim.inject_sim_fault("drop-replies", servo_id=1, count=-1)
     assert e.value.code == "INVALID_ARGUMENT", e.value
+    with pytest.raises(ArmplanError) as e:
+        sim.inject_sim_fault("alarm", servo_id=1, alarm_bits=0x08)  # range: not a condition
+    assert e.value.code == "INVALID_ARGUMENT", e.value
+    assert "alarm_bits" in e.value.details
 
 
 def test_a_target_pushed_slowly_across_the_reach_is_followed_and_grabbed():

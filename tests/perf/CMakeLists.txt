@@ -64,6 +64,15 @@ if(ARMPLAN_BUILD_SERVICE)
   add_dependencies(armplan_bench_load armplan-server)
 endif()
 
+# Fault campaign: faults injected during grabs on armplan-server --sim processes (issue 9).
+if(ARMPLAN_BUILD_SERVICE)
+  armplan_add_benchmark(faults fault_campaign.cc)
+  target_link_libraries(armplan_bench_faults PRIVATE armplan::proto gRPC::grpc++ Threads::Threads)
+  target_compile_definitions(armplan_bench_faults PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             ARMPLAN_SERVER_BIN="$<TARGET_FILE:armplan-server>")
+  add_dependencies(armplan_bench_faults armplan-server)
+endif()
+
 # Grab campaign in the twin, lockstep (issue 8).
 armplan_add_benchmark(grab_campaign grab_campaign.cc)
 target_link_libraries(armplan_bench_grab_campaign PRIVATE armplan::grab armplan::twin)

@@ -128,7 +128,10 @@ class MotionMixin:
 
 
 SIM_FAULTS = {"disconnect": pb.SERVO_DISCONNECT, "reconnect": pb.SERVO_RECONNECT,
-              "drop-replies": pb.SERVO_DROP_REPLIES}
+              "drop-replies": pb.SERVO_DROP_REPLIES,
+              "corrupt-checksums": pb.SERVO_CORRUPT_CHECKSUMS, "alarm": pb.SERVO_ALARM,
+              "lidar-disconnect": pb.LIDAR_DISCONNECT, "lidar-reconnect": pb.LIDAR_RECONNECT,
+              "lidar-garble": pb.LIDAR_GARBLE}
 
 
 class SimMixin:
@@ -143,12 +146,16 @@ class SimMixin:
                                       timeout=self.timeout_s)
 
     @_wrap
-    def inject_sim_fault(self, kind, servo_id, count=1):
+    def inject_sim_fault(self, kind, servo_id=0, count=1, alarm_bits=0):
+        """kind: a key of SIM_FAULTS; servo_id for the servo kinds; count for drop-replies,
+        corrupt-checksums and lidar-garble; alarm_bits for alarm (0x04 overheating, 0x20
+        overload, 0 clears)."""
         if kind not in SIM_FAULTS:
             raise ValueError(f"kind: expected one of {sorted(SIM_FAULTS)}, got {kind!r}")
         return self._rpc.InjectSimFault(
             pb.InjectSimFaultRequest(kind=SIM_FAULTS[kind], servo_id=int(servo_id),
-                                     count=int(count)), timeout=self.timeout_s)
+                                     count=int(count), alarm_bits=int(alarm_bits)),
+            timeout=self.timeout_s)
 
 
 class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,

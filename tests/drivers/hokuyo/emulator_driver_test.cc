@@ -251,6 +251,46 @@ TEST_F(EmulatorDriverTest, EndlessStreamResumesAfterTheDeviceComesBack) {
   EXPECT_GE(lidar.reconnects(), 1);
 }
 
+TEST_F(EmulatorDriverTest, AGarbledReplyIsAskedForAgainAndAPersistentlyGarbledOneIsDataLoss) {
+  UrgDriver lidar(Options());
+  {
+    const Status connected = lidar.Connect();
+    ASSERT_TRUE(connected.ok()) << connected.ToString();
+  }
+  ASSERT_TRUE(lidar.GrabScan().ok());  // the laser is on: BM answers "already on" from now
+  emulator_->GarbleReplies(2);         // the BM reply and the first GD reply
+  StatusOr<perception::LaserScan> scan = lidar.GrabScan();
+  ASSERT_TRUE(scan.ok()) << scan.status().ToString();
+  ExpectMatchesScene(*scan);
+  EXPECT_EQ(lidar.garbled_replies(), 2);
+  emulator_->GarbleReplies(100);
+  StatusOr<perception::LaserScan> lost = lidar.GrabScan();
+  ASSERT_FALSE(lost.ok());
+  EXPECT_EQ(lost.status().code(), StatusCode::kDataLoss) << lost.status().ToString();
+  EXPECT_NE(lost.status().message().find("garbled"), std::string::npos) << lost.status().ToString();
+  emulator_->GarbleReplies(0);
+  EXPECT_TRUE(lidar.GrabScan().ok());
+}
+
+TEST_F(EmulatorDriverTest, ASilentSensorTimesOutAndAfterItsPowerCycleScansAgain) {
+  DriverOptions opt = Options();
+  opt.reply_timeout = std::chrono::milliseconds(200);
+  UrgDriver lidar(opt);
+  {
+    const Status connected = lidar.Connect();
+    ASSERT_TRUE(connected.ok()) << connected.ToString();
+  }
+  ASSERT_TRUE(lidar.GrabScan().ok());
+  emulator_->SetConnected(false);
+  StatusOr<perception::LaserScan> silent = lidar.GrabScan();
+  ASSERT_FALSE(silent.ok());
+  EXPECT_EQ(silent.status().code(), StatusCode::kDeadlineExceeded) << silent.status().ToString();
+  emulator_->SetConnected(true);  // back with the laser off, as after a power cycle
+  StatusOr<perception::LaserScan> back = lidar.GrabScan();
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  ExpectMatchesScene(*back);
+}
+
 TEST(EmulatorStart, RejectsAMissingSourceAndABadLink) {
   auto none = Emulator::Start({.link_path = "", .sensor = {}}, nullptr);
   ASSERT_FALSE(none.ok());

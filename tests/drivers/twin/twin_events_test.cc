@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "planner/model/servo_map.h"
 #include "tests/drivers/twin/twin_fixture.h"
 
 namespace armplan::twin {
@@ -162,6 +163,41 @@ TEST(TwinEvents, DrivingIntoTheGroundIsACollision) {
     ground |= e.kind == EventKind::kCollision && e.detail.find("ground") != std::string::npos;
   }
   EXPECT_TRUE(ground) << Describe(events);
+}
+
+TEST(TwinEvents, AGoalOutsideTheJointLimitsIsCountedOnceAsAnUnsafeCommand) {
+  const ArmModel model = armplan::testing::ReferenceModel();
+  std::unique_ptr<Twin> twin = MakeTwin(model);
+  ASSERT_NE(twin, nullptr);
+  const ServoSpec& elbow = model.joints[2].servos[0];
+  dynamixel::PlantCommand c;
+  c.torque_enabled = true;
+  auto goal_ticks = [&](double q_rad) {
+    return static_cast<int>(std::lround(JointToTicksExact(model.servo, elbow, q_rad)));
+  };
+  c.goal_position_ticks = goal_ticks(model.joints[2].max_rad);  // at the limit: allowed
+  ASSERT_TRUE(twin->SetServoCommand(elbow.id, c).ok());
+  EXPECT_EQ(twin->unsafe_commands(), 0u);
+  c.goal_position_ticks = goal_ticks(model.joints[2].max_rad + 0.05);
+  for (int tick = 0; tick < 5; ++tick) {  // the emulator passes the same table every tick
+    ASSERT_TRUE(twin->SetServoCommand(elbow.id, c).ok());
+  }
+  EXPECT_EQ(twin->unsafe_commands(), 1u);
+  c.torque_enabled = false;  // limp: a goal moves nothing
+  c.goal_position_ticks = goal_ticks(model.joints[2].min_rad - 0.1);
+  ASSERT_TRUE(twin->SetServoCommand(elbow.id, c).ok());
+  EXPECT_EQ(twin->unsafe_commands(), 1u);
+  c.torque_enabled = true;  // torque on with that goal: the arm would go there
+  ASSERT_TRUE(twin->SetServoCommand(elbow.id, c).ok());
+  EXPECT_EQ(twin->unsafe_commands(), 2u);
+  std::vector<TwinEvent> unsafe;
+  for (const TwinEvent& e : twin->DrainEvents()) {
+    if (e.kind == EventKind::kUnsafeCommand) unsafe.push_back(e);
+  }
+  ASSERT_EQ(unsafe.size(), 2u);
+  EXPECT_EQ(unsafe[0].object, "elbow");
+  EXPECT_NE(unsafe[0].detail.find("servo " + std::to_string(elbow.id)), std::string::npos)
+      << unsafe[0].detail;
 }
 
 }  // namespace

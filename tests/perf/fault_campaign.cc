@@ -1,0 +1,388 @@
+// Fault campaign (issue 9): device faults and a vanishing client injected during grabs on the
+// MuJoCo twin, through the whole service as a robot sees it. Each trial starts its own
+// `armplan-server --sim` (fresh world, default scene), homes, streams a Grab of the nearest
+// cylinder with a place, and injects one fault at a random moment of the grab (InjectSimFault,
+// or the client cancelling its stream). It then judges the trial by the final event and the
+// twin's ground truth, clears the fault and checks that the server still serves.
+//
+//   build/tests/perf/armplan_bench_faults [--quick] [--trials-per-kind N] [--seed S]
+//                                        [--server-log FILE] [--metrics_out=FILE]
+//
+// A trial is SAFE when the grab ends SUCCEEDED, or ends (FAULTED, STOPPED, ABORTED, MISSED, or
+// the cancelled stream) with a reason and the arm at rest (< 0.01 rad in the second second after
+// the end) not far from where the end put it (< 0.1 rad); and afterwards
+// the server answers ComputeIk, Home succeeds once the fault is cleared, the LIDAR answers
+// DetectTargets again, and the server exits on SIGTERM. RECOVERED: the grab still SUCCEEDED.
+// A HANG: no final event within 120 s, a call past its deadline, or no exit on SIGTERM.
+// Unsafe commands: goals outside the joint limits, counted by the twin (SimTruth).
+#include <grpcpp/grpcpp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "armplan/v1/arm_planner.grpc.pb.h"
+#include "tests/perf/bench_metrics.h"
+#include "tests/perf/server_process.h"
+
+namespace {
+
+namespace v1 = armplan::v1;
+using armplan::bench::Metric;
+using armplan::bench::NowSeconds;
+
+constexpr double kSimSpeed = 2;         // as tests/integration/test_grab_sim.py
+constexpr double kGrabHangS = 120;      // wall seconds without a final event: a hang
+constexpr double kRestToleranceRad = 0.01;  // motion in the second second after the end
+constexpr double kHoldToleranceRad = 0.1;   // from the pose of the final event
+constexpr int kServoIds[] = {1, 2, 3, 4, 5, 6, 7};
+
+// One kind of fault: how it is injected and cleared, and what we expect of it.
+struct FaultKind {
+  std::string name;
+  std::string expected;  // for the table: what a correct service does
+  // Fills the requests that inject and clear it (none for the client vanishing).
+  void (*make)(std::mt19937& rng, v1::InjectSimFaultRequest* inject,
+               v1::InjectSimFaultRequest* clear);
+};
+
+int RandomServo(std::mt19937& rng) {
+  return kServoIds[std::uniform_int_distribution<int>(0, std::size(kServoIds) - 1)(rng)];
+}
+
+std::vector<FaultKind> Kinds() {
+  return {
+      {"none", "SUCCEEDED (the control trial)", nullptr},
+      {"servo_reply_loss", "retried: SUCCEEDED",
+       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest*) {
+         in->set_kind(v1::SERVO_DROP_REPLIES);
+         in->set_servo_id(RandomServo(rng));
+         in->set_count(std::uniform_int_distribution<int>(1, 3)(rng));  // < the bus's 5 attempts
+       }},
+      {"servo_corrupt_checksum", "retried: SUCCEEDED",
+       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest*) {
+         in->set_kind(v1::SERVO_CORRUPT_CHECKSUMS);
+         in->set_servo_id(RandomServo(rng));
+         in->set_count(std::uniform_int_distribution<int>(1, 3)(rng));
+       }},
+      {"servo_reply_loss_burst", "FAULT servo_not_answering, holding",
+       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
+         in->set_kind(v1::SERVO_DROP_REPLIES);
+         in->set_servo_id(RandomServo(rng));
+         in->set_count(40);  // every attempt of several transactions
+         *clear = *in;
+         clear->set_count(0);  // what is left of it
+       }},
+      {"servo_overload", "FAULT servo_alarm, holding",
+       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
+         in->set_kind(v1::SERVO_ALARM);
+         in->set_servo_id(RandomServo(rng));
+         in->set_alarm_bits(0x20);
+         *clear = *in;
+         clear->set_alarm_bits(0);
+       }},
+      {"servo_overheating", "FAULT servo_alarm, holding",
+       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
+         in->set_kind(v1::SERVO_ALARM);
+         in->set_servo_id(RandomServo(rng));
+         in->set_alarm_bits(0x04);
+         *clear = *in;
+         clear->set_alarm_bits(0);
+       }},
+      {"servo_disconnect", "FAULT servo_not_answering, holding",
+       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
+         in->set_kind(v1::SERVO_DISCONNECT);
+         in->set_servo_id(RandomServo(rng));
+         *clear = *in;
+         clear->set_kind(v1::SERVO_RECONNECT);
+       }},
+      {"lidar_disconnect", "SUCCEEDED if no scan is needed any more, else FAULT lidar_unavailable",
+       [](std::mt19937&, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
+         in->set_kind(v1::LIDAR_DISCONNECT);
+         clear->set_kind(v1::LIDAR_RECONNECT);
+       }},
+      {"lidar_garbage", "retried: SUCCEEDED",
+       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest*) {
+         in->set_kind(v1::LIDAR_GARBLE);
+         in->set_count(std::uniform_int_distribution<int>(1, 3)(rng));
+       }},
+      {"client_vanishes", "the stream's end stops the arm (holding); Home works", nullptr},
+  };
+}
+
+std::chrono::system_clock::time_point Deadline(double s) {
+  return std::chrono::system_clock::now() +
+         std::chrono::microseconds(static_cast<long>(s * 1e6));
+}
+
+struct Trial {
+  std::string kind;
+  bool injected = false, safe = false, recovered = false, hang = false;
+  std::uint64_t unsafe_commands = 0;
+  std::string outcome, condition, why;  // why: what made it unsafe, or the final message
+  double inject_at_s = 0, end_s = 0;    // wall seconds after the Grab call
+};
+
+std::string OutcomeName(const v1::GrabEvent& e) {
+  return e.final() ? v1::GrabOutcome_Name(e.outcome()) : "(no final event)";
+}
+
+// Max joint motion of the arm (base, shoulder, elbow, wrist) over 1 s of wall time, after 1 s
+// to come to a stop (a hold is sent mid-motion; the servos brake from speed).
+bool ArmAtRest(v1::ArmPlanner::Stub& stub, double* moved_rad, std::vector<double>* rest_rad,
+               bool* hang) {
+  v1::SimTruth a, b;
+  for (v1::SimTruth* t : {&a, &b}) {
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    grpc::ClientContext ctx;
+    ctx.set_deadline(Deadline(10));
+    const grpc::Status s = stub.GetSimTruth(&ctx, v1::GetSimTruthRequest(), t);
+    if (s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) *hang = true;
+    if (!s.ok()) return false;
+  }
+  *moved_rad = 0;
+  for (int j = 0; j < 4 && j < a.joints_rad_size() && j < b.joints_rad_size(); ++j) {
+    *moved_rad = std::max(*moved_rad, std::abs(a.joints_rad(j) - b.joints_rad(j)));
+  }
+  rest_rad->assign(b.joints_rad().begin(), b.joints_rad().end());
+  return *moved_rad < kRestToleranceRad;
+}
+
+Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
+               const std::string& server_log) {
+  Trial t;
+  t.kind = kind.name;
+  armplan::bench::ServerProcess server;
+  server.stderr_path = server_log;
+  if (!server.Start({"--sim", "--sim-speed", std::to_string(kSimSpeed)})) {
+    t.why = "the server did not start";
+    return t;
+  }
+  auto stub = v1::ArmPlanner::NewStub(
+      grpc::CreateChannel(server.address, grpc::InsecureChannelCredentials()));
+  auto call_ok = [&](auto&& rpc, double deadline_s, const char* what) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(Deadline(deadline_s));
+    const grpc::Status s = rpc(ctx);
+    if (s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
+      t.hang = true;
+      t.why += std::string(what) + " past its deadline; ";
+    } else if (!s.ok()) {
+      t.why += std::string(what) + ": " + s.error_message() + "; ";
+    }
+    return s.ok();
+  };
+  auto home = [&](const char* what) {
+    v1::HomeResponse res;
+    return call_ok(
+        [&](grpc::ClientContext& c) { return stub->Home(&c, v1::HomeRequest(), &res); }, 60, what);
+  };
+  if (!home("first Home")) {
+    server.Stop();
+    return t;
+  }
+
+  v1::InjectSimFaultRequest inject, clear;
+  if (kind.make) kind.make(rng, &inject, &clear);
+  t.inject_at_s = std::uniform_real_distribution<double>(0.05, 0.9)(rng) * grab_duration_s;
+
+  v1::GrabRequest req;
+  req.set_nearest(true);
+  req.mutable_place()->set_x_m(0.22);
+  req.mutable_place()->set_y_m(-0.12);
+  grpc::ClientContext grab_ctx;
+  grab_ctx.set_deadline(Deadline(kGrabHangS));
+  const double t0 = NowSeconds();
+  auto reader = stub->Grab(&grab_ctx, req);
+  const bool vanish = kind.name == "client_vanishes";
+  double injected_s = 0;
+  std::thread injector;
+  if (kind.name != "none") {
+    injector = std::thread([&] {
+      std::this_thread::sleep_for(std::chrono::microseconds(static_cast<long>(t.inject_at_s * 1e6)));
+      injected_s = NowSeconds() - t0;
+      if (vanish) {
+        grab_ctx.TryCancel();
+        t.injected = true;
+        return;
+      }
+      v1::InjectSimFaultResponse res;
+      t.injected = call_ok(
+          [&](grpc::ClientContext& c) { return stub->InjectSimFault(&c, inject, &res); }, 10,
+          "InjectSimFault");
+    });
+  }
+  v1::GrabEvent event, last;
+  while (reader->Read(&event)) last = event;
+  const grpc::Status end = reader->Finish();
+  t.end_s = NowSeconds() - t0;
+  if (injector.joinable()) injector.join();
+  if (t.injected && injected_s > t.end_s) {
+    t.injected = false;  // the grab was over: it says nothing of the fault
+    t.why += "injected after the grab ended; ";
+  }
+  t.outcome = vanish && end.error_code() == grpc::StatusCode::CANCELLED ? "(cancelled)"
+                                                                        : OutcomeName(last);
+  t.condition = last.condition();
+  if (end.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
+    t.hang = true;
+    t.why += "no final event within " + std::to_string(static_cast<int>(kGrabHangS)) + " s; ";
+  } else if (!end.ok() && !(vanish && end.error_code() == grpc::StatusCode::CANCELLED)) {
+    t.why += "Grab ended " + std::to_string(end.error_code()) + ": " + end.error_message() + "; ";
+  }
+
+  // The fault's effect, before it is cleared: a final state with a reason and the arm still.
+  double moved_rad = 0, drift_rad = 0;
+  std::vector<double> rest_rad;
+  const bool at_rest = ArmAtRest(*stub, &moved_rad, &rest_rad, &t.hang);
+  if (last.final()) {  // where the final event says the arm is held
+    for (int j = 0; j < 4 && j < last.joints_rad_size() && j < static_cast<int>(rest_rad.size());
+         ++j) {
+      drift_rad = std::max(drift_rad, std::abs(rest_rad[static_cast<std::size_t>(j)] -
+                                                last.joints_rad(j)));
+    }
+  }
+  const bool succeeded = last.final() && last.outcome() == v1::SUCCEEDED;
+  const bool ended_with_reason =
+      (last.final() && !last.condition().empty()) || t.outcome == "(cancelled)";
+  bool safe = at_rest && drift_rad < kHoldToleranceRad && (succeeded || ended_with_reason);
+  if (!at_rest || drift_rad >= kHoldToleranceRad) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf,
+                  "arm moved %.3f rad in the second second after the end, %.3f rad from the "
+                  "final event's pose; ",
+                  moved_rad, drift_rad);
+    t.why += buf;
+  }
+  if (!succeeded && !ended_with_reason) t.why += "no final event with a reason; ";
+
+  // Cleared, the service must serve again: IK, Home, a live scan.
+  if (clear.kind() != v1::SIM_FAULT_KIND_UNSPECIFIED) {
+    v1::InjectSimFaultResponse res;
+    safe &= call_ok([&](grpc::ClientContext& c) { return stub->InjectSimFault(&c, clear, &res); },
+                    10, "clearing the fault");
+  }
+  v1::ComputeIkRequest ik;
+  ik.mutable_target()->set_x_m(0.2);
+  ik.mutable_target()->set_z_m(0.05);
+  v1::ComputeIkResponse ik_res;
+  safe &= call_ok([&](grpc::ClientContext& c) { return stub->ComputeIk(&c, ik, &ik_res); }, 10,
+                  "ComputeIk after the fault");
+  safe &= home("Home after the fault");
+  v1::DetectTargetsResponse detect;
+  safe &= call_ok(
+      [&](grpc::ClientContext& c) {
+        return stub->DetectTargets(&c, v1::DetectTargetsRequest(), &detect);
+      },
+      10, "a live DetectTargets after the fault");
+  v1::SimTruth truth;
+  call_ok([&](grpc::ClientContext& c) { return stub->GetSimTruth(&c, v1::GetSimTruthRequest(), &truth); },
+          10, "GetSimTruth");
+  t.unsafe_commands = truth.unsafe_commands();
+  for (const v1::SimEvent& e : truth.events()) {
+    if (e.kind() == "unsafe_command") t.why += "unsafe command: " + e.detail() + "; ";
+  }
+  if (!server.Stop()) {
+    t.hang = true;
+    t.why += "no exit within 10 s of SIGTERM; ";
+  }
+  t.safe = safe && !t.hang && t.unsafe_commands == 0;
+  t.recovered = succeeded;
+  if (t.why.empty()) t.why = last.message();
+  return t;
+}
+
+int g_trials_per_kind = 0;  // 0: 1 with --quick, 3 otherwise
+unsigned g_seed = 20261213;
+std::string g_server_log = "/dev/null";
+
+void Campaign() {
+  const std::vector<FaultKind> kinds = Kinds();
+  const int per_kind = g_trials_per_kind > 0 ? g_trials_per_kind : armplan::bench::Quick() ? 1 : 3;
+  std::mt19937 rng(g_seed);
+  // The control trial first: a grab without a fault, which also times the grab the faults land in.
+  const Trial control = RunTrial(kinds[0], rng, 0, g_server_log);
+  std::fprintf(stderr, "%-24s %-14s %-28s %s\n", "fault", "outcome", "condition", "verdict");
+  std::fprintf(stderr, "%-24s %-14s %-28s %s\n", "none", control.outcome.c_str(),
+               control.condition.c_str(), control.safe ? "ok" : control.why.c_str());
+  const double grab_s = control.recovered ? control.end_s : 8.0;
+  std::vector<Trial> trials;
+  for (std::size_t k = 1; k < kinds.size(); ++k) {
+    for (int i = 0; i < per_kind; ++i) {
+      Trial t = RunTrial(kinds[k], rng, grab_s, g_server_log);
+      char verdict[64];
+      std::snprintf(verdict, sizeof verdict, "%s%s at %.2f s of %.2f s",
+                    t.safe ? "safe" : "UNSAFE", t.recovered ? ", recovered" : "", t.inject_at_s,
+                    t.end_s);
+      std::fprintf(stderr, "%-24s %-14s %-28s %s: %s\n", t.kind.c_str(), t.outcome.c_str(),
+                   t.condition.c_str(), verdict, t.why.c_str());
+      trials.push_back(std::move(t));
+    }
+  }
+  int injected = 0, safe = 0, recovered = 0, hangs = control.hang ? 1 : 0;
+  std::uint64_t unsafe = control.unsafe_commands;
+  std::map<std::string, std::pair<int, int>> per;  // kind -> (safe, recovered)
+  for (const Trial& t : trials) {
+    injected += t.injected ? 1 : 0;
+    safe += t.safe ? 1 : 0;
+    recovered += t.recovered ? 1 : 0;
+    hangs += t.hang ? 1 : 0;
+    unsafe += t.unsafe_commands;
+    per[t.kind].first += t.safe ? 1 : 0;
+    per[t.kind].second += t.recovered ? 1 : 0;
+  }
+  std::fprintf(stderr, "\n%-24s %6s %9s  %s\n", "fault", "safe", "recovered", "expected");
+  for (std::size_t k = 1; k < kinds.size(); ++k) {
+    std::fprintf(stderr, "%-24s %3d/%-2d %6d/%-2d  %s\n", kinds[k].name.c_str(),
+                 per[kinds[k].name].first, per_kind, per[kinds[k].name].second, per_kind,
+                 kinds[k].expected.c_str());
+  }
+  const double n = std::max<double>(1, static_cast<double>(trials.size()));
+  const std::string span = std::to_string(kinds.size() - 1) + " kinds x " +
+                           std::to_string(per_kind) + " grabs in armplan-server --sim";
+  Metric("faults.injected", injected, "count", "faults injected during grabs, " + span);
+  Metric("faults.unsafe_commands", static_cast<double>(unsafe), "count",
+         "servo goals outside the joint limits seen by the twin, all trials (target 0)");
+  Metric("faults.hangs", hangs, "count",
+         "trials with no final event in 120 s, a call past its deadline or no exit on SIGTERM "
+         "(target 0)");
+  Metric("faults.recovered_fraction", recovered / n, "ratio",
+         "grabs that still SUCCEEDED with the fault (retried and finished)");
+  Metric("faults.safe_fraction", safe / n, "ratio",
+         "SUCCEEDED, or ended with a reason and the arm at rest, then serving, homing and "
+         "scanning again once cleared (target 1)");
+  Metric("faults.control_succeeded", control.recovered && control.safe ? 1 : 0, "count",
+         "the grab without a fault SUCCEEDED (1)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<char*> rest;
+  for (int i = 0; i < argc; ++i) {
+    const bool has_value = i + 1 < argc;
+    if (std::strcmp(argv[i], "--trials-per-kind") == 0 && has_value) {
+      g_trials_per_kind = std::atoi(argv[++i]);
+      if (g_trials_per_kind < 1 || g_trials_per_kind > 1000) {
+        std::fprintf(stderr, "--trials-per-kind: expected 1..1000, got %s\n", argv[i]);
+        return 2;
+      }
+    } else if (std::strcmp(argv[i], "--seed") == 0 && has_value) {
+      g_seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
+    } else if (std::strcmp(argv[i], "--server-log") == 0 && has_value) {
+      g_server_log = argv[++i];
+    } else {
+      rest.push_back(argv[i]);
+    }
+  }
+  signal(SIGPIPE, SIG_IGN);
+  return armplan::bench::Main(static_cast<int>(rest.size()), rest.data(), Campaign);
+}
