@@ -14,6 +14,7 @@ namespace {
 
 constexpr int kAddrModel = 0, kAddrReturnDelay = 5, kAddrStatusReturnLevel = 16;
 constexpr int kAddrTorqueEnable = 24, kAddrGoal = 30, kAddrMovingSpeed = 32, kAddrPresent = 36;
+constexpr int kAddrMaxTorque = 14, kAddrTorqueLimit = 34;
 
 std::string Format(const char* fmt, auto... args) {
   char buf[300];
@@ -218,6 +219,18 @@ Status ArmServos::SetMovingSpeed(int moving_speed) {
 }
 
 Status ArmServos::SetTorqueEnabled(bool enabled) {
+  if (enabled) {
+    // An alarm shutdown (a condition named in register 18: overload, overheating) left the
+    // torque limit at 0, and torque on would still be limp: back to its power-up value first,
+    // the servo's Max Torque (EEPROM).
+    std::vector<SyncWriteEntry> limits;
+    for (int id : ServoIds()) {
+      StatusOr<ServoReply> r = bus_.Read(id, kAddrMaxTorque, 2);
+      if (!r.ok()) return r.status();
+      limits.push_back({static_cast<uint8_t>(id), {r->data[0], r->data[1]}});
+    }
+    if (Status s = bus_.SyncWrite(kAddrTorqueLimit, 2, limits); !s.ok()) return s;
+  }
   std::vector<SyncWriteEntry> entries;
   for (int id : ServoIds()) entries.push_back({static_cast<uint8_t>(id), {enabled ? uint8_t{1} : uint8_t{0}}});
   return bus_.SyncWrite(kAddrTorqueEnable, 1, entries);

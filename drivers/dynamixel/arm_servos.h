@@ -89,7 +89,8 @@ class ArmServos {
                                 const std::array<int, kNumJoints>& moving_speed_units);
   //! Moving speed (0.111 rpm per unit) for every servo in one SYNC_WRITE.
   Status SetMovingSpeed(int moving_speed);
-  //! Torque on/off for every servo in one SYNC_WRITE.
+  //! Torque on/off for every servo in one SYNC_WRITE. On: each servo's torque limit is first
+  //! restored to its Max Torque (an alarm shutdown had set it to 0).
   Status SetTorqueEnabled(bool enabled);
   //! Present position, speed and load of every servo (one 6-byte READ each).
   StatusOr<ArmFeedback> ReadFeedback();

@@ -134,6 +134,27 @@ TEST_F(ArmServosTest, FeedbackReachesTheGoalInJointSpace) {
   for (const ServoFeedback& s : fb->servos) EXPECT_EQ(s.alarm_bits, 0);
 }
 
+TEST_F(ArmServosTest, TorqueOnAfterAnAlarmShutdownRestoresTheTorqueLimit) {
+  ArmServos arm(*bus_, model_);
+  ASSERT_TRUE(arm.Configure().ok());
+  ASSERT_TRUE(arm.SetTorqueEnabled(true).ok());
+  ASSERT_TRUE(emulator_->SetAlarm(1, 0x20).ok());  // overload: alarm shutdown (register 18)
+  for (int i = 0; i < 100 && TableValue(1, 34, 2) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(TableValue(1, 34, 2), 0) << "the emulator's alarm shutdown";
+  ASSERT_TRUE(emulator_->SetAlarm(1, 0).ok());
+  ASSERT_TRUE(arm.SetTorqueEnabled(true).ok());
+  EXPECT_EQ(TableValue(1, 34, 2), TableValue(1, 14, 2));  // Max Torque, the power-up value
+  EXPECT_GT(TableValue(1, 34, 2), 0);
+  const JointVector goal{0.3, 0, 1.2, 0, 0.2};
+  ASSERT_TRUE(arm.SetGoalJoints(goal).ok());
+  WaitUntilStill(arm);
+  StatusOr<ArmFeedback> fb = arm.ReadFeedback();
+  ASSERT_TRUE(fb.ok()) << fb.status().ToString();
+  EXPECT_NEAR(fb->joints_rad[0], 0.3, 0.02);  // the base moves again
+}
+
 TEST_F(ArmServosTest, GripperStopsWhenLoadPassesTheThreshold) {
   ArmServosOptions options;
   options.gripper_load_threshold = 300;
