@@ -130,8 +130,8 @@ void Emulator::Send(const std::string& reply) {
   std::string bytes = reply;
   if (garble_replies_.load() > 0) {
     garble_replies_.fetch_sub(1);
-    // One character of the last data line's payload changed (its checksum no longer matches),
-    // behind a line of noise glued to the front of the echo.
+    // The last line's last character (before its sum and the "\n\n") changed, so its checksum
+    // fails, behind noise glued to the front of the echo.
     const std::size_t end = bytes.size() >= 3 ? bytes.size() - 3 : 0;  // before "sum\n\n"
     if (end > 0) bytes[end - 1] = bytes[end - 1] == '0' ? '1' : '0';
     bytes = "\x13~garbled\x7f" + bytes;

@@ -126,8 +126,8 @@ class Emulator {
   //! A disconnected sensor is silent: commands are read and dropped, no scan is sent. Connected
   //! again, it is as after a power cycle: laser off, no stream, nothing pending.
   void SetConnected(bool connected);
-  //! The next `count` replies arrive garbled: a line of line noise before the echo and one data
-  //! character changed, so that line's checksum fails.
+  //! The next `count` replies arrive garbled: noise glued to the front of the echo and the last
+  //! line's last character changed, so that line's checksum fails. 0 cancels what is left.
   void GarbleReplies(int count) { garble_replies_.store(count); }
 
  private:

@@ -11,6 +11,7 @@
 #include <numbers>
 
 #include "planner/model/servo_map.h"
+
 namespace armplan::twin {
 namespace {
 

@@ -55,22 +55,20 @@ armplan_add_benchmark(grab grab_bench.cc)
 target_link_libraries(armplan_bench_grab PRIVATE armplan::grab)
 target_compile_definitions(armplan_bench_grab PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# Load and soak against an armplan-server process: 64 clients, mixed calls, server RSS (issue 9).
 if(ARMPLAN_BUILD_SERVICE)
-  armplan_add_benchmark(load load_bench.cc)
-  target_link_libraries(armplan_bench_load PRIVATE armplan::proto gRPC::grpc++ Threads::Threads)
-  target_compile_definitions(armplan_bench_load PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                             ARMPLAN_SERVER_BIN="$<TARGET_FILE:armplan-server>")
-  add_dependencies(armplan_bench_load armplan-server)
-endif()
-
-# Fault campaign: faults injected during grabs on armplan-server --sim processes (issue 9).
-if(ARMPLAN_BUILD_SERVICE)
-  armplan_add_benchmark(faults fault_campaign.cc)
-  target_link_libraries(armplan_bench_faults PRIVATE armplan::proto gRPC::grpc++ Threads::Threads)
-  target_compile_definitions(armplan_bench_faults PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                             ARMPLAN_SERVER_BIN="$<TARGET_FILE:armplan-server>")
-  add_dependencies(armplan_bench_faults armplan-server)
+  # A benchmark that starts armplan-server processes and talks to them (server_process.h).
+  function(armplan_add_server_benchmark name)
+    armplan_add_benchmark(${name} ${ARGN})
+    target_link_libraries(armplan_bench_${name} PRIVATE armplan::proto gRPC::grpc++ Threads::Threads)
+    target_compile_definitions(armplan_bench_${name} PRIVATE
+                               ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                               ARMPLAN_SERVER_BIN="$<TARGET_FILE:armplan-server>")
+    add_dependencies(armplan_bench_${name} armplan-server)
+  endfunction()
+  # Load and soak: 64 clients, mixed calls, server RSS (issue 9).
+  armplan_add_server_benchmark(load load_bench.cc)
+  # Fault campaign: faults injected during grabs on armplan-server --sim (issue 9, docs/FAULTS.md).
+  armplan_add_server_benchmark(faults fault_campaign.cc)
 endif()
 
 # Grab campaign in the twin, lockstep (issue 8).
