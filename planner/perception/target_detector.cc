@@ -60,6 +60,8 @@ std::string_view TargetVerdictName(TargetVerdict verdict) {
       return "out_of_reach";
     case TargetVerdict::kFitFailed:
       return "fit_failed";
+    case TargetVerdict::kArm:
+      return "arm";
   }
   return "unknown";
 }
@@ -85,6 +87,9 @@ std::string VerdictMessage(const Target& t) {
                                   : std::string());
     case TargetVerdict::kFitFailed:
       return "circle fit failed";
+    case TargetVerdict::kArm:
+      return "the arm itself: centre " + Mm(t.verdict_value) + " from a link's crossing of the scan "
+             "plane (within " + Mm(t.verdict_limit) + ")";
   }
   return "unknown";
 }
@@ -148,6 +153,45 @@ void TargetDetector::Judge(Target* t) const {
     return;
   }
   t->verdict = TargetVerdict::kGraspable;
+}
+
+void TargetDetector::MarkArm(const JointVector& q_rad, double margin_m, Detection* d) const {
+  const ArmModel& model = kinematics_.model();
+  const double scan_z_m = model.lidar_mount.z_m;
+  const LinkFrames f = kinematics_.Frames(
+      ArmJoints{q_rad[0], q_rad[1], q_rad[2], q_rad[3]},
+      model.GripperReachFromJawOpening(model.JawOpeningFromGripperAngle(q_rad[4])));
+  const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 3> links = {{
+      {f.upper_arm.translation(), f.forearm.translation()},
+      {f.forearm.translation(), f.gripper.translation()},
+      {f.gripper.translation(), f.tool.translation()},
+  }};
+  const std::array<double, 3> radius_m = {model.collision.upper_arm.radius_m,
+                                          model.collision.forearm.radius_m,
+                                          model.collision.palm.radius_m};
+  bool marked = false;
+  for (std::size_t k = 0; k < links.size(); ++k) {
+    const auto& [a, b] = links[k];
+    const double dz = b.z() - a.z();
+    if (std::abs(dz) < 1e-6) continue;  // parallel to the plane: crosses nowhere or everywhere
+    const double t = (scan_z_m - a.z()) / dz;
+    if (t < -0.2 || t > 1.2) continue;  // a little past the ends: the brackets and servo bodies
+    const Eigen::Vector2d crossing = (a + std::clamp(t, 0.0, 1.0) * (b - a)).head<2>();
+    for (Target& target : d->targets) {
+      const double distance_m = (target.center_arm_m - crossing).norm();
+      const double limit_m = radius_m[k] + target.radius_m + margin_m;
+      if (distance_m < limit_m && target.verdict != TargetVerdict::kArm) {
+        target.verdict = TargetVerdict::kArm;
+        target.verdict_value = distance_m;
+        target.verdict_limit = limit_m;
+        marked = true;
+      }
+    }
+  }
+  if (marked) {
+    d->chosen_index = -1;
+    ChooseNearest(d);
+  }
 }
 
 void TargetDetector::ChooseNearest(Detection* d) const {

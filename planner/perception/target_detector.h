@@ -19,6 +19,7 @@
 #include "planner/common/status.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
+#include "planner/model/servo_map.h"
 #include "planner/perception/laser_scan.h"
 
 namespace armplan::perception {
@@ -46,6 +47,8 @@ enum class TargetVerdict : std::uint8_t {
   kTooNarrow,     //!< value = width [m], limit = narrowest jaw opening [m].
   kOutOfReach,    //!< value = distance from the yaw axis [m] (four-vector IK found no solution).
   kFitFailed,     //!< The circle fit did not converge.
+  kArm,           //!< The arm's own link where it crosses the scan plane (MarkArm); value =
+                  //!< centre to the link's crossing, limit = link + target radius + margin [m].
 };
 std::string_view TargetVerdictName(TargetVerdict verdict);
 
@@ -117,6 +120,12 @@ class TargetDetector {
   StatusOr<Detection> Detect(const LaserScan& scan, DetectionMethod method) const;
   StatusOr<Detection> DetectSeed(const LaserScan& scan) const;
   StatusOr<Detection> DetectFit(const LaserScan& scan) const;
+
+  //! Marks the targets that are the arm itself at joint angles q (base, shoulder, elbow, wrist,
+  //! gripper): within link radius + target radius + margin_m of where a link's axis crosses the
+  //! LIDAR's scan plane (links nearly parallel to the plane are skipped). Those become kArm, and
+  //! the nearest graspable target is chosen again among the rest.
+  void MarkArm(const JointVector& q_rad, double margin_m, Detection* d) const;
 
   //! LIDAR frame -> arm base frame (the model's lidar_mount).
   Eigen::Vector2d SensorToArm(const Eigen::Vector2d& p_sensor_m) const;

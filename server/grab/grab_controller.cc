@@ -205,53 +205,14 @@ StatusOr<dynamixel::ArmFeedback> GrabController::ReadNow() {
 }
 
 void GrabController::DropArmSegments(const JointVector& q, perception::Detection* d) const {
-  // Where each link's axis crosses the scan plane (links nearly parallel to it are skipped:
-  // they cross nowhere or everywhere, and the neutral pose's links are steep).
-  const double scan_z_m = model_.lidar_mount.z_m;
-  const LinkFrames f = kinematics_.Frames(ArmPart(q), model_.GripperReachFromJawOpening(
-                                                          model_.JawOpeningFromGripperAngle(q[4])));
-  const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 3> links = {{
-      {f.upper_arm.translation(), f.forearm.translation()},
-      {f.forearm.translation(), f.gripper.translation()},
-      {f.gripper.translation(), f.tool.translation()},
-  }};
-  const std::array<double, 3> radius_m = {model_.collision.upper_arm.radius_m,
-                                          model_.collision.forearm.radius_m,
-                                          model_.collision.palm.radius_m};
-  std::vector<Eigen::Vector2d> crossings;
-  std::vector<double> crossing_radius_m;
-  for (std::size_t k = 0; k < links.size(); ++k) {
-    const auto& [a, b] = links[k];
-    const double dz = b.z() - a.z();
-    if (std::abs(dz) < 1e-6) continue;
-    const double t = (scan_z_m - a.z()) / dz;
-    if (t < -0.2 || t > 1.2) continue;  // a little past the ends: the brackets and servo bodies
-    crossings.push_back((a + std::clamp(t, 0.0, 1.0) * (b - a)).head<2>());
-    crossing_radius_m.push_back(radius_m[k]);
-  }
-  if (crossings.empty()) return;
+  detector_.MarkArm(q, options_.self_filter_margin_m, d);
   const perception::Target* chosen = d->chosen();
   std::vector<perception::Target> kept;
   int chosen_index = -1;
   for (const perception::Target& t : d->targets) {
-    bool arm = false;
-    for (std::size_t c = 0; c < crossings.size(); ++c) {
-      arm = arm || (t.center_arm_m - crossings[c]).norm() <
-                       crossing_radius_m[c] + t.radius_m + options_.self_filter_margin_m;
-    }
-    if (arm) continue;
+    if (t.verdict == perception::TargetVerdict::kArm) continue;
     if (&t == chosen) chosen_index = static_cast<int>(kept.size());
     kept.push_back(t);
-  }
-  if (chosen != nullptr && chosen_index < 0) {
-    // The arm itself was the nearest "cylinder": take the nearest graspable one that is left.
-    for (std::size_t i = 0; i < kept.size(); ++i) {
-      if (kept[i].shape == perception::TargetShape::kCircle &&
-          kept[i].verdict == perception::TargetVerdict::kGraspable &&
-          (chosen_index < 0 || kept[i].reach_m < kept[static_cast<std::size_t>(chosen_index)].reach_m)) {
-        chosen_index = static_cast<int>(i);
-      }
-    }
   }
   d->targets = std::move(kept);
   d->chosen_index = chosen_index;

@@ -489,6 +489,7 @@ Status ArmPlannerService::Detect(const v1::DetectTargetsRequest& req,
   }
   StatusOr<perception::Detection> d = detector_.Detect(scan, method);
   if (!d.ok()) return d.status();
+  if (!req.has_scan()) MarkArmInLiveScan(&*d);  // a request's scan has no arm pose to go with
   res->set_method(method == perception::DetectionMethod::kSeed ? v1::DETECTION_METHOD_SEED
                                                                : v1::DETECTION_METHOD_FIT);
   res->set_chosen_index(d->chosen_index);

@@ -112,6 +112,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
                   v1::ComputeIkPackedResponse* response) const;
   Status Fit(const v1::CalibrateRequest& request, v1::CalibrateResponse* response) const;
   Status Detect(const v1::DetectTargetsRequest& request, v1::DetectTargetsResponse* response) const;
+  //! With servos: marks the segments of a live scan that are the arm itself at its present
+  //! joint angles (verdict "arm"), as the grab does (motion_rpcs.cc).
+  void MarkArmInLiveScan(perception::Detection* detection) const;
 
   //! time_budget_s: what is left of the caller's deadline.
   Status Plan(const v1::MotionPlanRequest& request, v1::MotionPlanResponse* response,

@@ -186,6 +186,15 @@ Status ArmPlannerService::AttachServos(const MotionOptions& options) {
   return OkStatus();
 }
 
+void ArmPlannerService::MarkArmInLiveScan(perception::Detection* detection) const {
+  if (!motion_) return;
+  // Idle, Snapshot reads every servo; during a motion it reports the executor's last read.
+  const grab::ArmSnapshot s = motion_->controller->Snapshot();
+  if (!s.has_feedback) return;
+  detector_.MarkArm(s.feedback.joints_rad, motion_->controller->options().self_filter_margin_m,
+                    detection);
+}
+
 void ArmPlannerService::MonitorHealth(grpc::HealthCheckServiceInterface* health) {
   if (!motion_ || health == nullptr) return;
   MotionDevices* m = motion_.get();

@@ -95,6 +95,18 @@ def assert_holds(c, at_stop):
     assert max(abs(x - y) for x, y in zip(b, d)) < 0.01, (b, d)
 
 
+def test_a_live_scan_names_the_arm_itself_and_chooses_the_cylinder(sim):
+    # At neutral the upper arm crosses the scan plane next to the yaw axis: a ~22 mm "cylinder".
+    res = sim.detect()
+    arm = [t for t in res.targets if t.verdict == "arm"]
+    assert arm, [(t.verdict, t.reach_m) for t in res.targets]
+    assert all(not t.graspable and t.reach_m < 0.08 for t in arm), arm
+    assert "the arm itself" in arm[0].reason, arm[0].reason
+    chosen = res.targets[res.chosen_index]
+    assert chosen.graspable
+    assert math.hypot(chosen.center_arm.x_m - 0.22, chosen.center_arm.y_m - 0.12) < 0.01, chosen
+
+
 def test_full_grab_places_the_cylinder_upright_and_the_arm_ends_at_neutral(sim):
     start = cylinder(sim.sim_truth())
     assert math.hypot(start.position.x_m - 0.22, start.position.y_m - 0.12) < 0.005
