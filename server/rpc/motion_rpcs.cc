@@ -90,6 +90,13 @@ class ThreadedWriter final : public grpc::ServerWriteReactor<T> {
     std::lock_guard<std::mutex> lock(mutex_);
     return cancelled_;
   }
+  //! Sleeps until `t` or until the client cancels, whichever comes first; false once cancelled
+  //! (a stream at a low rate gives its thread and its stream slot back at the cancel, not at
+  //! the end of its period).
+  bool SleepUntil(std::chrono::steady_clock::time_point t) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    return !cv_.wait_until(lock, t, [this] { return cancelled_; });
+  }
 
   void OnWriteDone(bool ok) override {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -436,7 +443,7 @@ grpc::ServerWriteReactor<v1::ArmState>* ArmPlannerService::WatchState(
           if (!writer->Write(out)) break;
           next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
               std::chrono::duration<double>(period_s));
-          std::this_thread::sleep_until(next);
+          if (!writer->SleepUntil(next)) break;
         }
         return grpc::Status::CANCELLED;
       },

@@ -185,3 +185,33 @@ def test_motion_rpcs_without_the_token_move_nothing(tmp_path):
         server.stop()
         dxl.terminate()
         dxl.wait(timeout=10)
+
+
+def test_a_cancelled_slow_watch_gives_its_stream_slot_back_at_once(tmp_path):
+    """--max-streams 1 and a WatchState at one state a minute: once the client cancels it, the
+    next stream is admitted at once, not when the first one's minute is over."""
+    from armplan import ArmPlannerClient, ArmplanError
+    dxl = _start_device([DXL_EMULATOR, "--link", str(tmp_path / "dxl")], str(tmp_path / "dxl"))
+    server = Server("--servo-port", str(tmp_path / "dxl"), "--max-streams", "1")
+    try:
+        with ArmPlannerClient(server.address, timeout_s=10.0) as c:
+            slow = c.watch(rate_hz=1 / 60)
+            next(iter(slow))
+            slow.cancel()
+            deadline = time.monotonic() + 10  # well inside the first stream's minute
+            while True:
+                again = c.watch(rate_hz=10)
+                try:
+                    state = next(iter(again))
+                    break
+                except ArmplanError as e:
+                    assert e.code == "RESOURCE_EXHAUSTED", e
+                    assert time.monotonic() < deadline, "the cancelled stream still holds its slot"
+                    time.sleep(0.05)
+                finally:
+                    again.cancel()
+            assert len(state.servos) > 0
+    finally:
+        server.stop()
+        dxl.terminate()
+        dxl.wait(timeout=10)
