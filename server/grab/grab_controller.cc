@@ -564,8 +564,24 @@ ArmSnapshot GrabController::Snapshot() {
     std::lock_guard<std::mutex> lock(mutex_);
     busy = busy_;
   }
-  // While a motion runs the executor's read-backs keep the snapshot fresh; idle, read here.
-  if (!busy) (void)ReadNow();
+  // While a motion runs the executor's read-backs keep the snapshot fresh; idle, read here, or
+  // take the read already running: it ends after this call began, and a queue of reads behind
+  // it would only make every caller wait longer for data no newer.
+  if (!busy) {
+    std::unique_lock<std::mutex> lock(idle_read_mutex_);
+    if (idle_reading_) {
+      const std::uint64_t running = idle_reads_done_;
+      idle_read_cv_.wait(lock, [&] { return idle_reads_done_ != running; });
+    } else {
+      idle_reading_ = true;
+      lock.unlock();
+      (void)ReadNow();
+      lock.lock();
+      idle_reading_ = false;
+      ++idle_reads_done_;
+      idle_read_cv_.notify_all();
+    }
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   ArmSnapshot s = snapshot_;
   s.busy = busy_;

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -157,7 +158,9 @@ class GrabController {
   //! Preempts the running motion within one control cycle; idle, it applies the mode at once.
   Status Stop(StopMode mode);
 
-  //! The latest state; reads the servos itself when no motion is running.
+  //! The latest state; reads the servos itself when no motion is running. Callers at once share
+  //! one read: a caller that arrives while another's read runs waits for that read and takes
+  //! its result (so N WatchState streams cost the bus one read at a time, not N).
   ArmSnapshot Snapshot();
   //! A Grab or Home is running (no bus traffic, unlike Snapshot).
   bool busy() {
@@ -203,6 +206,12 @@ class GrabController {
   perception::TargetDetector detector_;
   TrajectoryExecutor executor_;
   std::function<void(const std::string&)> log_;
+
+  // Snapshot's idle read, shared by the callers that arrive while it runs.
+  std::mutex idle_read_mutex_;  // guards the next two
+  std::condition_variable idle_read_cv_;
+  bool idle_reading_ = false;
+  std::uint64_t idle_reads_done_ = 0;
 
   std::mutex mutex_;  // guards everything below
   std::condition_variable place_cv_;

@@ -1,14 +1,17 @@
 // The grab state machine against the emulated AX-18A bus and the emulated UTM-30LX, both on real
 // ptys, in real time: a full grab, a refused unreachable target, a miss retried then reported,
-// Stop mid-motion, a servo lost mid-grab, a concurrent Grab refused, and re-planning when the
-// target moves.
+// Stop mid-motion, a servo lost mid-grab, a concurrent Grab refused, idle snapshots sharing one
+// servo read, and re-planning when the target moves.
 #include "server/grab/grab_controller.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -317,6 +320,82 @@ TEST_F(GrabControllerTest, ASecondGrabWhileOneRunsIsRefused) {
   EXPECT_NE(why.find("already running (state APPROACH)"), std::string::npos) << why;
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->outcome, GrabOutcome::kStopped);
+}
+
+// A ServoIo whose ReadFeedback waits at a gate until opened, counting the reads and the most
+// that ran at once.
+class GatedReads final : public ServoIo {
+ public:
+  explicit GatedReads(ServoIo& io) : io_(io) {}
+  Status WriteGoals(const JointVector& goal_rad,
+                    const std::array<int, kNumJoints>& moving_speed_units) override {
+    return io_.WriteGoals(goal_rad, moving_speed_units);
+  }
+  StatusOr<dynamixel::ArmFeedback> ReadFeedback() override {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      ++reads_;
+      most_at_once_ = std::max(most_at_once_, ++at_once_);
+      cv_.notify_all();
+      cv_.wait(lock, [this] { return open_; });
+    }
+    StatusOr<dynamixel::ArmFeedback> fb = io_.ReadFeedback();
+    std::lock_guard<std::mutex> lock(mutex_);
+    --at_once_;
+    return fb;
+  }
+  Status SetTorqueEnabled(bool enabled) override { return io_.SetTorqueEnabled(enabled); }
+
+  void WaitForReads(int n) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return reads_ >= n; });
+  }
+  void Open() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    open_ = true;
+    cv_.notify_all();
+  }
+  int reads() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return reads_;
+  }
+  int most_at_once() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return most_at_once_;
+  }
+
+ private:
+  ServoIo& io_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool open_ = false;
+  int reads_ = 0, at_once_ = 0, most_at_once_ = 0;
+};
+
+TEST_F(GrabControllerTest, IdleSnapshotsAtOnceShareOneServoRead) {
+  // What N WatchState streams do: every one calls Snapshot at its own rate. Those that arrive
+  // while a read runs take its result instead of queueing reads of their own on the bus.
+  GatedReads gated(*io_);
+  StatusOr<std::unique_ptr<GrabController>> c =
+      GrabController::Create(model_, gated, scans_.get(), clock_, Tolerant());
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  constexpr int kCallers = 8;
+  std::vector<ArmSnapshot> got(kCallers);
+  std::vector<std::thread> callers;
+  callers.emplace_back([&] { got[0] = (*c)->Snapshot(); });
+  gated.WaitForReads(1);  // the first read is at the gate
+  for (int i = 1; i < kCallers; ++i) {
+    callers.emplace_back([&, i] { got[static_cast<std::size_t>(i)] = (*c)->Snapshot(); });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the others arrive meanwhile
+  gated.Open();
+  for (auto& t : callers) t.join();
+  EXPECT_EQ(gated.most_at_once(), 1);
+  EXPECT_LT(gated.reads(), kCallers) << "every caller read the servos itself";
+  for (const ArmSnapshot& s : got) {
+    EXPECT_TRUE(s.has_feedback);
+    EXPECT_EQ(s.feedback.servos.size(), got[0].feedback.servos.size());
+  }
 }
 
 TEST_F(GrabControllerTest, ATargetThatMovesDuringTheApproachIsTrackedAndReplanned) {
