@@ -1,14 +1,16 @@
-// Load and soak: an armplan-server in its own process (loopback, port 0), 64 concurrent clients
-// each with its own connection, a fixed mix of ComputeIk / PlanMotion / DetectTargets calls, a
-// fixed number of calls (or, with --soak-minutes M, as many as fit in M minutes), and the server's
-// RSS from /proc/PID/status over the run.
+// Load and soak: an armplan-server in its own process (loopback, port 0, --sim for the servos
+// behind WatchState), 64 concurrent clients each with its own connection, a fixed mix of
+// ComputeIk / PlanMotion / DetectTargets calls and WatchState streams, a fixed number of calls
+// (or, with --soak-minutes M, as many as fit in M minutes), and the server's RSS from
+// /proc/PID/status over the run.
 //
 //   build/tests/perf/armplan_bench_load [--quick] [--soak-minutes 10] [--rss-log rss.csv]
 //                                       [--metrics_out=FILE]
 //
-// Metrics: load.errors (target 0), load.ik.p99_us, load.rss_growth_fraction (target <= 0.05:
-// RSS at the end against RSS after the warm-up pass, when pools and arenas have grown).
-// A call kind is one entry in Kinds(): add WatchState there when the service has it.
+// Metrics: load.errors (target 0), load.ik.p99_us, load.watch.p99_us (a stream opened, 3 states
+// at 50 Hz, cancelled), load.rss_growth_fraction (target <= 0.05: RSS at the end against RSS
+// after the warm-up pass, when pools and arenas have grown).
+// A call kind is one entry in Kinds().
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -23,6 +25,7 @@
 #include <functional>
 #include <limits>
 #include <mutex>
+#include <numeric>
 #include <string>
 #include <thread>
 #include <vector>
@@ -37,6 +40,8 @@ using armplan::bench::Metric;
 using armplan::bench::NowSeconds;
 
 constexpr int kClients = 64;
+constexpr double kWatchRateHz = 50;  // WatchState's rate_hz
+constexpr int kWatchStates = 3;      // ArmState messages read before cancelling
 
 // One kind of call: its name, its share of a client's calls (out of the sum of weights), and
 // the call itself (true when it succeeded). Each runs with its own deadline.
@@ -115,6 +120,34 @@ std::vector<Kind> Kinds() {
                      ctx.set_deadline(Deadline(10));
                      return stub.DetectTargets(&ctx, req, &res).ok();
                    }});
+  // A watcher's visit: a WatchState stream at kWatchRateHz, kWatchStates states read, then our
+  // own cancel. Finish then says CANCELLED, which is the expected end; anything else (a refusal
+  // at the stream cap, a deadline, fewer states than asked for) is an error.
+  kinds.push_back({"watch", 2, [](v1::ArmPlanner::Stub& stub, int) {
+                     v1::WatchStateRequest req;
+                     req.set_rate_hz(kWatchRateHz);
+                     grpc::ClientContext ctx;
+                     ctx.set_deadline(Deadline(10));
+                     std::unique_ptr<grpc::ClientReader<v1::ArmState>> reader =
+                         stub.WatchState(&ctx, req);
+                     v1::ArmState state;
+                     int states = 0;
+                     while (states < kWatchStates && reader->Read(&state)) ++states;
+                     // Only a stream still open is ours to cancel: one the server ended (a
+                     // refusal) keeps the status it ended with.
+                     if (states == kWatchStates) ctx.TryCancel();
+                     const grpc::Status status = reader->Finish();
+                     const bool ended = status.ok() || status.error_code() == grpc::CANCELLED;
+                     if (states != kWatchStates || !ended) {
+                       std::fprintf(stderr,
+                                    "armplan_bench_load: watch: expected %d states and CANCELLED, "
+                                    "got %d states and status %d (%s)\n",
+                                    kWatchStates, states, static_cast<int>(status.error_code()),
+                                    status.error_message().c_str());
+                       return false;
+                     }
+                     return true;
+                   }});
   return kinds;
 }
 
@@ -133,9 +166,16 @@ struct ServerProcess {
       close(out[1]);
       // Plans are part of the mix from all clients at once: lift the default cap of 2 so that a
       // refusal (RESOURCE_EXHAUSTED) is not counted as a load error.
+      // Likewise streams (default cap 8), twice over: every client may be inside a WatchState
+      // at once, and the server counts a cancelled stream until its writer thread has ended, a
+      // few ms after the client's Finish returned; a client that opens its next watch at once
+      // (two are adjacent in the schedule) has two counted meanwhile. With 64 the run saw
+      // ~80 refusals out of ~810 watches.
+      // --sim: WatchState reads the servos, here the twin's emulated ones.
       execl(ARMPLAN_SERVER_BIN, ARMPLAN_SERVER_BIN, "--config",
             ARMPLAN_SOURCE_DIR "/config/crustcrawler_ax18a.yaml", "--listen", "127.0.0.1:0",
-            "--max-concurrent-plans", "64", static_cast<char*>(nullptr));
+            "--max-concurrent-plans", "64", "--max-streams", "128", "--sim",
+            static_cast<char*>(nullptr));
       _exit(127);
     }
     close(out[1]);
@@ -286,9 +326,17 @@ void LoadFigures() {
          "failed calls (warm-up and run), 64 clients, " + span + " (target 0)");
   Metric("load.calls", static_cast<double>(run.calls), "count", "calls in the measured run");
   Metric("load.calls_per_s", run.calls / elapsed_s, "per_s",
-         "all kinds, 64 clients, ik:plan:detect = 16:1:3");
+         "all kinds, 64 clients, ik:plan:detect:watch = 16:1:3:2");
+  // What the weights come to in the clients' time (a watch lasts at least 40 ms, a ComputeIk
+  // a few ms): the share of kind k, and so the number of its calls open on average.
+  double all_us = 0;
+  for (const auto& l : run.latency_us) all_us = std::accumulate(l.begin(), l.end(), all_us);
   for (std::size_t k = 0; k < kinds.size(); ++k) {
     const auto d = armplan::bench::Summarize(run.latency_us[k]);
+    const double kind_us =
+        std::accumulate(run.latency_us[k].begin(), run.latency_us[k].end(), 0.0);
+    Metric("load." + kinds[k].name + ".time_fraction", all_us > 0 ? kind_us / all_us : 0, "ratio",
+           "share of the clients' time in " + kinds[k].name + " calls (x 64: open on average)");
     Metric("load." + kinds[k].name + ".p50_us", d.median, "us",
            kinds[k].name + " round trip under load, median");
     Metric("load." + kinds[k].name + ".p99_us", d.p99, "us",
