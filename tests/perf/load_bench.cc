@@ -13,8 +13,6 @@
 // A call kind is one entry in Kinds().
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <atomic>
 #include <cmath>
@@ -32,6 +30,7 @@
 
 #include "armplan/v1/arm_planner.grpc.pb.h"
 #include "tests/perf/bench_metrics.h"
+#include "tests/perf/server_process.h"
 
 namespace {
 
@@ -151,62 +150,15 @@ std::vector<Kind> Kinds() {
   return kinds;
 }
 
-// armplan-server as a child on a free loopback port; the port from its "listening on" line.
-struct ServerProcess {
-  pid_t pid = -1;
-  std::string address;
-
-  bool Start() {
-    int out[2];
-    if (pipe(out) != 0) return false;
-    pid = fork();
-    if (pid == 0) {
-      dup2(out[1], STDOUT_FILENO);
-      close(out[0]);
-      close(out[1]);
-      // Plans are part of the mix from all clients at once: lift the default cap of 2 so that a
-      // refusal (RESOURCE_EXHAUSTED) is not counted as a load error.
-      // Likewise streams (default cap 8), twice over: every client may be inside a WatchState
-      // at once, and the server counts a cancelled stream until its writer thread has ended, a
-      // few ms after the client's Finish returned; a client that opens its next watch at once
-      // (two are adjacent in the schedule) has two counted meanwhile. With 64 the run saw
-      // ~80 refusals out of ~810 watches.
-      // --sim: WatchState reads the servos, here the twin's emulated ones.
-      execl(ARMPLAN_SERVER_BIN, ARMPLAN_SERVER_BIN, "--config",
-            ARMPLAN_SOURCE_DIR "/config/crustcrawler_ax18a.yaml", "--listen", "127.0.0.1:0",
-            "--max-concurrent-plans", "64", "--max-streams", "128", "--sim",
-            static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    close(out[1]);
-    std::string text;
-    char buf[256];
-    ssize_t n;
-    while (text.find('\n') == std::string::npos && (n = read(out[0], buf, sizeof buf)) > 0) {
-      text.append(buf, static_cast<std::size_t>(n));
-    }
-    close(out[0]);
-    const auto at = text.find("listening on ");
-    if (at == std::string::npos) return false;
-    address = text.substr(at + 13, text.find('\n', at) - at - 13);
-    return true;
-  }
-  double RssMb() const {
-    std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-    std::string line;
-    while (std::getline(status, line)) {
-      if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;
-    }
-    return 0;
-  }
-  void Stop() {
-    if (pid <= 0) return;
-    kill(pid, SIGTERM);
-    int status = 0;
-    waitpid(pid, &status, 0);
-    pid = -1;
-  }
-};
+// The server's flags. Plans are part of the mix from all clients at once: lift the default cap
+// of 2 so that a refusal (RESOURCE_EXHAUSTED) is not counted as a load error. Likewise streams
+// (default cap 8), twice over: every client may be inside a WatchState at once, and the server
+// counts a cancelled stream until its writer thread has ended, a few ms after the client's Finish
+// returned; a client that opens its next watch at once (two are adjacent in the schedule) has
+// two counted meanwhile. With 64 the run saw ~80 refusals out of ~810 watches. --sim: WatchState
+// reads the servos, here the twin's emulated ones.
+const std::vector<std::string> kServerFlags = {"--max-concurrent-plans", "64", "--max-streams",
+                                               "128", "--sim"};
 
 struct Results {
   std::mutex mutex;
@@ -270,8 +222,8 @@ double g_soak_minutes = 0;
 std::string g_rss_log;  // --rss-log FILE: the 1 Hz RSS samples as CSV
 
 void LoadFigures() {
-  ServerProcess server;
-  if (!server.Start()) {
+  armplan::bench::ServerProcess server;
+  if (!server.Start(kServerFlags)) {
     std::fprintf(stderr, "armplan_bench_load: could not start %s\n", ARMPLAN_SERVER_BIN);
     Metric("load.errors", 1, "count", "could not start the server");
     return;

@@ -26,7 +26,7 @@ namespace armplan::bench {
 struct ServerProcess {
   pid_t pid = -1;
   std::string address;      //!< "127.0.0.1:PORT" once started.
-  std::string stderr_path = "/dev/null";  //!< Where the server's log goes.
+  std::string stderr_path;  //!< Where the server's log goes; "" for our own stderr.
 
   //! Starts ARMPLAN_SERVER_BIN with the arm config, --listen 127.0.0.1:0 and `args`; false if it
   //! did not say where it listens within `timeout_s`.
@@ -43,8 +43,10 @@ struct ServerProcess {
     pid = fork();
     if (pid == 0) {
       dup2(out[1], STDOUT_FILENO);
-      const int err = open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      if (err >= 0) dup2(err, STDERR_FILENO);
+      if (!stderr_path.empty()) {
+        const int err = open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (err >= 0) dup2(err, STDERR_FILENO);
+      }
       close(out[0]);
       close(out[1]);
       execv(cargv[0], cargv.data());
