@@ -189,6 +189,7 @@ void RunClients(const std::vector<std::unique_ptr<v1::ArmPlanner::Stub>>& stubs,
     for (int w = 0; w < kinds[k].weight; ++w) schedule.push_back(static_cast<int>(k));
   }
   std::vector<std::thread> clients;
+  clients.reserve(kClients);
   for (int c = 0; c < kClients; ++c) {
     clients.emplace_back([&, c] {
       v1::ArmPlanner::Stub* stub = stubs[static_cast<std::size_t>(c)].get();
