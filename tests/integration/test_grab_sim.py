@@ -149,6 +149,23 @@ def test_armctl_grab_nearest_prints_each_state_and_where_the_cylinder_ended(sim)
     assert math.hypot(x - PLACE[0], y - PLACE[1]) < 0.025, where[0]
 
 
+def test_armctl_fault_injects_and_refuses_a_bad_one(sim):
+    import subprocess
+
+    def armctl(*args):
+        return subprocess.run(["/usr/bin/python3", ARMCTL, "--server", sim.address, *args],
+                              capture_output=True, text=True, timeout=30)
+    r = armctl("fault", "lidar-garble", "--count", "1")
+    assert r.returncode == 0 and "injected lidar-garble" in r.stdout, r.stdout + r.stderr
+    assert sim.detect().targets  # the driver asked again behind the garbled reply
+    r = armctl("fault", "alarm", "--servo", "1", "--alarm-bits", "0x08")
+    assert r.returncode == 1 and "INVALID_ARGUMENT" in r.stderr and "alarm_bits" in r.stderr, r.stderr
+    r = armctl("fault", "unplug")
+    assert r.returncode == 2, r.stderr
+    r = armctl("truth")
+    assert r.returncode == 0 and "unsafe commands 0" in r.stdout, r.stdout + r.stderr
+
+
 def test_a_target_out_of_reach_is_refused_with_a_reason_and_nothing_moves(sim):
     before = list(sim.sim_truth().joints_rad)
     with pytest.raises(ArmplanError) as e:

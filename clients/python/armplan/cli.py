@@ -20,6 +20,9 @@
                                   SUCCEEDED); Ctrl-C cancels the stream, which stops the arm
       place X Y Z                 the place position for a grab waiting in PLACE
       truth [--since SEQ]         sim mode: objects, joints and twin events (ground truth)
+      fault KIND [--servo ID] [--count N] [--alarm-bits B]
+                                  sim mode: inject a device fault (docs/FAULTS.md), e.g.
+                                  `fault disconnect --servo 6`, `fault lidar-garble --count 2`
       stop [--mode hold|disable-torque]
       watch [--rate HZ] [--count N]   joints, servo status, state and target
 
@@ -34,7 +37,7 @@ import sys
 from google.protobuf import json_format
 
 from armplan._generated import pb
-from armplan.client import ArmPlannerClient, ArmplanError, read_token_file
+from armplan.client import SIM_FAULTS, ArmPlannerClient, ArmplanError, read_token_file
 
 
 def _to_json(msg):
@@ -235,6 +238,14 @@ def _parser():
     tr = sub.add_parser("truth", help="the twin's ground truth and events (--sim servers)")
     tr.add_argument("--since", type=int, default=0, metavar="SEQ",
                     help="only events after this sequence number")
+    fa = sub.add_parser("fault", help="inject a device fault into the twin (--sim servers)")
+    fa.add_argument("kind", choices=sorted(SIM_FAULTS))
+    fa.add_argument("--servo", type=int, default=0, metavar="ID", help="servo ID (servo kinds)")
+    fa.add_argument("--count", type=int, default=1, metavar="N",
+                    help="replies affected (drop-replies, corrupt-checksums, lidar-garble; 0 "
+                         "clears what is left)")
+    fa.add_argument("--alarm-bits", type=lambda s: int(s, 0), default=0, metavar="B",
+                    help="alarm: 0x04 overheating, 0x20 overload, 0x01 input voltage, 0 clears")
     w = sub.add_parser("watch", help="joints, servo status and state as they change")
     w.add_argument("--rate", type=_finite, default=5.0, metavar="HZ")
     w.add_argument("--count", type=int, default=0, metavar="N", help="stop after N (0: never)")
@@ -335,9 +346,11 @@ def _run_truth(arm, args):
                          "y_m": o.position.y_m, "z_m": o.position.z_m, "tilt_rad": o.tilt_rad,
                          "grasped": o.grasped, "tipped": o.tipped} for o in t.objects],
             "events": [{"seq": e.seq, "time_s": e.time_s, "kind": e.kind, "object": e.object,
-                        "detail": e.detail} for e in t.events]}))
+                        "detail": e.detail} for e in t.events],
+            "unsafe_commands": t.unsafe_commands}))
         return 0
-    print(f"sim time {t.time_s:.3f} s, joints " + " ".join(f"{q:.3f}" for q in t.joints_rad))
+    print(f"sim time {t.time_s:.3f} s, joints " + " ".join(f"{q:.3f}" for q in t.joints_rad)
+          + f", unsafe commands {t.unsafe_commands}")
     for e in t.events:
         print(f"event {e.seq} t={e.time_s:.3f} s {e.kind} {e.object} {e.detail}".rstrip())
     _print_sim_objects(arm)
@@ -477,6 +490,11 @@ def main(argv=None):
                 return _run_grab(arm, args)
             if args.command == "truth":
                 return _run_truth(arm, args)
+            if args.command == "fault":
+                arm.inject_sim_fault(args.kind, servo_id=args.servo, count=args.count,
+                                     alarm_bits=args.alarm_bits)
+                print(f"injected {args.kind}")
+                return 0
             if args.command == "place":
                 arm.place(args.xyz)
                 print("place position sent")
