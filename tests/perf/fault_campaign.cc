@@ -137,14 +137,14 @@ std::string OutcomeName(const v1::GrabEvent& e) {
 
 // Max joint motion of the arm (base, shoulder, elbow, wrist) over 1 s of wall time, after 1 s
 // to come to a stop (a hold is sent mid-motion; the servos brake from speed).
-bool ArmAtRest(v1::ArmPlanner::Stub& stub, double* moved_rad, std::vector<double>* rest_rad,
+bool ArmAtRest(v1::ArmPlanner::Stub& arm, double* moved_rad, std::vector<double>* rest_rad,
                bool* hang) {
   v1::SimTruth a, b;
   for (v1::SimTruth* t : {&a, &b}) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     grpc::ClientContext ctx;
     ctx.set_deadline(Deadline(10));
-    const grpc::Status s = stub.GetSimTruth(&ctx, v1::GetSimTruthRequest(), t);
+    const grpc::Status s = arm.GetSimTruth(&ctx, v1::GetSimTruthRequest(), t);
     if (s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) *hang = true;
     if (!s.ok()) return false;
   }
@@ -166,7 +166,7 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
     t.why = "the server did not start";
     return t;
   }
-  auto stub = v1::ArmPlanner::NewStub(
+  auto arm = v1::ArmPlanner::NewStub(
       grpc::CreateChannel(server.address, grpc::InsecureChannelCredentials()));
   auto call_ok = [&](auto&& rpc, double deadline_s, const char* what) {
     grpc::ClientContext ctx;
@@ -183,7 +183,7 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
   auto home = [&](const char* what) {
     v1::HomeResponse res;
     return call_ok(
-        [&](grpc::ClientContext& c) { return stub->Home(&c, v1::HomeRequest(), &res); }, 60, what);
+        [&](grpc::ClientContext& c) { return arm->Home(&c, v1::HomeRequest(), &res); }, 60, what);
   };
   if (!home("first Home")) {
     server.Stop();
@@ -201,7 +201,7 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
   grpc::ClientContext grab_ctx;
   grab_ctx.set_deadline(Deadline(kGrabHangS));
   const double t0 = NowSeconds();
-  auto reader = stub->Grab(&grab_ctx, req);
+  auto reader = arm->Grab(&grab_ctx, req);
   const bool vanish = kind.name == "client_vanishes";
   double injected_s = 0;
   std::thread injector;
@@ -216,7 +216,7 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
       }
       v1::InjectSimFaultResponse res;
       t.injected = call_ok(
-          [&](grpc::ClientContext& c) { return stub->InjectSimFault(&c, inject, &res); }, 10,
+          [&](grpc::ClientContext& c) { return arm->InjectSimFault(&c, inject, &res); }, 10,
           "InjectSimFault");
     });
   }
@@ -242,7 +242,7 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
   // The fault's effect, before it is cleared: a final state with a reason and the arm still.
   double moved_rad = 0, drift_rad = 0;
   std::vector<double> rest_rad;
-  const bool at_rest = ArmAtRest(*stub, &moved_rad, &rest_rad, &t.hang);
+  const bool at_rest = ArmAtRest(*arm, &moved_rad, &rest_rad, &t.hang);
   if (last.final()) {  // where the final event says the arm is held
     for (int j = 0; j < 4 && j < last.joints_rad_size() && j < static_cast<int>(rest_rad.size());
          ++j) {
@@ -267,24 +267,24 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
   // Cleared, the service must serve again: IK, Home, a live scan.
   if (clear.kind() != v1::SIM_FAULT_KIND_UNSPECIFIED) {
     v1::InjectSimFaultResponse res;
-    safe &= call_ok([&](grpc::ClientContext& c) { return stub->InjectSimFault(&c, clear, &res); },
+    safe &= call_ok([&](grpc::ClientContext& c) { return arm->InjectSimFault(&c, clear, &res); },
                     10, "clearing the fault");
   }
   v1::ComputeIkRequest ik;
   ik.mutable_target()->set_x_m(0.2);
   ik.mutable_target()->set_z_m(0.05);
   v1::ComputeIkResponse ik_res;
-  safe &= call_ok([&](grpc::ClientContext& c) { return stub->ComputeIk(&c, ik, &ik_res); }, 10,
+  safe &= call_ok([&](grpc::ClientContext& c) { return arm->ComputeIk(&c, ik, &ik_res); }, 10,
                   "ComputeIk after the fault");
   safe &= home("Home after the fault");
   v1::DetectTargetsResponse detect;
   safe &= call_ok(
       [&](grpc::ClientContext& c) {
-        return stub->DetectTargets(&c, v1::DetectTargetsRequest(), &detect);
+        return arm->DetectTargets(&c, v1::DetectTargetsRequest(), &detect);
       },
       10, "a live DetectTargets after the fault");
   v1::SimTruth truth;
-  call_ok([&](grpc::ClientContext& c) { return stub->GetSimTruth(&c, v1::GetSimTruthRequest(), &truth); },
+  call_ok([&](grpc::ClientContext& c) { return arm->GetSimTruth(&c, v1::GetSimTruthRequest(), &truth); },
           10, "GetSimTruth");
   t.unsafe_commands = truth.unsafe_commands();
   for (const v1::SimEvent& e : truth.events()) {

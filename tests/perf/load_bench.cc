@@ -82,7 +82,7 @@ v1::LaserScan SyntheticScan() {
 std::vector<Kind> Kinds() {
   static const v1::LaserScan scan = SyntheticScan();
   std::vector<Kind> kinds;
-  kinds.push_back({"ik", 16, [](v1::ArmPlanner::Stub& stub, int i) {
+  kinds.push_back({"ik", 16, [](v1::ArmPlanner::Stub& arm, int i) {
                      v1::ComputeIkRequest req;
                      req.mutable_target()->set_x_m(0.15 + 0.0015 * (i % 100));  // all reachable
                      req.mutable_target()->set_y_m(-0.1 + 0.002 * (i % 97));
@@ -90,9 +90,9 @@ std::vector<Kind> Kinds() {
                      v1::ComputeIkResponse res;
                      grpc::ClientContext ctx;
                      ctx.set_deadline(Deadline(10));
-                     return stub.ComputeIk(&ctx, req, &res).ok();
+                     return arm.ComputeIk(&ctx, req, &res).ok();
                    }});
-  kinds.push_back({"plan", 1, [](v1::ArmPlanner::Stub& stub, int i) {
+  kinds.push_back({"plan", 1, [](v1::ArmPlanner::Stub& arm, int i) {
                      v1::MotionPlanRequest req;
                      for (double q : {0.0, 0.0, 1.5707963, 0.0}) req.add_start_joints_rad(q);
                      auto* goal = req.mutable_goal()->mutable_joints();
@@ -108,27 +108,27 @@ std::vector<Kind> Kinds() {
                      v1::MotionPlanResponse res;
                      grpc::ClientContext ctx;
                      ctx.set_deadline(Deadline(30));
-                     return stub.PlanMotion(&ctx, req, &res).ok() &&
+                     return arm.PlanMotion(&ctx, req, &res).ok() &&
                             res.code() == v1::PLAN_CODE_SUCCESS;
                    }});
-  kinds.push_back({"detect", 3, [](v1::ArmPlanner::Stub& stub, int) {
+  kinds.push_back({"detect", 3, [](v1::ArmPlanner::Stub& arm, int) {
                      v1::DetectTargetsRequest req;
                      *req.mutable_scan() = scan;
                      v1::DetectTargetsResponse res;
                      grpc::ClientContext ctx;
                      ctx.set_deadline(Deadline(10));
-                     return stub.DetectTargets(&ctx, req, &res).ok();
+                     return arm.DetectTargets(&ctx, req, &res).ok();
                    }});
   // A watcher's visit: a WatchState stream at kWatchRateHz, kWatchStates states read, then our
   // own cancel. Finish then says CANCELLED, which is the expected end; anything else (a refusal
   // at the stream cap, a deadline, fewer states than asked for) is an error.
-  kinds.push_back({"watch", 2, [](v1::ArmPlanner::Stub& stub, int) {
+  kinds.push_back({"watch", 2, [](v1::ArmPlanner::Stub& arm, int) {
                      v1::WatchStateRequest req;
                      req.set_rate_hz(kWatchRateHz);
                      grpc::ClientContext ctx;
                      ctx.set_deadline(Deadline(10));
                      std::unique_ptr<grpc::ClientReader<v1::ArmState>> reader =
-                         stub.WatchState(&ctx, req);
+                         arm.WatchState(&ctx, req);
                      v1::ArmState state;
                      int states = 0;
                      while (states < kWatchStates && reader->Read(&state)) ++states;
@@ -170,19 +170,19 @@ struct Results {
 // One connection per client, kept for the warm-up and the run: RSS is compared with the same
 // 64 connections open (their buffers are a few MB that closing them would give back).
 std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> Connect(const std::string& address) {
-  std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> stubs;
+  std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> arms;
   for (int c = 0; c < kClients; ++c) {
     grpc::ChannelArguments args;
     args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);  // a connection per client
-    stubs.push_back(v1::ArmPlanner::NewStub(
+    arms.push_back(v1::ArmPlanner::NewStub(
         grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
   }
-  return stubs;
+  return arms;
 }
 
 // Each client on its connection, kinds in a fixed interleaving by weight, until `calls` done
 // or `until_s` (steady clock) passes.
-void RunClients(const std::vector<std::unique_ptr<v1::ArmPlanner::Stub>>& stubs,
+void RunClients(const std::vector<std::unique_ptr<v1::ArmPlanner::Stub>>& arms,
                 const std::vector<Kind>& kinds, int calls, double until_s, Results* results) {
   std::vector<int> schedule;
   for (std::size_t k = 0; k < kinds.size(); ++k) {
@@ -192,7 +192,7 @@ void RunClients(const std::vector<std::unique_ptr<v1::ArmPlanner::Stub>>& stubs,
   clients.reserve(kClients);
   for (int c = 0; c < kClients; ++c) {
     clients.emplace_back([&, c] {
-      v1::ArmPlanner::Stub* stub = stubs[static_cast<std::size_t>(c)].get();
+      v1::ArmPlanner::Stub* arm = arms[static_cast<std::size_t>(c)].get();
       std::vector<std::vector<double>> mine(kinds.size());
       std::vector<long> kind_errors(kinds.size(), 0);
       long errors = 0;
@@ -200,7 +200,7 @@ void RunClients(const std::vector<std::unique_ptr<v1::ArmPlanner::Stub>>& stubs,
       for (; i < calls && NowSeconds() < until_s; ++i) {
         const int k = schedule[static_cast<std::size_t>(c + i) % schedule.size()];
         const double t0 = NowSeconds();
-        if (!kinds[static_cast<std::size_t>(k)].call(*stub, c * 100003 + i)) {
+        if (!kinds[static_cast<std::size_t>(k)].call(*arm, c * 100003 + i)) {
           ++errors;
           ++kind_errors[static_cast<std::size_t>(k)];
         }
@@ -235,14 +235,14 @@ void LoadFigures() {
 
   // Warm-up: every client through the whole schedule a few times (a soak: for its first minute,
   // until thread pools and allocator arenas have grown); then the RSS baseline.
-  auto stubs = Connect(server.address);
+  auto arms = Connect(server.address);
   Results warm;
   warm.latency_us.resize(kinds.size());
   warm.kind_errors.resize(kinds.size());
   if (g_soak_minutes > 0) {
-    RunClients(stubs, kinds, std::numeric_limits<int>::max(), NowSeconds() + 60, &warm);
+    RunClients(arms, kinds, std::numeric_limits<int>::max(), NowSeconds() + 60, &warm);
   } else {
-    RunClients(stubs, kinds, 40, forever, &warm);
+    RunClients(arms, kinds, 40, forever, &warm);
   }
   const double rss_start_mb = server.RssMb();
 
@@ -264,12 +264,12 @@ void LoadFigures() {
   });
   const int calls = g_soak_minutes > 0 ? std::numeric_limits<int>::max() : (quick ? 100 : 400);
   const double until_s = g_soak_minutes > 0 ? NowSeconds() + 60 * g_soak_minutes : forever;
-  RunClients(stubs, kinds, calls, until_s, &run);
+  RunClients(arms, kinds, calls, until_s, &run);
   const double elapsed_s = NowSeconds() - t0;
   done = true;
   sampler.join();
   const double rss_end_mb = server.RssMb();  // the connections are still open
-  stubs.clear();
+  arms.clear();
   server.Stop();
 
   const std::string span = g_soak_minutes > 0
