@@ -145,6 +145,8 @@ TEST_F(ArmServosTest, TorqueOnAfterAnAlarmShutdownRestoresTheTorqueLimit) {
   ASSERT_EQ(TableValue(1, 34, 2), 0) << "the emulator's alarm shutdown";
   ASSERT_TRUE(emulator_->SetAlarm(1, 0).ok());
   ASSERT_TRUE(arm.SetTorqueEnabled(true).ok());
+  // SYNC_WRITEs have no reply: a read behind them means the emulator has applied them.
+  ASSERT_TRUE(arm.ReadFeedback().ok());
   EXPECT_EQ(TableValue(1, 34, 2), TableValue(1, 14, 2));  // Max Torque, the power-up value
   EXPECT_GT(TableValue(1, 34, 2), 0);
   const JointVector goal{0.3, 0, 1.2, 0, 0.2};
