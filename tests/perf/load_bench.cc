@@ -168,14 +168,24 @@ struct Results {
 };
 
 // One connection per client, kept for the warm-up and the run: RSS is compared with the same
-// 64 connections open (their buffers are a few MB that closing them would give back).
-std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> Connect(const std::string& address) {
+// 64 connections open (their buffers are a few MB that closing them would give back). Each is
+// connected before the first call (within 10 s, gRPC retrying a failed attempt meanwhile): 64
+// connects at once to a server that has just begun to listen once saw some fail at the first
+// try (UNAVAILABLE, and the channel's reconnect backoff failed the calls behind them).
+// *unconnected counts those still not connected at the deadline.
+std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> Connect(const std::string& address,
+                                                           long* unconnected) {
   std::vector<std::unique_ptr<v1::ArmPlanner::Stub>> arms;
+  std::vector<std::shared_ptr<grpc::Channel>> channels;
   for (int c = 0; c < kClients; ++c) {
     grpc::ChannelArguments args;
     args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);  // a connection per client
-    arms.push_back(v1::ArmPlanner::NewStub(
-        grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
+    channels.push_back(grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+    arms.push_back(v1::ArmPlanner::NewStub(channels.back()));
+  }
+  *unconnected = 0;
+  for (const auto& channel : channels) {
+    if (!channel->WaitForConnected(Deadline(10))) ++*unconnected;
   }
   return arms;
 }
@@ -235,7 +245,8 @@ void LoadFigures() {
 
   // Warm-up: every client through the whole schedule a few times (a soak: for its first minute,
   // until thread pools and allocator arenas have grown); then the RSS baseline.
-  auto arms = Connect(server.address);
+  long unconnected = 0;
+  auto arms = Connect(server.address, &unconnected);
   Results warm;
   warm.latency_us.resize(kinds.size());
   warm.kind_errors.resize(kinds.size());
@@ -275,8 +286,9 @@ void LoadFigures() {
   const std::string span = g_soak_minutes > 0
                                ? "soak of " + std::to_string(g_soak_minutes) + " min"
                                : std::to_string(calls) + " calls per client";
-  Metric("load.errors", static_cast<double>(run.errors + warm.errors), "count",
-         "failed calls (warm-up and run), 64 clients, " + span + " (target 0)");
+  Metric("load.errors", static_cast<double>(run.errors + warm.errors + unconnected), "count",
+         "failed calls (warm-up and run) and connections not made within 10 s, 64 clients, " +
+             span + " (target 0)");
   Metric("load.calls", static_cast<double>(run.calls), "count", "calls in the measured run");
   Metric("load.calls_per_s", run.calls / elapsed_s, "per_s",
          "all kinds, 64 clients, ik:plan:detect:watch = 16:1:3:2");
