@@ -58,6 +58,16 @@ int RandomServo(std::mt19937& rng) {
   return kServoIds[std::uniform_int_distribution<int>(0, std::size(kServoIds) - 1)(rng)];
 }
 
+// An alarm bit on a random servo, cleared with alarm_bits 0.
+template <int kBits>
+void AlarmOn(std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
+  in->set_kind(v1::SERVO_ALARM);
+  in->set_servo_id(RandomServo(rng));
+  in->set_alarm_bits(kBits);
+  *clear = *in;
+  clear->set_alarm_bits(0);
+}
+
 std::vector<FaultKind> Kinds() {
   return {
       {"none", "SUCCEEDED (the control trial)", nullptr},
@@ -82,21 +92,9 @@ std::vector<FaultKind> Kinds() {
          clear->set_count(0);  // what is left of it
        }},
       {"servo_overload", "FAULT servo_alarm, holding",
-       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
-         in->set_kind(v1::SERVO_ALARM);
-         in->set_servo_id(RandomServo(rng));
-         in->set_alarm_bits(0x20);
-         *clear = *in;
-         clear->set_alarm_bits(0);
-       }},
+       AlarmOn<0x20>},
       {"servo_overheating", "FAULT servo_alarm, holding",
-       [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
-         in->set_kind(v1::SERVO_ALARM);
-         in->set_servo_id(RandomServo(rng));
-         in->set_alarm_bits(0x04);
-         *clear = *in;
-         clear->set_alarm_bits(0);
-       }},
+       AlarmOn<0x04>},
       {"servo_disconnect", "FAULT servo_not_answering, holding",
        [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
          in->set_kind(v1::SERVO_DISCONNECT);
