@@ -48,6 +48,30 @@ BusStats Bus::stats() const {
   return stats_;
 }
 
+Status Bus::EnsurePortLocked() {
+  if (port_failure_.ok()) return OkStatus();
+  const auto now = std::chrono::steady_clock::now();
+  if (now < next_reopen_) return port_failure_;
+  next_reopen_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                           std::chrono::duration<double>(options_.reopen_interval_s));
+  if (Status s = port_->Reopen(); !s.ok()) {
+    return UnavailableError(port_failure_.message() + "; " + s.message());
+  }
+  port_failure_ = OkStatus();
+  ++stats_.reopens;
+  return OkStatus();
+}
+
+Status Bus::PortFailedLocked(const Status& failure) {
+  ++stats_.port_failures;
+  port_failure_ = UnavailableError(
+      "servo bus port " + port_->path() + " failed (" + failure.message() +
+      "); it is reopened on the next call, at most every " +
+      Format("%.1f s", options_.reopen_interval_s));
+  next_reopen_ = std::chrono::steady_clock::now();
+  return port_failure_;
+}
+
 bool Bus::ExpectsReply(int id, uint8_t instruction) const {
   if (id == kBroadcastId || instruction == static_cast<uint8_t>(Instruction::kSyncWrite)) {
     return false;
@@ -113,6 +137,7 @@ Bus::Outcome Bus::ReceiveLocked(int id, std::size_t expected_params, double time
 StatusOr<ServoReply> Bus::TransactLocked(int id, uint8_t instruction,
                                          std::span<const uint8_t> params,
                                          std::size_t expected_reply_params, int max_attempts) {
+  if (Status s = EnsurePortLocked(); !s.ok()) return s;
   ++stats_.transactions;
   const std::vector<uint8_t> request =
       EncodeInstruction(static_cast<uint8_t>(id), static_cast<Instruction>(instruction), params);
@@ -128,7 +153,10 @@ StatusOr<ServoReply> Bus::TransactLocked(int id, uint8_t instruction,
   for (int attempt = 1; attempt <= max_attempts; ++attempt) {
     if (attempt > 1) ++stats_.retries;
     port_->DiscardInput();  // a late reply to an earlier try must not pass for this one
-    if (Status s = port_->Write(request); !s.ok()) return Status(s.code(), what + ": " + s.message());
+    if (Status s = port_->Write(request); !s.ok()) {
+      const Status failure(s.code(), what + ": " + s.message());
+      return s.code() == StatusCode::kUnavailable ? PortFailedLocked(failure) : failure;
+    }
     stats_.bytes_written += static_cast<long>(request.size());
     if (!expects_reply) return ServoReply{};
     ServoReply reply;
@@ -159,7 +187,7 @@ StatusOr<ServoReply> Bus::TransactLocked(int id, uint8_t instruction,
         code = StatusCode::kDataLoss;
         break;
       case Outcome::kTransport:
-        return UnavailableError(what + ": " + detail);
+        return PortFailedLocked(UnavailableError(what + ": " + detail));
     }
   }
   return Status(code, what + Format(" failed after %d attempt%s: ", max_attempts,
@@ -319,8 +347,12 @@ Status Bus::SyncWrite(int address, int data_length, std::span<const SyncWriteEnt
   const std::vector<uint8_t> packet =
       EncodeSyncWrite(static_cast<uint8_t>(address), static_cast<uint8_t>(data_length), entries);
   std::lock_guard lock(mutex_);
+  if (Status s = EnsurePortLocked(); !s.ok()) return s;
   ++stats_.transactions;
-  if (Status s = port_->Write(packet); !s.ok()) return Status(s.code(), "SYNC_WRITE: " + s.message());
+  if (Status s = port_->Write(packet); !s.ok()) {
+    const Status failure(s.code(), "SYNC_WRITE: " + s.message());
+    return s.code() == StatusCode::kUnavailable ? PortFailedLocked(failure) : failure;
+  }
   stats_.bytes_written += static_cast<long>(packet.size());
   return OkStatus();
 }

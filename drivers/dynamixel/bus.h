@@ -11,9 +11,14 @@
 // Codes: DEADLINE_EXCEEDED no reply, DATA_LOSS bad checksum or malformed reply, OUT_OF_RANGE
 // range/angle-limit refusal, INVALID_ARGUMENT instruction refusal or bad arguments, UNAVAILABLE
 // the port itself failed.
+//
+// A port that failed (an unplugged USB adapter reads EIO; a closed pty hangs up) is reopened at
+// its path on a later call, at most every reopen_interval_s: when the adapter is back (its udev
+// symlink, or an emulator's link, names the new device) the bus works again without a restart.
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -34,6 +39,8 @@ struct BusOptions {
   double latency_allowance_s = 0.004;
   //! The longest return delay a servo may use [s]: 254 * 2 us, the register's maximum.
   double max_return_delay_s = 508e-6;
+  //! After the port failed, the shortest time between two attempts to reopen it [s].
+  double reopen_interval_s = 0.5;
 };
 
 //! A status packet that passed the checks: the servo's error byte and its parameters.
@@ -51,6 +58,8 @@ struct BusStats {
   long mismatched_replies = 0;
   long bytes_written = 0;
   long bytes_read = 0;
+  long port_failures = 0;  //!< Times the port failed (read/write error, hang-up).
+  long reopens = 0;        //!< Times it was reopened after a failure.
 };
 
 class Bus {
@@ -101,6 +110,10 @@ class Bus {
   StatusOr<ServoReply> TransactLocked(int id, uint8_t instruction, std::span<const uint8_t> params,
                                       std::size_t expected_reply_params, int max_attempts);
   enum class Outcome { kOk, kTimeout, kBadChecksum, kMismatch, kTransport };
+  //! OK when the port is usable: it never failed, or a reopen after its failure just worked.
+  Status EnsurePortLocked();
+  //! Records that the port failed with status; returns it with the reopen promise added.
+  Status PortFailedLocked(const Status& failure);
   Outcome ReceiveLocked(int id, std::size_t expected_params, double timeout_s, ServoReply& reply,
                         std::string& detail);
 
@@ -109,6 +122,8 @@ class Bus {
   mutable std::mutex mutex_;
   std::array<int, 256> status_return_level_;
   BusStats stats_;
+  Status port_failure_;  //!< Why the port failed; OK while it works.
+  std::chrono::steady_clock::time_point next_reopen_{};
 };
 
 //! "servo 3: range error (error byte 0x08)".

@@ -76,6 +76,7 @@ StatusOr<DynamixelConfig> ParseDynamixelConfig(std::string_view yaml_text,
   top.Number("baud_bps", 9600, 3'000'000, c.baud_bps);
   top.Number("max_attempts", 1, 20, c.bus.max_attempts);
   top.Number("latency_allowance_s", 0.0, 1.0, c.bus.latency_allowance_s);
+  top.Number("reopen_interval_s", 0.01, 60.0, c.bus.reopen_interval_s);
   top.Number("return_delay_code", 0, 254, c.arm.return_delay_code);
   top.Number("status_return_level", 0, 2, c.arm.status_return_level);
   Reader gripper = top.Map("gripper");

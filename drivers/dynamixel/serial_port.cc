@@ -48,6 +48,20 @@ StatusOr<std::unique_ptr<SerialPort>> SerialPort::Open(const std::string& path, 
   return port;
 }
 
+Status SerialPort::Reopen() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = ::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ < 0) return UnavailableError(Errno("cannot reopen serial port " + path_));
+  if (Status s = SetBaud(baud_bps_); !s.ok()) {
+    ::close(fd_);
+    fd_ = -1;
+    return s;
+  }
+  latency_timer_ms_ = ReadFtdiLatencyTimerMs(path_);
+  DiscardInput();
+  return OkStatus();
+}
+
 SerialPort::~SerialPort() {
   if (fd_ >= 0) ::close(fd_);
 }
@@ -75,6 +89,7 @@ Status SerialPort::SetBaud(int baud_bps) {
 }
 
 Status SerialPort::Write(std::span<const uint8_t> bytes, double timeout_s) {
+  if (fd_ < 0) return UnavailableError(path_ + " is closed: its reopen failed");
   const double deadline = Now() + timeout_s;
   std::size_t done = 0;
   while (done < bytes.size()) {
@@ -100,6 +115,7 @@ Status SerialPort::Write(std::span<const uint8_t> bytes, double timeout_s) {
 
 StatusOr<std::size_t> SerialPort::Read(std::span<uint8_t> out, double timeout_s) {
   if (out.empty()) return std::size_t{0};
+  if (fd_ < 0) return UnavailableError(path_ + " is closed: its reopen failed");
   const double deadline = Now() + timeout_s;
   for (;;) {
     const ssize_t n = ::read(fd_, out.data(), out.size());
@@ -122,7 +138,9 @@ StatusOr<std::size_t> SerialPort::Read(std::span<uint8_t> out, double timeout_s)
   }
 }
 
-void SerialPort::DiscardInput() { ioctl(fd_, TCFLSH, TCIFLUSH); }
+void SerialPort::DiscardInput() {
+  if (fd_ >= 0) ioctl(fd_, TCFLSH, TCIFLUSH);
+}
 
 std::string SerialPort::LatencyWarning() const {
   if (!latency_timer_ms_ || *latency_timer_ms_ <= 1) return "";

@@ -32,6 +32,10 @@ class SerialPort {
   SerialPort(const SerialPort&) = delete;
   SerialPort& operator=(const SerialPort&) = delete;
 
+  //! Closes the descriptor and opens path() again at the same rate: for an adapter that was
+  //! unplugged and is back (its udev symlink, or an emulator's link, points at the new device).
+  //! On failure the port stays closed and every call fails UNAVAILABLE until a Reopen works.
+  Status Reopen();
   Status SetBaud(int baud_bps);
   int baud_bps() const { return baud_bps_; }
   //! Time of one byte on the wire, 10 bits (start + 8 data + stop) [s].

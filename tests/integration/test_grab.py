@@ -215,3 +215,30 @@ def test_a_cancelled_slow_watch_gives_its_stream_slot_back_at_once(tmp_path):
         server.stop()
         dxl.terminate()
         dxl.wait(timeout=10)
+
+
+def test_a_servo_adapter_that_vanishes_and_comes_back_needs_no_restart(tmp_path):
+    """The USB2Dynamixel unplugged and plugged back in: the emulator behind the servo port stops
+    (its pty hangs up, its link goes), Home fails with UNAVAILABLE saying the port will be
+    reopened, and once an emulator is back on the same link Home works with the same server."""
+    from armplan import ArmPlannerClient, ArmplanError
+    link = str(tmp_path / "dxl")
+    dxl = _start_device([DXL_EMULATOR, "--link", link], link)
+    server = Server("--servo-port", link, "--max-tracking-error-rad", "0.8")
+    try:
+        with ArmPlannerClient(server.address, timeout_s=10.0) as c:
+            c.home()
+            dxl.terminate()
+            dxl.wait(timeout=10)
+            with pytest.raises(ArmplanError) as e:
+                c.home(timeout_s=10)
+            assert e.value.code == "UNAVAILABLE", e.value
+            assert "reopen" in e.value.details and link in e.value.details, e.value.details
+            dxl = _start_device([DXL_EMULATOR, "--link", link], link)
+            time.sleep(0.6)  # the bus reopens at most every 0.5 s
+            c.home()
+            assert next(iter(c.watch(rate_hz=10))).homed
+    finally:
+        server.stop()
+        dxl.terminate()
+        dxl.wait(timeout=10)

@@ -14,11 +14,13 @@ TEST(DynamixelConfig, ShippedFileLoads) {
   EXPECT_EQ(c->arm.status_return_level, 2);
   EXPECT_EQ(c->arm.gripper_load_threshold, 300);
   EXPECT_DOUBLE_EQ(c->bus.latency_allowance_s, 0.004);
+  EXPECT_DOUBLE_EQ(c->bus.reopen_interval_s, 0.5);
 }
 
 constexpr const char* kGood = R"(baud_bps: 1000000
 max_attempts: 3
 latency_allowance_s: 0.004
+reopen_interval_s: 2.5
 return_delay_code: 0
 status_return_level: 1
 gripper: {load_threshold: 250, moving_speed: 80, close_timeout_s: 2.0, poll_period_s: 0.01}
@@ -28,6 +30,7 @@ TEST(DynamixelConfig, ValuesAreRead) {
   StatusOr<DynamixelConfig> c = ParseDynamixelConfig(kGood, "<test>");
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_EQ(c->arm.status_return_level, 1);
+  EXPECT_DOUBLE_EQ(c->bus.reopen_interval_s, 2.5);
   EXPECT_EQ(c->arm.gripper_load_threshold, 250);
   EXPECT_EQ(c->arm.gripper_moving_speed, 80);
   EXPECT_DOUBLE_EQ(c->arm.gripper_poll_period_s, 0.01);

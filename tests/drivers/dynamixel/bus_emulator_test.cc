@@ -1,6 +1,7 @@
 // Driver <-> emulator over a real pseudo-terminal: every instruction, the servo's checks, and
 // each injected fault giving a bounded retry and a clear error.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <thread>
@@ -290,6 +291,50 @@ TEST_F(EmulatedBus, VanishedBusIsAnErrorNotAHang) {
   StatusOr<ServoReply> r = bus_->Ping(1);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kUnavailable) << r.status().ToString();
+}
+
+// An unplugged USB adapter that is plugged back in: its udev symlink names the new device. Here
+// the bus is opened on an emulator's link; that emulator goes away and another takes the link.
+TEST(BusReopen, APortThatFailedIsReopenedAtItsPathOnceTheDeviceIsBack) {
+  const std::string link = ::testing::TempDir() + "/armplan_bus_reopen_" +
+                           std::to_string(::getpid());
+  StatusOr<std::unique_ptr<Emulator>> first = Emulator::Start({});
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  ASSERT_TRUE((*first)->Link(link).ok());
+  StatusOr<std::unique_ptr<SerialPort>> port = SerialPort::Open(link, 1'000'000);
+  ASSERT_TRUE(port.ok()) << port.status().ToString();
+  BusOptions options;
+  options.latency_allowance_s = testing::kTestLatencyAllowanceS;
+  options.reopen_interval_s = 0.05;
+  Bus bus(std::move(*port), options);
+  ASSERT_TRUE(bus.Ping(1).ok());
+
+  first->reset();  // unplugged: the pty hangs up and the link is gone
+  StatusOr<ServoReply> lost = bus.Ping(1);
+  ASSERT_EQ(lost.status().code(), StatusCode::kUnavailable) << lost.status().ToString();
+  EXPECT_TRUE(Contains(lost.status(), "reopened on the next call")) << lost.status().ToString();
+  // Still unplugged: the reopen fails and says why; SYNC_WRITE goes the same way.
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  StatusOr<ServoReply> absent = bus.Ping(1);
+  ASSERT_EQ(absent.status().code(), StatusCode::kUnavailable);
+  EXPECT_TRUE(Contains(absent.status(), "cannot reopen serial port " + link))
+      << absent.status().ToString();
+  const SyncWriteEntry entry{1, {0x00, 0x02}};
+  EXPECT_EQ(bus.SyncWrite(30, 2, std::span(&entry, 1)).code(), StatusCode::kUnavailable);
+
+  StatusOr<std::unique_ptr<Emulator>> second = Emulator::Start({});  // plugged back in
+  ASSERT_TRUE(second.ok()) << second.status().ToString();
+  ASSERT_TRUE((*second)->Link(link).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  StatusOr<ServoReply> back = bus.Ping(1);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  ASSERT_TRUE(bus.Write2(1, 30, 600).ok());
+  StatusOr<int> goal_ticks = bus.Read2(1, 30);
+  ASSERT_TRUE(goal_ticks.ok()) << goal_ticks.status().ToString();
+  EXPECT_EQ(*goal_ticks, 600);
+  EXPECT_EQ(bus.stats().port_failures, 1);
+  EXPECT_EQ(bus.stats().reopens, 1);
+  EXPECT_EQ(bus.port().baud_bps(), 1'000'000);
 }
 
 TEST_F(EmulatedBus, ConcurrentCallersGetTheirOwnReplies) {

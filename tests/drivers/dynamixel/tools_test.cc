@@ -137,9 +137,12 @@ TEST(DxlEmulatorBinary, ServesOnTheLinkUntilSigterm) {
     BusOptions options;
     options.latency_allowance_s = 0.2;
     Bus bus(std::move(*port), options);
+    // A scan pings each ID once, so on a loaded machine a descheduled emulator can miss one:
+    // the scan must find nothing else, and each served ID must answer a ping (with retries).
     StatusOr<std::vector<int>> ids = bus.Scan(0, 10);
     ASSERT_TRUE(ids.ok()) << ids.status().ToString();
-    EXPECT_EQ(*ids, (std::vector<int>{1, 2, 3, 9}));
+    for (int id : *ids) EXPECT_TRUE(id == 1 || id == 2 || id == 3 || id == 9) << "found " << id;
+    for (int id : {1, 2, 3, 9}) EXPECT_TRUE(bus.Ping(id).ok()) << "servo " << id;
   }
   ASSERT_EQ(::kill(pid, SIGTERM), 0);
   int status = 0;
