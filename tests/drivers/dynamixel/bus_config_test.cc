@@ -17,6 +17,14 @@ TEST(DynamixelConfig, ShippedFileLoads) {
   EXPECT_DOUBLE_EQ(c->bus.reopen_interval_s, 0.5);
 }
 
+TEST(DynamixelConfig, ShippedSimFileLoads) {
+  StatusOr<DynamixelConfig> c =
+      LoadDynamixelConfig(ARMPLAN_SOURCE_DIR "/config/dynamixel_bus_sim.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->bus.max_attempts, 5);
+  EXPECT_DOUBLE_EQ(c->bus.latency_allowance_s, 0.05);
+}
+
 constexpr const char* kGood = R"(baud_bps: 1000000
 max_attempts: 3
 latency_allowance_s: 0.004
