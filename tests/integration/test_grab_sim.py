@@ -309,7 +309,8 @@ def test_a_target_pushed_slowly_across_the_reach_is_followed_and_grabbed():
                 if e.state == pb.PLACE and lifted is None:
                     lifted = cylinder(c.sim_truth())
             final = events[-1]
-            assert final.final and final.outcome == pb.SUCCEEDED, final.message
+            assert final.final and final.outcome == pb.SUCCEEDED, \
+                [(pb.GrabState.Name(e.state), e.condition, e.message) for e in events]
             # Followed: it had moved on by the time the jaws closed, and they caught it: it is
             # held off the ground when the arm sets off to the place.
             assert at_grip is not None and at_grip.y_m < at_start.y_m - 0.005, (at_start, at_grip)
