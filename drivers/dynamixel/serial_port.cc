@@ -39,20 +39,21 @@ double Now() {
 }  // namespace
 
 StatusOr<std::unique_ptr<SerialPort>> SerialPort::Open(const std::string& path, int baud_bps) {
-  const int fd = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) return UnavailableError(Errno("cannot open serial port " + path));
-  std::unique_ptr<SerialPort> port(new SerialPort(fd, path));
-  if (Status s = port->SetBaud(baud_bps); !s.ok()) return s;
-  port->latency_timer_ms_ = ReadFtdiLatencyTimerMs(path);
-  port->DiscardInput();
+  std::unique_ptr<SerialPort> port(new SerialPort(path));
+  if (Status s = port->OpenAt(baud_bps); !s.ok()) return s;
   return port;
 }
 
 Status SerialPort::Reopen() {
   if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  return OpenAt(baud_bps_);
+}
+
+Status SerialPort::OpenAt(int baud_bps) {
   fd_ = ::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0) return UnavailableError(Errno("cannot reopen serial port " + path_));
-  if (Status s = SetBaud(baud_bps_); !s.ok()) {
+  if (fd_ < 0) return UnavailableError(Errno("cannot open serial port " + path_));
+  if (Status s = SetBaud(baud_bps); !s.ok()) {
     ::close(fd_);
     fd_ = -1;
     return s;
@@ -89,7 +90,7 @@ Status SerialPort::SetBaud(int baud_bps) {
 }
 
 Status SerialPort::Write(std::span<const uint8_t> bytes, double timeout_s) {
-  if (fd_ < 0) return UnavailableError(path_ + " is closed: its reopen failed");
+  if (fd_ < 0) return UnavailableError(path_ + " is closed: it could not be opened again");
   const double deadline = Now() + timeout_s;
   std::size_t done = 0;
   while (done < bytes.size()) {
@@ -115,7 +116,7 @@ Status SerialPort::Write(std::span<const uint8_t> bytes, double timeout_s) {
 
 StatusOr<std::size_t> SerialPort::Read(std::span<uint8_t> out, double timeout_s) {
   if (out.empty()) return std::size_t{0};
-  if (fd_ < 0) return UnavailableError(path_ + " is closed: its reopen failed");
+  if (fd_ < 0) return UnavailableError(path_ + " is closed: it could not be opened again");
   const double deadline = Now() + timeout_s;
   for (;;) {
     const ssize_t n = ::read(fd_, out.data(), out.size());

@@ -55,7 +55,9 @@ class SerialPort {
   std::string LatencyWarning() const;
 
  private:
-  SerialPort(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
+  explicit SerialPort(std::string path) : path_(std::move(path)) {}
+  //! Opens path_ (fd_ closed) raw at baud_bps; on failure fd_ stays -1.
+  Status OpenAt(int baud_bps);
   int fd_ = -1;
   int baud_bps_ = 0;
   std::string path_;

@@ -317,7 +317,7 @@ TEST(BusReopen, APortThatFailedIsReopenedAtItsPathOnceTheDeviceIsBack) {
   std::this_thread::sleep_for(std::chrono::milliseconds(60));
   StatusOr<ServoReply> absent = bus.Ping(1);
   ASSERT_EQ(absent.status().code(), StatusCode::kUnavailable);
-  EXPECT_TRUE(Contains(absent.status(), "cannot reopen serial port " + link))
+  EXPECT_TRUE(Contains(absent.status(), "cannot open serial port " + link))
       << absent.status().ToString();
   const SyncWriteEntry entry{1, {0x00, 0x02}};
   EXPECT_EQ(bus.SyncWrite(30, 2, std::span(&entry, 1)).code(), StatusCode::kUnavailable);
