@@ -29,6 +29,17 @@ def _start_device(cmd, link):
     return proc
 
 
+def _bus_config(directory):
+    """The reference bus settings with a reply allowance for a shared test machine (an emulator
+    thread can be descheduled for tens of ms; a real USB2Dynamixel answers within the 4 ms)."""
+    bus = (ROOT / "config" / "dynamixel_bus.yaml").read_text().replace(
+        "latency_allowance_s: 0.004", "latency_allowance_s: 0.2")
+    assert "0.2" in bus
+    path = directory / "bus.yaml"
+    path.write_text(bus)
+    return str(path)
+
+
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory):
     """The two emulated devices and a server on them; yields the server."""
@@ -37,14 +48,8 @@ def rig(tmp_path_factory):
                          OBJECT_TICKS], str(d / "dxl"))
     lidar = _start_device([LIDAR_EMULATOR, "--link", str(d / "lidar"), "--scene", SCENE],
                           str(d / "lidar"))
-    # The reference bus settings, with a reply allowance for a shared test machine (an emulator
-    # thread can be descheduled for tens of ms; a real USB2Dynamixel answers within the 4 ms).
-    bus = (ROOT / "config" / "dynamixel_bus.yaml").read_text().replace(
-        "latency_allowance_s: 0.004", "latency_allowance_s: 0.2")
-    assert "0.2" in bus
-    (d / "bus.yaml").write_text(bus)
     server = Server("--servo-port", str(d / "dxl"), "--lidar-port", str(d / "lidar"),
-                    "--bus-config", str(d / "bus.yaml"),
+                    "--bus-config", _bus_config(d),
                     # the emulator's servos lag when its thread is descheduled on a loaded machine
                     "--max-tracking-error-rad", "0.8")
     yield server
@@ -160,7 +165,8 @@ def test_motion_rpcs_without_the_token_move_nothing(tmp_path):
     token = "motion-token-0123456789abcdef"
     (tmp_path / "token").write_text(token + "\n")
     dxl = _start_device([DXL_EMULATOR, "--link", str(tmp_path / "dxl")], str(tmp_path / "dxl"))
-    server = Server("--servo-port", str(tmp_path / "dxl"), "--auth-token-file",
+    server = Server("--servo-port", str(tmp_path / "dxl"), "--bus-config", _bus_config(tmp_path),
+                    "--auth-token-file",
                     str(tmp_path / "token"), "--max-tracking-error-rad", "0.8")
     try:
         with ArmPlannerClient(server.address, timeout_s=10.0, token=token) as owner, \
@@ -192,7 +198,8 @@ def test_a_cancelled_slow_watch_gives_its_stream_slot_back_at_once(tmp_path):
     next stream is admitted at once, not when the first one's minute is over."""
     from armplan import ArmPlannerClient, ArmplanError
     dxl = _start_device([DXL_EMULATOR, "--link", str(tmp_path / "dxl")], str(tmp_path / "dxl"))
-    server = Server("--servo-port", str(tmp_path / "dxl"), "--max-streams", "1")
+    server = Server("--servo-port", str(tmp_path / "dxl"), "--bus-config", _bus_config(tmp_path),
+                    "--max-streams", "1")
     try:
         with ArmPlannerClient(server.address, timeout_s=10.0) as c:
             slow = c.watch(rate_hz=1 / 60)
@@ -224,7 +231,8 @@ def test_a_servo_adapter_that_vanishes_and_comes_back_needs_no_restart(tmp_path)
     from armplan import ArmPlannerClient, ArmplanError
     link = str(tmp_path / "dxl")
     dxl = _start_device([DXL_EMULATOR, "--link", link], link)
-    server = Server("--servo-port", link, "--max-tracking-error-rad", "0.8")
+    server = Server("--servo-port", link, "--bus-config", _bus_config(tmp_path),
+                    "--max-tracking-error-rad", "0.8")
     try:
         with ArmPlannerClient(server.address, timeout_s=10.0) as c:
             c.home()
