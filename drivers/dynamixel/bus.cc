@@ -62,7 +62,8 @@ Status Bus::EnsurePortLocked() {
   return OkStatus();
 }
 
-Status Bus::PortFailedLocked(const Status& failure) {
+Status Bus::PortErrorLocked(const Status& failure) {
+  if (failure.code() != StatusCode::kUnavailable) return failure;
   ++stats_.port_failures;
   port_failure_ = UnavailableError(
       "servo bus port " + port_->path() + " failed (" + failure.message() +
@@ -154,8 +155,7 @@ StatusOr<ServoReply> Bus::TransactLocked(int id, uint8_t instruction,
     if (attempt > 1) ++stats_.retries;
     port_->DiscardInput();  // a late reply to an earlier try must not pass for this one
     if (Status s = port_->Write(request); !s.ok()) {
-      const Status failure(s.code(), what + ": " + s.message());
-      return s.code() == StatusCode::kUnavailable ? PortFailedLocked(failure) : failure;
+      return PortErrorLocked(Status(s.code(), what + ": " + s.message()));
     }
     stats_.bytes_written += static_cast<long>(request.size());
     if (!expects_reply) return ServoReply{};
@@ -187,7 +187,7 @@ StatusOr<ServoReply> Bus::TransactLocked(int id, uint8_t instruction,
         code = StatusCode::kDataLoss;
         break;
       case Outcome::kTransport:
-        return PortFailedLocked(UnavailableError(what + ": " + detail));
+        return PortErrorLocked(UnavailableError(what + ": " + detail));
     }
   }
   return Status(code, what + Format(" failed after %d attempt%s: ", max_attempts,
@@ -350,8 +350,7 @@ Status Bus::SyncWrite(int address, int data_length, std::span<const SyncWriteEnt
   if (Status s = EnsurePortLocked(); !s.ok()) return s;
   ++stats_.transactions;
   if (Status s = port_->Write(packet); !s.ok()) {
-    const Status failure(s.code(), "SYNC_WRITE: " + s.message());
-    return s.code() == StatusCode::kUnavailable ? PortFailedLocked(failure) : failure;
+    return PortErrorLocked(Status(s.code(), "SYNC_WRITE: " + s.message()));
   }
   stats_.bytes_written += static_cast<long>(packet.size());
   return OkStatus();

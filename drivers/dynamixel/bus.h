@@ -112,8 +112,9 @@ class Bus {
   enum class Outcome { kOk, kTimeout, kBadChecksum, kMismatch, kTransport };
   //! OK when the port is usable: it never failed, or a reopen after its failure just worked.
   Status EnsurePortLocked();
-  //! Records that the port failed with status; returns it with the reopen promise added.
-  Status PortFailedLocked(const Status& failure);
+  //! A port error as the caller gets it: UNAVAILABLE (the port failed) is recorded and comes back
+  //! with the reopen promise added; any other code (a stalled write) comes back as it is.
+  Status PortErrorLocked(const Status& failure);
   Outcome ReceiveLocked(int id, std::size_t expected_params, double timeout_s, ServoReply& reply,
                         std::string& detail);
 
