@@ -63,6 +63,7 @@ function(armplan_add_unit_test name)
   add_dependencies(armplan_unit_tests ${name})
 endfunction()
 
+add_subdirectory(common)
 add_subdirectory(planner)
 add_subdirectory(drivers)
 # The executor and grab state machine are plain C++ (no gRPC): built and unit-tested without the

@@ -1,20 +1,29 @@
-# armplan::planner - arm model, kinematics (and later motion, perception). No gRPC, no devices.
-add_library(armplan_planner
-  common/status.cc
+# armplan::model - the arm model, its config loader and the servo map (joint <-> ticks): all that
+# the drivers need of the planner, without NLopt, OMPL or FCL.
+add_library(armplan_model
   model/arm_model.cc
   model/arm_config.cc
   model/servo_map.cc
+)
+add_library(armplan::model ALIAS armplan_model)
+target_include_directories(armplan_model PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(armplan_model
+  PUBLIC armplan::common Eigen3::Eigen
+  PRIVATE armplan_warnings yaml-cpp)
+
+# armplan::planner - kinematics (FK, analytic IK, NLopt refinement) and calibration. No gRPC, no
+# devices.
+add_library(armplan_planner
   kinematics/forward_kinematics.cc
   kinematics/analytic_ik.cc
   kinematics/ik_refinement.cc
   calibration/calibration.cc
 )
 add_library(armplan::planner ALIAS armplan_planner)
-target_include_directories(armplan_planner PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(NLopt 2.7 REQUIRED CONFIG)
 target_link_libraries(armplan_planner
-  PUBLIC Eigen3::Eigen
-  PRIVATE armplan_warnings yaml-cpp NLopt::nlopt)
+  PUBLIC armplan::model
+  PRIVATE armplan_warnings NLopt::nlopt)
 add_subdirectory(perception)
 add_subdirectory(collision)
 add_subdirectory(motion)

@@ -11,9 +11,9 @@ add_library(armplan_drivers_dynamixel
 )
 add_library(armplan::dynamixel ALIAS armplan_drivers_dynamixel)
 target_include_directories(armplan_drivers_dynamixel PUBLIC ${PROJECT_SOURCE_DIR})
-# The planner only for the arm model and its joint <-> tick mapping.
+# The arm model and its joint <-> tick mapping, not the planner.
 target_link_libraries(armplan_drivers_dynamixel
-  PUBLIC armplan::planner Threads::Threads util
+  PUBLIC armplan::model Threads::Threads util
   PRIVATE armplan_warnings yaml-cpp)
 
 add_executable(armplan-dxl-emulator tools/dxl_emulator_main.cc)

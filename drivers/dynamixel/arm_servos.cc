@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "common/str_format.h"
 #include "drivers/dynamixel/ax18a.h"
 
 namespace armplan::dynamixel {
@@ -15,12 +16,6 @@ namespace {
 constexpr int kAddrModel = 0, kAddrReturnDelay = 5, kAddrStatusReturnLevel = 16;
 constexpr int kAddrTorqueEnable = 24, kAddrGoal = 30, kAddrMovingSpeed = 32, kAddrPresent = 36;
 constexpr int kAddrMaxTorque = 14, kAddrTorqueLimit = 34;
-
-std::string Format(const char* fmt, auto... args) {
-  char buf[300];
-  std::snprintf(buf, sizeof buf, fmt, args...);
-  return buf;
-}
 
 double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -40,15 +35,15 @@ std::string StartupReport::ToString() const {
   std::string out;
   for (const ServoStartup& s : servos) {
     if (!s.answered) {
-      out += Format("servo %d: %s\n", s.id, s.problem.c_str());
+      out += StrFormat("servo %d: %s\n", s.id, s.problem.c_str());
       continue;
     }
-    out += Format("servo %d: %s (model %d, firmware %d); return delay %d us -> %d us; status "
-                  "return level %d -> %d",
-                  s.id, s.model_number == ax18a::kModelNumber ? "AX-18A" : "not an AX-18A",
-                  s.model_number, s.firmware_version, 2 * s.return_delay_before,
-                  2 * s.return_delay_after, s.status_return_level_before,
-                  s.status_return_level_after);
+    out += StrFormat(
+        "servo %d: %s (model %d, firmware %d); return delay %d us -> %d us; status "
+        "return level %d -> %d",
+        s.id, s.model_number == ax18a::kModelNumber ? "AX-18A" : "not an AX-18A", s.model_number,
+        s.firmware_version, 2 * s.return_delay_before, 2 * s.return_delay_after,
+        s.status_return_level_before, s.status_return_level_after);
     if (s.alarm_bits) out += "; alarms: " + DescribeErrorBits(s.alarm_bits);
     if (!s.problem.empty()) out += "; PROBLEM: " + s.problem;
     out += "\n";
@@ -69,12 +64,12 @@ std::vector<int> ArmServos::ServoIds() const {
 
 StatusOr<StartupReport> ArmServos::Configure() {
   if (options_.return_delay_code < 0 || options_.return_delay_code > 254) {
-    return InvalidArgumentError(Format("return_delay_code: expected 0..254, got %d",
-                                       options_.return_delay_code));
+    return InvalidArgumentError(
+        StrFormat("return_delay_code: expected 0..254, got %d", options_.return_delay_code));
   }
   if (options_.status_return_level < 0 || options_.status_return_level > 2) {
-    return InvalidArgumentError(Format("status_return_level: expected 0..2, got %d",
-                                       options_.status_return_level));
+    return InvalidArgumentError(
+        StrFormat("status_return_level: expected 0..2, got %d", options_.status_return_level));
   }
   // Status return level and return delay of one servo; false with the reason on a failed read.
   auto read_levels = [this](int id, int* level, int* delay_code, std::string* problem) {
@@ -145,18 +140,19 @@ StatusOr<StartupReport> ArmServos::Configure() {
       }
       if (s.status_return_level_after != options_.status_return_level ||
           s.return_delay_after != options_.return_delay_code) {
-        s.problem = Format("read back status return level %d and return delay %d; expected %d "
-                           "and %d",
-                           s.status_return_level_after, s.return_delay_after,
-                           options_.status_return_level, options_.return_delay_code);
+        s.problem = StrFormat(
+            "read back status return level %d and return delay %d; expected %d "
+            "and %d",
+            s.status_return_level_after, s.return_delay_after, options_.status_return_level,
+            options_.return_delay_code);
       }
     } else {
       s.status_return_level_after = 0;
       s.return_delay_after = options_.return_delay_code;  // written, not verifiable at level 0
     }
     if (s.problem.empty() && s.model_number != 0 && s.model_number != ax18a::kModelNumber) {
-      s.problem = Format("expected model number %d (AX-18A), got %d", ax18a::kModelNumber,
-                         s.model_number);
+      s.problem = StrFormat("expected model number %d (AX-18A), got %d", ax18a::kModelNumber,
+                            s.model_number);
     }
     report.servos.push_back(s);
   }
@@ -179,9 +175,9 @@ Status ArmServos::SetGoalJointsAndSpeeds(const JointVector& q_rad,
                                          const std::array<int, kNumJoints>& moving_speed_units) {
   for (std::size_t j = 0; j < kNumJoints; ++j) {
     if (moving_speed_units[j] < 0 || moving_speed_units[j] > 1023) {
-      return InvalidArgumentError(Format("moving speed of %s: expected 0..1023 units, got %d",
-                                         std::string(JointName(j)).c_str(),
-                                         moving_speed_units[j]));
+      return InvalidArgumentError(StrFormat("moving speed of %s: expected 0..1023 units, got %d",
+                                            std::string(JointName(j)).c_str(),
+                                            moving_speed_units[j]));
     }
   }
   StatusOr<std::vector<ServoGoal>> goals = JointsToServoGoals(model_, q_rad);
@@ -303,7 +299,7 @@ StatusOr<GripResult> ArmServos::CloseGripperUntilLoad() {
     }
     if (std::abs(position - closed_ticks) <= 1) break;  // closed on nothing
     if (Now() > deadline) {
-      return DeadlineExceededError(Format(
+      return DeadlineExceededError(StrFormat(
           "gripper (servo %d) did not close within %.1f s: at %d ticks, goal %d, load %d; "
           "expected load %d or the closed position",
           spec.id, options_.gripper_close_timeout_s, position, closed_ticks, load,

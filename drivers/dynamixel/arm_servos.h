@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "drivers/dynamixel/bus.h"
-#include "planner/common/status.h"
 #include "planner/model/arm_model.h"
 #include "planner/model/servo_map.h"
 

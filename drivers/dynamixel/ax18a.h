@@ -13,8 +13,8 @@
 #include <string>
 #include <string_view>
 
+#include "common/status.h"
 #include "drivers/dynamixel/bus.h"
-#include "planner/common/status.h"
 
 namespace armplan::dynamixel::ax18a {
 

@@ -5,26 +5,22 @@
 #include <chrono>
 #include <cstdio>
 
+#include "common/str_format.h"
+
 namespace armplan::dynamixel {
 namespace {
 
-std::string Format(const char* fmt, auto... args) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, fmt, args...);
-  return buf;
-}
-
 Status CheckId(int id, bool broadcast_ok) {
   if ((id >= 0 && id <= kMaxId) || (broadcast_ok && id == kBroadcastId)) return OkStatus();
-  return InvalidArgumentError(Format("servo ID: expected 0..253%s, got %d",
-                                     broadcast_ok ? " or 254 (broadcast)" : "", id));
+  return InvalidArgumentError(StrFormat("servo ID: expected 0..253%s, got %d",
+                                        broadcast_ok ? " or 254 (broadcast)" : "", id));
 }
 
 }  // namespace
 
 std::string DescribeServoError(int id, uint8_t error_bits) {
-  return Format("servo %d: %s (error byte 0x%02X)", id, DescribeErrorBits(error_bits).c_str(),
-                error_bits);
+  return StrFormat("servo %d: %s (error byte 0x%02X)", id, DescribeErrorBits(error_bits).c_str(),
+                   error_bits);
 }
 
 Bus::Bus(std::unique_ptr<SerialPort> port, BusOptions options)
@@ -65,10 +61,10 @@ Status Bus::EnsurePortLocked() {
 Status Bus::PortErrorLocked(const Status& failure) {
   if (failure.code() != StatusCode::kUnavailable) return failure;
   ++stats_.port_failures;
-  port_failure_ = UnavailableError(
-      "servo bus port " + port_->path() + " failed (" + failure.message() +
-      "); it is reopened on the next call, at most every " +
-      Format("%.1f s", options_.reopen_interval_s));
+  port_failure_ =
+      UnavailableError("servo bus port " + port_->path() + " failed (" + failure.message() +
+                       "); it is reopened on the next call, at most every " +
+                       StrFormat("%.1f s", options_.reopen_interval_s));
   next_reopen_ = std::chrono::steady_clock::now();
   return port_failure_;
 }
@@ -96,9 +92,10 @@ Bus::Outcome Bus::ReceiveLocked(int id, std::size_t expected_params, double time
                            std::chrono::steady_clock::now().time_since_epoch())
                            .count();
     if (now >= deadline) {
-      detail = Format("no reply within %.1f ms", timeout_s * 1e3);
+      detail = StrFormat("no reply within %.1f ms", timeout_s * 1e3);
       if (parser.Buffered() > 0 || parser.DiscardedBytes() > 0) {
-        detail += Format(" (%zu stray bytes received)", parser.Buffered() + parser.DiscardedBytes());
+        detail +=
+            StrFormat(" (%zu stray bytes received)", parser.Buffered() + parser.DiscardedBytes());
       }
       return Outcome::kTimeout;
     }
@@ -113,8 +110,8 @@ Bus::Outcome Bus::ReceiveLocked(int id, std::size_t expected_params, double time
     parser.Feed(std::span<const uint8_t>(buf, *n));
     while (std::optional<ParseEvent> e = parser.Next()) {
       if (e->kind == ParseEvent::Kind::kBadChecksum) {
-        detail = Format("bad checksum: expected 0x%02X, got 0x%02X", e->expected_checksum,
-                        e->received_checksum);
+        detail = StrFormat("bad checksum: expected 0x%02X, got 0x%02X", e->expected_checksum,
+                           e->received_checksum);
         return Outcome::kBadChecksum;
       }
       if (e->packet.id != id) {
@@ -124,8 +121,8 @@ Bus::Outcome Bus::ReceiveLocked(int id, std::size_t expected_params, double time
       }
       const bool refused = (e->packet.code & kRefusalBits) != 0;
       if (e->packet.params.size() != expected_params && !(refused && e->packet.params.empty())) {
-        detail = Format("reply from servo %d: expected %zu parameter bytes, got %zu", id,
-                        expected_params, e->packet.params.size());
+        detail = StrFormat("reply from servo %d: expected %zu parameter bytes, got %zu", id,
+                           expected_params, e->packet.params.size());
         return Outcome::kMismatch;
       }
       reply.error_bits = e->packet.code;
@@ -148,7 +145,7 @@ StatusOr<ServoReply> Bus::TransactLocked(int id, uint8_t instruction,
   const double timeout_s =
       ReplyTimeoutSeconds(request.size(), PacketSize(expected_reply_params),
                           port_->ByteTimeSeconds(), options_.max_return_delay_s, allowance);
-  const std::string what = InstructionName(instruction) + Format(" to servo %d", id);
+  const std::string what = InstructionName(instruction) + StrFormat(" to servo %d", id);
   std::string detail;
   StatusCode code = StatusCode::kDeadlineExceeded;
   for (int attempt = 1; attempt <= max_attempts; ++attempt) {
@@ -190,16 +187,18 @@ StatusOr<ServoReply> Bus::TransactLocked(int id, uint8_t instruction,
         return PortErrorLocked(UnavailableError(what + ": " + detail));
     }
   }
-  return Status(code, what + Format(" failed after %d attempt%s: ", max_attempts,
-                                    max_attempts == 1 ? "" : "s") +
-                          detail);
+  return Status(
+      code,
+      what + StrFormat(" failed after %d attempt%s: ", max_attempts, max_attempts == 1 ? "" : "s") +
+          detail);
 }
 
 StatusOr<ServoReply> Bus::Transact(int id, uint8_t instruction, std::span<const uint8_t> params,
                                    std::size_t expected_reply_params) {
   if (Status s = CheckId(id, true); !s.ok()) return s;
   if (params.size() > 253) {
-    return InvalidArgumentError(Format("expected at most 253 parameter bytes, got %zu", params.size()));
+    return InvalidArgumentError(
+        StrFormat("expected at most 253 parameter bytes, got %zu", params.size()));
   }
   std::lock_guard lock(mutex_);
   return TransactLocked(id, instruction, params, expected_reply_params, options_.max_attempts);
@@ -255,8 +254,8 @@ StatusOr<std::vector<Bus::FoundServo>> Bus::ScanBaudRates(std::span<const int> b
 StatusOr<ServoReply> Bus::Read(int id, int address, int length) {
   if (Status s = CheckId(id, false); !s.ok()) return s;
   if (address < 0 || address > 255 || length < 1 || length > 253) {
-    return InvalidArgumentError(
-        Format("READ: expected address 0..255 and length 1..253, got %d and %d", address, length));
+    return InvalidArgumentError(StrFormat(
+        "READ: expected address 0..255 and length 1..253, got %d and %d", address, length));
   }
   const uint8_t params[2] = {static_cast<uint8_t>(address), static_cast<uint8_t>(length)};
   return Transact(id, static_cast<uint8_t>(Instruction::kRead), params,
@@ -278,8 +277,9 @@ StatusOr<int> Bus::Read2(int id, int address) {
 StatusOr<ServoReply> Bus::Write(int id, int address, std::span<const uint8_t> data) {
   if (Status s = CheckId(id, true); !s.ok()) return s;
   if (address < 0 || address > 255 || data.empty() || data.size() > 252) {
-    return InvalidArgumentError(Format(
-        "WRITE: expected address 0..255 and 1..252 data bytes, got %d and %zu", address, data.size()));
+    return InvalidArgumentError(
+        StrFormat("WRITE: expected address 0..255 and 1..252 data bytes, got %d and %zu", address,
+                  data.size()));
   }
   std::vector<uint8_t> params = {static_cast<uint8_t>(address)};
   params.insert(params.end(), data.begin(), data.end());
@@ -288,7 +288,7 @@ StatusOr<ServoReply> Bus::Write(int id, int address, std::span<const uint8_t> da
 
 StatusOr<ServoReply> Bus::Write1(int id, int address, int value) {
   if (value < 0 || value > 255) {
-    return InvalidArgumentError(Format("expected a 1-byte value 0..255, got %d", value));
+    return InvalidArgumentError(StrFormat("expected a 1-byte value 0..255, got %d", value));
   }
   const uint8_t data[1] = {static_cast<uint8_t>(value)};
   return Write(id, address, data);
@@ -296,7 +296,7 @@ StatusOr<ServoReply> Bus::Write1(int id, int address, int value) {
 
 StatusOr<ServoReply> Bus::Write2(int id, int address, int value) {
   if (value < 0 || value > 65535) {
-    return InvalidArgumentError(Format("expected a 2-byte value 0..65535, got %d", value));
+    return InvalidArgumentError(StrFormat("expected a 2-byte value 0..65535, got %d", value));
   }
   const uint8_t data[2] = {static_cast<uint8_t>(value & 0xFF), static_cast<uint8_t>(value >> 8)};
   return Write(id, address, data);
@@ -305,9 +305,9 @@ StatusOr<ServoReply> Bus::Write2(int id, int address, int value) {
 StatusOr<ServoReply> Bus::RegWrite(int id, int address, std::span<const uint8_t> data) {
   if (Status s = CheckId(id, true); !s.ok()) return s;
   if (address < 0 || address > 255 || data.empty() || data.size() > 252) {
-    return InvalidArgumentError(Format(
-        "REG_WRITE: expected address 0..255 and 1..252 data bytes, got %d and %zu", address,
-        data.size()));
+    return InvalidArgumentError(
+        StrFormat("REG_WRITE: expected address 0..255 and 1..252 data bytes, got %d and %zu",
+                  address, data.size()));
   }
   std::vector<uint8_t> params = {static_cast<uint8_t>(address)};
   params.insert(params.end(), data.begin(), data.end());
@@ -326,22 +326,23 @@ StatusOr<ServoReply> Bus::FactoryReset(int id) {
 
 Status Bus::SyncWrite(int address, int data_length, std::span<const SyncWriteEntry> entries) {
   if (address < 0 || address > 255 || data_length < 1) {
-    return InvalidArgumentError(Format(
-        "SYNC_WRITE: expected address 0..255 and data length >= 1, got %d and %d", address,
-        data_length));
+    return InvalidArgumentError(
+        StrFormat("SYNC_WRITE: expected address 0..255 and data length >= 1, got %d and %d",
+                  address, data_length));
   }
   if (entries.empty()) return InvalidArgumentError("SYNC_WRITE: expected at least one servo, got none");
   const std::size_t params = 2 + entries.size() * (data_length + 1u);
   if (params > 253) {
-    return InvalidArgumentError(Format(
+    return InvalidArgumentError(StrFormat(
         "SYNC_WRITE: expected at most 253 parameter bytes, got %zu (%zu servos x %d bytes)", params,
         entries.size(), data_length));
   }
   for (const SyncWriteEntry& e : entries) {
     if (Status s = CheckId(e.id, false); !s.ok()) return s;
     if (e.data.size() != static_cast<std::size_t>(data_length)) {
-      return InvalidArgumentError(Format("SYNC_WRITE entry for servo %d: expected %d bytes, got %zu",
-                                         e.id, data_length, e.data.size()));
+      return InvalidArgumentError(
+          StrFormat("SYNC_WRITE entry for servo %d: expected %d bytes, got %zu", e.id, data_length,
+                    e.data.size()));
     }
   }
   const std::vector<uint8_t> packet =

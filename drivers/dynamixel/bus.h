@@ -26,9 +26,9 @@
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "drivers/dynamixel/protocol1.h"
 #include "drivers/dynamixel/serial_port.h"
-#include "planner/common/status.h"
 
 namespace armplan::dynamixel {
 

@@ -9,9 +9,9 @@
 #include <string>
 #include <string_view>
 
+#include "common/status.h"
 #include "drivers/dynamixel/arm_servos.h"
 #include "drivers/dynamixel/bus.h"
-#include "planner/common/status.h"
 
 namespace armplan::dynamixel {
 

@@ -22,7 +22,7 @@
 #include <thread>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::dynamixel {
 

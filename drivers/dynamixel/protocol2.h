@@ -9,7 +9,7 @@
 #include <span>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::dynamixel::protocol2 {
 

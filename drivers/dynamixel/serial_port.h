@@ -19,7 +19,7 @@
 #include <span>
 #include <string>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::dynamixel {
 

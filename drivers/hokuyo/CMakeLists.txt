@@ -9,7 +9,7 @@ add_library(armplan_drivers_hokuyo
 add_library(armplan::hokuyo ALIAS armplan_drivers_hokuyo)
 target_include_directories(armplan_drivers_hokuyo PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_drivers_hokuyo
-  PUBLIC armplan::perception Threads::Threads
+  PUBLIC armplan::laser_scan Threads::Threads
   PRIVATE armplan_warnings yaml-cpp util)
 
 add_executable(armplan-lidar-emulator emulator_main.cc)

@@ -18,7 +18,7 @@
 #include <thread>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 #include "planner/perception/planar_scene.h"
 
 namespace armplan::hokuyo {

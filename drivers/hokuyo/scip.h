@@ -18,7 +18,7 @@
 #include <utility>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::hokuyo {
 

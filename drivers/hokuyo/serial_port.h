@@ -12,7 +12,7 @@
 #include <string>
 #include <string_view>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::hokuyo {
 

@@ -14,9 +14,9 @@
 #include <optional>
 #include <string>
 
+#include "common/status.h"
 #include "drivers/hokuyo/scip.h"
 #include "drivers/hokuyo/serial_port.h"
-#include "planner/common/status.h"
 #include "planner/perception/laser_scan.h"
 
 namespace armplan::hokuyo {

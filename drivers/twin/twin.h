@@ -25,9 +25,9 @@
 #include <utility>
 #include <vector>
 
+#include "common/status.h"
 #include "drivers/dynamixel/emulator.h"
 #include "drivers/hokuyo/emulator.h"
-#include "planner/common/status.h"
 #include "planner/model/arm_model.h"
 #include "planner/model/servo_map.h"
 

@@ -21,6 +21,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "common/str_format.h"
 #include "planner/model/servo_map.h"
 
 namespace armplan {
@@ -34,12 +35,6 @@ constexpr double kCostScale = 1e-6;        // residuals of order 1 mm give a cos
 constexpr double kDistinctPoseRad = 0.02;  // two samples closer than this are one pose
 
 int Idx(CalibrationParam p) { return static_cast<int>(p); }
-
-std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
-  char buf[300];
-  std::snprintf(buf, sizeof buf, format, a, b, c);
-  return buf;
-}
 
 // What to collect when a parameter cannot be identified.
 const char* Hint(CalibrationParam p) {
@@ -269,12 +264,13 @@ Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSampl
 
 std::string CalibrationReport::Summary() const {
   std::ostringstream o;
-  o << Fmt("calibration: %.0f samples, %.0f residuals, %.0f parameters fitted\n", num_samples,
-           num_residuals, num_fitted);
-  o << Fmt("residual RMS: before %.3f mm, after %.3f mm", rms_before_m * 1e3, rms_after_m * 1e3)
-    << Fmt(", after rounding offsets to ticks %.3f mm; worst sample %.3f mm\n",
-           rms_after_rounding_m * 1e3, max_after_m * 1e3)
-    << Fmt("condition number (normalised Jacobian): %.1f\n", condition_number);
+  o << StrFormat("calibration: %d samples, %d residuals, %d parameters fitted\n", num_samples,
+                 num_residuals, num_fitted);
+  o << StrFormat("residual RMS: before %.3f mm, after %.3f mm", rms_before_m * 1e3,
+                 rms_after_m * 1e3)
+    << StrFormat(", after rounding offsets to ticks %.3f mm; worst sample %.3f mm\n",
+                 rms_after_rounding_m * 1e3, max_after_m * 1e3)
+    << StrFormat("condition number (normalised Jacobian): %.1f\n", condition_number);
   char line[200];
   std::snprintf(line, sizeof line, "%-34s %12s %12s %12s\n", "parameter", "nominal", "estimate",
                 "1-sigma");
@@ -290,7 +286,8 @@ std::string CalibrationReport::Summary() const {
     o << line;
   }
   for (const ServoOffsetChange& c : servo_offsets) {
-    o << Fmt("servo %.0f zero_offset_ticks: %.0f -> %.0f\n", c.id, c.before_ticks, c.after_ticks);
+    o << StrFormat("servo %d zero_offset_ticks: %d -> %d\n", c.id, c.before_ticks,
+                   c.after_ticks);
   }
   return o.str();
 }
@@ -372,8 +369,8 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
     return FailedPreconditionError(
         std::string("calibration: ") + CalibrationParamName(p) + " and " + CalibrationParamName(q) +
         " cannot be told apart by these samples (" + when +
-        Fmt("): condition number %.3g, expected at most %.3g; to identify them, ", c.condition,
-            options.max_condition_number) +
+        StrFormat("): condition number %.3g, expected at most %.3g; to identify them, ",
+                  c.condition, options.max_condition_number) +
         Hint(p) + (Hint(p) != Hint(q) ? std::string("; ") + Hint(q) : std::string()));
   };
   const Conditioning at_nominal = Condition(j);

@@ -15,7 +15,7 @@
 #include <string_view>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 

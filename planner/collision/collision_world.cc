@@ -14,18 +14,13 @@
 #include <numbers>
 #include <sstream>
 
+#include "common/str_format.h"
+
 namespace armplan {
 namespace {
 
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(4);
-  s << v;
-  return s.str();
-}
 
 // Above this many obstacles the world is queried through FCL's DynamicAABBTree; below, a
 // linear scan of cached boxes is cheaper than walking a tree (about 10 ns per pair).
@@ -112,7 +107,8 @@ std::string BodyName(BodyRef body, const Scene& scene) {
       if (body.index >= 0 && body.index < static_cast<int>(scene.cylinders.size())) {
         const CylinderObstacle& c = scene.cylinders[body.index];
         if (!c.name.empty()) s += " '" + c.name + "'";
-        s += " at (" + Num(c.x_m) + ", " + Num(c.y_m) + ") m, radius " + Num(c.radius_m) + " m";
+        s += " at (" + StrFormat("%.4g", c.x_m) + ", " + StrFormat("%.4g", c.y_m) + ") m, radius " +
+             StrFormat("%.4g", c.radius_m) + " m";
       }
       return s;
     }
@@ -524,29 +520,30 @@ Status CollisionWorld::SetScene(const Scene& scene, double jaw_opening_m) {
   const std::array<double, 2> range = impl_->model.JawOpeningRange();
   if (!std::isfinite(jaw_opening_m) || jaw_opening_m < range[0] - 1e-12 ||
       jaw_opening_m > range[1] + 1e-12) {
-    return InvalidArgumentError("jaw opening: expected a value in [" + Num(range[0]) + ", " +
-                                Num(range[1]) + "] m, got " + Num(jaw_opening_m));
+    return InvalidArgumentError("jaw opening: expected a value in [" + StrFormat("%.4g", range[0]) +
+                                ", " + StrFormat("%.4g", range[1]) + "] m, got " +
+                                StrFormat("%.4g", jaw_opening_m));
   }
   auto bad_size = [](const std::string& what, double v) {
     return std::isfinite(v) && v > 0 ? OkStatus()
                                      : InvalidArgumentError(what +
                                                             ": expected a positive finite "
                                                             "size in m, got " +
-                                                            Num(v));
+                                                            StrFormat("%.4g", v));
   };
   auto bad_pad = [](const std::string& what, double v) {
     return std::isfinite(v) && v >= 0 ? OkStatus()
                                       : InvalidArgumentError(what +
                                                              ": expected a padding >= 0 m, "
                                                              "got " +
-                                                             Num(v));
+                                                             StrFormat("%.4g", v));
   };
   for (std::size_t i = 0; i < scene.cylinders.size(); ++i) {
     const CylinderObstacle& c = scene.cylinders[i];
     const std::string key = "cylinders[" + std::to_string(i) + "]";
     for (double v : {c.x_m, c.y_m, c.z_min_m, c.z_max_m}) {
       if (!std::isfinite(v))
-        return InvalidArgumentError(key + ": expected finite numbers, got " + Num(v));
+        return InvalidArgumentError(key + ": expected finite numbers, got " + StrFormat("%.4g", v));
     }
     if (Status s = bad_size(key + ".radius_m", c.radius_m); !s.ok()) return s;
     if (Status s = bad_size(key + " height (z_max_m - z_min_m)", c.z_max_m - c.z_min_m); !s.ok())
@@ -559,11 +556,12 @@ Status CollisionWorld::SetScene(const Scene& scene, double jaw_opening_m) {
     for (int k = 0; k < 3; ++k) {
       if (!std::isfinite(b.center_m[k]))
         return InvalidArgumentError(key + ".center_m: expected finite numbers, got " +
-                                    Num(b.center_m[k]));
+                                    StrFormat("%.4g", b.center_m[k]));
       if (Status s = bad_size(key + ".size_m", b.size_m[k]); !s.ok()) return s;
     }
     if (!std::isfinite(b.yaw_rad))
-      return InvalidArgumentError(key + ".yaw_rad: expected a finite angle, got " + Num(b.yaw_rad));
+      return InvalidArgumentError(key + ".yaw_rad: expected a finite angle, got " +
+                                  StrFormat("%.4g", b.yaw_rad));
     if (Status s = bad_pad(key + ".padding_m", b.padding_m); !s.ok()) return s;
   }
   if (scene.attached) {

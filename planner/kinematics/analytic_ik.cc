@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <numbers>
 
+#include "common/str_format.h"
 #include "planner/kinematics/arm_kinematics.h"
 
 namespace armplan {
@@ -43,12 +44,6 @@ inline double Atan2WithNorm(double y, double x, double r) {
 
 inline IkBranch MakeBranch(int side, bool elbow_up) {
   return static_cast<IkBranch>(2 * side + (elbow_up ? 0 : 1));
-}
-
-std::string Fmt(const char* format, double a, double b = 0, double c = 0) {
-  char buf[200];
-  std::snprintf(buf, sizeof buf, format, a, b, c);
-  return buf;
 }
 
 }  // namespace
@@ -107,31 +102,36 @@ std::string IkResult::Message() const {
     std::string m;
     switch (r.status) {
       case IkStatus::kInvalidInput:
-        m = Fmt("expected finite numbers, got %g", r.value);
+        m = StrFormat("expected finite numbers, got %g", r.value);
         break;
       case IkStatus::kJawOutOfRange:
-        m = Fmt("jaw opening %.4f m is outside the gripper's range; nearest possible %.4f m",
-                r.value, r.limit);
+        m = StrFormat("jaw opening %.4f m is outside the gripper's range; nearest possible %.4f m",
+                      r.value, r.limit);
         break;
       case IkStatus::kTooFar:
         m = r.level_gripper
-                ? Fmt("with the gripper level the upper arm would have to span %.4f m "
-                      "horizontally; it is %.4f m long (%.4f m too far)", r.value, r.limit,
-                      r.value - r.limit)
-                : Fmt("target %.4f m from the shoulder; the arm reaches %.4f m (%.4f m too far)",
+                ? StrFormat(
+                      "with the gripper level the upper arm would have to span %.4f m "
+                      "horizontally; it is %.4f m long (%.4f m too far)",
+                      r.value, r.limit, r.value - r.limit)
+                : StrFormat(
+                      "target %.4f m from the shoulder; the arm reaches %.4f m (%.4f m too far)",
                       r.value, r.limit, r.value - r.limit);
         break;
       case IkStatus::kTooClose:
-        m = Fmt("target %.4f m from the shoulder; the arm folds no closer than %.4f m (%.4f m "
-                "too close)", r.value, r.limit, r.limit - r.value);
+        m = StrFormat(
+            "target %.4f m from the shoulder; the arm folds no closer than %.4f m (%.4f m "
+            "too close)",
+            r.value, r.limit, r.limit - r.value);
         break;
       case IkStatus::kOutsideHeightWindow:
-        m = Fmt("level-gripper grasp height %.4f m is outside the height window (bound %.4f m)",
-                r.value, r.limit);
+        m = StrFormat(
+            "level-gripper grasp height %.4f m is outside the height window (bound %.4f m)",
+            r.value, r.limit);
         break;
       case IkStatus::kJointLimits:
         m = std::string(JointName(r.joint)) +
-            Fmt(" would be %.4f rad, beyond its limit %.4f rad", r.value, r.limit);
+            StrFormat(" would be %.4f rad, beyond its limit %.4f rad", r.value, r.limit);
         break;
       case IkStatus::kSolved:
         break;

@@ -18,6 +18,7 @@
 #include <numbers>
 #include <vector>
 
+#include "common/str_format.h"
 #include "planner/model/servo_map.h"
 
 namespace armplan {
@@ -29,12 +30,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kNumVars = 3;               // base yaw, shoulder, elbow
 constexpr double kActiveBoundRad = 1e-7;  // a joint this close to a limit counts as on it
 constexpr int kMaxStarts = 20;            // 8 analytic branches + seed + 8 restarts + neutral
-
-std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
-  char buf[240];
-  std::snprintf(buf, sizeof buf, format, a, b, c);
-  return buf;
-}
 
 // Deterministic restart postures (shoulder, elbow) [rad]: elbow-up forward, stretched, folded
 // and elbow-down, tried at the target's heading (front) and opposite it (back).
@@ -89,44 +84,47 @@ const char* IkFailureName(IkFailure failure) {
 
 std::string IkSolveResult::Message() const {
   const std::string where =
-      has_joints ? Fmt(" (closest configuration %.4f m away, tilt %.4f rad)", distance_m, tilt_rad)
-                 : std::string(" (no configuration within the constraints found)");
+      has_joints
+          ? StrFormat(" (closest configuration %.4f m away, tilt %.4f rad)", distance_m, tilt_rad)
+          : std::string(" (no configuration within the constraints found)");
   switch (failure) {
     case IkFailure::kNone:
       if (path == IkPath::kApproximate) {
-        return Fmt(
+        return StrFormat(
             "approximate: closest reachable configuration is %.4f m from the target, "
             "tilt %.4f rad",
             distance_m, tilt_rad);
       }
       return std::string(IkPathName(path)) +
-             Fmt(": position error %.3g m, tilt %.4f rad, %.0f evaluations", position_error_m,
-                 tilt_rad, iterations);
+             StrFormat(": position error %.3g m, tilt %.4f rad, %d evaluations", position_error_m,
+                       tilt_rad, iterations);
     case IkFailure::kInvalidInput:
       return std::string(invalid_field) + ": expected " + invalid_expected +
-             (valid_min < valid_max ? Fmt(" in [%.4f, %.4f] m", valid_min, valid_max)
+             (valid_min < valid_max ? StrFormat(" in [%.4f, %.4f] m", valid_min, valid_max)
                                     : std::string()) +
-             Fmt(", got %g", invalid_value);
+             StrFormat(", got %g", invalid_value);
     case IkFailure::kUnreachable:
       if (!has_joints) {
         return "target unreachable: no configuration meets the tilt/height constraints";
       }
-      return Fmt(
+      return StrFormat(
           "target unreachable: the closest configuration within the joint limits and the "
           "request's tilt/height constraints is %.4f m away (its tilt %.4f rad)",
           distance_m, tilt_rad);
     case IkFailure::kJointLimits:
       if (!has_joints) {
         return std::string(JointName(limiting_joint)) +
-               Fmt(": requested %.4f rad is beyond its limit %.4f rad", invalid_value, limit_rad);
+               StrFormat(": requested %.4f rad is beyond its limit %.4f rad", invalid_value,
+                         limit_rad);
       }
       return std::string(JointName(limiting_joint)) +
-             Fmt(" at its limit %.4f rad keeps the gripper centre %.4f m from the target (tilt "
+             StrFormat(
+                 " at its limit %.4f rad keeps the gripper centre %.4f m from the target (tilt "
                  "%.4f rad there)",
                  limit_rad, distance_m, tilt_rad);
     case IkFailure::kTimeout:
-      return Fmt("no solution within the cap after %.0f evaluations in %.1f us", iterations,
-                 time_s * 1e6) +
+      return StrFormat("no solution within the cap after %d evaluations in %.1f us", iterations,
+                       time_s * 1e6) +
              where;
   }
   return "unknown";

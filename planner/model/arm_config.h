@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 #include "planner/model/arm_model.h"
 
 namespace armplan {

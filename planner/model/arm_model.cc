@@ -7,22 +7,18 @@
 #include <set>
 #include <sstream>
 
+#include "common/str_format.h"
+
 namespace armplan {
 namespace {
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
 
 bool PositiveFinite(double v) { return std::isfinite(v) && v > 0; }
 
 Status ValidateCollision(const CollisionGeometry& c) {
   if (!c.configured) return OkStatus();
   auto bad = [](const std::string& key, const std::string& expected, double got) {
-    return InvalidArgumentError("collision." + key + ": expected " + expected + ", got " + Num(got));
+    return InvalidArgumentError("collision." + key + ": expected " + expected + ", got " +
+                                StrFormat("%.6g", got));
   };
   auto padding_ok = [](double p) { return std::isfinite(p) && p >= 0 && p <= 0.1; };
   const std::pair<const char*, const LinkShape*> links[] = {
@@ -53,8 +49,10 @@ Status ValidateCollision(const CollisionGeometry& c) {
     const double hi[] = {b->x_max_m, b->y_max_m, b->z_max_m};
     for (int k = 0; k < 3; ++k) {
       if (!std::isfinite(lo[k]) || !std::isfinite(hi[k]) || lo[k] >= hi[k]) {
-        return InvalidArgumentError("collision." + std::string(key) + ": expected finite min < max "
-                                    "on every axis, got " + Num(lo[k]) + " and " + Num(hi[k]) +
+        return InvalidArgumentError("collision." + std::string(key) +
+                                    ": expected finite min < max "
+                                    "on every axis, got " +
+                                    StrFormat("%.6g", lo[k]) + " and " + StrFormat("%.6g", hi[k]) +
                                     " on axis " + "xyz"[k]);
       }
     }
@@ -113,7 +111,7 @@ std::array<double, 2> ArmModel::JawOpeningRange() const {
 
 Status ArmModel::Validate() const {
   auto bad = [](const std::string& key, const std::string& expected, double got) {
-    return InvalidArgumentError(key + ": expected " + expected + ", got " + Num(got));
+    return InvalidArgumentError(key + ": expected " + expected + ", got " + StrFormat("%.6g", got));
   };
   const ArmGeometry& g = geometry;
   const std::pair<const char*, double> lengths[] = {
@@ -163,7 +161,8 @@ Status ArmModel::Validate() const {
     const std::string key = "joints." + std::string(JointName(i));
     if (!std::isfinite(j.min_rad) || !std::isfinite(j.max_rad) || j.min_rad >= j.max_rad) {
       return InvalidArgumentError(key + ": expected finite min_rad < max_rad, got min_rad " +
-                                  Num(j.min_rad) + " and max_rad " + Num(j.max_rad));
+                                  StrFormat("%.6g", j.min_rad) + " and max_rad " +
+                                  StrFormat("%.6g", j.max_rad));
     }
     if (!PositiveFinite(j.max_velocity_rad_per_s)) {
       return bad(key + ".max_velocity_rad_per_s", "a positive velocity in rad/s",
@@ -197,10 +196,11 @@ Status ArmModel::Validate() const {
         const double ticks =
             s.center_ticks + sv.direction * limit / s.rad_per_tick() + sv.zero_offset_ticks;
         if (ticks < s.min_ticks - 0.5 || ticks > s.max_ticks + 0.5) {
-          return InvalidArgumentError(
-              skey + ": joint limit " + Num(limit) + " rad maps to " + Num(ticks) +
-              " ticks; expected ticks in [" + std::to_string(s.min_ticks) + ", " +
-              std::to_string(s.max_ticks) + "] (narrow the joint limits or fix zero_offset_ticks)");
+          return InvalidArgumentError(skey + ": joint limit " + StrFormat("%.6g", limit) +
+                                      " rad maps to " + StrFormat("%.6g", ticks) +
+                                      " ticks; expected ticks in [" + std::to_string(s.min_ticks) +
+                                      ", " + std::to_string(s.max_ticks) +
+                                      "] (narrow the joint limits or fix zero_offset_ticks)");
         }
       }
     }
@@ -209,21 +209,23 @@ Status ArmModel::Validate() const {
                                   std::to_string(j.servos[0].direction) + " for both");
     }
     if (neutral_rad[i] < j.min_rad || neutral_rad[i] > j.max_rad || !std::isfinite(neutral_rad[i])) {
-      return InvalidArgumentError("neutral_rad." + std::string(JointName(i)) + ": expected a value in [" +
-                                  Num(j.min_rad) + ", " + Num(j.max_rad) + "] rad, got " +
-                                  Num(neutral_rad[i]));
+      return InvalidArgumentError("neutral_rad." + std::string(JointName(i)) +
+                                  ": expected a value in [" + StrFormat("%.6g", j.min_rad) + ", " +
+                                  StrFormat("%.6g", j.max_rad) + "] rad, got " +
+                                  StrFormat("%.6g", neutral_rad[i]));
     }
   }
   const JointSpec& grip = joint(Joint::kGripper);
   if (grip.min_rad <= -half_pi || grip.max_rad >= half_pi) {
     return InvalidArgumentError(
         "joints.gripper: expected limits inside (-pi/2, pi/2) rad so that the jaw opening grows "
-        "monotonically with the angle, got [" + Num(grip.min_rad) + ", " + Num(grip.max_rad) + "]");
+        "monotonically with the angle, got [" +
+        StrFormat("%.6g", grip.min_rad) + ", " + StrFormat("%.6g", grip.max_rad) + "]");
   }
   if (JawOpeningFromGripperAngle(grip.min_rad) < 0) {
-    return InvalidArgumentError("joints.gripper.min_rad: fingers cross at " + Num(grip.min_rad) +
-                                " rad (jaw opening " +
-                                Num(JawOpeningFromGripperAngle(grip.min_rad)) +
+    return InvalidArgumentError("joints.gripper.min_rad: fingers cross at " +
+                                StrFormat("%.6g", grip.min_rad) + " rad (jaw opening " +
+                                StrFormat("%.6g", JawOpeningFromGripperAngle(grip.min_rad)) +
                                 " m); expected an opening >= 0");
   }
   const MountTransform& m = lidar_mount;

@@ -7,7 +7,7 @@
 #include <array>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 #include "planner/model/arm_model.h"
 
 namespace armplan {

@@ -23,6 +23,8 @@
 #include <random>
 #include <sstream>
 
+#include "common/str_format.h"
+
 namespace armplan {
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
@@ -35,16 +37,9 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(4);
-  s << v;
-  return s.str();
-}
-
 std::string JointsText(const ArmJoints& q) {
   std::string s = "(";
-  for (std::size_t i = 0; i < kNumArmJoints; ++i) s += (i ? ", " : "") + Num(q[i]);
+  for (std::size_t i = 0; i < kNumArmJoints; ++i) s += (i ? ", " : "") + StrFormat("%.4g", q[i]);
   return s + ") rad";
 }
 
@@ -222,10 +217,11 @@ struct MotionPlanner::Impl {
 
   std::string LimitsViolation(const ArmJoints& q) const {
     for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-      if (!std::isfinite(q[i])) return std::string(JointName(i)) + " is " + Num(q[i]);
+      if (!std::isfinite(q[i])) return std::string(JointName(i)) + " is " + StrFormat("%.4g", q[i]);
       if (q[i] < min_rad[i] - 1e-9 || q[i] > max_rad[i] + 1e-9) {
-        return std::string(JointName(i)) + " = " + Num(q[i]) + " rad outside its limits [" +
-               Num(min_rad[i]) + ", " + Num(max_rad[i]) + "] rad";
+        return std::string(JointName(i)) + " = " + StrFormat("%.4g", q[i]) +
+               " rad outside its limits [" + StrFormat("%.4g", min_rad[i]) + ", " +
+               StrFormat("%.4g", max_rad[i]) + "] rad";
       }
     }
     return {};
@@ -357,19 +353,21 @@ int MotionPlanner::MotionSteps(const ArmJoints& a, const ArmJoints& b) const {
 std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
   if (std::string v = LimitsViolation(req.start_rad); !v.empty()) return "start state: " + v;
   if (!std::isfinite(req.time_budget_s) || req.time_budget_s <= 0 || req.time_budget_s > 600) {
-    return "time budget: expected a value in (0, 600] s, got " + Num(req.time_budget_s);
+    return "time budget: expected a value in (0, 600] s, got " +
+           StrFormat("%.4g", req.time_budget_s);
   }
   for (const auto& [name, v] :
        {std::pair{"velocity scaling", req.velocity_scaling},
         std::pair{"acceleration scaling", req.acceleration_scaling},
         std::pair{"approach velocity scaling", req.approach_velocity_scaling}}) {
     if (!std::isfinite(v) || v <= 0 || v > 1) {
-      return std::string(name) + ": expected a value in (0, 1], got " + Num(v);
+      return std::string(name) + ": expected a value in (0, 1], got " + StrFormat("%.4g", v);
     }
   }
   if (!std::isfinite(req.control_period_s) || req.control_period_s <= 0 ||
       req.control_period_s > 1) {
-    return "control period: expected a value in (0, 1] s, got " + Num(req.control_period_s);
+    return "control period: expected a value in (0, 1] s, got " +
+           StrFormat("%.4g", req.control_period_s);
   }
   if (req.grasp_cylinder_index < -1 ||
       req.grasp_cylinder_index >= static_cast<int>(req.scene.cylinders.size())) {
@@ -379,11 +377,12 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
   }
   if (!std::isfinite(req.approach_step_m) || req.approach_step_m < 0.0005 ||
       req.approach_step_m > 0.05) {
-    return "approach step: expected a value in [0.0005, 0.05] m, got " + Num(req.approach_step_m);
+    return "approach step: expected a value in [0.0005, 0.05] m, got " +
+           StrFormat("%.4g", req.approach_step_m);
   }
   if (!std::isfinite(req.max_approach_deviation_m) || req.max_approach_deviation_m < 0) {
     return "approach deviation bound: expected a value >= 0 m, got " +
-           Num(req.max_approach_deviation_m);
+           StrFormat("%.4g", req.max_approach_deviation_m);
   }
   const PlanGoal& g = req.goal;
   if (g.kind == PlanGoal::Kind::kPosition && !g.position_m.allFinite()) {
@@ -393,7 +392,8 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
     if (!g.grasp_xy_m.allFinite()) return "goal grasp point: expected finite numbers";
     if (!std::isfinite(g.approach_distance_m) || g.approach_distance_m < 0 ||
         g.approach_distance_m > 0.3) {
-      return "approach distance: expected a value in [0, 0.3] m, got " + Num(g.approach_distance_m);
+      return "approach distance: expected a value in [0, 0.3] m, got " +
+             StrFormat("%.4g", g.approach_distance_m);
     }
   }
   if (g.kind != PlanGoal::Kind::kLevelGrasp && req.append_approach) {
@@ -404,7 +404,8 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
   }
   if (req.append_lift_retreat &&
       (!std::isfinite(req.lift_height_m) || req.lift_height_m <= 0 || req.lift_height_m > 0.3)) {
-    return "lift height: expected a value in (0, 0.3] m, got " + Num(req.lift_height_m);
+    return "lift height: expected a value in (0, 0.3] m, got " +
+           StrFormat("%.4g", req.lift_height_m);
   }
   if (!std::isfinite(g.wrist_roll_rad)) return "goal wrist roll: expected a finite angle";
   return {};
@@ -437,18 +438,19 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const IkSoluti
     }
     if (!same) {
       error = "approach: no " + std::string(IkBranchName(pre.branch)) + " solution at reach " +
-              Num(reach) + " m: " + ik.Message();
+              StrFormat("%.4g", reach) + " m: " + ik.Message();
       break;
     }
     const Eigen::Vector3d off = same->gripper_center_m - a;
     const double deviation = (off - off.dot(dir) * dir).norm();
     if (deviation > req.max_approach_deviation_m) {
-      error = "approach: the gripper centre leaves the line by " + Num(deviation) + " m at reach " +
-              Num(reach) + " m; the bound is " + Num(req.max_approach_deviation_m) + " m";
+      error = "approach: the gripper centre leaves the line by " + StrFormat("%.4g", deviation) +
+              " m at reach " + StrFormat("%.4g", reach) + " m; the bound is " +
+              StrFormat("%.4g", req.max_approach_deviation_m) + " m";
       break;
     }
     if (!MotionValid(out->back(), same->joints_rad)) {
-      error = "approach blocked at reach " + Num(reach) +
+      error = "approach blocked at reach " + StrFormat("%.4g", reach) +
               " m: " + world.Check(same->joints_rad).Describe(world.scene());
       break;
     }
@@ -490,16 +492,17 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
           best = &s;
       }
       if (!best)
-        return std::string(what) + ": no IK solution at height " + Num(p.z()) +
+        return std::string(what) + ": no IK solution at height " + StrFormat("%.4g", p.z()) +
                " m: " + ik.Message();
       const double tilt = std::abs(ArmKinematics::GripperTilt(best->joints_rad));
       if (tilt > req.max_lift_tilt_rad) {
-        return std::string(what) + ": the gripper would tilt " + Num(tilt) + " rad; the bound is " +
-               Num(req.max_lift_tilt_rad) + " rad";
+        return std::string(what) + ": the gripper would tilt " + StrFormat("%.4g", tilt) +
+               " rad; the bound is " + StrFormat("%.4g", req.max_lift_tilt_rad) + " rad";
       }
       if (!MotionValid(out->back(), best->joints_rad)) {
-        return std::string(what) + " blocked at (" + Num(p.x()) + ", " + Num(p.y()) + ", " +
-               Num(p.z()) + ") m: " + world.Check(best->joints_rad).Describe(world.scene());
+        return std::string(what) + " blocked at (" + StrFormat("%.4g", p.x()) + ", " +
+               StrFormat("%.4g", p.y()) + ", " + StrFormat("%.4g", p.z()) +
+               ") m: " + world.Check(best->joints_rad).Describe(world.scene());
       }
       out->push_back(best->joints_rad);
     }
@@ -544,16 +547,18 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
                                                       .wrist_roll_rad = g.wrist_roll_rad,
                                                       .allow_back = g.allow_back});
     if (!ik.ok()) {
-      *msg = "goal position (" + Num(g.position_m.x()) + ", " + Num(g.position_m.y()) + ", " +
-             Num(g.position_m.z()) + ") m: " + ik.Message();
+      *msg = "goal position (" + StrFormat("%.4g", g.position_m.x()) + ", " +
+             StrFormat("%.4g", g.position_m.y()) + ", " + StrFormat("%.4g", g.position_m.z()) +
+             ") m: " + ik.Message();
       return PlanCode::kNoIkSolution;
     }
     pre_solutions.assign(ik.solutions().begin(), ik.solutions().end());
   } else {
     const double r = g.grasp_xy_m.norm();
     if (r <= g.approach_distance_m + 1e-6) {
-      *msg = "grasp point " + Num(r) + " m from the base axis; the approach needs more than " +
-             Num(g.approach_distance_m) + " m";
+      *msg = "grasp point " + StrFormat("%.4g", r) +
+             " m from the base axis; the approach needs more than " +
+             StrFormat("%.4g", g.approach_distance_m) + " m";
       return PlanCode::kNoIkSolution;
     }
     FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
@@ -574,8 +579,10 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
       }
     }
     if (pre_solutions.empty()) {
-      *msg = "level grasp at (" + Num(g.grasp_xy_m.x()) + ", " + Num(g.grasp_xy_m.y()) + ") m: " +
-             (grasp.ok() ? "pre-grasp " + Num(g.approach_distance_m) + " m short: " + pre.Message()
+      *msg = "level grasp at (" + StrFormat("%.4g", g.grasp_xy_m.x()) + ", " +
+             StrFormat("%.4g", g.grasp_xy_m.y()) + ") m: " +
+             (grasp.ok() ? "pre-grasp " + StrFormat("%.4g", g.approach_distance_m) +
+                               " m short: " + pre.Message()
                          : grasp.Message());
       return PlanCode::kNoIkSolution;
     }
@@ -723,7 +730,8 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
     const double left_s = Seconds(Clock::now(), deadline);
     if (left_s <= 0) {
       r.code = PlanCode::kTimedOut;
-      r.message = "time budget of " + Num(req.time_budget_s) + " s used before planning";
+      r.message =
+          "time budget of " + StrFormat("%.4g", req.time_budget_s) + " s used before planning";
       Finish(&r, t0, checks0);
       return r;
     }
@@ -753,7 +761,7 @@ PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
       r.code = late ? PlanCode::kTimedOut : PlanCode::kPlanningFailed;
       r.message = std::string(PlannerName(req.planner)) + " found no path to any of " +
                   std::to_string(goals.size()) + " goal branches " +
-                  (late ? "within the time budget of " + Num(req.time_budget_s) + " s"
+                  (late ? "within the time budget of " + StrFormat("%.4g", req.time_budget_s) + " s"
                         : "before stopping (iteration cap " +
                               std::to_string(req.max_planner_iterations) + ")");
       r.stats.planning_s = Seconds(t0, Clock::now());

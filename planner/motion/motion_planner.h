@@ -22,8 +22,8 @@
 #include <string_view>
 #include <vector>
 
+#include "common/status.h"
 #include "planner/collision/collision_world.h"
-#include "planner/common/status.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 #include "planner/motion/time_parameterization.h"

@@ -7,15 +7,10 @@
 #include <numbers>
 #include <sstream>
 
+#include "common/str_format.h"
+
 namespace armplan {
 namespace {
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
 
 // Grid step along the path in joint space [rad]: at most 0.01 rad and at least 200 steps per
 // path, so that switching points missed between grid points cost well under 1 % of the time.
@@ -196,14 +191,15 @@ StatusOr<JointTrajectory> TimeParameterize(const std::vector<ArmJoints>& waypoin
   if (waypoints.empty()) return InvalidArgumentError("path: expected at least 1 waypoint, got 0");
   if (!std::isfinite(control_period_s) || control_period_s <= 0 || control_period_s > 1) {
     return InvalidArgumentError("control period: expected a value in (0, 1] s, got " +
-                                Num(control_period_s));
+                                StrFormat("%.6g", control_period_s));
   }
   for (std::size_t i = 0; i < kNumArmJoints; ++i) {
     const double v = limits.max_velocity_rad_per_s[i], a = limits.max_acceleration_rad_per_s2[i];
     if (!std::isfinite(v) || v <= 0 || !std::isfinite(a) || a <= 0) {
       return InvalidArgumentError("limits of " + std::string(JointName(i)) +
-                                  ": expected positive velocity and acceleration, got " + Num(v) +
-                                  " rad/s and " + Num(a) + " rad/s^2");
+                                  ": expected positive velocity and acceleration, got " +
+                                  StrFormat("%.6g", v) + " rad/s and " + StrFormat("%.6g", a) +
+                                  " rad/s^2");
     }
   }
   Grid g = MakeGrid(waypoints);

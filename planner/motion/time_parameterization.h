@@ -12,7 +12,7 @@
 #include <array>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 

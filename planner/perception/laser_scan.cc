@@ -6,14 +6,10 @@
 #include <numbers>
 #include <string>
 
+#include "common/str_format.h"
+
 namespace armplan::perception {
 namespace {
-
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 }  // namespace
 
@@ -46,31 +42,33 @@ Status ValidateLaserScan(const LaserScan& scan) {
   if (n == 0) return InvalidArgumentError("scan.ranges_m: expected at least 1 ray, got 0");
   if (!std::isfinite(scan.angle_min_rad)) {
     return InvalidArgumentError("scan.angle_min_rad: expected a finite angle, got " +
-                                Num(scan.angle_min_rad));
+                                StrFormat("%.6g", scan.angle_min_rad));
   }
   if (!std::isfinite(scan.angle_increment_rad) || scan.angle_increment_rad <= 0) {
     return InvalidArgumentError("scan.angle_increment_rad: expected a finite value > 0, got " +
-                                Num(scan.angle_increment_rad));
+                                StrFormat("%.6g", scan.angle_increment_rad));
   }
   if (!std::isfinite(scan.range_min_m) || !std::isfinite(scan.range_max_m) ||
       scan.range_min_m < 0 || scan.range_max_m <= scan.range_min_m) {
     return InvalidArgumentError("scan range limits: expected 0 <= range_min_m < range_max_m, got " +
-                                Num(scan.range_min_m) + " and " + Num(scan.range_max_m));
+                                StrFormat("%.6g", scan.range_min_m) + " and " +
+                                StrFormat("%.6g", scan.range_max_m));
   }
   const double span_rad = static_cast<double>(n - 1) * scan.angle_increment_rad;
   if (span_rad > 2 * std::numbers::pi + 0.5 * scan.angle_increment_rad) {
     return InvalidArgumentError("scan: expected rays spanning <= 2 pi, got " + std::to_string(n) +
-                                " rays x " + Num(scan.angle_increment_rad) +
-                                " rad = " + Num(span_rad) + " rad");
+                                " rays x " + StrFormat("%.6g", scan.angle_increment_rad) +
+                                " rad = " + StrFormat("%.6g", span_rad) + " rad");
   }
   if (!std::isnan(scan.angle_max_rad)) {
     const double expected_rays =
         (scan.angle_max_rad - scan.angle_min_rad) / scan.angle_increment_rad + 1;
     if (!std::isfinite(expected_rays) || std::abs(expected_rays - static_cast<double>(n)) > 0.5) {
       return InvalidArgumentError(
-          "scan.ranges_m: expected " + Num(std::round(expected_rays)) + " rays for angle_min_rad " +
-          Num(scan.angle_min_rad) + ", angle_max_rad " + Num(scan.angle_max_rad) +
-          ", angle_increment_rad " + Num(scan.angle_increment_rad) + ", got " + std::to_string(n));
+          "scan.ranges_m: expected " + StrFormat("%.6g", std::round(expected_rays)) +
+          " rays for angle_min_rad " + StrFormat("%.6g", scan.angle_min_rad) + ", angle_max_rad " +
+          StrFormat("%.6g", scan.angle_max_rad) + ", angle_increment_rad " +
+          StrFormat("%.6g", scan.angle_increment_rad) + ", got " + std::to_string(n));
     }
   }
   if (!scan.ray_status.empty() && scan.ray_status.size() != n) {
@@ -82,7 +80,7 @@ Status ValidateLaserScan(const LaserScan& scan) {
     const double r = scan.ranges_m[i];
     if (r < 0) {
       return InvalidArgumentError("scan.ranges_m[" + std::to_string(i) +
-                                  "]: expected >= 0 m or NaN, got " + Num(r));
+                                  "]: expected >= 0 m or NaN, got " + StrFormat("%.6g", r));
     }
     const bool marked_valid = !scan.ray_status.empty() && scan.ray_status[i] == RayStatus::kValid;
     if (std::isnan(r) && marked_valid) {
@@ -92,9 +90,9 @@ Status ValidateLaserScan(const LaserScan& scan) {
     if (ClassifyRay(scan, i) == RayStatus::kValid) ++valid;
   }
   if (valid == 0) {
-    return InvalidArgumentError("scan: expected at least 1 valid ray within [" +
-                                Num(scan.range_min_m) + ", " + Num(scan.range_max_m) +
-                                "] m, got 0 of " + std::to_string(n));
+    return InvalidArgumentError(
+        "scan: expected at least 1 valid ray within [" + StrFormat("%.6g", scan.range_min_m) +
+        ", " + StrFormat("%.6g", scan.range_max_m) + "] m, got 0 of " + std::to_string(n));
   }
   return OkStatus();
 }

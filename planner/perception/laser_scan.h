@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::perception {
 

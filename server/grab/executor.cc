@@ -5,16 +5,11 @@
 #include <cmath>
 #include <cstdio>
 
+#include "common/str_format.h"
 #include "drivers/dynamixel/protocol1.h"
 
 namespace armplan::grab {
 namespace {
-
-std::string Format(const char* fmt, auto... args) {
-  char buf[400];
-  std::snprintf(buf, sizeof buf, fmt, args...);
-  return buf;
-}
 
 constexpr std::size_t kGripper = static_cast<std::size_t>(Joint::kGripper);
 
@@ -54,9 +49,9 @@ Status TrajectoryExecutor::CheckLimits(const JointVector& q_rad) const {
     const JointSpec& spec = model_.joints[j];
     // Written so that NaN fails too.
     if (!(q_rad[j] >= spec.min_rad && q_rad[j] <= spec.max_rad)) {
-      return OutOfRangeError(Format("%s: expected a command in [%.4f, %.4f] rad, got %.6g rad",
-                                    std::string(JointName(j)).c_str(), spec.min_rad,
-                                    spec.max_rad, q_rad[j]));
+      return OutOfRangeError(StrFormat("%s: expected a command in [%.4f, %.4f] rad, got %.6g rad",
+                                       std::string(JointName(j)).c_str(), spec.min_rad,
+                                       spec.max_rad, q_rad[j]));
     }
   }
   return OkStatus();
@@ -178,12 +173,11 @@ ExecutionResult TrajectoryExecutor::Execute(
                                 trajectory.points.front().positions_rad[j]);
     if (err > options_.max_tracking_error_rad) {
       result.code = ExecutionCode::kTrackingError;
-      result.message = Format("%s is at %.4f rad but the trajectory starts at %.4f rad: expected "
-                              "at most %.3f rad apart",
-                              std::string(JointName(j)).c_str(),
-                              result.last_feedback.joints_rad[j],
-                              trajectory.points.front().positions_rad[j],
-                              options_.max_tracking_error_rad);
+      result.message = StrFormat(
+          "%s is at %.4f rad but the trajectory starts at %.4f rad: expected "
+          "at most %.3f rad apart",
+          std::string(JointName(j)).c_str(), result.last_feedback.joints_rad[j],
+          trajectory.points.front().positions_rad[j], options_.max_tracking_error_rad);
       return result;
     }
   }
@@ -210,11 +204,11 @@ ExecutionResult TrajectoryExecutor::Execute(
       const double err = std::abs(result.last_feedback.joints_rad[j] - previous_goal[j]);
       if (err > options_.max_tracking_error_rad) {
         result.code = ExecutionCode::kTrackingError;
-        result.message = Format("%s lags its command by %.4f rad at t = %.3f s: expected at "
-                                "most %.3f rad",
-                                std::string(JointName(j)).c_str(), err,
-                                trajectory.points[i].time_from_start_s,
-                                options_.max_tracking_error_rad);
+        result.message = StrFormat(
+            "%s lags its command by %.4f rad at t = %.3f s: expected at "
+            "most %.3f rad",
+            std::string(JointName(j)).c_str(), err, trajectory.points[i].time_from_start_s,
+            options_.max_tracking_error_rad);
         return result;
       }
     }
@@ -255,10 +249,11 @@ ExecutionResult TrajectoryExecutor::Execute(
     if (worst <= options_.settle_tolerance_rad) break;
     if (clock_.NowS() - settle_start_s > options_.settle_timeout_s) {
       result.code = ExecutionCode::kTrackingError;
-      result.message = Format("%s did not settle: %.4f rad from its goal after %.2f s, expected "
-                              "at most %.3f rad",
-                              std::string(JointName(worst_joint)).c_str(), worst,
-                              options_.settle_timeout_s, options_.settle_tolerance_rad);
+      result.message = StrFormat(
+          "%s did not settle: %.4f rad from its goal after %.2f s, expected "
+          "at most %.3f rad",
+          std::string(JointName(worst_joint)).c_str(), worst, options_.settle_timeout_s,
+          options_.settle_tolerance_rad);
       return result;
     }
   }
@@ -325,10 +320,11 @@ GripperCloseResult TrajectoryExecutor::MoveGripper(
     }
     if (clock_.NowS() - start_s > options_.gripper_close_timeout_s) {
       result.code = ExecutionCode::kTrackingError;
-      result.message = Format("gripper did not reach %.3f rad within %.1f s: at %.3f rad, load "
-                              "%d; expected load %d or the goal",
-                              gripper_rad, options_.gripper_close_timeout_s, at_rad, load,
-                              options_.gripper_load_threshold);
+      result.message = StrFormat(
+          "gripper did not reach %.3f rad within %.1f s: at %.3f rad, load "
+          "%d; expected load %d or the goal",
+          gripper_rad, options_.gripper_close_timeout_s, at_rad, load,
+          options_.gripper_load_threshold);
       return out;
     }
   }

@@ -15,8 +15,8 @@
 #include <mutex>
 #include <string>
 
+#include "common/status.h"
 #include "drivers/dynamixel/arm_servos.h"
-#include "planner/common/status.h"
 #include "planner/model/arm_model.h"
 #include "planner/motion/time_parameterization.h"
 #include "server/grab/clock.h"

@@ -6,14 +6,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include "common/str_format.h"
+
 namespace armplan::grab {
 namespace {
-
-std::string Format(const char* fmt, auto... args) {
-  char buf[600];
-  std::snprintf(buf, sizeof buf, fmt, args...);
-  return buf;
-}
 
 constexpr std::size_t kGripper = static_cast<std::size_t>(Joint::kGripper);
 
@@ -96,12 +92,12 @@ StatusOr<std::unique_ptr<GrabController>> GrabController::Create(const ArmModel&
                                                                  Clock& clock,
                                                                  GrabOptions options) {
   if (!(options.executor.control_period_s > 0 && options.executor.control_period_s <= 0.5)) {
-    return InvalidArgumentError(Format("control_period_s: expected (0, 0.5] s, got %g",
-                                       options.executor.control_period_s));
+    return InvalidArgumentError(StrFormat("control_period_s: expected (0, 0.5] s, got %g",
+                                          options.executor.control_period_s));
   }
   if (options.max_grip_attempts < 1) {
     return InvalidArgumentError(
-        Format("max_grip_attempts: expected at least 1, got %d", options.max_grip_attempts));
+        StrFormat("max_grip_attempts: expected at least 1, got %d", options.max_grip_attempts));
   }
   StatusOr<std::unique_ptr<MotionPlanner>> planner = MotionPlanner::Create(model);
   if (!planner.ok()) return planner.status();
@@ -253,12 +249,13 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
         }
       }
       if (best && best->verdict == perception::TargetVerdict::kOutOfReach) {
-        return OutOfRangeError("nearest cylinder at (" + Format("%.3f, %.3f", best->center_arm_m.x(),
-                                                                 best->center_arm_m.y()) +
-                               ") m: " + perception::VerdictMessage(*best));
+        return OutOfRangeError(
+            "nearest cylinder at (" +
+            StrFormat("%.3f, %.3f", best->center_arm_m.x(), best->center_arm_m.y()) +
+            ") m: " + perception::VerdictMessage(*best));
       }
-      std::string why = Format("no graspable cylinder in the scan (%zu segments)",
-                               detection->targets.size());
+      std::string why =
+          StrFormat("no graspable cylinder in the scan (%zu segments)", detection->targets.size());
       if (best) why += "; nearest cylinder: " + perception::VerdictMessage(*best);
       return Status(StatusCode::kNotFound, why);
     }
@@ -288,9 +285,9 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   const IkResult ik = kinematics_.SolveFourVector(
       run.target_xy_m, FourVectorOptions{.jaw_opening_m = run.jaw_opening_m, .wrist_roll_rad = 0});
   if (!ik.ok()) {
-    return OutOfRangeError(Format("target (%.3f, %.3f) m: ", run.target_xy_m.x(),
-                                  run.target_xy_m.y()) +
-                           ik.Message());
+    return OutOfRangeError(
+        StrFormat("target (%.3f, %.3f) m: ", run.target_xy_m.x(), run.target_xy_m.y()) +
+        ik.Message());
   }
   if (request.place_m) {
     if (!Finite(*request.place_m)) {
@@ -299,9 +296,9 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     const IkResult place = kinematics_.SolveFourVector(
         request.place_m->head<2>(), FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
     if (!place.ok()) {
-      return OutOfRangeError(Format("place (%.3f, %.3f) m: ", request.place_m->x(),
-                                    request.place_m->y()) +
-                             place.Message());
+      return OutOfRangeError(
+          StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(), request.place_m->y()) +
+          place.Message());
     }
   }
   run.has_target = true;
@@ -487,7 +484,7 @@ Status GrabController::Place(const Eigen::Vector3d& place_m) {
   }
   const IkResult ik = kinematics_.SolveFourVector(place_m.head<2>(), FourVectorOptions{});
   if (!ik.ok()) {
-    return OutOfRangeError(Format("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) +
+    return OutOfRangeError(StrFormat("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) +
                            ik.Message());
   }
   std::lock_guard<std::mutex> lock(mutex_);
@@ -569,8 +566,8 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
   const auto progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
 
   Emit(run, GrabState::kApproach, "grab_accepted",
-       Format("target (%.3f, %.3f) m, radius %.3f m; jaws open to %.3f m", run.target_xy_m.x(),
-              run.target_xy_m.y(), run.target_radius_m, run.jaw_opening_m));
+       StrFormat("target (%.3f, %.3f) m, radius %.3f m; jaws open to %.3f m", run.target_xy_m.x(),
+                 run.target_xy_m.y(), run.target_radius_m, run.jaw_opening_m));
   double grip_rad = 0;
   PlanResult plan;
   for (;;) {
@@ -628,7 +625,7 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
         const std::string why = !ik.ok() ? "target_left_reach" : "target_keeps_moving";
         const std::string msg =
             !ik.ok() ? ik.Message()
-                     : Format("moved %.3f m after %d re-plans", moved_m, run.result.replans);
+                     : StrFormat("moved %.3f m after %d re-plans", moved_m, run.result.replans);
         Emit(run, GrabState::kNeutral, why, msg);
         run.result.outcome = GrabOutcome::kAborted;
         run.result.message = why + ": " + msg;
@@ -640,8 +637,8 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
       }
       ++run.result.replans;
       Emit(run, GrabState::kApproach, "target_moved",
-           Format("moved %.3f m (threshold %.3f m): re-plan %d of at most %d", moved_m,
-                  options_.replan_threshold_m, run.result.replans, options_.max_replans));
+           StrFormat("moved %.3f m (threshold %.3f m): re-plan %d of at most %d", moved_m,
+                     options_.replan_threshold_m, run.result.replans, options_.max_replans));
       continue;
     }
     exec = executor_.Execute(plan.approach, run.gripper_open_rad, progress);
@@ -651,21 +648,21 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
     // GRIP: close until the load threshold, or closed on nothing.
     ++run.result.grip_attempts;
     Emit(run, GrabState::kGrip, "at_grasp_pose",
-         Format("closing (attempt %d of %d)", run.result.grip_attempts, max_attempts));
+         StrFormat("closing (attempt %d of %d)", run.result.grip_attempts, max_attempts));
     const GripperCloseResult grip = executor_.CloseGripper(ArmPart(run.joints_rad), progress);
     if (grip.execution.code != ExecutionCode::kFinished) return Interrupted(run, grip.execution);
     run.joints_rad = grip.execution.last_feedback.joints_rad;
     if (grip.load_reached) {
       grip_rad = grip.hold_rad;
       Emit(run, GrabState::kLift, "load_threshold_reached",
-           Format("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
-                  options_.executor.gripper_load_threshold));
+           StrFormat("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
+                     options_.executor.gripper_load_threshold));
       break;
     }
     // A miss: open again and back off along the approach line.
-    const std::string miss = Format("gripper closed to %.3f rad with load %d, below %d",
-                                    grip.gripper_rad, grip.load,
-                                    options_.executor.gripper_load_threshold);
+    const std::string miss =
+        StrFormat("gripper closed to %.3f rad with load %d, below %d", grip.gripper_rad, grip.load,
+                  options_.executor.gripper_load_threshold);
     const GripperCloseResult open = executor_.MoveGripper(
         ArmPart(run.joints_rad), run.gripper_open_rad,
         MovingSpeedUnits(model_.joints[kGripper].max_velocity_rad_per_s), false, progress);
@@ -675,18 +672,18 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
     run.joints_rad = exec.last_feedback.joints_rad;
     if (run.result.grip_attempts >= max_attempts) {
       Emit(run, GrabState::kNeutral, "grip_missed_retries_exhausted",
-           miss + Format(" on all %d attempts", max_attempts));
+           miss + StrFormat(" on all %d attempts", max_attempts));
       run.result.outcome = GrabOutcome::kMissed;
-      run.result.message = Format("missed the target on all %d grip attempts: ", max_attempts) +
-                           miss;
+      run.result.message =
+          StrFormat("missed the target on all %d grip attempts: ", max_attempts) + miss;
       GrabResult failed;
       if (!GoNeutral(run, &failed)) return failed;
       Emit(run, GrabState::kNeutral, "at_neutral", run.result.message, true, GrabOutcome::kMissed);
       return run.result;
     }
     Emit(run, GrabState::kApproach, "grip_missed_retry",
-         miss + Format("; backed off, retrying (%d of %d)", run.result.grip_attempts + 1,
-                       max_attempts));
+         miss + StrFormat("; backed off, retrying (%d of %d)", run.result.grip_attempts + 1,
+                          max_attempts));
     bool lost_again = false;
     if (Status s = UpdateTarget(run, &lost_again); !s.ok()) {
       return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
@@ -703,8 +700,8 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
   // PLACE: the requested position, or wait for Place().
   std::optional<Eigen::Vector3d> place = request.place_m;
   if (place) {
-    Emit(run, GrabState::kPlace, "lifted", Format("to the place position (%.3f, %.3f) m",
-                                                  place->x(), place->y()));
+    Emit(run, GrabState::kPlace, "lifted",
+         StrFormat("to the place position (%.3f, %.3f) m", place->x(), place->y()));
   } else {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -727,7 +724,7 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
       return Interrupted(run, stop);
     }
     Emit(run, GrabState::kPlace, "place_received",
-         Format("to (%.3f, %.3f) m", place->x(), place->y()));
+         StrFormat("to (%.3f, %.3f) m", place->x(), place->y()));
   }
   {
     PlanRequest req;
@@ -802,8 +799,8 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
   // plan from here starts in collision) the direct way is all there is.
   if (!GoNeutral(run, &failed, backed_out ? &placed : nullptr)) return failed;
   run.result.outcome = GrabOutcome::kSucceeded;
-  run.result.message = Format("grabbed and placed after %d grip attempt(s), %d re-plan(s)",
-                              run.result.grip_attempts, run.result.replans);
+  run.result.message = StrFormat("grabbed and placed after %d grip attempt(s), %d re-plan(s)",
+                                 run.result.grip_attempts, run.result.replans);
   Emit(run, GrabState::kNeutral, "at_neutral", run.result.message, true, GrabOutcome::kSucceeded);
   return run.result;
 }

@@ -22,8 +22,8 @@
 #include <optional>
 #include <string>
 
+#include "common/status.h"
 #include "drivers/dynamixel/arm_servos.h"
-#include "planner/common/status.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 #include "planner/motion/motion_planner.h"

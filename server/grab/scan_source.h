@@ -7,8 +7,8 @@
 
 #include <mutex>
 
+#include "common/status.h"
 #include "drivers/hokuyo/urg_driver.h"
-#include "planner/common/status.h"
 #include "planner/perception/laser_scan.h"
 
 namespace armplan::grab {

@@ -8,8 +8,8 @@
 
 #include <array>
 
+#include "common/status.h"
 #include "drivers/dynamixel/arm_servos.h"
-#include "planner/common/status.h"
 #include "planner/model/arm_model.h"
 
 namespace armplan::grab {

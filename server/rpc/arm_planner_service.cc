@@ -4,10 +4,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <cstdio>
+#include <limits>
 #include <string>
 
+#include "common/str_format.h"
 #include "planner/calibration/calibration.h"
 #include "planner/model/arm_config.h"
 #include "planner/model/servo_map.h"
@@ -22,14 +23,8 @@ constexpr double kDefaultPositionToleranceM = 1e-5;
 constexpr double kDefaultTiltToleranceRad = 0.02;
 constexpr double kDefaultTimeCapS = 1e-3;
 
-std::string Fmt(const char* format, double v) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, format, v);
-  return buf;
-}
-
 Status NotFinite(const std::string& field, double v) {
-  return InvalidArgumentError(field + ": expected a finite number, got " + Fmt("%g", v));
+  return InvalidArgumentError(field + ": expected a finite number, got " + StrFormat("%g", v));
 }
 
 void SetPoint(const Eigen::Vector3d& p, v1::Point3* out) {
@@ -163,8 +158,9 @@ Status ArmPlannerService::Fk(const v1::ComputeFkRequest& req, v1::ComputeFkRespo
   const double jaw_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
   const auto range = model_.JawOpeningRange();
   if (!std::isfinite(jaw_m) || jaw_m < range[0] || jaw_m > range[1]) {
-    return InvalidArgumentError("jaw_opening_m: expected an opening in [" + Fmt("%.4f", range[0]) +
-                                ", " + Fmt("%.4f", range[1]) + "] m, got " + Fmt("%g", jaw_m));
+    return InvalidArgumentError("jaw_opening_m: expected an opening in [" +
+                                StrFormat("%.4f", range[0]) + ", " + StrFormat("%.4f", range[1]) +
+                                "] m, got " + StrFormat("%g", jaw_m));
   }
   const double reach_m = model_.GripperReachFromJawOpening(jaw_m);
   const LinkFrames f = kinematics_.Frames(q, reach_m);
@@ -212,20 +208,21 @@ Status ArmPlannerService::PrepareIk(const v1::ComputeIkRequest& req, int batch_i
   } else if (req.has_target_width_m()) {
     const double margin_m = req.has_jaw_margin_m() ? req.jaw_margin_m() : kDefaultJawMarginM;
     if (!std::isfinite(req.target_width_m()) || req.target_width_m() <= 0) {
-      return InvalidArgumentError(prefix() + "target_width_m: expected a positive width in m, got " +
-                                  Fmt("%g", req.target_width_m()));
+      return InvalidArgumentError(prefix() +
+                                  "target_width_m: expected a positive width in m, got " +
+                                  StrFormat("%g", req.target_width_m()));
     }
     if (!std::isfinite(margin_m) || margin_m < 0) {
       return InvalidArgumentError(prefix() + "jaw_margin_m: expected a margin >= 0 m, got " +
-                                  Fmt("%g", margin_m));
+                                  StrFormat("%g", margin_m));
     }
     jaw_m = req.target_width_m() + margin_m;
   }
   const auto range = model_.JawOpeningRange();
   if (!std::isfinite(jaw_m) || jaw_m < range[0] || jaw_m > range[1]) {
     return InvalidArgumentError(prefix() + "jaw opening: expected an opening in [" +
-                                Fmt("%.4f", range[0]) + ", " + Fmt("%.4f", range[1]) +
-                                "] m, got " + Fmt("%g", jaw_m) +
+                                StrFormat("%.4f", range[0]) + ", " + StrFormat("%.4f", range[1]) +
+                                "] m, got " + StrFormat("%g", jaw_m) +
                                 (req.has_jaw_opening_m() ? "" : " (target width + margin)"));
   }
   out->jaw_opening_m = jaw_m;
@@ -246,10 +243,9 @@ Status ArmPlannerService::PrepareIk(const v1::ComputeIkRequest& req, int batch_i
     const v1::HeightWindow& w = req.height_window();
     if (std::isnan(w.min_height_m()) || std::isnan(w.max_height_m()) ||
         w.min_height_m() > w.max_height_m()) {
-      return InvalidArgumentError(prefix() +
-                                  "height_window: expected min_height_m <= max_height_m, got [" +
-                                  Fmt("%g", w.min_height_m()) + ", " +
-                                  Fmt("%g", w.max_height_m()) + "] m");
+      return InvalidArgumentError(
+          prefix() + "height_window: expected min_height_m <= max_height_m, got [" +
+          StrFormat("%g", w.min_height_m()) + ", " + StrFormat("%g", w.max_height_m()) + "] m");
     }
     out->four.min_height_m = w.min_height_m();
     out->four.max_height_m = w.max_height_m();
@@ -264,8 +260,8 @@ Status ArmPlannerService::CheckRefinementOptions(const v1::IkRefinementOptions& 
                              "refinement.";
   auto positive = [&](bool has, double v, const char* field, double max) -> Status {
     if (has && !(std::isfinite(v) && v > 0 && v <= max)) {
-      return InvalidArgumentError(prefix + field + ": expected a value in (0, " + Fmt("%g", max) +
-                                  "], got " + Fmt("%g", v));
+      return InvalidArgumentError(prefix + field + ": expected a value in (0, " +
+                                  StrFormat("%g", max) + "], got " + StrFormat("%g", v));
     }
     return OkStatus();
   };
@@ -280,7 +276,7 @@ Status ArmPlannerService::CheckRefinementOptions(const v1::IkRefinementOptions& 
   }
   if (!std::isfinite(r.max_deviation_m()) || r.max_deviation_m() < 0) {
     return InvalidArgumentError(prefix + "max_deviation_m: expected a distance >= 0 m, got " +
-                                Fmt("%g", r.max_deviation_m()));
+                                StrFormat("%g", r.max_deviation_m()));
   }
   if (r.seed_joints_rad_size() != 0 && r.seed_joints_rad_size() != static_cast<int>(kNumArmJoints)) {
     return InvalidArgumentError(prefix + "seed_joints_rad: expected 0 or 4 values, got " +
@@ -409,7 +405,7 @@ Status ArmPlannerService::Fit(const v1::CalibrateRequest& req,
   if (req.has_max_condition_number()) {
     if (!(req.max_condition_number() > 1)) {
       return InvalidArgumentError("max_condition_number: expected a number > 1, got " +
-                                  Fmt("%g", req.max_condition_number()));
+                                  StrFormat("%g", req.max_condition_number()));
     }
     options.max_condition_number = req.max_condition_number();
   }
@@ -580,10 +576,11 @@ Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOption
     const double nearest_m = std::min(std::hypot(rxy - a_r, dz), std::hypot(rxy + a_r, dz));
     if (nearest_m > reach_m) {
       res->set_status(analytic.ok() ? v1::IK_STATUS_UNREACHABLE : ToProto(analytic.status()));
-      res->set_message((analytic.ok() ? std::string() : analytic.Message() + "; ") +
-                       Fmt("refinement not tried: the target is %.4f m from the shoulder axis, ",
-                           nearest_m) +
-                       Fmt("beyond the arm's outer reach of %.4f m", reach_m));
+      res->set_message(
+          (analytic.ok() ? std::string() : analytic.Message() + "; ") +
+          StrFormat("refinement not tried: the target is %.4f m from the shoulder axis, ",
+                    nearest_m) +
+          StrFormat("beyond the arm's outer reach of %.4f m", reach_m));
       return OkStatus();
     }
   }
@@ -682,10 +679,12 @@ Status ArmPlannerService::ReadScene(const v1::Scene& in, Scene* out) const {
       if (!std::isfinite(v)) return NotFinite(f, v);
     }
     if (c.radius_m() <= 0 || c.padding_m() < 0 || c.z_min_m() >= c.z_max_m()) {
-      return InvalidArgumentError(f + ": expected radius_m > 0, padding_m >= 0 and z_min_m < "
-                                  "z_max_m, got radius " + Fmt("%g", c.radius_m()) + " m, padding " +
-                                  Fmt("%g", c.padding_m()) + " m, z [" + Fmt("%g", c.z_min_m()) +
-                                  ", " + Fmt("%g", c.z_max_m()) + "] m");
+      return InvalidArgumentError(
+          f +
+          ": expected radius_m > 0, padding_m >= 0 and z_min_m < "
+          "z_max_m, got radius " +
+          StrFormat("%g", c.radius_m()) + " m, padding " + StrFormat("%g", c.padding_m()) +
+          " m, z [" + StrFormat("%g", c.z_min_m()) + ", " + StrFormat("%g", c.z_max_m()) + "] m");
     }
     out->cylinders.push_back({c.name().empty() ? "c" + std::to_string(i) : c.name(), c.x_m(),
                               c.y_m(), c.z_min_m(), c.z_max_m(), c.radius_m(), c.padding_m()});
@@ -729,9 +728,9 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
   r.jaw_opening_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
   const auto jaw = model_.JawOpeningRange();
   if (!(r.jaw_opening_m >= jaw[0] && r.jaw_opening_m <= jaw[1])) {
-    return InvalidArgumentError("jaw_opening_m: expected an opening in [" + Fmt("%.4f", jaw[0]) +
-                                ", " + Fmt("%.4f", jaw[1]) + "] m, got " +
-                                Fmt("%g", r.jaw_opening_m));
+    return InvalidArgumentError("jaw_opening_m: expected an opening in [" +
+                                StrFormat("%.4f", jaw[0]) + ", " + StrFormat("%.4f", jaw[1]) +
+                                "] m, got " + StrFormat("%g", r.jaw_opening_m));
   }
   const v1::MotionGoal& g = req.goal();
   switch (g.goal_case()) {
@@ -754,9 +753,10 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
       const v1::LevelGraspGoal& l = g.level_grasp();
       const double approach_m = l.has_approach_distance_m() ? l.approach_distance_m() : 0.05;
       if (!std::isfinite(l.x_m() + l.y_m()) || !(approach_m >= 0 && approach_m <= 0.3)) {
-        return InvalidArgumentError("goal.level_grasp: expected finite x_m, y_m and "
-                                    "approach_distance_m in [0, 0.3] m, got approach " +
-                                    Fmt("%g", approach_m) + " m");
+        return InvalidArgumentError(
+            "goal.level_grasp: expected finite x_m, y_m and "
+            "approach_distance_m in [0, 0.3] m, got approach " +
+            StrFormat("%g", approach_m) + " m");
       }
       r.goal = PlanGoal::LevelGrasp({l.x_m(), l.y_m()}, approach_m);
       if (l.has_height_window()) {
@@ -785,8 +785,8 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
       req.has_time_budget_s() ? req.time_budget_s() : std::min(1.0, limits_.max_planning_time_s);
   if (!(budget_s > 0 && budget_s <= limits_.max_planning_time_s)) {
     return InvalidArgumentError("time_budget_s: expected a value in (0, " +
-                                Fmt("%g", limits_.max_planning_time_s) + "] s, got " +
-                                Fmt("%g", budget_s));
+                                StrFormat("%g", limits_.max_planning_time_s) + "] s, got " +
+                                StrFormat("%g", budget_s));
   }
   const bool deadline_bound = time_budget_s < budget_s;
   r.time_budget_s = std::max(std::min(budget_s, time_budget_s), 1e-4);
@@ -796,7 +796,7 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
     if (!has) return OkStatus();
     if (!(v > 0 && v <= 1)) {
       return InvalidArgumentError(std::string(field) + ": expected a value in (0, 1], got " +
-                                  Fmt("%g", v));
+                                  StrFormat("%g", v));
     }
     *out = v;
     return OkStatus();
@@ -808,7 +808,7 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
   if (req.has_control_period_s()) {
     if (!(req.control_period_s() >= 0.001 && req.control_period_s() <= 1)) {
       return InvalidArgumentError("control_period_s: expected a period in [0.001, 1] s, got " +
-                                  Fmt("%g", req.control_period_s()));
+                                  StrFormat("%g", req.control_period_s()));
     }
     r.control_period_s = req.control_period_s();
   }
@@ -878,8 +878,9 @@ Status ArmPlannerService::Check(const v1::CheckStateRequest& req,
   const double jaw_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
   const auto jaw = model_.JawOpeningRange();
   if (!(jaw_m >= jaw[0] && jaw_m <= jaw[1])) {
-    return InvalidArgumentError("jaw_opening_m: expected an opening in [" + Fmt("%.4f", jaw[0]) +
-                                ", " + Fmt("%.4f", jaw[1]) + "] m, got " + Fmt("%g", jaw_m));
+    return InvalidArgumentError("jaw_opening_m: expected an opening in [" +
+                                StrFormat("%.4f", jaw[0]) + ", " + StrFormat("%.4f", jaw[1]) +
+                                "] m, got " + StrFormat("%g", jaw_m));
   }
   Scene scene;
   if (Status s = ReadScene(req.scene(), &scene); !s.ok()) return s;
@@ -915,7 +916,7 @@ Status ArmPlannerService::IkPacked(const v1::ComputeIkPackedRequest& req,
       static constexpr const char* kAxis[] = {"x", "y", "z"};
       return InvalidArgumentError("targets_m[" + std::to_string(i) + "] (target " +
                                   std::to_string(i / 3) + ", " + kAxis[i % 3] +
-                                  "): expected a finite number, got " + Fmt("%g", xyz[i]));
+                                  "): expected a finite number, got " + StrFormat("%g", xyz[i]));
     }
   }
   IkOptions options;

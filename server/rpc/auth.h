@@ -13,7 +13,7 @@
 #include <string_view>
 #include <vector>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::rpc {
 

@@ -8,7 +8,7 @@
 #include <atomic>
 #include <string>
 
-#include "planner/common/status.h"
+#include "common/status.h"
 
 namespace armplan::rpc {
 

@@ -9,11 +9,11 @@
 #include <memory>
 #include <string>
 
+#include "common/status.h"
 #include "drivers/twin/sim_world.h"
-#include "planner/common/status.h"
 #include "server/rpc/arm_planner_service.h"
-#include "server/rpc/motion_rpcs.h"
 #include "server/rpc/limits.h"
+#include "server/rpc/motion_rpcs.h"
 
 namespace armplan::rpc {
 

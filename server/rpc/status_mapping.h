@@ -4,7 +4,7 @@
 #include <grpcpp/support/status.h>
 
 #include "armplan/v1/arm_planner.pb.h"
-#include "planner/common/status.h"
+#include "common/status.h"
 #include "planner/kinematics/arm_kinematics.h"
 
 namespace armplan::rpc {

@@ -1,8 +1,9 @@
-# MuJoCo twin tests: model agreement, and the twin behind the real drivers over real ptys.
+# MuJoCo twin tests: model agreement (against the planner's kinematics), and the twin behind the
+# real drivers over real ptys.
 foreach(t twin_model_test twin_servo_test twin_lidar_test twin_events_test
           twin_pipeline_test)
   armplan_add_unit_test(${t} ${t}.cc)
-  target_link_libraries(${t} PRIVATE armplan::twin util)
+  target_link_libraries(${t} PRIVATE armplan::twin armplan::perception util)
   target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 

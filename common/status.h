@@ -1,5 +1,6 @@
-// Status and StatusOr<T>: errors as values. The codes are exactly gRPC's canonical codes, so the
-// server maps a domain Status to a grpc::Status in one place without a translation table.
+// Status and StatusOr<T>: errors as values, and RETURN_IF_ERROR / ASSIGN_OR_RETURN to pass them
+// on. The codes are exactly gRPC's canonical codes, so the server maps a domain Status to a
+// grpc::Status in one place without a translation table.
 //
 //   StatusOr<ArmModel> model = LoadArmModel("config/crustcrawler_ax18a.yaml");
 //   if (!model.ok()) { std::cerr << model.status().message(); }
@@ -76,7 +77,7 @@ inline Status DataLossError(std::string m) { return Status(StatusCode::kDataLoss
 template <typename T>
 class [[nodiscard]] StatusOr {
  public:
-  StatusOr(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  StatusOr(T value) : value_(std::move(value)) {}         // NOLINT: implicit by design
   StatusOr(Status status) : status_(std::move(status)) {  // NOLINT: implicit by design
     assert(!status_.ok() && "StatusOr needs a value or a non-OK status");
     if (status_.ok()) status_ = Status(StatusCode::kInternal, "StatusOr built from OK status");
@@ -106,4 +107,31 @@ class [[nodiscard]] StatusOr {
   std::optional<T> value_;
 };
 
+namespace internal {
+inline const Status& StatusOf(const Status& status) { return status; }
+template <typename T>
+const Status& StatusOf(const StatusOr<T>& status_or) {
+  return status_or.status();
+}
+}  // namespace internal
+
 }  // namespace armplan
+
+// Propagates a non-OK Status (or a StatusOr's status) to the caller:
+//   RETURN_IF_ERROR(CheckJointCount(q));
+#define RETURN_IF_ERROR(expr)                                                              \
+  do {                                                                                     \
+    if (auto armplan_status_ = ::armplan::internal::StatusOf(expr); !armplan_status_.ok()) \
+      return armplan_status_;                                                              \
+  } while (false)
+
+// Declares `lhs` from a StatusOr's value, or returns its Status:
+//   ASSIGN_OR_RETURN(ArmModel model, LoadArmModel(path));
+#define ASSIGN_OR_RETURN(lhs, expr) \
+  ARMPLAN_ASSIGN_OR_RETURN_IMPL_(ARMPLAN_CONCAT_(armplan_statusor_, __LINE__), lhs, expr)
+#define ARMPLAN_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr) \
+  auto tmp = (expr);                                   \
+  if (!tmp.ok()) return tmp.status();                  \
+  lhs = std::move(tmp).value()
+#define ARMPLAN_CONCAT_(a, b) ARMPLAN_CONCAT_IMPL_(a, b)
+#define ARMPLAN_CONCAT_IMPL_(a, b) a##b
