@@ -14,6 +14,9 @@ option(ARMPLAN_WERROR "Treat compiler warnings as errors" OFF)
 set(ARMPLAN_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 option(ARMPLAN_BUILD_SERVICE "Build the gRPC service, clients and their tests" ON)
 option(ARMPLAN_BUILD_BENCHMARKS "Build the benchmarks under tests/perf" ON)
+# The MuJoCo digital twin (drivers/twin/, armplan-server --sim) and everything that needs it: OFF
+# builds the service for a robot without MuJoCo.
+option(ARMPLAN_WITH_TWIN "Build the MuJoCo twin and the server's --sim mode" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

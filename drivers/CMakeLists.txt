@@ -1,4 +1,6 @@
 # Device drivers and emulators: no gRPC here (ARCHITECTURE.md).
 add_subdirectory(dynamixel)
 add_subdirectory(hokuyo)
-add_subdirectory(twin)
+if(ARMPLAN_WITH_TWIN)
+  add_subdirectory(twin)
+endif()

@@ -1,20 +1,38 @@
-# armplan::service - the gRPC service (the only module that knows gRPC) and armplan-server.
+# armplan::service - the gRPC service (the only module that knows gRPC) and armplan-server. The
+# service links no simulator: the MuJoCo twin reaches it only through SimControl
+# (server/sim_control.h), wired in by armplan-server when ARMPLAN_WITH_TWIN is on.
 add_library(armplan_service
   rpc/status_mapping.cc
+  rpc/request_checks.cc
+  rpc/conversions.cc
   rpc/auth.cc
   rpc/limits.cc
   rpc/arm_planner_service.cc
-  rpc/server.cc
+  rpc/kinematics_rpcs.cc
+  rpc/perception_rpcs.cc
   rpc/motion_rpcs.cc
+  rpc/grab_rpcs.cc
   rpc/sim_rpcs.cc
+  rpc/server.cc
 )
 add_library(armplan::service ALIAS armplan_service)
 target_include_directories(armplan_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_service
-  PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::grab armplan::twin armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::grab
+         armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
 
 add_executable(armplan-server main.cc)
 target_compile_definitions(armplan-server PRIVATE ARMPLAN_VERSION="${PROJECT_VERSION}"
-  ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ARMPLAN_WITH_TWIN=$<BOOL:${ARMPLAN_WITH_TWIN}>)
 target_link_libraries(armplan-server PRIVATE armplan::service armplan_warnings Threads::Threads)
+
+if(ARMPLAN_WITH_TWIN)
+  # armplan::twin_sim_control - the twin behind SimControl, for armplan-server --sim.
+  add_library(armplan_twin_sim_control sim/twin_sim_control.cc)
+  add_library(armplan::twin_sim_control ALIAS armplan_twin_sim_control)
+  target_link_libraries(armplan_twin_sim_control
+    PUBLIC armplan::service armplan::twin
+    PRIVATE armplan_warnings)
+  target_link_libraries(armplan-server PRIVATE armplan::twin_sim_control)
+endif()

@@ -21,11 +21,14 @@
 #include <string>
 #include <thread>
 
-#include "drivers/twin/sim_world.h"
+#include "drivers/hokuyo/emulator.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
 #include "server/rpc/auth.h"
 #include "server/rpc/server.h"
+#if ARMPLAN_WITH_TWIN
+#include "server/sim/twin_sim_control.h"
+#endif
 
 namespace {
 
@@ -198,7 +201,7 @@ int main(int argc, char** argv) {
 
   // Sim mode: the twin's emulators are ptys; from here on the server takes the same path as
   // with real devices.
-  std::shared_ptr<armplan::twin::SimWorld> world;
+  std::shared_ptr<armplan::rpc::SimControl> sim_control;
   if (sim) {
     if (scene_path.empty()) {
       scene_path = "config/scenes/sim_default.yaml";
@@ -209,11 +212,17 @@ int main(int argc, char** argv) {
     }
     armplan::StatusOr<armplan::hokuyo::SceneFile> scene = armplan::hokuyo::LoadSceneFile(scene_path);
     if (!scene.ok()) return Fail("--scene: " + scene.status().ToString());
-    armplan::twin::SimWorldOptions sim_options;
-    sim_options.speed_factor = sim_speed;
-    auto started = armplan::twin::SimWorld::Start(*model, *scene, sim_options);
+#if ARMPLAN_WITH_TWIN
+    auto started = armplan::rpc::StartTwinSim(*model, *scene, sim_speed);
     if (!started.ok()) return Fail("--sim: " + started.status().ToString(), 1);
-    world = std::move(*started);
+    sim_control = started->control;
+    lidar_port = started->lidar_path;
+    motion.servo_port = started->servo_path;
+#else
+    return Fail(
+        "--sim: expected a build with the MuJoCo twin, got one without "
+        "(ARMPLAN_WITH_TWIN=OFF)");
+#endif
     if (motion.bus_config_path.empty()) {
       motion.bus_config_path = std::string(ARMPLAN_SOURCE_DIR) + "/config/dynamixel_bus_sim.yaml";
       struct stat st {};
@@ -221,8 +230,6 @@ int main(int argc, char** argv) {
         motion.bus_config_path = "config/dynamixel_bus_sim.yaml";
       }
     }
-    lidar_port = world->lidar_path();
-    motion.servo_port = world->servo_path();
     std::fprintf(stderr, "armplan-server: sim mode, scene %s, %.3g x real time (servos %s, LIDAR %s)\n",
                  scene_path.c_str(), sim_speed, motion.servo_port.c_str(), lidar_port.c_str());
   }
@@ -234,16 +241,15 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  auto server =
-      armplan::rpc::StartServer(*model, {.listen_address = listen,
-                                         .lidar_port = lidar_port,
-                                         .limits = limits,
-                                         .motion = motion,
-                                         .auth_token = token,
-                                         .tls_cert_path = tls_cert,
-                                         .tls_key_path = tls_key,
-                                         .tls_client_ca_path = tls_client_ca,
-                                         .sim = world});
+  auto server = armplan::rpc::StartServer(*model, {.listen_address = listen,
+                                                   .lidar_port = lidar_port,
+                                                   .limits = limits,
+                                                   .motion = motion,
+                                                   .auth_token = token,
+                                                   .tls_cert_path = tls_cert,
+                                                   .tls_key_path = tls_key,
+                                                   .tls_client_ca_path = tls_client_ca,
+                                                   .sim = sim_control});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   const armplan::ArmKinematics kin(*model);

@@ -1,12 +1,15 @@
-// armplan.v1.ArmPlanner: request validation, the calls into planner/, and status mapping.
-// Uses gRPC's callback API: handlers run on gRPC's own threads without a hand-off, which is
-// what keeps a ComputeIk round trip in tens of microseconds.
+// armplan.v1.ArmPlanner, the service. Its rooms: request_checks.h (what a field expects),
+// conversions.h (proto <-> domain), status_mapping.h (domain outcome -> gRPC code), and one file
+// of handlers per RPC family (kinematics_rpcs.cc, perception_rpcs.cc, motion_rpcs.cc,
+// grab_rpcs.cc, sim_rpcs.cc). Uses gRPC's callback API: handlers run on gRPC's own threads without
+// a hand-off, which is what keeps a ComputeIk round trip in tens of microseconds.
 #pragma once
 
 #include <atomic>
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include "armplan/v1/arm_planner.grpc.pb.h"
@@ -17,6 +20,7 @@
 #include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
 #include "server/rpc/limits.h"
+#include "server/sim_control.h"
 
 namespace grpc {
 class HealthCheckServiceInterface;
@@ -24,13 +28,8 @@ class HealthCheckServiceInterface;
 
 namespace armplan::rpc {
 
-struct MotionDevices;     // server/rpc/motion_rpcs.cc: servo bus, executor, grab controller
-struct MotionOptions;     // server/rpc/motion_rpcs.h
-}  // namespace armplan::rpc
-namespace armplan::twin {
-class SimWorld;  // drivers/twin/sim_world.h: armplan-server --sim
-}  // namespace armplan::twin
-namespace armplan::rpc {
+struct MotionDevices;  // server/rpc/grab_rpcs.cc: servo bus, executor, grab controller
+struct MotionOptions;  // server/rpc/grab_rpcs.h
 
 class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
  public:
@@ -46,15 +45,16 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   ~ArmPlannerService() override;
   //! The live LIDAR that DetectTargets uses when a request carries no scan.
   void AttachLidar(std::unique_ptr<hokuyo::UrgDriver> lidar);
-  //! The servo bus behind Grab, Place, Stop, Home and WatchState (motion_rpcs.cc); after
+  //! The servo bus behind Grab, Place, Stop, Home and WatchState (grab_rpcs.cc); after
   //! AttachLidar, so the grab sees the live scan. UNAVAILABLE when the port does not open.
   Status AttachServos(const MotionOptions& options);
-  //! Sim mode: the twin behind the devices, for GetSimTruth and InjectSimFault (sim_rpcs.cc).
-  void AttachSim(std::shared_ptr<twin::SimWorld> sim) { sim_ = std::move(sim); }
+  //! Sim mode: the simulator behind the devices, for GetSimTruth and InjectSimFault
+  //! (sim_rpcs.cc).
+  void AttachSim(std::shared_ptr<SimControl> sim) { sim_ = std::move(sim); }
   //! Health follows the devices from here on: NOT_SERVING while a servo does not answer.
   void MonitorHealth(grpc::HealthCheckServiceInterface* health);
 
-  // Motion RPCs (motion_rpcs.cc).
+  // Grab RPCs (grab_rpcs.cc).
   grpc::ServerWriteReactor<v1::GrabEvent>* Grab(grpc::CallbackServerContext* ctx,
                                                 const v1::GrabRequest* request) override;
   grpc::ServerUnaryReactor* Place(grpc::CallbackServerContext* ctx, const v1::PlaceRequest* request,
@@ -113,7 +113,7 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   Status Fit(const v1::CalibrateRequest& request, v1::CalibrateResponse* response) const;
   Status Detect(const v1::DetectTargetsRequest& request, v1::DetectTargetsResponse* response) const;
   //! With servos: marks the segments of a live scan that are the arm itself at its present
-  //! joint angles (verdict "arm"), as the grab does (motion_rpcs.cc).
+  //! joint angles (verdict "arm"), as the grab does (grab_rpcs.cc).
   void MarkArmInLiveScan(perception::Detection* detection) const;
 
   //! time_budget_s: what is left of the caller's deadline.
@@ -133,17 +133,27 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
     FourVectorOptions four;
   };
   Status PrepareIk(const v1::ComputeIkRequest& request, int batch_index, IkOptions* out) const;
+  // The opening a request asks for (jaw_opening_m, or target_width_m + jaw_margin_m), checked.
+  StatusOr<double> RequestedJawOpening(const v1::ComputeIkRequest& request,
+                                       const std::string& field_prefix) const;
   IkResult SolveIk(const IkOptions& options, double x_m, double y_m, double z_m) const;
+  // Joints and (unless omitted) servo ticks of one solution.
+  void FillSolution(const ArmJoints& q, double jaw_opening_m, double reach_m, bool omit_servo_ticks,
+                    v1::IkSolution* out) const;
   // Refines when the analytic answer does not meet the request; fills the response.
   Status Refine(const v1::ComputeIkRequest& request, const IkOptions& options,
                 const IkResult& analytic, double time_budget_s,
                 v1::ComputeIkResponse* response) const;
+  IkRequest RefinementRequest(const v1::ComputeIkRequest& request, const IkOptions& options,
+                              double time_budget_s) const;
   Status CheckRefinementOptions(const v1::IkRefinementOptions& options, int batch_index) const;
+  // One scan from the live LIDAR: FAILED_PRECONDITION without one, UNAVAILABLE when it fails.
+  StatusOr<perception::LaserScan> LiveScan() const;
 
   // IkRefiner and MotionPlanner hold solver state and are single-threaded: each call borrows
   // one from a pool, which grows to the number of concurrent calls.
   template <typename T>
-  class Pool {
+  class Pool {  // instantiated in arm_planner_service.cc
    public:
     using Factory = StatusOr<std::unique_ptr<T>> (*)(const ArmModel&);
     Pool(const ArmModel& model, Factory factory) : model_(model), factory_(factory) {}
@@ -156,7 +166,6 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
     std::mutex mutex_;
     std::vector<std::unique_ptr<T>> free_;
   };
-  Status ReadScene(const v1::Scene& in, Scene* out) const;
 
   ArmModel model_;
   ArmKinematics kinematics_;
@@ -172,9 +181,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   mutable ConcurrencyLimit streams_{"streaming calls", limits_.max_streams};
   mutable std::mutex lidar_mutex_;  // one transaction on the sensor at a time
   std::unique_ptr<hokuyo::UrgDriver> lidar_;
-  // shared_ptr: its deleter is bound where MotionDevices is complete (motion_rpcs.cc).
+  // shared_ptr: its deleter is bound where MotionDevices is complete (grab_rpcs.cc).
   std::shared_ptr<MotionDevices> motion_;  // null without --servo-port
-  std::shared_ptr<twin::SimWorld> sim_;     // null unless --sim
+  std::shared_ptr<SimControl> sim_;        // null unless --sim
 };
 
 }  // namespace armplan::rpc

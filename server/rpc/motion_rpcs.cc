@@ -1,462 +1,150 @@
-// Motion RPCs: Grab (stream of state events), Place, Stop, Home, WatchState, and the device
-// health monitor. The grab itself runs on its own thread; gRPC threads only hand over.
-#include "server/rpc/motion_rpcs.h"
-
-#include <grpcpp/health_check_service_interface.h>
-
-#include <atomic>
-#include <chrono>
+// Motion-planning RPCs: PlanMotion and CheckState. The planner checks its own bounds (scaling,
+// control period, approach and lift distances, the grasp cylinder index) and its refusals come
+// back as INVALID_ARGUMENT; here only what the proto adds (oneofs, optional fields, the server's
+// planning-time cap).
+#include <algorithm>
 #include <cmath>
-#include <condition_variable>
-#include <deque>
-#include <cstdio>
-#include <functional>
-#include <memory>
-#include <mutex>
-#include <optional>
-#include <thread>
+#include <string>
 
-#include "drivers/dynamixel/bus_config.h"
-#include "drivers/dynamixel/serial_port.h"
-#include "server/grab/clock.h"
-#include "server/grab/scan_source.h"
-#include "server/grab/servo_io.h"
+#include "common/str_format.h"
 #include "server/rpc/arm_planner_service.h"
-#include "server/rpc/auth.h"
+#include "server/rpc/conversions.h"
+#include "server/rpc/internal/reactors.h"
+#include "server/rpc/request_checks.h"
 #include "server/rpc/status_mapping.h"
 
 namespace armplan::rpc {
-
-struct MotionDevices {
-  std::unique_ptr<dynamixel::Bus> bus;
-  std::unique_ptr<dynamixel::ArmServos> servos;
-  std::unique_ptr<grab::ArmServosIo> io;
-  grab::SteadyClock clock;
-  std::unique_ptr<grab::UrgScanSource> scans;
-  std::unique_ptr<grab::GrabController> controller;
-  grab::StopMode default_stop_mode = grab::StopMode::kHoldPosition;
-  double health_period_s = 0.5;
-  // Health monitor.
-  std::mutex monitor_mutex;
-  std::condition_variable monitor_cv;
-  bool monitor_quit = false;
-  std::thread monitor;
-
-  ~MotionDevices() {
-    // Threads of Grab and Home borrow this: stop the motion and let them wind down first.
-    if (controller) {
-      (void)controller->Stop(grab::StopMode::kHoldPosition);
-      for (int i = 0; i < 300 && controller->busy(); ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      }
-    }
-    {
-      std::lock_guard<std::mutex> lock(monitor_mutex);
-      monitor_quit = true;
-    }
-    monitor_cv.notify_all();
-    if (monitor.joinable()) monitor.join();
-  }
-};
-
 namespace {
 
-// A server stream written from a thread of its own: body() calls Write, which blocks until gRPC
-// has taken the message (or returns false once the client is gone), and returns the status the
-// stream finishes with. Deletes itself when gRPC is done with it.
-template <typename T>
-class ThreadedWriter final : public grpc::ServerWriteReactor<T> {
- public:
-  using Body = std::function<grpc::Status(ThreadedWriter*)>;
-  ThreadedWriter(Body body, std::function<void()> on_cancel) : on_cancel_(std::move(on_cancel)) {
-    std::thread([this, body = std::move(body)] {
-      const grpc::Status status = body(this);
-      this->Finish(status);  // the last touch: OnDone may delete this at once
-    }).detach();
-  }
+// The approach distance of a level grasp without one [m] (docs/API.md).
+constexpr double kDefaultApproachDistanceM = 0.05;
 
-  bool Write(const T& message) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    if (cancelled_ || failed_) return false;
-    message_ = message;
-    pending_ = true;
-    lock.unlock();
-    this->StartWrite(&message_);  // outside the lock: OnWriteDone may run inline
-    lock.lock();
-    cv_.wait(lock, [this] { return !pending_; });
-    return !failed_ && !cancelled_;
-  }
-  bool cancelled() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return cancelled_;
-  }
-  //! Sleeps until `t` or until the client cancels, whichever comes first; false once cancelled
-  //! (a stream at a low rate gives its thread and its stream slot back at the cancel, not at
-  //! the end of its period).
-  bool SleepUntil(std::chrono::steady_clock::time_point t) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    return !cv_.wait_until(lock, t, [this] { return cancelled_; });
-  }
-
-  void OnWriteDone(bool ok) override {
-    std::lock_guard<std::mutex> lock(mutex_);
-    pending_ = false;
-    if (!ok) failed_ = true;
-    cv_.notify_all();
-  }
-  void OnCancel() override {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      cancelled_ = true;
-      cv_.notify_all();
+StatusOr<PlanGoal> ReadGoal(const v1::MotionGoal& g) {
+  PlanGoal goal;
+  switch (g.goal_case()) {
+    case v1::MotionGoal::kJoints: {
+      goal.kind = PlanGoal::Kind::kJoints;
+      ASSIGN_OR_RETURN(goal.joints_rad,
+                       ReadJoints(g.joints().joints_rad(), "goal.joints.joints_rad"));
+      break;
     }
-    if (on_cancel_) on_cancel_();
+    case v1::MotionGoal::kPosition: {
+      ASSIGN_OR_RETURN(const Eigen::Vector3d p, ReadPoint(g.position(), "goal.position"));
+      goal = PlanGoal::Position(p);
+      break;
+    }
+    case v1::MotionGoal::kLevelGrasp: {
+      const v1::LevelGraspGoal& l = g.level_grasp();
+      goal = PlanGoal::LevelGrasp({l.x_m(), l.y_m()}, l.has_approach_distance_m()
+                                                          ? l.approach_distance_m()
+                                                          : kDefaultApproachDistanceM);
+      if (l.has_height_window()) {
+        const v1::HeightWindow& w = l.height_window();
+        if (!(w.min_height_m() <= w.max_height_m())) {
+          return FieldError("goal.level_grasp.height_window", "min_height_m <= max_height_m",
+                            StrFormat("[%g, %g] m", w.min_height_m(), w.max_height_m()));
+        }
+        goal.min_height_m = w.min_height_m();
+        goal.max_height_m = w.max_height_m();
+      }
+      break;
+    }
+    case v1::MotionGoal::GOAL_NOT_SET:
+      return FieldError("goal", "joints, position or level_grasp", "none");
   }
-  void OnDone() override { delete this; }
-
- private:
-  std::function<void()> on_cancel_;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  T message_;
-  bool pending_ = false, failed_ = false, cancelled_ = false;
-};
-
-void SetPoint(const Eigen::Vector3d& p, v1::Point3* out) {
-  out->set_x_m(p.x());
-  out->set_y_m(p.y());
-  out->set_z_m(p.z());
+  if (g.has_wrist_roll_rad()) goal.wrist_roll_rad = g.wrist_roll_rad();
+  goal.allow_back = !g.front_only();
+  return goal;
 }
 
-v1::GrabState ToProto(grab::GrabState s) { return static_cast<v1::GrabState>(static_cast<int>(s) + 1); }
-v1::GrabOutcome ToProto(grab::GrabOutcome o) {
-  return static_cast<v1::GrabOutcome>(static_cast<int>(o) + 1);
-}
-
-StatusOr<Eigen::Vector3d> ReadPoint(const v1::Point3& p, const std::string& field) {
-  const Eigen::Vector3d v(p.x_m(), p.y_m(), p.z_m());
-  if (!v.allFinite()) {
-    return InvalidArgumentError(field + ": expected finite x_m, y_m, z_m, got (" +
-                                std::to_string(v.x()) + ", " + std::to_string(v.y()) + ", " +
-                                std::to_string(v.z()) + ")");
-  }
-  return v;
-}
-
-Status NoServos() {
-  return UnavailableError(
-      "no servo bus: expected armplan-server started with --servo-port (motion RPCs need it)");
+// The request's optional tuning fields, where present, over the planner's defaults.
+void ReadTuning(const v1::MotionPlanRequest& req, PlanRequest* r) {
+  if (req.has_seed()) r->seed = req.seed();
+  r->max_planner_iterations = req.max_planner_iterations();
+  if (req.has_velocity_scaling()) r->velocity_scaling = req.velocity_scaling();
+  if (req.has_acceleration_scaling()) r->acceleration_scaling = req.acceleration_scaling();
+  if (req.has_control_period_s()) r->control_period_s = req.control_period_s();
+  r->simplify = !req.skip_simplify();
+  r->smooth = !req.skip_smooth();
+  r->append_approach = req.append_approach();
+  if (req.has_grasp_cylinder_index()) r->grasp_cylinder_index = req.grasp_cylinder_index();
+  r->append_lift_retreat = req.append_lift_retreat();
+  if (req.has_lift_height_m()) r->lift_height_m = req.lift_height_m();
+  r->report_clearance = req.report_clearance();
 }
 
 }  // namespace
 
-StatusOr<grab::StopMode> ParseStopMode(const std::string& text) {
-  if (text == "hold") return grab::StopMode::kHoldPosition;
-  if (text == "disable-torque") return grab::StopMode::kDisableTorque;
-  return InvalidArgumentError("stop mode: expected 'hold' or 'disable-torque', got '" + text + "'");
-}
-
-ArmPlannerService::~ArmPlannerService() = default;
-
-Status ArmPlannerService::AttachServos(const MotionOptions& options) {
-  dynamixel::DynamixelConfig config;
-  if (!options.bus_config_path.empty()) {
-    StatusOr<dynamixel::DynamixelConfig> c = dynamixel::LoadDynamixelConfig(options.bus_config_path);
-    if (!c.ok()) return c.status();
-    config = *c;
+Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanResponse* res,
+                               double time_budget_s) const {
+  PlanRequest r;
+  ASSIGN_OR_RETURN(r.start_rad, ReadJoints(req.start_joints_rad(), "start_joints_rad"));
+  r.jaw_opening_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
+  RETURN_IF_ERROR(CheckJawOpening(model_, "jaw_opening_m", r.jaw_opening_m));
+  ASSIGN_OR_RETURN(r.goal, ReadGoal(req.goal()));
+  ASSIGN_OR_RETURN(r.scene, ReadScene(req.scene(), limits_.max_scene_objects));
+  StatusOr<PlannerId> planner = ParsePlannerId(req.planner_id());
+  if (!planner.ok()) return InvalidArgumentError("planner_id: " + planner.status().message());
+  r.planner = *planner;
+  const double budget_s =
+      req.has_time_budget_s() ? req.time_budget_s() : std::min(1.0, limits_.max_planning_time_s);
+  if (!(budget_s > 0 && budget_s <= limits_.max_planning_time_s)) {
+    return FieldError("time_budget_s", "a value in (0, " + Got(limits_.max_planning_time_s) + "] s",
+                      Got(budget_s));
   }
-  StatusOr<std::unique_ptr<dynamixel::SerialPort>> port =
-      dynamixel::SerialPort::Open(options.servo_port, config.baud_bps);
-  if (!port.ok()) {
-    return UnavailableError("servo port " + options.servo_port + ": " + port.status().message());
+  const bool deadline_bound = time_budget_s < budget_s;
+  r.time_budget_s = std::max(std::min(budget_s, time_budget_s), 1e-4);
+  ReadTuning(req, &r);
+
+  // Each plan holds a gRPC callback thread for up to its budget: refuse beyond the cap rather
+  // than queue behind it.
+  ASSIGN_OR_RETURN(ConcurrencyLimit::Slot in_flight, plans_.Acquire());
+  StatusOr<std::unique_ptr<MotionPlanner>> planner_obj = planners_.Acquire();
+  if (!planner_obj.ok()) {
+    return FailedPreconditionError("motion planning needs the config's collision section: " +
+                                   planner_obj.status().message());
   }
-  auto m = std::make_unique<MotionDevices>();
-  m->bus = std::make_unique<dynamixel::Bus>(std::move(*port), config.bus);
-  m->servos = std::make_unique<dynamixel::ArmServos>(*m->bus, model_, config.arm);
-  StatusOr<dynamixel::StartupReport> report = m->servos->Configure();
-  if (!report.ok()) return report.status();
-  std::fprintf(stderr, "armplan-server: servos on %s:\n%s", options.servo_port.c_str(),
-               report->ToString().c_str());
-  m->io = std::make_unique<grab::ArmServosIo>(*m->servos);
-  if (lidar_) m->scans = std::make_unique<grab::UrgScanSource>(*lidar_, lidar_mutex_);
-  grab::GrabOptions grab_options = options.grab;
-  grab_options.executor.stop_mode = options.stop_mode;
-  grab_options.executor.gripper_load_threshold = config.arm.gripper_load_threshold;
-  grab_options.executor.gripper_moving_speed_units = config.arm.gripper_moving_speed;
-  StatusOr<std::unique_ptr<grab::GrabController>> controller =
-      grab::GrabController::Create(model_, *m->io, m->scans.get(), m->clock, grab_options);
-  if (!controller.ok()) return controller.status();
-  m->controller = std::move(*controller);
-  m->default_stop_mode = options.stop_mode;
-  m->health_period_s = options.health_period_s;
-  motion_ = std::shared_ptr<MotionDevices>(std::move(m));
+  const PlanResult out = (*planner_obj)->Plan(r);
+  planners_.Release(std::move(*planner_obj));
+
+  RETURN_IF_ERROR(PlanCallStatus(out, deadline_bound));
+  res->set_code(ToProto(out.code));
+  res->set_message(out.message);
+  PlanResultToProto(out, r.planner, res);
   return OkStatus();
 }
 
-void ArmPlannerService::MarkArmInLiveScan(perception::Detection* detection) const {
-  if (!motion_) return;
-  // Idle, Snapshot reads every servo; during a motion it reports the executor's last read.
-  const grab::ArmSnapshot s = motion_->controller->Snapshot();
-  if (!s.has_feedback) return;
-  detector_.MarkArm(s.feedback.joints_rad, motion_->controller->options().self_filter_margin_m,
-                    detection);
-}
-
-void ArmPlannerService::MonitorHealth(grpc::HealthCheckServiceInterface* health) {
-  if (!motion_ || health == nullptr) return;
-  MotionDevices* m = motion_.get();
-  const std::string service_name = v1::ArmPlanner::service_full_name();
-  m->monitor = std::thread([m, health, service_name] {
-    bool last = true;
-    std::unique_lock<std::mutex> lock(m->monitor_mutex);
-    while (!m->monitor_quit) {
-      lock.unlock();
-      // Idle, Snapshot reads every servo; during a motion it reports the executor's last read.
-      const grab::ArmSnapshot s = m->controller->Snapshot();
-      const bool serving = s.feedback_error.empty() && s.state != grab::GrabState::kFault;
-      if (serving != last) {
-        health->SetServingStatus("", serving);
-        health->SetServingStatus(service_name, serving);
-        std::fprintf(stderr, "armplan-server: health %s%s\n", serving ? "SERVING" : "NOT_SERVING",
-                     serving ? "" : (": " + (s.feedback_error.empty() ? s.fault_reason
-                                                                      : s.feedback_error)).c_str());
-        last = serving;
-      }
-      lock.lock();
-      m->monitor_cv.wait_for(lock, std::chrono::duration<double>(m->health_period_s),
-                             [m] { return m->monitor_quit; });
-    }
-  });
-}
-
-grpc::ServerWriteReactor<v1::GrabEvent>* ArmPlannerService::Grab(grpc::CallbackServerContext* ctx,
-                                                                 const v1::GrabRequest* request) {
-  // The token interceptor's verdict and the stream cap come before anything moves.
-  Status allowed = CallAuthorized(ctx);
-  StatusOr<ConcurrencyLimit::Slot> slot = stream_limit().Acquire();
-  if (allowed.ok() && !slot.ok()) allowed = slot.status();
-  MotionDevices* m = allowed.ok() ? motion_.get() : nullptr;
-  const v1::GrabRequest req = *request;
-  // A client that goes away mid-grab stops the arm rather than leaving it unattended.
-  auto on_cancel = [m] {
-    if (m) (void)m->controller->Stop(grab::StopMode::kHoldPosition);
-  };
-  auto held = std::make_shared<std::optional<ConcurrencyLimit::Slot>>();
-  if (slot.ok()) held->emplace(std::move(*slot));
-  return new ThreadedWriter<v1::GrabEvent>(
-      [m, req, allowed, held](ThreadedWriter<v1::GrabEvent>* writer) -> grpc::Status {
-        if (!allowed.ok()) return ToGrpcStatus(allowed);
-        if (!m) return ToGrpcStatus(NoServos());
-        grab::GrabRequest g;
-        switch (req.target_case()) {
-          case v1::GrabRequest::kPoint: {
-            StatusOr<Eigen::Vector3d> p = ReadPoint(req.point(), "point");
-            if (!p.ok()) return ToGrpcStatus(p.status());
-            g = grab::GrabRequest::AtPoint(*p);
-            break;
-          }
-          case v1::GrabRequest::kNearest:
-            if (!req.nearest()) {
-              return ToGrpcStatus(InvalidArgumentError("nearest: expected true, got false"));
-            }
-            g = grab::GrabRequest::Nearest();
-            break;
-          default:
-            return ToGrpcStatus(
-                InvalidArgumentError("target: expected a point or nearest = true, got neither"));
-        }
-        if (req.has_place()) {
-          StatusOr<Eigen::Vector3d> p = ReadPoint(req.place(), "place");
-          if (!p.ok()) return ToGrpcStatus(p.status());
-          g.place_m = *p;
-        }
-        if (req.options().has_max_grip_attempts()) {
-          const int n = req.options().max_grip_attempts();
-          if (n < 1 || n > 10) {
-            return ToGrpcStatus(InvalidArgumentError(
-                "options.max_grip_attempts: expected 1..10, got " + std::to_string(n)));
-          }
-          g.max_grip_attempts = n;
-        }
-        // The grab runs on a thread of its own and hands events over through a queue: a slow
-        // client never holds the arm between two stages.
-        struct Handoff {
-          std::mutex mutex;
-          std::condition_variable cv;
-          std::deque<v1::GrabEvent> events;
-          bool done = false;
-          Status status;
-        };
-        auto handoff = std::make_shared<Handoff>();
-        std::thread runner([m, g, handoff] {
-          StatusOr<grab::GrabResult> result =
-              m->controller->Grab(g, [handoff](const grab::GrabEvent& e) {
-                v1::GrabEvent out;
-                out.set_state(ToProto(e.state));
-                out.set_previous_state(ToProto(e.previous));
-                out.set_condition(e.condition);
-                out.set_message(e.message);
-                if (e.has_target) SetPoint(e.target_m, out.mutable_target());
-                for (double q : e.joints_rad) out.add_joints_rad(q);
-                out.set_time_s(e.time_s);
-                out.set_final(e.final);
-                if (e.final) out.set_outcome(ToProto(e.outcome));
-                std::lock_guard<std::mutex> lock(handoff->mutex);
-                handoff->events.push_back(std::move(out));
-                handoff->cv.notify_all();
-              });
-          std::lock_guard<std::mutex> lock(handoff->mutex);
-          if (result.ok()) {
-            for (v1::GrabEvent& e : handoff->events) {
-              if (e.final()) {
-                e.set_grip_attempts(result->grip_attempts);
-                e.set_replans(result->replans);
-              }
-            }
-          } else {
-            handoff->status = result.status();
-          }
-          handoff->done = true;
-          handoff->cv.notify_all();
-        });
-        bool client_gone = false;
-        for (;;) {
-          std::unique_lock<std::mutex> lock(handoff->mutex);
-          handoff->cv.wait(lock, [&] { return handoff->done || !handoff->events.empty(); });
-          if (handoff->events.empty()) break;  // done, all written
-          // The final event waits for the grab's end, which fills its counters.
-          if (handoff->events.front().final() && !handoff->done) {
-            handoff->cv.wait(lock, [&] { return handoff->done; });
-          }
-          v1::GrabEvent e = std::move(handoff->events.front());
-          handoff->events.pop_front();
-          lock.unlock();
-          // A client gone mid-grab is handled by OnCancel (Stop); keep draining until the end.
-          if (!client_gone && !writer->Write(e)) client_gone = true;
-        }
-        runner.join();
-        if (!handoff->status.ok()) return ToGrpcStatus(handoff->status);
-        return grpc::Status::OK;
-      },
-      on_cancel);
-}
-
-grpc::ServerUnaryReactor* ArmPlannerService::Place(grpc::CallbackServerContext* ctx,
-                                                   const v1::PlaceRequest* request,
-                                                   v1::PlaceResponse*) {
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  Status s = [&]() -> Status {
-    if (Status allowed = CallAuthorized(ctx); !allowed.ok()) return allowed;
-    if (!motion_) return NoServos();
-    if (!request->has_place()) return InvalidArgumentError("place: expected a point, got none");
-    StatusOr<Eigen::Vector3d> p = ReadPoint(request->place(), "place");
-    if (!p.ok()) return p.status();
-    return motion_->controller->Place(*p);
-  }();
-  reactor->Finish(ToGrpcStatus(s));
-  return reactor;
-}
-
-grpc::ServerUnaryReactor* ArmPlannerService::Stop(grpc::CallbackServerContext* ctx,
-                                                  const v1::StopRequest* request,
-                                                  v1::StopResponse* response) {
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  Status s = [&]() -> Status {
-    if (!motion_) return NoServos();
-    grab::StopMode mode = motion_->default_stop_mode;
-    switch (request->mode()) {
-      case v1::HOLD: mode = grab::StopMode::kHoldPosition; break;
-      case v1::DISABLE_TORQUE: mode = grab::StopMode::kDisableTorque; break;
-      case v1::STOP_MODE_UNSPECIFIED: break;
-      default:
-        return InvalidArgumentError("mode: expected HOLD or DISABLE_TORQUE, got " +
-                                    std::to_string(request->mode()));
-    }
-    response->set_motion_was_running(motion_->controller->busy());
-    return motion_->controller->Stop(mode);
-  }();
-  reactor->Finish(ToGrpcStatus(s));
-  return reactor;
-}
-
-grpc::ServerUnaryReactor* ArmPlannerService::Home(grpc::CallbackServerContext* ctx,
-                                                  const v1::HomeRequest*,
-                                                  v1::HomeResponse* response) {
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  if (Status allowed = CallAuthorized(ctx); !allowed.ok()) {
-    reactor->Finish(ToGrpcStatus(allowed));
-    return reactor;
+Status ArmPlannerService::Check(const v1::CheckStateRequest& req,
+                                v1::CheckStateResponse* res) const {
+  ASSIGN_OR_RETURN(const ArmJoints q, ReadJoints(req.joints_rad(), "joints_rad"));
+  const double jaw_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
+  RETURN_IF_ERROR(CheckJawOpening(model_, "jaw_opening_m", jaw_m));
+  ASSIGN_OR_RETURN(const Scene scene, ReadScene(req.scene(), limits_.max_scene_objects));
+  StatusOr<std::unique_ptr<MotionPlanner>> planner = planners_.Acquire();
+  if (!planner.ok()) {
+    return FailedPreconditionError("state checks need the config's collision section: " +
+                                   planner.status().message());
   }
-  if (!motion_) {
-    reactor->Finish(ToGrpcStatus(NoServos()));
-    return reactor;
-  }
-  // The move takes seconds: not on a gRPC thread.
-  MotionDevices* m = motion_.get();
-  std::thread([m, reactor, response] {
-    StatusOr<grab::GrabResult> r = m->controller->Home({});
-    Status s = r.ok() ? OkStatus() : r.status();
-    if (r.ok()) {
-      response->set_message(r->message.empty() ? "at the neutral pose" : r->message);
-      if (r->outcome == grab::GrabOutcome::kStopped) {
-        s = Status(StatusCode::kAborted, "home was stopped: " + r->message);
-      } else if (r->outcome != grab::GrabOutcome::kSucceeded) {
-        s = Status(StatusCode::kAborted, "home failed: " + r->message);
-      }
-    }
-    reactor->Finish(ToGrpcStatus(s));
-  }).detach();
-  return reactor;
+  const StateCheckResult out = (*planner)->CheckState(q, jaw_m, scene);
+  planners_.Release(std::move(*planner));
+  res->set_valid(out.valid);
+  res->set_message(out.message);
+  res->set_clearance_m(out.clearance.distance_m);
+  res->set_closest_pair(out.closest_pair);
+  return OkStatus();
 }
 
-grpc::ServerWriteReactor<v1::ArmState>* ArmPlannerService::WatchState(
-    grpc::CallbackServerContext* ctx, const v1::WatchStateRequest* request) {
-  Status allowed = CallAuthorized(ctx);
-  StatusOr<ConcurrencyLimit::Slot> slot = stream_limit().Acquire();
-  if (allowed.ok() && !slot.ok()) allowed = slot.status();
-  MotionDevices* m = motion_.get();
-  const double rate_hz = request->rate_hz();
-  auto held = std::make_shared<std::optional<ConcurrencyLimit::Slot>>();
-  if (slot.ok()) held->emplace(std::move(*slot));
-  return new ThreadedWriter<v1::ArmState>(
-      [m, rate_hz, allowed, held](ThreadedWriter<v1::ArmState>* writer) -> grpc::Status {
-        if (!allowed.ok()) return ToGrpcStatus(allowed);
-        if (!m) return ToGrpcStatus(NoServos());
-        if (!std::isfinite(rate_hz) || rate_hz < 0 || rate_hz > 100) {
-          return ToGrpcStatus(InvalidArgumentError(
-              "rate_hz: expected (0, 100] (0 for 10), got " + std::to_string(rate_hz)));
-        }
-        const double period_s = 1.0 / (rate_hz == 0 ? 10.0 : rate_hz);
-        auto next = std::chrono::steady_clock::now();
-        while (!writer->cancelled()) {
-          const grab::ArmSnapshot s = m->controller->Snapshot();
-          v1::ArmState out;
-          out.set_state(ToProto(s.state));
-          out.set_busy(s.busy);
-          out.set_homed(s.homed);
-          if (s.has_target) SetPoint(s.target_m, out.mutable_target());
-          if (s.has_feedback) {
-            for (double q : s.feedback.joints_rad) out.add_joints_rad(q);
-            for (const dynamixel::ServoFeedback& f : s.feedback.servos) {
-              v1::ServoStatus* st = out.add_servos();
-              st->set_id(f.id);
-              st->set_position_ticks(f.position_ticks);
-              st->set_speed(f.speed);
-              st->set_load(f.load);
-              st->set_alarm_bits(f.alarm_bits);
-            }
-          }
-          out.set_fault_reason(s.fault_reason);
-          out.set_feedback_error(s.feedback_error);
-          out.set_time_s(s.feedback_time_s);
-          if (!writer->Write(out)) break;
-          next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-              std::chrono::duration<double>(period_s));
-          if (!writer->SleepUntil(next)) break;
-        }
-        return grpc::Status::CANCELLED;
-      },
-      {});
+grpc::ServerUnaryReactor* ArmPlannerService::PlanMotion(grpc::CallbackServerContext* ctx,
+                                                        const v1::MotionPlanRequest* request,
+                                                        v1::MotionPlanResponse* response) {
+  return internal::Answer(ctx,
+                          [&] { return Plan(*request, response, internal::SecondsLeft(ctx)); });
+}
+
+grpc::ServerUnaryReactor* ArmPlannerService::CheckState(grpc::CallbackServerContext* ctx,
+                                                        const v1::CheckStateRequest* request,
+                                                        v1::CheckStateResponse* response) {
+  return internal::Answer(ctx, [&] { return Check(*request, response); });
 }
 
 }  // namespace armplan::rpc

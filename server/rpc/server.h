@@ -10,10 +10,10 @@
 #include <string>
 
 #include "common/status.h"
-#include "drivers/twin/sim_world.h"
 #include "server/rpc/arm_planner_service.h"
+#include "server/rpc/grab_rpcs.h"
 #include "server/rpc/limits.h"
-#include "server/rpc/motion_rpcs.h"
+#include "server/sim_control.h"
 
 namespace armplan::rpc {
 
@@ -30,9 +30,9 @@ struct ServerOptions {
   std::string tls_key_path;
   //! PEM CA bundle: when set, clients must present a certificate it signed (mutual TLS).
   std::string tls_client_ca_path;
-  //! Sim mode: the twin whose ptys lidar_port and motion.servo_port name (GetSimTruth,
+  //! Sim mode: the simulator whose ptys lidar_port and motion.servo_port name (GetSimTruth,
   //! InjectSimFault); null otherwise. The server shares ownership.
-  std::shared_ptr<twin::SimWorld> sim;
+  std::shared_ptr<SimControl> sim;
 };
 
 class RunningServer {

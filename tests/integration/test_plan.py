@@ -74,7 +74,7 @@ def test_impossible_plans_say_why(armctl, scene_file, client):
 
 @pytest.mark.parametrize("args,words", [
     (("plan", "--joints", "0", "0", "0", "0", "--planner", "PRM"), "planner_id"),
-    (("plan", "--joints", "0", "nan", "0", "0"), "goal.joints.joints_rad[1]: expected a finite"),
+    (("plan", "--joints", "0", "nan", "0", "0"), "goal.joints.joints_rad[1] (shoulder): expected a finite"),
     (("plan", "--joints", "0", "0", "0", "0", "--budget", "0"), "time_budget_s: expected"),
 ])
 def test_malformed_plan_requests_are_invalid_argument(armctl, args, words):

@@ -219,6 +219,6 @@ def test_out_of_reach_is_approximated_only_when_allowed(armctl):
 def test_refinement_options_are_validated(armctl):
     r = armctl("ik", "0.25", "0", "--objective", "nearest-seed")
     assert r.returncode == 1 and "INVALID_ARGUMENT" in r.stderr
-    assert "refinement.objective: IK_OBJECTIVE_NEAREST_SEED expects seed_joints_rad" in r.stderr
+    assert "refinement.objective: expected seed_joints_rad (4 values) with IK_OBJECTIVE_NEAREST_SEED" in r.stderr
     r = armctl("ik", "0.25", "0", "--time-cap", "-1")
     assert r.returncode == 1 and "refinement.time_cap_s: expected a value in (0, 10]" in r.stderr

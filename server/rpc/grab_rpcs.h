@@ -16,7 +16,7 @@ struct MotionOptions {
   std::string servo_port;       //!< USB2Dynamixel device or an emulator's pty link.
   std::string bus_config_path;  //!< config/dynamixel_bus.yaml; "" uses its defaults.
   grab::StopMode stop_mode = grab::StopMode::kHoldPosition;  //!< Stop without a mode.
-  grab::GrabOptions grab;       //!< Executor and state machine settings.
+  grab::GrabOptions grab;        //!< Executor and state machine settings.
   double health_period_s = 0.5;  //!< How often an idle server checks that the servos answer.
 };
 
