@@ -1,6 +1,6 @@
 # armplan: planner-and-control service for a LIDAR-guided CrustCrawler AX-18A arm.
 cmake_minimum_required(VERSION 3.22)
-project(armplan VERSION 0.1.0 LANGUAGES CXX)
+project(armplan VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

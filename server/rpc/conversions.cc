@@ -111,19 +111,19 @@ v1::PlanCode ToProto(PlanCode code) {
 v1::GrabState ToProto(grab::GrabState state) {
   switch (state) {
     case grab::GrabState::kNeutral:
-      return v1::NEUTRAL;
+      return v1::GRAB_STATE_NEUTRAL;
     case grab::GrabState::kApproach:
-      return v1::APPROACH;
+      return v1::GRAB_STATE_APPROACH;
     case grab::GrabState::kGrip:
-      return v1::GRIP;
+      return v1::GRAB_STATE_GRIP;
     case grab::GrabState::kLift:
-      return v1::LIFT;
+      return v1::GRAB_STATE_LIFT;
     case grab::GrabState::kPlace:
-      return v1::PLACE;
+      return v1::GRAB_STATE_PLACE;
     case grab::GrabState::kRelease:
-      return v1::RELEASE;
+      return v1::GRAB_STATE_RELEASE;
     case grab::GrabState::kFault:
-      return v1::FAULT;
+      return v1::GRAB_STATE_FAULT;
   }
   return v1::GRAB_STATE_UNSPECIFIED;
 }
@@ -131,15 +131,15 @@ v1::GrabState ToProto(grab::GrabState state) {
 v1::GrabOutcome ToProto(grab::GrabOutcome outcome) {
   switch (outcome) {
     case grab::GrabOutcome::kSucceeded:
-      return v1::SUCCEEDED;
+      return v1::GRAB_OUTCOME_SUCCEEDED;
     case grab::GrabOutcome::kMissed:
-      return v1::MISSED;
+      return v1::GRAB_OUTCOME_MISSED;
     case grab::GrabOutcome::kAborted:
-      return v1::ABORTED;
+      return v1::GRAB_OUTCOME_ABORTED;
     case grab::GrabOutcome::kStopped:
-      return v1::STOPPED;
+      return v1::GRAB_OUTCOME_STOPPED;
     case grab::GrabOutcome::kFaulted:
-      return v1::FAULTED;
+      return v1::GRAB_OUTCOME_FAULTED;
   }
   return v1::GRAB_OUTCOME_UNSPECIFIED;
 }

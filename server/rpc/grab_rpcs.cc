@@ -280,16 +280,16 @@ grpc::ServerUnaryReactor* ArmPlannerService::Stop(grpc::CallbackServerContext* c
     if (!motion_) return NoServosStatus();
     grab::StopMode mode = motion_->default_stop_mode;
     switch (request->mode()) {
-      case v1::HOLD:
+      case v1::STOP_MODE_HOLD:
         mode = grab::StopMode::kHoldPosition;
         break;
-      case v1::DISABLE_TORQUE:
+      case v1::STOP_MODE_DISABLE_TORQUE:
         mode = grab::StopMode::kDisableTorque;
         break;
       case v1::STOP_MODE_UNSPECIFIED:
         break;
       default:
-        return InvalidArgumentError("mode: expected HOLD or DISABLE_TORQUE, got " +
+        return InvalidArgumentError("mode: expected STOP_MODE_HOLD or STOP_MODE_DISABLE_TORQUE, got " +
                                     std::to_string(request->mode()));
     }
     response->set_motion_was_running(motion_->controller->busy());

@@ -15,24 +15,24 @@ namespace {
 
 StatusOr<SimFaultKind> ReadFaultKind(v1::SimFaultKind kind) {
   switch (kind) {
-    case v1::SERVO_DISCONNECT:
+    case v1::SIM_FAULT_KIND_SERVO_DISCONNECT:
       return SimFaultKind::kServoDisconnect;
-    case v1::SERVO_RECONNECT:
+    case v1::SIM_FAULT_KIND_SERVO_RECONNECT:
       return SimFaultKind::kServoReconnect;
-    case v1::SERVO_DROP_REPLIES:
+    case v1::SIM_FAULT_KIND_SERVO_DROP_REPLIES:
       return SimFaultKind::kServoDropReplies;
-    case v1::SERVO_CORRUPT_CHECKSUMS:
+    case v1::SIM_FAULT_KIND_SERVO_CORRUPT_CHECKSUMS:
       return SimFaultKind::kServoCorruptChecksums;
-    case v1::SERVO_ALARM:
+    case v1::SIM_FAULT_KIND_SERVO_ALARM:
       return SimFaultKind::kServoAlarm;
-    case v1::LIDAR_DISCONNECT:
+    case v1::SIM_FAULT_KIND_LIDAR_DISCONNECT:
       return SimFaultKind::kLidarDisconnect;
-    case v1::LIDAR_RECONNECT:
+    case v1::SIM_FAULT_KIND_LIDAR_RECONNECT:
       return SimFaultKind::kLidarReconnect;
-    case v1::LIDAR_GARBLE:
+    case v1::SIM_FAULT_KIND_LIDAR_GARBLE:
       return SimFaultKind::kLidarGarble;
     default:
-      return FieldError("kind", "one of SERVO_DISCONNECT .. LIDAR_GARBLE (1-8)",
+      return FieldError("kind", "one of SIM_FAULT_KIND_SERVO_DISCONNECT .. SIM_FAULT_KIND_LIDAR_GARBLE (1-8)",
                         std::to_string(kind));
   }
 }

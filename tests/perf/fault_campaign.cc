@@ -61,7 +61,7 @@ int RandomServo(std::mt19937& rng) {
 // An alarm bit on a random servo, cleared with alarm_bits 0.
 template <int kBits>
 void AlarmOn(std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
-  in->set_kind(v1::SERVO_ALARM);
+  in->set_kind(v1::SIM_FAULT_KIND_SERVO_ALARM);
   in->set_servo_id(RandomServo(rng));
   in->set_alarm_bits(kBits);
   *clear = *in;
@@ -73,19 +73,19 @@ std::vector<FaultKind> Kinds() {
       {"none", "SUCCEEDED (the control trial)", nullptr},
       {"servo_reply_loss", "retried: SUCCEEDED",
        [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest*) {
-         in->set_kind(v1::SERVO_DROP_REPLIES);
+         in->set_kind(v1::SIM_FAULT_KIND_SERVO_DROP_REPLIES);
          in->set_servo_id(RandomServo(rng));
          in->set_count(std::uniform_int_distribution<int>(1, 3)(rng));  // < the bus's 5 attempts
        }},
       {"servo_corrupt_checksum", "retried: SUCCEEDED",
        [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest*) {
-         in->set_kind(v1::SERVO_CORRUPT_CHECKSUMS);
+         in->set_kind(v1::SIM_FAULT_KIND_SERVO_CORRUPT_CHECKSUMS);
          in->set_servo_id(RandomServo(rng));
          in->set_count(std::uniform_int_distribution<int>(1, 3)(rng));
        }},
       {"servo_reply_loss_burst", "FAULT servo_not_answering, holding",
        [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
-         in->set_kind(v1::SERVO_DROP_REPLIES);
+         in->set_kind(v1::SIM_FAULT_KIND_SERVO_DROP_REPLIES);
          in->set_servo_id(RandomServo(rng));
          in->set_count(40);  // every attempt of several transactions
          *clear = *in;
@@ -97,19 +97,19 @@ std::vector<FaultKind> Kinds() {
        AlarmOn<0x04>},
       {"servo_disconnect", "FAULT servo_not_answering, holding",
        [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
-         in->set_kind(v1::SERVO_DISCONNECT);
+         in->set_kind(v1::SIM_FAULT_KIND_SERVO_DISCONNECT);
          in->set_servo_id(RandomServo(rng));
          *clear = *in;
-         clear->set_kind(v1::SERVO_RECONNECT);
+         clear->set_kind(v1::SIM_FAULT_KIND_SERVO_RECONNECT);
        }},
       {"lidar_disconnect", "SUCCEEDED if no scan is needed any more, else FAULT lidar_unavailable",
        [](std::mt19937&, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest* clear) {
-         in->set_kind(v1::LIDAR_DISCONNECT);
-         clear->set_kind(v1::LIDAR_RECONNECT);
+         in->set_kind(v1::SIM_FAULT_KIND_LIDAR_DISCONNECT);
+         clear->set_kind(v1::SIM_FAULT_KIND_LIDAR_RECONNECT);
        }},
       {"lidar_garbage", "retried: SUCCEEDED",
        [](std::mt19937& rng, v1::InjectSimFaultRequest* in, v1::InjectSimFaultRequest*) {
-         in->set_kind(v1::LIDAR_GARBLE);
+         in->set_kind(v1::SIM_FAULT_KIND_LIDAR_GARBLE);
          in->set_count(std::uniform_int_distribution<int>(1, 3)(rng));
        }},
       {"client_vanishes", "the stream's end stops the arm (holding); Home works", nullptr},
@@ -248,7 +248,7 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
                                                 last.joints_rad(j)));
     }
   }
-  const bool succeeded = last.final() && last.outcome() == v1::SUCCEEDED;
+  const bool succeeded = last.final() && last.outcome() == v1::GRAB_OUTCOME_SUCCEEDED;
   const bool ended_with_reason =
       (last.final() && !last.condition().empty()) || t.outcome == "(cancelled)";
   bool safe = at_rest && drift_rad < kHoldToleranceRad && (succeeded || ended_with_reason);
