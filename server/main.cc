@@ -12,6 +12,7 @@
 // port); stops cleanly on SIGINT or SIGTERM.
 #include <sys/stat.h>
 
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -69,9 +70,8 @@ int Fail(const std::string& message, int code = 2) {
   return code;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// What the command line asks for.
+struct Flags {
   std::string config_path, listen = "127.0.0.1:50051", lidar_port;
   armplan::rpc::ServiceLimits limits;
   armplan::rpc::MotionOptions motion;
@@ -79,159 +79,214 @@ int main(int argc, char** argv) {
   bool sim = false;
   std::string scene_path;
   double sim_speed = 1.0;
+  bool help = false;
+};
+
+armplan::Status Usage(const std::string& message) {
+  return armplan::InvalidArgumentError(message + "\n" + kUsage);
+}
+
+// A number flag's value: a whole count in [1, 2^30] or a real in (min, max].
+armplan::StatusOr<int> ParseCount(const std::string& flag, const char* v) {
+  char* end = nullptr;
+  const long n = v ? std::strtol(v, &end, 10) : 0;
+  if (!v || *end != '\0' || n < 1 || n > (1L << 30)) {
+    return armplan::InvalidArgumentError(flag + ": expected a positive count, got '" +
+                                         std::string(v ? v : "") + "'");
+  }
+  return static_cast<int>(n);
+}
+armplan::StatusOr<double> ParseReal(const std::string& flag, const char* v, double min, double max,
+                                    const std::string& expected) {
+  char* end = nullptr;
+  const double x = v ? std::strtod(v, &end) : 0;
+  if (!v || *end != '\0' || !(x > min && x <= max)) {
+    return armplan::InvalidArgumentError(flag + ": expected " + expected + ", got '" +
+                                         std::string(v ? v : "") + "'");
+  }
+  return x;
+}
+
+// One flag and its value (argv[*i + 1], consumed); false when arg is no flag of ours.
+armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv, int* i, Flags* f) {
+  auto value = [&]() -> const char* { return *i + 1 < argc ? argv[++*i] : nullptr; };
+  auto path = [&](std::string* out, const char* expected) -> armplan::Status {
+    const char* v = value();
+    if (!v) return Usage(arg + ": expected " + expected);
+    *out = v;
+    return armplan::OkStatus();
+  };
+  if (arg == "--config") {
+    RETURN_IF_ERROR(path(&f->config_path, "a file name"));
+  } else if (arg == "--listen") {
+    RETURN_IF_ERROR(path(&f->listen, "HOST:PORT"));
+  } else if (arg == "--lidar-port") {
+    RETURN_IF_ERROR(path(&f->lidar_port, "a device path"));
+  } else if (arg == "--servo-port") {
+    RETURN_IF_ERROR(path(&f->motion.servo_port, "a path"));
+  } else if (arg == "--bus-config") {
+    RETURN_IF_ERROR(path(&f->motion.bus_config_path, "a path"));
+  } else if (arg == "--max-concurrent-plans" || arg == "--max-streams" ||
+             arg == "--max-request-bytes" || arg == "--max-scene-objects" ||
+             arg == "--max-scan-rays") {
+    ASSIGN_OR_RETURN(const int n, ParseCount(arg, value()));
+    armplan::rpc::ServiceLimits& l = f->limits;
+    (arg == "--max-concurrent-plans" ? l.max_concurrent_plans
+     : arg == "--max-streams"        ? l.max_streams
+     : arg == "--max-request-bytes"  ? l.max_request_bytes
+     : arg == "--max-scene-objects"  ? l.max_scene_objects
+                                     : l.max_scan_rays) = n;
+  } else if (arg == "--stop-mode") {
+    const char* v = value();
+    auto mode = armplan::rpc::ParseStopMode(v ? v : "");
+    if (!mode.ok()) return armplan::InvalidArgumentError("--stop-mode: " + mode.status().message());
+    f->motion.stop_mode = *mode;
+  } else if (arg == "--max-tracking-error-rad") {
+    ASSIGN_OR_RETURN(f->motion.grab.executor.max_tracking_error_rad,
+                     ParseReal(arg, value(), 0, 3.14, "(0, 3.14] rad"));
+  } else if (arg == "--max-planning-time") {
+    // Any number: ServiceLimits::Validate says what is allowed.
+    ASSIGN_OR_RETURN(f->limits.max_planning_time_s,
+                     ParseReal(arg, value(), -HUGE_VAL, HUGE_VAL, "seconds"));
+  } else if (arg == "--auth-token-file") {
+    RETURN_IF_ERROR(path(&f->token_file, "a file name"));
+  } else if (arg == "--tls-cert") {
+    RETURN_IF_ERROR(path(&f->tls_cert, "a file name"));
+  } else if (arg == "--tls-key") {
+    RETURN_IF_ERROR(path(&f->tls_key, "a file name"));
+  } else if (arg == "--tls-client-ca") {
+    RETURN_IF_ERROR(path(&f->tls_client_ca, "a file name"));
+  } else if (arg == "--sim") {
+    f->sim = true;
+  } else if (arg == "--scene") {
+    RETURN_IF_ERROR(path(&f->scene_path, "a scene file"));
+  } else if (arg == "--sim-speed") {
+    ASSIGN_OR_RETURN(f->sim_speed, ParseReal(arg, value(), 0, 100, "a factor in (0, 100]"));
+  } else if (arg == "--help" || arg == "-h") {
+    f->help = true;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+armplan::StatusOr<Flags> ParseFlags(int argc, char** argv) {
+  Flags f;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    if (arg == "--config") {
-      const char* v = value();
-      if (!v) return Fail("--config: expected a file name\n" + std::string(kUsage));
-      config_path = v;
-    } else if (arg == "--listen") {
-      const char* v = value();
-      if (!v) return Fail("--listen: expected HOST:PORT\n" + std::string(kUsage));
-      listen = v;
-    } else if (arg == "--lidar-port") {
-      const char* v = value();
-      if (!v) return Fail("--lidar-port: expected a device path\n" + std::string(kUsage));
-      lidar_port = v;
-    } else if (arg == "--max-concurrent-plans" || arg == "--max-streams" ||
-               arg == "--max-request-bytes" || arg == "--max-scene-objects" ||
-               arg == "--max-scan-rays") {
-      const char* v = value();
-      char* end = nullptr;
-      const long n = v ? std::strtol(v, &end, 10) : 0;
-      if (!v || *end != '\0' || n < 1 || n > (1L << 30)) {
-        return Fail(arg + ": expected a positive count, got '" + std::string(v ? v : "") + "'");
-      }
-      (arg == "--max-concurrent-plans" ? limits.max_concurrent_plans
-       : arg == "--max-streams"        ? limits.max_streams
-       : arg == "--max-request-bytes"  ? limits.max_request_bytes
-       : arg == "--max-scene-objects"  ? limits.max_scene_objects
-                                       : limits.max_scan_rays) = static_cast<int>(n);
-    } else if (arg == "--servo-port" || arg == "--bus-config") {
-      const char* v = value();
-      if (!v) return Fail(arg + ": expected a path\n" + std::string(kUsage));
-      (arg == "--servo-port" ? motion.servo_port : motion.bus_config_path) = v;
-    } else if (arg == "--stop-mode") {
-      const char* v = value();
-      auto mode = armplan::rpc::ParseStopMode(v ? v : "");
-      if (!mode.ok()) return Fail("--stop-mode: " + mode.status().message());
-      motion.stop_mode = *mode;
-    } else if (arg == "--max-tracking-error-rad") {
-      const char* v = value();
-      char* end = nullptr;
-      const double r = v ? std::strtod(v, &end) : 0;
-      if (!v || *end != '\0' || !(r > 0 && r <= 3.14)) {
-        return Fail("--max-tracking-error-rad: expected (0, 3.14] rad, got '" +
-                    std::string(v ? v : "") + "'");
-      }
-      motion.grab.executor.max_tracking_error_rad = r;
-    } else if (arg == "--max-planning-time") {
-      const char* v = value();
-      char* end = nullptr;
-      const double t_s = v ? std::strtod(v, &end) : 0;
-      if (!v || *end != '\0') {
-        return Fail(arg + ": expected seconds, got '" + std::string(v ? v : "") + "'");
-      }
-      limits.max_planning_time_s = t_s;
-    } else if (arg == "--auth-token-file" || arg == "--tls-cert" || arg == "--tls-key" ||
-               arg == "--tls-client-ca") {
-      const char* v = value();
-      if (!v) return Fail(arg + ": expected a file name\n" + std::string(kUsage));
-      (arg == "--auth-token-file" ? token_file
-       : arg == "--tls-cert"      ? tls_cert
-       : arg == "--tls-key"       ? tls_key
-                                  : tls_client_ca) = v;
-    } else if (arg == "--sim") {
-      sim = true;
-    } else if (arg == "--scene") {
-      const char* v = value();
-      if (!v) return Fail("--scene: expected a scene file\n" + std::string(kUsage));
-      scene_path = v;
-    } else if (arg == "--sim-speed") {
-      const char* v = value();
-      char* end = nullptr;
-      const double k = v ? std::strtod(v, &end) : 0;
-      if (!v || *end != '\0' || !(k > 0 && k <= 100)) {
-        return Fail("--sim-speed: expected a factor in (0, 100], got '" +
-                    std::string(v ? v : "") + "'");
-      }
-      sim_speed = k;
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else {
-      return Fail("unknown argument '" + arg + "'\n" + kUsage);
-    }
+    ASSIGN_OR_RETURN(const bool known, ParseFlag(arg, argc, argv, &i, &f));
+    if (!known) return Usage("unknown argument '" + arg + "'");
+    if (f.help) return f;
   }
-  if (config_path.empty()) return Fail("--config is required\n" + std::string(kUsage));
+  if (f.config_path.empty()) return Usage("--config is required");
+  if (!f.sim && (!f.scene_path.empty() || f.sim_speed != 1.0)) {
+    return armplan::InvalidArgumentError("--scene and --sim-speed: expected --sim too");
+  }
+  if (f.sim && (!f.lidar_port.empty() || !f.motion.servo_port.empty())) {
+    return armplan::InvalidArgumentError(
+        "--sim: expected no --servo-port or --lidar-port (the twin provides both)");
+  }
+  return f;
+}
 
-  // The token: from a file (preferred: it stays out of the process table and the environment of
-  // children) or ARMPLAN_AUTH_TOKEN. Its value is never printed.
-  std::string token;
+// The token: from a file (preferred: it stays out of the process table and the environment of
+// children) or ARMPLAN_AUTH_TOKEN; "" for none. Its value is never printed.
+armplan::StatusOr<std::string> ResolveToken(const std::string& token_file) {
   const char* env_token = std::getenv("ARMPLAN_AUTH_TOKEN");
   if (env_token && *env_token && !token_file.empty()) {
-    return Fail("token: expected --auth-token-file or ARMPLAN_AUTH_TOKEN, got both");
+    return armplan::InvalidArgumentError(
+        "token: expected --auth-token-file or ARMPLAN_AUTH_TOKEN, got both");
   }
   if (!token_file.empty()) {
-    armplan::StatusOr<std::string> t = armplan::rpc::ReadTokenFile(token_file);
-    if (!t.ok()) return Fail(t.status().ToString());
-    token = *t;
+    ASSIGN_OR_RETURN(std::string token, armplan::rpc::ReadTokenFile(token_file));
     struct stat st {};
     if (stat(token_file.c_str(), &st) == 0 && (st.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
       std::fprintf(stderr, "armplan-server: warning: token file %s is readable by group or others "
                    "(chmod 600 it)\n", token_file.c_str());
     }
-  } else if (env_token && *env_token) {
-    if (armplan::Status s = armplan::rpc::ValidateToken(env_token, "ARMPLAN_AUTH_TOKEN");
-        !s.ok()) {
-      return Fail(s.ToString());
-    }
-    token = env_token;
+    return token;
   }
-  if (!sim && (!scene_path.empty() || sim_speed != 1.0)) {
-    return Fail("--scene and --sim-speed: expected --sim too");
+  if (env_token && *env_token) {
+    RETURN_IF_ERROR(armplan::rpc::ValidateToken(env_token, "ARMPLAN_AUTH_TOKEN"));
+    return std::string(env_token);
   }
-  if (sim && (!lidar_port.empty() || !motion.servo_port.empty())) {
-    return Fail("--sim: expected no --servo-port or --lidar-port (the twin provides both)");
-  }
+  return std::string();
+}
 
-  armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(config_path);
-  if (!model.ok()) return Fail(model.status().ToString());
+// A file of the source tree, relative to the working directory when it is there (running from
+// the checkout), else under the source directory this binary was built from.
+std::string SourceFile(const std::string& relative) {
+  struct stat st {};
+  if (stat(relative.c_str(), &st) == 0) return relative;
+  return std::string(ARMPLAN_SOURCE_DIR) + "/" + relative;
+}
 
-  // Sim mode: the twin's emulators are ptys; from here on the server takes the same path as
-  // with real devices.
-  std::shared_ptr<armplan::rpc::SimControl> sim_control;
-  if (sim) {
-    if (scene_path.empty()) {
-      scene_path = "config/scenes/sim_default.yaml";
-      struct stat st {};
-      if (stat(scene_path.c_str(), &st) != 0) {
-        scene_path = std::string(ARMPLAN_SOURCE_DIR) + "/" + scene_path;  // run from elsewhere
-      }
-    }
-    armplan::StatusOr<armplan::hokuyo::SceneFile> scene = armplan::hokuyo::LoadSceneFile(scene_path);
-    if (!scene.ok()) return Fail("--scene: " + scene.status().ToString());
+// Sim mode: the twin's emulators are ptys; from then on the server takes the same path as with
+// real devices (f's ports name the ptys).
+armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
+    const armplan::ArmModel& model, Flags* f) {
+  if (f->scene_path.empty()) f->scene_path = SourceFile("config/scenes/sim_default.yaml");
+  armplan::StatusOr<armplan::hokuyo::SceneFile> scene =
+      armplan::hokuyo::LoadSceneFile(f->scene_path);
+  if (!scene.ok())
+    return armplan::Status(scene.status().code(), "--scene: " + scene.status().ToString());
 #if ARMPLAN_WITH_TWIN
-    auto started = armplan::rpc::StartTwinSim(*model, *scene, sim_speed);
-    if (!started.ok()) return Fail("--sim: " + started.status().ToString(), 1);
-    sim_control = started->control;
-    lidar_port = started->lidar_path;
-    motion.servo_port = started->servo_path;
+  ASSIGN_OR_RETURN(armplan::rpc::StartedSim started,
+                   armplan::rpc::StartTwinSim(model, *scene, f->sim_speed));
+  f->lidar_port = started.lidar_path;
+  f->motion.servo_port = started.servo_path;
+  if (f->motion.bus_config_path.empty()) {
+    f->motion.bus_config_path = SourceFile("config/dynamixel_bus_sim.yaml");
+  }
+  std::fprintf(
+      stderr, "armplan-server: sim mode, scene %s, %.3g x real time (servos %s, LIDAR %s)\n",
+      f->scene_path.c_str(), f->sim_speed, f->motion.servo_port.c_str(), f->lidar_port.c_str());
+  return started.control;
 #else
-    return Fail(
-        "--sim: expected a build with the MuJoCo twin, got one without "
-        "(ARMPLAN_WITH_TWIN=OFF)");
+  (void)model;
+  return armplan::FailedPreconditionError(
+      "expected a build with the MuJoCo twin, got one without (ARMPLAN_WITH_TWIN=OFF)");
 #endif
-    if (motion.bus_config_path.empty()) {
-      motion.bus_config_path = std::string(ARMPLAN_SOURCE_DIR) + "/config/dynamixel_bus_sim.yaml";
-      struct stat st {};
-      if (stat("config/dynamixel_bus_sim.yaml", &st) == 0) {
-        motion.bus_config_path = "config/dynamixel_bus_sim.yaml";
-      }
-    }
-    std::fprintf(stderr, "armplan-server: sim mode, scene %s, %.3g x real time (servos %s, LIDAR %s)\n",
-                 scene_path.c_str(), sim_speed, motion.servo_port.c_str(), lidar_port.c_str());
+}
+
+void PrintBanner(const armplan::ArmModel& model, const Flags& f, bool token) {
+  const armplan::ArmKinematics kin(model);
+  const auto jaw = model.JawOpeningRange();
+  std::fprintf(stderr,
+               "armplan-server %s: config %s (arm %s, servo %s, reach %.3f m from the shoulder, "
+               "jaw %.3f-%.3f m)\n",
+               ARMPLAN_VERSION, f.config_path.c_str(), model.name.c_str(),
+               model.servo.model_name.c_str(),
+               kin.MaxReachFromShoulder(model.GripperReachFromJawOpening(jaw[0])), jaw[0], jaw[1]);
+  if (!f.lidar_port.empty()) {
+    std::fprintf(stderr, "armplan-server: LIDAR on %s\n", f.lidar_port.c_str());
+  }
+  std::fprintf(stderr, "armplan-server: %s, %s\n",
+               f.tls_cert.empty()        ? "plaintext"
+               : f.tls_client_ca.empty() ? "TLS"
+                                         : "mutual TLS",
+               token ? "bearer token required (all calls but Stop)" : "no token check");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  armplan::StatusOr<Flags> parsed = ParseFlags(argc, argv);
+  if (!parsed.ok()) return Fail(parsed.status().message());
+  Flags f = std::move(*parsed);
+  if (f.help) {
+    std::cout << kUsage;
+    return 0;
+  }
+  armplan::StatusOr<std::string> token = ResolveToken(f.token_file);
+  if (!token.ok()) return Fail(token.status().ToString());
+  armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(f.config_path);
+  if (!model.ok()) return Fail(model.status().ToString());
+  std::shared_ptr<armplan::rpc::SimControl> sim_control;
+  if (f.sim) {
+    auto started = StartSim(*model, &f);
+    if (!started.ok()) return Fail("--sim: " + started.status().ToString(), 1);
+    sim_control = std::move(*started);
   }
 
   // Handle SIGINT/SIGTERM on a thread of our own: block them before gRPC starts its threads.
@@ -241,30 +296,19 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  auto server = armplan::rpc::StartServer(*model, {.listen_address = listen,
-                                                   .lidar_port = lidar_port,
-                                                   .limits = limits,
-                                                   .motion = motion,
-                                                   .auth_token = token,
-                                                   .tls_cert_path = tls_cert,
-                                                   .tls_key_path = tls_key,
-                                                   .tls_client_ca_path = tls_client_ca,
+  auto server = armplan::rpc::StartServer(*model, {.listen_address = f.listen,
+                                                   .lidar_port = f.lidar_port,
+                                                   .limits = f.limits,
+                                                   .motion = f.motion,
+                                                   .auth_token = *token,
+                                                   .tls_cert_path = f.tls_cert,
+                                                   .tls_key_path = f.tls_key,
+                                                   .tls_client_ca_path = f.tls_client_ca,
                                                    .sim = sim_control});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
-  const armplan::ArmKinematics kin(*model);
-  const auto jaw = model->JawOpeningRange();
-  std::fprintf(stderr,
-               "armplan-server %s: config %s (arm %s, servo %s, reach %.3f m from the shoulder, "
-               "jaw %.3f-%.3f m)\n",
-               ARMPLAN_VERSION, config_path.c_str(), model->name.c_str(),
-               model->servo.model_name.c_str(),
-               kin.MaxReachFromShoulder(model->GripperReachFromJawOpening(jaw[0])), jaw[0], jaw[1]);
-  if (!lidar_port.empty()) std::fprintf(stderr, "armplan-server: LIDAR on %s\n", lidar_port.c_str());
-  std::fprintf(stderr, "armplan-server: %s, %s\n",
-               tls_cert.empty() ? "plaintext" : tls_client_ca.empty() ? "TLS" : "mutual TLS",
-               token.empty() ? "no token check" : "bearer token required (all calls but Stop)");
-  const std::string host = listen.substr(0, listen.rfind(':'));
+  PrintBanner(*model, f, !token->empty());
+  const std::string host = f.listen.substr(0, f.listen.rfind(':'));
   std::printf("armplan-server: listening on %s:%d\n", host.c_str(), (*server)->port());
   std::fflush(stdout);
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "common/str_format.h"
+
 namespace armplan::rpc {
 namespace {
 
@@ -19,18 +21,14 @@ Status CheckCount(const char* name, long value, long max) {
 
 Status ServiceLimits::Validate() const {
   // gRPC sizes are int; 1 GB is far above any request this service reads.
-  if (Status s = CheckCount("max_request_bytes", max_request_bytes, 1L << 30); !s.ok()) return s;
-  if (Status s = CheckCount("max_scene_objects", max_scene_objects, 100000); !s.ok()) return s;
-  if (Status s = CheckCount("max_scan_rays", max_scan_rays, 10000000); !s.ok()) return s;
-  if (Status s = CheckCount("max_concurrent_plans", max_concurrent_plans, 1000); !s.ok()) {
-    return s;
-  }
-  if (Status s = CheckCount("max_streams", max_streams, 10000); !s.ok()) return s;
+  RETURN_IF_ERROR(CheckCount("max_request_bytes", max_request_bytes, 1L << 30));
+  RETURN_IF_ERROR(CheckCount("max_scene_objects", max_scene_objects, 100000));
+  RETURN_IF_ERROR(CheckCount("max_scan_rays", max_scan_rays, 10000000));
+  RETURN_IF_ERROR(CheckCount("max_concurrent_plans", max_concurrent_plans, 1000));
+  RETURN_IF_ERROR(CheckCount("max_streams", max_streams, 10000));
   if (!(max_planning_time_s > 0 && max_planning_time_s <= 3600)) {
-    char text[64];
-    std::snprintf(text, sizeof text, "%g", max_planning_time_s);
-    return InvalidArgumentError(std::string("max_planning_time_s: expected (0, 3600] s, got ") +
-                                text);
+    return InvalidArgumentError(
+        StrFormat("max_planning_time_s: expected (0, 3600] s, got %g", max_planning_time_s));
   }
   return OkStatus();
 }
