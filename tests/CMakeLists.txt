@@ -1,5 +1,6 @@
 add_subdirectory(planner)
 add_subdirectory(planner/perception)
+add_subdirectory(drivers/serial)
 add_subdirectory(drivers/dynamixel)
 add_subdirectory(drivers/hokuyo)
 add_subdirectory(drivers/twin)
