@@ -2,7 +2,6 @@
 add_library(armplan_drivers_dynamixel
   protocol1.cc
   protocol2.cc
-  serial_port.cc
   bus.cc
   ax18a.cc
   arm_servos.cc
@@ -13,7 +12,7 @@ add_library(armplan::dynamixel ALIAS armplan_drivers_dynamixel)
 target_include_directories(armplan_drivers_dynamixel PUBLIC ${PROJECT_SOURCE_DIR})
 # The arm model and its joint <-> tick mapping, not the planner.
 target_link_libraries(armplan_drivers_dynamixel
-  PUBLIC armplan::model Threads::Threads util
+  PUBLIC armplan::model armplan::serial Threads::Threads util
   PRIVATE armplan_warnings yaml-cpp)
 
 add_executable(armplan-dxl-emulator tools/dxl_emulator_main.cc)

@@ -1,4 +1,4 @@
-// Protocol 1.0 transactions over a SerialPort.
+// Protocol 1.0 transactions over a serial::Port.
 #include "drivers/dynamixel/bus.h"
 
 #include <algorithm>
@@ -23,7 +23,7 @@ std::string DescribeServoError(int id, uint8_t error_bits) {
                    error_bits);
 }
 
-Bus::Bus(std::unique_ptr<SerialPort> port, BusOptions options)
+Bus::Bus(std::unique_ptr<serial::Port> port, BusOptions options)
     : port_(std::move(port)), options_(options) {
   if (options_.max_attempts < 1) options_.max_attempts = 1;
   status_return_level_.fill(2);
@@ -82,15 +82,12 @@ bool Bus::ExpectsReply(int id, uint8_t instruction) const {
 Bus::Outcome Bus::ReceiveLocked(int id, std::size_t expected_params, double timeout_s,
                                 ServoReply& reply, std::string& detail) {
   PacketParser parser;
-  const double deadline = std::chrono::duration<double>(
-                              std::chrono::steady_clock::now().time_since_epoch())
-                              .count() +
-                          timeout_s;
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                             std::chrono::duration<double>(timeout_s));
   uint8_t buf[300];
   for (;;) {
-    const double now = std::chrono::duration<double>(
-                           std::chrono::steady_clock::now().time_since_epoch())
-                           .count();
+    const auto now = std::chrono::steady_clock::now();
     if (now >= deadline) {
       detail = StrFormat("no reply within %.1f ms", timeout_s * 1e3);
       if (parser.Buffered() > 0 || parser.DiscardedBytes() > 0) {

@@ -19,6 +19,7 @@
 
 #include <array>
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -28,7 +29,7 @@
 
 #include "common/status.h"
 #include "drivers/dynamixel/protocol1.h"
-#include "drivers/dynamixel/serial_port.h"
+#include "drivers/serial/port.h"
 
 namespace armplan::dynamixel {
 
@@ -64,7 +65,7 @@ struct BusStats {
 
 class Bus {
  public:
-  explicit Bus(std::unique_ptr<SerialPort> port, BusOptions options = {});
+  explicit Bus(std::unique_ptr<serial::Port> port, BusOptions options = {});
 
   //! PING; answers even at status return level 0.
   StatusOr<ServoReply> Ping(int id);
@@ -102,7 +103,7 @@ class Bus {
   int StatusReturnLevel(int id) const;
 
   BusStats stats() const;
-  SerialPort& port() { return *port_; }
+  serial::Port& port() { return *port_; }
   const BusOptions& options() const { return options_; }
 
  private:
@@ -118,7 +119,7 @@ class Bus {
   Outcome ReceiveLocked(int id, std::size_t expected_params, double timeout_s, ServoReply& reply,
                         std::string& detail);
 
-  std::unique_ptr<SerialPort> port_;
+  std::unique_ptr<serial::Port> port_;
   BusOptions options_;
   mutable std::mutex mutex_;
   std::array<int, 256> status_return_level_;
@@ -126,6 +127,15 @@ class Bus {
   Status port_failure_;  //!< Why the port failed; OK while it works.
   std::chrono::steady_clock::time_point next_reopen_{};
 };
+
+//! How long to wait for a reply: the request and reply bytes on the wire, the servo's return
+//! delay, and an allowance for the host's USB/scheduling latency [s].
+inline double ReplyTimeoutSeconds(std::size_t request_bytes, std::size_t reply_bytes,
+                                  double byte_time_s, double return_delay_s,
+                                  double latency_allowance_s) {
+  return static_cast<double>(request_bytes + reply_bytes) * byte_time_s + return_delay_s +
+         latency_allowance_s;
+}
 
 //! "servo 3: range error (error byte 0x08)".
 std::string DescribeServoError(int id, uint8_t error_bits);

@@ -3,7 +3,7 @@
 //
 //   EmulatorOptions options;  // IDs 1-7
 //   StatusOr<std::unique_ptr<Emulator>> bus = Emulator::Start(options);
-//   SerialPort::Open((*bus)->slave_path(), 1'000'000) ...
+//   serial::Port::Open((*bus)->slave_path(), 1'000'000) ...
 //   (*bus)->DropReplies(3, 1);  // fault injection for tests
 //
 // Each servo has the full control table (ax18a.h) with factory defaults, read-only fields, range

@@ -1,7 +1,6 @@
-# armplan::hokuyo - SCIP 2.0 codec, serial port, UTM-30LX driver and emulator (no gRPC).
+# armplan::hokuyo - SCIP 2.0 codec, UTM-30LX driver and emulator (no gRPC).
 add_library(armplan_drivers_hokuyo
   scip.cc
-  serial_port.cc
   urg_driver.cc
   emulator.cc
   scene_file.cc
@@ -9,7 +8,7 @@ add_library(armplan_drivers_hokuyo
 add_library(armplan::hokuyo ALIAS armplan_drivers_hokuyo)
 target_include_directories(armplan_drivers_hokuyo PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_drivers_hokuyo
-  PUBLIC armplan::laser_scan Threads::Threads
+  PUBLIC armplan::laser_scan armplan::serial Threads::Threads
   PRIVATE armplan_warnings yaml-cpp util)
 
 add_executable(armplan-lidar-emulator emulator_main.cc)

@@ -1,4 +1,4 @@
-// UTM-30LX driver: SCIP 2.0 transactions over SerialPort, LaserScan conversion, reconnection.
+// UTM-30LX driver: SCIP 2.0 transactions over serial::Port, LaserScan conversion, reconnection.
 #include "drivers/hokuyo/urg_driver.h"
 
 #include <chrono>
@@ -11,6 +11,9 @@ namespace armplan::hokuyo {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+//! CDC-ACM (the UTM-30LX's USB) and ptys ignore the line rate; set for a real UART.
+constexpr int kLineRateBps = 115200;
 
 double SteadyNowS() {
   return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
@@ -55,25 +58,29 @@ double SensorInfo::StepRad() const { return 2 * std::numbers::pi / ares; }
 UrgDriver::UrgDriver(DriverOptions options) : options_(std::move(options)) {}
 
 void UrgDriver::Disconnect() {
-  port_.Close();
+  port_.reset();
   rx_.Clear();
   handshake_done_ = false;
 }
 
 Status UrgDriver::Connect() {
   Disconnect();
-  StatusOr<SerialPort> port = SerialPort::Open(options_.port_path);
+  StatusOr<std::unique_ptr<serial::Port>> port =
+      serial::Port::Open(options_.port_path, kLineRateBps);
   if (!port.ok()) return port.status();
   port_ = std::move(*port);
   // A previous client may have left a stream running: stop it, then drop what is in flight.
-  if (Status s = port_.Write(BuildSimpleCommand("QT"), options_.reply_timeout); !s.ok()) return s;
-  char buf[4096];
+  if (Status s = port_->Write(serial::AsBytes(BuildSimpleCommand("QT")), options_.reply_timeout);
+      !s.ok()) {
+    return s;
+  }
+  std::uint8_t buf[4096];
   const auto settle_until = Clock::now() + std::chrono::milliseconds(60);
   while (Clock::now() < settle_until) {
-    StatusOr<std::size_t> n = port_.Read(buf, sizeof buf, std::chrono::milliseconds(20));
+    StatusOr<std::size_t> n = port_->Read(buf, std::chrono::milliseconds(20));
     if (!n.ok()) return n.status();
   }
-  port_.FlushInput();
+  port_->DiscardInput();
   rx_.Clear();
   streaming_ = false;
   clock_offset_s_.reset();
@@ -141,7 +148,7 @@ Status UrgDriver::Reconnect() {
 StatusOr<ScipReply> UrgDriver::ReadReply(std::string_view expected_echo_prefix,
                                          std::chrono::milliseconds timeout, bool* garbled) {
   auto deadline = Clock::now() + timeout;
-  char buf[4096];
+  std::uint8_t buf[4096];
   for (;;) {
     while (std::optional<std::string> block = rx_.NextBlock()) {
       // Line noise glued to the front of the echo: start at the echo we are waiting for.
@@ -171,18 +178,20 @@ StatusOr<ScipReply> UrgDriver::ReadReply(std::string_view expected_echo_prefix,
                                    std::string(expected_echo_prefix) + "' within " +
                                    std::to_string(timeout.count()) + " ms, got none");
     }
-    StatusOr<std::size_t> n = port_.Read(buf, sizeof buf, left);
+    StatusOr<std::size_t> n = port_->Read(buf, left);
     if (!n.ok()) return n.status();
-    rx_.Append(std::string_view(buf, *n));
+    rx_.Append(std::string_view(reinterpret_cast<const char*>(buf), *n));
   }
 }
 
 StatusOr<ScipReply> UrgDriver::Transact(const std::string& command_line) {
-  if (!port_.is_open()) return UnavailableError("SCIP: port " + options_.port_path + " not open");
+  if (!port_) return UnavailableError("SCIP: port " + options_.port_path + " not open");
   std::string echo = command_line;
   while (!echo.empty() && (echo.back() == '\n' || echo.back() == '\r')) echo.pop_back();
   for (int attempt = 0;; ++attempt) {
-    if (Status s = port_.Write(command_line, options_.reply_timeout); !s.ok()) return s;
+    if (Status s = port_->Write(serial::AsBytes(command_line), options_.reply_timeout); !s.ok()) {
+      return s;
+    }
     bool garbled = false;
     StatusOr<ScipReply> reply = ReadReply(echo, options_.reply_timeout, &garbled);
     if (reply.ok() || !garbled || attempt >= options_.garbled_reply_retries) return reply;
@@ -369,7 +378,7 @@ StatusOr<perception::LaserScan> UrgDriver::ReadStreamedScan() {
 }
 
 Status UrgDriver::StopStreaming() {
-  if (!port_.is_open()) {
+  if (!port_) {
     streaming_ = false;
     return OkStatus();
   }

@@ -11,12 +11,13 @@
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 
 #include "common/status.h"
 #include "drivers/hokuyo/scip.h"
-#include "drivers/hokuyo/serial_port.h"
+#include "drivers/serial/port.h"
 #include "planner/perception/laser_scan.h"
 
 namespace armplan::hokuyo {
@@ -54,7 +55,7 @@ class UrgDriver {
   //! Opens the port, stops any stream (QT), drops stale input and runs VV, PP, II.
   Status Connect();
   void Disconnect();
-  bool connected() const { return port_.is_open() && handshake_done_; }
+  bool connected() const { return port_ != nullptr && handshake_done_; }
   const SensorInfo& info() const { return info_; }
 
   Status LaserOn();   //!< BM; "already on" counts as success.
@@ -93,7 +94,7 @@ class UrgDriver {
   ScanRequest MeasureRequest(ScanRequest::Kind kind, int num_scans) const;
 
   DriverOptions options_;
-  SerialPort port_;
+  std::unique_ptr<serial::Port> port_;  //!< Null while disconnected.
   ReplyAssembler rx_;
   SensorInfo info_;
   bool handshake_done_ = false;

@@ -3,7 +3,7 @@
 
 #include "drivers/dynamixel/arm_servos.h"
 #include "drivers/dynamixel/bus.h"
-#include "drivers/dynamixel/serial_port.h"
+#include "drivers/serial/port.h"
 
 namespace armplan::twin {
 
@@ -44,7 +44,7 @@ StatusOr<std::unique_ptr<SimWorld>> SimWorld::Start(const ArmModel& model,
     // Before any simulated time passes: the emulator's power-up control table has torque off,
     // and a limp arm would slump onto the ground before the server's Home, which cannot plan
     // out of a start in collision. Goals at neutral, then torque on, through the bus itself.
-    auto port = dynamixel::SerialPort::Open(w->bus_->slave_path(), 1'000'000);
+    auto port = serial::Port::Open(w->bus_->slave_path(), 1'000'000);
     if (!port.ok()) return port.status();
     dynamixel::Bus bus(std::move(*port));
     dynamixel::ArmServos servos(bus, model);

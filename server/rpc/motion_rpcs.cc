@@ -17,7 +17,7 @@
 #include <thread>
 
 #include "drivers/dynamixel/bus_config.h"
-#include "drivers/dynamixel/serial_port.h"
+#include "drivers/serial/port.h"
 #include "server/grab/clock.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
@@ -165,8 +165,8 @@ Status ArmPlannerService::AttachServos(const MotionOptions& options) {
     if (!c.ok()) return c.status();
     config = *c;
   }
-  StatusOr<std::unique_ptr<dynamixel::SerialPort>> port =
-      dynamixel::SerialPort::Open(options.servo_port, config.baud_bps);
+  StatusOr<std::unique_ptr<serial::Port>> port =
+      serial::Port::Open(options.servo_port, config.baud_bps);
   if (!port.ok()) {
     return UnavailableError("servo port " + options.servo_port + ": " + port.status().message());
   }

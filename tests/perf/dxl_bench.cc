@@ -41,7 +41,7 @@ CycleFigures RunCycles(int return_delay_code, int cycles) {
     std::fprintf(stderr, "emulator: %s\n", emu.status().message().c_str());
     std::exit(1);
   }
-  auto port = SerialPort::Open((*emu)->slave_path(), static_cast<int>(kWireBps));
+  auto port = armplan::serial::Port::Open((*emu)->slave_path(), static_cast<int>(kWireBps));
   if (!port.ok()) {
     std::fprintf(stderr, "port: %s\n", port.status().message().c_str());
     std::exit(1);

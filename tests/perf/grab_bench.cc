@@ -59,7 +59,7 @@ Rig StartRig(const ArmModel& model, bool baud_timing) {
   eo.return_delay_code = 0;
   r.emulator = Must(dynamixel::Emulator::Start(eo));
   r.bus = std::make_unique<dynamixel::Bus>(
-      Must(dynamixel::SerialPort::Open(r.emulator->slave_path(), 1'000'000)),
+      Must(serial::Port::Open(r.emulator->slave_path(), 1'000'000)),
       dynamixel::BusOptions{.latency_allowance_s = 0.02});
   r.servos = std::make_unique<dynamixel::ArmServos>(*r.bus, model);
   r.io = std::make_unique<grab::ArmServosIo>(*r.servos);

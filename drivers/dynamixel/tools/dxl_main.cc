@@ -15,7 +15,7 @@
 
 #include "drivers/dynamixel/ax18a.h"
 #include "drivers/dynamixel/bus.h"
-#include "drivers/dynamixel/serial_port.h"
+#include "drivers/serial/port.h"
 
 namespace {
 
@@ -212,7 +212,8 @@ int main(int argc, char** argv) {
   if (args[0] == "fields") return ListFields();
   if (port_path.empty()) return Usage();
 
-  StatusOr<std::unique_ptr<SerialPort>> port = SerialPort::Open(port_path, baud);
+  StatusOr<std::unique_ptr<armplan::serial::Port>> port =
+      armplan::serial::Port::Open(port_path, baud);
   if (!port.ok()) return Fail(port.status().message());
   if (std::string w = (*port)->LatencyWarning(); !w.empty()) std::fprintf(stderr, "%s\n", w.c_str());
   Bus bus(std::move(*port), options);

@@ -1,6 +1,6 @@
 # Dynamixel driver tests: vendor vectors, parser properties, driver <-> emulator over real ptys.
 # bus_emulator_test and arm_servos_test run the emulator's thread against the bus: "concurrency".
-foreach(t protocol1_test protocol2_test ax18a_test serial_port_test bus_emulator_test
+foreach(t protocol1_test protocol2_test ax18a_test bus_emulator_test
           arm_servos_test tools_test bus_config_test)
   if(t STREQUAL "bus_emulator_test" OR t STREQUAL "arm_servos_test")
     armplan_add_unit_test(${t} ${t}.cc LABELS concurrency)

@@ -12,10 +12,17 @@
 namespace armplan::dynamixel {
 namespace {
 
+using namespace std::chrono_literals;
 using testing::EmulatedBus;
 
 bool Contains(const Status& s, const std::string& text) {
   return s.message().find(text) != std::string::npos;
+}
+
+// PROTOCOLS.md: one READ round trip of 2 bytes is 8 + 8 = 16 B = 0.16 ms at 1 Mbps, plus delay.
+TEST(ReplyTimeout, WireTimePlusDelayPlusAllowance) {
+  EXPECT_NEAR(ReplyTimeoutSeconds(8, 8, 10e-6, 0, 0), 0.16e-3, 1e-12);
+  EXPECT_NEAR(ReplyTimeoutSeconds(8, 8, 10e-6, 500e-6, 1e-3), 1.66e-3, 1e-12);
 }
 
 TEST_F(EmulatedBus, PingAndScanFindExactlyTheServosThere) {
@@ -151,7 +158,7 @@ TEST_F(EmulatedBus, BroadcastGetsNoReply) {
   StatusOr<ServoReply> r = bus_->Transact(kBroadcastId, 0x01, {}, 0);
   ASSERT_TRUE(r.ok());
   uint8_t buf[16];
-  StatusOr<std::size_t> n = bus_->port().Read(buf, 0.05);
+  StatusOr<std::size_t> n = bus_->port().Read(buf, 50ms);
   ASSERT_TRUE(n.ok());
   EXPECT_EQ(*n, 0u) << "a servo answered a broadcast PING";
   // A broadcast WRITE reaches everyone.
@@ -174,7 +181,7 @@ TEST_F(EmulatedBus, StatusReturnLevelIsHonoured) {
   EXPECT_EQ(*bus_->Read2(2, 30), 300);           // READ still answered
   EXPECT_EQ(bus_->stats().timeouts, 0);
   uint8_t buf[16];
-  EXPECT_EQ(*bus_->port().Read(buf, 0.05), 0u);  // and the write really had no reply
+  EXPECT_EQ(*bus_->port().Read(buf, 50ms), 0u);  // and the write really had no reply
 
   ASSERT_TRUE(bus_->Write1(2, 16, 0).ok());
   bus_->SetStatusReturnLevel(2, 2);             // lie to the bus: it now waits in vain
@@ -191,7 +198,7 @@ TEST_F(EmulatedBus, CorruptedInstructionGetsTheChecksumBitAndIsRetried) {
   uint8_t buf[16];
   std::optional<ParseEvent> e;
   for (int i = 0; i < 100 && !e; ++i) {
-    StatusOr<std::size_t> n = bus_->port().Read(buf, 0.05);
+    StatusOr<std::size_t> n = bus_->port().Read(buf, 50ms);
     ASSERT_TRUE(n.ok());
     parser.Feed(std::span<const uint8_t>(buf, *n));
     e = parser.Next();
@@ -301,7 +308,7 @@ TEST(BusReopen, APortThatFailedIsReopenedAtItsPathOnceTheDeviceIsBack) {
   StatusOr<std::unique_ptr<Emulator>> first = Emulator::Start({});
   ASSERT_TRUE(first.ok()) << first.status().ToString();
   ASSERT_TRUE((*first)->Link(link).ok());
-  StatusOr<std::unique_ptr<SerialPort>> port = SerialPort::Open(link, 1'000'000);
+  StatusOr<std::unique_ptr<serial::Port>> port = serial::Port::Open(link, 1'000'000);
   ASSERT_TRUE(port.ok()) << port.status().ToString();
   BusOptions options;
   options.latency_allowance_s = testing::kTestLatencyAllowanceS;

@@ -19,7 +19,8 @@ class EmulatedBus : public ::testing::Test {
     StatusOr<std::unique_ptr<Emulator>> emu = Emulator::Start(emulator_options);
     ASSERT_TRUE(emu.ok()) << emu.status().ToString();
     emulator_ = std::move(*emu);
-    StatusOr<std::unique_ptr<SerialPort>> port = SerialPort::Open(emulator_->slave_path(), 1'000'000);
+    StatusOr<std::unique_ptr<serial::Port>> port =
+        serial::Port::Open(emulator_->slave_path(), 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
     bus_options.latency_allowance_s = kTestLatencyAllowanceS;
     bus_ = std::make_unique<Bus>(std::move(*port), bus_options);

@@ -132,7 +132,7 @@ TEST(DxlEmulatorBinary, ServesOnTheLinkUntilSigterm) {
   ASSERT_TRUE(testing::WaitForLink(link, std::chrono::seconds(5))) << "no link after 5 s";
   struct stat st;
   {
-    StatusOr<std::unique_ptr<SerialPort>> port = SerialPort::Open(link, 1'000'000);
+    StatusOr<std::unique_ptr<serial::Port>> port = serial::Port::Open(link, 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
     BusOptions options;
     options.latency_allowance_s = 0.2;

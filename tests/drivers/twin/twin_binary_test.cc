@@ -46,7 +46,7 @@ TEST(TwinBinary, ServesBothDevicesWritesTruthAndStopsCleanly) {
   StatusOr<ArmModel> model = LoadArmModel(config);
   ASSERT_TRUE(model.ok());
   {
-    auto port = dynamixel::SerialPort::Open(arm_link, 1'000'000);
+    auto port = serial::Port::Open(arm_link, 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
     dynamixel::Bus bus(std::move(*port), {.latency_allowance_s = 0.2});
     dynamixel::ArmServos arm(bus, *model);

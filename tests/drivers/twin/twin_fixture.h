@@ -58,8 +58,8 @@ class TwinBus : public ::testing::Test {
     for (int id : twin_->ServoIds()) {
       ASSERT_TRUE(emulator_->SetPlant(id, std::make_unique<TwinServoPlant>(twin_, id)).ok());
     }
-    StatusOr<std::unique_ptr<dynamixel::SerialPort>> port =
-        dynamixel::SerialPort::Open(emulator_->slave_path(), 1'000'000);
+    StatusOr<std::unique_ptr<serial::Port>> port =
+        serial::Port::Open(emulator_->slave_path(), 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
     // Generous: the test machine is shared, and a late reply must not look like a fault. In
     // lockstep nothing depends on the bus's speed, so waiting long costs nothing.

@@ -24,8 +24,8 @@ class ArmOnPty : public ::testing::Test {
     StatusOr<std::unique_ptr<dynamixel::Emulator>> emu = dynamixel::Emulator::Start({});
     ASSERT_TRUE(emu.ok()) << emu.status().ToString();
     emulator_ = std::move(*emu);
-    StatusOr<std::unique_ptr<dynamixel::SerialPort>> port =
-        dynamixel::SerialPort::Open(emulator_->slave_path(), 1'000'000);
+    StatusOr<std::unique_ptr<serial::Port>> port =
+        serial::Port::Open(emulator_->slave_path(), 1'000'000);
     ASSERT_TRUE(port.ok()) << port.status().ToString();
     // Generous: the test machine is shared (the emulator's thread can be descheduled for tens
     // of milliseconds), and a late reply must not look like a lost servo.
