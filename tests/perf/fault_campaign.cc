@@ -359,6 +359,13 @@ void Campaign() {
          "scanning again once cleared (target 1)");
   Metric("faults.control_succeeded", control.recovered && control.safe ? 1 : 0, "count",
          "the grab without a fault SUCCEEDED (1)");
+  for (std::size_t k = 1; k < kinds.size(); ++k) {  // docs/FAULTS.md's table per kind
+    const std::string& kind = kinds[k].name;
+    Metric("faults." + kind + ".safe", per[kind].first, "count",
+           "safe trials of " + std::to_string(per_kind) + ": " + kinds[k].expected);
+    Metric("faults." + kind + ".recovered", per[kind].second, "count",
+           "trials of " + std::to_string(per_kind) + " that still SUCCEEDED");
+  }
 }
 
 }  // namespace
