@@ -80,6 +80,14 @@ def judge(checks):
     return "missed: " + ", ".join(missed)
 
 
+def judge_load(f):
+    """RSS growth is held to its target only after a soak (only a soak measures the second half)."""
+    if "load.rss_growth_second_half_fraction" not in f.metrics:
+        return judge([("errors", f.get("load.errors") == 0)]) + "; not a soak: RSS not judged"
+    return judge([("errors", f.get("load.errors") == 0),
+                  ("RSS growth", f.get("load.rss_growth_fraction") <= 0.05)])
+
+
 # Rows of docs/PERFORMANCE.md's target table: (figure, target (the design's), measured as a
 # template over metrics, verdict from the metrics (f.get) or None when there is no target).
 TARGETS = [
@@ -154,9 +162,7 @@ TARGETS = [
      "{load.errors} errors in {load.calls} calls, {load.calls_per_s} calls/s, RSS growth "
      "{load.rss_growth_fraction} (ComputeIk p99 {load.ik.p99_us:ms}, WatchState p99 "
      "{load.watch.p99_us:ms}, 64 in flight)",
-     lambda f: judge([("errors", f.get("load.errors") == 0)])
-     + ("" if "load.rss_growth_second_half_fraction" in f.metrics else
-        "; not a soak: RSS not judged")),
+     lambda f: judge_load(f)),
     ("grab campaign in the twin, lockstep, fixed seed (200 static, 50 carried at 5 mm/s)",
      "static ≥ 99 %, moving ≥ 95 %, 0 tipped, planner fraction ≤ 1 %",
      "static {grab.success_rate:%}, moving {grab.moving.success_rate:%}, {grab.tipped_count} "
