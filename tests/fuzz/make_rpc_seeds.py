@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """Writes the RPC fuzzers' seed requests (tests/fuzz/corpus/rpc_*/) from the Python stubs.
 
-    /usr/bin/python3 tests/fuzz/make_rpc_seeds.py   # from the repository root, after a build
+    # from the repository root, after a build (the stubs are in the build tree)
+    PYTHONPATH=clients/python:build/clients/python /usr/bin/python3 tests/fuzz/make_rpc_seeds.py
 """
-import sys, math, pathlib
-sys.path.insert(0, "clients/python")
+import math, pathlib
 from armplan import ArmPlannerClient
 from armplan._generated import pb
 C = pathlib.Path("tests/fuzz/corpus")

@@ -1,7 +1,8 @@
-# pytest against a real server process; needs the Python stubs.
+# pytest against a real server process; the client runs from clients/python with this build's
+# Python stubs (target armplan_python_stubs, ARMPLAN_PYTHON_STUBS_DIR).
 add_test(NAME integration_pytest
   COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(integration_pytest PROPERTIES
   LABELS integration TIMEOUT 600
-  ENVIRONMENT "ARMPLAN_SERVER_BIN=$<TARGET_FILE:armplan-server>;ARMPLAN_LIDAR_EMULATOR_BIN=$<TARGET_FILE:armplan-lidar-emulator>;ARMPLAN_DXL_EMULATOR_BIN=$<TARGET_FILE:armplan-dxl-emulator>")
+  ENVIRONMENT "ARMPLAN_SERVER_BIN=$<TARGET_FILE:armplan-server>;ARMPLAN_LIDAR_EMULATOR_BIN=$<TARGET_FILE:armplan-lidar-emulator>;ARMPLAN_DXL_EMULATOR_BIN=$<TARGET_FILE:armplan-dxl-emulator>;ARMPLAN_PYTHON_STUBS_DIR=${ARMPLAN_PYTHON_STUBS_DIR}")

@@ -9,10 +9,16 @@ import time
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "clients" / "python"))
 SERVER_BIN = os.environ.get("ARMPLAN_SERVER_BIN", str(ROOT / "build" / "server" / "armplan-server"))
 CONFIG = str(ROOT / "config" / "crustcrawler_ax18a.yaml")
-ARMCTL = str(ROOT / "clients" / "python" / "armctl")
+# The client runs uninstalled, in this process and in every armctl subprocess: the package from
+# the source tree plus the protoc stubs from the build tree (ctest names its build's).
+STUBS_DIR = os.environ.get("ARMPLAN_PYTHON_STUBS_DIR", str(ROOT / "build" / "clients" / "python"))
+CLIENT_PATH = [str(ROOT / "clients" / "python"), STUBS_DIR]
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    CLIENT_PATH + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+sys.path[:0] = [p for p in CLIENT_PATH if p not in sys.path]
+ARMCTL = ["/usr/bin/python3", "-m", "armplan"]
 
 
 class Server:
@@ -76,7 +82,7 @@ def server():
 def armctl(server):
     """Runs armctl against the server; returns CompletedProcess."""
     def run(*args, timeout_s=30):
-        return subprocess.run(["/usr/bin/python3", ARMCTL, "--server", server.address, *args],
+        return subprocess.run([*ARMCTL, "--server", server.address, *args],
                               capture_output=True, text=True, timeout=timeout_s)
     return run
 

@@ -58,7 +58,7 @@ def test_perturbed_arm_is_recovered_and_the_config_loads(armctl, tmp_path):
     # The written config loads in a real server and carries the fit.
     s = Server(config=str(out))
     try:
-        r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", s.address, "--json", "model"],
+        r = subprocess.run([*ARMCTL, "--server", s.address, "--json", "model"],
                            capture_output=True, text=True, timeout=30)
         assert r.returncode == 0, r.stderr
         assert abs(json.loads(r.stdout)["upper_arm_m"] - true_upper_arm_m) < 0.001

@@ -110,7 +110,7 @@ def test_live_scan_from_the_emulated_lidar_finds_the_scene(tmp_path):
         server = Server("--lidar-port", str(link))
         try:
             png = tmp_path / "live.png"
-            r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", server.address, "--json",
+            r = subprocess.run([*ARMCTL, "--server", server.address, "--json",
                                 "scan", "--plot", str(png)], capture_output=True, text=True,
                                timeout=60)
             assert r.returncode == 0, r.stderr

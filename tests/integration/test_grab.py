@@ -60,7 +60,7 @@ def rig(tmp_path_factory):
 
 
 def armctl(server, *args, timeout_s=120):
-    return subprocess.run(["/usr/bin/python3", ARMCTL, "--server", server.address, *args],
+    return subprocess.run([*ARMCTL, "--server", server.address, *args],
                           capture_output=True, text=True, timeout=timeout_s)
 
 
@@ -150,7 +150,7 @@ def test_place_without_a_waiting_grab_is_a_precondition_failure(rig):
 def test_motion_rpcs_without_servos_are_unavailable(tmp_path):
     s = Server()
     try:
-        r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", s.address, "home"],
+        r = subprocess.run([*ARMCTL, "--server", s.address, "home"],
                            capture_output=True, text=True, timeout=30)
         assert r.returncode == 1
         assert "UNAVAILABLE" in r.stderr and "--servo-port" in r.stderr

@@ -134,7 +134,7 @@ def test_full_grab_places_the_cylinder_upright_and_the_arm_ends_at_neutral(sim):
 
 def test_armctl_grab_nearest_prints_each_state_and_where_the_cylinder_ended(sim):
     import subprocess
-    r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", sim.address, "grab", "--nearest",
+    r = subprocess.run([*ARMCTL, "--server", sim.address, "grab", "--nearest",
                         "--place", *map(str, PLACE)], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -153,7 +153,7 @@ def test_armctl_fault_injects_and_refuses_a_bad_one(sim):
     import subprocess
 
     def armctl(*args):
-        return subprocess.run(["/usr/bin/python3", ARMCTL, "--server", sim.address, *args],
+        return subprocess.run([*ARMCTL, "--server", sim.address, *args],
                               capture_output=True, text=True, timeout=30)
     r = armctl("fault", "lidar-garble", "--count", "1")
     assert r.returncode == 0 and "injected lidar-garble" in r.stdout, r.stdout + r.stderr

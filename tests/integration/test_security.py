@@ -113,7 +113,7 @@ def test_health_and_stop_stay_open(token_server):
 
 
 def test_armctl_token_file(token_server):
-    run = lambda *a: subprocess.run(["/usr/bin/python3", ARMCTL, "--server", token_server.address,
+    run = lambda *a: subprocess.run([*ARMCTL, "--server", token_server.address,
                                      *a], capture_output=True, text=True, timeout=30)
     r = run("ik", "0.25", "0", "0.05")
     assert r.returncode == 1 and "UNAUTHENTICATED" in r.stderr
@@ -256,7 +256,7 @@ def test_tls_and_token_together(pki, tmp_path):
     try:
         assert code_of(s.address, **tls) == "UNAUTHENTICATED"
         assert code_of(s.address, token=TOKEN, **tls) == "OK"
-        r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", s.address, "--tls-ca",
+        r = subprocess.run([*ARMCTL, "--server", s.address, "--tls-ca",
                             pki["ca"], "--token-file", str(tmp_path / "t"), "ik", "0.25", "0",
                             "0.05"], capture_output=True, text=True, timeout=30)
         assert r.returncode == 0, r.stderr

@@ -110,7 +110,7 @@ def test_batch_answers_each_target_and_names_a_bad_one(client):
 def test_deadline_is_honoured():
     # Nothing listens on this port: the call must fail within its deadline, as UNAVAILABLE or
     # DEADLINE_EXCEEDED, not hang.
-    r = subprocess.run(["/usr/bin/python3", ARMCTL, "--server", "127.0.0.1:1", "--timeout", "0.5",
+    r = subprocess.run([*ARMCTL, "--server", "127.0.0.1:1", "--timeout", "0.5",
                         "health"], capture_output=True, text=True, timeout=20)
     assert r.returncode == 1
     assert "UNAVAILABLE" in r.stderr or "DEADLINE_EXCEEDED" in r.stderr
