@@ -1,22 +1,34 @@
 """A small client library over the generated armplan.v1 stubs: one method per RPC, timeouts on
 every call, errors as ArmplanError carrying the gRPC status name."""
+from __future__ import annotations
+
+import functools
 import math
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Any, Generic, ParamSpec, TypeVar
 
 import grpc
 
 from armplan._generated import health_pb2, health_pb2_grpc, pb, pb_grpc
 from armplan._generated import reflection_pb2, reflection_pb2_grpc
 
+# Message types in the annotations come from the generated .pyi files; the annotations are never
+# evaluated (from __future__ import annotations), so they cost nothing at run time.
+Xyz = Sequence[float]
+Message = TypeVar("Message")
+Params = ParamSpec("Params")
+Result = TypeVar("Result")
+
 MODELS = {"three": pb.IK_MODEL_THREE_VECTOR, "four": pb.IK_MODEL_FOUR_VECTOR}
 OBJECTIVES = {"none": pb.IK_OBJECTIVE_UNSPECIFIED, "nearest-seed": pb.IK_OBJECTIVE_NEAREST_SEED,
               "max-margin": pb.IK_OBJECTIVE_MAX_LIMIT_MARGIN, "least-tilt": pb.IK_OBJECTIVE_LEAST_TILT}
 
 
-def scan_from_json(doc):
+def scan_from_json(doc: dict[str, Any]) -> pb.LaserScan:
     """A LaserScan message from the JSON scan format of docs/LIDAR.md: sensor_msgs/LaserScan keys
     (angle_min, angle_increment, range_min, range_max, ranges; optional angle_max,
     time_increment, scan_time), with or without the _rad/_m/_s suffixes; null ranges are NaN."""
-    def get(key, suffix, default=None):
+    def get(key: str, suffix: str, default: float | None = None) -> Any:
         for k in (key + suffix, key):
             if k in doc:
                 return doc[k]
@@ -43,20 +55,20 @@ def scan_from_json(doc):
 class ArmplanError(Exception):
     """A failed call: `code` is the gRPC status name (e.g. "OUT_OF_RANGE")."""
 
-    def __init__(self, code, details):
+    def __init__(self, code: str, details: str) -> None:
         super().__init__(f"{code}: {details}")
         self.code = code
         self.details = details
 
 
-def _wrap(fn):
-    def call(*args, **kwargs):
+def _wrap(fn: Callable[Params, Result]) -> Callable[Params, Result]:
+    """A client method whose grpc.RpcError becomes ArmplanError (code name and details)."""
+    @functools.wraps(fn)
+    def call(*args: Params.args, **kwargs: Params.kwargs) -> Result:
         try:
             return fn(*args, **kwargs)
         except grpc.RpcError as e:
             raise ArmplanError(e.code().name, e.details()) from None
-    call.__doc__ = fn.__doc__
-    call.__name__ = fn.__name__
     return call
 
 
@@ -64,14 +76,14 @@ STOP_MODES = {"default": pb.STOP_MODE_UNSPECIFIED, "hold": pb.HOLD,
               "disable-torque": pb.DISABLE_TORQUE}
 
 
-class _Stream:
+class _Stream(Generic[Message]):
     """A server stream: iterate it (a failure mid-stream raises ArmplanError too), or cancel()
     it (a cancelled Grab stops the arm)."""
 
-    def __init__(self, call):
-        self._call = call
+    def __init__(self, call: Any) -> None:
+        self._call = call  # a grpc call object: an iterator of Message with cancel()
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Message]:
         try:
             yield from self._call
         except grpc.RpcError as e:
@@ -79,11 +91,11 @@ class _Stream:
                 return
             raise ArmplanError(e.code().name, e.details()) from None
 
-    def cancel(self):
+    def cancel(self) -> None:
         self._call.cancel()
 
 
-def _point(xyz):
+def _point(xyz: Xyz) -> pb.Point3:
     x, y, z = (float(v) for v in xyz)
     return pb.Point3(x_m=x, y_m=y, z_m=z)
 
@@ -91,8 +103,12 @@ def _point(xyz):
 class MotionMixin:
     """Grab, Place, Stop, Home and WatchState (docs/GRAB.md); mixed into ArmPlannerClient."""
 
-    def grab(self, nearest=True, point_m=None, place_m=None, max_grip_attempts=None,
-             timeout_s=600.0):
+    _rpc: pb_grpc.ArmPlannerStub
+    timeout_s: float
+
+    def grab(self, nearest: bool = True, point_m: Xyz | None = None, place_m: Xyz | None = None,
+             max_grip_attempts: int | None = None,
+             timeout_s: float = 600.0) -> _Stream[pb.GrabEvent]:
         """Yields GrabEvent messages as the server moves through the states; the last has
         final = True and the outcome. Refusals (OUT_OF_RANGE, FAILED_PRECONDITION, ...) raise
         ArmplanError before any event."""
@@ -108,20 +124,21 @@ class MotionMixin:
         return _Stream(self._rpc.Grab(req, timeout=timeout_s))
 
     @_wrap
-    def place(self, place_m):
+    def place(self, place_m: Xyz) -> pb.PlaceResponse:
         return self._rpc.Place(pb.PlaceRequest(place=_point(place_m)), timeout=self.timeout_s)
 
     @_wrap
-    def stop(self, mode="default"):
+    def stop(self, mode: str = "default") -> pb.StopResponse:
         if mode not in STOP_MODES:
             raise ValueError(f"mode: expected one of {sorted(STOP_MODES)}, got {mode!r}")
         return self._rpc.Stop(pb.StopRequest(mode=STOP_MODES[mode]), timeout=self.timeout_s)
 
     @_wrap
-    def home(self, timeout_s=120.0):
+    def home(self, timeout_s: float = 120.0) -> pb.HomeResponse:
         return self._rpc.Home(pb.HomeRequest(), timeout=timeout_s)
 
-    def watch(self, rate_hz=10.0, timeout_s=None):
+    def watch(self, rate_hz: float = 10.0,
+              timeout_s: float | None = None) -> _Stream[pb.ArmState]:
         """Yields ArmState messages at rate_hz until the caller stops iterating."""
         return _Stream(self._rpc.WatchState(pb.WatchStateRequest(rate_hz=rate_hz),
                                              timeout=timeout_s))
@@ -138,15 +155,19 @@ class SimMixin:
     """The twin's ground truth and fault injection (armplan-server --sim only; elsewhere they
     raise ArmplanError FAILED_PRECONDITION)."""
 
+    _rpc: pb_grpc.ArmPlannerStub
+    timeout_s: float
+
     @_wrap
-    def sim_truth(self, events_after=0):
+    def sim_truth(self, events_after: int = 0) -> pb.SimTruth:
         """SimTruth: simulated time, joints, objects (arm base frame) and events with seq >
         events_after; pass last_seq back as the next cursor."""
         return self._rpc.GetSimTruth(pb.GetSimTruthRequest(events_after=int(events_after)),
                                       timeout=self.timeout_s)
 
     @_wrap
-    def inject_sim_fault(self, kind, servo_id=0, count=1, alarm_bits=0):
+    def inject_sim_fault(self, kind: str, servo_id: int = 0, count: int = 1,
+                         alarm_bits: int = 0) -> pb.InjectSimFaultResponse:
         """kind: a key of SIM_FAULTS; servo_id for the servo kinds; count for drop-replies,
         corrupt-checksums and lidar-garble; alarm_bits for alarm (0x04 overheating, 0x20
         overload, 0 clears)."""
@@ -163,30 +184,36 @@ class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInter
     """Adds "authorization: Bearer <token>" to every call (also over plaintext loopback, where
     gRPC's call credentials are not allowed)."""
 
-    def __init__(self, token):
+    def __init__(self, token: str) -> None:
         self._metadata = ("authorization", "Bearer " + token)
 
-    def _details(self, details):
+    def _details(self, details: grpc.ClientCallDetails) -> _CallDetails:
         metadata = list(details.metadata or []) + [self._metadata]
         return _CallDetails(details.method, details.timeout, metadata, details.credentials,
                             getattr(details, "wait_for_ready", None),
                             getattr(details, "compression", None))
 
-    def intercept_unary_unary(self, continuation, details, request):
+    def intercept_unary_unary(self, continuation: Callable[..., Any],
+                              details: grpc.ClientCallDetails, request: Any) -> Any:
         return continuation(self._details(details), request)
 
-    def intercept_unary_stream(self, continuation, details, request):
+    def intercept_unary_stream(self, continuation: Callable[..., Any],
+                               details: grpc.ClientCallDetails, request: Any) -> Any:
         return continuation(self._details(details), request)
 
-    def intercept_stream_unary(self, continuation, details, request_iterator):
+    def intercept_stream_unary(self, continuation: Callable[..., Any],
+                               details: grpc.ClientCallDetails, request_iterator: Any) -> Any:
         return continuation(self._details(details), request_iterator)
 
-    def intercept_stream_stream(self, continuation, details, request_iterator):
+    def intercept_stream_stream(self, continuation: Callable[..., Any],
+                                details: grpc.ClientCallDetails, request_iterator: Any) -> Any:
         return continuation(self._details(details), request_iterator)
 
 
 class _CallDetails(grpc.ClientCallDetails):
-    def __init__(self, method, timeout, metadata, credentials, wait_for_ready, compression):
+    def __init__(self, method: str, timeout: float | None, metadata: list[tuple[str, str]],
+                 credentials: grpc.CallCredentials | None, wait_for_ready: bool | None,
+                 compression: grpc.Compression | None) -> None:
         self.method = method
         self.timeout = timeout
         self.metadata = metadata
@@ -195,7 +222,7 @@ class _CallDetails(grpc.ClientCallDetails):
         self.compression = compression
 
 
-def read_token_file(path):
+def read_token_file(path: str) -> str:
     """The token in a file, without its trailing newline."""
     with open(path, encoding="ascii") as f:
         return f.read().rstrip()
@@ -210,8 +237,9 @@ class ArmPlannerClient(MotionMixin, SimMixin):
     tls_server_name: the name to check the server certificate against, when it is not the
     address's host (e.g. "localhost" when dialling 127.0.0.1)."""
 
-    def __init__(self, address="127.0.0.1:50051", timeout_s=5.0, token=None, tls_ca=None,
-                 tls_cert=None, tls_key=None, tls_server_name=None):
+    def __init__(self, address: str = "127.0.0.1:50051", timeout_s: float = 5.0,
+                 token: str | None = None, tls_ca: str | None = None, tls_cert: str | None = None,
+                 tls_key: str | None = None, tls_server_name: str | None = None) -> None:
         if not (timeout_s > 0 and math.isfinite(timeout_s)):
             raise ValueError(f"timeout_s: expected a positive number of seconds, got {timeout_s}")
         if (tls_cert is None) != (tls_key is None):
@@ -221,11 +249,12 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         self.address = address
         self.timeout_s = timeout_s
         # Packed IK answers for 100k targets reach ~16 MB; gRPC's default limit is 4 MB.
-        options = [("grpc.max_receive_message_length", 64 << 20)]
+        options: list[tuple[str, Any]] = [("grpc.max_receive_message_length", 64 << 20)]
+        self._channel: grpc.Channel
         if tls_ca is None:
             self._channel = grpc.insecure_channel(address, options=options)
         else:
-            def read(path):
+            def read(path: str) -> bytes:
                 with open(path, "rb") as f:
                     return f.read()
             creds = grpc.ssl_channel_credentials(
@@ -239,24 +268,24 @@ class ArmPlannerClient(MotionMixin, SimMixin):
             self._channel = grpc.intercept_channel(self._channel, _BearerToken(token))
         self._rpc = pb_grpc.ArmPlannerStub(self._channel)
 
-    def close(self):
+    def close(self) -> None:
         self._channel.close()
 
-    def __enter__(self):
+    def __enter__(self) -> ArmPlannerClient:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     @_wrap
-    def health(self, service=""):
+    def health(self, service: str = "") -> str:
         """Serving status name of the whole server (or one service): "SERVING", ..."""
         stub = health_pb2_grpc.HealthStub(self._channel)
         res = stub.Check(health_pb2.HealthCheckRequest(service=service), timeout=self.timeout_s)
         return health_pb2.HealthCheckResponse.ServingStatus.Name(res.status)
 
     @_wrap
-    def services(self):
+    def services(self) -> list[str]:
         """Service names the server lists through reflection."""
         stub = reflection_pb2_grpc.ServerReflectionStub(self._channel)
         req = reflection_pb2.ServerReflectionRequest(list_services="")
@@ -265,20 +294,24 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return []
 
     @_wrap
-    def model(self):
+    def model(self) -> pb.ArmModel:
         return self._rpc.GetArmModel(pb.GetArmModelRequest(), timeout=self.timeout_s)
 
     @_wrap
-    def fk(self, joints_rad, jaw_opening_m=None):
+    def fk(self, joints_rad: Iterable[float],
+           jaw_opening_m: float | None = None) -> pb.ComputeFkResponse:
         req = pb.ComputeFkRequest(joints_rad=list(joints_rad))
         if jaw_opening_m is not None:
             req.jaw_opening_m = jaw_opening_m
         return self._rpc.ComputeFk(req, timeout=self.timeout_s)
 
     @staticmethod
-    def ik_request(x_m, y_m, z_m=0.0, model="four", jaw_opening_m=None, target_width_m=None,
-                   height_window_m=None, wrist_roll_rad=0.0, front_only=False,
-                   omit_servo_ticks=False, refinement=None):
+    def ik_request(x_m: float, y_m: float, z_m: float = 0.0, model: str = "four",
+                   jaw_opening_m: float | None = None, target_width_m: float | None = None,
+                   height_window_m: tuple[float, float] | None = None,
+                   wrist_roll_rad: float = 0.0, front_only: bool = False,
+                   omit_servo_ticks: bool = False,
+                   refinement: dict[str, Any] | None = None) -> pb.ComputeIkRequest:
         """refinement: a dict of IkRefinementOptions fields, e.g. {"exact_height": True,
         "objective": "least-tilt", "allow_approximate": True, "max_deviation_m": 0.05}."""
         if model not in MODELS:
@@ -304,18 +337,20 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return req
 
     @_wrap
-    def ik(self, x_m, y_m, z_m=0.0, **options):
+    def ik(self, x_m: float, y_m: float, z_m: float = 0.0,
+           **options: Any) -> pb.ComputeIkResponse:
         """Analytic IK; raises ArmplanError("OUT_OF_RANGE", why) for an unreachable target."""
         return self._rpc.ComputeIk(self.ik_request(x_m, y_m, z_m, **options),
                                     timeout=self.timeout_s)
 
     @_wrap
-    def ik_batch(self, requests):
+    def ik_batch(self, requests: Iterable[pb.ComputeIkRequest]) -> pb.ComputeIkBatchResponse:
         return self._rpc.ComputeIkBatch(pb.ComputeIkBatchRequest(requests=requests),
                                          timeout=self.timeout_s)
 
     @_wrap
-    def ik_packed(self, targets_m, **options):
+    def ik_packed(self, targets_m: Iterable[Xyz], **options: Any
+                  ) -> list[tuple[str, list[tuple[str, list[float], float]]]]:
         """Many targets [(x, y, z), ...] with one set of options (see ik_request).
 
         Returns a list with, per target, (status name, [(branch name, joints_rad, z_m), ...]).
@@ -326,9 +361,10 @@ class ArmPlannerClient(MotionMixin, SimMixin):
                 raise ValueError(f"targets_m: expected (x, y, z) per target, got {t!r}")
             req.targets_m.extend(t)
         res = self._rpc.ComputeIkPacked(req, timeout=self.timeout_s)
-        out, k = [], 0
+        out: list[tuple[str, list[tuple[str, list[float], float]]]] = []
+        k = 0
         for status, count in zip(res.status, res.solution_count):
-            sols = []
+            sols: list[tuple[str, list[float], float]] = []
             for j in range(k, k + count):
                 sols.append((pb.IkBranch.Name(res.branch[j]), list(res.joints_rad[4 * j:4 * j + 4]),
                              res.gripper_center_z_m[j]))
@@ -337,14 +373,15 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return out
 
     @_wrap
-    def calibrate(self, samples_csv, **options):
+    def calibrate(self, samples_csv: str, **options: bool) -> pb.CalibrateResponse:
         """Fits the arm model to CSV samples (docs/CALIBRATION.md); options are CalibrateRequest
         fields (hold_link_lengths, fit_palm_reach, hold_joint_offsets, ...)."""
         req = pb.CalibrateRequest(samples_csv=samples_csv, **options)
         return self._rpc.Calibrate(req, timeout=self.timeout_s)
 
     @_wrap
-    def detect(self, scan=None, method="fit"):
+    def detect(self, scan: pb.LaserScan | None = None,
+               method: str = "fit") -> pb.DetectTargetsResponse:
         """Targets in a LaserScan message (see scan_from_json), or in a scan the server grabs
         from its live sensor when scan is None; method "fit" (ours) or "seed"."""
         methods = {"fit": pb.DETECTION_METHOD_FIT, "seed": pb.DETECTION_METHOD_SEED}
@@ -356,7 +393,8 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return self._rpc.DetectTargets(req, timeout=self.timeout_s)
 
     @staticmethod
-    def scene(cylinders=(), boxes=(), held_object=None):
+    def scene(cylinders: Iterable[dict[str, Any]] = (), boxes: Iterable[dict[str, Any]] = (),
+              held_object: dict[str, Any] | None = None) -> pb.Scene:
         """A Scene message from dicts: cylinders {name, x_m, y_m, z_min_m, z_max_m, radius_m,
         padding_m}, boxes {name, center (x, y, z), size_m (x, y, z), yaw_rad, padding_m}."""
         sc = pb.Scene()
@@ -373,8 +411,10 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return sc
 
     @_wrap
-    def plan(self, start_joints_rad, joints_rad=None, position_m=None, level_grasp_xy_m=None,
-             scene=None, approach_distance_m=None, **options):
+    def plan(self, start_joints_rad: Iterable[float], joints_rad: Iterable[float] | None = None,
+             position_m: Xyz | None = None, level_grasp_xy_m: Sequence[float] | None = None,
+             scene: pb.Scene | None = None, approach_distance_m: float | None = None,
+             **options: Any) -> pb.MotionPlanResponse:
         """PlanMotion to one goal: joints_rad, position_m (x, y, z) or level_grasp_xy_m (x, y).
         options are MotionPlanRequest fields (planner_id, seed, time_budget_s, ...)."""
         req = pb.MotionPlanRequest(start_joints_rad=list(start_joints_rad), **options)
@@ -391,7 +431,8 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return self._rpc.PlanMotion(req, timeout=self.timeout_s)
 
     @_wrap
-    def check_state(self, joints_rad, scene=None, jaw_opening_m=None):
+    def check_state(self, joints_rad: Iterable[float], scene: pb.Scene | None = None,
+                    jaw_opening_m: float | None = None) -> pb.CheckStateResponse:
         req = pb.CheckStateRequest(joints_rad=list(joints_rad))
         if jaw_opening_m is not None:
             req.jaw_opening_m = jaw_opening_m
