@@ -28,128 +28,115 @@
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
+from __future__ import annotations
+
 import argparse
+import dataclasses
 import json
 import math
 import os
 import sys
+from collections.abc import Callable
+from typing import Any
 
-from google.protobuf import json_format
-
+from armplan import printers
 from armplan._generated import pb
-from armplan.client import SIM_FAULTS, ArmPlannerClient, ArmplanError, read_token_file
+from armplan.client import (SIM_FAULTS, ArmPlannerClient, ArmplanError, read_token_file,
+                            scan_from_json)
+
+# A subcommand's handler: runs it against a connected client and returns the exit code.
+Handler = Callable[[ArmPlannerClient, argparse.Namespace], int]
 
 
-def _to_json(msg):
-    return json_format.MessageToDict(msg, preserving_proto_field_name=True,
-                                     including_default_value_fields=True)
+class UsageError(Exception):
+    """A bad input file or argument found by a handler: armctl prints it and exits 2."""
 
 
-def _deg(rad):
-    return math.degrees(rad)
+@dataclasses.dataclass(frozen=True)
+class _Command:
+    help_text: str
+    arguments: Callable[[argparse.ArgumentParser], None]
+    run: Handler
 
 
-def _print_model(m):
-    print(f"arm {m.name}: servo {m.servo_model}, ticks {m.servo_min_ticks}-{m.servo_max_ticks} "
-          f"over {_deg(m.servo_range_rad):.0f} deg")
-    print(f"  |A| {m.shoulder_offset_m:.4f} m at alpha {_deg(m.shoulder_elevation_rad):.1f} deg, "
-          f"|B| {m.upper_arm_m:.4f} m, |C_new| {m.forearm_m:.4f} m")
-    print(f"  gripper D0 {m.palm_reach_m:.4f} m, finger {m.finger_length_m:.4f} m, pivot offset "
-          f"{m.pivot_offset_m:.4f} m, jaw {m.min_jaw_opening_m:.4f}-{m.max_jaw_opening_m:.4f} m")
-    print(f"  reach from the shoulder {m.max_reach_from_shoulder_m:.4f} m")
-    for j in m.joints:
-        servos = ", ".join(f"id {s.id} dir {s.direction:+d} offset {s.zero_offset_ticks}"
-                           for s in j.servos)
-        print(f"  {j.name:<10} [{j.min_rad:+.3f}, {j.max_rad:+.3f}] rad, "
-              f"{j.max_velocity_rad_per_s:.1f} rad/s, neutral {j.neutral_rad:+.3f}; {servos}")
+# Every subcommand, in the order `armctl --help` lists them (the order they are defined below).
+_COMMANDS: dict[str, _Command] = {}
 
 
-def _print_fk(r):
-    g = r.gripper_center
-    print(f"gripper centre ({g.x_m:+.4f}, {g.y_m:+.4f}, {g.z_m:+.4f}) m, tilt "
-          f"{_deg(r.tilt_rad):+.2f} deg, |D| {r.gripper_reach_m:.4f} m")
-    for f in r.frames:
-        p = f.pose.position
-        print(f"  {f.name:<10} ({p.x_m:+.4f}, {p.y_m:+.4f}, {p.z_m:+.4f}) m")
-    if r.within_limits:
-        ticks = " ".join(f"{t.id}:{t.ticks}" for t in r.servo_ticks)
-        print(f"  servo ticks {ticks}; quantisation moves the gripper "
-              f"{r.quantization_error_m * 1000:.3f} mm")
-    else:
-        print(f"  outside limits: {r.limits_message}")
+def _no_arguments(parser: argparse.ArgumentParser) -> None:
+    del parser
 
 
-def _print_ik(r):
-    path = pb.IkPath.Name(r.path).removeprefix("IK_PATH_").lower()
-    print(f"{len(r.solutions)} solution(s) by the {path} path, jaw {r.jaw_opening_m:.4f} m, |D| "
-          f"{r.gripper_reach_m:.4f} m")
-    if r.path in (pb.IK_PATH_REFINED, pb.IK_PATH_APPROXIMATE):
-        print(f"  position error {r.position_error_m:.3g} m, {r.refine_evaluations} evaluations "
-              f"in {r.refine_time_s * 1e6:.0f} us")
-    if r.message:
-        print(f"  {r.message}")
-    for s in r.solutions:
-        g = s.gripper_center
-        joints = " ".join(f"{v:+.4f}" for v in s.joints_rad)
-        print(f"  {pb.IkBranch.Name(s.branch).removeprefix('IK_BRANCH_').lower():<17} "
-              f"joints [{joints}] rad  centre ({g.x_m:+.4f}, {g.y_m:+.4f}, {g.z_m:+.4f}) m  "
-              f"tilt {_deg(s.tilt_rad):+.2f} deg")
-        if s.servo_ticks:
-            ticks = " ".join(f"{t.id}:{t.ticks}" for t in s.servo_ticks)
-            print(f"    ticks {ticks}  (quantisation {s.quantization_error_m * 1000:.3f} mm)")
-    for rej in r.rejections:
-        where = pb.IkBranch.Name(rej.branch).removeprefix('IK_BRANCH_').lower()
-        if rej.status in (pb.IK_STATUS_TOO_FAR, pb.IK_STATUS_TOO_CLOSE):
-            where = where.split("_")[0]  # reach fails for both elbow branches of a side
-        print(f"  dropped {where}: "
-              f"{pb.IkStatus.Name(rej.status).removeprefix('IK_STATUS_')}"
-              + (f" ({rej.joint} {rej.value:+.4f}, limit {rej.limit:+.4f})" if rej.joint else ""))
+def command(name: str, help_text: str,
+            arguments: Callable[[argparse.ArgumentParser], None] = _no_arguments
+            ) -> Callable[[Handler], Handler]:
+    """Registers the decorated handler as `armctl NAME`; arguments adds its flags."""
+    def register(run: Handler) -> Handler:
+        _COMMANDS[name] = _Command(help_text, arguments, run)
+        return run
+    return register
 
 
-def _print_detection(r):
-    print(f"{len(r.targets)} object(s); "
-          + (f"chosen: #{r.chosen_index}" if r.chosen_index >= 0 else "no graspable target"))
-    for k, t in enumerate(r.targets):
-        c = t.center_arm
-        mark = "*" if k == r.chosen_index else " "
-        print(f" {mark}#{k} {t.shape:<6} centre ({c.x_m:+.4f}, {c.y_m:+.4f}) m arm frame, "
-              f"width {t.width_m * 1000:.1f} mm, reach {t.reach_m:.3f} m"
-              + (f", sigma {t.center_sigma_m * 1000:.1f} mm" if t.center_sigma_m else "")
-              + f": {t.reason}")
-
-
-def _finite(text):
+def _finite(text: str) -> float:
     v = float(text)
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
     return v
 
 
-def _parser():
-    p = argparse.ArgumentParser(prog="armctl", description="Command line for armplan-server.")
-    p.add_argument("--server", default=os.environ.get("ARMPLAN_SERVER", "127.0.0.1:50051"),
-                   help="HOST:PORT of armplan-server (env ARMPLAN_SERVER; default %(default)s)")
-    p.add_argument("--timeout", type=float, default=5.0, metavar="S",
-                   help="deadline of every call in seconds (default %(default)s)")
-    p.add_argument("--json", action="store_true", help="print responses as JSON")
-    p.add_argument("--token-file", metavar="PATH",
-                   default=os.environ.get("ARMPLAN_TOKEN_FILE"),
-                   help="bearer token the server requires (env ARMPLAN_TOKEN_FILE)")
-    p.add_argument("--tls-ca", metavar="PEM", help="CA of the server certificate: use TLS")
-    p.add_argument("--tls-cert", metavar="PEM", help="client certificate (mutual TLS)")
-    p.add_argument("--tls-key", metavar="PEM", help="client key (mutual TLS)")
-    p.add_argument("--tls-server-name", metavar="NAME",
-                   help="name in the server certificate, when not the --server host")
-    sub = p.add_subparsers(dest="command", required=True)
-    sub.add_parser("health", help="serving status")
-    sub.add_parser("services", help="services listed by reflection")
-    sub.add_parser("model", help="geometry, limits and servo map")
-    fk = sub.add_parser("fk", help="forward kinematics")
+def _print_message(args: argparse.Namespace, msg: Any, text: Callable[[Any], None]) -> None:
+    """--json: the message as indented JSON; otherwise its text printer."""
+    if args.json:
+        print(json.dumps(printers.to_json(msg), indent=2))
+    else:
+        text(msg)
+
+
+def _load_json(path: str) -> Any:
+    """The parsed JSON file at path; a missing or malformed file is a UsageError."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except OSError as e:
+        raise UsageError(f"{path}: {e.strerror}") from None
+    except ValueError as e:
+        raise UsageError(f"{path}: {e}") from None
+
+
+@command("health", "serving status")
+def _health(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    status = arm.health()
+    print(json.dumps({"status": status}) if args.json else status)
+    return 0 if status == "SERVING" else 1
+
+
+@command("services", "services listed by reflection")
+def _services(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    names = arm.services()
+    print(json.dumps(names) if args.json else "\n".join(names))
+    return 0
+
+
+@command("model", "geometry, limits and servo map")
+def _model(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    _print_message(args, arm.model(), printers.print_model)
+    return 0
+
+
+def _fk_arguments(fk: argparse.ArgumentParser) -> None:
     # Joints are parsed as plain floats so that 'nan' reaches the server, which says what is wrong.
     fk.add_argument("joints", type=float, nargs="*", metavar="J",
                     help="base_yaw shoulder elbow wrist_roll [rad]")
     fk.add_argument("--jaw", type=float, metavar="M", help="jaw opening [m]")
-    ik = sub.add_parser("ik", help="analytic inverse kinematics")
+
+
+@command("fk", "forward kinematics", _fk_arguments)
+def _fk(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    _print_message(args, arm.fk(args.joints, jaw_opening_m=args.jaw), printers.print_fk)
+    return 0
+
+
+def _ik_arguments(ik: argparse.ArgumentParser) -> None:
     ik.add_argument("x", type=float, help="target x [m], arm base frame")
     ik.add_argument("y", type=float, help="target y [m]")
     ik.add_argument("z", type=float, nargs="?", default=0.0,
@@ -178,16 +165,86 @@ def _parser():
                      help="out of reach: accept the closest configuration up to M metres away")
     ref.add_argument("--time-cap", type=float, metavar="S", help="refinement cap [s] (0.001)")
     ref.add_argument("--analytic-only", action="store_true", help="no refinement")
-    det = sub.add_parser("detect", help="targets in a LIDAR scan")
+
+
+@command("ik", "analytic inverse kinematics", _ik_arguments)
+def _ik(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    refinement: dict[str, Any] = {"disabled": args.analytic_only,
+                                  "exact_height": args.exact_height}
+    for key, value in (("tilt_tolerance_rad", args.tilt_tol),
+                       ("position_tolerance_m", args.pos_tol),
+                       ("objective", args.objective), ("seed_joints_rad", args.seed),
+                       ("time_cap_s", args.time_cap)):
+        if value is not None:
+            refinement[key] = value
+    if args.approximate is not None:
+        refinement.update(allow_approximate=True, max_deviation_m=args.approximate)
+    r = arm.ik(args.x, args.y, args.z, model=args.model, jaw_opening_m=args.jaw,
+               target_width_m=args.width,
+               height_window_m=tuple(args.height) if args.height else None,
+               wrist_roll_rad=args.roll, front_only=args.front_only, refinement=refinement)
+    _print_message(args, r, printers.print_ik)
+    return 0
+
+
+def _detect_arguments(det: argparse.ArgumentParser) -> None:
     det.add_argument("--scan", required=True, metavar="FILE.json",
                      help="LaserScan as JSON (docs/LIDAR.md)")
     det.add_argument("--method", choices=["fit", "seed"], default="fit",
                      help="fit: ours (default); seed: the seed paper's method")
     det.add_argument("--plot", metavar="PNG", help="draw the scan, targets and reach")
-    live = sub.add_parser("scan", help="targets in a scan from the server's live LIDAR")
+
+
+def _run_detection(arm: ArmPlannerClient, args: argparse.Namespace,
+                   scan: pb.LaserScan | None) -> int:
+    """DetectTargets on scan (None: the server's live LIDAR), printed and optionally plotted."""
+    r = arm.detect(scan, method=args.method)
+    if scan is None:
+        scan = r.live_scan
+    if args.plot:
+        from armplan.plot import plot_detection
+        plot_detection(scan, r, arm.model(), args.plot)
+    if args.json:
+        print(json.dumps(printers.to_json(r), indent=2))
+    else:
+        printers.print_detection(r)
+        if args.plot:
+            print(f"wrote {args.plot}")
+    return 0
+
+
+@command("detect", "targets in a LIDAR scan", _detect_arguments)
+def _detect(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    doc = _load_json(args.scan)
+    try:
+        scan = scan_from_json(doc)
+    except (ValueError, TypeError) as e:
+        raise UsageError(f"{args.scan}: {e}") from None
+    return _run_detection(arm, args, scan)
+
+
+def _scan_arguments(live: argparse.ArgumentParser) -> None:
     live.add_argument("--method", choices=["fit", "seed"], default="fit")
     live.add_argument("--plot", metavar="PNG", help="draw the scan, targets and reach")
-    plan = sub.add_parser("plan", help="plan a collision-free trajectory")
+
+
+@command("scan", "targets in a scan from the server's live LIDAR", _scan_arguments)
+def _scan(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    return _run_detection(arm, args, None)
+
+
+def _load_scene(arm: ArmPlannerClient, path: str | None) -> pb.Scene | None:
+    """The Scene in a JSON file (see `plan --scene`), or None without one."""
+    if not path:
+        return None
+    doc = _load_json(path)
+    try:
+        return arm.scene(doc.get("cylinders", ()), doc.get("boxes", ()), doc.get("held_object"))
+    except (ValueError, TypeError, KeyError, AttributeError) as e:
+        raise UsageError(f"{path}: {e}") from None
+
+
+def _plan_arguments(plan: argparse.ArgumentParser) -> None:
     goal = plan.add_mutually_exclusive_group(required=True)
     goal.add_argument("--joints", type=float, nargs=4, metavar="J", help="goal joints [rad]")
     goal.add_argument("--position", type=float, nargs=3, metavar=("X", "Y", "Z"),
@@ -205,10 +262,49 @@ def _parser():
     plan.add_argument("--grasp-cylinder", type=int, metavar="I",
                       help="index of the scene cylinder being grasped (the fingers may touch it)")
     plan.add_argument("--plot", metavar="PNG", help="joint positions and velocities vs time")
-    chk = sub.add_parser("check", help="validity and clearance of one state")
+
+
+@command("plan", "plan a collision-free trajectory", _plan_arguments)
+def _plan(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    scene = _load_scene(arm, args.scene)
+    start = args.start
+    if start is None:
+        start = [j.neutral_rad for j in arm.model().joints][:4]
+    options: dict[str, Any] = {"planner_id": args.planner, "append_approach": args.approach}
+    if args.grasp_cylinder is not None:
+        options["grasp_cylinder_index"] = args.grasp_cylinder
+    if args.seed is not None:
+        options["seed"] = args.seed
+    if args.budget is not None:
+        options["time_budget_s"] = args.budget
+    r = arm.plan(start, joints_rad=args.joints, position_m=args.position,
+                 level_grasp_xy_m=args.grasp, scene=scene, **options)
+    plotted = bool(args.plot and r.trajectory.points)
+    if plotted:
+        from armplan.plot import plot_trajectory
+        plot_trajectory(r, arm.model(), args.plot)
+    if args.json:
+        print(json.dumps(printers.to_json(r), indent=2))
+    else:
+        printers.print_plan(r)
+        if plotted:
+            print(f"wrote {args.plot}")
+    return 0 if r.code == pb.PLAN_CODE_SUCCESS else 1
+
+
+def _check_arguments(chk: argparse.ArgumentParser) -> None:
     chk.add_argument("joints", type=float, nargs=4, metavar="J")
     chk.add_argument("--scene", metavar="FILE.json")
-    cal = sub.add_parser("calibrate", help="fit the arm model to measured samples")
+
+
+@command("check", "validity and clearance of one state", _check_arguments)
+def _check(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    r = arm.check_state(args.joints, scene=_load_scene(arm, args.scene))
+    _print_message(args, r, printers.print_check)
+    return 0 if r.valid else 1
+
+
+def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
     cal.add_argument("samples", help="CSV of samples (docs/CALIBRATION.md)")
     cal.add_argument("--out", required=True, metavar="FILE.yaml",
                      help="where to write the calibrated config")
@@ -217,7 +313,30 @@ def _parser():
     cal.add_argument("--hold-alpha", action="store_true", help="keep the shoulder elevation")
     cal.add_argument("--hold-offsets", action="store_true", help="keep the servo zero offsets")
     cal.add_argument("--hold-lidar", action="store_true", help="keep the LIDAR mount")
-    grab = sub.add_parser("grab", help="grab a cylinder: prints each state as it happens")
+
+
+@command("calibrate", "fit the arm model to measured samples", _calibrate_arguments)
+def _calibrate(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    try:
+        with open(args.samples) as f:
+            text = f.read()
+    except OSError as e:
+        raise UsageError(f"{args.samples}: {e.strerror}") from None
+    r = arm.calibrate(text, hold_link_lengths=args.hold_lengths,
+                      fit_palm_reach=args.fit_palm_reach,
+                      hold_shoulder_elevation=args.hold_alpha,
+                      hold_joint_offsets=args.hold_offsets, hold_lidar_mount=args.hold_lidar)
+    with open(args.out, "w") as f:
+        f.write(r.calibrated_config_yaml)
+    if args.json:
+        print(json.dumps(printers.to_json(r), indent=2))
+    else:
+        print(r.summary)
+        print(f"wrote {args.out}; restart armplan-server with --config {args.out}")
+    return 0
+
+
+def _grab_arguments(grab: argparse.ArgumentParser) -> None:
     target = grab.add_mutually_exclusive_group(required=True)
     target.add_argument("--nearest", action="store_true",
                         help="the nearest graspable cylinder in a live scan")
@@ -230,81 +349,42 @@ def _parser():
                       help="also print the joints as they move (WatchState)")
     grab.add_argument("--rate", type=_finite, default=2.0, metavar="HZ",
                       help="--watch rate (default %(default)s)")
-    pl = sub.add_parser("place", help="the place position for a grab waiting in PLACE")
-    pl.add_argument("xyz", type=_finite, nargs=3, metavar="X")
-    st = sub.add_parser("stop", help="stop the arm now")
-    st.add_argument("--mode", choices=("default", "hold", "disable-torque"), default="default")
-    sub.add_parser("home", help="move to the neutral pose")
-    tr = sub.add_parser("truth", help="the twin's ground truth and events (--sim servers)")
-    tr.add_argument("--since", type=int, default=0, metavar="SEQ",
-                    help="only events after this sequence number")
-    fa = sub.add_parser("fault", help="inject a device fault into the twin (--sim servers)")
-    fa.add_argument("kind", choices=sorted(SIM_FAULTS))
-    fa.add_argument("--servo", type=int, default=0, metavar="ID", help="servo ID (servo kinds)")
-    fa.add_argument("--count", type=int, default=1, metavar="N",
-                    help="replies affected (drop-replies, corrupt-checksums, lidar-garble; 0 "
-                         "clears what is left)")
-    fa.add_argument("--alarm-bits", type=lambda s: int(s, 0), default=0, metavar="B",
-                    help="alarm: 0x04 overheating, 0x20 overload, 0x01 input voltage, 0 clears")
-    w = sub.add_parser("watch", help="joints, servo status and state as they change")
-    w.add_argument("--rate", type=_finite, default=5.0, metavar="HZ")
-    w.add_argument("--count", type=int, default=0, metavar="N", help="stop after N (0: never)")
-    return p
 
 
-def _fmt_point(p):
-    return f"({p.x_m:.3f}, {p.y_m:.3f}, {p.z_m:.3f})"
+def _print_sim_objects(arm: ArmPlannerClient) -> None:
+    """In sim mode, where the twin's movable objects ended up (ground truth)."""
+    try:
+        truth = arm.sim_truth(events_after=2**63)  # objects only
+    except ArmplanError as e:
+        if e.code == "FAILED_PRECONDITION":
+            return  # real devices: no ground truth
+        raise
+    printers.print_sim_objects(truth)
 
 
-def _print_event(e):
-    state = pb.GrabState.Name(e.state)
-    target = f" target {_fmt_point(e.target)} m" if e.HasField("target") else ""
-    print(f"{e.time_s:10.3f}  {state:<8} {e.condition}: {e.message}{target}", flush=True)
-
-
-def _print_state(s):
-    joints = " ".join(f"{q:+.3f}" for q in s.joints_rad)
-    alarms = [f"{v.id}:0x{v.alarm_bits:02x}" for v in s.servos if v.alarm_bits]
-    line = (f"{s.time_s:10.3f}  {pb.GrabState.Name(s.state):<8} "
-            f"{'busy' if s.busy else 'idle'} {'homed' if s.homed else 'not homed'}  "
-            f"joints [{joints}] rad")
-    if s.HasField("target"):
-        line += f"  target {_fmt_point(s.target)}"
-    if alarms:
-        line += "  alarms " + ",".join(alarms)
-    if s.fault_reason:
-        line += f"  fault: {s.fault_reason}"
-    if s.feedback_error:
-        line += f"  servo read failed: {s.feedback_error}"
-    print(line, flush=True)
-
-
-def _run_grab(arm, args):
-    watcher = None
+@command("grab", "grab a cylinder: prints each state as it happens", _grab_arguments)
+def _grab(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
     stream = None
     if args.watch:
         import threading
         stream = arm.watch(args.rate)
 
-        def watch():
+        def watch() -> None:
             try:
                 for s in stream:
                     print("   watch  ", end="")
-                    _print_state(s)
+                    printers.print_state(s)
             except ArmplanError:
                 pass  # cancelled at the end of the grab
-        watcher = threading.Thread(target=watch, daemon=True)
-        watcher.start()
+        threading.Thread(target=watch, daemon=True).start()
     final = None
-    events = []
     try:
         for e in arm.grab(nearest=args.nearest, point_m=args.point, place_m=args.place,
                           max_grip_attempts=args.attempts):
-            events.append(e)
             if args.json:
-                print(json.dumps(_to_json(e)), flush=True)
+                print(json.dumps(printers.to_json(e)), flush=True)
             else:
-                _print_event(e)
+                printers.print_event(e)
             if e.final:
                 final = e
     finally:
@@ -313,51 +393,116 @@ def _run_grab(arm, args):
     if final is None:
         print("armctl: the grab stream ended without a final event", file=sys.stderr)
         return 1
-    outcome = pb.GrabOutcome.Name(final.outcome)
     if not args.json:
-        print(f"outcome: {outcome}: {final.message}")
+        print(f"outcome: {pb.GrabOutcome.Name(final.outcome)}: {final.message}")
         _print_sim_objects(arm)
     return 0 if final.outcome == pb.SUCCEEDED else 1
 
 
-def _print_sim_objects(arm):
-    """In sim mode, where the twin's movable objects ended up (ground truth)."""
-    try:
-        truth = arm.sim_truth(events_after=2**63)  # objects only
-    except ArmplanError as e:
-        if e.code == "FAILED_PRECONDITION":
-            return  # real devices: no ground truth
-        raise
-    for o in truth.objects:
-        if o.is_static:
-            continue
-        upright = "upright" if o.tilt_rad < 0.1 else ("TIPPED" if o.tipped else "tilted")
-        print(f"sim: {o.name} at ({o.position.x_m:.3f}, {o.position.y_m:.3f}, "
-              f"{o.position.z_m:.3f}) m, tilt {o.tilt_rad:.3f} rad ({upright})"
-              f"{', grasped' if o.grasped else ''}", flush=True)
+def _place_arguments(pl: argparse.ArgumentParser) -> None:
+    pl.add_argument("xyz", type=_finite, nargs=3, metavar="X")
 
 
-def _run_truth(arm, args):
-    t = arm.sim_truth(events_after=args.since)
-    if args.json:
-        print(json.dumps({
-            "time_s": t.time_s, "joints_rad": list(t.joints_rad), "last_seq": t.last_seq,
-            "objects": [{"name": o.name, "static": o.is_static, "x_m": o.position.x_m,
-                         "y_m": o.position.y_m, "z_m": o.position.z_m, "tilt_rad": o.tilt_rad,
-                         "grasped": o.grasped, "tipped": o.tipped} for o in t.objects],
-            "events": [{"seq": e.seq, "time_s": e.time_s, "kind": e.kind, "object": e.object,
-                        "detail": e.detail} for e in t.events],
-            "unsafe_commands": t.unsafe_commands}))
-        return 0
-    print(f"sim time {t.time_s:.3f} s, joints " + " ".join(f"{q:.3f}" for q in t.joints_rad)
-          + f", unsafe commands {t.unsafe_commands}")
-    for e in t.events:
-        print(f"event {e.seq} t={e.time_s:.3f} s {e.kind} {e.object} {e.detail}".rstrip())
-    _print_sim_objects(arm)
+@command("place", "the place position for a grab waiting in PLACE", _place_arguments)
+def _place(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    arm.place(args.xyz)
+    print("place position sent")
     return 0
 
 
-def main(argv=None):
+def _stop_arguments(st: argparse.ArgumentParser) -> None:
+    st.add_argument("--mode", choices=("default", "hold", "disable-torque"), default="default")
+
+
+@command("stop", "stop the arm now", _stop_arguments)
+def _stop(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    r = arm.stop(args.mode)
+    print("stopped" + (" the running motion" if r.motion_was_running else
+                       " (no motion was running)"))
+    return 0
+
+
+@command("home", "move to the neutral pose")
+def _home(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    print(arm.home().message)
+    return 0
+
+
+def _truth_arguments(tr: argparse.ArgumentParser) -> None:
+    tr.add_argument("--since", type=int, default=0, metavar="SEQ",
+                    help="only events after this sequence number")
+
+
+@command("truth", "the twin's ground truth and events (--sim servers)", _truth_arguments)
+def _truth(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    t = arm.sim_truth(events_after=args.since)
+    if args.json:
+        print(json.dumps(printers.sim_truth_json(t)))
+        return 0
+    printers.print_sim_truth(t)
+    printers.print_sim_objects(t)
+    return 0
+
+
+def _fault_arguments(fa: argparse.ArgumentParser) -> None:
+    fa.add_argument("kind", choices=sorted(SIM_FAULTS))
+    fa.add_argument("--servo", type=int, default=0, metavar="ID", help="servo ID (servo kinds)")
+    fa.add_argument("--count", type=int, default=1, metavar="N",
+                    help="replies affected (drop-replies, corrupt-checksums, lidar-garble; 0 "
+                         "clears what is left)")
+    fa.add_argument("--alarm-bits", type=lambda s: int(s, 0), default=0, metavar="B",
+                    help="alarm: 0x04 overheating, 0x20 overload, 0x01 input voltage, 0 clears")
+
+
+@command("fault", "inject a device fault into the twin (--sim servers)", _fault_arguments)
+def _fault(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    arm.inject_sim_fault(args.kind, servo_id=args.servo, count=args.count,
+                         alarm_bits=args.alarm_bits)
+    print(f"injected {args.kind}")
+    return 0
+
+
+def _watch_arguments(w: argparse.ArgumentParser) -> None:
+    w.add_argument("--rate", type=_finite, default=5.0, metavar="HZ")
+    w.add_argument("--count", type=int, default=0, metavar="N", help="stop after N (0: never)")
+
+
+@command("watch", "joints, servo status and state as they change", _watch_arguments)
+def _watch(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    n = 0
+    for s in arm.watch(args.rate):
+        if args.json:
+            print(json.dumps(printers.to_json(s)), flush=True)
+        else:
+            printers.print_state(s)
+        n += 1
+        if args.count and n >= args.count:
+            break
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="armctl", description="Command line for armplan-server.")
+    p.add_argument("--server", default=os.environ.get("ARMPLAN_SERVER", "127.0.0.1:50051"),
+                   help="HOST:PORT of armplan-server (env ARMPLAN_SERVER; default %(default)s)")
+    p.add_argument("--timeout", type=float, default=5.0, metavar="S",
+                   help="deadline of every call in seconds (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print responses as JSON")
+    p.add_argument("--token-file", metavar="PATH",
+                   default=os.environ.get("ARMPLAN_TOKEN_FILE"),
+                   help="bearer token the server requires (env ARMPLAN_TOKEN_FILE)")
+    p.add_argument("--tls-ca", metavar="PEM", help="CA of the server certificate: use TLS")
+    p.add_argument("--tls-cert", metavar="PEM", help="client certificate (mutual TLS)")
+    p.add_argument("--tls-key", metavar="PEM", help="client key (mutual TLS)")
+    p.add_argument("--tls-server-name", metavar="NAME",
+                   help="name in the server certificate, when not the --server host")
+    sub = p.add_subparsers(dest="command", required=True)
+    for name, cmd in _COMMANDS.items():
+        cmd.arguments(sub.add_parser(name, help=cmd.help_text))
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
         print(f"armctl: --timeout: expected a positive number of seconds, got {args.timeout}",
@@ -375,173 +520,15 @@ def main(argv=None):
         with ArmPlannerClient(args.server, timeout_s=args.timeout, token=token, tls_ca=args.tls_ca,
                               tls_cert=args.tls_cert, tls_key=args.tls_key,
                               tls_server_name=args.tls_server_name) as arm:
-            if args.command == "health":
-                status = arm.health()
-                print(json.dumps({"status": status}) if args.json else status)
-                return 0 if status == "SERVING" else 1
-            if args.command == "services":
-                names = arm.services()
-                print(json.dumps(names) if args.json else "\n".join(names))
-                return 0
-            if args.command == "model":
-                m = arm.model()
-                print(json.dumps(_to_json(m), indent=2)) if args.json else _print_model(m)
-                return 0
-            if args.command == "fk":
-                r = arm.fk(args.joints, jaw_opening_m=args.jaw)
-                print(json.dumps(_to_json(r), indent=2)) if args.json else _print_fk(r)
-                return 0
-            if args.command == "ik":
-                refinement = {"disabled": args.analytic_only, "exact_height": args.exact_height}
-                for key, value in (("tilt_tolerance_rad", args.tilt_tol),
-                                   ("position_tolerance_m", args.pos_tol),
-                                   ("objective", args.objective), ("seed_joints_rad", args.seed),
-                                   ("time_cap_s", args.time_cap)):
-                    if value is not None:
-                        refinement[key] = value
-                if args.approximate is not None:
-                    refinement.update(allow_approximate=True, max_deviation_m=args.approximate)
-                r = arm.ik(args.x, args.y, args.z, model=args.model, jaw_opening_m=args.jaw,
-                           target_width_m=args.width,
-                           height_window_m=tuple(args.height) if args.height else None,
-                           wrist_roll_rad=args.roll, front_only=args.front_only,
-                           refinement=refinement)
-                print(json.dumps(_to_json(r), indent=2)) if args.json else _print_ik(r)
-                return 0
-            if args.command in ("detect", "scan"):
-                scan = None
-                if args.command == "detect":
-                    from armplan.client import scan_from_json
-                    try:
-                        with open(args.scan) as f:
-                            scan = scan_from_json(json.load(f))
-                    except OSError as e:
-                        print(f"armctl: {args.scan}: {e.strerror}", file=sys.stderr)
-                        return 2
-                    except (ValueError, TypeError) as e:
-                        print(f"armctl: {args.scan}: {e}", file=sys.stderr)
-                        return 2
-                r = arm.detect(scan, method=args.method)
-                if scan is None:
-                    scan = r.live_scan
-                if args.plot:
-                    from armplan.plot import plot_detection
-                    plot_detection(scan, r, arm.model(), args.plot)
-                if args.json:
-                    print(json.dumps(_to_json(r), indent=2))
-                else:
-                    _print_detection(r)
-                    if args.plot:
-                        print(f"wrote {args.plot}")
-                return 0
-            if args.command in ("plan", "check"):
-                scene = None
-                if args.scene:
-                    try:
-                        with open(args.scene) as f:
-                            doc = json.load(f)
-                        scene = arm.scene(doc.get("cylinders", ()), doc.get("boxes", ()),
-                                          doc.get("held_object"))
-                    except OSError as e:
-                        print(f"armctl: {args.scene}: {e.strerror}", file=sys.stderr)
-                        return 2
-                    except (ValueError, TypeError, KeyError, AttributeError) as e:
-                        print(f"armctl: {args.scene}: {e}", file=sys.stderr)
-                        return 2
-                if args.command == "check":
-                    r = arm.check_state(args.joints, scene=scene)
-                    print(json.dumps(_to_json(r), indent=2) if args.json else
-                          f"{'valid' if r.valid else 'INVALID'}: {r.message}; clearance "
-                          f"{r.clearance_m * 1000:.1f} mm ({r.closest_pair})")
-                    return 0 if r.valid else 1
-                start = args.start
-                if start is None:
-                    start = [j.neutral_rad for j in arm.model().joints][:4]
-                options = {"planner_id": args.planner, "append_approach": args.approach}
-                if args.grasp_cylinder is not None:
-                    options["grasp_cylinder_index"] = args.grasp_cylinder
-                if args.seed is not None:
-                    options["seed"] = args.seed
-                if args.budget is not None:
-                    options["time_budget_s"] = args.budget
-                r = arm.plan(start, joints_rad=args.joints, position_m=args.position,
-                             level_grasp_xy_m=args.grasp, scene=scene, **options)
-                if args.plot and r.trajectory.points:
-                    from armplan.plot import plot_trajectory
-                    plot_trajectory(r, arm.model(), args.plot)
-                if args.json:
-                    print(json.dumps(_to_json(r), indent=2))
-                else:
-                    st = r.stats
-                    print(f"{pb.PlanCode.Name(r.code).removeprefix('PLAN_CODE_')}"
-                          + (f": {r.message}" if r.message else ""))
-                    if r.code == pb.PLAN_CODE_SUCCESS:
-                        print(f"  {len(r.path)} waypoints, {r.trajectory.duration_s:.2f} s of "
-                              f"motion, {len(r.trajectory.points)} samples; planned in "
-                              f"{st.total_s * 1e6:.0f} us ({st.planner_id}, seed {st.seed}"
-                              + (", direct" if st.direct_connection else "")
-                              + f", {st.collision_checks} checks)")
-                        if r.approach.points:
-                            print(f"  approach {r.approach.duration_s:.2f} s")
-                    if args.plot and r.trajectory.points:
-                        print(f"wrote {args.plot}")
-                return 0 if r.code == pb.PLAN_CODE_SUCCESS else 1
-            if args.command == "grab":
-                return _run_grab(arm, args)
-            if args.command == "truth":
-                return _run_truth(arm, args)
-            if args.command == "fault":
-                arm.inject_sim_fault(args.kind, servo_id=args.servo, count=args.count,
-                                     alarm_bits=args.alarm_bits)
-                print(f"injected {args.kind}")
-                return 0
-            if args.command == "place":
-                arm.place(args.xyz)
-                print("place position sent")
-                return 0
-            if args.command == "stop":
-                r = arm.stop(args.mode)
-                print("stopped" + (" the running motion" if r.motion_was_running else
-                                   " (no motion was running)"))
-                return 0
-            if args.command == "home":
-                r = arm.home()
-                print(r.message)
-                return 0
-            if args.command == "watch":
-                n = 0
-                for s in arm.watch(args.rate):
-                    print(json.dumps(_to_json(s)), flush=True) if args.json else _print_state(s)
-                    n += 1
-                    if args.count and n >= args.count:
-                        break
-                return 0
-            if args.command == "calibrate":
-                try:
-                    with open(args.samples) as f:
-                        text = f.read()
-                except OSError as e:
-                    print(f"armctl: {args.samples}: {e.strerror}", file=sys.stderr)
-                    return 2
-                r = arm.calibrate(text, hold_link_lengths=args.hold_lengths,
-                                  fit_palm_reach=args.fit_palm_reach,
-                                  hold_shoulder_elevation=args.hold_alpha,
-                                  hold_joint_offsets=args.hold_offsets,
-                                  hold_lidar_mount=args.hold_lidar)
-                with open(args.out, "w") as f:
-                    f.write(r.calibrated_config_yaml)
-                if args.json:
-                    print(json.dumps(_to_json(r), indent=2))
-                else:
-                    print(r.summary)
-                    print(f"wrote {args.out}; restart armplan-server with --config {args.out}")
-                return 0
+            return _COMMANDS[args.command].run(arm, args)
+    except UsageError as e:
+        print(f"armctl: {e}", file=sys.stderr)
+        return 2
     except ArmplanError as e:
         if args.json:
             print(json.dumps({"error": e.code, "message": e.details}))
         print(f"armctl: {e.code}: {e.details}", file=sys.stderr)
         return 1
-    return 2
 
 
 if __name__ == "__main__":
