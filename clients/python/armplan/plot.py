@@ -1,19 +1,26 @@
 """Plots for armctl (matplotlib, no display needed): the seed's Fig. 10 done well."""
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+if TYPE_CHECKING:
+    from armplan._generated import pb
 
-def plot_detection(scan, detection, model, path):
+
+def plot_detection(scan: pb.LaserScan, detection: pb.DetectTargetsResponse, model: pb.ArmModel,
+                   path: str) -> None:
     """Scan points in the arm base frame, each object's segment, fitted circles, the chosen
     target highlighted and the arm's reach drawn."""
     mount = model.lidar_mount
     yaw = 2 * math.atan2(mount.orientation.z, mount.orientation.w)
     ox, oy = mount.position.x_m, mount.position.y_m
-    def to_arm(r, a):
+    def to_arm(r: float, a: float) -> tuple[float, float]:
         x, y = r * math.cos(a), r * math.sin(a)
         return ox + x * math.cos(yaw) - y * math.sin(yaw), oy + x * math.sin(yaw) + y * math.cos(yaw)
     pts = []
@@ -56,7 +63,7 @@ def plot_detection(scan, detection, model, path):
     plt.close(fig)
 
 
-def plot_trajectory(response, model, path):
+def plot_trajectory(response: pb.MotionPlanResponse, model: pb.ArmModel, path: str) -> None:
     """Joint positions and velocities against time for every segment of a plan, with the
     configured velocity limits."""
     segments = [("transfer", response.trajectory), ("approach", response.approach),
