@@ -55,7 +55,7 @@ def scan_from_json(doc: dict[str, Any]) -> pb.LaserScan:
 class ArmplanError(Exception):
     """A failed call: `code` is the gRPC status name (e.g. "OUT_OF_RANGE")."""
 
-    def __init__(self, code: str, details: str) -> None:
+    def __init__(self, code: str, details: str | None) -> None:
         super().__init__(f"{code}: {details}")
         self.code = code
         self.details = details
@@ -188,7 +188,7 @@ class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInter
         self._metadata = ("authorization", "Bearer " + token)
 
     def _details(self, details: grpc.ClientCallDetails) -> _CallDetails:
-        metadata = list(details.metadata or []) + [self._metadata]
+        metadata = (*(details.metadata or ()), self._metadata)
         return _CallDetails(details.method, details.timeout, metadata, details.credentials,
                             getattr(details, "wait_for_ready", None),
                             getattr(details, "compression", None))
@@ -211,7 +211,8 @@ class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInter
 
 
 class _CallDetails(grpc.ClientCallDetails):
-    def __init__(self, method: str, timeout: float | None, metadata: list[tuple[str, str]],
+    def __init__(self, method: str, timeout: float | None,
+                 metadata: tuple[tuple[str, str | bytes], ...],
                  credentials: grpc.CallCredentials | None, wait_for_ready: bool | None,
                  compression: grpc.Compression | None) -> None:
         self.method = method
@@ -373,7 +374,7 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return out
 
     @_wrap
-    def calibrate(self, samples_csv: str, **options: bool) -> pb.CalibrateResponse:
+    def calibrate(self, samples_csv: str, **options: Any) -> pb.CalibrateResponse:
         """Fits the arm model to CSV samples (docs/CALIBRATION.md); options are CalibrateRequest
         fields (hold_link_lengths, fit_palm_reach, hold_joint_offsets, ...)."""
         req = pb.CalibrateRequest(samples_csv=samples_csv, **options)
