@@ -43,9 +43,13 @@ class Server:
                 if "listening on" in line:
                     return line.strip().rsplit(" ", 1)[-1]
             if self.proc.poll() is not None:
-                raise RuntimeError(f"server exited {self.proc.returncode}: {self.proc.stderr.read()}")
+                raise RuntimeError(f"server exited {self.proc.returncode}: {self._stderr_text()}")
         self.stop()
         raise TimeoutError("server did not print 'listening on' in time")
+
+    def _stderr_text(self):
+        """What the server wrote to stderr (a subclass may send it elsewhere)."""
+        return self.proc.stderr.read()
 
     def _wait_serving(self, timeout_s):
         from armplan import ArmPlannerClient, ArmplanError

@@ -35,6 +35,10 @@ class SimServer(Server):
         self.address = self._wait_listening(timeout_s=30.0)
         self._wait_serving(timeout_s=20.0)
 
+    def _stderr_text(self):
+        self.log.seek(0)
+        return self.log.read()
+
     def stop(self, sig=None):
         if self.proc.poll() is None:
             self.proc.terminate()
