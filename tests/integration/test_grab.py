@@ -129,7 +129,7 @@ def test_concurrent_grab_is_refused_and_stop_halts(rig, client):
     t.join()
     last = events[-1]
     from armplan._generated import pb
-    assert last.final and last.outcome == pb.STOPPED, last
+    assert last.final and last.outcome == pb.GRAB_OUTCOME_STOPPED, last
     assert last.condition == "stop_requested"
     # Stopped means holding still, and not homed until Home.
     states = [s for _, s in zip(range(3), client.watch(rate_hz=10))]

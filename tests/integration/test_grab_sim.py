@@ -116,9 +116,9 @@ def test_full_grab_places_the_cylinder_upright_and_the_arm_ends_at_neutral(sim):
     assert math.hypot(start.position.x_m - 0.22, start.position.y_m - 0.12) < 0.005
     events = run_grab(sim, nearest=True, place_m=PLACE)
     final = events[-1]
-    assert final.outcome == pb.SUCCEEDED, final.message
+    assert final.outcome == pb.GRAB_OUTCOME_SUCCEEDED, final.message
     states = [e.state for e in events]
-    for s in (pb.APPROACH, pb.GRIP, pb.LIFT, pb.PLACE, pb.RELEASE, pb.NEUTRAL):
+    for s in (pb.GRAB_STATE_APPROACH, pb.GRAB_STATE_GRIP, pb.GRAB_STATE_LIFT, pb.GRAB_STATE_PLACE, pb.GRAB_STATE_RELEASE, pb.GRAB_STATE_NEUTRAL):
         assert s in states, f"{pb.GrabState.Name(s)} missing from {states}"
     time.sleep(1.0)  # let it come to rest (2 s simulated)
     truth = sim.sim_truth()
@@ -188,11 +188,11 @@ def test_a_miss_is_retried_then_reported_and_the_arm_returns_to_neutral(sim):
     # A point with nothing there: modelled as a default cylinder, the jaws close on air.
     events = run_grab(sim, point_m=(0.20, -0.14, 0.0), place_m=PLACE, max_grip_attempts=2)
     final = events[-1]
-    assert final.outcome == pb.MISSED, final.message
+    assert final.outcome == pb.GRAB_OUTCOME_MISSED, final.message
     assert final.grip_attempts == 2, final
-    grips = [e for e in events if e.state == pb.GRIP]
+    grips = [e for e in events if e.state == pb.GRAB_STATE_GRIP]
     assert len(grips) == 2, [pb.GrabState.Name(e.state) for e in events]
-    assert any(e.state == pb.APPROACH and e.previous_state == pb.GRIP for e in events), \
+    assert any(e.state == pb.GRAB_STATE_APPROACH and e.previous_state == pb.GRAB_STATE_GRIP for e in events), \
         "a miss backs off to APPROACH before the second attempt"
     truth = sim.sim_truth()
     cyl = cylinder(truth)
@@ -203,7 +203,7 @@ def test_a_miss_is_retried_then_reported_and_the_arm_returns_to_neutral(sim):
 
 def test_stop_mid_motion_halts_the_arm_where_it_is(sim):
     stream = iter(sim.grab(nearest=True, place_m=PLACE))
-    wait_for_state(stream, pb.APPROACH)
+    wait_for_state(stream, pb.GRAB_STATE_APPROACH)
     time.sleep(0.4)  # under way toward the target
     a = joints(sim)
     time.sleep(0.1)
@@ -212,7 +212,7 @@ def test_stop_mid_motion_halts_the_arm_where_it_is(sim):
     at_stop = joints(sim)
     assert r.motion_was_running
     rest = list(stream)
-    assert rest and rest[-1].final and rest[-1].outcome == pb.STOPPED, rest[-1:]
+    assert rest and rest[-1].final and rest[-1].outcome == pb.GRAB_OUTCOME_STOPPED, rest[-1:]
     assert_holds(sim, at_stop)
     # It stopped short of the grasp: nothing was grasped, and Home is needed again.
     assert not cylinder(sim.sim_truth()).grasped
@@ -224,14 +224,14 @@ def test_stop_mid_motion_halts_the_arm_where_it_is(sim):
 
 def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
     stream = iter(sim.grab(nearest=True, place_m=PLACE))
-    wait_for_state(stream, pb.APPROACH)
+    wait_for_state(stream, pb.GRAB_STATE_APPROACH)
     time.sleep(0.3)
     sim.inject_sim_fault("disconnect", servo_id=6)  # the wrist roll servo falls silent
     at_fault = joints(sim)
     rest = list(stream)
     final = rest[-1]
-    assert final.final and final.outcome == pb.FAULTED, final
-    assert any(e.state == pb.FAULT for e in rest), rest
+    assert final.final and final.outcome == pb.GRAB_OUTCOME_FAULTED, final
+    assert any(e.state == pb.GRAB_STATE_FAULT for e in rest), rest
     assert "servo" in final.message, final.message
     # Safe pose: the arm holds where it was (no slump onto the ground), nothing tipped.
     assert_holds(sim, at_fault)
@@ -256,12 +256,12 @@ def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
 
 def test_a_concurrent_grab_is_refused_while_one_runs(sim):
     stream = iter(sim.grab(nearest=True, place_m=PLACE))
-    wait_for_state(stream, pb.APPROACH)
+    wait_for_state(stream, pb.GRAB_STATE_APPROACH)
     with pytest.raises(ArmplanError) as e:
         run_grab(sim, nearest=True, place_m=PLACE)
     assert e.value.code == "FAILED_PRECONDITION", e.value
     rest = list(stream)  # the first grab is unaffected
-    assert rest[-1].outcome == pb.SUCCEEDED, rest[-1].message
+    assert rest[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED, rest[-1].message
 
 
 def test_sim_rpcs_are_refused_outside_sim_mode():
@@ -308,12 +308,12 @@ def test_a_target_pushed_slowly_across_the_reach_is_followed_and_grabbed():
             events = []
             for e in c.grab(nearest=True, place_m=PLACE):
                 events.append(e)
-                if e.state == pb.GRIP and at_grip is None:
+                if e.state == pb.GRAB_STATE_GRIP and at_grip is None:
                     at_grip = cylinder(c.sim_truth()).position
-                if e.state == pb.PLACE and lifted is None:
+                if e.state == pb.GRAB_STATE_PLACE and lifted is None:
                     lifted = cylinder(c.sim_truth())
             final = events[-1]
-            assert final.final and final.outcome == pb.SUCCEEDED, \
+            assert final.final and final.outcome == pb.GRAB_OUTCOME_SUCCEEDED, \
                 [(pb.GrabState.Name(e.state), e.condition, e.message) for e in events]
             # Followed: it had moved on by the time the jaws closed, and they caught it: it is
             # held off the ground when the arm sets off to the place.

@@ -394,9 +394,10 @@ def _grab(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
         print("armctl: the grab stream ended without a final event", file=sys.stderr)
         return 1
     if not args.json:
-        print(f"outcome: {pb.GrabOutcome.Name(final.outcome)}: {final.message}")
+        outcome = pb.GrabOutcome.Name(final.outcome).removeprefix("GRAB_OUTCOME_")
+        print(f"outcome: {outcome}: {final.message}")
         _print_sim_objects(arm)
-    return 0 if final.outcome == pb.SUCCEEDED else 1
+    return 0 if final.outcome == pb.GRAB_OUTCOME_SUCCEEDED else 1
 
 
 def _place_arguments(pl: argparse.ArgumentParser) -> None:

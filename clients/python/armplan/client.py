@@ -72,8 +72,8 @@ def _wrap(fn: Callable[Params, Result]) -> Callable[Params, Result]:
     return call
 
 
-STOP_MODES = {"default": pb.STOP_MODE_UNSPECIFIED, "hold": pb.HOLD,
-              "disable-torque": pb.DISABLE_TORQUE}
+STOP_MODES = {"default": pb.STOP_MODE_UNSPECIFIED, "hold": pb.STOP_MODE_HOLD,
+              "disable-torque": pb.STOP_MODE_DISABLE_TORQUE}
 
 
 class _Stream(Generic[Message]):
@@ -144,11 +144,11 @@ class MotionMixin:
                                              timeout=timeout_s))
 
 
-SIM_FAULTS = {"disconnect": pb.SERVO_DISCONNECT, "reconnect": pb.SERVO_RECONNECT,
-              "drop-replies": pb.SERVO_DROP_REPLIES,
-              "corrupt-checksums": pb.SERVO_CORRUPT_CHECKSUMS, "alarm": pb.SERVO_ALARM,
-              "lidar-disconnect": pb.LIDAR_DISCONNECT, "lidar-reconnect": pb.LIDAR_RECONNECT,
-              "lidar-garble": pb.LIDAR_GARBLE}
+SIM_FAULTS = {"disconnect": pb.SIM_FAULT_KIND_SERVO_DISCONNECT, "reconnect": pb.SIM_FAULT_KIND_SERVO_RECONNECT,
+              "drop-replies": pb.SIM_FAULT_KIND_SERVO_DROP_REPLIES,
+              "corrupt-checksums": pb.SIM_FAULT_KIND_SERVO_CORRUPT_CHECKSUMS, "alarm": pb.SIM_FAULT_KIND_SERVO_ALARM,
+              "lidar-disconnect": pb.SIM_FAULT_KIND_LIDAR_DISCONNECT, "lidar-reconnect": pb.SIM_FAULT_KIND_LIDAR_RECONNECT,
+              "lidar-garble": pb.SIM_FAULT_KIND_LIDAR_GARBLE}
 
 
 class SimMixin:

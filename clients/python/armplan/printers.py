@@ -94,7 +94,7 @@ def format_point(p: pb.Point3) -> str:
 
 
 def print_event(e: pb.GrabEvent) -> None:
-    state = pb.GrabState.Name(e.state)
+    state = pb.GrabState.Name(e.state).removeprefix("GRAB_STATE_")
     target = f" target {format_point(e.target)} m" if e.HasField("target") else ""
     print(f"{e.time_s:10.3f}  {state:<8} {e.condition}: {e.message}{target}", flush=True)
 
@@ -102,7 +102,7 @@ def print_event(e: pb.GrabEvent) -> None:
 def print_state(s: pb.ArmState) -> None:
     joints = " ".join(f"{q:+.3f}" for q in s.joints_rad)
     alarms = [f"{v.id}:0x{v.alarm_bits:02x}" for v in s.servos if v.alarm_bits]
-    line = (f"{s.time_s:10.3f}  {pb.GrabState.Name(s.state):<8} "
+    line = (f"{s.time_s:10.3f}  {pb.GrabState.Name(s.state).removeprefix('GRAB_STATE_'):<8} "
             f"{'busy' if s.busy else 'idle'} {'homed' if s.homed else 'not homed'}  "
             f"joints [{joints}] rad")
     if s.HasField("target"):
