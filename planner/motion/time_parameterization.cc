@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "common/str_format.h"
+#include "planner/motion/internal/joint_path.h"
 
 namespace armplan {
 namespace {
@@ -23,32 +24,23 @@ struct Grid {
   std::vector<double> x;  // sdot^2 at each grid point
 };
 
-double Norm(const ArmJoints& a, const ArmJoints& b) {
-  double n = 0;
-  for (std::size_t i = 0; i < kNumArmJoints; ++i) n += (b[i] - a[i]) * (b[i] - a[i]);
-  return std::sqrt(n);
-}
-
 Grid MakeGrid(const std::vector<ArmJoints>& waypoints) {
   Grid g;
   double total = 0;
-  for (std::size_t w = 1; w < waypoints.size(); ++w) total += Norm(waypoints[w - 1], waypoints[w]);
+  for (std::size_t w = 1; w < waypoints.size(); ++w)
+    total += JointDistance(waypoints[w - 1], waypoints[w]);
   const double step = std::min(kGridStepRad, total / kMinGridSteps);
   g.q.push_back(waypoints.front());
   g.s.push_back(0);
   for (std::size_t w = 1; w < waypoints.size(); ++w) {
     const ArmJoints& a = waypoints[w - 1];
     const ArmJoints& b = waypoints[w];
-    const double len = Norm(a, b);
+    const double len = JointDistance(a, b);
     if (len < 1e-12) continue;
     const int n = std::max(1, static_cast<int>(std::ceil(len / step)));
     for (int k = 1; k <= n; ++k) {
       const double t = static_cast<double>(k) / n;
-      ArmJoints q = b;  // the waypoint itself, exactly, at k == n
-      if (k < n) {
-        for (std::size_t i = 0; i < kNumArmJoints; ++i) q[i] = a[i] + t * (b[i] - a[i]);
-      }
-      g.q.push_back(q);
+      g.q.push_back(k < n ? Lerp(a, b, t) : b);  // the waypoint itself, exactly, at k == n
       g.s.push_back(g.s.back() + len / n);
     }
   }

@@ -1,0 +1,360 @@
+// CollisionWorld queries, the planner's hot path: the arm's pose for a state, then cheap bounds
+// (segment AABBs, a 2-D bound for vertical cylinders, analytic capsule tests against the ground
+// and between links) and FCL's narrow phase only for the pairs that may touch; and clearance.
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "planner/collision/internal/collision_world_impl.h"
+
+namespace armplan {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+constexpr int kFirstSelfLink = static_cast<int>(BodyKind::kLeftFinger);
+
+double PointSegmentDistance2d(double px, double py, const Vector3d& a, const Vector3d& b) {
+  const double dx = b.x() - a.x(), dy = b.y() - a.y();
+  const double len_sq = dx * dx + dy * dy;
+  double t = len_sq > 0 ? ((px - a.x()) * dx + (py - a.y()) * dy) / len_sq : 0;
+  t = std::clamp(t, 0.0, 1.0);
+  return std::hypot(a.x() + t * dx - px, a.y() + t * dy - py);
+}
+
+// Closest distance between segments p1-q1 and p2-q2 (Ericson, Real-Time Collision Detection
+// 5.1.9).
+double SegmentSegmentDistance(const Vector3d& p1, const Vector3d& q1, const Vector3d& p2,
+                              const Vector3d& q2) {
+  const Vector3d d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  constexpr double kEps = 1e-12;
+  double s = 0, t = 0;
+  if (a <= kEps && e <= kEps) return r.norm();
+  if (a <= kEps) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= kEps) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > kEps ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return (p1 + d1 * s - (p2 + d2 * t)).norm();
+}
+
+// Distance between two axis-aligned boxes (0 when they overlap).
+double BoxDistance(const Vector3d& lo1, const Vector3d& hi1, const Vector3d& lo2,
+                   const Vector3d& hi2) {
+  const Vector3d gap = (lo2 - hi1).cwiseMax(lo1 - hi2).cwiseMax(0.0);
+  return gap.norm();
+}
+
+fcl::Transform3d SegmentTransform(const Vector3d& a, const Vector3d& b, const Matrix3d& rot) {
+  fcl::Transform3d tf = fcl::Transform3d::Identity();
+  tf.linear() = rot;
+  tf.translation() = 0.5 * (a + b);
+  return tf;
+}
+
+void CapsuleBounds(const Capsule& c, Vector3d* lo, Vector3d* hi) {
+  *lo = c.a_m.cwiseMin(c.b_m) - Vector3d::Constant(c.radius_m);
+  *hi = c.a_m.cwiseMax(c.b_m) + Vector3d::Constant(c.radius_m);
+}
+
+bool Overlap(const Vector3d& lo1, const Vector3d& hi1, const Vector3d& lo2, const Vector3d& hi2) {
+  return (lo1.array() <= hi2.array()).all() && (lo2.array() <= hi1.array()).all();
+}
+
+bool Narrow(const fcl::CollisionGeometryd* g, const fcl::Transform3d& tf, const Obstacle& o) {
+  fcl::CollisionRequestd request;
+  fcl::CollisionResultd result;
+  return fcl::collide(g, tf, o.geometry.get(), o.tf, request, result) > 0;
+}
+
+// Obstacles through the DynamicAABBTree: one tree query per moving body.
+struct TreeQuery {
+  const CollisionWorld::Impl* impl;
+  const ArmPose* pose;
+  int link;  // kNumLinkCapsules for the held object
+  const Obstacle* hit = nullptr;
+};
+
+bool TreeCallback(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b, void* data) {
+  auto* q = static_cast<TreeQuery*>(data);
+  auto* o = static_cast<const Obstacle*>(a->getUserData());
+  if (o == nullptr) o = static_cast<const Obstacle*>(b->getUserData());
+  if (o == nullptr) return false;
+  const bool hit = q->link == kNumLinkCapsules ? q->impl->AttachedHits(*q->pose, *o)
+                                               : !q->impl->SkipPair(q->link, *o) &&
+                                                     q->impl->CapsuleHits(*q->pose, q->link, *o);
+  if (hit) q->hit = o;
+  return hit;
+}
+
+}  // namespace
+
+inline ArmPose CollisionWorld::Impl::Pose(const ArmJoints& q) const {
+  const LinkFrames f = kin.Frames(q, gripper_reach_m);
+  const GripperGeometry& g = model.geometry.gripper;
+  ArmPose p;
+  const Vector3d shoulder = f.upper_arm.translation(), elbow = f.forearm.translation(),
+                 wrist = f.gripper.translation();
+  const Matrix3d rg = f.gripper.linear();
+  const Vector3d palm_end = wrist + g.palm_reach_m * rg.col(2);
+  p.capsules[0] = {shoulder, elbow, radius[0]};
+  p.rotations[0] = f.upper_arm.linear();
+  p.capsules[1] = {elbow, wrist, radius[1]};
+  p.rotations[1] = f.forearm.linear();
+  p.capsules[2] = {wrist, palm_end, radius[2]};
+  p.rotations[2] = rg;
+  for (int k = 0; k < 2; ++k) {
+    const double sign = k == 0 ? 1.0 : -1.0;
+    const Matrix3d rf =
+        rg * Eigen::AngleAxisd(sign * finger_angle_rad, Vector3d::UnitY()).toRotationMatrix();
+    const Vector3d pivot = palm_end + sign * g.pivot_offset_m * rg.col(0);
+    p.capsules[3 + k] = {pivot, pivot + finger_reach_m * rf.col(2), radius[3 + k]};
+    p.rotations[3 + k] = rf;
+  }
+  if (scene.attached) {
+    const AttachedCylinder& a = *scene.attached;
+    p.has_attached = true;
+    // FCL cylinders run along their z: turn the tool frame so that z is the tool's y.
+    p.attached_tf = fcl::Transform3d::Identity();
+    p.attached_tf.linear() =
+        rg * Eigen::AngleAxisd(-std::numbers::pi / 2, Vector3d::UnitX()).toRotationMatrix();
+    p.attached_tf.translation() = f.tool.translation();
+    const Vector3d axis = rg.col(1);
+    const double r = a.radius_m + a.padding_m, h = 0.5 * a.height_m + a.padding_m;
+    Vector3d extent;
+    for (int i = 0; i < 3; ++i) {
+      extent[i] = std::abs(axis[i]) * h + r * std::sqrt(std::max(0.0, 1 - axis[i] * axis[i]));
+    }
+    p.attached_lo = f.tool.translation() - extent;
+    p.attached_hi = f.tool.translation() + extent;
+  }
+  return p;
+}
+
+// Capsule vs obstacle. Exact without FCL when a vertical cylinder spans the segment's
+// heights: every segment point's nearest cylinder point is then at its own height.
+inline bool CollisionWorld::Impl::CapsuleHits(const ArmPose& p, int link, const Obstacle& o) const {
+  const Capsule& c = p.capsules[link];
+  Vector3d lo, hi;
+  CapsuleBounds(c, &lo, &hi);
+  if (!Overlap(lo, hi, o.lo, o.hi)) return false;
+  if (o.vertical_cylinder) {
+    const double d2 = PointSegmentDistance2d(o.cx, o.cy, c.a_m, c.b_m);
+    if (d2 >= o.radius + c.radius_m) return false;
+    const double z_lo = std::min(c.a_m.z(), c.b_m.z()), z_hi = std::max(c.a_m.z(), c.b_m.z());
+    if (z_lo >= o.z_min && z_hi <= o.z_max) return true;
+  } else {
+    const Vector3d a = o.rot_t * (c.a_m - o.center), b = o.rot_t * (c.b_m - o.center);
+    const Vector3d r = Vector3d::Constant(c.radius_m);
+    if (!Overlap(a.cwiseMin(b) - r, a.cwiseMax(b) + r, -o.half, o.half)) return false;
+  }
+  return Narrow(link_geometry[link].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[link]), o);
+}
+
+inline bool CollisionWorld::Impl::AttachedHits(const ArmPose& p, const Obstacle& o) const {
+  if (!Overlap(p.attached_lo, p.attached_hi, o.lo, o.hi)) return false;
+  return Narrow(attached_geometry.get(), p.attached_tf, o);
+}
+
+inline bool CollisionWorld::Impl::SkipPair(int link, const Obstacle& o) const {
+  return (link == 3 || link == 4) && o.ref.kind == BodyKind::kCylinder &&
+         o.ref.index == finger_contact_cylinder;
+}
+
+// Self pairs that can touch: the upper arm against the fingers and the held object. The
+// forearm and wrist U-brackets straddle the upper arm (the home pose folds the forearm down
+// beside it), so the palm may pass beside the upper arm; forearm, palm and fingers are
+// adjacent or rigidly apart. kFirstSelfLink is the first link checked against the upper arm.
+inline bool CollisionWorld::Impl::SelfHit(const ArmPose& p, CollisionReport* report) const {
+  const Capsule& ua = p.capsules[0];
+  for (int k = kFirstSelfLink; k < kNumLinkCapsules; ++k) {
+    const Capsule& c = p.capsules[k];
+    if (SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) < ua.radius_m + c.radius_m) {
+      if (report) *report = {true, {BodyKind::kUpperArm}, {static_cast<BodyKind>(k)}};
+      return true;
+    }
+  }
+  if (p.has_attached) {
+    Vector3d lo, hi;
+    CapsuleBounds(ua, &lo, &hi);
+    if (Overlap(lo, hi, p.attached_lo, p.attached_hi)) {
+      fcl::CollisionRequestd request;
+      fcl::CollisionResultd result;
+      if (fcl::collide(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
+                       attached_geometry.get(), p.attached_tf, request, result) > 0) {
+        if (report) *report = {true, {BodyKind::kUpperArm}, {BodyKind::kAttachedObject}};
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+inline bool CollisionWorld::Impl::GroundHit(const ArmPose& p, CollisionReport* report) const {
+  const double ground = model.collision.ground_z_m;
+  for (int k = 0; k < kNumLinkCapsules; ++k) {
+    const Capsule& c = p.capsules[k];
+    if (std::min(c.a_m.z(), c.b_m.z()) - c.radius_m < ground) {
+      if (report) *report = {true, {static_cast<BodyKind>(k)}, {BodyKind::kGround}};
+      return true;
+    }
+  }
+  if (p.has_attached && p.attached_lo.z() < ground) {
+    if (report) *report = {true, {BodyKind::kAttachedObject}, {BodyKind::kGround}};
+    return true;
+  }
+  return false;
+}
+
+inline bool CollisionWorld::Impl::ObstacleHit(const ArmPose& p, CollisionReport* report) const {
+  const int bodies = p.has_attached ? kNumLinkCapsules + 1 : kNumLinkCapsules;
+  if (obstacles.size() >= kTreeMinObstacles) {
+    for (int k = 0; k < bodies; ++k) {
+      fcl::CollisionObjectd* obj = link_objects[k].get();
+      if (k < kNumLinkCapsules) {
+        obj->setTransform(SegmentTransform(p.capsules[k].a_m, p.capsules[k].b_m, p.rotations[k]));
+      } else {
+        obj->setTransform(p.attached_tf);
+      }
+      obj->computeAABB();
+      TreeQuery query{this, &p, k};
+      const_cast<fcl::DynamicAABBTreeCollisionManagerd&>(tree).collide(obj, &query, &TreeCallback);
+      if (query.hit) {
+        if (report) *report = {true, {static_cast<BodyKind>(k)}, query.hit->ref};
+        return true;
+      }
+    }
+    return false;
+  }
+  for (const Obstacle& o : obstacles) {
+    for (int k = 0; k < kNumLinkCapsules; ++k) {
+      if (!SkipPair(k, o) && CapsuleHits(p, k, o)) {
+        if (report) *report = {true, {static_cast<BodyKind>(k)}, o.ref};
+        return true;
+      }
+    }
+    if (p.has_attached && AttachedHits(p, o)) {
+      if (report) *report = {true, {BodyKind::kAttachedObject}, o.ref};
+      return true;
+    }
+  }
+  return false;
+}
+
+inline bool CollisionWorld::Impl::Collides(const ArmJoints& q, CollisionReport* report) const {
+  ++checks;
+  const ArmPose p = Pose(q);
+  return GroundHit(p, report) || SelfHit(p, report) || ObstacleHit(p, report);
+}
+
+// Distance from one moving body to an obstacle (0 when touching).
+inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int body,
+                                                         const Obstacle& o, double best) const {
+  Vector3d lo, hi;
+  const fcl::CollisionGeometryd* g;
+  fcl::Transform3d tf;
+  if (body < kNumLinkCapsules) {
+    const Capsule& c = p.capsules[body];
+    CapsuleBounds(c, &lo, &hi);
+    if (BoxDistance(lo, hi, o.lo, o.hi) >= best) return best;
+    if (o.vertical_cylinder) {
+      const double z_lo = std::min(c.a_m.z(), c.b_m.z()), z_hi = std::max(c.a_m.z(), c.b_m.z());
+      if (z_lo >= o.z_min && z_hi <= o.z_max) {
+        return std::max(0.0,
+                        PointSegmentDistance2d(o.cx, o.cy, c.a_m, c.b_m) - o.radius - c.radius_m);
+      }
+    }
+    g = link_geometry[body].get();
+    tf = SegmentTransform(c.a_m, c.b_m, p.rotations[body]);
+  } else {
+    if (BoxDistance(p.attached_lo, p.attached_hi, o.lo, o.hi) >= best) return best;
+    g = attached_geometry.get();
+    tf = p.attached_tf;
+  }
+  fcl::DistanceRequestd request;
+  fcl::DistanceResultd result;
+  const double d = fcl::distance(g, tf, o.geometry.get(), o.tf, request, result);
+  return std::max(0.0, d);
+}
+
+inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q) const {
+  ++checks;
+  const ArmPose p = Pose(q);
+  ClearanceReport best{std::numeric_limits<double>::infinity(), {}, {}};
+  auto consider = [&](double d, BodyRef a, BodyRef b) {
+    if (d < best.distance_m) best = {std::max(0.0, d), a, b};
+  };
+  const double ground = model.collision.ground_z_m;
+  for (int k = 0; k < kNumLinkCapsules; ++k) {
+    const Capsule& c = p.capsules[k];
+    consider(std::min(c.a_m.z(), c.b_m.z()) - c.radius_m - ground, {static_cast<BodyKind>(k)},
+             {BodyKind::kGround});
+  }
+  if (p.has_attached) {
+    consider(p.attached_lo.z() - ground, {BodyKind::kAttachedObject}, {BodyKind::kGround});
+  }
+  const Capsule& ua = p.capsules[0];
+  for (int k = kFirstSelfLink; k < kNumLinkCapsules; ++k) {
+    const Capsule& c = p.capsules[k];
+    consider(SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) - ua.radius_m - c.radius_m,
+             {BodyKind::kUpperArm}, {static_cast<BodyKind>(k)});
+  }
+  const int bodies = p.has_attached ? kNumLinkCapsules + 1 : kNumLinkCapsules;
+  for (const Obstacle& o : obstacles) {
+    for (int k = 0; k < bodies; ++k) {
+      if (k < kNumLinkCapsules && SkipPair(k, o)) continue;
+      consider(BodyObstacleDistance(p, k, o, best.distance_m), {static_cast<BodyKind>(k)}, o.ref);
+    }
+  }
+  return best;
+}
+
+bool CollisionWorld::IsValid(const ArmJoints& q) const { return !impl_->Collides(q, nullptr); }
+
+CollisionReport CollisionWorld::Check(const ArmJoints& q) const {
+  CollisionReport report;
+  impl_->Collides(q, &report);
+  return report;
+}
+
+ClearanceReport CollisionWorld::Clearance(const ArmJoints& q) const { return impl_->Clearance(q); }
+
+std::array<Capsule, kNumLinkCapsules> CollisionWorld::LinkCapsules(const ArmJoints& q) const {
+  return impl_->Pose(q).capsules;
+}
+
+double CollisionWorld::YawLeverArm_m(const ArmJoints& q) const {
+  // The horizontal distance is convex, so a capsule's largest is at a segment end plus radius.
+  const ArmPose p = impl_->Pose(q);
+  double r = 0;
+  for (const Capsule& c : p.capsules) {
+    r = std::max({r, c.a_m.head<2>().norm() + c.radius_m, c.b_m.head<2>().norm() + c.radius_m});
+  }
+  if (p.has_attached) {  // the farthest corner of its bounding box
+    const Eigen::Vector3d far = p.attached_lo.cwiseAbs().cwiseMax(p.attached_hi.cwiseAbs());
+    r = std::max(r, far.head<2>().norm());
+  }
+  return r;
+}
+
+}  // namespace armplan

@@ -1,0 +1,81 @@
+// CollisionWorld::Impl, shared by collision_world.cc (construction: links, vehicle, scene
+// obstacles, the broadphase tree) and collision_queries.cc (poses, collision and clearance).
+#pragma once
+
+#include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/geometry/shape/cylinder.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "planner/collision/collision_world.h"
+
+namespace armplan {
+
+// Above this many obstacles the world is queried through FCL's DynamicAABBTree; below, a
+// linear scan of cached boxes is cheaper than walking a tree (about 10 ns per pair).
+inline constexpr std::size_t kTreeMinObstacles = 24;
+
+// One obstacle with what the cheap tests need (all sizes padded).
+struct Obstacle {
+  BodyRef ref;
+  std::shared_ptr<fcl::CollisionGeometryd> geometry;
+  fcl::Transform3d tf;
+  Eigen::Vector3d lo, hi;  // axis-aligned bounds in the arm base frame
+  bool vertical_cylinder = false;
+  double cx = 0, cy = 0, radius = 0, z_min = 0, z_max = 0;  // vertical cylinder
+  Eigen::Matrix3d rot_t = Eigen::Matrix3d::Identity();      // box: base frame -> box frame
+  Eigen::Vector3d center = Eigen::Vector3d::Zero(), half = Eigen::Vector3d::Zero();
+  std::unique_ptr<fcl::CollisionObjectd> object;  // member of the broadphase tree
+};
+
+// Where every moving body is for one state.
+struct ArmPose {
+  std::array<Capsule, kNumLinkCapsules> capsules;
+  std::array<Eigen::Matrix3d, kNumLinkCapsules> rotations;  // z along each segment
+  bool has_attached = false;
+  fcl::Transform3d attached_tf;
+  Eigen::Vector3d attached_lo, attached_hi;
+};
+
+struct CollisionWorld::Impl {
+  ArmModel model;
+  ArmKinematics kin;
+  Scene scene;
+  double jaw_m = 0, gripper_reach_m = 0, finger_angle_rad = 0;
+  double finger_reach_m = 0;  // pivot to finger tip
+  int finger_contact_cylinder = -1;
+  std::array<double, kNumLinkCapsules> radius{};
+  std::array<double, kNumLinkCapsules> length{};
+  std::array<std::shared_ptr<fcl::Capsuled>, kNumLinkCapsules> link_geometry;
+  std::array<std::unique_ptr<fcl::CollisionObjectd>, kNumLinkCapsules + 1> link_objects;
+  std::shared_ptr<fcl::Cylinderd> attached_geometry;
+  std::vector<Obstacle> obstacles;  // chassis, LIDAR housing, then the scene
+  fcl::DynamicAABBTreeCollisionManagerd tree;
+  mutable std::uint64_t checks = 0;
+
+  // collision_world.cc: construction.
+  explicit Impl(const ArmModel& m);
+  void AddVehicleBox(const AlignedBoxSpec& b, BodyKind kind);
+  static Obstacle MakeBox(const BoxObstacle& b, BodyRef ref);
+  static Obstacle MakeCylinder(const CylinderObstacle& c, BodyRef ref);
+  void RebuildTree();
+
+  // collision_queries.cc: queries (the hot path).
+  ArmPose Pose(const ArmJoints& q) const;
+  bool CapsuleHits(const ArmPose& p, int link, const Obstacle& o) const;
+  bool AttachedHits(const ArmPose& p, const Obstacle& o) const;
+  bool SkipPair(int link, const Obstacle& o) const;
+  bool SelfHit(const ArmPose& p, CollisionReport* report) const;
+  bool GroundHit(const ArmPose& p, CollisionReport* report) const;
+  bool ObstacleHit(const ArmPose& p, CollisionReport* report) const;
+  bool Collides(const ArmJoints& q, CollisionReport* report) const;
+  double BodyObstacleDistance(const ArmPose& p, int body, const Obstacle& o, double best) const;
+  ClearanceReport Clearance(const ArmJoints& q) const;
+};
+
+}  // namespace armplan

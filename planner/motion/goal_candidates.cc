@@ -1,0 +1,125 @@
+// The goals a plan may end at: a joint goal as it is, or every IK branch of a Cartesian goal
+// (with its level approach for a grasp) that is free of collisions.
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "planner/motion/internal/motion_planner_impl.h"
+
+namespace armplan {
+
+PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCandidate>* goals,
+                                    std::string* msg) {
+  const PlanGoal& g = req.goal;
+  std::vector<IkSolution> pre_solutions, grasp_solutions;
+  if (g.kind == PlanGoal::Kind::kJoints) {
+    if (std::string v = LimitsViolation(g.joints_rad); !v.empty()) {
+      *msg = "goal: " + v;
+      return PlanCode::kInvalidGoal;
+    }
+    if (!world.IsValid(g.joints_rad)) {
+      *msg = "goal state " + JointsText(g.joints_rad) + ": " +
+             world.Check(g.joints_rad).Describe(world.scene());
+      return PlanCode::kGoalInCollision;
+    }
+    goals->push_back({g.joints_rad, -1, {}});
+    return PlanCode::kSuccess;
+  }
+  if (g.kind == PlanGoal::Kind::kPosition) {
+    IkResult ik =
+        world.kinematics().SolveThreeVector(g.position_m, {.jaw_opening_m = req.jaw_opening_m,
+                                                           .wrist_roll_rad = g.wrist_roll_rad,
+                                                           .allow_back = g.allow_back});
+    if (!ik.ok()) {
+      *msg = "goal position (" + StrFormat("%.4g", g.position_m.x()) + ", " +
+             StrFormat("%.4g", g.position_m.y()) + ", " + StrFormat("%.4g", g.position_m.z()) +
+             ") m: " + ik.Message();
+      return PlanCode::kNoIkSolution;
+    }
+    pre_solutions.assign(ik.solutions().begin(), ik.solutions().end());
+  } else if (PlanCode code = LevelGraspBranches(req, &pre_solutions, &grasp_solutions, msg);
+             code != PlanCode::kSuccess) {
+    return code;
+  }
+  return FreeBranches(req, pre_solutions, grasp_solutions, goals, msg);
+}
+
+// The pre-grasp (approach_distance_m short of the grasp along the radial line) and the grasp
+// by four-vector IK, paired by branch: pre[k] and grasp[k] are on the same branch.
+PlanCode MotionPlanner::Impl::LevelGraspBranches(const PlanRequest& req,
+                                                 std::vector<IkSolution>* pre_solutions,
+                                                 std::vector<IkSolution>* grasp_solutions,
+                                                 std::string* msg) const {
+  const PlanGoal& g = req.goal;
+  const ArmKinematics& kin = world.kinematics();
+  const double r = g.grasp_xy_m.norm();
+  if (r <= g.approach_distance_m + 1e-6) {
+    *msg = "grasp point " + StrFormat("%.4g", r) +
+           " m from the base axis; the approach needs more than " +
+           StrFormat("%.4g", g.approach_distance_m) + " m";
+    return PlanCode::kNoIkSolution;
+  }
+  FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                        .wrist_roll_rad = g.wrist_roll_rad,
+                        .allow_back = g.allow_back,
+                        .min_height_m = g.min_height_m,
+                        .max_height_m = g.max_height_m};
+  IkResult grasp = kin.SolveFourVector(g.grasp_xy_m, opt);
+  opt.min_height_m = -std::numeric_limits<double>::infinity();
+  opt.max_height_m = std::numeric_limits<double>::infinity();
+  IkResult pre = kin.SolveFourVector(g.grasp_xy_m * ((r - g.approach_distance_m) / r), opt);
+  for (const IkSolution& p : pre.solutions()) {
+    for (const IkSolution& s : grasp.solutions()) {
+      if (s.branch == p.branch) {
+        pre_solutions->push_back(p);
+        grasp_solutions->push_back(s);
+      }
+    }
+  }
+  if (pre_solutions->empty()) {
+    *msg = "level grasp at (" + StrFormat("%.4g", g.grasp_xy_m.x()) + ", " +
+           StrFormat("%.4g", g.grasp_xy_m.y()) + ") m: " +
+           (grasp.ok() ? "pre-grasp " + StrFormat("%.4g", g.approach_distance_m) +
+                             " m short: " + pre.Message()
+                       : grasp.Message());
+    return PlanCode::kNoIkSolution;
+  }
+  return PlanCode::kSuccess;
+}
+
+// The branches whose goal (and approach, when asked) is free; the message names the first
+// refused branch when none is.
+PlanCode MotionPlanner::Impl::FreeBranches(const PlanRequest& req,
+                                           const std::vector<IkSolution>& pre_solutions,
+                                           const std::vector<IkSolution>& grasp_solutions,
+                                           std::vector<GoalCandidate>* goals, std::string* msg) {
+  std::string first_reason;
+  for (std::size_t k = 0; k < pre_solutions.size(); ++k) {
+    const IkSolution& s = pre_solutions[k];
+    const std::string branch = IkBranchName(s.branch);
+    if (!world.IsValid(s.joints_rad)) {
+      if (first_reason.empty()) {
+        first_reason = branch + " " + JointsText(s.joints_rad) + ": " +
+                       world.Check(s.joints_rad).Describe(world.scene());
+      }
+      continue;
+    }
+    GoalCandidate c{s.joints_rad, static_cast<int>(s.branch), {}};
+    if (req.append_approach) {
+      std::string why = Approach(req, s, grasp_solutions[k], &c.approach);
+      if (!why.empty()) {
+        if (first_reason.empty()) first_reason = branch + ": " + why;
+        continue;
+      }
+    }
+    goals->push_back(std::move(c));
+  }
+  if (goals->empty()) {
+    *msg = "every IK branch of the goal collides (" + std::to_string(pre_solutions.size()) +
+           " tried); first: " + first_reason;
+    return PlanCode::kGoalInCollision;
+  }
+  return PlanCode::kSuccess;
+}
+
+}  // namespace armplan
