@@ -17,7 +17,12 @@ add_library(armplan_planner
   kinematics/forward_kinematics.cc
   kinematics/analytic_ik.cc
   kinematics/ik_refinement.cc
+  kinematics/ik_problem.cc
+  kinematics/ik_search.cc
   calibration/calibration.cc
+  calibration/calibration_model.cc
+  calibration/calibration_report.cc
+  calibration/calibration_csv.cc
 )
 add_library(armplan::planner ALIAS armplan_planner)
 find_package(NLopt 2.7 REQUIRED CONFIG)
