@@ -14,11 +14,15 @@ namespace {
 
 bool PositiveFinite(double v) { return std::isfinite(v) && v > 0; }
 
+// "key: expected <expected>, got <got>".
+Status Expected(const std::string& key, const std::string& expected, double got) {
+  return InvalidArgumentError(key + ": expected " + expected + ", got " + StrFormat("%.6g", got));
+}
+
 Status ValidateCollision(const CollisionGeometry& c) {
   if (!c.configured) return OkStatus();
   auto bad = [](const std::string& key, const std::string& expected, double got) {
-    return InvalidArgumentError("collision." + key + ": expected " + expected + ", got " +
-                                StrFormat("%.6g", got));
+    return Expected("collision." + key, expected, got);
   };
   auto padding_ok = [](double p) { return std::isfinite(p) && p >= 0 && p <= 0.1; };
   const std::pair<const char*, const LinkShape*> links[] = {
@@ -62,6 +66,109 @@ Status ValidateCollision(const CollisionGeometry& c) {
   }
   if (!PositiveFinite(c.workspace_resolution_m) || c.workspace_resolution_m > 0.1) {
     return bad("workspace_resolution_m", "a distance in (0, 0.1] m", c.workspace_resolution_m);
+  }
+  return OkStatus();
+}
+
+// Link lengths, the pivot offset and the shoulder elevation.
+Status ValidateGeometry(const ArmGeometry& g) {
+  const std::pair<const char*, double> lengths[] = {
+      {"geometry.shoulder_offset_m", g.shoulder_offset_m},
+      {"geometry.upper_arm_m", g.upper_arm_m},
+      {"geometry.forearm_m", g.forearm_m},
+      {"geometry.gripper.palm_reach_m", g.gripper.palm_reach_m},
+      {"geometry.gripper.finger_length_m", g.gripper.finger_length_m},
+      {"geometry.gripper.finger_width_m", g.gripper.finger_width_m},
+  };
+  for (const auto& [key, value] : lengths) {
+    if (!PositiveFinite(value) || value > 10.0) {
+      return Expected(key, "a length in metres in (0, 10]", value);
+    }
+  }
+  if (!std::isfinite(g.gripper.pivot_offset_m) || g.gripper.pivot_offset_m < 0 ||
+      g.gripper.pivot_offset_m > 1.0) {
+    return Expected("geometry.gripper.pivot_offset_m", "a length in metres in [0, 1]",
+                    g.gripper.pivot_offset_m);
+  }
+  const double half_pi = std::numbers::pi / 2;
+  if (!std::isfinite(g.shoulder_elevation_rad) || std::abs(g.shoulder_elevation_rad) > half_pi) {
+    return Expected("geometry.shoulder_elevation_rad", "an angle in [-pi/2, pi/2] rad",
+                    g.shoulder_elevation_rad);
+  }
+  return OkStatus();
+}
+
+Status ValidateServoModel(const ServoModel& s) {
+  if (s.model_name.empty())
+    return InvalidArgumentError("servo.model: expected a model name, got \"\"");
+  if (s.min_ticks < 0 || s.max_ticks <= s.min_ticks || s.max_ticks > 65535) {
+    return InvalidArgumentError(
+        "servo.min_ticks/max_ticks: expected 0 <= min < max <= 65535, got " +
+        std::to_string(s.min_ticks) + " and " + std::to_string(s.max_ticks));
+  }
+  if (s.center_ticks <= s.min_ticks || s.center_ticks >= s.max_ticks) {
+    return InvalidArgumentError(
+        "servo.center_ticks: expected a value strictly between " + std::to_string(s.min_ticks) +
+        " and " + std::to_string(s.max_ticks) + ", got " + std::to_string(s.center_ticks));
+  }
+  if (!PositiveFinite(s.range_rad) || s.range_rad > 2 * std::numbers::pi) {
+    return Expected("servo.range_rad", "an angle in (0, 2 pi] rad", s.range_rad);
+  }
+  return OkStatus();
+}
+
+// One joint's limits, rates and servos (IDs unique across the arm: *ids collects them).
+Status ValidateJoint(std::string_view name, const JointSpec& j, const ServoModel& s,
+                     std::set<int>* ids) {
+  const std::string key = "joints." + std::string(name);
+  if (!std::isfinite(j.min_rad) || !std::isfinite(j.max_rad) || j.min_rad >= j.max_rad) {
+    return InvalidArgumentError(key + ": expected finite min_rad < max_rad, got min_rad " +
+                                StrFormat("%.6g", j.min_rad) + " and max_rad " +
+                                StrFormat("%.6g", j.max_rad));
+  }
+  if (!PositiveFinite(j.max_velocity_rad_per_s)) {
+    return Expected(key + ".max_velocity_rad_per_s", "a positive velocity in rad/s",
+                    j.max_velocity_rad_per_s);
+  }
+  if (!PositiveFinite(j.max_acceleration_rad_per_s2)) {
+    return Expected(key + ".max_acceleration_rad_per_s2", "a positive acceleration in rad/s^2",
+                    j.max_acceleration_rad_per_s2);
+  }
+  if (j.servos.empty() || j.servos.size() > 2) {
+    return InvalidArgumentError(key + ".servos: expected one servo or a mirrored pair, got " +
+                                std::to_string(j.servos.size()) + " servos");
+  }
+  for (std::size_t k = 0; k < j.servos.size(); ++k) {
+    const ServoSpec& sv = j.servos[k];
+    const std::string skey = key + ".servos[" + std::to_string(k) + "]";
+    if (sv.id < 0 || sv.id > 253) {
+      return InvalidArgumentError(skey + ".id: expected a Dynamixel ID in 0..253, got " +
+                                  std::to_string(sv.id));
+    }
+    if (!ids->insert(sv.id).second) {
+      return InvalidArgumentError(skey + ".id: expected a unique ID, got " + std::to_string(sv.id) +
+                                  " which another servo already uses");
+    }
+    if (sv.direction != 1 && sv.direction != -1) {
+      return InvalidArgumentError(skey + ".direction: expected 1 or -1, got " +
+                                  std::to_string(sv.direction));
+    }
+    // Both joint limits must map to ticks the servo can reach.
+    for (double limit : {j.min_rad, j.max_rad}) {
+      const double ticks =
+          s.center_ticks + sv.direction * limit / s.rad_per_tick() + sv.zero_offset_ticks;
+      if (ticks < s.min_ticks - 0.5 || ticks > s.max_ticks + 0.5) {
+        return InvalidArgumentError(skey + ": joint limit " + StrFormat("%.6g", limit) +
+                                    " rad maps to " + StrFormat("%.6g", ticks) +
+                                    " ticks; expected ticks in [" + std::to_string(s.min_ticks) +
+                                    ", " + std::to_string(s.max_ticks) +
+                                    "] (narrow the joint limits or fix zero_offset_ticks)");
+      }
+    }
+  }
+  if (j.servos.size() == 2 && j.servos[0].direction == j.servos[1].direction) {
+    return InvalidArgumentError(key + ".servos: a mirrored pair needs opposite directions, got " +
+                                std::to_string(j.servos[0].direction) + " for both");
   }
   return OkStatus();
 }
@@ -110,104 +217,12 @@ std::array<double, 2> ArmModel::JawOpeningRange() const {
 }
 
 Status ArmModel::Validate() const {
-  auto bad = [](const std::string& key, const std::string& expected, double got) {
-    return InvalidArgumentError(key + ": expected " + expected + ", got " + StrFormat("%.6g", got));
-  };
-  const ArmGeometry& g = geometry;
-  const std::pair<const char*, double> lengths[] = {
-      {"geometry.shoulder_offset_m", g.shoulder_offset_m},
-      {"geometry.upper_arm_m", g.upper_arm_m},
-      {"geometry.forearm_m", g.forearm_m},
-      {"geometry.gripper.palm_reach_m", g.gripper.palm_reach_m},
-      {"geometry.gripper.finger_length_m", g.gripper.finger_length_m},
-      {"geometry.gripper.finger_width_m", g.gripper.finger_width_m},
-  };
-  for (const auto& [key, value] : lengths) {
-    if (!PositiveFinite(value) || value > 10.0) {
-      return bad(key, "a length in metres in (0, 10]", value);
-    }
-  }
-  if (!std::isfinite(g.gripper.pivot_offset_m) || g.gripper.pivot_offset_m < 0 ||
-      g.gripper.pivot_offset_m > 1.0) {
-    return bad("geometry.gripper.pivot_offset_m", "a length in metres in [0, 1]",
-               g.gripper.pivot_offset_m);
-  }
-  const double half_pi = std::numbers::pi / 2;
-  if (!std::isfinite(g.shoulder_elevation_rad) || std::abs(g.shoulder_elevation_rad) > half_pi) {
-    return bad("geometry.shoulder_elevation_rad", "an angle in [-pi/2, pi/2] rad",
-               g.shoulder_elevation_rad);
-  }
-
-  const ServoModel& s = servo;
-  if (s.model_name.empty()) return InvalidArgumentError("servo.model: expected a model name, got \"\"");
-  if (s.min_ticks < 0 || s.max_ticks <= s.min_ticks || s.max_ticks > 65535) {
-    return InvalidArgumentError("servo.min_ticks/max_ticks: expected 0 <= min < max <= 65535, got " +
-                                std::to_string(s.min_ticks) + " and " +
-                                std::to_string(s.max_ticks));
-  }
-  if (s.center_ticks <= s.min_ticks || s.center_ticks >= s.max_ticks) {
-    return InvalidArgumentError("servo.center_ticks: expected a value strictly between " +
-                                std::to_string(s.min_ticks) + " and " +
-                                std::to_string(s.max_ticks) + ", got " +
-                                std::to_string(s.center_ticks));
-  }
-  if (!PositiveFinite(s.range_rad) || s.range_rad > 2 * std::numbers::pi) {
-    return bad("servo.range_rad", "an angle in (0, 2 pi] rad", s.range_rad);
-  }
-
+  RETURN_IF_ERROR(ValidateGeometry(geometry));
+  RETURN_IF_ERROR(ValidateServoModel(servo));
   std::set<int> ids;
   for (std::size_t i = 0; i < kNumJoints; ++i) {
+    RETURN_IF_ERROR(ValidateJoint(JointName(i), joints[i], servo, &ids));
     const JointSpec& j = joints[i];
-    const std::string key = "joints." + std::string(JointName(i));
-    if (!std::isfinite(j.min_rad) || !std::isfinite(j.max_rad) || j.min_rad >= j.max_rad) {
-      return InvalidArgumentError(key + ": expected finite min_rad < max_rad, got min_rad " +
-                                  StrFormat("%.6g", j.min_rad) + " and max_rad " +
-                                  StrFormat("%.6g", j.max_rad));
-    }
-    if (!PositiveFinite(j.max_velocity_rad_per_s)) {
-      return bad(key + ".max_velocity_rad_per_s", "a positive velocity in rad/s",
-                 j.max_velocity_rad_per_s);
-    }
-    if (!PositiveFinite(j.max_acceleration_rad_per_s2)) {
-      return bad(key + ".max_acceleration_rad_per_s2", "a positive acceleration in rad/s^2",
-                 j.max_acceleration_rad_per_s2);
-    }
-    if (j.servos.empty() || j.servos.size() > 2) {
-      return InvalidArgumentError(key + ".servos: expected one servo or a mirrored pair, got " +
-                                  std::to_string(j.servos.size()) + " servos");
-    }
-    for (std::size_t k = 0; k < j.servos.size(); ++k) {
-      const ServoSpec& sv = j.servos[k];
-      const std::string skey = key + ".servos[" + std::to_string(k) + "]";
-      if (sv.id < 0 || sv.id > 253) {
-        return InvalidArgumentError(skey + ".id: expected a Dynamixel ID in 0..253, got " +
-                                    std::to_string(sv.id));
-      }
-      if (!ids.insert(sv.id).second) {
-        return InvalidArgumentError(skey + ".id: expected a unique ID, got " +
-                                    std::to_string(sv.id) + " which another servo already uses");
-      }
-      if (sv.direction != 1 && sv.direction != -1) {
-        return InvalidArgumentError(skey + ".direction: expected 1 or -1, got " +
-                                    std::to_string(sv.direction));
-      }
-      // Both joint limits must map to ticks the servo can reach.
-      for (double limit : {j.min_rad, j.max_rad}) {
-        const double ticks =
-            s.center_ticks + sv.direction * limit / s.rad_per_tick() + sv.zero_offset_ticks;
-        if (ticks < s.min_ticks - 0.5 || ticks > s.max_ticks + 0.5) {
-          return InvalidArgumentError(skey + ": joint limit " + StrFormat("%.6g", limit) +
-                                      " rad maps to " + StrFormat("%.6g", ticks) +
-                                      " ticks; expected ticks in [" + std::to_string(s.min_ticks) +
-                                      ", " + std::to_string(s.max_ticks) +
-                                      "] (narrow the joint limits or fix zero_offset_ticks)");
-        }
-      }
-    }
-    if (j.servos.size() == 2 && j.servos[0].direction == j.servos[1].direction) {
-      return InvalidArgumentError(key + ".servos: a mirrored pair needs opposite directions, got " +
-                                  std::to_string(j.servos[0].direction) + " for both");
-    }
     if (neutral_rad[i] < j.min_rad || neutral_rad[i] > j.max_rad || !std::isfinite(neutral_rad[i])) {
       return InvalidArgumentError("neutral_rad." + std::string(JointName(i)) +
                                   ": expected a value in [" + StrFormat("%.6g", j.min_rad) + ", " +
@@ -215,6 +230,7 @@ Status ArmModel::Validate() const {
                                   StrFormat("%.6g", neutral_rad[i]));
     }
   }
+  const double half_pi = std::numbers::pi / 2;
   const JointSpec& grip = joint(Joint::kGripper);
   if (grip.min_rad <= -half_pi || grip.max_rad >= half_pi) {
     return InvalidArgumentError(
@@ -230,7 +246,7 @@ Status ArmModel::Validate() const {
   }
   const MountTransform& m = lidar_mount;
   for (double v : {m.x_m, m.y_m, m.z_m, m.yaw_rad}) {
-    if (!std::isfinite(v)) return bad("lidar_mount", "finite numbers", v);
+    if (!std::isfinite(v)) return Expected("lidar_mount", "finite numbers", v);
   }
   return ValidateCollision(collision);
 }

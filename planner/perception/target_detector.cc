@@ -4,24 +4,111 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
+#include <cstdint>
 #include <limits>
+#include <span>
+#include <vector>
 
+#include "common/str_format.h"
 #include "planner/perception/circle_fit.h"
 
 namespace armplan::perception {
 namespace {
 
-std::string Mm(double m) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3f m", m);
-  return buf;
-}
+std::string Mm(double m) { return StrFormat("%.3f m", m); }
 
 double LargestEigenvalue(const Eigen::Matrix2d& m) {
   const double tr = m.trace(), det = m.determinant();
   const double disc = std::sqrt(std::max(0.25 * tr * tr - det, 0.0));
   return 0.5 * tr + disc;
+}
+
+// Valid rays as points in the LIDAR frame, in ray order. cos/sin by rotation recurrence,
+// re-anchored every 128 rays: ~30x cheaper than sincos per ray at < 1e-14 rad drift.
+void ValidRayPoints(const LaserScan& scan, double max_range_m, std::vector<Eigen::Vector2d>* points,
+                    std::vector<std::uint32_t>* ray_of_point) {
+  const std::size_t n = scan.ranges_m.size();
+  points->reserve(n);
+  ray_of_point->reserve(n);
+  const double dc = std::cos(scan.angle_increment_rad), ds = std::sin(scan.angle_increment_rad);
+  double c = 0, s = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i % 128 == 0) {
+      c = std::cos(RayAngle(scan, i));
+      s = std::sin(RayAngle(scan, i));
+    } else {
+      const double c_next = c * dc - s * ds;
+      s = s * dc + c * ds;
+      c = c_next;
+    }
+    const double r = scan.ranges_m[i];
+    // ClassifyRay's test, inlined: NaN fails both comparisons.
+    const bool valid = r >= scan.range_min_m && r <= scan.range_max_m && r <= max_range_m &&
+                       (scan.ray_status.empty() || scan.ray_status[i] == RayStatus::kValid);
+    if (!valid) continue;
+    points->emplace_back(r * c, r * s);
+    ray_of_point->push_back(static_cast<std::uint32_t>(i));
+  }
+}
+
+// Borges & Aldon's adaptive threshold for points k rays apart: r sin(k dphi) /
+// sin(lambda - k dphi) + noise; the factors for k = 1 .. max_gap + 1, computed once.
+class BreakpointTest {
+ public:
+  BreakpointTest(const LaserScan& scan, const DetectorOptions& o,
+                 const std::vector<Eigen::Vector2d>& points,
+                 const std::vector<std::uint32_t>& ray_of_point)
+      : scan_(scan),
+        points_(points),
+        ray_of_point_(ray_of_point),
+        max_rays_(static_cast<std::size_t>(std::max(o.max_gap_rays, 0)) + 1),
+        noise_m_(4 * o.range_sigma_m) {  // 4 sigma of one range is 2.8 sigma of a difference
+    for (std::size_t k = 1; k <= std::min<std::size_t>(max_rays_, factor_.size() - 1); ++k) {
+      const double dphi = static_cast<double>(k) * scan.angle_increment_rad;
+      factor_[k] = std::sin(dphi) / std::sin(o.breakpoint_lambda_rad - dphi);
+    }
+  }
+
+  //! True when points a < b do not lie on one surface.
+  bool Breaks(std::size_t a, std::size_t b) const {
+    const std::uint32_t rays = ray_of_point_[b] - ray_of_point_[a];
+    if (rays > max_rays_ || rays >= factor_.size()) return true;
+    const double d_max = scan_.ranges_m[ray_of_point_[a]] * factor_[rays] + noise_m_;
+    return (points_[b] - points_[a]).squaredNorm() > d_max * d_max;
+  }
+
+ private:
+  const LaserScan& scan_;
+  const std::vector<Eigen::Vector2d>& points_;
+  const std::vector<std::uint32_t>& ray_of_point_;
+  std::size_t max_rays_;
+  double noise_m_;
+  std::array<double, 8> factor_{};
+};
+
+// The last ray still on the object beyond a segment end, when that end is a silhouette (the
+// next ray sees nothing or a surface far behind), or -1 (an occluder, the field's edge).
+// Rays grazing the object may have split off as a short tail of rising ranges: walk over it.
+long SilhouetteRay(const LaserScan& scan, const DetectorOptions& o, std::size_t edge_ray, int dir) {
+  const double background_jump_m = std::max(0.05, 5 * o.range_sigma_m);
+  const long n = static_cast<long>(scan.ranges_m.size());
+  long last = static_cast<long>(edge_ray);
+  for (int step = 0; step < 4; ++step) {
+    const long nb = last + dir;
+    if (nb < 0 || nb >= n) return -1;
+    const std::size_t i = static_cast<std::size_t>(nb);
+    const RayStatus st = ClassifyRay(scan, i);
+    if (st != RayStatus::kValid) {
+      const bool empty = st == RayStatus::kNoObject || st == RayStatus::kAboveRangeMax ||
+                         st == RayStatus::kNotANumber;
+      return empty ? last : -1;
+    }
+    const double dr = scan.ranges_m[i] - scan.ranges_m[static_cast<std::size_t>(last)];
+    if (dr > background_jump_m) return last;
+    if (dr < -3 * o.range_sigma_m) return -1;
+    last = nb;
+  }
+  return -1;
 }
 
 }  // namespace
@@ -207,85 +294,22 @@ void TargetDetector::ChooseNearest(Detection* d) const {
 
 StatusOr<Detection> TargetDetector::DetectFit(const LaserScan& scan) const {
   if (Status s = ValidateLaserScan(scan); !s.ok()) return s;
-  const std::size_t n = scan.ranges_m.size();
   const DetectorOptions& o = options_;
-
-  // Valid rays as points in the LIDAR frame, in ray order. cos/sin by rotation recurrence,
-  // re-anchored every 128 rays: ~30x cheaper than sincos per ray at < 1e-14 rad drift.
   std::vector<Eigen::Vector2d> points;
   std::vector<std::uint32_t> ray_of_point;
-  points.reserve(n);
-  ray_of_point.reserve(n);
-  const double dc = std::cos(scan.angle_increment_rad), ds = std::sin(scan.angle_increment_rad);
-  double c = 0, s = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (i % 128 == 0) {
-      c = std::cos(RayAngle(scan, i));
-      s = std::sin(RayAngle(scan, i));
-    } else {
-      const double c_next = c * dc - s * ds;
-      s = s * dc + c * ds;
-      c = c_next;
-    }
-    const double r = scan.ranges_m[i];
-    // ClassifyRay's test, inlined: NaN fails both comparisons.
-    const bool valid = r >= scan.range_min_m && r <= scan.range_max_m && r <= o.max_range_m &&
-                       (scan.ray_status.empty() || scan.ray_status[i] == RayStatus::kValid);
-    if (!valid) continue;
-    points.emplace_back(r * c, r * s);
-    ray_of_point.push_back(static_cast<std::uint32_t>(i));
-  }
+  ValidRayPoints(scan, o.max_range_m, &points, &ray_of_point);
 
   Detection out;
   out.method = DetectionMethod::kFit;
-  // Borges & Aldon's adaptive threshold for points k rays apart: r sin(k dphi) /
-  // sin(lambda - k dphi) + noise; the factors for k = 1 .. max_gap + 1, computed once.
-  const std::size_t max_rays = static_cast<std::size_t>(std::max(o.max_gap_rays, 0)) + 1;
-  std::array<double, 8> factor{};
-  for (std::size_t k = 1; k <= std::min<std::size_t>(max_rays, factor.size() - 1); ++k) {
-    const double dphi = static_cast<double>(k) * scan.angle_increment_rad;
-    factor[k] = std::sin(dphi) / std::sin(o.breakpoint_lambda_rad - dphi);
-  }
-  // 4 sigma of one range is 2.8 sigma of a difference of two: rare on one surface.
-  const double noise_m = 4 * o.range_sigma_m;
-  auto breaks = [&](std::size_t a, std::size_t b) {
-    const std::uint32_t rays = ray_of_point[b] - ray_of_point[a];
-    if (rays > max_rays || rays >= factor.size()) return true;
-    const double d_max = scan.ranges_m[ray_of_point[a]] * factor[rays] + noise_m;
-    return (points[b] - points[a]).squaredNorm() > d_max * d_max;
-  };
-  // The last ray still on the object beyond a segment end, when that end is a silhouette (the
-  // next ray sees nothing or a surface far behind), or nothing (an occluder, the field's edge).
-  // Rays grazing the object may have split off as a short tail of rising ranges: walk over it.
-  const double background_jump_m = std::max(0.05, 5 * o.range_sigma_m);
-  auto silhouette = [&](std::size_t edge_ray, int dir) -> long {
-    long last = static_cast<long>(edge_ray);
-    for (int step = 0; step < 4; ++step) {
-      const long nb = last + dir;
-      if (nb < 0 || nb >= static_cast<long>(n)) return -1;
-      const std::size_t i = static_cast<std::size_t>(nb);
-      const RayStatus st = ClassifyRay(scan, i);
-      if (st != RayStatus::kValid) {
-        const bool empty = st == RayStatus::kNoObject || st == RayStatus::kAboveRangeMax ||
-                           st == RayStatus::kNotANumber;
-        return empty ? last : -1;
-      }
-      const double dr = scan.ranges_m[i] - scan.ranges_m[static_cast<std::size_t>(last)];
-      if (dr > background_jump_m) return last;
-      if (dr < -3 * o.range_sigma_m) return -1;
-      last = nb;
-    }
-    return -1;
-  };
-
+  const BreakpointTest breakpoint(scan, o, points, ray_of_point);
   std::size_t begin = 0;
   CircleFitOptions fit_options;
   fit_options.point_sigma_m = o.range_sigma_m;
   for (std::size_t k = 1; k <= points.size(); ++k) {
     // A break must hold against the point after too, so that one noisy range cannot split a
     // surface in two.
-    if (k < points.size() &&
-        (!breaks(k - 1, k) || (k + 1 < points.size() && !breaks(k - 1, k + 1)))) {
+    if (k < points.size() && (!breakpoint.Breaks(k - 1, k) ||
+                              (k + 1 < points.size() && !breakpoint.Breaks(k - 1, k + 1)))) {
       continue;
     }
     const std::span<const Eigen::Vector2d> seg(points.data() + begin, k - begin);
@@ -294,78 +318,85 @@ StatusOr<Detection> TargetDetector::DetectFit(const LaserScan& scan) const {
     t.last_ray = ray_of_point[k - 1];
     t.num_points = seg.size();
     begin = k;
-    if (seg.size() < o.min_points) {
-      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-      for (const auto& p : seg) mean += p;
-      t.center_sensor_m = mean / static_cast<double>(seg.size());
-      t.center_arm_m = SensorToArm(t.center_sensor_m);
-      t.range_m = t.center_sensor_m.norm();
-      t.reach_m = t.center_arm_m.norm();
-      t.verdict = TargetVerdict::kTooFewPoints;
-      t.verdict_value = static_cast<double>(seg.size());
-      t.verdict_limit = static_cast<double>(o.min_points);
-      out.targets.push_back(t);
-      continue;
-    }
-    const LineFit line = FitLine(seg);
-    auto as_line = [&] {
-      t.shape = TargetShape::kLine;
-      t.center_sensor_m = line.centroid_m;
-      t.center_arm_m = SensorToArm(t.center_sensor_m);
-      t.range_m = t.center_sensor_m.norm();
-      t.reach_m = t.center_arm_m.norm();
-      t.width_m = line.length_m;
-      t.radius_m = 0.5 * line.length_m;
-      t.fit_rms_m = line.rms_residual_m;
-      t.verdict = TargetVerdict::kFlatFace;
-      t.verdict_value = line.length_m;
-      out.targets.push_back(t);
-    };
-    // Long and straight: a wall or a box side; no circle fit needed.
-    if (line.length_m > 2 * o.max_circle_radius_m && line.rms_residual_m < 3 * o.range_sigma_m) {
-      as_line();
-      continue;
-    }
-    TangentRay tangents[2];
-    std::size_t num_tangents = 0;
-    if (o.use_silhouette_tangents) {
-      const double inc = scan.angle_increment_rad;
-      const long lo = silhouette(t.first_ray, -1), hi = silhouette(t.last_ray, +1);
-      if (lo >= 0) {
-        const std::size_t r = static_cast<std::size_t>(lo);
-        tangents[num_tangents++] = {RayAngle(scan, r) - 0.5 * inc,
-                                    scan.ranges_m[r] * inc / std::sqrt(12.0)};
-      }
-      if (hi >= 0) {
-        const std::size_t r = static_cast<std::size_t>(hi);
-        tangents[num_tangents++] = {RayAngle(scan, r) + 0.5 * inc,
-                                    scan.ranges_m[r] * inc / std::sqrt(12.0)};
-      }
-    }
-    const CircleFit circle =
-        FitCircle(seg, std::span<const TangentRay>(tangents, num_tangents), fit_options);
-    const double dof = static_cast<double>(seg.size()) - 3.0;
-    const double f = circle.ok && circle.rss_m2 > 0
-                         ? (line.rss_m2 - circle.rss_m2) / (circle.rss_m2 / std::max(dof, 1.0))
-                         : (circle.ok ? std::numeric_limits<double>::infinity() : 0.0);
-    if (!circle.ok || circle.radius_m > o.max_circle_radius_m || f < o.circle_f_threshold) {
-      as_line();
-      continue;
-    }
-    t.shape = TargetShape::kCircle;
-    t.center_sensor_m = circle.center_m;
-    t.radius_m = circle.radius_m;
-    t.width_m = 2 * circle.radius_m;
-    t.fit_rms_m = circle.rms_residual_m;
-    t.center_covariance_m2 =
-        mount_rotation_ * circle.covariance_m2.topLeftCorner<2, 2>() * mount_rotation_.transpose();
-    t.center_sigma_m = std::sqrt(LargestEigenvalue(t.center_covariance_m2));
-    t.radius_sigma_m = std::sqrt(std::max(circle.covariance_m2(2, 2), 0.0));
-    Judge(&t);
+    ClassifySegment(scan, seg, fit_options, &t);
     out.targets.push_back(t);
   }
   ChooseNearest(&out);
   return out;
+}
+
+// Too few points, a flat face (long and straight, or better explained by a line than by a
+// circle) or a circle, judged; t's rays and point count are set.
+void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eigen::Vector2d> seg,
+                                     const CircleFitOptions& fit_options, Target* t) const {
+  const DetectorOptions& o = options_;
+  if (seg.size() < o.min_points) {
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (const auto& p : seg) mean += p;
+    t->center_sensor_m = mean / static_cast<double>(seg.size());
+    t->center_arm_m = SensorToArm(t->center_sensor_m);
+    t->range_m = t->center_sensor_m.norm();
+    t->reach_m = t->center_arm_m.norm();
+    t->verdict = TargetVerdict::kTooFewPoints;
+    t->verdict_value = static_cast<double>(seg.size());
+    t->verdict_limit = static_cast<double>(o.min_points);
+    return;
+  }
+  const LineFit line = FitLine(seg);
+  auto as_line = [&] {
+    t->shape = TargetShape::kLine;
+    t->center_sensor_m = line.centroid_m;
+    t->center_arm_m = SensorToArm(t->center_sensor_m);
+    t->range_m = t->center_sensor_m.norm();
+    t->reach_m = t->center_arm_m.norm();
+    t->width_m = line.length_m;
+    t->radius_m = 0.5 * line.length_m;
+    t->fit_rms_m = line.rms_residual_m;
+    t->verdict = TargetVerdict::kFlatFace;
+    t->verdict_value = line.length_m;
+  };
+  // Long and straight: a wall or a box side; no circle fit needed.
+  if (line.length_m > 2 * o.max_circle_radius_m && line.rms_residual_m < 3 * o.range_sigma_m) {
+    as_line();
+    return;
+  }
+  TangentRay tangents[2];
+  std::size_t num_tangents = 0;
+  if (o.use_silhouette_tangents) {
+    const double inc = scan.angle_increment_rad;
+    const long lo = SilhouetteRay(scan, o, t->first_ray, -1);
+    const long hi = SilhouetteRay(scan, o, t->last_ray, +1);
+    if (lo >= 0) {
+      const std::size_t r = static_cast<std::size_t>(lo);
+      tangents[num_tangents++] = {RayAngle(scan, r) - 0.5 * inc,
+                                  scan.ranges_m[r] * inc / std::sqrt(12.0)};
+    }
+    if (hi >= 0) {
+      const std::size_t r = static_cast<std::size_t>(hi);
+      tangents[num_tangents++] = {RayAngle(scan, r) + 0.5 * inc,
+                                  scan.ranges_m[r] * inc / std::sqrt(12.0)};
+    }
+  }
+  const CircleFit circle =
+      FitCircle(seg, std::span<const TangentRay>(tangents, num_tangents), fit_options);
+  const double dof = static_cast<double>(seg.size()) - 3.0;
+  const double f = circle.ok && circle.rss_m2 > 0
+                       ? (line.rss_m2 - circle.rss_m2) / (circle.rss_m2 / std::max(dof, 1.0))
+                       : (circle.ok ? std::numeric_limits<double>::infinity() : 0.0);
+  if (!circle.ok || circle.radius_m > o.max_circle_radius_m || f < o.circle_f_threshold) {
+    as_line();
+    return;
+  }
+  t->shape = TargetShape::kCircle;
+  t->center_sensor_m = circle.center_m;
+  t->radius_m = circle.radius_m;
+  t->width_m = 2 * circle.radius_m;
+  t->fit_rms_m = circle.rms_residual_m;
+  t->center_covariance_m2 =
+      mount_rotation_ * circle.covariance_m2.topLeftCorner<2, 2>() * mount_rotation_.transpose();
+  t->center_sigma_m = std::sqrt(LargestEigenvalue(t->center_covariance_m2));
+  t->radius_sigma_m = std::sqrt(std::max(circle.covariance_m2(2, 2), 0.0));
+  Judge(t);
 }
 
 }  // namespace armplan::perception

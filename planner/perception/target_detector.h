@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -23,6 +24,8 @@
 #include "planner/perception/laser_scan.h"
 
 namespace armplan::perception {
+
+struct CircleFitOptions;  // circle_fit.h
 
 enum class DetectionMethod : std::uint8_t {
   kSeed = 0,  //!< Seed §3.3: nearest point, neighbour-jump edges, midpoint of the extremes.
@@ -139,6 +142,9 @@ class TargetDetector {
   // Fills the verdict of a target whose centre and width are set; circles and seed targets.
   void Judge(Target* t) const;
   void ChooseNearest(Detection* d) const;
+  // DetectFit's shape and verdict for one segment of points (target_detector.cc).
+  void ClassifySegment(const LaserScan& scan, std::span<const Eigen::Vector2d> seg,
+                       const CircleFitOptions& fit_options, Target* t) const;
 
   ArmKinematics kinematics_;
   DetectorOptions options_;
