@@ -46,6 +46,15 @@ inline IkBranch MakeBranch(int side, bool elbow_up) {
   return static_cast<IkBranch>(2 * side + (elbow_up ? 0 : 1));
 }
 
+// Records a JOINT_LIMITS rejection and returns true when the side's base yaw is outside
+// [min_rad, max_rad] (both IK models test it first).
+inline bool RejectYaw(double yaw, int side, double min_rad, double max_rad, IkResult* result) {
+  if (!(yaw < min_rad - kLimitSlackRad || yaw > max_rad + kLimitSlackRad)) return false;
+  result->AddRejection({IkStatus::kJointLimits, MakeBranch(side, true), Joint::kBaseYaw, yaw,
+                        yaw < min_rad ? min_rad : max_rad});
+  return true;
+}
+
 }  // namespace
 
 const char* IkBranchName(IkBranch branch) {
@@ -196,11 +205,7 @@ IkResult ArmKinematics::SolveThreeVector(const Eigen::Vector3d& p,
     const double yaw = side == 0 ? theta : Wrap(theta + kPi);
     // The base yaw is known before any trigonometry: a side whose yaw is outside the limits
     // costs nothing more.
-    if (yaw < min_rad_[0] - kLimitSlackRad || yaw > max_rad_[0] + kLimitSlackRad) {
-      result.AddRejection({IkStatus::kJointLimits, MakeBranch(side, true), Joint::kBaseYaw, yaw,
-                           yaw < min_rad_[0] ? min_rad_[0] : max_rad_[0]});
-      continue;
-    }
+    if (RejectYaw(yaw, side, min_rad_[0], max_rad_[0], &result)) continue;
     const double pr = (side == 0 ? rxy : -rxy) - a_r_m_;  // P_A = P - A in the arm's plane
     const double l2 = pr * pr + pz * pz;
     // Law of cosines in the triangle S-E-G (Fig. 5c): k is the angle from B to C.
@@ -248,11 +253,7 @@ IkResult ArmKinematics::SolveFourVector(const Eigen::Vector2d& xy,
 
   for (int side = 0; side < (opt.allow_back ? 2 : 1); ++side) {
     const double yaw = side == 0 ? theta : Wrap(theta + kPi);
-    if (yaw < min_rad_[0] - kLimitSlackRad || yaw > max_rad_[0] + kLimitSlackRad) {
-      result.AddRejection({IkStatus::kJointLimits, MakeBranch(side, true), Joint::kBaseYaw, yaw,
-                           yaw < min_rad_[0] ? min_rad_[0] : max_rad_[0]});
-      continue;
-    }
+    if (RejectYaw(yaw, side, min_rad_[0], max_rad_[0], &result)) continue;
     // Fig. 8(a), the "budget": what the upper arm must span horizontally once A's shadow and
     // D (horizontal, C_new vertical) are taken off.
     const double span = (side == 0 ? rxy : -rxy) - a_r_m_ - d;

@@ -23,27 +23,8 @@ class MapReader {
     }
   }
 
-  double Double(const std::string& key) {
-    YAML::Node n = Get(key);
-    if (!n) return 0;
-    try {
-      return n.as<double>();
-    } catch (const YAML::Exception&) {
-      Fail(Key(key), "a number", n);
-      return 0;
-    }
-  }
-
-  int Int(const std::string& key) {
-    YAML::Node n = Get(key);
-    if (!n) return 0;
-    try {
-      return n.as<int>();
-    } catch (const YAML::Exception&) {
-      Fail(Key(key), "an integer", n);
-      return 0;
-    }
-  }
+  double Double(const std::string& key) { return Scalar<double>(key, "a number"); }
+  int Int(const std::string& key) { return Scalar<int>(key, "an integer"); }
 
   std::string String(const std::string& key) {
     YAML::Node n = Get(key);
@@ -100,6 +81,19 @@ class MapReader {
   }
 
  private:
+  // The key's value as T, or 0 (missing, or not a T: the error says what was expected).
+  template <typename T>
+  T Scalar(const std::string& key, const std::string& expected) {
+    YAML::Node n = Get(key);
+    if (!n) return T{};
+    try {
+      return n.as<T>();
+    } catch (const YAML::Exception&) {
+      Fail(Key(key), expected, n);
+      return T{};
+    }
+  }
+
   YAML::Node Get(const std::string& key) {
     used_.insert(key);
     if (!error_->ok() || !node_.IsMap()) return YAML::Node();
