@@ -2,7 +2,9 @@
 #include "planner/model/servo_map.h"
 
 #include <cmath>
-#include <cstdio>
+#include <string>
+
+#include "common/str_format.h"
 
 namespace armplan {
 
@@ -19,22 +21,20 @@ double TicksToJoint(const ServoModel& servo, const ServoSpec& spec, int ticks) {
 StatusOr<std::vector<ServoGoal>> JointsToServoGoals(const ArmModel& model, const JointVector& q) {
   std::vector<ServoGoal> goals;
   goals.reserve(2 * kNumJoints);
-  char buf[240];
   for (std::size_t i = 0; i < kNumJoints; ++i) {
     const JointSpec& j = model.joints[i];
     if (!(q[i] >= j.min_rad && q[i] <= j.max_rad)) {
-      std::snprintf(buf, sizeof buf, "%s: expected an angle in [%.4f, %.4f] rad, got %.6g rad",
-                    std::string(JointName(i)).c_str(), j.min_rad, j.max_rad, q[i]);
-      return OutOfRangeError(buf);
+      return OutOfRangeError(StrFormat("%s: expected an angle in [%.4f, %.4f] rad, got %.6g rad",
+                                       std::string(JointName(i)).c_str(), j.min_rad, j.max_rad,
+                                       q[i]));
     }
     for (const ServoSpec& s : j.servos) {
       const long ticks = std::lround(JointToTicksExact(model.servo, s, q[i]));
       if (ticks < model.servo.min_ticks || ticks > model.servo.max_ticks) {
-        std::snprintf(buf, sizeof buf,
-                      "%s: servo %d would get %ld ticks; expected ticks in [%d, %d]",
+        return OutOfRangeError(
+            StrFormat("%s: servo %d would get %ld ticks; expected ticks in [%d, %d]",
                       std::string(JointName(i)).c_str(), s.id, ticks, model.servo.min_ticks,
-                      model.servo.max_ticks);
-        return OutOfRangeError(buf);
+                      model.servo.max_ticks));
       }
       goals.push_back({s.id, static_cast<int>(ticks)});
     }

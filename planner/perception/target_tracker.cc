@@ -4,8 +4,9 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
+
+#include "common/str_format.h"
 
 namespace armplan::perception {
 
@@ -144,12 +145,10 @@ ChaseVerdict ChaseGate::Evaluate(const Track& target, const Eigen::Vector2d& gri
   if (v.pushed_m > options_.max_push_m) holding_ = true;
   if (holding_) {
     v.decision = ChaseDecision::kHold;
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "target receded %.3f m beyond its own motion once the gripper reached it "
-                  "(limit %.3f m): it is being pushed; not chasing (seed §4)",
-                  v.pushed_m, options_.max_push_m);
-    v.reason = buf;
+    v.reason = StrFormat(
+        "target receded %.3f m beyond its own motion once the gripper reached it "
+        "(limit %.3f m): it is being pushed; not chasing (seed §4)",
+        v.pushed_m, options_.max_push_m);
   }
   return v;
 }
