@@ -141,7 +141,7 @@ class IkRefiner {
   IkSolveResult Refine(const IkRequest& request);
 
  private:
-  struct Problem;  // ik_refinement.cc
+  struct Problem;  // internal/ik_problem.h
   IkSolveResult Run(const IkRequest& request, bool use_analytic);
 
   ArmKinematics kin_;
