@@ -3,6 +3,8 @@ add_library(armplan_grab
   clock.cc
   executor.cc
   grab_controller.cc
+  grab_states.cc
+  grab_target.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)
 target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})

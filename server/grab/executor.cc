@@ -142,53 +142,55 @@ bool TrajectoryExecutor::ReadChecked(ExecutionResult* result) {
   return true;
 }
 
-ExecutionResult TrajectoryExecutor::Execute(
-    const JointTrajectory& trajectory, double gripper_rad,
-    const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle) {
-  ExecutionResult result;
+bool TrajectoryExecutor::CheckTrajectory(const JointTrajectory& trajectory, double gripper_rad,
+                                         ExecutionResult* result) const {
   if (trajectory.points.empty()) {
-    result.code = ExecutionCode::kInvalidInput;
-    result.message = "trajectory: expected at least one point, got none";
-    return result;
+    result->code = ExecutionCode::kInvalidInput;
+    result->message = "trajectory: expected at least one point, got none";
+    return false;
   }
   // Every goal is checked before the first leaves: a bad trajectory sends nothing at all.
   for (std::size_t i = 0; i < trajectory.points.size(); ++i) {
     const JointVector q = WithGripper(trajectory.points[i].positions_rad, gripper_rad);
     if (Status s = CheckLimits(q); !s.ok()) {
-      result.code = ExecutionCode::kLimitViolation;
-      result.message = "trajectory point " + std::to_string(i) + " is outside the joint limits, " +
-                       "nothing sent: " + s.message();
-      return result;
+      result->code = ExecutionCode::kLimitViolation;
+      result->message = "trajectory point " + std::to_string(i) + " is outside the joint limits, " +
+                        "nothing sent: " + s.message();
+      return false;
     }
   }
-  result.last_command_rad = WithGripper(trajectory.points.front().positions_rad, gripper_rad);
-  if (stop_requested()) {
-    StopNow(&result);
-    return result;
-  }
-  if (!ReadChecked(&result)) return result;
-  if (on_cycle) on_cycle(result.last_feedback);
+  return true;
+}
+
+bool TrajectoryExecutor::CheckStart(const JointTrajectory& trajectory,
+                                    ExecutionResult* result) const {
   for (std::size_t j = 0; j < kNumArmJoints; ++j) {
-    const double err = std::abs(result.last_feedback.joints_rad[j] -
-                                trajectory.points.front().positions_rad[j]);
+    const double err =
+        std::abs(result->last_feedback.joints_rad[j] - trajectory.points.front().positions_rad[j]);
     if (err > options_.max_tracking_error_rad) {
-      result.code = ExecutionCode::kTrackingError;
-      result.message = StrFormat(
+      result->code = ExecutionCode::kTrackingError;
+      result->message = StrFormat(
           "%s is at %.4f rad but the trajectory starts at %.4f rad: expected "
           "at most %.3f rad apart",
-          std::string(JointName(j)).c_str(), result.last_feedback.joints_rad[j],
+          std::string(JointName(j)).c_str(), result->last_feedback.joints_rad[j],
           trajectory.points.front().positions_rad[j], options_.max_tracking_error_rad);
-      return result;
+      return false;
     }
   }
-  const std::vector<ServoSegment> segments = ToServoSegments(trajectory);
+  return true;
+}
+
+bool TrajectoryExecutor::FollowSegments(const JointTrajectory& trajectory,
+                                        const std::vector<ServoSegment>& segments,
+                                        double gripper_rad, const FeedbackSink& on_cycle,
+                                        ExecutionResult* result) {
   const int gripper_speed = MovingSpeedUnits(model_.joints[kGripper].max_velocity_rad_per_s);
   const double t0_s = clock_.NowS();
-  JointVector previous_goal = result.last_command_rad;
+  JointVector previous_goal = result->last_command_rad;
   for (std::size_t i = 0; i < segments.size(); ++i) {
     if (!SleepUntilOrStop(t0_s + trajectory.points[i].time_from_start_s)) {
-      StopNow(&result);
-      return result;
+      StopNow(result);
+      return false;
     }
     std::array<int, kNumJoints> speeds;
     const int floor_units = MovingSpeedUnits(options_.min_moving_speed_rad_per_s);
@@ -197,66 +199,89 @@ ExecutionResult TrajectoryExecutor::Execute(
     }
     speeds[kGripper] = gripper_speed;
     const JointVector goal = WithGripper(segments[i].goal_rad, gripper_rad);
-    if (!SendChecked(goal, speeds, &result)) return result;
-    if (!ReadChecked(&result)) return result;
-    if (on_cycle) on_cycle(result.last_feedback);
+    if (!SendChecked(goal, speeds, result)) return false;
+    if (!ReadChecked(result)) return false;
+    if (on_cycle) on_cycle(result->last_feedback);
     for (std::size_t j = 0; j < kNumArmJoints; ++j) {
-      const double err = std::abs(result.last_feedback.joints_rad[j] - previous_goal[j]);
+      const double err = std::abs(result->last_feedback.joints_rad[j] - previous_goal[j]);
       if (err > options_.max_tracking_error_rad) {
-        result.code = ExecutionCode::kTrackingError;
-        result.message = StrFormat(
+        result->code = ExecutionCode::kTrackingError;
+        result->message = StrFormat(
             "%s lags its command by %.4f rad at t = %.3f s: expected at "
             "most %.3f rad",
             std::string(JointName(j)).c_str(), err, trajectory.points[i].time_from_start_s,
             options_.max_tracking_error_rad);
-        return result;
+        return false;
       }
     }
     previous_goal = goal;
   }
-  // Settle on the last point (a single-point trajectory is a "go and hold there").
-  const JointVector final_goal = WithGripper(trajectory.points.back().positions_rad, gripper_rad);
+  return true;
+}
+
+bool TrajectoryExecutor::Settle(const JointVector& final_goal, bool single_point,
+                                const FeedbackSink& on_cycle, ExecutionResult* result) {
   {
     // A single-point trajectory goes there at the joints' speed limits; a longer one re-sends
     // its last goal at the settle speed.
     std::array<int, kNumJoints> speeds;
     for (std::size_t j = 0; j < kNumJoints; ++j) {
-      speeds[j] = MovingSpeedUnits(segments.empty() ? model_.joints[j].max_velocity_rad_per_s
-                                                    : std::min(options_.settle_speed_rad_per_s,
-                                                               model_.joints[j].max_velocity_rad_per_s));
+      speeds[j] =
+          MovingSpeedUnits(single_point ? model_.joints[j].max_velocity_rad_per_s
+                                        : std::min(options_.settle_speed_rad_per_s,
+                                                   model_.joints[j].max_velocity_rad_per_s));
     }
-    if (!SendChecked(final_goal, speeds, &result)) return result;
+    if (!SendChecked(final_goal, speeds, result)) return false;
   }
   const double settle_start_s = clock_.NowS();
   double next_s = settle_start_s;
   for (;;) {
     next_s += options_.control_period_s;
     if (!SleepUntilOrStop(next_s)) {
-      StopNow(&result);
-      return result;
+      StopNow(result);
+      return false;
     }
-    if (!ReadChecked(&result)) return result;
-    if (on_cycle) on_cycle(result.last_feedback);
+    if (!ReadChecked(result)) return false;
+    if (on_cycle) on_cycle(result->last_feedback);
     double worst = 0;
     std::size_t worst_joint = 0;
     for (std::size_t j = 0; j < kNumArmJoints; ++j) {
-      const double err = std::abs(result.last_feedback.joints_rad[j] - final_goal[j]);
+      const double err = std::abs(result->last_feedback.joints_rad[j] - final_goal[j]);
       if (err > worst) {
         worst = err;
         worst_joint = j;
       }
     }
-    if (worst <= options_.settle_tolerance_rad) break;
+    if (worst <= options_.settle_tolerance_rad) return true;
     if (clock_.NowS() - settle_start_s > options_.settle_timeout_s) {
-      result.code = ExecutionCode::kTrackingError;
-      result.message = StrFormat(
+      result->code = ExecutionCode::kTrackingError;
+      result->message = StrFormat(
           "%s did not settle: %.4f rad from its goal after %.2f s, expected "
           "at most %.3f rad",
           std::string(JointName(worst_joint)).c_str(), worst, options_.settle_timeout_s,
           options_.settle_tolerance_rad);
-      return result;
+      return false;
     }
   }
+}
+
+ExecutionResult TrajectoryExecutor::Execute(const JointTrajectory& trajectory, double gripper_rad,
+                                            const FeedbackSink& on_cycle) {
+  ExecutionResult result;
+  if (!CheckTrajectory(trajectory, gripper_rad, &result)) return result;
+  result.last_command_rad = WithGripper(trajectory.points.front().positions_rad, gripper_rad);
+  if (stop_requested()) {
+    StopNow(&result);
+    return result;
+  }
+  if (!ReadChecked(&result)) return result;
+  if (on_cycle) on_cycle(result.last_feedback);
+  if (!CheckStart(trajectory, &result)) return result;
+  const std::vector<ServoSegment> segments = ToServoSegments(trajectory);
+  if (!FollowSegments(trajectory, segments, gripper_rad, on_cycle, &result)) return result;
+  // Settle on the last point (a single-point trajectory is a "go and hold there").
+  const JointVector final_goal = WithGripper(trajectory.points.back().positions_rad, gripper_rad);
+  if (!Settle(final_goal, segments.empty(), on_cycle, &result)) return result;
   result.code = ExecutionCode::kFinished;
   return result;
 }

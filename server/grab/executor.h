@@ -14,6 +14,7 @@
 #include <functional>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "common/status.h"
 #include "drivers/dynamixel/arm_servos.h"
@@ -129,6 +130,19 @@ class TrajectoryExecutor {
   Clock& clock() { return clock_; }
 
  private:
+  using FeedbackSink = std::function<void(const dynamixel::ArmFeedback&)>;
+  // Execute's steps; each returns false when it has filled result with the end of the motion.
+  // Not empty, and every point within the limits (before anything is sent).
+  bool CheckTrajectory(const JointTrajectory& trajectory, double gripper_rad,
+                       ExecutionResult* result) const;
+  // The read-back within max_tracking_error_rad of the first point.
+  bool CheckStart(const JointTrajectory& trajectory, ExecutionResult* result) const;
+  // One write + read-back per segment at its time, each joint within the tracking bound.
+  bool FollowSegments(const JointTrajectory& trajectory, const std::vector<ServoSegment>& segments,
+                      double gripper_rad, const FeedbackSink& on_cycle, ExecutionResult* result);
+  // The last goal re-sent, then every arm joint within settle_tolerance_rad in settle_timeout_s.
+  bool Settle(const JointVector& final_goal, bool single_point, const FeedbackSink& on_cycle,
+              ExecutionResult* result);
   // One cycle's command, checked; then the read-back, checked. Empty result.message: go on.
   bool SendChecked(const JointVector& goal_rad, const std::array<int, kNumJoints>& speeds,
                    ExecutionResult* result);

@@ -101,6 +101,9 @@ struct GrabResult {
   int replans = 0;
 };
 
+//! The state machine's thresholds and tolerances. The shipped values are the `grab:` section of
+//! config/dynamixel_bus*.yaml (grab_config.h reads it); these defaults equal them, for a server
+//! without --bus-config and for tests. docs/GRAB.md says why each number is what it is.
 struct GrabOptions {
   ExecutorOptions executor;
   double approach_distance_m = 0.05;  //!< Pre-grasp this far short of the target [m].
@@ -111,8 +114,19 @@ struct GrabOptions {
   //! A point target takes the detected cylinder within this distance [m]; else it is modelled
   //! as a cylinder of default_target_radius_m.
   double target_association_m = 0.05;
+  //! A track farther than this from the target is someone else: the target counts as unseen
+  //! (3 x target_association_m) [m].
+  double target_reacquire_m = 0.15;
   double default_target_radius_m = 0.015;
   double target_top_z_m = 0.30;  //!< Detected cylinders are obstacles up to this height [m].
+  //! The held cylinder in the planner's model: this tall, padded by held_object_padding_m [m].
+  double held_object_height_m = 0.08;
+  double held_object_padding_m = 0.002;
+  //! The back-out's copy of the placed cylinder is thinner by half the jaw clearance, but never
+  //! thinner than this [m].
+  double placed_min_radius_m = 0.002;
+  //! Obstacles start here when the arm model has no collision section (no ground) [m].
+  double unconfigured_ground_z_m = -0.2;
   double plan_time_budget_s = 1.0;
   double velocity_scaling = 0.5;  //!< Of the configured joint limits, (0, 1].
   double acceleration_scaling = 0.5;
@@ -122,6 +136,8 @@ struct GrabOptions {
   double self_filter_margin_m = 0.02;
   //! A tracked target not seen for this long is lost (the arm hides it as it closes in) [s].
   double target_unseen_timeout_s = 1.0;
+  //! Waiting in PLACE, Place and Stop are checked this often (real time, whatever the clock) [s].
+  double place_poll_period_s = 0.02;
 };
 
 //! What WatchState shows.
@@ -173,28 +189,54 @@ class GrabController {
  private:
   GrabController(const ArmModel& model, ServoIo& io, ScanSource* scans, Clock& clock,
                  GrabOptions options, std::unique_ptr<MotionPlanner> planner);
-  struct Run;  // one grab's working state
+  struct Run;         // one grab's working state (internal/grab_run.h)
+  struct Transition;  // a state's result: the next state and its condition (same header)
+  using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
+
+  // grab_controller.cc: bookkeeping, and the helpers every state uses.
   bool TryBegin(std::string* why_not, bool need_homed);
   void End();
-  void Emit(Run& run, GrabState state, const std::string& condition, const std::string& message,
-            bool final = false, GrabOutcome outcome = GrabOutcome::kSucceeded);
+  void Emit(Run& run, const Transition& t);
   void Observe(const dynamixel::ArmFeedback& fb);
-  // Perception: a fresh scan, detection and tracker update.
+  StatusOr<dynamixel::ArmFeedback> ReadNow();
+  // The state's method for run.state (FAULT never gets here: it is always final).
+  Transition Step(Run& run);
+  // A plan request from q with the grab's time budget, scalings and control period.
+  PlanRequest PlanFrom(const JointVector& q_rad, double jaw_opening_m) const;
+  // Follows a trajectory (gripper held at gripper_rad), or moves only the gripper at full speed.
+  Ending Move(Run& run, const JointTrajectory& trajectory, double gripper_rad);
+  Ending MoveGripperTo(Run& run, double gripper_rad);
+  // Ends a motion that did not finish: STOPPED or FAULT.
+  Transition Interrupted(Run& run, const ExecutionResult& exec);
+  Transition Fault(Run& run, const std::string& condition, const std::string& message,
+                   const JointVector& hold_rad);
+  // Gives up the grab: to NEUTRAL with this condition; NEUTRAL then ends it with outcome.
+  Transition AbortToNeutral(Run& run, const std::string& condition, const std::string& message,
+                            GrabOutcome outcome, const std::string& result_message);
+  // Plans to neutral and goes there (gripper to its neutral angle).
+  // scene: what to keep clear of on the way (none: the arm's own envelope only).
+  Ending GoNeutral(Run& run, const Scene* scene = nullptr);
+
+  // grab_states.cc: one method per state, each returning where to go next.
+  Transition Approach(Run& run);
+  Transition Grip(Run& run);
+  Transition Lift(Run& run);
+  Transition PlaceObject(Run& run);
+  Transition WaitForPlace(Run& run);
+  Transition Release(Run& run);
+  Transition ReturnToNeutral(Run& run);
+  Ending BackOut(Run& run, const Scene& placed, bool* backed_out);
+
+  // grab_target.cc: perception, a fresh scan, detection and tracker update.
   StatusOr<perception::Detection> Look(Run& run);
   // Removes the segments that are the arm itself crossing the scan plane at joints q (the LIDAR
   // sees the upper arm at neutral as a 22 mm "cylinder"), re-choosing the nearest graspable.
   void DropArmSegments(const JointVector& q, perception::Detection* d) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
-  StatusOr<dynamixel::ArmFeedback> ReadNow();
-  // Ends a motion that did not finish: STOPPED or FAULT. Returns the result to hand back.
-  GrabResult Interrupted(Run& run, const ExecutionResult& exec);
-  GrabResult Fault(Run& run, const std::string& condition, const std::string& message,
-                   const JointVector& hold_rad);
-  // Plans to neutral and goes there (gripper to its neutral angle).
-  // scene: what to keep clear of on the way (none: the arm's own envelope only).
-  bool GoNeutral(Run& run, GrabResult* result, const Scene* scene = nullptr);
   Scene BuildScene(const Run& run, int* grasp_index) const;
+  CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,
+                                  double radius_m) const;
 
   const ArmModel& model_;
   ServoIo& io_;

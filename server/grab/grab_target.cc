@@ -1,0 +1,205 @@
+// The grab's target: a fresh scan through perception (the arm's own segments dropped), the
+// request resolved to a cylinder, the track followed between stages, the planner's scene.
+#include <algorithm>
+#include <optional>
+#include <vector>
+
+#include "common/str_format.h"
+#include "server/grab/grab_controller.h"
+#include "server/grab/internal/grab_run.h"
+
+namespace armplan::grab {
+namespace {
+
+// Why a scan has no chosen target: the nearest circle that failed only on reach says why the
+// target is refused (OUT_OF_RANGE); else NOT_FOUND with what the nearest circle was.
+Status NoGraspableTarget(const perception::Detection& detection) {
+  const perception::Target* best = nullptr;
+  for (const perception::Target& t : detection.targets) {
+    if (t.shape == perception::TargetShape::kCircle && (!best || t.reach_m < best->reach_m)) {
+      best = &t;
+    }
+  }
+  if (best && best->verdict == perception::TargetVerdict::kOutOfReach) {
+    return OutOfRangeError("nearest cylinder at (" +
+                           StrFormat("%.3f, %.3f", best->center_arm_m.x(), best->center_arm_m.y()) +
+                           ") m: " + perception::VerdictMessage(*best));
+  }
+  std::string why =
+      StrFormat("no graspable cylinder in the scan (%zu segments)", detection.targets.size());
+  if (best) why += "; nearest cylinder: " + perception::VerdictMessage(*best);
+  return Status(StatusCode::kNotFound, why);
+}
+
+}  // namespace
+
+void GrabController::DropArmSegments(const JointVector& q, perception::Detection* d) const {
+  detector_.MarkArm(q, options_.self_filter_margin_m, d);
+  const perception::Target* chosen = d->chosen();
+  std::vector<perception::Target> kept;
+  int chosen_index = -1;
+  for (const perception::Target& t : d->targets) {
+    if (t.verdict == perception::TargetVerdict::kArm) continue;
+    if (&t == chosen) chosen_index = static_cast<int>(kept.size());
+    kept.push_back(t);
+  }
+  d->targets = std::move(kept);
+  d->chosen_index = chosen_index;
+}
+
+StatusOr<perception::Detection> GrabController::Look(Run& run) {
+  StatusOr<perception::LaserScan> scan = scans_->NextScan();
+  if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
+  StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
+  if (!d.ok()) return d.status();
+  DropArmSegments(run.joints_rad, &*d);
+  run.tracker.Update(*d, scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS());
+  run.detection = *d;
+  return d;
+}
+
+Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
+  const auto jaw_range = model_.JawOpeningRange();
+  double width_m = 2 * options_.default_target_radius_m;
+  std::optional<perception::Detection> detection;
+  if (scans_ != nullptr) {
+    StatusOr<perception::Detection> d = Look(run);
+    if (!d.ok()) return d.status();
+    detection = *d;
+  }
+  if (request.nearest) {
+    if (!detection) {
+      return FailedPreconditionError(
+          "target 'nearest' needs a live scan: expected a LIDAR (--lidar-port), got none");
+    }
+    const perception::Target* chosen = detection->chosen();
+    if (chosen == nullptr) return NoGraspableTarget(*detection);
+    run.target_xy_m = chosen->center_arm_m;
+    run.target_radius_m = chosen->radius_m;
+    width_m = chosen->width_m;
+  } else {
+    if (!request.target_m.allFinite()) {
+      return InvalidArgumentError("target: expected finite coordinates, got NaN or infinity");
+    }
+    run.target_xy_m = request.target_m.head<2>();
+    run.target_radius_m = options_.default_target_radius_m;
+    if (detection) {
+      for (const perception::Target& t : detection->targets) {
+        if (t.shape == perception::TargetShape::kCircle &&
+            (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
+          run.target_xy_m = t.center_arm_m;
+          run.target_radius_m = t.radius_m;
+          width_m = t.width_m;
+          break;
+        }
+      }
+    }
+  }
+  run.jaw_opening_m = std::clamp(width_m + options_.jaw_clearance_m, jaw_range[0], jaw_range[1]);
+  run.gripper_open_rad = model_.GripperAngleFromJawOpening(run.jaw_opening_m);
+  const IkResult ik = kinematics_.SolveFourVector(
+      run.target_xy_m, FourVectorOptions{.jaw_opening_m = run.jaw_opening_m, .wrist_roll_rad = 0});
+  if (!ik.ok()) {
+    return OutOfRangeError(
+        StrFormat("target (%.3f, %.3f) m: ", run.target_xy_m.x(), run.target_xy_m.y()) +
+        ik.Message());
+  }
+  if (request.place_m) {
+    if (!request.place_m->allFinite()) {
+      return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
+    }
+    const IkResult place = kinematics_.SolveFourVector(
+        request.place_m->head<2>(), FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
+    if (!place.ok()) {
+      return OutOfRangeError(
+          StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(), request.place_m->y()) +
+          place.Message());
+    }
+  }
+  run.has_target = true;
+  if (const perception::Track* t = run.tracker.Nearest(run.target_xy_m);
+      t && (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
+    run.track_id = t->id;
+  }
+  return OkStatus();
+}
+
+Status GrabController::UpdateTarget(Run& run, bool* lost) {
+  *lost = false;
+  if (scans_ == nullptr) return OkStatus();
+  StatusOr<perception::Detection> d = Look(run);
+  if (!d.ok()) return d.status();
+  // A point target with nothing seen there at the start is gone to blind (GrabRequest): there is
+  // no track to follow or to lose.
+  if (run.track_id < 0) return OkStatus();
+  const perception::Track* t = run.track_id >= 0 ? run.tracker.Find(run.track_id) : nullptr;
+  if (t == nullptr || t->misses > 0) {
+    // Not seen in this scan (a jump beyond the gate starts a new track): the nearest track that
+    // was seen now takes over.
+    const perception::Track* best = nullptr;
+    for (const perception::Track& c : run.tracker.tracks()) {
+      if (c.misses == 0 && (!best || (c.position_m() - run.target_xy_m).norm() <
+                                         (best->position_m() - run.target_xy_m).norm())) {
+        best = &c;
+      }
+    }
+    t = best;
+  }
+  const double now_s = clock_.NowS();
+  if (t == nullptr || (t->position_m() - run.target_xy_m).norm() > options_.target_reacquire_m) {
+    // The arm itself hides the target from the LIDAR as it closes in (and its own segments are
+    // dropped with whatever they touch): lost only when unseen for a while.
+    // Meanwhile it goes on as last seen (a slowly pushed target keeps moving).
+    if (run.last_seen_s < 0) {
+      run.last_seen_s = now_s;
+      run.seen_xy_m = run.target_xy_m;
+    }
+    run.target_xy_m = run.seen_xy_m + run.seen_velocity_m_per_s * (now_s - run.last_seen_s);
+    *lost = now_s - run.last_seen_s > options_.target_unseen_timeout_s;
+    return OkStatus();
+  }
+  run.last_seen_s = now_s;
+  run.seen_xy_m = t->position_m();
+  run.seen_velocity_m_per_s = t->velocity_m_per_s();
+  run.track_id = t->id;
+  run.target_xy_m = t->position_m();
+  return OkStatus();
+}
+
+CylinderObstacle GrabController::TargetObstacle(const std::string& name,
+                                                const Eigen::Vector2d& xy_m,
+                                                double radius_m) const {
+  CylinderObstacle c;
+  c.name = name;
+  c.x_m = xy_m.x();
+  c.y_m = xy_m.y();
+  c.z_min_m =
+      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  c.z_max_m = options_.target_top_z_m;
+  c.radius_m = radius_m;
+  return c;
+}
+
+Scene GrabController::BuildScene(const Run& run, int* grasp_index) const {
+  Scene scene;
+  *grasp_index = -1;
+  for (const perception::Target& t : run.detection.targets) {
+    if (t.shape != perception::TargetShape::kCircle) continue;
+    CylinderObstacle c = TargetObstacle("cylinder " + std::to_string(scene.cylinders.size()),
+                                        t.center_arm_m, t.radius_m);
+    if (*grasp_index < 0 &&
+        (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
+      *grasp_index = static_cast<int>(scene.cylinders.size());
+      // The track's estimate is newer than any one detection.
+      c = TargetObstacle("target", run.target_xy_m, t.radius_m);
+    }
+    scene.cylinders.push_back(c);
+  }
+  if (*grasp_index < 0) {
+    *grasp_index = static_cast<int>(scene.cylinders.size());
+    scene.cylinders.push_back(TargetObstacle("target", run.target_xy_m, run.target_radius_m));
+  }
+  return scene;
+}
+
+}  // namespace armplan::grab

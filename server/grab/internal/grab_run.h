@@ -1,0 +1,56 @@
+// GrabController's private working state, shared by its three .cc files (not for callers).
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "server/grab/grab_controller.h"
+
+namespace armplan::grab {
+
+inline constexpr std::size_t kGripperJoint = static_cast<std::size_t>(Joint::kGripper);
+
+inline ArmJoints ArmPart(const JointVector& q) { return {q[0], q[1], q[2], q[3]}; }
+
+//! What a state hands the loop in Grab: the state to enter, the named condition that leads
+//! there (docs/GRAB.md lists them) and the numbers behind it. final: the run ends with this
+//! event, run.result holds the outcome.
+struct GrabController::Transition {
+  GrabState next = GrabState::kNeutral;
+  std::string condition;
+  std::string message;
+  bool final = false;
+  GrabOutcome outcome = GrabOutcome::kSucceeded;
+};
+
+struct GrabController::Run {
+  GrabState state = GrabState::kNeutral;
+  EventSink sink;
+  std::function<void(const dynamixel::ArmFeedback&)> progress;  // every read-back, to Observe
+  // The request: where to put it (given, or from Place() in PLACE) and how often to try.
+  std::optional<Eigen::Vector3d> place_m;
+  int max_grip_attempts = 0;
+  // The target.
+  perception::TargetTracker tracker;
+  int track_id = -1;
+  bool has_target = false;
+  Eigen::Vector2d target_xy_m = Eigen::Vector2d::Zero();
+  double target_radius_m = 0;
+  double jaw_opening_m = 0;  // for the approach
+  double gripper_open_rad = 0;
+  perception::Detection detection;  // the latest, for the scene
+  double last_seen_s = -1;          // controller clock when the target was last in a scan
+  Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
+  Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
+  // The motion.
+  JointVector joints_rad{};  // the last read-back
+  PlanResult plan;           // APPROACH's plan: transfer, approach, lift, retreat
+  double grip_rad = 0;       // the gripper goal held from GRIP to RELEASE
+  bool rescan = false;       // APPROACH after a miss: look again before planning
+  bool released = false;     // NEUTRAL after RELEASE (back out first), not after an abort
+  GrabResult result;
+};
+
+}  // namespace armplan::grab
