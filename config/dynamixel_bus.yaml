@@ -6,8 +6,38 @@ latency_allowance_s: 0.004   # added to each reply timeout (FTDI latency timer a
 reopen_interval_s: 0.5       # a port that failed (adapter unplugged) is reopened at most this often
 return_delay_code: 0         # written at start: 2 us units, factory 250 = 500 us
 status_return_level: 2       # written at start: 0 ping only, 1 + read, 2 all
-gripper:
-  load_threshold: 300        # stop closing at this present load (0.1 % units); seed §3.1: tune on the arm
-  moving_speed: 100          # closing speed (0.111 rpm units)
-  close_timeout_s: 3.0
-  poll_period_s: 0.005
+grab:                        # the executor's and the grab state machine's numbers (server/grab/grab_config.h);
+                             # docs/GRAB.md "Thresholds" says why each is what it is
+  executor:
+    control_period_s: 0.02               # one SYNC_WRITE + read-back per cycle
+    max_tracking_error_rad: 0.25         # abort when a joint lags its last command by more
+    settle_tolerance_rad: 0.06           # after the last point; a loaded shoulder sags 0.035
+    settle_timeout_s: 1.0
+    min_moving_speed_rad_per_s: 0.2      # floor on commanded speeds (a lagging servo catches up)
+    settle_speed_rad_per_s: 0.5
+    stop_poll_period_s: 0.002            # Stop lands within this
+    gripper_load_threshold: 300          # present load (0.1 % units) that counts as holding; seed §3.1: tune on the arm
+    gripper_moving_speed_units: 100      # closing speed (0.111 rpm units)
+    gripper_close_timeout_s: 4.0
+    gripper_closed_tolerance_rad: 0.03   # this near the closed limit: closed on nothing
+    gripper_squeeze_rad: 0.1             # held past the contact so the paddles press
+  approach_distance_m: 0.05              # pre-grasp this far short of the target
+  jaw_clearance_m: 0.02                  # jaws open to the target's width + this
+  replan_threshold_m: 0.01               # the target moved farther: re-plan
+  max_replans: 5
+  max_grip_attempts: 2
+  target_association_m: 0.05             # a point target takes the cylinder detected this near
+  target_reacquire_m: 0.15               # a track farther from the target is not it
+  default_target_radius_m: 0.015         # a point target with nothing detected there
+  target_top_z_m: 0.30                   # detected cylinders are obstacles up to this height
+  held_object_height_m: 0.08             # the held cylinder in the planner's model
+  held_object_padding_m: 0.002
+  placed_min_radius_m: 0.002             # floor of the back-out's thinned copy of the placed cylinder
+  unconfigured_ground_z_m: -0.2          # obstacles' bottom when the arm config has no ground
+  plan_time_budget_s: 1.0
+  velocity_scaling: 0.5                  # of the configured joint limits
+  acceleration_scaling: 0.5
+  lift_height_m: 0.04
+  self_filter_margin_m: 0.02             # scan segments this near an arm link are the arm
+  target_unseen_timeout_s: 1.0           # a target hidden this long is lost
+  place_poll_period_s: 0.02              # waiting in PLACE: Place and Stop checked this often

@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
         return Fail("--max-tracking-error-rad: expected (0, 3.14] rad, got '" +
                     std::string(v ? v : "") + "'");
       }
-      motion.grab.executor.max_tracking_error_rad = r;
+      motion.max_tracking_error_rad = r;
     } else if (arg == "--max-planning-time") {
       const char* v = value();
       char* end = nullptr;

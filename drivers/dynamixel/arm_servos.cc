@@ -17,11 +17,6 @@ constexpr int kAddrModel = 0, kAddrReturnDelay = 5, kAddrStatusReturnLevel = 16;
 constexpr int kAddrTorqueEnable = 24, kAddrGoal = 30, kAddrMovingSpeed = 32, kAddrPresent = 36;
 constexpr int kAddrMaxTorque = 14, kAddrTorqueLimit = 34;
 
-double Now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 }  // namespace
 
 bool StartupReport::all_ok() const {
@@ -258,57 +253,6 @@ StatusOr<ArmFeedback> ArmServos::ReadFeedback() {
     }
   }
   return fb;
-}
-
-StatusOr<GripResult> ArmServos::CloseGripperUntilLoad() {
-  const JointSpec& joint = model_.joint(Joint::kGripper);
-  const ServoSpec& spec = joint.servos.front();
-  const int closed_ticks =
-      static_cast<int>(std::lround(JointToTicksExact(model_.servo, spec, joint.min_rad)));
-  StatusOr<int> start = bus_.Read2(spec.id, kAddrPresent);
-  if (!start.ok()) return start.status();
-  // The motor pushes toward the closed end; only load in that direction is the object's grip.
-  const int closing_sign = closed_ticks < *start ? -1 : 1;
-  if (StatusOr<ServoReply> w = bus_.Write1(spec.id, kAddrTorqueEnable, 1); !w.ok()) {
-    return w.status();
-  }
-  if (StatusOr<ServoReply> w = bus_.Write2(spec.id, kAddrMovingSpeed, options_.gripper_moving_speed);
-      !w.ok()) {
-    return w.status();
-  }
-  if (StatusOr<ServoReply> w = bus_.Write2(spec.id, kAddrGoal, closed_ticks); !w.ok()) {
-    return w.status();
-  }
-  const double deadline = Now() + options_.gripper_close_timeout_s;
-  GripResult result;
-  for (;;) {
-    std::this_thread::sleep_for(std::chrono::duration<double>(options_.gripper_poll_period_s));
-    StatusOr<ServoReply> r = bus_.Read(spec.id, kAddrPresent, 6);
-    if (!r.ok()) return r.status();
-    const int position = r->data[0] | (r->data[1] << 8);
-    const int load = ax18a::DecodeSigned(r->data[4] | (r->data[5] << 8));
-    result.gripper_rad = TicksToJoint(model_.servo, spec, position);
-    result.load = load;
-    if (load * closing_sign >= options_.gripper_load_threshold) {
-      // Hold here: pushing on would only squeeze (or tip) the target harder.
-      if (StatusOr<ServoReply> w = bus_.Write2(spec.id, kAddrGoal, position); !w.ok()) {
-        return w.status();
-      }
-      result.load_reached = true;
-      break;
-    }
-    if (std::abs(position - closed_ticks) <= 1) break;  // closed on nothing
-    if (Now() > deadline) {
-      return DeadlineExceededError(StrFormat(
-          "gripper (servo %d) did not close within %.1f s: at %d ticks, goal %d, load %d; "
-          "expected load %d or the closed position",
-          spec.id, options_.gripper_close_timeout_s, position, closed_ticks, load,
-          options_.gripper_load_threshold));
-    }
-  }
-  const double phi = std::clamp(result.gripper_rad, joint.min_rad, joint.max_rad);
-  result.jaw_opening_m = model_.JawOpeningFromGripperAngle(phi);
-  return result;
 }
 
 }  // namespace armplan::dynamixel

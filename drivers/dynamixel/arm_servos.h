@@ -5,7 +5,9 @@
 //   StatusOr<StartupReport> report = arm.Configure();   // return delay 0, status return level
 //   arm.SetGoalJoints(q);                               // one SYNC_WRITE, pairs together
 //   StatusOr<ArmFeedback> fb = arm.ReadFeedback();
-//   StatusOr<GripResult> grip = arm.CloseGripperUntilLoad();
+//
+// Closing the gripper on a load is the grab executor's (server/grab/executor.h): one close loop,
+// at the control rate, under Stop.
 #pragma once
 
 #include <array>
@@ -22,12 +24,6 @@ namespace armplan::dynamixel {
 struct ArmServosOptions {
   int return_delay_code = 0;     //!< Written to every servo at start (2 us units; 0 = fastest).
   int status_return_level = 2;   //!< Written to every servo at start (0, 1 or 2).
-  //! Present-load magnitude at which the gripper stops closing (0.1 % of max torque per unit;
-  //! seed §3.1 says to find it by experiment).
-  int gripper_load_threshold = 300;
-  int gripper_moving_speed = 100;         //!< Closing speed (0.111 rpm per unit).
-  double gripper_close_timeout_s = 3.0;   //!< Give up closing after this long [s].
-  double gripper_poll_period_s = 0.005;   //!< Load polling interval while closing [s].
 };
 
 //! What one servo said at start-up.
@@ -65,13 +61,6 @@ struct ArmFeedback {
   double max_pair_mismatch_rad = 0;
 };
 
-struct GripResult {
-  double jaw_opening_m = 0;   //!< Where the gripper stopped.
-  double gripper_rad = 0;
-  int load = 0;               //!< Signed present load when it stopped.
-  bool load_reached = false;  //!< False: it closed fully (or timed out) without meeting resistance.
-};
-
 class ArmServos {
  public:
   //! bus and model must outlive this object.
@@ -94,9 +83,6 @@ class ArmServos {
   Status SetTorqueEnabled(bool enabled);
   //! Present position, speed and load of every servo (one 6-byte READ each).
   StatusOr<ArmFeedback> ReadFeedback();
-  //! Closes the gripper toward its closed limit until |present load| passes the threshold, then
-  //! holds where it is and reports the jaw opening there.
-  StatusOr<GripResult> CloseGripperUntilLoad();
 
   //! Every servo ID in config order.
   std::vector<int> ServoIds() const;

@@ -1,4 +1,4 @@
-// Strict YAML loading of the Dynamixel bus settings.
+// Strict YAML loading of the Dynamixel bus settings (and of the sections others read from it).
 #include "drivers/dynamixel/bus_config.h"
 
 #include <yaml-cpp/yaml.h>
@@ -9,17 +9,20 @@
 #include <sstream>
 
 namespace armplan::dynamixel {
-namespace {
 
-class Reader {
- public:
-  Reader(const YAML::Node& node, std::string prefix, std::string* error)
-      : node_(node), prefix_(std::move(prefix)), error_(error) {}
+struct ConfigSection::Impl {
+  YAML::Node node;
+  std::string prefix;  // "grab." for keys one level down
+  std::string* error;  // the first failure of the whole file
+  std::set<std::string> seen;
 
+  void Fail(const std::string& key, const std::string& what) {
+    if (error->empty()) *error = prefix + key + ": " + what;
+  }
   template <typename T>
   void Number(const std::string& key, T min, T max, T& out) {
-    seen_.insert(key);
-    const YAML::Node n = node_[key];
+    seen.insert(key);
+    const YAML::Node n = node[key];
     if (!n) return Fail(key, "missing key");
     T v{};
     try {
@@ -34,35 +37,42 @@ class Reader {
     }
     out = v;
   }
-
-  Reader Map(const std::string& key) {
-    seen_.insert(key);
-    const YAML::Node n = node_[key];
-    if (!n || !n.IsMap()) Fail(key, "expected a mapping");
-    return Reader(n && n.IsMap() ? n : YAML::Node(YAML::NodeType::Map), prefix_ + key + ".", error_);
-  }
-
-  void RejectUnknownKeys() {
-    for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
-      if (!seen_.count(k)) Fail(k, "unknown key");
-    }
-  }
-
- private:
-  void Fail(const std::string& key, const std::string& what) {
-    if (error_->empty()) *error_ = prefix_ + key + ": " + what;
-  }
-  YAML::Node node_;
-  std::string prefix_;
-  std::string* error_;
-  std::set<std::string> seen_;
 };
 
-}  // namespace
+ConfigSection::ConfigSection(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ConfigSection::ConfigSection(ConfigSection&&) noexcept = default;
+ConfigSection& ConfigSection::operator=(ConfigSection&&) noexcept = default;
+ConfigSection::~ConfigSection() = default;
 
-StatusOr<DynamixelConfig> ParseDynamixelConfig(std::string_view yaml_text,
-                                               std::string_view source_name) {
+void ConfigSection::Number(const std::string& key, double min, double max, double& out) {
+  impl_->Number(key, min, max, out);
+}
+
+void ConfigSection::Number(const std::string& key, int min, int max, int& out) {
+  impl_->Number(key, min, max, out);
+}
+
+ConfigSection ConfigSection::Map(const std::string& key) {
+  impl_->seen.insert(key);
+  const YAML::Node n = impl_->node[key];
+  if (!n || !n.IsMap()) impl_->Fail(key, "expected a mapping");
+  return ConfigSection(
+      std::make_unique<Impl>(Impl{n && n.IsMap() ? n : YAML::Node(YAML::NodeType::Map),
+                                  impl_->prefix + key + ".",
+                                  impl_->error,
+                                  {}}));
+}
+
+void ConfigSection::RejectUnknownKeys() {
+  for (const auto& kv : impl_->node) {
+    const std::string k = kv.first.as<std::string>();
+    if (!impl_->seen.count(k)) impl_->Fail(k, "unknown key");
+  }
+}
+
+StatusOr<DynamixelConfig> ParseDynamixelConfig(
+    std::string_view yaml_text, std::string_view source_name,
+    const std::function<void(ConfigSection&)>& read_grab) {
   YAML::Node root;
   try {
     root = YAML::Load(std::string(yaml_text));
@@ -72,30 +82,33 @@ StatusOr<DynamixelConfig> ParseDynamixelConfig(std::string_view yaml_text,
   if (!root.IsMap()) return InvalidArgumentError(std::string(source_name) + ": expected a mapping");
   DynamixelConfig c;
   std::string error;
-  Reader top(root, "", &error);
+  ConfigSection top(
+      std::make_unique<ConfigSection::Impl>(ConfigSection::Impl{root, "", &error, {}}));
   top.Number("baud_bps", 9600, 3'000'000, c.baud_bps);
   top.Number("max_attempts", 1, 20, c.bus.max_attempts);
   top.Number("latency_allowance_s", 0.0, 1.0, c.bus.latency_allowance_s);
   top.Number("reopen_interval_s", 0.01, 60.0, c.bus.reopen_interval_s);
   top.Number("return_delay_code", 0, 254, c.arm.return_delay_code);
   top.Number("status_return_level", 0, 2, c.arm.status_return_level);
-  Reader gripper = top.Map("gripper");
-  gripper.Number("load_threshold", 1, 1023, c.arm.gripper_load_threshold);
-  gripper.Number("moving_speed", 0, 1023, c.arm.gripper_moving_speed);
-  gripper.Number("close_timeout_s", 0.01, 60.0, c.arm.gripper_close_timeout_s);
-  gripper.Number("poll_period_s", 0.0, 1.0, c.arm.gripper_poll_period_s);
-  gripper.RejectUnknownKeys();
+  // The executor's and the state machine's numbers: the server reads them (the gripper's close
+  // loop is the executor's, so its load threshold and speed are there too).
+  ConfigSection grab = top.Map("grab");
+  if (read_grab) {
+    read_grab(grab);
+    grab.RejectUnknownKeys();
+  }
   top.RejectUnknownKeys();
   if (!error.empty()) return InvalidArgumentError(std::string(source_name) + ": " + error);
   return c;
 }
 
-StatusOr<DynamixelConfig> LoadDynamixelConfig(const std::string& path) {
+StatusOr<DynamixelConfig> LoadDynamixelConfig(
+    const std::string& path, const std::function<void(ConfigSection&)>& read_grab) {
   std::ifstream in(path);
   if (!in) return NotFoundError(path + ": cannot open");
   std::stringstream text;
   text << in.rdbuf();
-  return ParseDynamixelConfig(text.str(), path);
+  return ParseDynamixelConfig(text.str(), path, read_grab);
 }
 
 }  // namespace armplan::dynamixel

@@ -2,6 +2,7 @@
 add_library(armplan_grab
   clock.cc
   executor.cc
+  grab_config.cc
   grab_controller.cc
   grab_states.cc
   grab_target.cc

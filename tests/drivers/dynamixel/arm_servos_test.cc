@@ -1,5 +1,6 @@
 // ArmServos against the emulator: start-up configuration report, mirrored pairs in one
-// SYNC_WRITE with zero offsets, feedback in joint space, and the load-limited gripper close.
+// SYNC_WRITE with zero offsets, feedback in joint space (the gripper's load-limited close is the
+// grab executor's: tests/server/grab/executor_test.cc).
 #include "drivers/dynamixel/arm_servos.h"
 
 #include <gtest/gtest.h>
@@ -155,52 +156,6 @@ TEST_F(ArmServosTest, TorqueOnAfterAnAlarmShutdownRestoresTheTorqueLimit) {
   StatusOr<ArmFeedback> fb = arm.ReadFeedback();
   ASSERT_TRUE(fb.ok()) << fb.status().ToString();
   EXPECT_NEAR(fb->joints_rad[0], 0.3, 0.02);  // the base moves again
-}
-
-TEST_F(ArmServosTest, GripperStopsWhenLoadPassesTheThreshold) {
-  ArmServosOptions options;
-  options.gripper_load_threshold = 300;
-  ArmServos arm(*bus_, model_, options);
-  ASSERT_TRUE(arm.Configure().ok());
-  ASSERT_TRUE(arm.SetTorqueEnabled(true).ok());
-  ASSERT_TRUE(arm.SetGoalJoints(model_.neutral_rad).ok());  // jaws half open (0.5 rad)
-  WaitUntilStill(arm);
-  // An object touched at gripper angle 0.3 rad: a spring pushing the fingers open (CCW).
-  const ServoSpec& spec = model_.joint(Joint::kGripper).servos.front();
-  const double contact_ticks = JointToTicksExact(model_.servo, spec, 0.3);
-  const double stiffness_per_tick = 0.05;  // fraction of stall torque per tick of squeeze
-  ASSERT_TRUE(emulator_
-                  ->WithPlant(7, [&](Plant& p) {
-                    static_cast<FirstOrderPlant&>(p).SetExternalTorque([=](double ticks) {
-                      return ticks < contact_ticks ? stiffness_per_tick * (contact_ticks - ticks) : 0.0;
-                    });
-                  })
-                  .ok());
-  StatusOr<GripResult> grip = arm.CloseGripperUntilLoad();
-  ASSERT_TRUE(grip.ok()) << grip.status().ToString();
-  EXPECT_TRUE(grip->load_reached);
-  EXPECT_LE(grip->load, -300);  // the motor pushes CW (closing) against the object
-  // It cannot have passed the stall point (torque limit 983/1023 of stall torque), nor stopped
-  // before touching.
-  const double stall_ticks = contact_ticks - (983.0 / 1023.0) / stiffness_per_tick;
-  const double widest = model_.JawOpeningFromGripperAngle(0.3);
-  const double narrowest =
-      model_.JawOpeningFromGripperAngle(TicksToJoint(model_.servo, spec, static_cast<int>(std::floor(stall_ticks))));
-  EXPECT_LE(grip->jaw_opening_m, widest);
-  EXPECT_GE(grip->jaw_opening_m, narrowest);
-  // And it holds there: the goal is now where it stopped.
-  EXPECT_NEAR(TableValue(7, 30, 2), JointToTicksExact(model_.servo, spec, grip->gripper_rad), 0.5);
-}
-
-TEST_F(ArmServosTest, GripperClosesFullyOnNothing) {
-  ArmServosOptions options;
-  options.gripper_moving_speed = 0;  // fastest
-  ArmServos arm(*bus_, model_, options);
-  ASSERT_TRUE(arm.Configure().ok());
-  StatusOr<GripResult> grip = arm.CloseGripperUntilLoad();
-  ASSERT_TRUE(grip.ok()) << grip.status().ToString();
-  EXPECT_FALSE(grip->load_reached);
-  EXPECT_NEAR(grip->jaw_opening_m, model_.JawOpeningRange()[0], 0.002);
 }
 
 }  // namespace

@@ -84,16 +84,17 @@ TEST_F(TwinPipelineTest, ScanDetectSolveApproachGraspLift) {
   }
   const double z_rest_m = twin_->Objects()[0].position_m.z();
 
-  // Grip with the driver's load-limited close... in lockstep: command the close and read the
-  // gripper's load through the bus until it passes the driver's threshold.
+  // Grip as the executor's load-limited close does, in lockstep: command the close and read the
+  // gripper's load through the bus until it passes the shipped threshold
+  // (config/dynamixel_bus.yaml, grab.executor.gripper_load_threshold).
+  constexpr int kGripperLoadThreshold = 300;
   q[4] = model.GripperAngleFromJawOpening(0.03);
   SetGoals(q);
   int load = 0;
-  for (int i = 0; i < 100 && std::abs(load) < dynamixel::ArmServosOptions{}.gripper_load_threshold;
-       ++i) {
+  for (int i = 0; i < 100 && std::abs(load) < kGripperLoadThreshold; ++i) {
     load = Servo(StepAndRead(0.01), 7).load;
   }
-  EXPECT_GE(std::abs(load), dynamixel::ArmServosOptions{}.gripper_load_threshold);
+  EXPECT_GE(std::abs(load), kGripperLoadThreshold);
   go(q, 0.5);
   EXPECT_TRUE(twin_->Objects()[0].grasped);
 

@@ -137,24 +137,6 @@ TEST_F(TwinServoTest, AStalledGripperWarmsUpAndAnIdleServoDoesNot) {
   EXPECT_LE(std::abs(temperature(6) - wrist_before), 1);
 }
 
-TEST_F(TwinServoTest, CloseGripperUntilLoadStopsOnTheCylinderWithTheRunnerInRealTime) {
-  const ArmModel model = armplan::testing::ReferenceModel();
-  Start(model, model, testing::OneCylinderScene());
-  const JointVector q = testing::LevelPose(model, testing::kCylinderAxisM, 0.08);
-  ASSERT_TRUE(twin_->ResetJoints(q).ok());
-  Hold(q, 0);
-  // The threaded runner steps the physics against the wall clock while the driver polls load.
-  TwinRunner runner(twin_, {.speed_factor = 1.0});
-  StatusOr<dynamixel::GripResult> grip = arm_->CloseGripperUntilLoad();
-  ASSERT_TRUE(grip.ok()) << grip.status().ToString();
-  EXPECT_TRUE(grip->load_reached);
-  // The fingers swing on circles (seed Fig. 6): they meet the cylinder's near side a little
-  // before they reach its diameter, and the load threshold stops them there.
-  EXPECT_GT(grip->jaw_opening_m, 0.06 + model.geometry.gripper.finger_width_m - 0.002);
-  EXPECT_LT(grip->jaw_opening_m, 0.08);
-  EXPECT_TRUE(twin_->Objects()[0].grasped) << "both paddles should touch the cylinder";
-}
-
 TEST_F(TwinServoTest, AWrongPairOffsetMakesThePairFightAndShowsUpAsLoad) {
   const ArmModel model = armplan::testing::ReferenceModel();
   auto pair_loads = [&](int offset_ticks) {

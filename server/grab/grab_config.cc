@@ -1,0 +1,72 @@
+// Strict reading of the bus config's `grab:` section: the key table, with the accepted ranges.
+#include "server/grab/grab_config.h"
+
+namespace armplan::grab {
+namespace {
+
+// The ranges refuse what cannot be meant (a negative tolerance, a scaling above 1, a period the
+// executor refuses), not what is merely unusual: the tuned values and their reasons are in
+// docs/GRAB.md.
+void ReadExecutorSection(dynamixel::ConfigSection& s, ExecutorOptions* o) {
+  s.Number("control_period_s", 0.001, 0.5, o->control_period_s);
+  s.Number("max_tracking_error_rad", 0.01, 3.14, o->max_tracking_error_rad);
+  s.Number("settle_tolerance_rad", 0.001, 0.5, o->settle_tolerance_rad);
+  s.Number("settle_timeout_s", 0.01, 60.0, o->settle_timeout_s);
+  s.Number("min_moving_speed_rad_per_s", 0.0, 10.0, o->min_moving_speed_rad_per_s);
+  s.Number("settle_speed_rad_per_s", 0.01, 10.0, o->settle_speed_rad_per_s);
+  s.Number("stop_poll_period_s", 0.0, 0.5, o->stop_poll_period_s);
+  s.Number("gripper_load_threshold", 1, 1023, o->gripper_load_threshold);
+  s.Number("gripper_moving_speed_units", 0, 1023, o->gripper_moving_speed_units);
+  s.Number("gripper_close_timeout_s", 0.01, 60.0, o->gripper_close_timeout_s);
+  s.Number("gripper_closed_tolerance_rad", 0.001, 0.5, o->gripper_closed_tolerance_rad);
+  s.Number("gripper_squeeze_rad", 0.0, 0.5, o->gripper_squeeze_rad);
+  s.RejectUnknownKeys();
+}
+
+}  // namespace
+
+void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
+  dynamixel::ConfigSection executor = s.Map("executor");
+  ReadExecutorSection(executor, &o->executor);
+  s.Number("approach_distance_m", 0.0, 0.2, o->approach_distance_m);
+  s.Number("jaw_clearance_m", 0.0, 0.1, o->jaw_clearance_m);
+  s.Number("replan_threshold_m", 0.001, 0.2, o->replan_threshold_m);
+  s.Number("max_replans", 0, 100, o->max_replans);
+  s.Number("max_grip_attempts", 1, 20, o->max_grip_attempts);
+  s.Number("target_association_m", 0.001, 0.5, o->target_association_m);
+  s.Number("target_reacquire_m", 0.001, 1.0, o->target_reacquire_m);
+  s.Number("default_target_radius_m", 0.001, 0.1, o->default_target_radius_m);
+  s.Number("target_top_z_m", 0.0, 2.0, o->target_top_z_m);
+  s.Number("held_object_height_m", 0.0, 1.0, o->held_object_height_m);
+  s.Number("held_object_padding_m", 0.0, 0.05, o->held_object_padding_m);
+  s.Number("placed_min_radius_m", 0.0, 0.05, o->placed_min_radius_m);
+  s.Number("unconfigured_ground_z_m", -2.0, 0.0, o->unconfigured_ground_z_m);
+  s.Number("plan_time_budget_s", 0.01, 60.0, o->plan_time_budget_s);
+  s.Number("velocity_scaling", 0.01, 1.0, o->velocity_scaling);
+  s.Number("acceleration_scaling", 0.01, 1.0, o->acceleration_scaling);
+  s.Number("lift_height_m", 0.0, 0.3, o->lift_height_m);
+  s.Number("self_filter_margin_m", 0.0, 0.2, o->self_filter_margin_m);
+  s.Number("target_unseen_timeout_s", 0.0, 60.0, o->target_unseen_timeout_s);
+  s.Number("place_poll_period_s", 0.001, 1.0, o->place_poll_period_s);
+}
+
+StatusOr<dynamixel::DynamixelConfig> LoadBusAndGrabConfig(const std::string& path,
+                                                          GrabOptions* grab) {
+  GrabOptions read = *grab;
+  StatusOr<dynamixel::DynamixelConfig> c = dynamixel::LoadDynamixelConfig(
+      path, [&read](dynamixel::ConfigSection& s) { ReadGrabSection(s, &read); });
+  if (c.ok()) *grab = read;  // all or nothing
+  return c;
+}
+
+StatusOr<dynamixel::DynamixelConfig> ParseBusAndGrabConfig(std::string_view yaml_text,
+                                                           std::string_view source_name,
+                                                           GrabOptions* grab) {
+  GrabOptions read = *grab;
+  StatusOr<dynamixel::DynamixelConfig> c = dynamixel::ParseDynamixelConfig(
+      yaml_text, source_name, [&read](dynamixel::ConfigSection& s) { ReadGrabSection(s, &read); });
+  if (c.ok()) *grab = read;
+  return c;
+}
+
+}  // namespace armplan::grab
