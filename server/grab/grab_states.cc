@@ -31,7 +31,7 @@ JointTrajectory Reversed(const JointTrajectory& t) {
 GrabController::Transition GrabController::Approach(Run& run) {
   if (run.rescan) {  // back here after a miss: where is it now?
     run.rescan = false;
-    bool lost = false;  // a miss that hid it is no reason to stop: the plan has its last position
+    bool lost = false;  // not judged here: the look after the transfer decides, as at first
     if (Status s = UpdateTarget(run, &lost); !s.ok()) {
       return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
     }
