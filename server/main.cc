@@ -142,7 +142,7 @@ armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv,
     if (!mode.ok()) return armplan::InvalidArgumentError("--stop-mode: " + mode.status().message());
     f->motion.stop_mode = *mode;
   } else if (arg == "--max-tracking-error-rad") {
-    ASSIGN_OR_RETURN(f->motion.grab.executor.max_tracking_error_rad,
+    ASSIGN_OR_RETURN(f->motion.max_tracking_error_rad,
                      ParseReal(arg, value(), 0, 3.14, "(0, 3.14] rad"));
   } else if (arg == "--max-planning-time") {
     // Any number: ServiceLimits::Validate says what is allowed.

@@ -5,6 +5,7 @@
 //   service->AttachServos(m);
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "server/grab/executor.h"
