@@ -34,9 +34,10 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
       return std::string(name) + ": expected a value in (0, 1], got " + StrFormat("%.4g", v);
     }
   }
-  if (!std::isfinite(req.control_period_s) || req.control_period_s <= 0 ||
-      req.control_period_s > 1) {
-    return "control period: expected a value in (0, 1] s, got " +
+  // At least 1 ms: a finer trajectory is no smoother at the servos' 20 ms cycle, only larger
+  // (a 1 s plan at 1 us would be a million points).
+  if (!(req.control_period_s >= 0.001 && req.control_period_s <= 1)) {
+    return "control period: expected a value in [0.001, 1] s, got " +
            StrFormat("%.4g", req.control_period_s);
   }
   if (req.grasp_cylinder_index < -1 ||

@@ -19,6 +19,7 @@
 #include "drivers/dynamixel/bus_config.h"
 #include "drivers/serial/port.h"
 #include "server/grab/clock.h"
+#include "server/grab/grab_config.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
 #include "server/rpc/arm_planner_service.h"
@@ -159,9 +160,10 @@ ArmPlannerService::~ArmPlannerService() = default;
 
 Status ArmPlannerService::AttachServos(const MotionOptions& options) {
   dynamixel::DynamixelConfig config;
+  grab::GrabOptions grab_options = options.grab;
   if (!options.bus_config_path.empty()) {
     StatusOr<dynamixel::DynamixelConfig> c =
-        dynamixel::LoadDynamixelConfig(options.bus_config_path);
+        grab::LoadBusAndGrabConfig(options.bus_config_path, &grab_options);
     if (!c.ok()) return c.status();
     config = *c;
   }
@@ -179,10 +181,10 @@ Status ArmPlannerService::AttachServos(const MotionOptions& options) {
                report->ToString().c_str());
   m->io = std::make_unique<grab::ArmServosIo>(*m->servos);
   if (lidar_) m->scans = std::make_unique<grab::UrgScanSource>(*lidar_, lidar_mutex_);
-  grab::GrabOptions grab_options = options.grab;
   grab_options.executor.stop_mode = options.stop_mode;
-  grab_options.executor.gripper_load_threshold = config.arm.gripper_load_threshold;
-  grab_options.executor.gripper_moving_speed_units = config.arm.gripper_moving_speed;
+  if (options.max_tracking_error_rad) {
+    grab_options.executor.max_tracking_error_rad = *options.max_tracking_error_rad;
+  }
   StatusOr<std::unique_ptr<grab::GrabController>> controller =
       grab::GrabController::Create(model_, *m->io, m->scans.get(), m->clock, grab_options);
   if (!controller.ok()) return controller.status();

@@ -17,7 +17,10 @@ struct MotionOptions {
   std::string servo_port;       //!< USB2Dynamixel device or an emulator's pty link.
   std::string bus_config_path;  //!< config/dynamixel_bus.yaml; "" uses its defaults.
   grab::StopMode stop_mode = grab::StopMode::kHoldPosition;  //!< Stop without a mode.
-  grab::GrabOptions grab;        //!< Executor and state machine settings.
+  //! Executor and state machine settings without a bus config (its `grab:` section replaces them).
+  grab::GrabOptions grab;
+  //! --max-tracking-error-rad: over the bus config's [rad].
+  std::optional<double> max_tracking_error_rad;
   double health_period_s = 0.5;  //!< How often an idle server checks that the servos answer.
 };
 

@@ -10,7 +10,7 @@ endif()
 function(armplan_add_fuzzer name runs)
   cmake_parse_arguments(PARSE_ARGV 2 arg "" "" "LIBS")
   add_executable(armplan_fuzz_${name} ${arg_UNPARSED_ARGUMENTS}
-                 ${PROJECT_SOURCE_DIR}/planner/common/status.cc)
+                 ${PROJECT_SOURCE_DIR}/common/status.cc ${PROJECT_SOURCE_DIR}/common/str_format.cc)
   target_include_directories(armplan_fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(armplan_fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(armplan_fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
