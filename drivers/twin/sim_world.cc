@@ -46,7 +46,10 @@ StatusOr<std::unique_ptr<SimWorld>> SimWorld::Start(const ArmModel& model,
     // out of a start in collision. Goals at neutral, then torque on, through the bus itself.
     auto port = serial::Port::Open(w->bus_->slave_path(), 1'000'000);
     if (!port.ok()) return port.status();
-    dynamixel::Bus bus(std::move(*port));
+    // The reply allowance of the sim bus config (config/dynamixel_bus_sim.yaml): the emulator
+    // answers from the twin's thread, which a loaded host may not schedule within the 4 ms of
+    // real hardware.
+    dynamixel::Bus bus(std::move(*port), {.max_attempts = 5, .latency_allowance_s = 0.05});
     dynamixel::ArmServos servos(bus, model);
     if (Status s = servos.SetGoalJoints(model.neutral_rad); !s.ok()) return s;
     if (Status s = servos.SetTorqueEnabled(true); !s.ok()) return s;
