@@ -250,7 +250,7 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
 }
 
 void PrintBanner(const armplan::ArmModel& model, const Flags& f, bool token) {
-  const armplan::ArmKinematics kin(model);
+  const armplan::kinematics::ArmKinematics kin(model);
   const auto jaw = model.JawOpeningRange();
   std::fprintf(stderr,
                "armplan-server %s: config %s (arm %s, servo %s, reach %.3f m from the shoulder, "

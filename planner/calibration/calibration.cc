@@ -16,7 +16,7 @@
 #include "common/str_format.h"
 #include "planner/calibration/internal/calibration_model.h"
 
-namespace armplan {
+namespace armplan::calibration {
 namespace {
 
 using P = CalibrationParam;
@@ -278,4 +278,4 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
   return MakeReport(nominal, fit, p, r, j, ssr_before, ssr, at_optimum.condition);
 }
 
-}  // namespace armplan
+}  // namespace armplan::calibration

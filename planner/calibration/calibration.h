@@ -19,7 +19,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 
-namespace armplan {
+namespace armplan::calibration {
 
 //! Where an observation was measured.
 enum class SampleFrame : int {
@@ -120,4 +120,4 @@ StatusOr<std::vector<CalibrationSample>> ParseCalibrationCsv(std::string_view te
 StatusOr<std::vector<CalibrationSample>> ReadCalibrationCsv(const std::string& path,
                                                             const ArmModel& nominal);
 
-}  // namespace armplan
+}  // namespace armplan::calibration

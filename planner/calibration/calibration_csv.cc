@@ -12,7 +12,7 @@
 #include "planner/calibration/calibration.h"
 #include "planner/model/servo_map.h"
 
-namespace armplan {
+namespace armplan::calibration {
 namespace {
 
 using Columns = std::map<std::string, int>;  // column name -> index in the row
@@ -188,4 +188,4 @@ StatusOr<std::vector<CalibrationSample>> ReadCalibrationCsv(const std::string& p
   return ParseCalibrationCsv(text.str(), path, nominal);
 }
 
-}  // namespace armplan
+}  // namespace armplan::calibration

@@ -9,7 +9,7 @@
 
 #include <cmath>
 
-namespace armplan {
+namespace armplan::calibration {
 
 Params NominalParams(const ArmModel& m) {
   Params p{};
@@ -146,4 +146,4 @@ Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSampl
   return {res[0], res[1], s.lidar ? 0.0 : res[2]};
 }
 
-}  // namespace armplan
+}  // namespace armplan::calibration

@@ -10,7 +10,7 @@
 #include "common/str_format.h"
 #include "planner/calibration/internal/calibration_model.h"
 
-namespace armplan {
+namespace armplan::calibration {
 namespace {
 
 using P = CalibrationParam;
@@ -128,4 +128,4 @@ std::string CalibrationReport::Summary() const {
   return o.str();
 }
 
-}  // namespace armplan
+}  // namespace armplan::calibration

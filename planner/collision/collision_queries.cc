@@ -11,7 +11,7 @@
 
 #include "planner/collision/internal/collision_world_impl.h"
 
-namespace armplan {
+namespace armplan::collision {
 namespace {
 
 using Eigen::Matrix3d;
@@ -110,7 +110,7 @@ bool TreeCallback(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b, void* data
 }  // namespace
 
 inline ArmPose CollisionWorld::Impl::Pose(const ArmJoints& q) const {
-  const LinkFrames f = kin.Frames(q, gripper_reach_m);
+  const kinematics::LinkFrames f = kin.Frames(q, gripper_reach_m);
   const GripperGeometry& g = model.geometry.gripper;
   ArmPose p;
   const Vector3d shoulder = f.upper_arm.translation(), elbow = f.forearm.translation(),
@@ -357,4 +357,4 @@ double CollisionWorld::YawLeverArm_m(const ArmJoints& q) const {
   return r;
 }
 
-}  // namespace armplan
+}  // namespace armplan::collision

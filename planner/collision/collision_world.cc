@@ -9,7 +9,7 @@
 #include "common/str_format.h"
 #include "planner/collision/internal/collision_world_impl.h"
 
-namespace armplan {
+namespace armplan::collision {
 namespace {
 
 using Eigen::Matrix3d;
@@ -267,7 +267,7 @@ std::array<double, kNumArmJoints> CollisionWorld::JointLeverArms_m() const {
   return {from_yaw, from_shoulder, from_elbow, from_axis};
 }
 
-const ArmKinematics& CollisionWorld::kinematics() const { return impl_->kin; }
+const kinematics::ArmKinematics& CollisionWorld::kinematics() const { return impl_->kin; }
 std::uint64_t CollisionWorld::num_checks() const { return impl_->checks; }
 
-}  // namespace armplan
+}  // namespace armplan::collision

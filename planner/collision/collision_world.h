@@ -23,7 +23,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 
-namespace armplan {
+namespace armplan::collision {
 
 //! A vertical cylinder standing in the arm base frame (a perception target or an obstacle).
 struct CylinderObstacle {
@@ -133,7 +133,7 @@ class CollisionWorld {
   //! axis at q [m]: the base yaw's lever arm at q, never more than JointLeverArms_m()[0].
   double YawLeverArm_m(const ArmJoints& q) const;
 
-  const ArmKinematics& kinematics() const;
+  const kinematics::ArmKinematics& kinematics() const;
   //! States checked since creation (IsValid, Check and Clearance calls).
   std::uint64_t num_checks() const;
 
@@ -144,4 +144,4 @@ class CollisionWorld {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace armplan
+}  // namespace armplan::collision

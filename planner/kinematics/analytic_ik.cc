@@ -15,7 +15,7 @@
 #include "common/str_format.h"
 #include "planner/kinematics/arm_kinematics.h"
 
-namespace armplan {
+namespace armplan::kinematics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -288,4 +288,4 @@ IkResult ArmKinematics::SolveFourVector(const Eigen::Vector2d& xy,
   return result;
 }
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

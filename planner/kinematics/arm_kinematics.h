@@ -19,10 +19,7 @@
 
 #include "planner/model/arm_model.h"
 
-namespace armplan {
-
-//! Arm joint angles [rad] in Joint order: base_yaw, shoulder, elbow, wrist_roll.
-using ArmJoints = std::array<double, kNumArmJoints>;
+namespace armplan::kinematics {
 
 //! Which of the (up to) four inverse-kinematics solutions a configuration is.
 //! Front: the arm faces the target (base yaw = atan2(y, x)); back: it faces away and reaches
@@ -153,4 +150,4 @@ class ArmKinematics {
   std::array<double, 2> jaw_range_m_;
 };
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

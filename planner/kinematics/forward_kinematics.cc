@@ -11,7 +11,7 @@
 
 #include "planner/kinematics/arm_kinematics.h"
 
-namespace armplan {
+namespace armplan::kinematics {
 
 ArmKinematics::ArmKinematics(const ArmModel& model) : model_(model) {
   const ArmGeometry& g = model_.geometry;
@@ -88,4 +88,4 @@ double ArmKinematics::MaxReachFromShoulder(double d_m) const {
   return b_m_ + std::hypot(c_new_m_, d_m);
 }
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

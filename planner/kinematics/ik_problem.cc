@@ -9,7 +9,7 @@
 
 #include "planner/model/servo_map.h"
 
-namespace armplan {
+namespace armplan::kinematics {
 
 IkRefiner::Problem::Problem(const ArmKinematics& k)
     : kin(k), reach(nlopt::LD_SLSQP, kNumVars), prefer(nlopt::LD_SLSQP, kNumVars) {
@@ -203,4 +203,4 @@ void IkRefiner::Problem::QuantizeToTicks(const Vars& q, IkSolveResult* r) {
   }
 }
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

@@ -17,7 +17,7 @@
 #include "common/str_format.h"
 #include "planner/kinematics/internal/ik_problem.h"
 
-namespace armplan {
+namespace armplan::kinematics {
 namespace {
 
 // Fills *out and returns true when the request is malformed (INVALID_INPUT) or asks for a wrist
@@ -197,4 +197,4 @@ IkSolveResult IkRefiner::Run(const IkRequest& req, bool use_analytic) {
   return out;
 }
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

@@ -23,7 +23,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 
-namespace armplan {
+namespace armplan::kinematics {
 
 //! What the target is.
 enum class IkTargetKind : std::uint8_t {
@@ -148,4 +148,4 @@ class IkRefiner {
   std::unique_ptr<Problem> problem_;
 };
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

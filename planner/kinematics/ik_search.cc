@@ -7,7 +7,7 @@
 
 #include "planner/kinematics/internal/ik_problem.h"
 
-namespace armplan {
+namespace armplan::kinematics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -184,4 +184,4 @@ void IkRefiner::Problem::ClassifyFailure(const IkRequest& req, IkSolveResult* ou
   }
 }
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

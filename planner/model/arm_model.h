@@ -29,6 +29,8 @@ namespace armplan {
 enum class Joint : int { kBaseYaw = 0, kShoulder = 1, kElbow = 2, kWristRoll = 3, kGripper = 4 };
 //! Joints that move the gripper centre or its orientation (the gripper's jaw is separate).
 inline constexpr std::size_t kNumArmJoints = 4;
+//! Arm joint angles [rad] in Joint order: base_yaw, shoulder, elbow, wrist_roll.
+using ArmJoints = std::array<double, kNumArmJoints>;
 inline constexpr std::size_t kNumJoints = 5;
 
 //! Config key of a joint, e.g. "shoulder".

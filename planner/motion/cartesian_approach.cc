@@ -8,12 +8,13 @@
 
 #include "planner/motion/internal/motion_planner_impl.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 // IK samples along the radial line from the pre-grasp to the grasp on the pre-grasp's branch,
 // each step motion-checked with finger contact allowed on the grasp target.
-std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const IkSolution& pre,
-                                          const IkSolution& grasp, std::vector<ArmJoints>* out) {
+std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const kinematics::IkSolution& pre,
+                                          const kinematics::IkSolution& grasp,
+                                          std::vector<ArmJoints>* out) {
   const PlanGoal& g = req.goal;
   const Eigen::Vector2d xy = g.grasp_xy_m;
   const double r = xy.norm();
@@ -21,23 +22,23 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const IkSoluti
   const int n = std::max(1, static_cast<int>(std::ceil(d / req.approach_step_m)));
   const Eigen::Vector3d a = pre.gripper_center_m, b = grasp.gripper_center_m;
   const Eigen::Vector3d dir = (b - a).normalized();
-  const ArmKinematics& kin = world.kinematics();
-  FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
-                        .wrist_roll_rad = g.wrist_roll_rad,
-                        .allow_back = g.allow_back};
+  const kinematics::ArmKinematics& kin = world.kinematics();
+  kinematics::FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                                    .wrist_roll_rad = g.wrist_roll_rad,
+                                    .allow_back = g.allow_back};
   out->assign(1, pre.joints_rad);
   world.AllowFingerContact(req.grasp_cylinder_index);
   std::string error;
   for (int k = 1; k <= n && error.empty(); ++k) {
     const double reach = r - d + d * k / n;
-    IkResult ik = kin.SolveFourVector(xy * (reach / r), opt);
-    const IkSolution* same = nullptr;
-    for (const IkSolution& s : ik.solutions()) {
+    kinematics::IkResult ik = kin.SolveFourVector(xy * (reach / r), opt);
+    const kinematics::IkSolution* same = nullptr;
+    for (const kinematics::IkSolution& s : ik.solutions()) {
       if (s.branch == pre.branch) same = &s;
     }
     if (!same) {
-      error = "approach: no " + std::string(IkBranchName(pre.branch)) + " solution at reach " +
-              StrFormat("%.4g", reach) + " m: " + ik.Message();
+      error = "approach: no " + std::string(kinematics::IkBranchName(pre.branch)) +
+              " solution at reach " + StrFormat("%.4g", reach) + " m: " + ik.Message();
       break;
     }
     const Eigen::Vector3d off = same->gripper_center_m - a;
@@ -64,16 +65,16 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const IkSoluti
 std::string MotionPlanner::Impl::CartesianLine(const PlanRequest& req, const Eigen::Vector3d& from,
                                                const Eigen::Vector3d& to, const char* what,
                                                std::vector<ArmJoints>* out) const {
-  const ArmKinematics& kin = world.kinematics();
-  const ThreeVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
-                               .wrist_roll_rad = req.goal.wrist_roll_rad,
-                               .allow_back = req.goal.allow_back};
+  const kinematics::ArmKinematics& kin = world.kinematics();
+  const kinematics::ThreeVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                                           .wrist_roll_rad = req.goal.wrist_roll_rad,
+                                           .allow_back = req.goal.allow_back};
   const int n = std::max(1, static_cast<int>(std::ceil((to - from).norm() / req.approach_step_m)));
   for (int k = 1; k <= n; ++k) {
     const Eigen::Vector3d p = from + (to - from) * (static_cast<double>(k) / n);
-    IkResult ik = kin.SolveThreeVector(p, opt);
-    const IkSolution* best = nullptr;
-    for (const IkSolution& s : ik.solutions()) {
+    kinematics::IkResult ik = kin.SolveThreeVector(p, opt);
+    const kinematics::IkSolution* best = nullptr;
+    for (const kinematics::IkSolution& s : ik.solutions()) {
       if (!best ||
           JointDistance(s.joints_rad, out->back()) < JointDistance(best->joints_rad, out->back()))
         best = &s;
@@ -81,7 +82,7 @@ std::string MotionPlanner::Impl::CartesianLine(const PlanRequest& req, const Eig
     if (!best)
       return std::string(what) + ": no IK solution at height " + StrFormat("%.4g", p.z()) +
              " m: " + ik.Message();
-    const double tilt = std::abs(ArmKinematics::GripperTilt(best->joints_rad));
+    const double tilt = std::abs(kinematics::ArmKinematics::GripperTilt(best->joints_rad));
     if (tilt > req.max_lift_tilt_rad) {
       return std::string(what) + ": the gripper would tilt " + StrFormat("%.4g", tilt) +
              " rad; the bound is " + StrFormat("%.4g", req.max_lift_tilt_rad) + " rad";
@@ -101,7 +102,7 @@ std::string MotionPlanner::Impl::CartesianLine(const PlanRequest& req, const Eig
 std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const ArmJoints& grasp,
                                                 std::vector<ArmJoints>* lift,
                                                 std::vector<ArmJoints>* retreat) {
-  Scene held = req.scene;
+  collision::Scene held = req.scene;
   held.cylinders.erase(held.cylinders.begin() + req.grasp_cylinder_index);
   held.attached = req.held_object;
   if (Status s = world.SetScene(held, req.jaw_opening_m); !s.ok())
@@ -126,4 +127,4 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
   return why;
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

@@ -6,12 +6,12 @@
 
 #include "planner/motion/internal/motion_planner_impl.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCandidate>* goals,
                                     std::string* msg) {
   const PlanGoal& g = req.goal;
-  std::vector<IkSolution> pre_solutions, grasp_solutions;
+  std::vector<kinematics::IkSolution> pre_solutions, grasp_solutions;
   if (g.kind == PlanGoal::Kind::kJoints) {
     if (std::string v = LimitsViolation(g.joints_rad); !v.empty()) {
       *msg = "goal: " + v;
@@ -26,7 +26,7 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
     return PlanCode::kSuccess;
   }
   if (g.kind == PlanGoal::Kind::kPosition) {
-    IkResult ik =
+    kinematics::IkResult ik =
         world.kinematics().SolveThreeVector(g.position_m, {.jaw_opening_m = req.jaw_opening_m,
                                                            .wrist_roll_rad = g.wrist_roll_rad,
                                                            .allow_back = g.allow_back});
@@ -46,12 +46,11 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
 
 // The pre-grasp (approach_distance_m short of the grasp along the radial line) and the grasp
 // by four-vector IK, paired by branch: pre[k] and grasp[k] are on the same branch.
-PlanCode MotionPlanner::Impl::LevelGraspBranches(const PlanRequest& req,
-                                                 std::vector<IkSolution>* pre_solutions,
-                                                 std::vector<IkSolution>* grasp_solutions,
-                                                 std::string* msg) const {
+PlanCode MotionPlanner::Impl::LevelGraspBranches(
+    const PlanRequest& req, std::vector<kinematics::IkSolution>* pre_solutions,
+    std::vector<kinematics::IkSolution>* grasp_solutions, std::string* msg) const {
   const PlanGoal& g = req.goal;
-  const ArmKinematics& kin = world.kinematics();
+  const kinematics::ArmKinematics& kin = world.kinematics();
   const double r = g.grasp_xy_m.norm();
   if (r <= g.approach_distance_m + 1e-6) {
     *msg = "grasp point " + StrFormat("%.4g", r) +
@@ -59,17 +58,18 @@ PlanCode MotionPlanner::Impl::LevelGraspBranches(const PlanRequest& req,
            StrFormat("%.4g", g.approach_distance_m) + " m";
     return PlanCode::kNoIkSolution;
   }
-  FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
-                        .wrist_roll_rad = g.wrist_roll_rad,
-                        .allow_back = g.allow_back,
-                        .min_height_m = g.min_height_m,
-                        .max_height_m = g.max_height_m};
-  IkResult grasp = kin.SolveFourVector(g.grasp_xy_m, opt);
+  kinematics::FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                                    .wrist_roll_rad = g.wrist_roll_rad,
+                                    .allow_back = g.allow_back,
+                                    .min_height_m = g.min_height_m,
+                                    .max_height_m = g.max_height_m};
+  kinematics::IkResult grasp = kin.SolveFourVector(g.grasp_xy_m, opt);
   opt.min_height_m = -std::numeric_limits<double>::infinity();
   opt.max_height_m = std::numeric_limits<double>::infinity();
-  IkResult pre = kin.SolveFourVector(g.grasp_xy_m * ((r - g.approach_distance_m) / r), opt);
-  for (const IkSolution& p : pre.solutions()) {
-    for (const IkSolution& s : grasp.solutions()) {
+  kinematics::IkResult pre =
+      kin.SolveFourVector(g.grasp_xy_m * ((r - g.approach_distance_m) / r), opt);
+  for (const kinematics::IkSolution& p : pre.solutions()) {
+    for (const kinematics::IkSolution& s : grasp.solutions()) {
       if (s.branch == p.branch) {
         pre_solutions->push_back(p);
         grasp_solutions->push_back(s);
@@ -89,14 +89,14 @@ PlanCode MotionPlanner::Impl::LevelGraspBranches(const PlanRequest& req,
 
 // The branches whose goal (and approach, when asked) is free; the message names the first
 // refused branch when none is.
-PlanCode MotionPlanner::Impl::FreeBranches(const PlanRequest& req,
-                                           const std::vector<IkSolution>& pre_solutions,
-                                           const std::vector<IkSolution>& grasp_solutions,
-                                           std::vector<GoalCandidate>* goals, std::string* msg) {
+PlanCode MotionPlanner::Impl::FreeBranches(
+    const PlanRequest& req, const std::vector<kinematics::IkSolution>& pre_solutions,
+    const std::vector<kinematics::IkSolution>& grasp_solutions, std::vector<GoalCandidate>* goals,
+    std::string* msg) {
   std::string first_reason;
   for (std::size_t k = 0; k < pre_solutions.size(); ++k) {
-    const IkSolution& s = pre_solutions[k];
-    const std::string branch = IkBranchName(s.branch);
+    const kinematics::IkSolution& s = pre_solutions[k];
+    const std::string branch = kinematics::IkBranchName(s.branch);
     if (!world.IsValid(s.joints_rad)) {
       if (first_reason.empty()) {
         first_reason = branch + " " + JointsText(s.joints_rad) + ": " +
@@ -122,4 +122,4 @@ PlanCode MotionPlanner::Impl::FreeBranches(const PlanRequest& req,
   return PlanCode::kSuccess;
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

@@ -14,7 +14,7 @@
 #include "common/str_format.h"
 #include "planner/motion/internal/motion_planner_impl.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 const char* PlanCodeName(PlanCode code) {
   switch (code) {
@@ -71,7 +71,7 @@ PlanGoal PlanGoal::LevelGrasp(const Eigen::Vector2d& xy_m, double approach_dista
   return g;
 }
 StatusOr<std::unique_ptr<MotionPlanner>> MotionPlanner::Create(const ArmModel& model) {
-  StatusOr<CollisionWorld> world = CollisionWorld::Create(model);
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model);
   if (!world.ok()) return world.status();
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
   auto impl = std::make_unique<Impl>(model, std::move(*world));
@@ -83,7 +83,7 @@ StatusOr<std::unique_ptr<MotionPlanner>> MotionPlanner::Create(const ArmModel& m
 MotionPlanner::MotionPlanner(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 MotionPlanner::~MotionPlanner() = default;
 const ArmModel& MotionPlanner::model() const { return impl_->model; }
-const CollisionWorld& MotionPlanner::world() const { return impl_->world; }
+const collision::CollisionWorld& MotionPlanner::world() const { return impl_->world; }
 int MotionPlanner::MotionSteps(const ArmJoints& a, const ArmJoints& b) const {
   return impl_->Steps(a, b);
 }
@@ -236,7 +236,7 @@ void MotionPlanner::Impl::FillPathStats(const PlanRequest& req, const std::vecto
 PlanResult MotionPlanner::Plan(const PlanRequest& request) { return impl_->Plan(request); }
 
 StateCheckResult MotionPlanner::CheckState(const ArmJoints& q, double jaw_opening_m,
-                                           const Scene& scene) {
+                                           const collision::Scene& scene) {
   StateCheckResult out;
   if (Status s = impl_->world.SetScene(scene, jaw_opening_m); !s.ok()) {
     out.message = "scene: " + s.message();
@@ -246,12 +246,13 @@ StateCheckResult MotionPlanner::CheckState(const ArmJoints& q, double jaw_openin
     out.message = v;
     return out;
   }
-  const CollisionReport report = impl_->world.Check(q);
+  const collision::CollisionReport report = impl_->world.Check(q);
   out.valid = !report.in_collision;
   out.message = report.Describe(scene);
   out.clearance = impl_->world.Clearance(q);
-  out.closest_pair = BodyName(out.clearance.a, scene) + " - " + BodyName(out.clearance.b, scene);
+  out.closest_pair = collision::BodyName(out.clearance.a, scene) + " - " +
+                     collision::BodyName(out.clearance.b, scene);
   return out;
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

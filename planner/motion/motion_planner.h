@@ -28,7 +28,7 @@
 #include "planner/model/arm_model.h"
 #include "planner/motion/time_parameterization.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 //! MoveIt-like outcome of a plan; the server maps each to one gRPC status in one place.
 enum class PlanCode : std::uint8_t {
@@ -75,7 +75,7 @@ struct PlanRequest {
   ArmJoints start_rad{};
   double jaw_opening_m = 0.06;  //!< Held fixed during the plan; shapes the fingers [m].
   PlanGoal goal;
-  Scene scene;  //!< World obstacles and the held object.
+  collision::Scene scene;  //!< World obstacles and the held object.
   PlannerId planner = PlannerId::kRrtConnect;
   //! Wall-clock cap for the whole call (validation, IK, planning, simplification) [s]; the
   //! server passes min(request budget, time left to the gRPC deadline).
@@ -102,7 +102,7 @@ struct PlanRequest {
   //! lift_height_m, then retreat radially by the approach distance. The grasp cylinder leaves
   //! the scene and `held_object` is attached for both segments.
   bool append_lift_retreat = false;
-  AttachedCylinder held_object{0.015, 0.08, 0.002};
+  collision::AttachedCylinder held_object{0.015, 0.08, 0.002};
   double lift_height_m = 0.04;
   //! The lift and retreat use position-only IK, so the gripper may tilt; this bounds it [rad].
   double max_lift_tilt_rad = 0.35;
@@ -138,7 +138,7 @@ struct PlanResult {
 struct StateCheckResult {
   bool valid = false;
   std::string message;  //!< "free", the colliding pair, or what is out of limits.
-  ClearanceReport clearance;
+  collision::ClearanceReport clearance;
   std::string closest_pair;  //!< "forearm - cylinder 0 'c0' ..."
 };
 
@@ -150,11 +150,12 @@ class MotionPlanner {
   MotionPlanner& operator=(const MotionPlanner&) = delete;
 
   PlanResult Plan(const PlanRequest& request);
-  StateCheckResult CheckState(const ArmJoints& q, double jaw_opening_m, const Scene& scene);
+  StateCheckResult CheckState(const ArmJoints& q, double jaw_opening_m,
+                              const collision::Scene& scene);
 
   const ArmModel& model() const;
   //! The world as the last call left it (its scene and jaw), e.g. for tests and plots.
-  const CollisionWorld& world() const;
+  const collision::CollisionWorld& world() const;
   //! Joint-space interpolation steps for a motion a -> b at the configured workspace resolution.
   int MotionSteps(const ArmJoints& a, const ArmJoints& b) const;
 
@@ -165,4 +166,4 @@ class MotionPlanner {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace armplan
+}  // namespace armplan::motion

@@ -13,7 +13,7 @@
 
 #include "planner/motion/internal/motion_planner_impl.h"
 
-namespace armplan {
+namespace armplan::motion {
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 
@@ -186,4 +186,4 @@ const GoalCandidate* MotionPlanner::Impl::SearchOmpl(const PlanRequest& req,
   return reached;
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

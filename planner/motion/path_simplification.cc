@@ -7,7 +7,7 @@
 
 #include "planner/motion/internal/motion_planner_impl.h"
 
-namespace armplan {
+namespace armplan::motion {
 namespace {
 
 // Corner-cutting passes of the smoothing; three make a corner into eight short chords.
@@ -85,4 +85,4 @@ void MotionPlanner::Impl::Smooth(std::vector<ArmJoints>* path, Clock::time_point
   }
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

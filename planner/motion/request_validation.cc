@@ -5,7 +5,7 @@
 
 #include "planner/motion/internal/motion_planner_impl.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 std::string MotionPlanner::Impl::LimitsViolation(const ArmJoints& q) const {
   for (std::size_t i = 0; i < kNumArmJoints; ++i) {
@@ -82,4 +82,4 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
   return {};
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

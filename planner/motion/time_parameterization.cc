@@ -10,7 +10,7 @@
 #include "common/str_format.h"
 #include "planner/motion/internal/joint_path.h"
 
-namespace armplan {
+namespace armplan::motion {
 namespace {
 
 // Grid step along the path in joint space [rad]: at most 0.01 rad and at least 200 steps per
@@ -237,4 +237,4 @@ std::vector<ServoSegment> ToServoSegments(const JointTrajectory& trajectory) {
   return out;
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

@@ -16,7 +16,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 //! AX-18A moving-speed register: about 0.111 rpm per unit, 1..1023 (0 means "no control").
 inline constexpr double kAx18RpmPerSpeedUnit = 0.111;
@@ -62,4 +62,4 @@ std::vector<ServoSegment> ToServoSegments(const JointTrajectory& trajectory);
 //! AX-18A moving-speed units for a joint speed [rad/s], rounded up, clamped to 1..1023.
 int MovingSpeedUnits(double speed_rad_per_s);
 
-}  // namespace armplan
+}  // namespace armplan::motion

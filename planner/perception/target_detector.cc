@@ -221,18 +221,19 @@ void TargetDetector::Judge(Target* t) const {
     t->verdict_limit = jaw_range_m_[0];
     return;
   }
-  FourVectorOptions ik_options;
+  kinematics::FourVectorOptions ik_options;
   ik_options.jaw_opening_m = std::clamp(needed_m, jaw_range_m_[0], jaw_range_m_[1]);
-  const IkResult ik = kinematics_.SolveFourVector(t->center_arm_m, ik_options);
+  const kinematics::IkResult ik = kinematics_.SolveFourVector(t->center_arm_m, ik_options);
   if (!ik.ok()) {
     t->verdict = TargetVerdict::kOutOfReach;
     t->verdict_value = t->reach_m;
     t->verdict_limit = 0;
-    for (const IkRejection& r : ik.rejections()) {
+    for (const kinematics::IkRejection& r : ik.rejections()) {
       // A four-vector TOO_FAR gives the horizontal span the upper arm would need (value) and
       // its length (limit); the level-gripper reach from the yaw axis is the reach less the excess.
-      if (r.status == IkStatus::kTooFar && r.level_gripper &&
-          (r.branch == IkBranch::kFrontElbowUp || r.branch == IkBranch::kFrontElbowDown)) {
+      if (r.status == kinematics::IkStatus::kTooFar && r.level_gripper &&
+          (r.branch == kinematics::IkBranch::kFrontElbowUp ||
+           r.branch == kinematics::IkBranch::kFrontElbowDown)) {
         t->verdict_limit = t->reach_m - (r.value - r.limit);
         break;
       }
@@ -245,7 +246,7 @@ void TargetDetector::Judge(Target* t) const {
 void TargetDetector::MarkArm(const JointVector& q_rad, double margin_m, Detection* d) const {
   const ArmModel& model = kinematics_.model();
   const double scan_z_m = model.lidar_mount.z_m;
-  const LinkFrames f = kinematics_.Frames(
+  const kinematics::LinkFrames f = kinematics_.Frames(
       ArmJoints{q_rad[0], q_rad[1], q_rad[2], q_rad[3]},
       model.GripperReachFromJawOpening(model.JawOpeningFromGripperAngle(q_rad[4])));
   const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 3> links = {{

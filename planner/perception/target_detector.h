@@ -146,7 +146,7 @@ class TargetDetector {
   void ClassifySegment(const LaserScan& scan, std::span<const Eigen::Vector2d> seg,
                        const CircleFitOptions& fit_options, Target* t) const;
 
-  ArmKinematics kinematics_;
+  kinematics::ArmKinematics kinematics_;
   DetectorOptions options_;
   std::array<double, 2> jaw_range_m_;
   double seed_min_range_m_, seed_max_range_m_;

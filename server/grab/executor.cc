@@ -65,7 +65,7 @@ Status TrajectoryExecutor::HoldAt(const JointVector& q_rad) {
   }
   std::array<int, kNumJoints> speeds;
   for (std::size_t j = 0; j < kNumJoints; ++j) {
-    speeds[j] = MovingSpeedUnits(model_.joints[j].max_velocity_rad_per_s);
+    speeds[j] = motion::MovingSpeedUnits(model_.joints[j].max_velocity_rad_per_s);
   }
   return io_.WriteGoals(q, speeds);
 }
@@ -142,8 +142,8 @@ bool TrajectoryExecutor::ReadChecked(ExecutionResult* result) {
   return true;
 }
 
-bool TrajectoryExecutor::CheckTrajectory(const JointTrajectory& trajectory, double gripper_rad,
-                                         ExecutionResult* result) const {
+bool TrajectoryExecutor::CheckTrajectory(const motion::JointTrajectory& trajectory,
+                                         double gripper_rad, ExecutionResult* result) const {
   if (trajectory.points.empty()) {
     result->code = ExecutionCode::kInvalidInput;
     result->message = "trajectory: expected at least one point, got none";
@@ -162,7 +162,7 @@ bool TrajectoryExecutor::CheckTrajectory(const JointTrajectory& trajectory, doub
   return true;
 }
 
-bool TrajectoryExecutor::CheckStart(const JointTrajectory& trajectory,
+bool TrajectoryExecutor::CheckStart(const motion::JointTrajectory& trajectory,
                                     ExecutionResult* result) const {
   for (std::size_t j = 0; j < kNumArmJoints; ++j) {
     const double err =
@@ -180,11 +180,12 @@ bool TrajectoryExecutor::CheckStart(const JointTrajectory& trajectory,
   return true;
 }
 
-bool TrajectoryExecutor::FollowSegments(const JointTrajectory& trajectory,
-                                        const std::vector<ServoSegment>& segments,
+bool TrajectoryExecutor::FollowSegments(const motion::JointTrajectory& trajectory,
+                                        const std::vector<motion::ServoSegment>& segments,
                                         double gripper_rad, const FeedbackSink& on_cycle,
                                         ExecutionResult* result) {
-  const int gripper_speed = MovingSpeedUnits(model_.joints[kGripper].max_velocity_rad_per_s);
+  const int gripper_speed =
+      motion::MovingSpeedUnits(model_.joints[kGripper].max_velocity_rad_per_s);
   const double t0_s = clock_.NowS();
   JointVector previous_goal = result->last_command_rad;
   for (std::size_t i = 0; i < segments.size(); ++i) {
@@ -193,7 +194,7 @@ bool TrajectoryExecutor::FollowSegments(const JointTrajectory& trajectory,
       return false;
     }
     std::array<int, kNumJoints> speeds;
-    const int floor_units = MovingSpeedUnits(options_.min_moving_speed_rad_per_s);
+    const int floor_units = motion::MovingSpeedUnits(options_.min_moving_speed_rad_per_s);
     for (std::size_t j = 0; j < kNumArmJoints; ++j) {
       speeds[j] = std::max(segments[i].moving_speed_units[j], floor_units);
     }
@@ -226,10 +227,10 @@ bool TrajectoryExecutor::Settle(const JointVector& final_goal, bool single_point
     // its last goal at the settle speed.
     std::array<int, kNumJoints> speeds;
     for (std::size_t j = 0; j < kNumJoints; ++j) {
-      speeds[j] =
-          MovingSpeedUnits(single_point ? model_.joints[j].max_velocity_rad_per_s
-                                        : std::min(options_.settle_speed_rad_per_s,
-                                                   model_.joints[j].max_velocity_rad_per_s));
+      speeds[j] = motion::MovingSpeedUnits(
+          single_point
+              ? model_.joints[j].max_velocity_rad_per_s
+              : std::min(options_.settle_speed_rad_per_s, model_.joints[j].max_velocity_rad_per_s));
     }
     if (!SendChecked(final_goal, speeds, result)) return false;
   }
@@ -265,8 +266,8 @@ bool TrajectoryExecutor::Settle(const JointVector& final_goal, bool single_point
   }
 }
 
-ExecutionResult TrajectoryExecutor::Execute(const JointTrajectory& trajectory, double gripper_rad,
-                                            const FeedbackSink& on_cycle) {
+ExecutionResult TrajectoryExecutor::Execute(const motion::JointTrajectory& trajectory,
+                                            double gripper_rad, const FeedbackSink& on_cycle) {
   ExecutionResult result;
   if (!CheckTrajectory(trajectory, gripper_rad, &result)) return result;
   result.last_command_rad = WithGripper(trajectory.points.front().positions_rad, gripper_rad);
@@ -277,7 +278,7 @@ ExecutionResult TrajectoryExecutor::Execute(const JointTrajectory& trajectory, d
   if (!ReadChecked(&result)) return result;
   if (on_cycle) on_cycle(result.last_feedback);
   if (!CheckStart(trajectory, &result)) return result;
-  const std::vector<ServoSegment> segments = ToServoSegments(trajectory);
+  const std::vector<motion::ServoSegment> segments = motion::ToServoSegments(trajectory);
   if (!FollowSegments(trajectory, segments, gripper_rad, on_cycle, &result)) return result;
   // Settle on the last point (a single-point trajectory is a "go and hold there").
   const JointVector final_goal = WithGripper(trajectory.points.back().positions_rad, gripper_rad);
@@ -306,7 +307,7 @@ GripperCloseResult TrajectoryExecutor::MoveGripper(
   const int pushing_sign = (gripper_rad < start_rad ? -1 : 1) * servo_direction;
   std::array<int, kNumJoints> speeds;
   for (std::size_t j = 0; j < kNumArmJoints; ++j) {
-    speeds[j] = MovingSpeedUnits(model_.joints[j].max_velocity_rad_per_s);
+    speeds[j] = motion::MovingSpeedUnits(model_.joints[j].max_velocity_rad_per_s);
   }
   speeds[kGripper] = moving_speed_units;
   if (!SendChecked(goal, speeds, &result)) return out;

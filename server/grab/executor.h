@@ -101,7 +101,7 @@ class TrajectoryExecutor {
 
   //! Follows the trajectory's points at their times, the gripper held at gripper_rad; then waits
   //! for the joints to settle on the last point. on_cycle (optional) sees every read-back.
-  ExecutionResult Execute(const JointTrajectory& trajectory, double gripper_rad,
+  ExecutionResult Execute(const motion::JointTrajectory& trajectory, double gripper_rad,
                           const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
   //! Moves the gripper to gripper_rad at moving_speed_units with the arm held at arm_rad, until
   //! it is within tolerance (or, with stop_on_load, until its load passes the threshold in the
@@ -133,13 +133,14 @@ class TrajectoryExecutor {
   using FeedbackSink = std::function<void(const dynamixel::ArmFeedback&)>;
   // Execute's steps; each returns false when it has filled result with the end of the motion.
   // Not empty, and every point within the limits (before anything is sent).
-  bool CheckTrajectory(const JointTrajectory& trajectory, double gripper_rad,
+  bool CheckTrajectory(const motion::JointTrajectory& trajectory, double gripper_rad,
                        ExecutionResult* result) const;
   // The read-back within max_tracking_error_rad of the first point.
-  bool CheckStart(const JointTrajectory& trajectory, ExecutionResult* result) const;
+  bool CheckStart(const motion::JointTrajectory& trajectory, ExecutionResult* result) const;
   // One write + read-back per segment at its time, each joint within the tracking bound.
-  bool FollowSegments(const JointTrajectory& trajectory, const std::vector<ServoSegment>& segments,
-                      double gripper_rad, const FeedbackSink& on_cycle, ExecutionResult* result);
+  bool FollowSegments(const motion::JointTrajectory& trajectory,
+                      const std::vector<motion::ServoSegment>& segments, double gripper_rad,
+                      const FeedbackSink& on_cycle, ExecutionResult* result);
   // The last goal re-sent, then every arm joint within settle_tolerance_rad in settle_timeout_s.
   bool Settle(const JointVector& final_goal, bool single_point, const FeedbackSink& on_cycle,
               ExecutionResult* result);

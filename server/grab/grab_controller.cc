@@ -65,14 +65,14 @@ StatusOr<std::unique_ptr<GrabController>> GrabController::Create(const ArmModel&
     return InvalidArgumentError(
         StrFormat("max_grip_attempts: expected at least 1, got %d", options.max_grip_attempts));
   }
-  StatusOr<std::unique_ptr<MotionPlanner>> planner = MotionPlanner::Create(model);
+  StatusOr<std::unique_ptr<motion::MotionPlanner>> planner = motion::MotionPlanner::Create(model);
   if (!planner.ok()) return planner.status();
   return std::unique_ptr<GrabController>(
       new GrabController(model, io, scans, clock, options, std::move(*planner)));
 }
 
 GrabController::GrabController(const ArmModel& model, ServoIo& io, ScanSource* scans, Clock& clock,
-                               GrabOptions options, std::unique_ptr<MotionPlanner> planner)
+                               GrabOptions options, std::unique_ptr<motion::MotionPlanner> planner)
     : model_(model),
       io_(io),
       scans_(scans),
@@ -131,8 +131,8 @@ void GrabController::Emit(Run& run, const Transition& t) {
   e.has_target = run.has_target;
   if (run.has_target) {
     // The level grasp's height follows from the reach (four-vector model).
-    FourVectorOptions opt{.jaw_opening_m = run.jaw_opening_m};
-    IkResult ik = kinematics_.SolveFourVector(run.target_xy_m, opt);
+    kinematics::FourVectorOptions opt{.jaw_opening_m = run.jaw_opening_m};
+    kinematics::IkResult ik = kinematics_.SolveFourVector(run.target_xy_m, opt);
     const double z = ik.ok() ? ik.solutions().front().gripper_center_m.z() : 0.0;
     e.target_m = {run.target_xy_m.x(), run.target_xy_m.y(), z};
   }
@@ -219,8 +219,8 @@ GrabController::Transition GrabController::Step(Run& run) {
   return Fault(run, "executor_failed", "no state method for FAULT", run.joints_rad);
 }
 
-PlanRequest GrabController::PlanFrom(const JointVector& q_rad, double jaw_opening_m) const {
-  PlanRequest req;
+motion::PlanRequest GrabController::PlanFrom(const JointVector& q_rad, double jaw_opening_m) const {
+  motion::PlanRequest req;
   req.start_rad = ArmPart(q_rad);
   req.jaw_opening_m = jaw_opening_m;
   req.time_budget_s = options_.plan_time_budget_s;
@@ -230,7 +230,7 @@ PlanRequest GrabController::PlanFrom(const JointVector& q_rad, double jaw_openin
   return req;
 }
 
-GrabController::Ending GrabController::Move(Run& run, const JointTrajectory& trajectory,
+GrabController::Ending GrabController::Move(Run& run, const motion::JointTrajectory& trajectory,
                                             double gripper_rad) {
   const ExecutionResult exec = executor_.Execute(trajectory, gripper_rad, run.progress);
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
@@ -239,10 +239,10 @@ GrabController::Ending GrabController::Move(Run& run, const JointTrajectory& tra
 }
 
 GrabController::Ending GrabController::MoveGripperTo(Run& run, double gripper_rad) {
-  const GripperCloseResult moved =
-      executor_.MoveGripper(ArmPart(run.joints_rad), gripper_rad,
-                            MovingSpeedUnits(model_.joints[kGripperJoint].max_velocity_rad_per_s),
-                            /*stop_on_load=*/false, run.progress);
+  const GripperCloseResult moved = executor_.MoveGripper(
+      ArmPart(run.joints_rad), gripper_rad,
+      motion::MovingSpeedUnits(model_.joints[kGripperJoint].max_velocity_rad_per_s),
+      /*stop_on_load=*/false, run.progress);
   if (moved.execution.code != ExecutionCode::kFinished) return Interrupted(run, moved.execution);
   run.joints_rad = moved.execution.last_feedback.joints_rad;
   return std::nullopt;
@@ -288,17 +288,18 @@ GrabController::Transition GrabController::AbortToNeutral(Run& run, const std::s
   return {GrabState::kNeutral, condition, message};
 }
 
-GrabController::Ending GrabController::GoNeutral(Run& run, const Scene* scene) {
+GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scene* scene) {
   const JointSpec& gripper = model_.joints[kGripperJoint];
-  PlanRequest req = PlanFrom(run.joints_rad,
-                             model_.JawOpeningFromGripperAngle(std::clamp(
-                                 run.joints_rad[kGripperJoint], gripper.min_rad, gripper.max_rad)));
+  motion::PlanRequest req = PlanFrom(
+      run.joints_rad, model_.JawOpeningFromGripperAngle(std::clamp(
+                          run.joints_rad[kGripperJoint], gripper.min_rad, gripper.max_rad)));
   if (scene != nullptr) req.scene = *scene;
-  req.goal = PlanGoal::Joints(ArmPart(model_.neutral_rad));
-  const PlanResult plan = planner_->Plan(req);
-  if (plan.code != PlanCode::kSuccess) {
+  req.goal = motion::PlanGoal::Joints(ArmPart(model_.neutral_rad));
+  const motion::PlanResult plan = planner_->Plan(req);
+  if (plan.code != motion::PlanCode::kSuccess) {
     return Fault(run, "no_path_to_neutral",
-                 std::string(PlanCodeName(plan.code)) + ": " + plan.message, run.joints_rad);
+                 std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message,
+                 run.joints_rad);
   }
   const ExecutionResult exec =
       executor_.Execute(plan.trajectory, model_.neutral_rad[kGripperJoint],
@@ -342,7 +343,8 @@ Status GrabController::Place(const Eigen::Vector3d& place_m) {
   if (!place_m.allFinite()) {
     return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
   }
-  const IkResult ik = kinematics_.SolveFourVector(place_m.head<2>(), FourVectorOptions{});
+  const kinematics::IkResult ik =
+      kinematics_.SolveFourVector(place_m.head<2>(), kinematics::FourVectorOptions{});
   if (!ik.ok()) {
     return OutOfRangeError(StrFormat("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) +
                            ik.Message());

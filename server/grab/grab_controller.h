@@ -188,7 +188,7 @@ class GrabController {
 
  private:
   GrabController(const ArmModel& model, ServoIo& io, ScanSource* scans, Clock& clock,
-                 GrabOptions options, std::unique_ptr<MotionPlanner> planner);
+                 GrabOptions options, std::unique_ptr<motion::MotionPlanner> planner);
   struct Run;         // one grab's working state (internal/grab_run.h)
   struct Transition;  // a state's result: the next state and its condition (same header)
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
@@ -202,9 +202,9 @@ class GrabController {
   // The state's method for run.state (FAULT never gets here: it is always final).
   Transition Step(Run& run);
   // A plan request from q with the grab's time budget, scalings and control period.
-  PlanRequest PlanFrom(const JointVector& q_rad, double jaw_opening_m) const;
+  motion::PlanRequest PlanFrom(const JointVector& q_rad, double jaw_opening_m) const;
   // Follows a trajectory (gripper held at gripper_rad), or moves only the gripper at full speed.
-  Ending Move(Run& run, const JointTrajectory& trajectory, double gripper_rad);
+  Ending Move(Run& run, const motion::JointTrajectory& trajectory, double gripper_rad);
   Ending MoveGripperTo(Run& run, double gripper_rad);
   // Ends a motion that did not finish: STOPPED or FAULT.
   Transition Interrupted(Run& run, const ExecutionResult& exec);
@@ -215,7 +215,7 @@ class GrabController {
                             GrabOutcome outcome, const std::string& result_message);
   // Plans to neutral and goes there (gripper to its neutral angle).
   // scene: what to keep clear of on the way (none: the arm's own envelope only).
-  Ending GoNeutral(Run& run, const Scene* scene = nullptr);
+  Ending GoNeutral(Run& run, const collision::Scene* scene = nullptr);
 
   // grab_states.cc: one method per state, each returning where to go next.
   Transition Approach(Run& run);
@@ -225,7 +225,7 @@ class GrabController {
   Transition WaitForPlace(Run& run);
   Transition Release(Run& run);
   Transition ReturnToNeutral(Run& run);
-  Ending BackOut(Run& run, const Scene& placed, bool* backed_out);
+  Ending BackOut(Run& run, const collision::Scene& placed, bool* backed_out);
 
   // grab_target.cc: perception, a fresh scan, detection and tracker update.
   StatusOr<perception::Detection> Look(Run& run);
@@ -234,17 +234,17 @@ class GrabController {
   void DropArmSegments(const JointVector& q, perception::Detection* d) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
-  Scene BuildScene(const Run& run, int* grasp_index) const;
-  CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,
-                                  double radius_m) const;
+  collision::Scene BuildScene(const Run& run, int* grasp_index) const;
+  collision::CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,
+                                             double radius_m) const;
 
   const ArmModel& model_;
   ServoIo& io_;
   ScanSource* scans_;
   Clock& clock_;
   GrabOptions options_;
-  std::unique_ptr<MotionPlanner> planner_;
-  ArmKinematics kinematics_;
+  std::unique_ptr<motion::MotionPlanner> planner_;
+  kinematics::ArmKinematics kinematics_;
   perception::TargetDetector detector_;
   TrajectoryExecutor executor_;
   std::function<void(const std::string&)> log_;

@@ -11,11 +11,11 @@ namespace armplan::grab {
 namespace {
 
 // The same path backwards in time (backing off a missed grasp along the approach line).
-JointTrajectory Reversed(const JointTrajectory& t) {
-  JointTrajectory out;
+motion::JointTrajectory Reversed(const motion::JointTrajectory& t) {
+  motion::JointTrajectory out;
   out.duration_s = t.duration_s;
   for (auto it = t.points.rbegin(); it != t.points.rend(); ++it) {
-    TrajectoryPoint p = *it;
+    motion::TrajectoryPoint p = *it;
     p.time_from_start_s = t.duration_s - it->time_from_start_s;
     for (double& v : p.velocities_rad_per_s) v = -v;
     out.points.push_back(p);
@@ -36,19 +36,20 @@ GrabController::Transition GrabController::Approach(Run& run) {
       return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
     }
   }
-  PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
+  motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
   int grasp_index = -1;
-  req.goal = PlanGoal::LevelGrasp(run.target_xy_m, options_.approach_distance_m);
+  req.goal = motion::PlanGoal::LevelGrasp(run.target_xy_m, options_.approach_distance_m);
   req.scene = BuildScene(run, &grasp_index);
   req.grasp_cylinder_index = grasp_index;
   req.append_approach = true;
   req.append_lift_retreat = true;
-  req.held_object = AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
-                                     options_.held_object_padding_m};
+  req.held_object = collision::AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
+                                                options_.held_object_padding_m};
   req.lift_height_m = options_.lift_height_m;
   run.plan = planner_->Plan(req);
-  if (run.plan.code != PlanCode::kSuccess) {
-    const std::string why = std::string(PlanCodeName(run.plan.code)) + ": " + run.plan.message;
+  if (run.plan.code != motion::PlanCode::kSuccess) {
+    const std::string why =
+        std::string(motion::PlanCodeName(run.plan.code)) + ": " + run.plan.message;
     return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
                           "no plan to the target: " + why);
   }
@@ -64,8 +65,8 @@ GrabController::Transition GrabController::Approach(Run& run) {
   }
   const double moved_m = (run.target_xy_m - planned_xy).norm();
   if (moved_m > options_.replan_threshold_m) {
-    const IkResult ik = kinematics_.SolveFourVector(
-        run.target_xy_m, FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
+    const kinematics::IkResult ik = kinematics_.SolveFourVector(
+        run.target_xy_m, kinematics::FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
     if (!ik.ok()) {
       return AbortToNeutral(run, "target_left_reach", ik.Message(), GrabOutcome::kAborted,
                             "target_left_reach: " + ik.Message());
@@ -157,15 +158,16 @@ GrabController::Transition GrabController::WaitForPlace(Run& run) {
 GrabController::Transition GrabController::PlaceObject(Run& run) {
   if (!run.place_m) return WaitForPlace(run);
   const JointSpec& gripper = model_.joints[kGripperJoint];
-  PlanRequest req = PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(std::clamp(
-                                                 run.grip_rad, gripper.min_rad, gripper.max_rad)));
-  req.goal = PlanGoal::LevelGrasp(run.place_m->head<2>(), 0.0);
-  req.scene.attached = AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
-                                        options_.held_object_padding_m};
-  const PlanResult to_place = planner_->Plan(req);
-  if (to_place.code != PlanCode::kSuccess) {
+  motion::PlanRequest req =
+      PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(
+                                   std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad)));
+  req.goal = motion::PlanGoal::LevelGrasp(run.place_m->head<2>(), 0.0);
+  req.scene.attached = collision::AttachedCylinder{
+      run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
+  const motion::PlanResult to_place = planner_->Plan(req);
+  if (to_place.code != motion::PlanCode::kSuccess) {
     return Fault(run, "no_plan_to_place",
-                 std::string(PlanCodeName(to_place.code)) + ": " + to_place.message,
+                 std::string(motion::PlanCodeName(to_place.code)) + ": " + to_place.message,
                  run.joints_rad);
   }
   if (Ending end = Move(run, to_place.trajectory, run.grip_rad)) return *end;
@@ -189,7 +191,7 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
   }
   // Back out the way the jaws came in, then to neutral around the placed cylinder: a direct
   // path to neutral swept the open jaws sideways through it and knocked it over (the twin).
-  Scene placed;
+  collision::Scene placed;
   placed.cylinders.push_back(TargetObstacle("target", run.place_m->head<2>(), run.target_radius_m));
   bool backed_out = false;
   if (Ending end = BackOut(run, placed, &backed_out)) return *end;
@@ -204,20 +206,21 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
 }
 
 // To the pre-grasp pose short of the placed cylinder; no plan is no failure (*backed_out false).
-GrabController::Ending GrabController::BackOut(Run& run, const Scene& placed, bool* backed_out) {
-  PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
-  req.goal = PlanGoal::LevelGrasp(run.place_m->head<2>(), options_.approach_distance_m);
+GrabController::Ending GrabController::BackOut(Run& run, const collision::Scene& placed,
+                                               bool* backed_out) {
+  motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
+  req.goal = motion::PlanGoal::LevelGrasp(run.place_m->head<2>(), options_.approach_distance_m);
   // The jaws stand around it, within the place error: the back-out's copy is thinner so that
   // the start (fingers beside the cylinder) is not already a collision in the model.
   req.scene = placed;
   req.scene.cylinders[0].radius_m =
       std::max(options_.placed_min_radius_m, run.target_radius_m - options_.jaw_clearance_m / 2);
   req.grasp_cylinder_index = 0;
-  const PlanResult back = planner_->Plan(req);
-  if (back.code != PlanCode::kSuccess) {
+  const motion::PlanResult back = planner_->Plan(req);
+  if (back.code != motion::PlanCode::kSuccess) {
     if (log_) {
-      log_(std::string("grab: no retreat plan from the place pose (") + PlanCodeName(back.code) +
-           ": " + back.message + "); straight to neutral");
+      log_(std::string("grab: no retreat plan from the place pose (") +
+           motion::PlanCodeName(back.code) + ": " + back.message + "); straight to neutral");
     }
     return std::nullopt;
   }

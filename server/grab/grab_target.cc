@@ -97,8 +97,9 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   }
   run.jaw_opening_m = std::clamp(width_m + options_.jaw_clearance_m, jaw_range[0], jaw_range[1]);
   run.gripper_open_rad = model_.GripperAngleFromJawOpening(run.jaw_opening_m);
-  const IkResult ik = kinematics_.SolveFourVector(
-      run.target_xy_m, FourVectorOptions{.jaw_opening_m = run.jaw_opening_m, .wrist_roll_rad = 0});
+  const kinematics::IkResult ik = kinematics_.SolveFourVector(
+      run.target_xy_m,
+      kinematics::FourVectorOptions{.jaw_opening_m = run.jaw_opening_m, .wrist_roll_rad = 0});
   if (!ik.ok()) {
     return OutOfRangeError(
         StrFormat("target (%.3f, %.3f) m: ", run.target_xy_m.x(), run.target_xy_m.y()) +
@@ -108,8 +109,9 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     if (!request.place_m->allFinite()) {
       return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
     }
-    const IkResult place = kinematics_.SolveFourVector(
-        request.place_m->head<2>(), FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
+    const kinematics::IkResult place = kinematics_.SolveFourVector(
+        request.place_m->head<2>(),
+        kinematics::FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
     if (!place.ok()) {
       return OutOfRangeError(
           StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(), request.place_m->y()) +
@@ -166,10 +168,10 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   return OkStatus();
 }
 
-CylinderObstacle GrabController::TargetObstacle(const std::string& name,
-                                                const Eigen::Vector2d& xy_m,
-                                                double radius_m) const {
-  CylinderObstacle c;
+collision::CylinderObstacle GrabController::TargetObstacle(const std::string& name,
+                                                           const Eigen::Vector2d& xy_m,
+                                                           double radius_m) const {
+  collision::CylinderObstacle c;
   c.name = name;
   c.x_m = xy_m.x();
   c.y_m = xy_m.y();
@@ -180,13 +182,13 @@ CylinderObstacle GrabController::TargetObstacle(const std::string& name,
   return c;
 }
 
-Scene GrabController::BuildScene(const Run& run, int* grasp_index) const {
-  Scene scene;
+collision::Scene GrabController::BuildScene(const Run& run, int* grasp_index) const {
+  collision::Scene scene;
   *grasp_index = -1;
   for (const perception::Target& t : run.detection.targets) {
     if (t.shape != perception::TargetShape::kCircle) continue;
-    CylinderObstacle c = TargetObstacle("cylinder " + std::to_string(scene.cylinders.size()),
-                                        t.center_arm_m, t.radius_m);
+    collision::CylinderObstacle c = TargetObstacle(
+        "cylinder " + std::to_string(scene.cylinders.size()), t.center_arm_m, t.radius_m);
     if (*grasp_index < 0 &&
         (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
       *grasp_index = static_cast<int>(scene.cylinders.size());

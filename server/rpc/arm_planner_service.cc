@@ -38,7 +38,7 @@ void ArmPlannerService::Pool<T>::Release(std::unique_ptr<T> item) {
   free_.push_back(std::move(item));
 }
 
-template class ArmPlannerService::Pool<IkRefiner>;
-template class ArmPlannerService::Pool<MotionPlanner>;
+template class ArmPlannerService::Pool<kinematics::IkRefiner>;
+template class ArmPlannerService::Pool<motion::MotionPlanner>;
 
 }  // namespace armplan::rpc

@@ -129,23 +129,23 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   struct IkOptions {
     bool three_vector = false;
     double jaw_opening_m = 0;
-    ThreeVectorOptions three;
-    FourVectorOptions four;
+    kinematics::ThreeVectorOptions three;
+    kinematics::FourVectorOptions four;
   };
   Status PrepareIk(const v1::ComputeIkRequest& request, int batch_index, IkOptions* out) const;
   // The opening a request asks for (jaw_opening_m, or target_width_m + jaw_margin_m), checked.
   StatusOr<double> RequestedJawOpening(const v1::ComputeIkRequest& request,
                                        const std::string& field_prefix) const;
-  IkResult SolveIk(const IkOptions& options, double x_m, double y_m, double z_m) const;
+  kinematics::IkResult SolveIk(const IkOptions& options, double x_m, double y_m, double z_m) const;
   // Joints and (unless omitted) servo ticks of one solution.
   void FillSolution(const ArmJoints& q, double jaw_opening_m, double reach_m, bool omit_servo_ticks,
                     v1::IkSolution* out) const;
   // Refines when the analytic answer does not meet the request; fills the response.
   Status Refine(const v1::ComputeIkRequest& request, const IkOptions& options,
-                const IkResult& analytic, double time_budget_s,
+                const kinematics::IkResult& analytic, double time_budget_s,
                 v1::ComputeIkResponse* response) const;
-  IkRequest RefinementRequest(const v1::ComputeIkRequest& request, const IkOptions& options,
-                              double time_budget_s) const;
+  kinematics::IkRequest RefinementRequest(const v1::ComputeIkRequest& request,
+                                          const IkOptions& options, double time_budget_s) const;
   Status CheckRefinementOptions(const v1::IkRefinementOptions& options, int batch_index) const;
   // One scan from the live LIDAR: FAILED_PRECONDITION without one, UNAVAILABLE when it fails.
   StatusOr<perception::LaserScan> LiveScan() const;
@@ -168,13 +168,14 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   };
 
   ArmModel model_;
-  ArmKinematics kinematics_;
+  kinematics::ArmKinematics kinematics_;
   double default_jaw_opening_m_;
   v1::ArmModel model_message_;
-  mutable Pool<IkRefiner> refiners_{model_, [](const ArmModel& m) -> StatusOr<std::unique_ptr<IkRefiner>> {
-    return std::make_unique<IkRefiner>(m);
-  }};
-  mutable Pool<MotionPlanner> planners_{model_, &MotionPlanner::Create};
+  mutable Pool<kinematics::IkRefiner> refiners_{
+      model_, [](const ArmModel& m) -> StatusOr<std::unique_ptr<kinematics::IkRefiner>> {
+        return std::make_unique<kinematics::IkRefiner>(m);
+      }};
+  mutable Pool<motion::MotionPlanner> planners_{model_, &motion::MotionPlanner::Create};
   perception::TargetDetector detector_{model_};
   const ServiceLimits limits_;
   mutable ConcurrencyLimit plans_{"PlanMotion calls", limits_.max_concurrent_plans};

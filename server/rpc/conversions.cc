@@ -24,85 +24,85 @@ void SetPose(const Eigen::Isometry3d& pose, v1::Pose* out) {
   out->mutable_orientation()->set_w(q.w());
 }
 
-v1::IkBranch ToProto(IkBranch branch) {
+v1::IkBranch ToProto(kinematics::IkBranch branch) {
   switch (branch) {
-    case IkBranch::kFrontElbowUp:
+    case kinematics::IkBranch::kFrontElbowUp:
       return v1::IK_BRANCH_FRONT_ELBOW_UP;
-    case IkBranch::kFrontElbowDown:
+    case kinematics::IkBranch::kFrontElbowDown:
       return v1::IK_BRANCH_FRONT_ELBOW_DOWN;
-    case IkBranch::kBackElbowUp:
+    case kinematics::IkBranch::kBackElbowUp:
       return v1::IK_BRANCH_BACK_ELBOW_UP;
-    case IkBranch::kBackElbowDown:
+    case kinematics::IkBranch::kBackElbowDown:
       return v1::IK_BRANCH_BACK_ELBOW_DOWN;
   }
   return v1::IK_BRANCH_UNSPECIFIED;
 }
 
-v1::IkStatus ToProto(IkStatus status) {
+v1::IkStatus ToProto(kinematics::IkStatus status) {
   switch (status) {
-    case IkStatus::kSolved:
+    case kinematics::IkStatus::kSolved:
       return v1::IK_STATUS_SOLVED;
-    case IkStatus::kInvalidInput:
+    case kinematics::IkStatus::kInvalidInput:
       return v1::IK_STATUS_INVALID_INPUT;
-    case IkStatus::kTooFar:
+    case kinematics::IkStatus::kTooFar:
       return v1::IK_STATUS_TOO_FAR;
-    case IkStatus::kTooClose:
+    case kinematics::IkStatus::kTooClose:
       return v1::IK_STATUS_TOO_CLOSE;
-    case IkStatus::kJawOutOfRange:
+    case kinematics::IkStatus::kJawOutOfRange:
       return v1::IK_STATUS_JAW_OUT_OF_RANGE;
-    case IkStatus::kOutsideHeightWindow:
+    case kinematics::IkStatus::kOutsideHeightWindow:
       return v1::IK_STATUS_OUTSIDE_HEIGHT_WINDOW;
-    case IkStatus::kJointLimits:
+    case kinematics::IkStatus::kJointLimits:
       return v1::IK_STATUS_JOINT_LIMITS;
   }
   return v1::IK_STATUS_UNSPECIFIED;
 }
 
-v1::IkPath ToProto(IkPath path) {
+v1::IkPath ToProto(kinematics::IkPath path) {
   switch (path) {
-    case IkPath::kNone:
+    case kinematics::IkPath::kNone:
       return v1::IK_PATH_UNSPECIFIED;
-    case IkPath::kAnalytic:
+    case kinematics::IkPath::kAnalytic:
       return v1::IK_PATH_ANALYTIC;
-    case IkPath::kRefined:
+    case kinematics::IkPath::kRefined:
       return v1::IK_PATH_REFINED;
-    case IkPath::kApproximate:
+    case kinematics::IkPath::kApproximate:
       return v1::IK_PATH_APPROXIMATE;
   }
   return v1::IK_PATH_UNSPECIFIED;
 }
 
-v1::IkStatus IkStatusOfFailure(IkFailure failure) {
+v1::IkStatus IkStatusOfFailure(kinematics::IkFailure failure) {
   switch (failure) {
-    case IkFailure::kTimeout:
+    case kinematics::IkFailure::kTimeout:
       return v1::IK_STATUS_TIMEOUT;
-    case IkFailure::kJointLimits:
+    case kinematics::IkFailure::kJointLimits:
       return v1::IK_STATUS_JOINT_LIMITS;
-    case IkFailure::kInvalidInput:
-    case IkFailure::kUnreachable:
-    case IkFailure::kNone:
+    case kinematics::IkFailure::kInvalidInput:
+    case kinematics::IkFailure::kUnreachable:
+    case kinematics::IkFailure::kNone:
       return v1::IK_STATUS_UNREACHABLE;
   }
   return v1::IK_STATUS_UNREACHABLE;
 }
 
-v1::PlanCode ToProto(PlanCode code) {
+v1::PlanCode ToProto(motion::PlanCode code) {
   switch (code) {
-    case PlanCode::kSuccess:
+    case motion::PlanCode::kSuccess:
       return v1::PLAN_CODE_SUCCESS;
-    case PlanCode::kStartStateInCollision:
+    case motion::PlanCode::kStartStateInCollision:
       return v1::PLAN_CODE_START_STATE_IN_COLLISION;
-    case PlanCode::kGoalInCollision:
+    case motion::PlanCode::kGoalInCollision:
       return v1::PLAN_CODE_GOAL_IN_COLLISION;
-    case PlanCode::kNoIkSolution:
+    case motion::PlanCode::kNoIkSolution:
       return v1::PLAN_CODE_NO_IK_SOLUTION;
-    case PlanCode::kPlanningFailed:
+    case motion::PlanCode::kPlanningFailed:
       return v1::PLAN_CODE_PLANNING_FAILED;
-    case PlanCode::kTimedOut:
+    case motion::PlanCode::kTimedOut:
       return v1::PLAN_CODE_TIMED_OUT;
-    case PlanCode::kInvalidGoal:
+    case motion::PlanCode::kInvalidGoal:
       return v1::PLAN_CODE_INVALID_GOAL;
-    case PlanCode::kInvalidRequest:
+    case motion::PlanCode::kInvalidRequest:
       return v1::PLAN_CODE_INVALID_REQUEST;
   }
   return v1::PLAN_CODE_UNSPECIFIED;
@@ -144,20 +144,20 @@ v1::GrabOutcome ToProto(grab::GrabOutcome outcome) {
   return v1::GRAB_OUTCOME_UNSPECIFIED;
 }
 
-IkObjective FromProto(v1::IkObjective objective) {
+kinematics::IkObjective FromProto(v1::IkObjective objective) {
   switch (objective) {
     case v1::IK_OBJECTIVE_NEAREST_SEED:
-      return IkObjective::kNearestSeed;
+      return kinematics::IkObjective::kNearestSeed;
     case v1::IK_OBJECTIVE_MAX_LIMIT_MARGIN:
-      return IkObjective::kMaxLimitMargin;
+      return kinematics::IkObjective::kMaxLimitMargin;
     case v1::IK_OBJECTIVE_LEAST_TILT:
-      return IkObjective::kLeastTilt;
+      return kinematics::IkObjective::kLeastTilt;
     default:
-      return IkObjective::kNone;
+      return kinematics::IkObjective::kNone;
   }
 }
 
-v1::ArmModel ModelToProto(const ArmModel& m, const ArmKinematics& kinematics) {
+v1::ArmModel ModelToProto(const ArmModel& m, const kinematics::ArmKinematics& kinematics) {
   v1::ArmModel out;
   out.set_name(m.name);
   const ArmGeometry& g = m.geometry;
@@ -201,8 +201,8 @@ v1::ArmModel ModelToProto(const ArmModel& m, const ArmKinematics& kinematics) {
   return out;
 }
 
-bool FillServoTicks(const ArmModel& model, const ArmKinematics& kinematics, const ArmJoints& q,
-                    double gripper_rad, double reach_m,
+bool FillServoTicks(const ArmModel& model, const kinematics::ArmKinematics& kinematics,
+                    const ArmJoints& q, double gripper_rad, double reach_m,
                     google::protobuf::RepeatedPtrField<v1::ServoTicks>* ticks, double* error_m) {
   const JointVector full = {q[0], q[1], q[2], q[3], gripper_rad};
   StatusOr<std::vector<ServoGoal>> goals = JointsToServoGoals(model, full);
@@ -220,10 +220,11 @@ bool FillServoTicks(const ArmModel& model, const ArmKinematics& kinematics, cons
   return true;
 }
 
-void RejectionToProto(const IkRejection& r, v1::IkRejection* out) {
+void RejectionToProto(const kinematics::IkRejection& r, v1::IkRejection* out) {
   out->set_status(ToProto(r.status));
   out->set_branch(ToProto(r.branch));
-  if (r.status == IkStatus::kJointLimits) out->set_joint(std::string(JointName(r.joint)));
+  if (r.status == kinematics::IkStatus::kJointLimits)
+    out->set_joint(std::string(JointName(r.joint)));
   out->set_value(r.value);
   out->set_limit(r.limit);
 }
@@ -271,10 +272,10 @@ void TargetToProto(const perception::Target& t, double lidar_z_m, v1::DetectedTa
   out->set_reason(perception::VerdictMessage(t));
 }
 
-void TrajectoryToProto(const JointTrajectory& in, v1::JointTrajectory* out) {
+void TrajectoryToProto(const motion::JointTrajectory& in, v1::JointTrajectory* out) {
   out->set_duration_s(in.duration_s);
   out->mutable_points()->Reserve(static_cast<int>(in.points.size()));
-  for (const TrajectoryPoint& p : in.points) {
+  for (const motion::TrajectoryPoint& p : in.points) {
     v1::TrajectoryPoint* q = out->add_points();
     q->set_time_from_start_s(p.time_from_start_s);
     for (double v : p.positions_rad) q->add_positions_rad(v);
@@ -282,7 +283,8 @@ void TrajectoryToProto(const JointTrajectory& in, v1::JointTrajectory* out) {
   }
 }
 
-void PlanResultToProto(const PlanResult& plan, PlannerId planner, v1::MotionPlanResponse* out) {
+void PlanResultToProto(const motion::PlanResult& plan, motion::PlannerId planner,
+                       v1::MotionPlanResponse* out) {
   for (const ArmJoints& q : plan.path_rad) {
     v1::Waypoint* w = out->add_path();
     for (double v : q) w->add_joints_rad(v);
@@ -299,24 +301,25 @@ void PlanResultToProto(const PlanResult& plan, PlannerId planner, v1::MotionPlan
   st->set_seed(plan.stats.seed);
   st->set_direct_connection(plan.stats.direct_connection);
   if (plan.stats.goal_branch >= 0) {
-    st->set_goal_branch(ToProto(static_cast<IkBranch>(plan.stats.goal_branch)));
+    st->set_goal_branch(ToProto(static_cast<kinematics::IkBranch>(plan.stats.goal_branch)));
   }
   st->set_path_length_rad(plan.stats.path_length_rad);
   st->set_min_clearance_m(plan.stats.min_clearance_m);
   st->set_collision_checks(plan.stats.collision_checks);
-  st->set_planner_id(PlannerName(planner));
+  st->set_planner_id(motion::PlannerName(planner));
 }
 
-void CalibrationReportToProto(const CalibrationReport& report, v1::CalibrateResponse* out) {
-  for (const CalibrationParameterEstimate& p : report.parameters) {
+void CalibrationReportToProto(const calibration::CalibrationReport& report,
+                              v1::CalibrateResponse* out) {
+  for (const calibration::CalibrationParameterEstimate& p : report.parameters) {
     v1::CalibrationEstimate* e = out->add_parameters();
-    e->set_name(CalibrationParamName(p.param));
+    e->set_name(calibration::CalibrationParamName(p.param));
     e->set_fitted(p.fitted);
     e->set_nominal(p.nominal);
     e->set_estimate(p.estimate);
     e->set_sigma(p.sigma);
   }
-  for (const ServoOffsetChange& c : report.servo_offsets) {
+  for (const calibration::ServoOffsetChange& c : report.servo_offsets) {
     v1::ServoTicks* t = out->add_new_zero_offset_ticks();
     t->set_id(c.id);
     t->set_ticks(c.after_ticks);

@@ -22,38 +22,40 @@ namespace armplan::rpc {
 void SetPoint(const Eigen::Vector3d& p, v1::Point3* out);
 void SetPose(const Eigen::Isometry3d& pose, v1::Pose* out);
 
-v1::IkBranch ToProto(IkBranch branch);
-v1::IkStatus ToProto(IkStatus status);
-v1::IkPath ToProto(IkPath path);
+v1::IkBranch ToProto(kinematics::IkBranch branch);
+v1::IkStatus ToProto(kinematics::IkStatus status);
+v1::IkPath ToProto(kinematics::IkPath path);
 //! A refinement that found nothing: its failure as the answer's status (kInvalidInput, which
 //! is a call error, and kNone map to UNREACHABLE).
-v1::IkStatus IkStatusOfFailure(IkFailure failure);
-v1::PlanCode ToProto(PlanCode code);
+v1::IkStatus IkStatusOfFailure(kinematics::IkFailure failure);
+v1::PlanCode ToProto(motion::PlanCode code);
 v1::GrabState ToProto(grab::GrabState state);
 v1::GrabOutcome ToProto(grab::GrabOutcome outcome);
 //! The objective of a valid v1::IkObjective (the caller checked IkObjective_IsValid).
-IkObjective FromProto(v1::IkObjective objective);
+kinematics::IkObjective FromProto(v1::IkObjective objective);
 
 //! The model message GetArmModel returns (built once per server).
-v1::ArmModel ModelToProto(const ArmModel& model, const ArmKinematics& kinematics);
+v1::ArmModel ModelToProto(const ArmModel& model, const kinematics::ArmKinematics& kinematics);
 
 //! Servo ticks of q (arm joints) plus the gripper angle, and in *error_m how far rounding to
 //! whole ticks moves the gripper centre [m]. False when q is outside the servo range.
-bool FillServoTicks(const ArmModel& model, const ArmKinematics& kinematics, const ArmJoints& q,
-                    double gripper_rad, double reach_m,
+bool FillServoTicks(const ArmModel& model, const kinematics::ArmKinematics& kinematics,
+                    const ArmJoints& q, double gripper_rad, double reach_m,
                     google::protobuf::RepeatedPtrField<v1::ServoTicks>* ticks, double* error_m);
-void RejectionToProto(const IkRejection& rejection, v1::IkRejection* out);
+void RejectionToProto(const kinematics::IkRejection& rejection, v1::IkRejection* out);
 
 perception::LaserScan ScanFromProto(const v1::LaserScan& in);
 void ScanToProto(const perception::LaserScan& scan, v1::LaserScan* out);
 //! lidar_z_m: the height at which the arm-frame centre is reported (the scan plane).
 void TargetToProto(const perception::Target& target, double lidar_z_m, v1::DetectedTarget* out);
 
-void TrajectoryToProto(const JointTrajectory& in, v1::JointTrajectory* out);
+void TrajectoryToProto(const motion::JointTrajectory& in, v1::JointTrajectory* out);
 //! Everything of a plan but its code and message.
-void PlanResultToProto(const PlanResult& plan, PlannerId planner, v1::MotionPlanResponse* out);
+void PlanResultToProto(const motion::PlanResult& plan, motion::PlannerId planner,
+                       v1::MotionPlanResponse* out);
 
-void CalibrationReportToProto(const CalibrationReport& report, v1::CalibrateResponse* out);
+void CalibrationReportToProto(const calibration::CalibrationReport& report,
+                              v1::CalibrateResponse* out);
 
 v1::GrabEvent ToProto(const grab::GrabEvent& event);
 v1::ArmState ToProto(const grab::ArmSnapshot& snapshot);

@@ -48,9 +48,9 @@ Status ArmPlannerService::Fk(const v1::ComputeFkRequest& req, v1::ComputeFkRespo
   const double jaw_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
   RETURN_IF_ERROR(CheckJawOpening(model_, "jaw_opening_m", jaw_m));
   const double reach_m = model_.GripperReachFromJawOpening(jaw_m);
-  const LinkFrames f = kinematics_.Frames(q, reach_m);
+  const kinematics::LinkFrames f = kinematics_.Frames(q, reach_m);
   SetPoint(f.tool.translation(), res->mutable_gripper_center());
-  res->set_tilt_rad(ArmKinematics::GripperTilt(q));
+  res->set_tilt_rad(kinematics::ArmKinematics::GripperTilt(q));
   res->set_gripper_reach_m(reach_m);
   const std::pair<const char*, const Eigen::Isometry3d*> frames[] = {{"turntable", &f.turntable},
                                                                      {"upper_arm", &f.upper_arm},
@@ -176,7 +176,8 @@ Status ArmPlannerService::CheckRefinementOptions(const v1::IkRefinementOptions& 
   return OkStatus();
 }
 
-IkResult ArmPlannerService::SolveIk(const IkOptions& o, double x_m, double y_m, double z_m) const {
+kinematics::IkResult ArmPlannerService::SolveIk(const IkOptions& o, double x_m, double y_m,
+                                                double z_m) const {
   return o.three_vector ? kinematics_.SolveThreeVector({x_m, y_m, z_m}, o.three)
                         : kinematics_.SolveFourVector({x_m, y_m}, o.four);
 }
@@ -211,7 +212,7 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
     options.four.min_height_m = std::max(options.four.min_height_m, t.z_m() - tol_m);
     options.four.max_height_m = std::min(options.four.max_height_m, t.z_m() + tol_m);
   }
-  const IkResult ik = SolveIk(options, t.x_m(), t.y_m(), t.z_m());
+  const kinematics::IkResult ik = SolveIk(options, t.x_m(), t.y_m(), t.z_m());
   if (!refinement.disabled() &&
       (!ik.ok() || refinement.objective() != v1::IK_OBJECTIVE_UNSPECIFIED)) {
     return Refine(req, options, ik, time_budget_s, res);
@@ -222,26 +223,28 @@ Status ArmPlannerService::Ik(const v1::ComputeIkRequest& req, v1::ComputeIkRespo
   res->set_status(ToProto(ik.status()));
   res->set_jaw_opening_m(jaw_m);
   res->set_gripper_reach_m(reach_m);
-  for (const IkSolution& s : ik.solutions()) {
+  for (const kinematics::IkSolution& s : ik.solutions()) {
     v1::IkSolution* out = res->add_solutions();
     out->set_branch(ToProto(s.branch));
     SetPoint(s.gripper_center_m, out->mutable_gripper_center());
-    out->set_tilt_rad(ArmKinematics::GripperTilt(s.joints_rad));
+    out->set_tilt_rad(kinematics::ArmKinematics::GripperTilt(s.joints_rad));
     FillSolution(s.joints_rad, jaw_m, reach_m, req.omit_servo_ticks(), out);
   }
-  for (const IkRejection& r : ik.rejections()) RejectionToProto(r, res->add_rejections());
+  for (const kinematics::IkRejection& r : ik.rejections())
+    RejectionToProto(r, res->add_rejections());
   if (!ik.ok()) res->set_message(ik.Message());
   return OkStatus();
 }
 
-IkRequest ArmPlannerService::RefinementRequest(const v1::ComputeIkRequest& req,
-                                               const IkOptions& options,
-                                               double time_budget_s) const {
+kinematics::IkRequest ArmPlannerService::RefinementRequest(const v1::ComputeIkRequest& req,
+                                                           const IkOptions& options,
+                                                           double time_budget_s) const {
   const v1::IkRefinementOptions& o = req.refinement();
   const v1::Point3& t = req.target();
-  IkRequest r;
+  kinematics::IkRequest r;
   r.target_m = {t.x_m(), t.y_m(), t.z_m()};
-  r.kind = options.three_vector || o.exact_height() ? IkTargetKind::kPoint : IkTargetKind::kColumn;
+  r.kind = options.three_vector || o.exact_height() ? kinematics::IkTargetKind::kPoint
+                                                    : kinematics::IkTargetKind::kColumn;
   r.jaw_opening_m = options.jaw_opening_m;
   r.wrist_roll_rad = req.wrist_roll_rad();
   r.position_tolerance_m =
@@ -268,16 +271,16 @@ IkRequest ArmPlannerService::RefinementRequest(const v1::ComputeIkRequest& req,
 }
 
 Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOptions& options,
-                                 const IkResult& analytic, double time_budget_s,
+                                 const kinematics::IkResult& analytic, double time_budget_s,
                                  v1::ComputeIkResponse* res) const {
-  const IkRequest r = RefinementRequest(req, options, time_budget_s);
+  const kinematics::IkRequest r = RefinementRequest(req, options, time_budget_s);
   res->set_jaw_opening_m(options.jaw_opening_m);
   res->set_gripper_reach_m(model_.GripperReachFromJawOpening(options.jaw_opening_m));
   if (!r.allow_approximate) {
     // Beyond the arm's outer reach no constraint can be met: say so without searching.
     const double reach_m = kinematics_.MaxReachFromShoulder(res->gripper_reach_m());
-    const double nearest_m =
-        DistanceFromShoulderAxis(model_.geometry, r.target_m, r.kind == IkTargetKind::kPoint);
+    const double nearest_m = DistanceFromShoulderAxis(model_.geometry, r.target_m,
+                                                      r.kind == kinematics::IkTargetKind::kPoint);
     if (nearest_m > reach_m) {
       res->set_status(analytic.ok() ? v1::IK_STATUS_UNREACHABLE : ToProto(analytic.status()));
       res->set_message((analytic.ok() ? std::string() : analytic.Message() + "; ") +
@@ -287,15 +290,16 @@ Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOption
       return OkStatus();
     }
   }
-  ASSIGN_OR_RETURN(std::unique_ptr<IkRefiner> refiner, refiners_.Acquire());
-  const IkSolveResult out = refiner->SolveIk(r);
+  ASSIGN_OR_RETURN(std::unique_ptr<kinematics::IkRefiner> refiner, refiners_.Acquire());
+  const kinematics::IkSolveResult out = refiner->SolveIk(r);
   refiners_.Release(std::move(refiner));
 
   RETURN_IF_ERROR(RefinementCallStatus(out));
   res->set_refine_evaluations(out.iterations);
   res->set_refine_time_s(out.time_s);
   res->set_refine_cut_short(out.cut_short);
-  for (const IkRejection& rej : analytic.rejections()) RejectionToProto(rej, res->add_rejections());
+  for (const kinematics::IkRejection& rej : analytic.rejections())
+    RejectionToProto(rej, res->add_rejections());
   if (!out.ok()) {
     res->set_status(IkStatusOfFailure(out.failure));
     res->set_path(v1::IK_PATH_UNSPECIFIED);
@@ -313,7 +317,7 @@ Status ArmPlannerService::Refine(const v1::ComputeIkRequest& req, const IkOption
   sol->set_tilt_rad(out.tilt_rad);
   FillSolution(out.joints_rad, options.jaw_opening_m, res->gripper_reach_m(),
                req.omit_servo_ticks(), sol);
-  if (out.path == IkPath::kApproximate) res->set_message(out.Message());
+  if (out.path == kinematics::IkPath::kApproximate) res->set_message(out.Message());
   return OkStatus();
 }
 
@@ -348,10 +352,10 @@ Status ArmPlannerService::IkPacked(const v1::ComputeIkPackedRequest& req,
   res->mutable_solution_count()->Reserve(n);
   for (int i = 0; i < n; ++i) {
     const double* p = xyz + 3 * static_cast<std::ptrdiff_t>(i);
-    const IkResult ik = SolveIk(options, p[0], p[1], p[2]);
+    const kinematics::IkResult ik = SolveIk(options, p[0], p[1], p[2]);
     res->add_status(ToProto(ik.status()));
     res->add_solution_count(static_cast<std::uint32_t>(ik.solutions().size()));
-    for (const IkSolution& s : ik.solutions()) {
+    for (const kinematics::IkSolution& s : ik.solutions()) {
       res->add_branch(ToProto(s.branch));
       for (double v : s.joints_rad) res->add_joints_rad(v);
       res->add_gripper_center_z_m(s.gripper_center_m.z());
@@ -364,22 +368,24 @@ Status ArmPlannerService::Fit(const v1::CalibrateRequest& req, v1::CalibrateResp
   if (req.samples_size() > 0 && !req.samples_csv().empty()) {
     return FieldError("samples", "samples or samples_csv", "both");
   }
-  std::vector<CalibrationSample> samples;
+  std::vector<calibration::CalibrationSample> samples;
   if (!req.samples_csv().empty()) {
-    ASSIGN_OR_RETURN(samples, ParseCalibrationCsv(req.samples_csv(), "samples_csv", model_));
+    ASSIGN_OR_RETURN(samples,
+                     calibration::ParseCalibrationCsv(req.samples_csv(), "samples_csv", model_));
   }
   for (int i = 0; i < req.samples_size(); ++i) {
     const v1::CalibrationSample& in = req.samples(i);
     const std::string field = "samples[" + std::to_string(i) + "]";
-    CalibrationSample out;
+    calibration::CalibrationSample out;
     ASSIGN_OR_RETURN(out.joints_rad, ReadJoints(in.joints_rad(), field + ".joints_rad"));
     out.jaw_opening_m = in.jaw_opening_m();
-    out.frame = in.frame() == v1::SAMPLE_FRAME_LIDAR ? SampleFrame::kLidar : SampleFrame::kArmBase;
+    out.frame = in.frame() == v1::SAMPLE_FRAME_LIDAR ? calibration::SampleFrame::kLidar
+                                                     : calibration::SampleFrame::kArmBase;
     ASSIGN_OR_RETURN(out.observed_m, ReadPoint(in.observed(), field + ".observed"));
     RETURN_IF_ERROR(CheckFinite(field + ".jaw_opening_m", out.jaw_opening_m));
     samples.push_back(out);
   }
-  CalibrationOptions options;
+  calibration::CalibrationOptions options;
   options.fit_link_lengths = !req.hold_link_lengths();
   options.fit_palm_reach = req.fit_palm_reach();
   options.fit_shoulder_elevation = !req.hold_shoulder_elevation();
@@ -391,7 +397,8 @@ Status ArmPlannerService::Fit(const v1::CalibrateRequest& req, v1::CalibrateResp
     }
     options.max_condition_number = req.max_condition_number();
   }
-  ASSIGN_OR_RETURN(const CalibrationReport report, armplan::Calibrate(model_, samples, options));
+  ASSIGN_OR_RETURN(const calibration::CalibrationReport report,
+                   calibration::Calibrate(model_, samples, options));
   CalibrationReportToProto(report, res);
   res->set_calibrated_config_yaml(ArmModelToYaml(report.model));
   return OkStatus();

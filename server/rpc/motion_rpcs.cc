@@ -19,25 +19,25 @@ namespace {
 // The approach distance of a level grasp without one [m] (docs/API.md).
 constexpr double kDefaultApproachDistanceM = 0.05;
 
-StatusOr<PlanGoal> ReadGoal(const v1::MotionGoal& g) {
-  PlanGoal goal;
+StatusOr<motion::PlanGoal> ReadGoal(const v1::MotionGoal& g) {
+  motion::PlanGoal goal;
   switch (g.goal_case()) {
     case v1::MotionGoal::kJoints: {
-      goal.kind = PlanGoal::Kind::kJoints;
+      goal.kind = motion::PlanGoal::Kind::kJoints;
       ASSIGN_OR_RETURN(goal.joints_rad,
                        ReadJoints(g.joints().joints_rad(), "goal.joints.joints_rad"));
       break;
     }
     case v1::MotionGoal::kPosition: {
       ASSIGN_OR_RETURN(const Eigen::Vector3d p, ReadPoint(g.position(), "goal.position"));
-      goal = PlanGoal::Position(p);
+      goal = motion::PlanGoal::Position(p);
       break;
     }
     case v1::MotionGoal::kLevelGrasp: {
       const v1::LevelGraspGoal& l = g.level_grasp();
-      goal = PlanGoal::LevelGrasp({l.x_m(), l.y_m()}, l.has_approach_distance_m()
-                                                          ? l.approach_distance_m()
-                                                          : kDefaultApproachDistanceM);
+      goal = motion::PlanGoal::LevelGrasp({l.x_m(), l.y_m()}, l.has_approach_distance_m()
+                                                                  ? l.approach_distance_m()
+                                                                  : kDefaultApproachDistanceM);
       if (l.has_height_window()) {
         const v1::HeightWindow& w = l.height_window();
         if (!(w.min_height_m() <= w.max_height_m())) {
@@ -58,7 +58,7 @@ StatusOr<PlanGoal> ReadGoal(const v1::MotionGoal& g) {
 }
 
 // The request's optional tuning fields, where present, over the planner's defaults.
-void ReadTuning(const v1::MotionPlanRequest& req, PlanRequest* r) {
+void ReadTuning(const v1::MotionPlanRequest& req, motion::PlanRequest* r) {
   if (req.has_seed()) r->seed = req.seed();
   r->max_planner_iterations = req.max_planner_iterations();
   if (req.has_velocity_scaling()) r->velocity_scaling = req.velocity_scaling();
@@ -77,13 +77,13 @@ void ReadTuning(const v1::MotionPlanRequest& req, PlanRequest* r) {
 
 Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanResponse* res,
                                double time_budget_s) const {
-  PlanRequest r;
+  motion::PlanRequest r;
   ASSIGN_OR_RETURN(r.start_rad, ReadJoints(req.start_joints_rad(), "start_joints_rad"));
   r.jaw_opening_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
   RETURN_IF_ERROR(CheckJawOpening(model_, "jaw_opening_m", r.jaw_opening_m));
   ASSIGN_OR_RETURN(r.goal, ReadGoal(req.goal()));
   ASSIGN_OR_RETURN(r.scene, ReadScene(req.scene(), limits_.max_scene_objects));
-  StatusOr<PlannerId> planner = ParsePlannerId(req.planner_id());
+  StatusOr<motion::PlannerId> planner = motion::ParsePlannerId(req.planner_id());
   if (!planner.ok()) return InvalidArgumentError("planner_id: " + planner.status().message());
   r.planner = *planner;
   const double budget_s =
@@ -99,12 +99,12 @@ Status ArmPlannerService::Plan(const v1::MotionPlanRequest& req, v1::MotionPlanR
   // Each plan holds a gRPC callback thread for up to its budget: refuse beyond the cap rather
   // than queue behind it.
   ASSIGN_OR_RETURN(ConcurrencyLimit::Slot in_flight, plans_.Acquire());
-  StatusOr<std::unique_ptr<MotionPlanner>> planner_obj = planners_.Acquire();
+  StatusOr<std::unique_ptr<motion::MotionPlanner>> planner_obj = planners_.Acquire();
   if (!planner_obj.ok()) {
     return FailedPreconditionError("motion planning needs the config's collision section: " +
                                    planner_obj.status().message());
   }
-  const PlanResult out = (*planner_obj)->Plan(r);
+  const motion::PlanResult out = (*planner_obj)->Plan(r);
   planners_.Release(std::move(*planner_obj));
 
   RETURN_IF_ERROR(PlanCallStatus(out, deadline_bound));
@@ -119,13 +119,13 @@ Status ArmPlannerService::Check(const v1::CheckStateRequest& req,
   ASSIGN_OR_RETURN(const ArmJoints q, ReadJoints(req.joints_rad(), "joints_rad"));
   const double jaw_m = req.has_jaw_opening_m() ? req.jaw_opening_m() : default_jaw_opening_m_;
   RETURN_IF_ERROR(CheckJawOpening(model_, "jaw_opening_m", jaw_m));
-  ASSIGN_OR_RETURN(const Scene scene, ReadScene(req.scene(), limits_.max_scene_objects));
-  StatusOr<std::unique_ptr<MotionPlanner>> planner = planners_.Acquire();
+  ASSIGN_OR_RETURN(const collision::Scene scene, ReadScene(req.scene(), limits_.max_scene_objects));
+  StatusOr<std::unique_ptr<motion::MotionPlanner>> planner = planners_.Acquire();
   if (!planner.ok()) {
     return FailedPreconditionError("state checks need the config's collision section: " +
                                    planner.status().message());
   }
-  const StateCheckResult out = (*planner)->CheckState(q, jaw_m, scene);
+  const motion::StateCheckResult out = (*planner)->CheckState(q, jaw_m, scene);
   planners_.Release(std::move(*planner));
   res->set_valid(out.valid);
   res->set_message(out.message);

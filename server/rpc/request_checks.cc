@@ -72,7 +72,7 @@ StatusOr<Eigen::Vector3d> ReadPoint(const v1::Point3& p, std::string_view field)
 
 namespace {
 
-StatusOr<CylinderObstacle> ReadCylinder(const v1::CylinderObstacle& c, int i) {
+StatusOr<collision::CylinderObstacle> ReadCylinder(const v1::CylinderObstacle& c, int i) {
   const std::string f = "scene.cylinders[" + std::to_string(i) + "]";
   for (double v : {c.x_m(), c.y_m(), c.z_min_m(), c.z_max_m(), c.radius_m(), c.padding_m()}) {
     RETURN_IF_ERROR(CheckFinite(f, v));
@@ -82,16 +82,16 @@ StatusOr<CylinderObstacle> ReadCylinder(const v1::CylinderObstacle& c, int i) {
                       StrFormat("radius %g m, padding %g m, z [%g, %g] m", c.radius_m(),
                                 c.padding_m(), c.z_min_m(), c.z_max_m()));
   }
-  return CylinderObstacle{c.name().empty() ? StrFormat("c%d", i) : c.name(),
-                          c.x_m(),
-                          c.y_m(),
-                          c.z_min_m(),
-                          c.z_max_m(),
-                          c.radius_m(),
-                          c.padding_m()};
+  return collision::CylinderObstacle{c.name().empty() ? StrFormat("c%d", i) : c.name(),
+                                     c.x_m(),
+                                     c.y_m(),
+                                     c.z_min_m(),
+                                     c.z_max_m(),
+                                     c.radius_m(),
+                                     c.padding_m()};
 }
 
-StatusOr<BoxObstacle> ReadBox(const v1::BoxObstacle& b, int i) {
+StatusOr<collision::BoxObstacle> ReadBox(const v1::BoxObstacle& b, int i) {
   const std::string f = "scene.boxes[" + std::to_string(i) + "]";
   for (double v : {b.center().x_m(), b.center().y_m(), b.center().z_m(), b.size_x_m(), b.size_y_m(),
                    b.size_z_m(), b.yaw_rad(), b.padding_m()}) {
@@ -102,7 +102,7 @@ StatusOr<BoxObstacle> ReadBox(const v1::BoxObstacle& b, int i) {
                       StrFormat("sizes (%g, %g, %g) m, padding %g m", b.size_x_m(), b.size_y_m(),
                                 b.size_z_m(), b.padding_m()));
   }
-  BoxObstacle box;
+  collision::BoxObstacle box;
   box.name = b.name().empty() ? StrFormat("b%d", i) : b.name();
   box.center_m = {b.center().x_m(), b.center().y_m(), b.center().z_m()};
   box.size_m = {b.size_x_m(), b.size_y_m(), b.size_z_m()};
@@ -113,19 +113,19 @@ StatusOr<BoxObstacle> ReadBox(const v1::BoxObstacle& b, int i) {
 
 }  // namespace
 
-StatusOr<Scene> ReadScene(const v1::Scene& in, int max_objects) {
+StatusOr<collision::Scene> ReadScene(const v1::Scene& in, int max_objects) {
   if (in.cylinders_size() > max_objects || in.boxes_size() > max_objects) {
     return FieldError(
         "scene", "at most " + std::to_string(max_objects) + " cylinders and boxes each",
         std::to_string(in.cylinders_size()) + " and " + std::to_string(in.boxes_size()));
   }
-  Scene out;
+  collision::Scene out;
   for (int i = 0; i < in.cylinders_size(); ++i) {
-    ASSIGN_OR_RETURN(CylinderObstacle c, ReadCylinder(in.cylinders(i), i));
+    ASSIGN_OR_RETURN(collision::CylinderObstacle c, ReadCylinder(in.cylinders(i), i));
     out.cylinders.push_back(std::move(c));
   }
   for (int i = 0; i < in.boxes_size(); ++i) {
-    ASSIGN_OR_RETURN(BoxObstacle b, ReadBox(in.boxes(i), i));
+    ASSIGN_OR_RETURN(collision::BoxObstacle b, ReadBox(in.boxes(i), i));
     out.boxes.push_back(std::move(b));
   }
   if (in.has_held_object()) {
@@ -136,7 +136,7 @@ StatusOr<Scene> ReadScene(const v1::Scene& in, int max_objects) {
                         StrFormat("radius %g m, height %g m, padding %g m", h.radius_m(),
                                   h.height_m(), h.padding_m()));
     }
-    out.attached = AttachedCylinder{h.radius_m(), h.height_m(), h.padding_m()};
+    out.attached = collision::AttachedCylinder{h.radius_m(), h.height_m(), h.padding_m()};
   }
   return out;
 }

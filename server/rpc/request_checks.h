@@ -41,6 +41,6 @@ StatusOr<ArmJoints> ReadJoints(const google::protobuf::RepeatedField<double>& in
 StatusOr<Eigen::Vector3d> ReadPoint(const v1::Point3& p, std::string_view field);
 
 //! Cylinders, boxes and the held object, at most max_objects cylinders and boxes each.
-StatusOr<Scene> ReadScene(const v1::Scene& in, int max_objects);
+StatusOr<collision::Scene> ReadScene(const v1::Scene& in, int max_objects);
 
 }  // namespace armplan::rpc

@@ -23,16 +23,16 @@ StatusCode IkResponseCode(v1::IkStatus status) {
   }
 }
 
-Status RefinementCallStatus(const IkSolveResult& result) {
-  if (!result.ok() && result.failure == IkFailure::kInvalidInput) {
+Status RefinementCallStatus(const kinematics::IkSolveResult& result) {
+  if (!result.ok() && result.failure == kinematics::IkFailure::kInvalidInput) {
     return InvalidArgumentError("refinement: " + result.Message());
   }
   return OkStatus();
 }
 
-Status PlanCallStatus(const PlanResult& plan, bool deadline_bound) {
-  if (plan.code == PlanCode::kInvalidRequest) return InvalidArgumentError(plan.message);
-  if (plan.code == PlanCode::kTimedOut && deadline_bound) {
+Status PlanCallStatus(const motion::PlanResult& plan, bool deadline_bound) {
+  if (plan.code == motion::PlanCode::kInvalidRequest) return InvalidArgumentError(plan.message);
+  if (plan.code == motion::PlanCode::kTimedOut && deadline_bound) {
     return DeadlineExceededError("the call's deadline ended planning: " + plan.message);
   }
   return OkStatus();

@@ -24,11 +24,11 @@ grpc::Status ToGrpcStatus(const Status& status);
 StatusCode IkResponseCode(v1::IkStatus status);
 //! Refinement that refused its input is INVALID_ARGUMENT; any other answer travels in the
 //! response (OK).
-Status RefinementCallStatus(const IkSolveResult& result);
+Status RefinementCallStatus(const kinematics::IkSolveResult& result);
 //! PlanMotion: a malformed request is INVALID_ARGUMENT, a timeout that the client's deadline
 //! (not the request's budget) caused is DEADLINE_EXCEEDED; every other code travels in the
 //! response (OK).
-Status PlanCallStatus(const PlanResult& plan, bool deadline_bound);
+Status PlanCallStatus(const motion::PlanResult& plan, bool deadline_bound);
 //! Home: OK at neutral; ABORTED when stopped or failed on the way.
 Status HomeCallStatus(const grab::GrabResult& result);
 

@@ -69,9 +69,9 @@ Rig StartRig(const ArmModel& model, bool baud_timing) {
 
 void BM_LimitCheckAndSegments(benchmark::State& state) {
   static const ArmModel model = Model();
-  const JointTrajectory t = Must(TimeParameterize({{0, 0, 0, 0}, {1.0, 0.5, 1.0, 0.5}},
-                                                  LimitsFromModel(model, 0.5, 0.5), 0.02));
-  for (auto _ : state) benchmark::DoNotOptimize(ToServoSegments(t));
+  const motion::JointTrajectory t = Must(motion::TimeParameterize(
+      {{0, 0, 0, 0}, {1.0, 0.5, 1.0, 0.5}}, motion::LimitsFromModel(model, 0.5, 0.5), 0.02));
+  for (auto _ : state) benchmark::DoNotOptimize(motion::ToServoSegments(t));
 }
 BENCHMARK(BM_LimitCheckAndSegments);
 
@@ -113,8 +113,8 @@ int main(int argc, char** argv) {
         const dynamixel::ArmFeedback fb = Must(rig.io->ReadFeedback());
         const ArmJoints from{fb.joints_rad[0], fb.joints_rad[1], fb.joints_rad[2], fb.joints_rad[3]};
         const ArmJoints to{k % 2 ? 0.0 : 0.8, 0.3, 0.6, 0.0};
-        const JointTrajectory t =
-            Must(TimeParameterize({from, to}, LimitsFromModel(model, 0.3, 0.3), 0.02));
+        const motion::JointTrajectory t = Must(
+            motion::TimeParameterize({from, to}, motion::LimitsFromModel(model, 0.3, 0.3), 0.02));
         // Stop from another thread at an arbitrary moment of the motion, as the Stop RPC does.
         std::atomic<double> requested_s{0};
         std::thread stopper([&] {

@@ -32,7 +32,7 @@ struct Targets {
 // Reachable targets: FK of random configurations inside the joint limits (fixed seed).
 Targets MakeTargets(int n) {
   const ArmModel& m = Model();
-  const ArmKinematics kin(m);
+  const kinematics::ArmKinematics kin(m);
   const double d = m.GripperReachFromJawOpening(kJawM);
   std::mt19937_64 rng(42);
   auto uniform = [&](Joint j) {
@@ -55,7 +55,7 @@ Targets MakeTargets(int n) {
 }
 
 void BM_AnalyticThreeVector(benchmark::State& state) {
-  const ArmKinematics kin(Model());
+  const kinematics::ArmKinematics kin(Model());
   const Targets t = MakeTargets(4096);
   std::size_t i = 0;
   for (auto _ : state) {
@@ -65,7 +65,7 @@ void BM_AnalyticThreeVector(benchmark::State& state) {
 BENCHMARK(BM_AnalyticThreeVector);
 
 void BM_AnalyticFourVector(benchmark::State& state) {
-  const ArmKinematics kin(Model());
+  const kinematics::ArmKinematics kin(Model());
   const Targets t = MakeTargets(4096);
   std::size_t i = 0;
   for (auto _ : state) {
@@ -76,7 +76,7 @@ BENCHMARK(BM_AnalyticFourVector);
 
 void Figures() {
   const ArmModel& m = Model();
-  const ArmKinematics kin(m);
+  const kinematics::ArmKinematics kin(m);
   const double d = m.GripperReachFromJawOpening(kJawM);
   const int n = Quick() ? 20000 : 200000;
   const Targets t = MakeTargets(n);
@@ -126,10 +126,12 @@ void Figures() {
   // Round trip: FK(IK(p)) over every target and every returned branch.
   double max_error_m = 0;
   for (int i = 0; i < n; ++i) {
-    for (const IkSolution& s : kin.SolveThreeVector(t.points[i], {.jaw_opening_m = kJawM}).solutions()) {
+    for (const kinematics::IkSolution& s :
+         kin.SolveThreeVector(t.points[i], {.jaw_opening_m = kJawM}).solutions()) {
       max_error_m = std::max(max_error_m, (kin.GripperCenter(s.joints_rad, d) - t.points[i]).norm());
     }
-    for (const IkSolution& s : kin.SolveFourVector(t.level_xy[i], {.jaw_opening_m = kJawM}).solutions()) {
+    for (const kinematics::IkSolution& s :
+         kin.SolveFourVector(t.level_xy[i], {.jaw_opening_m = kJawM}).solutions()) {
       max_error_m = std::max(max_error_m, (kin.GripperCenter(s.joints_rad, d) - s.gripper_center_m).norm());
     }
   }

@@ -86,20 +86,21 @@ std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> CapsuleMesh(double radius, double l
 // The baseline's world: link meshes against FCL primitives in a DynamicAABBTree, per query.
 class BaselineChecker {
  public:
-  BaselineChecker(const MotionPlanner& planner, const Scene& scene, double jaw_m)
+  BaselineChecker(const motion::MotionPlanner& planner, const collision::Scene& scene, double jaw_m)
       : planner_(planner) {
     const ArmModel& m = planner.model();
     const CollisionGeometry& c = m.collision;
     // Meshes are built once per process (a user loads them at start-up); the rest per query.
     static const std::vector<std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>>> meshes = [&] {
       std::vector<std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>>> out;
-      const std::array<Capsule, kNumLinkCapsules> caps = planner.world().LinkCapsules({0, 0, 0, 0});
-      for (int k = 0; k < kNumLinkCapsules; ++k) {
+      const std::array<collision::Capsule, collision::kNumLinkCapsules> caps =
+          planner.world().LinkCapsules({0, 0, 0, 0});
+      for (int k = 0; k < collision::kNumLinkCapsules; ++k) {
         out.push_back(CapsuleMesh(caps[k].radius_m, (caps[k].b_m - caps[k].a_m).norm()));
       }
       return out;
     }();
-    for (int k = 0; k < kNumLinkCapsules; ++k) {
+    for (int k = 0; k < collision::kNumLinkCapsules; ++k) {
       links_.push_back(std::make_unique<fcl::CollisionObjectd>(meshes[k]));
     }
     auto add = [&](std::shared_ptr<fcl::CollisionGeometryd> g, const fcl::Transform3d& tf) {
@@ -118,14 +119,14 @@ class BaselineChecker {
                                       b->z_max_m - b->z_min_m + 2 * b->padding_m),
           tf);
     }
-    for (const CylinderObstacle& cyl : scene.cylinders) {
+    for (const collision::CylinderObstacle& cyl : scene.cylinders) {
       tf.setIdentity();
       tf.translation() = Eigen::Vector3d(cyl.x_m, cyl.y_m, 0.5 * (cyl.z_min_m + cyl.z_max_m));
       add(std::make_shared<fcl::Cylinderd>(cyl.radius_m + cyl.padding_m,
                                            cyl.z_max_m - cyl.z_min_m + 2 * cyl.padding_m),
           tf);
     }
-    for (const BoxObstacle& b : scene.boxes) {
+    for (const collision::BoxObstacle& b : scene.boxes) {
       tf.setIdentity();
       tf.linear() = Eigen::AngleAxisd(b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       tf.translation() = b.center_m;
@@ -136,8 +137,9 @@ class BaselineChecker {
   }
 
   bool Valid(const ArmJoints& q) {
-    const std::array<Capsule, kNumLinkCapsules> caps = planner_.world().LinkCapsules(q);
-    for (int k = 0; k < kNumLinkCapsules; ++k) {
+    const std::array<collision::Capsule, collision::kNumLinkCapsules> caps =
+        planner_.world().LinkCapsules(q);
+    for (int k = 0; k < collision::kNumLinkCapsules; ++k) {
       const Eigen::Vector3d dir = (caps[k].b_m - caps[k].a_m).normalized();
       fcl::Transform3d tf = fcl::Transform3d::Identity();
       tf.linear() =
@@ -149,7 +151,7 @@ class BaselineChecker {
       manager_.collide(links_[k].get(), &data, fcl::DefaultCollisionFunction);
       if (data.result.isCollision()) return false;
     }
-    for (int k = 3; k < kNumLinkCapsules; ++k) {
+    for (int k = 3; k < collision::kNumLinkCapsules; ++k) {
       fcl::CollisionRequestd req;
       fcl::CollisionResultd res;
       if (fcl::collide(links_[0].get(), links_[k].get(), req, res) > 0) return false;
@@ -158,7 +160,7 @@ class BaselineChecker {
   }
 
  private:
-  const MotionPlanner& planner_;
+  const motion::MotionPlanner& planner_;
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> links_, world_;
   fcl::DynamicAABBTreeCollisionManagerd manager_;
 };
@@ -169,7 +171,7 @@ struct BaselineOutcome {
 };
 
 // What a user would write: a new SimpleSetup per query, RRTConnect and every default.
-BaselineOutcome RunBaseline(MotionPlanner& planner, const PlanRequest& req,
+BaselineOutcome RunBaseline(motion::MotionPlanner& planner, const motion::PlanRequest& req,
                             const std::vector<ArmJoints>& goals) {
   const Clock::time_point t0 = Clock::now();
   BaselineChecker checker(planner, req.scene, req.jaw_opening_m);
@@ -204,21 +206,22 @@ BaselineOutcome RunBaseline(MotionPlanner& planner, const PlanRequest& req,
       const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
       path.push_back({v->values[0], v->values[1], v->values[2], v->values[3]});
     }
-    out.solved = TimeParameterize(path, LimitsFromModel(planner.model(), 1, 1), 0.02).ok();
+    out.solved =
+        motion::TimeParameterize(path, motion::LimitsFromModel(planner.model(), 1, 1), 0.02).ok();
   }
   out.total_us = Us(t0, Clock::now());
   return out;
 }
 
 // The goal branches our planner would accept, found untimed, for the baseline's goal.
-std::vector<ArmJoints> ValidGoals(MotionPlanner& planner, const PlanRequest& req) {
+std::vector<ArmJoints> ValidGoals(motion::MotionPlanner& planner, const motion::PlanRequest& req) {
   std::vector<ArmJoints> out;
   const Eigen::Vector2d xy = req.goal.grasp_xy_m;
   const double r = xy.norm();
-  IkResult ik = planner.world().kinematics().SolveFourVector(
+  kinematics::IkResult ik = planner.world().kinematics().SolveFourVector(
       xy * ((r - req.goal.approach_distance_m) / r),
       {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = req.goal.wrist_roll_rad});
-  for (const IkSolution& s : ik.solutions()) {
+  for (const kinematics::IkSolution& s : ik.solutions()) {
     if (planner.CheckState(s.joints_rad, req.jaw_opening_m, req.scene).valid)
       out.push_back(s.joints_rad);
   }
@@ -226,15 +229,16 @@ std::vector<ArmJoints> ValidGoals(MotionPlanner& planner, const PlanRequest& req
 }
 
 void BM_PlanOneTarget(benchmark::State& state) {
-  static std::unique_ptr<MotionPlanner> planner = MotionPlanner::Create(Model()).value();
+  static std::unique_ptr<motion::MotionPlanner> planner =
+      motion::MotionPlanner::Create(Model()).value();
   testing::ProblemGenerator gen(planner.get(), 1);
-  const PlanRequest req = gen.Make("one_target").request;
+  const motion::PlanRequest req = gen.Make("one_target").request;
   for (auto _ : state) benchmark::DoNotOptimize(planner->Plan(req).code);
 }
 BENCHMARK(BM_PlanOneTarget)->Unit(benchmark::kMicrosecond);
 
 void Figures() {
-  std::unique_ptr<MotionPlanner> planner = MotionPlanner::Create(Model()).value();
+  std::unique_ptr<motion::MotionPlanner> planner = motion::MotionPlanner::Create(Model()).value();
   const int per_family = bench::Quick() ? 30 : 100;
   const int baseline_every = bench::Quick() ? 5 : 2;
   testing::ProblemGenerator gen(planner.get(), 4242);
@@ -250,13 +254,13 @@ void Figures() {
       testing::PlanProblem p = gen.Make(family);
       const double cpu0 = ThreadCpuUs();
       const Clock::time_point t0 = Clock::now();
-      const PlanResult r = planner->Plan(p.request);
+      const motion::PlanResult r = planner->Plan(p.request);
       const double us = Us(t0, Clock::now());
       const double cpu_us = ThreadCpuUs() - cpu0;
-      ++codes[PlanCodeName(r.code)];
-      const bool rejected = r.code == PlanCode::kGoalInCollision ||
-                            r.code == PlanCode::kNoIkSolution ||
-                            r.code == PlanCode::kStartStateInCollision;
+      ++codes[motion::PlanCodeName(r.code)];
+      const bool rejected = r.code == motion::PlanCode::kGoalInCollision ||
+                            r.code == motion::PlanCode::kNoIkSolution ||
+                            r.code == motion::PlanCode::kStartStateInCollision;
       if (rejected) {
         infeasible_us.push_back(us);
         continue;
@@ -274,7 +278,7 @@ void Figures() {
                      r.stats.raw_waypoints, r.stats.final_waypoints, r.stats.direct_connection);
       }
       by_family[family].push_back(us);
-      if (r.code == PlanCode::kSuccess) {
+      if (r.code == motion::PlanCode::kSuccess) {
         ++solved;
         direct += r.stats.direct_connection;
         if (!r.stats.direct_connection) {
@@ -285,7 +289,7 @@ void Figures() {
         }
       } else {
         std::fprintf(stderr, "plan_bench: %s #%d: %s: %s\n", family.c_str(), k,
-                     PlanCodeName(r.code), r.message.c_str());
+                     motion::PlanCodeName(r.code), r.message.c_str());
       }
       // ARMPLAN_PLAN_BENCH_NO_BASELINE=1 leaves the baseline out (for profiling our planner).
       if (k % baseline_every == 0 && !std::getenv("ARMPLAN_PLAN_BENCH_NO_BASELINE")) {
@@ -294,7 +298,7 @@ void Figures() {
         baseline_solved += b.solved;
         baseline_us.push_back(b.total_us);
         ours_on_baseline_set.push_back(us);
-        if (r.code == PlanCode::kSuccess && !r.stats.direct_connection) {
+        if (r.code == motion::PlanCode::kSuccess && !r.stats.direct_connection) {
           sampled_baseline_us.push_back(b.total_us);
           sampled_ours_us.push_back(us);
         }
@@ -304,14 +308,14 @@ void Figures() {
   // Constructed infeasible goals: a drum around the target, so every branch collides.
   for (int k = 0; k < per_family; ++k) {
     testing::PlanProblem p = gen.Make("one_target");
-    CylinderObstacle drum = p.request.scene.cylinders[0];
+    collision::CylinderObstacle drum = p.request.scene.cylinders[0];
     drum.radius_m = 0.09;
     drum.z_max_m = 0.35;
     p.request.scene.cylinders.push_back(drum);
     const Clock::time_point t0 = Clock::now();
-    const PlanResult r = planner->Plan(p.request);
+    const motion::PlanResult r = planner->Plan(p.request);
     const double us = Us(t0, Clock::now());
-    if (r.code != PlanCode::kSuccess) infeasible_us.push_back(us);
+    if (r.code != motion::PlanCode::kSuccess) infeasible_us.push_back(us);
   }
   const bench::Distribution all = bench::Summarize(total_us);
   const bench::Distribution inf = bench::Summarize(infeasible_us);

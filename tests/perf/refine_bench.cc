@@ -39,7 +39,7 @@ struct Case {
 };
 
 std::vector<Case> MakeCases(const ArmModel& m, int n) {
-  const ArmKinematics kin(m);
+  const kinematics::ArmKinematics kin(m);
   const double d = m.GripperReachFromJawOpening(kJawOpeningM);
   std::mt19937_64 rng(20261213);
   std::vector<Case> cases(n);
@@ -64,7 +64,7 @@ double Percentile(std::vector<double> samples, double q) {
 
 void BM_RefineOne(benchmark::State& state) {
   static const ArmModel& model = LoadModel();
-  static IkRefiner refiner(model);
+  static kinematics::IkRefiner refiner(model);
   static const std::vector<Case> cases = MakeCases(model, 1000);
   std::size_t i = 0;
   for (auto _ : state) {
@@ -78,7 +78,7 @@ void CalibrationFigures();
 
 void Figures() {
   const ArmModel model = LoadModel();
-  IkRefiner refiner(model);
+  kinematics::IkRefiner refiner(model);
   const int n = bench::Quick() ? 2000 : 10000;
   const std::vector<Case> cases = MakeCases(model, n);
   const std::string set = std::to_string(n) + " random configurations inside the joint limits";
@@ -87,12 +87,13 @@ void Figures() {
   std::vector<double> refine_us, refine_us_per_eval, evaluations;
   int refine_ok = 0, refine_timeouts = 0;
   for (const Case& c : cases) {
-    const IkSolveResult r = refiner.Refine({.target_m = c.target_m, .wrist_roll_rad = c.q[3]});
+    const kinematics::IkSolveResult r =
+        refiner.Refine({.target_m = c.target_m, .wrist_roll_rad = c.q[3]});
     refine_us.push_back(Us(r.time_s));
     evaluations.push_back(r.iterations);
     if (r.iterations > 0) refine_us_per_eval.push_back(Us(r.time_s) / r.iterations);
     refine_ok += r.ok() && r.position_error_m <= kToleranceM;
-    refine_timeouts += r.failure == IkFailure::kTimeout;
+    refine_timeouts += r.failure == kinematics::IkFailure::kTimeout;
   }
   const bench::Distribution rd = bench::Summarize(refine_us);
   bench::Metric("ik.refine.solve_rate", 100.0 * refine_ok / n, "%",
@@ -112,7 +113,7 @@ void Figures() {
   const double cap_s = 20e-6;
   std::vector<double> overrun_us;
   for (const Case& c : cases) {
-    const IkSolveResult r =
+    const kinematics::IkSolveResult r =
         refiner.Refine({.target_m = c.target_m, .wrist_roll_rad = c.q[3], .time_cap_s = cap_s});
     if (r.cut_short) overrun_us.push_back(Us(r.time_s - cap_s));
   }
@@ -132,10 +133,11 @@ void Figures() {
   std::vector<double> full_us;
   int full_ok = 0, full_analytic = 0;
   for (const Case& c : cases) {
-    const IkSolveResult r = refiner.SolveIk({.target_m = c.target_m, .wrist_roll_rad = c.q[3]});
+    const kinematics::IkSolveResult r =
+        refiner.SolveIk({.target_m = c.target_m, .wrist_roll_rad = c.q[3]});
     full_us.push_back(Us(r.time_s));
     full_ok += r.ok() && r.position_error_m <= kToleranceM;
-    full_analytic += r.path == IkPath::kAnalytic;
+    full_analytic += r.path == kinematics::IkPath::kAnalytic;
   }
   const bench::Distribution fd = bench::Summarize(full_us);
   bench::Metric("ik.full.solve_rate", 100.0 * full_ok / n, "%",
@@ -199,25 +201,25 @@ void Figures() {
 
 // Samples of an arm that differs from the config by millimetres and centimetre-radians, as
 // tests/planner/calibration_test.cc: 0.5 mm noise in the base frame, 2 mm on LIDAR centres.
-std::vector<CalibrationSample> PerturbedArmSamples(const ArmModel& nominal, const ArmModel& truth,
-                                                   const std::array<double, 3>& offset_rad,
-                                                   int n_base, int n_lidar, std::uint64_t seed) {
+std::vector<calibration::CalibrationSample> PerturbedArmSamples(
+    const ArmModel& nominal, const ArmModel& truth, const std::array<double, 3>& offset_rad,
+    int n_base, int n_lidar, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   auto uniform = [&](double lo, double hi) {
     return std::uniform_real_distribution<>(lo, hi)(rng);
   };
   const auto jaw = nominal.JawOpeningRange();
-  std::vector<CalibrationSample> out;
+  std::vector<calibration::CalibrationSample> out;
   for (int i = 0; i < n_base + n_lidar; ++i) {
-    CalibrationSample s;
+    calibration::CalibrationSample s;
     for (int j = 0; j < 4; ++j) {
       s.joints_rad[j] = 0.8 * uniform(nominal.joints[j].min_rad, nominal.joints[j].max_rad);
     }
     s.jaw_opening_m = uniform(jaw[0], jaw[1]);
-    s.frame = i < n_base ? SampleFrame::kArmBase : SampleFrame::kLidar;
-    CalibrationSample physical = s;
+    s.frame = i < n_base ? calibration::SampleFrame::kArmBase : calibration::SampleFrame::kLidar;
+    calibration::CalibrationSample physical = s;
     for (int j = 0; j < 3; ++j) physical.joints_rad[j] += offset_rad[j];
-    s.observed_m = PredictObservation(truth, physical);
+    s.observed_m = calibration::PredictObservation(truth, physical);
     std::normal_distribution<> noise(0, i < n_base ? 0.5e-3 : 2e-3);
     s.observed_m.x() += noise(rng);
     s.observed_m.y() += noise(rng);
@@ -238,12 +240,12 @@ void CalibrationFigures() {
   truth.lidar_mount.y_m -= 0.009;
   truth.lidar_mount.yaw_rad += 0.025;
   const std::array<double, 3> offset_rad = {0.02, -0.035, 0.018};
-  const std::vector<CalibrationSample> train =
+  const std::vector<calibration::CalibrationSample> train =
       PerturbedArmSamples(nominal, truth, offset_rad, 40, 30, 1);
-  const std::vector<CalibrationSample> test =
+  const std::vector<calibration::CalibrationSample> test =
       PerturbedArmSamples(nominal, truth, offset_rad, 200, 0, 2);
   const double t0 = bench::NowSeconds();
-  const StatusOr<CalibrationReport> rep = Calibrate(nominal, train);
+  const StatusOr<calibration::CalibrationReport> rep = Calibrate(nominal, train);
   const double fit_s = bench::NowSeconds() - t0;
   if (!rep.ok()) {
     std::fprintf(stderr, "calibration failed: %s\n", rep.status().ToString().c_str());
@@ -253,14 +255,14 @@ void CalibrationFigures() {
   auto rms = [&](const ArmModel& m) {
     const double rpt = nominal.servo.rad_per_tick();
     double ssr = 0;
-    for (const CalibrationSample& s : test) {
-      CalibrationSample commanded = s;
+    for (const calibration::CalibrationSample& s : test) {
+      calibration::CalibrationSample commanded = s;
       for (int j = 0; j < 3; ++j) {
         const ServoSpec& a = nominal.joints[j].servos[0];
         const ServoSpec& b = m.joints[j].servos[0];
         commanded.joints_rad[j] += -a.direction * (b.zero_offset_ticks - a.zero_offset_ticks) * rpt;
       }
-      ssr += (PredictObservation(m, commanded) - s.observed_m).squaredNorm();
+      ssr += (calibration::PredictObservation(m, commanded) - s.observed_m).squaredNorm();
     }
     return std::sqrt(ssr / (3.0 * test.size()));
   };

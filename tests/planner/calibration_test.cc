@@ -20,7 +20,7 @@
 namespace armplan {
 namespace {
 
-using P = CalibrationParam;
+using P = calibration::CalibrationParam;
 
 // The perturbation the arm "really" has relative to the config.
 struct Truth {
@@ -47,24 +47,25 @@ class CalibrationTest : public ::testing::Test {
   double Gauss(double sigma) { return std::normal_distribution<>(0, sigma)(rng_); }
 
   // Commanded joints spread over most of each range; observations from the truth plus noise.
-  std::vector<CalibrationSample> Samples(int n_base, int n_lidar, double sigma_base_m,
-                                         double sigma_lidar_m) {
-    std::vector<CalibrationSample> out;
+  std::vector<calibration::CalibrationSample> Samples(int n_base, int n_lidar, double sigma_base_m,
+                                                      double sigma_lidar_m) {
+    std::vector<calibration::CalibrationSample> out;
     const auto jaw = nominal_.JawOpeningRange();
     for (int i = 0; i < n_base + n_lidar; ++i) {
-      CalibrationSample s;
+      calibration::CalibrationSample s;
       for (int j = 0; j < 4; ++j) {
         s.joints_rad[j] = 0.8 * Uniform(nominal_.joints[j].min_rad, nominal_.joints[j].max_rad);
       }
       s.jaw_opening_m = Uniform(jaw[0], jaw[1]);
-      s.frame = i < n_base ? SampleFrame::kArmBase : SampleFrame::kLidar;
-      CalibrationSample physical = s;
+      s.frame = i < n_base ? calibration::SampleFrame::kArmBase : calibration::SampleFrame::kLidar;
+      calibration::CalibrationSample physical = s;
       for (int j = 0; j < 3; ++j) physical.joints_rad[j] += truth_.offset_rad[j];
-      s.observed_m = PredictObservation(truth_.model, physical);
-      const double sigma = s.frame == SampleFrame::kArmBase ? sigma_base_m : sigma_lidar_m;
+      s.observed_m = calibration::PredictObservation(truth_.model, physical);
+      const double sigma =
+          s.frame == calibration::SampleFrame::kArmBase ? sigma_base_m : sigma_lidar_m;
       s.observed_m.x() += Gauss(sigma);
       s.observed_m.y() += Gauss(sigma);
-      if (s.frame == SampleFrame::kArmBase) s.observed_m.z() += Gauss(sigma);
+      if (s.frame == calibration::SampleFrame::kArmBase) s.observed_m.z() += Gauss(sigma);
       out.push_back(s);
     }
     return out;
@@ -105,21 +106,21 @@ class CalibrationTest : public ::testing::Test {
 };
 
 TEST_F(CalibrationTest, PredictionAgreesWithTheForwardKinematics) {
-  const ArmKinematics kin(nominal_);
+  const kinematics::ArmKinematics kin(nominal_);
   for (int i = 0; i < 1000; ++i) {
-    CalibrationSample s;
+    calibration::CalibrationSample s;
     for (int j = 0; j < 4; ++j) {
       s.joints_rad[j] = Uniform(nominal_.joints[j].min_rad, nominal_.joints[j].max_rad);
     }
     s.jaw_opening_m = Uniform(0.01, 0.1);
     const Eigen::Vector3d g =
         kin.GripperCenter(s.joints_rad, nominal_.GripperReachFromJawOpening(s.jaw_opening_m));
-    EXPECT_LE((PredictObservation(nominal_, s) - g).norm(), 1e-12);
-    s.frame = SampleFrame::kLidar;
+    EXPECT_LE((calibration::PredictObservation(nominal_, s) - g).norm(), 1e-12);
+    s.frame = calibration::SampleFrame::kLidar;
     const MountTransform& t = nominal_.lidar_mount;
     const Eigen::Vector2d in_lidar =
         Eigen::Rotation2Dd(-t.yaw_rad) * (g.head<2>() - Eigen::Vector2d(t.x_m, t.y_m));
-    const Eigen::Vector3d pred = PredictObservation(nominal_, s);
+    const Eigen::Vector3d pred = calibration::PredictObservation(nominal_, s);
     EXPECT_LE((pred.head<2>() - in_lidar).norm(), 1e-12);
     EXPECT_EQ(pred.z(), 0.0);
   }
@@ -127,25 +128,26 @@ TEST_F(CalibrationTest, PredictionAgreesWithTheForwardKinematics) {
 
 TEST_F(CalibrationTest, RecoversAPerturbedModelWithinItsStatedUncertainty) {
   // 0.5 mm measurement noise in the base frame (a jig / tape), 2 mm on LIDAR circle centres.
-  const std::vector<CalibrationSample> samples = Samples(40, 30, 0.5e-3, 2e-3);
-  const StatusOr<CalibrationReport> rep = Calibrate(nominal_, samples);
+  const std::vector<calibration::CalibrationSample> samples = Samples(40, 30, 0.5e-3, 2e-3);
+  const StatusOr<calibration::CalibrationReport> rep = Calibrate(nominal_, samples);
   ASSERT_TRUE(rep.ok()) << rep.status().ToString();
-  EXPECT_EQ(rep->num_fitted, kNumCalibrationParams - 1);  // D0 is held by default
+  EXPECT_EQ(rep->num_fitted, calibration::kNumCalibrationParams - 1);  // D0 is held by default
   // Stated tolerance: lengths within 1 mm, angles within 5 mrad, and within 4 sigma.
-  for (const CalibrationParameterEstimate& e : rep->parameters) {
+  for (const calibration::CalibrationParameterEstimate& e : rep->parameters) {
     if (e.param == P::kPalmReach) {
       EXPECT_FALSE(e.fitted);
       continue;
     }
-    ASSERT_TRUE(e.fitted) << CalibrationParamName(e.param);
+    ASSERT_TRUE(e.fitted) << calibration::CalibrationParamName(e.param);
     const bool angle = e.param == P::kShoulderElevation || e.param == P::kBaseYawZero ||
                        e.param == P::kShoulderZero || e.param == P::kElbowZero ||
                        e.param == P::kLidarYaw;
     const double err = std::abs(e.estimate - TrueValue(e.param));
-    EXPECT_LE(err, angle ? 5e-3 : 1e-3) << CalibrationParamName(e.param);
-    EXPECT_LE(err, 4 * e.sigma) << CalibrationParamName(e.param) << " sigma " << e.sigma;
-    EXPECT_GT(e.sigma, 0) << CalibrationParamName(e.param);
-    EXPECT_LT(e.sigma, angle ? 5e-3 : 2e-3) << CalibrationParamName(e.param);
+    EXPECT_LE(err, angle ? 5e-3 : 1e-3) << calibration::CalibrationParamName(e.param);
+    EXPECT_LE(err, 4 * e.sigma) << calibration::CalibrationParamName(e.param) << " sigma "
+                                << e.sigma;
+    EXPECT_GT(e.sigma, 0) << calibration::CalibrationParamName(e.param);
+    EXPECT_LT(e.sigma, angle ? 5e-3 : 2e-3) << calibration::CalibrationParamName(e.param);
   }
   // The nominal model is centimetres off; the fitted one is at the noise level.
   EXPECT_GT(rep->rms_before_m, 5e-3);
@@ -153,7 +155,7 @@ TEST_F(CalibrationTest, RecoversAPerturbedModelWithinItsStatedUncertainty) {
   EXPECT_GT(rep->rms_after_m, 0.3e-3);
   EXPECT_LT(rep->rms_after_rounding_m, rep->rms_after_m + 1e-3);
   EXPECT_GT(rep->condition_number, 1);
-  EXPECT_LE(rep->condition_number, CalibrationOptions{}.max_condition_number);
+  EXPECT_LE(rep->condition_number, calibration::CalibrationOptions{}.max_condition_number);
   // Zero offsets land in the ticks: the true offset, rounded, within one tick.
   const double rpt = nominal_.servo.rad_per_tick();
   for (int j = 0; j < 3; ++j) {
@@ -173,7 +175,8 @@ TEST_F(CalibrationTest, RecoversAPerturbedModelWithinItsStatedUncertainty) {
 }
 
 TEST_F(CalibrationTest, BaseFrameSamplesAloneLeaveTheMountAsItWas) {
-  const StatusOr<CalibrationReport> rep = Calibrate(nominal_, Samples(40, 0, 0.3e-3, 0));
+  const StatusOr<calibration::CalibrationReport> rep =
+      Calibrate(nominal_, Samples(40, 0, 0.3e-3, 0));
   ASSERT_TRUE(rep.ok()) << rep.status().ToString();
   EXPECT_EQ(rep->num_fitted, 7);
   EXPECT_FALSE(rep->parameters[static_cast<int>(P::kLidarX)].fitted);
@@ -183,28 +186,28 @@ TEST_F(CalibrationTest, BaseFrameSamplesAloneLeaveTheMountAsItWas) {
 }
 
 TEST_F(CalibrationTest, DegenerateSampleSetsAreRefusedWithWhatWouldHelp) {
-  const StatusOr<CalibrationReport> few = Calibrate(nominal_, Samples(4, 0, 0, 0));
+  const StatusOr<calibration::CalibrationReport> few = Calibrate(nominal_, Samples(4, 0, 0, 0));
   ASSERT_FALSE(few.ok());
   EXPECT_EQ(few.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(few.status().message().find("too few samples"), std::string::npos)
       << few.status().message();
 
-  std::vector<CalibrationSample> one_pose = Samples(1, 0, 0, 0);
+  std::vector<calibration::CalibrationSample> one_pose = Samples(1, 0, 0, 0);
   for (int i = 0; i < 30; ++i) one_pose.push_back(one_pose.front());
-  const StatusOr<CalibrationReport> same = Calibrate(nominal_, one_pose);
+  const StatusOr<calibration::CalibrationReport> same = Calibrate(nominal_, one_pose);
   ASSERT_FALSE(same.ok());
   EXPECT_NE(same.status().message().find("pose"), std::string::npos) << same.status().message();
   EXPECT_NE(same.status().message().find("move base_yaw"), std::string::npos);
 
   // Level gripper only (shoulder + elbow = pi/2) at one jaw opening: D0 and |A| cos(alpha) both
   // shift r by a constant, |C_new| and |A| sin(alpha) both shift z: unidentifiable.
-  std::vector<CalibrationSample> level = Samples(40, 0, 0, 0);
-  for (CalibrationSample& s : level) {
+  std::vector<calibration::CalibrationSample> level = Samples(40, 0, 0, 0);
+  for (calibration::CalibrationSample& s : level) {
     s.joints_rad[2] = std::numbers::pi / 2 - s.joints_rad[1];
     s.jaw_opening_m = 0.05;
-    s.observed_m = PredictObservation(truth_.model, s);
+    s.observed_m = calibration::PredictObservation(truth_.model, s);
   }
-  const StatusOr<CalibrationReport> flat = Calibrate(nominal_, level);
+  const StatusOr<calibration::CalibrationReport> flat = Calibrate(nominal_, level);
   ASSERT_FALSE(flat.ok());
   EXPECT_EQ(flat.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(flat.status().message().find("cannot be told apart"), std::string::npos)
@@ -212,22 +215,24 @@ TEST_F(CalibrationTest, DegenerateSampleSetsAreRefusedWithWhatWouldHelp) {
   EXPECT_NE(flat.status().message().find("to identify them"), std::string::npos);
 
   // LIDAR samples alone see no heights: |A| and alpha (the shoulder's height) are lost.
-  const StatusOr<CalibrationReport> lidar_only = Calibrate(nominal_, Samples(0, 40, 0, 2e-3));
+  const StatusOr<calibration::CalibrationReport> lidar_only =
+      Calibrate(nominal_, Samples(0, 40, 0, 2e-3));
   ASSERT_FALSE(lidar_only.ok());
   EXPECT_NE(lidar_only.status().message().find("geometry.shoulder"), std::string::npos)
       << lidar_only.status().message();
   EXPECT_NE(lidar_only.status().message().find("arm-base-frame samples"), std::string::npos);
 
   // The level set is fine once the link lengths are held at the config's values.
-  CalibrationOptions hold;
+  calibration::CalibrationOptions hold;
   hold.fit_link_lengths = false;
   hold.fit_shoulder_elevation = false;
-  const StatusOr<CalibrationReport> held = Calibrate(nominal_, level, hold);
+  const StatusOr<calibration::CalibrationReport> held = Calibrate(nominal_, level, hold);
   EXPECT_TRUE(held.ok()) << held.status().ToString();
 }
 
 TEST_F(CalibrationTest, TheWrittenConfigLoadsAndRoundTrips) {
-  const StatusOr<CalibrationReport> rep = Calibrate(nominal_, Samples(40, 30, 0.5e-3, 2e-3));
+  const StatusOr<calibration::CalibrationReport> rep =
+      Calibrate(nominal_, Samples(40, 30, 0.5e-3, 2e-3));
   ASSERT_TRUE(rep.ok()) << rep.status().ToString();
   const std::string path = (std::filesystem::temp_directory_path() /
                             ("armplan_calibrated_" + std::to_string(::getpid()) + ".yaml"))
@@ -244,17 +249,18 @@ TEST_F(CalibrationTest, TheWrittenConfigLoadsAndRoundTrips) {
   const double rpt = back->servo.rad_per_tick();
   double ssr = 0;
   int rows = 0;
-  for (const CalibrationSample& s : Samples(40, 0, 0, 0)) {
+  for (const calibration::CalibrationSample& s : Samples(40, 0, 0, 0)) {
     // The same physical pose, commanded through the old and through the new config's ticks.
-    CalibrationSample physical = s;
+    calibration::CalibrationSample physical = s;
     for (int j = 0; j < 3; ++j) physical.joints_rad[j] += truth_.offset_rad[j];
-    CalibrationSample commanded = s;
+    calibration::CalibrationSample commanded = s;
     for (int j = 0; j < 3; ++j) {
       const ServoSpec& a = nominal_.joints[j].servos[0];
       const ServoSpec& b = back->joints[j].servos[0];
       commanded.joints_rad[j] += -a.direction * (b.zero_offset_ticks - a.zero_offset_ticks) * rpt;
     }
-    ssr += (PredictObservation(*back, commanded) - PredictObservation(truth_.model, physical))
+    ssr += (calibration::PredictObservation(*back, commanded) -
+            calibration::PredictObservation(truth_.model, physical))
                .squaredNorm();
     rows += 3;
   }
@@ -267,21 +273,22 @@ TEST_F(CalibrationTest, CsvSamplesParseInRadiansOrTicksAndErrorsNameTheLine) {
       "frame,base_yaw_rad,shoulder_ticks,elbow_rad,jaw_opening_m,x_m,y_m,z_m\n"
       "base, 0.1, 600, 1.2, 0.05, 0.25, 0.03, 0.11\n"
       "lidar,-0.4, 512, 0.9, 0.06, 0.31,-0.12,\n";
-  const StatusOr<std::vector<CalibrationSample>> s = ParseCalibrationCsv(text, "t.csv", nominal_);
+  const StatusOr<std::vector<calibration::CalibrationSample>> s =
+      calibration::ParseCalibrationCsv(text, "t.csv", nominal_);
   ASSERT_TRUE(s.ok()) << s.status().ToString();
   ASSERT_EQ(s->size(), 2u);
-  EXPECT_EQ((*s)[0].frame, SampleFrame::kArmBase);
+  EXPECT_EQ((*s)[0].frame, calibration::SampleFrame::kArmBase);
   EXPECT_EQ((*s)[0].joints_rad[0], 0.1);
   EXPECT_NEAR((*s)[0].joints_rad[1],
               TicksToJoint(nominal_.servo, nominal_.joints[1].servos[0], 600), 1e-15);
   EXPECT_GT((*s)[0].joints_rad[1], 0.4);
   EXPECT_EQ((*s)[0].observed_m, Eigen::Vector3d(0.25, 0.03, 0.11));
-  EXPECT_EQ((*s)[1].frame, SampleFrame::kLidar);
+  EXPECT_EQ((*s)[1].frame, calibration::SampleFrame::kLidar);
   EXPECT_EQ((*s)[1].joints_rad[1], 0.0);
   EXPECT_EQ((*s)[1].jaw_opening_m, 0.06);
 
   auto error = [&](const std::string& t) {
-    const auto r = ParseCalibrationCsv(t, "bad.csv", nominal_);
+    const auto r = calibration::ParseCalibrationCsv(t, "bad.csv", nominal_);
     return r.ok() ? std::string("ok") : r.status().message();
   };
   const std::string header =

@@ -34,23 +34,24 @@ class KinematicsTest : public ::testing::Test {
   }
 
   ArmModel model_;
-  ArmKinematics kin_;
+  kinematics::ArmKinematics kin_;
   std::mt19937_64 rng_{20261213};
 };
 
 TEST_F(KinematicsTest, ThreeVectorRoundTripOverAMillionConfigurations) {
   double max_error_m = 0, max_recovery_rad = 0;
-  int branch_count[kNumIkBranches] = {};
+  int branch_count[kinematics::kNumIkBranches] = {};
   for (int i = 0; i < kRoundTripCases; ++i) {
     const ArmJoints q = {UniformIn(Joint::kBaseYaw), UniformIn(Joint::kShoulder),
                          UniformIn(Joint::kElbow), UniformIn(Joint::kWristRoll)};
     const double jaw = RandomJaw();
     const double d = model_.GripperReachFromJawOpening(jaw);
     const Eigen::Vector3d p = kin_.GripperCenter(q, d);
-    const IkResult ik = kin_.SolveThreeVector(p, {.jaw_opening_m = jaw, .wrist_roll_rad = q[3]});
+    const kinematics::IkResult ik =
+        kin_.SolveThreeVector(p, {.jaw_opening_m = jaw, .wrist_roll_rad = q[3]});
     ASSERT_TRUE(ik.ok()) << "case " << i << ": " << ik.Message();
     double recovery = 1e9;
-    for (const IkSolution& s : ik.solutions()) {
+    for (const kinematics::IkSolution& s : ik.solutions()) {
       max_error_m = std::max(max_error_m, (kin_.GripperCenter(s.joints_rad, d) - p).norm());
       recovery = std::min(recovery, JointDistance(s.joints_rad, q));
       ++branch_count[static_cast<int>(s.branch)];
@@ -65,14 +66,15 @@ TEST_F(KinematicsTest, ThreeVectorRoundTripOverAMillionConfigurations) {
   // The configuration that produced p is among the solutions (up to round-off near
   // singularities, where two branches meet).
   EXPECT_LE(max_recovery_rad, 1e-5);
-  for (int b = 0; b < kNumIkBranches; ++b) {
-    EXPECT_GT(branch_count[b], 1000) << IkBranchName(static_cast<IkBranch>(b));
+  for (int b = 0; b < kinematics::kNumIkBranches; ++b) {
+    EXPECT_GT(branch_count[b], 1000)
+        << kinematics::IkBranchName(static_cast<kinematics::IkBranch>(b));
   }
 }
 
 TEST_F(KinematicsTest, FourVectorRoundTripOverAMillionConfigurations) {
   double max_error_m = 0, max_tilt_rad = 0, max_recovery_rad = 0;
-  int branch_count[kNumIkBranches] = {};
+  int branch_count[kinematics::kNumIkBranches] = {};
   int cases = 0;
   while (cases < kRoundTripCases) {
     const double q1 = UniformIn(Joint::kShoulder);
@@ -85,15 +87,16 @@ TEST_F(KinematicsTest, FourVectorRoundTripOverAMillionConfigurations) {
     const double jaw = RandomJaw();
     const double d = model_.GripperReachFromJawOpening(jaw);
     const Eigen::Vector3d p = kin_.GripperCenter(q, d);
-    const IkResult ik =
+    const kinematics::IkResult ik =
         kin_.SolveFourVector(p.head<2>(), {.jaw_opening_m = jaw, .wrist_roll_rad = q[3]});
     ASSERT_TRUE(ik.ok()) << ik.Message();
     double recovery = 1e9;
-    for (const IkSolution& s : ik.solutions()) {
+    for (const kinematics::IkSolution& s : ik.solutions()) {
       const Eigen::Vector3d g = kin_.GripperCenter(s.joints_rad, d);
       max_error_m = std::max(max_error_m, (g - s.gripper_center_m).norm());
       max_error_m = std::max(max_error_m, (g.head<2>() - p.head<2>()).norm());
-      max_tilt_rad = std::max(max_tilt_rad, std::abs(ArmKinematics::GripperTilt(s.joints_rad)));
+      max_tilt_rad =
+          std::max(max_tilt_rad, std::abs(kinematics::ArmKinematics::GripperTilt(s.joints_rad)));
       recovery = std::min(recovery, JointDistance(s.joints_rad, q));
       ++branch_count[static_cast<int>(s.branch)];
     }
@@ -105,7 +108,8 @@ TEST_F(KinematicsTest, FourVectorRoundTripOverAMillionConfigurations) {
   // Back elbow-down would need the shoulder beyond pi/2 while reaching backwards: the reference
   // limits exclude it, so only the other three branches occur.
   for (int b = 0; b < 3; ++b) {
-    EXPECT_GT(branch_count[b], 100) << IkBranchName(static_cast<IkBranch>(b));
+    EXPECT_GT(branch_count[b], 100)
+        << kinematics::IkBranchName(static_cast<kinematics::IkBranch>(b));
   }
 }
 
@@ -114,40 +118,42 @@ TEST_F(KinematicsTest, FourVectorHeightWindowKeepsOnlyBranchesInside) {
   const double d = model_.GripperReachFromJawOpening(jaw);
   // At 0.351 m both front branches are inside the shoulder's limits.
   const Eigen::Vector2d xy(0.351, 0.0);
-  const IkResult all = kin_.SolveFourVector(xy, {.jaw_opening_m = jaw, .allow_back = false});
+  const kinematics::IkResult all =
+      kin_.SolveFourVector(xy, {.jaw_opening_m = jaw, .allow_back = false});
   ASSERT_EQ(all.solutions().size(), 2u) << all.Message();
   const double z_up = all.solutions()[0].gripper_center_m.z();
-  const IkResult windowed = kin_.SolveFourVector(
+  const kinematics::IkResult windowed = kin_.SolveFourVector(
       xy, {.jaw_opening_m = jaw, .min_height_m = z_up - 0.01, .max_height_m = z_up + 0.01});
   ASSERT_EQ(windowed.solutions().size(), 1u);
   EXPECT_NEAR(kin_.GripperCenter(windowed.solutions()[0].joints_rad, d).z(), z_up, 1e-12);
-  const IkResult none = kin_.SolveFourVector(
-      xy, {.jaw_opening_m = jaw, .min_height_m = 5.0, .max_height_m = 6.0});
+  const kinematics::IkResult none =
+      kin_.SolveFourVector(xy, {.jaw_opening_m = jaw, .min_height_m = 5.0, .max_height_m = 6.0});
   EXPECT_FALSE(none.ok());
-  EXPECT_EQ(none.status(), IkStatus::kOutsideHeightWindow);
+  EXPECT_EQ(none.status(), kinematics::IkStatus::kOutsideHeightWindow);
   EXPECT_NE(none.Message().find("height window"), std::string::npos) << none.Message();
 }
 
 TEST_F(KinematicsTest, UnreachableTargetsSayWhyWithNumbers) {
-  const IkResult far = kin_.SolveThreeVector({2.0, 0.0, 0.1}, {.jaw_opening_m = 0.05});
-  EXPECT_EQ(far.status(), IkStatus::kTooFar);
+  const kinematics::IkResult far = kin_.SolveThreeVector({2.0, 0.0, 0.1}, {.jaw_opening_m = 0.05});
+  EXPECT_EQ(far.status(), kinematics::IkStatus::kTooFar);
   EXPECT_NE(far.Message().find("too far"), std::string::npos) << far.Message();
   EXPECT_NE(far.Message().find("the arm reaches"), std::string::npos) << far.Message();
 
-  const IkResult far4 = kin_.SolveFourVector({1.0, 0.3}, {.jaw_opening_m = 0.05});
-  EXPECT_EQ(far4.status(), IkStatus::kTooFar);
+  const kinematics::IkResult far4 = kin_.SolveFourVector({1.0, 0.3}, {.jaw_opening_m = 0.05});
+  EXPECT_EQ(far4.status(), kinematics::IkStatus::kTooFar);
 
-  const IkResult nan = kin_.SolveThreeVector({NAN, 0.0, 0.1}, {.jaw_opening_m = 0.05});
-  EXPECT_EQ(nan.status(), IkStatus::kInvalidInput);
+  const kinematics::IkResult nan = kin_.SolveThreeVector({NAN, 0.0, 0.1}, {.jaw_opening_m = 0.05});
+  EXPECT_EQ(nan.status(), kinematics::IkStatus::kInvalidInput);
 
-  const IkResult jaw = kin_.SolveFourVector({0.2, 0.0}, {.jaw_opening_m = 0.5});
-  EXPECT_EQ(jaw.status(), IkStatus::kJawOutOfRange);
+  const kinematics::IkResult jaw = kin_.SolveFourVector({0.2, 0.0}, {.jaw_opening_m = 0.5});
+  EXPECT_EQ(jaw.status(), kinematics::IkStatus::kJawOutOfRange);
   EXPECT_NE(jaw.Message().find("0.5000"), std::string::npos) << jaw.Message();
 
   // Straight down below the turntable: geometrically reachable, but only with joints beyond
   // their limits.
-  const IkResult below = kin_.SolveThreeVector({0.02, 0.0, -0.25}, {.jaw_opening_m = 0.05});
-  EXPECT_EQ(below.status(), IkStatus::kJointLimits) << below.Message();
+  const kinematics::IkResult below =
+      kin_.SolveThreeVector({0.02, 0.0, -0.25}, {.jaw_opening_m = 0.05});
+  EXPECT_EQ(below.status(), kinematics::IkStatus::kJointLimits) << below.Message();
   EXPECT_NE(below.Message().find("beyond its limit"), std::string::npos) << below.Message();
 }
 
@@ -163,21 +169,23 @@ TEST_F(KinematicsTest, VerdictsAgreeWithAnIndependentReachCheck) {
   const double az = g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad);
   for (int i = 0; i < 200'000; ++i) {
     const Eigen::Vector3d p(Uniform(-0.6, 0.6), Uniform(-0.6, 0.6), Uniform(-0.4, 0.7));
-    const IkResult ik = kin_.SolveThreeVector(p, {.jaw_opening_m = jaw, .allow_back = false});
+    const kinematics::IkResult ik =
+        kin_.SolveThreeVector(p, {.jaw_opening_m = jaw, .allow_back = false});
     const double dist = std::hypot(std::hypot(p.x(), p.y()) - ar, p.z() - az);
     const bool in_annulus = dist <= g.upper_arm_m + c && dist >= std::abs(g.upper_arm_m - c);
     if (std::abs(std::atan2(p.y(), p.x())) > model_.joint(Joint::kBaseYaw).max_rad) {
       EXPECT_FALSE(ik.ok());  // behind the arm: the base cannot turn that far
-      EXPECT_EQ(ik.status(), IkStatus::kJointLimits);
+      EXPECT_EQ(ik.status(), kinematics::IkStatus::kJointLimits);
       ASSERT_EQ(ik.rejections().size(), 1u);
       EXPECT_EQ(ik.rejections()[0].joint, Joint::kBaseYaw);
     } else if (!in_annulus) {
       EXPECT_FALSE(ik.ok());
-      EXPECT_TRUE(ik.status() == IkStatus::kTooFar || ik.status() == IkStatus::kTooClose);
+      EXPECT_TRUE(ik.status() == kinematics::IkStatus::kTooFar ||
+                  ik.status() == kinematics::IkStatus::kTooClose);
     } else if (!ik.ok()) {
-      EXPECT_EQ(ik.status(), IkStatus::kJointLimits) << ik.Message();
+      EXPECT_EQ(ik.status(), kinematics::IkStatus::kJointLimits) << ik.Message();
     }
-    for (const IkSolution& s : ik.solutions()) {
+    for (const kinematics::IkSolution& s : ik.solutions()) {
       ASSERT_LE((kin_.GripperCenter(s.joints_rad, d) - p).norm(), 1e-9);
     }
   }
@@ -191,7 +199,7 @@ TEST_F(KinematicsTest, SeedFigure5AsCorrected) {
   const ArmGeometry& g = model_.geometry;
   const double c = std::hypot(g.forearm_m, d);
   const ArmJoints q = {0.3, 0.6, 0.4, 0.0};
-  const LinkFrames f = kin_.Frames(q, d);
+  const kinematics::LinkFrames f = kin_.Frames(q, d);
   const Eigen::Vector3d s = f.upper_arm.translation(), e = f.forearm.translation(),
                         p = f.tool.translation();
   const double pa = (p - s).norm();
@@ -209,7 +217,7 @@ TEST_F(KinematicsTest, SeedFigure5AsCorrected) {
   EXPECT_NEAR(theta_printed, 0.3, 1e-12);
   const Eigen::Vector3d mirrored(p.x(), -p.y(), p.z());
   EXPECT_NEAR(std::acos(mirrored.x() / std::hypot(mirrored.x(), mirrored.y())), 0.3, 1e-12);
-  const IkResult ik = kin_.SolveThreeVector(mirrored, {.jaw_opening_m = jaw});
+  const kinematics::IkResult ik = kin_.SolveThreeVector(mirrored, {.jaw_opening_m = jaw});
   ASSERT_TRUE(ik.ok());
   EXPECT_NEAR(ik.solutions()[0].joints_rad[0], -0.3, 1e-12);
 }
@@ -225,12 +233,12 @@ TEST_F(KinematicsTest, SeedFigure8BudgetGivesTheUpperArmElevation) {
   const double budget = xy.norm() - g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad) -
                         c * std::cos(kPi / 2 - delta);
   const double beta = std::acos(budget / g.upper_arm_m);
-  const IkResult ik = kin_.SolveFourVector(xy, {.jaw_opening_m = jaw});
+  const kinematics::IkResult ik = kin_.SolveFourVector(xy, {.jaw_opening_m = jaw});
   ASSERT_TRUE(ik.ok());
-  ASSERT_EQ(ik.solutions()[0].branch, IkBranch::kFrontElbowUp);
+  ASSERT_EQ(ik.solutions()[0].branch, kinematics::IkBranch::kFrontElbowUp);
   const ArmJoints& q = ik.solutions()[0].joints_rad;
   EXPECT_NEAR(kPi / 2 - q[1], beta, 1e-12);  // elevation of B = pi/2 - shoulder
-  const LinkFrames f = kin_.Frames(q, d);
+  const kinematics::LinkFrames f = kin_.Frames(q, d);
   // Level gripper: C_new straight down, D horizontal (Fig. 7).
   EXPECT_NEAR(f.forearm.linear().col(2).z(), -1.0, 1e-12);
   EXPECT_NEAR(f.tool.linear().col(2).z(), 0.0, 1e-12);
@@ -255,7 +263,7 @@ TEST_F(KinematicsTest, JacobianMatchesFiniteDifferences) {
 TEST_F(KinematicsTest, FramesChainTheLinks) {
   const ArmJoints q = {-0.7, 0.4, 1.1, 0.9};
   const double d = model_.GripperReachFromJawOpening(0.03);
-  const LinkFrames f = kin_.Frames(q, d);
+  const kinematics::LinkFrames f = kin_.Frames(q, d);
   const ArmGeometry& g = model_.geometry;
   EXPECT_NEAR(f.upper_arm.translation().norm(), g.shoulder_offset_m, 1e-12);
   EXPECT_NEAR((f.forearm.translation() - f.upper_arm.translation()).norm(), g.upper_arm_m, 1e-12);
@@ -268,7 +276,7 @@ TEST_F(KinematicsTest, FramesChainTheLinks) {
   rolled[3] = -2.0;
   EXPECT_LE((kin_.GripperCenter(rolled, d) - kin_.GripperCenter(q, d)).norm(), 1e-15);
   // Zero pose: upper arm up, forearm forward, gripper up.
-  const LinkFrames z = kin_.Frames({0, 0, 0, 0}, d);
+  const kinematics::LinkFrames z = kin_.Frames({0, 0, 0, 0}, d);
   EXPECT_NEAR(z.upper_arm.linear().col(2).z(), 1.0, 1e-12);
   EXPECT_NEAR(z.forearm.linear().col(2).x(), 1.0, 1e-12);
   EXPECT_NEAR(z.gripper.linear().col(2).z(), 1.0, 1e-12);

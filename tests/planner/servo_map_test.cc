@@ -63,7 +63,7 @@ TEST(ServoMapTest, RefusesAnglesOutsideLimitsAndSendsNothing) {
 
 TEST(ServoMapTest, QuantisationMovesTheGripperByAtMostAboutAMillimetre) {
   const ArmModel m = testing::ReferenceModel();
-  const ArmKinematics kin(m);
+  const kinematics::ArmKinematics kin(m);
   std::mt19937_64 rng(7);
   double worst_m = 0, worst_rad = 0;
   for (int i = 0; i < 100000; ++i) {

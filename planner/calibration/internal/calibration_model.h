@@ -12,7 +12,7 @@
 
 #include "planner/calibration/calibration.h"
 
-namespace armplan {
+namespace armplan::calibration {
 
 constexpr int kN = kNumCalibrationParams;
 using Params = std::array<double, kN>;
@@ -66,4 +66,4 @@ StatusOr<CalibrationReport> MakeReport(const ArmModel& nominal, const Fit& fit, 
                                        const Eigen::VectorXd& r, const Eigen::MatrixXd& j,
                                        double ssr_before, double ssr, double condition_number);
 
-}  // namespace armplan
+}  // namespace armplan::calibration

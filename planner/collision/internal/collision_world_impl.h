@@ -14,7 +14,7 @@
 
 #include "planner/collision/collision_world.h"
 
-namespace armplan {
+namespace armplan::collision {
 
 // Above this many obstacles the world is queried through FCL's DynamicAABBTree; below, a
 // linear scan of cached boxes is cheaper than walking a tree (about 10 ns per pair).
@@ -44,7 +44,7 @@ struct ArmPose {
 
 struct CollisionWorld::Impl {
   ArmModel model;
-  ArmKinematics kin;
+  kinematics::ArmKinematics kin;
   Scene scene;
   double jaw_m = 0, gripper_reach_m = 0, finger_angle_rad = 0;
   double finger_reach_m = 0;  // pivot to finger tip
@@ -78,4 +78,4 @@ struct CollisionWorld::Impl {
   ClearanceReport Clearance(const ArmJoints& q) const;
 };
 
-}  // namespace armplan
+}  // namespace armplan::collision

@@ -15,7 +15,7 @@
 
 #include "planner/kinematics/ik_refinement.h"
 
-namespace armplan {
+namespace armplan::kinematics {
 
 struct IkRefiner::Problem {
   using Clock = std::chrono::steady_clock;
@@ -180,4 +180,4 @@ struct IkRefiner::Problem {
   void ClassifyFailure(const IkRequest& req, IkSolveResult* out);
 };
 
-}  // namespace armplan
+}  // namespace armplan::kinematics

@@ -6,7 +6,7 @@
 
 #include "planner/kinematics/arm_kinematics.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 //! The point a fraction t of the way from a to b (t = 0: a, t = 1: b).
 inline ArmJoints Lerp(const ArmJoints& a, const ArmJoints& b, double t) {
@@ -22,4 +22,4 @@ inline double JointDistance(const ArmJoints& a, const ArmJoints& b) {
   return std::sqrt(d);
 }
 
-}  // namespace armplan
+}  // namespace armplan::motion

@@ -28,7 +28,7 @@
 #include "planner/motion/internal/joint_path.h"
 #include "planner/motion/motion_planner.h"
 
-namespace armplan {
+namespace armplan::motion {
 
 using PlannerClock = std::chrono::steady_clock;
 
@@ -55,7 +55,7 @@ struct MotionPlanner::Impl {
   using Clock = PlannerClock;
 
   ArmModel model;
-  CollisionWorld world;
+  collision::CollisionWorld world;
   std::array<double, kNumArmJoints> lever_m{};
   double resolution_m = 0;
   std::array<double, kNumArmJoints> min_rad{}, max_rad{};
@@ -73,7 +73,7 @@ struct MotionPlanner::Impl {
   std::vector<ArmJoints> sampler_goals;
   std::mt19937 seed_source{std::random_device{}()};
 
-  Impl(const ArmModel& m, CollisionWorld w) : model(m), world(std::move(w)) {
+  Impl(const ArmModel& m, collision::CollisionWorld w) : model(m), world(std::move(w)) {
     resolution_m = m.collision.workspace_resolution_m;
     for (std::size_t i = 0; i < kNumArmJoints; ++i) {
       min_rad[i] = m.joints[i].min_rad;
@@ -149,11 +149,11 @@ struct MotionPlanner::Impl {
 
   // goal_candidates.cc
   PlanCode Goals(const PlanRequest& req, std::vector<GoalCandidate>* goals, std::string* msg);
-  PlanCode LevelGraspBranches(const PlanRequest& req, std::vector<IkSolution>* pre,
-                              std::vector<IkSolution>* grasp, std::string* msg) const;
-  PlanCode FreeBranches(const PlanRequest& req, const std::vector<IkSolution>& pre,
-                        const std::vector<IkSolution>& grasp, std::vector<GoalCandidate>* goals,
-                        std::string* msg);
+  PlanCode LevelGraspBranches(const PlanRequest& req, std::vector<kinematics::IkSolution>* pre,
+                              std::vector<kinematics::IkSolution>* grasp, std::string* msg) const;
+  PlanCode FreeBranches(const PlanRequest& req, const std::vector<kinematics::IkSolution>& pre,
+                        const std::vector<kinematics::IkSolution>& grasp,
+                        std::vector<GoalCandidate>* goals, std::string* msg);
 
   // ompl_search.cc
   void SetUpOmpl();
@@ -169,8 +169,8 @@ struct MotionPlanner::Impl {
   void Smooth(std::vector<ArmJoints>* path, Clock::time_point deadline) const;
 
   // cartesian_approach.cc
-  std::string Approach(const PlanRequest& req, const IkSolution& pre, const IkSolution& grasp,
-                       std::vector<ArmJoints>* out);
+  std::string Approach(const PlanRequest& req, const kinematics::IkSolution& pre,
+                       const kinematics::IkSolution& grasp, std::vector<ArmJoints>* out);
   std::string LiftAndRetreat(const PlanRequest& req, const ArmJoints& grasp,
                              std::vector<ArmJoints>* lift, std::vector<ArmJoints>* retreat);
   std::string CartesianLine(const PlanRequest& req, const Eigen::Vector3d& from,
@@ -178,4 +178,4 @@ struct MotionPlanner::Impl {
                             std::vector<ArmJoints>* out) const;
 };
 
-}  // namespace armplan
+}  // namespace armplan::motion

@@ -46,7 +46,7 @@ struct GrabController::Run {
   Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
   // The motion.
   JointVector joints_rad{};  // the last read-back
-  PlanResult plan;           // APPROACH's plan: transfer, approach, lift, retreat
+  motion::PlanResult plan;   // APPROACH's plan: transfer, approach, lift, retreat
   double grip_rad = 0;       // the gripper goal held from GRIP to RELEASE
   bool rescan = false;       // APPROACH after a miss: look again before planning
   bool released = false;     // NEUTRAL after RELEASE (back out first), not after an abort

@@ -48,8 +48,8 @@ std::string Describe(const std::vector<TwinEvent>& events) {
 // Position-only (three-vector) IK along a horizontal line at height z: the seed's first
 // model. It reaches the point but leaves the gripper tilted.
 JointVector ThreeVectorPose(const ArmModel& model, double r_m, double z_m, double jaw_m) {
-  const ArmKinematics kin(model);
-  IkResult ik = kin.SolveThreeVector(
+  const kinematics::ArmKinematics kin(model);
+  kinematics::IkResult ik = kin.SolveThreeVector(
       {r_m, 0, z_m},
       {.jaw_opening_m = jaw_m, .wrist_roll_rad = kUprightRollRad, .allow_back = false});
   EXPECT_TRUE(ik.ok()) << ik.Message();
@@ -71,7 +71,7 @@ TEST(TwinEvents, ATiltedApproachPushesTheCylinderOver) {
     q = ThreeVectorPose(model, r, z_m, jaw_m);
     MoveTo(*twin, q, 0.15);
   }
-  const double tilt = ArmKinematics::GripperTilt({q[0], q[1], q[2], q[3]});
+  const double tilt = kinematics::ArmKinematics::GripperTilt({q[0], q[1], q[2], q[3]});
   EXPECT_GT(std::abs(tilt), 0.4) << "the approach should be tilted, not level";
   twin->Step(2.0);  // let it fall
   const std::vector<TwinEvent> events = twin->DrainEvents();

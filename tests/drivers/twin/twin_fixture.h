@@ -32,8 +32,8 @@ inline constexpr double kUprightRollRad = std::numbers::pi / 2;  // jaws open ho
 
 //! The level (four-vector) pose with the gripper centre at horizontal distance r_m ahead.
 inline JointVector LevelPose(const ArmModel& model, double r_m, double jaw_m, double y_m = 0) {
-  const ArmKinematics kin(model);
-  IkResult ik = kin.SolveFourVector(
+  const kinematics::ArmKinematics kin(model);
+  kinematics::IkResult ik = kin.SolveFourVector(
       {r_m, y_m}, {.jaw_opening_m = jaw_m, .wrist_roll_rad = kUprightRollRad, .allow_back = false});
   EXPECT_TRUE(ik.ok()) << ik.Message();
   JointVector q = model.neutral_rad;

@@ -28,7 +28,7 @@ TEST(TwinModel, MujocoBodiesMatchForwardKinematicsOverRandomConfigurations) {
   const ArmModel model = armplan::testing::ReferenceModel();
   StatusOr<std::unique_ptr<Twin>> twin = Twin::Create(model, DefaultScene());
   ASSERT_TRUE(twin.ok()) << twin.status().ToString();
-  const ArmKinematics kin(model);
+  const kinematics::ArmKinematics kin(model);
   std::mt19937_64 rng(7);
   double worst_m = 0;
   for (int n = 0; n < 2000; ++n) {
@@ -42,7 +42,7 @@ TEST(TwinModel, MujocoBodiesMatchForwardKinematicsOverRandomConfigurations) {
     ASSERT_TRUE((*twin)->ResetJoints(q).ok());
     const ArmJoints arm{q[0], q[1], q[2], q[3]};
     const double reach_m = model.GripperReachFromGripperAngle(q[4]);
-    const LinkFrames f = kin.Frames(arm, reach_m);
+    const kinematics::LinkFrames f = kin.Frames(arm, reach_m);
     ExpectSameFrame(*(*twin)->BodyPose("turntable"), f.turntable, "turntable");
     ExpectSameFrame(*(*twin)->BodyPose("upper_arm"), f.upper_arm, "upper_arm");
     ExpectSameFrame(*(*twin)->BodyPose("forearm"), f.forearm, "forearm");

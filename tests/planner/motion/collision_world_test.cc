@@ -23,10 +23,10 @@ ArmJoints RandomJoints(const ArmModel& m, std::mt19937_64& rng) {
   return q;
 }
 
-Scene ClutteredScene(int n, std::uint64_t seed) {
+collision::Scene ClutteredScene(int n, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1);
-  Scene s;
+  collision::Scene s;
   for (int i = 0; i < n; ++i) {
     const double r = 0.12 + 0.25 * (0.5 + 0.5 * u(rng)), a = kPi * u(rng);
     std::string name = "c";
@@ -39,8 +39,9 @@ Scene ClutteredScene(int n, std::uint64_t seed) {
   return s;
 }
 
-StatusOr<CollisionWorld> World(const Scene& scene, double jaw_m) {
-  StatusOr<CollisionWorld> w = CollisionWorld::Create(testing::ReferenceModel());
+StatusOr<collision::CollisionWorld> World(const collision::Scene& scene, double jaw_m) {
+  StatusOr<collision::CollisionWorld> w =
+      collision::CollisionWorld::Create(testing::ReferenceModel());
   if (w.ok()) {
     Status s = w->SetScene(scene, jaw_m);
     if (!s.ok()) return s;
@@ -51,14 +52,14 @@ StatusOr<CollisionWorld> World(const Scene& scene, double jaw_m) {
 TEST(CollisionWorldTest, RefusesAModelWithoutACollisionSection) {
   ArmModel m = testing::ReferenceModel();
   m.collision.configured = false;
-  StatusOr<CollisionWorld> w = CollisionWorld::Create(m);
+  StatusOr<collision::CollisionWorld> w = collision::CollisionWorld::Create(m);
   EXPECT_EQ(w.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(w.status().message().find("no collision section"), std::string::npos);
 }
 
 TEST(CollisionWorldTest, NeutralPoseIsFreeWithPositiveClearance) {
   const ArmModel m = testing::ReferenceModel();
-  StatusOr<CollisionWorld> w = World({}, 0.06);
+  StatusOr<collision::CollisionWorld> w = World({}, 0.06);
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   const ArmJoints q{m.neutral_rad[0], m.neutral_rad[1], m.neutral_rad[2], m.neutral_rad[3]};
   EXPECT_TRUE(w->IsValid(q)) << w->Check(q).Describe(w->scene());
@@ -69,10 +70,10 @@ TEST(CollisionWorldTest, NeutralPoseIsFreeWithPositiveClearance) {
 // the scenes exercise the linear scan (few obstacles) and the DynamicAABBTree (many).
 void ExpectAgreesWithReference(int num_cylinders, std::uint64_t seed) {
   const ArmModel m = testing::ReferenceModel();
-  const Scene scene = ClutteredScene(num_cylinders, seed);
+  const collision::Scene scene = ClutteredScene(num_cylinders, seed);
   std::mt19937_64 rng(seed);
   int free = 0, hit = 0;
-  StatusOr<CollisionWorld> w = World(scene, 0.05);
+  StatusOr<collision::CollisionWorld> w = World(scene, 0.05);
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   for (int i = 0; i < 300; ++i) {
     const double jaw = std::uniform_real_distribution<double>(0.01, 0.11)(rng);
@@ -107,25 +108,27 @@ TEST(CollisionWorldTest, AgreesWithPointSampledReferenceManyObstaclesThroughTheT
 // between open fingers and is hit when they close.
 TEST(CollisionWorldTest, FingersFollowTheJawOpening) {
   const ArmModel m = testing::ReferenceModel();
-  const ArmKinematics kin(m);
+  const kinematics::ArmKinematics kin(m);
   for (double jaw : {0.08, 0.012}) {
-    FourVectorOptions opt{.jaw_opening_m = jaw, .wrist_roll_rad = kPi / 2, .allow_back = false};
-    IkResult ik = kin.SolveFourVector({0.25, 0.0}, opt);
+    kinematics::FourVectorOptions opt{
+        .jaw_opening_m = jaw, .wrist_roll_rad = kPi / 2, .allow_back = false};
+    kinematics::IkResult ik = kin.SolveFourVector({0.25, 0.0}, opt);
     ASSERT_TRUE(ik.ok()) << ik.Message();
-    const IkSolution& s = ik.solutions()[0];
-    Scene scene;
+    const kinematics::IkSolution& s = ik.solutions()[0];
+    collision::Scene scene;
     scene.cylinders.push_back({"post", 0.25, 0.0, s.gripper_center_m.z() - 0.05,
                                s.gripper_center_m.z() + 0.05, 0.01, 0.0});
-    StatusOr<CollisionWorld> w = World(scene, jaw);
+    StatusOr<collision::CollisionWorld> w = World(scene, jaw);
     ASSERT_TRUE(w.ok());
-    const CollisionReport r = w->Check(s.joints_rad);
+    const collision::CollisionReport r = w->Check(s.joints_rad);
     if (jaw > 0.05) {
       EXPECT_FALSE(r.in_collision) << r.Describe(scene);
     } else {
       ASSERT_TRUE(r.in_collision);
-      EXPECT_TRUE(r.a.kind == BodyKind::kLeftFinger || r.a.kind == BodyKind::kRightFinger)
+      EXPECT_TRUE(r.a.kind == collision::BodyKind::kLeftFinger ||
+                  r.a.kind == collision::BodyKind::kRightFinger)
           << r.Describe(scene);
-      EXPECT_EQ(r.b.kind, BodyKind::kCylinder);
+      EXPECT_EQ(r.b.kind, collision::BodyKind::kCylinder);
       EXPECT_NE(r.Describe(scene).find("'post'"), std::string::npos);
       w->AllowFingerContact(0);
       EXPECT_TRUE(w->IsValid(s.joints_rad));
@@ -136,49 +139,51 @@ TEST(CollisionWorldTest, FingersFollowTheJawOpening) {
 // The held object hangs below the jaws: a low box the empty gripper clears stops the loaded one.
 TEST(CollisionWorldTest, HeldObjectMovesWithTheGripper) {
   const ArmModel m = testing::ReferenceModel();
-  const ArmKinematics kin(m);
-  FourVectorOptions opt{.jaw_opening_m = 0.06, .wrist_roll_rad = kPi / 2, .allow_back = false};
-  IkResult ik = kin.SolveFourVector({0.28, 0.0}, opt);
+  const kinematics::ArmKinematics kin(m);
+  kinematics::FourVectorOptions opt{
+      .jaw_opening_m = 0.06, .wrist_roll_rad = kPi / 2, .allow_back = false};
+  kinematics::IkResult ik = kin.SolveFourVector({0.28, 0.0}, opt);
   ASSERT_TRUE(ik.ok()) << ik.Message();
-  const IkSolution& s = ik.solutions()[0];
-  Scene scene;
+  const kinematics::IkSolution& s = ik.solutions()[0];
+  collision::Scene scene;
   const double z = s.gripper_center_m.z();
   scene.boxes.push_back({"shelf", {0.28, 0.0, z - 0.06}, {0.1, 0.1, 0.02}, 0.0, 0.0});
-  StatusOr<CollisionWorld> w = World(scene, 0.06);
+  StatusOr<collision::CollisionWorld> w = World(scene, 0.06);
   ASSERT_TRUE(w.ok());
   EXPECT_TRUE(w->IsValid(s.joints_rad)) << w->Check(s.joints_rad).Describe(scene);
-  scene.attached = AttachedCylinder{0.025, 0.12, 0.0};
+  scene.attached = collision::AttachedCylinder{0.025, 0.12, 0.0};
   ASSERT_TRUE(w->SetScene(scene, 0.06).ok());
-  const CollisionReport r = w->Check(s.joints_rad);
+  const collision::CollisionReport r = w->Check(s.joints_rad);
   ASSERT_TRUE(r.in_collision);
-  EXPECT_EQ(r.a.kind, BodyKind::kAttachedObject);
-  EXPECT_EQ(r.b.kind, BodyKind::kBox);
+  EXPECT_EQ(r.a.kind, collision::BodyKind::kAttachedObject);
+  EXPECT_EQ(r.b.kind, collision::BodyKind::kBox);
   // The reference model agrees.
   EXPECT_LT(testing::ReferenceGeometry(m, scene, 0.06, true).Margin(s.joints_rad), 0.0);
 }
 
 TEST(CollisionWorldTest, VehicleGroundAndSelfContactsAreNamed) {
-  StatusOr<CollisionWorld> w = World({}, 0.06);
+  StatusOr<collision::CollisionWorld> w = World({}, 0.06);
   ASSERT_TRUE(w.ok());
   // Facing backwards and leaning down over the deck: the chassis or the LIDAR mast.
-  CollisionReport back = w->Check({kPi * 0.8, 1.5, 0.3, 0});
+  collision::CollisionReport back = w->Check({kPi * 0.8, 1.5, 0.3, 0});
   ASSERT_TRUE(back.in_collision);
-  EXPECT_TRUE(back.b.kind == BodyKind::kChassis || back.b.kind == BodyKind::kLidarHousing)
+  EXPECT_TRUE(back.b.kind == collision::BodyKind::kChassis ||
+              back.b.kind == collision::BodyKind::kLidarHousing)
       << back.Describe(w->scene());
   // Leaning far forward with the gripper pointing down: the ground.
-  CollisionReport ground = w->Check({0, 1.7, 1.2, 0});
+  collision::CollisionReport ground = w->Check({0, 1.7, 1.2, 0});
   ASSERT_TRUE(ground.in_collision);
-  EXPECT_EQ(ground.b.kind, BodyKind::kGround) << ground.Describe(w->scene());
+  EXPECT_EQ(ground.b.kind, collision::BodyKind::kGround) << ground.Describe(w->scene());
   // Elbow folded fully: the fingers come back onto the upper arm.
-  CollisionReport self = w->Check({0, 0.5, 2.2, 0});
+  collision::CollisionReport self = w->Check({0, 0.5, 2.2, 0});
   ASSERT_TRUE(self.in_collision);
-  EXPECT_EQ(self.a.kind, BodyKind::kUpperArm) << self.Describe(w->scene());
+  EXPECT_EQ(self.a.kind, collision::BodyKind::kUpperArm) << self.Describe(w->scene());
 }
 
 TEST(CollisionWorldTest, RejectsBadObstaclesWithTheValue) {
-  StatusOr<CollisionWorld> w = World({}, 0.06);
+  StatusOr<collision::CollisionWorld> w = World({}, 0.06);
   ASSERT_TRUE(w.ok());
-  Scene scene;
+  collision::Scene scene;
   scene.cylinders.push_back({"bad", 0.2, 0.0, 0.0, 0.1, -0.02, 0.0});
   const Status s = w->SetScene(scene, 0.06);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
@@ -191,9 +196,9 @@ TEST(CollisionWorldTest, RejectsBadObstaclesWithTheValue) {
 // No sampled point of the arm moves more than sum_i lever_i |dq_i| for a joint step.
 TEST(CollisionWorldTest, LeverArmsBoundEveryPointsDisplacement) {
   const ArmModel m = testing::ReferenceModel();
-  Scene scene;
-  scene.attached = AttachedCylinder{0.03, 0.15, 0.002};
-  StatusOr<CollisionWorld> w = World(scene, 0.07);
+  collision::Scene scene;
+  scene.attached = collision::AttachedCylinder{0.03, 0.15, 0.002};
+  StatusOr<collision::CollisionWorld> w = World(scene, 0.07);
   ASSERT_TRUE(w.ok());
   const std::array<double, kNumArmJoints> lever = w->JointLeverArms_m();
   const testing::ReferenceGeometry ref(m, scene, 0.07, true);

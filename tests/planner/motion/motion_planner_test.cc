@@ -18,16 +18,17 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-std::unique_ptr<MotionPlanner> MakePlanner() {
-  StatusOr<std::unique_ptr<MotionPlanner>> p = MotionPlanner::Create(testing::ReferenceModel());
+std::unique_ptr<motion::MotionPlanner> MakePlanner() {
+  StatusOr<std::unique_ptr<motion::MotionPlanner>> p =
+      motion::MotionPlanner::Create(testing::ReferenceModel());
   EXPECT_TRUE(p.ok()) << p.status().ToString();
   return p.ok() ? std::move(*p) : nullptr;
 }
 
 // Every 1 mm of motion (by the lever-arm bound) between consecutive samples, linearly
 // interpolated as the servos would: the real arm touches nothing.
-void ExpectDenselyClear(const MotionPlanner& planner, const PlanRequest& req,
-                        const JointTrajectory& t, const std::string& what) {
+void ExpectDenselyClear(const motion::MotionPlanner& planner, const motion::PlanRequest& req,
+                        const motion::JointTrajectory& t, const std::string& what) {
   const testing::ReferenceGeometry ref(planner.model(), req.scene, req.jaw_opening_m,
                                        /*padded=*/false);
   const std::array<double, kNumArmJoints> lever = planner.world().JointLeverArms_m();
@@ -50,9 +51,11 @@ void ExpectDenselyClear(const MotionPlanner& planner, const PlanRequest& req,
   EXPECT_GT(states, 0);
 }
 
-void ExpectWithinLimits(const ArmModel& m, const PlanRequest& req, const JointTrajectory& t,
-                        double velocity_scaling, const std::string& what) {
-  const JointLimits l = LimitsFromModel(m, velocity_scaling, req.acceleration_scaling);
+void ExpectWithinLimits(const ArmModel& m, const motion::PlanRequest& req,
+                        const motion::JointTrajectory& t, double velocity_scaling,
+                        const std::string& what) {
+  const motion::JointLimits l =
+      motion::LimitsFromModel(m, velocity_scaling, req.acceleration_scaling);
   for (std::size_t j = 0; j < t.points.size(); ++j) {
     for (std::size_t i = 0; i < kNumArmJoints; ++i) {
       const double q = t.points[j].positions_rad[i];
@@ -72,7 +75,7 @@ void ExpectWithinLimits(const ArmModel& m, const PlanRequest& req, const JointTr
 }
 
 TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
-  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
   ASSERT_TRUE(planner);
   testing::ProblemGenerator gen(planner.get(), 2024);
   int planned = 0, sampled = 0;
@@ -86,17 +89,17 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
         p.request.held_object = {p.request.scene.cylinders[0].radius_m, 0.06, 0.002};
       }
       p.request.velocity_scaling = k % 2 ? 0.6 : 1.0;
-      const PlanResult r = planner->Plan(p.request);
+      const motion::PlanResult r = planner->Plan(p.request);
       const std::string what =
-          family + " #" + std::to_string(k) + " " + PlanCodeName(r.code) + " " + r.message;
-      if (r.code == PlanCode::kGoalInCollision)
+          family + " #" + std::to_string(k) + " " + motion::PlanCodeName(r.code) + " " + r.message;
+      if (r.code == motion::PlanCode::kGoalInCollision)
         continue;  // generated infeasible; the bench counts these
-      ASSERT_EQ(r.code, PlanCode::kSuccess) << what;
+      ASSERT_EQ(r.code, motion::PlanCode::kSuccess) << what;
       ++ok;
       sampled += r.stats.direct_connection ? 0 : 1;
       EXPECT_EQ(r.trajectory.points.front().positions_rad, p.request.start_rad) << what;
       EXPECT_EQ(r.trajectory.points.back().positions_rad, r.path_rad.back()) << what;
-      EXPECT_NEAR(ArmKinematics::GripperTilt(r.path_rad.back()), 0.0, 1e-9) << what;
+      EXPECT_NEAR(kinematics::ArmKinematics::GripperTilt(r.path_rad.back()), 0.0, 1e-9) << what;
       ExpectDenselyClear(*planner, p.request, r.trajectory, what);
       ExpectWithinLimits(planner->model(), p.request, r.trajectory, p.request.velocity_scaling,
                          what);
@@ -109,7 +112,7 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
       }
       if (p.request.append_lift_retreat) {
         // Holding the object: the grasped cylinder is gone, the held one moves with the gripper.
-        PlanRequest held = p.request;
+        motion::PlanRequest held = p.request;
         held.scene.cylinders.erase(held.scene.cylinders.begin());
         held.scene.attached = held.held_object;
         ASSERT_GE(r.lift.points.size(), 2u) << what;
@@ -130,16 +133,16 @@ TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
 
 // A problem the direct line cannot solve: a wall 0.2 m high along the x axis between a level
 // start at yaw -0.6 and a level grasp at yaw +0.6; the arm must lift over it.
-PlanRequest HardProblem(const ArmModel& m) {
-  PlanRequest r;
+motion::PlanRequest HardProblem(const ArmModel& m) {
+  motion::PlanRequest r;
   r.jaw_opening_m = 0.07;
-  const ArmKinematics kin(m);
-  IkResult start =
+  const kinematics::ArmKinematics kin(m);
+  kinematics::IkResult start =
       kin.SolveFourVector({0.27 * std::cos(-0.6), 0.27 * std::sin(-0.6)},
                           {.jaw_opening_m = 0.07, .wrist_roll_rad = kPi / 2, .allow_back = false});
   EXPECT_TRUE(start.ok()) << start.Message();
   if (start.ok()) r.start_rad = start.solutions()[0].joints_rad;
-  r.goal = PlanGoal::LevelGrasp({0.27 * std::cos(0.6), 0.27 * std::sin(0.6)}, 0.06);
+  r.goal = motion::PlanGoal::LevelGrasp({0.27 * std::cos(0.6), 0.27 * std::sin(0.6)}, 0.06);
   const double ground = m.collision.ground_z_m;
   r.scene.boxes.push_back(
       {"wall", {0.305, 0.0, 0.5 * (ground + 0.2)}, {0.29, 0.02, 0.2 - ground}, 0.0, 0.0});
@@ -148,10 +151,10 @@ PlanRequest HardProblem(const ArmModel& m) {
 
 // The re-check is not vacuous: the straight joint-space line of the hard problem crosses the wall.
 TEST(MotionPlannerTest, TheDenseRecheckSeesACollidingLine) {
-  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
   ASSERT_TRUE(planner);
-  const PlanRequest req = HardProblem(planner->model());
-  IkResult goal = planner->world().kinematics().SolveFourVector(
+  const motion::PlanRequest req = HardProblem(planner->model());
+  kinematics::IkResult goal = planner->world().kinematics().SolveFourVector(
       req.goal.grasp_xy_m * (1 - req.goal.approach_distance_m / req.goal.grasp_xy_m.norm()),
       {.jaw_opening_m = 0.07, .wrist_roll_rad = kPi / 2, .allow_back = false});
   ASSERT_TRUE(goal.ok());
@@ -169,73 +172,74 @@ TEST(MotionPlannerTest, TheDenseRecheckSeesACollidingLine) {
 }
 
 TEST(MotionPlannerTest, SameSeedGivesTheSamePath) {
-  std::unique_ptr<MotionPlanner> a = MakePlanner(), b = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> a = MakePlanner(), b = MakePlanner();
   ASSERT_TRUE(a && b);
-  PlanRequest req = HardProblem(a->model());
+  motion::PlanRequest req = HardProblem(a->model());
   req.seed = 7;
   ExpectDenselyClear(*a, req, a->Plan(req).trajectory, "hard problem");
-  const PlanResult r1 = a->Plan(req);
-  ASSERT_EQ(r1.code, PlanCode::kSuccess) << r1.message;
+  const motion::PlanResult r1 = a->Plan(req);
+  ASSERT_EQ(r1.code, motion::PlanCode::kSuccess) << r1.message;
   ASSERT_FALSE(r1.stats.direct_connection) << "the test needs a problem that samples";
   EXPECT_EQ(r1.stats.seed, 7u);
-  const PlanResult r2 = a->Plan(req);  // the same planner again
-  const PlanResult r3 = b->Plan(req);  // a fresh one
+  const motion::PlanResult r2 = a->Plan(req);  // the same planner again
+  const motion::PlanResult r3 = b->Plan(req);  // a fresh one
   EXPECT_EQ(r1.path_rad, r2.path_rad);
   EXPECT_EQ(r1.path_rad, r3.path_rad);
   EXPECT_EQ(r1.trajectory.points.size(), r3.trajectory.points.size());
   req.seed.reset();
-  const PlanResult r4 = a->Plan(req);
-  ASSERT_EQ(r4.code, PlanCode::kSuccess);
+  const motion::PlanResult r4 = a->Plan(req);
+  ASSERT_EQ(r4.code, motion::PlanCode::kSuccess);
   req.seed = r4.stats.seed;  // the returned seed replays the plan
   EXPECT_EQ(a->Plan(req).path_rad, r4.path_rad);
 }
 
 TEST(MotionPlannerTest, RrtStarWithAnIterationCapIsReproducibleAndValid) {
-  std::unique_ptr<MotionPlanner> a = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> a = MakePlanner();
   ASSERT_TRUE(a);
-  PlanRequest req = HardProblem(a->model());
-  req.planner = PlannerId::kRrtStar;
+  motion::PlanRequest req = HardProblem(a->model());
+  req.planner = motion::PlannerId::kRrtStar;
   req.seed = 11;
   req.max_planner_iterations = 600;
   req.time_budget_s = 20;
-  const PlanResult r1 = a->Plan(req);
-  ASSERT_EQ(r1.code, PlanCode::kSuccess) << r1.message;
+  const motion::PlanResult r1 = a->Plan(req);
+  ASSERT_EQ(r1.code, motion::PlanCode::kSuccess) << r1.message;
   EXPECT_EQ(a->Plan(req).path_rad, r1.path_rad);
   ExpectDenselyClear(*a, req, r1.trajectory, "RRTstar");
 }
 
 TEST(MotionPlannerTest, ImpossibleCasesReturnTheirCodes) {
-  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
   ASSERT_TRUE(planner);
   const ArmModel& m = planner->model();
   const double ground = m.collision.ground_z_m;
   const ArmJoints home{0, 0, kPi / 2, 0};
-  PlanRequest base;
+  motion::PlanRequest base;
   base.start_rad = home;
   base.jaw_opening_m = 0.07;
   base.seed = 1;
-  base.goal = PlanGoal::LevelGrasp({0.27, 0.05}, 0.06);
+  base.goal = motion::PlanGoal::LevelGrasp({0.27, 0.05}, 0.06);
 
   {  // Target inside a thick cylinder: every branch of the pre-grasp is inside it too.
-    PlanRequest r = base;
+    motion::PlanRequest r = base;
     r.scene.cylinders.push_back({"drum", 0.25, 0.05, ground, 0.3, 0.08, 0.0});
-    const PlanResult res = planner->Plan(r);
-    EXPECT_EQ(res.code, PlanCode::kGoalInCollision) << res.message;
+    const motion::PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, motion::PlanCode::kGoalInCollision) << res.message;
     EXPECT_NE(res.message.find("'drum'"), std::string::npos) << res.message;
     EXPECT_EQ(res.stats.collision_checks, 1u + 2u) << "rejected before any sampling";
   }
   {  // Start in collision.
-    PlanRequest r = base;
-    const std::array<Capsule, kNumLinkCapsules> caps = planner->world().LinkCapsules(home);
+    motion::PlanRequest r = base;
+    const std::array<collision::Capsule, collision::kNumLinkCapsules> caps =
+        planner->world().LinkCapsules(home);
     const Eigen::Vector3d mid = 0.5 * (caps[1].a_m + caps[1].b_m);  // on the forearm
     r.scene.cylinders.push_back({"post", mid.x(), mid.y(), ground, 0.4, 0.01, 0.0});
-    const PlanResult res = planner->Plan(r);
-    EXPECT_EQ(res.code, PlanCode::kStartStateInCollision) << res.message;
+    const motion::PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, motion::PlanCode::kStartStateInCollision) << res.message;
     EXPECT_NE(res.message.find("collides with cylinder 0 'post'"), std::string::npos)
         << res.message;
   }
   {  // A slot narrower than the forearm in a wall in front of the target.
-    PlanRequest r = base;
+    motion::PlanRequest r = base;
     const double forearm_d = 2 * m.collision.forearm.radius_m;
     const double gap = 0.6 * forearm_d;
     const Eigen::Vector2d dir = base.goal.grasp_xy_m.normalized(), side(-dir.y(), dir.x());
@@ -248,41 +252,41 @@ TEST(MotionPlannerTest, ImpossibleCasesReturnTheirCodes) {
                                std::atan2(dir.y(), dir.x()),
                                0.0});
     }
-    const PlanResult res = planner->Plan(r);
-    EXPECT_EQ(res.code, PlanCode::kGoalInCollision) << res.message;
+    const motion::PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, motion::PlanCode::kGoalInCollision) << res.message;
     EXPECT_NE(res.message.find("box"), std::string::npos) << res.message;
   }
   {  // Out of reach.
-    PlanRequest r = base;
-    r.goal = PlanGoal::LevelGrasp({0.9, 0.0}, 0.06);
-    const PlanResult res = planner->Plan(r);
-    EXPECT_EQ(res.code, PlanCode::kNoIkSolution) << res.message;
+    motion::PlanRequest r = base;
+    r.goal = motion::PlanGoal::LevelGrasp({0.9, 0.0}, 0.06);
+    const motion::PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, motion::PlanCode::kNoIkSolution) << res.message;
     EXPECT_NE(res.message.find("0.9"), std::string::npos) << res.message;
   }
   {  // Joint goal outside the limits.
-    PlanRequest r = base;
-    r.goal = PlanGoal::Joints({0, 2.5, 0, 0});
-    const PlanResult res = planner->Plan(r);
-    EXPECT_EQ(res.code, PlanCode::kInvalidGoal) << res.message;
+    motion::PlanRequest r = base;
+    r.goal = motion::PlanGoal::Joints({0, 2.5, 0, 0});
+    const motion::PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, motion::PlanCode::kInvalidGoal) << res.message;
     EXPECT_NE(res.message.find("shoulder = 2.5 rad"), std::string::npos) << res.message;
   }
   {  // Malformed requests.
-    PlanRequest r = base;
+    motion::PlanRequest r = base;
     r.start_rad[2] = std::nan("");
-    EXPECT_EQ(planner->Plan(r).code, PlanCode::kInvalidRequest);
+    EXPECT_EQ(planner->Plan(r).code, motion::PlanCode::kInvalidRequest);
     r = base;
     r.time_budget_s = 0;
-    const PlanResult res = planner->Plan(r);
-    EXPECT_EQ(res.code, PlanCode::kInvalidRequest);
+    const motion::PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, motion::PlanCode::kInvalidRequest);
     EXPECT_NE(res.message.find("got 0"), std::string::npos) << res.message;
-    EXPECT_FALSE(ParsePlannerId("PRM").ok());
-    EXPECT_EQ(*ParsePlannerId("rrtstar"), PlannerId::kRrtStar);
+    EXPECT_FALSE(motion::ParsePlannerId("PRM").ok());
+    EXPECT_EQ(*motion::ParsePlannerId("rrtstar"), motion::PlannerId::kRrtStar);
   }
   {  // A feasible problem that needs sampling, with no time to sample.
-    PlanRequest r = HardProblem(m);
+    motion::PlanRequest r = HardProblem(m);
     r.time_budget_s = 1e-5;
-    const PlanResult res = planner->Plan(r);
-    EXPECT_EQ(res.code, PlanCode::kTimedOut) << res.message;
+    const motion::PlanResult res = planner->Plan(r);
+    EXPECT_EQ(res.code, motion::PlanCode::kTimedOut) << res.message;
     EXPECT_LT(res.stats.total_s, 1.0);  // not a timing assertion: a hung deadline would be minutes
   }
 }
@@ -290,25 +294,25 @@ TEST(MotionPlannerTest, ImpossibleCasesReturnTheirCodes) {
 // Along the approach the gripper stays level and its centre near the straight radial line, and
 // the approach ends at the grasp point.
 TEST(MotionPlannerTest, ApproachIsStraightAndLevel) {
-  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
   ASSERT_TRUE(planner);
-  const ArmKinematics& kin = planner->world().kinematics();
+  const kinematics::ArmKinematics& kin = planner->world().kinematics();
   testing::ProblemGenerator gen(planner.get(), 5);
   int checked = 0;
   for (int k = 0; k < 6; ++k) {
-    PlanRequest req = gen.Make("one_target").request;
+    motion::PlanRequest req = gen.Make("one_target").request;
     req.append_approach = true;
-    const PlanResult r = planner->Plan(req);
-    if (r.code == PlanCode::kGoalInCollision) continue;
-    ASSERT_EQ(r.code, PlanCode::kSuccess) << r.message;
+    const motion::PlanResult r = planner->Plan(req);
+    if (r.code == motion::PlanCode::kGoalInCollision) continue;
+    ASSERT_EQ(r.code, motion::PlanCode::kSuccess) << r.message;
     const double d = planner->model().GripperReachFromJawOpening(req.jaw_opening_m);
     const Eigen::Vector3d a = kin.GripperCenter(r.approach.points.front().positions_rad, d);
     const Eigen::Vector3d b = kin.GripperCenter(r.approach.points.back().positions_rad, d);
     EXPECT_NEAR(std::hypot(b.x(), b.y()), req.goal.grasp_xy_m.norm(), 1e-9);
     EXPECT_NEAR((b - a).head<2>().norm(), req.goal.approach_distance_m, 1e-9);
     const Eigen::Vector3d dir = (b - a).normalized();
-    for (const TrajectoryPoint& p : r.approach.points) {
-      EXPECT_NEAR(ArmKinematics::GripperTilt(p.positions_rad), 0.0, 1e-9);
+    for (const motion::TrajectoryPoint& p : r.approach.points) {
+      EXPECT_NEAR(kinematics::ArmKinematics::GripperTilt(p.positions_rad), 0.0, 1e-9);
       const Eigen::Vector3d off = kin.GripperCenter(p.positions_rad, d) - a;
       EXPECT_LE((off - off.dot(dir) * dir).norm(), req.max_approach_deviation_m);
       // Radial: no sideways motion.
@@ -316,12 +320,12 @@ TEST(MotionPlannerTest, ApproachIsStraightAndLevel) {
     }
     // Lift: straight up from the grasp by the lift height; retreat: radially back at that height.
     req.append_lift_retreat = true;
-    const PlanResult lr = planner->Plan(req);
-    ASSERT_EQ(lr.code, PlanCode::kSuccess) << lr.message;
+    const motion::PlanResult lr = planner->Plan(req);
+    ASSERT_EQ(lr.code, motion::PlanCode::kSuccess) << lr.message;
     for (const ArmJoints& q : lr.lift_path_rad) {
       const Eigen::Vector3d c = kin.GripperCenter(q, d);
       EXPECT_NEAR((c - b).head<2>().norm(), 0.0, 1e-9);
-      EXPECT_LE(std::abs(ArmKinematics::GripperTilt(q)), req.max_lift_tilt_rad);
+      EXPECT_LE(std::abs(kinematics::ArmKinematics::GripperTilt(q)), req.max_lift_tilt_rad);
     }
     const Eigen::Vector3d top = kin.GripperCenter(lr.lift_path_rad.back(), d);
     EXPECT_NEAR(top.z() - b.z(), req.lift_height_m, 1e-9);
@@ -336,11 +340,11 @@ TEST(MotionPlannerTest, ApproachIsStraightAndLevel) {
 // The motion check's step count: between consecutive checked states of a motion no sampled
 // point of the arm or the held object moves more than the workspace resolution.
 TEST(MotionPlannerTest, CheckedStatesAreAtMostTheResolutionApart) {
-  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
   ASSERT_TRUE(planner);
   const ArmModel& m = planner->model();
-  Scene scene;
-  scene.attached = AttachedCylinder{0.02, 0.1, 0.002};
+  collision::Scene scene;
+  scene.attached = collision::AttachedCylinder{0.02, 0.1, 0.002};
   ASSERT_TRUE(planner->CheckState({0, 0, kPi / 2, 0}, 0.07, scene).valid);  // sets the scene
   const testing::ReferenceGeometry ref(m, scene, 0.07, true);
   const double res = m.collision.workspace_resolution_m;
@@ -382,14 +386,14 @@ TEST(MotionPlannerTest, CheckedStatesAreAtMostTheResolutionApart) {
 }
 
 TEST(MotionPlannerTest, CheckStateReportsValidityAndClearance) {
-  std::unique_ptr<MotionPlanner> planner = MakePlanner();
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
   ASSERT_TRUE(planner);
-  Scene scene;
+  collision::Scene scene;
   scene.cylinders.push_back({"c", 0.3, 0.0, -0.13, 0.2, 0.02, 0.0});
-  const StateCheckResult free = planner->CheckState({0, 0, kPi / 2, 0}, 0.07, scene);
+  const motion::StateCheckResult free = planner->CheckState({0, 0, kPi / 2, 0}, 0.07, scene);
   EXPECT_TRUE(free.valid) << free.message;
   EXPECT_GT(free.clearance.distance_m, 0.0);
-  const StateCheckResult out = planner->CheckState({0, 3.0, 0, 0}, 0.07, scene);
+  const motion::StateCheckResult out = planner->CheckState({0, 3.0, 0, 0}, 0.07, scene);
   EXPECT_FALSE(out.valid);
   EXPECT_NE(out.message.find("shoulder = 3 rad outside"), std::string::npos) << out.message;
 }

@@ -25,7 +25,7 @@ struct RefSegment {
 //! The reference model: padded (as the planner checks) or real (radius only, no padding).
 class ReferenceGeometry {
  public:
-  ReferenceGeometry(const ArmModel& model, const Scene& scene, double jaw_m, bool padded)
+  ReferenceGeometry(const ArmModel& model, const collision::Scene& scene, double jaw_m, bool padded)
       : model_(model), kin_(model), scene_(scene), jaw_m_(jaw_m), padded_(padded) {
     shapes_ = Shapes();
   }
@@ -35,7 +35,7 @@ class ReferenceGeometry {
     const CollisionGeometry& c = model_.collision;
     const GripperGeometry& g = model_.geometry.gripper;
     const double d = model_.GripperReachFromJawOpening(jaw_m_);
-    const LinkFrames f = kin_.Frames(q, d);
+    const kinematics::LinkFrames f = kin_.Frames(q, d);
     const Eigen::Vector3d x = f.gripper.linear().col(0), z = f.gripper.linear().col(2);
     const Eigen::Vector3d wrist = f.gripper.translation();
     const Eigen::Vector3d palm_end = wrist + g.palm_reach_m * z;
@@ -127,14 +127,14 @@ class ReferenceGeometry {
     const double ground = c.ground_z_m;
     out.push_back([ground](const Eigen::Vector3d& p) { return p.z() - ground; });
     for (const AlignedBoxSpec* b : {&c.chassis, &c.lidar_housing}) {
-      BoxObstacle box;
+      collision::BoxObstacle box;
       box.center_m = {0.5 * (b->x_min_m + b->x_max_m), 0.5 * (b->y_min_m + b->y_max_m),
                       0.5 * (b->z_min_m + b->z_max_m)};
       box.size_m = {b->x_max_m - b->x_min_m, b->y_max_m - b->y_min_m, b->z_max_m - b->z_min_m};
       box.padding_m = b->padding_m;
       out.push_back([this, box](const Eigen::Vector3d& p) { return BoxDistance(p, box); });
     }
-    for (const CylinderObstacle& cyl : scene_.cylinders) {
+    for (const collision::CylinderObstacle& cyl : scene_.cylinders) {
       const double pad = padded_ ? cyl.padding_m : 0.0;
       out.push_back([cyl, pad](const Eigen::Vector3d& p) {
         const double dr =
@@ -143,14 +143,14 @@ class ReferenceGeometry {
         return std::hypot(dr, dz);
       });
     }
-    for (const BoxObstacle& b : scene_.boxes) {
+    for (const collision::BoxObstacle& b : scene_.boxes) {
       out.push_back([this, b](const Eigen::Vector3d& p) { return BoxDistance(p, b); });
     }
     return out;
   }
 
  private:
-  double BoxDistance(const Eigen::Vector3d& p, const BoxObstacle& b) const {
+  double BoxDistance(const Eigen::Vector3d& p, const collision::BoxObstacle& b) const {
     const Eigen::Matrix3d rot =
         Eigen::AngleAxisd(b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const Eigen::Vector3d local = rot.transpose() * (p - b.center_m);
@@ -170,10 +170,10 @@ class ReferenceGeometry {
   std::vector<Eigen::Vector3d> HeldSurface(const ArmJoints& q) const {
     std::vector<Eigen::Vector3d> pts;
     if (!scene_.attached) return pts;
-    const AttachedCylinder& a = *scene_.attached;
+    const collision::AttachedCylinder& a = *scene_.attached;
     const double r = a.radius_m + (padded_ ? a.padding_m : 0.0);
     const double h = 0.5 * a.height_m + (padded_ ? a.padding_m : 0.0);
-    const LinkFrames f = kin_.Frames(q, model_.GripperReachFromJawOpening(jaw_m_));
+    const kinematics::LinkFrames f = kin_.Frames(q, model_.GripperReachFromJawOpening(jaw_m_));
     const Eigen::Vector3d c = f.tool.translation(), ax = f.tool.linear().col(1),
                           u = f.tool.linear().col(0), v = f.tool.linear().col(2);
     const int na = std::max(8, static_cast<int>(2 * std::numbers::pi * r / 0.003));
@@ -191,8 +191,8 @@ class ReferenceGeometry {
   }
 
   ArmModel model_;
-  ArmKinematics kin_;
-  Scene scene_;
+  kinematics::ArmKinematics kin_;
+  collision::Scene scene_;
   double jaw_m_;
   bool padded_;
   std::vector<std::function<double(const Eigen::Vector3d&)>> shapes_;

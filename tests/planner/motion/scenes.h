@@ -17,7 +17,7 @@ namespace armplan::testing {
 
 struct PlanProblem {
   std::string family;
-  PlanRequest request;
+  motion::PlanRequest request;
 };
 
 inline const std::vector<std::string>& PlanFamilies() {
@@ -34,13 +34,13 @@ struct Target {
 class ProblemGenerator {
  public:
   //! The planner's CheckState keeps generated start states collision-free.
-  ProblemGenerator(MotionPlanner* planner, std::uint64_t seed)
+  ProblemGenerator(motion::MotionPlanner* planner, std::uint64_t seed)
       : planner_(planner), model_(planner->model()), kin_(model_), rng_(seed) {}
 
   PlanProblem Make(const std::string& family) {
     for (;;) {
       PlanProblem p = MakeOnce(family);
-      const PlanRequest& r = p.request;
+      const motion::PlanRequest& r = p.request;
       if (planner_->CheckState(r.start_rad, r.jaw_opening_m, r.scene).valid) return p;
     }
   }
@@ -51,18 +51,18 @@ class ProblemGenerator {
   PlanProblem MakeOnce(const std::string& family) {
     PlanProblem p;
     p.family = family;
-    PlanRequest& r = p.request;
+    motion::PlanRequest& r = p.request;
     r.jaw_opening_m = 0.07;
     // Half start at home (random yaw), half where a previous grasp left the arm: extended, level.
     r.start_rad = {U(-1.5, 1.5), 0.0, std::numbers::pi / 2, 0.0};
     if (U(0, 1) < 0.5) {
       const Target before = RandomTarget(0.15, 0.33);
-      IkResult ik = kin_.SolveFourVector(
+      kinematics::IkResult ik = kin_.SolveFourVector(
           {before.x, before.y},
           {.jaw_opening_m = 0.07, .wrist_roll_rad = std::numbers::pi / 2, .allow_back = false});
       if (ik.ok()) r.start_rad = ik.solutions()[0].joints_rad;
     }
-    r.goal.kind = PlanGoal::Kind::kLevelGrasp;
+    r.goal.kind = motion::PlanGoal::Kind::kLevelGrasp;
     r.goal.approach_distance_m = 0.06;
     r.seed = static_cast<std::uint32_t>(rng_());
     const Target t = RandomTarget(family == "place_front" ? 0.2 : 0.19, 0.32);
@@ -71,7 +71,7 @@ class ProblemGenerator {
     if (family == "empty") return p;
     if (family == "place_front") {
       // Holding the object: place it at the target point; another cylinder stands in front.
-      r.scene.attached = AttachedCylinder{t.radius, 0.1, 0.002};
+      r.scene.attached = collision::AttachedCylinder{t.radius, 0.1, 0.002};
       r.goal.approach_distance_m = 0.0;
       const double yaw = std::atan2(t.y, t.x), rr = std::hypot(t.x, t.y) - U(0.1, 0.14);
       const double side = U(0.07, 0.1) * (U(0, 1) < 0.5 ? -1 : 1);
@@ -119,7 +119,8 @@ class ProblemGenerator {
     for (;;) {
       const double yaw = U(-1.2, 1.2), r = U(r_min, r_max);
       const Eigen::Vector2d xy(r * std::cos(yaw), r * std::sin(yaw));
-      IkResult ik = kin_.SolveFourVector(xy, {.jaw_opening_m = 0.07, .allow_back = false});
+      kinematics::IkResult ik =
+          kin_.SolveFourVector(xy, {.jaw_opening_m = 0.07, .allow_back = false});
       if (!ik.ok()) continue;
       // Radius: the palm's front is 19 mm behind the finger centres (config), so thicker
       // cylinders cannot reach the grasp point.
@@ -127,9 +128,9 @@ class ProblemGenerator {
     }
   }
 
-  MotionPlanner* planner_;
+  motion::MotionPlanner* planner_;
   ArmModel model_;
-  ArmKinematics kin_;
+  kinematics::ArmKinematics kin_;
   std::mt19937_64 rng_;
 };
 

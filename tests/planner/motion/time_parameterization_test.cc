@@ -12,14 +12,16 @@
 namespace armplan {
 namespace {
 
-JointLimits Limits() { return LimitsFromModel(testing::ReferenceModel(), 1.0, 1.0); }
+motion::JointLimits Limits() {
+  return motion::LimitsFromModel(testing::ReferenceModel(), 1.0, 1.0);
+}
 
 // Rest-to-rest time of one joint under velocity v and acceleration a: trapezoid or triangle.
 double RestToRest(double d, double v, double a) {
   return d > v * v / a ? d / v + v / a : 2 * std::sqrt(d / a);
 }
 
-void ExpectWithinLimits(const JointTrajectory& t, const JointLimits& l) {
+void ExpectWithinLimits(const motion::JointTrajectory& t, const motion::JointLimits& l) {
   for (std::size_t j = 0; j < t.points.size(); ++j) {
     for (std::size_t i = 0; i < kNumArmJoints; ++i) {
       EXPECT_LE(std::abs(t.points[j].velocities_rad_per_s[i]),
@@ -37,9 +39,10 @@ void ExpectWithinLimits(const JointTrajectory& t, const JointLimits& l) {
 }
 
 TEST(TimeParameterizationTest, SingleJointMatchesTheAnalyticRestToRestTime) {
-  const JointLimits l = Limits();
+  const motion::JointLimits l = Limits();
   for (double d : {0.05, 0.5, 2.0}) {
-    StatusOr<JointTrajectory> t = TimeParameterize({{0, 0, 0, 0}, {0, d, 0, 0}}, l, 0.01);
+    StatusOr<motion::JointTrajectory> t =
+        motion::TimeParameterize({{0, 0, 0, 0}, {0, d, 0, 0}}, l, 0.01);
     ASSERT_TRUE(t.ok()) << t.status().ToString();
     // Near time-optimal: within 0.5 % of the analytic optimum, never faster.
     const double best =
@@ -54,9 +57,9 @@ TEST(TimeParameterizationTest, SingleJointMatchesTheAnalyticRestToRestTime) {
 
 // All joints start and stop together; the slowest joint sets the time; the others move in step.
 TEST(TimeParameterizationTest, JointsAreSynchronised) {
-  const JointLimits l = Limits();
+  const motion::JointLimits l = Limits();
   const ArmJoints goal{1.0, -0.3, 0.6, 0.2};
-  StatusOr<JointTrajectory> t = TimeParameterize({{0, 0, 0, 0}, goal}, l, 0.02);
+  StatusOr<motion::JointTrajectory> t = motion::TimeParameterize({{0, 0, 0, 0}, goal}, l, 0.02);
   ASSERT_TRUE(t.ok());
   double slowest = 0;
   for (std::size_t i = 0; i < kNumArmJoints; ++i) {
@@ -65,7 +68,7 @@ TEST(TimeParameterizationTest, JointsAreSynchronised) {
   }
   EXPECT_GE(t->duration_s, slowest * (1 - 1e-9));
   EXPECT_LE(t->duration_s, slowest * 1.005);
-  for (const TrajectoryPoint& p : t->points) {
+  for (const motion::TrajectoryPoint& p : t->points) {
     for (std::size_t i = 1; i < kNumArmJoints; ++i) {
       EXPECT_NEAR(p.positions_rad[i] * goal[0], p.positions_rad[0] * goal[i], 1e-12);
       EXPECT_NEAR(p.velocities_rad_per_s[i] * goal[0], p.velocities_rad_per_s[0] * goal[i], 1e-9);
@@ -74,13 +77,13 @@ TEST(TimeParameterizationTest, JointsAreSynchronised) {
 }
 
 TEST(TimeParameterizationTest, RandomPathsStayWithinLimitsAndOnThePath) {
-  const JointLimits l = LimitsFromModel(testing::ReferenceModel(), 0.5, 0.7);
+  const motion::JointLimits l = motion::LimitsFromModel(testing::ReferenceModel(), 0.5, 0.7);
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int c = 0; c < 40; ++c) {
     std::vector<ArmJoints> path(2 + c % 6);
     for (ArmJoints& q : path) q = {u(rng), u(rng), u(rng), u(rng)};
-    StatusOr<JointTrajectory> t = TimeParameterize(path, l, 0.02);
+    StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(path, l, 0.02);
     ASSERT_TRUE(t.ok()) << t.status().ToString();
     ExpectWithinLimits(*t, l);
     EXPECT_EQ(t->points.front().positions_rad, path.front());
@@ -90,24 +93,26 @@ TEST(TimeParameterizationTest, RandomPathsStayWithinLimitsAndOnThePath) {
 }
 
 TEST(TimeParameterizationTest, RejectsBadInput) {
-  EXPECT_EQ(TimeParameterize({}, Limits(), 0.02).status().code(), StatusCode::kInvalidArgument);
-  const Status s = TimeParameterize({{0, 0, 0, 0}}, Limits(), -1).status();
+  EXPECT_EQ(motion::TimeParameterize({}, Limits(), 0.02).status().code(),
+            StatusCode::kInvalidArgument);
+  const Status s = motion::TimeParameterize({{0, 0, 0, 0}}, Limits(), -1).status();
   EXPECT_NE(s.message().find("got -1"), std::string::npos) << s.message();
 }
 
 TEST(TimeParameterizationTest, ServoSegmentsUseTheAx18SpeedRegister) {
   // 114 rpm is the register's top (1023 units of 0.111 rpm); 1 rad/s is 9.55 rpm = 86.03 units.
-  EXPECT_EQ(MovingSpeedUnits(114 * 2 * M_PI / 60), 1023);
-  EXPECT_EQ(MovingSpeedUnits(50.0), 1023);
-  EXPECT_EQ(MovingSpeedUnits(1.0), 87);
-  EXPECT_EQ(MovingSpeedUnits(0.0), 1);  // 0 would mean "full speed, no control"
-  StatusOr<JointTrajectory> t = TimeParameterize({{0, 0, 0, 0}, {0.5, 0, 0, 0}}, Limits(), 0.02);
+  EXPECT_EQ(motion::MovingSpeedUnits(114 * 2 * M_PI / 60), 1023);
+  EXPECT_EQ(motion::MovingSpeedUnits(50.0), 1023);
+  EXPECT_EQ(motion::MovingSpeedUnits(1.0), 87);
+  EXPECT_EQ(motion::MovingSpeedUnits(0.0), 1);  // 0 would mean "full speed, no control"
+  StatusOr<motion::JointTrajectory> t =
+      motion::TimeParameterize({{0, 0, 0, 0}, {0.5, 0, 0, 0}}, Limits(), 0.02);
   ASSERT_TRUE(t.ok());
-  const std::vector<ServoSegment> segs = ToServoSegments(*t);
+  const std::vector<motion::ServoSegment> segs = motion::ToServoSegments(*t);
   ASSERT_EQ(segs.size(), t->points.size() - 1);
   EXPECT_EQ(segs.back().goal_rad[0], 0.5);
   double total = 0;
-  for (const ServoSegment& s : segs) total += s.duration_s;
+  for (const motion::ServoSegment& s : segs) total += s.duration_s;
   EXPECT_NEAR(total, t->duration_s, 1e-12);
 }
 

@@ -23,9 +23,9 @@ class ExecutorTest : public testing::ArmOnPty {
     EXPECT_TRUE(fb.ok()) << fb.status().ToString();
     return {fb->joints_rad[0], fb->joints_rad[1], fb->joints_rad[2], fb->joints_rad[3]};
   }
-  JointTrajectory To(const ArmJoints& goal, double scaling = 0.5) {
-    StatusOr<JointTrajectory> t = TimeParameterize({Present(), goal},
-                                                   LimitsFromModel(model_, scaling, scaling), 0.02);
+  motion::JointTrajectory To(const ArmJoints& goal, double scaling = 0.5) {
+    StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(
+        {Present(), goal}, motion::LimitsFromModel(model_, scaling, scaling), 0.02);
     EXPECT_TRUE(t.ok()) << t.status().ToString();
     return *t;
   }
@@ -35,7 +35,7 @@ class ExecutorTest : public testing::ArmOnPty {
 TEST_F(ExecutorTest, FollowsTheTrajectoryAndSettlesOnItsLastPoint) {
   TrajectoryExecutor exec(model_, *io_, clock_, {});
   const ArmJoints goal = {0.4, 0.3, 0.9, -0.5};
-  const JointTrajectory t = To(goal);
+  const motion::JointTrajectory t = To(goal);
   const int writes_before = SyncWrites();
   double worst_lag = 0;
   std::size_t cycle = 0;
@@ -62,7 +62,7 @@ TEST_F(ExecutorTest, FollowsTheTrajectoryAndSettlesOnItsLastPoint) {
 
 TEST_F(ExecutorTest, RefusesATrajectoryOutsideTheLimitsAndSendsNothing) {
   TrajectoryExecutor exec(model_, *io_, clock_, {});
-  JointTrajectory t = To({0.2, 0.2, 0.2, 0.0});
+  motion::JointTrajectory t = To({0.2, 0.2, 0.2, 0.0});
   const double too_far = model_.joint(Joint::kShoulder).max_rad + 0.05;
   t.points[t.points.size() / 2].positions_rad[1] = too_far;
   const int writes_before = SyncWrites();
@@ -79,7 +79,7 @@ TEST_F(ExecutorTest, RefusesATrajectoryOutsideTheLimitsAndSendsNothing) {
 
 TEST_F(ExecutorTest, StopMidMotionHaltsWithinOneCycleAndHolds) {
   TrajectoryExecutor exec(model_, *io_, clock_, {});
-  const JointTrajectory t = To({1.0, 0.5, 1.2, 0.0}, 0.3);
+  const motion::JointTrajectory t = To({1.0, 0.5, 1.2, 0.0}, 0.3);
   ASSERT_GT(t.points.size(), 40u);
   int cycle = 0;
   int writes_at_stop = -1;

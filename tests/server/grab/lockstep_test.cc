@@ -18,8 +18,10 @@ ArmModel LoadModel() {
   return *m;
 }
 
-JointTrajectory Trajectory(const ArmModel& model, const ArmJoints& from, const ArmJoints& to) {
-  StatusOr<JointTrajectory> t = TimeParameterize({from, to}, LimitsFromModel(model, 0.5, 0.5), 0.02);
+motion::JointTrajectory Trajectory(const ArmModel& model, const ArmJoints& from,
+                                   const ArmJoints& to) {
+  StatusOr<motion::JointTrajectory> t =
+      motion::TimeParameterize({from, to}, motion::LimitsFromModel(model, 0.5, 0.5), 0.02);
   EXPECT_TRUE(t.ok());
   return *t;
 }
@@ -36,7 +38,7 @@ TEST(LockstepExecutorTest, StopLandsOnTheNextCycleAndTheClockSaysSo) {
   testing::LockstepArm arm(model, clock);
   ASSERT_TRUE(arm.SetTorqueEnabled(true).ok());
   TrajectoryExecutor exec(model, arm, clock, {});
-  const JointTrajectory t = Trajectory(model, {0, 0, 0, 0}, {1.0, 0.4, 1.0, 0.0});
+  const motion::JointTrajectory t = Trajectory(model, {0, 0, 0, 0}, {1.0, 0.4, 1.0, 0.0});
   ASSERT_GT(t.points.size(), 30u);
   for (int stop_at : {1, 7, 23}) {
     exec.ClearStop();
