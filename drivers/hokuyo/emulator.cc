@@ -34,6 +34,70 @@ int ToInt(std::string_view s) {
   return v;
 }
 
+using KeyValues = std::vector<std::pair<std::string, std::string>>;
+
+// The VV, PP or II reply's fields; II's TIME is the sensor clock in ms (24 bits, hex).
+KeyValues InfoFields(const std::string& cmd, const SensorParameters& s, bool laser_on,
+                     bool streaming, double elapsed_s) {
+  if (cmd == "VV") {
+    return {{"VEND", s.vendor},
+            {"PROD", s.product},
+            {"FIRM", s.firmware},
+            {"PROT", s.protocol},
+            {"SERI", s.serial}};
+  }
+  if (cmd == "PP") {
+    return {{"MODL", s.model},
+            {"DMIN", std::to_string(s.dmin_mm)},
+            {"DMAX", std::to_string(s.dmax_mm)},
+            {"ARES", std::to_string(s.ares)},
+            {"AMIN", std::to_string(s.amin)},
+            {"AMAX", std::to_string(s.amax)},
+            {"AFRT", std::to_string(s.afrt)},
+            {"SCAN", std::to_string(s.scan_rpm)}};
+  }
+  const long ms = static_cast<long>(elapsed_s * 1000.0) & 0xFFFFFF;
+  char time_hex[16];
+  std::snprintf(time_hex, sizeof time_hex, "%06lX", ms);
+  return {{"MODL", s.model},
+          {"LASR", laser_on ? "ON" : "OFF"},
+          {"SCSP", std::to_string(s.scan_rpm)},
+          {"MESM", streaming ? "Streaming" : "Idle"},
+          {"SBPS", "USB only"},
+          {"TIME", time_hex},
+          {"STAT", "Sensor works well."}};
+}
+
+// The parameters of a GD/GS (SSSSEEEECC) or MD/MS (SSSSEEEECCIKK) command.
+struct ScanParams {
+  int start = 0, end = 0, cluster = 1;
+  int skip = 0, count = 0;  // MD/MS only
+};
+
+// Checks params in the order the sensor does; the status code of the first fault, or kOk with
+// *out filled.
+std::string_view ParseScanParams(std::string_view p, bool multi, const SensorParameters& s,
+                                 ScanParams* out) {
+  const std::size_t needed = multi ? 13 : 10;
+  if (p.size() < needed) return status::kTooFewParameters;
+  if (p.size() > needed) return status::kUndefinedCommand;
+  if (!AllDigits(p.substr(0, 4))) return status::kStartNotNumeric;
+  if (!AllDigits(p.substr(4, 4))) return status::kEndNotNumeric;
+  if (!AllDigits(p.substr(8, 2))) return status::kClusterNotNumeric;
+  if (multi && !AllDigits(p.substr(10, 1))) return status::kIntervalNotNumeric;
+  if (multi && !AllDigits(p.substr(11, 2))) return status::kCountNotNumeric;
+  out->start = ToInt(p.substr(0, 4));
+  out->end = ToInt(p.substr(4, 4));
+  out->cluster = std::max(ToInt(p.substr(8, 2)), 1);
+  if (out->end > s.amax || out->start < s.amin) return status::kEndOutOfRange;
+  if (out->end < out->start) return status::kEndBeforeStart;
+  if (multi) {
+    out->skip = ToInt(p.substr(10, 1));
+    out->count = ToInt(p.substr(11, 2));
+  }
+  return status::kOk;
+}
+
 }  // namespace
 
 AnalyticSceneSource::AnalyticSceneSource(perception::PlanarScene scene, NoiseModel noise)
@@ -204,35 +268,8 @@ void Emulator::HandleLine(const std::string& raw, double now_s) {
 
   if (cmd == "VV" || cmd == "PP" || cmd == "II") {
     if (!params.empty()) return reply(status::kUndefinedCommand);
-    std::vector<std::pair<std::string, std::string>> kv;
-    if (cmd == "VV") {
-      kv = {{"VEND", s.vendor},
-            {"PROD", s.product},
-            {"FIRM", s.firmware},
-            {"PROT", s.protocol},
-            {"SERI", s.serial}};
-    } else if (cmd == "PP") {
-      kv = {{"MODL", s.model},
-            {"DMIN", std::to_string(s.dmin_mm)},
-            {"DMAX", std::to_string(s.dmax_mm)},
-            {"ARES", std::to_string(s.ares)},
-            {"AMIN", std::to_string(s.amin)},
-            {"AMAX", std::to_string(s.amax)},
-            {"AFRT", std::to_string(s.afrt)},
-            {"SCAN", std::to_string(s.scan_rpm)}};
-    } else {
-      const long ms = static_cast<long>((now_s - t0_s_) * 1000.0) & 0xFFFFFF;
-      char time_hex[16];
-      std::snprintf(time_hex, sizeof time_hex, "%06lX", ms);
-      kv = {{"MODL", s.model},
-            {"LASR", laser_on_ ? "ON" : "OFF"},
-            {"SCSP", std::to_string(s.scan_rpm)},
-            {"MESM", stream_.active ? "Streaming" : "Idle"},
-            {"SBPS", "USB only"},
-            {"TIME", time_hex},
-            {"STAT", "Sensor works well."}};
-    }
-    return Send(EncodeKeyValueReply(echo, status::kOk, kv));
+    return Send(EncodeKeyValueReply(echo, status::kOk,
+                                    InfoFields(cmd, s, laser_on_, stream_.active, now_s - t0_s_)));
   }
   if (cmd == "BM") {
     if (!params.empty()) return reply(status::kUndefinedCommand);
@@ -250,23 +287,14 @@ void Emulator::HandleLine(const std::string& raw, double now_s) {
   const bool single = cmd == "GD" || cmd == "GS";
   const bool multi = cmd == "MD" || cmd == "MS";
   if (!single && !multi) return reply(status::kUndefinedCommand);
-  const std::size_t needed = single ? 10 : 13;
-  if (params.size() < needed) return reply(status::kTooFewParameters);
-  if (params.size() > needed) return reply(status::kUndefinedCommand);
-  const std::string_view p(params);
-  if (!AllDigits(p.substr(0, 4))) return reply(status::kStartNotNumeric);
-  if (!AllDigits(p.substr(4, 4))) return reply(status::kEndNotNumeric);
-  if (!AllDigits(p.substr(8, 2))) return reply(status::kClusterNotNumeric);
-  if (multi && !AllDigits(p.substr(10, 1))) return reply(status::kIntervalNotNumeric);
-  if (multi && !AllDigits(p.substr(11, 2))) return reply(status::kCountNotNumeric);
-  const int start = ToInt(p.substr(0, 4)), end = ToInt(p.substr(4, 4));
-  const int cluster = std::max(ToInt(p.substr(8, 2)), 1);
-  if (end > s.amax || start < s.amin) return reply(status::kEndOutOfRange);
-  if (end < start) return reply(status::kEndBeforeStart);
+  ScanParams scan;
+  if (const std::string_view code = ParseScanParams(params, multi, s, &scan); code != status::kOk) {
+    return reply(code);
+  }
   const char kind = cmd[1];
   if (single) {
     if (!laser_on_) return reply(status::kLaserOff);
-    pending_.push_back({echo, kind, start, end, cluster, current_scan});
+    pending_.push_back({echo, kind, scan.start, scan.end, scan.cluster, current_scan});
     return;
   }
   // MD/MS switch the laser on themselves; the first reply only acknowledges.
@@ -274,11 +302,11 @@ void Emulator::HandleLine(const std::string& raw, double now_s) {
   stream_ = Stream{};
   stream_.active = true;
   stream_.kind = kind;
-  stream_.start = start;
-  stream_.end = end;
-  stream_.cluster = cluster;
-  stream_.skip = ToInt(p.substr(10, 1));
-  stream_.remaining = ToInt(p.substr(11, 2));
+  stream_.start = scan.start;
+  stream_.end = scan.end;
+  stream_.cluster = scan.cluster;
+  stream_.skip = scan.skip;
+  stream_.remaining = scan.count;
   stream_.unlimited = stream_.remaining == 0;
   stream_.command = body.substr(0, 13);
   stream_.tag = tag;

@@ -66,6 +66,110 @@ ObjectPhysics Physics(const YAML::Node& map, const std::string& where, ObjectPhy
   return out;
 }
 
+// The noise: section (sigma, bias, seed, range).
+void ParseNoise(const YAML::Node& noise, NoiseModel* out, Ctx* ctx) {
+  CheckKeys(noise, "noise", {"sigma_m", "bias_m", "seed", "max_range_m"}, ctx);
+  if (noise["sigma_m"]) out->sigma_m = Number(noise, "sigma_m", "noise", ctx, false);
+  if (noise["bias_m"]) out->bias_m = Number(noise, "bias_m", "noise", ctx, false);
+  if (noise["max_range_m"]) out->max_range_m = Number(noise, "max_range_m", "noise", ctx, true);
+  if (noise["seed"]) out->seed = noise["seed"].as<std::uint64_t>();
+  if (out->sigma_m < 0) ctx->Fail("noise.sigma_m", "expected >= 0, got a negative value");
+}
+
+// root[key] when it is absent or a list; a failure (and no entries to read) otherwise.
+YAML::Node List(const YAML::Node& root, const char* key, Ctx* ctx) {
+  const YAML::Node n = root[key];
+  if (n && !n.IsSequence()) ctx->Fail(key, "expected a list");
+  return n;
+}
+
+// A cylinder's optional velocity_m_per_s: [vx, vy], slow: a target the arm is meant to follow,
+// not a thrown one.
+void ParseCylinderVelocity(const YAML::Node& v, const std::string& where, ObjectPhysics* physics,
+                           Ctx* ctx) {
+  bool ok = v.IsSequence() && v.size() == 2;
+  double vx = 0, vy = 0;
+  try {
+    if (ok) vx = v[0].as<double>(), vy = v[1].as<double>();
+  } catch (const YAML::Exception&) {
+    ok = false;
+  }
+  if (!ok || !std::isfinite(vx) || !std::isfinite(vy) || std::hypot(vx, vy) > 0.5) {
+    ctx->Fail(where + ".velocity_m_per_s", "expected [vx, vy] with a speed of at most 0.5 m/s");
+  } else if (physics->is_static && (vx != 0 || vy != 0)) {
+    ctx->Fail(where + ".velocity_m_per_s", "expected a free cylinder (static: false)");
+  } else {
+    physics->velocity_x_m_per_s = vx;
+    physics->velocity_y_m_per_s = vy;
+  }
+}
+
+void ParseCylinders(const YAML::Node& cyl, SceneFile* out, Ctx* ctx) {
+  for (std::size_t i = 0; i < cyl.size(); ++i) {
+    const std::string w = "cylinders[" + std::to_string(i) + "]";
+    CheckKeys(
+        cyl[i], w,
+        {"x_m", "y_m", "radius_m", "height_m", "mass_kg", "friction", "static", "velocity_m_per_s"},
+        ctx);
+    out->scene.cylinders.push_back({Number(cyl[i], "x_m", w, ctx, false),
+                                    Number(cyl[i], "y_m", w, ctx, false),
+                                    Number(cyl[i], "radius_m", w, ctx, true)});
+    out->cylinder_physics.push_back(Physics(cyl[i], w, kDefaultCylinderPhysics, ctx));
+    if (const YAML::Node v = cyl[i]["velocity_m_per_s"]) {
+      ParseCylinderVelocity(v, w, &out->cylinder_physics.back(), ctx);
+    }
+  }
+}
+
+void ParseBoxes(const YAML::Node& boxes, SceneFile* out, Ctx* ctx) {
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    const std::string w = "boxes[" + std::to_string(i) + "]";
+    CheckKeys(boxes[i], w,
+              {"x_m", "y_m", "size_x_m", "size_y_m", "yaw_rad", "height_m", "mass_kg", "friction",
+               "static"},
+              ctx);
+    perception::SceneBox b;
+    b.center_x_m = Number(boxes[i], "x_m", w, ctx, false);
+    b.center_y_m = Number(boxes[i], "y_m", w, ctx, false);
+    b.size_x_m = Number(boxes[i], "size_x_m", w, ctx, true);
+    b.size_y_m = Number(boxes[i], "size_y_m", w, ctx, true);
+    if (boxes[i]["yaw_rad"]) b.yaw_rad = Number(boxes[i], "yaw_rad", w, ctx, false);
+    out->scene.boxes.push_back(b);
+    out->box_physics.push_back(Physics(boxes[i], w, kDefaultBoxPhysics, ctx));
+  }
+}
+
+void ParseWalls(const YAML::Node& walls, SceneFile* out, Ctx* ctx) {
+  for (std::size_t i = 0; i < walls.size(); ++i) {
+    const std::string w = "walls[" + std::to_string(i) + "]";
+    CheckKeys(walls[i], w, {"x1_m", "y1_m", "x2_m", "y2_m"}, ctx);
+    out->scene.walls.push_back(
+        {Number(walls[i], "x1_m", w, ctx, false), Number(walls[i], "y1_m", w, ctx, false),
+         Number(walls[i], "x2_m", w, ctx, false), Number(walls[i], "y2_m", w, ctx, false)});
+  }
+}
+
+// The sections in file order; ctx keeps the first failure.
+void ParseScene(const YAML::Node& root, SceneFile* out, Ctx* ctx) {
+  CheckKeys(root, "scene", {"frame", "noise", "cylinders", "boxes", "walls", "wall_height_m"}, ctx);
+  if (root["wall_height_m"]) {
+    out->wall_height_m = Number(root, "wall_height_m", "scene", ctx, true);
+  }
+  if (root["frame"] && root["frame"].as<std::string>() != "lidar") {
+    ctx->Fail("frame", "expected 'lidar', got '" + root["frame"].as<std::string>() + "'");
+  }
+  if (const YAML::Node noise = root["noise"]) ParseNoise(noise, &out->noise, ctx);
+  if (const YAML::Node cyl = List(root, "cylinders", ctx); cyl && cyl.IsSequence()) {
+    ParseCylinders(cyl, out, ctx);
+  }
+  if (const YAML::Node boxes = List(root, "boxes", ctx); boxes && boxes.IsSequence()) {
+    ParseBoxes(boxes, out, ctx);
+  }
+  if (const YAML::Node walls = List(root, "walls", ctx); walls && walls.IsSequence()) {
+    ParseWalls(walls, out, ctx);
+  }
+}
+
 }  // namespace
 
 StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::string& source_name) {
@@ -80,86 +184,7 @@ StatusOr<SceneFile> ParseSceneYaml(const std::string& yaml_text, const std::stri
   if (!root || root.IsNull())
     return InvalidArgumentError(source_name + ": expected a map, got nothing");
   try {
-    CheckKeys(root, "scene", {"frame", "noise", "cylinders", "boxes", "walls", "wall_height_m"},
-              &ctx);
-    if (root["wall_height_m"]) {
-      out.wall_height_m = Number(root, "wall_height_m", "scene", &ctx, true);
-    }
-    if (root["frame"] && root["frame"].as<std::string>() != "lidar") {
-      ctx.Fail("frame", "expected 'lidar', got '" + root["frame"].as<std::string>() + "'");
-    }
-    if (const YAML::Node noise = root["noise"]) {
-      CheckKeys(noise, "noise", {"sigma_m", "bias_m", "seed", "max_range_m"}, &ctx);
-      if (noise["sigma_m"]) out.noise.sigma_m = Number(noise, "sigma_m", "noise", &ctx, false);
-      if (noise["bias_m"]) out.noise.bias_m = Number(noise, "bias_m", "noise", &ctx, false);
-      if (noise["max_range_m"]) {
-        out.noise.max_range_m = Number(noise, "max_range_m", "noise", &ctx, true);
-      }
-      if (noise["seed"]) out.noise.seed = noise["seed"].as<std::uint64_t>();
-      if (out.noise.sigma_m < 0) ctx.Fail("noise.sigma_m", "expected >= 0, got a negative value");
-    }
-    auto list = [&](const char* key) -> YAML::Node {
-      const YAML::Node n = root[key];
-      if (n && !n.IsSequence()) ctx.Fail(key, "expected a list");
-      return n;
-    };
-    if (const YAML::Node cyl = list("cylinders"); cyl && cyl.IsSequence()) {
-      for (std::size_t i = 0; i < cyl.size(); ++i) {
-        const std::string w = "cylinders[" + std::to_string(i) + "]";
-        CheckKeys(cyl[i], w,
-                  {"x_m", "y_m", "radius_m", "height_m", "mass_kg", "friction", "static",
-                   "velocity_m_per_s"},
-                  &ctx);
-        out.scene.cylinders.push_back({Number(cyl[i], "x_m", w, &ctx, false),
-                                       Number(cyl[i], "y_m", w, &ctx, false),
-                                       Number(cyl[i], "radius_m", w, &ctx, true)});
-        out.cylinder_physics.push_back(Physics(cyl[i], w, kDefaultCylinderPhysics, &ctx));
-        if (const YAML::Node v = cyl[i]["velocity_m_per_s"]) {
-          // [vx, vy], slow: a target the arm is meant to follow, not a thrown one.
-          bool ok = v.IsSequence() && v.size() == 2;
-          double vx = 0, vy = 0;
-          try {
-            if (ok) vx = v[0].as<double>(), vy = v[1].as<double>();
-          } catch (const YAML::Exception&) {
-            ok = false;
-          }
-          if (!ok || !std::isfinite(vx) || !std::isfinite(vy) || std::hypot(vx, vy) > 0.5) {
-            ctx.Fail(w + ".velocity_m_per_s", "expected [vx, vy] with a speed of at most 0.5 m/s");
-          } else if (out.cylinder_physics.back().is_static && (vx != 0 || vy != 0)) {
-            ctx.Fail(w + ".velocity_m_per_s", "expected a free cylinder (static: false)");
-          } else {
-            out.cylinder_physics.back().velocity_x_m_per_s = vx;
-            out.cylinder_physics.back().velocity_y_m_per_s = vy;
-          }
-        }
-      }
-    }
-    if (const YAML::Node boxes = list("boxes"); boxes && boxes.IsSequence()) {
-      for (std::size_t i = 0; i < boxes.size(); ++i) {
-        const std::string w = "boxes[" + std::to_string(i) + "]";
-        CheckKeys(boxes[i], w,
-                  {"x_m", "y_m", "size_x_m", "size_y_m", "yaw_rad", "height_m", "mass_kg",
-                   "friction", "static"},
-                  &ctx);
-        perception::SceneBox b;
-        b.center_x_m = Number(boxes[i], "x_m", w, &ctx, false);
-        b.center_y_m = Number(boxes[i], "y_m", w, &ctx, false);
-        b.size_x_m = Number(boxes[i], "size_x_m", w, &ctx, true);
-        b.size_y_m = Number(boxes[i], "size_y_m", w, &ctx, true);
-        if (boxes[i]["yaw_rad"]) b.yaw_rad = Number(boxes[i], "yaw_rad", w, &ctx, false);
-        out.scene.boxes.push_back(b);
-        out.box_physics.push_back(Physics(boxes[i], w, kDefaultBoxPhysics, &ctx));
-      }
-    }
-    if (const YAML::Node walls = list("walls"); walls && walls.IsSequence()) {
-      for (std::size_t i = 0; i < walls.size(); ++i) {
-        const std::string w = "walls[" + std::to_string(i) + "]";
-        CheckKeys(walls[i], w, {"x1_m", "y1_m", "x2_m", "y2_m"}, &ctx);
-        out.scene.walls.push_back(
-            {Number(walls[i], "x1_m", w, &ctx, false), Number(walls[i], "y1_m", w, &ctx, false),
-             Number(walls[i], "x2_m", w, &ctx, false), Number(walls[i], "y2_m", w, &ctx, false)});
-      }
-    }
+    ParseScene(root, &out, &ctx);
   } catch (const YAML::Exception& e) {
     ctx.Fail("scene", std::string("YAML: ") + e.what());
   }
