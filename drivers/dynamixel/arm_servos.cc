@@ -17,6 +17,108 @@ constexpr int kAddrModel = 0, kAddrReturnDelay = 5, kAddrStatusReturnLevel = 16;
 constexpr int kAddrTorqueEnable = 24, kAddrGoal = 30, kAddrMovingSpeed = 32, kAddrPresent = 36;
 constexpr int kAddrMaxTorque = 14, kAddrTorqueLimit = 34;
 
+// Status return level and return delay of one servo; false with the reason on a failed read.
+bool ReadLevels(Bus& bus, int id, int* level, int* delay_code, std::string* problem) {
+  StatusOr<int> srl = bus.Read1(id, kAddrStatusReturnLevel);
+  StatusOr<int> delay = bus.Read1(id, kAddrReturnDelay);
+  if (!srl.ok() || !delay.ok()) {
+    *problem = (!srl.ok() ? srl.status() : delay.status()).message();
+    return false;
+  }
+  *level = *srl;
+  *delay_code = *delay;
+  return true;
+}
+
+// Step 1: the ping, the model and the levels the servo has; false (s->problem says why) stops
+// its configuration.
+bool ReadStartupState(Bus& bus, ServoStartup* s) {
+  const int id = s->id;
+  StatusOr<ServoReply> ping = bus.Ping(id);
+  if (!ping.ok()) {
+    s->problem = ping.status().message();
+    return false;
+  }
+  s->answered = true;
+  s->alarm_bits = ping->error_bits;
+  // READ goes unanswered at status return level 0: then that is the level it has.
+  bus.SetStatusReturnLevel(id, 2);
+  StatusOr<ServoReply> head = bus.Read(id, kAddrModel, 3);
+  if (head.ok()) {
+    s->model_number = head->data[0] | (head->data[1] << 8);
+    s->firmware_version = head->data[2];
+    return ReadLevels(bus, id, &s->status_return_level_before, &s->return_delay_before,
+                      &s->problem);
+  }
+  if (head.status().code() == StatusCode::kDeadlineExceeded) {
+    s->status_return_level_before = 0;
+    return true;
+  }
+  s->problem = head.status().message();
+  return false;
+}
+
+// Step 2: writes the return delay, then the status return level if it differs.
+bool WriteLevels(Bus& bus, const ArmServosOptions& options, ServoStartup* s) {
+  const int id = s->id;
+  bus.SetStatusReturnLevel(id, s->status_return_level_before);
+  if (StatusOr<ServoReply> w = bus.Write1(id, kAddrReturnDelay, options.return_delay_code);
+      !w.ok()) {
+    s->problem = w.status().message();
+    return false;
+  }
+  if (s->status_return_level_before != options.status_return_level) {
+    // Whether the reply to this write follows the old or the new level is not documented:
+    // expect none, and let the next transaction's input flush drop one that does come.
+    bus.SetStatusReturnLevel(id, 0);
+    if (StatusOr<ServoReply> w =
+            bus.Write1(id, kAddrStatusReturnLevel, options.status_return_level);
+        !w.ok()) {
+      s->problem = w.status().message();
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  bus.SetStatusReturnLevel(id, options.status_return_level);
+  return true;
+}
+
+// Step 3: reads the levels back (when the new status return level lets the servo answer).
+bool VerifyLevels(Bus& bus, const ArmServosOptions& options, ServoStartup* s) {
+  if (options.status_return_level < 1) {
+    s->status_return_level_after = 0;
+    s->return_delay_after = options.return_delay_code;  // written, not verifiable at level 0
+    return true;
+  }
+  if (!ReadLevels(bus, s->id, &s->status_return_level_after, &s->return_delay_after, &s->problem)) {
+    return false;
+  }
+  if (s->status_return_level_after != options.status_return_level ||
+      s->return_delay_after != options.return_delay_code) {
+    s->problem = StrFormat(
+        "read back status return level %d and return delay %d; expected %d "
+        "and %d",
+        s->status_return_level_after, s->return_delay_after, options.status_return_level,
+        options.return_delay_code);
+  }
+  return true;
+}
+
+// One servo's startup: the three steps in order, then the model check.
+ServoStartup ConfigureServo(Bus& bus, int id, const ArmServosOptions& options) {
+  ServoStartup s;
+  s.id = id;
+  if (!ReadStartupState(bus, &s) || !WriteLevels(bus, options, &s) ||
+      !VerifyLevels(bus, options, &s)) {
+    return s;
+  }
+  if (s.problem.empty() && s.model_number != 0 && s.model_number != ax18a::kModelNumber) {
+    s.problem =
+        StrFormat("expected model number %d (AX-18A), got %d", ax18a::kModelNumber, s.model_number);
+  }
+  return s;
+}
+
 }  // namespace
 
 bool StartupReport::all_ok() const {
@@ -66,91 +168,8 @@ StatusOr<StartupReport> ArmServos::Configure() {
     return InvalidArgumentError(
         StrFormat("status_return_level: expected 0..2, got %d", options_.status_return_level));
   }
-  // Status return level and return delay of one servo; false with the reason on a failed read.
-  auto read_levels = [this](int id, int* level, int* delay_code, std::string* problem) {
-    StatusOr<int> srl = bus_.Read1(id, kAddrStatusReturnLevel);
-    StatusOr<int> delay = bus_.Read1(id, kAddrReturnDelay);
-    if (!srl.ok() || !delay.ok()) {
-      *problem = (!srl.ok() ? srl.status() : delay.status()).message();
-      return false;
-    }
-    *level = *srl;
-    *delay_code = *delay;
-    return true;
-  };
   StartupReport report;
-  for (int id : ServoIds()) {
-    ServoStartup s;
-    s.id = id;
-    StatusOr<ServoReply> ping = bus_.Ping(id);
-    if (!ping.ok()) {
-      s.problem = ping.status().message();
-      report.servos.push_back(s);
-      continue;
-    }
-    s.answered = true;
-    s.alarm_bits = ping->error_bits;
-    // READ goes unanswered at status return level 0: then that is the level it has.
-    bus_.SetStatusReturnLevel(id, 2);
-    StatusOr<ServoReply> head = bus_.Read(id, kAddrModel, 3);
-    if (head.ok()) {
-      s.model_number = head->data[0] | (head->data[1] << 8);
-      s.firmware_version = head->data[2];
-      if (!read_levels(id, &s.status_return_level_before, &s.return_delay_before, &s.problem)) {
-        report.servos.push_back(s);
-        continue;
-      }
-    } else if (head.status().code() == StatusCode::kDeadlineExceeded) {
-      s.status_return_level_before = 0;
-    } else {
-      s.problem = head.status().message();
-      report.servos.push_back(s);
-      continue;
-    }
-    bus_.SetStatusReturnLevel(id, s.status_return_level_before);
-    if (StatusOr<ServoReply> w = bus_.Write1(id, kAddrReturnDelay, options_.return_delay_code);
-        !w.ok()) {
-      s.problem = w.status().message();
-      report.servos.push_back(s);
-      continue;
-    }
-    if (s.status_return_level_before != options_.status_return_level) {
-      // Whether the reply to this write follows the old or the new level is not documented:
-      // expect none, and let the next transaction's input flush drop one that does come.
-      bus_.SetStatusReturnLevel(id, 0);
-      if (StatusOr<ServoReply> w =
-              bus_.Write1(id, kAddrStatusReturnLevel, options_.status_return_level);
-          !w.ok()) {
-        s.problem = w.status().message();
-        report.servos.push_back(s);
-        continue;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    bus_.SetStatusReturnLevel(id, options_.status_return_level);
-    if (options_.status_return_level >= 1) {
-      if (!read_levels(id, &s.status_return_level_after, &s.return_delay_after, &s.problem)) {
-        report.servos.push_back(s);
-        continue;
-      }
-      if (s.status_return_level_after != options_.status_return_level ||
-          s.return_delay_after != options_.return_delay_code) {
-        s.problem = StrFormat(
-            "read back status return level %d and return delay %d; expected %d "
-            "and %d",
-            s.status_return_level_after, s.return_delay_after, options_.status_return_level,
-            options_.return_delay_code);
-      }
-    } else {
-      s.status_return_level_after = 0;
-      s.return_delay_after = options_.return_delay_code;  // written, not verifiable at level 0
-    }
-    if (s.problem.empty() && s.model_number != 0 && s.model_number != ax18a::kModelNumber) {
-      s.problem = StrFormat("expected model number %d (AX-18A), got %d", ax18a::kModelNumber,
-                            s.model_number);
-    }
-    report.servos.push_back(s);
-  }
+  for (int id : ServoIds()) report.servos.push_back(ConfigureServo(bus_, id, options_));
   return report;
 }
 

@@ -10,6 +10,7 @@
 #include <limits>
 #include <numbers>
 
+#include "common/str_format.h"
 #include "planner/model/servo_map.h"
 
 namespace armplan::twin {
@@ -276,11 +277,16 @@ void Twin::ApplyServoLawLocked() {
   }
 }
 
-void Twin::UpdateEventsLocked() {
-  const double now = d_->time;
-  std::vector<char> right(objects_.size(), 0), left(objects_.size(), 0),
-      supported(objects_.size(), 0);
+// What this step's contacts say: per object, which fingers touch it and whether something
+// holds it up; and the arm's (geom, geom) pairs touching anything but an object.
+struct Twin::Contacts {
+  std::vector<char> right, left, supported;
   std::vector<std::pair<int, int>> touching;
+};
+
+Twin::Contacts Twin::ScanContactsLocked() {
+  Contacts c{std::vector<char>(objects_.size(), 0), std::vector<char>(objects_.size(), 0),
+             std::vector<char>(objects_.size(), 0), {}};
   for (int i = 0; i < d_->ncon; ++i) {
     const mjContact& con = d_->contact[i];
     int g1 = con.geom1, g2 = con.geom2;
@@ -289,17 +295,22 @@ void Twin::UpdateEventsLocked() {
     if (r1 > r2) std::swap(r1, r2), std::swap(g1, g2);
     if (r2 >= kObjectRoleBase) {
       const std::size_t obj = static_cast<std::size_t>(r2 - kObjectRoleBase);
-      if (r1 == kFingerRight) right[obj] = 1;
-      if (r1 == kFingerLeft) left[obj] = 1;
-      if (r1 == kWorld || r1 >= kObjectRoleBase) supported[obj] = 1;
-      if (r1 >= kObjectRoleBase) supported[static_cast<std::size_t>(r1 - kObjectRoleBase)] = 1;
-      if (r1 == kArmLink) touching.emplace_back(g1, g2);
+      if (r1 == kFingerRight) c.right[obj] = 1;
+      if (r1 == kFingerLeft) c.left[obj] = 1;
+      if (r1 == kWorld || r1 >= kObjectRoleBase) c.supported[obj] = 1;
+      if (r1 >= kObjectRoleBase) c.supported[static_cast<std::size_t>(r1 - kObjectRoleBase)] = 1;
+      if (r1 == kArmLink) c.touching.emplace_back(g1, g2);
       // The arm's first touch takes a carried object off its conveyor.
       if (r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) objects_[obj].carried = false;
     } else if ((r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) && r2 == kWorld) {
-      touching.emplace_back(g1, g2);
+      c.touching.emplace_back(g1, g2);
     }
   }
+  return c;
+}
+
+void Twin::ReportCollisionsLocked(const std::vector<std::pair<int, int>>& touching) {
+  const double now = d_->time;
   // A contact that flickers (a finger resting on the ground) is one collision: a pair is
   // reported again only after it has been apart for kCollisionGapS.
   constexpr double kCollisionGapS = 0.2;
@@ -318,7 +329,47 @@ void Twin::UpdateEventsLocked() {
       it->second = now;
     }
   }
+}
 
+void Twin::ReportGraspLocked(Object& o, bool grasped, bool supported, double height_m) {
+  const double now = d_->time;
+  if (grasped && !o.grasped) events_.push_back({now, EventKind::kGrasped, o.name, ""});
+  if (!grasped && o.grasped) {
+    const bool in_air = !supported;
+    events_.push_back(
+        {now, in_air ? EventKind::kDropped : EventKind::kReleased, o.name,
+         StrFormat("centre %.3f m above its standing height", height_m - o.rest_z_m)});
+  }
+  o.grasped = grasped;
+}
+
+void Twin::ReportTipLocked(Object& o, double tilt_rad) {
+  if (!o.tipped && tilt_rad > options_.tip_threshold_rad) {
+    o.tipped = true;
+    events_.push_back({d_->time, EventKind::kTipped, o.name, StrFormat("tilt %.3f rad", tilt_rad)});
+  }
+}
+
+void Twin::ReportPushLocked(Object& o, const Eigen::Vector2d& xy, double speed_m_per_s) {
+  // A push is a displacement from where the object last came to rest, while not held.
+  const bool at_rest = speed_m_per_s < options_.rest_speed_m_per_s;
+  if (o.grasped) {
+    o.reference_valid = false;
+  } else if ((!o.reference_valid || o.push_reported) && at_rest) {
+    o.reference_xy = xy;
+    o.reference_valid = true;
+    o.push_reported = false;
+  } else if (o.reference_valid && !o.push_reported &&
+             (xy - o.reference_xy).norm() > options_.push_threshold_m) {
+    o.push_reported = true;
+    events_.push_back({d_->time, EventKind::kPushed, o.name,
+                       StrFormat("moved %.3f m", (xy - o.reference_xy).norm())});
+  }
+}
+
+void Twin::UpdateEventsLocked() {
+  const Contacts c = ScanContactsLocked();
+  ReportCollisionsLocked(c.touching);
   for (std::size_t i = 0; i < objects_.size(); ++i) {
     Object& o = objects_[i];
     if (o.is_static) continue;
@@ -327,37 +378,9 @@ void Twin::UpdateEventsLocked() {
     const double speed =
         std::sqrt(d_->qvel[o.dof] * d_->qvel[o.dof] + d_->qvel[o.dof + 1] * d_->qvel[o.dof + 1] +
                   d_->qvel[o.dof + 2] * d_->qvel[o.dof + 2]);
-    const Eigen::Vector2d xy(p[0], p[1]);
-    const bool grasped = right[i] && left[i];
-    if (grasped && !o.grasped) events_.push_back({now, EventKind::kGrasped, o.name, ""});
-    if (!grasped && o.grasped) {
-      const bool in_air = !supported[i];
-      char z[64];
-      std::snprintf(z, sizeof z, "centre %.3f m above its standing height", p[2] - o.rest_z_m);
-      events_.push_back({now, in_air ? EventKind::kDropped : EventKind::kReleased, o.name, z});
-    }
-    o.grasped = grasped;
-    if (!o.tipped && tilt > options_.tip_threshold_rad) {
-      o.tipped = true;
-      char d[64];
-      std::snprintf(d, sizeof d, "tilt %.3f rad", tilt);
-      events_.push_back({now, EventKind::kTipped, o.name, d});
-    }
-    // A push is a displacement from where the object last came to rest, while not held.
-    const bool at_rest = speed < options_.rest_speed_m_per_s;
-    if (grasped) {
-      o.reference_valid = false;
-    } else if ((!o.reference_valid || o.push_reported) && at_rest) {
-      o.reference_xy = xy;
-      o.reference_valid = true;
-      o.push_reported = false;
-    } else if (o.reference_valid && !o.push_reported &&
-               (xy - o.reference_xy).norm() > options_.push_threshold_m) {
-      o.push_reported = true;
-      char d[64];
-      std::snprintf(d, sizeof d, "moved %.3f m", (xy - o.reference_xy).norm());
-      events_.push_back({now, EventKind::kPushed, o.name, d});
-    }
+    ReportGraspLocked(o, c.right[i] && c.left[i], c.supported[i], p[2]);
+    ReportTipLocked(o, tilt);
+    ReportPushLocked(o, Eigen::Vector2d(p[0], p[1]), speed);
   }
 }
 

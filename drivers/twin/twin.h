@@ -165,7 +165,14 @@ class Twin {
   Twin() = default;
   void StepLocked();
   void ApplyServoLawLocked();
+  // UpdateEventsLocked's steps: the contacts, then one per event kind.
+  struct Contacts;
   void UpdateEventsLocked();
+  Contacts ScanContactsLocked();
+  void ReportCollisionsLocked(const std::vector<std::pair<int, int>>& touching);
+  void ReportGraspLocked(Object& o, bool grasped, bool supported, double height_m);
+  void ReportTipLocked(Object& o, double tilt_rad);
+  void ReportPushLocked(Object& o, const Eigen::Vector2d& xy, double speed_m_per_s);
   double TrueRangeLocked(double angle_rad) const;
   Servo* FindServo(int id);
   const Servo* FindServo(int id) const;
