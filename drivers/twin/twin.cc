@@ -285,8 +285,10 @@ struct Twin::Contacts {
 };
 
 Twin::Contacts Twin::ScanContactsLocked() {
-  Contacts c{std::vector<char>(objects_.size(), 0), std::vector<char>(objects_.size(), 0),
-             std::vector<char>(objects_.size(), 0), {}};
+  Contacts c{std::vector<char>(objects_.size(), 0),
+             std::vector<char>(objects_.size(), 0),
+             std::vector<char>(objects_.size(), 0),
+             {}};
   for (int i = 0; i < d_->ncon; ++i) {
     const mjContact& con = d_->contact[i];
     int g1 = con.geom1, g2 = con.geom2;
