@@ -14,7 +14,9 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "common/str_format.h"
 #include "drivers/twin/sim_world.h"
 #include "planner/model/arm_config.h"
 
@@ -23,18 +25,104 @@ namespace {
 using armplan::twin::SimTruth;
 using armplan::twin::SimWorld;
 
-int Usage(const char* argv0, int code) {
-  std::fprintf(code ? stderr : stdout,
-               "usage: %s --config FILE --scene FILE --servo-link PATH --lidar-link PATH\n"
-               "          [--realtime | --fast [--speed K]] [--seed N]\n"
-               "          [--truth FILE [--truth-period S]] [--duration S]\n"
-               "  --realtime      simulated time follows the wall clock (default)\n"
-               "  --fast          step as fast as the machine can (or K x real time with --speed)\n"
-               "  --seed N        LIDAR noise seed (default: the scene file's)\n"
-               "  --truth FILE    JSON lines: object poses and joints every S s (0.1), and events\n"
-               "  --duration S    exit after S simulated seconds (default: until SIGINT/SIGTERM)\n",
-               argv0);
+// The usage text (no final newline: every printer adds one).
+std::string UsageText(const char* argv0) {
+  return armplan::StrFormat(
+      "usage: %s --config FILE --scene FILE --servo-link PATH --lidar-link PATH\n"
+      "          [--realtime | --fast [--speed K]] [--seed N]\n"
+      "          [--truth FILE [--truth-period S]] [--duration S]\n"
+      "  --realtime      simulated time follows the wall clock (default)\n"
+      "  --fast          step as fast as the machine can (or K x real time with --speed)\n"
+      "  --seed N        LIDAR noise seed (default: the scene file's)\n"
+      "  --truth FILE    JSON lines: object poses and joints every S s (0.1), and events\n"
+      "  --duration S    exit after S simulated seconds (default: until SIGINT/SIGTERM)",
+      argv0);
+}
+
+int Fail(const std::string& text, int code) {
+  std::fprintf(stderr, "%s\n", text.c_str());
   return code;
+}
+
+// What the command line asks for.
+struct Flags {
+  std::string config, scene_path, servo_link, lidar_link, truth_path;
+  double speed = 1.0, truth_period_s = 0.1, duration_s = 0;
+  bool fast = false, have_seed = false;
+  unsigned long long seed = 0;
+  bool help = false;
+};
+
+// A flag error whose text ends with the usage (prefix: the line before it, or "").
+armplan::Status UsageError(const char* argv0, const std::string& prefix) {
+  return armplan::InvalidArgumentError(prefix + UsageText(argv0));
+}
+
+armplan::StatusOr<double> ParsePositive(const std::string& flag, const char* v) {
+  char* end = nullptr;
+  const double x = std::strtod(v, &end);
+  if (*end || !(x > 0) || !std::isfinite(x)) {
+    return armplan::InvalidArgumentError(
+        armplan::StrFormat("%s: expected a positive number, got '%s'", flag.c_str(), v));
+  }
+  return x;
+}
+
+armplan::StatusOr<unsigned long long> ParseSeed(const char* v) {
+  char* end = nullptr;
+  const unsigned long long seed = std::strtoull(v, &end, 10);
+  if (*end || !*v) {
+    return armplan::InvalidArgumentError(
+        armplan::StrFormat("--seed: expected a non-negative integer, got '%s'", v));
+  }
+  return seed;
+}
+
+// One flag and its value (argv[*i + 1], consumed); false when arg is no flag of ours or its
+// value is missing.
+armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv, int* i, Flags* f) {
+  auto value = [&]() -> const char* { return *i + 1 < argc ? argv[++*i] : nullptr; };
+  const char* v = nullptr;
+  if (arg == "--help" || arg == "-h") {
+    f->help = true;
+  } else if (arg == "--realtime") {
+    f->fast = false;
+  } else if (arg == "--fast") {
+    f->fast = true;
+  } else if ((arg == "--config" || arg == "--scene" || arg == "--servo-link" ||
+              arg == "--lidar-link" || arg == "--truth") &&
+             (v = value())) {
+    (arg == "--config"       ? f->config
+     : arg == "--scene"      ? f->scene_path
+     : arg == "--servo-link" ? f->servo_link
+     : arg == "--lidar-link" ? f->lidar_link
+                             : f->truth_path) = v;
+  } else if ((arg == "--speed" || arg == "--truth-period" || arg == "--duration") &&
+             (v = value())) {
+    ASSIGN_OR_RETURN(const double x, ParsePositive(arg, v));
+    (arg == "--speed" ? f->speed : arg == "--truth-period" ? f->truth_period_s : f->duration_s) = x;
+  } else if (arg == "--seed" && (v = value())) {
+    ASSIGN_OR_RETURN(f->seed, ParseSeed(v));
+    f->have_seed = true;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+// The flags in order; --help ends the parse (the flags after it are not read).
+armplan::StatusOr<Flags> ParseFlags(int argc, char** argv) {
+  Flags f;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    ASSIGN_OR_RETURN(const bool known, ParseFlag(arg, argc, argv, &i, &f));
+    if (!known) return UsageError(argv[0], "unknown or incomplete argument: " + arg + "\n");
+    if (f.help) return f;
+  }
+  if (f.config.empty() || f.scene_path.empty() || f.servo_link.empty() || f.lidar_link.empty()) {
+    return UsageError(argv[0], "");
+  }
+  return f;
 }
 
 std::string Json(const std::string& s) {
@@ -71,104 +159,51 @@ void WriteState(std::ofstream& out, const SimTruth& t) {
   out << "]}\n";
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string config, scene_path, servo_link, lidar_link, truth_path;
-  double speed = 1.0, truth_period_s = 0.1, duration_s = 0;
-  bool fast = false, have_seed = false;
-  unsigned long long seed = 0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    const char* v = nullptr;
-    if (arg == "--help" || arg == "-h") return Usage(argv[0], 0);
-    if (arg == "--realtime") {
-      fast = false;
-    } else if (arg == "--fast") {
-      fast = true;
-    } else if ((arg == "--config" || arg == "--scene" || arg == "--servo-link" ||
-                arg == "--lidar-link" || arg == "--truth") &&
-               (v = value())) {
-      (arg == "--config"       ? config
-       : arg == "--scene"      ? scene_path
-       : arg == "--servo-link" ? servo_link
-       : arg == "--lidar-link" ? lidar_link
-                               : truth_path) = v;
-    } else if ((arg == "--speed" || arg == "--truth-period" || arg == "--duration") &&
-               (v = value())) {
-      char* end = nullptr;
-      const double x = std::strtod(v, &end);
-      if (*end || !(x > 0) || !std::isfinite(x)) {
-        std::fprintf(stderr, "%s: expected a positive number, got '%s'\n", arg.c_str(), v);
-        return 2;
-      }
-      (arg == "--speed" ? speed : arg == "--truth-period" ? truth_period_s : duration_s) = x;
-    } else if (arg == "--seed" && (v = value())) {
-      char* end = nullptr;
-      seed = std::strtoull(v, &end, 10);
-      if (*end || !*v) {
-        std::fprintf(stderr, "--seed: expected a non-negative integer, got '%s'\n", v);
-        return 2;
-      }
-      have_seed = true;
-    } else {
-      std::fprintf(stderr, "unknown or incomplete argument: %s\n", arg.c_str());
-      return Usage(argv[0], 2);
-    }
-  }
-  if (config.empty() || scene_path.empty() || servo_link.empty() || lidar_link.empty()) {
-    return Usage(argv[0], 2);
-  }
-  armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(config);
-  if (!model.ok()) {
-    std::fprintf(stderr, "%s\n", model.status().ToString().c_str());
-    return 1;
-  }
-  armplan::StatusOr<armplan::hokuyo::SceneFile> scene = armplan::hokuyo::LoadSceneFile(scene_path);
-  if (!scene.ok()) {
-    std::fprintf(stderr, "%s\n", scene.status().ToString().c_str());
-    return 1;
-  }
-  if (have_seed) scene->noise.seed = seed;
-  std::ofstream truth;
-  if (!truth_path.empty()) {
-    truth.open(truth_path);
-    if (!truth) {
-      std::fprintf(stderr, "--truth %s: cannot open for writing\n", truth_path.c_str());
-      return 1;
-    }
-  }
-
-  // Block the stop signals in every thread; the main loop collects them.
+// Blocks the stop signals in every thread (call before any starts); the main loop collects them.
+sigset_t BlockStopSignals() {
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
   sigaddset(&stop_signals, SIGINT);
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  return stop_signals;
+}
 
-  const double factor = fast ? (speed != 1.0 ? speed : 0.0) : 1.0;
+// The world on its links, and a line on stdout that says where its devices are.
+armplan::StatusOr<std::unique_ptr<SimWorld>> StartWorld(const armplan::ArmModel& model,
+                                                        const armplan::hokuyo::SceneFile& scene,
+                                                        const Flags& f) {
+  const double factor = f.fast ? (f.speed != 1.0 ? f.speed : 0.0) : 1.0;
   // Standalone the arm powers up limp, as the emulator's control table says (docs/TWIN.md).
-  auto started = SimWorld::Start(*model, *scene,
-                                 {.speed_factor = factor,
-                                  .twin = {},
-                                  .hold_neutral_at_start = false,
-                                  .servo_link = servo_link,
-                                  .lidar_link = lidar_link});
-  if (!started.ok()) {
-    std::fprintf(stderr, "%s\n", started.status().ToString().c_str());
-    return 1;
-  }
-  std::unique_ptr<SimWorld> world = std::move(*started);
+  ASSIGN_OR_RETURN(std::unique_ptr<SimWorld> world, SimWorld::Start(model, scene,
+                                                                    {.speed_factor = factor,
+                                                                     .twin = {},
+                                                                     .hold_neutral_at_start = false,
+                                                                     .servo_link = f.servo_link,
+                                                                     .lidar_link = f.lidar_link}));
   std::printf(
       "armplan-twin: servo bus %s (link %s), LIDAR %s (link %s), %s; SIGINT/SIGTERM stops\n",
-      world->servo_path().c_str(), servo_link.c_str(), world->lidar_path().c_str(),
-      lidar_link.c_str(),
+      world->servo_path().c_str(), f.servo_link.c_str(), world->lidar_path().c_str(),
+      f.lidar_link.c_str(),
       factor == 1.0 ? "real time"
       : factor == 0 ? "as fast as possible"
                     : "k x real time");
   std::fflush(stdout);
+  return world;
+}
 
+void WriteEvents(std::ofstream& out, const std::vector<armplan::twin::SimEvent>& events) {
+  for (const armplan::twin::SimEvent& s : events) {
+    const armplan::twin::TwinEvent& e = s.event;
+    out << armplan::StrFormat("{\"t_s\":%.4f,\"type\":\"event\",\"event\":", e.time_s)
+        << Json(armplan::twin::EventKindName(e.kind)) << ",\"object\":" << Json(e.object)
+        << ",\"detail\":" << Json(e.detail) << "}\n";
+  }
+}
+
+// Polls the world every 10 ms, writing --truth, until a stop signal or --duration; the
+// simulated time it stopped at [s].
+double Run(SimWorld& world, const sigset_t& stop_signals, const Flags& f, std::ofstream& truth) {
   double next_truth_s = 0;
   std::uint64_t cursor = 0;  // events already written
   double now_s = 0;
@@ -176,26 +211,49 @@ int main(int argc, char** argv) {
   while (true) {
     const int sig = sigtimedwait(&stop_signals, nullptr, &poll);
     if (sig == SIGINT || sig == SIGTERM) break;
-    const SimTruth t = world->Truth(cursor);
+    const SimTruth t = world.Truth(cursor);
     cursor = t.last_seq;
     now_s = t.time_s;
     if (truth.is_open()) {
-      for (const armplan::twin::SimEvent& s : t.events) {
-        const armplan::twin::TwinEvent& e = s.event;
-        char buf[96];
-        std::snprintf(buf, sizeof buf, "{\"t_s\":%.4f,\"type\":\"event\",\"event\":", e.time_s);
-        truth << buf << Json(armplan::twin::EventKindName(e.kind))
-              << ",\"object\":" << Json(e.object) << ",\"detail\":" << Json(e.detail) << "}\n";
-      }
+      WriteEvents(truth, t.events);
       if (now_s >= next_truth_s) {
         WriteState(truth, t);
-        next_truth_s = now_s + truth_period_s;
+        next_truth_s = now_s + f.truth_period_s;
       }
       truth.flush();
     }
-    if (duration_s > 0 && now_s >= duration_s) break;
+    if (f.duration_s > 0 && now_s >= f.duration_s) break;
   }
-  world.reset();  // the runner first, then the devices (their links go with them)
+  return now_s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  armplan::StatusOr<Flags> parsed = ParseFlags(argc, argv);
+  if (!parsed.ok()) return Fail(parsed.status().message(), 2);
+  const Flags& f = *parsed;
+  if (f.help) {
+    std::printf("%s\n", UsageText(argv[0]).c_str());
+    return 0;
+  }
+  armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(f.config);
+  if (!model.ok()) return Fail(model.status().ToString(), 1);
+  armplan::StatusOr<armplan::hokuyo::SceneFile> scene =
+      armplan::hokuyo::LoadSceneFile(f.scene_path);
+  if (!scene.ok()) return Fail(scene.status().ToString(), 1);
+  if (f.have_seed) scene->noise.seed = f.seed;
+  std::ofstream truth;
+  if (!f.truth_path.empty()) {
+    truth.open(f.truth_path);
+    if (!truth) return Fail("--truth " + f.truth_path + ": cannot open for writing", 1);
+  }
+
+  const sigset_t stop_signals = BlockStopSignals();
+  armplan::StatusOr<std::unique_ptr<SimWorld>> world = StartWorld(*model, *scene, f);
+  if (!world.ok()) return Fail(world.status().ToString(), 1);
+  const double now_s = Run(**world, stop_signals, f, truth);
+  world->reset();  // the runner first, then the devices (their links go with them)
   std::printf("armplan-twin: stopped at %.3f s simulated\n", now_s);
   return 0;
 }
