@@ -26,19 +26,21 @@ using namespace armplan::dynamixel;
 
 volatile sig_atomic_t g_stop = 0;
 
+constexpr char kUsage[] =
+    "usage: dxl --port PATH [--baud BPS] [--attempts N] [--latency-ms MS] COMMAND\n"
+    "  --latency-ms: allowance added to every reply timeout (default 4)\n"
+    "commands:\n"
+    "  scan [FIRST LAST] [--all-bauds]   ping every ID (0..253), optionally at every AX baud\n"
+    "  ping ID\n"
+    "  read ID FIELD|all                 e.g. read 3 present_position\n"
+    "  write ID FIELD VALUE              e.g. write 3 goal_position 512, write 3 led on\n"
+    "  set-id OLD NEW                    checks NEW is free, writes, verifies by ping\n"
+    "  led ID on|off\n"
+    "  monitor ID... [--period-ms MS] [--count N]\n"
+    "  fields                            list the AX-18A control table\n";
+
 int Usage() {
-  std::fprintf(stderr,
-               "usage: dxl --port PATH [--baud BPS] [--attempts N] [--latency-ms MS] COMMAND\n"
-               "  --latency-ms: allowance added to every reply timeout (default 4)\n"
-               "commands:\n"
-               "  scan [FIRST LAST] [--all-bauds]   ping every ID (0..253), optionally at every AX baud\n"
-               "  ping ID\n"
-               "  read ID FIELD|all                 e.g. read 3 present_position\n"
-               "  write ID FIELD VALUE              e.g. write 3 goal_position 512, write 3 led on\n"
-               "  set-id OLD NEW                    checks NEW is free, writes, verifies by ping\n"
-               "  led ID on|off\n"
-               "  monitor ID... [--period-ms MS] [--count N]\n"
-               "  fields                            list the AX-18A control table\n");
+  std::fputs(kUsage, stderr);
   return 2;
 }
 
@@ -185,87 +187,122 @@ int ListFields() {
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// What the command line asks for: the bus flags, and the command with its arguments.
+struct Flags {
   std::string port_path;
   int baud = 1'000'000;
   BusOptions options;
-  std::vector<std::string_view> args;
+  std::vector<std::string_view> args;  // into argv
+};
+
+// A malformed command line; its text is the usage (dxl prints no more than that).
+Status UsageError() { return armplan::InvalidArgumentError(kUsage); }
+
+StatusOr<Flags> ParseFlags(int argc, char** argv) {
+  Flags f;
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     if (a == "--port" && i + 1 < argc) {
-      port_path = argv[++i];
+      f.port_path = argv[++i];
     } else if (a == "--baud" && i + 1 < argc) {
-      if (!ParseInt(argv[++i], baud) || baud <= 0) return Usage();
+      if (!ParseInt(argv[++i], f.baud) || f.baud <= 0) return UsageError();
     } else if (a == "--latency-ms" && i + 1 < argc) {
       int ms = 0;
-      if (!ParseInt(argv[++i], ms) || ms < 0) return Usage();
-      options.latency_allowance_s = ms * 1e-3;
+      if (!ParseInt(argv[++i], ms) || ms < 0) return UsageError();
+      f.options.latency_allowance_s = ms * 1e-3;
     } else if (a == "--attempts" && i + 1 < argc) {
-      if (!ParseInt(argv[++i], options.max_attempts) || options.max_attempts < 1) return Usage();
-    } else {
-      args.push_back(a);
-    }
-  }
-  if (args.empty()) return Usage();
-  if (args[0] == "fields") return ListFields();
-  if (port_path.empty()) return Usage();
-
-  StatusOr<std::unique_ptr<armplan::serial::Port>> port =
-      armplan::serial::Port::Open(port_path, baud);
-  if (!port.ok()) return Fail(port.status().message());
-  if (std::string w = (*port)->LatencyWarning(); !w.empty()) std::fprintf(stderr, "%s\n", w.c_str());
-  Bus bus(std::move(*port), options);
-
-  const std::string_view cmd = args[0];
-  if (cmd == "scan") {
-    int first = 0, last = kMaxId;
-    bool all_bauds = false;
-    std::vector<std::string_view> rest;
-    for (std::size_t i = 1; i < args.size(); ++i) {
-      if (args[i] == "--all-bauds") {
-        all_bauds = true;
-      } else {
-        rest.push_back(args[i]);
+      if (!ParseInt(argv[++i], f.options.max_attempts) || f.options.max_attempts < 1) {
+        return UsageError();
       }
+    } else {
+      f.args.push_back(a);
     }
-    if (rest.size() == 2) {
-      StatusOr<int> f = ParseId(rest[0]), l = ParseId(rest[1]);
-      if (!f.ok()) return Fail(f.status().message());
-      if (!l.ok()) return Fail(l.status().message());
-      first = *f;
-      last = *l;
-    } else if (!rest.empty()) {
-      return Usage();
+  }
+  // Only `fields` needs no bus.
+  if (f.args.empty() || (f.args[0] != "fields" && f.port_path.empty())) return UsageError();
+  return f;
+}
+
+// scan [FIRST LAST] [--all-bauds]
+int ScanCommand(Bus& bus, const std::vector<std::string_view>& args) {
+  int first = 0, last = kMaxId;
+  bool all_bauds = false;
+  std::vector<std::string_view> rest;
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    if (args[i] == "--all-bauds") {
+      all_bauds = true;
+    } else {
+      rest.push_back(args[i]);
     }
-    return Scan(bus, first, last, all_bauds);
   }
-  if (cmd == "ping" && args.size() == 2) {
-    StatusOr<int> id = ParseId(args[1]);
-    if (!id.ok()) return Fail(id.status().message());
-    StatusOr<ServoReply> r = bus.Ping(*id);
-    if (!r.ok()) return Fail(r.status().message());
-    std::printf("servo %d answers: %s%s\n", *id, Describe(bus, *id).c_str(),
-                AlarmNote(r->error_bits).c_str());
-    return 0;
+  if (rest.size() == 2) {
+    StatusOr<int> f = ParseId(rest[0]), l = ParseId(rest[1]);
+    if (!f.ok()) return Fail(f.status().message());
+    if (!l.ok()) return Fail(l.status().message());
+    first = *f;
+    last = *l;
+  } else if (!rest.empty()) {
+    return Usage();
   }
+  return Scan(bus, first, last, all_bauds);
+}
+
+int PingCommand(Bus& bus, std::string_view id_text) {
+  StatusOr<int> id = ParseId(id_text);
+  if (!id.ok()) return Fail(id.status().message());
+  StatusOr<ServoReply> r = bus.Ping(*id);
+  if (!r.ok()) return Fail(r.status().message());
+  std::printf("servo %d answers: %s%s\n", *id, Describe(bus, *id).c_str(),
+              AlarmNote(r->error_bits).c_str());
+  return 0;
+}
+
+// read ID FIELD|all, write ID FIELD VALUE
+int ReadWriteCommand(Bus& bus, const std::vector<std::string_view>& args) {
+  const bool read = args[0] == "read";
+  StatusOr<int> id = ParseId(args[1]);
+  if (!id.ok()) return Fail(id.status().message());
+  if (read && args[2] == "all") {
+    int rc = 0;
+    for (const ax18a::Field& f : ax18a::ControlTable()) rc |= PrintField(bus, *id, f);
+    return rc;
+  }
+  const ax18a::Field* f = ax18a::FindField(args[2]);
+  if (f == nullptr) {
+    return Fail("unknown field '" + std::string(args[2]) + "'; `dxl fields` lists them");
+  }
+  if (read) return PrintField(bus, *id, *f);
+  StatusOr<int> value = ax18a::ParseValue(*f, args[3]);
+  if (!value.ok()) return Fail(value.status().message());
+  return SetField(bus, *id, *f, *value);
+}
+
+// monitor ID... [--period-ms MS] [--count N]
+int MonitorCommand(Bus& bus, const std::vector<std::string_view>& args) {
+  std::vector<int> ids;
+  int period_ms = 100, count = 0;
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    if (args[i] == "--period-ms" && i + 1 < args.size()) {
+      if (!ParseInt(args[++i], period_ms) || period_ms < 0) return Usage();
+    } else if (args[i] == "--count" && i + 1 < args.size()) {
+      if (!ParseInt(args[++i], count) || count < 0) return Usage();
+    } else {
+      StatusOr<int> id = ParseId(args[i]);
+      if (!id.ok()) return Fail(id.status().message());
+      ids.push_back(*id);
+    }
+  }
+  if (ids.empty()) return Usage();
+  return Monitor(bus, ids, period_ms, count);
+}
+
+// The command args[0] on an open bus; the usage for an unknown one or a wrong argument count.
+int RunCommand(Bus& bus, const std::vector<std::string_view>& args) {
+  const std::string_view cmd = args[0];
+  if (cmd == "scan") return ScanCommand(bus, args);
+  if (cmd == "ping" && args.size() == 2) return PingCommand(bus, args[1]);
   if ((cmd == "read" && args.size() == 3) || (cmd == "write" && args.size() == 4)) {
-    StatusOr<int> id = ParseId(args[1]);
-    if (!id.ok()) return Fail(id.status().message());
-    if (cmd == "read" && args[2] == "all") {
-      int rc = 0;
-      for (const ax18a::Field& f : ax18a::ControlTable()) rc |= PrintField(bus, *id, f);
-      return rc;
-    }
-    const ax18a::Field* f = ax18a::FindField(args[2]);
-    if (f == nullptr) {
-      return Fail("unknown field '" + std::string(args[2]) + "'; `dxl fields` lists them");
-    }
-    if (cmd == "read") return PrintField(bus, *id, *f);
-    StatusOr<int> value = ax18a::ParseValue(*f, args[3]);
-    if (!value.ok()) return Fail(value.status().message());
-    return SetField(bus, *id, *f, *value);
+    return ReadWriteCommand(bus, args);
   }
   if (cmd == "set-id" && args.size() == 3) {
     StatusOr<int> old_id = ParseId(args[1]), new_id = ParseId(args[2]);
@@ -278,22 +315,26 @@ int main(int argc, char** argv) {
     if (!id.ok()) return Fail(id.status().message());
     return SetField(bus, *id, *ax18a::FindField("led"), args[2] == "on" ? 1 : 0);
   }
-  if (cmd == "monitor" && args.size() >= 2) {
-    std::vector<int> ids;
-    int period_ms = 100, count = 0;
-    for (std::size_t i = 1; i < args.size(); ++i) {
-      if (args[i] == "--period-ms" && i + 1 < args.size()) {
-        if (!ParseInt(args[++i], period_ms) || period_ms < 0) return Usage();
-      } else if (args[i] == "--count" && i + 1 < args.size()) {
-        if (!ParseInt(args[++i], count) || count < 0) return Usage();
-      } else {
-        StatusOr<int> id = ParseId(args[i]);
-        if (!id.ok()) return Fail(id.status().message());
-        ids.push_back(*id);
-      }
-    }
-    if (ids.empty()) return Usage();
-    return Monitor(bus, ids, period_ms, count);
-  }
+  if (cmd == "monitor" && args.size() >= 2) return MonitorCommand(bus, args);
   return Usage();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  StatusOr<Flags> parsed = ParseFlags(argc, argv);
+  if (!parsed.ok()) {
+    std::fputs(parsed.status().message().c_str(), stderr);
+    return 2;
+  }
+  Flags& f = *parsed;
+  if (f.args[0] == "fields") return ListFields();
+
+  StatusOr<std::unique_ptr<armplan::serial::Port>> port =
+      armplan::serial::Port::Open(f.port_path, f.baud);
+  if (!port.ok()) return Fail(port.status().message());
+  if (std::string w = (*port)->LatencyWarning(); !w.empty())
+    std::fprintf(stderr, "%s\n", w.c_str());
+  Bus bus(std::move(*port), f.options);
+  return RunCommand(bus, f.args);
 }
