@@ -50,63 +50,102 @@ StatusOr<std::vector<int>> ParseIds(std::string_view text) {
   return ids;
 }
 
-int Usage() {
-  std::fprintf(stderr,
-               "usage: armplan-dxl-emulator --link PATH [--ids 1-7] [--baud-timing] "
-               "[--baud BPS] [--return-delay CODE]\n"
-               "       [--gripper-object-ticks N [--gripper-id ID] [--gripper-closes-up]]\n"
-               "  Serves emulated AX-18A servos on a pseudo-terminal; PATH becomes a symlink to "
-               "it.\n"
-               "  --gripper-object-ticks N: an object between the fingers: closing the gripper "
-               "servo\n"
-               "    (ID 7 unless --gripper-id) past N ticks meets a spring that stalls it; it "
-               "closes\n"
-               "    toward lower ticks unless --gripper-closes-up.\n"
-               "  Stops on SIGINT or SIGTERM.\n");
-  return 2;
+constexpr char kUsage[] =
+    "usage: armplan-dxl-emulator --link PATH [--ids 1-7] [--baud-timing] "
+    "[--baud BPS] [--return-delay CODE]\n"
+    "       [--gripper-object-ticks N [--gripper-id ID] [--gripper-closes-up]]\n"
+    "  Serves emulated AX-18A servos on a pseudo-terminal; PATH becomes a symlink to "
+    "it.\n"
+    "  --gripper-object-ticks N: an object between the fingers: closing the gripper "
+    "servo\n"
+    "    (ID 7 unless --gripper-id) past N ticks meets a spring that stalls it; it "
+    "closes\n"
+    "    toward lower ticks unless --gripper-closes-up.\n"
+    "  Stops on SIGINT or SIGTERM.\n";
+
+// What the command line asks for.
+struct Flags {
+  armplan::dynamixel::EmulatorOptions options;
+  std::string link;
+  int object_ticks = -1, gripper_id = 7;  // object_ticks < 0: no object in the gripper
+  bool closes_up = false;
+};
+
+// A malformed command line; its text (printed as is) is the usage.
+armplan::Status UsageError() { return armplan::InvalidArgumentError(kUsage); }
+
+// One flag and its value (argv[*i + 1], consumed).
+armplan::Status ParseFlag(int argc, char** argv, int* i, Flags* f) {
+  const std::string_view arg = argv[*i];
+  const bool has_value = *i + 1 < argc;
+  armplan::dynamixel::EmulatorOptions& o = f->options;
+  if (arg == "--link" && has_value) {
+    f->link = argv[++*i];
+  } else if (arg == "--ids" && has_value) {
+    StatusOr<std::vector<int>> ids = ParseIds(argv[++*i]);
+    if (!ids.ok()) return armplan::InvalidArgumentError(ids.status().message() + "\n");
+    o.ids = *ids;
+  } else if (arg == "--baud-timing") {
+    o.baud_timing = true;
+  } else if (arg == "--baud" && has_value) {
+    if (!ParseInt(argv[++*i], o.baud_bps) || o.baud_bps <= 0) return UsageError();
+  } else if (arg == "--return-delay" && has_value) {
+    if (!ParseInt(argv[++*i], o.return_delay_code) || o.return_delay_code < 0 ||
+        o.return_delay_code > 254) {
+      return UsageError();
+    }
+  } else if (arg == "--gripper-object-ticks" && has_value) {
+    if (!ParseInt(argv[++*i], f->object_ticks) || f->object_ticks < 0 || f->object_ticks > 1023) {
+      return UsageError();
+    }
+  } else if (arg == "--gripper-id" && has_value) {
+    if (!ParseInt(argv[++*i], f->gripper_id)) return UsageError();
+  } else if (arg == "--gripper-closes-up") {
+    f->closes_up = true;
+  } else {
+    return UsageError();
+  }
+  return armplan::OkStatus();
+}
+
+StatusOr<Flags> ParseFlags(int argc, char** argv) {
+  Flags f;
+  for (int i = 1; i < argc; ++i) RETURN_IF_ERROR(ParseFlag(argc, argv, &i, &f));
+  if (f.link.empty()) return UsageError();
+  return f;
+}
+
+// An object between the gripper's fingers: a spring the closing servo meets at object_ticks.
+armplan::Status AddGripperObject(armplan::dynamixel::Emulator& emulator, const Flags& f) {
+  // A stiff object: 5 % of stall torque per tick of squeeze, so the servo stalls ~20 ticks in.
+  constexpr double kStiffnessPerTick = 0.05;
+  const double contact = f.object_ticks;
+  const bool closes_up = f.closes_up;
+  const double sign = closes_up ? -1.0 : 1.0;  // the object pushes back toward open
+  return emulator.WithPlant(f.gripper_id, [&](armplan::dynamixel::Plant& p) {
+    auto* plant = dynamic_cast<armplan::dynamixel::FirstOrderPlant*>(&p);
+    if (plant == nullptr) return;
+    plant->SetExternalTorque([=](double ticks) {
+      const double squeeze = closes_up ? ticks - contact : contact - ticks;
+      return squeeze > 0 ? sign * std::min(1.0, kStiffnessPerTick * squeeze) : 0.0;
+    });
+  });
+}
+
+int Fail(const std::string& message) {
+  std::fprintf(stderr, "armplan-dxl-emulator: %s\n", message.c_str());
+  return 1;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  armplan::dynamixel::EmulatorOptions options;
-  std::string link;
-  int object_ticks = -1, gripper_id = 7;
-  bool closes_up = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string_view arg = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (arg == "--link" && has_value) {
-      link = argv[++i];
-    } else if (arg == "--ids" && has_value) {
-      StatusOr<std::vector<int>> ids = ParseIds(argv[++i]);
-      if (!ids.ok()) {
-        std::fprintf(stderr, "%s\n", ids.status().message().c_str());
-        return 2;
-      }
-      options.ids = *ids;
-    } else if (arg == "--baud-timing") {
-      options.baud_timing = true;
-    } else if (arg == "--baud" && has_value) {
-      if (!ParseInt(argv[++i], options.baud_bps) || options.baud_bps <= 0) return Usage();
-    } else if (arg == "--return-delay" && has_value) {
-      if (!ParseInt(argv[++i], options.return_delay_code) || options.return_delay_code < 0 ||
-          options.return_delay_code > 254) {
-        return Usage();
-      }
-    } else if (arg == "--gripper-object-ticks" && has_value) {
-      if (!ParseInt(argv[++i], object_ticks) || object_ticks < 0 || object_ticks > 1023) {
-        return Usage();
-      }
-    } else if (arg == "--gripper-id" && has_value) {
-      if (!ParseInt(argv[++i], gripper_id)) return Usage();
-    } else if (arg == "--gripper-closes-up") {
-      closes_up = true;
-    } else {
-      return Usage();
-    }
+  StatusOr<Flags> parsed = ParseFlags(argc, argv);
+  if (!parsed.ok()) {
+    std::fputs(parsed.status().message().c_str(), stderr);
+    return 2;
   }
-  if (link.empty()) return Usage();
+  const Flags& f = *parsed;
 
   // Block the stop signals before any thread starts, then wait for one of them.
   sigset_t stop;
@@ -116,36 +155,17 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop, nullptr);
 
   StatusOr<std::unique_ptr<armplan::dynamixel::Emulator>> emulator =
-      armplan::dynamixel::Emulator::Start(options);
-  if (!emulator.ok()) {
-    std::fprintf(stderr, "armplan-dxl-emulator: %s\n", emulator.status().message().c_str());
-    return 1;
-  }
-  if (object_ticks >= 0) {
-    // A stiff object: 5 % of stall torque per tick of squeeze, so the servo stalls ~20 ticks in.
-    constexpr double kStiffnessPerTick = 0.05;
-    const double contact = object_ticks;
-    const double sign = closes_up ? -1.0 : 1.0;  // the object pushes back toward open
-    armplan::Status s = (*emulator)->WithPlant(gripper_id, [&](armplan::dynamixel::Plant& p) {
-      auto* plant = dynamic_cast<armplan::dynamixel::FirstOrderPlant*>(&p);
-      if (plant == nullptr) return;
-      plant->SetExternalTorque([=](double ticks) {
-        const double squeeze = closes_up ? ticks - contact : contact - ticks;
-        return squeeze > 0 ? sign * std::min(1.0, kStiffnessPerTick * squeeze) : 0.0;
-      });
-    });
-    if (!s.ok()) {
-      std::fprintf(stderr, "armplan-dxl-emulator: --gripper-id: %s\n", s.message().c_str());
-      return 1;
+      armplan::dynamixel::Emulator::Start(f.options);
+  if (!emulator.ok()) return Fail(emulator.status().message());
+  if (f.object_ticks >= 0) {
+    if (armplan::Status s = AddGripperObject(**emulator, f); !s.ok()) {
+      return Fail("--gripper-id: " + s.message());
     }
   }
-  if (armplan::Status s = (*emulator)->Link(link); !s.ok()) {
-    std::fprintf(stderr, "armplan-dxl-emulator: %s\n", s.message().c_str());
-    return 1;
-  }
+  if (armplan::Status s = (*emulator)->Link(f.link); !s.ok()) return Fail(s.message());
   std::printf("armplan-dxl-emulator: %zu AX-18A servos on %s (linked from %s)%s\n",
-              options.ids.size(), (*emulator)->slave_path().c_str(), link.c_str(),
-              options.baud_timing ? ", byte timing on" : "");
+              f.options.ids.size(), (*emulator)->slave_path().c_str(), f.link.c_str(),
+              f.options.baud_timing ? ", byte timing on" : "");
   std::fflush(stdout);
   int signal_number = 0;
   sigwait(&stop, &signal_number);
