@@ -87,6 +87,29 @@ struct Twin::Object {
   std::array<double, 4> carry_quat{1, 0, 0, 0};  // held while carried
 };
 
+namespace {
+
+// mj_loadXML reads files only: hand it the text through a virtual file.
+StatusOr<mjModel*> LoadMjcf(const std::string& mjcf) {
+  std::lock_guard lock(LoadMutex());
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  const char* kName = "armplan_twin.xml";
+  if (mj_makeEmptyFileVFS(vfs.get(), kName, static_cast<int>(mjcf.size())) != 0) {
+    return InternalError("twin: cannot make a MuJoCo virtual file");
+  }
+  const int f = mj_findFileVFS(vfs.get(), kName);
+  std::memcpy(vfs->filedata[f], mjcf.data(), mjcf.size());
+  char error[1000] = "";
+  mjModel* m = mj_loadXML(kName, vfs.get(), error, sizeof error);
+  mj_deleteVFS(vfs.get());
+  mj_freeLastXML();  // the parser keeps the last model for mj_saveLastXML; we never save
+  if (!m) return InternalError(std::string("twin: MuJoCo refused the model: ") + error);
+  return m;
+}
+
+}  // namespace
+
 StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo::SceneFile& scene,
                                              const TwinOptions& options) {
   StatusOr<std::string> mjcf = GenerateMjcf(model, scene, options);
@@ -97,103 +120,98 @@ StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo
   t->noise_ = scene.noise;
   t->rng_.seed(scene.noise.seed);
   t->mjcf_ = *mjcf;
-  {
-    // mj_loadXML reads files only: hand it the text through a virtual file.
-    std::lock_guard lock(LoadMutex());
-    auto vfs = std::make_unique<mjVFS>();
-    mj_defaultVFS(vfs.get());
-    const char* kName = "armplan_twin.xml";
-    if (mj_makeEmptyFileVFS(vfs.get(), kName, static_cast<int>(t->mjcf_.size())) != 0) {
-      return InternalError("twin: cannot make a MuJoCo virtual file");
-    }
-    const int f = mj_findFileVFS(vfs.get(), kName);
-    std::memcpy(vfs->filedata[f], t->mjcf_.data(), t->mjcf_.size());
-    char error[1000] = "";
-    t->m_ = mj_loadXML(kName, vfs.get(), error, sizeof error);
-    mj_deleteVFS(vfs.get());
-    mj_freeLastXML();  // the parser keeps the last model for mj_saveLastXML; we never save
-    if (!t->m_) return InternalError(std::string("twin: MuJoCo refused the model: ") + error);
-  }
-  mjModel* m = t->m_;
-  t->d_ = mj_makeData(m);
+  ASSIGN_OR_RETURN(t->m_, LoadMjcf(t->mjcf_));
+  t->d_ = mj_makeData(t->m_);
   if (!t->d_) return InternalError("twin: MuJoCo cannot allocate its data");
+  RETURN_IF_ERROR(t->FindModelAddresses());
+  t->AddServos();
+  t->geom_role_.assign(static_cast<std::size_t>(t->m_->ngeom), kWorld);
+  for (const char* link : {"turntable", "upper_arm", "forearm", "palm"}) {
+    t->geom_role_[static_cast<std::size_t>(mj_name2id(t->m_, mjOBJ_GEOM, link))] = kArmLink;
+  }
+  t->geom_role_[static_cast<std::size_t>(mj_name2id(t->m_, mjOBJ_GEOM, "finger_right"))] =
+      kFingerRight;
+  t->geom_role_[static_cast<std::size_t>(mj_name2id(t->m_, mjOBJ_GEOM, "finger_left"))] =
+      kFingerLeft;
+  t->AddObjects("cylinder", scene.scene.cylinders.size(), &scene.cylinder_physics, 0);
+  t->AddObjects("box", scene.scene.boxes.size(), &scene.box_physics, 0);
+  t->AddObjects("wall", scene.scene.walls.size(), nullptr, scene.wall_height_m);
 
+  // Start at the neutral pose with the servos holding it.
+  if (Status s = t->ResetJoints(model.neutral_rad); !s.ok()) return s;
+  return t;
+}
+
+Status Twin::FindModelAddresses() {
+  const mjModel* m = m_;
   for (std::size_t j = 0; j < kNumJoints; ++j) {
     const int jid = mj_name2id(m, mjOBJ_JOINT, std::string(JointName(j)).c_str());
     if (jid < 0)
       return InternalError("twin: generated model lacks joint " + std::string(JointName(j)));
-    t->joint_qpos_[j] = m->jnt_qposadr[jid];
-    t->joint_dof_[j] = m->jnt_dofadr[jid];
+    joint_qpos_[j] = m->jnt_qposadr[jid];
+    joint_dof_[j] = m->jnt_dofadr[jid];
   }
   const int left = mj_name2id(m, mjOBJ_JOINT, "gripper_left");
-  t->lidar_site_ = mj_name2id(m, mjOBJ_SITE, "lidar");
-  t->lidar_body_ = mj_name2id(m, mjOBJ_BODY, "lidar_housing");
+  lidar_site_ = mj_name2id(m, mjOBJ_SITE, "lidar");
+  lidar_body_ = mj_name2id(m, mjOBJ_BODY, "lidar_housing");
   for (const char* geom :
        {"turntable", "upper_arm", "forearm", "palm", "finger_right", "finger_left"}) {
     if (mj_name2id(m, mjOBJ_GEOM, geom) < 0) {
       return InternalError(std::string("twin: generated model lacks geom ") + geom);
     }
   }
-  if (left < 0 || t->lidar_site_ < 0 || t->lidar_body_ < 0) {
+  if (left < 0 || lidar_site_ < 0 || lidar_body_ < 0) {
     return InternalError("twin: generated model lacks the left finger joint or the LIDAR");
   }
-  t->left_finger_qpos_ = m->jnt_qposadr[left];
-  t->left_finger_dof_ = m->jnt_dofadr[left];
+  left_finger_qpos_ = m->jnt_qposadr[left];
+  left_finger_dof_ = m->jnt_dofadr[left];
+  return OkStatus();
+}
 
+void Twin::AddServos() {
   for (std::size_t j = 0; j < kNumJoints; ++j) {
-    for (const ServoSpec& spec : model.joints[j].servos) {
+    for (const ServoSpec& spec : model_.joints[j].servos) {
       Servo s;
       s.id = spec.id;
       s.joint = j;
       s.spec = spec;
-      s.actuator = mj_name2id(m, mjOBJ_ACTUATOR, ("servo" + std::to_string(spec.id)).c_str());
-      s.temperature_c = options.ambient_temperature_c;
-      t->servos_.push_back(s);
+      s.actuator = mj_name2id(m_, mjOBJ_ACTUATOR, ("servo" + std::to_string(spec.id)).c_str());
+      s.temperature_c = options_.ambient_temperature_c;
+      servos_.push_back(s);
     }
   }
+}
 
-  t->geom_role_.assign(static_cast<std::size_t>(m->ngeom), kWorld);
-  for (const char* link : {"turntable", "upper_arm", "forearm", "palm"}) {
-    t->geom_role_[static_cast<std::size_t>(mj_name2id(m, mjOBJ_GEOM, link))] = kArmLink;
-  }
-  t->geom_role_[static_cast<std::size_t>(mj_name2id(m, mjOBJ_GEOM, "finger_right"))] = kFingerRight;
-  t->geom_role_[static_cast<std::size_t>(mj_name2id(m, mjOBJ_GEOM, "finger_left"))] = kFingerLeft;
-  auto add_objects = [&](const char* prefix, std::size_t n,
-                         const std::vector<hokuyo::ObjectPhysics>* physics, double wall_h) {
-    for (std::size_t i = 0; i < n; ++i) {
-      Object o;
-      o.name = prefix + std::to_string(i);
-      o.is_static = physics ? (*physics)[i].is_static : true;
-      o.body = mj_name2id(m, mjOBJ_BODY, o.name.c_str());
-      const double h = physics ? (*physics)[i].height_m : wall_h;
-      o.rest_z_m = model.collision.ground_z_m + h / 2;
-      if (!o.is_static) {
-        const int jnt = m->body_jntadr[o.body];
-        o.qpos = m->jnt_qposadr[jnt];
-        o.dof = m->jnt_dofadr[jnt];
-        const int geom = mj_name2id(m, mjOBJ_GEOM, o.name.c_str());
-        t->geom_role_[static_cast<std::size_t>(geom)] =
-            kObjectRoleBase + static_cast<int>(t->objects_.size());
-      }
-      const mjtNum* body_pos = RowOf<3>(m->body_pos, o.body);
-      o.reference_xy = Eigen::Vector2d(body_pos[0], body_pos[1]);
-      if (physics && !o.is_static) {
-        // Scene frame (LIDAR) to the world (arm base) frame: a rotation by the mount's yaw.
-        const double c = std::cos(model.lidar_mount.yaw_rad), s = std::sin(model.lidar_mount.yaw_rad);
-        const double vx = (*physics)[i].velocity_x_m_per_s, vy = (*physics)[i].velocity_y_m_per_s;
-        o.carry_m_per_s = Eigen::Vector2d(c * vx - s * vy, s * vx + c * vy);
-        o.carried = o.carry_m_per_s.squaredNorm() > 0;
-      }
-      t->objects_.push_back(o);
+void Twin::AddObjects(const char* prefix, std::size_t n,
+                      const std::vector<hokuyo::ObjectPhysics>* physics, double wall_h) {
+  const mjModel* m = m_;
+  for (std::size_t i = 0; i < n; ++i) {
+    Object o;
+    o.name = prefix + std::to_string(i);
+    o.is_static = physics ? (*physics)[i].is_static : true;
+    o.body = mj_name2id(m, mjOBJ_BODY, o.name.c_str());
+    const double h = physics ? (*physics)[i].height_m : wall_h;
+    o.rest_z_m = model_.collision.ground_z_m + h / 2;
+    if (!o.is_static) {
+      const int jnt = m->body_jntadr[o.body];
+      o.qpos = m->jnt_qposadr[jnt];
+      o.dof = m->jnt_dofadr[jnt];
+      const int geom = mj_name2id(m, mjOBJ_GEOM, o.name.c_str());
+      geom_role_[static_cast<std::size_t>(geom)] =
+          kObjectRoleBase + static_cast<int>(objects_.size());
     }
-  };
-  add_objects("cylinder", scene.scene.cylinders.size(), &scene.cylinder_physics, 0);
-  add_objects("box", scene.scene.boxes.size(), &scene.box_physics, 0);
-  add_objects("wall", scene.scene.walls.size(), nullptr, scene.wall_height_m);
-
-  // Start at the neutral pose with the servos holding it.
-  if (Status s = t->ResetJoints(model.neutral_rad); !s.ok()) return s;
-  return t;
+    const mjtNum* body_pos = RowOf<3>(m->body_pos, o.body);
+    o.reference_xy = Eigen::Vector2d(body_pos[0], body_pos[1]);
+    if (physics && !o.is_static) {
+      // Scene frame (LIDAR) to the world (arm base) frame: a rotation by the mount's yaw.
+      const double c = std::cos(model_.lidar_mount.yaw_rad),
+                   s = std::sin(model_.lidar_mount.yaw_rad);
+      const double vx = (*physics)[i].velocity_x_m_per_s, vy = (*physics)[i].velocity_y_m_per_s;
+      o.carry_m_per_s = Eigen::Vector2d(c * vx - s * vy, s * vx + c * vy);
+      o.carried = o.carry_m_per_s.squaredNorm() > 0;
+    }
+    objects_.push_back(o);
+  }
 }
 
 Twin::~Twin() {

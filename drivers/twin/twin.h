@@ -163,6 +163,12 @@ class Twin {
   struct Servo;
   struct Object;
   Twin() = default;
+  // Create's steps once m_ is loaded.
+  Status FindModelAddresses();
+  void AddServos();
+  //! Objects prefix0..prefix(n-1); physics null for walls (static, wall_h tall).
+  void AddObjects(const char* prefix, std::size_t n,
+                  const std::vector<hokuyo::ObjectPhysics>* physics, double wall_h);
   void StepLocked();
   void ApplyServoLawLocked();
   // UpdateEventsLocked's steps: the contacts, then one per event kind.
