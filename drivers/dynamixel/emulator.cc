@@ -175,7 +175,127 @@ struct Emulator::Servo {
     if (table[42] < table[12] || table[42] > table[13]) bits |= error_bit::kInputVoltage;
     return bits;
   }
+
+  // What the servo makes of one instruction packet.
+  struct Outcome {
+    uint8_t error = 0;                  // error bits of the instruction (not the condition's)
+    std::vector<uint8_t> reply_params;  // READ's data
+    bool reply = false;                 // whether a status packet goes back (unless broadcast)
+    bool factory_reset = false;         // applied after the reply is made
+  };
+  // A packet with a good checksum; broadcast: sent to ID 254.
+  Outcome Execute(uint8_t instruction, const std::vector<uint8_t>& params, bool broadcast);
+  // READ address length.
+  void Read(const std::vector<uint8_t>& params, Outcome* out) const;
+  // SYNC_WRITE address length (id data...)...: writes this servo's chunk; malformed is ignored.
+  void SyncWrite(const std::vector<uint8_t>& params);
+  // The status packet to packet_id, after the faults a test injected (delay, corruption, drop).
+  void QueueReply(int packet_id, const Outcome& outcome, std::vector<std::vector<uint8_t>>& replies,
+                  std::vector<double>& reply_delays_s);
 };
+
+Emulator::Servo::Outcome Emulator::Servo::Execute(uint8_t instruction,
+                                                  const std::vector<uint8_t>& params,
+                                                  bool broadcast) {
+  Outcome out;
+  out.reply = status_return_level() >= 2;
+  switch (static_cast<Instruction>(instruction)) {
+    case Instruction::kPing:
+      out.reply = true;  // answered at every status return level
+      break;
+    case Instruction::kRead:
+      out.reply = status_return_level() >= 1;
+      Read(params, &out);
+      break;
+    case Instruction::kWrite:
+      if (params.size() < 2) {
+        out.error = error_bit::kInstruction;
+        break;
+      }
+      out.error = Write(params[0], {params.begin() + 1, params.end()}, true);
+      break;
+    case Instruction::kRegWrite:
+      if (params.size() < 2) {
+        out.error = error_bit::kInstruction;
+        break;
+      }
+      out.error = Write(params[0], {params.begin() + 1, params.end()}, false);
+      if (out.error == 0) {
+        registered_write = params;
+        table[44] = 1;
+      }
+      break;
+    case Instruction::kAction:
+      if (table[44] != 0) {
+        const std::vector<uint8_t>& w = registered_write;
+        out.error = Write(w[0], {w.begin() + 1, w.end()}, true);
+        registered_write.clear();
+        table[44] = 0;
+      }
+      break;
+    case Instruction::kFactoryReset:
+      out.factory_reset = true;
+      break;
+    case Instruction::kSyncWrite:
+      out.reply = false;  // only ever broadcast
+      if (broadcast) SyncWrite(params);
+      break;
+    case Instruction::kBulkRead:  // MX only: an AX does not know it
+    default:
+      out.error = error_bit::kInstruction;
+      break;
+  }
+  return out;
+}
+
+void Emulator::Servo::Read(const std::vector<uint8_t>& params, Outcome* out) const {
+  if (params.size() != 2) {
+    out->error = error_bit::kInstruction;
+    return;
+  }
+  const int address = params[0], length = params[1];
+  if (length == 0 || address + length > ax18a::kControlTableBytes) {
+    out->error = error_bit::kRange;
+    return;
+  }
+  out->reply_params.assign(table.begin() + address, table.begin() + address + length);
+}
+
+void Emulator::Servo::SyncWrite(const std::vector<uint8_t>& params) {
+  if (params.size() < 2) return;
+  const std::size_t chunk = params[1] + 1u;
+  if (params[1] == 0 || (params.size() - 2) % chunk != 0) return;  // malformed: ignored
+  for (std::size_t at = 2; at < params.size(); at += chunk) {
+    if (params[at] != id()) continue;
+    Write(params[0],
+          {params.begin() + static_cast<std::ptrdiff_t>(at + 1),
+           params.begin() + static_cast<std::ptrdiff_t>(at + chunk)},
+          true);
+  }
+}
+
+void Emulator::Servo::QueueReply(int packet_id, const Outcome& outcome,
+                                 std::vector<std::vector<uint8_t>>& replies,
+                                 std::vector<double>& reply_delays_s) {
+  const uint8_t status_error = static_cast<uint8_t>(outcome.error | ConditionBits());
+  std::vector<uint8_t> packet =
+      EncodeStatus(static_cast<uint8_t>(packet_id), status_error, outcome.reply_params);
+  double reply_delay_s = 2e-6 * table[5];  // the return delay, 2 us per unit
+  if (delayed_replies > 0) {
+    --delayed_replies;
+    reply_delay_s += delay_s;
+  }
+  if (corrupt_replies > 0) {
+    --corrupt_replies;
+    packet.back() ^= 0x5A;
+  }
+  if (drop_replies > 0) {
+    --drop_replies;
+  } else {
+    replies.push_back(std::move(packet));
+    reply_delays_s.push_back(reply_delay_s);
+  }
+}
 
 StatusOr<std::unique_ptr<Emulator>> Emulator::Start(const EmulatorOptions& options) {
   std::unique_ptr<Emulator> emu(new Emulator());
@@ -356,100 +476,15 @@ void Emulator::HandlePacketLocked(int id, uint8_t instruction, const std::vector
   }
 
   for (Servo* s : targets) {
-    uint8_t error = 0;
-    std::vector<uint8_t> reply_params;
-    bool reply = s->status_return_level() >= 2;
-    std::vector<uint8_t> factory_reset_after;
+    Servo::Outcome outcome;
     if (bad_checksum) {
-      error = error_bit::kChecksum;
+      outcome.error = error_bit::kChecksum;
+      outcome.reply = s->status_return_level() >= 2;
     } else {
-      switch (static_cast<Instruction>(instruction)) {
-        case Instruction::kPing:
-          reply = true;  // answered at every status return level
-          break;
-        case Instruction::kRead: {
-          reply = s->status_return_level() >= 1;
-          if (params.size() != 2) {
-            error = error_bit::kInstruction;
-            break;
-          }
-          const int address = params[0], length = params[1];
-          if (length == 0 || address + length > ax18a::kControlTableBytes) {
-            error = error_bit::kRange;
-            break;
-          }
-          reply_params.assign(s->table.begin() + address, s->table.begin() + address + length);
-          break;
-        }
-        case Instruction::kWrite:
-          if (params.size() < 2) {
-            error = error_bit::kInstruction;
-            break;
-          }
-          error = s->Write(params[0], {params.begin() + 1, params.end()}, true);
-          break;
-        case Instruction::kRegWrite:
-          if (params.size() < 2) {
-            error = error_bit::kInstruction;
-            break;
-          }
-          error = s->Write(params[0], {params.begin() + 1, params.end()}, false);
-          if (error == 0) {
-            s->registered_write = params;
-            s->table[44] = 1;
-          }
-          break;
-        case Instruction::kAction:
-          if (s->table[44] != 0) {
-            const std::vector<uint8_t>& w = s->registered_write;
-            error = s->Write(w[0], {w.begin() + 1, w.end()}, true);
-            s->registered_write.clear();
-            s->table[44] = 0;
-          }
-          break;
-        case Instruction::kFactoryReset:
-          factory_reset_after = {1};
-          break;
-        case Instruction::kSyncWrite: {
-          reply = false;  // only ever broadcast
-          if (!broadcast || params.size() < 2) break;
-          const std::size_t chunk = params[1] + 1u;
-          if (params[1] == 0 || (params.size() - 2) % chunk != 0) break;  // malformed: ignored
-          for (std::size_t at = 2; at < params.size(); at += chunk) {
-            if (params[at] != s->id()) continue;
-            s->Write(params[0],
-                     {params.begin() + static_cast<std::ptrdiff_t>(at + 1),
-                      params.begin() + static_cast<std::ptrdiff_t>(at + chunk)},
-                     true);
-          }
-          break;
-        }
-        case Instruction::kBulkRead:  // MX only: an AX does not know it
-        default:
-          error = error_bit::kInstruction;
-          break;
-      }
+      outcome = s->Execute(instruction, params, broadcast);
     }
-    if (!broadcast && reply) {
-      const uint8_t status_error = static_cast<uint8_t>(error | s->ConditionBits());
-      std::vector<uint8_t> packet = EncodeStatus(static_cast<uint8_t>(id), status_error, reply_params);
-      double delay_s = 2e-6 * s->table[5];
-      if (s->delayed_replies > 0) {
-        --s->delayed_replies;
-        delay_s += s->delay_s;
-      }
-      if (s->corrupt_replies > 0) {
-        --s->corrupt_replies;
-        packet.back() ^= 0x5A;
-      }
-      if (s->drop_replies > 0) {
-        --s->drop_replies;
-      } else {
-        replies.push_back(std::move(packet));
-        reply_delays_s.push_back(delay_s);
-      }
-    }
-    if (!factory_reset_after.empty()) {
+    if (!broadcast && outcome.reply) s->QueueReply(id, outcome, replies, reply_delays_s);
+    if (outcome.factory_reset) {
       s->table = FactoryTable(1, Get(s->table, 36, 2), 250);
       s->registered_write.clear();
     }
