@@ -40,13 +40,10 @@ std::string BoxGeom(const std::string& name, const AlignedBoxSpec& b, const char
          "\" rgba=\"" + rgba + "\"/>\n";
 }
 
-}  // namespace
-
-StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFile& scene,
-                                   const TwinOptions& o) {
+// The inputs GenerateMjcf needs beyond ArmModel::Validate's checks.
+Status ValidateInputs(const ArmModel& model, const hokuyo::SceneFile& scene, const TwinOptions& o) {
   if (Status s = model.Validate(); !s.ok()) return s;
-  const CollisionGeometry& c = model.collision;
-  if (!c.configured) {
+  if (!model.collision.configured) {
     return FailedPreconditionError(
         "twin: expected a collision section in the arm config (link radii, chassis, LIDAR "
         "housing), got none");
@@ -64,14 +61,12 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     return InvalidArgumentError("twin: expected a contact time constant >= 2 timesteps (" +
                                 N(2 * o.timestep_s) + " s), got " + N(o.contact_time_constant_s));
   }
-  const ArmGeometry& g = model.geometry;
-  const GripperGeometry& gr = g.gripper;
-  const double a_r = g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad);
-  const double a_z = g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad);
-  const double pi = std::numbers::pi;
-  const double finger_len = gr.finger_length_m + c.finger_tip_beyond_center_m;
+  return OkStatus();
+}
 
-  std::ostringstream x;
+// The model's options, the ground, the chassis and the LIDAR; opens <worldbody>.
+void WriteWorld(std::ostringstream& x, const ArmModel& model, const TwinOptions& o) {
+  const CollisionGeometry& c = model.collision;
   x << "<mujoco model=\"armplan_twin_" << model.name << "\">\n"
     << "<compiler angle=\"radian\"/>\n"
     // Elliptic cones with a high impratio keep a friction grasp from creeping.
@@ -88,8 +83,17 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     << "<site name=\"lidar\" pos=\""
     << V3(model.lidar_mount.x_m, model.lidar_mount.y_m, model.lidar_mount.z_m) << "\" quat=\""
     << QuatAboutZ(model.lidar_mount.yaw_rad) << "\" size=\"0.01\"/>\n";
+}
 
-  // The arm.
+// The arm: turntable, upper arm, forearm, gripper and its two fingers.
+void WriteArm(std::ostringstream& x, const ArmModel& model, const TwinOptions& o) {
+  const CollisionGeometry& c = model.collision;
+  const ArmGeometry& g = model.geometry;
+  const GripperGeometry& gr = g.gripper;
+  const double a_r = g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad);
+  const double a_z = g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad);
+  const double pi = std::numbers::pi;
+  const double finger_len = gr.finger_length_m + c.finger_tip_beyond_center_m;
   const auto& J = model.joints;
   x << "<body name=\"turntable\">\n"
     << "<joint name=\"base_yaw\" type=\"hinge\" axis=\"0 0 1\" "
@@ -141,8 +145,12 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
       << "</body>\n";
   }
   x << "</body>\n</body>\n</body>\n</body>\n";
+}
 
-  // Scene objects: LIDAR frame -> arm base frame through the mount, standing on the ground.
+// Scene objects: LIDAR frame -> arm base frame through the mount, standing on the ground.
+Status WriteSceneObjects(std::ostringstream& x, const ArmModel& model,
+                         const hokuyo::SceneFile& scene, const TwinOptions& o) {
+  const CollisionGeometry& c = model.collision;
   const MountTransform& mt = model.lidar_mount;
   const double cy = std::cos(mt.yaw_rad), sy = std::sin(mt.yaw_rad);
   auto to_base = [&](double xl, double yl) {
@@ -193,6 +201,11 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
       << QuatAboutZ(std::atan2(dy, dx)) << "\"><geom name=\"" << name << "\" type=\"box\" size=\""
       << V3(len / 2, t, scene.wall_height_m / 2) << "\" rgba=\"0.8 0.8 0.8 1\"/></body>\n";
   }
+  return OkStatus();
+}
+
+// Closes <worldbody>: the excluded contact pairs, the finger coupling, one motor per servo.
+void WriteContactsAndActuators(std::ostringstream& x, const ArmModel& model) {
   x << "</worldbody>\n"
     // The upper arm and the palm do not collide: the forearm and wrist U-brackets straddle the
     // upper arm (the neutral pose folds the forearm down beside it), as in the planner's
@@ -209,6 +222,18 @@ StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFil
     }
   }
   x << "</actuator>\n</mujoco>\n";
+}
+
+}  // namespace
+
+StatusOr<std::string> GenerateMjcf(const ArmModel& model, const hokuyo::SceneFile& scene,
+                                   const TwinOptions& o) {
+  RETURN_IF_ERROR(ValidateInputs(model, scene, o));
+  std::ostringstream x;
+  WriteWorld(x, model, o);
+  WriteArm(x, model, o);
+  RETURN_IF_ERROR(WriteSceneObjects(x, model, scene, o));
+  WriteContactsAndActuators(x, model);
   return x.str();
 }
 
