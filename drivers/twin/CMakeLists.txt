@@ -6,6 +6,7 @@ find_library(MUJOCO_LIBRARY mujoco REQUIRED)
 add_library(armplan_drivers_twin
   mjcf.cc
   twin.cc
+  twin_events.cc
   twin_devices.cc
   sim_world.cc
 )

@@ -1,4 +1,4 @@
-// The twin's world: MuJoCo loading, the AX-18A servo law, LIDAR rays, ground truth and events.
+// The twin's world: MuJoCo loading, the AX-18A servo law, LIDAR rays, ground truth.
 #include "drivers/twin/twin.h"
 
 #include <mujoco/mujoco.h>
@@ -10,18 +10,18 @@
 #include <limits>
 #include <numbers>
 
-#include "common/str_format.h"
+#include "drivers/twin/internal/twin_object.h"
 #include "planner/model/servo_map.h"
 
 namespace armplan::twin {
 namespace {
 
-// Row i of a MuJoCo array of N-vectors (body_pos, xpos, xquat, site_xmat, ...), indexed in
-// ptrdiff_t so the offset never overflows int.
-template <std::ptrdiff_t N, typename T>
-T* RowOf(T* array, int i) {
-  return array + N * i;
-}
+using internal::kArmLink;
+using internal::kFingerLeft;
+using internal::kFingerRight;
+using internal::kObjectRoleBase;
+using internal::kWorld;
+using internal::RowOf;
 
 // mj_loadXML keeps global parser state.
 std::mutex& LoadMutex() {
@@ -29,65 +29,8 @@ std::mutex& LoadMutex() {
   return m;
 }
 
-// What a geom is, for contacts and events.
-enum Role : int { kNone = 0, kArmLink = 1, kFingerRight = 2, kFingerLeft = 3, kWorld = 4 };
-constexpr int kObjectRoleBase = 10;  // role of free object i is kObjectRoleBase + i
-
 constexpr double kRpmToRadPerS = 2 * std::numbers::pi / 60.0;
 constexpr double kRpmPerSpeedUnit = 0.111;  // AX-18A moving speed / present speed unit
-
-}  // namespace
-
-const char* EventKindName(EventKind kind) {
-  switch (kind) {
-    case EventKind::kTipped:
-      return "tipped";
-    case EventKind::kPushed:
-      return "pushed";
-    case EventKind::kGrasped:
-      return "grasped";
-    case EventKind::kReleased:
-      return "released";
-    case EventKind::kDropped:
-      return "dropped";
-    case EventKind::kCollision:
-      return "collision";
-    case EventKind::kUnsafeCommand:
-      return "unsafe_command";
-  }
-  return "unknown";
-}
-
-struct Twin::Servo {
-  int id = 0;
-  std::size_t joint = 0;
-  ServoSpec spec;
-  int actuator = -1;
-  dynamixel::PlantCommand command;
-  double setpoint_ticks = 512;  // the moving-speed profile's position
-  double torque_n_m = 0;        // motor torque in the servo's own sense (+ = ticks increasing)
-  double temperature_c = 25;
-  bool was_enabled = false;
-};
-
-struct Twin::Object {
-  std::string name;
-  bool is_static = false;
-  int body = -1;
-  int qpos = -1, dof = -1;                                 // free joint addresses (-1 when static)
-  double rest_z_m = 0;                                     // height of the centre when standing
-  Eigen::Vector2d reference_xy = Eigen::Vector2d::Zero();  // where it last came to rest
-  bool reference_valid = true;
-  bool push_reported = false;
-  bool grasped = false;
-  bool tipped = false;
-  // Carried at this velocity (world frame) until the arm first touches it ("conveyor").
-  Eigen::Vector2d carry_m_per_s = Eigen::Vector2d::Zero();
-  bool carried = false;
-  std::array<double, 4> carry_quat{1, 0, 0, 0};  // held while carried
-};
-
-namespace {
 
 // mj_loadXML reads files only: hand it the text through a virtual file.
 StatusOr<mjModel*> LoadMjcf(const std::string& mjcf) {
@@ -109,6 +52,18 @@ StatusOr<mjModel*> LoadMjcf(const std::string& mjcf) {
 }
 
 }  // namespace
+
+struct Twin::Servo {
+  int id = 0;
+  std::size_t joint = 0;
+  ServoSpec spec;
+  int actuator = -1;
+  dynamixel::PlantCommand command;
+  double setpoint_ticks = 512;  // the moving-speed profile's position
+  double torque_n_m = 0;        // motor torque in the servo's own sense (+ = ticks increasing)
+  double temperature_c = 25;
+  bool was_enabled = false;
+};
 
 StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo::SceneFile& scene,
                                              const TwinOptions& options) {
@@ -295,115 +250,6 @@ void Twin::ApplyServoLawLocked() {
   }
 }
 
-// What this step's contacts say: per object, which fingers touch it and whether something
-// holds it up; and the arm's (geom, geom) pairs touching anything but an object.
-struct Twin::Contacts {
-  std::vector<char> right, left, supported;
-  std::vector<std::pair<int, int>> touching;
-};
-
-Twin::Contacts Twin::ScanContactsLocked() {
-  Contacts c{std::vector<char>(objects_.size(), 0),
-             std::vector<char>(objects_.size(), 0),
-             std::vector<char>(objects_.size(), 0),
-             {}};
-  for (int i = 0; i < d_->ncon; ++i) {
-    const mjContact& con = d_->contact[i];
-    int g1 = con.geom1, g2 = con.geom2;
-    int r1 = geom_role_[static_cast<std::size_t>(g1)],
-        r2 = geom_role_[static_cast<std::size_t>(g2)];
-    if (r1 > r2) std::swap(r1, r2), std::swap(g1, g2);
-    if (r2 >= kObjectRoleBase) {
-      const std::size_t obj = static_cast<std::size_t>(r2 - kObjectRoleBase);
-      if (r1 == kFingerRight) c.right[obj] = 1;
-      if (r1 == kFingerLeft) c.left[obj] = 1;
-      if (r1 == kWorld || r1 >= kObjectRoleBase) c.supported[obj] = 1;
-      if (r1 >= kObjectRoleBase) c.supported[static_cast<std::size_t>(r1 - kObjectRoleBase)] = 1;
-      if (r1 == kArmLink) c.touching.emplace_back(g1, g2);
-      // The arm's first touch takes a carried object off its conveyor.
-      if (r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) objects_[obj].carried = false;
-    } else if ((r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) && r2 == kWorld) {
-      c.touching.emplace_back(g1, g2);
-    }
-  }
-  return c;
-}
-
-void Twin::ReportCollisionsLocked(const std::vector<std::pair<int, int>>& touching) {
-  const double now = d_->time;
-  // A contact that flickers (a finger resting on the ground) is one collision: a pair is
-  // reported again only after it has been apart for kCollisionGapS.
-  constexpr double kCollisionGapS = 0.2;
-  for (const auto& p : touching) {
-    auto it = std::find_if(touching_.begin(), touching_.end(),
-                           [&](const auto& seen) { return seen.first == p; });
-    if (it == touching_.end() || now - it->second > kCollisionGapS) {
-      const char* a = mj_id2name(m_, mjOBJ_GEOM, p.first);
-      const char* b = mj_id2name(m_, mjOBJ_GEOM, p.second);
-      events_.push_back({now, EventKind::kCollision, a ? a : "?",
-                         std::string(a ? a : "?") + " - " + (b ? b : "?")});
-    }
-    if (it == touching_.end()) {
-      touching_.emplace_back(p, now);
-    } else {
-      it->second = now;
-    }
-  }
-}
-
-void Twin::ReportGraspLocked(Object& o, bool grasped, bool supported, double height_m) {
-  const double now = d_->time;
-  if (grasped && !o.grasped) events_.push_back({now, EventKind::kGrasped, o.name, ""});
-  if (!grasped && o.grasped) {
-    const bool in_air = !supported;
-    events_.push_back(
-        {now, in_air ? EventKind::kDropped : EventKind::kReleased, o.name,
-         StrFormat("centre %.3f m above its standing height", height_m - o.rest_z_m)});
-  }
-  o.grasped = grasped;
-}
-
-void Twin::ReportTipLocked(Object& o, double tilt_rad) {
-  if (!o.tipped && tilt_rad > options_.tip_threshold_rad) {
-    o.tipped = true;
-    events_.push_back({d_->time, EventKind::kTipped, o.name, StrFormat("tilt %.3f rad", tilt_rad)});
-  }
-}
-
-void Twin::ReportPushLocked(Object& o, const Eigen::Vector2d& xy, double speed_m_per_s) {
-  // A push is a displacement from where the object last came to rest, while not held.
-  const bool at_rest = speed_m_per_s < options_.rest_speed_m_per_s;
-  if (o.grasped) {
-    o.reference_valid = false;
-  } else if ((!o.reference_valid || o.push_reported) && at_rest) {
-    o.reference_xy = xy;
-    o.reference_valid = true;
-    o.push_reported = false;
-  } else if (o.reference_valid && !o.push_reported &&
-             (xy - o.reference_xy).norm() > options_.push_threshold_m) {
-    o.push_reported = true;
-    events_.push_back({d_->time, EventKind::kPushed, o.name,
-                       StrFormat("moved %.3f m", (xy - o.reference_xy).norm())});
-  }
-}
-
-void Twin::UpdateEventsLocked() {
-  const Contacts c = ScanContactsLocked();
-  ReportCollisionsLocked(c.touching);
-  for (std::size_t i = 0; i < objects_.size(); ++i) {
-    Object& o = objects_[i];
-    if (o.is_static) continue;
-    const double* p = RowOf<3>(d_->xpos, o.body);
-    const double tilt = std::acos(std::clamp(RowOf<9>(d_->xmat, o.body)[8], -1.0, 1.0));
-    const double speed =
-        std::sqrt(d_->qvel[o.dof] * d_->qvel[o.dof] + d_->qvel[o.dof + 1] * d_->qvel[o.dof + 1] +
-                  d_->qvel[o.dof + 2] * d_->qvel[o.dof + 2]);
-    ReportGraspLocked(o, c.right[i] && c.left[i], c.supported[i], p[2]);
-    ReportTipLocked(o, tilt);
-    ReportPushLocked(o, Eigen::Vector2d(p[0], p[1]), speed);
-  }
-}
-
 Twin::Servo* Twin::FindServo(int id) {
   for (Servo& s : servos_) {
     if (s.id == id) return &s;
@@ -569,13 +415,6 @@ std::vector<ObjectState> Twin::Objects() const {
     s.tipped = o.tipped;
     out.push_back(s);
   }
-  return out;
-}
-
-std::vector<TwinEvent> Twin::DrainEvents() {
-  std::lock_guard lock(mutex_);
-  std::vector<TwinEvent> out;
-  out.swap(events_);
   return out;
 }
 
