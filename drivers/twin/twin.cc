@@ -1,4 +1,4 @@
-// The twin's world: MuJoCo loading, the AX-18A servo law, LIDAR rays, ground truth and events.
+// The twin's world: MuJoCo loading, the AX-18A servo law, LIDAR rays, ground truth.
 #include "drivers/twin/twin.h"
 
 #include <mujoco/mujoco.h>
@@ -10,17 +10,18 @@
 #include <limits>
 #include <numbers>
 
+#include "drivers/twin/internal/twin_object.h"
 #include "planner/model/servo_map.h"
 
 namespace armplan::twin {
 namespace {
 
-// Row i of a MuJoCo array of N-vectors (body_pos, xpos, xquat, site_xmat, ...), indexed in
-// ptrdiff_t so the offset never overflows int.
-template <std::ptrdiff_t N, typename T>
-T* RowOf(T* array, int i) {
-  return array + N * i;
-}
+using internal::kArmLink;
+using internal::kFingerLeft;
+using internal::kFingerRight;
+using internal::kObjectRoleBase;
+using internal::kWorld;
+using internal::RowOf;
 
 // mj_loadXML keeps global parser state.
 std::mutex& LoadMutex() {
@@ -28,34 +29,29 @@ std::mutex& LoadMutex() {
   return m;
 }
 
-// What a geom is, for contacts and events.
-enum Role : int { kNone = 0, kArmLink = 1, kFingerRight = 2, kFingerLeft = 3, kWorld = 4 };
-constexpr int kObjectRoleBase = 10;  // role of free object i is kObjectRoleBase + i
-
 constexpr double kRpmToRadPerS = 2 * std::numbers::pi / 60.0;
 constexpr double kRpmPerSpeedUnit = 0.111;  // AX-18A moving speed / present speed unit
 
-}  // namespace
-
-const char* EventKindName(EventKind kind) {
-  switch (kind) {
-    case EventKind::kTipped:
-      return "tipped";
-    case EventKind::kPushed:
-      return "pushed";
-    case EventKind::kGrasped:
-      return "grasped";
-    case EventKind::kReleased:
-      return "released";
-    case EventKind::kDropped:
-      return "dropped";
-    case EventKind::kCollision:
-      return "collision";
-    case EventKind::kUnsafeCommand:
-      return "unsafe_command";
+// mj_loadXML reads files only: hand it the text through a virtual file.
+StatusOr<mjModel*> LoadMjcf(const std::string& mjcf) {
+  std::lock_guard lock(LoadMutex());
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  const char* kName = "armplan_twin.xml";
+  if (mj_makeEmptyFileVFS(vfs.get(), kName, static_cast<int>(mjcf.size())) != 0) {
+    return InternalError("twin: cannot make a MuJoCo virtual file");
   }
-  return "unknown";
+  const int f = mj_findFileVFS(vfs.get(), kName);
+  std::memcpy(vfs->filedata[f], mjcf.data(), mjcf.size());
+  char error[1000] = "";
+  mjModel* m = mj_loadXML(kName, vfs.get(), error, sizeof error);
+  mj_deleteVFS(vfs.get());
+  mj_freeLastXML();  // the parser keeps the last model for mj_saveLastXML; we never save
+  if (!m) return InternalError(std::string("twin: MuJoCo refused the model: ") + error);
+  return m;
 }
+
+}  // namespace
 
 struct Twin::Servo {
   int id = 0;
@@ -69,23 +65,6 @@ struct Twin::Servo {
   bool was_enabled = false;
 };
 
-struct Twin::Object {
-  std::string name;
-  bool is_static = false;
-  int body = -1;
-  int qpos = -1, dof = -1;                                 // free joint addresses (-1 when static)
-  double rest_z_m = 0;                                     // height of the centre when standing
-  Eigen::Vector2d reference_xy = Eigen::Vector2d::Zero();  // where it last came to rest
-  bool reference_valid = true;
-  bool push_reported = false;
-  bool grasped = false;
-  bool tipped = false;
-  // Carried at this velocity (world frame) until the arm first touches it ("conveyor").
-  Eigen::Vector2d carry_m_per_s = Eigen::Vector2d::Zero();
-  bool carried = false;
-  std::array<double, 4> carry_quat{1, 0, 0, 0};  // held while carried
-};
-
 StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo::SceneFile& scene,
                                              const TwinOptions& options) {
   StatusOr<std::string> mjcf = GenerateMjcf(model, scene, options);
@@ -96,103 +75,98 @@ StatusOr<std::unique_ptr<Twin>> Twin::Create(const ArmModel& model, const hokuyo
   t->noise_ = scene.noise;
   t->rng_.seed(scene.noise.seed);
   t->mjcf_ = *mjcf;
-  {
-    // mj_loadXML reads files only: hand it the text through a virtual file.
-    std::lock_guard lock(LoadMutex());
-    auto vfs = std::make_unique<mjVFS>();
-    mj_defaultVFS(vfs.get());
-    const char* kName = "armplan_twin.xml";
-    if (mj_makeEmptyFileVFS(vfs.get(), kName, static_cast<int>(t->mjcf_.size())) != 0) {
-      return InternalError("twin: cannot make a MuJoCo virtual file");
-    }
-    const int f = mj_findFileVFS(vfs.get(), kName);
-    std::memcpy(vfs->filedata[f], t->mjcf_.data(), t->mjcf_.size());
-    char error[1000] = "";
-    t->m_ = mj_loadXML(kName, vfs.get(), error, sizeof error);
-    mj_deleteVFS(vfs.get());
-    mj_freeLastXML();  // the parser keeps the last model for mj_saveLastXML; we never save
-    if (!t->m_) return InternalError(std::string("twin: MuJoCo refused the model: ") + error);
-  }
-  mjModel* m = t->m_;
-  t->d_ = mj_makeData(m);
+  ASSIGN_OR_RETURN(t->m_, LoadMjcf(t->mjcf_));
+  t->d_ = mj_makeData(t->m_);
   if (!t->d_) return InternalError("twin: MuJoCo cannot allocate its data");
+  RETURN_IF_ERROR(t->FindModelAddresses());
+  t->AddServos();
+  t->geom_role_.assign(static_cast<std::size_t>(t->m_->ngeom), kWorld);
+  for (const char* link : {"turntable", "upper_arm", "forearm", "palm"}) {
+    t->geom_role_[static_cast<std::size_t>(mj_name2id(t->m_, mjOBJ_GEOM, link))] = kArmLink;
+  }
+  t->geom_role_[static_cast<std::size_t>(mj_name2id(t->m_, mjOBJ_GEOM, "finger_right"))] =
+      kFingerRight;
+  t->geom_role_[static_cast<std::size_t>(mj_name2id(t->m_, mjOBJ_GEOM, "finger_left"))] =
+      kFingerLeft;
+  t->AddObjects("cylinder", scene.scene.cylinders.size(), &scene.cylinder_physics, 0);
+  t->AddObjects("box", scene.scene.boxes.size(), &scene.box_physics, 0);
+  t->AddObjects("wall", scene.scene.walls.size(), nullptr, scene.wall_height_m);
 
+  // Start at the neutral pose with the servos holding it.
+  if (Status s = t->ResetJoints(model.neutral_rad); !s.ok()) return s;
+  return t;
+}
+
+Status Twin::FindModelAddresses() {
+  const mjModel* m = m_;
   for (std::size_t j = 0; j < kNumJoints; ++j) {
     const int jid = mj_name2id(m, mjOBJ_JOINT, std::string(JointName(j)).c_str());
     if (jid < 0)
       return InternalError("twin: generated model lacks joint " + std::string(JointName(j)));
-    t->joint_qpos_[j] = m->jnt_qposadr[jid];
-    t->joint_dof_[j] = m->jnt_dofadr[jid];
+    joint_qpos_[j] = m->jnt_qposadr[jid];
+    joint_dof_[j] = m->jnt_dofadr[jid];
   }
   const int left = mj_name2id(m, mjOBJ_JOINT, "gripper_left");
-  t->lidar_site_ = mj_name2id(m, mjOBJ_SITE, "lidar");
-  t->lidar_body_ = mj_name2id(m, mjOBJ_BODY, "lidar_housing");
+  lidar_site_ = mj_name2id(m, mjOBJ_SITE, "lidar");
+  lidar_body_ = mj_name2id(m, mjOBJ_BODY, "lidar_housing");
   for (const char* geom :
        {"turntable", "upper_arm", "forearm", "palm", "finger_right", "finger_left"}) {
     if (mj_name2id(m, mjOBJ_GEOM, geom) < 0) {
       return InternalError(std::string("twin: generated model lacks geom ") + geom);
     }
   }
-  if (left < 0 || t->lidar_site_ < 0 || t->lidar_body_ < 0) {
+  if (left < 0 || lidar_site_ < 0 || lidar_body_ < 0) {
     return InternalError("twin: generated model lacks the left finger joint or the LIDAR");
   }
-  t->left_finger_qpos_ = m->jnt_qposadr[left];
-  t->left_finger_dof_ = m->jnt_dofadr[left];
+  left_finger_qpos_ = m->jnt_qposadr[left];
+  left_finger_dof_ = m->jnt_dofadr[left];
+  return OkStatus();
+}
 
+void Twin::AddServos() {
   for (std::size_t j = 0; j < kNumJoints; ++j) {
-    for (const ServoSpec& spec : model.joints[j].servos) {
+    for (const ServoSpec& spec : model_.joints[j].servos) {
       Servo s;
       s.id = spec.id;
       s.joint = j;
       s.spec = spec;
-      s.actuator = mj_name2id(m, mjOBJ_ACTUATOR, ("servo" + std::to_string(spec.id)).c_str());
-      s.temperature_c = options.ambient_temperature_c;
-      t->servos_.push_back(s);
+      s.actuator = mj_name2id(m_, mjOBJ_ACTUATOR, ("servo" + std::to_string(spec.id)).c_str());
+      s.temperature_c = options_.ambient_temperature_c;
+      servos_.push_back(s);
     }
   }
+}
 
-  t->geom_role_.assign(static_cast<std::size_t>(m->ngeom), kWorld);
-  for (const char* link : {"turntable", "upper_arm", "forearm", "palm"}) {
-    t->geom_role_[static_cast<std::size_t>(mj_name2id(m, mjOBJ_GEOM, link))] = kArmLink;
-  }
-  t->geom_role_[static_cast<std::size_t>(mj_name2id(m, mjOBJ_GEOM, "finger_right"))] = kFingerRight;
-  t->geom_role_[static_cast<std::size_t>(mj_name2id(m, mjOBJ_GEOM, "finger_left"))] = kFingerLeft;
-  auto add_objects = [&](const char* prefix, std::size_t n,
-                         const std::vector<hokuyo::ObjectPhysics>* physics, double wall_h) {
-    for (std::size_t i = 0; i < n; ++i) {
-      Object o;
-      o.name = prefix + std::to_string(i);
-      o.is_static = physics ? (*physics)[i].is_static : true;
-      o.body = mj_name2id(m, mjOBJ_BODY, o.name.c_str());
-      const double h = physics ? (*physics)[i].height_m : wall_h;
-      o.rest_z_m = model.collision.ground_z_m + h / 2;
-      if (!o.is_static) {
-        const int jnt = m->body_jntadr[o.body];
-        o.qpos = m->jnt_qposadr[jnt];
-        o.dof = m->jnt_dofadr[jnt];
-        const int geom = mj_name2id(m, mjOBJ_GEOM, o.name.c_str());
-        t->geom_role_[static_cast<std::size_t>(geom)] =
-            kObjectRoleBase + static_cast<int>(t->objects_.size());
-      }
-      const mjtNum* body_pos = RowOf<3>(m->body_pos, o.body);
-      o.reference_xy = Eigen::Vector2d(body_pos[0], body_pos[1]);
-      if (physics && !o.is_static) {
-        // Scene frame (LIDAR) to the world (arm base) frame: a rotation by the mount's yaw.
-        const double c = std::cos(model.lidar_mount.yaw_rad), s = std::sin(model.lidar_mount.yaw_rad);
-        const double vx = (*physics)[i].velocity_x_m_per_s, vy = (*physics)[i].velocity_y_m_per_s;
-        o.carry_m_per_s = Eigen::Vector2d(c * vx - s * vy, s * vx + c * vy);
-        o.carried = o.carry_m_per_s.squaredNorm() > 0;
-      }
-      t->objects_.push_back(o);
+void Twin::AddObjects(const char* prefix, std::size_t n,
+                      const std::vector<hokuyo::ObjectPhysics>* physics, double wall_h) {
+  const mjModel* m = m_;
+  for (std::size_t i = 0; i < n; ++i) {
+    Object o;
+    o.name = prefix + std::to_string(i);
+    o.is_static = physics ? (*physics)[i].is_static : true;
+    o.body = mj_name2id(m, mjOBJ_BODY, o.name.c_str());
+    const double h = physics ? (*physics)[i].height_m : wall_h;
+    o.rest_z_m = model_.collision.ground_z_m + h / 2;
+    if (!o.is_static) {
+      const int jnt = m->body_jntadr[o.body];
+      o.qpos = m->jnt_qposadr[jnt];
+      o.dof = m->jnt_dofadr[jnt];
+      const int geom = mj_name2id(m, mjOBJ_GEOM, o.name.c_str());
+      geom_role_[static_cast<std::size_t>(geom)] =
+          kObjectRoleBase + static_cast<int>(objects_.size());
     }
-  };
-  add_objects("cylinder", scene.scene.cylinders.size(), &scene.cylinder_physics, 0);
-  add_objects("box", scene.scene.boxes.size(), &scene.box_physics, 0);
-  add_objects("wall", scene.scene.walls.size(), nullptr, scene.wall_height_m);
-
-  // Start at the neutral pose with the servos holding it.
-  if (Status s = t->ResetJoints(model.neutral_rad); !s.ok()) return s;
-  return t;
+    const mjtNum* body_pos = RowOf<3>(m->body_pos, o.body);
+    o.reference_xy = Eigen::Vector2d(body_pos[0], body_pos[1]);
+    if (physics && !o.is_static) {
+      // Scene frame (LIDAR) to the world (arm base) frame: a rotation by the mount's yaw.
+      const double c = std::cos(model_.lidar_mount.yaw_rad),
+                   s = std::sin(model_.lidar_mount.yaw_rad);
+      const double vx = (*physics)[i].velocity_x_m_per_s, vy = (*physics)[i].velocity_y_m_per_s;
+      o.carry_m_per_s = Eigen::Vector2d(c * vx - s * vy, s * vx + c * vy);
+      o.carried = o.carry_m_per_s.squaredNorm() > 0;
+    }
+    objects_.push_back(o);
+  }
 }
 
 Twin::~Twin() {
@@ -273,91 +247,6 @@ void Twin::ApplyServoLawLocked() {
     const double steady_c =
         options_.ambient_temperature_c + options_.thermal_resistance_k_per_w * power_w;
     s.temperature_c += (steady_c - s.temperature_c) * dt / options_.thermal_time_constant_s;
-  }
-}
-
-void Twin::UpdateEventsLocked() {
-  const double now = d_->time;
-  std::vector<char> right(objects_.size(), 0), left(objects_.size(), 0),
-      supported(objects_.size(), 0);
-  std::vector<std::pair<int, int>> touching;
-  for (int i = 0; i < d_->ncon; ++i) {
-    const mjContact& con = d_->contact[i];
-    int g1 = con.geom1, g2 = con.geom2;
-    int r1 = geom_role_[static_cast<std::size_t>(g1)],
-        r2 = geom_role_[static_cast<std::size_t>(g2)];
-    if (r1 > r2) std::swap(r1, r2), std::swap(g1, g2);
-    if (r2 >= kObjectRoleBase) {
-      const std::size_t obj = static_cast<std::size_t>(r2 - kObjectRoleBase);
-      if (r1 == kFingerRight) right[obj] = 1;
-      if (r1 == kFingerLeft) left[obj] = 1;
-      if (r1 == kWorld || r1 >= kObjectRoleBase) supported[obj] = 1;
-      if (r1 >= kObjectRoleBase) supported[static_cast<std::size_t>(r1 - kObjectRoleBase)] = 1;
-      if (r1 == kArmLink) touching.emplace_back(g1, g2);
-      // The arm's first touch takes a carried object off its conveyor.
-      if (r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) objects_[obj].carried = false;
-    } else if ((r1 == kArmLink || r1 == kFingerRight || r1 == kFingerLeft) && r2 == kWorld) {
-      touching.emplace_back(g1, g2);
-    }
-  }
-  // A contact that flickers (a finger resting on the ground) is one collision: a pair is
-  // reported again only after it has been apart for kCollisionGapS.
-  constexpr double kCollisionGapS = 0.2;
-  for (const auto& p : touching) {
-    auto it = std::find_if(touching_.begin(), touching_.end(),
-                           [&](const auto& seen) { return seen.first == p; });
-    if (it == touching_.end() || now - it->second > kCollisionGapS) {
-      const char* a = mj_id2name(m_, mjOBJ_GEOM, p.first);
-      const char* b = mj_id2name(m_, mjOBJ_GEOM, p.second);
-      events_.push_back({now, EventKind::kCollision, a ? a : "?",
-                         std::string(a ? a : "?") + " - " + (b ? b : "?")});
-    }
-    if (it == touching_.end()) {
-      touching_.emplace_back(p, now);
-    } else {
-      it->second = now;
-    }
-  }
-
-  for (std::size_t i = 0; i < objects_.size(); ++i) {
-    Object& o = objects_[i];
-    if (o.is_static) continue;
-    const double* p = RowOf<3>(d_->xpos, o.body);
-    const double tilt = std::acos(std::clamp(RowOf<9>(d_->xmat, o.body)[8], -1.0, 1.0));
-    const double speed =
-        std::sqrt(d_->qvel[o.dof] * d_->qvel[o.dof] + d_->qvel[o.dof + 1] * d_->qvel[o.dof + 1] +
-                  d_->qvel[o.dof + 2] * d_->qvel[o.dof + 2]);
-    const Eigen::Vector2d xy(p[0], p[1]);
-    const bool grasped = right[i] && left[i];
-    if (grasped && !o.grasped) events_.push_back({now, EventKind::kGrasped, o.name, ""});
-    if (!grasped && o.grasped) {
-      const bool in_air = !supported[i];
-      char z[64];
-      std::snprintf(z, sizeof z, "centre %.3f m above its standing height", p[2] - o.rest_z_m);
-      events_.push_back({now, in_air ? EventKind::kDropped : EventKind::kReleased, o.name, z});
-    }
-    o.grasped = grasped;
-    if (!o.tipped && tilt > options_.tip_threshold_rad) {
-      o.tipped = true;
-      char d[64];
-      std::snprintf(d, sizeof d, "tilt %.3f rad", tilt);
-      events_.push_back({now, EventKind::kTipped, o.name, d});
-    }
-    // A push is a displacement from where the object last came to rest, while not held.
-    const bool at_rest = speed < options_.rest_speed_m_per_s;
-    if (grasped) {
-      o.reference_valid = false;
-    } else if ((!o.reference_valid || o.push_reported) && at_rest) {
-      o.reference_xy = xy;
-      o.reference_valid = true;
-      o.push_reported = false;
-    } else if (o.reference_valid && !o.push_reported &&
-               (xy - o.reference_xy).norm() > options_.push_threshold_m) {
-      o.push_reported = true;
-      char d[64];
-      std::snprintf(d, sizeof d, "moved %.3f m", (xy - o.reference_xy).norm());
-      events_.push_back({now, EventKind::kPushed, o.name, d});
-    }
   }
 }
 
@@ -526,13 +415,6 @@ std::vector<ObjectState> Twin::Objects() const {
     s.tipped = o.tipped;
     out.push_back(s);
   }
-  return out;
-}
-
-std::vector<TwinEvent> Twin::DrainEvents() {
-  std::lock_guard lock(mutex_);
-  std::vector<TwinEvent> out;
-  out.swap(events_);
   return out;
 }
 
