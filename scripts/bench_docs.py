@@ -276,11 +276,29 @@ def faults_table(data):
     return "\n".join(lines)
 
 
+def binary_table(binary):
+    """A generator of one binary's figures: when and where they were measured, then each metric."""
+    def table(data):
+        run = data.get("binaries", {}).get(binary, {})
+        if not run.get("measured"):
+            return f"`{binary}`: {run.get('why', NOT_MEASURED)}."
+        lines = [f"`{binary}` at {when(run)}, {run['machine']['cores']} cores, "
+                 f"{fmt(run['wall_s'])} s{' (--quick)' if run.get('quick') else ''}:", "",
+                 "| metric | value | unit | what |", "|---|---:|---|---|"]
+        for name, m in data.get("metrics", {}).items():
+            if m["binary"] == binary:
+                lines.append(f"| `{name}` | {fmt(m['value'])} | {m['unit']} | {m['description']} |")
+        return "\n".join(lines)
+    return table
+
+
 # doc file -> {section name: generator}
 SECTIONS = {
     "PERFORMANCE.md": {"targets": targets_table},
     "BENCHMARKS.md": {"runs": runs_table, "metrics": metrics_table},
     "FAULTS.md": {"last-run": faults_table},
+    "GRAB.md": {"grab-figures": binary_table("armplan_bench_grab")},
+    "MOTION.md": {"plan-figures": binary_table("armplan_bench_plan")},
 }
 
 
