@@ -166,22 +166,24 @@ StatusOr<dynamixel::ArmFeedback> GrabController::ReadNow() {
   return fb;
 }
 
+Status GrabController::ReadStart(Run& run) {
+  StatusOr<dynamixel::ArmFeedback> fb = ReadNow();
+  if (!fb.ok()) return UnavailableError("servos: " + fb.status().message());
+  run.joints_rad = fb->joints_rad;
+  return OkStatus();
+}
+
 StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const EventSink& sink) {
   std::string why;
   if (!TryBegin(&why, /*need_homed=*/true)) return FailedPreconditionError(why);
-  struct Ender {
-    GrabController* c;
-    ~Ender() { c->End(); }
-  } ender{this};
+  MotionGuard guard{this};
   Run run;
   run.sink = sink;
   run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
   run.place_m = request.place_m;
   run.max_grip_attempts =
       request.max_grip_attempts > 0 ? request.max_grip_attempts : options_.max_grip_attempts;
-  StatusOr<dynamixel::ArmFeedback> fb = ReadNow();
-  if (!fb.ok()) return UnavailableError("servos: " + fb.status().message());
-  run.joints_rad = fb->joints_rad;
+  RETURN_IF_ERROR(ReadStart(run));
   // Refusals happen here, before anything moves.
   if (Status s = ResolveTarget(request, run); !s.ok()) return s;
 
@@ -315,19 +317,14 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
 StatusOr<GrabResult> GrabController::Home(const EventSink& sink) {
   std::string why;
   if (!TryBegin(&why, /*need_homed=*/false)) return FailedPreconditionError(why);
-  struct Ender {
-    GrabController* c;
-    ~Ender() { c->End(); }
-  } ender{this};
+  MotionGuard guard{this};
   Run run;
   run.sink = sink;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     run.state = snapshot_.state;
   }
-  StatusOr<dynamixel::ArmFeedback> fb = ReadNow();
-  if (!fb.ok()) return UnavailableError("servos: " + fb.status().message());
-  run.joints_rad = fb->joints_rad;
+  RETURN_IF_ERROR(ReadStart(run));
   // Torque may be off: at power-up, or after a Stop that disabled it.
   if (Status s = io_.SetTorqueEnabled(true); !s.ok()) {
     return UnavailableError("servos: torque enable failed: " + s.message());

@@ -196,6 +196,13 @@ class GrabController {
   // grab_controller.cc: bookkeeping, and the helpers every state uses.
   bool TryBegin(std::string* why_not, bool need_homed);
   void End();
+  // Ends the motion TryBegin claimed when the Grab or Home returns, however it returns.
+  struct MotionGuard {
+    GrabController* controller;
+    ~MotionGuard() { controller->End(); }
+  };
+  // The arm's joints into run before the motion starts; UNAVAILABLE when the servos do not answer.
+  Status ReadStart(Run& run);
   void Emit(Run& run, const Transition& t);
   void Observe(const dynamixel::ArmFeedback& fb);
   StatusOr<dynamixel::ArmFeedback> ReadNow();
