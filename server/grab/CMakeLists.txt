@@ -6,6 +6,8 @@ add_library(armplan_grab
   grab_controller.cc
   grab_states.cc
   grab_target.cc
+  grip.cc
+  grip_tuning.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)
 target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})

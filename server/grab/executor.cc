@@ -290,6 +290,18 @@ ExecutionResult TrajectoryExecutor::Execute(const motion::JointTrajectory& traje
 GripperCloseResult TrajectoryExecutor::MoveGripper(
     const ArmJoints& arm_rad, double gripper_rad, int moving_speed_units, bool stop_on_load,
     const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle) {
+  GripperMotion motion;
+  motion.goal_rad = gripper_rad;
+  motion.moving_speed_units = moving_speed_units;
+  motion.stop_load = stop_on_load ? options_.gripper_load_threshold : 0;
+  return MoveGripperUntil(arm_rad, motion, on_cycle);
+}
+
+GripperCloseResult TrajectoryExecutor::MoveGripperUntil(
+    const ArmJoints& arm_rad, const GripperMotion& motion,
+    const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle) {
+  const double gripper_rad = motion.goal_rad;
+  const int moving_speed_units = motion.moving_speed_units;
   GripperCloseResult out;
   ExecutionResult& result = out.execution;
   const JointVector goal = WithGripper(arm_rad, gripper_rad);
@@ -313,6 +325,10 @@ GripperCloseResult TrajectoryExecutor::MoveGripper(
   if (!SendChecked(goal, speeds, &result)) return out;
   const double start_s = clock_.NowS();
   double next_s = start_s;
+  // The stall window's angles, oldest first (stop_on_stall).
+  const std::size_t window = static_cast<std::size_t>(
+      std::max(1.0, std::ceil(motion.stall_window_s / options_.control_period_s - 1e-9)));
+  std::vector<double> recent_rad;
   for (;;) {
     next_s += options_.control_period_s;
     if (!SleepUntilOrStop(next_s)) {
@@ -328,7 +344,8 @@ GripperCloseResult TrajectoryExecutor::MoveGripper(
     }
     out.gripper_rad = at_rad;
     out.load = load;
-    if (stop_on_load && load * pushing_sign >= options_.gripper_load_threshold) {
+    out.peak_load = std::max(out.peak_load, load * pushing_sign);
+    if (motion.stop_load > 0 && load * pushing_sign >= motion.stop_load) {
       // Hold a little past here: enough to keep the grip, not enough to crush or tip it.
       JointVector hold = goal;
       const double closing = gripper_rad < start_rad ? -1.0 : 1.0;
@@ -344,13 +361,26 @@ GripperCloseResult TrajectoryExecutor::MoveGripper(
       result.code = ExecutionCode::kFinished;
       return out;
     }
+    recent_rad.push_back(at_rad);
+    if (recent_rad.size() > window + 1) recent_rad.erase(recent_rad.begin());
+    if (motion.stop_on_stall && recent_rad.size() == window + 1 &&
+        std::abs(recent_rad.back() - recent_rad.front()) < motion.stall_rad) {
+      // Stopped on something: hold here, so the motor stops pushing.
+      JointVector hold = goal;
+      hold[kGripper] = std::clamp(at_rad, gripper.min_rad, gripper.max_rad);
+      out.hold_rad = hold[kGripper];
+      if (!SendChecked(hold, speeds, &result)) return out;
+      out.stalled = true;
+      result.code = ExecutionCode::kFinished;
+      return out;
+    }
     if (clock_.NowS() - start_s > options_.gripper_close_timeout_s) {
       result.code = ExecutionCode::kTrackingError;
       result.message = StrFormat(
           "gripper did not reach %.3f rad within %.1f s: at %.3f rad, load "
           "%d; expected load %d or the goal",
           gripper_rad, options_.gripper_close_timeout_s, at_rad, load,
-          options_.gripper_load_threshold);
+          motion.stop_load > 0 ? motion.stop_load : options_.gripper_load_threshold);
       return out;
     }
   }

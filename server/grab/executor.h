@@ -92,6 +92,22 @@ struct GripperCloseResult {
   //! so the motor keeps pressing [rad]. Later motions should keep this goal.
   double hold_rad = 0;
   int load = 0;               //!< Signed present load of the gripper servo there.
+  bool stalled = false;       //!< GripperMotion::stop_on_stall ended it: the jaws met something.
+  int peak_load = 0;          //!< Largest load toward the goal over the motion.
+};
+
+//! A gripper motion for MoveGripperUntil: where to, how fast, and what ends it short of there.
+struct GripperMotion {
+  double goal_rad = 0;         //!< [rad]
+  int moving_speed_units = 0;  //!< AX-18A units (0.111 rpm).
+  //! > 0: stop once the load toward the goal reaches this, then hold gripper_squeeze_rad past.
+  int stop_load = 0;
+  //! Stop once the jaws moved less than stall_rad over the last stall_window_s while short of
+  //! the goal, holding where they are (grip tuning: the jaws met the object, whatever the load).
+  bool stop_on_stall = false;
+  //! 3 cycles at 20 ms: a close at 100 units covers 0.07 rad in that time, 7x stall_rad [s].
+  double stall_window_s = 0.06;
+  double stall_rad = 0.01;  //!< ~2 ticks: read-back noise is one [rad].
 };
 
 class TrajectoryExecutor {
@@ -109,6 +125,10 @@ class TrajectoryExecutor {
   GripperCloseResult MoveGripper(const ArmJoints& arm_rad, double gripper_rad,
                                  int moving_speed_units, bool stop_on_load,
                                  const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
+  //! The general form of MoveGripper: the goal, speed and stop conditions of motion.
+  GripperCloseResult MoveGripperUntil(
+      const ArmJoints& arm_rad, const GripperMotion& motion,
+      const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
   //! Closes the gripper toward its closed limit until the load threshold (seed §3.1).
   GripperCloseResult CloseGripper(const ArmJoints& arm_rad,
                                   const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});

@@ -86,12 +86,12 @@ GrabController::GrabController(const ArmModel& model, ServoIo& io, ScanSource* s
 
 GrabController::~GrabController() = default;
 
-bool GrabController::TryBegin(std::string* why_not, bool need_homed) {
+bool GrabController::TryBegin(std::string* why_not, bool need_homed, const char* what) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (busy_) {
-    *why_not = std::string("a motion is already running (state ") +
-               GrabStateName(snapshot_.state) + "): expected no grab or home in progress; Stop it "
-               "or wait for its end";
+    *why_not = std::string("a motion is already running (state ") + GrabStateName(snapshot_.state) +
+               "): " + running_ +
+               "; expected no grab, home or grip in progress; Stop it or wait for its end";
     return false;
   }
   if (need_homed && !homed_) {
@@ -101,6 +101,7 @@ bool GrabController::TryBegin(std::string* why_not, bool need_homed) {
     return false;
   }
   busy_ = true;
+  running_ = what;
   stop_requested_ = false;
   executor_.ClearStop();
   return true;
@@ -329,6 +330,10 @@ StatusOr<GrabResult> GrabController::Home(const EventSink& sink) {
   if (Status s = io_.SetTorqueEnabled(true); !s.ok()) {
     return UnavailableError("servos: torque enable failed: " + s.message());
   }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    torque_off_ = false;
+  }
   Emit(run, {GrabState::kNeutral, "home_requested", "moving to the neutral pose"});
   Transition end = GoNeutral(run).value_or(Transition{GrabState::kNeutral, "at_neutral", "homed",
                                                       /*final=*/true, GrabOutcome::kSucceeded});
@@ -359,6 +364,7 @@ Status GrabController::Place(const Eigen::Vector3d& place_m) {
 
 Status GrabController::Stop(StopMode mode) {
   std::unique_lock<std::mutex> lock(mutex_);
+  if (mode == StopMode::kDisableTorque) torque_off_ = true;
   if (busy_) {
     stop_requested_ = true;
     executor_.RequestStop(mode);

@@ -31,6 +31,7 @@
 #include "planner/perception/target_tracker.h"
 #include "server/grab/clock.h"
 #include "server/grab/executor.h"
+#include "server/grab/gripper_command.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
 
@@ -173,6 +174,12 @@ class GrabController {
   Status Place(const Eigen::Vector3d& place_m);
   //! Preempts the running motion within one control cycle; idle, it applies the mode at once.
   Status Stop(StopMode mode);
+  //! The gripper alone (grip.cc), the arm held at its present joints; samples to sink every
+  //! cycle. Refused before anything moves: FAILED_PRECONDITION while another motion runs or
+  //! with the torque off (a Stop that disabled it: Home first), INVALID_ARGUMENT for a threshold
+  //! outside [0, 1023] or an opening outside the gripper's limits, UNAVAILABLE when the servos do
+  //! not answer. Needs no Home. A device fault ends it kFaulted and leaves the controller in FAULT.
+  StatusOr<GripResult> OperateGripper(const GripRequest& request, const GripSampleSink& sink);
 
   //! The latest state; reads the servos itself when no motion is running. Callers at once share
   //! one read: a caller that arrives while another's read runs waits for that read and takes
@@ -194,7 +201,8 @@ class GrabController {
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
 
   // grab_controller.cc: bookkeeping, and the helpers every state uses.
-  bool TryBegin(std::string* why_not, bool need_homed);
+  // what: the motion, for the refusal of the next one while it runs.
+  bool TryBegin(std::string* why_not, bool need_homed, const char* what = "a grab or home");
   void End();
   // Ends the motion TryBegin claimed when the Grab or Home returns, however it returns.
   struct MotionGuard {
@@ -268,6 +276,8 @@ class GrabController {
   bool homed_ = false;
   bool waiting_for_place_ = false;
   bool stop_requested_ = false;
+  const char* running_ = "";  // TryBegin's what, while busy_
+  bool torque_off_ = false;   // a Stop disabled it; Home turns it on again
   std::optional<Eigen::Vector3d> place_given_m_;
   ArmSnapshot snapshot_;
 };

@@ -25,6 +25,9 @@
 namespace grpc {
 class HealthCheckServiceInterface;
 }
+namespace armplan::grab {
+class GrabController;
+}
 
 namespace armplan::rpc {
 
@@ -65,6 +68,12 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
                                  v1::HomeResponse* response) override;
   grpc::ServerWriteReactor<v1::ArmState>* WatchState(grpc::CallbackServerContext* ctx,
                                                      const v1::WatchStateRequest* request) override;
+  // Grip RPCs (grip_rpcs.cc).
+  grpc::ServerWriteReactor<v1::GripEvent>* Grip(grpc::CallbackServerContext* ctx,
+                                                const v1::GripRequest* request) override;
+  grpc::ServerUnaryReactor* SuggestGripThreshold(
+      grpc::CallbackServerContext* ctx, const v1::SuggestGripThresholdRequest* request,
+      v1::SuggestGripThresholdResponse* response) override;
   // Sim-only RPCs (sim_rpcs.cc).
   grpc::ServerUnaryReactor* GetSimTruth(grpc::CallbackServerContext* ctx,
                                         const v1::GetSimTruthRequest* request,
@@ -147,6 +156,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   kinematics::IkRequest RefinementRequest(const v1::ComputeIkRequest& request,
                                           const IkOptions& options, double time_budget_s) const;
   Status CheckRefinementOptions(const v1::IkRefinementOptions& options, int batch_index) const;
+  // The grab controller behind the motion RPCs; null without servos (grab_rpcs.cc).
+  grab::GrabController* Controller() const;
   // One scan from the live LIDAR: FAILED_PRECONDITION without one, UNAVAILABLE when it fails.
   StatusOr<perception::LaserScan> LiveScan() const;
 

@@ -191,5 +191,43 @@ TEST_F(ExecutorTest, CloseGripperStopsOnLoadOrClosesFullyOnNothing) {
               exec.options().gripper_closed_tolerance_rad);
 }
 
+// Grip tuning's close: no threshold; it ends where the jaws stall on the object (holding there,
+// not squeezing) or at the closed limit on nothing.
+TEST_F(ExecutorTest, AMeasuringCloseStopsWhereTheJawsStallOrAtTheClosedLimit) {
+  TrajectoryExecutor exec(model_, *io_, clock_, {});
+  const ArmJoints arm = Present();
+  const auto& spec = model_.joint(Joint::kGripper).servos.front();
+  const double closed_rad = model_.joint(Joint::kGripper).min_rad;
+  GripperMotion measure;
+  measure.goal_rad = closed_rad;
+  measure.moving_speed_units = exec.options().gripper_moving_speed_units;
+  measure.stop_on_stall = true;
+  ASSERT_EQ(exec.MoveGripper(arm, 0.8, 300, false).execution.code, ExecutionCode::kFinished);
+  PutObjectInGripper(JointToTicksExact(model_.servo, spec, 0.3));
+  const GripperCloseResult contact = exec.MoveGripperUntil(arm, measure);
+  ASSERT_EQ(contact.execution.code, ExecutionCode::kFinished) << contact.execution.message;
+  EXPECT_TRUE(contact.stalled);
+  EXPECT_FALSE(contact.load_reached);
+  EXPECT_LT(contact.gripper_rad, 0.3);
+  EXPECT_GT(contact.gripper_rad, 0.3 - 25 * model_.servo.rad_per_tick());
+  EXPECT_GT(contact.peak_load, 0);  // toward closed, whatever the servo's sign
+  EXPECT_NEAR(contact.hold_rad, contact.gripper_rad, 1e-9);  // holds, does not press on
+  EXPECT_NEAR(TableValue(spec.id, 30, 2), JointToTicksExact(model_.servo, spec, contact.hold_rad),
+              2);
+
+  ASSERT_TRUE(emulator_
+                  ->WithPlant(spec.id,
+                              [](dynamixel::Plant& p) {
+                                static_cast<dynamixel::FirstOrderPlant&>(p).SetExternalTorque({});
+                              })
+                  .ok());
+  ASSERT_EQ(exec.MoveGripper(arm, 0.8, 300, false).execution.code, ExecutionCode::kFinished);
+  const GripperCloseResult air = exec.MoveGripperUntil(arm, measure);
+  ASSERT_EQ(air.execution.code, ExecutionCode::kFinished) << air.execution.message;
+  EXPECT_FALSE(air.stalled);
+  EXPECT_NEAR(air.gripper_rad, closed_rad, exec.options().gripper_closed_tolerance_rad);
+  EXPECT_LT(air.peak_load, contact.peak_load);
+}
+
 }  // namespace
 }  // namespace armplan::grab

@@ -425,5 +425,66 @@ TEST_F(GrabControllerTest, ATargetThatMovesDuringTheApproachIsTrackedAndReplanne
   }
 }
 
+GripRequest Action(GripAction action) {
+  GripRequest r;
+  r.action = action;
+  return r;
+}
+
+// The gripper alone (Grip): no Home needed; a close on an object holds it; a Grab asked for
+// while it runs is refused naming it; with the torque off it is refused until Home.
+TEST_F(GrabControllerTest, TheGripperAloneHoldsAnObjectAndExcludesAGrabWhileItRuns) {
+  MakeController();
+  StatusOr<GripResult> open = controller_->OperateGripper(Action(GripAction::kOpen), {});
+  ASSERT_TRUE(open.ok()) << open.status().ToString();
+  EXPECT_EQ(open->outcome, GripOutcome::kOpened) << open->message;
+  ObjectOfTargetWidth();
+  std::vector<GripSample> samples;
+  std::string grab_refusal;
+  StatusOr<GripResult> held =
+      controller_->OperateGripper(Action(GripAction::kClose), [&](const GripSample& s) {
+        samples.push_back(s);
+        if (samples.size() != 2) return;
+        std::thread other([&] {  // another caller, as from another RPC
+          StatusOr<GrabResult> g = controller_->Grab(GrabRequest::Nearest(), {});
+          grab_refusal = g.ok() ? "not refused" : g.status().ToString();
+        });
+        other.join();
+      });
+  ASSERT_TRUE(held.ok()) << held.status().ToString();
+  EXPECT_EQ(held->outcome, GripOutcome::kHolding) << held->message;
+  EXPECT_GE(held->load_toward_goal, controller_->options().executor.gripper_load_threshold);
+  EXPECT_EQ(held->load_threshold, controller_->options().executor.gripper_load_threshold);
+  EXPECT_NE(grab_refusal.find("FAILED_PRECONDITION"), std::string::npos) << grab_refusal;
+  EXPECT_NE(grab_refusal.find("a grip close"), std::string::npos) << grab_refusal;
+  ASSERT_GE(samples.size(), 3u);
+  EXPECT_GT(samples.front().gripper_rad, held->gripper_rad);  // closing
+  EXPECT_EQ(samples.back().load_toward_goal, held->load_toward_goal);
+
+  ASSERT_TRUE(controller_->Stop(StopMode::kDisableTorque).ok());
+  StatusOr<GripResult> limp = controller_->OperateGripper(Action(GripAction::kOpen), {});
+  ASSERT_FALSE(limp.ok());
+  EXPECT_EQ(limp.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(limp.status().message().find("torque is off"), std::string::npos);
+  HomeArm();
+  open = controller_->OperateGripper(Action(GripAction::kOpen), {});
+  ASSERT_TRUE(open.ok()) << open.status().ToString();
+  EXPECT_EQ(open->outcome, GripOutcome::kOpened) << open->message;
+}
+
+TEST_F(GrabControllerTest, GripRefusesAThresholdOrAnOpeningOutOfRange) {
+  MakeController();
+  GripRequest bad;
+  bad.load_threshold = 1024;
+  StatusOr<GripResult> r = controller_->OperateGripper(bad, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  bad = Action(GripAction::kOpen);
+  bad.open_gripper_rad = 2.0;
+  r = controller_->OperateGripper(bad, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace armplan::grab
