@@ -24,6 +24,9 @@
                                   sim mode: inject a device fault (docs/FAULTS.md), e.g.
                                   `fault disconnect --servo 6`, `fault lidar-garble --count 2`
       stop [--mode hold|disable-torque]
+      grip open [--jaw M] | close [--threshold N]   the gripper alone (hand-off)
+      grip tune [--runs N] [--air-only|--object-only] [--yes] [--save-runs F] [--load-runs F]
+                [--write BUS.yaml] [--plot PNG]   measure the load threshold (docs/GRAB.md)
       watch [--rate HZ] [--count N]   joints, servo status, state and target
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
@@ -39,7 +42,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from armplan import printers
+from armplan import grip_cli, printers
 from armplan._generated import pb
 from armplan.client import (SIM_FAULTS, ArmPlannerClient, ArmplanError, read_token_file,
                             scan_from_json)
@@ -480,6 +483,9 @@ def _watch(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
         if args.count and n >= args.count:
             break
     return 0
+
+
+grip_cli.register(command, UsageError)  # armctl grip open|close|tune
 
 
 def _parser() -> argparse.ArgumentParser:

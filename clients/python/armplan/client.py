@@ -72,6 +72,8 @@ def _wrap(fn: Callable[Params, Result]) -> Callable[Params, Result]:
     return call
 
 
+GRIP_ACTIONS = {"open": pb.GRIP_ACTION_OPEN, "close": pb.GRIP_ACTION_CLOSE,
+                "measure": pb.GRIP_ACTION_MEASURE}
 STOP_MODES = {"default": pb.STOP_MODE_UNSPECIFIED, "hold": pb.STOP_MODE_HOLD,
               "disable-torque": pb.STOP_MODE_DISABLE_TORQUE}
 
@@ -142,6 +144,41 @@ class MotionMixin:
         """Yields ArmState messages at rate_hz until the caller stops iterating."""
         return _Stream(self._rpc.WatchState(pb.WatchStateRequest(rate_hz=rate_hz),
                                              timeout=timeout_s))
+
+    def grip(self, action: str, load_threshold: int | None = None,
+             jaw_opening_m: float | None = None, timeout_s: float = 60.0) -> _Stream[pb.GripEvent]:
+        """The gripper alone (docs/GRAB.md "Tuning the grip"): action "open", "close" or
+        "measure". Yields GripEvent messages, a sample per control cycle, the last one the
+        result. Refusals (FAILED_PRECONDITION while a grab runs, ...) raise ArmplanError."""
+        if action not in GRIP_ACTIONS:
+            raise ValueError(f"action: expected one of {sorted(GRIP_ACTIONS)}, got {action!r}")
+        req = pb.GripRequest(action=GRIP_ACTIONS[action])
+        if load_threshold is not None:
+            req.load_threshold = int(load_threshold)
+        if jaw_opening_m is not None:
+            req.jaw_opening_m = float(jaw_opening_m)
+        return _Stream(self._rpc.Grip(req, timeout=timeout_s))
+
+    def grip_run(self, action: str, **kwargs: Any) -> tuple[list[pb.GripSample], pb.GripResult]:
+        """grip() to its end: the samples and the result."""
+        samples, result = [], None
+        for e in self.grip(action, **kwargs):
+            if e.HasField("sample"):
+                samples.append(e.sample)
+            else:
+                result = e.result
+        if result is None:
+            raise ArmplanError("UNKNOWN", "the grip stream ended without a result")
+        return samples, result
+
+    @_wrap
+    def suggest_grip_threshold(self, air_peak_loads: Iterable[int],
+                               object_contact_loads: Iterable[int]
+                               ) -> pb.SuggestGripThresholdResponse:
+        return self._rpc.SuggestGripThreshold(
+            pb.SuggestGripThresholdRequest(air_peak_loads=[int(v) for v in air_peak_loads],
+                                           object_contact_loads=[int(v) for v in object_contact_loads]),
+            timeout=self.timeout_s)
 
 
 SIM_FAULTS = {"disconnect": pb.SIM_FAULT_KIND_SERVO_DISCONNECT, "reconnect": pb.SIM_FAULT_KIND_SERVO_RECONNECT,

@@ -96,3 +96,31 @@ def plot_trajectory(response: pb.MotionPlanResponse, model: pb.ArmModel, path: s
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_grip_tuning(runs: list[dict], path: str) -> None:
+    """Gripper load toward closed against the finger angle for every tuning run (armctl grip
+    tune): closes on air in blue, on the object in red, each run's counted value marked."""
+    fig, ax = plt.subplots(figsize=(8, 5))
+    labelled = set()
+    for r in runs:
+        color = "tab:blue" if r["kind"] == "air" else "tab:red"
+        label = None if r["kind"] in labelled else (
+            "on air (peak marked)" if r["kind"] == "air" else "on the object (contact marked)")
+        labelled.add(r["kind"])
+        angles = [s[1] for s in r.get("samples", [])]
+        loads = [s[2] for s in r.get("samples", [])]
+        ls = ":" if "excluded" in r else "-"
+        ax.plot(angles, loads, ls, color=color, lw=1, label=label)
+        if angles and "excluded" not in r:
+            k = loads.index(max(loads)) if r["kind"] == "air" else len(loads) - 1
+            ax.plot(angles[k], r["value"], "o", color=color, ms=4)
+    ax.invert_xaxis()  # closing runs left to right
+    ax.set_xlabel("gripper angle [rad] (closing to the right)")
+    ax.set_ylabel("load toward closed [0.1 % of stall]")
+    ax.set_title("grip tuning: gripper load against angle")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
