@@ -81,6 +81,12 @@ def test_close_on_air_closes_fully_streams_samples_and_holds_nothing(sim):
     truth = sim.sim_truth()
     assert abs(truth.joints_rad[4] - lo) < 0.04, list(truth.joints_rad)
     assert not cylinder(truth).grasped
+    # Interactive: the tune asks before the air runs and waits for Enter.
+    r = subprocess.run([*ARMCTL, "--server", sim.address, "grip", "tune", "--air-only", "--runs",
+                        "1"], input="\n", capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "take everything out of the jaws. Press Enter when ready." in r.stdout, r.stdout
+    assert "air run 1/1: CLOSED_ON_AIR" in r.stdout, r.stdout
     samples, r = sim.grip_run("open", jaw_opening_m=0.05)
     assert r.outcome == pb.GRIP_OUTCOME_OPENED, r.message
     assert abs(r.jaw_opening_m - 0.05) < 0.005, r  # within gripper_closed_tolerance_rad
@@ -205,7 +211,7 @@ def test_grip_is_refused_while_a_grab_runs_and_stop_preempts_it(sim):
     assert e.value.code == "FAILED_PRECONDITION" and "torque" in e.value.details, e.value
 
 
-def test_bad_grip_requests_are_invalid(sim):
+def test_bad_grip_requests_are_invalid_and_overlapping_runs_give_no_threshold(sim, tmp_path):
     for kwargs, field in (({"load_threshold": 0}, "load_threshold"),
                           ({"load_threshold": 2000}, "load_threshold"),
                           ({"jaw_opening_m": 0.5, "action": "open"}, "jaw_opening_m"),
@@ -214,6 +220,18 @@ def test_bad_grip_requests_are_invalid(sim):
         with pytest.raises(ArmplanError) as e:
             sim.grip_run(action, **kwargs)
         assert e.value.code == "INVALID_ARGUMENT" and field in e.value.details, e.value
+    # Through armctl: object runs (loaded) below the air's peaks: no threshold, nothing written.
+    runs = tmp_path / "soft.json"
+    runs.write_text(json.dumps({"runs": [{"kind": "object", "value": v, "samples": []}
+                                         for v in (5, 9)]}))
+    bus = tmp_path / "bus.yaml"
+    shutil.copy(SIM_BUS, bus)
+    r = armctl(sim, "grip", "tune", "--air-only", "--yes", "--runs", "2", "--load-runs",
+               str(runs), "--write", str(bus))
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "no threshold: the distributions overlap by" in r.stderr, r.stderr
+    assert "object (load at contact): 2 run(s), min 5, median 7, max 9" in r.stdout, r.stdout
+    assert bus.read_text() == SIM_BUS.read_text()
     r = sim.suggest_grip_threshold([100, 320], [300, 400])
     assert not r.separated and "overlap by 20" in r.message, r
     with pytest.raises(ArmplanError) as e:
