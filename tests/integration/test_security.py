@@ -89,7 +89,8 @@ def test_every_armplanner_method_needs_the_token(token_server):
         calls = [c.model, lambda: c.fk([0, 0.5, 0.5, 0]), lambda: c.ik_batch([]),
                  lambda: c.ik_packed([(0.25, 0, 0.05)]), lambda: c.detect(method="fit"),
                  lambda: c.check_state([0, 0.5, 0.5, 0]),
-                 lambda: c.plan([0, 0.5, 0.5, 0], joints_rad=[0.1, 0.5, 0.5, 0])]
+                 lambda: c.plan([0, 0.5, 0.5, 0], joints_rad=[0.1, 0.5, 0.5, 0]),
+                 lambda: c.grip_run("close"), lambda: c.suggest_grip_threshold([50], [900])]
         for call in calls:
             with pytest.raises(ArmplanError) as e:
                 call()
