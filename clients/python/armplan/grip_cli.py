@@ -91,8 +91,13 @@ def _run_json(kind: str, samples: list[pb.GripSample], r: pb.GripResult) -> dict
             "samples": [[s.time_s, s.gripper_rad, s.load_toward_goal] for s in samples]}
 
 
+def _say(args: argparse.Namespace, text: str) -> None:
+    """Progress and notes: stdout, or stderr under --json (stdout then holds only the JSON)."""
+    print(text, file=sys.stderr if args.json else sys.stdout, flush=True)
+
+
 def _measure(arm: ArmPlannerClient, kind: str, index: int, n: int,
-             ask: Callable[[], None]) -> dict[str, Any]:
+             ask: Callable[[], None], say: Callable[[str], None]) -> dict[str, Any]:
     """Opens, asks, then closes without a threshold; the run, or TuneError for a run that cannot
     be measured."""
     _, opened = arm.grip_run("open")
@@ -110,8 +115,8 @@ def _measure(arm: ArmPlannerClient, kind: str, index: int, n: int,
         run["excluded"] = "the jaws closed fully: no object between them"
     note = f"  EXCLUDED: {run['excluded']}" if "excluded" in run else ""
     what = "peak load" if kind == "air" else "load at contact"
-    print(f"  {kind} run {index}/{n}: {_outcome(r)} at {r.gripper_rad:+.3f} rad, {what} "
-          f"{run['value']}{note}", flush=True)
+    say(f"  {kind} run {index}/{n}: {_outcome(r)} at {r.gripper_rad:+.3f} rad, {what} "
+        f"{run['value']}{note}")
     return run
 
 
@@ -121,7 +126,7 @@ class TuneError(Exception):
 
 def _ask(args: argparse.Namespace, text: str) -> None:
     if args.yes:
-        print(text + " (--yes: not waiting)", flush=True)
+        _say(args, text + " (--yes: not waiting)")
         return
     input(text + " Press Enter when ready. ")
 
@@ -133,12 +138,13 @@ def _measure_all(arm: ArmPlannerClient, args: argparse.Namespace) -> list[dict[s
             def ask_air(first: bool = i == 1) -> None:
                 if first:
                     _ask(args, f"Closing on air {args.runs} times: take everything out of the jaws.")
-            runs.append(_measure(arm, "air", i, args.runs, ask_air))
+            runs.append(_measure(arm, "air", i, args.runs, ask_air, lambda t: _say(args, t)))
     if not args.air_only:
         for i in range(1, args.runs + 1):
             text = ("Hand the object in between the open jaws." if i == 1 else
                     "Take the object out and hand it in again.")
-            runs.append(_measure(arm, "object", i, args.runs, lambda t=text: _ask(args, t)))
+            runs.append(_measure(arm, "object", i, args.runs, lambda t=text: _ask(args, t),
+                                 lambda t: _say(args, t)))
         arm.grip_run("open")  # let go of it
     return runs
 
@@ -222,21 +228,21 @@ def _run_tune(arm: ArmPlannerClient, args: argparse.Namespace,
     if args.save_runs:
         with open(args.save_runs, "w") as f:
             json.dump({"runs": measured}, f)
-        print(f"wrote {len(measured)} run(s) to {args.save_runs}")
+        _say(args, f"wrote {len(measured)} run(s) to {args.save_runs}")
     if args.plot:
         from armplan.plot import plot_grip_tuning
         plot_grip_tuning(runs, args.plot)
-        print(f"wrote {args.plot}")
+        _say(args, f"wrote {args.plot}")
     air = [r["value"] for r in runs if r["kind"] == "air" and "excluded" not in r]
     obj = [r["value"] for r in runs if r["kind"] == "object" and "excluded" not in r]
     if not air or not obj:
         missing = "air" if not air else "object"
-        print(f"no threshold: no counted {missing} runs (measure them, or --load-runs a file "
-              "that has them)")
+        _say(args, f"no threshold: no counted {missing} runs (measure them, or --load-runs a "
+                   "file that has them)")
         for name, values in (("air (peak load)", air), ("object (load at contact)", obj)):
             if values:
-                print(f"{name}: {len(values)} run(s), min {min(values)}, max {max(values)}   "
-                      f"({', '.join(str(v) for v in values)})")
+                _say(args, f"{name}: {len(values)} run(s), min {min(values)}, max "
+                           f"{max(values)}   ({', '.join(str(v) for v in values)})")
         if args.write:
             print(f"armctl: grip tune: --write {args.write}: expected both distributions, got "
                   f"no {missing} runs", file=sys.stderr)
@@ -263,8 +269,8 @@ def _run_tune(arm: ArmPlannerClient, args: argparse.Namespace,
             raise usage_error(f"--write {args.write}: {e.strerror}") from None
         except (ValueError, KeyError, TypeError) as e:
             raise usage_error(f"--write: {e}") from None
-        print(f"wrote {args.write}:\n  - {old.strip()}\n  + {new.strip()}\n"
-              f"restart armplan-server with --bus-config {args.write}")
+        _say(args, f"wrote {args.write}:\n  - {old.strip()}\n  + {new.strip()}\n"
+                   f"restart armplan-server with --bus-config {args.write}")
     return 0
 
 
