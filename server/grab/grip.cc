@@ -31,6 +31,86 @@ const char* ActionName(GripAction a) {
   return "a grip";
 }
 
+// A threshold in [0, 1023] (0: the configured one) and an opening within the gripper's limits.
+Status CheckGripRequest(const ArmModel& model, const ExecutorOptions& options,
+                        const GripRequest& request) {
+  const JointSpec& gripper = model.joints[kGripperJoint];
+  if (request.load_threshold < 0 || request.load_threshold > kMaxLoad) {
+    return InvalidArgumentError(
+        StrFormat("load_threshold: expected 1..%d (0: the configured %d), got %d", kMaxLoad,
+                  options.gripper_load_threshold, request.load_threshold));
+  }
+  if (request.open_gripper_rad && !(*request.open_gripper_rad >= gripper.min_rad &&
+                                    *request.open_gripper_rad <= gripper.max_rad)) {
+    return InvalidArgumentError(
+        StrFormat("gripper: expected an angle in [%.4f, %.4f] rad, got %.6g", gripper.min_rad,
+                  gripper.max_rad, *request.open_gripper_rad));
+  }
+  return OkStatus();
+}
+
+// Open at the gripper's full speed; close (to the threshold) and measure (to a stall) toward the
+// closed limit at the grip's closing speed, as GRIP does.
+GripperMotion MotionFor(const ArmModel& model, const ExecutorOptions& options,
+                        const GripRequest& request, int threshold) {
+  const JointSpec& gripper = model.joints[kGripperJoint];
+  GripperMotion motion;
+  motion.goal_rad = gripper.min_rad;
+  motion.moving_speed_units = options.gripper_moving_speed_units;
+  switch (request.action) {
+    case GripAction::kOpen:
+      motion.goal_rad = request.open_gripper_rad.value_or(model.neutral_rad[kGripperJoint]);
+      motion.moving_speed_units = motion::MovingSpeedUnits(gripper.max_velocity_rad_per_s);
+      break;
+    case GripAction::kClose:
+      motion.stop_load = threshold;
+      break;
+    case GripAction::kMeasure:
+      motion.stop_on_stall = true;
+      break;
+  }
+  return motion;
+}
+
+// The outcome and message of a motion that finished (neither stopped nor faulted).
+void DescribeFinished(const ArmModel& model, const GripRequest& request,
+                      const GripperMotion& motion, const GripperCloseResult& r, int threshold,
+                      GripResult* out) {
+  const JointSpec& gripper = model.joints[kGripperJoint];
+  const double opening_mm = 1e3 * model.JawOpeningFromGripperAngle(
+                                      std::clamp(r.gripper_rad, gripper.min_rad, gripper.max_rad));
+  if (r.load_reached) {
+    out->outcome = GripOutcome::kHolding;
+    out->hold_rad = r.hold_rad;
+    out->message = StrFormat(
+        "holding: load %d passed the threshold %d at gripper %.3f rad (jaw opening %.1f mm); "
+        "squeezing to %.3f rad",
+        out->load_toward_goal, threshold, r.gripper_rad, opening_mm, r.hold_rad);
+  } else if (r.stalled) {
+    out->outcome = GripOutcome::kContact;
+    out->hold_rad = r.hold_rad;
+    out->message = StrFormat(
+        "contact: the jaws stopped at %.3f rad (jaw opening %.1f mm) with load %d (peak %d); "
+        "holding there",
+        r.gripper_rad, opening_mm, out->load_toward_goal, r.peak_load);
+  } else if (request.action == GripAction::kOpen) {
+    out->outcome = GripOutcome::kOpened;
+    out->hold_rad = motion.goal_rad;
+    out->message = StrFormat("open at %.3f rad (jaw opening %.1f mm)", r.gripper_rad, opening_mm);
+  } else {
+    out->outcome = GripOutcome::kClosedOnAir;
+    out->hold_rad = motion.goal_rad;
+    out->message =
+        request.action == GripAction::kClose
+            ? StrFormat(
+                  "closed on air: at the closed limit (%.3f rad) with peak load %d, below "
+                  "the threshold %d",
+                  r.gripper_rad, r.peak_load, threshold)
+            : StrFormat("closed on air: at the closed limit (%.3f rad), peak load %d",
+                        r.gripper_rad, r.peak_load);
+  }
+}
+
 }  // namespace
 
 const char* GripOutcomeName(GripOutcome outcome) {
@@ -53,18 +133,7 @@ const char* GripOutcomeName(GripOutcome outcome) {
 
 StatusOr<GripResult> GrabController::OperateGripper(const GripRequest& request,
                                                     const GripSampleSink& sink) {
-  const JointSpec& gripper = model_.joints[kGripperJoint];
-  if (request.load_threshold < 0 || request.load_threshold > kMaxLoad) {
-    return InvalidArgumentError(
-        StrFormat("load_threshold: expected 1..%d (0: the configured %d), got %d", kMaxLoad,
-                  options_.executor.gripper_load_threshold, request.load_threshold));
-  }
-  if (request.open_gripper_rad && !(*request.open_gripper_rad >= gripper.min_rad &&
-                                    *request.open_gripper_rad <= gripper.max_rad)) {
-    return InvalidArgumentError(
-        StrFormat("gripper: expected an angle in [%.4f, %.4f] rad, got %.6g", gripper.min_rad,
-                  gripper.max_rad, *request.open_gripper_rad));
-  }
+  RETURN_IF_ERROR(CheckGripRequest(model_, options_.executor, request));
   std::string why;
   if (!TryBegin(&why, /*need_homed=*/false, ActionName(request.action))) {
     return FailedPreconditionError(why);
@@ -84,29 +153,13 @@ StatusOr<GripResult> GrabController::OperateGripper(const GripRequest& request,
   for (std::size_t j = 0; j < kNumArmJoints; ++j) {
     arm[j] = std::clamp(arm[j], model_.joints[j].min_rad, model_.joints[j].max_rad);
   }
-  GripperMotion motion;
   const int threshold = request.load_threshold > 0 ? request.load_threshold
                                                    : options_.executor.gripper_load_threshold;
-  switch (request.action) {
-    case GripAction::kOpen:
-      motion.goal_rad = request.open_gripper_rad.value_or(model_.neutral_rad[kGripperJoint]);
-      motion.moving_speed_units = motion::MovingSpeedUnits(gripper.max_velocity_rad_per_s);
-      break;
-    case GripAction::kClose:
-      motion.goal_rad = gripper.min_rad;
-      motion.moving_speed_units = options_.executor.gripper_moving_speed_units;
-      motion.stop_load = threshold;
-      break;
-    case GripAction::kMeasure:
-      motion.goal_rad = gripper.min_rad;
-      motion.moving_speed_units = options_.executor.gripper_moving_speed_units;
-      motion.stop_on_stall = true;
-      break;
-  }
+  const GripperMotion motion = MotionFor(model_, options_.executor, request, threshold);
   // The load counts toward the goal, as the executor judges it.
-  const double start_rad = start->joints_rad[kGripperJoint];
-  const int pushing_sign =
-      (motion.goal_rad < start_rad ? -1 : 1) * gripper.servos.front().direction;
+  const JointSpec& gripper = model_.joints[kGripperJoint];
+  const int pushing_sign = (motion.goal_rad < start->joints_rad[kGripperJoint] ? -1 : 1) *
+                           gripper.servos.front().direction;
   const int id = gripper.servos.front().id;
   const double t0_s = clock_.NowS();
   const GripperCloseResult r =
@@ -146,39 +199,7 @@ StatusOr<GripResult> GrabController::OperateGripper(const GripRequest& request,
     snapshot_.fault_reason = "grip: " + out.message;
     return out;
   }
-  const double opening_m = model_.JawOpeningFromGripperAngle(
-      std::clamp(r.gripper_rad, gripper.min_rad, gripper.max_rad));
-  if (r.load_reached) {
-    out.outcome = GripOutcome::kHolding;
-    out.hold_rad = r.hold_rad;
-    out.message = StrFormat(
-        "holding: load %d passed the threshold %d at gripper %.3f rad (jaw opening %.1f mm); "
-        "squeezing to %.3f rad",
-        out.load_toward_goal, threshold, r.gripper_rad, 1e3 * opening_m, r.hold_rad);
-  } else if (r.stalled) {
-    out.outcome = GripOutcome::kContact;
-    out.hold_rad = r.hold_rad;
-    out.message = StrFormat(
-        "contact: the jaws stopped at %.3f rad (jaw opening %.1f mm) with load %d (peak %d); "
-        "holding there",
-        r.gripper_rad, 1e3 * opening_m, out.load_toward_goal, r.peak_load);
-  } else if (request.action == GripAction::kOpen) {
-    out.outcome = GripOutcome::kOpened;
-    out.hold_rad = motion.goal_rad;
-    out.message =
-        StrFormat("open at %.3f rad (jaw opening %.1f mm)", r.gripper_rad, 1e3 * opening_m);
-  } else {
-    out.outcome = GripOutcome::kClosedOnAir;
-    out.hold_rad = motion.goal_rad;
-    out.message =
-        request.action == GripAction::kClose
-            ? StrFormat(
-                  "closed on air: at the closed limit (%.3f rad) with peak load %d, below the "
-                  "threshold %d",
-                  r.gripper_rad, r.peak_load, threshold)
-            : StrFormat("closed on air: at the closed limit (%.3f rad), peak load %d",
-                        r.gripper_rad, r.peak_load);
-  }
+  DescribeFinished(model_, request, motion, r, threshold, &out);
   if (log_) log_(std::string("grip: ") + GripOutcomeName(out.outcome) + ": " + out.message);
   return out;
 }
