@@ -9,6 +9,7 @@ add_library(armplan_motion
   path_simplification.cc
   cartesian_approach.cc
   time_parameterization.cc
+  trajectory_checks.cc
 )
 add_library(armplan::motion ALIAS armplan_motion)
 target_include_directories(armplan_motion SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})

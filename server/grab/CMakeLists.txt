@@ -6,6 +6,7 @@ add_library(armplan_grab
   grab_controller.cc
   grab_states.cc
   grab_target.cc
+  arm_moves.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)
 target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})

@@ -29,6 +29,7 @@
 #include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
 #include "planner/perception/target_tracker.h"
+#include "server/grab/arm_moves.h"
 #include "server/grab/clock.h"
 #include "server/grab/executor.h"
 #include "server/grab/scan_source.h"
@@ -138,13 +139,16 @@ struct GrabOptions {
   double target_unseen_timeout_s = 1.0;
   //! Waiting in PLACE, Place and Stop are checked this often (real time, whatever the clock) [s].
   double place_poll_period_s = 0.02;
+  MoveOptions move;  //!< MoveToJoints, MoveToPoint, ExecuteTrajectory (arm_moves.h).
 };
 
 //! What WatchState shows.
 struct ArmSnapshot {
   GrabState state = GrabState::kNeutral;
   bool busy = false;   //!< A Grab or Home is running.
-  bool homed = false;  //!< At neutral after Home or a finished grab; Stop and FAULT clear it.
+  //! Home succeeded and nothing lost the arm since: a finished grab or move keeps it, Stop
+  //! and FAULT clear it. Grab and the moves need it.
+  bool homed = false;
   bool has_target = false;
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();
   bool has_feedback = false;
@@ -169,6 +173,19 @@ class GrabController {
   StatusOr<GrabResult> Grab(const GrabRequest& request, const EventSink& sink);
   //! Moves to the neutral pose (a planned joint motion); the arm is then homed.
   StatusOr<GrabResult> Home(const EventSink& sink);
+  //! Moves (arm_moves.cc): one checked motion each, exclusive like Grab and preempted by Stop.
+  //! Refused before anything moves: FAILED_PRECONDITION while another motion runs, when not
+  //! homed, when the trajectory starts away from the measured joints or collides with the
+  //! request's scene plus the live scan's cylinders (checked densely); OUT_OF_RANGE for a point
+  //! outside a position, velocity or acceleration limit, or a target that IK cannot reach;
+  //! ABORTED when no path was found in the planning budget; INVALID_ARGUMENT for a malformed
+  //! request; UNAVAILABLE when the servos or the LIDAR do not answer.
+  StatusOr<MoveResult> MoveToJoints(const MoveToJointsRequest& request, const MoveSink& sink);
+  //! The gripper centre to a point, level or within a tilt bound: analytic IK, then NLopt
+  //! refinement, then a planned (OMPL) motion around the scene.
+  StatusOr<MoveResult> MoveToPoint(const MoveToPointRequest& request, const MoveSink& sink);
+  StatusOr<MoveResult> ExecuteTrajectory(const ExecuteTrajectoryRequest& request,
+                                         const MoveSink& sink);
   //! Gives a grab waiting in PLACE its place position; FAILED_PRECONDITION otherwise.
   Status Place(const Eigen::Vector3d& place_m);
   //! Preempts the running motion within one control cycle; idle, it applies the mode at once.
@@ -223,6 +240,21 @@ class GrabController {
   // Plans to neutral and goes there (gripper to its neutral angle).
   // scene: what to keep clear of on the way (none: the arm's own envelope only).
   Ending GoNeutral(Run& run, const collision::Scene* scene = nullptr);
+
+  // arm_moves.cc: the moves' shared path. prepare turns the measured joints and the scene into
+  // the plan to run; RunMove checks it again and runs it.
+  using MovePrepare =
+      std::function<StatusOr<MovePlan>(const JointVector& measured_rad, const collision::Scene&)>;
+  StatusOr<MoveResult> RunMove(const collision::Scene& request_scene, const MovePrepare& prepare,
+                               const MoveSink& sink);
+  // The request's scene plus every cylinder of a fresh live scan (the arm's own segments
+  // dropped); the request's alone without a LIDAR.
+  StatusOr<collision::Scene> SceneWithLiveObstacles(const collision::Scene& request,
+                                                    const JointVector& q_rad);
+  StatusOr<MovePlan> PlanJointMove(const JointVector& measured_rad, const ArmJoints& goal_rad,
+                                   double jaw_opening_m, const collision::Scene& scene);
+  // The outcome of a move's execution; Stop and faults clear homed, a fault enters FAULT.
+  MoveResult FinishMove(const ExecutionResult& exec);
 
   // grab_states.cc: one method per state, each returning where to go next.
   Transition Approach(Run& run);

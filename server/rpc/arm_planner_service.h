@@ -26,6 +26,10 @@ namespace grpc {
 class HealthCheckServiceInterface;
 }
 
+namespace armplan::grab {
+class GrabController;
+}
+
 namespace armplan::rpc {
 
 struct MotionDevices;  // server/rpc/grab_rpcs.cc: servo bus, executor, grab controller
@@ -65,6 +69,13 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
                                  v1::HomeResponse* response) override;
   grpc::ServerWriteReactor<v1::ArmState>* WatchState(grpc::CallbackServerContext* ctx,
                                                      const v1::WatchStateRequest* request) override;
+  // Move RPCs (move_rpcs.cc).
+  grpc::ServerWriteReactor<v1::MoveEvent>* MoveToJoints(
+      grpc::CallbackServerContext* ctx, const v1::MoveToJointsRequest* request) override;
+  grpc::ServerWriteReactor<v1::MoveEvent>* MoveToPoint(
+      grpc::CallbackServerContext* ctx, const v1::MoveToPointRequest* request) override;
+  grpc::ServerWriteReactor<v1::MoveEvent>* ExecuteTrajectory(
+      grpc::CallbackServerContext* ctx, const v1::ExecuteTrajectoryRequest* request) override;
   // Sim-only RPCs (sim_rpcs.cc).
   grpc::ServerUnaryReactor* GetSimTruth(grpc::CallbackServerContext* ctx,
                                         const v1::GetSimTruthRequest* request,
@@ -147,6 +158,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   kinematics::IkRequest RefinementRequest(const v1::ComputeIkRequest& request,
                                           const IkOptions& options, double time_budget_s) const;
   Status CheckRefinementOptions(const v1::IkRefinementOptions& options, int batch_index) const;
+  // The grab controller behind the motion RPCs; null without servos (grab_rpcs.cc).
+  grab::GrabController* Controller() const;
   // One scan from the live LIDAR: FAILED_PRECONDITION without one, UNAVAILABLE when it fails.
   StatusOr<perception::LaserScan> LiveScan() const;
 

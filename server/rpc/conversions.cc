@@ -399,4 +399,47 @@ void SimTruthToProto(const SimTruth& t, v1::SimTruth* out) {
   out->set_unsafe_commands(t.unsafe_commands);
 }
 
+// ---- Moves (move_rpcs.cc) ----
+
+v1::MoveState ToProto(grab::MovePhase phase) {
+  switch (phase) {
+    case grab::MovePhase::kAccepted:
+      return v1::MOVE_STATE_ACCEPTED;
+    case grab::MovePhase::kMoving:
+      return v1::MOVE_STATE_MOVING;
+    case grab::MovePhase::kDone:
+      return v1::MOVE_STATE_DONE;
+  }
+  return v1::MOVE_STATE_UNSPECIFIED;
+}
+
+v1::MoveOutcome ToProto(grab::MoveOutcome outcome) {
+  switch (outcome) {
+    case grab::MoveOutcome::kSucceeded:
+      return v1::MOVE_OUTCOME_SUCCEEDED;
+    case grab::MoveOutcome::kStopped:
+      return v1::MOVE_OUTCOME_STOPPED;
+    case grab::MoveOutcome::kFaulted:
+      return v1::MOVE_OUTCOME_FAULTED;
+  }
+  return v1::MOVE_OUTCOME_UNSPECIFIED;
+}
+
+v1::MoveEvent ToProto(const grab::MoveEvent& e) {
+  v1::MoveEvent out;
+  out.set_state(ToProto(e.phase));
+  out.set_fraction_done(e.fraction_done);
+  for (double q : e.joints_rad) out.add_joints_rad(q);
+  out.set_tracking_error_rad(e.tracking_error_rad);
+  out.set_time_s(e.time_s);
+  SetPoint(e.gripper_center_m, out.mutable_gripper_center());
+  out.set_final(e.final);
+  if (e.final) out.set_outcome(ToProto(e.outcome));
+  out.set_message(e.message);
+  if (e.trajectory != nullptr) TrajectoryToProto(*e.trajectory, out.mutable_trajectory());
+  out.set_duration_s(e.duration_s);
+  out.set_jaw_opening_m(e.jaw_opening_m);
+  return out;
+}
+
 }  // namespace armplan::rpc

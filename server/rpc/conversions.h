@@ -62,4 +62,9 @@ v1::ArmState ToProto(const grab::ArmSnapshot& snapshot);
 
 void SimTruthToProto(const SimTruth& truth, v1::SimTruth* out);
 
+// Moves (move_rpcs.cc).
+v1::MoveState ToProto(grab::MovePhase phase);
+v1::MoveOutcome ToProto(grab::MoveOutcome outcome);
+v1::MoveEvent ToProto(const grab::MoveEvent& event);
+
 }  // namespace armplan::rpc

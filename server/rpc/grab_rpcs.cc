@@ -195,6 +195,10 @@ Status ArmPlannerService::AttachServos(const MotionOptions& options) {
   return OkStatus();
 }
 
+grab::GrabController* ArmPlannerService::Controller() const {
+  return motion_ ? motion_->controller.get() : nullptr;
+}
+
 void ArmPlannerService::MarkArmInLiveScan(perception::Detection* detection) const {
   if (!motion_) return;
   // Idle, Snapshot reads every servo; during a motion it reports the executor's last read.

@@ -25,6 +25,9 @@
                                   `fault disconnect --servo 6`, `fault lidar-garble --count 2`
       stop [--mode hold|disable-torque]
       watch [--rate HZ] [--count N]   joints, servo status, state and target
+      move joints Q1 Q2 Q3 Q4 [--jaw W] | move to X Y Z [--tilt-max R]
+      execute PLAN.json           run the trajectory `armctl --json plan ...` wrote
+      jog [--step M]              keyboard teleop; q or Ctrl-C stops the arm (move_commands.py)
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -480,6 +483,10 @@ def _watch(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
         if args.count and n >= args.count:
             break
     return 0
+
+
+# move, execute and jog live in their own module; importing it registers them.
+from armplan import move_commands  # noqa: E402,F401
 
 
 def _parser() -> argparse.ArgumentParser:

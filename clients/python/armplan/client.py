@@ -143,6 +143,58 @@ class MotionMixin:
         return _Stream(self._rpc.WatchState(pb.WatchStateRequest(rate_hz=rate_hz),
                                              timeout=timeout_s))
 
+    # Moves (docs/API.md "Moving the arm"): each yields MoveEvent messages (ACCEPTED with the
+    # trajectory, MOVING every control cycle, the last DONE with final = True and the outcome);
+    # a refusal raises ArmplanError before any event, with nothing moved.
+    def move_to_joints(self, joints_rad: Iterable[float], jaw_opening_m: float | None = None,
+                       scene: pb.Scene | None = None,
+                       timeout_s: float = 300.0) -> _Stream[pb.MoveEvent]:
+        req = pb.MoveToJointsRequest(joints_rad=[float(q) for q in joints_rad])
+        if jaw_opening_m is not None:
+            req.jaw_opening_m = float(jaw_opening_m)
+        if scene is not None:
+            req.scene.CopyFrom(scene)
+        return _Stream(self._rpc.MoveToJoints(req, timeout=timeout_s))
+
+    def move_to_point(self, target_m: Xyz, max_tilt_rad: float | None = None,
+                      jaw_opening_m: float | None = None, wrist_roll_rad: float | None = None,
+                      allow_back: bool = False, scene: pb.Scene | None = None,
+                      timeout_s: float = 300.0) -> _Stream[pb.MoveEvent]:
+        """The gripper centre to target_m, level (max_tilt_rad None) or within the tilt bound."""
+        req = pb.MoveToPointRequest(target=_point(target_m), allow_back=bool(allow_back))
+        if max_tilt_rad is not None:
+            req.max_tilt_rad = float(max_tilt_rad)
+        if jaw_opening_m is not None:
+            req.jaw_opening_m = float(jaw_opening_m)
+        if wrist_roll_rad is not None:
+            req.wrist_roll_rad = float(wrist_roll_rad)
+        if scene is not None:
+            req.scene.CopyFrom(scene)
+        return _Stream(self._rpc.MoveToPoint(req, timeout=timeout_s))
+
+    def execute_trajectory(self, trajectory: pb.JointTrajectory,
+                           jaw_opening_m: float | None = None, scene: pb.Scene | None = None,
+                           timeout_s: float = 600.0) -> _Stream[pb.MoveEvent]:
+        req = pb.ExecuteTrajectoryRequest(trajectory=trajectory)
+        if jaw_opening_m is not None:
+            req.jaw_opening_m = float(jaw_opening_m)
+        if scene is not None:
+            req.scene.CopyFrom(scene)
+        return _Stream(self._rpc.ExecuteTrajectory(req, timeout=timeout_s))
+
+    def move_and_wait(self, stream: _Stream[pb.MoveEvent],
+                      on_event: Callable[[pb.MoveEvent], None] | None = None) -> pb.MoveEvent:
+        """Drains a move's stream; returns its final event."""
+        final = None
+        for e in stream:
+            if on_event is not None:
+                on_event(e)
+            if e.final:
+                final = e
+        if final is None:
+            raise ArmplanError("UNKNOWN", "the move's stream ended without a final event")
+        return final
+
 
 SIM_FAULTS = {"disconnect": pb.SIM_FAULT_KIND_SERVO_DISCONNECT, "reconnect": pb.SIM_FAULT_KIND_SERVO_RECONNECT,
               "drop-replies": pb.SIM_FAULT_KIND_SERVO_DROP_REPLIES,

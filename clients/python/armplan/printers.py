@@ -164,3 +164,20 @@ def sim_truth_json(t: pb.SimTruth) -> dict[str, Any]:
         "events": [{"seq": e.seq, "time_s": e.time_s, "kind": e.kind, "object": e.object,
                     "detail": e.detail} for e in t.events],
         "unsafe_commands": t.unsafe_commands}
+
+
+def format_move_event(e: pb.MoveEvent) -> str:
+    state = pb.MoveState.Name(e.state).removeprefix("MOVE_STATE_")
+    joints = " ".join(f"{q:+.3f}" for q in e.joints_rad)
+    line = (f"{e.time_s:10.3f}  {state:<8} {100 * e.fraction_done:5.1f} %  joints [{joints}] rad  "
+            f"gripper {format_point(e.gripper_center)} m  tracking {e.tracking_error_rad:.4f} rad")
+    if e.state == pb.MOVE_STATE_ACCEPTED:
+        line += f"  {len(e.trajectory.points)} points over {e.duration_s:.2f} s: {e.message}"
+    if e.final:
+        outcome = pb.MoveOutcome.Name(e.outcome).removeprefix("MOVE_OUTCOME_")
+        line += f"  {outcome}: {e.message}"
+    return line
+
+
+def print_move_event(e: pb.MoveEvent) -> None:
+    print(format_move_event(e), flush=True)
