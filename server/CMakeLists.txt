@@ -12,6 +12,7 @@ add_library(armplan_service
   rpc/perception_rpcs.cc
   rpc/motion_rpcs.cc
   rpc/grab_rpcs.cc
+  rpc/move_requests.cc
   rpc/move_rpcs.cc
   rpc/sim_rpcs.cc
   rpc/server.cc

@@ -15,6 +15,7 @@
 
 #include "planner/collision/collision_world.h"
 #include "planner/model/arm_model.h"
+#include "planner/model/servo_map.h"
 #include "planner/motion/time_parameterization.h"
 #include "planner/motion/trajectory_checks.h"
 

@@ -6,16 +6,14 @@
 #include <functional>
 #include <memory>
 #include <mutex>
-#include <numbers>
 #include <optional>
 #include <thread>
 
-#include "common/str_format.h"
 #include "server/grab/grab_controller.h"
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/conversions.h"
 #include "server/rpc/internal/reactors.h"
-#include "server/rpc/request_checks.h"
+#include "server/rpc/move_requests.h"
 #include "server/rpc/status_mapping.h"
 
 namespace armplan::rpc {
@@ -23,10 +21,6 @@ namespace armplan::rpc {
 using internal::ThreadedWriter;
 
 namespace {
-
-// At most this many points in one ExecuteTrajectory: a minute at the 20 ms control period, ten
-// times over.
-constexpr int kMaxTrajectoryPoints = 30000;
 
 using MoveCall = std::function<StatusOr<grab::MoveResult>(const grab::MoveSink&)>;
 
@@ -74,39 +68,6 @@ Status StreamMove(const MoveCall& call, ThreadedWriter<v1::MoveEvent>* writer) {
   return handoff->status;
 }
 
-StatusOr<std::optional<double>> ReadJaw(const ArmModel& model, bool has, double jaw_m) {
-  if (!has) return std::optional<double>();
-  RETURN_IF_ERROR(CheckJawOpening(model, "jaw_opening_m", jaw_m));
-  return std::optional<double>(jaw_m);
-}
-
-StatusOr<motion::JointTrajectory> ReadTrajectory(const v1::JointTrajectory& in) {
-  if (in.points_size() > kMaxTrajectoryPoints) {
-    return FieldError("trajectory.points", StrFormat("at most %d points", kMaxTrajectoryPoints),
-                      std::to_string(in.points_size()));
-  }
-  motion::JointTrajectory t;
-  t.duration_s = in.duration_s();
-  t.points.reserve(static_cast<std::size_t>(in.points_size()));
-  for (int k = 0; k < in.points_size(); ++k) {
-    const v1::TrajectoryPoint& p = in.points(k);
-    motion::TrajectoryPoint q;
-    q.time_from_start_s = p.time_from_start_s();
-    const std::string field = StrFormat("trajectory.points[%d]", k);
-    ASSIGN_OR_RETURN(q.positions_rad, ReadJoints(p.positions_rad(), field + ".positions_rad"));
-    // Velocities may be left out (zero); the checks use the positions' differences too.
-    if (p.velocities_rad_per_s_size() != 0) {
-      ASSIGN_OR_RETURN(q.velocities_rad_per_s,
-                       ReadJoints(p.velocities_rad_per_s(), field + ".velocities_rad_per_s"));
-    }
-    t.points.push_back(q);
-  }
-  if (!t.points.empty() && !(t.duration_s >= t.points.back().time_from_start_s)) {
-    t.duration_s = t.points.back().time_from_start_s;
-  }
-  return t;
-}
-
 // The three handlers share this: the token's verdict and the stream cap first, the request read
 // on the stream's thread, a client gone mid-move stops the arm.
 template <typename Request, typename Read>
@@ -144,11 +105,7 @@ grpc::ServerWriteReactor<v1::MoveEvent>* ArmPlannerService::MoveToJoints(
       ctx, stream_limit(), Controller(), *request,
       [model, max_objects](grab::GrabController& c,
                            const v1::MoveToJointsRequest& req) -> StatusOr<MoveCall> {
-        grab::MoveToJointsRequest r;
-        ASSIGN_OR_RETURN(r.joints_rad, ReadJoints(req.joints_rad(), "joints_rad"));
-        ASSIGN_OR_RETURN(r.jaw_opening_m,
-                         ReadJaw(*model, req.has_jaw_opening_m(), req.jaw_opening_m()));
-        ASSIGN_OR_RETURN(r.scene, ReadScene(req.scene(), max_objects));
+        ASSIGN_OR_RETURN(grab::MoveToJointsRequest r, ReadMoveToJoints(*model, req, max_objects));
         return MoveCall([&c, r](const grab::MoveSink& sink) { return c.MoveToJoints(r, sink); });
       });
 }
@@ -161,22 +118,7 @@ grpc::ServerWriteReactor<v1::MoveEvent>* ArmPlannerService::MoveToPoint(
       ctx, stream_limit(), Controller(), *request,
       [model, max_objects](grab::GrabController& c,
                            const v1::MoveToPointRequest& req) -> StatusOr<MoveCall> {
-        grab::MoveToPointRequest r;
-        if (!req.has_target()) return FieldError("target", "a point", "none");
-        ASSIGN_OR_RETURN(r.target_m, ReadPoint(req.target(), "target"));
-        if (req.has_max_tilt_rad()) {
-          RETURN_IF_ERROR(
-              CheckInRange("max_tilt_rad", req.max_tilt_rad(), 0, std::numbers::pi / 2, "rad"));
-          r.max_tilt_rad = req.max_tilt_rad();
-        }
-        ASSIGN_OR_RETURN(r.jaw_opening_m,
-                         ReadJaw(*model, req.has_jaw_opening_m(), req.jaw_opening_m()));
-        if (req.has_wrist_roll_rad()) {
-          RETURN_IF_ERROR(CheckFinite("wrist_roll_rad", req.wrist_roll_rad()));
-          r.wrist_roll_rad = req.wrist_roll_rad();
-        }
-        r.allow_back = req.allow_back();
-        ASSIGN_OR_RETURN(r.scene, ReadScene(req.scene(), max_objects));
+        ASSIGN_OR_RETURN(grab::MoveToPointRequest r, ReadMoveToPoint(*model, req, max_objects));
         return MoveCall([&c, r](const grab::MoveSink& sink) { return c.MoveToPoint(r, sink); });
       });
 }
@@ -189,11 +131,8 @@ grpc::ServerWriteReactor<v1::MoveEvent>* ArmPlannerService::ExecuteTrajectory(
       ctx, stream_limit(), Controller(), *request,
       [model, max_objects](grab::GrabController& c,
                            const v1::ExecuteTrajectoryRequest& req) -> StatusOr<MoveCall> {
-        grab::ExecuteTrajectoryRequest r;
-        ASSIGN_OR_RETURN(r.trajectory, ReadTrajectory(req.trajectory()));
-        ASSIGN_OR_RETURN(r.jaw_opening_m,
-                         ReadJaw(*model, req.has_jaw_opening_m(), req.jaw_opening_m()));
-        ASSIGN_OR_RETURN(r.scene, ReadScene(req.scene(), max_objects));
+        ASSIGN_OR_RETURN(grab::ExecuteTrajectoryRequest r,
+                         ReadExecuteTrajectory(*model, req, max_objects));
         return MoveCall(
             [&c, r](const grab::MoveSink& sink) { return c.ExecuteTrajectory(r, sink); });
       });

@@ -38,7 +38,7 @@ armplan_add_fuzzer(arm_config 20000 arm_config_fuzz.cc
 # served call does real IK, planning or fitting.
 if(TARGET armplan::service)
   foreach(rpc ComputeFk ComputeIk ComputeIkBatch ComputeIkPacked Calibrate DetectTargets
-              PlanMotion CheckState)
+              PlanMotion CheckState MoveToJoints MoveToPoint ExecuteTrajectory)
     armplan_add_fuzzer(rpc_${rpc} 5000 rpc_request_fuzz.cc LIBS armplan::service)
     target_compile_definitions(armplan_fuzz_rpc_${rpc} PRIVATE ARMPLAN_FUZZ_RPC=${rpc}
                                ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -29,3 +29,12 @@ r = pb.MotionPlanRequest(start_joints_rad=[0, 0, 1.57, 0]); r.goal.position.x_m 
 r = pb.MotionPlanRequest(start_joints_rad=[0, 0, 1.57, 0], append_approach=True); r.goal.level_grasp.x_m = 0.25; r.scene.CopyFrom(post); r.grasp_cylinder_index = 0; put("PlanMotion", "grasp", r)
 put("CheckState", "free", pb.CheckStateRequest(joints_rad=[0, 0.5, 0.5, 0]))
 put("CheckState", "scene", pb.CheckStateRequest(joints_rad=[0, 0.5, 0.5, 0], scene=post))
+# Moves: what is read and checked before anything moves.
+put("MoveToJoints", "goal", pb.MoveToJointsRequest(joints_rad=[0.5, 0.1, 1.3, 0.2], jaw_opening_m=0.05))
+put("MoveToJoints", "scene", pb.MoveToJointsRequest(joints_rad=[-0.5, 0.0, 1.57, 0], scene=post))
+put("MoveToPoint", "level", pb.MoveToPointRequest(target=pb.Point3(x_m=0.24, y_m=0.05, z_m=0.17)))
+put("MoveToPoint", "tilt", pb.MoveToPointRequest(target=pb.Point3(x_m=0.2, y_m=-0.08, z_m=0.2), max_tilt_rad=0.35, wrist_roll_rad=1.0, jaw_opening_m=0.06, scene=post))
+t = pb.JointTrajectory(duration_s=0.04)
+for i in range(3): t.points.add(time_from_start_s=0.02 * i, positions_rad=[0.01 * i, 0, 1.5707963, 0], velocities_rad_per_s=[0.5 if i == 1 else 0, 0, 0, 0])
+put("ExecuteTrajectory", "short", pb.ExecuteTrajectoryRequest(trajectory=t))
+put("ExecuteTrajectory", "scene", pb.ExecuteTrajectoryRequest(trajectory=t, jaw_opening_m=0.04, scene=post))

@@ -12,8 +12,12 @@
 #include <memory>
 #include <string>
 
+#include "planner/collision/collision_world.h"
 #include "planner/model/arm_config.h"
+#include "planner/motion/trajectory_checks.h"
 #include "server/rpc/arm_planner_service.h"
+#include "server/rpc/conversions.h"
+#include "server/rpc/move_requests.h"
 
 namespace {
 
@@ -25,11 +29,38 @@ namespace v1 = armplan::v1;
 // a client's deadline would [s].
 constexpr double kCallBudget_s = 0.005;
 
+const armplan::ArmModel& Model() {
+  static const armplan::ArmModel* model = [] {
+    auto m = armplan::LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) +
+                                   "/config/crustcrawler_ax18a.yaml");
+    if (!m.ok()) std::abort();
+    return new armplan::ArmModel(*m);
+  }();
+  return *model;
+}
+
+// The moves need servos to run; what they do before anything moves is fuzzed: the request's
+// reading, and for a trajectory the checks against the neutral pose in the request's scene.
+Status CheckMove(const v1::ExecuteTrajectoryRequest& q, v1::MoveEvent* r) {
+  const armplan::ArmModel& model = Model();
+  ASSIGN_OR_RETURN(armplan::grab::ExecuteTrajectoryRequest m,
+                   armplan::rpc::ReadExecuteTrajectory(model, q, 16));
+  static armplan::StatusOr<armplan::collision::CollisionWorld> world =
+      armplan::collision::CollisionWorld::Create(model);
+  if (!world.ok()) std::abort();
+  RETURN_IF_ERROR(world->SetScene(m.scene, m.jaw_opening_m.value_or(0.05)));
+  const armplan::ArmJoints neutral{model.neutral_rad[0], model.neutral_rad[1],
+                                   model.neutral_rad[2], model.neutral_rad[3]};
+  const armplan::motion::TrajectoryCheck c =
+      armplan::motion::CheckTrajectory(model, &*world, neutral, m.trajectory);
+  if (!c.ok()) return armplan::FailedPreconditionError(c.message);
+  armplan::rpc::TrajectoryToProto(m.trajectory, r->mutable_trajectory());
+  return armplan::OkStatus();
+}
+
 ArmPlannerService* Service() {
   static ArmPlannerService* service = [] {
-    auto model = armplan::LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) +
-                                       "/config/crustcrawler_ax18a.yaml");
-    if (!model.ok()) std::abort();
+    const armplan::ArmModel* model = &Model();
     armplan::rpc::ServiceLimits limits;
     // Keep what one input can make the planner and detector do within reach of a fuzzing run.
     limits.max_scene_objects = 16;
@@ -104,6 +135,20 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   if (rpc == "CheckState") {
     return Run<v1::CheckStateRequest, v1::CheckStateResponse>(
         data, size, [](auto& s, auto& q, auto* r) { return s.Check(q, r); });
+  }
+  if (rpc == "MoveToJoints") {
+    return Run<v1::MoveToJointsRequest, v1::MoveEvent>(data, size, [](auto&, auto& q, auto*) {
+      return armplan::rpc::ReadMoveToJoints(Model(), q, 16).status();
+    });
+  }
+  if (rpc == "MoveToPoint") {
+    return Run<v1::MoveToPointRequest, v1::MoveEvent>(data, size, [](auto&, auto& q, auto*) {
+      return armplan::rpc::ReadMoveToPoint(Model(), q, 16).status();
+    });
+  }
+  if (rpc == "ExecuteTrajectory") {
+    return Run<v1::ExecuteTrajectoryRequest, v1::MoveEvent>(
+        data, size, [](auto&, auto& q, auto* r) { return CheckMove(q, r); });
   }
   std::abort();  // an RPC name CMake set but this file does not know
 }
