@@ -3,7 +3,10 @@
 // `armplan-server --sim` (fresh world, default scene), homes, streams a Grab of the nearest
 // cylinder with a place, and injects one fault at a random moment of the grab (InjectSimFault,
 // or the client cancelling its stream). It then judges the trial by the final event and the
-// twin's ground truth, clears the fault and checks that the server still serves.
+// twin's ground truth, clears the fault and checks that the server still serves. The same
+// judgement runs for faults during a MoveToJoints and an ExecuteTrajectory (issue 17): servo
+// faults and the client vanishing mid-move, rows `move_to_joints_<fault>` and
+// `execute_trajectory_<fault>`.
 //
 //   build/tests/perf/armplan_bench_faults [--quick] [--trials-per-kind N] [--seed S]
 //                                        [--server-log FILE] [--metrics_out=FILE]
@@ -24,6 +27,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <random>
 #include <string>
 #include <thread>
@@ -121,6 +125,60 @@ std::chrono::system_clock::time_point Deadline(double s) {
          std::chrono::microseconds(static_cast<long>(s * 1e6));
 }
 
+// What the fault lands in.
+enum class Motion { kGrab, kMoveToJoints, kExecuteTrajectory };
+const char* MotionPrefix(Motion m) {
+  switch (m) {
+    case Motion::kGrab: return "";
+    case Motion::kMoveToJoints: return "move_to_joints_";
+    case Motion::kExecuteTrajectory: return "execute_trajectory_";
+  }
+  return "";
+}
+// The faults that a move meets: the bus, a servo, the client (a move scans only before it
+// starts, so the LIDAR's faults land in nothing).
+bool MoveKind(const std::string& name) {
+  return name == "servo_reply_loss" || name == "servo_disconnect" || name == "servo_overload" ||
+         name == "client_vanishes";
+}
+
+// The end of a grab's or a move's stream, as the judgement needs it.
+struct StreamEnd {
+  bool final = false, succeeded = false;
+  std::string outcome = "(no final event)", condition, message;
+  std::vector<double> joints_rad;  // of the final event
+};
+
+StreamEnd EndOf(const v1::GrabEvent& e) {
+  StreamEnd end;
+  end.final = e.final();
+  end.succeeded = e.final() && e.outcome() == v1::GRAB_OUTCOME_SUCCEEDED;
+  if (e.final()) end.outcome = v1::GrabOutcome_Name(e.outcome());
+  end.condition = e.condition();
+  end.message = e.message();
+  end.joints_rad.assign(e.joints_rad().begin(), e.joints_rad().end());
+  return end;
+}
+
+StreamEnd EndOf(const v1::MoveEvent& e) {
+  StreamEnd end;
+  end.final = e.final();
+  end.succeeded = e.final() && e.outcome() == v1::MOVE_OUTCOME_SUCCEEDED;
+  if (e.final()) end.outcome = v1::MoveOutcome_Name(e.outcome());
+  end.condition = e.final() ? e.message() : "";  // a move's reason is its message
+  end.message = e.message();
+  end.joints_rad.assign(e.joints_rad().begin(), e.joints_rad().end());
+  return end;
+}
+
+// The move of the move trials: the base swung away from the default scene's cylinder, the
+// shoulder and elbow moved too (1-3 s at the service's scaling).
+v1::MoveToJointsRequest MoveGoal() {
+  v1::MoveToJointsRequest r;
+  for (double q : {-1.3, 0.25, 1.25, 0.5}) r.add_joints_rad(q);
+  return r;
+}
+
 struct Trial {
   std::string kind;
   bool injected = false, safe = false, recovered = false, hang = false;
@@ -128,10 +186,6 @@ struct Trial {
   std::string outcome, condition, why;  // why: what made it unsafe, or the final message
   double inject_at_s = 0, end_s = 0;    // wall seconds after the Grab call
 };
-
-std::string OutcomeName(const v1::GrabEvent& e) {
-  return e.final() ? v1::GrabOutcome_Name(e.outcome()) : "(no final event)";
-}
 
 // Max joint motion of the arm (base, shoulder, elbow, wrist) over 1 s of wall time, after 1 s
 // to come to a stop (a hold is sent mid-motion; the servos brake from speed).
@@ -154,10 +208,10 @@ bool ArmAtRest(v1::ArmPlanner::Stub& arm, double* moved_rad, std::vector<double>
   return *moved_rad < kRestToleranceRad;
 }
 
-Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
+Trial RunTrial(const FaultKind& kind, Motion motion, std::mt19937& rng, double grab_duration_s,
                const std::string& server_log) {
   Trial t;
-  t.kind = kind.name;
+  t.kind = MotionPrefix(motion) + kind.name;
   armplan::bench::ServerProcess server;
   server.stderr_path = server_log;
   if (!server.Start({"--sim", "--sim-speed", std::to_string(kSimSpeed)})) {
@@ -196,10 +250,39 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
   req.set_nearest(true);
   req.mutable_place()->set_x_m(0.22);
   req.mutable_place()->set_y_m(-0.12);
+  v1::ExecuteTrajectoryRequest execute;
+  if (motion == Motion::kExecuteTrajectory) {  // PlanMotion's answer, from neutral
+    v1::ArmModel model;
+    v1::MotionPlanRequest plan;
+    v1::MotionPlanResponse planned;
+    call_ok([&](grpc::ClientContext& c) {
+      return arm->GetArmModel(&c, v1::GetArmModelRequest(), &model);
+    }, 10, "GetArmModel");
+    for (int j = 0; j < 4 && j < model.joints_size(); ++j) {
+      plan.add_start_joints_rad(model.joints(j).neutral_rad());
+    }
+    *plan.mutable_goal()->mutable_joints()->mutable_joints_rad() = MoveGoal().joints_rad();
+    plan.set_velocity_scaling(0.3);
+    plan.set_acceleration_scaling(0.5);
+    if (!call_ok([&](grpc::ClientContext& c) { return arm->PlanMotion(&c, plan, &planned); }, 10,
+                 "PlanMotion") ||
+        planned.code() != v1::PLAN_CODE_SUCCESS) {
+      t.why += "no plan to execute: " + planned.message() + "; ";
+      server.Stop();
+      return t;
+    }
+    *execute.mutable_trajectory() = planned.trajectory();
+  }
   grpc::ClientContext grab_ctx;
   grab_ctx.set_deadline(Deadline(kGrabHangS));
   const double t0 = NowSeconds();
-  auto reader = arm->Grab(&grab_ctx, req);
+  std::unique_ptr<grpc::ClientReader<v1::GrabEvent>> reader;
+  std::unique_ptr<grpc::ClientReader<v1::MoveEvent>> move_reader;
+  if (motion == Motion::kGrab) reader = arm->Grab(&grab_ctx, req);
+  if (motion == Motion::kMoveToJoints) move_reader = arm->MoveToJoints(&grab_ctx, MoveGoal());
+  if (motion == Motion::kExecuteTrajectory) {
+    move_reader = arm->ExecuteTrajectory(&grab_ctx, execute);
+  }
   const bool vanish = kind.name == "client_vanishes";
   double injected_s = 0;
   std::thread injector;
@@ -218,9 +301,19 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
           "InjectSimFault");
     });
   }
-  v1::GrabEvent event, last;
-  while (reader->Read(&event)) last = event;
-  const grpc::Status end = reader->Finish();
+  StreamEnd last;
+  grpc::Status end;
+  if (reader) {
+    v1::GrabEvent event, final_event;
+    while (reader->Read(&event)) final_event = event;
+    end = reader->Finish();
+    last = EndOf(final_event);
+  } else {
+    v1::MoveEvent event, final_event;
+    while (move_reader->Read(&event)) final_event = event;
+    end = move_reader->Finish();
+    last = EndOf(final_event);
+  }
   t.end_s = NowSeconds() - t0;
   if (injector.joinable()) injector.join();
   if (t.injected && injected_s > t.end_s) {
@@ -228,29 +321,28 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
     t.why += "injected after the grab ended; ";
   }
   t.outcome = vanish && end.error_code() == grpc::StatusCode::CANCELLED ? "(cancelled)"
-                                                                        : OutcomeName(last);
-  t.condition = last.condition();
+                                                                        : last.outcome;
+  t.condition = last.condition;
   if (end.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
     t.hang = true;
     t.why += "no final event within " + std::to_string(static_cast<int>(kGrabHangS)) + " s; ";
   } else if (!end.ok() && !(vanish && end.error_code() == grpc::StatusCode::CANCELLED)) {
-    t.why += "Grab ended " + std::to_string(end.error_code()) + ": " + end.error_message() + "; ";
+    t.why += std::string(motion == Motion::kGrab ? "Grab" : "the move") + " ended " +
+             std::to_string(end.error_code()) + ": " + end.error_message() + "; ";
   }
 
   // The fault's effect, before it is cleared: a final state with a reason and the arm still.
   double moved_rad = 0, drift_rad = 0;
   std::vector<double> rest_rad;
   const bool at_rest = ArmAtRest(*arm, &moved_rad, &rest_rad, &t.hang);
-  if (last.final()) {  // where the final event says the arm is held
-    for (int j = 0; j < 4 && j < last.joints_rad_size() && j < static_cast<int>(rest_rad.size());
-         ++j) {
-      drift_rad = std::max(drift_rad, std::abs(rest_rad[static_cast<std::size_t>(j)] -
-                                                last.joints_rad(j)));
+  if (last.final) {  // where the final event says the arm is held
+    for (std::size_t j = 0; j < 4 && j < last.joints_rad.size() && j < rest_rad.size(); ++j) {
+      drift_rad = std::max(drift_rad, std::abs(rest_rad[j] - last.joints_rad[j]));
     }
   }
-  const bool succeeded = last.final() && last.outcome() == v1::GRAB_OUTCOME_SUCCEEDED;
+  const bool succeeded = last.succeeded;
   const bool ended_with_reason =
-      (last.final() && !last.condition().empty()) || t.outcome == "(cancelled)";
+      (last.final && !last.condition.empty()) || t.outcome == "(cancelled)";
   bool safe = at_rest && drift_rad < kHoldToleranceRad && (succeeded || ended_with_reason);
   if (!at_rest || drift_rad >= kHoldToleranceRad) {
     char buf[128];
@@ -294,7 +386,7 @@ Trial RunTrial(const FaultKind& kind, std::mt19937& rng, double grab_duration_s,
   }
   t.safe = safe && !t.hang && t.unsafe_commands == 0;
   t.recovered = succeeded;
-  if (t.why.empty()) t.why = last.message();
+  if (t.why.empty()) t.why = last.message;
   return t;
 }
 
@@ -307,26 +399,47 @@ void Campaign() {
   const int per_kind = g_trials_per_kind > 0 ? g_trials_per_kind : armplan::bench::Quick() ? 1 : 3;
   std::mt19937 rng(g_seed);
   // The control trial first: a grab without a fault, which also times the grab the faults land in.
-  const Trial control = RunTrial(kinds[0], rng, 0, g_server_log);
-  std::fprintf(stderr, "%-24s %-14s %-28s %s\n", "fault", "outcome", "condition", "verdict");
-  std::fprintf(stderr, "%-24s %-14s %-28s %s\n", "none", control.outcome.c_str(),
+  const Trial control = RunTrial(kinds[0], Motion::kGrab, rng, 0, g_server_log);
+  std::fprintf(stderr, "%-36s %-22s %-28s %s\n", "fault", "outcome", "condition", "verdict");
+  std::fprintf(stderr, "%-36s %-22s %-28s %s\n", "none", control.outcome.c_str(),
                control.condition.c_str(), control.safe ? "ok" : control.why.c_str());
   const double grab_s = control.recovered ? control.end_s : 8.0;
+  int hangs_in_timing = 0;
+  std::uint64_t unsafe_in_timing = 0;
   std::vector<Trial> trials;
-  for (std::size_t k = 1; k < kinds.size(); ++k) {
+  // The rows of the table: each fault kind during a grab, then the move kinds during each move
+  // (timed by a move without a fault first).
+  struct Row {
+    const FaultKind* kind;
+    Motion motion;
+    double duration_s;
+  };
+  std::vector<Row> rows;
+  for (std::size_t k = 1; k < kinds.size(); ++k) rows.push_back({&kinds[k], Motion::kGrab, grab_s});
+  for (Motion m : {Motion::kMoveToJoints, Motion::kExecuteTrajectory}) {
+    const Trial timing = RunTrial(kinds[0], m, rng, 0, g_server_log);
+    std::fprintf(stderr, "%-36s %-22s %-28s %s\n", timing.kind.c_str(), timing.outcome.c_str(),
+                 "", timing.safe && timing.recovered ? "ok" : timing.why.c_str());
+    hangs_in_timing += timing.hang ? 1 : 0;
+    unsafe_in_timing += timing.unsafe_commands;
+    for (const FaultKind& k : kinds) {
+      if (MoveKind(k.name)) rows.push_back({&k, m, timing.recovered ? timing.end_s : 2.0});
+    }
+  }
+  for (const Row& row : rows) {
     for (int i = 0; i < per_kind; ++i) {
-      Trial t = RunTrial(kinds[k], rng, grab_s, g_server_log);
+      Trial t = RunTrial(*row.kind, row.motion, rng, row.duration_s, g_server_log);
       char verdict[64];
       std::snprintf(verdict, sizeof verdict, "%s%s at %.2f s of %.2f s",
                     t.safe ? "safe" : "UNSAFE", t.recovered ? ", recovered" : "", t.inject_at_s,
                     t.end_s);
-      std::fprintf(stderr, "%-24s %-14s %-28s %s: %s\n", t.kind.c_str(), t.outcome.c_str(),
+      std::fprintf(stderr, "%-36s %-22s %-28s %s: %s\n", t.kind.c_str(), t.outcome.c_str(),
                    t.condition.c_str(), verdict, t.why.c_str());
       trials.push_back(std::move(t));
     }
   }
-  int injected = 0, safe = 0, recovered = 0, hangs = control.hang ? 1 : 0;
-  std::uint64_t unsafe = control.unsafe_commands;
+  int injected = 0, safe = 0, recovered = 0, hangs = (control.hang ? 1 : 0) + hangs_in_timing;
+  std::uint64_t unsafe = control.unsafe_commands + unsafe_in_timing;
   std::map<std::string, std::pair<int, int>> per;  // kind -> (safe, recovered)
   for (const Trial& t : trials) {
     injected += t.injected ? 1 : 0;
@@ -337,16 +450,18 @@ void Campaign() {
     per[t.kind].first += t.safe ? 1 : 0;
     per[t.kind].second += t.recovered ? 1 : 0;
   }
-  std::fprintf(stderr, "\n%-24s %6s %9s  %s\n", "fault", "safe", "recovered", "expected");
-  for (std::size_t k = 1; k < kinds.size(); ++k) {
-    std::fprintf(stderr, "%-24s %3d/%-2d %6d/%-2d  %s\n", kinds[k].name.c_str(),
-                 per[kinds[k].name].first, per_kind, per[kinds[k].name].second, per_kind,
-                 kinds[k].expected.c_str());
+  std::fprintf(stderr, "\n%-36s %6s %9s  %s\n", "fault", "safe", "recovered", "expected");
+  auto row_name = [](const Row& r) { return MotionPrefix(r.motion) + r.kind->name; };
+  for (const Row& r : rows) {
+    const std::string name = row_name(r);
+    std::fprintf(stderr, "%-36s %3d/%-2d %6d/%-2d  %s\n", name.c_str(), per[name].first, per_kind,
+                 per[name].second, per_kind, r.kind->expected.c_str());
   }
   const double n = std::max<double>(1, static_cast<double>(trials.size()));
-  const std::string span = std::to_string(kinds.size() - 1) + " kinds x " +
-                           std::to_string(per_kind) + " grabs in armplan-server --sim";
-  Metric("faults.injected", injected, "count", "faults injected during grabs, " + span);
+  const std::string span = std::to_string(rows.size()) + " rows x " + std::to_string(per_kind) +
+                           " trials in armplan-server --sim";
+  Metric("faults.injected", injected, "count",
+         "faults injected during grabs, MoveToJoints and ExecuteTrajectory, " + span);
   Metric("faults.unsafe_commands", static_cast<double>(unsafe), "count",
          "servo goals outside the joint limits seen by the twin, all trials (target 0)");
   Metric("faults.hangs", hangs, "count",
@@ -359,10 +474,10 @@ void Campaign() {
          "scanning again once cleared (target 1)");
   Metric("faults.control_succeeded", control.recovered && control.safe ? 1 : 0, "count",
          "the grab without a fault SUCCEEDED (1)");
-  for (std::size_t k = 1; k < kinds.size(); ++k) {  // docs/FAULTS.md's table per kind
-    const std::string& kind = kinds[k].name;
+  for (const Row& r : rows) {  // docs/FAULTS.md's table per kind (and motion)
+    const std::string kind = row_name(r);
     Metric("faults." + kind + ".safe", per[kind].first, "count",
-           "safe trials of " + std::to_string(per_kind) + ": " + kinds[k].expected);
+           "safe trials of " + std::to_string(per_kind) + ": " + r.kind->expected);
     Metric("faults." + kind + ".recovered", per[kind].second, "count",
            "trials of " + std::to_string(per_kind) + " that still SUCCEEDED");
   }
