@@ -304,14 +304,16 @@ def tmux(*args):
 
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")
 def test_armctl_jog_in_a_real_terminal(server, sim):
-    """armctl jog in a tmux pane: three key presses move the gripper by three steps (judged by
-    the twin), q stops the arm and exits, and the shell's terminal is cooked again."""
-    jaw = watched(sim)
+    """armctl jog in a tmux pane: three key presses move the gripper by three steps, one turns
+    the wrist, one opens the jaws (judged by the twin), q (and, again, Ctrl-C) stops the arm and
+    exits, and the shell's terminal is cooked again."""
     before, _ = truth_gripper(sim, None)
+    q0 = truth_joints(sim)
     session = f"armplan_jog_{os.getpid()}"
     sock = f"armplan_jog_{os.getpid()}"
     env = " ".join(f"{k}={v}" for k, v in (("PYTHONPATH", os.environ["PYTHONPATH"]),))
     stty = tempfile.NamedTemporaryFile("r", suffix=".stty")
+    stty2 = tempfile.NamedTemporaryFile("r", suffix=".stty")
     tmux("-L", sock, "new-session", "-d", "-s", session, "-x", "160", "-y", "40",
          "bash --norc --noprofile")
     try:
@@ -331,23 +333,61 @@ def test_armctl_jog_in_a_real_terminal(server, sim):
             raise AssertionError(f"{text!r} never appeared:\n{screen()}")
 
         wait_for("q quits")
-        for key, n in (("w", 1), ("w", 2), ("a", 3)):
+        for n, key in enumerate(("w", "w", "a", "]", "o"), start=1):
             tmux("-L", sock, "send-keys", "-t", session, key)
-            wait_for(f"[{key}: SUCCEEDED]")
-            time.sleep(0.2)
+            wait_for(f"[#{n} {key}: SUCCEEDED]")  # the status line counts the steps
         tmux("-L", sock, "send-keys", "-t", session, "q")
         wait_for("stopped; gripper at")
-        tmux("-L", sock, "send-keys", "-t", session, f"stty -a > {stty.name}", "Enter")
-        deadline = time.monotonic() + 10
-        while not open(stty.name).read() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        modes = open(stty.name).read().split()
+        modes = []
+        for n, (quit_key, stty_file) in enumerate((("q", stty), ("C-c", stty2))):
+            if n == 1:  # again, left with Ctrl-C (raw mode hands it over as a byte)
+                tmux("-L", sock, "send-keys", "-t", session, "clear", "Enter")
+                tmux("-L", sock, "send-keys", "-t", session, cmd, "Enter")
+                wait_for("q quits")
+                tmux("-L", sock, "send-keys", "-t", session, quit_key)
+                wait_for("stopped; gripper at")
+            tmux("-L", sock, "send-keys", "-t", session, f"stty -a > {stty_file.name}", "Enter")
+            deadline = time.monotonic() + 10
+            while not open(stty_file.name).read() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            modes.append(open(stty_file.name).read().split())
     finally:
         tmux("-L", sock, "kill-server")
-    assert "icanon" in modes and "echo" in modes, modes  # cooked again, not raw
+    for m in modes:  # cooked again, not raw
+        assert "icanon" in m and "echo" in m and "isig" in m, m
     time.sleep(0.3)
     after, _ = truth_gripper(sim, None)
     moved = [a - b for a, b in zip(after, before)]
     assert moved == pytest.approx([0.02, 0.01, 0.0], abs=STEP_TOLERANCE_M), (before, after)
+    # `]` turned the wrist by its 0.1 rad step; `o` opened the jaws by 5 mm (seed Fig. 6:
+    # opening = 2 (e + L sin(gripper angle))).
+    q1 = truth_joints(sim)
+    assert q1[3] - q0[3] == pytest.approx(0.1, abs=0.02), (q0, q1)
+    m = sim.model()
+
+    def jaw(q):
+        return 2 * (m.pivot_offset_m + m.finger_length_m * math.sin(q[4]))
+    assert jaw(q1) - jaw(q0) == pytest.approx(0.005, abs=0.002), (q0, q1)
     assert sim.sim_truth().unsafe_commands == 0
-    del jaw
+
+
+def test_moves_are_token_gated(tmp_path):
+    token = tmp_path / "token"
+    token.write_text("move-secret-0123456789\n")
+    s = SimServer("--auth-token-file", str(token))
+    try:
+        with ArmPlannerClient(s.address, timeout_s=10.0) as anonymous, \
+                ArmPlannerClient(s.address, timeout_s=10.0,
+                                 token="move-secret-0123456789") as c:
+            c.home()
+            here = truth_joints(c)[:4]
+            goal = [0.4] + here[1:]
+            for call in (lambda: anonymous.move_to_joints(goal),
+                         lambda: anonymous.move_to_point((0.2, 0.0, 0.15), max_tilt_rad=0.5),
+                         lambda: anonymous.execute_trajectory(planned(c, here, goal))):
+                assert_refused(c, call, "UNAUTHENTICATED", "")
+            assert run(c.move_to_joints(goal))[-1].outcome == pb.MOVE_OUTCOME_SUCCEEDED
+    finally:
+        code, log = s.stop()
+    assert code == 0, log[-2000:]
+    assert "move-secret" not in log

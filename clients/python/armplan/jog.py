@@ -10,6 +10,7 @@ restored. A refused step (out of reach, a collision) changes nothing and says wh
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import queue
 import select
@@ -59,33 +60,41 @@ class Jogger:
         self.args = args
         self.status = status
         self.model = arm.model()
-        state = next(iter(arm.watch(20.0)))
+        watch = arm.watch(20.0)
+        state = next(iter(watch))
+        watch.cancel()
+        self.ready(state)
         if len(state.joints_rad) < 5:
             raise ArmplanError("UNAVAILABLE", "no joint feedback from the servos")
         self.joints = list(state.joints_rad[:4])  # where the last step aimed
         self.gripper_rad = state.joints_rad[4]
         fk = arm.fk(self.joints)
-        self.jaw_m = 0.0  # from the first move's events (settle() below)
+        # Seed Fig. 6: each finger centre sits L sin(angle) beyond the pivot offset e.
+        self.jaw_m = 2 * (self.model.pivot_offset_m +
+                          self.model.finger_length_m * math.sin(self.gripper_rad))
         self.target = [fk.gripper_center.x_m, fk.gripper_center.y_m, fk.gripper_center.z_m]
         self.tilt_max = args.tilt_max
         self.pose = self.target[:]
         self.last = "ready"
         self.work: queue.Queue[str | None] = queue.Queue()
         self.moving = False
+        self.steps = 0  # key presses handled, shown in the status line
 
     def line(self) -> str:
         x, y, z = self.pose
         return (f"gripper ({x:+.3f}, {y:+.3f}, {z:+.3f}) m  roll {self.joints[3]:+.3f} rad  "
                 f"jaw {self.jaw_m:.3f} m  [{self.last}]  q quits")
 
-    def settle(self) -> None:
-        """Holds where the arm is through one (motionless) checked move: it tells a server
-        that refuses moves (not homed, a grab running) before the first key, and reports the
-        jaw opening."""
-        final = self._run(self.arm.move_to_joints(self.joints))
-        if final is None or final.outcome != pb.MOVE_OUTCOME_SUCCEEDED:
-            raise ArmplanError("ABORTED", "the arm did not hold its pose: " +
-                               (final.message if final is not None else "no final event"))
+    def ready(self, state: pb.ArmState) -> None:
+        """Says at once what the server would refuse every step for (rather than at the first
+        key): not homed, or a motion running. No motion of its own: re-commanding the measured
+        joints would let the servos sag by their compliance once more."""
+        if state.busy:
+            raise ArmplanError("FAILED_PRECONDITION", "a motion is running: expected it to end "
+                               "(or armctl stop) before jog")
+        if not state.homed:
+            raise ArmplanError("FAILED_PRECONDITION", "the arm is not homed: expected Home first "
+                               "(armctl home, or armctl jog --home)")
 
     def _run(self, stream: Any) -> pb.MoveEvent | None:
         final = None
@@ -103,6 +112,8 @@ class Jogger:
 
     def step(self, key: str) -> None:
         kind, axis, sign = KEYS[key]
+        self.steps += 1
+        tag = f"#{self.steps} {key}"
         try:
             if kind == "point":
                 target = self.target[:]
@@ -120,15 +131,15 @@ class Jogger:
                 jaw = min(max(jaw, self.model.min_jaw_opening_m), self.model.max_jaw_opening_m)
                 final = self._run(self.arm.move_to_joints(self.joints, jaw_opening_m=jaw))
             if final is None:
-                self.last = f"{key}: no final event"
+                self.last = f"{tag}: no final event"
             else:
-                self.last = f"{key}: " + pb.MoveOutcome.Name(final.outcome).removeprefix(
+                self.last = f"{tag}: " + pb.MoveOutcome.Name(final.outcome).removeprefix(
                     "MOVE_OUTCOME_")
                 if final.outcome != pb.MOVE_OUTCOME_SUCCEEDED:
-                    self.status.log(f"{key}: {final.message}")
+                    self.status.log(f"{tag}: {final.message}")
         except ArmplanError as e:
-            self.last = f"{key}: refused {e.code}"
-            self.status.log(f"{key} refused: {e.code}: {e.details}")
+            self.last = f"{tag}: refused {e.code}"
+            self.status.log(f"{tag} refused: {e.code}: {e.details}")
         self.status.show(self.line())
 
     def worker(self) -> None:
@@ -150,13 +161,14 @@ def run_jog(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
         print("armctl: jog: expected a terminal on stdin, got a pipe or file", file=sys.stderr)
         return 2
     if args.home:
-        state = next(iter(arm.watch(20.0)))
+        watch = arm.watch(20.0)
+        state = next(iter(watch))
+        watch.cancel()
         if not state.homed:
             print("homing ...", flush=True)
             arm.home()
     status = _Status()
     jogger = Jogger(arm, args, status)
-    jogger.settle()
     saved = termios.tcgetattr(fd)
     worker = threading.Thread(target=jogger.worker, daemon=True)
     code = 0
