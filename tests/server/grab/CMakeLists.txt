@@ -1,12 +1,12 @@
 # Executor and grab state machine over real ptys: the AX-18A bus emulator and the UTM-30LX one.
 # The executor and the grab controller run their motion on one thread while Stop, Snapshot and
 # the emulators' threads come in from others: labelled "concurrency" for the ThreadSanitizer job.
-foreach(t executor_test grab_controller_test)
+foreach(t executor_test grab_controller_test arm_moves_test)
   armplan_add_unit_test(${t} ${t}.cc LABELS concurrency)
 endforeach()
 armplan_add_unit_test(lockstep_test lockstep_test.cc)
 armplan_add_unit_test(grab_config_test grab_config_test.cc)
-foreach(t executor_test grab_controller_test lockstep_test grab_config_test)
+foreach(t executor_test grab_controller_test arm_moves_test lockstep_test grab_config_test)
   target_link_libraries(${t} PRIVATE armplan::grab)
   target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
