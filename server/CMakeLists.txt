@@ -13,6 +13,8 @@ add_library(armplan_service
   rpc/motion_rpcs.cc
   rpc/grab_rpcs.cc
   rpc/grip_rpcs.cc
+  rpc/move_requests.cc
+  rpc/move_rpcs.cc
   rpc/sim_rpcs.cc
   rpc/server.cc
 )

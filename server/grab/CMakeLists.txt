@@ -8,6 +8,7 @@ add_library(armplan_grab
   grab_target.cc
   grip.cc
   grip_tuning.cc
+  arm_moves.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)
 target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})

@@ -74,6 +74,13 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* SuggestGripThreshold(
       grpc::CallbackServerContext* ctx, const v1::SuggestGripThresholdRequest* request,
       v1::SuggestGripThresholdResponse* response) override;
+  // Move RPCs (move_rpcs.cc).
+  grpc::ServerWriteReactor<v1::MoveEvent>* MoveToJoints(
+      grpc::CallbackServerContext* ctx, const v1::MoveToJointsRequest* request) override;
+  grpc::ServerWriteReactor<v1::MoveEvent>* MoveToPoint(
+      grpc::CallbackServerContext* ctx, const v1::MoveToPointRequest* request) override;
+  grpc::ServerWriteReactor<v1::MoveEvent>* ExecuteTrajectory(
+      grpc::CallbackServerContext* ctx, const v1::ExecuteTrajectoryRequest* request) override;
   // Sim-only RPCs (sim_rpcs.cc).
   grpc::ServerUnaryReactor* GetSimTruth(grpc::CallbackServerContext* ctx,
                                         const v1::GetSimTruthRequest* request,

@@ -28,6 +28,9 @@
       grip tune [--runs N] [--air-only|--object-only] [--yes] [--save-runs F] [--load-runs F]
                 [--write BUS.yaml] [--plot PNG]   measure the load threshold (docs/GRAB.md)
       watch [--rate HZ] [--count N]   joints, servo status, state and target
+      move joints Q1 Q2 Q3 Q4 [--jaw W] | move to X Y Z [--tilt-max R]
+      execute PLAN.json           run the trajectory `armctl --json plan ...` wrote
+      jog [--step M]              keyboard teleop; q or Ctrl-C stops the arm (move_commands.py)
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -486,6 +489,8 @@ def _watch(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
 
 
 grip_cli.register(command, UsageError)  # armctl grip open|close|tune
+# move, execute and jog live in their own module; importing it registers them.
+from armplan import move_commands  # noqa: E402,F401
 
 
 def _parser() -> argparse.ArgumentParser:
