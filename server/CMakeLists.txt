@@ -1,6 +1,9 @@
 # armplan::service - the gRPC service (the only module that knows gRPC) and armplan-server. The
 # service links no simulator: the MuJoCo twin reaches it only through SimControl
 # (server/sim_control.h), wired in by armplan-server when ARMPLAN_WITH_TWIN is on.
+# The flight recorder (--record, Record): the MCAP writer and the recorder.
+add_subdirectory(record)
+
 add_library(armplan_service
   rpc/status_mapping.cc
   rpc/request_checks.cc

@@ -3,3 +3,6 @@
 armplan_add_unit_test(server_test server_test.cc LABELS concurrency)
 target_link_libraries(server_test PRIVATE armplan::service)
 target_compile_definitions(server_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The flight recorder: the MCAP writer against conformance files and a reader of our own.
+add_subdirectory(record)

@@ -1,0 +1,2 @@
+armplan_add_unit_test(mcap_writer_test mcap_writer_test.cc)
+target_link_libraries(mcap_writer_test PRIVATE armplan::record)
