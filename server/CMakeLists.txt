@@ -19,8 +19,11 @@ add_library(armplan::service ALIAS armplan_service)
 target_include_directories(armplan_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_service
   PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::grab
-         armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
+         armplan::view armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
+
+# armplan::view - the telemetry hub the service publishes into (server/view/).
+add_subdirectory(view)
 
 add_executable(armplan-server main.cc)
 target_compile_definitions(armplan-server PRIVATE ARMPLAN_VERSION="${PROJECT_VERSION}"

@@ -296,6 +296,8 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  // The telemetry hub: every live view and recorder subscribes here (docs/VIEW.md).
+  auto hub = std::make_shared<armplan::view::Hub>();
   auto server = armplan::rpc::StartServer(*model, {.listen_address = f.listen,
                                                    .lidar_port = f.lidar_port,
                                                    .limits = f.limits,
@@ -304,7 +306,8 @@ int main(int argc, char** argv) {
                                                    .tls_cert_path = f.tls_cert,
                                                    .tls_key_path = f.tls_key,
                                                    .tls_client_ca_path = f.tls_client_ca,
-                                                   .sim = sim_control});
+                                                   .sim = sim_control,
+                                                   .hub = hub});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   PrintBanner(*model, f, !token->empty());

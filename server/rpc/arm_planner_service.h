@@ -21,6 +21,8 @@
 #include "planner/perception/target_detector.h"
 #include "server/rpc/limits.h"
 #include "server/sim_control.h"
+#include "server/view/channels.h"
+#include "server/view/hub.h"
 
 namespace grpc {
 class HealthCheckServiceInterface;
@@ -51,6 +53,13 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   //! Sim mode: the simulator behind the devices, for GetSimTruth and InjectSimFault
   //! (sim_rpcs.cc).
   void AttachSim(std::shared_ptr<SimControl> sim) { sim_ = std::move(sim); }
+  //! The telemetry hub and its standard channels: feedback, scans, detections, plans, grab
+  //! events and (sim) the truth are published there from now on (view_rpcs.cc). Before
+  //! AttachServos.
+  void AttachView(std::shared_ptr<view::Hub> hub, const view::ArmChannels& channels) {
+    hub_ = std::move(hub);
+    channels_ = channels;
+  }
   //! Health follows the devices from here on: NOT_SERVING while a servo does not answer.
   void MonitorHealth(grpc::HealthCheckServiceInterface* health);
 
@@ -185,6 +194,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   // shared_ptr: its deleter is bound where MotionDevices is complete (grab_rpcs.cc).
   std::shared_ptr<MotionDevices> motion_;  // null without --servo-port
   std::shared_ptr<SimControl> sim_;        // null unless --sim
+  std::shared_ptr<view::Hub> hub_;         // null: no telemetry
+  view::ArmChannels channels_;
 };
 
 }  // namespace armplan::rpc

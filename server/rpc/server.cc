@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "server/rpc/auth.h"
+#include "server/view/channels.h"
 
 namespace armplan::rpc {
 
@@ -102,6 +103,12 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   if (Status s = options.limits.Validate(); !s.ok()) return s;
   auto service = std::make_unique<ArmPlannerService>(model, options.limits);
   if (options.sim) service->AttachSim(options.sim);
+  if (options.hub) {
+    StatusOr<view::ArmChannels> channels =
+        view::AddArmChannels(*options.hub, options.sim != nullptr);
+    if (!channels.ok()) return channels.status();
+    service->AttachView(options.hub, *channels);
+  }
   if (!options.lidar_port.empty()) {
     auto lidar = std::make_unique<hokuyo::UrgDriver>(hokuyo::DriverOptions{.port_path = options.lidar_port});
     if (Status s = lidar->Connect(); !s.ok()) {

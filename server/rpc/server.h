@@ -14,6 +14,7 @@
 #include "server/rpc/grab_rpcs.h"
 #include "server/rpc/limits.h"
 #include "server/sim_control.h"
+#include "server/view/hub.h"
 
 namespace armplan::rpc {
 
@@ -33,6 +34,9 @@ struct ServerOptions {
   //! Sim mode: the simulator whose ptys lidar_port and motion.servo_port name (GetSimTruth,
   //! InjectSimFault); null otherwise. The server shares ownership.
   std::shared_ptr<SimControl> sim;
+  //! The telemetry hub (server/view/hub.h): StartServer adds the standard channels
+  //! (view/channels.h) and the service publishes into them; null: no telemetry.
+  std::shared_ptr<view::Hub> hub;
 };
 
 class RunningServer {

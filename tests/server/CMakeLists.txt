@@ -3,3 +3,7 @@
 armplan_add_unit_test(server_test server_test.cc LABELS concurrency)
 target_link_libraries(server_test PRIVATE armplan::service)
 target_compile_definitions(server_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The telemetry hub (server/view/): fan-out, bounded queues, many threads at once.
+armplan_add_unit_test(view_hub_test view/hub_test.cc LABELS concurrency)
+target_link_libraries(view_hub_test PRIVATE armplan::view)

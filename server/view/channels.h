@@ -1,0 +1,50 @@
+// The channels armplan-server publishes, by topic: what each carries and in which frame. Every
+// consumer (Foxglove server, MCAP recorder, the page) takes them from the hub by these names.
+//
+//   Hub hub;
+//   StatusOr<ArmChannels> ch = AddArmChannels(hub, /*sim=*/true);
+//   hub.Publish(ch->grab, NowNs(), json);
+#pragma once
+
+#include "common/status.h"
+#include "server/view/hub.h"
+
+namespace armplan::view {
+
+//! Frames (REP-103): "base" is the arm base frame (the API's frame for targets and FK); "lidar"
+//! is the LIDAR's scan frame (the config's lidar_mount places it in "base"). /tf gives every
+//! link frame of kinematics::LinkFrames (planner/kinematics/arm_kinematics.h) at the servos'
+//! present angles, each as a child of "base", under these names (index = LinkFrames order):
+//! turntable, upper_arm, forearm, gripper, tool. A URDF whose links carry these names and frames
+//! is drawn at the live pose.
+inline constexpr const char* kBaseFrame = "base";
+inline constexpr const char* kLidarFrame = "lidar";
+inline constexpr const char* kLinkFrameNames[] = {"turntable", "upper_arm", "forearm", "gripper",
+                                                  "tool"};
+
+inline constexpr const char* kTfTopic = "/tf";                     // foxglove.FrameTransforms
+inline constexpr const char* kJointStatesTopic = "/joint_states";  // armplan.JointState
+inline constexpr const char* kScanTopic = "/scan";                 // foxglove.LaserScan, lidar
+inline constexpr const char* kTargetsTopic = "/targets";           // foxglove.SceneUpdate, base
+inline constexpr const char* kPlanTopic = "/plan";                 // foxglove.SceneUpdate, base
+inline constexpr const char* kGrabTopic = "/grab";                 // foxglove.Log
+inline constexpr const char* kTruthTopic = "/truth";               // foxglove.SceneUpdate, base
+inline constexpr const char* kRobotDescriptionTopic = "/robot_description";  // latched URDF
+
+//! The ids of the standard channels in one hub; 0 for a channel not added (truth without sim).
+struct ArmChannels {
+  ChannelId tf = 0;
+  ChannelId joint_states = 0;
+  ChannelId scan = 0;
+  ChannelId targets = 0;
+  ChannelId plan = 0;  //!< Latched: the last plan stays visible to a late subscriber.
+  ChannelId grab = 0;
+  ChannelId truth = 0;              //!< Sim mode only.
+  ChannelId robot_description = 0;  //!< Latched.
+};
+
+//! Adds the standard channels (truth only when sim) to the hub; ALREADY_EXISTS when one of the
+//! topics is there already.
+StatusOr<ArmChannels> AddArmChannels(Hub& hub, bool sim);
+
+}  // namespace armplan::view
