@@ -6,3 +6,7 @@ target_compile_definitions(server_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOU
 
 # The flight recorder: the MCAP writer against conformance files and a reader of our own.
 add_subdirectory(record)
+
+# The telemetry hub (server/view/): fan-out, bounded queues, many threads at once.
+armplan_add_unit_test(view_hub_test view/hub_test.cc LABELS concurrency)
+target_link_libraries(view_hub_test PRIVATE armplan::view)
