@@ -16,13 +16,15 @@ add_library(armplan_service
   rpc/motion_rpcs.cc
   rpc/grab_rpcs.cc
   rpc/sim_rpcs.cc
+  rpc/record_rpcs.cc
+  rpc/rpc_recording.cc
   rpc/server.cc
 )
 add_library(armplan::service ALIAS armplan_service)
 target_include_directories(armplan_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_service
   PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::grab
-         armplan::view armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
+         armplan::view armplan::record armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
 
 # armplan::view - the telemetry hub the service publishes into (server/view/).

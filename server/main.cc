@@ -2,14 +2,15 @@
 //
 //   armplan-server --config config/crustcrawler_ax18a.yaml [--listen 127.0.0.1:50051]
 //                  [--servo-port /dev/ttyUSB0 --lidar-port /dev/ttyACM0]
-//   ARMPLAN_AUTH_TOKEN=... armplan-server --config ... --listen 0.0.0.0:50051 --tls-cert c.pem --tls-key k.pem
-//   armplan-server --config config/crustcrawler_ax18a.yaml --sim [--scene FILE] [--sim-speed K]
+//   ARMPLAN_AUTH_TOKEN=... armplan-server --config ... --listen 0.0.0.0:50051 --tls-cert c.pem
+//   --tls-key k.pem armplan-server --config config/crustcrawler_ax18a.yaml --sim [--scene FILE]
+//   [--sim-speed K] armplan-server --config ... --record run.mcap   (flight recorder; docs/VIEW.md)
 //
 // --sim starts the MuJoCo twin in-process and connects the real drivers to its emulators' ptys,
 // exactly as --servo-port and --lidar-port would (docs/TWIN.md, docs/GRAB.md).
 //
 // Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
-// port); stops cleanly on SIGINT or SIGTERM.
+// port); stops cleanly on SIGINT or SIGTERM (finishing a recording's file first).
 #include <sys/stat.h>
 
 #include <cmath>
@@ -39,7 +40,7 @@ constexpr const char* kUsage =
     "                      [--stop-mode hold|disable-torque] [--max-tracking-error-rad R]\n"
     "                      [--max-... N] [--auth-token-file PATH]\n"
     "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
-    "                      [--sim [--scene FILE] [--sim-speed K]]\n"
+    "                      [--sim [--scene FILE] [--sim-speed K]] [--record FILE.mcap]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
     "                      than loopback only with TLS or a token\n"
@@ -58,12 +59,15 @@ constexpr const char* kUsage =
     "  --max-scan-rays N         rays in a request's scan (default 100000)\n"
     "  --max-planning-time S     largest PlanMotion time_budget_s (default 60)\n"
     "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n"
-    "  --max-streams N           streaming calls open at once (default 8); more: RESOURCE_EXHAUSTED\n"
+    "  --max-streams N           streaming calls open at once (default 8); more: "
+    "RESOURCE_EXHAUSTED\n"
     "  --sim               the MuJoCo twin in-process as the servos and the LIDAR (not with\n"
     "                      --servo-port or --lidar-port); GetSimTruth and InjectSimFault work\n"
     "  --scene FILE        the twin's scene (default config/scenes/sim_default.yaml)\n"
     "  --sim-speed K       simulated seconds per wall second (default 1 = real time)\n"
-    "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n";
+    "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n"
+    "  --record FILE.mcap  record every telemetry channel and every call to this MCAP file\n"
+    "                      (overwritten) until the server stops (docs/VIEW.md)\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -79,6 +83,7 @@ struct Flags {
   bool sim = false;
   std::string scene_path;
   double sim_speed = 1.0;
+  std::string record_path;
   bool help = false;
 };
 
@@ -162,6 +167,8 @@ armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv,
     RETURN_IF_ERROR(path(&f->scene_path, "a scene file"));
   } else if (arg == "--sim-speed") {
     ASSIGN_OR_RETURN(f->sim_speed, ParseReal(arg, value(), 0, 100, "a factor in (0, 100]"));
+  } else if (arg == "--record") {
+    RETURN_IF_ERROR(path(&f->record_path, "an MCAP file name"));
   } else if (arg == "--help" || arg == "-h") {
     f->help = true;
   } else {
@@ -307,7 +314,8 @@ int main(int argc, char** argv) {
                                                    .tls_key_path = f.tls_key,
                                                    .tls_client_ca_path = f.tls_client_ca,
                                                    .sim = sim_control,
-                                                   .hub = hub});
+                                                   .hub = hub,
+                                                   .record_path = f.record_path});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   PrintBanner(*model, f, !token->empty());
@@ -319,6 +327,15 @@ int main(int argc, char** argv) {
   sigwait(&signals, &signal_number);
   std::fprintf(stderr, "armplan-server: %s received, shutting down\n", strsignal(signal_number));
   (*server)->Shutdown();
+  // A recording that ran until now is whole on disk (or the disk's refusal is reported).
+  const auto& recorded = (*server)->last_recording();
+  if (recorded.ok()) {
+    std::fprintf(stderr, "armplan-server: recorded %llu messages (%llu bytes) to %s\n",
+                 static_cast<unsigned long long>(recorded->messages),
+                 static_cast<unsigned long long>(recorded->bytes), recorded->path.c_str());
+  } else if (recorded.status().code() != armplan::StatusCode::kFailedPrecondition) {
+    std::fprintf(stderr, "armplan-server: %s\n", recorded.status().ToString().c_str());
+  }
   std::fprintf(stderr, "armplan-server: stopped\n");
   return 0;
 }

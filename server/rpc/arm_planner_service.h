@@ -27,6 +27,9 @@
 namespace grpc {
 class HealthCheckServiceInterface;
 }
+namespace armplan::record {
+class FlightRecorder;  // server/record/flight_recorder.h
+}
 
 namespace armplan::rpc {
 
@@ -62,6 +65,10 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   }
   //! Health follows the devices from here on: NOT_SERVING while a servo does not answer.
   void MonitorHealth(grpc::HealthCheckServiceInterface* health);
+  //! The flight recorder the Record RPC starts and stops (record_rpcs.cc).
+  void AttachRecorder(std::shared_ptr<record::FlightRecorder> recorder) {
+    recorder_ = std::move(recorder);
+  }
 
   // Grab RPCs (grab_rpcs.cc).
   grpc::ServerWriteReactor<v1::GrabEvent>* Grab(grpc::CallbackServerContext* ctx,
@@ -81,6 +88,10 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* InjectSimFault(grpc::CallbackServerContext* ctx,
                                            const v1::InjectSimFaultRequest* request,
                                            v1::InjectSimFaultResponse* response) override;
+  // Flight recorder (record_rpcs.cc).
+  grpc::ServerUnaryReactor* Record(grpc::CallbackServerContext* ctx,
+                                   const v1::RecordRequest* request,
+                                   v1::RecordResponse* response) override;
 
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
@@ -196,6 +207,7 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   std::shared_ptr<SimControl> sim_;        // null unless --sim
   std::shared_ptr<view::Hub> hub_;         // null: no telemetry
   view::ArmChannels channels_;
+  std::shared_ptr<record::FlightRecorder> recorder_;  // the Record RPC's
 };
 
 }  // namespace armplan::rpc

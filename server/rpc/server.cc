@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "server/rpc/auth.h"
+#include "server/rpc/rpc_recording.h"
 #include "server/view/channels.h"
 
 namespace armplan::rpc {
@@ -87,6 +88,8 @@ void RunningServer::Shutdown(double grace_s) {
   server_->Shutdown(std::chrono::system_clock::now() +
                     std::chrono::microseconds(static_cast<long>(grace_s * 1e6)));
   server_->Wait();
+  // After the calls: their outcomes are in the file.
+  if (recorder_ && recorder_->recording()) last_recording_ = recorder_->Stop();
 }
 
 StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
@@ -122,9 +125,13 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(options.listen_address, *credentials, &port);
-  if (!options.auth_token.empty()) {
-    builder.experimental().SetInterceptorCreators(MakeTokenInterceptors(options.auth_token));
-  }
+  // The recorder sees every call (it records the token check's verdict, not the token).
+  auto recorder = std::make_shared<record::FlightRecorder>(options.hub);
+  service->AttachRecorder(recorder);
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  if (!options.auth_token.empty()) interceptors = MakeTokenInterceptors(options.auth_token);
+  interceptors.push_back(MakeRpcRecordingInterceptor(recorder));
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   builder.SetMaxReceiveMessageSize(options.limits.max_request_bytes);
   builder.RegisterService(service.get());
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
@@ -136,7 +143,15 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   health->SetServingStatus("", true);
   health->SetServingStatus(v1::ArmPlanner::service_full_name(), true);
   service->MonitorHealth(health);
-  return std::make_unique<RunningServer>(std::move(service), std::move(server), port);
+  if (!options.record_path.empty()) {
+    StatusOr<record::RecordingStatus> started = recorder->Start(options.record_path, true);
+    if (!started.ok()) {
+      server->Shutdown();
+      return Status(started.status().code(), "--record: " + started.status().message());
+    }
+  }
+  return std::make_unique<RunningServer>(std::move(service), std::move(server), port,
+                                         std::move(recorder));
 }
 
 }  // namespace armplan::rpc

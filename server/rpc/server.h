@@ -10,6 +10,7 @@
 #include <string>
 
 #include "common/status.h"
+#include "server/record/flight_recorder.h"
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/grab_rpcs.h"
 #include "server/rpc/limits.h"
@@ -37,24 +38,38 @@ struct ServerOptions {
   //! The telemetry hub (server/view/hub.h): StartServer adds the standard channels
   //! (view/channels.h) and the service publishes into them; null: no telemetry.
   std::shared_ptr<view::Hub> hub;
+  //! --record: an MCAP file to record into from the start (overwritten); "" = not yet (the
+  //! Record RPC starts one). Shutdown finishes it.
+  std::string record_path;
 };
 
 class RunningServer {
  public:
   RunningServer(std::unique_ptr<ArmPlannerService> service, std::unique_ptr<grpc::Server> server,
-                int port)
-      : service_(std::move(service)), server_(std::move(server)), port_(port) {}
+                int port, std::shared_ptr<record::FlightRecorder> recorder = nullptr)
+      : service_(std::move(service)),
+        server_(std::move(server)),
+        port_(port),
+        recorder_(std::move(recorder)) {}
   ~RunningServer() { Shutdown(); }
 
   int port() const { return port_; }
   grpc::Server* server() { return server_.get(); }
-  //! Marks the server NOT_SERVING, lets calls in flight finish (up to grace_s), then stops.
+  //! Marks the server NOT_SERVING, lets calls in flight finish (up to grace_s), then stops;
+  //! then finishes a recording that runs (summary, footer), so the file is whole after SIGTERM.
   void Shutdown(double grace_s = 2.0);
+  //! The flight recorder (--record, the Record RPC); what Shutdown finished is in last_recording.
+  record::FlightRecorder* recorder() { return recorder_.get(); }
+  //! The recording Shutdown finished, or the error that kept its file from being whole.
+  const StatusOr<record::RecordingStatus>& last_recording() const { return last_recording_; }
 
  private:
   std::unique_ptr<ArmPlannerService> service_;
   std::unique_ptr<grpc::Server> server_;
   int port_;
+  std::shared_ptr<record::FlightRecorder> recorder_;
+  StatusOr<record::RecordingStatus> last_recording_ =
+      FailedPreconditionError("record: expected a recording, got none");
   bool stopped_ = false;
 };
 

@@ -10,11 +10,21 @@
 #include <random>
 #include <sstream>
 
+#include "common/str_format.h"
+
 namespace armplan::record {
 namespace {
 
 std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "/" + name + "_" + std::to_string(::getpid()) + ".mcap";
+}
+
+McapWriterOptions Options(uint64_t chunk_bytes, std::string library, bool overwrite) {
+  McapWriterOptions o;
+  o.chunk_bytes = chunk_bytes;
+  o.library = std::move(library);
+  o.overwrite = overwrite;
+  return o;
 }
 
 std::string ReadAll(const std::string& path) {
@@ -97,7 +107,9 @@ ReadFile Read(const std::string& file, bool tolerate_truncation = false) {
   ReadFile r;
   const std::string magic("\x89MCAP0\r\n", 8);
   EXPECT_EQ(file.substr(0, 8), magic);
-  if (!tolerate_truncation) EXPECT_EQ(file.substr(file.size() - 8), magic);
+  if (!tolerate_truncation) {
+    EXPECT_EQ(file.substr(file.size() - 8), magic);
+  }
   const std::string_view body = std::string_view(file).substr(
       8, tolerate_truncation ? std::string::npos : file.size() - 16);
   bool in_summary = false;
@@ -117,6 +129,7 @@ ReadFile Read(const std::string& file, bool tolerate_truncation = false) {
       if (rec.opcode == 0x0B) r.statistics = rec;
       continue;
     }
+    if (rec.opcode == 0x01) continue;  // the Header
     r.data_records.push_back(rec);
     if (rec.opcode != 0x06) continue;
     Cursor chunk(rec.body);
@@ -151,7 +164,7 @@ ReadFile Read(const std::string& file, bool tolerate_truncation = false) {
 
 // What a writer is fed in foxglove/mcap tests/conformance/data/{OneMessage,TenMessages}.
 std::unique_ptr<McapWriter> ConformanceWriter(const std::string& path, uint16_t* channel) {
-  auto w = McapWriter::Open(path, {.library = ""});
+  auto w = McapWriter::Open(path, Options(512 * 1024, "", true));
   EXPECT_TRUE(w.ok()) << w.status().ToString();
   auto schema = (*w)->AddSchema("Example", "c", "\x04\x05\x06");
   auto ch = (*w)->AddChannel(*schema, "example", "a", {{"foo", "bar"}});
@@ -245,19 +258,19 @@ TEST(McapWriter, RoundTripsMessagesThroughChunksAndIndexes) {
   std::mt19937 rng(18);
   std::vector<Message> sent;
   {
-    auto w = McapWriter::Open(path, {.chunk_bytes = 700});
+    auto w = McapWriter::Open(path, Options(700, "armplan", true));
     ASSERT_TRUE(w.ok());
     std::vector<uint16_t> channels;
     for (int i = 0; i < 4; ++i) {
-      auto schema = (*w)->AddSchema("S" + std::to_string(i), "jsonschema", R"({"type":"object"})");
+      auto schema = (*w)->AddSchema(StrFormat("S%d", i), "jsonschema", R"({"type":"object"})");
       ASSERT_TRUE(schema.ok());
-      channels.push_back(*(*w)->AddChannel(*schema, "/t" + std::to_string(i), "json"));
+      channels.push_back(*(*w)->AddChannel(*schema, StrFormat("/t%d", i), "json"));
     }
     uint64_t t_ns = 1'700'000'000'000'000'000ull;
     for (uint32_t i = 0; i < 500; ++i) {
       t_ns += rng() % 1000;
       const uint16_t ch = channels[rng() % channels.size()];
-      const std::string data = "{\"i\":" + std::to_string(i) + "}";
+      const std::string data = StrFormat("{\"i\":%u}", i);
       ASSERT_TRUE((*w)->WriteMessage(ch, i, t_ns, t_ns - 5, data).ok());
       sent.push_back({ch, i, t_ns, t_ns - 5, data});
     }
@@ -364,7 +377,9 @@ TEST(McapWriter, ChunksWrittenBeforeACrashStayReadable) {
     const uint16_t ch = *(*w)->AddChannel(0, "/x", "json");
     for (uint32_t i = 0; i < 30; ++i) {
       ASSERT_TRUE((*w)->WriteMessage(ch, i, 1000 + i, 1000 + i, "{}").ok());
-      if (i % 10 == 9) ASSERT_TRUE((*w)->FlushChunk().ok());
+      if (i % 10 == 9) {
+        ASSERT_TRUE((*w)->FlushChunk().ok());
+      }
     }
     flushed_messages = 30;
     ASSERT_TRUE((*w)->WriteMessage(ch, 30, 2000, 2000, "{}").ok());  // still in memory
@@ -385,7 +400,7 @@ TEST(McapWriter, RefusesWhatTheFormatCannotHold) {
   ASSERT_TRUE(w.ok());
   EXPECT_EQ((*w)->AddChannel(3, "/x", "json").status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ((*w)->WriteMessage(1, 0, 0, 0, "{}").code(), StatusCode::kInvalidArgument);
-  auto again = McapWriter::Open(path, {.overwrite = false});
+  auto again = McapWriter::Open(path, Options(512 * 1024, "armplan", false));
   EXPECT_EQ(again.status().code(), StatusCode::kAlreadyExists) << again.status().ToString();
   ASSERT_TRUE((*w)->Close().ok());
   ASSERT_TRUE((*w)->Close().ok());  // idempotent
