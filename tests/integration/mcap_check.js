@@ -1,10 +1,11 @@
 // Reads an MCAP file with the outside reader, @mcap/core (Foxglove's), and prints what it found
 // as JSON for test_record.py to judge:
-//   NODE_PATH=scripts/node/node_modules node tests/integration/mcap_check.js FILE.mcap [CUT_BYTES]
+//   NODE_PATH=scripts/node/node_modules node tests/integration/mcap_check.js FILE.mcap [CRASH.mcap]
 // McapIndexedReader reads through the footer, summary and chunk indexes (checking the summary's
 // and every chunk's CRC); McapStreamReader reads the file start to end (checking the structure);
-// the data section's CRC is checked here with @foxglove/crc. With CUT_BYTES, the stream reader
-// also reads the file with that many bytes cut off its end (a crashed recorder's file).
+// the data section's CRC is checked here with @foxglove/crc. With CRASH.mcap, it also writes there
+// what a recorder killed after its last chunk would leave (the file up to its Data End record,
+// less one byte) and reads that with the stream reader.
 "use strict";
 const fs = require("fs");
 const { McapIndexedReader, McapStreamReader } = require("@mcap/core");
@@ -48,7 +49,7 @@ function streamRead(bytes) {
 }
 
 async function main() {
-  const [path, cut] = process.argv.slice(2);
+  const [path, crash] = process.argv.slice(2);
   const bytes = fs.readFileSync(path);
   const fd = fs.openSync(path, "r");
   const reader = await McapIndexedReader.Initialize({
@@ -103,7 +104,11 @@ async function main() {
     undecodable,
     stream: streamRead(bytes),
   };
-  if (cut) out.cut_stream = streamRead(bytes.subarray(0, bytes.length - Number(cut)));
+  if (crash) {
+    const cut = bytes.subarray(0, Number(reader.dataEndOffset) - 1);
+    fs.writeFileSync(crash, cut);
+    out.crash_stream = streamRead(cut);
+  }
   process.stdout.write(JSON.stringify(out));
 }
 

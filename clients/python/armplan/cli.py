@@ -25,6 +25,9 @@
                                   `fault disconnect --servo 6`, `fault lidar-garble --count 2`
       stop [--mode hold|disable-torque]
       watch [--rate HZ] [--count N]   joints, servo status, state and target
+      record start PATH.mcap | stop | status   the server's flight recorder (docs/VIEW.md)
+      replay FILE.mcap            a recording's grab timeline: calls, states, outcomes (no
+                                  server needed)
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -57,6 +60,7 @@ class _Command:
     help_text: str
     arguments: Callable[[argparse.ArgumentParser], None]
     run: Handler
+    needs_server: bool = True  # False: runs offline (replay); its handler gets no client
 
 
 # Every subcommand, in the order `armctl --help` lists them (the order they are defined below).
@@ -68,11 +72,11 @@ def _no_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def command(name: str, help_text: str,
-            arguments: Callable[[argparse.ArgumentParser], None] = _no_arguments
-            ) -> Callable[[Handler], Handler]:
+            arguments: Callable[[argparse.ArgumentParser], None] = _no_arguments,
+            needs_server: bool = True) -> Callable[[Handler], Handler]:
     """Registers the decorated handler as `armctl NAME`; arguments adds its flags."""
     def register(run: Handler) -> Handler:
-        _COMMANDS[name] = _Command(help_text, arguments, run)
+        _COMMANDS[name] = _Command(help_text, arguments, run, needs_server)
         return run
     return register
 
@@ -482,6 +486,52 @@ def _watch(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
     return 0
 
 
+def _record_arguments(rec: argparse.ArgumentParser) -> None:
+    rec.add_argument("action", choices=("start", "stop", "status"))
+    rec.add_argument("path", nargs="?", default="",
+                     help="start: a new .mcap file on the server (never overwritten)")
+
+
+@command("record", "start or stop the server's flight recorder", _record_arguments)
+def _record(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    if args.action == "start" and not args.path:
+        raise UsageError("record start: expected a PATH.mcap on the server")
+    r = arm.record(args.action, args.path)
+    if args.json:
+        print(json.dumps(printers.to_json(r)))
+        return 0
+    verb = "recording" if r.recording else ("recorded" if r.path else "not recording")
+    print(f"{verb} {r.path}".rstrip() + (f": {r.messages} messages, {r.bytes} bytes in "
+                                         f"{r.duration_s:.1f} s, {r.dropped} dropped"
+                                         if r.path else ""))
+    for c in r.channels:
+        print(f"  {c.topic:<20} {c.messages}")
+    return 0
+
+
+def _replay_arguments(rp: argparse.ArgumentParser) -> None:
+    rp.add_argument("file", metavar="FILE.mcap")
+
+
+@command("replay", "the grab timeline of a flight recording (offline)", _replay_arguments,
+         needs_server=False)
+def _replay(arm: ArmPlannerClient | None, args: argparse.Namespace) -> int:
+    del arm
+    from armplan import mcap, replay  # noqa: PLC0415 - only this command reads MCAP
+    try:
+        f = mcap.read(args.file)
+    except OSError as e:
+        raise UsageError(f"replay {args.file}: expected a readable file, got {e.strerror}") from e
+    except mcap.McapError as e:
+        raise UsageError(f"replay {args.file}: {e}") from e
+    t = replay.timeline(f, args.file)
+    if args.json:
+        print(json.dumps(t))
+    else:
+        replay.print_timeline(t)
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="armctl", description="Command line for armplan-server.")
     p.add_argument("--server", default=os.environ.get("ARMPLAN_SERVER", "127.0.0.1:50051"),
@@ -518,6 +568,8 @@ def main(argv: list[str] | None = None) -> int:
         print("armctl: --tls-cert and --tls-key: expected both, with --tls-ca", file=sys.stderr)
         return 2
     try:
+        if not _COMMANDS[args.command].needs_server:
+            return _COMMANDS[args.command].run(None, args)  # type: ignore[arg-type]
         with ArmPlannerClient(args.server, timeout_s=args.timeout, token=token, tls_ca=args.tls_ca,
                               tls_cert=args.tls_cert, tls_key=args.tls_key,
                               tls_server_name=args.tls_server_name) as arm:

@@ -178,6 +178,17 @@ class SimMixin:
                                      count=int(count), alarm_bits=int(alarm_bits)),
             timeout=self.timeout_s)
 
+    @_wrap
+    def record(self, action: str, path: str = "") -> pb.RecordResponse:
+        """The flight recorder (docs/VIEW.md): action "start" (path: a new .mcap file on the
+        server), "stop" or "status"."""
+        actions = {"start": pb.RECORD_ACTION_START, "stop": pb.RECORD_ACTION_STOP,
+                   "status": pb.RECORD_ACTION_STATUS}
+        if action not in actions:
+            raise ValueError(f"action: expected one of {sorted(actions)}, got {action!r}")
+        return self._rpc.Record(pb.RecordRequest(action=actions[action], path=path),
+                                timeout=self.timeout_s)
+
 
 class _BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,
                    grpc.StreamUnaryClientInterceptor, grpc.StreamStreamClientInterceptor):
