@@ -36,9 +36,9 @@ using ChannelId = std::uint32_t;
 //! What a channel carries. Foxglove's well-known schemas travel as JSON Schema text, the
 //! messages as JSON (server/view/schemas.h).
 struct ChannelSpec {
-  std::string topic;        //!< "/tf"; unique in a hub.
-  std::string schema_name;  //!< "foxglove.FrameTransforms".
-  std::string schema;       //!< The schema text (JSON Schema for "jsonschema").
+  std::string topic{};        //!< "/tf"; unique in a hub.
+  std::string schema_name{};  //!< "foxglove.FrameTransforms".
+  std::string schema{};       //!< The schema text (JSON Schema for "jsonschema").
   std::string schema_encoding = "jsonschema";
   std::string message_encoding = "json";
   //! The last message is kept and handed to every subscriber that starts wanting the channel
@@ -48,18 +48,18 @@ struct ChannelSpec {
 
 struct ChannelInfo {
   ChannelId id = 0;  //!< 1, 2, ... in the order added; never reused.
-  ChannelSpec spec;
+  ChannelSpec spec{};
 };
 
 //! One published message. payload is shared between the subscribers that got it.
 struct Message {
   ChannelId channel = 0;
   std::uint64_t timestamp_ns = 0;  //!< Wall clock, ns since the Unix epoch (NowNs()).
-  std::shared_ptr<const std::string> payload;
+  std::shared_ptr<const std::string> payload{};
 };
 
 struct SubscriberOptions {
-  std::string name;  //!< In drop reports: "foxglove 127.0.0.1:53122", "mcap out.mcap".
+  std::string name{};  //!< In drop reports: "foxglove 127.0.0.1:53122", "mcap out.mcap".
   //! All channels, now and later (a recorder); false: none until Want() (a Foxglove client).
   bool all_channels = true;
   //! Queue bounds: past either, the oldest message is dropped. 1024 messages is 20 s of the
@@ -70,7 +70,7 @@ struct SubscriberOptions {
 
 //! Counters of one subscriber (Hub::Stats, and the drop reports).
 struct SubscriberStats {
-  std::string name;
+  std::string name{};
   std::uint64_t delivered = 0;  //!< Popped by the consumer.
   std::uint64_t dropped = 0;    //!< Thrown out of a full queue.
   std::size_t queued = 0;       //!< Waiting now.

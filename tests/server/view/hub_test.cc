@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/str_format.h"
 #include "server/view/channels.h"
 
 namespace armplan::view {
@@ -61,11 +62,11 @@ TEST(HubTest, MessagesCarryChannelAndTimestampAndShareOnePayload) {
 TEST(HubTest, RejectsDuplicateAndEmptyTopics) {
   Hub hub;
   Add(hub, "/a");
-  EXPECT_EQ(hub.AddChannel({.topic = "/a", .schema_name = "x"}).status().code(),
+  EXPECT_EQ(hub.AddChannel({.topic = "/a", .schema_name = "x", .schema = "{}"}).status().code(),
             StatusCode::kAlreadyExists);
-  EXPECT_EQ(hub.AddChannel({.topic = "", .schema_name = "x"}).status().code(),
+  EXPECT_EQ(hub.AddChannel({.topic = "", .schema_name = "x", .schema = "{}"}).status().code(),
             StatusCode::kInvalidArgument);
-  EXPECT_EQ(hub.AddChannel({.topic = "/c", .schema_name = ""}).status().code(),
+  EXPECT_EQ(hub.AddChannel({.topic = "/c", .schema_name = "", .schema = "{}"}).status().code(),
             StatusCode::kInvalidArgument);
   EXPECT_EQ(hub.FindChannel("/a"), 1u);
   EXPECT_EQ(hub.FindChannel("/nope"), 0u);
@@ -216,7 +217,7 @@ TEST(HubTest, ManyPublishersAndSubscribersAtOnce) {
   const ChannelId a = Add(hub, "/a"), b = Add(hub, "/b");
   constexpr int kPerPublisher = 5000;
   std::vector<std::shared_ptr<Subscription>> subs;
-  for (int i = 0; i < 4; ++i) subs.push_back(hub.Subscribe({.name = "s" + std::to_string(i)}));
+  for (int i = 0; i < 4; ++i) subs.push_back(hub.Subscribe({.name = StrFormat("s%d", i)}));
   std::atomic<bool> stop{false};
   std::vector<std::thread> consumers;
   std::vector<std::uint64_t> popped(subs.size(), 0);
