@@ -179,6 +179,11 @@ TARGETS = [
      lambda f: judge([("unsafe", f.get("faults.unsafe_commands") == 0),
                       ("hangs", f.get("faults.hangs") == 0),
                       ("safe", f.get("faults.safe_fraction") >= 1)])),
+    ("live view: control cycle with the Foxglove stream to 4 clients vs without (docs/VIEW.md)",
+     "≤ 0.02",
+     "{view.control_cycle_overhead_fraction} (median {view.control_cycle_with_stream_median_us} µs "
+     "vs {view.control_cycle_without_stream_median_us} µs; {view.messages_dropped} dropped)",
+     lambda f: judge([("", f.get("view.control_cycle_overhead_fraction") <= 0.02)])),
     ("calibration on held-out samples", "—",
      "{calib.residual_rms_m:mm} RMS (uncalibrated {calib.residual_rms_nominal_m:mm}), "
      "condition number {calib.condition_number}", None),
@@ -299,6 +304,7 @@ SECTIONS = {
     "FAULTS.md": {"last-run": faults_table},
     "GRAB.md": {"grab-figures": binary_table("armplan_bench_grab")},
     "MOTION.md": {"plan-figures": binary_table("armplan_bench_plan")},
+    "VIEW.md": {"view-figures": binary_table("armplan_bench_view")},
 }
 
 

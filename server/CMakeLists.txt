@@ -13,6 +13,7 @@ add_library(armplan_service
   rpc/motion_rpcs.cc
   rpc/grab_rpcs.cc
   rpc/sim_rpcs.cc
+  rpc/view_rpcs.cc
   rpc/server.cc
 )
 add_library(armplan::service ALIAS armplan_service)
@@ -28,7 +29,8 @@ add_subdirectory(view)
 add_executable(armplan-server main.cc)
 target_compile_definitions(armplan-server PRIVATE ARMPLAN_VERSION="${PROJECT_VERSION}"
   ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ARMPLAN_WITH_TWIN=$<BOOL:${ARMPLAN_WITH_TWIN}>)
-target_link_libraries(armplan-server PRIVATE armplan::service armplan_warnings Threads::Threads)
+target_link_libraries(armplan-server PRIVATE armplan::service armplan::foxglove armplan_warnings
+                      Threads::Threads)
 
 if(ARMPLAN_WITH_TWIN)
   # armplan::twin_sim_control - the twin behind SimControl, for armplan-server --sim.

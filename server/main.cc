@@ -21,13 +21,16 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "drivers/hokuyo/emulator.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
 #include "server/rpc/auth.h"
 #include "server/rpc/server.h"
+#include "server/view/foxglove_server.h"
 #if ARMPLAN_WITH_TWIN
+#include "drivers/twin/twin.h"
 #include "server/sim/twin_sim_control.h"
 #endif
 
@@ -39,7 +42,7 @@ constexpr const char* kUsage =
     "                      [--stop-mode hold|disable-torque] [--max-tracking-error-rad R]\n"
     "                      [--max-... N] [--auth-token-file PATH]\n"
     "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
-    "                      [--sim [--scene FILE] [--sim-speed K]]\n"
+    "                      [--sim [--scene FILE] [--sim-speed K]] [--foxglove HOST:PORT]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
     "                      than loopback only with TLS or a token\n"
@@ -47,6 +50,9 @@ constexpr const char* kUsage =
     "                      environment variable ARMPLAN_AUTH_TOKEN; not both)\n"
     "  --tls-cert PEM --tls-key PEM  serve TLS with this certificate chain and key\n"
     "  --tls-client-ca PEM require client certificates signed by this CA (mutual TLS)\n"
+    "  --foxglove HOST:PORT  also serve the Foxglove WebSocket protocol (Foxglove, Lichtblick;\n"
+    "                      docs/VIEW.md) here, e.g. 127.0.0.1:8765; the same token and TLS\n"
+    "                      certificate as gRPC, the same rule for non-loopback addresses\n"
     "  --lidar-port PATH   Hokuyo SCIP 2.0 sensor for DetectTargets without a scan\n"
     "  --servo-port PATH   Dynamixel bus (USB2Dynamixel or an emulator link) for Grab, Home, ...\n"
     "  --bus-config FILE   bus settings, e.g. config/dynamixel_bus.yaml (default: built-in)\n"
@@ -58,7 +64,8 @@ constexpr const char* kUsage =
     "  --max-scan-rays N         rays in a request's scan (default 100000)\n"
     "  --max-planning-time S     largest PlanMotion time_budget_s (default 60)\n"
     "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n"
-    "  --max-streams N           streaming calls open at once (default 8); more: RESOURCE_EXHAUSTED\n"
+    "  --max-streams N           streaming calls open at once (default 8); more: "
+    "RESOURCE_EXHAUSTED\n"
     "  --sim               the MuJoCo twin in-process as the servos and the LIDAR (not with\n"
     "                      --servo-port or --lidar-port); GetSimTruth and InjectSimFault work\n"
     "  --scene FILE        the twin's scene (default config/scenes/sim_default.yaml)\n"
@@ -79,6 +86,7 @@ struct Flags {
   bool sim = false;
   std::string scene_path;
   double sim_speed = 1.0;
+  std::string foxglove;  // HOST:PORT; "" = no Foxglove server
   bool help = false;
 };
 
@@ -162,6 +170,8 @@ armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv,
     RETURN_IF_ERROR(path(&f->scene_path, "a scene file"));
   } else if (arg == "--sim-speed") {
     ASSIGN_OR_RETURN(f->sim_speed, ParseReal(arg, value(), 0, 100, "a factor in (0, 100]"));
+  } else if (arg == "--foxglove") {
+    RETURN_IF_ERROR(path(&f->foxglove, "HOST:PORT"));
   } else if (arg == "--help" || arg == "-h") {
     f->help = true;
   } else {
@@ -224,7 +234,7 @@ std::string SourceFile(const std::string& relative) {
 // Sim mode: the twin's emulators are ptys; from then on the server takes the same path as with
 // real devices (f's ports name the ptys).
 armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
-    const armplan::ArmModel& model, Flags* f) {
+    const armplan::ArmModel& model, Flags* f, std::vector<armplan::view::SimObjectShape>* shapes) {
   if (f->scene_path.empty()) f->scene_path = SourceFile("config/scenes/sim_default.yaml");
   armplan::StatusOr<armplan::hokuyo::SceneFile> scene =
       armplan::hokuyo::LoadSceneFile(f->scene_path);
@@ -233,6 +243,7 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
 #if ARMPLAN_WITH_TWIN
   ASSIGN_OR_RETURN(armplan::rpc::StartedSim started,
                    armplan::rpc::StartTwinSim(model, *scene, f->sim_speed));
+  *shapes = armplan::view::SceneShapes(*scene, armplan::twin::TwinOptions{}.wall_thickness_m);
   f->lidar_port = started.lidar_path;
   f->motion.servo_port = started.servo_path;
   if (f->motion.bus_config_path.empty()) {
@@ -244,6 +255,7 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
   return started.control;
 #else
   (void)model;
+  (void)shapes;
   return armplan::FailedPreconditionError(
       "expected a build with the MuJoCo twin, got one without (ARMPLAN_WITH_TWIN=OFF)");
 #endif
@@ -283,8 +295,9 @@ int main(int argc, char** argv) {
   armplan::StatusOr<armplan::ArmModel> model = armplan::LoadArmModel(f.config_path);
   if (!model.ok()) return Fail(model.status().ToString());
   std::shared_ptr<armplan::rpc::SimControl> sim_control;
+  std::vector<armplan::view::SimObjectShape> sim_shapes;
   if (f.sim) {
-    auto started = StartSim(*model, &f);
+    auto started = StartSim(*model, &f, &sim_shapes);
     if (!started.ok()) return Fail("--sim: " + started.status().ToString(), 1);
     sim_control = std::move(*started);
   }
@@ -307,10 +320,24 @@ int main(int argc, char** argv) {
                                                    .tls_key_path = f.tls_key,
                                                    .tls_client_ca_path = f.tls_client_ca,
                                                    .sim = sim_control,
-                                                   .hub = hub});
+                                                   .hub = hub,
+                                                   .sim_shapes = sim_shapes});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   PrintBanner(*model, f, !token->empty());
+  std::unique_ptr<armplan::view::FoxgloveServer> foxglove;
+  if (!f.foxglove.empty()) {
+    auto started = armplan::view::FoxgloveServer::Start(hub, {.listen_address = f.foxglove,
+                                                              .auth_token = *token,
+                                                              .tls_cert_path = f.tls_cert,
+                                                              .tls_key_path = f.tls_key});
+    if (!started.ok()) return Fail(started.status().ToString(), 1);
+    foxglove = std::move(*started);
+    const std::string fox_host = f.foxglove.substr(0, f.foxglove.rfind(':'));
+    std::fprintf(stderr, "armplan-server: foxglove on %s://%s:%d%s\n",
+                 foxglove->tls() ? "wss" : "ws", fox_host.c_str(), foxglove->port(),
+                 token->empty() ? "" : " (token required)");
+  }
   const std::string host = f.listen.substr(0, f.listen.rfind(':'));
   std::printf("armplan-server: listening on %s:%d\n", host.c_str(), (*server)->port());
   std::fflush(stdout);
@@ -318,7 +345,8 @@ int main(int argc, char** argv) {
   int signal_number = 0;
   sigwait(&signals, &signal_number);
   std::fprintf(stderr, "armplan-server: %s received, shutting down\n", strsignal(signal_number));
-  (*server)->Shutdown();
+  (*server)->Shutdown();  // first: its producers stop publishing
+  if (foxglove) foxglove->Stop();
   std::fprintf(stderr, "armplan-server: stopped\n");
   return 0;
 }

@@ -115,11 +115,14 @@ void GrabController::End() {
 }
 
 void GrabController::Observe(const dynamixel::ArmFeedback& fb) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  snapshot_.feedback = fb;
-  snapshot_.has_feedback = true;
-  snapshot_.feedback_time_s = clock_.NowS();
-  snapshot_.feedback_error.clear();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    snapshot_.feedback = fb;
+    snapshot_.has_feedback = true;
+    snapshot_.feedback_time_s = clock_.NowS();
+    snapshot_.feedback_error.clear();
+  }
+  if (observer_.feedback) observer_.feedback(fb);
 }
 
 void GrabController::Emit(Run& run, const Transition& t) {
@@ -152,6 +155,7 @@ void GrabController::Emit(Run& run, const Transition& t) {
   log_(std::string(GrabStateName(e.previous)) + " -> " + GrabStateName(t.next) + " [" +
        t.condition + "] " + t.message +
        (t.final ? std::string(" (") + GrabOutcomeName(t.outcome) + ")" : ""));
+  if (observer_.event) observer_.event(e);
   if (run.sink) run.sink(e);
 }
 
@@ -234,6 +238,7 @@ motion::PlanRequest GrabController::PlanFrom(const JointVector& q_rad, double ja
 
 GrabController::Ending GrabController::Move(Run& run, const motion::JointTrajectory& trajectory,
                                             double gripper_rad) {
+  if (observer_.trajectory) observer_.trajectory(trajectory, gripper_rad);
   const ExecutionResult exec = executor_.Execute(trajectory, gripper_rad, run.progress);
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
   run.joints_rad = exec.last_feedback.joints_rad;

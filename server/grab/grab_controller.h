@@ -154,6 +154,19 @@ struct ArmSnapshot {
   std::string feedback_error;  //!< The last read's failure, when it failed.
 };
 
+//! Watchers of what the controller reads, sees, plans and does (the live view and the recorder,
+//! server/view/). Each is optional; each is called on the thread that did the work (feedback on
+//! the control loop's), without the controller's locks, and must return quickly.
+struct GrabObserver {
+  std::function<void(const dynamixel::ArmFeedback&)> feedback;  //!< Every servo read.
+  std::function<void(const perception::LaserScan&)> scan;       //!< Every scan the grab takes.
+  //! Every detection the grab makes (the arm's own segments already dropped).
+  std::function<void(const perception::Detection&)> detection;
+  //! Every trajectory as it starts, with the gripper angle held along it [rad].
+  std::function<void(const motion::JointTrajectory&, double gripper_rad)> trajectory;
+  std::function<void(const GrabEvent&)> event;  //!< Every event, Grab's and Home's.
+};
+
 class GrabController {
  public:
   //! model, io, scans (may be null: no LIDAR) and clock must outlive the controller.
@@ -184,6 +197,8 @@ class GrabController {
     return busy_;
   }
   void SetLogger(std::function<void(const std::string&)> log) { log_ = std::move(log); }
+  //! Before the first Grab, Home or Snapshot (not synchronised with them).
+  void SetObserver(GrabObserver observer) { observer_ = std::move(observer); }
   const GrabOptions& options() const { return options_; }
 
  private:
@@ -255,6 +270,7 @@ class GrabController {
   perception::TargetDetector detector_;
   TrajectoryExecutor executor_;
   std::function<void(const std::string&)> log_;
+  GrabObserver observer_;
 
   // Snapshot's idle read, shared by the callers that arrive while it runs.
   std::mutex idle_read_mutex_;  // guards the next two

@@ -50,9 +50,11 @@ void GrabController::DropArmSegments(const JointVector& q, perception::Detection
 StatusOr<perception::Detection> GrabController::Look(Run& run) {
   StatusOr<perception::LaserScan> scan = scans_->NextScan();
   if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
+  if (observer_.scan) observer_.scan(*scan);
   StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
   if (!d.ok()) return d.status();
   DropArmSegments(run.joints_rad, &*d);
+  if (observer_.detection) observer_.detection(*d);
   run.tracker.Update(*d, scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS());
   run.detection = *d;
   return d;

@@ -19,10 +19,13 @@
 #include "planner/model/arm_model.h"
 #include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
+#include "server/grab/grab_controller.h"
 #include "server/rpc/limits.h"
 #include "server/sim_control.h"
+#include "server/view/arm_publisher.h"
 #include "server/view/channels.h"
 #include "server/view/hub.h"
+#include "server/view/messages.h"
 
 namespace grpc {
 class HealthCheckServiceInterface;
@@ -54,12 +57,12 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   //! (sim_rpcs.cc).
   void AttachSim(std::shared_ptr<SimControl> sim) { sim_ = std::move(sim); }
   //! The telemetry hub and its standard channels: feedback, scans, detections, plans, grab
-  //! events and (sim) the truth are published there from now on (view_rpcs.cc). Before
-  //! AttachServos.
-  void AttachView(std::shared_ptr<view::Hub> hub, const view::ArmChannels& channels) {
-    hub_ = std::move(hub);
-    channels_ = channels;
-  }
+  //! events and (sim, after AttachSim) the truth, its objects drawn with sim_shapes, are
+  //! published there (view_rpcs.cc). Before AttachServos; StartView after it.
+  void AttachView(std::shared_ptr<view::Hub> hub, const view::ArmChannels& channels,
+                  std::vector<view::SimObjectShape> sim_shapes = {});
+  //! Starts the view's threads: its encoder and the idle polls of servos, LIDAR and twin.
+  void StartView();
   //! Health follows the devices from here on: NOT_SERVING while a servo does not answer.
   void MonitorHealth(grpc::HealthCheckServiceInterface* health);
 
@@ -156,6 +159,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   kinematics::IkRequest RefinementRequest(const v1::ComputeIkRequest& request,
                                           const IkOptions& options, double time_budget_s) const;
   Status CheckRefinementOptions(const v1::IkRefinementOptions& options, int batch_index) const;
+  // The grab controller behind the motion RPCs; null without servos (grab_rpcs.cc).
+  grab::GrabController* Controller() const;
   // One scan from the live LIDAR: FAILED_PRECONDITION without one, UNAVAILABLE when it fails.
   StatusOr<perception::LaserScan> LiveScan() const;
 
@@ -194,8 +199,8 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   // shared_ptr: its deleter is bound where MotionDevices is complete (grab_rpcs.cc).
   std::shared_ptr<MotionDevices> motion_;  // null without --servo-port
   std::shared_ptr<SimControl> sim_;        // null unless --sim
-  std::shared_ptr<view::Hub> hub_;         // null: no telemetry
-  view::ArmChannels channels_;
+  // Last: destroyed first. Shared with the grab controller's observer (view_rpcs.cc).
+  std::shared_ptr<view::ArmPublisher> publisher_;  // null: no telemetry
 };
 
 }  // namespace armplan::rpc

@@ -156,7 +156,14 @@ StatusOr<grab::StopMode> ParseStopMode(const std::string& text) {
   return InvalidArgumentError("stop mode: expected 'hold' or 'disable-torque', got '" + text + "'");
 }
 
-ArmPlannerService::~ArmPlannerService() = default;
+ArmPlannerService::~ArmPlannerService() {
+  // The view's polls use the devices: stop them before the devices go.
+  if (publisher_) publisher_->Stop();
+}
+
+grab::GrabController* ArmPlannerService::Controller() const {
+  return motion_ ? motion_->controller.get() : nullptr;
+}
 
 Status ArmPlannerService::AttachServos(const MotionOptions& options) {
   dynamixel::DynamixelConfig config;
@@ -189,6 +196,7 @@ Status ArmPlannerService::AttachServos(const MotionOptions& options) {
       grab::GrabController::Create(model_, *m->io, m->scans.get(), m->clock, grab_options);
   if (!controller.ok()) return controller.status();
   m->controller = std::move(*controller);
+  if (publisher_) m->controller->SetObserver(publisher_->Observer());
   m->default_stop_mode = options.stop_mode;
   m->health_period_s = options.health_period_s;
   motion_ = std::shared_ptr<MotionDevices>(std::move(m));

@@ -45,7 +45,13 @@ Status ArmPlannerService::Detect(const v1::DetectTargetsRequest& req,
                         std::to_string(req.method()));
   }
   ASSIGN_OR_RETURN(perception::Detection d, detector_.Detect(scan, method));
-  if (!req.has_scan()) MarkArmInLiveScan(&d);  // a request's scan has no arm pose to go with
+  if (!req.has_scan()) {
+    MarkArmInLiveScan(&d);  // a request's scan has no arm pose to go with
+    if (publisher_) {       // the live view shows what the LIDAR saw
+      publisher_->ObserveScan(scan);
+      publisher_->ObserveDetection(d);
+    }
+  }
   res->set_method(method == perception::DetectionMethod::kSeed ? v1::DETECTION_METHOD_SEED
                                                                : v1::DETECTION_METHOD_FIT);
   res->set_chosen_index(d.chosen_index);

@@ -107,7 +107,7 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
     StatusOr<view::ArmChannels> channels =
         view::AddArmChannels(*options.hub, options.sim != nullptr);
     if (!channels.ok()) return channels.status();
-    service->AttachView(options.hub, *channels);
+    service->AttachView(options.hub, *channels, options.sim_shapes);
   }
   if (!options.lidar_port.empty()) {
     auto lidar = std::make_unique<hokuyo::UrgDriver>(hokuyo::DriverOptions{.port_path = options.lidar_port});
@@ -119,6 +119,7 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
   if (!options.motion.servo_port.empty()) {
     if (Status s = service->AttachServos(options.motion); !s.ok()) return s;
   }
+  service->StartView();
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(options.listen_address, *credentials, &port);

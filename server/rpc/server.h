@@ -15,6 +15,7 @@
 #include "server/rpc/limits.h"
 #include "server/sim_control.h"
 #include "server/view/hub.h"
+#include "server/view/messages.h"
 
 namespace armplan::rpc {
 
@@ -37,6 +38,8 @@ struct ServerOptions {
   //! The telemetry hub (server/view/hub.h): StartServer adds the standard channels
   //! (view/channels.h) and the service publishes into them; null: no telemetry.
   std::shared_ptr<view::Hub> hub;
+  //! Sim mode: the scene's object shapes, to draw the twin's truth on /truth.
+  std::vector<view::SimObjectShape> sim_shapes;
 };
 
 class RunningServer {

@@ -24,9 +24,16 @@ StatusOr<ArmChannels> AddArmChannels(Hub& hub, bool sim) {
   RETURN_IF_ERROR(add(&ch.plan, kPlanTopic, "foxglove.SceneUpdate", scene, /*latched=*/true));
   RETURN_IF_ERROR(add(&ch.grab, kGrabTopic, "foxglove.Log", LogSchema()));
   if (sim) RETURN_IF_ERROR(add(&ch.truth, kTruthTopic, "foxglove.SceneUpdate", scene));
-  RETURN_IF_ERROR(add(&ch.robot_description, kRobotDescriptionTopic, "armplan.RobotDescription",
-                      RobotDescriptionSchema(), /*latched=*/true));
   return ch;
+}
+
+Status AddRobotDescriptionChannel(Hub& hub, ArmChannels* channels) {
+  ASSIGN_OR_RETURN(channels->robot_description,
+                   hub.AddChannel({.topic = kRobotDescriptionTopic,
+                                   .schema_name = "armplan.RobotDescription",
+                                   .schema = RobotDescriptionSchema(),
+                                   .latched = true}));
+  return OkStatus();
 }
 
 }  // namespace armplan::view

@@ -40,11 +40,14 @@ struct ArmChannels {
   ChannelId plan = 0;  //!< Latched: the last plan stays visible to a late subscriber.
   ChannelId grab = 0;
   ChannelId truth = 0;              //!< Sim mode only.
-  ChannelId robot_description = 0;  //!< Latched.
+  ChannelId robot_description = 0;  //!< Latched; AddRobotDescriptionChannel.
 };
 
-//! Adds the standard channels (truth only when sim) to the hub; ALREADY_EXISTS when one of the
-//! topics is there already.
+//! Adds the standard channels (truth only when sim; not /robot_description) to the hub;
+//! ALREADY_EXISTS when one of the topics is there already.
 StatusOr<ArmChannels> AddArmChannels(Hub& hub, bool sim);
+//! Adds /robot_description (latched) and sets channels->robot_description: for a server that
+//! has a URDF to publish (ArmPublisher::PublishRobotDescription).
+Status AddRobotDescriptionChannel(Hub& hub, ArmChannels* channels);
 
 }  // namespace armplan::view

@@ -138,7 +138,8 @@ std::string LaserScanSchema() {
                  {"pose", Pose("Origin of scan relative to frame of reference")},
                  {"start_angle", Number("Bearing of first point [rad]")},
                  {"end_angle", Number("Bearing of last point [rad]")},
-                 {"ranges", Array({{"type", "number"}}, "Distance of detections from origin [m]")},
+                 {"ranges", Array({{"type", json::array({"number", "null"})}},
+                                  "Distance of detections from origin [m]; null: no echo")},
                  {"intensities", Array({{"type", "number"}}, "Intensity of detections")}})
       .dump();
 }

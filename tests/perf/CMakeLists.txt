@@ -67,6 +67,10 @@ if(ARMPLAN_BUILD_SERVICE)
   endfunction()
   # Load and soak: 64 clients, mixed calls, server RSS (issue 9).
   armplan_add_server_benchmark(load load_bench.cc)
+  # The live view's cost on the control loop: 4 Foxglove clients (issue 18, docs/VIEW.md).
+  armplan_add_benchmark(view view_bench.cc)
+  target_link_libraries(armplan_bench_view PRIVATE armplan::view armplan::foxglove armplan::grab)
+  target_compile_definitions(armplan_bench_view PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Fault campaign: faults injected during grabs on armplan-server --sim (issue 9, docs/FAULTS.md).
   armplan_add_server_benchmark(faults fault_campaign.cc)
 endif()

@@ -264,6 +264,10 @@ TEST(ArmChannelsTest, AddsTheStandardTopicsWithTheirSchemas) {
     EXPECT_NE(c.spec.schema.find(c.spec.schema_name), std::string::npos) << c.spec.topic;
   }
   EXPECT_EQ(AddArmChannels(hub, false).status().code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(hub.FindChannel(kRobotDescriptionTopic), 0u);  // only with a URDF to publish
+  ASSERT_TRUE(AddRobotDescriptionChannel(hub, &*ch).ok());
+  EXPECT_EQ(hub.FindChannel(kRobotDescriptionTopic), ch->robot_description);
+  EXPECT_TRUE(hub.Wanted(ch->robot_description));  // latched
   Hub sim_hub;
   StatusOr<ArmChannels> sim = AddArmChannels(sim_hub, /*sim=*/true);
   ASSERT_TRUE(sim.ok());

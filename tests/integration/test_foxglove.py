@@ -1,0 +1,244 @@
+"""The Foxglove WebSocket stream of `armplan-server --sim --foxglove`, read by an outside client:
+the npm package @foxglove/ws-protocol (FoxgloveClient over `ws`) in tests/integration/
+foxglove_client.mjs subscribes to every channel and checks each message against its advertised
+JSON Schema; this test judges what it received against WatchState, ComputeFk, the Grab stream
+and GetSimTruth while the arm grabs the default scene's cylinder.
+"""
+import json
+import math
+import os
+import pathlib
+import re
+import subprocess
+import threading
+import time
+
+import pytest
+
+from conftest import ROOT
+from test_grab_sim import PLACE, SimServer, run_grab
+from armplan import ArmPlannerClient
+from armplan._generated import pb
+
+NODE_MODULES = ROOT / "scripts" / "node" / "node_modules"
+CLIENT_JS = pathlib.Path(__file__).with_name("foxglove_client.mjs")
+TOPICS = {"/tf", "/joint_states", "/scan", "/targets", "/plan", "/grab", "/truth"}
+
+
+class FoxgloveReader:
+    """The node client as a subprocess; its JSON lines collected on a thread."""
+
+    def __init__(self, url, token=None):
+        env = dict(os.environ, NODE_PATH=str(NODE_MODULES))
+        self.proc = subprocess.Popen(["node", str(CLIENT_JS), url, *([token] if token else [])],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True, env=env)
+        self.events = []
+        self.lock = threading.Lock()
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            with self.lock:
+                self.events.append(json.loads(line))
+
+    def snapshot(self):
+        with self.lock:
+            return list(self.events)
+
+    def messages(self, topic):
+        return [e for e in self.snapshot() if e["event"] == "message" and e["topic"] == topic]
+
+    def wait_for(self, predicate, timeout_s, what):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            if self.proc.poll() is not None:
+                raise AssertionError(f"node client exited: {self.proc.stderr.read()}")
+            time.sleep(0.05)
+        raise AssertionError(f"timed out waiting for {what}; events: {self.snapshot()[-5:]}")
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait(timeout=10)
+        self.thread.join(timeout=10)
+        return self.proc.returncode, self.proc.stderr.read()
+
+
+def foxglove_port(server):
+    """The port from the server's 'foxglove on ws://HOST:PORT' log line."""
+    m = re.search(r"foxglove on ws://127\.0\.0\.1:(\d+)", server._stderr_text())
+    assert m, server._stderr_text()[-2000:]
+    return int(m.group(1))
+
+
+def watch_into(client, samples, stop):
+    """WatchState at 20 Hz into samples as (wall ns at receipt, joints) until stop is set."""
+    stream = client.watch(rate_hz=20.0)
+    for state in stream:
+        samples.append((time.time_ns(), list(state.joints_rad)))
+        if stop.is_set():
+            stream.cancel()
+            break
+
+
+@pytest.fixture
+def foxglove_sim():
+    s = SimServer("--foxglove", "127.0.0.1:0")
+    reader = FoxgloveReader(f"ws://127.0.0.1:{foxglove_port(s)}")
+    with ArmPlannerClient(s.address, timeout_s=10.0) as c:
+        yield c, reader, s
+    code, err = reader.close()
+    assert code == 0, err
+    code, log = s.stop()
+    assert code == 0, log[-2000:]
+
+
+def test_foxglove_client_sees_every_channel_and_it_agrees_with_the_rpcs(foxglove_sim):
+    c, reader, server = foxglove_sim
+    reader.wait_for(lambda: any(e["event"] == "advertise" for e in reader.snapshot()), 20,
+                    "advertise")
+    advertised = [ch for e in reader.snapshot() if e["event"] == "advertise" for ch in e["channels"]]
+    assert TOPICS <= {ch["topic"] for ch in advertised}, advertised
+    assert all(ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema" for ch in advertised)
+    reader.wait_for(lambda: reader.messages("/joint_states") and reader.messages("/scan")
+                    and reader.messages("/truth"), 20, "idle /joint_states, /scan and /truth")
+
+    c.home()
+    samples, stop = [], threading.Event()
+    watcher = threading.Thread(target=watch_into, args=(c, samples, stop), daemon=True)
+    watcher.start()
+    events = run_grab(c, nearest=True, place_m=PLACE)
+    assert events[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED, events[-1].message
+    time.sleep(1.0)  # the cylinder comes to rest
+    stop.set()
+    watcher.join(timeout=10)
+    truth_asked_ns = time.time_ns()
+    truth = c.sim_truth()
+    reader.wait_for(lambda: any(int(m["receive_ns"]) > truth_asked_ns + 200_000_000
+                                for m in reader.messages("/truth")), 10, "/truth after GetSimTruth")
+    snapshot = reader.snapshot()
+
+    # Every message matched its advertised schema (the client checks; it reports mismatches).
+    invalid = [e for e in snapshot if e["event"] == "invalid"]
+    assert not invalid, invalid[:5]
+    by_topic = {t: [e for e in snapshot if e["event"] == "message" and e["topic"] == t] for t in TOPICS}
+    for topic, msgs in by_topic.items():
+        assert msgs, f"no message on {topic}"
+        stamps = [int(m["timestamp_ns"]) for m in msgs]
+        assert stamps == sorted(stamps), f"{topic}: timestamps go back"
+
+    # /joint_states: every WatchState sample is one of the servo reads the stream carried (the
+    # same feedback, to the bit), stamped within 0.25 s of when WatchState delivered it.
+    joint_msgs = by_topic["/joint_states"]
+    stream = [(int(m["timestamp_ns"]), m["message"]["position"]) for m in joint_msgs]
+    first, last = stream[0][0], stream[-1][0]
+    window = [(t, q) for t, q in samples if first + 500_000_000 < t < last - 500_000_000]
+    assert len(window) > 20, (len(samples), len(window))
+    unmatched = []
+    for t, q in window:
+        near = [p for ts, p in stream if abs(ts - t) < 250_000_000]
+        if not any(all(abs(a - b) < 1e-9 for a, b in zip(q, p)) for p in near):
+            unmatched.append((t, q))
+    assert not unmatched, (len(unmatched), len(window), unmatched[:3])
+    moved = max(max(q[i] for _, q in window) - min(q[i] for _, q in window) for i in range(4))
+    assert moved > 0.1, "the arm should have moved during the grab"
+    assert joint_msgs[0]["message"]["name"] == ["base_yaw", "shoulder", "elbow", "wrist_roll", "gripper"]
+
+    # /tf: every link frame where ComputeFk puts it for the same read (same stamp).
+    model = c.model()
+
+    def jaw_opening(gripper_rad):  # seed Fig. 6: w = 2 (e + L sin phi)
+        return 2 * (model.pivot_offset_m + model.finger_length_m * math.sin(gripper_rad))
+    tf_by_stamp = {int(m["timestamp_ns"]): m["message"] for m in by_topic["/tf"]}
+    checked = 0
+    for m in joint_msgs[:: max(1, len(joint_msgs) // 25)]:
+        tf = tf_by_stamp.get(int(m["timestamp_ns"]))
+        if tf is None:
+            continue
+        q = m["message"]["position"]
+        w = jaw_opening(q[4])
+        jaw_ok = model.min_jaw_opening_m <= w <= model.max_jaw_opening_m
+        fk = c.fk(q[:4], jaw_opening_m=min(max(w, model.min_jaw_opening_m), model.max_jaw_opening_m))
+        frames = {f["child_frame_id"]: f for f in tf["transforms"]}
+        assert {"turntable", "upper_arm", "forearm", "gripper", "tool", "lidar"} <= set(frames)
+        for link in fk.frames:
+            if link.name == "tool" and not jaw_ok:
+                continue  # the read is outside the jaw range FK accepts
+            t, r = frames[link.name]["translation"], frames[link.name]["rotation"]
+            p, o = link.pose.position, link.pose.orientation
+            assert math.dist((t["x"], t["y"], t["z"]), (p.x_m, p.y_m, p.z_m)) < 1e-9, (link.name, q)
+            dot = r["x"] * o.x + r["y"] * o.y + r["z"] * o.z + r["w"] * o.w
+            assert abs(abs(dot) - 1) < 1e-9, (link.name, q)
+        checked += 1
+    assert checked >= 10, checked
+
+    # /scan: the LIDAR's 1081 rays over 270 degrees in its own frame.
+    scan = by_topic["/scan"][-1]["message"]
+    assert scan["frame_id"] == "lidar" and len(scan["ranges"]) == 1081, scan["frame_id"]
+    assert abs(scan["end_angle"] - scan["start_angle"] - math.radians(270)) < 0.01
+
+    # /targets: the grab's detections, the default scene's cylinder chosen with its uncertainty.
+    def meta(entity):
+        return {kv["key"]: kv["value"] for kv in entity["metadata"]}
+    chosen = [e for m in by_topic["/targets"] for e in m["message"]["entities"]
+              if meta(e).get("chosen") == "true"]
+    assert chosen, "no target was ever chosen"
+    first_chosen = chosen[0]
+    pos = first_chosen["cylinders"][0]["pose"]["position"]
+    assert math.hypot(pos["x"] - 0.22, pos["y"] - 0.12) < 0.01, pos
+    assert meta(first_chosen)["verdict"] == "graspable"
+    assert float(meta(first_chosen)["center_sigma_m"]) > 0
+    assert len(first_chosen["cylinders"]) == 2  # the body and the 3-sigma ellipse
+
+    # /plan: line strips of the gripper centre; one per executed trajectory.
+    lines = [m["message"]["entities"][0]["lines"][0] for m in by_topic["/plan"] if m["message"]["entities"]]
+    assert lines and all(len(line["points"]) >= 2 for line in lines)
+
+    # /grab: the Grab stream's transitions, in order, as log lines.
+    logged = [m["message"]["message"] for m in by_topic["/grab"]]
+    expected = [f"{pb.GrabState.Name(e.previous_state)[len('GRAB_STATE_'):]} -> "
+                f"{pb.GrabState.Name(e.state)[len('GRAB_STATE_'):]} [{e.condition}]" for e in events]
+    grab_lines = [line for line in logged if any(line.startswith(x) for x in expected)]
+    tail = grab_lines[-len(expected):]
+    assert [line.split(" [")[0] + " [" + line.split(" [")[1].split("]")[0] + "]" for line in tail] == expected, (tail, expected)
+    assert logged[-1].endswith("(SUCCEEDED)"), logged[-1]
+
+    # /truth: the twin's objects where GetSimTruth puts them (at rest now).
+    latest = [m for m in by_topic["/truth"] if int(m["receive_ns"]) > truth_asked_ns + 200_000_000][-1]
+    entities = {e["id"]: e for e in latest["message"]["entities"]}
+    assert {f"truth_{o.name}" for o in truth.objects} == set(entities), entities.keys()
+    for o in truth.objects:
+        e = entities[f"truth_{o.name}"]
+        shape = (e["cylinders"] or e["cubes"] or e["spheres"])[0]
+        p = shape["pose"]["position"]
+        assert math.dist((p["x"], p["y"], p["z"]), (o.position.x_m, o.position.y_m, o.position.z_m)) < 0.002, (o, p)
+
+
+def test_foxglove_needs_the_token_when_one_is_set(tmp_path):
+    token = "foxglove-test-token-0123456789"
+    token_file = tmp_path / "token"
+    token_file.write_text(token + "\n")
+    token_file.chmod(0o600)
+    s = SimServer("--foxglove", "127.0.0.1:0", "--auth-token-file", str(token_file))
+    try:
+        url = f"ws://127.0.0.1:{foxglove_port(s)}"
+        refused = FoxgloveReader(url)  # no token
+        refused.wait_for(lambda: any(e["event"] in ("error", "close") for e in refused.snapshot()),
+                         20, "the refusal")
+        assert not any(e["event"] == "serverInfo" for e in refused.snapshot())
+        assert any("401" in e.get("error", "") for e in refused.snapshot()), refused.snapshot()
+        refused.close()
+        accepted = FoxgloveReader(url, token)  # Authorization: Bearer
+        accepted.wait_for(lambda: accepted.messages("/joint_states"), 20, "/joint_states")
+        accepted.close()
+        by_query = FoxgloveReader(f"{url}/?token={token}")
+        by_query.wait_for(lambda: any(e["event"] == "serverInfo" for e in by_query.snapshot()), 20,
+                          "serverInfo")
+        by_query.close()
+    finally:
+        code, log = s.stop()
+    assert code == 0, log[-2000:]
+    assert token not in log  # never logged
