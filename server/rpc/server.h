@@ -16,6 +16,7 @@
 #include "server/rpc/limits.h"
 #include "server/sim_control.h"
 #include "server/view/hub.h"
+#include "server/view/messages.h"
 
 namespace armplan::rpc {
 
@@ -38,6 +39,8 @@ struct ServerOptions {
   //! The telemetry hub (server/view/hub.h): StartServer adds the standard channels
   //! (view/channels.h) and the service publishes into them; null: no telemetry.
   std::shared_ptr<view::Hub> hub;
+  //! Sim mode: the scene's object shapes, to draw the twin's truth on /truth.
+  std::vector<view::SimObjectShape> sim_shapes;
   //! --record: an MCAP file to record into from the start (overwritten); "" = not yet (the
   //! Record RPC starts one). Shutdown finishes it.
   std::string record_path;
