@@ -20,9 +20,10 @@ from test_security import TOKEN, write_token
 
 NODE_MODULES = os.environ.get("ARMPLAN_NODE_MODULES", str(ROOT / "scripts" / "node" / "node_modules"))
 CHECK_JS = str(pathlib.Path(__file__).with_name("mcap_check.js"))
-# The hub's standard channels (server/view/channels.h) and the recorder's own two.
-CHANNELS = {"/tf", "/joint_states", "/scan", "/targets", "/plan", "/grab", "/truth",
-            "/robot_description", "/rpc", "/rpc/stream"}
+# The hub's standard channels in sim mode (server/view/channels.h; /robot_description joins them
+# with the URDF) and the recorder's own two. Each carries messages during a grab.
+CHANNELS = {"/tf", "/joint_states", "/scan", "/targets", "/plan", "/grab", "/truth", "/rpc",
+            "/rpc/stream"}
 
 
 def outside_reader(path, crash_path=None):
@@ -71,6 +72,8 @@ def test_the_outside_reader_finds_every_channel_and_consistent_counts(recorded, 
     assert all(c["message_encoding"] == "json" and c["schema_encoding"] == "jsonschema"
                for c in out["channels"]), out["channels"]
     assert out["undecodable"] == 0
+    with_messages = {m["topic"] for m in out["messages"]}
+    assert CHANNELS <= with_messages, CHANNELS - with_messages
     # The summary's Statistics against the messages the indexed reader found, and the stream
     # reader's walk from start to end.
     stats = out["statistics"]
