@@ -49,7 +49,7 @@ struct FlightRecorder::Session {
   // Shared with producers and Snapshot(); guarded by mutex.
   std::mutex mutex;
   std::condition_variable cv;
-  std::deque<std::pair<const char*, std::string>> rpc_queue;
+  std::deque<std::pair<const char*, std::function<std::string()>>> rpc_queue;
   bool wake = false, quit = false;
   uint64_t rpc_dropped = 0, unknown_channel = 0;
   McapStatistics stats;  // the writer's, after each batch
@@ -184,7 +184,7 @@ void FlightRecorder::Run(Session* s) {
   auto next_chunk = Clock::now() + period;
   bool quit = false;
   while (!quit) {
-    std::deque<std::pair<const char*, std::string>> rpc;
+    std::deque<std::pair<const char*, std::function<std::string()>>> rpc;
     {
       std::unique_lock<std::mutex> lock(s->mutex);
       s->cv.wait_until(lock, next_chunk, [s] { return s->wake || s->quit; });
@@ -193,10 +193,10 @@ void FlightRecorder::Run(Session* s) {
       rpc.swap(s->rpc_queue);
     }
     Status status = s->DrainHub();
-    for (auto& [topic, json] : rpc) {
+    for (auto& [topic, make_json] : rpc) {
       if (!status.ok()) break;
       const bool call = std::string_view(topic) == kRpcTopic;
-      status = s->Write(call ? s->rpc_channel : s->rpc_stream_channel, 0, json);
+      status = s->Write(call ? s->rpc_channel : s->rpc_stream_channel, 0, make_json());
     }
     if (status.ok() && Clock::now() >= next_chunk) {
       status = s->writer->FlushChunk();  // bounds what a crash can lose
@@ -211,6 +211,11 @@ void FlightRecorder::Run(Session* s) {
 
 void FlightRecorder::RecordRpc(const char* topic, std::string json) {
   if (!recording()) return;
+  RecordRpcLater(topic, [json = std::move(json)] { return json; });
+}
+
+void FlightRecorder::RecordRpcLater(const char* topic, std::function<std::string()> make_json) {
+  if (!recording()) return;
   std::shared_ptr<Session> s;
   {
     std::lock_guard<std::mutex> lock(session_mutex_);
@@ -223,7 +228,7 @@ void FlightRecorder::RecordRpc(const char* topic, std::string json) {
     ++s->rpc_dropped;
     return;
   }
-  s->rpc_queue.emplace_back(topic, std::move(json));
+  s->rpc_queue.emplace_back(topic, std::move(make_json));
   s->wake = true;
   s->cv.notify_one();
 }

@@ -17,6 +17,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -76,6 +77,9 @@ class FlightRecorder {
   bool recording() const { return recording_.load(std::memory_order_acquire); }
   //! A call's JSON for /rpc (kRpcTopic) or /rpc/stream; dropped when not recording. Any thread.
   void RecordRpc(const char* topic, std::string json);
+  //! The same, with the JSON built on the writer thread (protobuf's JSON printer takes hundreds
+  //! of microseconds: too long for a handler's thread). make_json must own what it reads.
+  void RecordRpcLater(const char* topic, std::function<std::string()> make_json);
 
  private:
   struct Session;

@@ -34,12 +34,21 @@ const google::protobuf::Message* AsMessage(const void* p) {
   return static_cast<const google::protobuf::Message*>(p);
 }
 
-// The message as protobuf JSON (the API's field names, every field), or "null" past the limit.
-std::string MessageJson(const google::protobuf::Message* m, std::size_t* bytes) {
-  if (!m) return "null";
+// A copy of the message for the writer thread (null past the size limit); bytes: its size.
+using MessageCopy = std::shared_ptr<const google::protobuf::Message>;
+MessageCopy CopyOf(const google::protobuf::Message* m, std::size_t* bytes) {
+  if (!m) return nullptr;
   const std::size_t size = m->ByteSizeLong();
   if (bytes) *bytes = size;
-  if (size > kMaxRecordedMessageBytes) return "null";
+  if (size > kMaxRecordedMessageBytes) return nullptr;
+  std::shared_ptr<google::protobuf::Message> copy(m->New());
+  copy->CopyFrom(*m);
+  return copy;
+}
+
+// The message as protobuf JSON (the API's field names, every field), or "null".
+std::string MessageJson(const MessageCopy& m) {
+  if (!m) return "null";
   google::protobuf::util::JsonPrintOptions options;
   options.preserve_proto_field_names = true;
   options.always_print_primitive_fields = true;
@@ -50,6 +59,7 @@ std::string MessageJson(const google::protobuf::Message* m, std::size_t* bytes) 
 
 std::atomic<uint64_t> next_call_id{1};
 
+// On the call's thread only copies are made; the JSON is built on the recorder's thread.
 class RpcRecordingInterceptor final : public grpc::experimental::Interceptor {
  public:
   RpcRecordingInterceptor(grpc::experimental::ServerRpcInfo* info,
@@ -57,6 +67,7 @@ class RpcRecordingInterceptor final : public grpc::experimental::Interceptor {
       : info_(info),
         recorder_(std::move(recorder)),
         method_(std::string(info->method()).substr(kServicePrefix.size())),
+        unary_(info->type() == grpc::experimental::ServerRpcInfo::Type::UNARY),
         // WatchState's states are the hub's /joint_states and /tf already.
         record_stream_(info->type() == grpc::experimental::ServerRpcInfo::Type::SERVER_STREAMING &&
                        method_ != "WatchState"),
@@ -72,19 +83,20 @@ class RpcRecordingInterceptor final : public grpc::experimental::Interceptor {
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
     using grpc::experimental::InterceptionHookPoints;
     if (methods->QueryInterceptionHookPoint(InterceptionHookPoints::POST_RECV_MESSAGE)) {
-      request_ = MessageJson(AsMessage(methods->GetRecvMessage()), &request_bytes_);
+      request_ = CopyOf(AsMessage(methods->GetRecvMessage()), &request_bytes_);
     }
     if (methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_MESSAGE)) {
-      const google::protobuf::Message* m = AsMessage(methods->GetSendMessage());
-      const bool unary = info_->type() == grpc::experimental::ServerRpcInfo::Type::UNARY;
-      if (unary || record_stream_) response_ = MessageJson(m, nullptr);
-      if (record_stream_ && m) {
-        recorder_->RecordRpc(
-            record::kRpcStreamTopic,
-            StrFormat(R"({"timestamp":%s,"call_id":%llu,"method":%s,"index":%llu,"message":%s})",
-                      TimeJson(WallNs()).c_str(), static_cast<unsigned long long>(call_id_),
-                      JsonQuote(method_).c_str(), static_cast<unsigned long long>(responses_),
-                      response_.c_str()));
+      if (unary_ || record_stream_)
+        response_ = CopyOf(AsMessage(methods->GetSendMessage()), nullptr);
+      if (record_stream_ && response_) {
+        recorder_->RecordRpcLater(record::kRpcStreamTopic, [message = response_, id = call_id_,
+                                                            method = method_, index = responses_,
+                                                            ns = WallNs()] {
+          return StrFormat(
+              R"({"timestamp":%s,"call_id":%llu,"method":%s,"index":%llu,"message":%s})",
+              TimeJson(ns).c_str(), static_cast<unsigned long long>(id), JsonQuote(method).c_str(),
+              static_cast<unsigned long long>(index), MessageJson(message).c_str());
+        });
       }
       ++responses_;
     }
@@ -101,32 +113,37 @@ class RpcRecordingInterceptor final : public grpc::experimental::Interceptor {
     // client got, and a refused call's request is not kept.
     if (Status auth = CallAuthorized(info_->server_context()); !auth.ok()) {
       status = grpc::Status(grpc::StatusCode::UNAUTHENTICATED, auth.message());
-      request_ = "null";
-      response_ = "null";
+      request_ = nullptr;
+      response_ = nullptr;
     }
     const double duration_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    const auto code = static_cast<StatusCode>(status.error_code());
-    recorder_->RecordRpc(
+    recorder_->RecordRpcLater(
         record::kRpcTopic,
-        StrFormat(R"({"timestamp":%s,"call_id":%llu,"method":%s,"request":%s,"request_bytes":%zu,)"
-                  R"("responses":%llu,"response":%s,"status_code":%d,"status":%s,)"
-                  R"("status_message":%s,"duration_s":%.6f})",
-                  TimeJson(start_ns_).c_str(), static_cast<unsigned long long>(call_id_),
-                  JsonQuote(method_).c_str(), request_.c_str(), request_bytes_,
-                  static_cast<unsigned long long>(responses_), response_.c_str(),
-                  static_cast<int>(code), JsonQuote(StatusCodeName(code)).c_str(),
-                  JsonQuote(status.error_message()).c_str(), duration_s));
+        [request = request_, response = response_, status, duration_s, id = call_id_,
+         method = method_, bytes = request_bytes_, responses = responses_, ns = start_ns_] {
+          const auto code = static_cast<StatusCode>(status.error_code());
+          return StrFormat(
+              R"({"timestamp":%s,"call_id":%llu,"method":%s,"request":%s,"request_bytes":%zu,)"
+              R"("responses":%llu,"response":%s,"status_code":%d,"status":%s,)"
+              R"("status_message":%s,"duration_s":%.6f})",
+              TimeJson(ns).c_str(), static_cast<unsigned long long>(id), JsonQuote(method).c_str(),
+              MessageJson(request).c_str(), bytes, static_cast<unsigned long long>(responses),
+              MessageJson(response).c_str(), static_cast<int>(code),
+              JsonQuote(StatusCodeName(code)).c_str(), JsonQuote(status.error_message()).c_str(),
+              duration_s);
+        });
   }
 
   grpc::experimental::ServerRpcInfo* info_;
   std::shared_ptr<record::FlightRecorder> recorder_;
   const std::string method_;
+  const bool unary_;
   const bool record_stream_;
   const uint64_t call_id_;
   const uint64_t start_ns_;
   const std::chrono::steady_clock::time_point start_;
-  std::string request_ = "null", response_ = "null";
+  MessageCopy request_, response_;
   std::size_t request_bytes_ = 0;
   uint64_t responses_ = 0;
   bool finished_ = false;
