@@ -190,6 +190,12 @@ def test_the_record_rpc_starts_stops_and_refuses(tmp_path):
             with pytest.raises(ArmplanError) as e:
                 c.record("start", str(path))  # never overwritten
             assert e.value.code == "ALREADY_EXISTS"
+            armctl = subprocess.run([*ARMCTL, "--server", s.address, "record", "status"],
+                                    capture_output=True, text=True, timeout=30)
+            assert armctl.returncode == 0 and "not recording" in armctl.stdout, armctl
+            armctl = subprocess.run([*ARMCTL, "--server", s.address, "record", "start"],
+                                    capture_output=True, text=True, timeout=30)
+            assert armctl.returncode == 2 and "expected a PATH.mcap" in armctl.stderr, armctl
         f = mcap.read(str(path))
         assert f.complete
         calls = [json.loads(m.data) for m in f.messages if m.channel.topic == "/rpc"]
