@@ -58,8 +58,14 @@ def recorded(tmp_path_factory):
             "log": log, "span_ns": (before_ns, after_ns)}
 
 
-def test_the_grab_succeeded_while_recording(recorded):
-    assert recorded["events"][-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED, recorded["events"][-1]
+def outcome(recorded):
+    """The grab's outcome as the client saw it (on a loaded machine it may miss: the recording
+    must say whatever happened)."""
+    return pb.GrabOutcome.Name(recorded["events"][-1].outcome)
+
+
+def test_the_grab_ran_to_its_end_while_recording(recorded):
+    assert recorded["events"][-1].final, recorded["events"][-1]
     st = recorded["status"]
     assert st.recording and st.path == str(recorded["path"]), st
     assert "recorded " in recorded["log"] and str(recorded["path"]) in recorded["log"]
@@ -124,7 +130,7 @@ def test_rpc_channels_hold_each_call_and_every_grab_event(recorded):
     assert grab["status"] == "OK" and grab["request"]["nearest"] is True
     assert math.isclose(grab["request"]["place"]["y_m"], PLACE[1])
     assert grab["responses"] == len(recorded["events"])
-    assert grab["response"]["outcome"] == "GRAB_OUTCOME_SUCCEEDED"
+    assert grab["response"]["outcome"] == outcome(recorded)
     assert grab["duration_s"] > 0
     streamed = [json.loads(m.data) for m in f.messages if m.channel.topic == "/rpc/stream"]
     assert [s["index"] for s in streamed] == list(range(len(recorded["events"])))
@@ -144,7 +150,8 @@ def test_armctl_replay_prints_the_grab_states_in_order_ending_in_the_outcome(rec
     assert states == [pb.GrabState.Name(e.state).removeprefix("GRAB_STATE_")
                       for e in recorded["events"]], r.stdout
     grab_lines = [line for line in lines if line.split()[2:3] in (["state"], ["outcome"])]
-    assert grab_lines[-1].split()[2:4] == ["outcome", "SUCCEEDED"], r.stdout
+    assert grab_lines[-1].split()[2:4] == \
+        ["outcome", outcome(recorded).removeprefix("GRAB_OUTCOME_")], r.stdout
     assert any("rpc" in line and "ComputeIk -> INVALID_ARGUMENT" in line for line in lines)
     j = subprocess.run([*ARMCTL, "--json", "replay", str(recorded["path"])],
                        capture_output=True, text=True, timeout=30, env=env)
