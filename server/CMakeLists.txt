@@ -1,6 +1,9 @@
 # armplan::service - the gRPC service (the only module that knows gRPC) and armplan-server. The
 # service links no simulator: the MuJoCo twin reaches it only through SimControl
 # (server/sim_control.h), wired in by armplan-server when ARMPLAN_WITH_TWIN is on.
+# The flight recorder (--record, Record): the MCAP writer and the recorder.
+add_subdirectory(record)
+
 add_library(armplan_service
   rpc/status_mapping.cc
   rpc/request_checks.cc
@@ -16,19 +19,26 @@ add_library(armplan_service
   rpc/move_requests.cc
   rpc/move_rpcs.cc
   rpc/sim_rpcs.cc
+  rpc/record_rpcs.cc
+  rpc/rpc_recording.cc
+  rpc/view_rpcs.cc
   rpc/server.cc
 )
 add_library(armplan::service ALIAS armplan_service)
 target_include_directories(armplan_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_service
   PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::grab
-         armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
+         armplan::view armplan::record armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
+
+# armplan::view - the telemetry hub the service publishes into (server/view/).
+add_subdirectory(view)
 
 add_executable(armplan-server main.cc)
 target_compile_definitions(armplan-server PRIVATE ARMPLAN_VERSION="${PROJECT_VERSION}"
   ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ARMPLAN_WITH_TWIN=$<BOOL:${ARMPLAN_WITH_TWIN}>)
-target_link_libraries(armplan-server PRIVATE armplan::service armplan_warnings Threads::Threads)
+target_link_libraries(armplan-server PRIVATE armplan::service armplan::foxglove armplan_warnings
+                      Threads::Threads)
 
 if(ARMPLAN_WITH_TWIN)
   # armplan::twin_sim_control - the twin behind SimControl, for armplan-server --sim.

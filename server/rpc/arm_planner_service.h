@@ -19,14 +19,22 @@
 #include "planner/model/arm_model.h"
 #include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
+#include "server/grab/grab_controller.h"
 #include "server/rpc/limits.h"
 #include "server/sim_control.h"
+#include "server/view/arm_publisher.h"
+#include "server/view/channels.h"
+#include "server/view/hub.h"
+#include "server/view/messages.h"
 
 namespace grpc {
 class HealthCheckServiceInterface;
 }
 namespace armplan::grab {
 class GrabController;
+}
+namespace armplan::record {
+class FlightRecorder;  // server/record/flight_recorder.h
 }
 
 namespace armplan::rpc {
@@ -54,8 +62,19 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   //! Sim mode: the simulator behind the devices, for GetSimTruth and InjectSimFault
   //! (sim_rpcs.cc).
   void AttachSim(std::shared_ptr<SimControl> sim) { sim_ = std::move(sim); }
+  //! The telemetry hub and its standard channels: feedback, scans, detections, plans, grab
+  //! events and (sim, after AttachSim) the truth, its objects drawn with sim_shapes, are
+  //! published there (view_rpcs.cc). Before AttachServos; StartView after it.
+  void AttachView(std::shared_ptr<view::Hub> hub, const view::ArmChannels& channels,
+                  std::vector<view::SimObjectShape> sim_shapes = {});
+  //! Starts the view's threads: its encoder and the idle polls of servos, LIDAR and twin.
+  void StartView();
   //! Health follows the devices from here on: NOT_SERVING while a servo does not answer.
   void MonitorHealth(grpc::HealthCheckServiceInterface* health);
+  //! The flight recorder the Record RPC starts and stops (record_rpcs.cc).
+  void AttachRecorder(std::shared_ptr<record::FlightRecorder> recorder) {
+    recorder_ = std::move(recorder);
+  }
 
   // Grab RPCs (grab_rpcs.cc).
   grpc::ServerWriteReactor<v1::GrabEvent>* Grab(grpc::CallbackServerContext* ctx,
@@ -88,6 +107,10 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* InjectSimFault(grpc::CallbackServerContext* ctx,
                                            const v1::InjectSimFaultRequest* request,
                                            v1::InjectSimFaultResponse* response) override;
+  // Flight recorder (record_rpcs.cc).
+  grpc::ServerUnaryReactor* Record(grpc::CallbackServerContext* ctx,
+                                   const v1::RecordRequest* request,
+                                   v1::RecordResponse* response) override;
 
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
@@ -203,6 +226,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   // shared_ptr: its deleter is bound where MotionDevices is complete (grab_rpcs.cc).
   std::shared_ptr<MotionDevices> motion_;  // null without --servo-port
   std::shared_ptr<SimControl> sim_;        // null unless --sim
+  std::shared_ptr<record::FlightRecorder> recorder_;  // the Record RPC's
+  // Last: destroyed first. Shared with the grab controller's observer (view_rpcs.cc).
+  std::shared_ptr<view::ArmPublisher> publisher_;  // null: no telemetry
 };
 
 }  // namespace armplan::rpc

@@ -31,6 +31,9 @@
       move joints Q1 Q2 Q3 Q4 [--jaw W] | move to X Y Z [--tilt-max R]
       execute PLAN.json           run the trajectory `armctl --json plan ...` wrote
       jog [--step M]              keyboard teleop; q or Ctrl-C stops the arm (move_commands.py)
+      record start PATH.mcap | stop | status   the server's flight recorder (docs/VIEW.md)
+      replay FILE.mcap            a recording's grab timeline: calls, states, outcomes (no
+                                  server needed)
 
 Errors print the gRPC status name and the server's message, and exit 1; usage errors exit 2.
 """
@@ -63,6 +66,7 @@ class _Command:
     help_text: str
     arguments: Callable[[argparse.ArgumentParser], None]
     run: Handler
+    needs_server: bool = True  # False: runs offline (replay); its handler gets no client
 
 
 # Every subcommand, in the order `armctl --help` lists them (the order they are defined below).
@@ -74,11 +78,11 @@ def _no_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def command(name: str, help_text: str,
-            arguments: Callable[[argparse.ArgumentParser], None] = _no_arguments
-            ) -> Callable[[Handler], Handler]:
+            arguments: Callable[[argparse.ArgumentParser], None] = _no_arguments,
+            needs_server: bool = True) -> Callable[[Handler], Handler]:
     """Registers the decorated handler as `armctl NAME`; arguments adds its flags."""
     def register(run: Handler) -> Handler:
-        _COMMANDS[name] = _Command(help_text, arguments, run)
+        _COMMANDS[name] = _Command(help_text, arguments, run, needs_server)
         return run
     return register
 
@@ -491,6 +495,50 @@ def _watch(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
 grip_cli.register(command, UsageError)  # armctl grip open|close|tune
 # move, execute and jog live in their own module; importing it registers them.
 from armplan import move_commands  # noqa: E402,F401
+def _record_arguments(rec: argparse.ArgumentParser) -> None:
+    rec.add_argument("action", choices=("start", "stop", "status"))
+    rec.add_argument("path", nargs="?", default="",
+                     help="start: a new .mcap file on the server (never overwritten)")
+
+
+@command("record", "start or stop the server's flight recorder", _record_arguments)
+def _record(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    if args.action == "start" and not args.path:
+        raise UsageError("record start: expected a PATH.mcap on the server")
+    r = arm.record(args.action, args.path)
+    if args.json:
+        print(json.dumps(printers.to_json(r)))
+        return 0
+    verb = "recording" if r.recording else ("recorded" if r.path else "not recording")
+    print(f"{verb} {r.path}".rstrip() + (f": {r.messages} messages, {r.bytes} bytes in "
+                                         f"{r.duration_s:.1f} s, {r.dropped} dropped"
+                                         if r.path else ""))
+    for c in r.channels:
+        print(f"  {c.topic:<20} {c.messages}")
+    return 0
+
+
+def _replay_arguments(rp: argparse.ArgumentParser) -> None:
+    rp.add_argument("file", metavar="FILE.mcap")
+
+
+@command("replay", "the grab timeline of a flight recording (offline)", _replay_arguments,
+         needs_server=False)
+def _replay(arm: ArmPlannerClient | None, args: argparse.Namespace) -> int:
+    del arm
+    from armplan import mcap, replay  # noqa: PLC0415 - only this command reads MCAP
+    try:
+        f = mcap.read(args.file)
+    except OSError as e:
+        raise UsageError(f"replay {args.file}: expected a readable file, got {e.strerror}") from e
+    except mcap.McapError as e:
+        raise UsageError(f"replay {args.file}: {e}") from e
+    t = replay.timeline(f, args.file)
+    if args.json:
+        print(json.dumps(t))
+    else:
+        replay.print_timeline(t)
+    return 0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -529,6 +577,8 @@ def main(argv: list[str] | None = None) -> int:
         print("armctl: --tls-cert and --tls-key: expected both, with --tls-ca", file=sys.stderr)
         return 2
     try:
+        if not _COMMANDS[args.command].needs_server:
+            return _COMMANDS[args.command].run(None, args)  # type: ignore[arg-type]
         with ArmPlannerClient(args.server, timeout_s=args.timeout, token=token, tls_ca=args.tls_ca,
                               tls_cert=args.tls_cert, tls_key=args.tls_key,
                               tls_server_name=args.tls_server_name) as arm:
