@@ -1,6 +1,10 @@
 // The standard channels' producer: observe (copy) on the caller's thread, encode on ours.
 #include "server/view/arm_publisher.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -25,8 +29,18 @@ void ArmPublisher::SetTruthSource(std::shared_ptr<rpc::SimControl> sim,
 
 void ArmPublisher::Start() {
   if (encoder_.joinable()) return;
-  encoder_ = std::thread([this] { EncodeLoop(); });
-  poller_ = std::thread([this] { PollLoop(); });
+  // Each thread lowers its own priority (Linux: niceness is per thread).
+  auto yield_to_control = [nice = options_.thread_nice] {
+    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice);
+  };
+  encoder_ = std::thread([this, yield_to_control] {
+    yield_to_control();
+    EncodeLoop();
+  });
+  poller_ = std::thread([this, yield_to_control] {
+    yield_to_control();
+    PollLoop();
+  });
 }
 
 void ArmPublisher::Stop() {

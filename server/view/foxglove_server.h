@@ -42,6 +42,8 @@ struct FoxgloveServerOptions {
   int max_clients = 16;  //!< More: the upgrade is refused with 503.
   //! Drops are reported to the client and the log at most this often [s].
   double drop_report_period_s = 2.0;
+  //! Niceness of the network thread: it yields the CPU to the control loop.
+  int thread_nice = 10;
 };
 
 //! One connected client's counters.

@@ -6,7 +6,7 @@ import subprocess
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BENCH = [str(ROOT / "scripts" / "bench")]
-DOCS = ("PERFORMANCE.md", "BENCHMARKS.md", "FAULTS.md", "GRAB.md", "MOTION.md")
+DOCS = ("PERFORMANCE.md", "BENCHMARKS.md", "FAULTS.md", "GRAB.md", "MOTION.md", "VIEW.md")
 
 
 def docs_only(tmp, *extra):

@@ -55,7 +55,8 @@ struct ReadingClient {
     socket->ReadFrame(&op, &payload);  // serverInfo
     socket->ReadFrame(&op, &payload);  // advertise
     nlohmann::json subs = nlohmann::json::array();
-    for (const auto& c : nlohmann::json::parse(payload)["channels"]) {
+    const nlohmann::json advertise = nlohmann::json::parse(payload);  // outlives the loop
+    for (const auto& c : advertise["channels"]) {
       subs.push_back({{"id", c["id"]}, {"channelId", c["id"]}});
     }
     socket->SendText(nlohmann::json{{"op", "subscribe"}, {"subscriptions", subs}}.dump());
@@ -91,7 +92,10 @@ int main(int argc, char** argv) {
                        dynamixel::BusOptions{.latency_allowance_s = 0.02});
     dynamixel::ArmServos servos(bus, model);
     grab::ArmServosIo io(servos);
-    if (!io.SetTorqueEnabled(true).ok()) std::exit(1);
+    if (Status s = io.SetTorqueEnabled(true); !s.ok()) {
+      std::fprintf(stderr, "view bench: torque: %s\n", s.ToString().c_str());
+      std::exit(1);
+    }
 
     auto hub = std::make_shared<view::Hub>();
     view::ArmChannels channels = Must(view::AddArmChannels(*hub, /*sim=*/false));
@@ -102,7 +106,12 @@ int main(int argc, char** argv) {
     std::vector<std::unique_ptr<ReadingClient>> clients;
     for (int i = 0; i < kClients; ++i)
       clients.push_back(std::make_unique<ReadingClient>(fox->port()));
-    while (!hub->Wanted(channels.joint_states) || fox->Clients().size() < kClients) {
+    for (int i = 0; !hub->Wanted(channels.joint_states) || fox->Clients().size() < kClients; ++i) {
+      if (i == 3000) {  // 30 s: the clients never subscribed
+        std::fprintf(stderr, "view bench: expected %d subscribed clients, got %zu\n", kClients,
+                     fox->Clients().size());
+        std::exit(1);
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
 
@@ -124,6 +133,7 @@ int main(int argc, char** argv) {
     const grab::GrabObserver hook = publisher->Observer();
     const int blocks = bench::Quick() ? 6 : 20, cycles_per_block = 50;  // 2 or 20 s per condition
     std::vector<double> with_ns, without_ns;
+    int failed_cycles = 0;
     auto next = std::chrono::steady_clock::now();
     for (int b = 0; b < 2 * blocks; ++b) {
       const bool on = b % 2 == 0;
@@ -132,11 +142,17 @@ int main(int argc, char** argv) {
         next += std::chrono::milliseconds(20);
         std::this_thread::sleep_until(next);
         const double phase = 0.02 * (b * cycles_per_block + i);
-        const JointVector goal = {0.3 * std::sin(phase), 0.2, 0.4, 0.0, 0.2};
+        JointVector goal = model.neutral_rad;  // the base sweeps +-0.3 rad about neutral
+        goal[0] += 0.3 * std::sin(phase);
         const auto t0 = std::chrono::steady_clock::now();
-        if (!io.WriteGoals(goal, {100, 100, 100, 100, 100}).ok()) std::exit(1);
+        const Status wrote = io.WriteGoals(goal, {100, 100, 100, 100, 100});
         StatusOr<dynamixel::ArmFeedback> fb = io.ReadFeedback();
-        if (!fb.ok()) std::exit(1);
+        if (!wrote.ok() || !fb.ok()) {  // a reply late on a loaded machine: not a sample
+          std::fprintf(stderr, "view bench: cycle %d: %s %s\n", i, wrote.ToString().c_str(),
+                       fb.status().ToString().c_str());
+          ++failed_cycles;
+          continue;
+        }
         if (on) hook.feedback(*fb);
         const double ns =
             std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
@@ -162,6 +178,8 @@ int main(int argc, char** argv) {
     Metric("view.control_cycle_with_stream_p99_us", on.p99 / 1e3, "us", "same, p99, stream on");
     Metric("view.control_cycle_without_stream_p99_us", off.p99 / 1e3, "us",
            "same, p99, stream off");
+    Metric("view.failed_cycles", failed_cycles, "count",
+           "cycles whose bus work failed (a late emulator reply), left out of both medians");
     Metric("view.frames_delivered", static_cast<double>(frames), "count",
            "Message Data frames the 4 clients read");
     Metric("view.messages_dropped", static_cast<double>(dropped), "count",

@@ -2,6 +2,10 @@
 // C++17 (internal/foxglove_transport.h says why).
 #include "server/view/internal/foxglove_transport.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -129,6 +133,7 @@ class Transport final : public FoxgloveServer::Impl {
   };
 
   void Run() {
+    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.thread_nice);
     for (;;) {
       try {
         server_.run();
