@@ -13,6 +13,7 @@ add_library(armplan_service
   rpc/motion_rpcs.cc
   rpc/grab_rpcs.cc
   rpc/sim_rpcs.cc
+  rpc/description_rpcs.cc
   rpc/server.cc
 )
 add_library(armplan::service ALIAS armplan_service)

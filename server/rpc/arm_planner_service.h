@@ -73,6 +73,11 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
                                            const v1::InjectSimFaultRequest* request,
                                            v1::InjectSimFaultResponse* response) override;
 
+  // Robot description (description_rpcs.cc).
+  grpc::ServerUnaryReactor* GetRobotDescription(grpc::CallbackServerContext* ctx,
+                                                const v1::GetRobotDescriptionRequest* request,
+                                                v1::RobotDescription* response) override;
+
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
                                         v1::ArmModel* response) override;

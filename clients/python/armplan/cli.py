@@ -5,6 +5,7 @@
       health                      serving status (exit 1 unless SERVING)
       services                    services listed by server reflection
       model                       geometry, joint limits and servo map
+      urdf                        the arm's URDF (armctl urdf > arm.urdf; docs/VIEW.md)
       fk J0 J1 J2 J3 [--jaw M]    joints [rad] -> gripper centre, frames, ticks
       ik X Y [Z] [--model four|three] [--jaw M | --width M] [--height MIN MAX] [--front-only]
          [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
@@ -120,6 +121,16 @@ def _services(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
 @command("model", "geometry, limits and servo map")
 def _model(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
     _print_message(args, arm.model(), printers.print_model)
+    return 0
+
+
+@command("urdf", "the arm's URDF on stdout (--json: with the joint names)")
+def _urdf(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    d = arm.robot_description()
+    if args.json:
+        print(json.dumps({"urdf": d.urdf, "joint_names": list(d.joint_names)}))
+    else:
+        sys.stdout.write(d.urdf)
     return 0
 
 

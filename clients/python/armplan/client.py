@@ -299,6 +299,12 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return self._rpc.GetArmModel(pb.GetArmModelRequest(), timeout=self.timeout_s)
 
     @_wrap
+    def robot_description(self) -> pb.RobotDescription:
+        """The arm's URDF and the joint names of every joints_rad vector (docs/VIEW.md)."""
+        return self._rpc.GetRobotDescription(pb.GetRobotDescriptionRequest(),
+                                             timeout=self.timeout_s)
+
+    @_wrap
     def fk(self, joints_rad: Iterable[float],
            jaw_opening_m: float | None = None) -> pb.ComputeFkResponse:
         req = pb.ComputeFkRequest(joints_rad=list(joints_rad))
