@@ -23,10 +23,33 @@ target_link_libraries(armplan_service
          armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
 
+# armplan::page - the page armplan-server --http serves (server/page/, docs/VIEW.md): its HTTP
+# server (cpp-httplib, Debian's shared build: its flags come from pkg-config) and the files in
+# server/page/www, installed with the npm packages the page imports.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_library(armplan_page page/page_server.cc page/page_actions.cc page/page_events.cc)
+add_library(armplan::page ALIAS armplan_page)
+target_include_directories(armplan_page PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(armplan_page
+  PUBLIC armplan::proto gRPC::grpc++
+  PRIVATE armplan_warnings PkgConfig::CPP_HTTPLIB Threads::Threads)
+install(DIRECTORY page/www/ DESTINATION share/armplan/www)
+set(ARMPLAN_NODE_MODULES ${PROJECT_SOURCE_DIR}/scripts/node/node_modules)
+install(DIRECTORY ${ARMPLAN_NODE_MODULES}/three/build ${ARMPLAN_NODE_MODULES}/three/examples
+        DESTINATION share/armplan/vendor/three OPTIONAL)
+install(FILES ${ARMPLAN_NODE_MODULES}/three/package.json ${ARMPLAN_NODE_MODULES}/three/LICENSE
+        DESTINATION share/armplan/vendor/three OPTIONAL)
+install(DIRECTORY ${ARMPLAN_NODE_MODULES}/urdf-loader/src
+        DESTINATION share/armplan/vendor/urdf-loader OPTIONAL)
+install(FILES ${ARMPLAN_NODE_MODULES}/urdf-loader/package.json DESTINATION share/armplan/vendor/urdf-loader OPTIONAL)
+
 add_executable(armplan-server main.cc)
 target_compile_definitions(armplan-server PRIVATE ARMPLAN_VERSION="${PROJECT_VERSION}"
   ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ARMPLAN_WITH_TWIN=$<BOOL:${ARMPLAN_WITH_TWIN}>)
-target_link_libraries(armplan-server PRIVATE armplan::service armplan_warnings Threads::Threads)
+target_link_libraries(armplan-server PRIVATE armplan::service armplan::page armplan_warnings
+                      Threads::Threads)
+install(TARGETS armplan-server RUNTIME DESTINATION bin)
 
 if(ARMPLAN_WITH_TWIN)
   # armplan::twin_sim_control - the twin behind SimControl, for armplan-server --sim.

@@ -2,15 +2,19 @@
 //
 //   armplan-server --config config/crustcrawler_ax18a.yaml [--listen 127.0.0.1:50051]
 //                  [--servo-port /dev/ttyUSB0 --lidar-port /dev/ttyACM0]
-//   ARMPLAN_AUTH_TOKEN=... armplan-server --config ... --listen 0.0.0.0:50051 --tls-cert c.pem --tls-key k.pem
-//   armplan-server --config config/crustcrawler_ax18a.yaml --sim [--scene FILE] [--sim-speed K]
+//   ARMPLAN_AUTH_TOKEN=... armplan-server --config ... --listen 0.0.0.0:50051 --tls-cert c.pem
+//   --tls-key k.pem armplan-server --config config/crustcrawler_ax18a.yaml --sim [--scene FILE]
+//   [--sim-speed K] armplan-server --config ... --sim --http 8080        # the page:
+//   http://127.0.0.1:8080/
 //
 // --sim starts the MuJoCo twin in-process and connects the real drivers to its emulators' ptys,
 // exactly as --servo-port and --lidar-port would (docs/TWIN.md, docs/GRAB.md).
 //
 // Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
-// port); stops cleanly on SIGINT or SIGTERM.
+// port), after "armplan-server: page on http://HOST:PORT/" with --http; stops cleanly on SIGINT
+// or SIGTERM.
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <csignal>
@@ -25,6 +29,7 @@
 #include "drivers/hokuyo/emulator.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
+#include "server/page/page_server.h"
 #include "server/rpc/auth.h"
 #include "server/rpc/server.h"
 #if ARMPLAN_WITH_TWIN
@@ -39,7 +44,8 @@ constexpr const char* kUsage =
     "                      [--stop-mode hold|disable-torque] [--max-tracking-error-rad R]\n"
     "                      [--max-... N] [--auth-token-file PATH]\n"
     "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
-    "                      [--sim [--scene FILE] [--sim-speed K]]\n"
+    "                      [--sim [--scene FILE] [--sim-speed K]] [--http [HOST:]PORT [--http-root "
+    "DIR]]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
     "                      than loopback only with TLS or a token\n"
@@ -58,12 +64,17 @@ constexpr const char* kUsage =
     "  --max-scan-rays N         rays in a request's scan (default 100000)\n"
     "  --max-planning-time S     largest PlanMotion time_budget_s (default 60)\n"
     "  --max-concurrent-plans N  PlanMotion calls at once (default 2); more: RESOURCE_EXHAUSTED\n"
-    "  --max-streams N           streaming calls open at once (default 8); more: RESOURCE_EXHAUSTED\n"
+    "  --max-streams N           streaming calls open at once (default 8); more: "
+    "RESOURCE_EXHAUSTED\n"
     "  --sim               the MuJoCo twin in-process as the servos and the LIDAR (not with\n"
     "                      --servo-port or --lidar-port); GetSimTruth and InjectSimFault work\n"
     "  --scene FILE        the twin's scene (default config/scenes/sim_default.yaml)\n"
     "  --sim-speed K       simulated seconds per wall second (default 1 = real time)\n"
-    "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n";
+    "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n"
+    "  --http [HOST:]PORT  serve the page (docs/VIEW.md) on HOST:PORT (host default 127.0.0.1;\n"
+    "                      other than loopback only with a token)\n"
+    "  --http-root DIR     the page's files: DIR/www and DIR/vendor (default: the install's\n"
+    "                      share/armplan, else the source tree)\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -79,6 +90,7 @@ struct Flags {
   bool sim = false;
   std::string scene_path;
   double sim_speed = 1.0;
+  std::string http, http_root;  // the page: [HOST:]PORT, and where its files are
   bool help = false;
 };
 
@@ -162,6 +174,11 @@ armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv,
     RETURN_IF_ERROR(path(&f->scene_path, "a scene file"));
   } else if (arg == "--sim-speed") {
     ASSIGN_OR_RETURN(f->sim_speed, ParseReal(arg, value(), 0, 100, "a factor in (0, 100]"));
+  } else if (arg == "--http") {
+    RETURN_IF_ERROR(path(&f->http, "[HOST:]PORT"));
+    if (f->http.find(':') == std::string::npos) f->http = "127.0.0.1:" + f->http;
+  } else if (arg == "--http-root") {
+    RETURN_IF_ERROR(path(&f->http_root, "a directory"));
   } else if (arg == "--help" || arg == "-h") {
     f->help = true;
   } else {
@@ -181,6 +198,9 @@ armplan::StatusOr<Flags> ParseFlags(int argc, char** argv) {
   if (f.config_path.empty()) return Usage("--config is required");
   if (!f.sim && (!f.scene_path.empty() || f.sim_speed != 1.0)) {
     return armplan::InvalidArgumentError("--scene and --sim-speed: expected --sim too");
+  }
+  if (!f.http_root.empty() && f.http.empty()) {
+    return armplan::InvalidArgumentError("--http-root: expected --http too");
   }
   if (f.sim && (!f.lidar_port.empty() || !f.motion.servo_port.empty())) {
     return armplan::InvalidArgumentError(
@@ -249,6 +269,39 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
 #endif
 }
 
+// The page on its own port: its buttons call this server through its in-process channel, so
+// they pass the same token check and request checks as any client.
+armplan::StatusOr<std::unique_ptr<armplan::page::PageServer>> StartPage(
+    const Flags& f, const armplan::ArmModel& model, armplan::rpc::RunningServer* server,
+    bool token) {
+  if (!token && !armplan::rpc::IsLoopbackAddress(f.http)) {
+    return armplan::FailedPreconditionError(
+        "--http " + f.http +
+        ": expected a loopback address without a token (anyone who reaches "
+        "the page could command the arm)");
+  }
+  char exe[4096] = {};
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  ASSIGN_OR_RETURN(const armplan::page::PageFiles files,
+                   armplan::page::FindPageFiles(n > 0 ? std::string(exe, n) : "", f.http_root,
+                                                ARMPLAN_SOURCE_DIR));
+  if (!armplan::rpc::IsLoopbackAddress(f.http)) {
+    std::fprintf(stderr,
+                 "armplan-server: warning: the page is plain HTTP: the token crosses %s "
+                 "in the clear (serve it behind a TLS proxy)\n",
+                 f.http.c_str());
+  }
+  return armplan::page::PageServer::Start(
+      {.listen_address = f.http,
+       .www_dir = files.www_dir,
+       .vendor_dir = files.vendor_dir,
+       .channel = server->server()->InProcessChannel(grpc::ChannelArguments()),
+       .hub = nullptr,
+       .token_required = token,
+       .sim = f.sim,
+       .ground_z_m = model.collision.configured ? model.collision.ground_z_m : 0.0});
+}
+
 void PrintBanner(const armplan::ArmModel& model, const Flags& f, bool token) {
   const armplan::kinematics::ArmKinematics kin(model);
   const auto jaw = model.JawOpeningRange();
@@ -308,6 +361,14 @@ int main(int argc, char** argv) {
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   PrintBanner(*model, f, !token->empty());
+  std::unique_ptr<armplan::page::PageServer> page;
+  if (!f.http.empty()) {
+    auto started = StartPage(f, *model, server->get(), !token->empty());
+    if (!started.ok()) return Fail(started.status().ToString(), 1);
+    page = std::move(*started);
+    const std::string page_host = f.http.substr(0, f.http.rfind(':'));
+    std::printf("armplan-server: page on http://%s:%d/\n", page_host.c_str(), page->port());
+  }
   const std::string host = f.listen.substr(0, f.listen.rfind(':'));
   std::printf("armplan-server: listening on %s:%d\n", host.c_str(), (*server)->port());
   std::fflush(stdout);
@@ -315,6 +376,7 @@ int main(int argc, char** argv) {
   int signal_number = 0;
   sigwait(&signals, &signal_number);
   std::fprintf(stderr, "armplan-server: %s received, shutting down\n", strsignal(signal_number));
+  if (page) page->Stop();
   (*server)->Shutdown();
   std::fprintf(stderr, "armplan-server: stopped\n");
   return 0;

@@ -1,0 +1,239 @@
+"""The page armplan-server --http serves, in a real browser: headless Chromium driven by
+puppeteer-core (tests/integration/view_page.cjs) against a `--sim` server. The page loads with
+no console error, its rendered joint angles follow WatchState within 100 ms, and a grab started
+with its button runs to SUCCEEDED as the twin's ground truth (GetSimTruth) judges it. The
+screenshot is kept under the build tree (view/view_page.png). Without a browser the routes and
+the token rules are checked over plain HTTP.
+"""
+import json
+import math
+import os
+import pathlib
+import select
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+import urllib.error
+import urllib.request
+
+import pytest
+
+from conftest import CONFIG, ROOT, SERVER_BIN, Server
+from armplan import ArmPlannerClient
+from armplan._generated import pb
+
+NODE_MODULES = ROOT / "scripts" / "node" / "node_modules"
+ARTIFACTS = pathlib.Path(SERVER_BIN).resolve().parents[1] / "tests" / "artifacts" / "view"
+PLACE = (0.22, -0.12, 0.0)  # arm base frame; the default scene's cylinder stands at (0.22, 0.12)
+FOLLOW_WINDOW_S = 0.100     # the page shows what WatchState showed at most this long ago
+WATCH_DELIVERY_S = 0.030    # a WatchState message arrives this long after its sample at most
+
+
+class PageServer(Server):
+    """armplan-server --sim --http 127.0.0.1:0; the page's URL is read from its 'page on' line.
+    The log goes to a file (a grab logs every transition; a full pipe would block the server)."""
+
+    def __init__(self, *extra_args, env=None):
+        self.client_options = {}
+        self.page_url = None
+        self.log = tempfile.NamedTemporaryFile("w+", prefix="armplan_page_", suffix=".log")
+        self.proc = subprocess.Popen(
+            [SERVER_BIN, "--config", CONFIG, "--listen", "127.0.0.1:0", "--sim", "--sim-speed",
+             "2", "--http", "127.0.0.1:0", *extra_args],
+            stdout=subprocess.PIPE, stderr=self.log, text=True, env=env)
+        self.address = self._wait_listening(timeout_s=30.0)
+        self._wait_serving(timeout_s=20.0)  # health needs no token
+
+    def _wait_listening(self, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.proc.stdout], [], [], 0.2)
+            # The server prints the two lines together: once one is there, read on (the next
+            # may sit in the file object's buffer, where select cannot see it).
+            while ready:
+                line = self.proc.stdout.readline()
+                if not line:
+                    break
+                if "page on " in line:
+                    self.page_url = line.strip().rsplit(" ", 1)[-1]
+                if "listening on" in line:
+                    return line.strip().rsplit(" ", 1)[-1]
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited {self.proc.returncode}: {self._stderr_text()}")
+        self.stop()
+        raise TimeoutError("server did not print 'listening on' in time")
+
+    def _stderr_text(self):
+        self.log.seek(0)
+        return self.log.read()
+
+    def stop(self, sig=None):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        text = self._stderr_text()
+        self.log.close()
+        return self.proc.returncode, text
+
+
+def http(url, method="GET", body=None, token=None, timeout_s=30):
+    """(status, parsed JSON or text) of one request."""
+    req = urllib.request.Request(url, method=method,
+                                 data=None if body is None else json.dumps(body).encode())
+    if token:
+        req.add_header("Authorization", f"Bearer {token}")
+    try:
+        with urllib.request.urlopen(req, timeout=timeout_s) as res:
+            status, raw, kind = res.status, res.read(), res.headers.get("Content-Type", "")
+    except urllib.error.HTTPError as e:
+        status, raw, kind = e.code, e.read(), e.headers.get("Content-Type", "")
+    return status, json.loads(raw) if "json" in kind else raw.decode()
+
+
+class WatchRecorder:
+    """WatchState at 100 Hz on a thread: (wall time of arrival, joints_rad) per message."""
+
+    def __init__(self, address):
+        self.samples = []
+        self._client = ArmPlannerClient(address, timeout_s=10.0)
+        self._stream = self._client.watch(100.0)
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        try:
+            for s in self._stream:
+                self.samples.append((time.time(), list(s.joints_rad)))
+        except Exception:  # noqa: BLE001 - the stream ends when cancelled
+            pass
+
+    def stop(self):
+        self._stream.cancel()
+        self._thread.join(timeout=5)
+        self._client.close()
+
+
+def test_the_page_follows_watchstate_and_its_grab_button_succeeds():
+    if not shutil.which("node") or not os.path.exists("/usr/bin/chromium"):
+        pytest.fail("node and /usr/bin/chromium are needed (scripts/bootstrap installs them)")
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    screenshot = ARTIFACTS / "view_page.png"
+    server = PageServer()
+    try:
+        watch = WatchRecorder(server.address)
+        options = {"url": server.page_url, "screenshot": str(screenshot), "place": PLACE,
+                   "timeout_s": 240}
+        r = subprocess.run(["node", str(ROOT / "tests" / "integration" / "view_page.cjs"),
+                            json.dumps(options)], capture_output=True, text=True, timeout=400,
+                           env={**os.environ, "NODE_PATH": str(NODE_MODULES)})
+        watch.stop()
+        assert r.stdout.strip(), r.stderr
+        report = json.loads(r.stdout.strip().splitlines()[-1])
+        assert r.returncode == 0 and "error" not in report, (report.get("error"), r.stderr)
+
+        assert report["console_errors"] == [] and report["page_errors"] == [], report
+        assert report["failed_requests"] == [], report["failed_requests"]
+        assert screenshot.stat().st_size > 10_000  # a rendered page, not an empty canvas
+
+        # The grab from the page's button ran through every state to SUCCEEDED ...
+        events = report["grab_events"]
+        assert report["outcome"] == "SUCCEEDED", report["timeline"]
+        states = [e["state"] for e in events]
+        for s in ("APPROACH", "GRIP", "LIFT", "PLACE", "RELEASE", "NEUTRAL"):
+            assert f"GRAB_STATE_{s}" in states, states
+        assert any("SUCCEEDED" in line for line in report["timeline"]), report["timeline"]
+
+        # ... and the twin agrees: the cylinder stands at the place position, upright, free.
+        time.sleep(1.0)
+        with ArmPlannerClient(server.address, timeout_s=10.0) as c:
+            truth = c.sim_truth()
+        cyl = next(o for o in truth.objects if o.name == "cylinder0")
+        assert math.hypot(cyl.position.x_m - PLACE[0], cyl.position.y_m - PLACE[1]) < 0.025, cyl
+        assert cyl.tilt_rad < 0.1 and not cyl.tipped and not cyl.grasped, cyl
+        kinds = [e.kind for e in truth.events]
+        assert "grasped" in kinds and "tipped" not in kinds, kinds
+        assert truth.unsafe_commands == 0
+
+        assert_page_follows_watchstate(report["samples"], watch.samples)
+    finally:
+        code, log = server.stop()
+    assert code == 0, log[-2000:]
+
+
+def assert_page_follows_watchstate(page_samples, watch_samples):
+    """Every page sample (its clock) shows joints WatchState reported at most 100 ms before:
+    inside the range of the WatchState samples that arrived in [t - 100 ms, t + delivery]. A
+    page that lagged, skipped joints or mixed their order would leave that range while the arm
+    moves; the samples taken while it moves are counted, so the check cannot pass vacuously."""
+    assert len(page_samples) > 100 and len(watch_samples) > 100
+    moving = 0
+    for t_ms, *q_page in page_samples:
+        t = t_ms / 1000.0
+        window = [q for (tw, q) in watch_samples if t - FOLLOW_WINDOW_S <= tw <= t + WATCH_DELIVERY_S]
+        assert window, f"no WatchState sample within {FOLLOW_WINDOW_S} s of the page's at {t}"
+        assert len(q_page) == len(window[0]) == 5, q_page
+        spread = 0.0
+        for j, v in enumerate(q_page):
+            lo = min(q[j] for q in window)
+            hi = max(q[j] for q in window)
+            spread = max(spread, hi - lo)
+            assert lo - 1e-6 <= v <= hi + 1e-6, (
+                f"joint {j} at {t:.3f}: the page shows {v:.5f} rad, WatchState showed "
+                f"[{lo:.5f}, {hi:.5f}] rad in the {FOLLOW_WINDOW_S * 1000:.0f} ms before")
+        if spread > 0.01:
+            moving += 1
+    assert moving >= 50, f"only {moving} page samples while the arm moved"
+
+
+def test_routes_and_the_token_rules_over_plain_http(tmp_path):
+    token_file = tmp_path / "token"
+    token_file.write_text("page-test-token-0123456789\n")
+    token_file.chmod(0o600)
+    server = PageServer("--auth-token-file", str(token_file))
+    try:
+        url = server.page_url.rstrip("/")
+        status, page = http(url + "/")
+        assert status == 200 and '<script type="module" src="/app.js">' in page
+        status, info = http(url + "/api/info")
+        assert status == 200 and info["token_required"] is True and info["sim"] is True, info
+        assert http(url + "/vendor/three/build/three.module.js")[0] == 200
+        assert http(url + "/vendor/urdf-loader/src/URDFLoader.js")[0] == 200
+        assert http(url + "/vendor/../../CMakeLists.txt")[0] in (400, 404)
+
+        # Without the token: the API's own answer, UNAUTHENTICATED, and nothing moves.
+        status, body = http(url + "/api/robot_description")
+        assert status == 401 and body["error"] == "UNAUTHENTICATED", body
+        status, body = http(url + "/api/home", "POST")
+        assert status == 401 and body["error"] == "UNAUTHENTICATED", body
+        status, body = http(url + "/api/events")
+        assert status == 401, body
+        # Stop needs no token, as in the API.
+        status, body = http(url + "/api/stop", "POST")
+        assert status == 200 and body["motion_was_running"] is False, body
+
+        token = "page-test-token-0123456789"
+        status, body = http(url + "/api/robot_description", token=token)
+        assert status == 200 and body["joint_names"] == [
+            "base_yaw", "shoulder", "elbow", "wrist_roll", "gripper"], body
+        assert '<joint name="gripper_right_finger" type="revolute">' in body["urdf"]
+        # A grab before Home: the API refuses it (FAILED_PRECONDITION) before anything moves.
+        status, body = http(url + "/api/grab", "POST", {"nearest": True}, token=token)
+        assert status == 409 and body["error"] == "FAILED_PRECONDITION", body
+        status, body = http(url + "/api/grab", "POST", {"nearest": "yes please"}, token=token)
+        assert status == 400 and body["error"] == "INVALID_ARGUMENT", body
+    finally:
+        code, log = server.stop()
+    assert code == 0, log[-2000:]
+
+
+def test_a_page_on_a_non_loopback_address_needs_a_token():
+    r = subprocess.run([SERVER_BIN, "--config", CONFIG, "--listen", "127.0.0.1:0",
+                        "--http", "0.0.0.0:0"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1, r.stderr
+    assert "--http 0.0.0.0:0: expected a loopback address without a token" in r.stderr, r.stderr
