@@ -20,8 +20,11 @@ add_library(armplan::service ALIAS armplan_service)
 target_include_directories(armplan_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_service
   PUBLIC armplan::planner armplan::perception armplan::motion armplan::hokuyo armplan::grab
-         armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
+         armplan::view armplan::proto gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE armplan_warnings)
+
+# armplan::view - the telemetry hub the service publishes into (server/view/).
+add_subdirectory(view)
 
 # armplan::page - the page armplan-server --http serves (server/page/, docs/VIEW.md): its HTTP
 # server (cpp-httplib, Debian's shared build: its flags come from pkg-config) and the files in
@@ -33,7 +36,7 @@ add_library(armplan::page ALIAS armplan_page)
 target_include_directories(armplan_page PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(armplan_page
   PUBLIC armplan::proto gRPC::grpc++
-  PRIVATE armplan_warnings PkgConfig::CPP_HTTPLIB Threads::Threads)
+  PRIVATE armplan::view armplan_warnings PkgConfig::CPP_HTTPLIB Threads::Threads)
 install(DIRECTORY page/www/ DESTINATION share/armplan/www)
 set(ARMPLAN_NODE_MODULES ${PROJECT_SOURCE_DIR}/scripts/node/node_modules)
 install(DIRECTORY ${ARMPLAN_NODE_MODULES}/three/build ${ARMPLAN_NODE_MODULES}/three/examples

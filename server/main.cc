@@ -273,7 +273,7 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
 // they pass the same token check and request checks as any client.
 armplan::StatusOr<std::unique_ptr<armplan::page::PageServer>> StartPage(
     const Flags& f, const armplan::ArmModel& model, armplan::rpc::RunningServer* server,
-    bool token) {
+    armplan::view::Hub* hub, bool token) {
   if (!token && !armplan::rpc::IsLoopbackAddress(f.http)) {
     return armplan::FailedPreconditionError(
         "--http " + f.http +
@@ -296,7 +296,7 @@ armplan::StatusOr<std::unique_ptr<armplan::page::PageServer>> StartPage(
        .www_dir = files.www_dir,
        .vendor_dir = files.vendor_dir,
        .channel = server->server()->InProcessChannel(grpc::ChannelArguments()),
-       .hub = nullptr,
+       .hub = hub,
        .token_required = token,
        .sim = f.sim,
        .ground_z_m = model.collision.configured ? model.collision.ground_z_m : 0.0});
@@ -349,6 +349,8 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  // The telemetry hub: every live view and recorder subscribes here (docs/VIEW.md).
+  auto hub = std::make_shared<armplan::view::Hub>();
   auto server = armplan::rpc::StartServer(*model, {.listen_address = f.listen,
                                                    .lidar_port = f.lidar_port,
                                                    .limits = f.limits,
@@ -357,13 +359,14 @@ int main(int argc, char** argv) {
                                                    .tls_cert_path = f.tls_cert,
                                                    .tls_key_path = f.tls_key,
                                                    .tls_client_ca_path = f.tls_client_ca,
-                                                   .sim = sim_control});
+                                                   .sim = sim_control,
+                                                   .hub = hub});
   if (!server.ok()) return Fail(server.status().ToString(), 1);
 
   PrintBanner(*model, f, !token->empty());
   std::unique_ptr<armplan::page::PageServer> page;
   if (!f.http.empty()) {
-    auto started = StartPage(f, *model, server->get(), !token->empty());
+    auto started = StartPage(f, *model, server->get(), hub.get(), !token->empty());
     if (!started.ok()) return Fail(started.status().ToString(), 1);
     page = std::move(*started);
     const std::string page_host = f.http.substr(0, f.http.rfind(':'));

@@ -186,7 +186,7 @@ function listTargets(layer) {
   for (const g of layer.children) {
     const m = g.userData.meta;
     const li = document.createElement('li');
-    li.className = m.chosen === 'true' ? 'chosen' : m.graspable === 'true' ? '' : 'refused';
+    li.className = m.chosen === 'true' ? 'chosen' : m.verdict === 'graspable' ? '' : 'refused';
     li.textContent = `${g.userData.id}: ${m.verdict || ''}${m.reason ? ' - ' + m.reason : ''}`;
     ul.appendChild(li);
   }
