@@ -285,6 +285,8 @@ armplan::StatusOr<std::unique_ptr<armplan::page::PageServer>> StartPage(
   ASSIGN_OR_RETURN(const armplan::page::PageFiles files,
                    armplan::page::FindPageFiles(n > 0 ? std::string(exe, n) : "", f.http_root,
                                                 ARMPLAN_SOURCE_DIR));
+  std::fprintf(stderr, "armplan-server: page files from %s and %s\n", files.www_dir.c_str(),
+               files.vendor_dir.c_str());
   if (!armplan::rpc::IsLoopbackAddress(f.http)) {
     std::fprintf(stderr,
                  "armplan-server: warning: the page is plain HTTP: the token crosses %s "

@@ -284,6 +284,7 @@ async function grab() {
   timelineStartS = null;
   view.grabEvents = [];
   view.grabOutcome = null;
+  view.grabStreamEnded = false;
   const res = await post('/api/grab', body);
   if (!res.ok) {
     say(`grab refused: ${await errorText(res)}`);
@@ -309,6 +310,7 @@ async function grab() {
     }
   } finally {
     pageGrabRunning = false;
+    view.grabStreamEnded = true;
   }
   say(view.grabOutcome ? `grab ${view.grabOutcome.toLowerCase()}` : 'grab stream ended');
 }
