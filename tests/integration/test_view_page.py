@@ -237,3 +237,31 @@ def test_a_page_on_a_non_loopback_address_needs_a_token():
                         "--http", "0.0.0.0:0"], capture_output=True, text=True, timeout=30)
     assert r.returncode == 1, r.stderr
     assert "--http 0.0.0.0:0: expected a loopback address without a token" in r.stderr, r.stderr
+
+
+def test_an_install_holds_the_urdf_and_serves_the_page_from_its_share_dir(tmp_path):
+    build = pathlib.Path(SERVER_BIN).resolve().parents[1]
+    prefix = tmp_path / "prefix"
+    r = subprocess.run(["cmake", "--install", str(build), "--prefix", str(prefix)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    share = prefix / "share" / "armplan"
+    installed_urdf = (share / "crustcrawler_ax18a.urdf").read_text()
+    proc = subprocess.Popen([str(prefix / "bin" / "armplan-server"), "--config", CONFIG,
+                             "--listen", "127.0.0.1:0", "--http", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        page_url = None
+        for _ in range(2):
+            line = proc.stdout.readline()
+            if "page on " in line:
+                page_url = line.strip().rsplit(" ", 1)[-1].rstrip("/")
+        assert page_url, proc.stderr.read() if proc.poll() is not None else "no page line"
+        assert http(page_url + "/vendor/three/build/three.module.js")[0] == 200
+        status, body = http(page_url + "/api/robot_description")
+        assert status == 200 and body["urdf"] == installed_urdf
+    finally:
+        proc.terminate()
+        proc.wait(timeout=15)
+    log = proc.stderr.read()
+    assert f"page files from {share}/www and {share}/vendor" in log, log
