@@ -14,6 +14,7 @@ add_library(armplan_service
   rpc/grab_rpcs.cc
   rpc/sim_rpcs.cc
   rpc/description_rpcs.cc
+  rpc/view_rpcs.cc
   rpc/server.cc
 )
 add_library(armplan::service ALIAS armplan_service)
@@ -50,8 +51,8 @@ install(FILES ${ARMPLAN_NODE_MODULES}/urdf-loader/package.json DESTINATION share
 add_executable(armplan-server main.cc)
 target_compile_definitions(armplan-server PRIVATE ARMPLAN_VERSION="${PROJECT_VERSION}"
   ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ARMPLAN_WITH_TWIN=$<BOOL:${ARMPLAN_WITH_TWIN}>)
-target_link_libraries(armplan-server PRIVATE armplan::service armplan::page armplan_warnings
-                      Threads::Threads)
+target_link_libraries(armplan-server PRIVATE armplan::service armplan::page armplan::foxglove
+                      armplan_warnings Threads::Threads)
 install(TARGETS armplan-server RUNTIME DESTINATION bin)
 
 if(ARMPLAN_WITH_TWIN)

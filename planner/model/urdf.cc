@@ -203,17 +203,17 @@ std::string ArmModelToUrdf(const ArmModel& m) {
       RevoluteJoint({joint(Joint::kElbow), f::kUpperArm, f::kForearm,
                      Origin(0, 0, g.upper_arm_m, 0, half_pi, 0), "0 1 0", &m.joint(Joint::kElbow)});
   // D is perpendicular to C_new (seed Fig. 7); the wrist roll turns about D.
-  out += Link(f::kPalm, capsule("palm", grip.palm_reach_m, c.palm, "gripper"));
-  out += RevoluteJoint({joint(Joint::kWristRoll), f::kForearm, f::kPalm,
+  out += Link(f::kGripper, capsule("palm", grip.palm_reach_m, c.palm, "gripper"));
+  out += RevoluteJoint({joint(Joint::kWristRoll), f::kForearm, f::kGripper,
                         Origin(0, 0, g.forearm_m, 0, -half_pi, 0), "0 0 1",
                         &m.joint(Joint::kWristRoll)});
   // Fingers turn about their pivots, +phi opening the left one (seed Fig. 6).
   out += Link(f::kLeftFinger, finger("left_finger"));
-  out += RevoluteJoint({joint(Joint::kGripper), f::kPalm, f::kLeftFinger,
+  out += RevoluteJoint({joint(Joint::kGripper), f::kGripper, f::kLeftFinger,
                         Origin(grip.pivot_offset_m, 0, grip.palm_reach_m), "0 1 0",
                         &m.joint(Joint::kGripper)});
   out += Link(f::kRightFinger, finger("right_finger"));
-  out += RevoluteJoint({std::string(kRightFingerJoint), f::kPalm, f::kRightFinger,
+  out += RevoluteJoint({std::string(kRightFingerJoint), f::kGripper, f::kRightFinger,
                         Origin(-grip.pivot_offset_m, 0, grip.palm_reach_m), "0 1 0",
                         &m.joint(Joint::kGripper), -1, "gripper"});
   out += Link(f::kLeftFingerCenter);

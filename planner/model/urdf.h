@@ -26,7 +26,8 @@ inline constexpr std::string_view kArmBase = "base";     //!< The arm base frame
 inline constexpr std::string_view kTurntable = "turntable";     //!< After base_yaw.
 inline constexpr std::string_view kUpperArm = "upper_arm";      //!< At the shoulder axis.
 inline constexpr std::string_view kForearm = "forearm";         //!< At the elbow axis.
-inline constexpr std::string_view kPalm = "palm";               //!< At the wrist centre.
+//! At the wrist centre (the gripper frame of ArmKinematics::Frames and /tf; the palm capsule).
+inline constexpr std::string_view kGripper = "gripper";
 inline constexpr std::string_view kLeftFinger = "left_finger";  //!< At its pivot, tool +x side.
 inline constexpr std::string_view kRightFinger = "right_finger";
 //! The finger (paddle) centres; the gripper centre is their midpoint (|D| changes with the

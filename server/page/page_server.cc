@@ -2,6 +2,7 @@
 // facts the page needs, start and stop (buttons: page_actions.cc; telemetry: page_events.cc).
 #include "server/page/page_server.h"
 
+#include <sys/socket.h>
 #include <sys/stat.h>
 
 #include <chrono>
@@ -185,6 +186,13 @@ StatusOr<std::unique_ptr<PageServer>> PageServer::Start(const PageServerOptions&
   p->stub = v1::ArmPlanner::NewStub(options.channel);
   // Event streams and a grab's stream each hold a worker for their whole life.
   p->http.new_task_queue = [] { return new httplib::ThreadPool(32); };
+  // Live data goes out as small writes: no Nagle delay on them. SO_REUSEADDR only (httplib's
+  // default adds SO_REUSEPORT, which would let a second server share the port unnoticed).
+  p->http.set_tcp_nodelay(true);
+  p->http.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   p->http.set_mount_point("/", options.www_dir);
   p->http.set_mount_point("/vendor/three", options.vendor_dir + "/three");
   p->http.set_mount_point("/vendor/urdf-loader", options.vendor_dir + "/urdf-loader");

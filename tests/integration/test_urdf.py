@@ -28,7 +28,7 @@ def test_armctl_urdf_is_what_check_urdf_parses_and_what_the_build_installs(armct
     # The tree as check_urdf prints it: each link under its parent.
     tree = [line.strip() for line in check.stdout.splitlines() if line.strip().startswith("child(")]
     assert tree == ["child(1):  base", "child(1):  turntable", "child(1):  upper_arm",
-                    "child(1):  forearm", "child(1):  palm", "child(1):  left_finger",
+                    "child(1):  forearm", "child(1):  gripper", "child(1):  left_finger",
                     "child(1):  left_finger_center", "child(2):  right_finger",
                     "child(1):  right_finger_center", "child(2):  lidar"], check.stdout
     assert BUILD_URDF.read_text() == r.stdout, f"{BUILD_URDF} differs from GetRobotDescription"
@@ -46,7 +46,7 @@ def test_armctl_urdf_json_names_the_api_joints(armctl):
 
 def test_check_urdf_refuses_a_broken_description(armctl, tmp_path):
     # The check can fail: the same text with the right finger's parent link gone.
-    text = armctl("urdf").stdout.replace('<link name="palm">', '<link name="palm_missing">')
+    text = armctl("urdf").stdout.replace('<link name="gripper">', '<link name="gripper_missing">')
     bad = tmp_path / "bad.urdf"
     bad.write_text(text)
     check = subprocess.run(["check_urdf", str(bad)], capture_output=True, text=True, timeout=30)

@@ -124,7 +124,7 @@ TEST_F(UrdfTest, UrdfdomReadsTheConfigsJointsLimitsAndMimicJoints) {
 TEST_F(UrdfTest, KdlForwardKinematicsEqualsOursOverRandomConfigurations) {
   KDL::Tree tree;
   ASSERT_TRUE(kdl_parser::treeFromString(urdf_, tree));
-  UrdfChain upper(tree, f::kUpperArm), forearm(tree, f::kForearm), palm(tree, f::kPalm),
+  UrdfChain upper(tree, f::kUpperArm), forearm(tree, f::kForearm), palm(tree, f::kGripper),
       left(tree, f::kLeftFingerCenter), right(tree, f::kRightFingerCenter), lidar(tree, f::kLidar);
   for (const UrdfChain* c : {&upper, &forearm, &palm, &left, &right, &lidar}) {
     ASSERT_TRUE(c->ok());

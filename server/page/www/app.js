@@ -48,15 +48,31 @@ for (const topic of ['/scan', '/targets', '/plan', '/truth']) {
 }
 let robot = null;
 
+let dirty = true, lastRenderMs = 0;  // a frame is due; when the last one was drawn [ms]
 function resize() {
   const el = $('view');
   renderer.setSize(el.clientWidth, el.clientHeight);
   camera.aspect = el.clientWidth / Math.max(1, el.clientHeight);
   camera.updateProjectionMatrix();
+  dirty = true;
 }
 window.addEventListener('resize', resize);
 resize();
-renderer.setAnimationLoop(() => renderer.render(scene, camera));
+// Render when something changed, at most kMaxFps: a software-rendered (headless) page would
+// otherwise spend the CPU the live data needs.
+const kMaxFps = 30;
+const markDirty = () => {
+  dirty = true;
+};
+controls.addEventListener('change', markDirty);
+renderer.setAnimationLoop(() => {
+  const now = performance.now();
+  if (!dirty || now - lastRenderMs < 1000 / kMaxFps) return;
+  dirty = false;
+  lastRenderMs = now;
+  renderer.render(scene, camera);
+  view.renderMs = performance.now() - now;
+});
 
 // ---- Calls ----
 function headers(extra = {}) {
@@ -106,6 +122,7 @@ async function loadRobot() {
   robot = new URDFLoader().parse(description.urdf);
   for (const joint of Object.values(robot.joints)) joint.ignoreLimits = true;  // show what is
   scene.add(robot);
+  dirty = true;
   view.jointNames = description.joint_names;
   const grid = new THREE.GridHelper(2, 40, 0x556070, 0x333a44);
   grid.rotation.x = Math.PI / 2;  // into the x-y plane
@@ -220,6 +237,7 @@ function laserScan(msg) {
 let pageGrabRunning = false;
 function onMessage(topic, msg) {
   view.messages++;
+  dirty = true;
   view.topics[topic] = (view.topics[topic] || 0) + 1;
   if (topic === '/joint_states')
     setJoints(msg.name, msg.position);
@@ -285,14 +303,15 @@ async function grab() {
   view.grabEvents = [];
   view.grabOutcome = null;
   view.grabStreamEnded = false;
+  pageGrabRunning = true;  // the hub's /grab lines would repeat this grab's events
   const res = await post('/api/grab', body);
   if (!res.ok) {
+    pageGrabRunning = false;
     say(`grab refused: ${await errorText(res)}`);
     view.grabOutcome = 'REFUSED';
     return;
   }
   say(body.place ? 'grabbing' : 'grabbing; waits in PLACE for a place position');
-  pageGrabRunning = true;
   const reader = res.body.getReader();
   const decoder = new TextDecoder();
   let buffered = '';
