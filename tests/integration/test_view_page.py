@@ -5,6 +5,7 @@ with its button runs to SUCCEEDED as the twin's ground truth (GetSimTruth) judge
 screenshot is kept under the build tree (view/view_page.png). Without a browser the routes and
 the token rules are checked over plain HTTP.
 """
+import bisect
 import json
 import math
 import os
@@ -29,6 +30,7 @@ ARTIFACTS = pathlib.Path(SERVER_BIN).resolve().parents[1] / "tests" / "artifacts
 PLACE = (0.22, -0.12, 0.0)  # arm base frame; the default scene's cylinder stands at (0.22, 0.12)
 FOLLOW_WINDOW_S = 0.100     # the page shows what WatchState showed at most this long ago
 WATCH_STAMP_S = 0.040       # WatchState may stamp a read up to two control cycles late
+WATCH_GAP_S = 0.020         # two WatchState periods at 100 Hz: more is a stall of its own
 
 
 class PageServer(Server):
@@ -142,7 +144,11 @@ def test_the_page_follows_watchstate_and_its_grab_button_succeeds():
                 json.dumps({"page": report["samples"], "watch": watch.samples}))
 
         assert report["console_errors"] == [] and report["page_errors"] == [], report
-        assert report["failed_requests"] == [], report["failed_requests"]
+        # Chromium now and then reports a fetch stream it delivered to the end as ERR_ABORTED;
+        # the grab's stream counts as failed only when the page did not read it to its end.
+        failed = [f for f in report["failed_requests"]
+                  if not (f.split(": ")[0].endswith("/api/grab") and report["grab_stream_ended"])]
+        assert failed == [], report["failed_requests"]
         assert screenshot.stat().st_size > 10_000  # a rendered page, not an empty canvas
 
         # The grab from the page's button ran through every state to SUCCEEDED ...
@@ -184,11 +190,20 @@ def assert_page_follows_watchstate(page_samples, watch_samples, tick_rad):
     samples taken while it moves are counted, so the check cannot pass vacuously."""
     assert len(page_samples) > 50 and len(watch_samples) > 100
     offset = min(arrival - t_s for arrival, t_s, _ in watch_samples)
-    watch = [(t_s + offset, q) for _, t_s, q in watch_samples]
+    watch = sorted((t_s + offset, q) for _, t_s, q in watch_samples)
+    times = [tw for tw, _ in watch]
     moving = 0
     for t_ms, *q_page in page_samples:
         t = t_ms / 1000.0
-        window = [q for (tw, q) in watch if t - FOLLOW_WINDOW_S <= tw <= t + WATCH_STAMP_S]
+        lo_t, hi_t = t - FOLLOW_WINDOW_S, t + WATCH_STAMP_S
+        i, k = bisect.bisect_left(times, lo_t), bisect.bisect_right(times, hi_t)
+        # Where WatchState itself stalled (no sample within two of its 10 ms periods of an
+        # edge), the nearest sample beyond that edge bounds the state there.
+        if i > 0 and (i == len(times) or times[i] - lo_t > WATCH_GAP_S):
+            i -= 1
+        if k < len(times) and (k == 0 or hi_t - times[k - 1] > WATCH_GAP_S):
+            k += 1
+        window = [q for _, q in watch[i:k]]
         assert window, f"no WatchState sample within {FOLLOW_WINDOW_S} s of the page's at {t}"
         assert len(q_page) == len(window[0]) == 5, q_page
         spread = 0.0

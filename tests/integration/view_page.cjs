@@ -70,6 +70,8 @@ async function main() {
     report.samples = await page.evaluate(() => window.__samples);
     report.grab_events = await page.evaluate(() => window.armplanView.grabEvents);
     report.outcome = await page.evaluate(() => window.armplanView.grabOutcome);
+    await page.waitForFunction(() => window.armplanView.grabStreamEnded, { timeout: 30000 });
+    report.grab_stream_ended = true;
     report.topics = await page.evaluate(() => window.armplanView.topics);
     report.timeline = await page.$$eval('#timeline li', (lis) => lis.map((l) => l.textContent));
     report.targets = await page.$$eval('#targets li', (lis) => lis.map((l) => l.textContent));
