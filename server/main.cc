@@ -5,13 +5,16 @@
 //   ARMPLAN_AUTH_TOKEN=... armplan-server --config ... --listen 0.0.0.0:50051 --tls-cert c.pem
 //   --tls-key k.pem armplan-server --config config/crustcrawler_ax18a.yaml --sim [--scene FILE]
 //   [--sim-speed K] armplan-server --config ... --record run.mcap   (flight recorder; docs/VIEW.md)
+//   armplan-server --config ... --sim --http 8080        # the page: http://127.0.0.1:8080/
 //
 // --sim starts the MuJoCo twin in-process and connects the real drivers to its emulators' ptys,
 // exactly as --servo-port and --lidar-port would (docs/TWIN.md, docs/GRAB.md).
 //
 // Prints "armplan-server: listening on HOST:PORT" on stdout once it serves (port 0 picks a free
-// port); stops cleanly on SIGINT or SIGTERM (finishing a recording's file first).
+// port), after "armplan-server: page on http://HOST:PORT/" with --http; stops cleanly on SIGINT
+// or SIGTERM (finishing a recording's file first).
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <csignal>
@@ -27,6 +30,7 @@
 #include "drivers/hokuyo/emulator.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
+#include "server/page/page_server.h"
 #include "server/rpc/auth.h"
 #include "server/rpc/server.h"
 #include "server/view/foxglove_server.h"
@@ -44,7 +48,7 @@ constexpr const char* kUsage =
     "                      [--max-... N] [--auth-token-file PATH]\n"
     "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
     "                      [--sim [--scene FILE] [--sim-speed K]] [--foxglove HOST:PORT]\n"
-    "                      [--record FILE.mcap]\n"
+    "                      [--record FILE.mcap] [--http [HOST:]PORT [--http-root DIR]]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
     "                      than loopback only with TLS or a token\n"
@@ -74,7 +78,11 @@ constexpr const char* kUsage =
     "  --sim-speed K       simulated seconds per wall second (default 1 = real time)\n"
     "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n"
     "  --record FILE.mcap  record every telemetry channel and every call to this MCAP file\n"
-    "                      (overwritten) until the server stops (docs/VIEW.md)\n";
+    "                      (overwritten) until the server stops (docs/VIEW.md)\n"
+    "  --http [HOST:]PORT  serve the page (docs/VIEW.md) on HOST:PORT (host default 127.0.0.1;\n"
+    "                      other than loopback only with a token)\n"
+    "  --http-root DIR     the page's files: DIR/www and DIR/vendor (default: the install's\n"
+    "                      share/armplan, else the source tree)\n";
 
 int Fail(const std::string& message, int code = 2) {
   std::cerr << "armplan-server: " << message << "\n";
@@ -91,7 +99,8 @@ struct Flags {
   std::string scene_path;
   double sim_speed = 1.0;
   std::string record_path;
-  std::string foxglove;  // HOST:PORT; "" = no Foxglove server
+  std::string http, http_root;  // the page: [HOST:]PORT, and where its files are
+  std::string foxglove;         // HOST:PORT; "" = no Foxglove server
   bool help = false;
 };
 
@@ -177,6 +186,11 @@ armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv,
     ASSIGN_OR_RETURN(f->sim_speed, ParseReal(arg, value(), 0, 100, "a factor in (0, 100]"));
   } else if (arg == "--record") {
     RETURN_IF_ERROR(path(&f->record_path, "an MCAP file name"));
+  } else if (arg == "--http") {
+    RETURN_IF_ERROR(path(&f->http, "[HOST:]PORT"));
+    if (f->http.find(':') == std::string::npos) f->http = "127.0.0.1:" + f->http;
+  } else if (arg == "--http-root") {
+    RETURN_IF_ERROR(path(&f->http_root, "a directory"));
   } else if (arg == "--foxglove") {
     RETURN_IF_ERROR(path(&f->foxglove, "HOST:PORT"));
   } else if (arg == "--help" || arg == "-h") {
@@ -198,6 +212,9 @@ armplan::StatusOr<Flags> ParseFlags(int argc, char** argv) {
   if (f.config_path.empty()) return Usage("--config is required");
   if (!f.sim && (!f.scene_path.empty() || f.sim_speed != 1.0)) {
     return armplan::InvalidArgumentError("--scene and --sim-speed: expected --sim too");
+  }
+  if (!f.http_root.empty() && f.http.empty()) {
+    return armplan::InvalidArgumentError("--http-root: expected --http too");
   }
   if (f.sim && (!f.lidar_port.empty() || !f.motion.servo_port.empty())) {
     return armplan::InvalidArgumentError(
@@ -266,6 +283,41 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
   return armplan::FailedPreconditionError(
       "expected a build with the MuJoCo twin, got one without (ARMPLAN_WITH_TWIN=OFF)");
 #endif
+}
+
+// The page on its own port: its buttons call this server through its in-process channel, so
+// they pass the same token check and request checks as any client.
+armplan::StatusOr<std::unique_ptr<armplan::page::PageServer>> StartPage(
+    const Flags& f, const armplan::ArmModel& model, armplan::rpc::RunningServer* server,
+    armplan::view::Hub* hub, bool token) {
+  if (!token && !armplan::rpc::IsLoopbackAddress(f.http)) {
+    return armplan::FailedPreconditionError(
+        "--http " + f.http +
+        ": expected a loopback address without a token (anyone who reaches "
+        "the page could command the arm)");
+  }
+  char exe[4096] = {};
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  ASSIGN_OR_RETURN(const armplan::page::PageFiles files,
+                   armplan::page::FindPageFiles(n > 0 ? std::string(exe, n) : "", f.http_root,
+                                                ARMPLAN_SOURCE_DIR));
+  std::fprintf(stderr, "armplan-server: page files from %s and %s\n", files.www_dir.c_str(),
+               files.vendor_dir.c_str());
+  if (!armplan::rpc::IsLoopbackAddress(f.http)) {
+    std::fprintf(stderr,
+                 "armplan-server: warning: the page is plain HTTP: the token crosses %s "
+                 "in the clear (serve it behind a TLS proxy)\n",
+                 f.http.c_str());
+  }
+  return armplan::page::PageServer::Start(
+      {.listen_address = f.http,
+       .www_dir = files.www_dir,
+       .vendor_dir = files.vendor_dir,
+       .channel = server->server()->InProcessChannel(grpc::ChannelArguments()),
+       .hub = hub,
+       .token_required = token,
+       .sim = f.sim,
+       .ground_z_m = model.collision.configured ? model.collision.ground_z_m : 0.0});
 }
 
 void PrintBanner(const armplan::ArmModel& model, const Flags& f, bool token) {
@@ -346,6 +398,14 @@ int main(int argc, char** argv) {
                  foxglove->tls() ? "wss" : "ws", fox_host.c_str(), foxglove->port(),
                  token->empty() ? "" : " (token required)");
   }
+  std::unique_ptr<armplan::page::PageServer> page;
+  if (!f.http.empty()) {
+    auto started = StartPage(f, *model, server->get(), hub.get(), !token->empty());
+    if (!started.ok()) return Fail(started.status().ToString(), 1);
+    page = std::move(*started);
+    const std::string page_host = f.http.substr(0, f.http.rfind(':'));
+    std::printf("armplan-server: page on http://%s:%d/\n", page_host.c_str(), page->port());
+  }
   const std::string host = f.listen.substr(0, f.listen.rfind(':'));
   std::printf("armplan-server: listening on %s:%d\n", host.c_str(), (*server)->port());
   std::fflush(stdout);
@@ -353,7 +413,8 @@ int main(int argc, char** argv) {
   int signal_number = 0;
   sigwait(&signals, &signal_number);
   std::fprintf(stderr, "armplan-server: %s received, shutting down\n", strsignal(signal_number));
-  (*server)->Shutdown();  // first: its producers stop publishing
+  if (page) page->Stop();  // its calls into the server end first
+  (*server)->Shutdown();   // then the producers stop publishing
   if (foxglove) foxglove->Stop();
   // A recording that ran until now is whole on disk (or the disk's refusal is reported).
   const auto& recorded = (*server)->last_recording();

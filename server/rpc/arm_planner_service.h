@@ -112,6 +112,11 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
                                    const v1::RecordRequest* request,
                                    v1::RecordResponse* response) override;
 
+  // Robot description (description_rpcs.cc).
+  grpc::ServerUnaryReactor* GetRobotDescription(grpc::CallbackServerContext* ctx,
+                                                const v1::GetRobotDescriptionRequest* request,
+                                                v1::RobotDescription* response) override;
+
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
                                         v1::ArmModel* response) override;

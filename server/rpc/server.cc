@@ -110,6 +110,8 @@ StatusOr<std::unique_ptr<RunningServer>> StartServer(const ArmModel& model,
     StatusOr<view::ArmChannels> channels =
         view::AddArmChannels(*options.hub, options.sim != nullptr);
     if (!channels.ok()) return channels.status();
+    // The URDF (planner/model/urdf.h), latched on /robot_description.
+    if (Status s = view::AddRobotDescriptionChannel(*options.hub, &*channels); !s.ok()) return s;
     service->AttachView(options.hub, *channels, options.sim_shapes);
   }
   if (!options.lidar_port.empty()) {

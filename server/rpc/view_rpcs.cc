@@ -3,6 +3,7 @@
 // through the controller's observer (grab_rpcs.cc), DetectTargets' live scans from Detect.
 #include <mutex>
 
+#include "planner/model/urdf.h"
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/grab_rpcs.h"
 
@@ -13,6 +14,7 @@ void ArmPlannerService::AttachView(std::shared_ptr<view::Hub> hub,
                                    std::vector<view::SimObjectShape> sim_shapes) {
   publisher_ = std::make_shared<view::ArmPublisher>(std::move(hub), channels, model_);
   if (sim_) publisher_->SetTruthSource(sim_, std::move(sim_shapes));
+  publisher_->PublishRobotDescription(ArmModelToUrdf(model_));
 }
 
 void ArmPlannerService::StartView() {
