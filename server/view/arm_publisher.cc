@@ -125,8 +125,14 @@ void ArmPublisher::EncodeLoop() {
   for (;;) {
     cv_.wait(lock, [&] { return quit_ || !pending_.empty(); });
     if (quit_) return;
-    Pending item = std::move(pending_.front());
-    pending_.pop_front();
+    // The servos' reads first, oldest first: a plan or a scan queued ahead of them must not make
+    // the joints a viewer sees lag the arm (a plan's path is the costliest item to encode).
+    auto next = std::find_if(pending_.begin(), pending_.end(), [](const Pending& p) {
+      return std::holds_alternative<dynamixel::ArmFeedback>(p.work);
+    });
+    if (next == pending_.end()) next = pending_.begin();
+    Pending item = std::move(*next);
+    pending_.erase(next);
     lock.unlock();
     Encode(item);
     lock.lock();

@@ -46,9 +46,10 @@ struct ArmPublisherOptions {
   //! Work waiting for the encoder thread: past this, the oldest is dropped and counted (the
   //! encoder is far faster than the 50 Hz feedback; this only bounds a stall).
   std::size_t max_pending = 256;
-  //! Niceness of the encoder and poller threads: the view yields the CPU to the control loop
-  //! (on 2 cores the JSON work otherwise delays the loop's wake-ups; view_bench measures it).
-  int thread_nice = 10;
+  //! Niceness of the encoder and poller threads. 0: at 10, on 2 cores busy with the twin and a
+  //! browser, the encoder starved and the joints a viewer saw fell 100-300 ms behind the arm
+  //! (test_view_page); the control loop's cost of the stream is measured by view_bench.
+  int thread_nice = 0;
 };
 
 //! The idle polls: each is called on the poller thread when due and wanted; each reads its

@@ -48,6 +48,25 @@ for (const topic of ['/scan', '/targets', '/plan', '/truth']) {
 }
 let robot = null;
 
+// Compiles the telemetry's materials now rather than when their first message comes: a first
+// compile in a software-GL browser stalls the page (and the joint angles it shows) ~100 ms, at
+// the start of a motion, when the plan's line arrives.
+function warmUpShaders() {
+  const g = new THREE.Group();
+  const line = new THREE.BufferGeometry().setFromPoints(
+      [new THREE.Vector3(), new THREE.Vector3(0, 0, 0.01)]);
+  g.add(new THREE.Line(line, new THREE.LineBasicMaterial()));
+  g.add(new THREE.Points(line, new THREE.PointsMaterial({size: 0.008})));
+  const box = new THREE.BoxGeometry(0.01, 0.01, 0.01);
+  g.add(new THREE.Mesh(box, material({r: 1, g: 1, b: 1, a: 1})));
+  g.add(new THREE.Mesh(box, material({r: 1, g: 1, b: 1, a: 0.5})));
+  scene.add(g);
+  renderer.compile(scene, camera);
+  scene.remove(g);
+  line.dispose();
+  box.dispose();
+}
+
 let dirty = true, lastRenderMs = 0;  // a frame is due; when the last one was drawn [ms]
 function resize() {
   const el = $('view');
@@ -392,6 +411,7 @@ async function start() {
     return;
   }
   $('token-section').hidden = true;
+  warmUpShaders();
   if (info.telemetry)
     connectEvents();
   else
