@@ -267,42 +267,106 @@ inline bool CollisionWorld::Impl::Collides(const ArmJoints& q, CollisionReport* 
   return GroundHit(p, report) || SelfHit(p, report) || ObstacleHit(p, report);
 }
 
-// Distance from one moving body to an obstacle (0 when touching).
+namespace {
+
+// FCL's distance with its own GJK (GST_INDEP) to 1e-8 m. The default, libccd's GJK stopping at
+// 1e-6, can stop millimetres short of the minimum: a palm capsule over the chassis' top face
+// came out 30.7 mm against an exact 28.7 mm (collision_world_test, "ClearanceIsExact...").
+double FclDistance(const fcl::CollisionGeometryd* g1, const fcl::Transform3d& tf1,
+                   const fcl::CollisionGeometryd* g2, const fcl::Transform3d& tf2) {
+  static const fcl::DistanceRequestd request = [] {
+    fcl::DistanceRequestd r;
+    r.gjk_solver_type = fcl::GST_INDEP;
+    r.distance_tolerance = 1e-8;
+    return r;
+  }();
+  fcl::DistanceResultd result;
+  return fcl::distance(g1, tf1, g2, tf2, request, result);
+}
+
+// Signed distance from a point to an obstacle (negative inside: minus the depth) [m].
+double SignedPointDistance(const Vector3d& p, const Obstacle& o) {
+  if (o.vertical_cylinder) {
+    const double dr = std::hypot(p.x() - o.cx, p.y() - o.cy) - o.radius;
+    const double dz = std::max(o.z_min - p.z(), p.z() - o.z_max);
+    return std::hypot(std::max(dr, 0.0), std::max(dz, 0.0)) + std::min(std::max(dr, dz), 0.0);
+  }
+  const Vector3d q = (o.rot_t * (p - o.center)).cwiseAbs() - o.half;
+  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+}
+
+// The deepest point of segment a-b in an obstacle: min over the segment of the signed point
+// distance, which is convex along it, by golden-section search [m]. Used once FCL reports a
+// touch (FCL's own signed distance asserts on some capsule-box contacts, FCL #244 / 0.7.0).
+double SignedSegmentDistance(const Vector3d& a, const Vector3d& b, const Obstacle& o) {
+  constexpr double kInvPhi = 0.6180339887498949;
+  auto f = [&](double t) { return SignedPointDistance(a + t * (b - a), o); };
+  double lo = 0, hi = 1, x1 = hi - kInvPhi, x2 = kInvPhi, f1 = f(x1), f2 = f(x2);
+  for (int i = 0; i < 48; ++i) {  // 0.618^48 < 1e-9 of the segment
+    if (f1 < f2) {
+      hi = x2, x2 = x1, f2 = f1, x1 = hi - kInvPhi * (hi - lo), f1 = f(x1);
+    } else {
+      lo = x1, x1 = x2, f1 = f2, x2 = lo + kInvPhi * (hi - lo), f2 = f(x2);
+    }
+  }
+  return std::min({f(0), f(1), f1, f2});
+}
+
+// The held cylinder's axis end points and radius, padding included: when it touches, its
+// signed distance is taken as that of the capsule around its axis (which contains it).
+void HeldAxis(const ArmPose& p, const fcl::Cylinderd& g, Vector3d* a, Vector3d* b) {
+  const Vector3d axis = p.attached_tf.linear().col(2), c = p.attached_tf.translation();
+  *a = c - 0.5 * g.lz * axis;
+  *b = c + 0.5 * g.lz * axis;
+}
+
+}  // namespace
+
+// Distance from one moving body to an obstacle: 0 when touching, or with signed_distance minus
+// the depth of the body's deepest axis point less its radius (the true distance outside).
+// Pairs whose bounds lie at least `best` apart are skipped.
 inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int body,
-                                                         const Obstacle& o, double best) const {
-  Vector3d lo, hi;
+                                                         const Obstacle& o, double best,
+                                                         bool signed_distance) const {
+  Vector3d lo, hi, axis_a, axis_b;
+  double radius;
   const fcl::CollisionGeometryd* g;
   fcl::Transform3d tf;
   if (body < kNumLinkCapsules) {
     const Capsule& c = p.capsules[body];
     CapsuleBounds(c, &lo, &hi);
-    if (BoxDistance(lo, hi, o.lo, o.hi) >= best) return best;
-    if (o.vertical_cylinder) {
-      const double z_lo = std::min(c.a_m.z(), c.b_m.z()), z_hi = std::max(c.a_m.z(), c.b_m.z());
-      if (z_lo >= o.z_min && z_hi <= o.z_max) {
-        return std::max(0.0,
-                        PointSegmentDistance2d(o.cx, o.cy, c.a_m, c.b_m) - o.radius - c.radius_m);
-      }
-    }
+    axis_a = c.a_m, axis_b = c.b_m, radius = c.radius_m;
     g = link_geometry[body].get();
     tf = SegmentTransform(c.a_m, c.b_m, p.rotations[body]);
   } else {
-    if (BoxDistance(p.attached_lo, p.attached_hi, o.lo, o.hi) >= best) return best;
+    lo = p.attached_lo, hi = p.attached_hi;
+    HeldAxis(p, *attached_geometry, &axis_a, &axis_b);
+    radius = attached_geometry->radius;
     g = attached_geometry.get();
     tf = p.attached_tf;
   }
-  fcl::DistanceRequestd request;
-  fcl::DistanceResultd result;
-  const double d = fcl::distance(g, tf, o.geometry.get(), o.tf, request, result);
-  return std::max(0.0, d);
+  // A bound of 0 says nothing of the depth, so a signed query skips only bounds apart.
+  const double bound = BoxDistance(lo, hi, o.lo, o.hi);
+  if (bound >= best && (!signed_distance || bound > 0)) return best;
+  double d;
+  const double z_lo = std::min(axis_a.z(), axis_b.z()), z_hi = std::max(axis_a.z(), axis_b.z());
+  if (body < kNumLinkCapsules && o.vertical_cylinder && z_lo >= o.z_min && z_hi <= o.z_max) {
+    // Exact without FCL: every axis point's nearest cylinder point is at its own height.
+    d = PointSegmentDistance2d(o.cx, o.cy, axis_a, axis_b) - o.radius - radius;
+  } else {
+    d = FclDistance(g, tf, o.geometry.get(), o.tf);
+  }
+  if (d > 0) return d;
+  return signed_distance ? std::min(0.0, SignedSegmentDistance(axis_a, axis_b, o) - radius) : 0.0;
 }
 
-inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q) const {
+inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
+                                                       bool signed_distance) const {
   ++checks;
   const ArmPose p = Pose(q);
   ClearanceReport best{std::numeric_limits<double>::infinity(), {}, {}};
   auto consider = [&](double d, BodyRef a, BodyRef b) {
-    if (d < best.distance_m) best = {std::max(0.0, d), a, b};
+    if (d < best.distance_m) best = {signed_distance ? d : std::max(0.0, d), a, b};
   };
   const double ground = model.collision.ground_z_m;
   for (int k = 0; k < kNumLinkCapsules; ++k) {
@@ -319,11 +383,28 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q) const
     consider(SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) - ua.radius_m - c.radius_m,
              {BodyKind::kUpperArm}, {static_cast<BodyKind>(k)});
   }
+  if (p.has_attached) {  // the held object against the upper arm, as Collides checks it
+    Vector3d lo, hi;
+    CapsuleBounds(ua, &lo, &hi);
+    if (BoxDistance(lo, hi, p.attached_lo, p.attached_hi) < best.distance_m || signed_distance) {
+      double d =
+          FclDistance(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
+                      attached_geometry.get(), p.attached_tf);
+      if (d <= 0 && signed_distance) {
+        Vector3d a, b;
+        HeldAxis(p, *attached_geometry, &a, &b);
+        d = std::min(0.0, SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) - ua.radius_m -
+                              attached_geometry->radius);
+      }
+      consider(d, {BodyKind::kUpperArm}, {BodyKind::kAttachedObject});
+    }
+  }
   const int bodies = p.has_attached ? kNumLinkCapsules + 1 : kNumLinkCapsules;
   for (const Obstacle& o : obstacles) {
     for (int k = 0; k < bodies; ++k) {
       if (k < kNumLinkCapsules && SkipPair(k, o)) continue;
-      consider(BodyObstacleDistance(p, k, o, best.distance_m), {static_cast<BodyKind>(k)}, o.ref);
+      consider(BodyObstacleDistance(p, k, o, best.distance_m, signed_distance),
+               {static_cast<BodyKind>(k)}, o.ref);
     }
   }
   return best;
@@ -337,7 +418,13 @@ CollisionReport CollisionWorld::Check(const ArmJoints& q) const {
   return report;
 }
 
-ClearanceReport CollisionWorld::Clearance(const ArmJoints& q) const { return impl_->Clearance(q); }
+ClearanceReport CollisionWorld::Clearance(const ArmJoints& q) const {
+  return impl_->Clearance(q, /*signed_distance=*/false);
+}
+
+ClearanceReport CollisionWorld::SignedClearance(const ArmJoints& q) const {
+  return impl_->Clearance(q, /*signed_distance=*/true);
+}
 
 std::array<Capsule, kNumLinkCapsules> CollisionWorld::LinkCapsules(const ArmJoints& q) const {
   return impl_->Pose(q).capsules;

@@ -121,8 +121,11 @@ class CollisionWorld {
   bool IsValid(const ArmJoints& q) const;
   //! The first touching pair found, for messages.
   CollisionReport Check(const ArmJoints& q) const;
-  //! Distance between the closest checked pair.
+  //! Distance between the closest checked pair (0 when a pair touches).
   ClearanceReport Clearance(const ArmJoints& q) const;
+  //! As Clearance, but a touching pair gives minus its penetration depth [m] (the deepest pair
+  //! found): a distance that keeps its slope inside, for optimisers.
+  ClearanceReport SignedClearance(const ArmJoints& q) const;
 
   //! Padded link capsules for q, in BodyKind order (kNumLinkCapsules entries).
   std::array<Capsule, kNumLinkCapsules> LinkCapsules(const ArmJoints& q) const;

@@ -74,8 +74,9 @@ struct CollisionWorld::Impl {
   bool GroundHit(const ArmPose& p, CollisionReport* report) const;
   bool ObstacleHit(const ArmPose& p, CollisionReport* report) const;
   bool Collides(const ArmJoints& q, CollisionReport* report) const;
-  double BodyObstacleDistance(const ArmPose& p, int body, const Obstacle& o, double best) const;
-  ClearanceReport Clearance(const ArmJoints& q) const;
+  double BodyObstacleDistance(const ArmPose& p, int body, const Obstacle& o, double best,
+                              bool signed_distance) const;
+  ClearanceReport Clearance(const ArmJoints& q, bool signed_distance) const;
 };
 
 }  // namespace armplan::collision

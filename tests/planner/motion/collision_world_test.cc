@@ -104,6 +104,131 @@ TEST(CollisionWorldTest, AgreesWithPointSampledReferenceManyObstaclesThroughTheT
   ExpectAgreesWithReference(30, 12);
 }
 
+// The clearance is the exact minimum over every pair (ReferenceGeometry::ExactLinkMargin: a
+// ternary search per link-body pair). The known case came from a palm padding of 2 mm: the
+// palm capsule over the chassis' top face measured 30.7 mm against an exact 28.7 mm, because
+// FCL's default (libccd) GJK distance stopped short of the minimum.
+TEST(CollisionWorldTest, ClearanceIsExactForThePalmOverTheChassis) {
+  ArmModel m = testing::ReferenceModel();
+  m.collision.palm.padding_m = 0.002;
+  const collision::Scene scene = ClutteredScene(8, 12);
+  StatusOr<collision::CollisionWorld> w = collision::CollisionWorld::Create(m);
+  ASSERT_TRUE(w.ok()) << w.status().ToString();
+  const double jaw = 0.093891;
+  ASSERT_TRUE(w->SetScene(scene, jaw).ok());
+  const ArmJoints q{-0.999425, 1.184595, 1.383439, 0.425170};
+  const testing::ReferenceGeometry ref(m, scene, jaw, /*padded=*/true);
+  const double exact = ref.ExactLinkMargin(q);
+  EXPECT_NEAR(exact, 0.02868, 5e-5);  // the figure the bug report gives
+  const collision::ClearanceReport c = w->Clearance(q);
+  EXPECT_NEAR(c.distance_m, exact, 1e-6);
+  EXPECT_EQ(c.a.kind, collision::BodyKind::kPalm);
+  EXPECT_EQ(c.b.kind, collision::BodyKind::kChassis);
+  EXPECT_NEAR(w->SignedClearance(q).distance_m, exact, 1e-6);
+}
+
+// Every free state of random scenes, both paddings, linear scan and tree: Clearance equals
+// the exact minimum over every pair to 1 um (the FCL solver's tolerance is 1e-8 m).
+void ExpectExactClearance(const ArmModel& m, int num_cylinders, std::uint64_t seed) {
+  const collision::Scene scene = ClutteredScene(num_cylinders, seed);
+  std::mt19937_64 rng(seed);
+  StatusOr<collision::CollisionWorld> w = collision::CollisionWorld::Create(m);
+  ASSERT_TRUE(w.ok()) << w.status().ToString();
+  int checked = 0;
+  for (int i = 0; i < 400; ++i) {
+    const double jaw = std::uniform_real_distribution<double>(0.01, 0.11)(rng);
+    ASSERT_TRUE(w->SetScene(scene, jaw).ok());
+    const testing::ReferenceGeometry ref(m, scene, jaw, /*padded=*/true);
+    const ArmJoints q = RandomJoints(m, rng);
+    const double exact = ref.ExactLinkMargin(q);
+    if (exact <= 1e-4) continue;  // touching: Clearance is 0 (tested above)
+    ++checked;
+    const collision::ClearanceReport c = w->Clearance(q);
+    EXPECT_NEAR(c.distance_m, exact, 1e-6)
+        << "state " << i << ": closest pair found " << collision::BodyName(c.a, scene) << " - "
+        << collision::BodyName(c.b, scene);
+    EXPECT_NEAR(w->SignedClearance(q).distance_m, c.distance_m, 1e-9) << "state " << i;
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(CollisionWorldTest, ClearanceIsTheExactMinimumOverEveryPair) {
+  ArmModel m = testing::ReferenceModel();
+  ExpectExactClearance(m, 8, 21);
+  ExpectExactClearance(m, 30, 22);
+  m.collision.palm.padding_m = 0.002;
+  ExpectExactClearance(m, 8, 12);
+  ExpectExactClearance(m, 30, 23);
+}
+
+// The held object counts against the upper arm in Clearance as it does in IsValid: folding
+// the forearm back brings the object towards the upper arm, and the clearance must fall to 0
+// exactly when the world reports the collision.
+TEST(CollisionWorldTest, ClearanceCountsTheHeldObjectAgainstTheUpperArm) {
+  const ArmModel m = testing::ReferenceModel();
+  collision::Scene scene;
+  scene.attached = collision::AttachedCylinder{0.03, 0.16, 0.002};
+  StatusOr<collision::CollisionWorld> w = World(scene, 0.08);
+  ASSERT_TRUE(w.ok()) << w.status().ToString();
+  std::mt19937_64 rng(31);
+  int upper_arm_closest = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const ArmJoints q = RandomJoints(m, rng);
+    const collision::CollisionReport hit = w->Check(q);
+    const collision::ClearanceReport c = w->Clearance(q);
+    if (hit.in_collision) {
+      EXPECT_EQ(c.distance_m, 0.0) << "state " << i << ": " << hit.Describe(scene);
+      EXPECT_LT(w->SignedClearance(q).distance_m, 0.0) << "state " << i;
+      continue;
+    }
+    EXPECT_GT(c.distance_m, 0.0) << "state " << i;
+    if (c.a.kind == collision::BodyKind::kUpperArm &&
+        c.b.kind == collision::BodyKind::kAttachedObject)
+      ++upper_arm_closest;
+  }
+  EXPECT_GT(upper_arm_closest, 0);
+}
+
+// Inside an obstacle the signed clearance is minus the depth: a vertical post beside the
+// forearm, 4 mm clear and then 4 mm deep, reads +4 and -4 mm (states where the forearm is
+// the body nearest the post).
+TEST(CollisionWorldTest, SignedClearanceIsThePenetrationDepth) {
+  const ArmModel m = testing::ReferenceModel();
+  StatusOr<collision::CollisionWorld> w = World({}, 0.06);
+  ASSERT_TRUE(w.ok());
+  std::mt19937_64 rng(41);
+  int tested = 0;
+  for (int i = 0; i < 2000 && tested < 20; ++i) {
+    const ArmJoints q = RandomJoints(m, rng);
+    ASSERT_TRUE(w->SetScene({}, 0.06).ok());
+    if (w->Clearance(q).distance_m < 0.02) continue;
+    const collision::Capsule fore = w->LinkCapsules(q)[1];
+    Eigen::Vector3d side = (fore.b_m - fore.a_m).cross(Eigen::Vector3d::UnitZ());
+    if (side.norm() < 0.05) continue;  // a steep forearm: its side is not well defined
+    side.normalize();
+    const Eigen::Vector3d mid = 0.5 * (fore.a_m + fore.b_m);
+    const double r = 0.01;
+    std::array<collision::ClearanceReport, 2> got;
+    for (int k = 0; k < 2; ++k) {
+      const double depth = k == 0 ? -0.004 : 0.004;
+      const Eigen::Vector3d c = mid + side * (r + fore.radius_m - depth);
+      collision::Scene scene;
+      scene.cylinders.push_back({"post", c.x(), c.y(), std::min(fore.a_m.z(), fore.b_m.z()) - 0.1,
+                                 std::max(fore.a_m.z(), fore.b_m.z()) + 0.1, r, 0.0});
+      ASSERT_TRUE(w->SetScene(scene, 0.06).ok());
+      got[k] = w->SignedClearance(q);
+    }
+    if (got[0].a.kind != collision::BodyKind::kForearm ||
+        got[0].b.kind != collision::BodyKind::kCylinder)
+      continue;
+    ++tested;
+    EXPECT_NEAR(got[0].distance_m, 0.004, 1e-6) << "state " << i;
+    EXPECT_NEAR(got[1].distance_m, -0.004, 1e-6) << "state " << i;
+    EXPECT_EQ(w->Clearance(q).distance_m, 0.0) << "state " << i;
+  }
+  EXPECT_EQ(tested, 20);
+}
+
 // A level gripper, jaws horizontal, at (0.25, 0): a thin cylinder at the gripper centre fits
 // between open fingers and is hit when they close.
 TEST(CollisionWorldTest, FingersFollowTheJawOpening) {

@@ -113,6 +113,39 @@ class ReferenceGeometry {
     return m;
   }
 
+  //! The exact smallest (distance - radius) over every pair of a link and a world body, and of
+  //! the upper arm and a finger [m], without the held object: a point's distance to a convex
+  //! body is convex along a segment, so a ternary search per pair finds its minimum to 1e-9.
+  double ExactLinkMargin(const ArmJoints& q) const {
+    const std::vector<RefSegment> segs = Segments(q);
+    auto minimum = [](const std::function<double(double)>& f) {
+      double lo = 0, hi = 1;
+      for (int i = 0; i < 100 && hi - lo > 1e-12; ++i) {
+        const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+        if (f(m1) < f(m2)) {
+          hi = m2;
+        } else {
+          lo = m1;
+        }
+      }
+      return std::min({f(0), f(1), f(0.5 * (lo + hi))});
+    };
+    double m = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < segs.size(); ++k) {
+      const RefSegment& s = segs[k];
+      auto at = [&s](double t) -> Eigen::Vector3d { return s.a + t * (s.b - s.a); };
+      for (const auto& shape : shapes_) {
+        m = std::min(m, minimum([&](double t) { return shape(at(t)); }) - s.radius);
+      }
+      for (std::size_t j = 3; k == 0 && j < segs.size(); ++j) {
+        m = std::min(m,
+                     minimum([&](double t) { return PointSegment(at(t), segs[j].a, segs[j].b); }) -
+                         s.radius - segs[j].radius);
+      }
+    }
+    return m;
+  }
+
   //! Distance from a point to the nearest world body (ground, vehicle, obstacles); 0 inside.
   double WorldDistance(const Eigen::Vector3d& p) const {
     double d = std::numeric_limits<double>::infinity();
