@@ -1,5 +1,6 @@
 # armplan::motion - OMPL planning, simplification, time parameterisation (OMPL stays private).
 find_package(ompl REQUIRED)
+find_package(NLopt 2.7 REQUIRED CONFIG)
 find_package(Boost REQUIRED COMPONENTS serialization filesystem system)
 add_library(armplan_motion
   motion_planner.cc
@@ -9,9 +10,10 @@ add_library(armplan_motion
   path_simplification.cc
   cartesian_approach.cc
   time_parameterization.cc
+  trajectory_optimizer.cc
 )
 add_library(armplan::motion ALIAS armplan_motion)
 target_include_directories(armplan_motion SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 target_link_libraries(armplan_motion
   PUBLIC armplan::collision
-  PRIVATE armplan_warnings ${OMPL_LIBRARIES} Boost::serialization Boost::filesystem Boost::system)
+  PRIVATE armplan_warnings NLopt::nlopt ${OMPL_LIBRARIES} Boost::serialization Boost::filesystem Boost::system)

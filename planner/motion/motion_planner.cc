@@ -119,6 +119,8 @@ void MotionPlanner::Impl::RunPlan(const PlanRequest& req, Clock::time_point t0, 
   r->stats.simplify_s = SecondsBetween(t_plan, t_simplify);
   if (!TimeSegments(req, *reached, path, r)) return;
   r->stats.parameterize_s = SecondsBetween(t_simplify, Clock::now());
+  r->stats.sampled_duration_s = r->trajectory.duration_s;
+  if (req.optimize) Optimize(req, deadline, &path, r);
   FillPathStats(req, path, &r->stats);
   r->path_rad = std::move(path);
   r->code = PlanCode::kSuccess;
@@ -226,11 +228,66 @@ void MotionPlanner::Impl::FillPathStats(const PlanRequest& req, const std::vecto
   stats->final_waypoints = path.size();
   for (std::size_t k = 1; k < path.size(); ++k)
     stats->path_length_rad += JointDistance(path[k - 1], path[k]);
-  if (req.report_clearance) {
+  if (req.report_clearance || req.min_clearance_m > 0) {
     double c = std::numeric_limits<double>::infinity();
     for (const ArmJoints& q : path) c = std::min(c, world.Clearance(q).distance_m);
     stats->min_clearance_m = c;
   }
+}
+
+// The optimiser after a sampled path; a direct connection is already the shortest path and is
+// timed optimally along it, so it is left alone.
+void MotionPlanner::Impl::Optimize(const PlanRequest& req, Clock::time_point deadline,
+                                   std::vector<ArmJoints>* path, PlanResult* r) {
+  const Clock::time_point t0 = Clock::now();
+  TrajectoryOptimizerOptions opt;
+  opt.min_clearance_m = req.min_clearance_m;
+  opt.time_budget_s = std::min(req.optimize_time_budget_s, SecondsBetween(t0, deadline));
+  opt.duration_weight = req.duration_weight;
+  opt.smoothness_weight = req.smoothness_weight;
+  opt.control_period_s = req.control_period_s;
+  OptimizerInput in{&world, &world, *path,
+                    LimitsFromModel(model, req.velocity_scaling, req.acceleration_scaling),
+                    r->trajectory.duration_s};
+  OptimizedTrajectory out;
+  if (r->stats.direct_connection) {
+    out.outcome = OptimizerOutcome::kSkipped;
+    out.message = "a direct connection";
+  } else if (opt.time_budget_s <= 0) {
+    out.outcome = OptimizerOutcome::kTimedOut;
+    out.message = "no time left in the plan's budget";
+  } else {
+    if (req.min_clearance_m > 0) {
+      if (!inflated_world || inflated_for_m != req.min_clearance_m) {
+        StatusOr<collision::CollisionWorld> w =
+            collision::CollisionWorld::Create(InflatedModel(model, req.min_clearance_m));
+        inflated_world =
+            w.ok() ? std::make_unique<collision::CollisionWorld>(std::move(*w)) : nullptr;
+        inflated_for_m = req.min_clearance_m;
+      }
+      if (inflated_world &&
+          inflated_world->SetScene(InflatedScene(req.scene, req.min_clearance_m), req.jaw_opening_m)
+              .ok()) {
+        in.check_world = inflated_world.get();
+      } else {
+        in.check_world = nullptr;
+      }
+    }
+    if (in.check_world) {
+      out = OptimizeTrajectory(model, in, opt);
+    } else {
+      out.outcome = OptimizerOutcome::kSolverFailed;
+      out.message = "the inflated world could not be made";
+    }
+  }
+  r->stats.optimize_s = SecondsBetween(t0, Clock::now());
+  r->stats.optimizer_outcome = OptimizerOutcomeName(out.outcome);
+  if (!out.message.empty()) r->stats.optimizer_outcome += ": " + out.message;
+  if (out.outcome != OptimizerOutcome::kImproved) return;
+  r->stats.optimized = true;
+  r->stats.optimized_duration_s = out.trajectory.duration_s;
+  r->trajectory = std::move(out.trajectory);
+  *path = std::move(out.path_rad);
 }
 
 PlanResult MotionPlanner::Plan(const PlanRequest& request) { return impl_->Plan(request); }

@@ -27,6 +27,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_model.h"
 #include "planner/motion/time_parameterization.h"
+#include "planner/motion/trajectory_optimizer.h"
 
 namespace armplan::motion {
 
@@ -106,6 +107,16 @@ struct PlanRequest {
   double lift_height_m = 0.04;
   //! The lift and retreat use position-only IK, so the gripper may tilt; this bounds it [rad].
   double max_lift_tilt_rad = 0.35;
+  //! After a sampled (not direct) path: optimise knots and durations (trajectory_optimizer.h);
+  //! the sampled path stays when the optimiser fails, times out or is not faster.
+  bool optimize = true;
+  //! Signed distance the optimised path keeps from every body [m]; 0: collision-free only.
+  //! The sampled path is not held to it (stats.min_clearance_m says what it has).
+  double min_clearance_m = 0.0;
+  //! Cap on the optimisation [s], within what is left of time_budget_s.
+  double optimize_time_budget_s = 0.05;
+  double duration_weight = 1.0;    //!< Objective weight of the duration [1/s].
+  double smoothness_weight = 0.5;  //!< Of the knots' squared second differences [1/rad^2].
 };
 
 struct PlanStats {
@@ -118,8 +129,16 @@ struct PlanStats {
   int goal_branch = -1;            //!< IkBranch of the goal reached, -1 for a joint goal.
   std::size_t raw_waypoints = 0, final_waypoints = 0;
   double path_length_rad = 0;          //!< Euclidean joint-space length of the final path.
-  double min_clearance_m = -1;         //!< Over the final waypoints when report_clearance, else -1.
+  //! Over the final waypoints when report_clearance or min_clearance_m > 0, else -1.
+  double min_clearance_m = -1;
   std::uint64_t collision_checks = 0;  //!< States checked during this call.
+  bool optimized = false;              //!< The returned trajectory is the optimiser's.
+  //! "IMPROVED", or why the sampled path was kept ("SKIPPED: a straight line", "NOT_FASTER:
+  //! ...", "TIMED_OUT: ..."); empty when not asked.
+  std::string optimizer_outcome;
+  double optimize_s = 0;            //!< Optimisation and its dense re-check.
+  double sampled_duration_s = 0;    //!< The sampled (shortcut, smoothed) path's duration.
+  double optimized_duration_s = 0;  //!< The optimiser's duration when optimized, else 0.
 };
 
 struct PlanResult {

@@ -79,6 +79,24 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
            StrFormat("%.4g", req.lift_height_m);
   }
   if (!std::isfinite(g.wrist_roll_rad)) return "goal wrist roll: expected a finite angle";
+  if (!std::isfinite(req.min_clearance_m) || req.min_clearance_m < 0 || req.min_clearance_m > 0.1) {
+    return "min clearance: expected a value in [0, 0.1] m, got " +
+           StrFormat("%.4g", req.min_clearance_m);
+  }
+  if (!std::isfinite(req.optimize_time_budget_s) || req.optimize_time_budget_s < 0 ||
+      req.optimize_time_budget_s > 10) {
+    return "optimize time budget: expected a value in [0, 10] s, got " +
+           StrFormat("%.4g", req.optimize_time_budget_s);
+  }
+  for (const auto& [name, v] : {std::pair{"duration weight", req.duration_weight},
+                                std::pair{"smoothness weight", req.smoothness_weight}}) {
+    if (!std::isfinite(v) || v < 0 || v > 1e3) {
+      return std::string(name) + ": expected a value in [0, 1000], got " + StrFormat("%.4g", v);
+    }
+  }
+  if (req.optimize && req.duration_weight == 0 && req.smoothness_weight == 0) {
+    return "duration and smoothness weights: expected at least one above 0, got both 0";
+  }
   return {};
 }
 

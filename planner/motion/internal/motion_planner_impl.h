@@ -142,6 +142,13 @@ struct MotionPlanner::Impl {
   bool TimeSegments(const PlanRequest& req, const GoalCandidate& reached,
                     const std::vector<ArmJoints>& path, PlanResult* r);
   void FillPathStats(const PlanRequest& req, const std::vector<ArmJoints>& path, PlanStats* stats);
+  void Optimize(const PlanRequest& req, Clock::time_point deadline, std::vector<ArmJoints>* path,
+                PlanResult* r);
+
+  // The world inflated by half the requested clearance (trajectory_optimizer.h), made when a
+  // plan first asks for that clearance.
+  std::unique_ptr<collision::CollisionWorld> inflated_world;
+  double inflated_for_m = -1;
 
   // request_validation.cc
   std::string ValidateRequest(const PlanRequest& req) const;

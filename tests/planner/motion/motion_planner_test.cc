@@ -11,6 +11,7 @@
 
 #include "tests/planner/motion/reference_geometry.h"
 #include "tests/planner/motion/scenes.h"
+#include "tests/planner/motion/trajectory_checks.h"
 #include "tests/planner/test_model.h"
 
 namespace armplan {
@@ -25,54 +26,8 @@ std::unique_ptr<motion::MotionPlanner> MakePlanner() {
   return p.ok() ? std::move(*p) : nullptr;
 }
 
-// Every 1 mm of motion (by the lever-arm bound) between consecutive samples, linearly
-// interpolated as the servos would: the real arm touches nothing.
-void ExpectDenselyClear(const motion::MotionPlanner& planner, const motion::PlanRequest& req,
-                        const motion::JointTrajectory& t, const std::string& what) {
-  const testing::ReferenceGeometry ref(planner.model(), req.scene, req.jaw_opening_m,
-                                       /*padded=*/false);
-  const std::array<double, kNumArmJoints> lever = planner.world().JointLeverArms_m();
-  int states = 0;
-  for (std::size_t j = 1; j < t.points.size(); ++j) {
-    const ArmJoints& a = t.points[j - 1].positions_rad;
-    const ArmJoints& b = t.points[j].positions_rad;
-    double move = 0;
-    for (std::size_t i = 0; i < kNumArmJoints; ++i) move += lever[i] * std::abs(b[i] - a[i]);
-    const int n = std::max(1, static_cast<int>(std::ceil(move / 0.001)));
-    for (int k = (j == 1 ? 0 : 1); k <= n; ++k) {
-      ArmJoints q;
-      for (std::size_t i = 0; i < kNumArmJoints; ++i) q[i] = a[i] + (b[i] - a[i]) * k / n;
-      ++states;
-      const double margin = ref.Margin(q, 0.001);
-      ASSERT_GT(margin, 0.0) << what << ": collision at sample " << j << " step " << k << "/" << n
-                             << ", margin " << margin << " m";
-    }
-  }
-  EXPECT_GT(states, 0);
-}
-
-void ExpectWithinLimits(const ArmModel& m, const motion::PlanRequest& req,
-                        const motion::JointTrajectory& t, double velocity_scaling,
-                        const std::string& what) {
-  const motion::JointLimits l =
-      motion::LimitsFromModel(m, velocity_scaling, req.acceleration_scaling);
-  for (std::size_t j = 0; j < t.points.size(); ++j) {
-    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-      const double q = t.points[j].positions_rad[i];
-      ASSERT_GE(q, m.joints[i].min_rad - 1e-9) << what;
-      ASSERT_LE(q, m.joints[i].max_rad + 1e-9) << what;
-      ASSERT_LE(std::abs(t.points[j].velocities_rad_per_s[i]),
-                l.max_velocity_rad_per_s[i] * (1 + 1e-9))
-          << what << " sample " << j << " joint " << i;
-      if (j == 0) continue;
-      const double h = t.points[j].time_from_start_s - t.points[j - 1].time_from_start_s;
-      const double a =
-          (t.points[j].velocities_rad_per_s[i] - t.points[j - 1].velocities_rad_per_s[i]) / h;
-      ASSERT_LE(std::abs(a), l.max_acceleration_rad_per_s2[i] * (1 + 1e-6))
-          << what << " sample " << j;
-    }
-  }
-}
+using testing::ExpectDenselyClear;
+using testing::ExpectWithinLimits;
 
 TEST(MotionPlannerTest, EveryFamilyPlansAndTheDenseRecheckFindsNoCollision) {
   std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
