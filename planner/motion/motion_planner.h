@@ -114,7 +114,7 @@ struct PlanRequest {
   //! The sampled path is not held to it (stats.min_clearance_m says what it has).
   double min_clearance_m = 0.0;
   //! Cap on the optimisation [s], within what is left of time_budget_s.
-  double optimize_time_budget_s = 0.05;
+  double optimize_time_budget_s = 0.1;
   double duration_weight = 1.0;    //!< Objective weight of the duration [1/s].
   double smoothness_weight = 0.5;  //!< Of the knots' squared second differences [1/rad^2].
 };

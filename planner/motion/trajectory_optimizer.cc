@@ -23,6 +23,10 @@ constexpr int kJ = static_cast<int>(kNumArmJoints);
 constexpr double kFarClearanceM = 0.06;
 constexpr double kGradientStepRad = 1e-5;
 constexpr double kClearanceScale = 100.0;  // constraint in cm, near the others' O(1)
+// Clearance samples per spline segment, and the margin they keep above the bound so that the
+// spline between them passes the dense re-check [m].
+constexpr int kSamplesPerSegment = 4;
+constexpr double kSampleMarginM = 0.003;
 // Dense samples of the spline: about one per 0.01 rad, the time parameterisation's grid step.
 constexpr double kDenseStepRad = 0.01;
 
@@ -162,7 +166,7 @@ void ClearanceConstraints(unsigned m, double* result, unsigned n, const double* 
   auto* p = static_cast<Problem*>(data);
   if (grad) std::fill(grad, grad + static_cast<std::size_t>(m) * n, 0.0);
   const collision::CollisionWorld& w = *p->in->world;
-  const double c_min = p->opt->min_clearance_m;
+  const double c_min = p->opt->min_clearance_m + kSampleMarginM;
   for (unsigned r = 0; r < m; ++r) {
     const auto [seg, u] = p->samples[r];
     const ArmJoints q = p->SplinePoint(x, seg, u);
@@ -307,9 +311,9 @@ nlopt_result Solve(Problem* p, const ArmModel& model, const std::vector<ArmJoint
   nlopt_add_inequality_mconstraint(o, num_kin, Kinematics, p, tol_kin.data());
   nlopt_add_inequality_mconstraint(o, static_cast<unsigned>(p->samples.size()),
                                    ClearanceConstraints, p, tol_clear.data());
-  nlopt_set_ftol_rel(o, 1e-4);
+  nlopt_set_ftol_rel(o, 1e-3);
   nlopt_set_xtol_rel(o, 1e-5);
-  nlopt_set_maxeval(o, 400);
+  nlopt_set_maxeval(o, 200);
   nlopt_set_maxtime(o, budget_s);
   double f = 0;
   const nlopt_result r = nlopt_optimize(o, x->data(), &f);
@@ -402,11 +406,12 @@ OptimizedTrajectory OptimizeTrajectory(const ArmModel& model, const OptimizerInp
                    opt.max_knots);
   p.start = in.path_rad.front();
   p.goal = in.path_rad.back();
-  // Two clearance samples per spline segment; the first and last segments' ends are the
-  // (checked) start and goal.
+  // Clearance samples along every spline segment; the first segment's start is the (checked)
+  // start.
   for (int seg = 0; seg < p.NumSegments(); ++seg) {
-    if (seg > 0) p.samples.push_back({seg, 0.0});
-    p.samples.push_back({seg, 0.5});
+    for (int k = 0; k < kSamplesPerSegment; ++k) {
+      if (seg > 0 || k > 0) p.samples.push_back({seg, static_cast<double>(k) / kSamplesPerSegment});
+    }
   }
   std::vector<double> x;
   const nlopt_result r = Solve(&p, model, Resample(in.path_rad, p.K), opt.time_budget_s, &x);

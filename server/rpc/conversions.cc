@@ -307,6 +307,11 @@ void PlanResultToProto(const motion::PlanResult& plan, motion::PlannerId planner
   st->set_min_clearance_m(plan.stats.min_clearance_m);
   st->set_collision_checks(plan.stats.collision_checks);
   st->set_planner_id(motion::PlannerName(planner));
+  st->set_optimized(plan.stats.optimized);
+  st->set_optimizer_outcome(plan.stats.optimizer_outcome);
+  st->set_optimize_s(plan.stats.optimize_s);
+  st->set_sampled_duration_s(plan.stats.sampled_duration_s);
+  st->set_optimized_duration_s(plan.stats.optimized_duration_s);
 }
 
 void CalibrationReportToProto(const calibration::CalibrationReport& report,

@@ -71,6 +71,11 @@ void ReadTuning(const v1::MotionPlanRequest& req, motion::PlanRequest* r) {
   r->append_lift_retreat = req.append_lift_retreat();
   if (req.has_lift_height_m()) r->lift_height_m = req.lift_height_m();
   r->report_clearance = req.report_clearance();
+  if (req.has_optimize()) r->optimize = req.optimize();
+  if (req.has_min_clearance_m()) r->min_clearance_m = req.min_clearance_m();
+  if (req.has_optimize_time_budget_s()) r->optimize_time_budget_s = req.optimize_time_budget_s();
+  if (req.has_duration_weight()) r->duration_weight = req.duration_weight();
+  if (req.has_smoothness_weight()) r->smoothness_weight = req.smoothness_weight();
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <numbers>
 #include <random>
 
+#include "planner/motion/internal/joint_path.h"
 #include "planner/motion/motion_planner.h"
 #include "tests/planner/motion/scenes.h"
 #include "tests/planner/motion/trajectory_checks.h"
@@ -89,7 +90,6 @@ void PlanAndCheck(motion::MotionPlanner* planner, const motion::PlanRequest& r,
     return;
   }
   ++tally->sampled;
-  std::printf("%s\n", full.substr(0, 150).c_str());
   EXPECT_GT(res.stats.sampled_duration_s, 0) << full;
   if (!res.stats.optimized) {
     EXPECT_EQ(res.trajectory.duration_s, res.stats.sampled_duration_s) << full;
@@ -135,6 +135,51 @@ TEST(TrajectoryOptimizerTest, NeverReturnsAnInvalidTrajectory) {
   EXPECT_GE(tally.sampled, 20);
   // Not a figure (the bench has those): the optimiser must do something on these scenes.
   EXPECT_GE(tally.optimized, tally.sampled / 2);
+}
+
+// A budget too small to finish: the validated sampled path comes back, and the stats say why.
+TEST(TrajectoryOptimizerTest, ATinyBudgetFallsBackToTheSampledPath) {
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  std::mt19937_64 rng(7);
+  int fallbacks = 0;
+  for (int i = 0; i < 10 && fallbacks < 3; ++i) {
+    motion::PlanRequest r = WallProblem(planner->model(), rng);
+    r.optimize = false;
+    const motion::PlanResult plain = planner->Plan(r);
+    if (plain.code != motion::PlanCode::kSuccess || plain.stats.direct_connection) continue;
+    EXPECT_TRUE(plain.stats.optimizer_outcome.empty());
+    r.optimize = true;
+    r.optimize_time_budget_s = 1e-6;
+    const motion::PlanResult res = planner->Plan(r);
+    ASSERT_EQ(res.code, motion::PlanCode::kSuccess) << res.message;
+    ++fallbacks;
+    EXPECT_FALSE(res.stats.optimized);
+    EXPECT_EQ(res.stats.optimizer_outcome.rfind("TIMED_OUT", 0), 0u) << res.stats.optimizer_outcome;
+    // The same seed gives the same sampled path: the fallback is exactly it.
+    EXPECT_EQ(res.path_rad, plain.path_rad);
+    EXPECT_EQ(res.trajectory.duration_s, plain.trajectory.duration_s);
+    EXPECT_EQ(res.stats.sampled_duration_s, plain.trajectory.duration_s);
+    testing::ExpectDenselyClear(*planner, r, res.trajectory, "fallback");
+  }
+  EXPECT_EQ(fallbacks, 3);
+}
+
+// The optimiser on its own refuses what it must not touch, with the reason.
+TEST(TrajectoryOptimizerTest, RefusesStraightLinesAndCrowdedEndpoints) {
+  const ArmModel m = testing::ReferenceModel();
+  StatusOr<collision::CollisionWorld> w = collision::CollisionWorld::Create(m);
+  ASSERT_TRUE(w.ok());
+  const ArmJoints a{0.0, 0.0, std::numbers::pi / 2, 0.0}, b{0.5, 0.0, std::numbers::pi / 2, 0.0};
+  motion::OptimizerInput in{&*w, &*w, {a, b}, motion::LimitsFromModel(m, 1, 1), 1.0};
+  EXPECT_EQ(motion::OptimizeTrajectory(m, in, {}).outcome, motion::OptimizerOutcome::kSkipped);
+  in.path_rad = {a, motion::Lerp(a, b, 0.5), b};
+  motion::TrajectoryOptimizerOptions opt;
+  opt.min_clearance_m = 0.09;  // the home pose is closer than that to the vehicle
+  const motion::OptimizedTrajectory out = motion::OptimizeTrajectory(m, in, opt);
+  EXPECT_EQ(out.outcome, motion::OptimizerOutcome::kEndpointClearance);
+  EXPECT_NE(out.message.find("expected at least 0.09 m"), std::string::npos) << out.message;
+  EXPECT_TRUE(out.path_rad.empty());
 }
 
 }  // namespace
