@@ -6,10 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include "planner/motion/internal/joint_path.h"
 #include "planner/motion/motion_planner.h"
@@ -67,8 +69,14 @@ motion::PlanRequest WallProblem(const ArmModel& m, std::mt19937_64& rng) {
 
 struct Tally {
   int planned = 0, sampled = 0, optimized = 0;
-  double duration_ratio_sum = 0, optimize_s_sum = 0;
+  std::vector<double> duration_ratio, optimize_s;  // of the optimised plans
 };
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
 
 // Plans r and checks whatever comes back; counts what the optimiser did.
 void PlanAndCheck(motion::MotionPlanner* planner, const motion::PlanRequest& r,
@@ -102,8 +110,8 @@ void PlanAndCheck(motion::MotionPlanner* planner, const motion::PlanRequest& r,
   if (r.min_clearance_m > 0) {
     EXPECT_GE(res.stats.min_clearance_m, r.min_clearance_m) << full;
   }
-  tally->duration_ratio_sum += res.trajectory.duration_s / res.stats.sampled_duration_s;
-  tally->optimize_s_sum += res.stats.optimize_s;
+  tally->duration_ratio.push_back(res.trajectory.duration_s / res.stats.sampled_duration_s);
+  tally->optimize_s.push_back(res.stats.optimize_s);
 }
 
 // The property: whatever the optimiser does, the returned trajectory is valid.
@@ -128,10 +136,10 @@ TEST(TrajectoryOptimizerTest, NeverReturnsAnInvalidTrajectory) {
                    &tally);
     }
   }
-  std::printf("planned %d, sampled %d, optimised %d; mean duration ratio %.3f, mean %.1f ms\n",
-              tally.planned, tally.sampled, tally.optimized,
-              tally.optimized ? tally.duration_ratio_sum / tally.optimized : 0.0,
-              tally.optimized ? 1e3 * tally.optimize_s_sum / tally.optimized : 0.0);
+  // For the record, not asserted (figures come from the bench).
+  std::printf("planned %d, sampled %d, optimised %d; median duration ratio %.3f, median %.1f ms\n",
+              tally.planned, tally.sampled, tally.optimized, Median(tally.duration_ratio),
+              1e3 * Median(tally.optimize_s));
   EXPECT_GE(tally.sampled, 20);
   // Not a figure (the bench has those): the optimiser must do something on these scenes.
   EXPECT_GE(tally.optimized, tally.sampled / 2);
