@@ -7,6 +7,7 @@ import time
 import pytest
 
 from armplan import ArmPlannerClient, ArmplanError
+from armplan._generated import pb
 from conftest import Server
 
 SCENE = {"cylinders": [
@@ -121,3 +122,30 @@ def test_plans_beyond_the_concurrency_cap_are_refused():
             assert c.plan([0, 0, 1.5707963, 0], joints_rad=[-1.0, 0.5, 0.8, 0.0]).code == 1
     finally:
         s.stop()
+
+
+def test_plan_reports_what_the_optimiser_did(client):
+    # A post blocks the straight swing: the sampler runs, then the optimiser.
+    post = ArmPlannerClient.scene([{"name": "post", "x_m": 0.25, "y_m": 0.0, "z_min_m": -0.13,
+                                    "z_max_m": 0.5, "radius_m": 0.03}])
+    start, goal = [-1.0, 0.5, 0.8, 0.0], [1.0, 0.5, 0.8, 0.0]
+    r = client.plan(start, joints_rad=goal, scene=post, seed=5, min_clearance_m=0.01,
+                    optimize_time_budget_s=1.0)
+    st = r.stats
+    assert r.code == pb.PLAN_CODE_SUCCESS and not st.direct_connection
+    assert st.optimizer_outcome, st
+    assert st.sampled_duration_s > 0
+    if st.optimized:
+        assert st.optimizer_outcome == "IMPROVED"
+        assert abs(r.trajectory.duration_s - st.optimized_duration_s) < 1e-12
+        assert st.optimized_duration_s < st.sampled_duration_s
+        assert st.min_clearance_m >= 0.01
+    else:
+        assert abs(r.trajectory.duration_s - st.sampled_duration_s) < 1e-12
+    plain = client.plan(start, joints_rad=goal, scene=post, seed=5, optimize=False)
+    assert not plain.stats.optimized and plain.stats.optimizer_outcome == ""
+    assert abs(plain.trajectory.duration_s - st.sampled_duration_s) < 1e-12
+    with pytest.raises(ArmplanError) as e:
+        client.plan(start, joints_rad=goal, scene=post, min_clearance_m=0.5)
+    assert e.value.code == "INVALID_ARGUMENT"
+    assert "min clearance: expected a value in [0, 0.1] m, got 0.5" in str(e.value)
