@@ -23,10 +23,11 @@ constexpr int kJ = static_cast<int>(kNumArmJoints);
 constexpr double kFarClearanceM = 0.06;
 constexpr double kGradientStepRad = 1e-5;
 constexpr double kClearanceScale = 100.0;  // constraint in cm, near the others' O(1)
-// Clearance samples per spline segment, and the margin they keep above the bound so that the
-// spline between them passes the dense re-check [m].
+// Clearance samples per spline segment, and the margins they keep above the bound so that the
+// spline between them passes the dense re-check [m]: 3 mm, and once more with 8 mm when the
+// re-check fails and time is left (the first margin alone failed 7 of 44 property problems).
 constexpr int kSamplesPerSegment = 4;
-constexpr double kSampleMarginM = 0.003;
+constexpr std::array<double, 2> kSampleMarginsM = {0.003, 0.008};
 // Dense samples of the spline: about one per 0.01 rad, the time parameterisation's grid step.
 constexpr double kDenseStepRad = 0.01;
 
@@ -48,7 +49,7 @@ struct Problem {
   int K = 0;
   ArmJoints start{}, goal{};
   int evaluations = 0;
-  Clock::time_point deadline;
+  double margin_m = 0;  // clearance samples keep min_clearance_m + this
   // Clearance samples: spline segment s (control points s..s+3 of the tripled-end polygon) at u.
   std::vector<std::pair<int, double>> samples;
 
@@ -166,7 +167,7 @@ void ClearanceConstraints(unsigned m, double* result, unsigned n, const double* 
   auto* p = static_cast<Problem*>(data);
   if (grad) std::fill(grad, grad + static_cast<std::size_t>(m) * n, 0.0);
   const collision::CollisionWorld& w = *p->in->world;
-  const double c_min = p->opt->min_clearance_m + kSampleMarginM;
+  const double c_min = p->opt->min_clearance_m + p->margin_m;
   for (unsigned r = 0; r < m; ++r) {
     const auto [seg, u] = p->samples[r];
     const ArmJoints q = p->SplinePoint(x, seg, u);
@@ -413,27 +414,32 @@ OptimizedTrajectory OptimizeTrajectory(const ArmModel& model, const OptimizerInp
       if (seg > 0 || k > 0) p.samples.push_back({seg, static_cast<double>(k) / kSamplesPerSegment});
     }
   }
-  std::vector<double> x;
-  const nlopt_result r = Solve(&p, model, Resample(in.path_rad, p.K), opt.time_budget_s, &x);
   OptimizedTrajectory out;
-  out.solve_s = Seconds(t0, Clock::now());
-  out.evaluations = p.evaluations;
-  auto fail = [&](OptimizerOutcome o, std::string why) {
-    out.outcome = o;
-    out.message = std::move(why);
-    return out;
-  };
-  if (r == NLOPT_MAXTIME_REACHED) {
-    return fail(OptimizerOutcome::kTimedOut,
-                StrFormat("SLSQP ran out of its %.4g s budget after %d evaluations",
-                          opt.time_budget_s, p.evaluations));
+  const std::vector<ArmJoints> knots = Resample(in.path_rad, p.K);
+  for (double margin : kSampleMarginsM) {
+    p.margin_m = margin;
+    const double left_s = opt.time_budget_s - Seconds(t0, Clock::now());
+    std::vector<double> x;
+    const nlopt_result r = left_s > 0 ? Solve(&p, model, knots, left_s, &x) : NLOPT_MAXTIME_REACHED;
+    out = OptimizedTrajectory{};
+    out.solve_s = Seconds(t0, Clock::now());
+    out.evaluations = p.evaluations;
+    if (r == NLOPT_MAXTIME_REACHED) {
+      out.outcome = OptimizerOutcome::kTimedOut;
+      out.message = StrFormat("SLSQP ran out of its %.4g s budget after %d evaluations",
+                              opt.time_budget_s, p.evaluations);
+      return out;
+    }
+    if (r < 0) {
+      out.outcome = OptimizerOutcome::kSolverFailed;
+      out.message = StrFormat("SLSQP stopped with NLopt code %d after %d evaluations",
+                              static_cast<int>(r), p.evaluations);
+      return out;
+    }
+    out = Validate(model, in, opt, Densify(p, x), std::move(out));
+    if (out.outcome != OptimizerOutcome::kInCollision) return out;
   }
-  if (r < 0) {
-    return fail(OptimizerOutcome::kSolverFailed,
-                StrFormat("SLSQP stopped with NLopt code %d after %d evaluations",
-                          static_cast<int>(r), p.evaluations));
-  }
-  return Validate(model, in, opt, Densify(p, x), std::move(out));
+  return out;
 }
 
 }  // namespace armplan::motion
