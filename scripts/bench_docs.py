@@ -125,6 +125,15 @@ TARGETS = [
      lambda f: judge([("success", f.get("plan.success_rate") >= 0.995),
                       ("median", f.get("plan.total.median_us") <= 300),
                       ("p99", f.get("plan.total.p99_us") <= 3000)])),
+    ("planning on the hard families (forest, gap, carry, shelf), 100 ms budget",
+     "success ≥ 0.99, median ≤ 2,000 µs, p99 ≤ 20,000 µs, ≥ 3× the fair baseline",
+     "{plan.hard.success_rate:%}, median {plan.hard.median_us} µs, p99 {plan.hard.p99_us} µs, "
+     "{plan.hard.speedup_vs_fair_baseline:x} the fair baseline (straight line fails on "
+     "{plan.hard.straight_line_failure_fraction:%})",
+     lambda f: judge([("success", f.get("plan.hard.success_rate") >= 0.99),
+                      ("median", f.get("plan.hard.median_us") <= 2000),
+                      ("p99", f.get("plan.hard.p99_us") <= 20000),
+                      ("speedup", f.get("plan.hard.speedup_vs_fair_baseline") >= 3)])),
     ("infeasible goal rejected", "≤ 1 ms", "{plan.infeasible.median_us} µs median",
      lambda f: judge([("", f.get("plan.infeasible.median_us") <= 1000)])),
     ("planning vs OMPL-defaults baseline", "≥ 20×",
@@ -276,8 +285,9 @@ def faults_table(data):
     return "\n".join(lines)
 
 
-def binary_table(binary):
-    """A generator of one binary's figures: when and where they were measured, then each metric."""
+def binary_table(binary, exclude=()):
+    """A generator of one binary's figures: when and where they were measured, then each metric
+    (but those whose names start with one of `exclude`: another section shows them)."""
     def table(data):
         run = data.get("binaries", {}).get(binary, {})
         if not run.get("measured"):
@@ -286,10 +296,115 @@ def binary_table(binary):
                  f"{fmt(run['wall_s'])} s{' (--quick)' if run.get('quick') else ''}:", "",
                  "| metric | value | unit | what |", "|---|---:|---|---|"]
         for name, m in data.get("metrics", {}).items():
-            if m["binary"] == binary:
+            if m["binary"] == binary and not name.startswith(tuple(exclude)):
                 lines.append(f"| `{name}` | {fmt(m['value'])} | {m['unit']} | {m['description']} |")
         return "\n".join(lines)
     return table
+
+
+HARD_FAMILIES = ["forest", "gap", "carry", "shelf"]
+
+
+def hard_table(data):
+    """docs/MOTION.md: one row per hard family (and all of them) against the issue-19 targets."""
+    run = data.get("binaries", {}).get("armplan_bench_plan", {})
+    if not run.get("measured"):
+        return f"`armplan_bench_plan`: {run.get('why', NOT_MEASURED)}."
+    cols = [("straight line fails", "straight_line_failure_fraction", "%"),
+            ("success (100 ms)", "success_rate", "%"), ("median µs", "median_us", ""),
+            ("p99 µs", "p99_us", ""), ("fair baseline median µs", "fair_baseline.median_us", ""),
+            ("speedup vs fair", "speedup_vs_fair_baseline", "x"),
+            ("duration vs fair", "duration_vs_fair_baseline.median", ""),
+            ("duration vs RRT* 1 s", "duration_vs_rrtstar.median", ""),
+            ("min clearance (real arm)", "min_margin_m", "mm")]
+    f = Figures(data)
+    n = re.search(r"(\d+) problems", f.metrics.get("plan.hard.success_rate", {})
+                  .get("description", ""))
+    lines = [f"`armplan_bench_plan` at {when(run)}, {run['machine']['cores']} cores"
+             f"{' (--quick)' if run.get('quick') else ''}; {n.group(1) if n else '?'} problems:",
+             "", "| family | " + " | ".join(c[0] for c in cols) + " |",
+             "|---|" + "---:|" * len(cols)]
+    for fam in HARD_FAMILIES + [None]:
+        prefix = f"plan.hard.{fam}." if fam else "plan.hard."
+        cells = [f.text("{" + prefix + key + (":" + spec if spec else "") + "}")
+                 for _, key, spec in cols]
+        lines.append(f"| {fam or '**all**'} | " + " | ".join(cells) + " |")
+    opt = [("plan.optimized.duration_vs_sampled.median", "≤ 0.8"),
+           ("plan.optimized.duration_vs_rrtstar", "≤ 1.0"),
+           ("plan.optimized.min_clearance_m", "≥ the requested clearance"),
+           ("plan.optimized.fallback_fraction", "reported")]
+    measured = [(k, t) for k, t in opt if k in f.metrics]
+    if measured:
+        lines += ["", "| optimiser | value | target | what |", "|---|---:|---|---|"]
+        lines += [f"| `{k}` | {fmt(f.get(k))} | {t} | {f.metrics[k]['description']} |"
+                  for k, t in measured]
+    else:
+        lines += ["", "Optimised-trajectory figures (`plan.optimized.*`): " + NOT_MEASURED + "."]
+    return "\n".join(lines)
+
+
+def write_plots(docs_dir):
+    """docs/motion_hard_<family>.png from docs/plan_hard_paths.json (armplan_bench_plan writes it
+    when run by scripts/bench): top view of the scene and the gripper-centre traces, and the
+    gripper height along each path. Returns the files written."""
+    import json
+    path = docs_dir / "plan_hard_paths.json"
+    if not path.exists():
+        return []
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Polygon, Rectangle
+    written = []
+    styles = {"straight": ("tab:red", "--", "straight joint line (collides)"),
+              "ours": ("tab:blue", "-", "armplan, sampled + smoothed"),
+              "optimized": ("tab:orange", "-", "armplan, optimised"),
+              "rrtstar": ("tab:green", ":", "RRT* 1 s")}
+    for problem in json.load(open(path)):
+        fig, (top, side) = plt.subplots(1, 2, figsize=(11, 5), gridspec_kw={"width_ratios": [1.2, 1]})
+        for x0, x1, y0, y1, _z0, _z1 in problem["vehicle"]:
+            top.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.85", zorder=0))
+        for x, y, _z0, z1, r in problem["cylinders"]:
+            top.add_patch(Circle((x, y), r, color="0.45" if z1 > 0.1 else "0.7", alpha=0.8))
+        for cx, cy, _cz, sx, sy, _sz, yaw in problem["boxes"]:
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            pts = [(cx + c * dx - s_ * dy, cy + s_ * dx + c * dy)
+                   for dx, dy in ((-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2),
+                                  (-sx / 2, sy / 2))]
+            top.add_patch(Polygon(pts, color="tab:brown", alpha=0.5))
+        for name, trace in problem["traces"].items():
+            if not trace:
+                continue
+            color, ls, label = styles.get(name, ("k", "-", name))
+            top.plot([p[0] for p in trace], [p[1] for p in trace], color=color, ls=ls, label=label)
+            progress = [k / max(1, len(trace) - 1) for k in range(len(trace))]
+            side.plot(progress, [p[2] for p in trace], color=color, ls=ls, label=label)
+        start = problem["traces"]["straight"][0]
+        goal = problem["traces"]["straight"][-1]
+        top.plot(*start[:2], "ko", ms=5)
+        top.annotate("start", start[:2], textcoords="offset points", xytext=(4, 4), fontsize=8)
+        top.plot(*goal[:2], "k*", ms=9)
+        top.annotate("goal", goal[:2], textcoords="offset points", xytext=(4, 4), fontsize=8)
+        top.plot(0, 0, "k^")
+        top.set_aspect("equal")
+        top.set_xlim(-0.45, 0.5)
+        top.set_ylim(-0.5, 0.5)
+        top.set_xlabel("x [m] (forward)")
+        top.set_ylabel("y [m] (left)")
+        top.grid(True, lw=0.3)
+        held = ", holding a cylinder" if problem["held"] else ""
+        top.set_title(f"{problem['family']}: top view, gripper centre{held}")
+        side.set_xlabel("fraction of the path (by samples)")
+        side.set_ylabel("gripper centre height z [m]")
+        side.grid(True, lw=0.3)
+        side.legend(fontsize=8, loc="best")
+        side.set_title("height along the path")
+        fig.tight_layout()
+        out = docs_dir / f"motion_hard_{problem['family']}.png"
+        fig.savefig(out, dpi=90)
+        plt.close(fig)
+        written.append(out)
+    return written
 
 
 # doc file -> {section name: generator}
@@ -298,7 +413,9 @@ SECTIONS = {
     "BENCHMARKS.md": {"runs": runs_table, "metrics": metrics_table},
     "FAULTS.md": {"last-run": faults_table},
     "GRAB.md": {"grab-figures": binary_table("armplan_bench_grab")},
-    "MOTION.md": {"plan-figures": binary_table("armplan_bench_plan")},
+    "MOTION.md": {"plan-figures": binary_table("armplan_bench_plan",
+                                               exclude=("plan.hard.", "plan.optimized.")),
+                  "plan-hard": hard_table},
 }
 
 

@@ -14,9 +14,9 @@ endfunction()
 # Motion planning against the OMPL-defaults baseline (docs/MOTION.md).
 find_package(ompl REQUIRED)
 find_package(fcl REQUIRED)
-armplan_add_benchmark(plan plan_bench.cc)
+armplan_add_benchmark(plan plan_bench.cc plan_hard_bench.cc)
 target_include_directories(armplan_bench_plan SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
-target_link_libraries(armplan_bench_plan PRIVATE armplan::motion fcl ${OMPL_LIBRARIES})
+target_link_libraries(armplan_bench_plan PRIVATE armplan::motion armplan_hard_scenes fcl ${OMPL_LIBRARIES})
 target_compile_definitions(armplan_bench_plan PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # orocos KDL is the same-run baseline of the IK benchmarks.

@@ -2,6 +2,7 @@
 // tests/planner/motion/scenes.h, plan + simplify + time-parameterise per problem, and in the same
 // run the baseline a user would write: OMPL RRTConnect with defaults, a new SimpleSetup per
 // query, the default validity resolution, FCL mesh (BVH) links against an FCL DynamicAABBTree.
+// The hard families and the fair baseline are in plan_hard_bench.cc (same binary, same run).
 #include <benchmark/benchmark.h>
 #include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
 #include <fcl/broadphase/default_broadphase_callbacks.h>
@@ -24,6 +25,7 @@
 #include "planner/model/arm_config.h"
 #include "planner/motion/motion_planner.h"
 #include "tests/perf/bench_metrics.h"
+#include "tests/perf/plan_baselines.h"
 #include "tests/perf/reference_model.h"
 #include "tests/planner/motion/scenes.h"
 
@@ -165,10 +167,7 @@ class BaselineChecker {
   fcl::DynamicAABBTreeCollisionManagerd manager_;
 };
 
-struct BaselineOutcome {
-  bool solved = false;
-  double total_us = 0;
-};
+}  // namespace
 
 // What a user would write: a new SimpleSetup per query, RRTConnect and every default.
 BaselineOutcome RunBaseline(motion::MotionPlanner& planner, const motion::PlanRequest& req,
@@ -212,6 +211,8 @@ BaselineOutcome RunBaseline(motion::MotionPlanner& planner, const motion::PlanRe
   out.total_us = Us(t0, Clock::now());
   return out;
 }
+
+namespace {
 
 // The goal branches our planner would accept, found untimed, for the baseline's goal.
 std::vector<ArmJoints> ValidGoals(motion::MotionPlanner& planner, const motion::PlanRequest& req) {
@@ -365,6 +366,7 @@ void Figures() {
                     std::to_string(sampled_ours_us.size()) + " problems)");
   bench::Metric("plan.speedup_vs_baseline", ours_b.median > 0 ? base.median / ours_b.median : 0,
                 "ratio", "baseline median over ours on the same problems");
+  HardFigures();
 }
 
 }  // namespace

@@ -120,9 +120,9 @@ collision::CylinderObstacle HardSceneGenerator::PostOnSweep(const ArmJoints& a, 
         ref_->world().LinkCapsules(q);
     const collision::Capsule& c = caps[static_cast<std::size_t>(I(1, 2))];  // forearm or palm
     p = c.a_m + U(0, 1) * (c.b_m - c.a_m);
-    top_m = p.z() + U(0.03, 0.25);
+    top_m = p.z() + U(0.05, 0.25);
   }
-  const double radius = U(r_min, r_max), off = U(0, 0.5 * radius), dir = U(-kPi, kPi);
+  const double radius = U(r_min, r_max), off = U(0, 0.3 * radius), dir = U(-kPi, kPi);
   return {name,
           p.x() + off * std::cos(dir),
           p.y() + off * std::sin(dir),

@@ -29,7 +29,7 @@ class HardScenesTest : public ::testing::Test {
 
 TEST_F(HardScenesTest, StartAndGoalValidAndStraightLineMostlyBlocked) {
   const ArmModel model = testing::ReferenceModel();
-  testing::HardSceneGenerator gen(ref_.get(), 1919);
+  testing::HardSceneGenerator gen(ref_.get(), 1919, {.oracle_budget_s = 2.0});
   for (const std::string& family : testing::HardFamilies()) {
     int straight_failed = 0;
     for (int k = 0; k < kPerFamily; ++k) {
