@@ -23,7 +23,7 @@ target_compile_definitions(armplan_bench_plan PRIVATE ARMPLAN_SOURCE_DIR="${PROJ
 find_package(orocos_kdl REQUIRED)
 
 # NLopt refinement vs orocos KDL NR_JL (issue 3).
-armplan_add_benchmark(refine refine_bench.cc)
+armplan_add_benchmark(refine refine_bench.cc refine_constrained_bench.cc)
 target_include_directories(armplan_bench_refine PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(armplan_bench_refine PRIVATE armplan::planner ${orocos_kdl_LIBRARIES})
 target_compile_definitions(armplan_bench_refine PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

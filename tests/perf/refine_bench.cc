@@ -1,7 +1,8 @@
 // TRAC-IK-style benchmark of the NLopt refinement (issue 3): random configurations inside the
 // joint limits -> FK -> solve, with the analytic path disabled, with the full path, and with
 // orocos KDL ChainIkSolverPos_NR_JL on the same targets in the same run; and the calibration's
-// residual on held-out samples of a perturbed arm.
+// residual on held-out samples of a perturbed arm; the constrained cases are in
+// refine_constrained_bench.cc.
 //
 //   build/tests/perf/armplan_bench_refine [--quick] [--metrics_out=FILE]
 #include <benchmark/benchmark.h>
@@ -75,6 +76,9 @@ void BM_RefineOne(benchmark::State& state) {
 BENCHMARK(BM_RefineOne);
 
 void CalibrationFigures();
+}  // namespace
+void ConstrainedRefineFigures(const ArmModel& model);  // refine_constrained_bench.cc
+namespace {
 
 void Figures() {
   const ArmModel model = LoadModel();
@@ -196,6 +200,7 @@ void Figures() {
   bench::Metric("ik.refine_vs_kdl_nrjl.median_ratio", kd.median / rd.median, "ratio",
                 "KDL NR_JL median / refinement median, same run");
 
+  ConstrainedRefineFigures(model);
   CalibrationFigures();
 }
 
