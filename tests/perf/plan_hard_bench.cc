@@ -88,8 +88,8 @@ std::vector<ArmJoints> Samples(const motion::JointTrajectory& t) {
 // What one family collects.
 struct FamilyRun {
   int n = 0, solved = 0, straight_failed = 0;
-  std::vector<double> us, cpu_us, fair_us, fair_solve_us, ours_vs_fair_us, naive_us,
-      ours_vs_naive_us, duration_s, fair_duration_s, rrtstar_ratio, rrtstar_length_ratio,
+  std::vector<double> us, cpu_us, search_us, simplify_us, fair_us, fair_solve_us, ours_vs_fair_us,
+      naive_us, ours_vs_naive_us, duration_s, fair_duration_s, rrtstar_ratio, rrtstar_length_ratio,
       length_rad;
   int fair_solved = 0, fair_n = 0, naive_solved = 0;
   double min_margin_m = std::numeric_limits<double>::infinity();
@@ -172,6 +172,8 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
     ++f->solved;
     f->duration_s.push_back(r.trajectory.duration_s);
     f->length_rad.push_back(r.stats.path_length_rad);
+    f->search_us.push_back(r.stats.planning_s * 1e6);
+    f->simplify_us.push_back(r.stats.simplify_s * 1e6);
     f->min_margin_m = std::min(f->min_margin_m, DenseMargin(req, Samples(r.trajectory),
                                                             planner.world().JointLeverArms_m()));
   } else {
@@ -241,6 +243,10 @@ void Report(const std::string& prefix, const std::string& what, const FamilyRun&
   bench::Metric(prefix + "p99_us", d.p99, "us", what + ": one Plan() call, wall");
   bench::Metric(prefix + "cpu_median_us", Median(f.cpu_us), "us",
                 what + ": thread CPU time of the same calls");
+  bench::Metric(prefix + "search.median_us", Median(f.search_us), "us",
+                what + ": our IK, direct try and RRTConnect search alone");
+  bench::Metric(prefix + "simplify.median_us", Median(f.simplify_us), "us",
+                what + ": our shortcutting, vertex reduction and smoothing");
   bench::Metric(prefix + "straight_line_failure_fraction", Ratio(f.straight_failed, f.n), "ratio",
                 what + ": problems whose straight joint-space line collides");
   bench::Metric(prefix + "speedup_vs_fair_baseline",
