@@ -134,6 +134,15 @@ TARGETS = [
                       ("median", f.get("plan.hard.median_us") <= 2000),
                       ("p99", f.get("plan.hard.p99_us") <= 20000),
                       ("speedup", f.get("plan.hard.speedup_vs_fair_baseline") >= 3)])),
+    ("trajectory optimiser on the hard families (default options)",
+     "duration vs sampled ≤ 0.8, vs RRT* 1 s ≤ 1.0, clearance ≥ requested",
+     "{plan.optimized.duration_vs_sampled.median} of the sampled duration (improved only "
+     "{plan.optimized.duration_vs_sampled.improved_median}), {plan.optimized.duration_vs_rrtstar} "
+     "of RRT*'s, fallback {plan.optimized.fallback_fraction:%}, min clearance "
+     "{plan.optimized.min_clearance_m:mm}, Plan() median {plan.optimized.median_us} µs",
+     lambda f: judge([("vs sampled", f.get("plan.optimized.duration_vs_sampled.median") <= 0.8),
+                      ("vs RRT*", f.get("plan.optimized.duration_vs_rrtstar") <= 1.0),
+                      ("clearance", f.get("plan.optimized.min_clearance_m") >= 0)])),
     ("infeasible goal rejected", "≤ 1 ms", "{plan.infeasible.median_us} µs median",
      lambda f: judge([("", f.get("plan.infeasible.median_us") <= 1000)])),
     ("planning vs OMPL-defaults baseline", "≥ 20×",

@@ -287,6 +287,7 @@ void MotionPlanner::Impl::Optimize(const PlanRequest& req, Clock::time_point dea
   r->stats.optimized = true;
   r->stats.optimized_duration_s = out.trajectory.duration_s;
   r->trajectory = std::move(out.trajectory);
+  r->sampled_path_rad = std::move(*path);
   *path = std::move(out.path_rad);
 }
 

@@ -150,6 +150,9 @@ struct PlanResult {
   JointTrajectory approach;                  //!< Timed approach (starts and ends at rest).
   std::vector<ArmJoints> lift_path_rad, retreat_path_rad;  //!< When append_lift_retreat.
   JointTrajectory lift, retreat;  //!< Timed, each from rest to rest, holding the object.
+  //! When the optimiser replaced it (stats.optimized): the sampled path's waypoints (shortcut
+  //! and smoothed), for plots and comparisons; empty otherwise.
+  std::vector<ArmJoints> sampled_path_rad;
   PlanStats stats;
 };
 

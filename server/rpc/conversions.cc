@@ -289,6 +289,10 @@ void PlanResultToProto(const motion::PlanResult& plan, motion::PlannerId planner
     v1::Waypoint* w = out->add_path();
     for (double v : q) w->add_joints_rad(v);
   }
+  for (const ArmJoints& q : plan.sampled_path_rad) {
+    v1::Waypoint* w = out->add_sampled_path();
+    for (double v : q) w->add_joints_rad(v);
+  }
   TrajectoryToProto(plan.trajectory, out->mutable_trajectory());
   if (!plan.approach.points.empty()) TrajectoryToProto(plan.approach, out->mutable_approach());
   if (!plan.lift.points.empty()) TrajectoryToProto(plan.lift, out->mutable_lift());

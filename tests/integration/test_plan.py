@@ -121,3 +121,32 @@ def test_plans_beyond_the_concurrency_cap_are_refused():
             assert c.plan([0, 0, 1.5707963, 0], joints_rad=[-1.0, 0.5, 0.8, 0.0]).code == 1
     finally:
         s.stop()
+
+
+def test_plot_shows_the_sampled_and_the_optimised_path(armctl, tmp_path):
+    # A post between the start and the goal: the straight line collides, the sampler finds a
+    # path and the optimiser (on by default) may replace it; then the response carries both.
+    scene = tmp_path / "post.json"
+    scene.write_text(json.dumps({"cylinders": [
+        {"name": "post", "x_m": 0.22, "y_m": 0.0, "z_min_m": -0.13, "z_max_m": 0.35,
+         "radius_m": 0.03}]}))
+    optimised = None
+    for seed in range(1, 9):
+        png = tmp_path / f"plan{seed}.png"
+        r = armctl("--json", "plan", "--joints", "-0.8", "0.6", "0.9", "1.5707963", "--start",
+                   "0.8", "0.6", "0.9", "1.5707963", "--scene", str(scene), "--seed", str(seed),
+                   "--plot", str(png))
+        assert r.returncode == 0, r.stderr
+        plan = json.loads(r.stdout)
+        assert plan["code"] == "PLAN_CODE_SUCCESS"
+        assert not plan["stats"].get("direct_connection", False)
+        assert png.stat().st_size > 10000
+        if plan.get("sampled_path"):
+            optimised = plan
+            break
+    assert optimised is not None, "the optimiser replaced no sampled path in 8 seeds"
+    sampled = [w["joints_rad"] for w in optimised["sampled_path"]]
+    final = [w["joints_rad"] for w in optimised["path"]]
+    for a, b in ((sampled[0], final[0]), (sampled[-1], final[-1])):
+        assert max(abs(x - y) for x, y in zip(a, b)) < 1e-9  # same start and goal
+    assert sampled != final

@@ -55,9 +55,9 @@ double PathLength(const std::vector<ArmJoints>& p) {
 // what lets the planner check every 1 cm; the unpadded arm is what must not touch.)
 // Margins above 5 cm are reported as 5 cm (far shapes are skipped).
 double DenseMargin(const motion::PlanRequest& req, const std::vector<ArmJoints>& samples,
-                   const std::array<double, kNumArmJoints>& lever_m) {
+                   const std::array<double, kNumArmJoints>& lever_m, bool padded = false) {
   const testing::ReferenceGeometry ref(bench::ReferenceModel(), req.scene, req.jaw_opening_m,
-                                       /*padded=*/false);
+                                       padded);
   constexpr double kSkipM = 0.05, kStepM = 0.002;
   double m = kSkipM;
   for (std::size_t j = 0; j < samples.size(); ++j) {
@@ -93,6 +93,12 @@ struct FamilyRun {
       length_rad;
   int fair_solved = 0, fair_n = 0, naive_solved = 0;
   double min_margin_m = std::numeric_limits<double>::infinity();
+  // The same problems with the trajectory optimiser (PlanRequest::optimize).
+  int opt_solved = 0, opt_ran = 0, opt_fallback = 0;
+  std::vector<double> opt_us, opt_vs_sampled, opt_vs_sampled_improved, opt_rrtstar_ratio;
+  double opt_clearance_m = std::numeric_limits<double>::infinity();      // optimised ones
+  double opt_clearance_all_m = std::numeric_limits<double>::infinity();  // every returned
+  std::map<std::string, int> outcomes;
 };
 
 double Median(const std::vector<double>& v) { return bench::Summarize(v).median; }
@@ -162,8 +168,11 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
   const motion::JointLimits limits = motion::LimitsFromModel(bench::ReferenceModel(), 1, 1);
   ++f->n;
   f->straight_failed += !p.straight_line_valid;
+  // The sampler alone (time to the first valid trajectory), then with the optimiser.
+  motion::PlanRequest sampled_req = req;
+  sampled_req.optimize = false;
   const double cpu0 = ThreadCpuUs(), t0 = WallUs();
-  const motion::PlanResult r = planner.Plan(req);
+  const motion::PlanResult r = planner.Plan(sampled_req);
   const double us = WallUs() - t0, cpu_us = ThreadCpuUs() - cpu0;
   const bool ok = r.code == motion::PlanCode::kSuccess;
   f->us.push_back(us);
@@ -179,6 +188,30 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
   } else {
     std::fprintf(stderr, "plan_bench: hard %s: %s: %s\n", p.family.c_str(),
                  motion::PlanCodeName(r.code), r.message.c_str());
+  }
+  motion::PlanRequest opt_req = req;
+  opt_req.optimize = true;
+  const double to0 = WallUs();
+  const motion::PlanResult o = planner.Plan(opt_req);
+  f->opt_us.push_back(WallUs() - to0);
+  const bool opt_ok = o.code == motion::PlanCode::kSuccess;
+  if (opt_ok) {
+    ++f->opt_solved;
+    if (!o.stats.direct_connection) {  // the optimiser skips straight lines
+      ++f->opt_ran;
+      f->opt_fallback += !o.stats.optimized;
+      const std::string& why = o.stats.optimizer_outcome;
+      ++f->outcomes[why.substr(0, why.find(':'))];
+    }
+    if (o.stats.sampled_duration_s > 0) {
+      const double ratio = o.trajectory.duration_s / o.stats.sampled_duration_s;
+      f->opt_vs_sampled.push_back(ratio);
+      if (o.stats.optimized) f->opt_vs_sampled_improved.push_back(ratio);
+    }
+    const double m = DenseMargin(req, Samples(o.trajectory), planner.world().JointLeverArms_m(),
+                                 /*padded=*/true);
+    f->opt_clearance_all_m = std::min(f->opt_clearance_all_m, m);
+    if (o.stats.optimized) f->opt_clearance_m = std::min(f->opt_clearance_m, m);
   }
   // The fair baseline: time to its first valid trajectory (solve, simplify, parameterise).
   testing::OmplReference::Query q{.start_rad = req.start_rad,
@@ -220,6 +253,7 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
       star_path = star.path_rad;
       StatusOr<motion::JointTrajectory> t =
           motion::TimeParameterize(star.path_rad, limits, req.control_period_s);
+      if (t.ok() && opt_ok) f->opt_rrtstar_ratio.push_back(o.trajectory.duration_s / t->duration_s);
       if (t.ok() && ok) {
         f->rrtstar_ratio.push_back(r.trajectory.duration_s / t->duration_s);
         f->rrtstar_length_ratio.push_back(r.stats.path_length_rad / PathLength(star.path_rad));
@@ -227,10 +261,12 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
     }
   }
   if (paths_json && paths_json->empty() && ok && !p.straight_line_valid) {
-    *paths_json = PathsJson(p.family, req,
-                            {{"straight", Line(req.start_rad, req.goal.joints_rad, 60)},
-                             {"ours", Samples(r.trajectory)},
-                             {"rrtstar", star_path}});
+    *paths_json = PathsJson(
+        p.family, req,
+        {{"straight", Line(req.start_rad, req.goal.joints_rad, 60)},
+         {"ours", Samples(r.trajectory)},
+         {"optimized", o.stats.optimized ? Samples(o.trajectory) : std::vector<ArmJoints>{}},
+         {"rrtstar", star_path}});
   }
 }
 
@@ -279,6 +315,40 @@ void Report(const std::string& prefix, const std::string& what, const FamilyRun&
                     "trajectory, independent model every 2 mm (capped at 0.05 m)");
 }
 
+void ReportOptimized(const std::string& prefix, const std::string& what, const FamilyRun& f,
+                     double requested_m) {
+  bench::Metric(prefix + "duration_vs_sampled.median", Median(f.opt_vs_sampled), "ratio",
+                what +
+                    ": returned trajectory's duration over the sampled (shortcut, smoothed) "
+                    "path's, same limits; a fallback counts as 1 (" +
+                    std::to_string(f.opt_vs_sampled.size()) + " plans)");
+  bench::Metric(prefix + "duration_vs_sampled.improved_median", Median(f.opt_vs_sampled_improved),
+                "ratio", what + ": the same over the plans the optimiser improved only");
+  bench::Metric(prefix + "fallback_fraction", Ratio(f.opt_fallback, f.opt_ran), "ratio",
+                what + ": sampled path returned (optimiser failed, timed out or not faster), of " +
+                    std::to_string(f.opt_ran) + " sampled plans");
+  bench::Metric(prefix + "success_rate", Ratio(f.opt_solved, static_cast<int>(f.opt_us.size())),
+                "ratio", what + ": SUCCESS with the optimiser on, 100 ms budget");
+  bench::Metric(prefix + "median_us", Median(f.opt_us), "us",
+                what + ": one Plan() call with the optimiser, wall");
+  bench::Metric(prefix + "p99_us", bench::Summarize(f.opt_us).p99, "us",
+                what + ": one Plan() call with the optimiser, wall");
+  if (!f.opt_rrtstar_ratio.empty()) {
+    bench::Metric(prefix + "duration_vs_rrtstar", Median(f.opt_rrtstar_ratio), "ratio",
+                  what + ": returned trajectory's duration over RRT* (1 s)'s, median of " +
+                      std::to_string(f.opt_rrtstar_ratio.size()) + " problems");
+  }
+  bench::Metric(prefix + "min_clearance_m", f.opt_clearance_m, "m",
+                what +
+                    ": smallest padded clearance of every optimised trajectory, independent "
+                    "model every 2 mm (capped at 0.05 m); requested " +
+                    StrFormat("%.3g m", requested_m));
+  bench::Metric(prefix + "min_clearance_all_returned_m", f.opt_clearance_all_m, "m",
+                what +
+                    ": the same over every returned trajectory (fallbacks are not held to "
+                    "the requested clearance)");
+}
+
 FamilyRun Merge(const std::vector<FamilyRun>& runs) {
   FamilyRun all;
   auto add = [](std::vector<double>& to, const std::vector<double>& from) {
@@ -292,11 +362,19 @@ FamilyRun Merge(const std::vector<FamilyRun>& runs) {
     all.fair_n += f.fair_n;
     all.naive_solved += f.naive_solved;
     all.min_margin_m = std::min(all.min_margin_m, f.min_margin_m);
+    all.opt_solved += f.opt_solved;
+    all.opt_ran += f.opt_ran;
+    all.opt_fallback += f.opt_fallback;
+    all.opt_clearance_m = std::min(all.opt_clearance_m, f.opt_clearance_m);
+    all.opt_clearance_all_m = std::min(all.opt_clearance_all_m, f.opt_clearance_all_m);
+    for (const auto& [k, v] : f.outcomes) all.outcomes[k] += v;
     for (auto m :
          {&FamilyRun::us, &FamilyRun::cpu_us, &FamilyRun::fair_us, &FamilyRun::fair_solve_us,
           &FamilyRun::ours_vs_fair_us, &FamilyRun::naive_us, &FamilyRun::ours_vs_naive_us,
           &FamilyRun::duration_s, &FamilyRun::fair_duration_s, &FamilyRun::rrtstar_ratio,
-          &FamilyRun::rrtstar_length_ratio, &FamilyRun::length_rad})
+          &FamilyRun::rrtstar_length_ratio, &FamilyRun::length_rad, &FamilyRun::opt_us,
+          &FamilyRun::opt_vs_sampled, &FamilyRun::opt_vs_sampled_improved,
+          &FamilyRun::opt_rrtstar_ratio, &FamilyRun::search_us, &FamilyRun::simplify_us})
       add(all.*m, f.*m);
   }
   return all;
@@ -333,10 +411,15 @@ void HardFigures() {
                  kOracleBudgetS, f.straight_failed);
     if (!json.empty()) paths.push_back(json);
     Report("plan.hard." + family + ".", family, f);
+    ReportOptimized("plan.optimized." + family + ".", family, f,
+                    motion::PlanRequest{}.min_clearance_m);
     runs.push_back(std::move(f));
   }
   const FamilyRun all = Merge(runs);
   Report("plan.hard.", "4 hard families", all);
+  ReportOptimized("plan.optimized.", "4 hard families", all, motion::PlanRequest{}.min_clearance_m);
+  for (const auto& [why, count] : all.outcomes)
+    std::fprintf(stderr, "plan_bench: optimiser outcome %s: %d\n", why.c_str(), count);
   bench::Metric("plan.hard.naive_baseline.speedup",
                 Ratio(Median(all.naive_us), Median(all.ours_vs_naive_us)), "ratio",
                 "OMPL-defaults baseline (new SimpleSetup, mesh checker) median over ours, " +

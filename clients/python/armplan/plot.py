@@ -65,11 +65,13 @@ def plot_detection(scan: pb.LaserScan, detection: pb.DetectTargetsResponse, mode
 
 def plot_trajectory(response: pb.MotionPlanResponse, model: pb.ArmModel, path: str) -> None:
     """Joint positions and velocities against time for every segment of a plan, with the
-    configured velocity limits."""
+    configured velocity limits, and the joint-space path: when the trajectory optimiser
+    replaced the sampled path, both (the sampled one dashed)."""
     segments = [("transfer", response.trajectory), ("approach", response.approach),
                 ("lift", response.lift), ("retreat", response.retreat)]
     names = ["base_yaw", "shoulder", "elbow", "wrist_roll"]
-    fig, (ax_q, ax_v) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, (ax_q, ax_v, ax_p) = plt.subplots(3, 1, figsize=(8, 9),
+                                           gridspec_kw={"height_ratios": [1, 1, 1]})
     t0 = 0.0
     for label, traj in segments:
         if not traj.points:
@@ -82,15 +84,37 @@ def plot_trajectory(response: pb.MotionPlanResponse, model: pb.ArmModel, path: s
         ax_q.axvline(t0, color="0.8", lw=0.8)
         ax_q.annotate(label, (t0, ax_q.get_ylim()[1]), fontsize=8, va="top")
         t0 = t[-1]
+    ax_v.set_xlabel("time [s]")
     for j, jinfo in enumerate(list(model.joints)[:4]):
         ax_v.axhline(jinfo.max_velocity_rad_per_s, color=f"C{j}", ls=":", lw=0.8)
         ax_v.axhline(-jinfo.max_velocity_rad_per_s, color=f"C{j}", ls=":", lw=0.8)
+    # The joint-space path: the returned one, and the sampled one the optimiser replaced.
+    def along(waypoints):
+        pts = [list(w.joints_rad) for w in waypoints]
+        s_ = [0.0]
+        for a, b in zip(pts, pts[1:]):
+            s_.append(s_[-1] + math.dist(a, b))
+        return [x / (s_[-1] or 1) for x in s_], pts
+    optimised = bool(response.sampled_path)
+    for label, waypoints, ls in (("optimised" if optimised else "returned", response.path, "-"),
+                                 ("sampled", response.sampled_path, "--")):
+        if not waypoints:
+            continue
+        s_, pts = along(waypoints)
+        for j in range(4):
+            ax_p.plot(s_, [p[j] for p in pts], color=f"C{j}", ls=ls, marker=".", ms=3,
+                      label=f"{label} path" if j == 0 else None)
+    ax_p.set_xlabel("fraction of the joint-space path length")
+    ax_p.set_ylabel("joint path [rad]")
+    ax_p.legend(fontsize=8, loc="best")
+    ax_p.grid(True, lw=0.3)
     ax_q.set_ylabel("position [rad]")
     ax_v.set_ylabel("velocity [rad/s]")
-    ax_v.set_xlabel("time [s]")
     ax_q.legend(fontsize=8, loc="best")
+    kind = (f"optimised (sampled path {len(response.sampled_path)} waypoints dashed)"
+            if optimised else "sampled")
     ax_q.set_title(f"plan: {response.stats.planner_id}, {len(response.path)} waypoints, "
-                   f"planning {response.stats.total_s * 1e3:.2f} ms")
+                   f"planning {response.stats.total_s * 1e3:.2f} ms, {kind}")
     for ax in (ax_q, ax_v):
         ax.grid(True, lw=0.3)
     fig.tight_layout()
