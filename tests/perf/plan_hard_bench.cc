@@ -260,7 +260,12 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
       }
     }
   }
-  if (paths_json && paths_json->empty() && ok && !p.straight_line_valid) {
+  // The plot shows the first problem whose line collides, or a later one the optimiser improved.
+  const bool replace =
+      paths_json &&
+      (paths_json->empty() ||
+       (o.stats.optimized && paths_json->find("\"optimized\": []") != std::string::npos));
+  if (replace && ok && !p.straight_line_valid) {
     *paths_json = PathsJson(
         p.family, req,
         {{"straight", Line(req.start_rad, req.goal.joints_rad, 60)},
