@@ -14,16 +14,16 @@ endfunction()
 # Motion planning against the OMPL-defaults baseline (docs/MOTION.md).
 find_package(ompl REQUIRED)
 find_package(fcl REQUIRED)
-armplan_add_benchmark(plan plan_bench.cc)
+armplan_add_benchmark(plan plan_bench.cc plan_hard_bench.cc)
 target_include_directories(armplan_bench_plan SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
-target_link_libraries(armplan_bench_plan PRIVATE armplan::motion fcl ${OMPL_LIBRARIES})
+target_link_libraries(armplan_bench_plan PRIVATE armplan::motion armplan_hard_scenes fcl ${OMPL_LIBRARIES})
 target_compile_definitions(armplan_bench_plan PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # orocos KDL is the same-run baseline of the IK benchmarks.
 find_package(orocos_kdl REQUIRED)
 
 # NLopt refinement vs orocos KDL NR_JL (issue 3).
-armplan_add_benchmark(refine refine_bench.cc)
+armplan_add_benchmark(refine refine_bench.cc refine_constrained_bench.cc)
 target_include_directories(armplan_bench_refine PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(armplan_bench_refine PRIVATE armplan::planner ${orocos_kdl_LIBRARIES})
 target_compile_definitions(armplan_bench_refine PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
