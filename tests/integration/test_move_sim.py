@@ -342,6 +342,10 @@ def test_armctl_jog_in_a_real_terminal(server, sim):
         for n, (quit_key, stty_file) in enumerate((("q", stty), ("C-c", stty2))):
             if n == 1:  # again, left with Ctrl-C (raw mode hands it over as a byte)
                 tmux("-L", sock, "send-keys", "-t", session, "clear", "Enter")
+                # The first run's "q quits" must be gone before the second's is waited for.
+                deadline = time.monotonic() + 30
+                while "q quits" in screen() and time.monotonic() < deadline:
+                    time.sleep(0.1)
                 tmux("-L", sock, "send-keys", "-t", session, cmd, "Enter")
                 wait_for("q quits")
                 tmux("-L", sock, "send-keys", "-t", session, quit_key)
