@@ -163,7 +163,7 @@ def test_plot_shows_the_sampled_and_the_optimised_path(armctl, tmp_path):
         png = tmp_path / f"plan{seed}.png"
         r = armctl("--json", "plan", "--joints", "-0.8", "0.6", "0.9", "1.5707963", "--start",
                    "0.8", "0.6", "0.9", "1.5707963", "--scene", str(scene), "--seed", str(seed),
-                   "--plot", str(png))
+                   "--optimize-budget", "2", "--plot", str(png))  # 2 s: also under ASan
         assert r.returncode == 0, r.stderr
         plan = json.loads(r.stdout)
         assert plan["code"] == "PLAN_CODE_SUCCESS"

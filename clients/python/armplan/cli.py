@@ -283,6 +283,12 @@ def _plan_arguments(plan: argparse.ArgumentParser) -> None:
     plan.add_argument("--grasp-cylinder", type=int, metavar="I",
                       help="index of the scene cylinder being grasped (the fingers may touch it)")
     plan.add_argument("--plot", metavar="PNG", help="joint positions and velocities vs time")
+    plan.add_argument("--no-optimize", action="store_true",
+                      help="return the sampled path without the trajectory optimiser")
+    plan.add_argument("--optimize-budget", type=float, metavar="S",
+                      help="the optimiser's time budget [s] (default 0.1)")
+    plan.add_argument("--min-clearance", type=float, metavar="M",
+                      help="clearance the optimised trajectory keeps [m] (default 0)")
 
 
 @command("plan", "plan a collision-free trajectory", _plan_arguments)
@@ -298,6 +304,12 @@ def _plan(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
         options["seed"] = args.seed
     if args.budget is not None:
         options["time_budget_s"] = args.budget
+    if args.no_optimize:
+        options["optimize"] = False
+    if args.optimize_budget is not None:
+        options["optimize_time_budget_s"] = args.optimize_budget
+    if args.min_clearance is not None:
+        options["min_clearance_m"] = args.min_clearance
     r = arm.plan(start, joints_rad=args.joints, position_m=args.position,
                  level_grasp_xy_m=args.grasp, scene=scene, **options)
     plotted = bool(args.plot and r.trajectory.points)
