@@ -52,7 +52,7 @@ struct RecordingStatus {
 struct RecorderOptions {
   //! A chunk is written at least this often [s], so a crash loses at most about this much.
   double chunk_period_s = 1.0;
-  uint64_t chunk_bytes = 512 * 1024;  //!< and whenever it reaches this size [bytes]
+  uint64_t chunk_bytes = uint64_t{512} * 1024;  //!< and whenever it reaches this size [bytes]
   //! RPC records waiting for the writer thread; past it new ones are dropped (and counted).
   std::size_t max_queued_rpc_records = 4096;
 };

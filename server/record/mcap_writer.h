@@ -34,7 +34,7 @@ uint32_t Crc32(std::string_view bytes, uint32_t previous = 0);
 struct McapWriterOptions {
   //! A chunk closes once its records reach this size [bytes]: larger chunks index cheaper, smaller
   //! ones lose less to a crash (the recorder also closes one every second).
-  uint64_t chunk_bytes = 512 * 1024;
+  uint64_t chunk_bytes = uint64_t{512} * 1024;
   std::string profile;  //!< The Header's profile ("" = none of the well-known ones).
   std::string library = "armplan";  //!< The Header's library: who wrote the file.
   //! false: refuse a path that exists already (O_EXCL, which also refuses a symlink there).

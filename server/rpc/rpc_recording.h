@@ -22,7 +22,7 @@ namespace armplan::rpc {
 
 //! Requests and responses larger than this (serialised) are recorded by size only [bytes]: a
 //! 100,000-target ComputeIkPacked would otherwise be megabytes of JSON per call.
-inline constexpr std::size_t kMaxRecordedMessageBytes = 64 * 1024;
+inline constexpr std::size_t kMaxRecordedMessageBytes = std::size_t{64} * 1024;
 
 std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> MakeRpcRecordingInterceptor(
     std::shared_ptr<record::FlightRecorder> recorder);

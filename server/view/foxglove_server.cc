@@ -12,7 +12,7 @@ FoxgloveServer::FoxgloveServer(std::unique_ptr<Impl> impl) : impl_(std::move(imp
 FoxgloveServer::~FoxgloveServer() { Stop(); }
 
 StatusOr<std::unique_ptr<FoxgloveServer>> FoxgloveServer::Start(std::shared_ptr<Hub> hub,
-                                                                FoxgloveServerOptions options) {
+                                                                const FoxgloveServerOptions& options) {
   const bool tls = !options.tls_cert_path.empty();
   if (tls != !options.tls_key_path.empty()) {
     return InvalidArgumentError("--foxglove TLS: expected both a certificate and a key");

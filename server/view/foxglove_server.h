@@ -58,7 +58,7 @@ class FoxgloveServer {
   //! INVALID_ARGUMENT for a malformed address or TLS files, FAILED_PRECONDITION for a
   //! non-loopback address without TLS or token, UNAVAILABLE when the port is taken.
   static StatusOr<std::unique_ptr<FoxgloveServer>> Start(std::shared_ptr<Hub> hub,
-                                                         FoxgloveServerOptions options);
+                                                         const FoxgloveServerOptions& options);
   ~FoxgloveServer();  // Stop()
   FoxgloveServer(const FoxgloveServer&) = delete;
   FoxgloveServer& operator=(const FoxgloveServer&) = delete;

@@ -52,7 +52,7 @@ class Transport final : public FoxgloveServer::Impl {
     server_.set_validate_handler([this](Hdl h) { return Validate(h); });
     server_.set_open_handler([this](Hdl h) { Open(h); });
     server_.set_close_handler([this](Hdl h) { Closed(h); });
-    server_.set_fail_handler([](Hdl) {});
+    server_.set_fail_handler([](const Hdl&) {});
     server_.set_message_handler([this](Hdl h, typename Server::message_ptr m) { Received(h, m); });
     boost::asio::ip::tcp::resolver resolver(server_.get_io_service());
     boost::system::error_code rec;
@@ -398,7 +398,7 @@ StatusOr<std::unique_ptr<FoxgloveServer::Impl>> StartFoxgloveTransport(
   if (!options.tls_cert_path.empty()) {
     ASSIGN_OR_RETURN(std::shared_ptr<boost::asio::ssl::context> ctx, TlsContext(options));
     auto t = std::make_unique<Transport<websocketpp::config::asio_tls>>(std::move(hub), options);
-    t->server().set_tls_init_handler([ctx](Hdl) { return ctx; });
+    t->server().set_tls_init_handler([ctx](const Hdl&) { return ctx; });
     RETURN_IF_ERROR(t->Listen());
     return std::unique_ptr<FoxgloveServer::Impl>(std::move(t));
   }

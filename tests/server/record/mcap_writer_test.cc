@@ -38,7 +38,7 @@ McapWriterOptions Options(uint64_t chunk_bytes, std::string library, bool overwr
 
 // What a writer is fed in foxglove/mcap tests/conformance/data/{OneMessage,TenMessages}.
 std::unique_ptr<McapWriter> ConformanceWriter(const std::string& path, uint16_t* channel) {
-  auto w = McapWriter::Open(path, Options(512 * 1024, "", true));
+  auto w = McapWriter::Open(path, Options(uint64_t{512} * 1024, "", true));
   EXPECT_TRUE(w.ok()) << w.status().ToString();
   auto schema = (*w)->AddSchema("Example", "c", "\x04\x05\x06");
   auto ch = (*w)->AddChannel(*schema, "example", "a", {{"foo", "bar"}});
@@ -274,7 +274,7 @@ TEST(McapWriter, RefusesWhatTheFormatCannotHold) {
   ASSERT_TRUE(w.ok());
   EXPECT_EQ((*w)->AddChannel(3, "/x", "json").status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ((*w)->WriteMessage(1, 0, 0, 0, "{}").code(), StatusCode::kInvalidArgument);
-  auto again = McapWriter::Open(path, Options(512 * 1024, "armplan", false));
+  auto again = McapWriter::Open(path, Options(uint64_t{512} * 1024, "armplan", false));
   EXPECT_EQ(again.status().code(), StatusCode::kAlreadyExists) << again.status().ToString();
   ASSERT_TRUE((*w)->Close().ok());
   ASSERT_TRUE((*w)->Close().ok());  // idempotent

@@ -87,7 +87,7 @@ TEST(FoxgloveServerTest, RefusesNonLoopbackWithoutTokenOrTls) {
 }
 
 TEST(FoxgloveServerTest, ClientThatStopsReadingLosesOldestMessagesNotThePublisher) {
-  Fixture f({.max_queued_messages = 8, .max_send_buffer_bytes = 64 * 1024});
+  Fixture f({.max_queued_messages = 8, .max_send_buffer_bytes = std::size_t{64} * 1024});
   ASSERT_TRUE(f.server);
   RawClient c(f.server->port());
   ASSERT_NE(c.Upgrade("/", "").find(" 101 "), std::string::npos);
@@ -113,7 +113,7 @@ TEST(FoxgloveServerTest, ClientThatStopsReadingLosesOldestMessagesNotThePublishe
   constexpr int kMessages = 2000;
   for (int i = 0; i < kMessages; ++i) {
     std::string blob = std::to_string(i) + ":";
-    blob.resize(32 * 1024, 'x');
+    blob.resize(std::size_t{32} * 1024, 'x');
     f.hub->Publish(f.big, 1000 + static_cast<std::uint64_t>(i), std::move(blob));
   }
   std::vector<FoxgloveClientStats> stats = f.server->Clients();

@@ -217,6 +217,7 @@ TEST(HubTest, ManyPublishersAndSubscribersAtOnce) {
   const ChannelId a = Add(hub, "/a"), b = Add(hub, "/b");
   constexpr int kPerPublisher = 5000;
   std::vector<std::shared_ptr<Subscription>> subs;
+  subs.reserve(4);
   for (int i = 0; i < 4; ++i) subs.push_back(hub.Subscribe({.name = StrFormat("s%d", i)}));
   std::atomic<bool> stop{false};
   std::vector<std::thread> consumers;
