@@ -25,6 +25,7 @@
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/auth.h"
 #include "server/rpc/conversions.h"
+#include "server/rpc/internal/motion_stream.h"
 #include "server/rpc/internal/reactors.h"
 #include "server/rpc/request_checks.h"
 #include "server/rpc/status_mapping.h"
@@ -96,57 +97,25 @@ StatusOr<grab::GrabRequest> ReadGrabRequest(const v1::GrabRequest& req) {
   return g;
 }
 
-// The grab's event stream to one client. The grab runs on a thread of its own and hands events
-// over through a queue: a slow client never holds the arm between two stages.
+// One grab: its events as they come; the final one is held for the grab's end, which fills in
+// its counters.
 Status RunGrab(grab::GrabController& controller, const grab::GrabRequest& g,
-               ThreadedWriter<v1::GrabEvent>* writer) {
-  struct Handoff {
-    std::mutex mutex;
-    std::condition_variable cv;
-    std::deque<v1::GrabEvent> events;
-    bool done = false;
-    Status status;
-  };
-  auto handoff = std::make_shared<Handoff>();
-  std::thread runner([&controller, g, handoff] {
-    StatusOr<grab::GrabResult> result = controller.Grab(g, [handoff](const grab::GrabEvent& e) {
-      v1::GrabEvent out = ToProto(e);
-      std::lock_guard<std::mutex> lock(handoff->mutex);
-      handoff->events.push_back(std::move(out));
-      handoff->cv.notify_all();
-    });
-    std::lock_guard<std::mutex> lock(handoff->mutex);
-    if (result.ok()) {
-      for (v1::GrabEvent& e : handoff->events) {
-        if (e.final()) {
-          e.set_grip_attempts(result->grip_attempts);
-          e.set_replans(result->replans);
-        }
+               internal::EventQueue<v1::GrabEvent>& events) {
+  ASSIGN_OR_RETURN(
+      const grab::GrabResult result,
+      controller.Grab(g, [&events](const grab::GrabEvent& e) { events.Push(ToProto(e)); }));
+  events.Edit([&result](std::deque<v1::GrabEvent>& unwritten) {
+    for (v1::GrabEvent& e : unwritten) {
+      if (e.final()) {
+        e.set_grip_attempts(result.grip_attempts);
+        e.set_replans(result.replans);
       }
-    } else {
-      handoff->status = result.status();
     }
-    handoff->done = true;
-    handoff->cv.notify_all();
   });
-  bool client_gone = false;
-  for (;;) {
-    std::unique_lock<std::mutex> lock(handoff->mutex);
-    handoff->cv.wait(lock, [&] { return handoff->done || !handoff->events.empty(); });
-    if (handoff->events.empty()) break;  // done, all written
-    // The final event waits for the grab's end, which fills its counters.
-    if (handoff->events.front().final() && !handoff->done) {
-      handoff->cv.wait(lock, [&] { return handoff->done; });
-    }
-    v1::GrabEvent e = std::move(handoff->events.front());
-    handoff->events.pop_front();
-    lock.unlock();
-    // A client gone mid-grab is handled by OnCancel (Stop); keep draining until the end.
-    if (!client_gone && !writer->Write(e)) client_gone = true;
-  }
-  runner.join();
-  return handoff->status;
+  return OkStatus();
 }
+
+bool IsFinal(const v1::GrabEvent& e) { return e.final(); }
 
 }  // namespace
 
@@ -243,27 +212,14 @@ void ArmPlannerService::MonitorHealth(grpc::HealthCheckServiceInterface* health)
 
 grpc::ServerWriteReactor<v1::GrabEvent>* ArmPlannerService::Grab(grpc::CallbackServerContext* ctx,
                                                                  const v1::GrabRequest* request) {
-  // The token interceptor's verdict and the stream cap come before anything moves.
-  Status allowed = CallAuthorized(ctx);
-  StatusOr<ConcurrencyLimit::Slot> slot = stream_limit().Acquire();
-  if (allowed.ok() && !slot.ok()) allowed = slot.status();
-  MotionDevices* m = allowed.ok() ? motion_.get() : nullptr;
-  const v1::GrabRequest req = *request;
-  // A client that goes away mid-grab stops the arm rather than leaving it unattended.
-  auto on_cancel = [m] {
-    if (m) (void)m->controller->Stop(grab::StopMode::kHoldPosition);
-  };
-  auto held = std::make_shared<std::optional<ConcurrencyLimit::Slot>>();
-  if (slot.ok()) held->emplace(std::move(*slot));
-  return new ThreadedWriter<v1::GrabEvent>(
-      [m, req, allowed, held](ThreadedWriter<v1::GrabEvent>* writer) -> grpc::Status {
-        if (!allowed.ok()) return ToGrpcStatus(allowed);
-        if (!m) return ToGrpcStatus(NoServosStatus());
-        StatusOr<grab::GrabRequest> g = ReadGrabRequest(req);
-        if (!g.ok()) return ToGrpcStatus(g.status());
-        return ToGrpcStatus(RunGrab(*m->controller, *g, writer));
+  return internal::StreamMotion<v1::GrabEvent>(
+      ctx, stream_limit(), Controller(),
+      [req = *request](grab::GrabController& c,
+                       internal::EventQueue<v1::GrabEvent>& events) -> Status {
+        ASSIGN_OR_RETURN(const grab::GrabRequest g, ReadGrabRequest(req));
+        return RunGrab(c, g, events);
       },
-      on_cancel);
+      &IsFinal);
 }
 
 grpc::ServerUnaryReactor* ArmPlannerService::Place(grpc::CallbackServerContext* ctx,
@@ -299,8 +255,9 @@ grpc::ServerUnaryReactor* ArmPlannerService::Stop(grpc::CallbackServerContext* c
       case v1::STOP_MODE_UNSPECIFIED:
         break;
       default:
-        return InvalidArgumentError("mode: expected STOP_MODE_HOLD or STOP_MODE_DISABLE_TORQUE, got " +
-                                    std::to_string(request->mode()));
+        return InvalidArgumentError(
+            "mode: expected STOP_MODE_HOLD or STOP_MODE_DISABLE_TORQUE, got " +
+            std::to_string(request->mode()));
     }
     response->set_motion_was_running(motion_->controller->busy());
     return motion_->controller->Stop(mode);

@@ -1,26 +1,17 @@
 // Grip RPCs: Grip (the gripper alone, a stream of load samples and the outcome) and
 // SuggestGripThreshold (the threshold from tuning runs). The grip runs on its own thread, like a
 // grab: a slow client never holds the gripper between two control cycles.
-#include <condition_variable>
-#include <deque>
-#include <memory>
-#include <mutex>
-#include <optional>
-#include <thread>
 #include <vector>
 
 #include "server/grab/grab_controller.h"
 #include "server/grab/grip_tuning.h"
 #include "server/rpc/arm_planner_service.h"
-#include "server/rpc/auth.h"
+#include "server/rpc/internal/motion_stream.h"
 #include "server/rpc/internal/reactors.h"
 #include "server/rpc/request_checks.h"
-#include "server/rpc/status_mapping.h"
 
 namespace armplan::rpc {
 namespace {
-
-using internal::ThreadedWriter;
 
 v1::GripOutcome ToProto(grab::GripOutcome o) {
   switch (o) {
@@ -86,93 +77,46 @@ StatusOr<grab::GripRequest> ReadGripRequest(const ArmModel& model, const v1::Gri
   return g;
 }
 
-// One grip's samples and result to one client, through a queue from the grip's thread.
+// One grip: its samples as they come, then its result.
 Status RunGrip(grab::GrabController& controller, const ArmModel& model, const grab::GripRequest& g,
-               ThreadedWriter<v1::GripEvent>* writer) {
-  struct Handoff {
-    std::mutex mutex;
-    std::condition_variable cv;
-    std::deque<v1::GripEvent> events;
-    bool done = false;
-    Status status;
-  };
-  auto handoff = std::make_shared<Handoff>();
-  auto push = [handoff](v1::GripEvent e) {
-    std::lock_guard<std::mutex> lock(handoff->mutex);
-    handoff->events.push_back(std::move(e));
-    handoff->cv.notify_all();
-  };
-  std::thread runner([&controller, &model, g, handoff, push] {
-    StatusOr<grab::GripResult> r = controller.OperateGripper(g, [&](const grab::GripSample& s) {
-      v1::GripEvent e;
-      v1::GripSample* out = e.mutable_sample();
-      out->set_time_s(s.time_s);
-      out->set_gripper_rad(s.gripper_rad);
-      out->set_jaw_opening_m(model.JawOpeningFromGripperAngle(s.gripper_rad));
-      out->set_load(s.load);
-      out->set_load_toward_goal(s.load_toward_goal);
-      push(std::move(e));
-    });
-    if (r.ok()) {
-      v1::GripEvent e;
-      v1::GripResult* out = e.mutable_result();
-      out->set_outcome(ToProto(r->outcome));
-      out->set_message(r->message);
-      out->set_gripper_rad(r->gripper_rad);
-      out->set_jaw_opening_m(model.JawOpeningFromGripperAngle(r->gripper_rad));
-      out->set_load_toward_goal(r->load_toward_goal);
-      out->set_peak_load(r->peak_load);
-      out->set_load_threshold(r->load_threshold);
-      out->set_hold_rad(r->hold_rad);
-      push(std::move(e));
-    }
-    std::lock_guard<std::mutex> lock(handoff->mutex);
-    if (!r.ok()) handoff->status = r.status();
-    handoff->done = true;
-    handoff->cv.notify_all();
-  });
-  bool client_gone = false;
-  for (;;) {
-    std::unique_lock<std::mutex> lock(handoff->mutex);
-    handoff->cv.wait(lock, [&] { return handoff->done || !handoff->events.empty(); });
-    if (handoff->events.empty()) break;  // done, all written
-    v1::GripEvent e = std::move(handoff->events.front());
-    handoff->events.pop_front();
-    lock.unlock();
-    // A client gone mid-grip is handled by OnCancel (Stop); keep draining until the end.
-    if (!client_gone && !writer->Write(e)) client_gone = true;
-  }
-  runner.join();
-  return handoff->status;
+               internal::EventQueue<v1::GripEvent>& events) {
+  ASSIGN_OR_RETURN(const grab::GripResult r,
+                   controller.OperateGripper(g, [&](const grab::GripSample& s) {
+                     v1::GripEvent e;
+                     v1::GripSample* out = e.mutable_sample();
+                     out->set_time_s(s.time_s);
+                     out->set_gripper_rad(s.gripper_rad);
+                     out->set_jaw_opening_m(model.JawOpeningFromGripperAngle(s.gripper_rad));
+                     out->set_load(s.load);
+                     out->set_load_toward_goal(s.load_toward_goal);
+                     events.Push(std::move(e));
+                   }));
+  v1::GripEvent e;
+  v1::GripResult* out = e.mutable_result();
+  out->set_outcome(ToProto(r.outcome));
+  out->set_message(r.message);
+  out->set_gripper_rad(r.gripper_rad);
+  out->set_jaw_opening_m(model.JawOpeningFromGripperAngle(r.gripper_rad));
+  out->set_load_toward_goal(r.load_toward_goal);
+  out->set_peak_load(r.peak_load);
+  out->set_load_threshold(r.load_threshold);
+  out->set_hold_rad(r.hold_rad);
+  events.Push(std::move(e));
+  return OkStatus();
 }
 
 }  // namespace
 
 grpc::ServerWriteReactor<v1::GripEvent>* ArmPlannerService::Grip(grpc::CallbackServerContext* ctx,
                                                                  const v1::GripRequest* request) {
-  // The token's verdict and the stream cap come before anything moves.
-  Status allowed = CallAuthorized(ctx);
-  StatusOr<ConcurrencyLimit::Slot> slot = stream_limit().Acquire();
-  if (allowed.ok() && !slot.ok()) allowed = slot.status();
-  grab::GrabController* controller = allowed.ok() ? Controller() : nullptr;
-  const v1::GripRequest req = *request;
-  // A client that goes away mid-grip stops the gripper.
-  auto on_cancel = [controller] {
-    if (controller) (void)controller->Stop(grab::StopMode::kHoldPosition);
-  };
-  auto held = std::make_shared<std::optional<ConcurrencyLimit::Slot>>();
-  if (slot.ok()) held->emplace(std::move(*slot));
   const ArmModel* model = &model_;
-  return new ThreadedWriter<v1::GripEvent>(
-      [controller, model, req, allowed,
-       held](ThreadedWriter<v1::GripEvent>* writer) -> grpc::Status {
-        if (!allowed.ok()) return ToGrpcStatus(allowed);
-        if (!controller) return ToGrpcStatus(NoServosStatus());
-        StatusOr<grab::GripRequest> g = ReadGripRequest(*model, req);
-        if (!g.ok()) return ToGrpcStatus(g.status());
-        return ToGrpcStatus(RunGrip(*controller, *model, *g, writer));
-      },
-      on_cancel);
+  return internal::StreamMotion<v1::GripEvent>(
+      ctx, stream_limit(), Controller(),
+      [model, req = *request](grab::GrabController& c,
+                              internal::EventQueue<v1::GripEvent>& events) -> Status {
+        ASSIGN_OR_RETURN(const grab::GripRequest g, ReadGripRequest(*model, req));
+        return RunGrip(c, *model, g, events);
+      });
 }
 
 grpc::ServerUnaryReactor* ArmPlannerService::SuggestGripThreshold(
