@@ -73,17 +73,24 @@ struct TwinOptions {
   double tip_threshold_rad = 0.52;    //!< Tilt past which an object counts as tipped (30 deg).
   double push_threshold_m = 0.01;     //!< Horizontal displacement that counts as a push [m].
   double rest_speed_m_per_s = 0.005;  //!< Below this an object is at rest [m/s].
-  double wall_thickness_m = 0.02;     //!< Walls are boxes behind their segment [m].
+  //! A grasp ends only when both fingers have not touched the object for this long: resting
+  //! contacts flicker from step to step, and a held object is not dropped at every flicker [s].
+  double grasp_end_s = 0.1;
+  //! A grasp that ends with the object's centre this far above its standing height (and the
+  //! object touching nothing) is a drop; lower, a release [m].
+  double drop_height_m = 0.005;
+  double wall_thickness_m = 0.02;  //!< Walls are boxes behind their segment [m].
 };
 
 enum class EventKind {
-  kTipped,     //!< Object tilted past tip_threshold_rad.
-  kPushed,     //!< Object displaced past push_threshold_m while not grasped.
-  kGrasped,    //!< Both fingers now touch the object.
-  kReleased,   //!< The grasp ended with the object supported.
-  kDropped,    //!< The grasp ended with the object in the air.
-  kCollision,  //!< An arm geom touched the world (ground, chassis, mast, obstacle) or an object
-               //!< with something other than the fingers.
+  kTipped,         //!< Object tilted past tip_threshold_rad.
+  kPushed,         //!< Object displaced past push_threshold_m while not grasped.
+  kGrasped,        //!< Both fingers now touch the object.
+  kReleased,       //!< The grasp ended (grasp_end_s without both fingers) with the object supported
+                   //!< or standing.
+  kDropped,        //!< The grasp ended with the object in the air (above drop_height_m).
+  kCollision,      //!< An arm geom touched the world (ground, chassis, mast, obstacle) or an object
+                   //!< with something other than the fingers.
   kUnsafeCommand,  //!< A servo was given a goal (torque on) outside its joint's limits.
 };
 const char* EventKindName(EventKind kind);

@@ -1,6 +1,4 @@
 // The twin's events: collisions, grasps, releases, drops, tips and pushes, from MuJoCo's contacts.
-#include "drivers/twin/twin.h"
-
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
@@ -8,6 +6,7 @@
 
 #include "common/str_format.h"
 #include "drivers/twin/internal/twin_object.h"
+#include "drivers/twin/twin.h"
 
 namespace armplan::twin {
 
@@ -96,14 +95,25 @@ void Twin::ReportCollisionsLocked(const std::vector<std::pair<int, int>>& touchi
 
 void Twin::ReportGraspLocked(Object& o, bool grasped, bool supported, double height_m) {
   const double now = d_->time;
-  if (grasped && !o.grasped) events_.push_back({now, EventKind::kGrasped, o.name, ""});
-  if (!grasped && o.grasped) {
-    const bool in_air = !supported;
-    events_.push_back(
-        {now, in_air ? EventKind::kDropped : EventKind::kReleased, o.name,
-         StrFormat("centre %.3f m above its standing height", height_m - o.rest_z_m)});
+  o.fingers_on_both = grasped;
+  if (grasped) {
+    if (!o.grasped) events_.push_back({now, EventKind::kGrasped, o.name, ""});
+    o.grasped = true;
+    o.grasp_lost_s = -1;
+    return;
   }
-  o.grasped = grasped;
+  if (!o.grasped) return;
+  if (o.grasp_lost_s < 0) {  // where it was when the fingers let go: what the end is judged by
+    o.grasp_lost_s = now;
+    o.grasp_lost_height_m = height_m - o.rest_z_m;
+    o.grasp_lost_in_air = !supported && o.grasp_lost_height_m > options_.drop_height_m;
+  }
+  if (now - o.grasp_lost_s < options_.grasp_end_s) return;  // a flicker of the contacts, so far
+  events_.push_back({o.grasp_lost_s,
+                     o.grasp_lost_in_air ? EventKind::kDropped : EventKind::kReleased, o.name,
+                     StrFormat("centre %.3f m above its standing height", o.grasp_lost_height_m)});
+  o.grasped = false;
+  o.grasp_lost_s = -1;
 }
 
 void Twin::ReportTipLocked(Object& o, double tilt_rad) {
@@ -116,7 +126,7 @@ void Twin::ReportTipLocked(Object& o, double tilt_rad) {
 void Twin::ReportPushLocked(Object& o, const Eigen::Vector2d& xy, double speed_m_per_s) {
   // A push is a displacement from where the object last came to rest, while not held.
   const bool at_rest = speed_m_per_s < options_.rest_speed_m_per_s;
-  if (o.grasped) {
+  if (o.fingers_on_both) {
     o.reference_valid = false;
   } else if ((!o.reference_valid || o.push_reported) && at_rest) {
     o.reference_xy = xy;

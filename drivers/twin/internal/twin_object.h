@@ -33,7 +33,13 @@ struct Twin::Object {
   Eigen::Vector2d reference_xy = Eigen::Vector2d::Zero();  // where it last came to rest
   bool reference_valid = true;
   bool push_reported = false;
-  bool grasped = false;
+  bool grasped = false;          // debounced: see TwinOptions::grasp_end_s
+  bool fingers_on_both = false;  // this step: both fingers touch it (pushes are judged by this)
+  // Since when (simulated [s]) both fingers have not touched it while grasped (< 0: they do),
+  // and whether it was in the air then.
+  double grasp_lost_s = -1;
+  bool grasp_lost_in_air = false;
+  double grasp_lost_height_m = 0;
   bool tipped = false;
   // Carried at this velocity (world frame) until the arm first touches it ("conveyor").
   Eigen::Vector2d carry_m_per_s = Eigen::Vector2d::Zero();

@@ -117,7 +117,10 @@ TEST(TwinEvents, ALevelCentredGraspHoldsTheCylinderThroughALift) {
   all.insert(all.end(), events.begin(), events.end());
   const ObjectState c = twin->Objects()[0];
   EXPECT_TRUE(Has(all, EventKind::kGrasped)) << Describe(all);
+  // Held through the lift and the hold: the fingers' resting contacts flicker step by step,
+  // which is neither a drop nor a release.
   EXPECT_FALSE(Has(events, EventKind::kDropped)) << Describe(events);
+  EXPECT_FALSE(Has(events, EventKind::kReleased)) << Describe(events);
   EXPECT_FALSE(Has(events, EventKind::kTipped)) << Describe(events);
   EXPECT_TRUE(c.grasped);
   EXPECT_GT(c.position_m.z() - z_rest_m, 0.015) << "the cylinder should be off the ground";
