@@ -17,13 +17,20 @@ namespace {
 // Fault condition names by executor outcome (docs/GRAB.md).
 const char* FaultCondition(ExecutionCode code) {
   switch (code) {
-    case ExecutionCode::kTrackingError: return "tracking_error";
-    case ExecutionCode::kServoAlarm: return "servo_alarm";
-    case ExecutionCode::kServoLost: return "servo_not_answering";
-    case ExecutionCode::kLimitViolation: return "joint_limit_refused";
-    case ExecutionCode::kIoError: return "bus_error";
-    case ExecutionCode::kInvalidInput: return "invalid_trajectory";
-    default: return "executor_failed";
+    case ExecutionCode::kTrackingError:
+      return "tracking_error";
+    case ExecutionCode::kServoAlarm:
+      return "servo_alarm";
+    case ExecutionCode::kServoLost:
+      return "servo_not_answering";
+    case ExecutionCode::kLimitViolation:
+      return "joint_limit_refused";
+    case ExecutionCode::kIoError:
+      return "bus_error";
+    case ExecutionCode::kInvalidInput:
+      return "invalid_trajectory";
+    default:
+      return "executor_failed";
   }
 }
 
@@ -31,31 +38,42 @@ const char* FaultCondition(ExecutionCode code) {
 
 const char* GrabStateName(GrabState state) {
   switch (state) {
-    case GrabState::kNeutral: return "NEUTRAL";
-    case GrabState::kApproach: return "APPROACH";
-    case GrabState::kGrip: return "GRIP";
-    case GrabState::kLift: return "LIFT";
-    case GrabState::kPlace: return "PLACE";
-    case GrabState::kRelease: return "RELEASE";
-    case GrabState::kFault: return "FAULT";
+    case GrabState::kNeutral:
+      return "NEUTRAL";
+    case GrabState::kApproach:
+      return "APPROACH";
+    case GrabState::kGrip:
+      return "GRIP";
+    case GrabState::kLift:
+      return "LIFT";
+    case GrabState::kPlace:
+      return "PLACE";
+    case GrabState::kRelease:
+      return "RELEASE";
+    case GrabState::kFault:
+      return "FAULT";
   }
   return "UNKNOWN";
 }
 
 const char* GrabOutcomeName(GrabOutcome outcome) {
   switch (outcome) {
-    case GrabOutcome::kSucceeded: return "SUCCEEDED";
-    case GrabOutcome::kMissed: return "MISSED";
-    case GrabOutcome::kAborted: return "ABORTED";
-    case GrabOutcome::kStopped: return "STOPPED";
-    case GrabOutcome::kFaulted: return "FAULTED";
+    case GrabOutcome::kSucceeded:
+      return "SUCCEEDED";
+    case GrabOutcome::kMissed:
+      return "MISSED";
+    case GrabOutcome::kAborted:
+      return "ABORTED";
+    case GrabOutcome::kStopped:
+      return "STOPPED";
+    case GrabOutcome::kFaulted:
+      return "FAULTED";
   }
   return "UNKNOWN";
 }
 
-StatusOr<std::unique_ptr<GrabController>> GrabController::Create(const ArmModel& model,
-                                                                 ServoIo& io, ScanSource* scans,
-                                                                 Clock& clock,
+StatusOr<std::unique_ptr<GrabController>> GrabController::Create(const ArmModel& model, ServoIo& io,
+                                                                 ScanSource* scans, Clock& clock,
                                                                  GrabOptions options) {
   if (!(options.executor.control_period_s > 0 && options.executor.control_period_s <= 0.5)) {
     return InvalidArgumentError(StrFormat("control_period_s: expected (0, 0.5] s, got %g",
@@ -283,7 +301,8 @@ GrabController::Transition GrabController::Interrupted(Run& run, const Execution
     run.result.message = exec.message;
     return {run.state, "stop_requested", exec.message, /*final=*/true, GrabOutcome::kStopped};
   }
-  const JointVector hold = exec.has_feedback ? exec.last_feedback.joints_rad : exec.last_command_rad;
+  const JointVector hold =
+      exec.has_feedback ? exec.last_feedback.joints_rad : exec.last_command_rad;
   return Fault(run, FaultCondition(exec.code), exec.message, hold);
 }
 
@@ -296,12 +315,18 @@ GrabController::Transition GrabController::AbortToNeutral(Run& run, const std::s
   return {GrabState::kNeutral, condition, message};
 }
 
-GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scene* scene) {
+GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scene* scene,
+                                                 const HeldObject* carried) {
   const JointSpec& gripper = model_.joints[kGripperJoint];
+  const double gripper_rad = carried ? carried->grip_rad : run.joints_rad[kGripperJoint];
   motion::PlanRequest req = PlanFrom(
-      run.joints_rad, model_.JawOpeningFromGripperAngle(std::clamp(
-                          run.joints_rad[kGripperJoint], gripper.min_rad, gripper.max_rad)));
+      run.joints_rad,
+      model_.JawOpeningFromGripperAngle(std::clamp(gripper_rad, gripper.min_rad, gripper.max_rad)));
   if (scene != nullptr) req.scene = *scene;
+  if (carried) {
+    req.scene.attached = collision::AttachedCylinder{
+        carried->radius_m, options_.held_object_height_m, options_.held_object_padding_m};
+  }
   req.goal = motion::PlanGoal::Joints(ArmPart(model_.neutral_rad));
   const motion::PlanResult plan = planner_->Plan(req);
   if (plan.code != motion::PlanCode::kSuccess) {
@@ -309,9 +334,9 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
                  std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message,
                  run.joints_rad);
   }
-  const ExecutionResult exec =
-      executor_.Execute(plan.trajectory, model_.neutral_rad[kGripperJoint],
-                        [this](const dynamixel::ArmFeedback& fb) { Observe(fb); });
+  const ExecutionResult exec = executor_.Execute(
+      plan.trajectory, carried ? carried->grip_rad : model_.neutral_rad[kGripperJoint],
+      [this](const dynamixel::ArmFeedback& fb) { Observe(fb); });
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
   run.joints_rad = exec.last_feedback.joints_rad;
   std::lock_guard<std::mutex> lock(mutex_);
@@ -339,11 +364,60 @@ StatusOr<GrabResult> GrabController::Home(const EventSink& sink) {
     std::lock_guard<std::mutex> lock(mutex_);
     torque_off_ = false;
   }
+  std::optional<HeldObject> held;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    held = held_;
+  }
+  if (held) return PutDownAndHome(run, *held);
   Emit(run, {GrabState::kNeutral, "home_requested", "moving to the neutral pose"});
   Transition end = GoNeutral(run).value_or(Transition{GrabState::kNeutral, "at_neutral", "homed",
                                                       /*final=*/true, GrabOutcome::kSucceeded});
   Emit(run, end);
   return run.result;
+}
+
+StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& held) {
+  const Eigen::Vector3d here_m = kinematics_.GripperCenter(
+      ArmPart(run.joints_rad), model_.GripperReachFromGripperAngle(held.grip_rad));
+  run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
+  run.place_m = Eigen::Vector3d(here_m.x(), here_m.y(), 0);
+  run.target_radius_m = held.radius_m;
+  run.grip_rad = held.grip_rad;
+  run.gripper_open_rad = held.gripper_open_rad;
+  run.jaw_opening_m = model_.JawOpeningFromGripperAngle(held.gripper_open_rad);  // the back-out's
+  const std::string put_down =
+      StrFormat("put the held object (radius %.3f m) down at (%.3f, %.3f) m", held.radius_m,
+                here_m.x(), here_m.y());
+  // Down where it stands if the level pose there is free; else carried to neutral, the jaws
+  // closed. Either way the jaws never open in the air.
+  const motion::PlanResult down = planner_->Plan(PlaceRequest(run));
+  if (down.code != motion::PlanCode::kSuccess) {
+    Emit(run, {GrabState::kNeutral, "home_carrying_object",
+               StrFormat("the jaws hold an object that cannot be put down here (%s: %s): "
+                         "carrying it to neutral, the jaws closed",
+                         motion::PlanCodeName(down.code), down.message.c_str())});
+    Transition end = GoNeutral(run, nullptr, &held)
+                         .value_or(Transition{GrabState::kNeutral, "at_neutral",
+                                              "homed carrying the held object: open the jaws with "
+                                              "Grip OPEN over the place for it",
+                                              /*final=*/true, GrabOutcome::kSucceeded});
+    run.result.outcome = end.outcome;
+    run.result.message = end.message;
+    Emit(run, end);
+    return run.result;
+  }
+  Transition t{GrabState::kPlace, "home_holding_object",
+               "the jaws hold an object: " + put_down + " before going to neutral"};
+  for (;;) {
+    if (t.final && t.outcome == GrabOutcome::kSucceeded) {
+      t.message = put_down + ", then homed";
+      run.result.message = t.message;
+    }
+    Emit(run, t);
+    if (t.final) return run.result;
+    t = Step(run);
+  }
 }
 
 Status GrabController::Place(const Eigen::Vector3d& place_m) {

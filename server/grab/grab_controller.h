@@ -53,10 +53,10 @@ const char* GrabOutcomeName(GrabOutcome outcome);
 
 //! One transition (or a note within a state, e.g. "target_moved").
 struct GrabEvent {
-  GrabState state = GrabState::kNeutral;     //!< The state entered (or stayed in).
+  GrabState state = GrabState::kNeutral;  //!< The state entered (or stayed in).
   GrabState previous = GrabState::kNeutral;
-  std::string condition;                     //!< Named condition, e.g. "load_threshold_reached".
-  std::string message;                       //!< Numbers behind the condition.
+  std::string condition;  //!< Named condition, e.g. "load_threshold_reached".
+  std::string message;    //!< Numbers behind the condition.
   bool has_target = false;
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Arm base frame [m].
   JointVector joints_rad{};                            //!< Read back at the event.
@@ -146,7 +146,7 @@ struct GrabOptions {
 //! What WatchState shows.
 struct ArmSnapshot {
   GrabState state = GrabState::kNeutral;
-  bool busy = false;   //!< A Grab or Home is running.
+  bool busy = false;  //!< A Grab or Home is running.
   //! Home succeeded and nothing lost the arm since: a finished grab or move keeps it, Stop
   //! and FAULT clear it. Grab and the moves need it.
   bool homed = false;
@@ -155,7 +155,7 @@ struct ArmSnapshot {
   bool has_feedback = false;
   dynamixel::ArmFeedback feedback;
   double feedback_time_s = 0;
-  std::string fault_reason;  //!< In FAULT: why.
+  std::string fault_reason;    //!< In FAULT: why.
   std::string feedback_error;  //!< The last read's failure, when it failed.
 };
 
@@ -230,6 +230,13 @@ class GrabController {
                  GrabOptions options, std::unique_ptr<motion::MotionPlanner> planner);
   struct Run;         // one grab's working state (internal/grab_run.h)
   struct Transition;  // a state's result: the next state and its condition (same header)
+  //! What the jaws hold, from a grip that passed its threshold (a grab's, or Grip CLOSE's) to the
+  //! jaws opening again: Home puts it down where it is rather than open the jaws in the air.
+  struct HeldObject {
+    double radius_m = 0;
+    double grip_rad = 0;          //!< The gripper goal that holds it.
+    double gripper_open_rad = 0;  //!< The opening that lets it go.
+  };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
 
   // grab_controller.cc: bookkeeping, and the helpers every state uses.
@@ -262,7 +269,13 @@ class GrabController {
                             GrabOutcome outcome, const std::string& result_message);
   // Plans to neutral and goes there (gripper to its neutral angle).
   // scene: what to keep clear of on the way (none: the arm's own envelope only).
-  Ending GoNeutral(Run& run, const collision::Scene* scene = nullptr);
+  //! carried: the jaws hold it closed on the way (and the planner carries its cylinder).
+  Ending GoNeutral(Run& run, const collision::Scene* scene = nullptr,
+                   const HeldObject* carried = nullptr);
+  //! PLACE's plan request: from where the arm is to the level pose over run.place_m, holding.
+  motion::PlanRequest PlaceRequest(const Run& run) const;
+  //! Home with an object in the jaws: PLACE where the gripper stands, RELEASE, NEUTRAL.
+  StatusOr<GrabResult> PutDownAndHome(Run& run, const HeldObject& held);
 
   // arm_moves.cc: the moves' shared path. prepare turns the measured joints and the scene into
   // the plan to run; RunMove checks it again and runs it.
@@ -328,6 +341,7 @@ class GrabController {
   bool torque_off_ = false;   // a Stop disabled it; Home turns it on again
   std::optional<Eigen::Vector3d> place_given_m_;
   ArmSnapshot snapshot_;
+  std::optional<HeldObject> held_;  // see HeldObject
 };
 
 }  // namespace armplan::grab

@@ -97,6 +97,10 @@ GrabController::Transition GrabController::Grip(Run& run) {
   const int threshold = options_.executor.gripper_load_threshold;
   if (grip.load_reached) {
     run.grip_rad = grip.hold_rad;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad};
+    }
     return {GrabState::kLift, "load_threshold_reached",
             StrFormat("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
                       threshold)};
@@ -157,14 +161,7 @@ GrabController::Transition GrabController::WaitForPlace(Run& run) {
 // PLACE: to the level pose over the place position, holding the object; then RELEASE.
 GrabController::Transition GrabController::PlaceObject(Run& run) {
   if (!run.place_m) return WaitForPlace(run);
-  const JointSpec& gripper = model_.joints[kGripperJoint];
-  motion::PlanRequest req =
-      PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(
-                                   std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad)));
-  req.goal = motion::PlanGoal::LevelGrasp(run.place_m->head<2>(), 0.0);
-  req.scene.attached = collision::AttachedCylinder{
-      run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
-  const motion::PlanResult to_place = planner_->Plan(req);
+  const motion::PlanResult to_place = planner_->Plan(PlaceRequest(run));
   if (to_place.code != motion::PlanCode::kSuccess) {
     return Fault(run, "no_plan_to_place",
                  std::string(motion::PlanCodeName(to_place.code)) + ": " + to_place.message,
@@ -174,10 +171,25 @@ GrabController::Transition GrabController::PlaceObject(Run& run) {
   return {GrabState::kRelease, "at_place_position", "opening the gripper"};
 }
 
+motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
+  const JointSpec& gripper = model_.joints[kGripperJoint];
+  motion::PlanRequest req =
+      PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(
+                                   std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad)));
+  req.goal = motion::PlanGoal::LevelGrasp(run.place_m->head<2>(), 0.0);
+  req.scene.attached = collision::AttachedCylinder{
+      run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
+  return req;
+}
+
 // RELEASE: open the jaws to the approach opening; then NEUTRAL.
 GrabController::Transition GrabController::Release(Run& run) {
   if (Ending end = MoveGripperTo(run, run.gripper_open_rad)) return *end;
   run.released = true;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    held_.reset();
+  }
   return {GrabState::kNeutral, "released", "returning to the neutral pose"};
 }
 

@@ -200,6 +200,21 @@ StatusOr<GripResult> GrabController::OperateGripper(const GripRequest& request,
     return out;
   }
   DescribeFinished(model_, request, motion, r, threshold, &out);
+  {
+    // Jaws that stopped on something hold it (Home puts it down); jaws that opened or closed on
+    // air hold nothing.
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (out.outcome == GripOutcome::kHolding || out.outcome == GripOutcome::kContact) {
+      const double opening_m = model_.JawOpeningFromGripperAngle(
+          std::clamp(r.gripper_rad, gripper.min_rad, gripper.max_rad));
+      const double open_rad =
+          std::clamp(model_.GripperAngleFromJawOpening(opening_m + options_.jaw_clearance_m),
+                     gripper.min_rad, gripper.max_rad);
+      held_ = HeldObject{opening_m / 2, out.hold_rad, open_rad};
+    } else {
+      held_.reset();
+    }
+  }
   if (log_) log_(std::string("grip: ") + GripOutcomeName(out.outcome) + ": " + out.message);
   return out;
 }

@@ -104,7 +104,8 @@ class GrabControllerTest : public testing::ArmOnPty {
     std::vector<std::string> Conditions() {
       std::lock_guard<std::mutex> lock(mutex);
       std::vector<std::string> out;
-      for (const GrabEvent& e : events) out.push_back(std::string(GrabStateName(e.state)) + ":" + e.condition);
+      for (const GrabEvent& e : events)
+        out.push_back(std::string(GrabStateName(e.state)) + ":" + e.condition);
       return out;
     }
   };
@@ -128,15 +129,15 @@ TEST_F(GrabControllerTest, GrabsTheNearestCylinderPlacesItAndReturnsToNeutral) {
   HomeArm();
   ObjectOfTargetWidth();
   Recorder rec;
-  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.20, 0.12, 0)),
-                                             rec.Sink());
+  StatusOr<GrabResult> r =
+      controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.20, 0.12, 0)), rec.Sink());
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message << "\n" << Join(rec.Conditions());
   EXPECT_EQ(r->grip_attempts, 1);
-  const std::vector<std::string> expected = {
-      "APPROACH:grab_accepted",  "GRIP:at_grasp_pose",       "LIFT:load_threshold_reached",
-      "PLACE:lifted",            "RELEASE:at_place_position", "NEUTRAL:released",
-      "NEUTRAL:at_neutral"};
+  const std::vector<std::string> expected = {"APPROACH:grab_accepted",      "GRIP:at_grasp_pose",
+                                             "LIFT:load_threshold_reached", "PLACE:lifted",
+                                             "RELEASE:at_place_position",   "NEUTRAL:released",
+                                             "NEUTRAL:at_neutral"};
   EXPECT_EQ(rec.Conditions(), expected) << Join(rec.Conditions());
   ASSERT_FALSE(rec.events.empty());
   EXPECT_TRUE(rec.events.back().final);
@@ -183,8 +184,7 @@ TEST_F(GrabControllerTest, ATargetOutOfReachIsRefusedWithAReasonBeforeAnythingMo
   HomeArm();
   const int writes = SyncWrites();
   Recorder rec;
-  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::AtPoint({0.9, 0.1, 0.0}),
-                                             rec.Sink());
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::AtPoint({0.9, 0.1, 0.0}), rec.Sink());
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kOutOfRange);
   EXPECT_NE(r.status().message().find("target (0.900, 0.100) m:"), std::string::npos)
@@ -222,9 +222,12 @@ TEST_F(GrabControllerTest, AMissIsRetriedThenReported) {
   EXPECT_EQ(r->grip_attempts, 2);
   EXPECT_NE(r->message.find("missed the target on all 2 grip attempts"), std::string::npos)
       << r->message;
-  const std::vector<std::string> expected = {
-      "APPROACH:grab_accepted", "GRIP:at_grasp_pose", "APPROACH:grip_missed_retry",
-      "GRIP:at_grasp_pose",     "NEUTRAL:grip_missed_retries_exhausted", "NEUTRAL:at_neutral"};
+  const std::vector<std::string> expected = {"APPROACH:grab_accepted",
+                                             "GRIP:at_grasp_pose",
+                                             "APPROACH:grip_missed_retry",
+                                             "GRIP:at_grasp_pose",
+                                             "NEUTRAL:grip_missed_retries_exhausted",
+                                             "NEUTRAL:at_neutral"};
   EXPECT_EQ(rec.Conditions(), expected) << Join(rec.Conditions());
   EXPECT_TRUE(controller_->Snapshot().homed);  // a miss is no fault: back at neutral
 }
@@ -410,7 +413,8 @@ TEST_F(GrabControllerTest, ATargetThatMovesDuringTheApproachIsTrackedAndReplanne
   StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.2, 0.12, 0)),
                                              [&](const GrabEvent& e) {
                                                rec.Sink()(e);
-                                               if (e.condition == "grab_accepted") target_moved_ = true;
+                                               if (e.condition == "grab_accepted")
+                                                 target_moved_ = true;
                                              });
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message << "\n" << Join(rec.Conditions());
@@ -466,7 +470,18 @@ TEST_F(GrabControllerTest, TheGripperAloneHoldsAnObjectAndExcludesAGrabWhileItRu
   ASSERT_FALSE(limp.ok());
   EXPECT_EQ(limp.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(limp.status().message().find("torque is off"), std::string::npos);
-  HomeArm();
+  // The jaws hold the object, and the arm stands where nothing can be put down: Home carries it
+  // to neutral with the jaws closed rather than open them in the air.
+  Recorder home;
+  StatusOr<GrabResult> homed = controller_->Home(home.Sink());
+  ASSERT_TRUE(homed.ok()) << homed.status().ToString();
+  EXPECT_EQ(homed->outcome, GrabOutcome::kSucceeded) << homed->message;
+  const std::vector<std::string> c = home.Conditions();
+  EXPECT_NE(std::find(c.begin(), c.end(), "NEUTRAL:home_carrying_object"), c.end()) << Join(c);
+  EXPECT_NEAR(
+      controller_->Snapshot().feedback.joints_rad[static_cast<std::size_t>(Joint::kGripper)],
+      held->hold_rad, 0.05)
+      << "the jaws stayed closed on the object";
   open = controller_->OperateGripper(Action(GripAction::kOpen), {});
   ASSERT_TRUE(open.ok()) << open.status().ToString();
   EXPECT_EQ(open->outcome, GripOutcome::kOpened) << open->message;
@@ -484,6 +499,36 @@ TEST_F(GrabControllerTest, GripRefusesAThresholdOrAnOpeningOutOfRange) {
   r = controller_->OperateGripper(bad, {});
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(GrabControllerTest, HomeWithAnObjectInTheJawsPutsItDownWhereItIsFirst) {
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  // A grab with no place position waits in PLACE holding the object up; Stop ends it there.
+  std::thread stopper;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(), [&](const GrabEvent& e) {
+    if (e.condition == "lifted_waiting_for_place") {
+      stopper =
+          std::thread([this] { EXPECT_TRUE(controller_->Stop(StopMode::kHoldPosition).ok()); });
+    }
+  });
+  if (stopper.joinable()) stopper.join();
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->outcome, GrabOutcome::kStopped) << r->message;
+  Recorder home;
+  StatusOr<GrabResult> homed = controller_->Home(home.Sink());
+  ASSERT_TRUE(homed.ok()) << homed.status().ToString();
+  EXPECT_EQ(homed->outcome, GrabOutcome::kSucceeded) << homed->message;
+  EXPECT_NE(homed->message.find("put the held object"), std::string::npos) << homed->message;
+  const std::vector<std::string> expected = {"PLACE:home_holding_object",
+                                             "RELEASE:at_place_position", "NEUTRAL:released",
+                                             "NEUTRAL:at_neutral"};
+  EXPECT_EQ(home.Conditions(), expected) << Join(home.Conditions());
+  // Let go and back at neutral: the next Home is a plain one.
+  Recorder again;
+  ASSERT_TRUE(controller_->Home(again.Sink()).ok());
+  EXPECT_EQ(again.Conditions().front(), "NEUTRAL:home_requested") << Join(again.Conditions());
 }
 
 }  // namespace
