@@ -59,7 +59,8 @@ if(ARMPLAN_BUILD_SERVICE)
   # A benchmark that starts armplan-server processes and talks to them (server_process.h).
   function(armplan_add_server_benchmark name)
     armplan_add_benchmark(${name} ${ARGN})
-    target_link_libraries(armplan_bench_${name} PRIVATE armplan::proto gRPC::grpc++ Threads::Threads)
+    target_link_libraries(armplan_bench_${name} PRIVATE armplan::common armplan::proto gRPC::grpc++
+                          Threads::Threads)
     target_compile_definitions(armplan_bench_${name} PRIVATE
                                ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                ARMPLAN_SERVER_BIN="$<TARGET_FILE:armplan-server>")
