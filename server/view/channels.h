@@ -12,15 +12,15 @@
 namespace armplan::view {
 
 //! Frames (REP-103): "base" is the arm base frame (the API's frame for targets and FK); "lidar"
-//! is the LIDAR's scan frame (the config's lidar_mount places it in "base"). /tf gives every
-//! link frame of kinematics::LinkFrames (planner/kinematics/arm_kinematics.h) at the servos'
-//! present angles, each as a child of "base", under these names (index = LinkFrames order):
-//! turntable, upper_arm, forearm, gripper, tool. A URDF whose links carry these names and frames
-//! is drawn at the live pose.
+//! is the LIDAR's scan frame (the config's lidar_mount places it in "base"). /tf gives the
+//! URDF's tree (planner/model/urdf.h, urdf_frames) at the servos' present angles, each link in
+//! its URDF parent as robot_state_publisher does: vehicle -> base -> turntable -> upper_arm ->
+//! forearm -> gripper -> left_finger, right_finger -> left/right_finger_center; base -> lidar;
+//! and "tool" (the gripper centre, no URDF link) in "gripper". A URDF viewer that adds the
+//! URDF's own joint transforms (Foxglove, Lichtblick) gets the same parent of every frame.
 inline constexpr const char* kBaseFrame = "base";
 inline constexpr const char* kLidarFrame = "lidar";
-inline constexpr const char* kLinkFrameNames[] = {"turntable", "upper_arm", "forearm", "gripper",
-                                                  "tool"};
+inline constexpr const char* kToolFrame = "tool";
 
 inline constexpr const char* kTfTopic = "/tf";                     // foxglove.FrameTransforms
 inline constexpr const char* kJointStatesTopic = "/joint_states";  // armplan.JointState

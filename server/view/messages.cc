@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "common/str_format.h"
+#include "planner/model/urdf.h"
 #include "server/view/channels.h"
 
 namespace armplan::view {
@@ -72,21 +73,44 @@ json Finite(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
 
 std::vector<NamedFrame> ArmFrames(const kinematics::ArmKinematics& kinematics,
                                   const JointVector& q_rad) {
+  namespace uf = urdf_frames;
   const ArmModel& model = kinematics.model();
+  const GripperGeometry& grip = model.geometry.gripper;
   const ArmJoints arm = {q_rad[0], q_rad[1], q_rad[2], q_rad[3]};
+  const double phi = q_rad[4];
   const kinematics::LinkFrames f =
-      kinematics.Frames(arm, model.GripperReachFromGripperAngle(q_rad[4]));
-  const Eigen::Isometry3d* links[] = {&f.turntable, &f.upper_arm, &f.forearm, &f.gripper, &f.tool};
-  std::vector<NamedFrame> out;
-  for (std::size_t i = 0; i < std::size(links); ++i) {
-    out.push_back({kBaseFrame, kLinkFrameNames[i], *links[i]});
-  }
+      kinematics.Frames(arm, model.GripperReachFromGripperAngle(phi));
   const MountTransform& m = model.lidar_mount;
   Eigen::Isometry3d lidar = Eigen::Isometry3d::Identity();
   lidar.translate(Eigen::Vector3d(m.x_m, m.y_m, m.z_m));
   lidar.rotate(Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()));
-  out.push_back({kBaseFrame, kLidarFrame, lidar});
-  return out;
+  // The finger joints of planner/model/urdf.cc: the pivots at (+-e, 0, D0) in the gripper frame,
+  // each finger turned about y by +-phi (seed Fig. 6), its centre L along the finger's z.
+  auto finger = [&](double sign) {
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.translate(Eigen::Vector3d(sign * grip.pivot_offset_m, 0, grip.palm_reach_m));
+    p.rotate(Eigen::AngleAxisd(sign * phi, Eigen::Vector3d::UnitY()));
+    return p;
+  };
+  Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
+  centre.translation() = Eigen::Vector3d(0, 0, grip.finger_length_m);
+  auto in = [](const Eigen::Isometry3d& parent, const Eigen::Isometry3d& child) {
+    return Eigen::Isometry3d(parent.inverse() * child);
+  };
+  auto name = [](std::string_view n) { return std::string(n); };
+  return {
+      {name(uf::kVehicle), name(uf::kArmBase), Eigen::Isometry3d::Identity()},
+      {name(uf::kArmBase), name(uf::kLidar), lidar},
+      {name(uf::kArmBase), name(uf::kTurntable), f.turntable},
+      {name(uf::kTurntable), name(uf::kUpperArm), in(f.turntable, f.upper_arm)},
+      {name(uf::kUpperArm), name(uf::kForearm), in(f.upper_arm, f.forearm)},
+      {name(uf::kForearm), name(uf::kGripper), in(f.forearm, f.gripper)},
+      {name(uf::kGripper), name(uf::kLeftFinger), finger(+1)},
+      {name(uf::kGripper), name(uf::kRightFinger), finger(-1)},
+      {name(uf::kLeftFinger), name(uf::kLeftFingerCenter), centre},
+      {name(uf::kRightFinger), name(uf::kRightFingerCenter), centre},
+      {name(uf::kGripper), kToolFrame, in(f.gripper, f.tool)},
+  };
 }
 
 std::string FrameTransformsJson(const std::vector<NamedFrame>& frames, std::uint64_t time_ns) {

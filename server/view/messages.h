@@ -31,7 +31,12 @@ struct NamedFrame {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
 };
 
-//! Every link frame (kLinkFrameNames) at joints q and the LIDAR frame, each a child of "base".
+//! The URDF's tree at joints q (q[4] the gripper angle; the right finger mirrors it): every
+//! link of ArmModelToUrdf in its URDF parent (the vehicle's root "vehicle" has none), the arm
+//! links from our forward kinematics (ArmKinematics::Frames), the fingers at their pivots turned
+//! by +-q[4] with their centres finger_length_m along them, and "tool" (the gripper centre) in
+//! "gripper". Composed to "base" they are ArmKinematics' frames; the finger centres are
+//! the jaw opening apart.
 std::vector<NamedFrame> ArmFrames(const kinematics::ArmKinematics& kinematics,
                                   const JointVector& q_rad);
 

@@ -4,9 +4,12 @@
 //   {"event":"advertise","channels":[...]}
 //   {"event":"message","topic":"/tf","receive_ns":"...","timestamp_ns":"...","message":{...}}
 //   {"event":"status", ...}    {"event":"invalid", "topic":..., "error":...}
-// Runs until stdin closes, then prints {"event":"done"} and exits.
+// Runs until stdin closes, then prints {"event":"done"} and exits. For wss:// the environment's
+// FOXGLOVE_CA names the PEM file of the CA to trust (the server's certificate is checked
+// against it and its name, as any TLS client would).
 //
 //   NODE_PATH=scripts/node/node_modules node tests/integration/foxglove_client.mjs ws://127.0.0.1:8765 [token]
+import fs from "node:fs";
 import { createRequire } from "node:module";
 import path from "node:path";
 
@@ -18,7 +21,8 @@ const WebSocket = require("ws");
 
 const [url, token] = process.argv.slice(2);
 const headers = token ? { Authorization: `Bearer ${token}` } : {};
-const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL], { headers });
+const tls = process.env.FOXGLOVE_CA ? { ca: fs.readFileSync(process.env.FOXGLOVE_CA) } : {};
+const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL], { headers, ...tls });
 const client = new FoxgloveClient({ ws });
 const out = (obj) =>
   process.stdout.write(JSON.stringify(obj, (k, v) => (typeof v === "bigint" ? v.toString() : v)) + "\n");

@@ -12,11 +12,14 @@ import re
 import subprocess
 import threading
 import time
+import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 from conftest import ROOT
 from test_grab_sim import PLACE, SimServer, run_grab
+from test_security import make_ca, make_cert
 from armplan import ArmPlannerClient
 from armplan._generated import pb
 
@@ -25,11 +28,77 @@ CLIENT_JS = pathlib.Path(__file__).with_name("foxglove_client.mjs")
 TOPICS = {"/tf", "/joint_states", "/scan", "/targets", "/plan", "/grab", "/truth"}
 
 
+def rotation(x, y, z, w):
+    """The rotation matrix of a unit quaternion."""
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def transform_of(frame):
+    """A foxglove.FrameTransform as a 4x4 matrix."""
+    t, r = frame["translation"], frame["rotation"]
+    out = np.eye(4)
+    out[:3, :3] = rotation(r["x"], r["y"], r["z"], r["w"])
+    out[:3, 3] = [t["x"], t["y"], t["z"]]
+    return out
+
+
+def axis_angle(axis, angle):
+    x, y, z = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    s, c = math.sin(angle / 2), math.cos(angle / 2)
+    return rotation(x * s, y * s, z * s, c)
+
+
+class UrdfTree:
+    """The URDF's joints read with ElementTree: each link's parent and its joint's transform at
+    given joint angles (URDF 1.0: origin xyz, then rpy as fixed-axis roll, pitch, yaw, then the
+    joint's turn about its axis; a mimic joint follows multiplier * q + offset)."""
+
+    def __init__(self, text, joint_names):
+        self.parent, self.joints = {}, {}
+        self.index = {name: i for i, name in enumerate(joint_names)}
+        for j in ET.fromstring(text).findall("joint"):
+            child = j.find("child").get("link")
+            self.parent[child] = j.find("parent").get("link")
+            origin = j.find("origin")
+            axis = j.find("axis")
+            mimic = j.find("mimic")
+            self.joints[child] = dict(
+                name=j.get("name"), type=j.get("type"),
+                xyz=[float(v) for v in origin.get("xyz", "0 0 0").split()],
+                rpy=[float(v) for v in origin.get("rpy", "0 0 0").split()],
+                axis=[float(v) for v in (axis.get("xyz") if axis is not None else "1 0 0").split()],
+                mimic=None if mimic is None else (mimic.get("joint"),
+                                                  float(mimic.get("multiplier", "1")),
+                                                  float(mimic.get("offset", "0"))))
+
+    def angle(self, joint, q):
+        if joint["mimic"]:
+            name, multiplier, offset = joint["mimic"]
+            return multiplier * q[self.index[name]] + offset
+        return q[self.index[joint["name"]]]
+
+    def joint_transform(self, child, q):
+        j = self.joints[child]
+        roll, pitch, yaw = j["rpy"]
+        out = np.eye(4)
+        out[:3, :3] = axis_angle([0, 0, 1], yaw) @ axis_angle([0, 1, 0], pitch) @ axis_angle([1, 0, 0], roll)
+        out[:3, 3] = j["xyz"]
+        if j["type"] in ("revolute", "continuous"):
+            turn = np.eye(4)
+            turn[:3, :3] = axis_angle(j["axis"], self.angle(j, q))
+            out = out @ turn
+        else:
+            assert j["type"] == "fixed", j
+        return out
+
+
 class FoxgloveReader:
     """The node client as a subprocess; its JSON lines collected on a thread."""
 
-    def __init__(self, url, token=None):
-        env = dict(os.environ, NODE_PATH=str(NODE_MODULES))
+    def __init__(self, url, token=None, ca=None):
+        env = dict(os.environ, NODE_PATH=str(NODE_MODULES), **({"FOXGLOVE_CA": ca} if ca else {}))
         self.proc = subprocess.Popen(["node", str(CLIENT_JS), url, *([token] if token else [])],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True, env=env)
@@ -68,8 +137,8 @@ class FoxgloveReader:
 
 
 def foxglove_port(server):
-    """The port from the server's 'foxglove on ws://HOST:PORT' log line."""
-    m = re.search(r"foxglove on ws://127\.0\.0\.1:(\d+)", server._stderr_text())
+    """The port from the server's 'foxglove on ws://HOST:PORT' (or wss://) log line."""
+    m = re.search(r"foxglove on wss?://127\.0\.0\.1:(\d+)", server._stderr_text())
     assert m, server._stderr_text()[-2000:]
     return int(m.group(1))
 
@@ -147,33 +216,63 @@ def test_foxglove_client_sees_every_channel_and_it_agrees_with_the_rpcs(foxglove
     assert moved > 0.1, "the arm should have moved during the grab"
     assert joint_msgs[0]["message"]["name"] == ["base_yaw", "shoulder", "elbow", "wrist_roll", "gripper"]
 
-    # /tf: every link frame where ComputeFk puts it for the same read (same stamp).
+    # /tf: the URDF's tree at the servos' angles. Every link of the URDF (GetRobotDescription,
+    # the same text as /robot_description) but its root has a transform from its URDF parent
+    # equal to the URDF's joint at the read's angles (the mimic finger included); composed to
+    # base, every link frame is where ComputeFk puts it for the same read (same stamp), and the
+    # finger centres are the read's jaw opening apart, the gripper centre between them.
     model = c.model()
+    description = c.robot_description()
+    published = reader.messages("/robot_description")
+    assert published and published[-1]["message"]["data"] == description.urdf
+    urdf = UrdfTree(description.urdf, list(description.joint_names))
 
     def jaw_opening(gripper_rad):  # seed Fig. 6: w = 2 (e + L sin phi)
         return 2 * (model.pivot_offset_m + model.finger_length_m * math.sin(gripper_rad))
     tf_by_stamp = {int(m["timestamp_ns"]): m["message"] for m in by_topic["/tf"]}
     checked = 0
-    for m in joint_msgs[:: max(1, len(joint_msgs) // 25)]:
+    gripper_angles = set()
+    for m in joint_msgs[:: max(1, len(joint_msgs) // 40)]:
         tf = tf_by_stamp.get(int(m["timestamp_ns"]))
         if tf is None:
             continue
         q = m["message"]["position"]
+        frames = {f["child_frame_id"]: f for f in tf["transforms"]}
+        assert len(frames) == len(tf["transforms"]), "a frame published twice"
+        assert set(urdf.parent) | {"tool"} == set(frames), (set(urdf.parent), set(frames))
+        poses = {}
+        for child, f in frames.items():
+            assert f["parent_frame_id"] == urdf.parent.get(child, "gripper"), (child, f)
+            poses[child] = (f["parent_frame_id"], transform_of(f))
+            if child in urdf.parent:
+                diff = np.abs(poses[child][1] - urdf.joint_transform(child, q)).max()
+                assert diff < 1e-9, (child, q, diff)
+
+        def in_base(frame):
+            pose = np.eye(4)
+            while frame != "base":
+                parent, t = poses[frame]
+                pose, frame = t @ pose, parent
+            return pose
         w = jaw_opening(q[4])
         jaw_ok = model.min_jaw_opening_m <= w <= model.max_jaw_opening_m
         fk = c.fk(q[:4], jaw_opening_m=min(max(w, model.min_jaw_opening_m), model.max_jaw_opening_m))
-        frames = {f["child_frame_id"]: f for f in tf["transforms"]}
-        assert {"turntable", "upper_arm", "forearm", "gripper", "tool", "lidar"} <= set(frames)
         for link in fk.frames:
             if link.name == "tool" and not jaw_ok:
                 continue  # the read is outside the jaw range FK accepts
-            t, r = frames[link.name]["translation"], frames[link.name]["rotation"]
+            got = in_base(link.name)
             p, o = link.pose.position, link.pose.orientation
-            assert math.dist((t["x"], t["y"], t["z"]), (p.x_m, p.y_m, p.z_m)) < 1e-9, (link.name, q)
-            dot = r["x"] * o.x + r["y"] * o.y + r["z"] * o.z + r["w"] * o.w
-            assert abs(abs(dot) - 1) < 1e-9, (link.name, q)
+            assert np.linalg.norm(got[:3, 3] - [p.x_m, p.y_m, p.z_m]) < 1e-9, (link.name, q)
+            assert np.abs(got[:3, :3] - rotation(o.x, o.y, o.z, o.w)).max() < 1e-9, (link.name, q)
+        left, right = in_base("left_finger_center")[:3, 3], in_base("right_finger_center")[:3, 3]
+        assert abs(np.linalg.norm(left - right) - abs(w)) < 1e-9, (q, np.linalg.norm(left - right), w)
+        if jaw_ok:
+            g = fk.gripper_center
+            assert np.linalg.norm((left + right) / 2 - [g.x_m, g.y_m, g.z_m]) < 1e-9, q
+        gripper_angles.add(round(q[4], 3))
         checked += 1
     assert checked >= 10, checked
+    assert len(gripper_angles) >= 2, "the jaw should have moved during the grab"
 
     # /scan: the LIDAR's 1081 rays over 270 degrees in its own frame.
     scan = by_topic["/scan"][-1]["message"]
@@ -242,3 +341,55 @@ def test_foxglove_needs_the_token_when_one_is_set(tmp_path):
         code, log = s.stop()
     assert code == 0, log[-2000:]
     assert token not in log  # never logged
+
+
+def test_foxglove_over_tls_needs_the_certificate_and_the_token(tmp_path):
+    """wss:// with the gRPC server's certificate and token: a client that trusts the CA and
+    sends the token gets the stream; without the token the upgrade gets 401 inside TLS; a
+    plaintext client and one that does not trust the CA get nothing."""
+    ca = str(make_ca(tmp_path, "ca"))
+    cert, key = make_cert(tmp_path, "server", "ca", san="DNS:localhost,IP:127.0.0.1")
+    token = "foxglove-tls-token-0123456789"
+    token_file = tmp_path / "token"
+    token_file.write_text(token + "\n")
+    token_file.chmod(0o600)
+    s = SimServer("--foxglove", "127.0.0.1:0", "--tls-cert", cert, "--tls-key", key,
+                  "--auth-token-file", str(token_file), client_options=dict(tls_ca=ca))
+    try:
+        assert re.search(r"foxglove on wss://127\.0\.0\.1:\d+ \(token required\)",
+                         s._stderr_text()), s._stderr_text()[-2000:]
+        wss = f"wss://127.0.0.1:{foxglove_port(s)}"
+        accepted = FoxgloveReader(wss, token, ca=ca)  # Authorization: Bearer, over TLS
+        accepted.wait_for(lambda: accepted.messages("/joint_states")
+                          and accepted.messages("/robot_description"), 30,
+                          "/joint_states and /robot_description over wss")
+        with ArmPlannerClient(s.address, timeout_s=10.0, token=token, tls_ca=ca) as c:
+            urdf = c.robot_description().urdf
+        assert accepted.messages("/robot_description")[-1]["message"]["data"] == urdf
+        assert not [e for e in accepted.snapshot() if e["event"] == "invalid"]
+        code, err = accepted.close()
+        assert code == 0, err
+
+        by_query = FoxgloveReader(f"{wss}/?token={token}", ca=ca)
+        by_query.wait_for(lambda: any(e["event"] == "serverInfo" for e in by_query.snapshot()),
+                          20, "serverInfo with the token as a query parameter")
+        by_query.close()
+
+        def refused(reader, what):
+            reader.wait_for(lambda: any(e["event"] in ("error", "close")
+                                        for e in reader.snapshot()), 20, what)
+            events = reader.snapshot()
+            reader.close()
+            assert not any(e["event"] in ("serverInfo", "message") for e in events), events
+            return " ".join(e.get("error", "") for e in events if e["event"] == "error")
+
+        no_token = refused(FoxgloveReader(wss, ca=ca), "the refusal without a token")
+        assert "401" in no_token, no_token
+        refused(FoxgloveReader(wss.replace("wss://", "ws://"), token), "plaintext refused")
+        untrusted = refused(FoxgloveReader(wss, token), "an untrusted certificate refused")
+        assert "certificate" in untrusted, untrusted
+    finally:
+        code, log = s.stop()
+    assert code == 0, log[-2000:]
+    assert token not in log  # never logged
+

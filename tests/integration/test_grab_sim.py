@@ -23,8 +23,9 @@ class SimServer(Server):
     """Server with --sim; its log goes to a file (a grab logs every transition, and a full pipe
     would block the server)."""
 
-    def __init__(self, *extra_args):
-        self.client_options = {}
+    def __init__(self, *extra_args, client_options=None):
+        """client_options: ArmPlannerClient keywords the readiness check needs (TLS)."""
+        self.client_options = client_options or {}
         self.log = tempfile.NamedTemporaryFile("w+", prefix="armplan_sim_", suffix=".log")
         import subprocess
         from conftest import CONFIG, SERVER_BIN

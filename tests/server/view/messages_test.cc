@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "planner/model/urdf.h"
 #include "server/view/channels.h"
 #include "tests/planner/test_model.h"
 
@@ -23,9 +25,22 @@ Eigen::Quaterniond Quat(const json& j) {
   return {j["w"].get<double>(), j["x"].get<double>(), j["y"].get<double>(), j["z"].get<double>()};
 }
 
-TEST(ViewMessagesTest, FrameTransformsCarryEveryLinkAtTheGivenJoints) {
+// /tf is the URDF's tree: every link of the URDF (but its root) once, in its URDF parent; composed
+// to "base" the arm links are ArmKinematics' frames and the finger centres are the jaw opening
+// apart with the gripper centre ("tool") between them.
+TEST(ViewMessagesTest, FrameTransformsCarryEveryUrdfLinkAtTheGivenJoints) {
   const ArmModel model = testing::ReferenceModel();
   const kinematics::ArmKinematics kin(model);
+  // The URDF's links and their parents, read from the generated XML.
+  const std::string urdf = ArmModelToUrdf(model);
+  std::map<std::string, std::string> urdf_parent;
+  for (std::size_t at = urdf.find("<parent link=\""); at != std::string::npos;
+       at = urdf.find("<parent link=\"", at + 1)) {
+    const std::size_t p0 = at + 14, p1 = urdf.find('"', p0);
+    const std::size_t c0 = urdf.find("<child link=\"", p1) + 13, c1 = urdf.find('"', c0);
+    urdf_parent[urdf.substr(c0, c1 - c0)] = urdf.substr(p0, p1 - p0);
+  }
+  ASSERT_EQ(urdf_parent.size(), 10u);  // 11 links, the root "vehicle" without a parent
   std::mt19937 rng(18);
   for (int trial = 0; trial < 200; ++trial) {
     JointVector q{};
@@ -35,24 +50,48 @@ TEST(ViewMessagesTest, FrameTransformsCarryEveryLinkAtTheGivenJoints) {
     }
     const std::uint64_t t = 1700000000123456789ull;
     const json msg = json::parse(FrameTransformsJson(ArmFrames(kin, q), t));
-    ASSERT_EQ(msg["transforms"].size(), 6u);  // five links and the LIDAR
-    const double reach = model.GripperReachFromGripperAngle(q[4]);
-    const Eigen::Vector3d centre = kin.GripperCenter({q[0], q[1], q[2], q[3]}, reach);
-    bool saw_tool = false;
+    std::map<std::string, std::pair<std::string, Eigen::Isometry3d>> tf;
     for (const json& f : msg["transforms"]) {
-      EXPECT_EQ(f["parent_frame_id"], kBaseFrame);
       EXPECT_EQ(f["timestamp"]["sec"], 1700000000u);
       EXPECT_EQ(f["timestamp"]["nsec"], 123456789u);
       EXPECT_NEAR(Quat(f["rotation"]).norm(), 1.0, 1e-12);
-      if (f["child_frame_id"] == "tool") {
-        saw_tool = true;
-        EXPECT_LT((Vec(f["translation"]) - centre).norm(), 1e-9);
-      }
-      if (f["child_frame_id"] == "lidar") {
-        EXPECT_NEAR(f["translation"]["z"].get<double>(), model.lidar_mount.z_m, 1e-12);
-      }
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+      pose.linear() = Quat(f["rotation"]).normalized().toRotationMatrix();
+      pose.translation() = Vec(f["translation"]);
+      const std::string child = f["child_frame_id"];
+      EXPECT_FALSE(tf.contains(child)) << child << " twice";
+      tf[child] = {f["parent_frame_id"].get<std::string>(), pose};
     }
-    EXPECT_TRUE(saw_tool);
+    ASSERT_EQ(tf.size(), urdf_parent.size() + 1);  // and "tool"
+    for (const auto& [child, parent] : urdf_parent) {
+      ASSERT_TRUE(tf.contains(child)) << child;
+      EXPECT_EQ(tf[child].first, parent) << child;
+    }
+    EXPECT_EQ(tf["tool"].first, "gripper");
+    // Composed to "base".
+    auto in_base = [&](std::string frame) {
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+      while (frame != kBaseFrame) {
+        pose = tf.at(frame).second * pose;
+        frame = tf.at(frame).first;
+      }
+      return pose;
+    };
+    const double reach = model.GripperReachFromGripperAngle(q[4]);
+    const kinematics::LinkFrames fk = kin.Frames({q[0], q[1], q[2], q[3]}, reach);
+    const std::pair<const char*, const Eigen::Isometry3d*> links[] = {
+        {"turntable", &fk.turntable}, {"upper_arm", &fk.upper_arm}, {"forearm", &fk.forearm},
+        {"gripper", &fk.gripper},     {"tool", &fk.tool}};
+    for (const auto& [frame, expected] : links) {
+      const Eigen::Isometry3d got = in_base(frame);
+      EXPECT_LT((got.translation() - expected->translation()).norm(), 1e-12) << frame;
+      EXPECT_LT((got.linear() - expected->linear()).norm(), 1e-12) << frame;
+    }
+    const Eigen::Vector3d left = in_base("left_finger_center").translation(),
+                          right = in_base("right_finger_center").translation();
+    EXPECT_NEAR((left - right).norm(), model.JawOpeningFromGripperAngle(q[4]), 1e-12);
+    EXPECT_LT((0.5 * (left + right) - fk.tool.translation()).norm(), 1e-12);
+    EXPECT_NEAR(in_base("lidar").translation().z(), model.lidar_mount.z_m, 1e-12);
   }
 }
 
