@@ -116,6 +116,10 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   grpc::ServerUnaryReactor* GetRobotDescription(grpc::CallbackServerContext* ctx,
                                                 const v1::GetRobotDescriptionRequest* request,
                                                 v1::RobotDescription* response) override;
+  // The telemetry stream's counters (view_rpcs.cc).
+  grpc::ServerUnaryReactor* GetViewStats(grpc::CallbackServerContext* ctx,
+                                         const v1::GetViewStatsRequest* request,
+                                         v1::ViewStats* response) override;
 
   grpc::ServerUnaryReactor* GetArmModel(grpc::CallbackServerContext* ctx,
                                         const v1::GetArmModelRequest* request,
@@ -232,6 +236,7 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
   std::shared_ptr<MotionDevices> motion_;  // null without --servo-port
   std::shared_ptr<SimControl> sim_;        // null unless --sim
   std::shared_ptr<record::FlightRecorder> recorder_;  // the Record RPC's
+  std::shared_ptr<view::Hub> hub_;  // null: no telemetry
   // Last: destroyed first. Shared with the grab controller's observer (view_rpcs.cc).
   std::shared_ptr<view::ArmPublisher> publisher_;  // null: no telemetry
 };

@@ -4,11 +4,14 @@ foxglove_client.mjs subscribes to every channel and checks each message against 
 JSON Schema; this test judges what it received against WatchState, ComputeFk, the Grab stream
 and GetSimTruth while the arm grabs the default scene's cylinder.
 """
+import base64
 import json
 import math
 import os
 import pathlib
 import re
+import socket
+import struct
 import subprocess
 import threading
 import time
@@ -393,3 +396,118 @@ def test_foxglove_over_tls_needs_the_certificate_and_the_token(tmp_path):
     assert code == 0, log[-2000:]
     assert token not in log  # never logged
 
+
+class SilentClient:
+    """A Foxglove client that subscribes to every channel and then never reads: a raw
+    WebSocket (RFC 6455) on a socket with a small receive buffer."""
+
+    def __init__(self, port):
+        self.sock = socket.socket()
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        self.sock.settimeout(20)
+        self.sock.connect(("127.0.0.1", port))
+        self.local = "%s:%d" % self.sock.getsockname()
+        self.buf = b""
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                           f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                           "Sec-WebSocket-Version: 13\r\n"
+                           "Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n").encode())
+        while b"\r\n\r\n" not in self.buf:
+            self._recv()
+        head, self.buf = self.buf.split(b"\r\n\r\n", 1)
+        assert b" 101 " in head.split(b"\r\n")[0], head
+        while True:
+            op = json.loads(self._text_frame())
+            if op["op"] == "advertise":
+                break
+        subs = [{"id": i, "channelId": ch["id"]} for i, ch in enumerate(op["channels"])]
+        self._send(json.dumps({"op": "subscribe", "subscriptions": subs}).encode())
+        self.channels = len(subs)
+
+    def _recv(self):
+        chunk = self.sock.recv(65536)
+        assert chunk, "the server closed the connection"
+        self.buf += chunk
+
+    def _take(self, n):
+        while len(self.buf) < n:
+            self._recv()
+        out, self.buf = self.buf[:n], self.buf[n:]
+        return out
+
+    def _text_frame(self):
+        while True:
+            b0, b1 = self._take(2)
+            n = b1 & 0x7F
+            if n == 126:
+                n = struct.unpack(">H", self._take(2))[0]
+            elif n == 127:
+                n = struct.unpack(">Q", self._take(8))[0]
+            payload = self._take(n)
+            if b0 & 0x0F == 1:
+                return payload.decode()
+
+    def _send(self, payload):
+        n = len(payload)
+        head = bytes([0x81]) + (bytes([0x80 | n]) if n < 126 else
+                                bytes([0x80 | 126]) + struct.pack(">H", n))
+        mask = os.urandom(4)
+        self.sock.sendall(head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+
+    def close(self):
+        self.sock.close()
+
+
+def test_a_client_that_never_reads_loses_messages_and_grpc_reports_them():
+    """A Foxglove client that stops reading: its queue overflows and drops (counted per client
+    in GetViewStats, in the server's log), while the control loop runs a whole grab."""
+    s = SimServer("--foxglove", "127.0.0.1:0")
+    try:
+        with ArmPlannerClient(s.address, timeout_s=20.0) as c:
+            before = c.view_stats()
+            assert before.enabled and before.channels >= 8, before
+            assert before.dropped_total == 0, before
+            silent = SilentClient(foxglove_port(s))
+            name = f"foxglove {silent.local}"
+
+            def mine():
+                stats = c.view_stats()
+                return stats, next((x for x in stats.subscribers if x.name == name), None)
+            deadline = time.monotonic() + 20
+            while mine()[1] is None:
+                assert time.monotonic() < deadline, (name, c.view_stats())
+                time.sleep(0.05)
+            # Live scans (each a /scan and a /targets message) on top of the idle stream, until
+            # the socket, the send buffer and the queue behind them are full.
+            deadline = time.monotonic() + 300
+            while mine()[1].dropped == 0:
+                assert time.monotonic() < deadline, f"no drop yet: {mine()}"
+                c.detect()
+            full = mine()[1]
+            assert full.queued <= 1024, full
+
+            # The control loop does not wait for the client: a grab runs to SUCCEEDED, every
+            # cycle's read published into the full queue, and the drops go on.
+            c.home()
+            events = run_grab(c, nearest=True, place_m=PLACE)
+            assert events[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED, events[-1].message
+            stats, after = mine()
+            assert after.dropped > full.dropped, (full, after)
+            assert after.queued <= 1024, after
+            assert stats.dropped_total >= after.dropped, stats
+
+            silent.close()
+            deadline = time.monotonic() + 20
+            while mine()[1] is not None:
+                assert time.monotonic() < deadline, "the closed client is still listed"
+                time.sleep(0.05)
+            assert c.view_stats().dropped_total >= after.dropped  # a gone client's drops count
+    finally:
+        code, log = s.stop()
+    assert code == 0, log[-2000:]
+    assert re.search(rf"foxglove: client {re.escape(silent.local)}: \d+ messages dropped for "
+                     r"this client so far", log), log[-3000:]
+    m = re.search(rf"foxglove: client {re.escape(silent.local)} disconnected: \d+ messages sent, "
+                  r"(\d+) dropped", log)
+    assert m and int(m.group(1)) >= after.dropped, log[-3000:]

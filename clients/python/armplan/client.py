@@ -404,6 +404,11 @@ class ArmPlannerClient(MotionMixin, SimMixin):
                                              timeout=self.timeout_s)
 
     @_wrap
+    def view_stats(self) -> pb.ViewStats:
+        """The telemetry stream's consumers and what each lost to a full queue (docs/VIEW.md)."""
+        return self._rpc.GetViewStats(pb.GetViewStatsRequest(), timeout=self.timeout_s)
+
+    @_wrap
     def fk(self, joints_rad: Iterable[float],
            jaw_opening_m: float | None = None) -> pb.ComputeFkResponse:
         req = pb.ComputeFkRequest(joints_rad=list(joints_rad))
