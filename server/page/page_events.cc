@@ -1,5 +1,5 @@
 // The page's telemetry: GET /api/events streams the hub's channels the page draws as
-// Server-Sent Events, one `data: {"topic", "timestamp_ns", "message"}` per hub message.
+// Server-Sent Events, one `data: {"topic", "timestamp_ns", "sent_ns", "message"}` per hub message.
 #include <chrono>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -87,8 +87,11 @@ void PageServer::Impl::RegisterEvents() {
               for (char& c : payload) {
                 if (c == '\n' || c == '\r') c = ' ';
               }
+              // sent_ns: when this event was written, so that a page can tell the server's
+              // queueing (timestamp_ns to sent_ns) from the network and itself.
               out = "data: {\"topic\":" + nlohmann::json(topic->second).dump() +
                     ",\"timestamp_ns\":" + std::to_string(m.timestamp_ns) +
+                    ",\"sent_ns\":" + std::to_string(view::NowNs()) +
                     ",\"message\":" + payload + "}\n\n";
             }
             if (!sink.write(out.data(), out.size())) break;

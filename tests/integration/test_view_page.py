@@ -131,7 +131,7 @@ def test_the_page_follows_watchstate_and_its_grab_button_succeeds():
     try:
         watch = WatchRecorder(server.address)
         options = {"url": server.page_url, "screenshot": str(screenshot), "place": PLACE,
-                   "timeout_s": 240}
+                   "timeout_s": 240, "trace": os.environ.get("ARMPLAN_VIEW_TRACE")}
         r = subprocess.run(["node", str(ROOT / "tests" / "integration" / "view_page.cjs"),
                             json.dumps(options)], capture_output=True, text=True, timeout=400,
                            env={**os.environ, "NODE_PATH": str(NODE_MODULES)})
@@ -141,7 +141,9 @@ def test_the_page_follows_watchstate_and_its_grab_button_succeeds():
         assert r.returncode == 0 and "error" not in report, (report.get("error"), r.stderr)
         if os.environ.get("ARMPLAN_VIEW_DUMP"):
             pathlib.Path(os.environ["ARMPLAN_VIEW_DUMP"]).write_text(
-                json.dumps({"page": report["samples"], "watch": watch.samples}))
+                json.dumps({"page": report["samples"], "watch": watch.samples,
+                            "timing": report.get("timing"), "long_tasks": report.get("long_tasks"),
+                            "software_webgl": report.get("software_webgl")}))
 
         assert report["console_errors"] == [] and report["page_errors"] == [], report
         # Chromium now and then reports a fetch stream it delivered to the end as ERR_ABORTED;
@@ -172,14 +174,29 @@ def test_the_page_follows_watchstate_and_its_grab_button_succeeds():
         assert truth.unsafe_commands == 0
 
         tick_rad = model.servo_range_rad / (model.servo_max_ticks - model.servo_min_ticks)
-        assert_page_follows_watchstate(report["samples"], watch.samples, tick_rad)
+        assert_page_follows_watchstate(report["samples"], watch.samples, tick_rad,
+                                       report["timing"], report["long_tasks"])
     finally:
         code, log = server.stop()
     assert code == 0, log[-2000:]
 
 
-def assert_page_follows_watchstate(page_samples, watch_samples, tick_rad):
-    """All but 1 % of the page samples (taken at t on the page's clock) show joints WatchState reported
+def where_the_time_went(timing, long_tasks, i, t_ms, previous_ms):
+    """For a late page sample: how old its read was at each step, from the page's jointTiming
+    (read and sent by the server, received by the page, set on the arm), how long the page's
+    10 ms sampler had not run, and the page's long tasks (main thread busy or waiting > 50 ms)
+    in that time."""
+    read, sent, received, shown, render_at, render_ms = timing[i]
+    busy = [f"{d:.0f} ms" for start, d in long_tasks if previous_ms - 50 <= start <= t_ms]
+    return (f"sampler gap {t_ms - previous_ms:.0f} ms (long tasks: {', '.join(busy) or 'none'}); "
+            f"read {t_ms - read:.0f} ms before the sample: server queue {sent - read:.0f} ms, "
+            f"network {received - sent:.0f} ms, page {shown - received:.0f} ms, shown for "
+            f"{t_ms - shown:.0f} ms; last frame drawn {t_ms - render_at:.0f} ms before "
+            f"in {render_ms:.0f} ms")
+
+
+def assert_page_follows_watchstate(page_samples, watch_samples, tick_rad, timing, long_tasks):
+    """Every page sample (taken at t on the page's clock) shows joints WatchState reported
     for a moment in [t - 100 ms, t + 40 ms]: inside the range of those samples, give or take one
     servo tick (the two may show different reads of a joint that the quantisation flips between).
 
@@ -194,7 +211,7 @@ def assert_page_follows_watchstate(page_samples, watch_samples, tick_rad):
     times = [tw for tw, _ in watch]
     moving = 0
     late = []
-    for t_ms, *q_page in page_samples:
+    for n, (t_ms, *q_page) in enumerate(page_samples):
         t = t_ms / 1000.0
         lo_t, hi_t = t - FOLLOW_WINDOW_S, t + WATCH_STAMP_S
         i, k = bisect.bisect_left(times, lo_t), bisect.bisect_right(times, hi_t)
@@ -216,16 +233,17 @@ def assert_page_follows_watchstate(page_samples, watch_samples, tick_rad):
                 late.append(
                     f"joint {j} at {t:.3f}: the page shows {v:.5f} rad, WatchState showed "
                     f"[{lo:.5f}, {hi:.5f}] rad from {FOLLOW_WINDOW_S * 1000:.0f} ms before to "
-                    f"{WATCH_STAMP_S * 1000:.0f} ms after")
+                    f"{WATCH_STAMP_S * 1000:.0f} ms after"
+                    + (f"; {where_the_time_went(timing, long_tasks, n, t_ms, page_samples[n - 1][0])}"
+                       if n else ""))
         if spread > 0.01:
             moving += 1
     assert moving >= 20, f"only {moving} page samples while the arm moved"
-    # Known open (issue 18): 1-2 samples in ~650 lag 100-330 ms (at a motion's start, or the
-    # gripper's closing) on 2 cores busy with the twin and the browser. Those are printed; more
-    # than 1 % of the samples late fails.
+    # A late sample says where its read spent the time (server queue, network, page, the page's
+    # main thread); in headless Chromium the stalls were the software GL (docs/VIEW.md).
     print(f"page samples outside WatchState's last {FOLLOW_WINDOW_S * 1000:.0f} ms: "
           f"{len(late)} of {len(page_samples)}", *late, sep="\n")
-    assert len(late) <= len(page_samples) // 100, late
+    assert not late, late
 
 
 def test_routes_and_the_token_rules_over_plain_http(tmp_path):

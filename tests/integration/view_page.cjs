@@ -46,12 +46,30 @@ async function main() {
     }, { timeout: 120000 });
     report.home_message = await page.$eval('#message', (e) => e.textContent);
 
+    // A Chromium trace of the grab, for looking into the page's stalls (options.trace: a path).
+    if (options.trace) {
+      await page.tracing.start({path: options.trace,
+                                categories: ['devtools.timeline', 'v8', 'blink', 'toplevel',
+                                             'disabled-by-default-devtools.timeline']});
+    }
     // The page's own sampler: what the arm model holds, and when (the page's clock).
     await page.evaluate(() => {
       window.__samples = [];
+      window.__timing = [];
+      // Main-thread tasks over 50 ms (Long Tasks API): a stall of the sampler without one is
+      // the renderer process not getting the CPU, not the page's own work.
+      window.__long = [];
+      new PerformanceObserver((list) => {
+        for (const e of list.getEntries()) {
+          window.__long.push([performance.timeOrigin + e.startTime, e.duration]);
+        }
+      }).observe({type: 'longtask'});
+
       window.__sampler = setInterval(() => {
         const v = window.armplanView;
         window.__samples.push([Date.now(), ...v.jointAnglesRad]);
+        // Where the shown read has been: read, sent, received, set; the last frame drawn.
+        window.__timing.push([...v.jointTiming, v.jointStampMs, v.renderAtMs, v.renderMs]);
       }, 10);
     });
     const [x, y, z] = options.place;
@@ -67,7 +85,11 @@ async function main() {
     await page.waitForFunction(() => window.armplanView.grabOutcome !== null,
                                { timeout: options.timeout_s * 1000 });
     await page.evaluate(() => clearInterval(window.__sampler));
+    if (options.trace) await page.tracing.stop();
     report.samples = await page.evaluate(() => window.__samples);
+    report.timing = await page.evaluate(() => window.__timing);
+    report.long_tasks = await page.evaluate(() => window.__long);
+    report.software_webgl = await page.evaluate(() => window.armplanView.softwareWebGl);
     report.grab_events = await page.evaluate(() => window.armplanView.grabEvents);
     report.outcome = await page.evaluate(() => window.armplanView.grabOutcome);
     await page.waitForFunction(() => window.armplanView.grabStreamEnded, { timeout: 30000 });

@@ -3,7 +3,9 @@
 // own gRPC API (/api/home, /api/grab, /api/place, /api/stop). docs/VIEW.md describes it.
 //
 // window.armplanView exposes what the page shows, for tests: jointNames, jointAnglesRad (the
-// rendered angles, API order), jointStampMs (Date.now() when they were set), grabEvents,
+// rendered angles, API order), jointStampMs (Date.now() when they were set), jointTiming (the
+// read behind them: [read by the server, sent by the server, received here] as Date.now() ms),
+// renderAtMs and renderMs (the last frame's start and duration), softwareWebGl, grabEvents,
 // grabOutcome, ready.
 import * as THREE from 'three';
 import {OrbitControls} from 'three/examples/jsm/controls/OrbitControls.js';
@@ -14,6 +16,9 @@ const view = (window.armplanView = {
   jointNames: [],
   jointAnglesRad: [],
   jointStampMs: 0,
+  jointTiming: [0, 0, 0],
+  renderAtMs: 0,
+  renderMs: 0,
   grabEvents: [],
   grabOutcome: null,
   messages: 0,
@@ -29,8 +34,27 @@ scene.background = new THREE.Color(0x16181c);
 const camera = new THREE.PerspectiveCamera(45, 1, 0.01, 20);
 camera.up.set(0, 0, 1);
 camera.position.set(0.7, -0.8, 0.55);
-const renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
-renderer.setPixelRatio(window.devicePixelRatio);
+// WebGL drawn in software (SwiftShader or llvmpipe: a headless browser, a machine without a GPU)
+// takes its pixels from the same CPU as the live data: there, no multisampling (4x the pixel
+// work) and one pixel per CSS pixel. In headless Chromium on 2 busy cores, multisampled frames
+// kept the GPU process, and the page's main thread waiting on it, 60-140 ms at a grab's start.
+function softwareWebGl() {
+  try {
+    const gl = document.createElement('canvas').getContext('webgl2');
+    if (!gl) return false;
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER);
+    const lose = gl.getExtension('WEBGL_lose_context');
+    if (lose) lose.loseContext();
+    return /swiftshader|llvmpipe|softpipe|software/i.test(String(name));
+  } catch (e) {
+    return false;
+  }
+}
+view.softwareWebGl = softwareWebGl();
+const renderer =
+    new THREE.WebGLRenderer({antialias: !view.softwareWebGl, preserveDrawingBuffer: true});
+renderer.setPixelRatio(view.softwareWebGl ? 1 : window.devicePixelRatio);
 $('view').appendChild(renderer.domElement);
 const controls = new OrbitControls(camera, renderer.domElement);
 controls.target.set(0.08, 0, 0.08);
@@ -89,6 +113,7 @@ renderer.setAnimationLoop(() => {
   if (!dirty || now - lastRenderMs < 1000 / kMaxFps) return;
   dirty = false;
   lastRenderMs = now;
+  view.renderAtMs = Date.now();
   renderer.render(scene, camera);
   view.renderMs = performance.now() - now;
 });
@@ -272,7 +297,10 @@ function connectEvents() {
   const url = '/api/events' + (token ? `?token=${encodeURIComponent(token)}` : '');
   const source = new EventSource(url);
   source.onmessage = (ev) => {
+    const receivedMs = Date.now();
     const m = JSON.parse(ev.data);
+    if (m.topic === '/joint_states')
+      view.jointTiming = [m.timestamp_ns / 1e6, m.sent_ns / 1e6, receivedMs];
     onMessage(m.topic, m.message);
   };
   source.onopen = () => {
