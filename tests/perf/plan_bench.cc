@@ -239,6 +239,11 @@ void BM_PlanOneTarget(benchmark::State& state) {
 BENCHMARK(BM_PlanOneTarget)->Unit(benchmark::kMicrosecond);
 
 void Figures() {
+  // ARMPLAN_PLAN_ONLY=hard: the hard families alone (for tuning the planner on them).
+  if (const char* only = std::getenv("ARMPLAN_PLAN_ONLY"); only && std::string(only) == "hard") {
+    HardFigures();
+    return;
+  }
   std::unique_ptr<motion::MotionPlanner> planner = motion::MotionPlanner::Create(Model()).value();
   const int per_family = bench::Quick() ? 30 : 100;
   const int baseline_every = bench::Quick() ? 5 : 2;

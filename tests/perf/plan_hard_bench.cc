@@ -254,11 +254,24 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
       StatusOr<motion::JointTrajectory> t =
           motion::TimeParameterize(star.path_rad, limits, req.control_period_s);
       if (t.ok() && opt_ok) f->opt_rrtstar_ratio.push_back(o.trajectory.duration_s / t->duration_s);
+      if (t.ok() && std::getenv("ARMPLAN_PLAN_VERBOSE")) {
+        std::fprintf(stderr, "plan_bench: hard %s: RRT* 1 s: %.3f s, %.3f rad (ours %.3f rad)\n",
+                     p.family.c_str(), t->duration_s, PathLength(star.path_rad),
+                     r.stats.path_length_rad);
+      }
       if (t.ok() && ok) {
         f->rrtstar_ratio.push_back(r.trajectory.duration_s / t->duration_s);
         f->rrtstar_length_ratio.push_back(r.stats.path_length_rad / PathLength(star.path_rad));
       }
     }
+  }
+  if (std::getenv("ARMPLAN_PLAN_VERBOSE")) {
+    std::fprintf(stderr,
+                 "plan_bench: hard %s: ours %.0f us (search %.0f, simplify %.0f), fair %.0f us "
+                 "(solve %.0f); sampled %.3f s, returned %.3f s (%s, %.1f ms)\n",
+                 p.family.c_str(), us, r.stats.planning_s * 1e6, r.stats.simplify_s * 1e6,
+                 fair_us, fair.solve_s * 1e6, o.stats.sampled_duration_s, o.trajectory.duration_s,
+                 o.stats.optimizer_outcome.c_str(), o.stats.optimize_s * 1e3);
   }
   // The plot shows the first problem whose line collides, or a later one the optimiser improved.
   const bool replace =
