@@ -30,6 +30,8 @@ constexpr int kSamplesPerSegment = 4;
 constexpr std::array<double, 2> kSampleMarginsM = {0.003, 0.008};
 // Dense samples of the spline: about one per 0.01 rad, the time parameterisation's grid step.
 constexpr double kDenseStepRad = 0.01;
+// Share of the time budget kept for the dense re-check and timing of SLSQP's result.
+constexpr double kRecheckShare = 0.15;
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -418,26 +420,46 @@ OptimizedTrajectory OptimizeTrajectory(const ArmModel& model, const OptimizerInp
   const std::vector<ArmJoints> knots = Resample(in.path_rad, p.K);
   for (double margin : kSampleMarginsM) {
     p.margin_m = margin;
-    const double left_s = opt.time_budget_s - Seconds(t0, Clock::now());
+    // SLSQP gets the budget less a reserve for the dense re-check of what it returns.
+    const double left_s = opt.time_budget_s * (1 - kRecheckShare) - Seconds(t0, Clock::now());
+    if (left_s <= 0) {
+      if (out.outcome == OptimizerOutcome::kInCollision) return out;  // the first try's verdict
+      return Fail(OptimizerOutcome::kTimedOut,
+                  StrFormat("no time left of the %.4g s budget", opt.time_budget_s));
+    }
     std::vector<double> x;
-    const nlopt_result r = left_s > 0 ? Solve(&p, model, knots, left_s, &x) : NLOPT_MAXTIME_REACHED;
+    const nlopt_result r = Solve(&p, model, knots, left_s, &x);
     out = OptimizedTrajectory{};
     out.solve_s = Seconds(t0, Clock::now());
     out.evaluations = p.evaluations;
-    if (r == NLOPT_MAXTIME_REACHED) {
-      out.outcome = OptimizerOutcome::kTimedOut;
-      out.message = StrFormat("SLSQP ran out of its %.4g s budget after %d evaluations",
-                              opt.time_budget_s, p.evaluations);
-      return out;
-    }
-    if (r < 0) {
+    // At the time limit, or when SLSQP stops on an error (round-off, a singular subproblem),
+    // its point is the best it found, possibly infeasible: the dense re-check decides, as for a converged
+    // one, and the outcome says why when it does not pass.
+    const bool stopped = r == NLOPT_MAXTIME_REACHED || r < 0;
+    if (r == NLOPT_INVALID_ARGS || r == NLOPT_OUT_OF_MEMORY) {
       out.outcome = OptimizerOutcome::kSolverFailed;
       out.message = StrFormat("SLSQP stopped with NLopt code %d after %d evaluations",
                               static_cast<int>(r), p.evaluations);
       return out;
     }
     out = Validate(model, in, opt, Densify(p, x), std::move(out));
-    if (out.outcome != OptimizerOutcome::kInCollision) return out;
+    if (out.outcome == OptimizerOutcome::kImproved || !stopped) {
+      if (out.outcome != OptimizerOutcome::kInCollision) return out;
+      continue;
+    }
+    const std::string why = OptimizerOutcomeName(out.outcome) + std::string(": ") + out.message;
+    if (r == NLOPT_MAXTIME_REACHED) {
+      out.outcome = OptimizerOutcome::kTimedOut;
+      out.message = StrFormat("SLSQP ran out of its %.4g s budget after %d evaluations; its "
+                              "point then: %s",
+                              opt.time_budget_s, p.evaluations, why.c_str());
+    } else {
+      out.outcome = OptimizerOutcome::kSolverFailed;
+      out.message = StrFormat("SLSQP stopped with NLopt code %d after %d evaluations; its "
+                              "point then: %s",
+                              static_cast<int>(r), p.evaluations, why.c_str());
+    }
+    return out;
   }
   return out;
 }
