@@ -22,6 +22,11 @@ namespace {
 // RRT* finds exact goal states only through goal samples, which it draws from its own
 // (unseedable) RNG; this sampler draws them instead, from the seeded one.
 constexpr double kRrtStarGoalBias = 0.05;
+// RRTConnect's step [rad]: OMPL's default is 0.2 x the space's extent (1.8 rad here). On the
+// hard families (tests/perf/plan_hard_bench.cc, --quick, 48 problems) the search median was
+// 366 us at the default, 202 at 0.9, 173 at 0.7 and 180 at 0.5, forest's 789 / 651 / 762 /
+// 480: shorter steps fail less often far from the tree among posts and boards.
+constexpr double kRrtConnectRangeRad = 0.5;
 
 ArmJoints ToJoints(const ob::State* s) {
   const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
@@ -113,6 +118,7 @@ void MotionPlanner::Impl::SetUpOmpl() {
   goal_states->setThreshold(1e-9);
   pdef->setGoal(goal_states);
   rrt_connect = std::make_shared<og::RRTConnect>(si);
+  std::static_pointer_cast<og::RRTConnect>(rrt_connect)->setRange(kRrtConnectRangeRad);
   auto star = std::make_shared<og::RRTstar>(si);
   star->setGoalBias(0.0);
   rrt_star = star;

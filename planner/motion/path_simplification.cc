@@ -1,5 +1,6 @@
 // Path simplification after the search: greedy vertex reduction, seeded random shortcuts, then
-// B-spline smoothing by corner cutting. Every change is motion-checked, so the path stays valid.
+// B-spline smoothing by corner cutting. Every change is motion-checked, so the path stays valid;
+// the ends of every checked motion lie on the valid path already, so only its interior is.
 #include <algorithm>
 #include <random>
 #include <utility>
@@ -28,7 +29,7 @@ void MotionPlanner::Impl::ReduceVertices(std::vector<ArmJoints>* path,
   std::vector<ArmJoints>& p = *path;
   for (std::size_t i = 0; i + 2 < p.size() && Clock::now() < deadline; ++i) {
     for (std::size_t j = p.size() - 1; j > i + 1; --j) {
-      if (MotionValid(p[i], p[j])) {
+      if (InteriorValid(p[i], p[j])) {
         p.erase(p.begin() + i + 1, p.begin() + j);
         break;
       }
@@ -53,7 +54,7 @@ void MotionPlanner::Impl::Shortcut(std::vector<ArmJoints>* path, std::uint32_t s
     const ArmJoints qa = Lerp(p[i], p[i + 1], u(rng)), qb = Lerp(p[j], p[j + 1], u(rng));
     double old_len = JointDistance(qa, p[i + 1]) + JointDistance(p[j], qb);
     for (std::size_t k = i + 1; k < j; ++k) old_len += JointDistance(p[k], p[k + 1]);
-    if (JointDistance(qa, qb) >= old_len - 1e-6 || !MotionValid(qa, qb)) {
+    if (JointDistance(qa, qb) >= old_len - 1e-6 || !InteriorValid(qa, qb)) {
       ++failures;
       continue;
     }
@@ -77,7 +78,7 @@ void MotionPlanner::Impl::Smooth(std::vector<ArmJoints>* path, Clock::time_point
       const ArmJoints a = Lerp(p[i - 1], p[i], i == 1 ? 0.5 : 0.75);
       const ArmJoints b = Lerp(p[i], p[i + 1], i + 2 == p.size() ? 0.5 : 0.25);
       next.push_back(a);
-      if (!MotionValid(a, b)) next.push_back(p[i]);
+      if (!InteriorValid(a, b)) next.push_back(p[i]);
       next.push_back(b);
     }
     next.push_back(p.back());

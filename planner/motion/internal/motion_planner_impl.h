@@ -102,7 +102,12 @@ struct MotionPlanner::Impl {
   // b and every intermediate state, coarse to fine (bisection order) so that a blocked motion
   // is usually refuted after a few checks; a is assumed valid (OMPL's convention).
   bool MotionValid(const ArmJoints& a, const ArmJoints& b) const {
-    if (!world.IsValid(b)) return false;
+    return world.IsValid(b) && InteriorValid(a, b);
+  }
+
+  // The states strictly between a and b, coarse to fine: for motions whose both ends are known
+  // valid (the simplifier's, between points on validated segments).
+  bool InteriorValid(const ArmJoints& a, const ArmJoints& b) const {
     const int n = Steps(a, b);
     if (n < 2) return true;
     const unsigned top = std::bit_floor(static_cast<unsigned>(n - 1));
