@@ -68,22 +68,47 @@ void MotionPlanner::Impl::Shortcut(std::vector<ArmJoints>* path, std::uint32_t s
 }
 
 // Chaikin corner cutting: each pass replaces a corner by points a quarter of the way along its
-// two segments, so the path converges to the quadratic B-spline of its vertices. Only the new
-// cut needs a check (the rest lies on validated segments); a blocked cut keeps its corner.
+// two segments, so the path converges to the quadratic B-spline of its vertices. The passes
+// never move a point across a segment's midpoint, so each corner is smoothed on its own, from
+// the midpoint of the segment before it to the midpoint of the one after (the path's ends for
+// the first and last corner): the same cuts as passes over the whole path. A corner's three
+// passes are made unchecked and their polyline checked once (one pass's worth of checks
+// instead of three); when that fails they are redone checking each cut, a blocked cut keeping
+// its corner. Only new segments are checked (the first and last lie on the path).
 void MotionPlanner::Impl::Smooth(std::vector<ArmJoints>* path, Clock::time_point deadline) const {
-  std::vector<ArmJoints>& p = *path;
-  for (int pass = 0; pass < kSmoothingPasses && p.size() > 2 && Clock::now() < deadline; ++pass) {
-    std::vector<ArmJoints> next = {p.front()};
-    for (std::size_t i = 1; i + 1 < p.size(); ++i) {
-      const ArmJoints a = Lerp(p[i - 1], p[i], i == 1 ? 0.5 : 0.75);
-      const ArmJoints b = Lerp(p[i], p[i + 1], i + 2 == p.size() ? 0.5 : 0.25);
-      next.push_back(a);
-      if (!InteriorValid(a, b)) next.push_back(p[i]);
-      next.push_back(b);
+  const std::vector<ArmJoints>& p = *path;
+  if (p.size() < 3) return;
+  auto passes = [&](std::vector<ArmJoints> c, bool checked) {
+    for (int pass = 0; pass < kSmoothingPasses && c.size() > 2; ++pass) {
+      std::vector<ArmJoints> next = {c.front()};
+      next.reserve(2 * c.size());
+      for (std::size_t i = 1; i + 1 < c.size(); ++i) {
+        const ArmJoints a = Lerp(c[i - 1], c[i], i == 1 ? 0.5 : 0.75);
+        const ArmJoints b = Lerp(c[i], c[i + 1], i + 2 == c.size() ? 0.5 : 0.25);
+        next.push_back(a);
+        if (checked && !InteriorValid(a, b)) next.push_back(c[i]);
+        next.push_back(b);
+      }
+      next.push_back(c.back());
+      c = std::move(next);
     }
-    next.push_back(p.back());
-    p = std::move(next);
+    return c;
+  };
+  std::vector<ArmJoints> out = {p.front()};
+  out.reserve(p.size() * 12);
+  for (std::size_t i = 1; i + 1 < p.size(); ++i) {
+    const ArmJoints from = i == 1 ? p.front() : Lerp(p[i - 1], p[i], 0.5);
+    const ArmJoints to = i + 2 == p.size() ? p.back() : Lerp(p[i], p[i + 1], 0.5);
+    std::vector<ArmJoints> corner = {from, p[i], to};
+    if (Clock::now() < deadline) {
+      std::vector<ArmJoints> cut = passes(corner, false);
+      bool ok = true;
+      for (std::size_t k = 1; ok && k + 2 < cut.size(); ++k) ok = MotionValid(cut[k], cut[k + 1]);
+      corner = ok ? std::move(cut) : passes(corner, true);
+    }
+    out.insert(out.end(), corner.begin() + 1, corner.end());
   }
+  *path = std::move(out);
 }
 
 }  // namespace armplan::motion
