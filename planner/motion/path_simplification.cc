@@ -1,6 +1,6 @@
 // Path simplification after the search: greedy vertex reduction, seeded random shortcuts, then
 // B-spline smoothing by corner cutting. Every change is motion-checked, so the path stays valid;
-// the ends of every checked motion lie on the valid path already, so only its interior is.
+// vertex reduction checks only the interior of its motions (their ends are checked vertices).
 #include <algorithm>
 #include <random>
 #include <utility>
@@ -54,7 +54,7 @@ void MotionPlanner::Impl::Shortcut(std::vector<ArmJoints>* path, std::uint32_t s
     const ArmJoints qa = Lerp(p[i], p[i + 1], u(rng)), qb = Lerp(p[j], p[j + 1], u(rng));
     double old_len = JointDistance(qa, p[i + 1]) + JointDistance(p[j], qb);
     for (std::size_t k = i + 1; k < j; ++k) old_len += JointDistance(p[k], p[k + 1]);
-    if (JointDistance(qa, qb) >= old_len - 1e-6 || !InteriorValid(qa, qb)) {
+    if (JointDistance(qa, qb) >= old_len - 1e-6 || !MotionValid(qa, qb)) {
       ++failures;
       continue;
     }
@@ -86,7 +86,7 @@ void MotionPlanner::Impl::Smooth(std::vector<ArmJoints>* path, Clock::time_point
         const ArmJoints a = Lerp(c[i - 1], c[i], i == 1 ? 0.5 : 0.75);
         const ArmJoints b = Lerp(c[i], c[i + 1], i + 2 == c.size() ? 0.5 : 0.25);
         next.push_back(a);
-        if (checked && !InteriorValid(a, b)) next.push_back(c[i]);
+        if (checked && !MotionValid(a, b)) next.push_back(c[i]);
         next.push_back(b);
       }
       next.push_back(c.back());
