@@ -267,9 +267,10 @@ void RunProblem(motion::MotionPlanner& planner, testing::OmplReference& ref,
   }
   if (std::getenv("ARMPLAN_PLAN_VERBOSE")) {
     std::fprintf(stderr,
-                 "plan_bench: hard %s: ours %.0f us (search %.0f, simplify %.0f), fair %.0f us "
-                 "(solve %.0f); sampled %.3f s, returned %.3f s (%s, %.1f ms)\n",
+                 "plan_bench: hard %s: ours %.0f us (search %.0f, simplify %.0f, timing %.0f), "
+                 "fair %.0f us (solve %.0f); sampled %.3f s, returned %.3f s (%s, %.1f ms)\n",
                  p.family.c_str(), us, r.stats.planning_s * 1e6, r.stats.simplify_s * 1e6,
+                 r.stats.parameterize_s * 1e6,
                  fair_us, fair.solve_s * 1e6, o.stats.sampled_duration_s, o.trajectory.duration_s,
                  o.stats.optimizer_outcome.c_str(), o.stats.optimize_s * 1e3);
   }
