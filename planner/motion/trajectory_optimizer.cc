@@ -32,6 +32,11 @@ constexpr std::array<double, 2> kSampleMarginsM = {0.003, 0.008};
 constexpr double kDenseStepRad = 0.01;
 // Share of the time budget kept for the dense re-check and timing of SLSQP's result.
 constexpr double kRecheckShare = 0.15;
+// The re-check's step, as a share of the workspace resolution: the planner's own checks every
+// resolution keep the real arm clear (the padding covers what moves between them), but the
+// optimised path is held to its clearance on the padded bodies themselves, which a 1 cm step
+// let it graze between checks (-1 mm in the independent 2 mm re-check of one carry problem).
+constexpr double kRecheckStepShare = 0.25;
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -363,8 +368,8 @@ OptimizedTrajectory Validate(const ArmModel& model, const OptimizerInput& in,
   const collision::CollisionWorld& check = *in.check_world;
   const std::array<double, kNumArmJoints> lever = check.JointLeverArms_m();
   for (std::size_t k = 1; k < dense.size(); ++k) {
-    if (!DenseMotionValid(check, lever, model.collision.workspace_resolution_m, dense[k - 1],
-                          dense[k])) {
+    if (!DenseMotionValid(check, lever, kRecheckStepShare * model.collision.workspace_resolution_m,
+                          dense[k - 1], dense[k])) {
       return fail(OptimizerOutcome::kInCollision,
                   StrFormat("the optimised path between samples %zu and %zu comes closer than "
                             "%.4g m to a body",
