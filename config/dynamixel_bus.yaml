@@ -29,10 +29,19 @@ grab:                        # the executor's and the grab state machine's numbe
   target_association_m: 0.05             # a point target takes the cylinder detected this near
   target_reacquire_m: 0.15               # a track farther from the target is not it
   default_target_radius_m: 0.015         # a point target with nothing detected there
+  target_padding_sigmas: 2.0             # before the grip the target is an obstacle: radius + 2 sigma of its centre
+  max_target_padding_m: 0.01             # ... padded by no more than this
   target_top_z_m: 0.30                   # detected cylinders are obstacles up to this height
   held_object_height_m: 0.08             # the held cylinder in the planner's model
   held_object_padding_m: 0.002
   placed_min_radius_m: 0.002             # floor of the back-out's thinned copy of the placed cylinder
+  placed_obstacle_margin_m: 0.02         # after the release: the placed cylinder, radius + this, on the way to neutral
+  placement:                             # the looks after RELEASE that decide SUCCEEDED (docs/GRAB.md "Checking the placement")
+    scans: 3
+    place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + 3 sigma of the 3-look mean centre (4.5 mm at 10 mm noise)
+    search_radius_m: 0.08                # segments farther from the place point are something else
+    upright_extent_margin_m: 0.02        # a segment longer than 2 r + this is a cylinder lying in the plane
+    min_upright_fraction: 0.5            # upright in at least half the looks
   unconfigured_ground_z_m: -0.2          # obstacles' bottom when the arm config has no ground
   plan_time_budget_s: 1.0
   velocity_scaling: 0.5                  # of the configured joint limits

@@ -8,6 +8,7 @@ add_library(armplan_grab
   grab_target.cc
   grip.cc
   grip_tuning.cc
+  placement_check.cc
   arm_moves.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)

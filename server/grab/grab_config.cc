@@ -23,6 +23,15 @@ void ReadExecutorSection(dynamixel::ConfigSection& s, ExecutorOptions* o) {
   s.RejectUnknownKeys();
 }
 
+void ReadPlacementSection(dynamixel::ConfigSection& s, PlacementCheckOptions* o) {
+  s.Number("scans", 1, 40, o->scans);
+  s.Number("place_tolerance_m", 0.001, 0.2, o->place_tolerance_m);
+  s.Number("search_radius_m", 0.01, 0.5, o->search_radius_m);
+  s.Number("upright_extent_margin_m", 0.0, 0.2, o->upright_extent_margin_m);
+  s.Number("min_upright_fraction", 0.0, 1.0, o->min_upright_fraction);
+  s.RejectUnknownKeys();
+}
+
 }  // namespace
 
 void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
@@ -36,10 +45,15 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("target_association_m", 0.001, 0.5, o->target_association_m);
   s.Number("target_reacquire_m", 0.001, 1.0, o->target_reacquire_m);
   s.Number("default_target_radius_m", 0.001, 0.1, o->default_target_radius_m);
+  s.Number("target_padding_sigmas", 0.0, 10.0, o->target_padding_sigmas);
+  s.Number("max_target_padding_m", 0.0, 0.1, o->max_target_padding_m);
   s.Number("target_top_z_m", 0.0, 2.0, o->target_top_z_m);
   s.Number("held_object_height_m", 0.0, 1.0, o->held_object_height_m);
   s.Number("held_object_padding_m", 0.0, 0.05, o->held_object_padding_m);
   s.Number("placed_min_radius_m", 0.0, 0.05, o->placed_min_radius_m);
+  s.Number("placed_obstacle_margin_m", 0.0, 0.1, o->placed_obstacle_margin_m);
+  dynamixel::ConfigSection placement = s.Map("placement");
+  ReadPlacementSection(placement, &o->placement);
   s.Number("unconfigured_ground_z_m", -2.0, 0.0, o->unconfigured_ground_z_m);
   s.Number("plan_time_budget_s", 0.01, 60.0, o->plan_time_budget_s);
   s.Number("velocity_scaling", 0.01, 1.0, o->velocity_scaling);

@@ -49,6 +49,8 @@ const char* GrabOutcomeName(GrabOutcome outcome) {
     case GrabOutcome::kAborted: return "ABORTED";
     case GrabOutcome::kStopped: return "STOPPED";
     case GrabOutcome::kFaulted: return "FAULTED";
+    case GrabOutcome::kPlacedOffTarget: return "PLACED_OFF_TARGET";
+    case GrabOutcome::kDropped: return "DROPPED";
   }
   return "UNKNOWN";
 }
@@ -303,7 +305,14 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
                           run.joints_rad[kGripperJoint], gripper.min_rad, gripper.max_rad)));
   if (scene != nullptr) req.scene = *scene;
   req.goal = motion::PlanGoal::Joints(ArmPart(model_.neutral_rad));
-  const motion::PlanResult plan = planner_->Plan(req);
+  motion::PlanResult plan = planner_->Plan(req);
+  if (plan.code == motion::PlanCode::kStartStateInCollision && scene != nullptr) {
+    // The arm already touches the padded object (it was pushed, or the padding reaches the
+    // arm where it stopped): the object cannot be kept clear of, only the arm's envelope.
+    log_("to neutral: " + plan.message + "; planning without the object");
+    req.scene = collision::Scene{};
+    plan = planner_->Plan(req);
+  }
   if (plan.code != motion::PlanCode::kSuccess) {
     return Fault(run, "no_path_to_neutral",
                  std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message,

@@ -33,6 +33,7 @@
 #include "server/grab/clock.h"
 #include "server/grab/executor.h"
 #include "server/grab/gripper_command.h"
+#include "server/grab/placement_check.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
 
@@ -43,11 +44,16 @@ enum class GrabState { kNeutral = 0, kApproach, kGrip, kLift, kPlace, kRelease, 
 const char* GrabStateName(GrabState state);
 
 enum class GrabOutcome {
-  kSucceeded = 0,  //!< Placed, released and back at neutral.
+  kSucceeded = 0,  //!< Placed, released, seen upright at the place point, back at neutral.
   kMissed,         //!< Every grip closed on nothing; the arm went back to neutral.
   kAborted,        //!< No plan, or the target was lost or left the reach; back to neutral.
   kStopped,        //!< Stop: the arm holds (or is limp) where it was.
   kFaulted,        //!< A device fault: FAULT state, holding where the arm is.
+  //! Released, but the looks after the release saw it upright farther from the place point than
+  //! the placement tolerance; back at neutral.
+  kPlacedOffTarget,
+  //! Released, but nothing upright at the place point (fell, tipped, gone); back at neutral.
+  kDropped,
 };
 const char* GrabOutcomeName(GrabOutcome outcome);
 
@@ -120,6 +126,11 @@ struct GrabOptions {
   //! (3 x target_association_m) [m].
   double target_reacquire_m = 0.15;
   double default_target_radius_m = 0.015;
+  //! Until the jaws are around it the target is an obstacle of its measured radius plus this
+  //! many sigmas of its centre's uncertainty (the fused track's) ...
+  double target_padding_sigmas = 2.0;
+  //! ... but padded by no more than this (a fresh track's sigma is its first fit's) [m].
+  double max_target_padding_m = 0.01;
   double target_top_z_m = 0.30;  //!< Detected cylinders are obstacles up to this height [m].
   //! The held cylinder in the planner's model: this tall, padded by held_object_padding_m [m].
   double held_object_height_m = 0.08;
@@ -127,6 +138,11 @@ struct GrabOptions {
   //! The back-out's copy of the placed cylinder is thinner by half the jaw clearance, but never
   //! thinner than this [m].
   double placed_min_radius_m = 0.002;
+  //! After the release the placed cylinder is an obstacle of its measured radius plus this for
+  //! the way back to neutral (the radial back-out slides the open jaws off it first) [m].
+  double placed_obstacle_margin_m = 0.02;
+  //! The looks after the release that decide SUCCEEDED (placement_check.h).
+  PlacementCheckOptions placement;
   //! Obstacles start here when the arm model has no collision section (no ground) [m].
   double unconfigured_ground_z_m = -0.2;
   double plan_time_budget_s = 1.0;
@@ -287,7 +303,12 @@ class GrabController {
   Transition WaitForPlace(Run& run);
   Transition Release(Run& run);
   Transition ReturnToNeutral(Run& run);
+  // After the release: back out along the straight level radial line, the open jaws sliding off
+  // the placed cylinder (*retreated false when the line has no IK or leaves it: then BackOut).
+  Ending RadialRetreat(Run& run, bool* retreated);
   Ending BackOut(Run& run, const collision::Scene& placed, bool* backed_out);
+  // The looks after the release (options_.placement.scans), judged by JudgePlacement.
+  StatusOr<PlacementVerdict> CheckPlacement(Run& run);
 
   // grab_target.cc: perception, a fresh scan, detection and tracker update.
   StatusOr<perception::Detection> Look(Run& run);
@@ -296,7 +317,11 @@ class GrabController {
   void DropArmSegments(const JointVector& q, perception::Detection* d) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
-  collision::Scene BuildScene(const Run& run, int* grasp_index) const;
+  // The live scan's cylinders; the target's radius grows by target_padding_m (its uncertainty
+  // before the jaws are around it, TargetPadding).
+  collision::Scene BuildScene(const Run& run, int* grasp_index, double target_padding_m = 0) const;
+  // target_padding_sigmas x the target centre's sigma, capped at max_target_padding_m [m].
+  double TargetPadding(const Run& run) const;
   collision::CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,
                                              double radius_m) const;
 

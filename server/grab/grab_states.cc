@@ -2,7 +2,11 @@
 // named condition (docs/GRAB.md). GrabController::Grab runs them in a loop.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <vector>
 
+#include "planner/motion/time_parameterization.h"
+#include "planner/motion/trajectory_checks.h"
 #include "common/str_format.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
@@ -36,9 +40,34 @@ GrabController::Transition GrabController::Approach(Run& run) {
       return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
     }
   }
+  // Until the jaws are around it the target is an obstacle: its cylinder padded by its centre's
+  // uncertainty. The transfer to the pre-grasp keeps clear of that (nothing may touch it) ...
+  const double padding_m = TargetPadding(run);
+  motion::PlanRequest transfer = PlanFrom(run.joints_rad, run.jaw_opening_m);
+  transfer.goal = motion::PlanGoal::LevelGrasp(run.target_xy_m, options_.approach_distance_m);
+  int padded_index = -1;
+  transfer.scene = BuildScene(run, &padded_index, padding_m);
+  motion::PlanResult to_pre = planner_->Plan(transfer);
+  if (to_pre.code == motion::PlanCode::kStartStateInCollision && padding_m > 0) {
+    // Back at a pre-grasp after a miss or a re-plan, a target that came nearer may put the
+    // padding around the arm: the bare cylinder then, the arm already stands clear of it.
+    if (log_) log_("the start touches the padded target; planning around its bare cylinder");
+    transfer.scene = BuildScene(run, &padded_index, 0.0);
+    to_pre = planner_->Plan(transfer);
+  }
+  if (to_pre.code != motion::PlanCode::kSuccess) {
+    const std::string why = std::string(motion::PlanCodeName(to_pre.code)) + ": " +
+                            to_pre.message + StrFormat(" (target padded by %.1f mm)",
+                                                       1000 * padding_m);
+    return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
+                          "no plan to the target: " + why);
+  }
+  // ... and from the pre-grasp the straight, level, radial approach, where only the fingers may
+  // enter the target's measured cylinder, then the lift and the retreat holding it.
   motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
+  req.start_rad = to_pre.trajectory.points.back().positions_rad;
   int grasp_index = -1;
-  req.goal = motion::PlanGoal::LevelGrasp(run.target_xy_m, options_.approach_distance_m);
+  req.goal = transfer.goal;
   req.scene = BuildScene(run, &grasp_index);
   req.grasp_cylinder_index = grasp_index;
   req.append_approach = true;
@@ -53,7 +82,25 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
                           "no plan to the target: " + why);
   }
-  if (Ending end = Move(run, run.plan.trajectory, run.gripper_open_rad)) return *end;
+  // The approach plan starts at the transfer's pre-grasp; when it chose another branch's
+  // pre-grasp, the way there must keep clear of the padded target too.
+  const motion::JointTrajectory& hop = run.plan.trajectory;
+  if (hop.duration_s > 0) {
+    StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+    const motion::TrajectoryCheck c =
+        world.ok() && world->SetScene(transfer.scene, run.jaw_opening_m).ok()
+            ? motion::CheckTrajectory(model_, &*world, hop.points.front().positions_rad, hop)
+            : motion::TrajectoryCheck{};
+    if (!c.ok()) {
+      return AbortToNeutral(run, "no_plan_to_target", c.message, GrabOutcome::kAborted,
+                            "no plan to the target: the pre-grasp's branch change touches the "
+                            "padded target: " + c.message);
+    }
+  }
+  if (Ending end = Move(run, to_pre.trajectory, run.gripper_open_rad)) return *end;
+  if (hop.duration_s > 0) {
+    if (Ending end = Move(run, hop, run.gripper_open_rad)) return *end;
+  }
   const Eigen::Vector2d planned_xy = run.target_xy_m;
   bool lost = false;
   if (Status s = UpdateTarget(run, &lost); !s.ok()) {
@@ -182,27 +229,193 @@ GrabController::Transition GrabController::Release(Run& run) {
 }
 
 // NEUTRAL (the end of every grab that did not stop or fault): to the neutral pose, after a
-// release backing out of the placed cylinder first; the final event says how it went.
+// release backing out of the placed cylinder first and looking whether it stands at the place
+// point; the final event says how it went.
 GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
   if (!run.released) {  // an abort or a miss: run.result has its outcome already
-    if (Ending end = GoNeutral(run)) return *end;
+    // The target (padded) stays an obstacle: the jaws were never around it.
+    collision::Scene scene;
+    if (run.has_target) {
+      int index = -1;
+      scene = BuildScene(run, &index, TargetPadding(run));
+    }
+    if (Ending end = GoNeutral(run, run.has_target ? &scene : nullptr)) return *end;
     return {GrabState::kNeutral, "at_neutral", run.result.message, /*final=*/true,
             run.result.outcome};
   }
-  // Back out the way the jaws came in, then to neutral around the placed cylinder: a direct
-  // path to neutral swept the open jaws sideways through it and knocked it over (the twin).
+  // Back out along the radial line the open jaws slide off it by; then look; then to neutral
+  // around the placed cylinder (radius + margin): a direct path swept the open jaws sideways
+  // through it and knocked it over (the twin: released, pushed, tipped).
+  bool retreated = false;
+  if (Ending end = RadialRetreat(run, &retreated)) return *end;
   collision::Scene placed;
   placed.cylinders.push_back(TargetObstacle("target", run.place_m->head<2>(), run.target_radius_m));
-  bool backed_out = false;
-  if (Ending end = BackOut(run, placed, &backed_out)) return *end;
-  // Without the back-out (the jaws still touch the cylinder in the planner's model, so every
-  // plan from here starts in collision) the direct way is all there is.
+  bool backed_out = retreated;
+  if (!retreated) {
+    if (Ending end = BackOut(run, placed, &backed_out)) return *end;
+  }
+  GrabOutcome outcome = GrabOutcome::kSucceeded;
+  std::string placement = "placement not checked: no LIDAR";
+  Eigen::Vector2d placed_xy = run.place_m->head<2>();
+  bool look_again = false;
+  if (scans_ != nullptr) {
+    StatusOr<PlacementVerdict> v = CheckPlacement(run);
+    if (!v.ok()) return Fault(run, "lidar_unavailable", v.status().message(), run.joints_rad);
+    placement = v->message;
+    const char* condition = "placed_upright";
+    if (v->kind == PlacementKind::kOffTarget) {
+      outcome = GrabOutcome::kPlacedOffTarget;
+      condition = "placed_off_target";
+    } else if (v->kind == PlacementKind::kDropped) {
+      outcome = GrabOutcome::kDropped;
+      condition = "placed_object_missing";
+    }
+    if (v->kind == PlacementKind::kOffTarget) placed_xy = v->seen_xy_m;
+    look_again = v->kind == PlacementKind::kDropped && v->lying == 0;
+    if (!look_again) Emit(run, {GrabState::kNeutral, condition, placement});
+  }
+  // Where it stands, padded: the way to neutral keeps clear of it. Placed, the place point
+  // (where the arm put it; the looks' mean scatters by a few mm); else where it was seen.
+  placed.cylinders[0] = TargetObstacle("placed", placed_xy,
+                                       run.target_radius_m + options_.placed_obstacle_margin_m);
+  // Without a back-out the jaws may still be around it in the planner's model (every plan from
+  // here would start in collision): the direct way is all there is.
   if (Ending end = GoNeutral(run, backed_out ? &placed : nullptr)) return *end;
-  run.result.outcome = GrabOutcome::kSucceeded;
-  run.result.message = StrFormat("grabbed and placed after %d grip attempt(s), %d re-plan(s)",
-                                 run.result.grip_attempts, run.result.replans);
-  return {GrabState::kNeutral, "at_neutral", run.result.message, /*final=*/true,
-          GrabOutcome::kSucceeded};
+  if (look_again) {
+    // Nothing at all where it should stand: the arm at the back-out pose may hide the place
+    // point from the LIDAR behind it. Judged again from neutral.
+    StatusOr<PlacementVerdict> v = CheckPlacement(run);
+    if (!v.ok()) return Fault(run, "lidar_unavailable", v.status().message(), run.joints_rad);
+    placement = v->message + " (looked again at neutral; at the back-out pose: " + placement + ")";
+    const char* condition = "placed_upright";
+    outcome = GrabOutcome::kSucceeded;
+    if (v->kind == PlacementKind::kOffTarget) {
+      outcome = GrabOutcome::kPlacedOffTarget;
+      condition = "placed_off_target";
+    } else if (v->kind == PlacementKind::kDropped) {
+      outcome = GrabOutcome::kDropped;
+      condition = "placed_object_missing";
+    }
+    Emit(run, {GrabState::kNeutral, condition, placement});
+  }
+  run.result.outcome = outcome;
+  if (outcome == GrabOutcome::kSucceeded) {
+    run.result.message = StrFormat("grabbed and placed after %d grip attempt(s), %d re-plan(s); ",
+                                   run.result.grip_attempts, run.result.replans) +
+                         placement;
+  } else {
+    run.result.message = std::string(outcome == GrabOutcome::kDropped
+                                         ? "released, but not standing at the place point: "
+                                         : "released off the place point: ") +
+                         placement;
+  }
+  return {GrabState::kNeutral, "at_neutral", run.result.message, /*final=*/true, outcome};
+}
+
+GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) {
+  *retreated = false;
+  const ArmJoints q0 = ArmPart(run.joints_rad);
+  const Eigen::Vector2d xy = run.place_m->head<2>();
+  const double r = xy.norm(), d = options_.approach_distance_m;
+  if (!(r > d) || d <= 0) return std::nullopt;
+  // IK samples from the place back along the radial line, each on the branch the arm is on
+  // (the nearest solution at the place), the wrist roll as it is.
+  const kinematics::FourVectorOptions opt{.jaw_opening_m = run.jaw_opening_m,
+                                          .wrist_roll_rad = q0[3]};
+  const auto nearest = [](const kinematics::IkResult& ik, const ArmJoints& q,
+                          const kinematics::IkBranch* branch) -> const kinematics::IkSolution* {
+    const kinematics::IkSolution* best = nullptr;
+    double best_d = 0;
+    for (const kinematics::IkSolution& s : ik.solutions()) {
+      if (branch && s.branch != *branch) continue;
+      double dist = 0;
+      for (std::size_t j = 0; j < kNumArmJoints; ++j) dist += std::abs(s.joints_rad[j] - q[j]);
+      if (!best || dist < best_d) {
+        best = &s;
+        best_d = dist;
+      }
+    }
+    return best;
+  };
+  const kinematics::IkResult at_place = kinematics_.SolveFourVector(xy, opt);
+  const kinematics::IkSolution* first = nearest(at_place, q0, nullptr);
+  if (!first) return std::nullopt;
+  const kinematics::IkBranch branch = first->branch;
+  // The line runs the approach distance, then on until no part of the arm touches the placed
+  // cylinder grown by the margin (the fingers reach past the gripper centre), at most twice the
+  // approach distance: from there the way to neutral can keep clear of it.
+  StatusOr<collision::CollisionWorld> clear_world = collision::CollisionWorld::Create(model_);
+  collision::Scene padded;
+  padded.cylinders.push_back(TargetObstacle(
+      "placed", xy, run.target_radius_m + options_.placed_obstacle_margin_m));
+  const bool can_check = clear_world.ok() && clear_world->SetScene(padded, run.jaw_opening_m).ok();
+  constexpr double kStepM = 0.005;
+  const int n_min = std::max(1, static_cast<int>(std::ceil(d / kStepM)));
+  const int n_max = static_cast<int>(std::floor(std::min(2 * d, r - 0.01) / kStepM));
+  std::vector<ArmJoints> path;
+  path.reserve(static_cast<std::size_t>(std::max(n_min, n_max)) + 1);
+  path.push_back(q0);
+  constexpr double kMaxStepRad = 0.2;  // a larger jump between 5 mm samples is a branch flip
+  for (int k = 1; k <= std::max(n_min, n_max); ++k) {
+    const double reach = r - kStepM * k;
+    const kinematics::IkResult ik = kinematics_.SolveFourVector(xy * (reach / r), opt);
+    const kinematics::IkSolution* s = nearest(ik, path.back(), &branch);
+    bool jump = s == nullptr;
+    for (std::size_t j = 0; s && j < kNumArmJoints; ++j) {
+      jump = jump || std::abs(s->joints_rad[j] - path.back()[j]) > kMaxStepRad;
+    }
+    if (jump) {
+      if (k <= n_min) return std::nullopt;
+      break;  // as far as the line goes
+    }
+    path.push_back(s->joints_rad);
+    if (k >= n_min && (!can_check || clear_world->IsValid(s->joints_rad))) break;
+  }
+  StatusOr<motion::JointTrajectory> line = motion::TimeParameterize(
+      path,
+      motion::LimitsFromModel(model_, options_.velocity_scaling * 0.3,
+                              options_.acceleration_scaling),
+      options_.executor.control_period_s);
+  if (!line.ok()) return std::nullopt;
+  // Checked like the grasp's approach: only the fingers may touch the placed cylinder (a copy
+  // thinner by half the jaw clearance, the place error), nothing may touch anything else.
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  if (world.ok()) {
+    collision::Scene placed;
+    placed.cylinders.push_back(TargetObstacle(
+        "placed", xy,
+        std::max(options_.placed_min_radius_m,
+                 run.target_radius_m - options_.jaw_clearance_m / 2)));
+    if (world->SetScene(placed, run.jaw_opening_m).ok()) {
+      world->AllowFingerContact(0);
+      const motion::TrajectoryCheck c = motion::CheckTrajectory(model_, &*world, q0, *line);
+      if (!c.ok()) {
+        if (log_) log_("the radial retreat is blocked (" + c.message + "); planning one");
+        return std::nullopt;
+      }
+    }
+  }
+  if (Ending end = Move(run, *line, run.gripper_open_rad)) return end;
+  *retreated = true;
+  return std::nullopt;
+}
+
+StatusOr<PlacementVerdict> GrabController::CheckPlacement(Run& run) {
+  std::vector<perception::Detection> looks;
+  looks.reserve(static_cast<std::size_t>(std::max(0, options_.placement.scans)));
+  for (int i = 0; i < options_.placement.scans; ++i) {
+    StatusOr<perception::LaserScan> scan = scans_->NextScan();
+    if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
+    if (observer_.scan) observer_.scan(*scan);
+    StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
+    if (!d.ok()) return d.status();
+    DropArmSegments(run.joints_rad, &*d);
+    if (observer_.detection) observer_.detection(*d);
+    looks.push_back(std::move(*d));
+  }
+  return JudgePlacement(looks, run.place_m->head<2>(), run.target_radius_m,
+                        Eigen::Vector2d(model_.lidar_mount.x_m, model_.lidar_mount.y_m),
+                        options_.placement);
 }
 
 // To the pre-grasp pose short of the placed cylinder; no plan is no failure (*backed_out false).

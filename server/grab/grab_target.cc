@@ -1,6 +1,8 @@
 // The grab's target: a fresh scan through perception (the arm's own segments dropped), the
 // request resolved to a cylinder, the track followed between stages, the planner's scene.
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
 #include <optional>
 #include <vector>
 
@@ -29,6 +31,13 @@ Status NoGraspableTarget(const perception::Detection& detection) {
       StrFormat("no graspable cylinder in the scan (%zu segments)", detection.targets.size());
   if (best) why += "; nearest cylinder: " + perception::VerdictMessage(*best);
   return Status(StatusCode::kNotFound, why);
+}
+
+// sqrt of the largest eigenvalue of the track's position covariance [m].
+double TrackSigma(const perception::Track& t) {
+  const Eigen::Matrix2d p = t.covariance.topLeftCorner<2, 2>();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(p);
+  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
 }
 
 }  // namespace
@@ -78,6 +87,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     if (chosen == nullptr) return NoGraspableTarget(*detection);
     run.target_xy_m = chosen->center_arm_m;
     run.target_radius_m = chosen->radius_m;
+    run.target_sigma_m = chosen->center_sigma_m;
     width_m = chosen->width_m;
   } else {
     if (!request.target_m.allFinite()) {
@@ -91,6 +101,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
             (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
           run.target_xy_m = t.center_arm_m;
           run.target_radius_m = t.radius_m;
+          run.target_sigma_m = t.center_sigma_m;
           width_m = t.width_m;
           break;
         }
@@ -124,6 +135,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   if (const perception::Track* t = run.tracker.Nearest(run.target_xy_m);
       t && (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
     run.track_id = t->id;
+    run.target_sigma_m = TrackSigma(*t);
   }
   return OkStatus();
 }
@@ -167,6 +179,7 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   run.seen_velocity_m_per_s = t->velocity_m_per_s();
   run.track_id = t->id;
   run.target_xy_m = t->position_m();
+  run.target_sigma_m = TrackSigma(*t);
   return OkStatus();
 }
 
@@ -184,7 +197,13 @@ collision::CylinderObstacle GrabController::TargetObstacle(const std::string& na
   return c;
 }
 
-collision::Scene GrabController::BuildScene(const Run& run, int* grasp_index) const {
+double GrabController::TargetPadding(const Run& run) const {
+  return std::min(options_.max_target_padding_m,
+                  options_.target_padding_sigmas * run.target_sigma_m);
+}
+
+collision::Scene GrabController::BuildScene(const Run& run, int* grasp_index,
+                                            double target_padding_m) const {
   collision::Scene scene;
   *grasp_index = -1;
   for (const perception::Target& t : run.detection.targets) {
@@ -195,13 +214,14 @@ collision::Scene GrabController::BuildScene(const Run& run, int* grasp_index) co
         (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
       *grasp_index = static_cast<int>(scene.cylinders.size());
       // The track's estimate is newer than any one detection.
-      c = TargetObstacle("target", run.target_xy_m, t.radius_m);
+      c = TargetObstacle("target", run.target_xy_m, t.radius_m + target_padding_m);
     }
     scene.cylinders.push_back(c);
   }
   if (*grasp_index < 0) {
     *grasp_index = static_cast<int>(scene.cylinders.size());
-    scene.cylinders.push_back(TargetObstacle("target", run.target_xy_m, run.target_radius_m));
+    scene.cylinders.push_back(
+        TargetObstacle("target", run.target_xy_m, run.target_radius_m + target_padding_m));
   }
   return scene;
 }

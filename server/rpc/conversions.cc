@@ -140,6 +140,10 @@ v1::GrabOutcome ToProto(grab::GrabOutcome outcome) {
       return v1::GRAB_OUTCOME_STOPPED;
     case grab::GrabOutcome::kFaulted:
       return v1::GRAB_OUTCOME_FAULTED;
+    case grab::GrabOutcome::kPlacedOffTarget:
+      return v1::GRAB_OUTCOME_PLACED_OFF_TARGET;
+    case grab::GrabOutcome::kDropped:
+      return v1::GRAB_OUTCOME_DROPPED;
   }
   return v1::GRAB_OUTCOME_UNSPECIFIED;
 }

@@ -149,6 +149,11 @@ struct Trial {
 
 struct Outcome {
   bool success = false, tipped = false;
+  // The twin's events on the target (cylinder0): pushed, tipped or hit by an arm geom before
+  // the grab's GRIP began (or with no GRIP at all); pushed or tipped after RELEASE ended.
+  bool touched_before_grip = false, pushed_after_release = false;
+  std::string outcome;  // the grab's, e.g. "SUCCEEDED", "DROPPED"
+  std::string events;   // the target's twin events, for the failure lines
   double cycle_s = 0, motion_s = 0, compute_s = 0;
   std::string why;
 };
@@ -199,14 +204,37 @@ Outcome RunTrial(const ArmModel& model, const Trial& t, unsigned seed) {
     return out;
   }
   const double t0 = clock.NowS(), w0 = WallS(), step0 = stepping_s;
+  double grip_s = -1, released_s = -1;  // simulated time the grab entered GRIP, left RELEASE
   auto r = (*controller)->Grab(
-      grab::GrabRequest::Nearest(Eigen::Vector3d(t.place_x_m, t.place_y_m, 0)), {});
+      grab::GrabRequest::Nearest(Eigen::Vector3d(t.place_x_m, t.place_y_m, 0)),
+      [&](const grab::GrabEvent& e) {
+        if (e.state == grab::GrabState::kGrip && grip_s < 0) grip_s = e.time_s;
+        if (e.previous == grab::GrabState::kRelease && released_s < 0) released_s = e.time_s;
+      });
   out.cycle_s = clock.NowS() - t0;
   out.compute_s = (WallS() - w0) - (stepping_s - step0);
   out.motion_s = out.cycle_s;
   tw.Step(1.0);  // let it come to rest
   const twin::ObjectState o = tw.Objects()[0];
   out.tipped = o.tipped;
+  for (const twin::TwinEvent& e : tw.DrainEvents()) {
+    const bool on_target = e.object == o.name || (e.kind == twin::EventKind::kCollision &&
+                                                  e.detail.find(o.name) != std::string::npos);
+    if (!on_target) continue;
+    const bool contact = e.kind == twin::EventKind::kPushed ||
+                         e.kind == twin::EventKind::kTipped ||
+                         e.kind == twin::EventKind::kCollision;
+    if (contact && (grip_s < 0 || e.time_s < grip_s)) out.touched_before_grip = true;
+    if ((e.kind == twin::EventKind::kPushed || e.kind == twin::EventKind::kTipped) &&
+        released_s >= 0 && e.time_s >= released_s) {
+      out.pushed_after_release = true;
+    }
+    char line[240];
+    std::snprintf(line, sizeof line, " [t=%.2f %s %s]", e.time_s, twin::EventKindName(e.kind),
+                  e.detail.c_str());
+    out.events += line;
+  }
+  if (r.ok()) out.outcome = grab::GrabOutcomeName(r->outcome);
   if (!r.ok()) {
     out.why = "refused: " + r.status().ToString();
     return out;
@@ -215,10 +243,8 @@ Outcome RunTrial(const ArmModel& model, const Trial& t, unsigned seed) {
   out.success = r->outcome == grab::GrabOutcome::kSucceeded && err < 0.025 && o.tilt_rad < 0.1 &&
                 !o.tipped && !o.grasped;
   if (!out.success && std::getenv("ARMPLAN_CAMPAIGN_EVENTS")) {
-    for (const twin::TwinEvent& e : tw.DrainEvents()) {
-      std::fprintf(stderr, "  t=%.3f %s %s %s\n", e.time_s, twin::EventKindName(e.kind),
-                   e.object.c_str(), e.detail.c_str());
-    }
+    std::fprintf(stderr, "  target events (GRIP at %.2f s, released at %.2f s):%s\n", grip_s,
+                 released_s, out.events.c_str());
   }
   if (!out.success) {
     char buf[200];
@@ -258,13 +284,19 @@ int main(int argc, char** argv) {
       trials.push_back(t);
     }
     std::vector<double> cycles;
-    int ok_static = 0, ok_moving = 0, tipped = 0;
+    int ok_static = 0, ok_moving = 0, tipped = 0, touched = 0, pushed_after = 0;
+    int succeeded_but_failed = 0;  // the grab said SUCCEEDED, the twin's truth says otherwise
+    std::map<std::string, int> outcomes;
     double compute_s = 0, motion_s = 0;
     std::map<std::string, int> failures;
     for (std::size_t i = 0; i < trials.size(); ++i) {
       const Outcome o = RunTrial(*model, trials[i], static_cast<unsigned>(i + 1));
       (trials[i].moving ? ok_moving : ok_static) += o.success ? 1 : 0;
       tipped += o.tipped ? 1 : 0;
+      touched += o.touched_before_grip ? 1 : 0;
+      pushed_after += o.pushed_after_release ? 1 : 0;
+      ++outcomes[o.outcome.empty() ? "REFUSED" : o.outcome];
+      succeeded_but_failed += o.outcome == "SUCCEEDED" && !o.success ? 1 : 0;
       compute_s += o.compute_s;
       motion_s += o.motion_s;
       if (o.success) cycles.push_back(o.cycle_s);
@@ -277,11 +309,18 @@ int main(int argc, char** argv) {
       }
     }
     for (const auto& [why, n] : failures) std::fprintf(stderr, "%4d x %s\n", n, why.c_str());
+    for (const auto& [name, n] : outcomes) std::fprintf(stderr, "outcome %s: %d\n", name.c_str(), n);
     bench::Metric("grab.success_rate", static_cast<double>(ok_static) / n_static, "ratio",
                   "static random placements in the twin grabbed and placed upright within 25 mm");
     bench::Metric("grab.moving.success_rate", static_cast<double>(ok_moving) / n_moving, "ratio",
                   "targets carried at 5 mm/s grabbed and placed");
     bench::Metric("grab.tipped_count", tipped, "count", "trials whose cylinder tipped over");
+    bench::Metric("grab.target_touched_before_grip", touched, "count",
+                  "trials whose target the twin saw pushed, tipped or hit before GRIP began");
+    bench::Metric("grab.pushed_after_release", pushed_after, "count",
+                  "trials whose placed cylinder the twin saw pushed or tipped after RELEASE");
+    bench::Metric("grab.succeeded_not_placed", succeeded_but_failed, "count",
+                  "trials the grab reported SUCCEEDED that the twin's truth judges not placed");
     bench::Metric("grab.cycle_s.median", bench::Summarize(cycles).median, "s",
                   "neutral to neutral, simulated time, successful trials");
     bench::Metric("grab.planner_fraction", motion_s > 0 ? compute_s / motion_s : 0, "ratio",

@@ -39,6 +39,14 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.held_object_height_m, b.held_object_height_m);
   EXPECT_EQ(a.held_object_padding_m, b.held_object_padding_m);
   EXPECT_EQ(a.placed_min_radius_m, b.placed_min_radius_m);
+  EXPECT_EQ(a.placed_obstacle_margin_m, b.placed_obstacle_margin_m);
+  EXPECT_EQ(a.target_padding_sigmas, b.target_padding_sigmas);
+  EXPECT_EQ(a.max_target_padding_m, b.max_target_padding_m);
+  EXPECT_EQ(a.placement.scans, b.placement.scans);
+  EXPECT_EQ(a.placement.place_tolerance_m, b.placement.place_tolerance_m);
+  EXPECT_EQ(a.placement.search_radius_m, b.placement.search_radius_m);
+  EXPECT_EQ(a.placement.upright_extent_margin_m, b.placement.upright_extent_margin_m);
+  EXPECT_EQ(a.placement.min_upright_fraction, b.placement.min_upright_fraction);
   EXPECT_EQ(a.unconfigured_ground_z_m, b.unconfigured_ground_z_m);
   EXPECT_EQ(a.plan_time_budget_s, b.plan_time_budget_s);
   EXPECT_EQ(a.velocity_scaling, b.velocity_scaling);
@@ -73,6 +81,13 @@ GrabOptions Poisoned() {
                     &o.held_object_height_m,
                     &o.held_object_padding_m,
                     &o.placed_min_radius_m,
+                    &o.placed_obstacle_margin_m,
+                    &o.target_padding_sigmas,
+                    &o.max_target_padding_m,
+                    &o.placement.place_tolerance_m,
+                    &o.placement.search_radius_m,
+                    &o.placement.upright_extent_margin_m,
+                    &o.placement.min_upright_fraction,
                     &o.unconfigured_ground_z_m,
                     &o.plan_time_budget_s,
                     &o.velocity_scaling,
@@ -84,7 +99,7 @@ GrabOptions Poisoned() {
     *d = -99;
   }
   for (int* i : {&x.gripper_load_threshold, &x.gripper_moving_speed_units, &o.max_replans,
-                 &o.max_grip_attempts}) {
+                 &o.max_grip_attempts, &o.placement.scans}) {
     *i = -99;
   }
   return o;

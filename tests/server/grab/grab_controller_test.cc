@@ -23,16 +23,29 @@
 namespace armplan::grab {
 namespace {
 
-// One cylinder in the LIDAR frame; once `moved` is set it sits `moved_x_m` further out.
+// Where the emulated scene puts the cylinder once the grab has released it (the emulator has no
+// physics: the test moves it there), LIDAR frame.
+struct PlacedCylinder {
+  std::atomic<bool> placed{false};
+  std::atomic<double> x_m{0}, y_m{0};
+};
+
+// One cylinder in the LIDAR frame; once `moved` is set it sits `moved_x_m` further out; once
+// `placed->placed` is set it stands at the place point.
 class MovingCylinder : public hokuyo::RangeSource {
  public:
   MovingCylinder(double x_m, double y_m, double radius_m, double moved_x_m,
-                 std::atomic<bool>* moved)
-      : x_m_(x_m), y_m_(y_m), radius_m_(radius_m), dx_m_(moved_x_m), moved_(moved) {}
+                 std::atomic<bool>* moved, PlacedCylinder* placed)
+      : x_m_(x_m), y_m_(y_m), radius_m_(radius_m), dx_m_(moved_x_m), moved_(moved),
+        placed_(placed) {}
   void Measure(double scan_start_s, const hokuyo::SensorParameters& sensor,
                std::vector<std::uint32_t>* readings) override {
     perception::PlanarScene scene;
-    scene.cylinders.push_back({x_m_ + (moved_->load() ? dx_m_ : 0.0), y_m_, radius_m_});
+    if (placed_->placed.load()) {
+      scene.cylinders.push_back({placed_->x_m.load(), placed_->y_m.load(), radius_m_});
+    } else {
+      scene.cylinders.push_back({x_m_ + (moved_->load() ? dx_m_ : 0.0), y_m_, radius_m_});
+    }
     scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
     hokuyo::AnalyticSceneSource(scene, {.sigma_m = 0.002, .seed = 7})
         .Measure(scan_start_s, sensor, readings);
@@ -42,6 +55,7 @@ class MovingCylinder : public hokuyo::RangeSource {
   double x_m_, y_m_, radius_m_;
   double dx_m_;
   std::atomic<bool>* moved_;
+  PlacedCylinder* placed_;
 };
 
 // The target cylinder: 0.35 m in front of the LIDAR = 0.25 m in front of the arm's yaw axis.
@@ -52,7 +66,7 @@ class GrabControllerTest : public testing::ArmOnPty {
   void StartLidar(double moved_x_m = 0) {
     StatusOr<std::unique_ptr<hokuyo::Emulator>> emu = hokuyo::Emulator::Start(
         {}, std::make_unique<MovingCylinder>(kTargetLidarXM, 0.0, kTargetRadiusM, moved_x_m,
-                                             &target_moved_));
+                                             &target_moved_, &placed_));
     ASSERT_TRUE(emu.ok()) << emu.status().ToString();
     lidar_emulator_ = std::move(*emu);
     lidar_ = std::make_unique<hokuyo::UrgDriver>(
@@ -116,6 +130,16 @@ class GrabControllerTest : public testing::ArmOnPty {
 
   SteadyClock clock_;
   std::atomic<bool> target_moved_{false};
+  PlacedCylinder placed_;
+  // The released cylinder appears at place_arm_m (arm frame; the LIDAR sits 0.10 m behind the
+  // yaw axis) when the grab leaves RELEASE, or at offset_m from it.
+  void PlaceOnRelease(const GrabEvent& e, const Eigen::Vector2d& place_arm_m,
+                      const Eigen::Vector2d& offset_m = Eigen::Vector2d::Zero()) {
+    if (e.condition != "released") return;
+    placed_.x_m = place_arm_m.x() + offset_m.x() + 0.10;
+    placed_.y_m = place_arm_m.y() + offset_m.y();
+    placed_.placed = true;
+  }
   std::unique_ptr<hokuyo::Emulator> lidar_emulator_;
   std::unique_ptr<hokuyo::UrgDriver> lidar_;
   std::mutex lidar_mutex_;
@@ -129,14 +153,17 @@ TEST_F(GrabControllerTest, GrabsTheNearestCylinderPlacesItAndReturnsToNeutral) {
   ObjectOfTargetWidth();
   Recorder rec;
   StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.20, 0.12, 0)),
-                                             rec.Sink());
+                                             [&](const GrabEvent& e) {
+                                               rec.Sink()(e);
+                                               PlaceOnRelease(e, {0.20, 0.12});
+                                             });
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message << "\n" << Join(rec.Conditions());
   EXPECT_EQ(r->grip_attempts, 1);
   const std::vector<std::string> expected = {
       "APPROACH:grab_accepted",  "GRIP:at_grasp_pose",       "LIFT:load_threshold_reached",
       "PLACE:lifted",            "RELEASE:at_place_position", "NEUTRAL:released",
-      "NEUTRAL:at_neutral"};
+      "NEUTRAL:placed_upright",  "NEUTRAL:at_neutral"};
   EXPECT_EQ(rec.Conditions(), expected) << Join(rec.Conditions());
   ASSERT_FALSE(rec.events.empty());
   EXPECT_TRUE(rec.events.back().final);
@@ -162,6 +189,7 @@ TEST_F(GrabControllerTest, WaitsInPlaceForAPlacePosition) {
   std::thread placer;
   StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(), [&](const GrabEvent& e) {
     rec.Sink()(e);
+    PlaceOnRelease(e, {0.2, -0.12});
     if (e.condition == "lifted_waiting_for_place") {
       placer = std::thread([this] {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -198,6 +226,37 @@ TEST_F(GrabControllerTest, ATargetOutOfReachIsRefusedWithAReasonBeforeAnythingMo
   EXPECT_EQ(r.status().code(), StatusCode::kOutOfRange);
   EXPECT_NE(r.status().message().find("place (0.000, 0.900) m:"), std::string::npos);
   EXPECT_EQ(SyncWrites(), writes);
+}
+
+// SUCCEEDED means placed: released 30 mm off the place point is PLACED_OFF_TARGET, and nothing
+// standing there (the static scene still has it where it was picked) is DROPPED, each with the
+// numbers; both go back to neutral.
+TEST_F(GrabControllerTest, APlacementTheScansDoNotConfirmIsNotSucceeded) {
+  MakeController();
+  HomeArm();
+  ObjectOfTargetWidth();
+  Recorder rec;
+  StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.20, 0.12, 0)),
+                                             [&](const GrabEvent& e) {
+                                               rec.Sink()(e);
+                                               PlaceOnRelease(e, {0.20, 0.12}, {0.0, 0.03});
+                                             });
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kPlacedOffTarget) << r->message;
+  EXPECT_NE(r->message.find("from the place point (0.200, 0.120) m"), std::string::npos)
+      << r->message;
+  std::vector<std::string> c = rec.Conditions();
+  EXPECT_NE(std::find(c.begin(), c.end(), "NEUTRAL:placed_off_target"), c.end()) << Join(c);
+  EXPECT_TRUE(controller_->Snapshot().homed);
+
+  placed_.placed = false;  // nothing arrives at the place point this time
+  Recorder rec2;
+  r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.20, 0.12, 0)), rec2.Sink());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->outcome, GrabOutcome::kDropped) << r->message;
+  EXPECT_NE(r->message.find("nothing upright"), std::string::npos) << r->message;
+  c = rec2.Conditions();
+  EXPECT_NE(std::find(c.begin(), c.end(), "NEUTRAL:placed_object_missing"), c.end()) << Join(c);
 }
 
 TEST_F(GrabControllerTest, GrabBeforeHomeIsAPreconditionFailure) {
@@ -411,6 +470,7 @@ TEST_F(GrabControllerTest, ATargetThatMovesDuringTheApproachIsTrackedAndReplanne
                                              [&](const GrabEvent& e) {
                                                rec.Sink()(e);
                                                if (e.condition == "grab_accepted") target_moved_ = true;
+                                               PlaceOnRelease(e, {0.20, 0.12});
                                              });
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message << "\n" << Join(rec.Conditions());

@@ -125,9 +125,12 @@ TEST_F(LockstepGrabTest, AWholeGrabRunsOnSimulatedTime) {
   StatusOr<GrabResult> r = controller_->Grab(GrabRequest::Nearest(Eigen::Vector3d(0.2, -0.1, 0)),
                                              [&](const GrabEvent& e) { conditions.push_back(e.condition); });
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  EXPECT_EQ(r->outcome, GrabOutcome::kSucceeded) << r->message;
-  const std::vector<std::string> expected = {"grab_accepted", "at_grasp_pose", "load_threshold_reached",
-                                             "lifted", "at_place_position", "released", "at_neutral"};
+  // The ray-cast scene has no physics: the cylinder stays where it was picked, and the looks
+  // after the release say so (the twin's campaign and test_grab_sim.py cover the placed case).
+  EXPECT_EQ(r->outcome, GrabOutcome::kDropped) << r->message;
+  const std::vector<std::string> expected = {
+      "grab_accepted", "at_grasp_pose",         "load_threshold_reached", "lifted",
+      "at_place_position", "released", "placed_object_missing", "at_neutral"};
   EXPECT_EQ(conditions, expected);
   // Simulated time passed as the motions took it; the servos moved only in the clock's steps.
   EXPECT_GT(arm_->simulated_s(), 2.0);

@@ -1,0 +1,64 @@
+// "SUCCEEDED means placed": after RELEASE the grab looks at the place point in several scans
+// (the arm's own segments dropped, as in every look) and judges whether the object stands there,
+// upright. Pure: the detections in, the verdict out (grab_states.cc takes the scans).
+//
+//   PlacementVerdict v = JudgePlacement(looks, place_xy_m, radius_m, lidar_xy_m, options);
+//   if (v.kind == PlacementKind::kPlaced) ...   // else v.message says where it was seen
+//
+// A standing cylinder cuts the scan plane in a circle: a segment no longer than its diameter
+// (the visible arc), centred on its axis. A tipped tall cylinder lies below the plane (nothing
+// there) or in it (a segment as long as the cylinder). The circle-vs-line decision is not
+// trusted under range noise (a 15 mm cylinder at 10 mm noise often fits a line better), so the
+// judgement is by the segment's extent and where its axis must be: a line's centre is on the
+// near face, one radius short of the axis along the LIDAR's ray.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "planner/perception/target_detector.h"
+
+namespace armplan::grab {
+
+//! GrabOptions::placement; docs/GRAB.md "Checking the placement" says why each is what it is.
+struct PlacementCheckOptions {
+  int scans = 3;  //!< Looks taken after the release.
+  //! The axis seen this near the place point is placed [m]: the place accuracy the grab is held
+  //! to (issue 15: p95 within 15 mm) plus three sigma of the centre averaged over the looks
+  //! (about 1.5 mm each at 10 mm range noise: 4.5 mm). A cylinder 30 mm off is seen 24 mm or
+  //! more off (the fit pulls it up to 6 mm toward the LIDAR at that noise): off target.
+  double place_tolerance_m = 0.02;
+  //! Segments farther than this from the place point are someone else [m].
+  double search_radius_m = 0.08;
+  //! A segment longer than the diameter plus this is a cylinder lying in the plane [m]: the
+  //! fitted extent of a standing one scatters by a few mm at 10 mm noise.
+  double upright_extent_margin_m = 0.02;
+  //! Upright in at least this share of the looks (the others may miss it to noise or shadow).
+  double min_upright_fraction = 0.5;
+};
+
+enum class PlacementKind {
+  kPlaced,     //!< Upright within place_tolerance_m.
+  kOffTarget,  //!< Upright, but farther than place_tolerance_m.
+  kDropped,    //!< Nothing upright near the place point: fell, tipped or gone.
+};
+const char* PlacementKindName(PlacementKind kind);
+
+struct PlacementVerdict {
+  PlacementKind kind = PlacementKind::kDropped;
+  Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();  //!< Mean axis of the upright looks.
+  double error_m = 0;  //!< |seen - place| when seen upright [m].
+  int looks = 0, upright = 0, lying = 0, empty = 0;
+  double longest_extent_m = 0;  //!< Of the lying segments [m].
+  std::string message;          //!< The numbers: where it was seen vs the place point.
+};
+
+//! looks: detections with the arm's segments already dropped. radius_m: the object's measured
+//! radius. lidar_xy_m: the LIDAR origin in the arm base frame.
+PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
+                                const Eigen::Vector2d& place_xy_m, double radius_m,
+                                const Eigen::Vector2d& lidar_xy_m,
+                                const PlacementCheckOptions& options);
+
+}  // namespace armplan::grab

@@ -1,0 +1,130 @@
+// The placement check (placement_check.h) on fake scans: UTM-30LX-shaped scans ray-cast from a
+// planar scene with 10 mm range noise, through the real detector, judged at a place point.
+#include "server/grab/placement_check.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "planner/model/arm_config.h"
+#include "planner/perception/planar_scene.h"
+
+namespace armplan::grab {
+namespace {
+
+constexpr double kRadiusM = 0.015;
+constexpr double kSigmaM = 0.01;  // the UTM-30LX's range noise at these ranges
+
+class PlacementCheck : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    StatusOr<ArmModel> m = LoadArmModel(ARMPLAN_SOURCE_DIR "/config/crustcrawler_ax18a.yaml");
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    model_ = *m;
+    lidar_xy_ = {model_.lidar_mount.x_m, model_.lidar_mount.y_m};
+  }
+  // Arm frame -> the LIDAR frame the scene is in (the mount has no yaw).
+  double Lx(double x_arm) const { return x_arm - lidar_xy_.x(); }
+  double Ly(double y_arm) const { return y_arm - lidar_xy_.y(); }
+
+  // Three looks at the scene, each with its own noise, through the detector.
+  std::vector<perception::Detection> Looks(const perception::PlanarScene& scene) {
+    const perception::TargetDetector detector(model_);
+    std::vector<perception::Detection> looks;
+    std::normal_distribution<double> noise(0.0, kSigmaM);
+    for (int i = 0; i < 3; ++i) {
+      perception::LaserScan scan;
+      scan.angle_min_rad = -0.75 * std::numbers::pi;
+      scan.angle_increment_rad = std::numbers::pi / 720;
+      scan.range_min_m = 0.023;
+      scan.range_max_m = 60.0;
+      scan.scan_time_s = 0.025;
+      for (int k = 0; k < 1081; ++k) {
+        const double r = scene.CastRay(scan.angle_min_rad + k * scan.angle_increment_rad);
+        scan.ranges_m.push_back(std::isfinite(r) ? r + noise(rng_) : std::nan(""));
+      }
+      StatusOr<perception::Detection> d = detector.DetectFit(scan);
+      EXPECT_TRUE(d.ok()) << d.status().ToString();
+      if (d.ok()) looks.push_back(*d);
+    }
+    return looks;
+  }
+  perception::PlanarScene WithWall() const {
+    perception::PlanarScene s;
+    s.walls.push_back({2.0, -3.0, 2.0, 3.0});  // the room behind, as in the twin's scenes
+    return s;
+  }
+
+  ArmModel model_;
+  Eigen::Vector2d lidar_xy_;
+  std::mt19937 rng_{20261224};
+  const Eigen::Vector2d place_{0.20, 0.10};
+  const PlacementCheckOptions options_;
+};
+
+TEST_F(PlacementCheck, UprightAtThePlacePointIsPlaced) {
+  for (int trial = 0; trial < 10; ++trial) {
+    perception::PlanarScene s = WithWall();
+    s.cylinders.push_back({.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()),
+                           .radius_m = kRadiusM});
+    const PlacementVerdict v = JudgePlacement(Looks(s), place_, kRadiusM, lidar_xy_, options_);
+    EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
+    EXPECT_LT(v.error_m, 0.01) << v.message;
+    EXPECT_NE(v.message.find("from the place point"), std::string::npos) << v.message;
+  }
+}
+
+TEST_F(PlacementCheck, ThirtyMillimetresOffIsOffTargetWithTheNumbers) {
+  for (int trial = 0; trial < 10; ++trial) {
+    perception::PlanarScene s = WithWall();
+    // 30 mm off across the ray (the noise is along it) and 30 mm along it.
+    const Eigen::Vector2d at = trial % 2 ? place_ + Eigen::Vector2d(0, 0.03)
+                                         : place_ + Eigen::Vector2d(0.03, 0);
+    s.cylinders.push_back({.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()),
+                           .radius_m = kRadiusM});
+    const PlacementVerdict v = JudgePlacement(Looks(s), place_, kRadiusM, lidar_xy_, options_);
+    EXPECT_EQ(v.kind, PlacementKind::kOffTarget) << v.message;
+    EXPECT_NEAR(v.error_m, 0.03, 0.01) << v.message;
+    EXPECT_NEAR((v.seen_xy_m - at).norm(), 0.0, 0.01) << v.message;
+  }
+}
+
+TEST_F(PlacementCheck, NothingThereIsDropped) {
+  const PlacementVerdict v =
+      JudgePlacement(Looks(WithWall()), place_, kRadiusM, lidar_xy_, options_);
+  EXPECT_EQ(v.kind, PlacementKind::kDropped) << v.message;
+  EXPECT_EQ(v.empty, 3) << v.message;
+  EXPECT_NE(v.message.find("nothing upright"), std::string::npos) << v.message;
+}
+
+TEST_F(PlacementCheck, ATippedCylinderLyingInThePlaneIsDropped) {
+  // The LIDAR's ray to the place point runs at 0.32 rad; lying across it (1.89), at 45 degrees
+  // to it (1.10) and between (2.40). Lying along the ray, only its 30 mm end shows: that one
+  // passes for upright (docs/GRAB.md says so), so it is not among these.
+  for (double yaw : {1.89, 1.10, 2.40}) {
+    perception::PlanarScene s = WithWall();
+    // 80 mm long, 30 mm thick, lying at the place point.
+    s.boxes.push_back({.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()),
+                       .size_x_m = 0.08, .size_y_m = 2 * kRadiusM, .yaw_rad = yaw});
+    const PlacementVerdict v = JudgePlacement(Looks(s), place_, kRadiusM, lidar_xy_, options_);
+    EXPECT_EQ(v.kind, PlacementKind::kDropped) << "yaw " << yaw << ": " << v.message;
+    EXPECT_GT(v.lying, 0) << v.message;
+  }
+}
+
+TEST_F(PlacementCheck, ArmSegmentsAreNotTheObject) {
+  perception::PlanarScene s = WithWall();
+  s.cylinders.push_back({.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()),
+                         .radius_m = kRadiusM});
+  std::vector<perception::Detection> looks = Looks(s);
+  for (perception::Detection& d : looks) {
+    for (perception::Target& t : d.targets) t.verdict = perception::TargetVerdict::kArm;
+  }
+  EXPECT_EQ(JudgePlacement(looks, place_, kRadiusM, lidar_xy_, options_).kind,
+            PlacementKind::kDropped);
+}
+
+}  // namespace
+}  // namespace armplan::grab
