@@ -36,6 +36,7 @@ grab:                        # the executor's and the grab state machine's numbe
   held_object_padding_m: 0.002
   placed_min_radius_m: 0.002             # floor of the back-out's thinned copy of the placed cylinder
   placed_obstacle_margin_m: 0.02         # after the release: the placed cylinder, radius + this, on the way to neutral
+  placed_top_z_m: 0.5                    # ... up to this height (the object may stand taller than target_top_z_m)
   placement:                             # the looks after RELEASE that decide SUCCEEDED (docs/GRAB.md "Checking the placement")
     scans: 3
     place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + 3 sigma of the 3-look mean centre (4.5 mm at 10 mm noise)

@@ -52,6 +52,7 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("held_object_padding_m", 0.0, 0.05, o->held_object_padding_m);
   s.Number("placed_min_radius_m", 0.0, 0.05, o->placed_min_radius_m);
   s.Number("placed_obstacle_margin_m", 0.0, 0.1, o->placed_obstacle_margin_m);
+  s.Number("placed_top_z_m", 0.0, 2.0, o->placed_top_z_m);
   dynamixel::ConfigSection placement = s.Map("placement");
   ReadPlacementSection(placement, &o->placement);
   s.Number("unconfigured_ground_z_m", -2.0, 0.0, o->unconfigured_ground_z_m);

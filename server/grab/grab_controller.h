@@ -141,6 +141,10 @@ struct GrabOptions {
   //! After the release the placed cylinder is an obstacle of its measured radius plus this for
   //! the way back to neutral (the radial back-out slides the open jaws off it first) [m].
   double placed_obstacle_margin_m = 0.02;
+  //! ... and that tall (arm base frame): the scan sees one plane, the object may stand higher
+  //! than target_top_z_m (the twin's 0.45 m tubes reach 0.32 m; with 0.30 the forearm on its
+  //! way to neutral hit the top of the placed tube) [m].
+  double placed_top_z_m = 0.5;
   //! The looks after the release that decide SUCCEEDED (placement_check.h).
   PlacementCheckOptions placement;
   //! Obstacles start here when the arm model has no collision section (no ground) [m].

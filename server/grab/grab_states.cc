@@ -278,6 +278,7 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
   // (where the arm put it; the looks' mean scatters by a few mm); else where it was seen.
   placed.cylinders[0] = TargetObstacle("placed", placed_xy,
                                        run.target_radius_m + options_.placed_obstacle_margin_m);
+  placed.cylinders[0].z_max_m = std::max(placed.cylinders[0].z_max_m, options_.placed_top_z_m);
   // Without a back-out the jaws may still be around it in the planner's model (every plan from
   // here would start in collision): the direct way is all there is.
   if (Ending end = GoNeutral(run, backed_out ? &placed : nullptr)) return *end;
@@ -348,6 +349,7 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
   collision::Scene padded;
   padded.cylinders.push_back(TargetObstacle(
       "placed", xy, run.target_radius_m + options_.placed_obstacle_margin_m));
+  padded.cylinders[0].z_max_m = std::max(padded.cylinders[0].z_max_m, options_.placed_top_z_m);
   const bool can_check = clear_world.ok() && clear_world->SetScene(padded, run.jaw_opening_m).ok();
   constexpr double kStepM = 0.005;
   const int n_min = std::max(1, static_cast<int>(std::ceil(d / kStepM)));

@@ -129,6 +129,13 @@ def test_full_grab_places_the_cylinder_upright_and_the_arm_ends_at_neutral(sim):
     assert cyl.speed_m_per_s < 0.01, cyl
     kinds = [e.kind for e in truth.events]
     assert "grasped" in kinds and "tipped" not in kinds, kinds
+    # Never pushed: not before the grip (the target is an obstacle until the jaws are around
+    # it), not by the retreat after the release (the placed cylinder is one on the way back).
+    assert not any(e.kind == "pushed" and e.object == "cylinder0" for e in truth.events), \
+        [(e.time_s, e.kind, e.object, e.detail) for e in truth.events]
+    # The grab's own look after the release saw it there.
+    assert any(e.condition == "placed_upright" for e in events), [e.condition for e in events]
+    assert "from the place point" in final.message, final.message
     assert not any(e.kind == "collision" and "ground" in e.detail for e in truth.events), kinds
     assert truth.unsafe_commands == 0, [e.detail for e in truth.events if e.kind == "unsafe_command"]
     # The arm is back at neutral (the gripper at its neutral opening too).
@@ -321,6 +328,47 @@ def test_a_target_pushed_slowly_across_the_reach_is_followed_and_grabbed():
             assert lifted is not None and lifted.grasped, lifted
             assert lifted.position.z_m > at_start.z_m + 0.015, (at_start, lifted)
             assert lifted.tilt_rad < 0.15, lifted
+    finally:
+        code, log = s.stop()
+        assert code == 0, log[-2000:]
+
+
+def test_a_place_point_half_on_a_step_is_not_reported_succeeded(tmp_path):
+    # A 6 mm static step below the scan plane (the LIDAR cannot see it, the planner is not told)
+    # whose edge runs under the place point: the placed cylinder stands on the edge and falls or
+    # leans (a 20 mm step held the carried tube up and the arm faulted before RELEASE). The grab's look after the release must say so: PLACED_OFF_TARGET or DROPPED with the
+    # numbers, never SUCCEEDED; the twin's truth agrees that it is not standing at the place point.
+    scene = tmp_path / "step.yaml"
+    lx, ly = PLACE[0] + 0.10, PLACE[1]  # LIDAR frame: 0.10 m behind the yaw axis
+    scene.write_text(
+        "frame: lidar\n"
+        "noise: {sigma_m: 0.005, bias_m: 0.0, seed: 42, max_range_m: 30.0}\n"
+        "cylinders:\n  - {x_m: 0.32, y_m: 0.12, radius_m: 0.015}\n"
+        f"boxes:\n  - {{x_m: {lx + 0.05:.3f}, y_m: {ly:.3f}, size_x_m: 0.10, size_y_m: 0.10, "
+        "yaw_rad: 0.0, height_m: 0.006, static: true}\n"
+        "walls:\n  - {x1_m: 2.0, y1_m: -3.0, x2_m: 2.0, y2_m: 3.0}\n")
+    s = SimServer("--scene", str(scene))
+    try:
+        with ArmPlannerClient(s.address, timeout_s=10.0) as c:
+            c.home()
+            events = run_grab(c, nearest=True, place_m=PLACE)
+            final = events[-1]
+            trail = [(pb.GrabState.Name(e.state), e.condition, e.message) for e in events]
+            assert final.outcome != pb.GRAB_OUTCOME_SUCCEEDED, trail
+            assert pb.GRAB_STATE_RELEASE in [e.state for e in events], trail
+            time.sleep(1.0)
+            cyl = cylinder(c.sim_truth())
+            off_m = math.hypot(cyl.position.x_m - PLACE[0], cyl.position.y_m - PLACE[1])
+            if final.outcome == pb.GRAB_OUTCOME_DROPPED:
+                assert "nothing upright" in final.message, final.message
+            else:
+                assert final.outcome == pb.GRAB_OUTCOME_PLACED_OFF_TARGET, trail
+                assert "from the place point" in final.message, final.message
+            # The truth: not standing upright at the place point.
+            assert cyl.tipped or cyl.tilt_rad > 0.1 or off_m > 0.02, (cyl, final.message)
+            # armctl names the outcome the same way the enum does.
+            name = pb.GrabOutcome.Name(final.outcome).removeprefix("GRAB_OUTCOME_")
+            assert name in ("PLACED_OFF_TARGET", "DROPPED"), name
     finally:
         code, log = s.stop()
         assert code == 0, log[-2000:]

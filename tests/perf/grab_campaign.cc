@@ -300,6 +300,13 @@ int main(int argc, char** argv) {
       compute_s += o.compute_s;
       motion_s += o.motion_s;
       if (o.success) cycles.push_back(o.cycle_s);
+      if (o.success && (o.touched_before_grip || o.pushed_after_release)) {
+        std::fprintf(stderr, "trial %zu (%s, (%.3f, %.3f)%s): succeeded, but the target was %s:%s\n",
+                     i, trials[i].moving ? "moving" : "static", trials[i].x_m, trials[i].y_m,
+                     trials[i].clutter ? ", clutter" : "",
+                     o.touched_before_grip ? "touched before the grip" : "pushed after the release",
+                     o.events.c_str());
+      }
       if (!o.success) {
         ++failures[o.why.substr(0, 60)];
         std::fprintf(stderr, "trial %zu (%s, r %.3f, (%.3f, %.3f)%s): %s\n", i,

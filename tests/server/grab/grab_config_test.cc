@@ -40,6 +40,7 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.held_object_padding_m, b.held_object_padding_m);
   EXPECT_EQ(a.placed_min_radius_m, b.placed_min_radius_m);
   EXPECT_EQ(a.placed_obstacle_margin_m, b.placed_obstacle_margin_m);
+  EXPECT_EQ(a.placed_top_z_m, b.placed_top_z_m);
   EXPECT_EQ(a.target_padding_sigmas, b.target_padding_sigmas);
   EXPECT_EQ(a.max_target_padding_m, b.max_target_padding_m);
   EXPECT_EQ(a.placement.scans, b.placement.scans);
@@ -82,6 +83,7 @@ GrabOptions Poisoned() {
                     &o.held_object_padding_m,
                     &o.placed_min_radius_m,
                     &o.placed_obstacle_margin_m,
+                    &o.placed_top_z_m,
                     &o.target_padding_sigmas,
                     &o.max_target_padding_m,
                     &o.placement.place_tolerance_m,

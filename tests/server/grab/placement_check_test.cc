@@ -61,7 +61,7 @@ class PlacementCheck : public ::testing::Test {
   Eigen::Vector2d lidar_xy_;
   std::mt19937 rng_{20261224};
   const Eigen::Vector2d place_{0.20, 0.10};
-  const PlacementCheckOptions options_;
+  PlacementCheckOptions options_{};
 };
 
 TEST_F(PlacementCheck, UprightAtThePlacePointIsPlaced) {
