@@ -75,16 +75,19 @@ def test_grab_nearest_runs_to_completion_with_armctl(rig):
     r = armctl(rig, "home")
     assert r.returncode == 0, r.stderr
     r = armctl(rig, "grab", "--nearest", "--place", "0.2", "0.12", "0", "--watch", "--rate", "2")
-    assert r.returncode == 0, r.stdout + r.stderr
+    # The emulated LIDAR's scene is static (no physics): the cylinder never arrives at the place
+    # point, and the looks after the release say so. The grab runs to its end all the same: every
+    # state, back to neutral, the outcome DROPPED with the numbers, armctl's exit status 1.
+    assert r.returncode == 1, r.stdout + r.stderr
     lines = [l for l in r.stdout.splitlines() if not l.lstrip().startswith("watch")]
     # Each state printed as it happened, in the order of the state machine.
     order = ["APPROACH grab_accepted", "GRIP     at_grasp_pose", "LIFT     load_threshold_reached",
              "PLACE    lifted", "RELEASE  at_place_position", "NEUTRAL  released",
-             "NEUTRAL  at_neutral"]
+             "NEUTRAL  placed_object_missing", "NEUTRAL  at_neutral"]
     found = [next((i for i, l in enumerate(lines) if o in l), None) for o in order]
     assert None not in found, r.stdout
     assert found == sorted(found), r.stdout
-    assert "outcome: SUCCEEDED" in r.stdout
+    assert "outcome: DROPPED" in r.stdout and "nothing upright" in r.stdout, r.stdout
     # The target of the scene: 0.25 m in front of the arm.
     assert "target (0.25" in lines[found[0]] or "target (0.24" in lines[found[0]], lines[found[0]]
     assert any("watch" in l and "busy" in l for l in r.stdout.splitlines()), r.stdout

@@ -145,7 +145,24 @@ int main(int argc, char** argv) {
       perception::PlanarScene scene;
       scene.cylinders.push_back({0.35, 0.05, 0.015});
       scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
-      grab::testing::CastScanSource scans(scene, clock);
+      // The ray-cast scene has no physics: once the grab leaves RELEASE the cylinder stands at
+      // the place point (0.2, -0.1) m, LIDAR frame (0.30, -0.10), for the looks that decide
+      // SUCCEEDED; back where it was for the next grab.
+      perception::PlanarScene placed_scene;
+      placed_scene.cylinders.push_back({0.30, -0.10, 0.015});
+      placed_scene.walls = scene.walls;
+      grab::testing::CastScanSource at_target(scene, clock), at_place(placed_scene, clock);
+      bool placed = false;  // the grab's own thread reads and writes it
+      struct Switching final : grab::ScanSource {
+        grab::ScanSource *before, *after;
+        const bool* placed;
+        StatusOr<perception::LaserScan> NextScan() override {
+          return *placed ? after->NextScan() : before->NextScan();
+        }
+      } scans;
+      scans.before = &at_target;
+      scans.after = &at_place;
+      scans.placed = &placed;
       auto controller = Must(grab::GrabController::Create(model, arm, &scans, clock, {}));
       controller->SetLogger([](const std::string&) {});
       const double contact = JointToTicksExact(model.servo, model.joint(Joint::kGripper).servos.front(),
@@ -157,7 +174,11 @@ int main(int argc, char** argv) {
       const double sim0 = clock.NowS(), wall0 = bench::NowSeconds();
       for (int i = 0; i < grabs; ++i) {
         if (!controller->Home({}).ok()) std::exit(1);
-        auto r = controller->Grab(grab::GrabRequest::Nearest(Eigen::Vector3d(0.2, -0.1, 0)), {});
+        placed = false;
+        auto r = controller->Grab(grab::GrabRequest::Nearest(Eigen::Vector3d(0.2, -0.1, 0)),
+                                  [&](const grab::GrabEvent& e) {
+                                    if (e.condition == "released") placed = true;
+                                  });
         succeeded += r.ok() && r->outcome == grab::GrabOutcome::kSucceeded;
       }
       const double sim_s = clock.NowS() - sim0, wall_s = bench::NowSeconds() - wall0;
