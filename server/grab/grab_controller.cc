@@ -68,6 +68,10 @@ const char* GrabOutcomeName(GrabOutcome outcome) {
       return "STOPPED";
     case GrabOutcome::kFaulted:
       return "FAULTED";
+    case GrabOutcome::kPlacedOffTarget:
+      return "PLACED_OFF_TARGET";
+    case GrabOutcome::kDropped:
+      return "DROPPED";
   }
   return "UNKNOWN";
 }
@@ -328,7 +332,16 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
         carried->radius_m, options_.held_object_height_m, options_.held_object_padding_m};
   }
   req.goal = motion::PlanGoal::Joints(ArmPart(model_.neutral_rad));
-  const motion::PlanResult plan = planner_->Plan(req);
+  motion::PlanResult plan = planner_->Plan(req);
+  if (plan.code == motion::PlanCode::kStartStateInCollision && scene != nullptr) {
+    // The arm already touches the padded object (it was pushed, or the padding reaches the
+    // arm where it stopped): the object cannot be kept clear of, only the arm's envelope.
+    log_("to neutral: " + plan.message + "; planning without the object");
+    collision::Scene bare;
+    bare.attached = req.scene.attached;  // a carried object stays with the arm
+    req.scene = bare;
+    plan = planner_->Plan(req);
+  }
   if (plan.code != motion::PlanCode::kSuccess) {
     return Fault(run, "no_path_to_neutral",
                  std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message,
