@@ -191,11 +191,14 @@ TARGETS = [
                       ("tipped", f.get("grab.tipped_count") == 0),
                       ("planner fraction", f.get("grab.planner_fraction") <= 0.01)])),
     ("fault campaign on `armplan-server --sim` (docs/FAULTS.md)",
-     "0 unsafe commands, 0 hangs, every trial safe",
-     "{faults.unsafe_commands} unsafe commands, {faults.hangs} hangs, {faults.injected} "
-     "faults, safe {faults.safe_fraction:%}, recovered {faults.recovered_fraction:%}",
+     "0 unsafe commands, 0 unsafe twin events, 0 hangs, ≥ 50 faults, every trial safe",
+     "{faults.unsafe_commands} unsafe commands, {faults.unsafe_events} unsafe twin events, "
+     "{faults.hangs} hangs, {faults.injected} faults, safe {faults.safe_fraction:%}, recovered "
+     "{faults.recovered_fraction:%}",
      lambda f: judge([("unsafe", f.get("faults.unsafe_commands") == 0),
+                      ("unsafe events", f.get("faults.unsafe_events") == 0),
                       ("hangs", f.get("faults.hangs") == 0),
+                      ("injected", f.get("faults.injected") >= 50),
                       ("safe", f.get("faults.safe_fraction") >= 1)])),
     ("live view: control cycle with the Foxglove stream to 4 clients vs without (docs/VIEW.md)",
      "≤ 0.02",
@@ -285,17 +288,26 @@ def faults_table(data):
     lines = [f"`armplan_bench_faults` at {when(run)}, {run['machine']['cores']} cores, "
              f"{fmt(run['wall_s'])} s{' (--quick)' if run.get('quick') else ''}:", ""]
     if kinds:
-        per = re.search(r"of (\d+)", f.metrics[f"faults.{kinds[0]}.safe"]["description"])
-        n = per.group(1) if per else "?"
+        def trials(k):  # each row says how many trials it had
+            per = re.search(r"of (\d+)", f.metrics[f"faults.{k}.safe"]["description"])
+            return per.group(1) if per else "?"
         lines += ["| fault | safe | recovered |", "|---|---:|---:|"]
-        lines += [f"| `{k}` | {fmt(f.get(f'faults.{k}.safe'))}/{n} | "
-                  f"{fmt(f.get(f'faults.{k}.recovered'))}/{n} |" for k in kinds]
+        lines += [f"| `{k}` | {fmt(f.get(f'faults.{k}.safe'))}/{trials(k)} | "
+                  f"{fmt(f.get(f'faults.{k}.recovered'))}/{trials(k)} |" for k in kinds]
+        lines.append("")
+    stages = sorted(k.split(".")[2] for k in f.metrics
+                    if k.startswith("faults.stage.") and k.endswith(".safe_fraction"))
+    if stages:
+        lines.append("Safe fraction of the grab trials by the stage the fault landed in: " +
+                     ", ".join(f"{st} {fmt(f.get(f'faults.stage.{st}.safe_fraction'))}"
+                               for st in stages) + ".")
         lines.append("")
     lines.append(f.text(
         "`faults.injected` {faults.injected}, `faults.unsafe_commands` {faults.unsafe_commands}, "
-        "`faults.hangs` {faults.hangs}, `faults.recovered_fraction` {faults.recovered_fraction}, "
-        "`faults.safe_fraction` {faults.safe_fraction}, `faults.control_succeeded` "
-        "{faults.control_succeeded}."))
+        "`faults.unsafe_events` {faults.unsafe_events}, `faults.target_pushes` "
+        "{faults.target_pushes}, `faults.hangs` {faults.hangs}, `faults.recovered_fraction` "
+        "{faults.recovered_fraction}, `faults.safe_fraction` {faults.safe_fraction}, "
+        "`faults.control_succeeded` {faults.control_succeeded}."))
     return "\n".join(lines)
 
 
