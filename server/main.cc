@@ -47,7 +47,8 @@ constexpr const char* kUsage =
     "                      [--stop-mode hold|disable-torque] [--max-tracking-error-rad R]\n"
     "                      [--max-... N] [--auth-token-file PATH]\n"
     "                      [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
-    "                      [--sim [--scene FILE] [--sim-speed K]] [--foxglove HOST:PORT]\n"
+    "                      [--sim [--scene FILE] [--sim-speed K] [--sim-arm FILE]]\n"
+    "                      [--foxglove HOST:PORT]\n"
     "                      [--record FILE.mcap] [--http [HOST:]PORT [--http-root DIR]]\n"
     "  --config FILE       arm config (YAML), e.g. config/crustcrawler_ax18a.yaml\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any); other\n"
@@ -76,6 +77,8 @@ constexpr const char* kUsage =
     "                      --servo-port or --lidar-port); GetSimTruth and InjectSimFault work\n"
     "  --scene FILE        the twin's scene (default config/scenes/sim_default.yaml)\n"
     "  --sim-speed K       simulated seconds per wall second (default 1 = real time)\n"
+    "  --sim-arm FILE      the twin's arm config, its physical truth (default: --config); the\n"
+    "                      planner still uses --config (test bed for calibration)\n"
     "                      (sim mode's default --bus-config: config/dynamixel_bus_sim.yaml)\n"
     "  --record FILE.mcap  record every telemetry channel and every call to this MCAP file\n"
     "                      (overwritten) until the server stops (docs/VIEW.md)\n"
@@ -97,6 +100,7 @@ struct Flags {
   std::string token_file, tls_cert, tls_key, tls_client_ca;
   bool sim = false;
   std::string scene_path;
+  std::string sim_arm_path;  // the twin's "true" arm; "" = the --config one
   double sim_speed = 1.0;
   std::string record_path;
   std::string http, http_root;  // the page: [HOST:]PORT, and where its files are
@@ -182,6 +186,8 @@ armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv,
     f->sim = true;
   } else if (arg == "--scene") {
     RETURN_IF_ERROR(path(&f->scene_path, "a scene file"));
+  } else if (arg == "--sim-arm") {
+    RETURN_IF_ERROR(path(&f->sim_arm_path, "an arm config file"));
   } else if (arg == "--sim-speed") {
     ASSIGN_OR_RETURN(f->sim_speed, ParseReal(arg, value(), 0, 100, "a factor in (0, 100]"));
   } else if (arg == "--record") {
@@ -210,8 +216,8 @@ armplan::StatusOr<Flags> ParseFlags(int argc, char** argv) {
     if (f.help) return f;
   }
   if (f.config_path.empty()) return Usage("--config is required");
-  if (!f.sim && (!f.scene_path.empty() || f.sim_speed != 1.0)) {
-    return armplan::InvalidArgumentError("--scene and --sim-speed: expected --sim too");
+  if (!f.sim && (!f.scene_path.empty() || f.sim_speed != 1.0 || !f.sim_arm_path.empty())) {
+    return armplan::InvalidArgumentError("--scene, --sim-speed and --sim-arm: expected --sim too");
   }
   if (!f.http_root.empty() && f.http.empty()) {
     return armplan::InvalidArgumentError("--http-root: expected --http too");
@@ -265,8 +271,17 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
   if (!scene.ok())
     return armplan::Status(scene.status().code(), "--scene: " + scene.status().ToString());
 #if ARMPLAN_WITH_TWIN
+  // The twin's physics and servo maps come from the true arm; the planner keeps `model`.
+  armplan::ArmModel true_arm = model;
+  if (!f->sim_arm_path.empty()) {
+    armplan::StatusOr<armplan::ArmModel> loaded = armplan::LoadArmModel(f->sim_arm_path);
+    if (!loaded.ok()) {
+      return armplan::Status(loaded.status().code(), "--sim-arm: " + loaded.status().ToString());
+    }
+    true_arm = std::move(*loaded);
+  }
   ASSIGN_OR_RETURN(armplan::rpc::StartedSim started,
-                   armplan::rpc::StartTwinSim(model, *scene, f->sim_speed));
+                   armplan::rpc::StartTwinSim(true_arm, *scene, f->sim_speed));
   *shapes = armplan::view::SceneShapes(*scene, armplan::twin::TwinOptions{}.wall_thickness_m);
   f->lidar_port = started.lidar_path;
   f->motion.servo_port = started.servo_path;
@@ -274,8 +289,9 @@ armplan::StatusOr<std::shared_ptr<armplan::rpc::SimControl>> StartSim(
     f->motion.bus_config_path = SourceFile("config/dynamixel_bus_sim.yaml");
   }
   std::fprintf(
-      stderr, "armplan-server: sim mode, scene %s, %.3g x real time (servos %s, LIDAR %s)\n",
-      f->scene_path.c_str(), f->sim_speed, f->motion.servo_port.c_str(), f->lidar_port.c_str());
+      stderr, "armplan-server: sim mode, scene %s, %.3g x real time (servos %s, LIDAR %s)%s%s\n",
+      f->scene_path.c_str(), f->sim_speed, f->motion.servo_port.c_str(), f->lidar_port.c_str(),
+      f->sim_arm_path.empty() ? "" : ", true arm ", f->sim_arm_path.c_str());
   return started.control;
 #else
   (void)model;

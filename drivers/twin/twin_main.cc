@@ -1,6 +1,7 @@
 // armplan-twin: the MuJoCo twin with its two emulated devices on ptys, for any client.
 //
 //   armplan-twin --config config/crustcrawler_ax18a.yaml --scene config/scenes/default.yaml
+//       (--arm FILE is the same as --config: the twin's "true" arm, its physics and servo maps)
 //       --servo-link /tmp/arm --lidar-link /tmp/lidar [--realtime | --fast [--speed K]]
 //       [--seed N] [--truth FILE [--truth-period S]] [--duration S]
 //
@@ -28,9 +29,10 @@ using armplan::twin::SimWorld;
 // The usage text (no final newline: every printer adds one).
 std::string UsageText(const char* argv0) {
   return armplan::StrFormat(
-      "usage: %s --config FILE --scene FILE --servo-link PATH --lidar-link PATH\n"
+      "usage: %s --config|--arm FILE --scene FILE --servo-link PATH --lidar-link PATH\n"
       "          [--realtime | --fast [--speed K]] [--seed N]\n"
       "          [--truth FILE [--truth-period S]] [--duration S]\n"
+      "  --arm FILE      the twin's (true) arm config; the same as --config\n"
       "  --realtime      simulated time follows the wall clock (default)\n"
       "  --fast          step as fast as the machine can (or K x real time with --speed)\n"
       "  --seed N        LIDAR noise seed (default: the scene file's)\n"
@@ -89,10 +91,10 @@ armplan::StatusOr<bool> ParseFlag(const std::string& arg, int argc, char** argv,
     f->fast = false;
   } else if (arg == "--fast") {
     f->fast = true;
-  } else if ((arg == "--config" || arg == "--scene" || arg == "--servo-link" ||
+  } else if ((arg == "--config" || arg == "--arm" || arg == "--scene" || arg == "--servo-link" ||
               arg == "--lidar-link" || arg == "--truth") &&
              (v = value())) {
-    (arg == "--config"       ? f->config
+    (arg == "--config" || arg == "--arm" ? f->config
      : arg == "--scene"      ? f->scene_path
      : arg == "--servo-link" ? f->servo_link
      : arg == "--lidar-link" ? f->lidar_link

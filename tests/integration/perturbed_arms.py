@@ -1,0 +1,106 @@
+"""Perturbed "true" arms for the calibration test bed (`armplan-server --sim --sim-arm FILE`):
+the twin is built from the perturbed config while the planner keeps the nominal one.
+
+Used by test_sim_arm.py and test_calibrate_auto.py (not a test file itself)."""
+import copy
+import math
+import random
+
+import yaml
+
+# The servo map of config/crustcrawler_ax18a.yaml: 300 deg over 1024 ticks.
+RAD_PER_TICK = math.radians(300.0) / 1023.0
+
+
+def load(path):
+    with open(path) as f:
+        return yaml.safe_load(f)
+
+
+def save(doc, path):
+    with open(path, "w") as f:
+        yaml.safe_dump(doc, f, sort_keys=False)
+
+
+def set_zero_offset(doc, joint, ticks):
+    """Every servo of the joint gets the same joint-angle offset (a mirrored pair does not fight:
+    its second servo turns the other way, so its ticks are negated)."""
+    for servo in doc["joints"][joint]["servos"]:
+        servo["zero_offset_ticks"] = int(ticks * servo["direction"])
+
+
+def true_angle_correction_rad(doc, joint):
+    """What the calibration calls the joint's zero offset for a twin built from doc while the
+    server maps ticks with zero offsets of 0: true angle = commanded angle + this."""
+    servo = doc["joints"][joint]["servos"][0]
+    return -servo["direction"] * servo["zero_offset_ticks"] * RAD_PER_TICK
+
+
+def perturbed(nominal, seed, lengths_m=0.005, alpha_rad=math.radians(2),
+              offset_ticks=10, mount_m=0.010, mount_yaw_rad=math.radians(3)):
+    """A copy of nominal with every perturbation drawn uniformly within +- its bound, then pushed
+    to at least half the bound (so no parameter comes out nearly unperturbed)."""
+    rng = random.Random(seed)
+
+    def draw(bound):
+        v = rng.uniform(0.5, 1.0) * bound
+        return v if rng.random() < 0.5 else -v
+
+    doc = copy.deepcopy(nominal)
+    g = doc["geometry"]
+    for key in ("shoulder_offset_m", "upper_arm_m", "forearm_m"):
+        g[key] = round(g[key] + draw(lengths_m), 6)
+    g["shoulder_elevation_rad"] = round(g["shoulder_elevation_rad"] + draw(alpha_rad), 6)
+    for joint in ("base_yaw", "shoulder", "elbow"):
+        set_zero_offset(doc, joint, int(round(draw(offset_ticks))))
+    m = doc["lidar_mount"]
+    m["x_m"] = round(m["x_m"] + draw(mount_m), 6)
+    m["y_m"] = round(m["y_m"] + draw(mount_m), 6)
+    m["yaw_rad"] = round(m["yaw_rad"] + draw(mount_yaw_rad), 6)
+    return doc
+
+
+def true_parameters(doc):
+    """The true arm in the calibration's parameter names (docs/CALIBRATION.md)."""
+    g, m = doc["geometry"], doc["lidar_mount"]
+    return {
+        "geometry.shoulder_offset_m": g["shoulder_offset_m"],
+        "geometry.shoulder_elevation_rad": g["shoulder_elevation_rad"],
+        "geometry.upper_arm_m": g["upper_arm_m"],
+        "geometry.forearm_m": g["forearm_m"],
+        "geometry.gripper.palm_reach_m": g["gripper"]["palm_reach_m"],
+        "joints.base_yaw.zero_offset_rad": true_angle_correction_rad(doc, "base_yaw"),
+        "joints.shoulder.zero_offset_rad": true_angle_correction_rad(doc, "shoulder"),
+        "joints.elbow.zero_offset_rad": true_angle_correction_rad(doc, "elbow"),
+        "lidar_mount.x_m": m["x_m"],
+        "lidar_mount.y_m": m["y_m"],
+        "lidar_mount.yaw_rad": m["yaw_rad"],
+    }
+
+
+def gripper_centre(doc, q, jaw_opening_m):
+    """Forward kinematics of the config doc (planner/calibration/calibration_model.cc's model):
+    the gripper centre in the arm base frame for joint angles q (true angles) [m]."""
+    g = doc["geometry"]
+    f = g["gripper"]
+    lateral = 0.5 * jaw_opening_m - f["pivot_offset_m"]
+    d = f["palm_reach_m"] + math.sqrt(max(0.0, f["finger_length_m"] ** 2 - lateral ** 2))
+    a, al, b, c = g["shoulder_offset_m"], g["shoulder_elevation_rad"], g["upper_arm_m"], g["forearm_m"]
+    s = q[1] + q[2]
+    r = a * math.cos(al) + b * math.sin(q[1]) + c * math.cos(s) + d * math.sin(s)
+    z = a * math.sin(al) + b * math.cos(q[1]) - c * math.sin(s) + d * math.cos(s)
+    return (r * math.cos(q[0]), r * math.sin(q[0]), z)
+
+
+def to_lidar(doc, xy):
+    """A point of the arm base frame in the LIDAR frame of config doc (x, y) [m]."""
+    m = doc["lidar_mount"]
+    vx, vy = xy[0] - m["x_m"], xy[1] - m["y_m"]
+    c, s = math.cos(m["yaw_rad"]), math.sin(m["yaw_rad"])
+    return (c * vx + s * vy, -s * vx + c * vy)
+
+
+def from_lidar(doc, xy):
+    m = doc["lidar_mount"]
+    c, s = math.cos(m["yaw_rad"]), math.sin(m["yaw_rad"])
+    return (m["x_m"] + c * xy[0] - s * xy[1], m["y_m"] + s * xy[0] + c * xy[1])
