@@ -7,8 +7,7 @@
 namespace armplan::grab {
 
 double SteadyClock::NowS() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 void SteadyClock::SleepUntil(double t_s) {

@@ -21,14 +21,22 @@ JointVector WithGripper(const ArmJoints& arm, double gripper_rad) {
 
 const char* ExecutionCodeName(ExecutionCode code) {
   switch (code) {
-    case ExecutionCode::kFinished: return "FINISHED";
-    case ExecutionCode::kStopped: return "STOPPED";
-    case ExecutionCode::kTrackingError: return "TRACKING_ERROR";
-    case ExecutionCode::kServoAlarm: return "SERVO_ALARM";
-    case ExecutionCode::kServoLost: return "SERVO_LOST";
-    case ExecutionCode::kLimitViolation: return "LIMIT_VIOLATION";
-    case ExecutionCode::kIoError: return "IO_ERROR";
-    case ExecutionCode::kInvalidInput: return "INVALID_INPUT";
+    case ExecutionCode::kFinished:
+      return "FINISHED";
+    case ExecutionCode::kStopped:
+      return "STOPPED";
+    case ExecutionCode::kTrackingError:
+      return "TRACKING_ERROR";
+    case ExecutionCode::kServoAlarm:
+      return "SERVO_ALARM";
+    case ExecutionCode::kServoLost:
+      return "SERVO_LOST";
+    case ExecutionCode::kLimitViolation:
+      return "LIMIT_VIOLATION";
+    case ExecutionCode::kIoError:
+      return "IO_ERROR";
+    case ExecutionCode::kInvalidInput:
+      return "INVALID_INPUT";
   }
   return "UNKNOWN";
 }
@@ -71,8 +79,8 @@ Status TrajectoryExecutor::HoldAt(const JointVector& q_rad) {
 }
 
 bool TrajectoryExecutor::SleepUntilOrStop(double t_s) {
-  const double slice_s = options_.stop_poll_period_s > 0 ? options_.stop_poll_period_s
-                                                         : options_.control_period_s;
+  const double slice_s =
+      options_.stop_poll_period_s > 0 ? options_.stop_poll_period_s : options_.control_period_s;
   for (;;) {
     if (stop_requested()) return false;
     const double now_s = clock_.NowS();
@@ -388,8 +396,8 @@ GripperCloseResult TrajectoryExecutor::MoveGripperUntil(
 
 GripperCloseResult TrajectoryExecutor::CloseGripper(
     const ArmJoints& arm_rad, const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle) {
-  return MoveGripper(arm_rad, model_.joints[kGripper].min_rad,
-                     options_.gripper_moving_speed_units, /*stop_on_load=*/true, on_cycle);
+  return MoveGripper(arm_rad, model_.joints[kGripper].min_rad, options_.gripper_moving_speed_units,
+                     /*stop_on_load=*/true, on_cycle);
 }
 
 }  // namespace armplan::grab

@@ -63,13 +63,13 @@ struct ExecutorOptions {
 
 enum class ExecutionCode {
   kFinished = 0,
-  kStopped,          //!< RequestStop(): held or torque off as configured.
-  kTrackingError,    //!< A joint lagged its command beyond the bound, or did not settle.
-  kServoAlarm,       //!< A servo reported overload, overheating or input voltage bits.
-  kServoLost,        //!< A servo did not answer (after the bus's retries).
-  kLimitViolation,   //!< A command outside the joint limits: refused, nothing sent.
-  kIoError,          //!< Any other bus failure.
-  kInvalidInput,     //!< Empty trajectory, NaN.
+  kStopped,         //!< RequestStop(): held or torque off as configured.
+  kTrackingError,   //!< A joint lagged its command beyond the bound, or did not settle.
+  kServoAlarm,      //!< A servo reported overload, overheating or input voltage bits.
+  kServoLost,       //!< A servo did not answer (after the bus's retries).
+  kLimitViolation,  //!< A command outside the joint limits: refused, nothing sent.
+  kIoError,         //!< Any other bus failure.
+  kInvalidInput,    //!< Empty trajectory, NaN.
 };
 //! "FINISHED", "STOPPED", "TRACKING_ERROR", ...
 const char* ExecutionCodeName(ExecutionCode code);
@@ -91,9 +91,9 @@ struct GripperCloseResult {
   //! The gripper goal it holds after load: gripper_squeeze_rad past the contact, toward closed,
   //! so the motor keeps pressing [rad]. Later motions should keep this goal.
   double hold_rad = 0;
-  int load = 0;               //!< Signed present load of the gripper servo there.
-  bool stalled = false;       //!< GripperMotion::stop_on_stall ended it: the jaws met something.
-  int peak_load = 0;          //!< Largest load toward the goal over the motion.
+  int load = 0;          //!< Signed present load of the gripper servo there.
+  bool stalled = false;  //!< GripperMotion::stop_on_stall ended it: the jaws met something.
+  int peak_load = 0;     //!< Largest load toward the goal over the motion.
 };
 
 //! A gripper motion for MoveGripperUntil: where to, how fast, and what ends it short of there.
@@ -122,16 +122,17 @@ class TrajectoryExecutor {
   //! Moves the gripper to gripper_rad at moving_speed_units with the arm held at arm_rad, until
   //! it is within tolerance (or, with stop_on_load, until its load passes the threshold in the
   //! closing direction: it then holds where it is).
-  GripperCloseResult MoveGripper(const ArmJoints& arm_rad, double gripper_rad,
-                                 int moving_speed_units, bool stop_on_load,
-                                 const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
+  GripperCloseResult MoveGripper(
+      const ArmJoints& arm_rad, double gripper_rad, int moving_speed_units, bool stop_on_load,
+      const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
   //! The general form of MoveGripper: the goal, speed and stop conditions of motion.
   GripperCloseResult MoveGripperUntil(
       const ArmJoints& arm_rad, const GripperMotion& motion,
       const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
   //! Closes the gripper toward its closed limit until the load threshold (seed §3.1).
-  GripperCloseResult CloseGripper(const ArmJoints& arm_rad,
-                                  const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
+  GripperCloseResult CloseGripper(
+      const ArmJoints& arm_rad,
+      const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
 
   //! Any thread: the running (or next) motion stops within one control cycle. Sticky until
   //! ClearStop().

@@ -394,14 +394,15 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
   const Eigen::Vector3d here_m = kinematics_.GripperCenter(
       ArmPart(run.joints_rad), model_.GripperReachFromGripperAngle(held.grip_rad));
   run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
-  run.place_m = Eigen::Vector3d(here_m.x(), here_m.y(), 0);
+  const Eigen::Vector2d down_xy_m = held.picked_xy_m.value_or(here_m.head<2>());
+  run.place_m = Eigen::Vector3d(down_xy_m.x(), down_xy_m.y(), 0);
   run.target_radius_m = held.radius_m;
   run.grip_rad = held.grip_rad;
   run.gripper_open_rad = held.gripper_open_rad;
   run.jaw_opening_m = model_.JawOpeningFromGripperAngle(held.gripper_open_rad);  // the back-out's
   const std::string put_down =
-      StrFormat("put the held object (radius %.3f m) down at (%.3f, %.3f) m", held.radius_m,
-                here_m.x(), here_m.y());
+      StrFormat("put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m,
+                down_xy_m.x(), down_xy_m.y(), held.picked_xy_m ? ", where it was picked up" : "");
   // Down where it stands if the level pose there is free; else carried to neutral, the jaws
   // closed. Either way the jaws never open in the air.
   const motion::PlanResult down = planner_->Plan(PlaceRequest(run));

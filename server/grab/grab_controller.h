@@ -256,6 +256,9 @@ class GrabController {
     double radius_m = 0;
     double grip_rad = 0;          //!< The gripper goal that holds it.
     double gripper_open_rad = 0;  //!< The opening that lets it go.
+    //! Where a grab picked it up [m]: the level grasp's height follows the reach, so it goes
+    //! down again at that reach. None (the jaws closed by Grip): where the gripper stands.
+    std::optional<Eigen::Vector2d> picked_xy_m;
   };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
 

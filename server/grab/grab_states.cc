@@ -5,9 +5,9 @@
 #include <cmath>
 #include <vector>
 
+#include "common/str_format.h"
 #include "planner/motion/time_parameterization.h"
 #include "planner/motion/trajectory_checks.h"
-#include "common/str_format.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
 
@@ -56,9 +56,8 @@ GrabController::Transition GrabController::Approach(Run& run) {
     to_pre = planner_->Plan(transfer);
   }
   if (to_pre.code != motion::PlanCode::kSuccess) {
-    const std::string why = std::string(motion::PlanCodeName(to_pre.code)) + ": " +
-                            to_pre.message + StrFormat(" (target padded by %.1f mm)",
-                                                       1000 * padding_m);
+    const std::string why = std::string(motion::PlanCodeName(to_pre.code)) + ": " + to_pre.message +
+                            StrFormat(" (target padded by %.1f mm)", 1000 * padding_m);
     return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
                           "no plan to the target: " + why);
   }
@@ -94,7 +93,8 @@ GrabController::Transition GrabController::Approach(Run& run) {
     if (!c.ok()) {
       return AbortToNeutral(run, "no_plan_to_target", c.message, GrabOutcome::kAborted,
                             "no plan to the target: the pre-grasp's branch change touches the "
-                            "padded target: " + c.message);
+                            "padded target: " +
+                                c.message);
     }
   }
   if (Ending end = Move(run, to_pre.trajectory, run.gripper_open_rad)) return *end;
@@ -146,7 +146,7 @@ GrabController::Transition GrabController::Grip(Run& run) {
     run.grip_rad = grip.hold_rad;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad};
+      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad, run.target_xy_m};
     }
     return {GrabState::kLift, "load_threshold_reached",
             StrFormat("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
@@ -288,8 +288,8 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
   }
   // Where it stands, padded: the way to neutral keeps clear of it. Placed, the place point
   // (where the arm put it; the looks' mean scatters by a few mm); else where it was seen.
-  placed.cylinders[0] = TargetObstacle("placed", placed_xy,
-                                       run.target_radius_m + options_.placed_obstacle_margin_m);
+  placed.cylinders[0] =
+      TargetObstacle("placed", placed_xy, run.target_radius_m + options_.placed_obstacle_margin_m);
   placed.cylinders[0].z_max_m = std::max(placed.cylinders[0].z_max_m, options_.placed_top_z_m);
   // Without a back-out the jaws may still be around it in the planner's model (every plan from
   // here would start in collision): the direct way is all there is.
@@ -359,8 +359,8 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
   // approach distance: from there the way to neutral can keep clear of it.
   StatusOr<collision::CollisionWorld> clear_world = collision::CollisionWorld::Create(model_);
   collision::Scene padded;
-  padded.cylinders.push_back(TargetObstacle(
-      "placed", xy, run.target_radius_m + options_.placed_obstacle_margin_m));
+  padded.cylinders.push_back(
+      TargetObstacle("placed", xy, run.target_radius_m + options_.placed_obstacle_margin_m));
   padded.cylinders[0].z_max_m = std::max(padded.cylinders[0].z_max_m, options_.placed_top_z_m);
   const bool can_check = clear_world.ok() && clear_world->SetScene(padded, run.jaw_opening_m).ok();
   constexpr double kStepM = 0.005;
@@ -385,21 +385,21 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
     path.push_back(s->joints_rad);
     if (k >= n_min && (!can_check || clear_world->IsValid(s->joints_rad))) break;
   }
-  StatusOr<motion::JointTrajectory> line = motion::TimeParameterize(
-      path,
-      motion::LimitsFromModel(model_, options_.velocity_scaling * 0.3,
-                              options_.acceleration_scaling),
-      options_.executor.control_period_s);
+  StatusOr<motion::JointTrajectory> line =
+      motion::TimeParameterize(path,
+                               motion::LimitsFromModel(model_, options_.velocity_scaling * 0.3,
+                                                       options_.acceleration_scaling),
+                               options_.executor.control_period_s);
   if (!line.ok()) return std::nullopt;
   // Checked like the grasp's approach: only the fingers may touch the placed cylinder (a copy
   // thinner by half the jaw clearance, the place error), nothing may touch anything else.
   StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
   if (world.ok()) {
     collision::Scene placed;
-    placed.cylinders.push_back(TargetObstacle(
-        "placed", xy,
-        std::max(options_.placed_min_radius_m,
-                 run.target_radius_m - options_.jaw_clearance_m / 2)));
+    placed.cylinders.push_back(
+        TargetObstacle("placed", xy,
+                       std::max(options_.placed_min_radius_m,
+                                run.target_radius_m - options_.jaw_clearance_m / 2)));
     if (world->SetScene(placed, run.jaw_opening_m).ok()) {
       world->AllowFingerContact(0);
       const motion::TrajectoryCheck c = motion::CheckTrajectory(model_, &*world, q0, *line);

@@ -210,7 +210,7 @@ StatusOr<GripResult> GrabController::OperateGripper(const GripRequest& request,
       const double open_rad =
           std::clamp(model_.GripperAngleFromJawOpening(opening_m + options_.jaw_clearance_m),
                      gripper.min_rad, gripper.max_rad);
-      held_ = HeldObject{opening_m / 2, out.hold_rad, open_rad};
+      held_ = HeldObject{opening_m / 2, out.hold_rad, open_rad, std::nullopt};
     } else {
       held_.reset();
     }

@@ -83,30 +83,30 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
       sum += best_seen.axis_m;
     }
   }
-  const std::string counts = StrFormat("%d look(s): %d upright, %d lying, %d empty", v.looks,
-                                       v.upright, v.lying, v.empty);
-  const std::string place =
-      StrFormat("place point (%.3f, %.3f) m", place_xy_m.x(), place_xy_m.y());
+  const std::string counts =
+      StrFormat("%d look(s): %d upright, %d lying, %d empty", v.looks, v.upright, v.lying, v.empty);
+  const std::string place = StrFormat("place point (%.3f, %.3f) m", place_xy_m.x(), place_xy_m.y());
   if (v.looks > 0 && v.upright >= std::max(1.0, options.min_upright_fraction * v.looks)) {
     v.seen_xy_m = sum / v.upright;
     v.error_m = (v.seen_xy_m - place_xy_m).norm();
     v.kind =
         v.error_m <= options.place_tolerance_m ? PlacementKind::kPlaced : PlacementKind::kOffTarget;
-    v.message = StrFormat("object seen upright at (%.3f, %.3f) m, %.1f mm from the %s "
-                          "(tolerance %.1f mm); ",
-                          v.seen_xy_m.x(), v.seen_xy_m.y(), 1000 * v.error_m, place.c_str(),
-                          1000 * options.place_tolerance_m) +
+    v.message = StrFormat(
+                    "object seen upright at (%.3f, %.3f) m, %.1f mm from the %s "
+                    "(tolerance %.1f mm); ",
+                    v.seen_xy_m.x(), v.seen_xy_m.y(), 1000 * v.error_m, place.c_str(),
+                    1000 * options.place_tolerance_m) +
                 counts;
     return v;
   }
   v.kind = PlacementKind::kDropped;
   v.message = "nothing upright within " +
-              StrFormat("%.0f mm of the ", 1000 * options.search_radius_m) + place + "; " +
-              counts;
+              StrFormat("%.0f mm of the ", 1000 * options.search_radius_m) + place + "; " + counts;
   if (v.lying > 0) {
-    v.message += StrFormat("; a segment %.0f mm long (an upright one spans at most %.0f mm): "
-                           "lying",
-                           1000 * v.longest_extent_m, 1000 * max_extent_m);
+    v.message += StrFormat(
+        "; a segment %.0f mm long (an upright one spans at most %.0f mm): "
+        "lying",
+        1000 * v.longest_extent_m, 1000 * max_extent_m);
   }
   if (nearest_other_m >= 0) {
     v.message += StrFormat("; the nearest segment is %.0f mm away", 1000 * nearest_other_m);

@@ -48,7 +48,7 @@ const char* PlacementKindName(PlacementKind kind);
 struct PlacementVerdict {
   PlacementKind kind = PlacementKind::kDropped;
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();  //!< Mean axis of the upright looks.
-  double error_m = 0;  //!< |seen - place| when seen upright [m].
+  double error_m = 0;                                   //!< |seen - place| when seen upright [m].
   int looks = 0, upright = 0, lying = 0, empty = 0;
   double longest_extent_m = 0;  //!< Of the lying segments [m].
   std::string message;          //!< The numbers: where it was seen vs the place point.
