@@ -224,18 +224,29 @@ function entityObject(e) {
   return g;
 }
 
+// Removes an object from its layer and frees its GPU buffers (geometries and materials): the
+// scene layers are rebuilt at 5-10 Hz for as long as the page is open.
+function discard(layer, obj) {
+  layer.remove(obj);
+  obj.traverse((o) => {
+    if (o.geometry) o.geometry.dispose();
+    for (const m of [].concat(o.material || [])) m.dispose();
+  });
+}
+
 function sceneUpdate(topic, msg) {
   const layer = layers[topic];
   const byId = (id) => layer.children.find((c) => c.userData.id === id);
   for (const d of msg.deletions || []) {
-    if (d.type === 1)
-      layer.clear();
-    else if (byId(d.id))
-      layer.remove(byId(d.id));
+    if (d.type === 1) {
+      for (const old of [...layer.children]) discard(layer, old);
+    } else if (byId(d.id)) {
+      discard(layer, byId(d.id));
+    }
   }
   for (const e of msg.entities || []) {
     const old = byId(e.id);
-    if (old) layer.remove(old);
+    if (old) discard(layer, old);
     layer.add(entityObject(e));
   }
   if (topic === '/targets') listTargets(layer);
@@ -273,8 +284,7 @@ function laserScan(msg) {
   g.add(points);
   g.matrixAutoUpdate = false;
   g.matrix.copy(frameMatrix(msg.frame_id));
-  for (const old of layer.children) old.traverse((o) => o.geometry && o.geometry.dispose());
-  layer.clear();
+  for (const old of [...layer.children]) discard(layer, old);
   layer.add(g);
 }
 
