@@ -201,6 +201,16 @@ Status GrabController::ReadStart(Run& run) {
 }
 
 StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const EventSink& sink) {
+  {
+    // The approach opens the jaws: whatever they hold would fall.
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (held_) {
+      return FailedPreconditionError(StrFormat(
+          "the jaws hold an object (radius %.3f m): expected them empty (Home puts it down, Grip "
+          "OPEN lets it go)",
+          held_->radius_m));
+    }
+  }
   std::string why;
   if (!TryBegin(&why, /*need_homed=*/true)) return FailedPreconditionError(why);
   MotionGuard guard{this};
@@ -394,15 +404,20 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
   const Eigen::Vector3d here_m = kinematics_.GripperCenter(
       ArmPart(run.joints_rad), model_.GripperReachFromGripperAngle(held.grip_rad));
   run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
-  const Eigen::Vector2d down_xy_m = held.picked_xy_m.value_or(here_m.head<2>());
+  // At the reach it was picked up at (the level grasp's height follows the reach), on the bearing
+  // the arm stands at now (a fault in PLACE or RELEASE leaves it over the place point).
+  Eigen::Vector2d down_xy_m = here_m.head<2>();
+  if (held.picked_xy_m && down_xy_m.norm() > 1e-6) {
+    down_xy_m *= held.picked_xy_m->norm() / down_xy_m.norm();
+  }
   run.place_m = Eigen::Vector3d(down_xy_m.x(), down_xy_m.y(), 0);
   run.target_radius_m = held.radius_m;
   run.grip_rad = held.grip_rad;
   run.gripper_open_rad = held.gripper_open_rad;
   run.jaw_opening_m = model_.JawOpeningFromGripperAngle(held.gripper_open_rad);  // the back-out's
-  const std::string put_down =
-      StrFormat("put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m,
-                down_xy_m.x(), down_xy_m.y(), held.picked_xy_m ? ", where it was picked up" : "");
+  const std::string put_down = StrFormat(
+      "put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m, down_xy_m.x(),
+      down_xy_m.y(), held.picked_xy_m ? " (the reach it was picked up at)" : "");
   // Down where it stands if the level pose there is free; else carried to neutral, the jaws
   // closed. Either way the jaws never open in the air.
   const motion::PlanResult down = planner_->Plan(PlaceRequest(run));

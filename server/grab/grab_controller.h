@@ -257,7 +257,8 @@ class GrabController {
     double grip_rad = 0;          //!< The gripper goal that holds it.
     double gripper_open_rad = 0;  //!< The opening that lets it go.
     //! Where a grab picked it up [m]: the level grasp's height follows the reach, so it goes
-    //! down again at that reach. None (the jaws closed by Grip): where the gripper stands.
+    //! down again at that reach (on the arm's bearing). None (the jaws closed by Grip): where
+    //! the gripper stands.
     std::optional<Eigen::Vector2d> picked_xy_m;
   };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
@@ -332,6 +333,13 @@ class GrabController {
 
   // grab_target.cc: perception, a fresh scan, detection and tracker update.
   StatusOr<perception::Detection> Look(Run& run);
+  //! One scan through perception with the arm's own segments dropped (observers told), as Look
+  //! but without the tracker.
+  struct Seen {
+    perception::Detection detection;
+    double stamp_s = 0;
+  };
+  StatusOr<Seen> LookOnce(Run& run);
   // Removes the segments that are the arm itself crossing the scan plane at joints q (the LIDAR
   // sees the upper arm at neutral as a 22 mm "cylinder"), re-choosing the nearest graspable.
   void DropArmSegments(const JointVector& q, perception::Detection* d) const;

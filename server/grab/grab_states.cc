@@ -27,6 +27,22 @@ motion::JointTrajectory Reversed(const motion::JointTrajectory& t) {
   return out;
 }
 
+// A placement verdict as the grab's outcome (*outcome) and the condition of its event.
+const char* PlacementOutcome(PlacementKind kind, GrabOutcome* outcome) {
+  switch (kind) {
+    case PlacementKind::kOffTarget:
+      *outcome = GrabOutcome::kPlacedOffTarget;
+      return "placed_off_target";
+    case PlacementKind::kDropped:
+      *outcome = GrabOutcome::kDropped;
+      return "placed_object_missing";
+    case PlacementKind::kPlaced:
+      break;
+  }
+  *outcome = GrabOutcome::kSucceeded;
+  return "placed_upright";
+}
+
 }  // namespace
 
 // APPROACH: plan from where the arm is to the pre-grasp, the approach and the lift; go to the
@@ -274,14 +290,7 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
     StatusOr<PlacementVerdict> v = CheckPlacement(run);
     if (!v.ok()) return Fault(run, "lidar_unavailable", v.status().message(), run.joints_rad);
     placement = v->message;
-    const char* condition = "placed_upright";
-    if (v->kind == PlacementKind::kOffTarget) {
-      outcome = GrabOutcome::kPlacedOffTarget;
-      condition = "placed_off_target";
-    } else if (v->kind == PlacementKind::kDropped) {
-      outcome = GrabOutcome::kDropped;
-      condition = "placed_object_missing";
-    }
+    const char* condition = PlacementOutcome(v->kind, &outcome);
     if (v->kind == PlacementKind::kOffTarget) placed_xy = v->seen_xy_m;
     look_again = v->kind == PlacementKind::kDropped && v->lying == 0;
     if (!look_again) Emit(run, {GrabState::kNeutral, condition, placement});
@@ -300,16 +309,7 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
     StatusOr<PlacementVerdict> v = CheckPlacement(run);
     if (!v.ok()) return Fault(run, "lidar_unavailable", v.status().message(), run.joints_rad);
     placement = v->message + " (looked again at neutral; at the back-out pose: " + placement + ")";
-    const char* condition = "placed_upright";
-    outcome = GrabOutcome::kSucceeded;
-    if (v->kind == PlacementKind::kOffTarget) {
-      outcome = GrabOutcome::kPlacedOffTarget;
-      condition = "placed_off_target";
-    } else if (v->kind == PlacementKind::kDropped) {
-      outcome = GrabOutcome::kDropped;
-      condition = "placed_object_missing";
-    }
-    Emit(run, {GrabState::kNeutral, condition, placement});
+    Emit(run, {GrabState::kNeutral, PlacementOutcome(v->kind, &outcome), placement});
   }
   run.result.outcome = outcome;
   if (outcome == GrabOutcome::kSucceeded) {
@@ -418,14 +418,8 @@ StatusOr<PlacementVerdict> GrabController::CheckPlacement(Run& run) {
   std::vector<perception::Detection> looks;
   looks.reserve(static_cast<std::size_t>(std::max(0, options_.placement.scans)));
   for (int i = 0; i < options_.placement.scans; ++i) {
-    StatusOr<perception::LaserScan> scan = scans_->NextScan();
-    if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
-    if (observer_.scan) observer_.scan(*scan);
-    StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
-    if (!d.ok()) return d.status();
-    DropArmSegments(run.joints_rad, &*d);
-    if (observer_.detection) observer_.detection(*d);
-    looks.push_back(std::move(*d));
+    ASSIGN_OR_RETURN(Seen seen, LookOnce(run));
+    looks.push_back(std::move(seen.detection));
   }
   return JudgePlacement(looks, run.place_m->head<2>(), run.target_radius_m,
                         Eigen::Vector2d(model_.lidar_mount.x_m, model_.lidar_mount.y_m),

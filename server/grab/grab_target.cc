@@ -56,7 +56,7 @@ void GrabController::DropArmSegments(const JointVector& q, perception::Detection
   d->chosen_index = chosen_index;
 }
 
-StatusOr<perception::Detection> GrabController::Look(Run& run) {
+StatusOr<GrabController::Seen> GrabController::LookOnce(Run& run) {
   StatusOr<perception::LaserScan> scan = scans_->NextScan();
   if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
   if (observer_.scan) observer_.scan(*scan);
@@ -64,9 +64,14 @@ StatusOr<perception::Detection> GrabController::Look(Run& run) {
   if (!d.ok()) return d.status();
   DropArmSegments(run.joints_rad, &*d);
   if (observer_.detection) observer_.detection(*d);
-  run.tracker.Update(*d, scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS());
-  run.detection = *d;
-  return d;
+  return Seen{std::move(*d), scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS()};
+}
+
+StatusOr<perception::Detection> GrabController::Look(Run& run) {
+  ASSIGN_OR_RETURN(Seen seen, LookOnce(run));
+  run.tracker.Update(seen.detection, seen.stamp_s);
+  run.detection = seen.detection;
+  return std::move(seen.detection);
 }
 
 Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {

@@ -546,6 +546,11 @@ TEST_F(GrabControllerTest, TheGripperAloneHoldsAnObjectAndExcludesAGrabWhileItRu
       controller_->Snapshot().feedback.joints_rad[static_cast<std::size_t>(Joint::kGripper)],
       held->hold_rad, 0.05)
       << "the jaws stayed closed on the object";
+  StatusOr<GrabResult> refused = controller_->Grab(GrabRequest::Nearest(), {});
+  ASSERT_FALSE(refused.ok()) << "a grab would open the jaws on the held object";
+  EXPECT_EQ(refused.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.status().message().find("jaws hold an object"), std::string::npos)
+      << refused.status().message();
   open = controller_->OperateGripper(Action(GripAction::kOpen), {});
   ASSERT_TRUE(open.ok()) << open.status().ToString();
   EXPECT_EQ(open->outcome, GripOutcome::kOpened) << open->message;
