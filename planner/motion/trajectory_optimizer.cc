@@ -321,7 +321,7 @@ nlopt_result Solve(Problem* p, const ArmModel& model, const std::vector<ArmJoint
                                    ClearanceConstraints, p, tol_clear.data());
   nlopt_set_ftol_rel(o, 1e-3);
   nlopt_set_xtol_rel(o, 1e-5);
-  nlopt_set_maxeval(o, 200);
+  nlopt_set_maxeval(o, p->opt->max_evaluations);
   nlopt_set_maxtime(o, budget_s);
   double f = 0;
   const nlopt_result r = nlopt_optimize(o, x->data(), &f);
@@ -437,10 +437,17 @@ OptimizedTrajectory OptimizeTrajectory(const ArmModel& model, const OptimizerInp
     out = OptimizedTrajectory{};
     out.solve_s = Seconds(t0, Clock::now());
     out.evaluations = p.evaluations;
-    // At the time limit, or when SLSQP stops on an error (round-off, a singular subproblem),
-    // its point is the best it found, possibly infeasible: the dense re-check decides, as for a converged
-    // one, and the outcome says why when it does not pass.
-    const bool stopped = r == NLOPT_MAXTIME_REACHED || r < 0;
+    // A point SLSQP held when the clock stopped it depends on the machine's speed: dropped, so
+    // that a seeded plan is either the same trajectory or the sampled one with kTimedOut.
+    if (r == NLOPT_MAXTIME_REACHED) {
+      return Fail(OptimizerOutcome::kTimedOut,
+                  StrFormat("SLSQP ran out of its %.4g s budget after %d of %d evaluations",
+                            opt.time_budget_s, p.evaluations, opt.max_evaluations));
+    }
+    // When SLSQP stops on an error (round-off, a singular subproblem), its point is the best it
+    // found, possibly infeasible: the dense re-check decides, as for a converged one, and the
+    // outcome says why when it does not pass.
+    const bool stopped = r < 0;
     if (r == NLOPT_INVALID_ARGS || r == NLOPT_OUT_OF_MEMORY) {
       out.outcome = OptimizerOutcome::kSolverFailed;
       out.message = StrFormat("SLSQP stopped with NLopt code %d after %d evaluations",
@@ -453,17 +460,11 @@ OptimizedTrajectory OptimizeTrajectory(const ArmModel& model, const OptimizerInp
       continue;
     }
     const std::string why = OptimizerOutcomeName(out.outcome) + std::string(": ") + out.message;
-    if (r == NLOPT_MAXTIME_REACHED) {
-      out.outcome = OptimizerOutcome::kTimedOut;
-      out.message = StrFormat("SLSQP ran out of its %.4g s budget after %d evaluations; its "
-                              "point then: %s",
-                              opt.time_budget_s, p.evaluations, why.c_str());
-    } else {
-      out.outcome = OptimizerOutcome::kSolverFailed;
-      out.message = StrFormat("SLSQP stopped with NLopt code %d after %d evaluations; its "
-                              "point then: %s",
-                              static_cast<int>(r), p.evaluations, why.c_str());
-    }
+    out.outcome = OptimizerOutcome::kSolverFailed;
+    out.message = StrFormat(
+        "SLSQP stopped with NLopt code %d after %d evaluations; its point "
+        "then: %s",
+        static_cast<int>(r), p.evaluations, why.c_str());
     return out;
   }
   return out;

@@ -22,8 +22,12 @@ namespace armplan::motion {
 struct TrajectoryOptimizerOptions {
   //! Signed distance every checked state keeps from every body [m]; 0: collision-free only.
   double min_clearance_m = 0.0;
-  //! Wall-clock cap for the optimisation and its re-check [s]: SLSQP gets 85 % of it, and its
-  //! point at that limit is re-checked like a converged one (the sampled path stays if it fails).
+  //! SLSQP stops after this many objective evaluations (or on its tolerances): the stopping rule
+  //! that does not depend on the machine, so a seeded plan replays exactly.
+  int max_evaluations = 200;
+  //! Wall-clock cap for the optimisation and its re-check [s], a safety net: SLSQP gets 85 % of
+  //! it, and when that runs out its point is dropped (kTimedOut, the sampled path stays), so the
+  //! clock decides only whether the optimiser's result is used, never what it is.
   double time_budget_s = 0.05;
   //! Objective = duration_weight * duration [s] + smoothness_weight * sum over knots of the
   //! squared second difference [rad^2]: the second term keeps the knot polygon from folding.
@@ -45,7 +49,7 @@ enum class OptimizerOutcome : std::uint8_t {
   kSkipped,            //!< Nothing to optimise (a straight line or fewer than 3 waypoints).
   kEndpointClearance,  //!< The start or goal is closer than min_clearance_m to something.
   kSolverFailed,       //!< NLopt stopped with an error and its point failed the re-check.
-  kTimedOut,           //!< The time budget ran out (and SLSQP's point then failed the re-check).
+  kTimedOut,           //!< The wall-clock cap ran out before SLSQP stopped on its own rules.
   kInCollision,        //!< The dense re-check found a collision or a clearance violation.
   kLimitViolation,     //!< A state outside the joint limits, or timing failed.
   kNotFaster,          //!< Valid, but not shorter in time than the sampled path.

@@ -131,21 +131,34 @@ TEST(MotionPlannerTest, SameSeedGivesTheSamePath) {
   ASSERT_TRUE(a && b);
   motion::PlanRequest req = HardProblem(a->model());
   req.seed = 7;
+  // The optimiser stops on its evaluation cap, not the clock; its wall-clock cap only drops
+  // its result (TIMED_OUT). Caps no machine reaches, so that every plan here is optimised:
+  // the CI ran this under load with the 0.1 s default and got two different paths.
+  req.time_budget_s = 60;
+  req.optimize_time_budget_s = 10;
   ExpectDenselyClear(*a, req, a->Plan(req).trajectory, "hard problem");
   const motion::PlanResult r1 = a->Plan(req);
   ASSERT_EQ(r1.code, motion::PlanCode::kSuccess) << r1.message;
   ASSERT_FALSE(r1.stats.direct_connection) << "the test needs a problem that samples";
+  ASSERT_TRUE(r1.stats.optimized) << r1.stats.optimizer_outcome;
   EXPECT_EQ(r1.stats.seed, 7u);
   const motion::PlanResult r2 = a->Plan(req);  // the same planner again
   const motion::PlanResult r3 = b->Plan(req);  // a fresh one
   EXPECT_EQ(r1.path_rad, r2.path_rad);
   EXPECT_EQ(r1.path_rad, r3.path_rad);
+  EXPECT_EQ(r1.sampled_path_rad, r3.sampled_path_rad);
   EXPECT_EQ(r1.trajectory.points.size(), r3.trajectory.points.size());
+  EXPECT_EQ(r1.stats.optimizer_outcome, r3.stats.optimizer_outcome);
   req.seed.reset();
   const motion::PlanResult r4 = a->Plan(req);
   ASSERT_EQ(r4.code, motion::PlanCode::kSuccess);
   req.seed = r4.stats.seed;  // the returned seed replays the plan
-  EXPECT_EQ(a->Plan(req).path_rad, r4.path_rad);
+  const motion::PlanResult r5 = a->Plan(req);
+  EXPECT_EQ(r5.path_rad, r4.path_rad)
+      << r4.stats.optimizer_outcome << " / " << r5.stats.optimizer_outcome;
+  // Without the optimiser too.
+  req.optimize = false;
+  EXPECT_EQ(a->Plan(req).path_rad, b->Plan(req).path_rad);
 }
 
 TEST(MotionPlannerTest, RrtStarWithAnIterationCapIsReproducibleAndValid) {

@@ -124,14 +124,16 @@ TEST(TrajectoryOptimizerTest, NeverReturnsAnInvalidTrajectory) {
     motion::PlanRequest r = WallProblem(planner->model(), rng);
     r.velocity_scaling = i % 3 == 2 ? 0.5 : 1.0;
     r.min_clearance_m = i % 2 ? 0.01 : 0.0;
-    r.optimize_time_budget_s = 0.5;  // generous: this test is about validity, not speed
+    r.time_budget_s = 30;  // never reached: this test is about validity, not speed
+    r.optimize_time_budget_s = 5;
     PlanAndCheck(planner.get(), r, "wall #" + std::to_string(i), &tally);
   }
   testing::ProblemGenerator gen(planner.get(), 77);
   for (const char* family : {"cluttered", "narrow_passage", "place_front"}) {
     for (int i = 0; i < 8; ++i) {
       testing::PlanProblem p = gen.Make(family);
-      p.request.optimize_time_budget_s = 0.5;
+      p.request.time_budget_s = 30;
+      p.request.optimize_time_budget_s = 5;
       PlanAndCheck(planner.get(), p.request, std::string(family) + " #" + std::to_string(i),
                    &tally);
     }
