@@ -121,7 +121,9 @@ TARGETS = [
     ("planning (plan + simplify + time-parameterise), 5 scene families",
      "success ≥ 99.5 %, median ≤ 300 µs, p99 ≤ 3 ms",
      "{plan.success_rate:%}, median {plan.total.median_us} µs, p99 {plan.total.p99_us} µs "
-     "(thread CPU: median {plan.total.cpu_median_us} µs, p99 {plan.total.cpu_p99_us} µs)",
+     "(thread CPU: median {plan.total.cpu_median_us} µs, p99 {plan.total.cpu_p99_us} µs); "
+     "with the trajectory optimiser (the default request): median "
+     "{plan.default_request.median_us} µs, p99 {plan.default_request.p99_us} µs",
      lambda f: judge([("success", f.get("plan.success_rate") >= 0.995),
                       ("median", f.get("plan.total.median_us") <= 300),
                       ("p99", f.get("plan.total.p99_us") <= 3000)])),

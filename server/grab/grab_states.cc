@@ -440,7 +440,7 @@ GrabController::Ending GrabController::BackOut(Run& run, const collision::Scene&
   const motion::PlanResult back = planner_->Plan(req);
   if (back.code != motion::PlanCode::kSuccess) {
     if (log_) {
-      log_(std::string("grab: no retreat plan from the place pose (") +
+      log_(std::string("no retreat plan from the place pose (") +
            motion::PlanCodeName(back.code) + ": " + back.message + "); straight to neutral");
     }
     return std::nullopt;

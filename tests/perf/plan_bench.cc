@@ -250,6 +250,7 @@ void Figures() {
   testing::ProblemGenerator gen(planner.get(), 4242);
   std::vector<double> total_cpu_us;
   std::vector<double> total_us, infeasible_us, ours_on_baseline_set, baseline_us;
+  std::vector<double> default_request_us;  // the same calls with the optimiser (its default)
   std::vector<double> sampled_baseline_us, sampled_ours_us;  // problems our planner sampled
   int feasible = 0, solved = 0, direct = 0, baseline_solved = 0, baseline_n = 0;
   std::map<std::string, std::vector<double>> by_family;
@@ -258,6 +259,9 @@ void Figures() {
   for (const std::string& family : testing::PlanFamilies()) {
     for (int k = 0; k < per_family; ++k) {
       testing::PlanProblem p = gen.Make(family);
+      // The design card's row is plan + simplify + time-parameterise: the first valid
+      // trajectory. The optimiser after it is measured on the same calls below.
+      p.request.optimize = false;
       const double cpu0 = ThreadCpuUs();
       const Clock::time_point t0 = Clock::now();
       const motion::PlanResult r = planner->Plan(p.request);
@@ -284,6 +288,15 @@ void Figures() {
                      r.stats.raw_waypoints, r.stats.final_waypoints, r.stats.direct_connection);
       }
       by_family[family].push_back(us);
+      if (r.code == motion::PlanCode::kSuccess && !r.stats.direct_connection) {
+        motion::PlanRequest with_optimizer = p.request;
+        with_optimizer.optimize = true;
+        const Clock::time_point t1 = Clock::now();
+        planner->Plan(with_optimizer);
+        default_request_us.push_back(Us(t1, Clock::now()));
+      } else {
+        default_request_us.push_back(us);  // the optimiser skips a direct connection
+      }
       if (r.code == motion::PlanCode::kSuccess) {
         ++solved;
         direct += r.stats.direct_connection;
@@ -338,6 +351,12 @@ void Figures() {
   bench::Metric("plan.total.p95_us", all.p95, "us", "plan + simplify + time-parameterise");
   bench::Metric("plan.total.p99_us", all.p99, "us", "plan + simplify + time-parameterise");
   bench::Metric("plan.total.max_us", all.max, "us", "plan + simplify + time-parameterise");
+  const bench::Distribution with_opt = bench::Summarize(default_request_us);
+  bench::Metric("plan.default_request.median_us", with_opt.median, "us",
+                "the same calls with the default request: the trajectory optimiser after every "
+                "sampled path");
+  bench::Metric("plan.default_request.p99_us", with_opt.p99, "us",
+                "the same calls with the default request");
   const bench::Distribution cpu = bench::Summarize(total_cpu_us);
   bench::Metric("plan.total.cpu_median_us", cpu.median, "us",
                 "thread CPU time of the same calls (no preemption)");

@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <numbers>
+#include <random>
 
 #include "drivers/dynamixel/emulator.h"
 #include "planner/model/servo_map.h"
@@ -14,6 +15,7 @@
 #include "server/grab/clock.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
+#include "tests/planner/perception/synthetic_scan.h"
 
 namespace armplan::grab::testing {
 
@@ -115,18 +117,10 @@ class LockstepArm final : public ServoIo {
 //! UTM-30LX-shaped scans (1081 rays over 270 degrees) ray-cast from a scene in the LIDAR frame.
 class CastScanSource final : public ScanSource {
  public:
-  CastScanSource(perception::PlanarScene scene, Clock& clock) : scene_(std::move(scene)), clock_(clock) {}
+  CastScanSource(perception::PlanarScene scene, Clock& clock)
+      : scene_(std::move(scene)), clock_(clock) {}
   StatusOr<perception::LaserScan> NextScan() override {
-    perception::LaserScan scan;
-    scan.angle_min_rad = -0.75 * std::numbers::pi;
-    scan.angle_increment_rad = std::numbers::pi / 720;
-    scan.range_min_m = 0.023;
-    scan.range_max_m = 60.0;
-    scan.scan_time_s = 0.025;
-    for (int i = 0; i < 1081; ++i) {
-      const double r = scene_.CastRay(scan.angle_min_rad + i * scan.angle_increment_rad);
-      scan.ranges_m.push_back(std::isfinite(r) ? r : std::nan(""));
-    }
+    perception::LaserScan scan = perception::testing::SyntheticScan(scene_, {.sigma_m = 0}, rng_);
     scan.stamp_s = clock_.NowS();
     return scan;
   }
@@ -134,6 +128,7 @@ class CastScanSource final : public ScanSource {
  private:
   perception::PlanarScene scene_;
   Clock& clock_;
+  std::mt19937_64 rng_{1};  // unused at sigma 0
 };
 
 }  // namespace armplan::grab::testing
