@@ -210,6 +210,19 @@ inline bool CollisionWorld::Impl::SelfHit(const ArmPose& p, CollisionReport* rep
   return false;
 }
 
+// The smallest gap between the upper arm and the capsules SelfHit tests against it [m]
+// (negative when they overlap); the held object's pair is not included.
+inline double CollisionWorld::Impl::SelfMargin(const ArmPose& p) const {
+  const Capsule& ua = p.capsules[0];
+  double margin = std::numeric_limits<double>::infinity();
+  for (int k = kFirstSelfLink; k < kNumLinkCapsules; ++k) {
+    const Capsule& c = p.capsules[k];
+    margin = std::min(
+        margin, SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) - ua.radius_m - c.radius_m);
+  }
+  return margin;
+}
+
 inline bool CollisionWorld::Impl::GroundHit(const ArmPose& p, CollisionReport* report) const {
   const double ground = model.collision.ground_z_m;
   for (int k = 0; k < kNumLinkCapsules; ++k) {
@@ -411,6 +424,83 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
 }
 
 bool CollisionWorld::IsValid(const ArmJoints& q) const { return !impl_->Collides(q, nullptr); }
+
+// The same pair tests as ObstacleHit's linear scan, over the scope's obstacles only: a pair
+// left out has bounds that cannot meet the body's, which CapsuleHits and AttachedHits would
+// refute first anyway.
+inline bool CollisionWorld::Impl::ObstacleHitIn(const ArmPose& p, const MotionScope& scope) const {
+  for (int k = 0; k < kNumLinkCapsules; ++k) {
+    for (std::uint32_t i = scope.begin[k]; i < scope.begin[k + 1]; ++i) {
+      const Obstacle& o = obstacles[scope.obstacles[i]];
+      if (!SkipPair(k, o) && CapsuleHits(p, k, o)) return true;
+    }
+  }
+  if (!p.has_attached) return false;
+  for (std::uint32_t i = scope.begin[kNumLinkCapsules]; i < scope.begin[kNumLinkCapsules + 1];
+       ++i) {
+    if (AttachedHits(p, obstacles[scope.obstacles[i]])) return true;
+  }
+  return false;
+}
+
+MotionScope CollisionWorld::ScopeOfMotion(const ArmJoints& a, const ArmJoints& b,
+                                          double max_displacement_m) const {
+  const Impl& m = *impl_;
+  const ArmPose pa = m.Pose(a), pb = m.Pose(b);
+  const Vector3d grow = Vector3d::Constant(0.5 * max_displacement_m + 1e-9);
+  MotionScope scope;
+  scope.obstacles.reserve(8);
+  for (int k = 0; k <= kNumLinkCapsules; ++k) {
+    scope.begin[k] = static_cast<std::uint32_t>(scope.obstacles.size());
+    Vector3d lo, hi;
+    if (k < kNumLinkCapsules) {
+      Vector3d lo_b, hi_b;
+      CapsuleBounds(pa.capsules[k], &lo, &hi);
+      CapsuleBounds(pb.capsules[k], &lo_b, &hi_b);
+      lo = lo.cwiseMin(lo_b);
+      hi = hi.cwiseMax(hi_b);
+    } else if (pa.has_attached) {
+      lo = pa.attached_lo.cwiseMin(pb.attached_lo);
+      hi = pa.attached_hi.cwiseMax(pb.attached_hi);
+    } else {
+      continue;
+    }
+    lo -= grow;
+    hi += grow;
+    for (std::size_t i = 0; i < m.obstacles.size(); ++i) {
+      if (Overlap(lo, hi, m.obstacles[i].lo, m.obstacles[i].hi)) {
+        scope.obstacles.push_back(static_cast<std::uint32_t>(i));
+      }
+    }
+  }
+  scope.begin[kNumLinkCapsules + 1] = static_cast<std::uint32_t>(scope.obstacles.size());
+  // Free space: nothing in reach, the swept boxes above the ground, no held object (its pair
+  // with the upper arm is FCL's), and the self pairs clear: relative to the upper arm only the
+  // elbow and the wrist roll move the other capsules, by at most `relative` along the motion,
+  // so a pair's gap, at least its value at either end less what moved since or until then,
+  // stays positive when the two ends' gaps add up to more than `relative`.
+  if (!scope.obstacles.empty() || pa.has_attached) return scope;
+  const double ground = m.model.collision.ground_z_m;
+  for (int k = 0; k < kNumLinkCapsules; ++k) {
+    const double z_lo = std::min({pa.capsules[k].a_m.z(), pa.capsules[k].b_m.z(),
+                                  pb.capsules[k].a_m.z(), pb.capsules[k].b_m.z()}) -
+                        pa.capsules[k].radius_m - grow.z();
+    if (z_lo <= ground) return scope;
+  }
+  const std::array<double, kNumArmJoints> lever = JointLeverArms_m();
+  const double relative = lever[2] * std::abs(b[2] - a[2]) + lever[3] * std::abs(b[3] - a[3]);
+  const double gap_a = m.SelfMargin(pa), gap_b = m.SelfMargin(pb);
+  scope.free = gap_a > 0 && gap_b > 0 && gap_a + gap_b > relative;
+  return scope;
+}
+
+bool CollisionWorld::IsValid(const ArmJoints& q, const MotionScope& scope) const {
+  if (scope.free) return true;
+  const Impl& m = *impl_;
+  ++m.checks;
+  const ArmPose p = m.Pose(q);
+  return !m.GroundHit(p, nullptr) && !m.SelfHit(p, nullptr) && !m.ObstacleHitIn(p, scope);
+}
 
 CollisionReport CollisionWorld::Check(const ArmJoints& q) const {
   CollisionReport report;

@@ -100,6 +100,19 @@ struct ClearanceReport {
   BodyRef a, b;  //!< The closest pair.
 };
 
+//! The obstacles one straight joint-space motion can reach (CollisionWorld::ScopeOfMotion):
+//! for each moving body, those whose bounds meet the box the body sweeps.
+struct MotionScope {
+  //! Obstacle indices, body by body: body k's are [begin[k], begin[k + 1]) (the held object is
+  //! body kNumLinkCapsules).
+  std::vector<std::uint32_t> obstacles;
+  std::array<std::uint32_t, kNumLinkCapsules + 2> begin{};
+  //! No obstacle in reach, every body's swept box above the ground and the self pairs farther
+  //! apart at the two ends together than the fingers (and palm) can move relative to the upper
+  //! arm: every state of the motion is valid, none need be checked.
+  bool free = false;
+};
+
 class CollisionWorld {
  public:
   //! Fails when the model has no collision section.
@@ -119,6 +132,16 @@ class CollisionWorld {
 
   //! True when no checked pair touches (joint limits are not checked here). The hot path.
   bool IsValid(const ArmJoints& q) const;
+  //! The obstacles a straight motion a -> b can reach when no point of the arm (or held object)
+  //! moves farther than max_displacement_m along it: a point is then within half of it of
+  //! where it is at a or at b, so each body stays inside its bounds at both ends grown by that
+  //! half. For a state q on that motion, IsValid(q, scope) == IsValid(q): the same tests, minus
+  //! obstacle pairs whose bounds cannot meet. The planner's motion checks (many states, one
+  //! motion) use it; in free space (scope.free) no state of the motion needs a check.
+  MotionScope ScopeOfMotion(const ArmJoints& a, const ArmJoints& b,
+                            double max_displacement_m) const;
+  //! IsValid for a state on the motion `scope` was made for.
+  bool IsValid(const ArmJoints& q, const MotionScope& scope) const;
   //! The first touching pair found, for messages.
   CollisionReport Check(const ArmJoints& q) const;
   //! Distance between the closest checked pair (0 when a pair touches).

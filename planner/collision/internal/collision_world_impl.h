@@ -71,8 +71,10 @@ struct CollisionWorld::Impl {
   bool AttachedHits(const ArmPose& p, const Obstacle& o) const;
   bool SkipPair(int link, const Obstacle& o) const;
   bool SelfHit(const ArmPose& p, CollisionReport* report) const;
+  double SelfMargin(const ArmPose& p) const;
   bool GroundHit(const ArmPose& p, CollisionReport* report) const;
   bool ObstacleHit(const ArmPose& p, CollisionReport* report) const;
+  bool ObstacleHitIn(const ArmPose& p, const MotionScope& scope) const;
   bool Collides(const ArmJoints& q, CollisionReport* report) const;
   double BodyObstacleDistance(const ArmPose& p, int body, const Obstacle& o, double best,
                               bool signed_distance) const;

@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -84,10 +85,10 @@ struct MotionPlanner::Impl {
     if (scratch_a) si->freeState(scratch_a);
   }
 
-  // Steps so that no point moves more than the resolution between checked states.
+  // Bound on how far any point of the arm moves along the straight motion a -> b [m].
   // The base yaw's lever is the arm's horizontal reach, which along the motion exceeds its
   // value at a by at most what the other joints move a point; a small yaw step skips the FK.
-  int Steps(const ArmJoints& a, const ArmJoints& b) const {
+  double Displacement_m(const ArmJoints& a, const ArmJoints& b) const {
     double rest = 0;
     for (std::size_t i = 1; i < kNumArmJoints; ++i) rest += lever_m[i] * std::abs(b[i] - a[i]);
     const double dyaw = std::abs(b[0] - a[0]);
@@ -96,24 +97,58 @@ struct MotionPlanner::Impl {
       yaw_lever =
           std::min(lever_m[0], std::min(world.YawLeverArm_m(a), world.YawLeverArm_m(b)) + rest);
     }
-    return std::max(1, static_cast<int>(std::ceil((yaw_lever * dyaw + rest) / resolution_m)));
+    return yaw_lever * dyaw + rest;
+  }
+
+  // Steps so that no point moves more than the resolution between checked states.
+  int Steps(double displacement_m) const {
+    return std::max(1, static_cast<int>(std::ceil(displacement_m / resolution_m)));
+  }
+  int Steps(const ArmJoints& a, const ArmJoints& b) const { return Steps(Displacement_m(a, b)); }
+
+  // The states of one motion: a motion of kScopeMinSteps or more checks them against the
+  // obstacles its bodies can reach (CollisionWorld::ScopeOfMotion), the same verdicts for
+  // fewer pair tests; a shorter one against all (the scope costs two poses).
+  static constexpr int kScopeMinSteps = 4;
+  struct MotionStates {
+    const collision::CollisionWorld& world;
+    const ArmJoints& a;
+    const ArmJoints& b;
+    int n;
+    std::optional<collision::MotionScope> scope;
+    MotionStates(const collision::CollisionWorld& w, const ArmJoints& a_in, const ArmJoints& b_in,
+                 double displacement_m, int steps)
+        : world(w), a(a_in), b(b_in), n(steps) {
+      if (n >= kScopeMinSteps) scope = world.ScopeOfMotion(a, b, displacement_m);
+    }
+    bool Valid(const ArmJoints& q) const {
+      return scope ? world.IsValid(q, *scope) : world.IsValid(q);
+    }
+    bool Valid(int i) const { return Valid(Lerp(a, b, static_cast<double>(i) / n)); }
+  };
+  MotionStates StatesOf(const ArmJoints& a, const ArmJoints& b) const {
+    const double d = Displacement_m(a, b);
+    return MotionStates(world, a, b, d, Steps(d));
   }
 
   // b and every intermediate state, coarse to fine (bisection order) so that a blocked motion
   // is usually refuted after a few checks; a is assumed valid (OMPL's convention).
   bool MotionValid(const ArmJoints& a, const ArmJoints& b) const {
-    return world.IsValid(b) && InteriorValid(a, b);
+    const MotionStates m = StatesOf(a, b);
+    return m.Valid(b) && InteriorValid(m);
   }
 
   // The states strictly between a and b, coarse to fine: for motions whose both ends are known
   // valid (the simplifier's, between points on validated segments).
   bool InteriorValid(const ArmJoints& a, const ArmJoints& b) const {
-    const int n = Steps(a, b);
-    if (n < 2) return true;
-    const unsigned top = std::bit_floor(static_cast<unsigned>(n - 1));
+    return InteriorValid(StatesOf(a, b));
+  }
+  static bool InteriorValid(const MotionStates& m) {
+    if (m.n < 2) return true;
+    const unsigned top = std::bit_floor(static_cast<unsigned>(m.n - 1));
     for (unsigned stride = top; stride >= 1; stride /= 2) {
-      for (unsigned i = stride; i < static_cast<unsigned>(n); i += 2 * stride) {
-        if (!world.IsValid(Lerp(a, b, static_cast<double>(i) / n))) return false;
+      for (unsigned i = stride; i < static_cast<unsigned>(m.n); i += 2 * stride) {
+        if (!m.Valid(static_cast<int>(i))) return false;
       }
     }
     return true;
@@ -121,10 +156,10 @@ struct MotionPlanner::Impl {
 
   // First invalid step in order, for OMPL's lastValid variant.
   bool MotionValidOrdered(const ArmJoints& a, const ArmJoints& b, double* last_valid_t) const {
-    const int n = Steps(a, b);
-    for (int i = 1; i <= n; ++i) {
-      if (!world.IsValid(Lerp(a, b, static_cast<double>(i) / n))) {
-        *last_valid_t = static_cast<double>(i - 1) / n;
+    const MotionStates m = StatesOf(a, b);
+    for (int i = 1; i <= m.n; ++i) {
+      if (!m.Valid(i)) {
+        *last_valid_t = static_cast<double>(i - 1) / m.n;
         return false;
       }
     }

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <numbers>
 #include <random>
 
@@ -345,6 +346,50 @@ TEST(CollisionWorldTest, LeverArmsBoundEveryPointsDisplacement) {
       EXPECT_LE(move, bound) << "link " << k << " state " << i;
     }
   }
+}
+
+// A motion's scope gives every state on the motion the verdict of the whole world, and a motion
+// it calls free has no invalid state: random motions (short and long, in clutter, over the
+// tree, with and without a held object), 24 states each.
+TEST(CollisionWorldTest, AMotionsScopeKeepsEveryStatesVerdict) {
+  const ArmModel m = testing::ReferenceModel();
+  std::mt19937_64 rng(2412);
+  int states = 0, invalid = 0, free_motions = 0, scoped_motions = 0;
+  for (int world = 0; world < 8; ++world) {
+    collision::Scene scene = ClutteredScene(world % 2 ? 30 : 4, 90 + world);
+    if (world % 4 == 3) scene.attached = collision::AttachedCylinder{0.02, 0.12, 0.002};
+    if (world == 0) scene = collision::Scene{};  // the vehicle and the ground alone
+    StatusOr<collision::CollisionWorld> w = World(scene, world % 3 ? 0.07 : 0.03);
+    ASSERT_TRUE(w.ok()) << w.status().ToString();
+    const std::array<double, kNumArmJoints> lever = w->JointLeverArms_m();
+    for (int i = 0; i < 400; ++i) {
+      const ArmJoints a = RandomJoints(m, rng);
+      const double span = i % 2 ? 0.08 : 0.8;  // rad per joint, at most
+      ArmJoints b = a;
+      double displacement_m = 0;
+      for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+        const double dq = std::uniform_real_distribution<double>(-span, span)(rng);
+        b[j] = std::clamp(a[j] + dq, m.joints[j].min_rad, m.joints[j].max_rad);
+        displacement_m += lever[j] * std::abs(b[j] - a[j]);
+      }
+      const collision::MotionScope scope = w->ScopeOfMotion(a, b, displacement_m);
+      ++(scope.free ? free_motions : scoped_motions);
+      for (int k = 0; k <= 24; ++k) {
+        ArmJoints q;
+        for (std::size_t j = 0; j < kNumArmJoints; ++j) q[j] = a[j] + (b[j] - a[j]) * k / 24;
+        const bool valid = w->IsValid(q);
+        ++states;
+        invalid += !valid;
+        ASSERT_EQ(w->IsValid(q, scope), valid) << "world " << world << " motion " << i << " state "
+                                               << k << (scope.free ? " (free)" : "");
+      }
+    }
+  }
+  // The test must see both kinds of motion and both verdicts.
+  EXPECT_GT(free_motions, 100);
+  EXPECT_GT(scoped_motions, 100);
+  EXPECT_GT(invalid, states / 10);
+  EXPECT_LT(invalid, states * 9 / 10);
 }
 
 }  // namespace
