@@ -93,7 +93,12 @@ void WriteArm(std::ostringstream& x, const ArmModel& model, const TwinOptions& o
   const double a_r = g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad);
   const double a_z = g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad);
   const double pi = std::numbers::pi;
-  const double finger_len = gr.finger_length_m + c.finger_tip_beyond_center_m;
+  // The gripper's bodies from its one description (the planner's collision boxes are these).
+  const GripperBodies bodies = GripperBodiesOf(gr);
+  auto box = [](const BodyBox& b) {
+    return "type=\"box\" pos=\"" + V3(b.center_m[0], b.center_m[1], b.center_m[2]) +
+           "\" size=\"" + V3(b.half_m[0], b.half_m[1], b.half_m[2]) + "\"";
+  };
   const auto& J = model.joints;
   x << "<body name=\"turntable\">\n"
     << "<joint name=\"base_yaw\" type=\"hinge\" axis=\"0 0 1\" "
@@ -119,11 +124,8 @@ void WriteArm(std::ostringstream& x, const ArmModel& model, const TwinOptions& o
     << "<joint name=\"wrist_roll\" type=\"hinge\" axis=\"0 0 1\" "
     << JointAttributes(J[3], o, o.armature_kg_m2)
     << "/>\n"
-    // The wrist and gripper servos end at the finger pivot line: a box there, not the
-    // planner's capsule, whose round cap would reach into the jaws.
-    << "<geom name=\"palm\" type=\"box\" pos=\"0 0 " << N(gr.palm_reach_m / 2) << "\" size=\""
-    << V3(c.palm.radius_m, c.palm.radius_m, gr.palm_reach_m / 2) << "\" mass=\""
-    << N(o.palm_mass_kg) << "\"/>\n"
+    // The wrist and gripper servos end at the finger pivot line: the palm box.
+    << "<geom name=\"palm\" " << box(bodies.palm) << " mass=\"" << N(o.palm_mass_kg) << "\"/>\n"
     << "<site name=\"tool_axis\" pos=\"0 0 0\" size=\"0.005\"/>\n";
   for (int side : {+1, -1}) {
     const std::string name = side > 0 ? "finger_right" : "finger_left";
@@ -135,9 +137,7 @@ void WriteArm(std::ostringstream& x, const ArmModel& model, const TwinOptions& o
       << "\">\n"
       << "<joint name=\"" << joint << "\" type=\"hinge\" axis=\"0 " << side << " 0\" "
       << JointAttributes(J[4], o, armature) << "/>\n"
-      << "<geom name=\"" << name << "\" type=\"box\" pos=\"0 0 " << N(finger_len / 2)
-      << "\" size=\"" << V3(gr.finger_width_m / 2, o.finger_paddle_depth_m / 2, finger_len / 2)
-      << "\" condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
+      << "<geom name=\"" << name << "\" " << box(bodies.finger) << " condim=\"4\" solref=\"" << N(o.contact_time_constant_s) << " 1\" friction=\""
       << N(o.finger_friction) << " 0.005 0.0001\" mass=\"" << N(o.finger_mass_kg)
       << "\" rgba=\"0.8 0.5 0.2 1\"/>\n"
       << "<site name=\"" << name << "_center\" pos=\"0 0 " << N(gr.finger_length_m)

@@ -46,8 +46,6 @@ struct TwinOptions {
   double forearm_mass_kg = 0.08;    //!< Bracket plus the wrist servo [kg].
   double palm_mass_kg = 0.08;       //!< Gripper servo and its frame [kg].
   double finger_mass_kg = 0.01;     //!< Each finger paddle [kg].
-  //! Paddle extent along the finger pivot axis (the jaw's depth), [m].
-  double finger_paddle_depth_m = 0.03;
   double finger_friction = 1.0;  //!< Rubber-padded paddles.
   //! Stiffness of finger and object contacts (MuJoCo solref time constant) [s]: MuJoCo's
   //! default 0.02 s lets a 6 mm paddle driven through the geared servo sink through a

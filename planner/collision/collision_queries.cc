@@ -151,8 +151,35 @@ inline ArmPose CollisionWorld::Impl::Pose(const ArmJoints& q) const {
   return p;
 }
 
-// Capsule vs obstacle. Exact without FCL when a vertical cylinder spans the segment's
-// heights: every segment point's nearest cylinder point is then at its own height.
+inline void CollisionWorld::Impl::InnerSegment(const ArmPose& p, int k, Vector3d* a,
+                                               Vector3d* b) const {
+  const Vector3d step = inner_inset[k] * p.rotations[k].col(2);
+  *a = p.capsules[k].a_m + step;
+  *b = p.capsules[k].b_m - step;
+}
+
+inline std::array<Vector3d, 8> CollisionWorld::Impl::BoxCorners(const ArmPose& p, int k) const {
+  const Vector3d c = 0.5 * (p.capsules[k].a_m + p.capsules[k].b_m);
+  const Matrix3d& rot = p.rotations[k];
+  std::array<Vector3d, 8> out;
+  for (int i = 0; i < 8; ++i) {
+    const Vector3d s((i & 1) ? 1.0 : -1.0, (i & 2) ? 1.0 : -1.0, (i & 4) ? 1.0 : -1.0);
+    out[i] = c + rot * s.cwiseProduct(box_half[k]);
+  }
+  return out;
+}
+
+inline double CollisionWorld::Impl::LowestZ(const ArmPose& p, int k) const {
+  const Capsule& c = p.capsules[k];
+  if (!is_box[k]) return std::min(c.a_m.z(), c.b_m.z()) - c.radius_m;
+  const Matrix3d& rot = p.rotations[k];
+  return 0.5 * (c.a_m.z() + c.b_m.z()) - std::abs(rot(2, 0)) * box_half[k].x() -
+         std::abs(rot(2, 1)) * box_half[k].y() - std::abs(rot(2, 2)) * box_half[k].z();
+}
+
+// Link vs obstacle (a capsule, or a box inside its bounding capsule). Exact without FCL for a
+// capsule when a vertical cylinder spans the segment's heights: every segment point's nearest
+// cylinder point is then at its own height.
 inline bool CollisionWorld::Impl::CapsuleHits(const ArmPose& p, int link, const Obstacle& o) const {
   const Capsule& c = p.capsules[link];
   Vector3d lo, hi;
@@ -161,8 +188,17 @@ inline bool CollisionWorld::Impl::CapsuleHits(const ArmPose& p, int link, const 
   if (o.vertical_cylinder) {
     const double d2 = PointSegmentDistance2d(o.cx, o.cy, c.a_m, c.b_m);
     if (d2 >= o.radius + c.radius_m) return false;
-    const double z_lo = std::min(c.a_m.z(), c.b_m.z()), z_hi = std::max(c.a_m.z(), c.b_m.z());
-    if (z_lo >= o.z_min && z_hi <= o.z_max) return true;
+    // Exact for a capsule; for a box, its inner capsule touching is enough.
+    Vector3d a = c.a_m, b = c.b_m;
+    double r = c.radius_m;
+    if (is_box[link]) {
+      InnerSegment(p, link, &a, &b);
+      r = inner_radius[link];
+    }
+    const double z_lo = std::min(a.z(), b.z()), z_hi = std::max(a.z(), b.z());
+    if (z_lo >= o.z_min && z_hi <= o.z_max &&
+        (!is_box[link] || PointSegmentDistance2d(o.cx, o.cy, a, b) < o.radius + r))
+      return true;
   } else {
     const Vector3d a = o.rot_t * (c.a_m - o.center), b = o.rot_t * (c.b_m - o.center);
     const Vector3d r = Vector3d::Constant(c.radius_m);
@@ -189,7 +225,20 @@ inline bool CollisionWorld::Impl::SelfHit(const ArmPose& p, CollisionReport* rep
   const Capsule& ua = p.capsules[0];
   for (int k = kFirstSelfLink; k < kNumLinkCapsules; ++k) {
     const Capsule& c = p.capsules[k];
-    if (SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) < ua.radius_m + c.radius_m) {
+    if (SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) >= ua.radius_m + c.radius_m) continue;
+    bool hit = true;
+    if (is_box[k]) {  // the bounding capsule touches: the inner one, or FCL on the box
+      Vector3d a, b;
+      InnerSegment(p, k, &a, &b);
+      if (SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) >= ua.radius_m + inner_radius[k]) {
+        fcl::CollisionRequestd request;
+        fcl::CollisionResultd result;
+        hit = fcl::collide(link_geometry[0].get(),
+                           SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]), link_geometry[k].get(),
+                           SegmentTransform(c.a_m, c.b_m, p.rotations[k]), request, result) > 0;
+      }
+    }
+    if (hit) {
       if (report) *report = {true, {BodyKind::kUpperArm}, {static_cast<BodyKind>(k)}};
       return true;
     }
@@ -213,8 +262,7 @@ inline bool CollisionWorld::Impl::SelfHit(const ArmPose& p, CollisionReport* rep
 inline bool CollisionWorld::Impl::GroundHit(const ArmPose& p, CollisionReport* report) const {
   const double ground = model.collision.ground_z_m;
   for (int k = 0; k < kNumLinkCapsules; ++k) {
-    const Capsule& c = p.capsules[k];
-    if (std::min(c.a_m.z(), c.b_m.z()) - c.radius_m < ground) {
+    if (LowestZ(p, k) < ground) {
       if (report) *report = {true, {static_cast<BodyKind>(k)}, {BodyKind::kGround}};
       return true;
     }
@@ -312,6 +360,17 @@ double SignedSegmentDistance(const Vector3d& a, const Vector3d& b, const Obstacl
   return std::min({f(0), f(1), f1, f2});
 }
 
+// A touching box whose inner capsule and corners all stay outside: its depth is below what they
+// resolve, and it still reads below zero.
+constexpr double kTouchingDepthM = 1e-6;
+
+double PointSegmentDistance(const Vector3d& p, const Vector3d& a, const Vector3d& b) {
+  const Vector3d ab = b - a;
+  const double len_sq = ab.squaredNorm();
+  const double t = len_sq > 0 ? std::clamp((p - a).dot(ab) / len_sq, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
 // The held cylinder's axis end points and radius, padding included: when it touches, its
 // signed distance is taken as that of the capsule around its axis (which contains it).
 void HeldAxis(const ArmPose& p, const fcl::Cylinderd& g, Vector3d* a, Vector3d* b) {
@@ -332,10 +391,13 @@ inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int b
   double radius;
   const fcl::CollisionGeometryd* g;
   fcl::Transform3d tf;
+  const bool box = body < kNumLinkCapsules && is_box[body];
   if (body < kNumLinkCapsules) {
     const Capsule& c = p.capsules[body];
     CapsuleBounds(c, &lo, &hi);
     axis_a = c.a_m, axis_b = c.b_m, radius = c.radius_m;
+    // A box's depth is taken as that of its inner capsule (inside the box).
+    if (box) InnerSegment(p, body, &axis_a, &axis_b), radius = inner_radius[body];
     g = link_geometry[body].get();
     tf = SegmentTransform(c.a_m, c.b_m, p.rotations[body]);
   } else {
@@ -350,14 +412,23 @@ inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int b
   if (bound >= best && (!signed_distance || bound > 0)) return best;
   double d;
   const double z_lo = std::min(axis_a.z(), axis_b.z()), z_hi = std::max(axis_a.z(), axis_b.z());
-  if (body < kNumLinkCapsules && o.vertical_cylinder && z_lo >= o.z_min && z_hi <= o.z_max) {
+  if (body < kNumLinkCapsules && !box && o.vertical_cylinder && z_lo >= o.z_min &&
+      z_hi <= o.z_max) {
     // Exact without FCL: every axis point's nearest cylinder point is at its own height.
     d = PointSegmentDistance2d(o.cx, o.cy, axis_a, axis_b) - o.radius - radius;
   } else {
     d = FclDistance(g, tf, o.geometry.get(), o.tf);
   }
   if (d > 0) return d;
-  return signed_distance ? std::min(0.0, SignedSegmentDistance(axis_a, axis_b, o) - radius) : 0.0;
+  if (!signed_distance) return 0.0;
+  double depth = std::min(0.0, SignedSegmentDistance(axis_a, axis_b, o) - radius);
+  if (box) {  // a corner may reach deeper than the inner capsule; touching is below zero
+    for (const Vector3d& corner : BoxCorners(p, body)) {
+      depth = std::min(depth, SignedPointDistance(corner, o));
+    }
+    depth = std::min(depth, -kTouchingDepthM);
+  }
+  return depth;
 }
 
 inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
@@ -370,9 +441,7 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
   };
   const double ground = model.collision.ground_z_m;
   for (int k = 0; k < kNumLinkCapsules; ++k) {
-    const Capsule& c = p.capsules[k];
-    consider(std::min(c.a_m.z(), c.b_m.z()) - c.radius_m - ground, {static_cast<BodyKind>(k)},
-             {BodyKind::kGround});
+    consider(LowestZ(p, k) - ground, {static_cast<BodyKind>(k)}, {BodyKind::kGround});
   }
   if (p.has_attached) {
     consider(p.attached_lo.z() - ground, {BodyKind::kAttachedObject}, {BodyKind::kGround});
@@ -380,8 +449,23 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
   const Capsule& ua = p.capsules[0];
   for (int k = kFirstSelfLink; k < kNumLinkCapsules; ++k) {
     const Capsule& c = p.capsules[k];
-    consider(SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) - ua.radius_m - c.radius_m,
-             {BodyKind::kUpperArm}, {static_cast<BodyKind>(k)});
+    // For a box a lower bound (its bounding capsule); FCL when that bound could be the closest.
+    double d = SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) - ua.radius_m - c.radius_m;
+    if (is_box[k] && (d < best.distance_m || signed_distance)) {
+      d = FclDistance(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
+                      link_geometry[k].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[k]));
+      if (d <= 0) {
+        Vector3d a, b;
+        InnerSegment(p, k, &a, &b);
+        d = std::min(0.0, SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) - ua.radius_m -
+                              inner_radius[k]);
+        for (const Vector3d& corner : BoxCorners(p, k)) {
+          d = std::min(d, PointSegmentDistance(corner, ua.a_m, ua.b_m) - ua.radius_m);
+        }
+        d = signed_distance ? std::min(d, -kTouchingDepthM) : 0.0;
+      }
+    }
+    consider(d, {BodyKind::kUpperArm}, {static_cast<BodyKind>(k)});
   }
   if (p.has_attached) {  // the held object against the upper arm, as Collides checks it
     Vector3d lo, hi;

@@ -124,15 +124,29 @@ std::string CollisionReport::Describe(const Scene& scene) const {
 
 CollisionWorld::Impl::Impl(const ArmModel& m) : model(m), kin(m) {
   const CollisionGeometry& c = m.collision;
-  radius = {c.upper_arm.radius_m + c.upper_arm.padding_m, c.forearm.radius_m + c.forearm.padding_m,
-            c.palm.radius_m + c.palm.padding_m,
-            0.5 * m.geometry.gripper.finger_width_m + c.finger_padding_m,
-            0.5 * m.geometry.gripper.finger_width_m + c.finger_padding_m};
-  finger_reach_m = m.geometry.gripper.finger_length_m + c.finger_tip_beyond_center_m;
+  const GripperBodies bodies = GripperBodiesOf(m.geometry.gripper);
+  radius[0] = c.upper_arm.radius_m + c.upper_arm.padding_m;
+  radius[1] = c.forearm.radius_m + c.forearm.padding_m;
+  finger_reach_m = bodies.finger_reach_m;
   length = {m.geometry.upper_arm_m, m.geometry.forearm_m, m.geometry.gripper.palm_reach_m,
             finger_reach_m, finger_reach_m};
+  for (int i = 0; i < 2; ++i) link_geometry[i] = std::make_shared<fcl::Capsuled>(radius[i], length[i]);
+  // The palm and the paddles: the boxes of GripperBodiesOf, padded on every face. Each box's
+  // centre is the midpoint of its link segment (the palm's from the wrist centre to the pivot
+  // line, a paddle's from its pivot to its tip), so one transform serves capsule and box.
+  auto set_box = [&](int k, const BodyBox& b, double pad) {
+    is_box[k] = true;
+    box_half[k] = Vector3d(b.half_m[0] + pad, b.half_m[1] + pad, b.half_m[2] + pad);
+    radius[k] = std::sqrt(box_half[k].x() * box_half[k].x() + box_half[k].y() * box_half[k].y() +
+                          pad * pad);
+    inner_radius[k] = box_half[k].minCoeff();
+    inner_inset[k] = std::max(0.0, inner_radius[k] - pad);
+    link_geometry[k] = std::make_shared<fcl::Boxd>(2.0 * box_half[k]);
+  };
+  set_box(2, bodies.palm, c.palm_padding_m);
+  set_box(3, bodies.finger, c.finger_padding_m);
+  set_box(4, bodies.finger, c.finger_padding_m);
   for (int i = 0; i < kNumLinkCapsules; ++i) {
-    link_geometry[i] = std::make_shared<fcl::Capsuled>(radius[i], length[i]);
     link_objects[i] = std::make_unique<fcl::CollisionObjectd>(link_geometry[i]);
   }
   AddVehicleBox(c.chassis, BodyKind::kChassis);

@@ -1,5 +1,6 @@
-// The collision world of one arm (docs/MOTION.md, "Collision model"): link capsules from the
-// config, fingers that follow the jaw opening, the vehicle (chassis, LIDAR housing) and the
+// The collision world of one arm (docs/MOTION.md, "Collision model"): upper arm and forearm
+// capsules from the config, the palm box and the paddle boxes of GripperBodiesOf (the gripper's
+// one description, which the twin's MJCF also uses), the paddles following the jaw opening, the vehicle (chassis, LIDAR housing) and the
 // ground, world obstacles (vertical cylinders, boxes) and an object held in the gripper.
 //
 //   StatusOr<CollisionWorld> world = CollisionWorld::Create(model);
@@ -127,7 +128,8 @@ class CollisionWorld {
   //! found): a distance that keeps its slope inside, for optimisers.
   ClearanceReport SignedClearance(const ArmJoints& q) const;
 
-  //! Padded link capsules for q, in BodyKind order (kNumLinkCapsules entries).
+  //! Padded link capsules for q, in BodyKind order (kNumLinkCapsules entries). The palm and the
+  //! paddles are boxes: theirs are the capsules about the box axis that bound the padded boxes.
   std::array<Capsule, kNumLinkCapsules> LinkCapsules(const ArmJoints& q) const;
   //! Largest distance any point of the arm (and held object) can lie from each joint's axis,
   //! [m]; a joint step dq moves no point more than sum_i radius_i |dq_i|.

@@ -158,9 +158,8 @@ CollisionGeometry ReadCollision(MapReader c) {
   MapReader links = c.Map("links");
   g.upper_arm = ReadLink(links.Map("upper_arm"));
   g.forearm = ReadLink(links.Map("forearm"));
-  g.palm = ReadLink(links.Map("palm"));
+  g.palm_padding_m = links.Double("palm_padding_m");
   g.finger_padding_m = links.Double("finger_padding_m");
-  g.finger_tip_beyond_center_m = links.Double("finger_tip_beyond_center_m");
   links.RejectUnknownKeys();
   g.ground_z_m = c.Double("ground_z_m");
   g.chassis = ReadBox(c.Map("chassis"));
@@ -214,6 +213,10 @@ StatusOr<ArmModel> ParseArmModel(std::string_view yaml_text, std::string_view so
     m.geometry.gripper.finger_length_m = gr.Double("finger_length_m");
     m.geometry.gripper.pivot_offset_m = gr.Double("pivot_offset_m");
     m.geometry.gripper.finger_width_m = gr.Double("finger_width_m");
+    m.geometry.gripper.paddle_depth_m = gr.Double("paddle_depth_m");
+    m.geometry.gripper.finger_tip_beyond_center_m = gr.Double("finger_tip_beyond_center_m");
+    m.geometry.gripper.palm_half_width_m = gr.Double("palm_half_width_m");
+    m.geometry.gripper.palm_half_depth_m = gr.Double("palm_half_depth_m");
     gr.RejectUnknownKeys();
     g.RejectUnknownKeys();
   }
@@ -279,6 +282,11 @@ std::string ArmModelToYaml(const ArmModel& m) {
   out << YAML::Key << "finger_length_m" << YAML::Value << m.geometry.gripper.finger_length_m;
   out << YAML::Key << "pivot_offset_m" << YAML::Value << m.geometry.gripper.pivot_offset_m;
   out << YAML::Key << "finger_width_m" << YAML::Value << m.geometry.gripper.finger_width_m;
+  out << YAML::Key << "paddle_depth_m" << YAML::Value << m.geometry.gripper.paddle_depth_m;
+  out << YAML::Key << "finger_tip_beyond_center_m" << YAML::Value
+      << m.geometry.gripper.finger_tip_beyond_center_m;
+  out << YAML::Key << "palm_half_width_m" << YAML::Value << m.geometry.gripper.palm_half_width_m;
+  out << YAML::Key << "palm_half_depth_m" << YAML::Value << m.geometry.gripper.palm_half_depth_m;
   out << YAML::EndMap << YAML::EndMap;
   out << YAML::Key << "servo" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "model" << YAML::Value << m.servo.model_name;
@@ -322,10 +330,8 @@ std::string ArmModelToYaml(const ArmModel& m) {
     out << YAML::Key << "links" << YAML::Value << YAML::BeginMap;
     WriteLink(out, "upper_arm", c.upper_arm);
     WriteLink(out, "forearm", c.forearm);
-    WriteLink(out, "palm", c.palm);
+    out << YAML::Key << "palm_padding_m" << YAML::Value << c.palm_padding_m;
     out << YAML::Key << "finger_padding_m" << YAML::Value << c.finger_padding_m;
-    out << YAML::Key << "finger_tip_beyond_center_m" << YAML::Value
-        << c.finger_tip_beyond_center_m;
     out << YAML::EndMap;
     out << YAML::Key << "ground_z_m" << YAML::Value << c.ground_z_m;
     WriteBox(out, "chassis", c.chassis);

@@ -25,8 +25,8 @@ Status ValidateCollision(const CollisionGeometry& c) {
     return Expected("collision." + key, expected, got);
   };
   auto padding_ok = [](double p) { return std::isfinite(p) && p >= 0 && p <= 0.1; };
-  const std::pair<const char*, const LinkShape*> links[] = {
-      {"links.upper_arm", &c.upper_arm}, {"links.forearm", &c.forearm}, {"links.palm", &c.palm}};
+  const std::pair<const char*, const LinkShape*> links[] = {{"links.upper_arm", &c.upper_arm},
+                                                             {"links.forearm", &c.forearm}};
   for (const auto& [key, link] : links) {
     if (!PositiveFinite(link->radius_m) || link->radius_m > 0.2) {
       return bad(std::string(key) + ".radius_m", "a radius in (0, 0.2] m", link->radius_m);
@@ -35,13 +35,11 @@ Status ValidateCollision(const CollisionGeometry& c) {
       return bad(std::string(key) + ".padding_m", "a padding in [0, 0.1] m", link->padding_m);
     }
   }
+  if (!padding_ok(c.palm_padding_m)) {
+    return bad("links.palm_padding_m", "a padding in [0, 0.1] m", c.palm_padding_m);
+  }
   if (!padding_ok(c.finger_padding_m)) {
     return bad("links.finger_padding_m", "a padding in [0, 0.1] m", c.finger_padding_m);
-  }
-  if (!std::isfinite(c.finger_tip_beyond_center_m) || c.finger_tip_beyond_center_m < 0 ||
-      c.finger_tip_beyond_center_m > 0.2) {
-    return bad("links.finger_tip_beyond_center_m", "a length in [0, 0.2] m",
-               c.finger_tip_beyond_center_m);
   }
   if (!std::isfinite(c.ground_z_m) || c.ground_z_m >= 0 || c.ground_z_m < -5) {
     return bad("ground_z_m", "a height in [-5, 0) m below the arm base", c.ground_z_m);
@@ -79,6 +77,9 @@ Status ValidateGeometry(const ArmGeometry& g) {
       {"geometry.gripper.palm_reach_m", g.gripper.palm_reach_m},
       {"geometry.gripper.finger_length_m", g.gripper.finger_length_m},
       {"geometry.gripper.finger_width_m", g.gripper.finger_width_m},
+      {"geometry.gripper.paddle_depth_m", g.gripper.paddle_depth_m},
+      {"geometry.gripper.palm_half_width_m", g.gripper.palm_half_width_m},
+      {"geometry.gripper.palm_half_depth_m", g.gripper.palm_half_depth_m},
   };
   for (const auto& [key, value] : lengths) {
     if (!PositiveFinite(value) || value > 10.0) {
@@ -89,6 +90,10 @@ Status ValidateGeometry(const ArmGeometry& g) {
       g.gripper.pivot_offset_m > 1.0) {
     return Expected("geometry.gripper.pivot_offset_m", "a length in metres in [0, 1]",
                     g.gripper.pivot_offset_m);
+  }
+  const double tip = g.gripper.finger_tip_beyond_center_m;
+  if (!std::isfinite(tip) || tip < 0 || tip > 0.2) {
+    return Expected("geometry.gripper.finger_tip_beyond_center_m", "a length in [0, 0.2] m", tip);
   }
   const double half_pi = std::numbers::pi / 2;
   if (!std::isfinite(g.shoulder_elevation_rad) || std::abs(g.shoulder_elevation_rad) > half_pi) {
@@ -184,6 +189,37 @@ std::string_view JointName(Joint joint) {
     case Joint::kGripper: return "gripper";
   }
   return "unknown";
+}
+
+GripperBodies GripperBodiesOf(const GripperGeometry& g) {
+  GripperBodies b;
+  b.palm.center_m = {0, 0, 0.5 * g.palm_reach_m};
+  b.palm.half_m = {g.palm_half_width_m, g.palm_half_depth_m, 0.5 * g.palm_reach_m};
+  b.finger_reach_m = g.finger_length_m + g.finger_tip_beyond_center_m;
+  b.finger.center_m = {0, 0, 0.5 * b.finger_reach_m};
+  b.finger.half_m = {0.5 * g.finger_width_m, 0.5 * g.paddle_depth_m, 0.5 * b.finger_reach_m};
+  return b;
+}
+
+double MaxLevelGraspRadius(const ArmModel& model, double jaw_clearance_m) {
+  const std::array<double, 2> range = model.JawOpeningRange();
+  const GripperGeometry& g = model.geometry.gripper;
+  auto fits = [&](double r) {
+    const double jaw = 2 * r + jaw_clearance_m;
+    if (jaw < range[0] || jaw > range[1]) return false;
+    const double forward = model.GripperReachFromJawOpening(jaw) - g.palm_reach_m;  // L cos phi
+    return forward - r >= model.collision.palm_padding_m;
+  };
+  // The palm's clearance shrinks as r grows (phi opens), and so does the jaw's room: fits is
+  // true up to the answer and false beyond. The smallest radius fits when the jaws' narrowest
+  // opening leaves room for the clearance.
+  double lo = std::max(0.0, 0.5 * (range[0] - jaw_clearance_m)), hi = 0.5 * range[1];
+  if (!fits(lo)) return 0;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (fits(mid) ? lo : hi) = mid;
+  }
+  return lo;
 }
 
 double ArmModel::JawOpeningFromGripperAngle(double gripper_rad) const {

@@ -42,12 +42,40 @@ inline std::string_view JointName(std::size_t index) { return JointName(static_c
 //! With gripper angle phi (0 = fingers parallel to the axis, positive opens):
 //!   jaw opening w = 2 (pivot_offset + finger_length sin phi)
 //!   |D| = palm_reach + finger_length cos phi  (= palm_reach + sqrt(L^2 - (w/2 - e)^2))
+//!
+//! The same struct holds the gripper's solid extents (docs/KINEMATICS.md "The gripper's
+//! bodies"): the palm is a box from the wrist centre to the pivot line, each finger a paddle box
+//! from its pivot to its tip. GripperBodiesOf() turns them into boxes; the planner's collision
+//! model, the twin's MJCF and the URDF all take their gripper shapes from there.
 struct GripperGeometry {
   double palm_reach_m = 0;      //!< D0: wrist centre to the finger pivot line, along D, [m].
   double finger_length_m = 0;   //!< L: pivot to finger-centre distance, [m].
   double pivot_offset_m = 0;    //!< e: lateral offset of each pivot from the gripper axis, [m].
-  double finger_width_m = 0;    //!< Thickness of a finger paddle (collision model), [m].
+  double finger_width_m = 0;    //!< Paddle thickness, across the jaws (tool x), [m].
+  double paddle_depth_m = 0;    //!< Paddle extent along the pivot axes (tool y), [m].
+  double finger_tip_beyond_center_m = 0;  //!< Paddle beyond its centre, along the finger, [m].
+  double palm_half_width_m = 0;  //!< Palm box half extent across the jaws (tool x), [m].
+  double palm_half_depth_m = 0;  //!< Palm box half extent along the pivot axes (tool y), [m].
 };
+
+//! A box in one gripper body's frame, unpadded, [m].
+struct BodyBox {
+  std::array<double, 3> center_m{};  //!< Centre in the body frame.
+  std::array<double, 3> half_m{};    //!< Half extents along the body frame's x, y, z.
+};
+
+//! The gripper's solid bodies, from GripperGeometry alone.
+//!   palm: in the gripper frame (wrist centre at the origin, z along D, x across the jaws),
+//!         from z = 0 to the pivot line z = D0.
+//!   finger: in a finger's frame (its pivot at the origin, z along the finger, y the pivot
+//!         axis), from the pivot to the tip, finger_length + finger_tip_beyond_center long.
+struct GripperBodies {
+  BodyBox palm;
+  BodyBox finger;
+  double finger_reach_m = 0;  //!< Pivot to finger tip, [m].
+};
+GripperBodies GripperBodiesOf(const GripperGeometry& g);
+
 
 //! Lengths of the seed's vectors (Fig. 3, 4, 7).
 struct ArmGeometry {
@@ -105,16 +133,16 @@ struct AlignedBoxSpec {
   double padding_m = 0;
 };
 
-//! The collision model (docs/MOTION.md): arm links as capsules, the vehicle as boxes, the
-//! ground as a plane. Optional in the config: `configured` is false when the file has no
+//! The collision model (docs/MOTION.md): upper arm and forearm as capsules, the palm and the
+//! paddles as the boxes of GripperBodiesOf(geometry.gripper), the vehicle as boxes, the ground
+//! as a plane. Optional in the config: `configured` is false when the file has no
 //! `collision` section, and the collision world then refuses to build.
 struct CollisionGeometry {
   bool configured = false;
   LinkShape upper_arm;             //!< Shoulder axis to elbow axis.
   LinkShape forearm;               //!< Elbow axis to wrist centre.
-  LinkShape palm;                  //!< Wrist centre to the finger pivot line.
-  double finger_padding_m = 0;     //!< Fingers are capsules of radius finger_width_m / 2.
-  double finger_tip_beyond_center_m = 0;  //!< Finger paddle beyond its centre, along the finger.
+  double palm_padding_m = 0;       //!< Added to every face of the palm box (GripperBodies).
+  double finger_padding_m = 0;     //!< Added to every face of each paddle box.
   double ground_z_m = 0;           //!< Ground plane height in the arm base frame, [m] (< 0).
   AlignedBoxSpec chassis;          //!< Vehicle body under the arm.
   AlignedBoxSpec lidar_housing;    //!< The LIDAR and its housing.
@@ -148,5 +176,12 @@ struct ArmModel {
   //! Checks every field; the message names the key, what was expected and what was found.
   Status Validate() const;
 };
+
+//! The widest standing cylinder a level grasp fits, as a radius [m]: the jaws open to its
+//! diameter + jaw_clearance_m within the gripper's range (finger centres then on its axis, seed
+//! Fig. 6), and its face toward the palm stays clear of the palm box's front (the pivot line)
+//! by the palm's padding: finger_length cos(phi) - r >= collision.palm_padding_m. 0 when none
+//! fits. docs/KINEMATICS.md "The gripper's bodies".
+double MaxLevelGraspRadius(const ArmModel& model, double jaw_clearance_m);
 
 }  // namespace armplan

@@ -75,6 +75,19 @@ std::string Capsule(const std::string& name, double length_m, double radius_m, d
          ShapeElements(end, padding_m, material);
 }
 
+// A box of the gripper (GripperBodiesOf), in its link's frame.
+std::string GripperBox(const std::string& name, const BodyBox& b, double padding_m) {
+  Shape s{.name = name,
+          .x = b.center_m[0],
+          .y = b.center_m[1],
+          .z = b.center_m[2],
+          .kind = Shape::kBox,
+          .sx = 2 * b.half_m[0],
+          .sy = 2 * b.half_m[1],
+          .sz = 2 * b.half_m[2]};
+  return ShapeElements(s, padding_m, "gripper");
+}
+
 // A box of the vehicle, given in the arm base frame (= the vehicle link's frame).
 std::string VehicleBox(const std::string& name, const AlignedBoxSpec& b,
                        const std::string& material) {
@@ -153,8 +166,7 @@ std::string ArmModelToUrdf(const ArmModel& m) {
   const GripperGeometry& grip = g.gripper;
   const CollisionGeometry& c = m.collision;
   const double half_pi = std::numbers::pi / 2;
-  const double finger_radius_m = 0.5 * grip.finger_width_m;
-  const double finger_reach_m = grip.finger_length_m + c.finger_tip_beyond_center_m;
+  const GripperBodies bodies = GripperBodiesOf(grip);
   auto joint = [&](Joint j) { return std::string(JointName(j)); };
 
   std::string out = "<?xml version=\"1.0\"?>\n";
@@ -184,9 +196,7 @@ std::string ArmModelToUrdf(const ArmModel& m) {
     return c.configured ? Capsule(name, length_m, s.radius_m, s.padding_m, material) : "";
   };
   auto finger = [&](const char* name) {
-    return c.configured
-               ? Capsule(name, finger_reach_m, finger_radius_m, c.finger_padding_m, "gripper")
-               : "";
+    return c.configured ? GripperBox(name, bodies.finger, c.finger_padding_m) : "";
   };
   out += Link(f::kTurntable);
   out += RevoluteJoint({joint(Joint::kBaseYaw), f::kArmBase, f::kTurntable, Origin(0, 0, 0),
@@ -203,7 +213,7 @@ std::string ArmModelToUrdf(const ArmModel& m) {
       RevoluteJoint({joint(Joint::kElbow), f::kUpperArm, f::kForearm,
                      Origin(0, 0, g.upper_arm_m, 0, half_pi, 0), "0 1 0", &m.joint(Joint::kElbow)});
   // D is perpendicular to C_new (seed Fig. 7); the wrist roll turns about D.
-  out += Link(f::kGripper, capsule("palm", grip.palm_reach_m, c.palm, "gripper"));
+  out += Link(f::kGripper, c.configured ? GripperBox("palm", bodies.palm, c.palm_padding_m) : "");
   out += RevoluteJoint({joint(Joint::kWristRoll), f::kForearm, f::kGripper,
                         Origin(0, 0, g.forearm_m, 0, -half_pi, 0), "0 0 1",
                         &m.joint(Joint::kWristRoll)});

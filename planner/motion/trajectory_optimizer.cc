@@ -257,7 +257,8 @@ ArmModel InflatedModel(const ArmModel& model, double clearance_m) {
   ArmModel m = model;
   const double h = 0.5 * clearance_m;
   CollisionGeometry& c = m.collision;
-  for (LinkShape* l : {&c.upper_arm, &c.forearm, &c.palm}) l->padding_m += h;
+  for (LinkShape* l : {&c.upper_arm, &c.forearm}) l->padding_m += h;
+  c.palm_padding_m += h;
   c.finger_padding_m += h;
   c.chassis.padding_m += h;
   c.lidar_housing.padding_m += h;

@@ -256,7 +256,8 @@ void TargetDetector::MarkArm(const JointVector& q_rad, double margin_m, Detectio
   }};
   const std::array<double, 3> radius_m = {model.collision.upper_arm.radius_m,
                                           model.collision.forearm.radius_m,
-                                          model.collision.palm.radius_m};
+                                          std::hypot(model.geometry.gripper.palm_half_width_m,
+                                                     model.geometry.gripper.palm_half_depth_m)};
   bool marked = false;
   for (std::size_t k = 0; k < links.size(); ++k) {
     const auto& [a, b] = links[k];

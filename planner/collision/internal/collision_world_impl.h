@@ -49,9 +49,18 @@ struct CollisionWorld::Impl {
   double jaw_m = 0, gripper_reach_m = 0, finger_angle_rad = 0;
   double finger_reach_m = 0;  // pivot to finger tip
   int finger_contact_cylinder = -1;
+  // Per link: the capsule's radius (upper arm, forearm) or, for the boxes of the palm and the
+  // paddles, the radius of the capsule about the box's axis that bounds it; padding included.
   std::array<double, kNumLinkCapsules> radius{};
   std::array<double, kNumLinkCapsules> length{};
-  std::array<std::shared_ptr<fcl::Capsuled>, kNumLinkCapsules> link_geometry;
+  // The palm and the paddles are boxes (GripperBodiesOf): padded half extents along the link
+  // frame (z along the segment), and a capsule inside each box for cheap "certainly touching"
+  // tests: radius inner_radius about the segment shortened by inner_inset at both ends.
+  std::array<bool, kNumLinkCapsules> is_box{};
+  std::array<Eigen::Vector3d, kNumLinkCapsules> box_half{};
+  std::array<double, kNumLinkCapsules> inner_radius{};
+  std::array<double, kNumLinkCapsules> inner_inset{};
+  std::array<std::shared_ptr<fcl::CollisionGeometryd>, kNumLinkCapsules> link_geometry;
   std::array<std::unique_ptr<fcl::CollisionObjectd>, kNumLinkCapsules + 1> link_objects;
   std::shared_ptr<fcl::Cylinderd> attached_geometry;
   std::vector<Obstacle> obstacles;  // chassis, LIDAR housing, then the scene
@@ -67,6 +76,12 @@ struct CollisionWorld::Impl {
 
   // collision_queries.cc: queries (the hot path).
   ArmPose Pose(const ArmJoints& q) const;
+  //! The inner capsule's segment of box link k.
+  void InnerSegment(const ArmPose& p, int k, Eigen::Vector3d* a, Eigen::Vector3d* b) const;
+  //! The 8 corners of box link k, padding included.
+  std::array<Eigen::Vector3d, 8> BoxCorners(const ArmPose& p, int k) const;
+  //! Lowest point of link k (capsule or box), padding included.
+  double LowestZ(const ArmPose& p, int k) const;
   bool CapsuleHits(const ArmPose& p, int link, const Obstacle& o) const;
   bool AttachedHits(const ArmPose& p, const Obstacle& o) const;
   bool SkipPair(int link, const Obstacle& o) const;

@@ -12,3 +12,11 @@ target_link_libraries(twin_binary_test PRIVATE armplan::twin)
 target_compile_definitions(twin_binary_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   ARMPLAN_TWIN_BINARY="$<TARGET_FILE:armplan-twin>")
 add_dependencies(twin_binary_test armplan-twin)
+
+# The planner's collision model and the twin's MJCF from the one gripper description, compared
+# through MuJoCo's own collision detection.
+armplan_add_unit_test(gripper_geometry_test gripper_geometry_test.cc)
+target_link_libraries(gripper_geometry_test PRIVATE armplan::twin armplan::collision
+  ${MUJOCO_LIBRARY})
+target_include_directories(gripper_geometry_test SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
+target_compile_definitions(gripper_geometry_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -110,7 +110,7 @@ TEST(CollisionWorldTest, AgreesWithPointSampledReferenceManyObstaclesThroughTheT
 // FCL's default (libccd) GJK distance stopped short of the minimum.
 TEST(CollisionWorldTest, ClearanceIsExactForThePalmOverTheChassis) {
   ArmModel m = testing::ReferenceModel();
-  m.collision.palm.padding_m = 0.002;
+  m.collision.palm_padding_m = 0.002;
   const collision::Scene scene = ClutteredScene(8, 12);
   StatusOr<collision::CollisionWorld> w = collision::CollisionWorld::Create(m);
   ASSERT_TRUE(w.ok()) << w.status().ToString();
@@ -119,10 +119,16 @@ TEST(CollisionWorldTest, ClearanceIsExactForThePalmOverTheChassis) {
   const ArmJoints q{-0.999425, 1.184595, 1.383439, 0.425170};
   const testing::ReferenceGeometry ref(m, scene, jaw, /*padded=*/true);
   const double exact = ref.ExactLinkMargin(q);
-  EXPECT_NEAR(exact, 0.02868, 5e-5);  // the figure the bug report gives
+  // The bug report's 28.68 mm was the palm capsule's; the gripper is boxes now
+  // (GripperBodiesOf), still closest to the chassis' top face here, and FCL must find the exact
+  // minimum.
+  EXPECT_GT(exact, 0.01);
   const collision::ClearanceReport c = w->Clearance(q);
   EXPECT_NEAR(c.distance_m, exact, 1e-6);
-  EXPECT_EQ(c.a.kind, collision::BodyKind::kPalm);
+  EXPECT_TRUE(c.a.kind == collision::BodyKind::kPalm ||
+              c.a.kind == collision::BodyKind::kLeftFinger ||
+              c.a.kind == collision::BodyKind::kRightFinger)
+      << collision::BodyName(c.a, scene);
   EXPECT_EQ(c.b.kind, collision::BodyKind::kChassis);
   EXPECT_NEAR(w->SignedClearance(q).distance_m, exact, 1e-6);
 }
@@ -156,7 +162,7 @@ TEST(CollisionWorldTest, ClearanceIsTheExactMinimumOverEveryPair) {
   ArmModel m = testing::ReferenceModel();
   ExpectExactClearance(m, 8, 21);
   ExpectExactClearance(m, 30, 22);
-  m.collision.palm.padding_m = 0.002;
+  m.collision.palm_padding_m = 0.002;
   ExpectExactClearance(m, 8, 12);
   ExpectExactClearance(m, 30, 23);
 }

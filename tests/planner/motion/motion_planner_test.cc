@@ -355,3 +355,60 @@ TEST(MotionPlannerTest, CheckStateReportsValidityAndClearance) {
 
 }  // namespace
 }  // namespace armplan
+
+namespace armplan {
+namespace {
+
+// One gripper, one geometry (issue 15): with the palm the box of the gripper's description, a
+// level grasp with its straight approach fits every cylinder the jaws span with the grab's 20 mm
+// clearance, up to MaxLevelGraspRadius (about 33 mm with the reference config), at several
+// places of the reach; just past that radius the palm's padded front meets the cylinder.
+TEST(MotionPlannerTest, LevelGraspFitsEveryCylinderTheJawsSpan) {
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  const ArmModel& m = planner->model();
+  constexpr double kClearanceM = 0.02;  // config/dynamixel_bus*.yaml grab.jaw_clearance_m
+  const double max_r = MaxLevelGraspRadius(m, kClearanceM);
+  EXPECT_GT(max_r, 0.025);
+  std::vector<double> radii;
+  for (int mm = 10; mm <= 25; ++mm) radii.push_back(0.001 * mm);
+  radii.push_back(max_r - 0.0005);
+  int planned = 0;
+  for (double r : radii) {
+    for (double reach : {0.22, 0.27}) {
+      for (double yaw : {-0.6, 0.0, 0.6}) {
+        const Eigen::Vector2d xy(reach * std::cos(yaw), reach * std::sin(yaw));
+        motion::PlanRequest req;
+        const ArmJoints home{m.neutral_rad[0], m.neutral_rad[1], m.neutral_rad[2],
+                             m.neutral_rad[3]};
+        req.start_rad = home;
+        req.jaw_opening_m = 2 * r + kClearanceM;
+        req.goal = motion::PlanGoal::LevelGrasp(xy, 0.05);
+        const kinematics::IkResult ik = planner->world().kinematics().SolveFourVector(
+            xy, {.jaw_opening_m = req.jaw_opening_m});
+        ASSERT_TRUE(ik.ok()) << ik.Message();
+        const double z_top = ik.solutions()[0].gripper_center_m.z() + 0.04;
+        req.scene.cylinders.push_back(
+            {"target", xy.x(), xy.y(), m.collision.ground_z_m, z_top, r, 0.0});
+        req.grasp_cylinder_index = 0;
+        req.append_approach = true;
+        const motion::PlanResult res = planner->Plan(req);
+        EXPECT_EQ(res.code, motion::PlanCode::kSuccess)
+            << "radius " << 1000 * r << " mm at reach " << reach << " m, yaw " << yaw << ": "
+            << res.message;
+        planned += res.code == motion::PlanCode::kSuccess;
+        if (r > max_r - 0.001 && yaw == 0.0) {  // 2 mm wider: refused, and the palm is why
+          req.scene.cylinders[0].radius_m = max_r + 0.002;
+          req.jaw_opening_m = 2 * (max_r + 0.002) + kClearanceM;
+          const motion::PlanResult wide = planner->Plan(req);
+          EXPECT_NE(wide.code, motion::PlanCode::kSuccess) << "radius " << 1000 * (max_r + 0.002);
+          EXPECT_NE(wide.message.find("palm"), std::string::npos) << wide.message;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(planned, static_cast<int>(radii.size()) * 6);
+}
+
+}  // namespace
+}  // namespace armplan

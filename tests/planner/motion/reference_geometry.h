@@ -17,9 +17,15 @@
 
 namespace armplan::testing {
 
+//! A link: a capsule (radius about the segment a-b), or for the palm and the paddles a box
+//! whose centre is the segment's midpoint, axes the columns of rot (z along a-b), half extents
+//! half (padding included when padded).
 struct RefSegment {
   Eigen::Vector3d a, b;
   double radius;
+  bool is_box = false;
+  Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();
 };
 
 //! The reference model: padded (as the planner checks) or real (radius only, no padding).
@@ -30,31 +36,75 @@ class ReferenceGeometry {
     shapes_ = Shapes();
   }
 
-  //! Link segments (upper arm, forearm, palm, two fingers) with their radii.
+  //! Links (upper arm, forearm, palm, two fingers): capsules, and the gripper's boxes as the
+  //! config describes them (geometry.gripper: the palm from the wrist centre to the pivot line,
+  //! each paddle from its pivot past its centre), each padded on every face.
   std::vector<RefSegment> Segments(const ArmJoints& q) const {
     const CollisionGeometry& c = model_.collision;
     const GripperGeometry& g = model_.geometry.gripper;
     const double d = model_.GripperReachFromJawOpening(jaw_m_);
     const kinematics::LinkFrames f = kin_.Frames(q, d);
-    const Eigen::Vector3d x = f.gripper.linear().col(0), z = f.gripper.linear().col(2);
+    const Eigen::Matrix3d rg = f.gripper.linear();
+    const Eigen::Vector3d x = rg.col(0), y = rg.col(1), z = rg.col(2);
     const Eigen::Vector3d wrist = f.gripper.translation();
     const Eigen::Vector3d palm_end = wrist + g.palm_reach_m * z;
     auto pad = [&](double p) { return padded_ ? p : 0.0; };
     std::vector<RefSegment> s = {
         {f.upper_arm.translation(), f.forearm.translation(),
          c.upper_arm.radius_m + pad(c.upper_arm.padding_m)},
-        {f.forearm.translation(), wrist, c.forearm.radius_m + pad(c.forearm.padding_m)},
-        {wrist, palm_end, c.palm.radius_m + pad(c.palm.padding_m)}};
+        {f.forearm.translation(), wrist, c.forearm.radius_m + pad(c.forearm.padding_m)}};
+    RefSegment palm{wrist, palm_end, 0, true, rg,
+                    Eigen::Vector3d(g.palm_half_width_m, g.palm_half_depth_m, 0.5 * g.palm_reach_m) +
+                        Eigen::Vector3d::Constant(pad(c.palm_padding_m))};
+    s.push_back(palm);
     // Finger: lateral offset w/2 at its centre (seed Fig. 6), so its direction follows the jaw.
     const double lateral = 0.5 * jaw_m_ - g.pivot_offset_m;
     const double forward = std::sqrt(g.finger_length_m * g.finger_length_m - lateral * lateral);
+    const double reach = g.finger_length_m + g.finger_tip_beyond_center_m;
     for (double sign : {1.0, -1.0}) {
       const Eigen::Vector3d pivot = palm_end + sign * g.pivot_offset_m * x;
       const Eigen::Vector3d dir = (forward * z + sign * lateral * x) / g.finger_length_m;
-      s.push_back({pivot, pivot + (g.finger_length_m + c.finger_tip_beyond_center_m) * dir,
-                   0.5 * g.finger_width_m + pad(c.finger_padding_m)});
+      Eigen::Matrix3d rot;
+      rot.col(2) = dir;
+      rot.col(1) = y;
+      rot.col(0) = y.cross(dir);
+      s.push_back({pivot, pivot + reach * dir, 0, true, rot,
+                   Eigen::Vector3d(0.5 * g.finger_width_m, 0.5 * g.paddle_depth_m, 0.5 * reach) +
+                       Eigen::Vector3d::Constant(pad(c.finger_padding_m))});
     }
     return s;
+  }
+
+  //! Distance from a point to a box link (0 inside).
+  static double PointBox(const Eigen::Vector3d& p, const RefSegment& s) {
+    const Eigen::Vector3d local = s.rot.transpose() * (p - 0.5 * (s.a + s.b));
+    return (local.cwiseAbs() - s.half).cwiseMax(0.0).norm();
+  }
+
+  //! Minimum of a convex function over a box link, by nested golden-section searches (to about
+  //! 1e-6 of each extent; the minimum of a convex function over the other coordinates is convex).
+  static double BoxMinimum(const RefSegment& s, const std::function<double(const Eigen::Vector3d&)>& f) {
+    const Eigen::Vector3d c = 0.5 * (s.a + s.b);
+    auto golden = [](double lo, double hi, const std::function<double(double)>& g) {
+      constexpr double kInvPhi = 0.6180339887498949;
+      double x1 = hi - kInvPhi * (hi - lo), x2 = lo + kInvPhi * (hi - lo);
+      double f1 = g(x1), f2 = g(x2);
+      for (int i = 0; i < 30; ++i) {
+        if (f1 < f2) {
+          hi = x2, x2 = x1, f2 = f1, x1 = hi - kInvPhi * (hi - lo), f1 = g(x1);
+        } else {
+          lo = x1, x1 = x2, f1 = f2, x2 = lo + kInvPhi * (hi - lo), f2 = g(x2);
+        }
+      }
+      return std::min({g(lo), g(hi), f1, f2});
+    };
+    return golden(-s.half.x(), s.half.x(), [&](double u) {
+      return golden(-s.half.y(), s.half.y(), [&](double v) {
+        return golden(-s.half.z(), s.half.z(), [&](double w) {
+          return f(c + u * s.rot.col(0) + v * s.rot.col(1) + w * s.rot.col(2));
+        });
+      });
+    });
   }
 
   //! Smallest (distance - radius) over every checked pair [m]; negative means collision.
@@ -71,14 +121,23 @@ class ReferenceGeometry {
       const double len = (s.b - s.a).norm();
       const Eigen::Vector3d mid = 0.5 * (s.a + s.b);
       near.clear();
+      const double reach = s.is_box ? s.half.norm() : 0.5 * len + s.radius;
       for (const auto& f : shapes) {
-        if (f(mid) - 0.5 * len - s.radius < skip_beyond_m) near.push_back(&f);
+        if (f(mid) - reach < skip_beyond_m) near.push_back(&f);
+      }
+      if (s.is_box) {  // a touching box reads -1 mm, as a touching held object
+        for (const auto* f : near) {
+          if ((*f)(mid) - reach >= m) continue;  // 1-Lipschitz: cannot come nearer than m
+          const double d = BoxMinimum(s, *f);
+          m = std::min(m, d <= 0 ? -0.001 : d);
+        }
+        continue;
       }
       bool self_near = false;
       for (std::size_t j = 3; k == 0 && j < segs.size(); ++j) {
         const double lj = (segs[j].b - segs[j].a).norm();
-        const double gap = (0.5 * (segs[j].a + segs[j].b) - mid).norm() - 0.5 * (len + lj) -
-                           s.radius - segs[j].radius;
+        const double gap = (0.5 * (segs[j].a + segs[j].b) - mid).norm() - 0.5 * len - s.radius -
+                           (segs[j].is_box ? segs[j].half.norm() : 0.5 * lj + segs[j].radius);
         self_near = self_near || gap < skip_beyond_m;
       }
       const int n = std::max(1, static_cast<int>(std::ceil(len / 0.001)));
@@ -87,7 +146,7 @@ class ReferenceGeometry {
         for (const auto* f : near) m = std::min(m, (*f)(p)-s.radius);
         if (k == 0 && self_near) {  // upper arm against the fingers (the palm passes beside it)
           for (std::size_t j = 3; j < segs.size(); ++j) {
-            m = std::min(m, PointSegment(p, segs[j].a, segs[j].b) - s.radius - segs[j].radius);
+            m = std::min(m, SelfDistance(p, segs[j]) - s.radius);
           }
         }
       }
@@ -135,12 +194,12 @@ class ReferenceGeometry {
       const RefSegment& s = segs[k];
       auto at = [&s](double t) -> Eigen::Vector3d { return s.a + t * (s.b - s.a); };
       for (const auto& shape : shapes_) {
-        m = std::min(m, minimum([&](double t) { return shape(at(t)); }) - s.radius);
+        if (s.is_box && shape(0.5 * (s.a + s.b)) - s.half.norm() >= m) continue;  // 1-Lipschitz
+        m = std::min(m, s.is_box ? BoxMinimum(s, shape)
+                                 : minimum([&](double t) { return shape(at(t)); }) - s.radius);
       }
       for (std::size_t j = 3; k == 0 && j < segs.size(); ++j) {
-        m = std::min(m,
-                     minimum([&](double t) { return PointSegment(at(t), segs[j].a, segs[j].b); }) -
-                         s.radius - segs[j].radius);
+        m = std::min(m, minimum([&](double t) { return SelfDistance(at(t), segs[j]); }) - s.radius);
       }
     }
     return m;
@@ -190,6 +249,12 @@ class ReferenceGeometry {
     const Eigen::Vector3d half =
         0.5 * b.size_m + Eigen::Vector3d::Constant(padded_ ? b.padding_m : 0.0);
     return (local.cwiseAbs() - half).cwiseMax(0.0).norm();
+  }
+
+  // Distance from a point on the upper arm's axis to a finger (box or capsule), less nothing
+  // of the upper arm's radius.
+  static double SelfDistance(const Eigen::Vector3d& p, const RefSegment& finger) {
+    return finger.is_box ? PointBox(p, finger) : PointSegment(p, finger.a, finger.b) - finger.radius;
   }
 
   static double PointSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,

@@ -12,11 +12,23 @@ geometry:
   shoulder_elevation_rad: 1.3963  # alpha = 80 deg: A leans slightly forward, fixed by the bracket
   upper_arm_m: 0.22               # |B|: shoulder axis to elbow axis (two long brackets + servo body)
   forearm_m: 0.08                 # |C_new|: elbow axis to wrist centre
-  gripper:                        # seed Fig. 6: fingers turn on circles about their pivots
-    palm_reach_m: 0.075           # D0: wrist centre to the finger pivot line
+  # The gripper, once: the kinematics (seed Fig. 6: fingers turn on circles about their pivots)
+  # and the solid extents from which the planner's collision boxes, the twin's MJCF geoms and
+  # the URDF are all generated (planner/model/arm_model.h GripperBodiesOf, docs/KINEMATICS.md
+  # "The gripper's bodies"). Extents: the CrustCrawler AX-18A gripper, whose palm carries the
+  # wrist servo and the gripper servo (an AX-18A case is 32 x 50 x 40 mm, Robotis e-manual) in
+  # brackets, its horn and the finger gears inside the palm's outline; the paddles are flat
+  # plates on geared fingers. The numbers are the twin's (the 40 x 40 mm palm box that ends at
+  # the pivot line, 6 x 30 mm paddles) and are estimates until measured on the real gripper.
+  gripper:
+    palm_reach_m: 0.075           # D0: wrist centre to the finger pivot line (the palm's front face)
     finger_length_m: 0.05         # L: finger pivot to finger-centre (paddle centre)
     pivot_offset_m: 0.012         # e: lateral offset of each pivot from the gripper axis
-    finger_width_m: 0.006         # paddle thickness, for the collision model
+    finger_width_m: 0.006         # paddle thickness, across the jaws (tool x)
+    paddle_depth_m: 0.03          # paddle extent along the pivot axes (tool y)
+    finger_tip_beyond_center_m: 0.015  # paddle beyond its centre, along the finger
+    palm_half_width_m: 0.02       # palm box: 40 mm across the jaws (tool x) ...
+    palm_half_depth_m: 0.02       # ... and 40 mm along the pivot axes (tool y)
 
 servo:
   model: AX-18A
@@ -65,16 +77,15 @@ neutral_rad: {base_yaw: 0.0, shoulder: 0.0, elbow: 1.5707963267948966, wrist_rol
 # Pose of the LIDAR scan frame in the arm base frame (seed §3.4: above and behind the arm).
 lidar_mount: {x_m: -0.10, y_m: 0.0, z_m: 0.25, yaw_rad: 0.0}
 
-# Collision model (docs/MOTION.md). Links are capsules about their kinematic axis; padding is
-# added when checking and should be at least half the workspace resolution, so that the real
+# Collision model (docs/MOTION.md). The upper arm and forearm are capsules about their kinematic
+# axis; the palm and the paddles are the boxes of geometry.gripper; padding is added when checking and should be at least half the workspace resolution, so that the real
 # arm stays clear between two checked states. Boxes are in the arm base frame.
 collision:
   links:
     upper_arm: {radius_m: 0.022, padding_m: 0.005}   # AX-18A body is 32 x 50 mm in brackets
     forearm: {radius_m: 0.022, padding_m: 0.005}
-    palm: {radius_m: 0.02, padding_m: 0.005}         # wrist servo and the gripper servo
-    finger_padding_m: 0.004
-    finger_tip_beyond_center_m: 0.015
+    palm_padding_m: 0.005          # on every face of the palm box (geometry.gripper)
+    finger_padding_m: 0.004        # on every face of each paddle box
   ground_z_m: -0.13                # the arm base sits on the vehicle deck, 13 cm above ground
   chassis: {x_min_m: -0.32, x_max_m: 0.06, y_min_m: -0.16, y_max_m: 0.16, z_min_m: -0.12, z_max_m: -0.01, padding_m: 0.005}
   lidar_housing: {x_min_m: -0.135, x_max_m: -0.065, y_min_m: -0.035, y_max_m: 0.035, z_min_m: -0.01, z_max_m: 0.285, padding_m: 0.005}   # mast and Hokuyo head
