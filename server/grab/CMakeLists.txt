@@ -6,6 +6,7 @@ add_library(armplan_grab
   grab_controller.cc
   grab_states.cc
   grab_target.cc
+  jaw_fit.cc
   grip.cc
   grip_tuning.cc
   placement_check.cc

@@ -9,6 +9,7 @@
 #include "common/str_format.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
+#include "server/grab/jaw_fit.h"
 
 namespace armplan::grab {
 namespace {
@@ -22,7 +23,8 @@ Status NoGraspableTarget(const perception::Detection& detection) {
       best = &t;
     }
   }
-  if (best && best->verdict == perception::TargetVerdict::kOutOfReach) {
+  if (best && (best->verdict == perception::TargetVerdict::kOutOfReach ||
+               best->verdict == perception::TargetVerdict::kTooWide)) {
     return OutOfRangeError("nearest cylinder at (" +
                            StrFormat("%.3f, %.3f", best->center_arm_m.x(), best->center_arm_m.y()) +
                            ") m: " + perception::VerdictMessage(*best));
@@ -38,6 +40,34 @@ double TrackSigma(const perception::Track& t) {
   const Eigen::Matrix2d p = t.covariance.topLeftCorner<2, 2>();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(p);
   return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
+}
+
+// The target (width_m wide at xy_m) and every other cylinder of the detection, for CheckJawFit.
+JawFitQuery JawFitQueryFor(const GrabOptions& o, const Eigen::Vector2d& xy_m, double width_m,
+                           const std::optional<perception::Detection>& d) {
+  JawFitQuery q{.target_xy_m = xy_m,
+                .radius_m = 0.5 * width_m,
+                .jaw_clearance_m = o.jaw_clearance_m,
+                .approach_distance_m = o.approach_distance_m,
+                .others = {}};
+  if (!d) return q;
+  // The target is the circle nearest its position (within the association distance); a second
+  // one that near is a neighbour.
+  const perception::Target* self = nullptr;
+  for (const perception::Target& t : d->targets) {
+    if (t.shape == perception::TargetShape::kCircle &&
+        (t.center_arm_m - xy_m).norm() <= o.target_association_m &&
+        (!self || (t.center_arm_m - xy_m).norm() < (self->center_arm_m - xy_m).norm())) {
+      self = &t;
+    }
+  }
+  for (const perception::Target& t : d->targets) {
+    if (t.shape == perception::TargetShape::kCircle && &t != self &&
+        t.verdict != perception::TargetVerdict::kArm) {
+      q.others.push_back({t.center_arm_m, t.radius_m});
+    }
+  }
+  return q;
 }
 
 }  // namespace
@@ -112,6 +142,10 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
         }
       }
     }
+  }
+  if (Status fit = CheckJawFit(
+          model_, JawFitQueryFor(options_, run.target_xy_m, width_m, detection)); !fit.ok()) {
+    return fit;  // too wide or too tight: refused before any motion (docs/GRAB.md)
   }
   run.jaw_opening_m = std::clamp(width_m + options_.jaw_clearance_m, jaw_range[0], jaw_range[1]);
   run.gripper_open_rad = model_.GripperAngleFromJawOpening(run.jaw_opening_m);

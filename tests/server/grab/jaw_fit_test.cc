@@ -1,0 +1,66 @@
+// CheckJawFit: the grab's too-wide and too-tight refusals, from the gripper's description.
+#include "server/grab/jaw_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "tests/planner/test_model.h"
+
+namespace armplan::grab {
+namespace {
+
+constexpr double kClearanceM = 0.02;
+
+JawFitQuery Query(double radius_m) {
+  return JawFitQuery{.target_xy_m = {0.25, 0.0},
+                     .radius_m = radius_m,
+                     .jaw_clearance_m = kClearanceM,
+                     .approach_distance_m = 0.05,
+                     .others = {}};
+}
+
+TEST(JawFitTest, EveryRadiusUpToTheLevelGraspLimitFitsAndWiderIsOutOfRange) {
+  const ArmModel m = armplan::testing::ReferenceModel();
+  const double max_r = MaxLevelGraspRadius(m, kClearanceM);
+  // The palm's padded front: L cos(phi) - r = palm padding at the limit.
+  const double phi = m.GripperAngleFromJawOpening(2 * max_r + kClearanceM);
+  EXPECT_NEAR(m.geometry.gripper.finger_length_m * std::cos(phi) - max_r,
+              m.collision.palm_padding_m, 1e-9);
+  for (double r = 0.005; r < max_r; r += 0.001) EXPECT_TRUE(CheckJawFit(m, Query(r)).ok()) << r;
+  const Status wide = CheckJawFit(m, Query(max_r + 0.001));
+  EXPECT_EQ(wide.code(), StatusCode::kOutOfRange) << wide.ToString();
+  EXPECT_NE(wide.message().find("too wide for the jaws"), std::string::npos) << wide.message();
+  char at_most[64];
+  std::snprintf(at_most, sizeof at_most, "fits at most %.1f mm radius", 1000 * max_r);
+  EXPECT_NE(wide.message().find(at_most), std::string::npos) << wide.message();
+  const Status wider = CheckJawFit(m, Query(0.06));  // 140 mm: more than the jaws open
+  EXPECT_EQ(wider.code(), StatusCode::kOutOfRange) << wider.ToString();
+}
+
+TEST(JawFitTest, ACylinderInAFingersStripIsRefusedAndOneClearOfItIsNot) {
+  const ArmModel m = armplan::testing::ReferenceModel();
+  JawFitQuery q = Query(0.015);
+  // Beside the target, across the radial line (y): 10 mm between the surfaces is too tight.
+  q.others = {{{0.25, 0.040}, 0.015}};
+  const Status tight = CheckJawFit(m, q);
+  EXPECT_EQ(tight.code(), StatusCode::kFailedPrecondition) << tight.ToString();
+  EXPECT_NE(tight.message().find("no room for a finger"), std::string::npos) << tight.message();
+  EXPECT_NE(tight.message().find("10.0 mm from it"), std::string::npos) << tight.message();
+  // 40 mm between the surfaces: the finger passes.
+  q.others = {{{0.25, 0.070}, 0.015}};
+  EXPECT_TRUE(CheckJawFit(m, q).ok());
+  // Behind the target on the approach side, but off the fingers' strip laterally: passes; on the
+  // strip, 40 mm short of the target, a finger sweeps through it.
+  q.others = {{{0.15, 0.10}, 0.015}};
+  EXPECT_TRUE(CheckJawFit(m, q).ok());
+  q.others = {{{0.21, 0.03}, 0.008}};
+  EXPECT_EQ(CheckJawFit(m, q).code(), StatusCode::kFailedPrecondition);
+  // Far beyond the target: the fingers never get there.
+  q.others = {{{0.32, 0.0}, 0.015}};
+  EXPECT_TRUE(CheckJawFit(m, q).ok());
+}
+
+}  // namespace
+}  // namespace armplan::grab
