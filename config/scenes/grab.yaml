@@ -1,5 +1,5 @@
 # Grab scene (docs/GRAB.md): one cylinder thin enough for a level grasp with the reference
-# gripper (the palm sits 19 mm behind the finger centres, docs/MOTION.md), a second one farther
+# gripper (level grasps fit up to 33.7 mm radius, docs/MOTION.md), a second one farther
 # out and a back wall. LIDAR frame [m]; the LIDAR is 0.10 m behind the arm's yaw axis, so the
 # target at x = 0.35 is 0.25 m in front of the arm. Pair with
 # `armplan-dxl-emulator --gripper-object-ticks 524` (the servo stalls at the target's 30 mm width).

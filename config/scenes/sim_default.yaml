@@ -1,5 +1,5 @@
 # Default scene of `armplan-server --sim` (docs/TWIN.md, docs/GRAB.md): one cylinder thin enough
-# for a level grasp (radius <= 16 mm, docs/MOTION.md), 20 deg left of straight ahead so the upper
+# for a level grasp (radius <= 33.7 mm, docs/MOTION.md), 20 deg left of straight ahead so the upper
 # arm at neutral (which shadows about +-11 deg ahead of the LIDAR) does not hide it, and a back
 # wall. LIDAR frame [m]; the LIDAR is 0.10 m behind the arm's yaw axis, so the cylinder stands at
 # (0.22, 0.12) m in the arm base frame. `armctl grab --nearest --place 0.22 -0.12 0` moves it to

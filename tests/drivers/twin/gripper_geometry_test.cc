@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -82,9 +83,10 @@ class MujocoWorld {
   // Moves the static cylinder to (x, y) in the arm base frame with a radius no larger than the
   // one it was made with (its bounding sphere for MuJoCo's broad phase stays that one's).
   void MoveCylinder(const Eigen::Vector2d& xy_m, double radius_m) {
-    model_->body_pos[3 * cylinder_body_] = xy_m.x();
-    model_->body_pos[3 * cylinder_body_ + 1] = xy_m.y();
-    model_->geom_size[3 * cylinder_geom_] = radius_m;
+    const std::ptrdiff_t body = 3 * static_cast<std::ptrdiff_t>(cylinder_body_);
+    model_->body_pos[body] = xy_m.x();
+    model_->body_pos[body + 1] = xy_m.y();
+    model_->geom_size[3 * static_cast<std::ptrdiff_t>(cylinder_geom_)] = radius_m;
   }
 
   // The name of the arm geom touching the cylinder at q with finger angle phi, or "".
@@ -203,7 +205,8 @@ TEST(GripperGeometry, MjcfGeomsAreTheDescriptionsBoxes) {
     ASSERT_GE(id, 0) << name;
     EXPECT_EQ(m->geom_type[id], mjGEOM_BOX) << name;
     for (int k = 0; k < 3; ++k) {
-      EXPECT_DOUBLE_EQ(m->geom_size[3 * id + k], box.half_m[k]) << name << " axis " << k;
+      EXPECT_DOUBLE_EQ(m->geom_size[3 * static_cast<std::ptrdiff_t>(id) + k], box.half_m[k])
+          << name << " axis " << k;
     }
   };
   expect_box("palm", b.palm);

@@ -122,8 +122,8 @@ class ProblemGenerator {
       kinematics::IkResult ik =
           kin_.SolveFourVector(xy, {.jaw_opening_m = 0.07, .allow_back = false});
       if (!ik.ok()) continue;
-      // Radius: the palm's front is 19 mm behind the finger centres (config), so thicker
-      // cylinders cannot reach the grasp point.
+      // Radius: thin targets, as the families were drawn when the palm's capsule stopped level
+      // grasps at 16 mm (MotionPlannerTest.LevelGraspFitsEveryCylinderTheJawsSpan covers wider).
       return {xy.x(), xy.y(), ik.solutions()[0].gripper_center_m.z(), U(0.01, 0.016)};
     }
   }
