@@ -1,11 +1,12 @@
 // The config loader accepts the reference file, round-trips it, and refuses broken files with a
 // message that names the key.
+#include "planner/model/arm_config.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <sstream>
 
-#include "planner/model/arm_config.h"
 #include "tests/planner/test_model.h"
 
 namespace armplan {
@@ -20,7 +21,8 @@ std::string ReferenceText() {
 
 // Replaces the first occurrence of `find` in the reference file and parses the result; an empty
 // `replacement` with drop_line removes the whole line instead.
-Status ParseEdited(const std::string& find, const std::string& replacement, bool drop_line = false) {
+Status ParseEdited(const std::string& find, const std::string& replacement,
+                   bool drop_line = false) {
   std::string text = ReferenceText();
   const std::size_t at = text.find(find);
   EXPECT_NE(at, std::string::npos) << "not in the reference file: " << find;
@@ -102,6 +104,10 @@ INSTANTIATE_TEST_SUITE_P(
         BrokenCase{"ZeroVelocity", "max_velocity_rad_per_s: 3.0", "max_velocity_rad_per_s: 0",
                    "max_velocity_rad_per_s: expected a positive velocity"},
         BrokenCase{"NotYaml", "name: crustcrawler_ax18a", "name: [unclosed", "not valid YAML"},
+        BrokenCase{"OldGripperLayout", "palm_padding_m: 0.005 ",
+                   "palm: {radius_m: 0.02, padding_m: 0.005}",
+                   "collision.links.palm and collision.links.finger_tip_beyond_center_m are "
+                   "from an older layout"},
         BrokenCase{"ServoRangeNaN", "range_rad: 5.235987755982989", "range_rad: .nan",
                    "servo.range_rad: expected an angle"}),
     [](const ::testing::TestParamInfo<BrokenCase>& info) { return info.param.name; });
@@ -123,10 +129,12 @@ TEST(ArmConfigTest, CollisionSectionIsOptionalAndRoundTrips) {
 
 TEST(ArmConfigTest, BrokenCollisionSectionIsRefusedWithTheKeyNamed) {
   Status s = ParseEdited("upper_arm: {radius_m: 0.022", "upper_arm: {radius_m: -0.01");
-  EXPECT_NE(s.message().find("collision.links.upper_arm.radius_m: expected a radius"), std::string::npos)
+  EXPECT_NE(s.message().find("collision.links.upper_arm.radius_m: expected a radius"),
+            std::string::npos)
       << s.message();
   s = ParseEdited("workspace_resolution_m: 0.01", "workspace_resolution_m: 0");
-  EXPECT_NE(s.message().find("collision.workspace_resolution_m: expected a distance"), std::string::npos)
+  EXPECT_NE(s.message().find("collision.workspace_resolution_m: expected a distance"),
+            std::string::npos)
       << s.message();
   s = ParseEdited("ground_z_m: -0.13", "ground_z_m: -0.13\n  groundz_m: 1");
   EXPECT_NE(s.message().find("collision.groundz_m: unknown key"), std::string::npos) << s.message();
