@@ -233,9 +233,9 @@ inline bool CollisionWorld::Impl::SelfHit(const ArmPose& p, CollisionReport* rep
       if (SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) >= ua.radius_m + inner_radius[k]) {
         fcl::CollisionRequestd request;
         fcl::CollisionResultd result;
-        hit = fcl::collide(link_geometry[0].get(),
-                           SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]), link_geometry[k].get(),
-                           SegmentTransform(c.a_m, c.b_m, p.rotations[k]), request, result) > 0;
+        hit = fcl::collide(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
+                           link_geometry[k].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[k]),
+                           request, result) > 0;
       }
     }
     if (hit) {
@@ -399,19 +399,20 @@ void HeldAxis(const ArmPose& p, const fcl::Cylinderd& g, Vector3d* a, Vector3d* 
 // Pairs whose bounds lie at least `best` apart are skipped.
 inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int body,
                                                          const Obstacle& o, double best,
-                                                         bool signed_distance) const {
+                                                         bool signed_distance,
+                                                         bool bounding) const {
   Vector3d lo, hi, axis_a, axis_b;
   double radius;
   const fcl::CollisionGeometryd* g;
   fcl::Transform3d tf;
-  const bool box = body < kNumLinkCapsules && is_box[body];
+  const bool box = body < kNumLinkCapsules && is_box[body] && !bounding;
   if (body < kNumLinkCapsules) {
     const Capsule& c = p.capsules[body];
     CapsuleBounds(c, &lo, &hi);
     axis_a = c.a_m, axis_b = c.b_m, radius = c.radius_m;
     // A box's depth is taken as that of its inner capsule (inside the box).
     if (box) InnerSegment(p, body, &axis_a, &axis_b), radius = inner_radius[body];
-    g = link_geometry[body].get();
+    g = is_box[body] && bounding ? bounding_capsule[body].get() : link_geometry[body].get();
     tf = SegmentTransform(c.a_m, c.b_m, p.rotations[body]);
   } else {
     lo = p.attached_lo, hi = p.attached_hi;
@@ -444,8 +445,8 @@ inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int b
   return depth;
 }
 
-inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
-                                                       bool signed_distance) const {
+inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q, bool signed_distance,
+                                                       bool bounding) const {
   ++checks;
   const ArmPose p = Pose(q);
   ClearanceReport best{std::numeric_limits<double>::infinity(), {}, {}};
@@ -464,14 +465,14 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
     const Capsule& c = p.capsules[k];
     // For a box a lower bound (its bounding capsule); FCL when that bound could be the closest.
     double d = SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) - ua.radius_m - c.radius_m;
-    if (is_box[k] && (d < best.distance_m || signed_distance)) {
+    if (is_box[k] && !bounding && (d < best.distance_m || signed_distance)) {
       d = FclDistance(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
                       link_geometry[k].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[k]));
       if (d <= 0) {
         Vector3d a, b;
         InnerSegment(p, k, &a, &b);
-        d = std::min(0.0, SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) - ua.radius_m -
-                              inner_radius[k]);
+        d = std::min(0.0,
+                     SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) - ua.radius_m - inner_radius[k]);
         for (const Vector3d& corner : BoxCorners(p, k)) {
           d = std::min(d, PointSegmentDistance(corner, ua.a_m, ua.b_m) - ua.radius_m);
         }
@@ -500,7 +501,7 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q,
   for (const Obstacle& o : obstacles) {
     for (int k = 0; k < bodies; ++k) {
       if (k < kNumLinkCapsules && SkipPair(k, o)) continue;
-      consider(BodyObstacleDistance(p, k, o, best.distance_m, signed_distance),
+      consider(BodyObstacleDistance(p, k, o, best.distance_m, signed_distance, bounding),
                {static_cast<BodyKind>(k)}, o.ref);
     }
   }
@@ -598,6 +599,10 @@ ClearanceReport CollisionWorld::Clearance(const ArmJoints& q) const {
 
 ClearanceReport CollisionWorld::SignedClearance(const ArmJoints& q) const {
   return impl_->Clearance(q, /*signed_distance=*/true);
+}
+
+ClearanceReport CollisionWorld::SignedClearanceBound(const ArmJoints& q) const {
+  return impl_->Clearance(q, /*signed_distance=*/true, /*bounding=*/true);
 }
 
 std::array<Capsule, kNumLinkCapsules> CollisionWorld::LinkCapsules(const ArmJoints& q) const {

@@ -130,7 +130,8 @@ CollisionWorld::Impl::Impl(const ArmModel& m) : model(m), kin(m) {
   finger_reach_m = bodies.finger_reach_m;
   length = {m.geometry.upper_arm_m, m.geometry.forearm_m, m.geometry.gripper.palm_reach_m,
             finger_reach_m, finger_reach_m};
-  for (int i = 0; i < 2; ++i) link_geometry[i] = std::make_shared<fcl::Capsuled>(radius[i], length[i]);
+  for (int i = 0; i < 2; ++i)
+    link_geometry[i] = std::make_shared<fcl::Capsuled>(radius[i], length[i]);
   // The palm and the paddles: the boxes of GripperBodiesOf, padded on every face. Each box's
   // centre is the midpoint of its link segment (the palm's from the wrist centre to the pivot
   // line, a paddle's from its pivot to its tip), so one transform serves capsule and box.
@@ -142,6 +143,7 @@ CollisionWorld::Impl::Impl(const ArmModel& m) : model(m), kin(m) {
     inner_radius[k] = box_half[k].minCoeff();
     inner_inset[k] = std::max(0.0, inner_radius[k] - pad);
     link_geometry[k] = std::make_shared<fcl::Boxd>(2.0 * box_half[k]);
+    bounding_capsule[k] = std::make_shared<fcl::Capsuled>(radius[k], length[k]);
   };
   set_box(2, bodies.palm, c.palm_padding_m);
   set_box(3, bodies.finger, c.finger_padding_m);

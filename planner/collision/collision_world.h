@@ -1,7 +1,8 @@
 // The collision world of one arm (docs/MOTION.md, "Collision model"): upper arm and forearm
 // capsules from the config, the palm box and the paddle boxes of GripperBodiesOf (the gripper's
-// one description, which the twin's MJCF also uses), the paddles following the jaw opening, the vehicle (chassis, LIDAR housing) and the
-// ground, world obstacles (vertical cylinders, boxes) and an object held in the gripper.
+// one description, which the twin's MJCF also uses), the paddles following the jaw opening, the
+// vehicle (chassis, LIDAR housing) and the ground, world obstacles (vertical cylinders, boxes) and
+// an object held in the gripper.
 //
 //   StatusOr<CollisionWorld> world = CollisionWorld::Create(model);
 //   world->SetScene(scene, /*jaw_opening_m=*/0.06);
@@ -150,6 +151,11 @@ class CollisionWorld {
   //! As Clearance, but a touching pair gives minus its penetration depth [m] (the deepest pair
   //! found): a distance that keeps its slope inside, for optimisers.
   ClearanceReport SignedClearance(const ArmJoints& q) const;
+  //! As SignedClearance with the gripper's boxes (palm, paddles) taken as their bounding
+  //! capsules: never more than SignedClearance where that is positive, and as cheap as
+  //! capsules (FCL's GJK on a box is several times slower). For an optimiser whose result is
+  //! re-checked against the exact bodies.
+  ClearanceReport SignedClearanceBound(const ArmJoints& q) const;
 
   //! Padded link capsules for q, in BodyKind order (kNumLinkCapsules entries). The palm and the
   //! paddles are boxes: theirs are the capsules about the box axis that bound the padded boxes.

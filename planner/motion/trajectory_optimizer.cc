@@ -178,14 +178,14 @@ void ClearanceConstraints(unsigned m, double* result, unsigned n, const double* 
   for (unsigned r = 0; r < m; ++r) {
     const auto [seg, u] = p->samples[r];
     const ArmJoints q = p->SplinePoint(x, seg, u);
-    const double d = w.SignedClearance(q).distance_m;
+    const double d = w.SignedClearanceBound(q).distance_m;
     result[r] = (c_min - d) * kClearanceScale;
     if (!grad || d > c_min + kFarClearanceM) continue;
     std::array<double, kNumArmJoints> dd{};
     for (int i = 0; i < kJ; ++i) {
       ArmJoints qh = q;
       qh[i] += kGradientStepRad;
-      dd[i] = (w.SignedClearance(qh).distance_m - d) / kGradientStepRad;
+      dd[i] = (w.SignedClearanceBound(qh).distance_m - d) / kGradientStepRad;
     }
     const std::array<double, 4> b = Basis(u);
     double* row = grad + static_cast<std::size_t>(r) * n;

@@ -57,6 +57,8 @@ struct CollisionWorld::Impl {
   // frame (z along the segment), and a capsule inside each box for cheap "certainly touching"
   // tests: radius inner_radius about the segment shortened by inner_inset at both ends.
   std::array<bool, kNumLinkCapsules> is_box{};
+  // A box body's bounding capsule as FCL geometry, for the conservative clearance.
+  std::array<std::shared_ptr<fcl::Capsuled>, kNumLinkCapsules> bounding_capsule;
   std::array<Eigen::Vector3d, kNumLinkCapsules> box_half{};
   std::array<double, kNumLinkCapsules> inner_radius{};
   std::array<double, kNumLinkCapsules> inner_inset{};
@@ -92,8 +94,8 @@ struct CollisionWorld::Impl {
   bool ObstacleHitIn(const ArmPose& p, const MotionScope& scope) const;
   bool Collides(const ArmJoints& q, CollisionReport* report) const;
   double BodyObstacleDistance(const ArmPose& p, int body, const Obstacle& o, double best,
-                              bool signed_distance) const;
-  ClearanceReport Clearance(const ArmJoints& q, bool signed_distance) const;
+                              bool signed_distance, bool bounding = false) const;
+  ClearanceReport Clearance(const ArmJoints& q, bool signed_distance, bool bounding = false) const;
 };
 
 }  // namespace armplan::collision

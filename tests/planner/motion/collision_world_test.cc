@@ -354,6 +354,27 @@ TEST(CollisionWorldTest, LeverArmsBoundEveryPointsDisplacement) {
   }
 }
 
+// The optimiser's cheap clearance never promises more room than there is.
+TEST(CollisionWorldTest, TheClearanceBoundIsNeverMoreThanTheClearance) {
+  const ArmModel m = testing::ReferenceModel();
+  std::mt19937_64 rng(77);
+  StatusOr<collision::CollisionWorld> w = World(ClutteredScene(12, 5), 0.05);
+  ASSERT_TRUE(w.ok());
+  int positive = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const ArmJoints q = RandomJoints(m, rng);
+    const double exact = w->SignedClearance(q).distance_m;
+    const double bound = w->SignedClearanceBound(q).distance_m;
+    if (exact > 0) {
+      ++positive;
+      EXPECT_LE(bound, exact + 1e-9) << "state " << i;
+    } else {
+      EXPECT_LE(bound, 1e-9) << "state " << i << ": in contact, the bound must say so";
+    }
+  }
+  EXPECT_GT(positive, 300);
+}
+
 // A motion's scope gives every state on the motion the verdict of the whole world, and a motion
 // it calls free has no invalid state: random motions (short and long, in clutter, over the
 // tree, with and without a held object), 24 states each.
