@@ -3,7 +3,9 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <algorithm>
 #include <limits>
+#include <vector>
 
 namespace armplan::perception {
 namespace {
@@ -143,6 +145,58 @@ Solution Refine(std::span<const Eigen::Vector2d> points, std::span<const Tangent
 
 }  // namespace
 
+namespace {
+
+// With both silhouettes the circle is one parameter, its centre's distance d along their
+// bisector (radius d sin a, a the half-angle between them): the d beyond min_distance_m whose
+// circle has the least squared range residuals (a grid, then golden section).
+bool SilhouetteDistance(std::span<const Eigen::Vector2d> points,
+                        std::span<const TangentRay> tangents, double min_distance_m, double* d_out) {
+  if (tangents.size() != 2 || points.empty()) return false;
+  const double a1 = tangents[0].angle_rad, a2 = tangents[1].angle_rad;
+  const double sin_half = std::sin(0.5 * std::abs(a2 - a1));
+  const Eigen::Vector2d dir(std::cos(0.5 * (a1 + a2)), std::sin(0.5 * (a1 + a2)));
+  if (!(sin_half > 0 && sin_half < 0.99) || !(min_distance_m > 0)) return false;
+  auto cost = [&](double d) { return CircleRangeRss(points, d * dir, d * sin_half); };
+  const double lo = min_distance_m * 1.0001, hi = 2 * min_distance_m / (1 - sin_half);
+  double best_d = lo, best_cost = cost(lo);
+  constexpr int kGrid = 48;
+  for (int k = 1; k <= kGrid; ++k) {
+    const double d = lo + (hi - lo) * k / kGrid;
+    if (const double c = cost(d); c < best_cost) {
+      best_cost = c;
+      best_d = d;
+    }
+  }
+  const double step = (hi - lo) / kGrid;
+  double a = std::max(lo, best_d - step), b = std::min(hi, best_d + step);
+  const double g = 0.5 * (std::sqrt(5.0) - 1);
+  for (int it = 0; it < 30 && b - a > 1e-6; ++it) {
+    const double x1 = b - g * (b - a), x2 = a + g * (b - a);
+    if (cost(x1) < cost(x2)) {
+      b = x2;
+    } else {
+      a = x1;
+    }
+  }
+  *d_out = 0.5 * (a + b);
+  return std::isfinite(*d_out);
+}
+
+}  // namespace
+
+double SilhouetteCircleRangeRss(std::span<const Eigen::Vector2d> points,
+                                std::span<const TangentRay> tangents) {
+  double d = 0;
+  if (!SilhouetteDistance(points, tangents, Centroid(points).norm(), &d)) {
+    return std::numeric_limits<double>::infinity();
+  }
+  const double a1 = tangents[0].angle_rad, a2 = tangents[1].angle_rad;
+  return CircleRangeRss(points,
+                        d * Eigen::Vector2d(std::cos(0.5 * (a1 + a2)), std::sin(0.5 * (a1 + a2))),
+                        d * std::sin(0.5 * std::abs(a2 - a1)));
+}
+
 CircleFit FitCircle(std::span<const Eigen::Vector2d> points, std::span<const TangentRay> tangents,
                     const CircleFitOptions& options, bool convex_toward_origin) {
   CircleFit fit;
@@ -181,6 +235,20 @@ CircleFit FitCircle(std::span<const Eigen::Vector2d> points, std::span<const Tan
     if (behind.ok && convex(behind.c) &&
         (!best.ok || !convex(best.c) || behind.n.cost < best.n.cost)) {
       best = behind;
+    }
+  }
+  if ((!best.ok || !convex(best.c)) && tangents.size() == 2) {
+    // Range noise about the radius (a thin cylinder at sigma = 10 mm) lets the geometric fit
+    // shrink the circle in among the points, its far side explaining the farther ranges: no
+    // sensor sees the far side. Then the circle between the silhouettes, by range residuals.
+    double d = 0;
+    if (SilhouetteDistance(points, tangents, mean_range, &d)) {
+      const double a1 = tangents[0].angle_rad, a2 = tangents[1].angle_rad;
+      best.c = d * Eigen::Vector2d(std::cos(0.5 * (a1 + a2)), std::sin(0.5 * (a1 + a2)));
+      best.r = d * std::sin(0.5 * std::abs(a2 - a1));
+      best.n = Accumulate(points, tangents, best.c, best.r, options.point_sigma_m);
+      best.iterations = 0;
+      best.ok = std::isfinite(best.n.cost);
     }
   }
   if (!best.ok || !convex(best.c)) return fit;
@@ -232,6 +300,84 @@ LineFit FitLine(std::span<const Eigen::Vector2d> points) {
   fit.rss_m2 = rss;
   fit.rms_residual_m = std::sqrt(rss / static_cast<double>(points.size()));
   return fit;
+}
+
+namespace {
+// |n . u| below this (a line within 3 deg of the ray) is clipped: the range there is undefined.
+constexpr double kMinIncidenceCos = 0.05;
+}  // namespace
+
+LineFit FitLineAlongRays(std::span<const Eigen::Vector2d> points) {
+  LineFit fit;
+  if (points.size() < 2) return fit;
+  Eigen::Vector2d dir = points.back() - points.front();
+  if (dir.norm() < 1e-12) return FitLine(points);
+  dir.normalize();
+  Eigen::Vector2d m = Centroid(points);
+  for (int it = 0; it < 6; ++it) {
+    // Weighted TLS with w = 1 / (n . u)^2: sum w (n . (p - m))^2 is the sum of squared range
+    // residuals at the previous normal.
+    const Eigen::Vector2d normal(-dir.y(), dir.x());
+    double sw = 0;
+    Eigen::Vector2d swp = Eigen::Vector2d::Zero();
+    std::vector<double> w;
+    w.reserve(points.size());
+    for (const auto& p : points) {
+      const double c = std::max(std::abs(normal.dot(p.normalized())), kMinIncidenceCos);
+      w.push_back(1.0 / (c * c));
+      sw += w.back();
+      swp += w.back() * p;
+    }
+    m = swp / sw;
+    double sxx = 0, sxy = 0, syy = 0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector2d q = points[i] - m;
+      sxx += w[i] * q.x() * q.x();
+      sxy += w[i] * q.x() * q.y();
+      syy += w[i] * q.y() * q.y();
+    }
+    const double theta = 0.5 * std::atan2(2 * sxy, sxx - syy);
+    Eigen::Vector2d next(std::cos(theta), std::sin(theta));
+    if (next.dot(dir) < 0) next = -next;
+    const bool settled = (next - dir).norm() < 1e-9;
+    dir = next;
+    if (settled) break;
+  }
+  const Eigen::Vector2d normal(-dir.y(), dir.x());
+  const double offset = normal.dot(m);
+  double lo = 0, hi = 0, rss = 0;
+  for (const auto& p : points) {
+    const double r = p.norm();
+    const double c = normal.dot(p / r);
+    const double e = std::abs(c) >= kMinIncidenceCos ? r - offset / c
+                                                     : normal.dot(p - m) / kMinIncidenceCos;
+    const double along = (p - m).dot(dir);
+    lo = std::min(lo, along);
+    hi = std::max(hi, along);
+    rss += e * e;
+  }
+  fit.ok = true;
+  fit.centroid_m = m + 0.5 * (lo + hi) * dir;
+  fit.direction = dir;
+  fit.length_m = hi - lo;
+  fit.rss_m2 = rss;
+  fit.rms_residual_m = std::sqrt(rss / static_cast<double>(points.size()));
+  return fit;
+}
+
+double CircleRangeRss(std::span<const Eigen::Vector2d> points, const Eigen::Vector2d& center_m,
+                      double radius_m) {
+  double rss = 0;
+  for (const auto& p : points) {
+    const double r = p.norm();
+    const Eigen::Vector2d u = p / r;
+    const double along = u.dot(center_m);
+    const double miss2 = center_m.squaredNorm() - along * along;  // ray to centre, squared
+    const double disc = radius_m * radius_m - miss2;
+    const double e = disc >= 0 ? r - (along - std::sqrt(disc)) : (p - center_m).norm() - radius_m;
+    rss += e * e;
+  }
+  return rss;
 }
 
 }  // namespace armplan::perception

@@ -56,4 +56,24 @@ struct LineFit {
 //! Total least squares line (principal axis of the points).
 LineFit FitLine(std::span<const Eigen::Vector2d> points);
 
+//! The line that minimises the squared range residuals (along the rays from the sensor origin,
+//! the direction a LIDAR's noise has), by reweighted total least squares from the chord of the
+//! first and last point. Where the range noise is larger than the segment's extent across the
+//! rays, FitLine's principal axis turns along the rays (a "surface" no sensor could see); this
+//! one cannot. rss_m2 and rms_residual_m are range residuals.
+LineFit FitLineAlongRays(std::span<const Eigen::Vector2d> points);
+
+//! Sum of squared range residuals of the points to a circle: measured range minus the range at
+//! which the point's ray enters the circle (for a ray that misses it, the point's distance to
+//! the circle) [m^2].
+double CircleRangeRss(std::span<const Eigen::Vector2d> points, const Eigen::Vector2d& center_m,
+                      double radius_m);
+
+//! With both silhouettes (two tangents) the circle is one parameter, its distance along their
+//! bisector: the least sum of squared range residuals over the circles tangent to both whose
+//! centre lies behind the points' centroid [m^2]; +inf without two tangents. FitCircle falls
+//! back to that circle when the geometric fit settles in front of the points.
+double SilhouetteCircleRangeRss(std::span<const Eigen::Vector2d> points,
+                                std::span<const TangentRay> tangents);
+
 }  // namespace armplan::perception

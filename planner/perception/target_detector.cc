@@ -200,6 +200,25 @@ Eigen::Vector2d TargetDetector::SensorToArm(const Eigen::Vector2d& p) const {
   return mount_translation_m_ + mount_rotation_ * p;
 }
 
+Eigen::Vector2d TargetDetector::ArmToSensor(const Eigen::Vector2d& p) const {
+  return mount_rotation_.transpose() * (p - mount_translation_m_);
+}
+
+Target TargetDetector::Rejudge(const Target& target, const Eigen::Vector2d& center_arm_m,
+                               double radius_m) const {
+  Target t = target;
+  t.center_sensor_m = ArmToSensor(center_arm_m);
+  t.center_arm_m = center_arm_m;
+  t.range_m = t.center_sensor_m.norm();
+  t.reach_m = center_arm_m.norm();
+  if (t.shape != TargetShape::kCircle || t.verdict == TargetVerdict::kArm) return t;
+  t.radius_m = radius_m;
+  t.width_m = 2 * radius_m;
+  t.verdict_value = t.verdict_limit = 0;
+  Judge(&t);
+  return t;
+}
+
 StatusOr<Detection> TargetDetector::Detect(const LaserScan& scan, DetectionMethod method) const {
   return method == DetectionMethod::kSeed ? DetectSeed(scan) : DetectFit(scan);
 }
@@ -353,8 +372,11 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
     t->width_m = line.length_m;
     t->radius_m = 0.5 * line.length_m;
     t->fit_rms_m = line.rms_residual_m;
+    t->center_covariance_m2.setZero();
+    t->center_sigma_m = t->radius_sigma_m = 0;
     t->verdict = TargetVerdict::kFlatFace;
     t->verdict_value = line.length_m;
+    t->verdict_limit = 0;
   };
   // Long and straight: a wall or a box side; no circle fit needed.
   if (line.length_m > 2 * o.max_circle_radius_m && line.rms_residual_m < 3 * o.range_sigma_m) {
@@ -384,7 +406,17 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
   const double f = circle.ok && circle.rss_m2 > 0
                        ? (line.rss_m2 - circle.rss_m2) / (circle.rss_m2 / std::max(dof, 1.0))
                        : (circle.ok ? std::numeric_limits<double>::infinity() : 0.0);
-  if (!circle.ok || circle.radius_m > o.max_circle_radius_m || f < o.circle_f_threshold) {
+  if (!circle.ok || circle.radius_m > o.max_circle_radius_m) {
+    as_line();
+    return;
+  }
+  // Curvature not significant (the F test) is not yet evidence of a flat face: a thin cylinder's
+  // sagitta is about the range noise (10-16 mm at sigma = 10 mm). A flat face needs one of: a
+  // segment longer than a graspable cylinder shows, the line significantly better than the
+  // circle, or the circle not fitting the noise (CircleStillPlausible).
+  const bool ambiguous = f < o.circle_f_threshold;
+  if (ambiguous &&
+      !CircleStillPlausible(seg, std::span<const TangentRay>(tangents, num_tangents), circle)) {
     as_line();
     return;
   }
@@ -398,6 +430,38 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
   t->center_sigma_m = std::sqrt(LargestEigenvalue(t->center_covariance_m2));
   t->radius_sigma_m = std::sqrt(std::max(circle.covariance_m2(2, 2), 0.0));
   Judge(t);
+  // A segment kept only because it could be a cylinder stays one only when it is a target.
+  if (ambiguous && !t->graspable()) as_line();
+}
+
+bool TargetDetector::CircleStillPlausible(std::span<const Eigen::Vector2d> seg,
+                                          std::span<const TangentRay> tangents,
+                                          const CircleFit& circle) const {
+  const DetectorOptions& o = options_;
+  // Both models judged by their range residuals, the sensor's noise model: a line fitted across
+  // the points would turn along the rays when the noise is larger than the segment is wide.
+  const LineFit line = FitLineAlongRays(seg);
+  // Longer than the widest cylinder the jaws span shows (its chord is at most 2 r).
+  if (line.length_m + o.jaw_clearance_m > jaw_range_m_[1]) return false;
+  const double sigma2 = o.range_sigma_m * o.range_sigma_m;
+  // The circle at its best under the same noise model: the fitted one or, with both
+  // silhouettes, the one between them with the least range residuals.
+  const double rss_circle = std::min(CircleRangeRss(seg, circle.center_m, circle.radius_m),
+                                     SilhouetteCircleRangeRss(seg, tangents));
+  // The silhouettes pin the circle's radius, so a flat face shows as a circle with larger range
+  // residuals than the line; (rss_circle - rss_line) / sigma^2 is then significant at
+  // chi^2_1(0.99) = 6.63 (a one-parameter difference: the circle's curvature).
+  if ((rss_circle - line.rss_m2) / sigma2 > o.flat_face_chi2_1) return false;
+  // The circle must explain the ranges to within the noise: rss / sigma^2 <= chi^2_{n-3}.
+  const double dof = static_cast<double>(seg.size()) - 3.0;
+  return dof >= 1 && rss_circle / sigma2 <= ChiSquareQuantile(dof, o.circle_fit_z);
+}
+
+double ChiSquareQuantile(double dof, double z) {
+  // Wilson-Hilferty: (chi^2_k / k)^(1/3) is about normal, mean 1 - 2/(9k), variance 2/(9k).
+  const double v = 2.0 / (9.0 * dof);
+  const double c = 1.0 - v + z * std::sqrt(v);
+  return dof * c * c * c;
 }
 
 }  // namespace armplan::perception

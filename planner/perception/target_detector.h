@@ -26,6 +26,8 @@
 namespace armplan::perception {
 
 struct CircleFitOptions;  // circle_fit.h
+struct CircleFit;
+struct TangentRay;
 
 enum class DetectionMethod : std::uint8_t {
   kSeed = 0,  //!< Seed §3.3: nearest point, neighbour-jump edges, midpoint of the extremes.
@@ -77,6 +79,10 @@ struct Target {
 //! "graspable", or e.g. "too wide: 0.130 m with clearance; the jaws open to 0.117 m".
 std::string VerdictMessage(const Target& target);
 
+//! The chi-square quantile with dof degrees of freedom at the standard normal quantile z
+//! (Wilson-Hilferty; within 1 % for dof >= 3 at z <= 3.1).
+double ChiSquareQuantile(double dof, double z);
+
 struct Detection {
   DetectionMethod method = DetectionMethod::kFit;
   std::vector<Target> targets;  //!< Every segment (fit) or the one object (seed), in ray order.
@@ -110,6 +116,14 @@ struct DetectorOptions {
   //! A segment is a circle when the circle explains it better than a line by this F statistic
   //! ((rss_line - rss_circle) / (rss_circle / (n - 3))).
   double circle_f_threshold = 2.0;
+  //! Below that threshold a segment is still a circle (a thin cylinder whose sagitta is about the
+  //! noise) unless the data are evidence of a flat face (TargetDetector::CircleStillPlausible):
+  //! longer than the widest cylinder the jaws span shows, the line better than the circle by
+  //! (rss_circle - rss_line) / range_sigma^2 > flat_face_chi2_1 (chi^2_1 at 0.99), or the
+  //! circle's rss / range_sigma^2 above chi^2_{n-3} at the normal quantile circle_fit_z (3.09:
+  //! 0.999). Such a circle is kept only when graspable.
+  double flat_face_chi2_1 = 6.63;
+  double circle_fit_z = 3.09;
   //! Use the silhouette rays (the last ray on the object next to a farther or empty ray) as
   //! tangency constraints: on a 0.25 deg grid they pin the radius far better than range noise.
   bool use_silhouette_tangents = true;
@@ -130,8 +144,15 @@ class TargetDetector {
   //! the nearest graspable target is chosen again among the rest.
   void MarkArm(const JointVector& q_rad, double margin_m, Detection* d) const;
 
-  //! LIDAR frame -> arm base frame (the model's lidar_mount).
+  //! A target judged again at another centre (arm frame) and radius, e.g. a track's fused
+  //! estimate: its centre, radius, width, ranges and verdict follow; a target that is the arm
+  //! (kArm) or not a circle keeps its verdict.
+  Target Rejudge(const Target& target, const Eigen::Vector2d& center_arm_m, double radius_m) const;
+  //! LIDAR frame -> arm base frame (the model's lidar_mount), and back.
   Eigen::Vector2d SensorToArm(const Eigen::Vector2d& p_sensor_m) const;
+  Eigen::Vector2d ArmToSensor(const Eigen::Vector2d& p_arm_m) const;
+  //! The LIDAR's origin in the arm base frame [m].
+  Eigen::Vector2d lidar_xy_m() const { return mount_translation_m_; }
   //! The seed's range gate in the LIDAR frame actually used [m].
   double seed_min_range_m() const { return seed_min_range_m_; }
   double seed_max_range_m() const { return seed_max_range_m_; }
@@ -143,6 +164,10 @@ class TargetDetector {
   void Judge(Target* t) const;
   void ChooseNearest(Detection* d) const;
   // DetectFit's shape and verdict for one segment of points (target_detector.cc).
+  // For a segment whose curvature is not significant: true unless the data are evidence of a
+  // flat face (DetectorOptions::flat_face_chi2_1).
+  bool CircleStillPlausible(std::span<const Eigen::Vector2d> seg,
+                            std::span<const TangentRay> tangents, const CircleFit& circle) const;
   void ClassifySegment(const LaserScan& scan, std::span<const Eigen::Vector2d> seg,
                        const CircleFitOptions& fit_options, Target* t) const;
 

@@ -10,7 +10,8 @@
 
 namespace armplan::perception {
 
-TargetTracker::TargetTracker(TrackerOptions options) : options_(options) {}
+TargetTracker::TargetTracker(TrackerOptions options, const Eigen::Vector2d& lidar_xy_m)
+    : options_(options), lidar_xy_m_(lidar_xy_m) {}
 
 const Track* TargetTracker::Find(int id) const {
   for (const Track& t : tracks_) {
@@ -44,9 +45,41 @@ void TargetTracker::Predict(Track* t, double stamp_s) const {
   t->stamp_s = stamp_s;
 }
 
+void TargetTracker::Fuse(Track* t, const TrackMeasurement* m) const {
+  const long window = std::max(options_.fuse_window_scans, 1);
+  if (m != nullptr) t->window.push_back(*m);
+  // Only detections of the last `window` scans: a miss ages the oldest out too.
+  std::erase_if(t->window,
+                [&](const TrackMeasurement& w) { return w.scan_index <= scans_ - window; });
+  if (t->window.empty()) return;  // keeps the last estimate
+  Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d info_z = Eigen::Vector2d::Zero();
+  double radius_sum_m = 0;
+  for (const TrackMeasurement& w : t->window) {
+    const Eigen::Matrix2d inv = w.covariance_m2.inverse();
+    info += inv;
+    info_z += inv * w.center_m;
+    radius_sum_m += w.radius_m;
+  }
+  t->fused_covariance_m2 = info.inverse();
+  t->fused_center_m = t->fused_covariance_m2 * info_z;
+  t->fused_radius_m = radius_sum_m / static_cast<double>(t->window.size());
+  // The range bias moves every scan's points alike, along the line of sight from the LIDAR.
+  const Eigen::Vector2d los = t->fused_center_m - lidar_xy_m_;
+  if (los.norm() > 1e-9) {
+    const Eigen::Vector2d u = los.normalized();
+    t->fused_covariance_m2 +=
+        options_.range_bias_sigma_m * options_.range_bias_sigma_m * (u * u.transpose());
+  }
+  const Eigen::Matrix2d& c = t->fused_covariance_m2;
+  const double tr = c.trace(), det = c.determinant();
+  t->fused_sigma_m = std::sqrt(0.5 * tr + std::sqrt(std::max(0.25 * tr * tr - det, 0.0)));
+}
+
 void TargetTracker::Update(const Detection& detection, double stamp_s) {
   if (stamp_s < last_stamp_s_) return;
   last_stamp_s_ = stamp_s;
+  ++scans_;
   for (Track& t : tracks_) Predict(&t, stamp_s);
 
   // Measurements: circles (and the seed's objects) in the arm frame with their covariance.
@@ -54,15 +87,18 @@ void TargetTracker::Update(const Detection& detection, double stamp_s) {
     Eigen::Vector2d z;
     Eigen::Matrix2d r;
     double radius_m;
+    std::size_t index;  // in detection.targets
     bool used = false;
   };
   std::vector<Meas> meas;
+  meas.reserve(detection.targets.size());
   const double floor2 = options_.min_measurement_sigma_m * options_.min_measurement_sigma_m;
-  for (const Target& t : detection.targets) {
+  for (std::size_t i = 0; i < detection.targets.size(); ++i) {
+    const Target& t = detection.targets[i];
     if (t.shape != TargetShape::kCircle && t.shape != TargetShape::kEdges) continue;
     Eigen::Matrix2d r = t.center_covariance_m2;
     r.diagonal().array() += floor2;
-    meas.push_back({t.center_arm_m, r, t.radius_m});
+    meas.push_back({t.center_arm_m, r, t.radius_m, i});
   }
   // Greedy global nearest neighbour on the Mahalanobis distance.
   struct Pair {
@@ -98,9 +134,17 @@ void TargetTracker::Update(const Detection& detection, double stamp_s) {
     ++t.hits;
     t.misses = 0;
     t.radius_m += (meas[p.meas].radius_m - t.radius_m) / std::min(t.hits, 20);
+    const Meas& m = meas[p.meas];
+    const TrackMeasurement tm{m.z, m.r, m.radius_m, stamp_s, scans_};
+    Fuse(&t, &tm);
+    t.last_target = detection.targets[m.index];
+    t.last_target_index = static_cast<int>(m.index);
   }
   for (std::size_t i = 0; i < tracks_.size(); ++i) {
-    if (!track_used[i]) ++tracks_[i].misses;
+    if (track_used[i]) continue;
+    ++tracks_[i].misses;
+    tracks_[i].last_target_index = -1;
+    Fuse(&tracks_[i], nullptr);
   }
   std::erase_if(tracks_, [&](const Track& t) { return t.misses > options_.max_misses; });
   for (const Meas& m : meas) {
@@ -115,8 +159,39 @@ void TargetTracker::Update(const Detection& detection, double stamp_s) {
     t.radius_m = m.radius_m;
     t.hits = 1;
     t.stamp_s = stamp_s;
-    tracks_.push_back(t);
+    const TrackMeasurement tm{m.z, m.r, m.radius_m, stamp_s, scans_};
+    Fuse(&t, &tm);
+    t.last_target = detection.targets[m.index];
+    t.last_target_index = static_cast<int>(m.index);
+    tracks_.push_back(std::move(t));
   }
+}
+
+FusedChoice ChooseFusedTarget(const TargetTracker& tracker, const TargetDetector& detector,
+                              std::size_t min_seen, const Eigen::Vector2d* near_m,
+                              double within_m, bool require_last_scan) {
+  FusedChoice best;
+  double best_m = 0;
+  for (const Track& track : tracker.tracks()) {
+    if (track.window.size() < min_seen) continue;
+    if (require_last_scan && track.last_target_index < 0) continue;
+    const Target t = detector.Rejudge(track.last_target, track.fused_center_m,
+                                      track.fused_radius_m);
+    double key_m = 0;
+    if (near_m != nullptr) {
+      key_m = (t.center_arm_m - *near_m).norm();
+      if (key_m > within_m) continue;
+    } else {
+      if (!t.graspable()) continue;
+      key_m = t.reach_m;
+    }
+    if (best.track == nullptr || key_m < best_m) {
+      best.track = &track;
+      best.target = t;
+      best_m = key_m;
+    }
+  }
+  return best;
 }
 
 ChaseVerdict ChaseGate::Evaluate(const Track& target, const Eigen::Vector2d& gripper_xy_m,

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -132,6 +133,78 @@ TEST_F(TargetDetectorTest, CentreErrorOursWithinFiveMillimetresAndSeedBiased) {
   EXPECT_LT(mahalanobis2 / circles, 6.0);
   std::printf("ours %.2f mm rms, seed %.2f mm rms, seed bias %.2f mm, mean mahalanobis^2 %.2f\n",
               rms_fit * 1000, rms_seed * 1000, bias_seed * 1000, mahalanobis2 / circles);
+}
+
+// Issue 15: at sigma = 10 mm a 10-16 mm cylinder's sagitta is about the noise, so the F test
+// alone called it a flat face in about two scans of three and the grab found nothing. Scenes as
+// the campaign draws them: sigma = 10 mm, a per-scene range bias within +-10 mm, the cylinder
+// 0.2 m from the yaw axis at a bearing across the front, a back wall. The old decision (no
+// evidence needed for a flat face: flat_face_chi2_1 = -inf) is measured beside the new one.
+TEST_F(TargetDetectorTest, ThinCylinderUnderTenMillimetreNoiseIsNotAFlatFace) {
+  DetectorOptions old_rule;
+  old_rule.flat_face_chi2_1 = -std::numeric_limits<double>::infinity();
+  const TargetDetector old_detector(model_, old_rule);
+  std::uniform_real_distribution<double> radius(0.010, 0.016), bias(-0.01, 0.01),
+      bearing(-60 * kPi / 180, 60 * kPi / 180);
+  const int kScenes = 300;
+  int found_new = 0, found_old = 0;
+  double sum2 = 0;
+  for (int i = 0; i < kScenes; ++i) {
+    const double r = radius(rng_), a = bearing(rng_);
+    PlanarScene scene;
+    // Arm frame (0.2 cos a, 0.2 sin a); the LIDAR is 0.10 m behind the yaw axis.
+    const Eigen::Vector2d truth(0.2 * std::cos(a) + 0.10, 0.2 * std::sin(a));
+    scene.cylinders.push_back({truth.x(), truth.y(), r});
+    scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
+    SyntheticScanOptions o;
+    o.sigma_m = 0.01;
+    o.bias_m = bias(rng_);
+    const LaserScan scan = SyntheticScan(scene, o, rng_);
+    auto found = [&](const Detection& d) {
+      return d.chosen() != nullptr && (d.chosen()->center_sensor_m - truth).norm() < r + 0.01;
+    };
+    const StatusOr<Detection> d_new = detector_.DetectFit(scan);
+    const StatusOr<Detection> d_old = old_detector.DetectFit(scan);
+    ASSERT_TRUE(d_new.ok() && d_old.ok());
+    found_old += found(*d_old);
+    if (found(*d_new)) {
+      ++found_new;
+      sum2 += (d_new->chosen()->center_sensor_m - truth).squaredNorm();
+    }
+  }
+  const double rate_new = static_cast<double>(found_new) / kScenes;
+  const double rate_old = static_cast<double>(found_old) / kScenes;
+  std::printf("thin cylinders at 0.2 m, sigma 10 mm, bias +-10 mm: found %.3f (F test alone %.3f), "
+              "centre rms %.1f mm\n",
+              rate_new, rate_old, 1000 * std::sqrt(sum2 / std::max(found_new, 1)));
+  RecordProperty("thin_detect_rate", std::to_string(rate_new));
+  RecordProperty("thin_detect_rate_f_test_alone", std::to_string(rate_old));
+  EXPECT_LT(rate_old, 0.8);  // the defect, reproduced
+  EXPECT_GE(rate_new, 0.97);
+}
+
+// A face longer than any cylinder the jaws span shows stays a flat face at sigma = 10 mm, and so
+// does a short one that the line explains better than the circle its silhouettes imply.
+TEST_F(TargetDetectorTest, FlatFacesStayFlatUnderTenMillimetreNoise) {
+  int flat = 0;
+  const int kScenes = 100;
+  for (int i = 0; i < kScenes; ++i) {
+    PlanarScene scene;
+    scene.boxes.push_back({0.36, 0.0, 0.06, 0.14, 0.0});  // a 0.14 m face towards the LIDAR
+    scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
+    const StatusOr<Detection> d = detector_.DetectFit(Scan(scene, 0.01));
+    ASSERT_TRUE(d.ok());
+    const Target* face = Nearest(*d, {0.33, 0.0});
+    ASSERT_NE(face, nullptr);
+    flat += face->verdict == TargetVerdict::kFlatFace;
+  }
+  EXPECT_EQ(flat, kScenes);
+}
+
+TEST_F(TargetDetectorTest, ChiSquareQuantileMatchesTables) {
+  EXPECT_NEAR(ChiSquareQuantile(10, 3.09), 29.59, 0.3);   // chi^2_10(0.999)
+  EXPECT_NEAR(ChiSquareQuantile(30, 3.09), 59.70, 0.4);   // chi^2_30(0.999)
+  EXPECT_NEAR(ChiSquareQuantile(100, 1.645), 124.34, 0.3);  // chi^2_100(0.95)
 }
 
 TEST_F(TargetDetectorTest, TwoCylindersCloseTogetherAreTwoTargets) {

@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "tests/planner/perception/synthetic_scan.h"
@@ -103,6 +106,79 @@ TEST(ChaseGateTest, HoldsWhenTheTargetRecedesOnlyAsTheGripperReachesIt) {
   // The gripper backs off: the gate re-arms for a fresh approach.
   EXPECT_EQ(gate.Evaluate(target, {0.15, 0.0}, 0.6).decision, ChaseDecision::kFollow);
   EXPECT_EQ(gate.Evaluate(target, {0.25, 0.0}, 0.7).decision, ChaseDecision::kFollow);
+}
+
+// Issue 15: the target is chosen from 8 scans fused. A 12 mm cylinder 0.2 m from the yaw axis at
+// sigma = 10 mm with a per-scene range bias within +-10 mm: the fused estimate is found in every
+// scene, its centre error is smaller than one scan's, and its reported 1-sigma (the bias included)
+// covers the error: the 2-sigma ellipse holds most errors and the sigma is not wildly large.
+TEST_F(TrackerTest, FusedEstimateOfAThinCylinderUnderNoiseAndBias) {
+  std::uniform_real_distribution<double> bias(-0.01, 0.01), bearing(-1.0, 1.0);
+  const int kScenes = 100, kScans = 8;
+  int found = 0, covered = 0;
+  double sum2_single = 0, sum2_fused = 0, sum_sigma = 0;
+  int singles = 0;
+  for (int i = 0; i < kScenes; ++i) {
+    const double a = bearing(rng_);
+    const Eigen::Vector2d truth_arm(0.2 * std::cos(a), 0.2 * std::sin(a));
+    PlanarScene scene;
+    scene.cylinders.push_back({truth_arm.x() + 0.10, truth_arm.y(), 0.012});
+    scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
+    testing::SyntheticScanOptions o;
+    o.sigma_m = 0.01;
+    o.bias_m = bias(rng_);
+    TrackerOptions opt;
+    opt.fuse_window_scans = kScans;
+    TargetTracker tracker(opt, detector_.lidar_xy_m());
+    for (int k = 0; k < kScans; ++k) {
+      StatusOr<Detection> d = detector_.DetectFit(testing::SyntheticScan(scene, o, rng_));
+      ASSERT_TRUE(d.ok());
+      if (const Target* c = d->chosen(); c != nullptr) {
+        sum2_single += (c->center_arm_m - truth_arm).squaredNorm();
+        ++singles;
+      }
+      tracker.Update(*d, 0.025 * k);
+    }
+    const FusedChoice f = ChooseFusedTarget(tracker, detector_, kScans / 2);
+    if (f.track == nullptr || (f.target.center_arm_m - truth_arm).norm() > 0.022) continue;
+    ++found;
+    const Eigen::Vector2d e = f.target.center_arm_m - truth_arm;
+    sum2_fused += e.squaredNorm();
+    sum_sigma += f.track->fused_sigma_m;
+    covered += e.dot(f.track->fused_covariance_m2.inverse() * e) <= 4.0;
+    EXPECT_EQ(f.target.verdict, TargetVerdict::kGraspable);
+    EXPECT_NEAR(f.target.radius_m, 0.012, 0.006);
+  }
+  const double rms_single = std::sqrt(sum2_single / std::max(singles, 1));
+  const double rms_fused = std::sqrt(sum2_fused / std::max(found, 1));
+  std::printf("fused: found %d of %d, centre rms %.1f mm (one scan %.1f mm), mean sigma %.1f mm, "
+              "inside 2 sigma %d\n",
+              found, kScenes, 1e3 * rms_fused, 1e3 * rms_single, 1e3 * sum_sigma / found, covered);
+  EXPECT_EQ(found, kScenes);
+  EXPECT_LT(rms_fused, rms_single);
+  EXPECT_GE(covered, found * 80 / 100);
+  EXPECT_LT(sum_sigma / found, 0.012);
+}
+
+// The window: detections older than fuse_window_scans scans leave the fused estimate, misses
+// age it, and a track seen in fewer than min_seen scans is not chosen.
+TEST_F(TrackerTest, FusedWindowAgesOutOldDetections) {
+  TrackerOptions opt;
+  opt.fuse_window_scans = 4;
+  TargetTracker tracker(opt, detector_.lidar_xy_m());
+  PlanarScene scene;
+  scene.cylinders.push_back({0.32, 0.05, 0.015});
+  for (int k = 0; k < 6; ++k) tracker.Update(Detect(scene), 0.025 * k);
+  ASSERT_EQ(tracker.tracks().size(), 1u);
+  EXPECT_EQ(tracker.tracks()[0].window.size(), 4u);
+  EXPECT_GE(tracker.tracks()[0].last_target_index, 0);
+  for (int k = 6; k < 9; ++k) tracker.Update(Detection{}, 0.025 * k);  // three misses
+  ASSERT_EQ(tracker.tracks().size(), 1u);
+  EXPECT_EQ(tracker.tracks()[0].window.size(), 1u);
+  EXPECT_EQ(tracker.tracks()[0].last_target_index, -1);
+  EXPECT_EQ(ChooseFusedTarget(tracker, detector_, 2).track, nullptr);
+  EXPECT_NE(ChooseFusedTarget(tracker, detector_, 1).track, nullptr);
+  EXPECT_EQ(ChooseFusedTarget(tracker, detector_, 1, nullptr, 0, true).track, nullptr);
 }
 
 TEST(ChaseGateTest, FollowsATargetThatWasMovingBeforeTheGripperArrived) {
