@@ -39,5 +39,6 @@ grab:                        # the executor's and the grab state machine's numbe
   acceleration_scaling: 0.5
   lift_height_m: 0.04
   self_filter_margin_m: 0.02             # scan segments this near an arm link are the arm
+  target_fuse_scans: 8                   # the target is chosen from this many scans (fused)
   target_unseen_timeout_s: 1.0           # a target hidden this long is lost
   place_poll_period_s: 0.02              # waiting in PLACE: Place and Stop checked this often

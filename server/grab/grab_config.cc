@@ -46,6 +46,7 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("acceleration_scaling", 0.01, 1.0, o->acceleration_scaling);
   s.Number("lift_height_m", 0.0, 0.3, o->lift_height_m);
   s.Number("self_filter_margin_m", 0.0, 0.2, o->self_filter_margin_m);
+  s.Number("target_fuse_scans", 1, 40, o->target_fuse_scans);
   s.Number("target_unseen_timeout_s", 0.0, 60.0, o->target_unseen_timeout_s);
   s.Number("place_poll_period_s", 0.001, 1.0, o->place_poll_period_s);
 }

@@ -139,6 +139,7 @@ void GrabController::Emit(Run& run, const Transition& t) {
     kinematics::IkResult ik = kinematics_.SolveFourVector(run.target_xy_m, opt);
     const double z = ik.ok() ? ik.solutions().front().gripper_center_m.z() : 0.0;
     e.target_m = {run.target_xy_m.x(), run.target_xy_m.y(), z};
+    e.target_sigma_m = run.target_sigma_m;
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -196,8 +197,9 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
   // runs its stage and names the next state; every transition is an event.
   Transition t{
       GrabState::kApproach, "grab_accepted",
-      StrFormat("target (%.3f, %.3f) m, radius %.3f m; jaws open to %.3f m", run.target_xy_m.x(),
-                run.target_xy_m.y(), run.target_radius_m, run.jaw_opening_m)};
+      StrFormat("target (%.3f, %.3f) m +- %.3f m (1 sigma), radius %.3f m; jaws open to %.3f m",
+                run.target_xy_m.x(), run.target_xy_m.y(), run.target_sigma_m,
+                run.target_radius_m, run.jaw_opening_m)};
   for (;;) {
     Emit(run, t);
     if (t.final) return run.result;

@@ -59,6 +59,9 @@ struct GrabEvent {
   std::string message;                       //!< Numbers behind the condition.
   bool has_target = false;
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Arm base frame [m].
+  //! 1-sigma of the target centre as chosen (the fused estimate over the first scans, range bias
+  //! included; 0 when no scan saw it) [m].
+  double target_sigma_m = 0;
   JointVector joints_rad{};                            //!< Read back at the event.
   double time_s = 0;                                   //!< Controller clock [s].
   bool final = false;                                  //!< The last event of a Grab or Home.
@@ -136,6 +139,9 @@ struct GrabOptions {
   //! A segment this close to where an arm link crosses the scan plane (beyond both radii) is
   //! the arm itself, not a target [m].
   double self_filter_margin_m = 0.02;
+  //! The target is chosen from this many consecutive scans (0.2 s at 40 Hz), the arm masked in
+  //! each: the tracker's fused estimate of a track seen in at least half of them.
+  int target_fuse_scans = 8;
   //! A tracked target not seen for this long is lost (the arm hides it as it closes in) [s].
   double target_unseen_timeout_s = 1.0;
   //! Waiting in PLACE, Place and Stop are checked this often (real time, whatever the clock) [s].
@@ -294,6 +300,13 @@ class GrabController {
   // Removes the segments that are the arm itself crossing the scan plane at joints q (the LIDAR
   // sees the upper arm at neutral as a 22 mm "cylinder"), re-choosing the nearest graspable.
   void DropArmSegments(const JointVector& q, perception::Detection* d) const;
+  // Looks options_.target_fuse_scans times into a fresh tracker; the last detection.
+  StatusOr<perception::Detection> LookFused(Run& run);
+  // The track seen in at least half the fused scans whose fused estimate, judged again, is
+  // graspable and nearest the yaw axis; or (near_m set) the one nearest near_m within the
+  // association distance, graspable or not. Null for none; *judged gets the fused target.
+  const perception::Track* ChooseFused(const Run& run, const Eigen::Vector2d* near_m,
+                                       perception::Target* judged) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
   collision::Scene BuildScene(const Run& run, int* grasp_index) const;

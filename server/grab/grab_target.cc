@@ -1,5 +1,6 @@
-// The grab's target: a fresh scan through perception (the arm's own segments dropped), the
-// request resolved to a cylinder, the track followed between stages, the planner's scene.
+// The grab's target: fresh scans through perception (the arm's own segments dropped in each), the
+// request resolved to a cylinder from the tracker's fused estimate over them, the track followed
+// between stages, the planner's scene.
 #include <algorithm>
 #include <optional>
 #include <vector>
@@ -60,12 +61,34 @@ StatusOr<perception::Detection> GrabController::Look(Run& run) {
   return d;
 }
 
+StatusOr<perception::Detection> GrabController::LookFused(Run& run) {
+  perception::TrackerOptions tracking;
+  tracking.fuse_window_scans = std::max(options_.target_fuse_scans, 1);
+  run.tracker = perception::TargetTracker(tracking, detector_.lidar_xy_m());
+  StatusOr<perception::Detection> d = Status(StatusCode::kInternal, "no scan");
+  for (int k = 0; k < tracking.fuse_window_scans; ++k) {
+    d = Look(run);  // each: a fresh scan, the arm masked at the joints read back, the tracker
+    if (!d.ok()) return d.status();
+  }
+  return d;
+}
+
+const perception::Track* GrabController::ChooseFused(const Run& run, const Eigen::Vector2d* near_m,
+                                                     perception::Target* judged) const {
+  const std::size_t min_seen =
+      static_cast<std::size_t>(std::max(options_.target_fuse_scans, 1) + 1) / 2;
+  perception::FusedChoice c = perception::ChooseFusedTarget(run.tracker, detector_, min_seen,
+                                                            near_m, options_.target_association_m);
+  if (c.track != nullptr) *judged = c.target;
+  return c.track;
+}
+
 Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   const auto jaw_range = model_.JawOpeningRange();
   double width_m = 2 * options_.default_target_radius_m;
   std::optional<perception::Detection> detection;
   if (scans_ != nullptr) {
-    StatusOr<perception::Detection> d = Look(run);
+    StatusOr<perception::Detection> d = LookFused(run);
     if (!d.ok()) return d.status();
     detection = *d;
   }
@@ -74,18 +97,35 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       return FailedPreconditionError(
           "target 'nearest' needs a live scan: expected a LIDAR (--lidar-port), got none");
     }
-    const perception::Target* chosen = detection->chosen();
-    if (chosen == nullptr) return NoGraspableTarget(*detection);
-    run.target_xy_m = chosen->center_arm_m;
-    run.target_radius_m = chosen->radius_m;
-    width_m = chosen->width_m;
+    perception::Target chosen;
+    const perception::Track* track = ChooseFused(run, nullptr, &chosen);
+    if (track == nullptr) {
+      Status why = NoGraspableTarget(*detection);
+      return Status(why.code(), why.message() + StrFormat(" (last of %d scans; none seen in half "
+                                                          "of them as a graspable cylinder)",
+                                                          options_.target_fuse_scans));
+    }
+    run.target_xy_m = chosen.center_arm_m;
+    run.target_radius_m = chosen.radius_m;
+    run.target_sigma_m = track->fused_sigma_m;
+    run.track_id = track->id;
+    width_m = chosen.width_m;
   } else {
     if (!request.target_m.allFinite()) {
       return InvalidArgumentError("target: expected finite coordinates, got NaN or infinity");
     }
     run.target_xy_m = request.target_m.head<2>();
     run.target_radius_m = options_.default_target_radius_m;
-    if (detection) {
+    const Eigen::Vector2d asked_m = run.target_xy_m;
+    perception::Target fused;
+    if (const perception::Track* track = detection ? ChooseFused(run, &asked_m, &fused) : nullptr;
+        track != nullptr && fused.shape == perception::TargetShape::kCircle) {
+      run.target_xy_m = fused.center_arm_m;
+      run.target_radius_m = fused.radius_m;
+      run.target_sigma_m = track->fused_sigma_m;
+      run.track_id = track->id;
+      width_m = fused.width_m;
+    } else if (detection) {
       for (const perception::Target& t : detection->targets) {
         if (t.shape == perception::TargetShape::kCircle &&
             (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
@@ -122,7 +162,8 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   }
   run.has_target = true;
   if (const perception::Track* t = run.tracker.Nearest(run.target_xy_m);
-      t && (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
+      run.track_id < 0 && t &&
+      (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
     run.track_id = t->id;
   }
   return OkStatus();

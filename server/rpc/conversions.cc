@@ -349,6 +349,7 @@ v1::GrabEvent ToProto(const grab::GrabEvent& e) {
   out.set_condition(e.condition);
   out.set_message(e.message);
   if (e.has_target) SetPoint(e.target_m, out.mutable_target());
+  if (e.has_target) out.set_target_sigma_m(e.target_sigma_m);
   for (double q : e.joints_rad) out.add_joints_rad(q);
   out.set_time_s(e.time_s);
   out.set_final(e.final);

@@ -1,13 +1,20 @@
 // Perception benchmark: time per 1081-ray scan (ours and the seed's), and centre accuracy on the
-// target set of docs/PERFORMANCE.md (sigma 10 mm, r 20-60 mm at 0.15-0.5 m), seeded.
+// target set of docs/PERFORMANCE.md (sigma 10 mm, r 20-60 mm at 0.15-0.5 m), seeded; and issue 15's
+// noisy scenes (thin to wide cylinders within reach, sigma 10 mm with a range bias), one scan
+// against the tracker's fused estimate.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <numbers>
 #include <random>
+#include <vector>
 
 #include "planner/model/arm_config.h"
 #include "planner/perception/target_detector.h"
+#include "planner/perception/target_tracker.h"
 #include "tests/perf/bench_metrics.h"
 #include "tests/perf/reference_model.h"
 #include "tests/planner/perception/synthetic_scan.h"
@@ -60,6 +67,97 @@ void BM_DetectSeed(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(detector.DetectSeed(scans[i++ % scans.size()]));
 }
 BENCHMARK(BM_DetectSeed);
+
+// Issue 15's scenes: sigma = 10 mm with a per-scene range bias within +-10 mm, a cylinder of
+// radius 10-30 mm 0.15-0.35 m from the yaw axis at a bearing within +-60 deg, a back wall.
+// Single scan (the first) against the fused estimate over kFuseScans scans (40 Hz), chosen as
+// the grab chooses (ChooseFusedTarget, seen in at least half). Judged on the targets whose truth
+// is graspable; found = the chosen target within radius + 10 mm of the truth.
+void NoisyFigures() {
+  namespace bench = armplan::bench;
+  namespace perception = armplan::perception;
+  constexpr int kFuseScans = 8;
+  const TargetDetector detector(Model());
+  perception::DetectorOptions old_rule;
+  old_rule.flat_face_chi2_1 = -std::numeric_limits<double>::infinity();
+  const TargetDetector old_detector(Model(), old_rule);
+  std::mt19937_64 rng(15);
+  std::uniform_real_distribution<double> radius(0.010, 0.030), reach(0.15, 0.35),
+      bearing(-std::numbers::pi / 3, std::numbers::pi / 3), bias(-0.01, 0.01);
+  const int n = bench::Quick() ? 300 : 3000;
+  int cases = 0, found_single = 0, found_old = 0, found_fused = 0, covered = 0;
+  std::vector<double> err_single_mm, err_fused_mm, sigma_fused_mm, sigma_single_mm;
+  err_single_mm.reserve(static_cast<std::size_t>(n));
+  err_fused_mm.reserve(static_cast<std::size_t>(n));
+  sigma_fused_mm.reserve(static_cast<std::size_t>(n));
+  sigma_single_mm.reserve(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const double r = radius(rng), d = reach(rng), a = bearing(rng);
+    const Eigen::Vector2d truth_arm(d * std::cos(a), d * std::sin(a));
+    perception::Target probe;
+    probe.shape = perception::TargetShape::kCircle;
+    if (!detector.Rejudge(probe, truth_arm, r).graspable()) continue;  // out of reach
+    ++cases;
+    const Eigen::Vector2d truth = detector.ArmToSensor(truth_arm);
+    PlanarScene scene;
+    scene.cylinders.push_back({truth.x(), truth.y(), r});
+    scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
+    synth::SyntheticScanOptions o;
+    o.sigma_m = 0.01;
+    o.bias_m = bias(rng);
+    perception::TrackerOptions tracking;
+    tracking.fuse_window_scans = kFuseScans;
+    perception::TargetTracker tracker(tracking, detector.lidar_xy_m());
+    for (int k = 0; k < kFuseScans; ++k) {
+      const LaserScan scan = synth::SyntheticScan(scene, o, rng);
+      const auto det = detector.DetectFit(scan);
+      if (!det.ok()) continue;
+      tracker.Update(*det, 0.025 * k);
+      if (k > 0) continue;
+      if (const auto* c = det->chosen(); c && (c->center_arm_m - truth_arm).norm() < r + 0.01) {
+        ++found_single;
+        err_single_mm.push_back(1e3 * (c->center_arm_m - truth_arm).norm());
+        sigma_single_mm.push_back(1e3 * c->center_sigma_m);
+      }
+      const auto old_det = old_detector.DetectFit(scan);
+      if (old_det.ok() && old_det->chosen() &&
+          (old_det->chosen()->center_arm_m - truth_arm).norm() < r + 0.01) {
+        ++found_old;
+      }
+    }
+    const perception::FusedChoice f =
+        perception::ChooseFusedTarget(tracker, detector, (kFuseScans + 1) / 2);
+    if (f.track != nullptr && (f.target.center_arm_m - truth_arm).norm() < r + 0.01) {
+      ++found_fused;
+      const Eigen::Vector2d e = f.target.center_arm_m - truth_arm;
+      err_fused_mm.push_back(1e3 * e.norm());
+      sigma_fused_mm.push_back(1e3 * f.track->fused_sigma_m);
+      // Within the 2-sigma ellipse (chi^2_2 at 0.865 is 4.0).
+      covered += e.dot(f.track->fused_covariance_m2.inverse() * e) <= 4.0;
+    }
+  }
+  const auto es = bench::Summarize(err_single_mm), ef = bench::Summarize(err_fused_mm);
+  const double c = std::max(cases, 1);
+  bench::Metric("perception.noisy.cases", cases, "count",
+                "graspable cylinders r 10-30 mm at 0.15-0.35 m, sigma 10 mm, bias +-10 mm");
+  bench::Metric("perception.noisy.detect_rate", found_single / c, "ratio",
+                "one scan: the chosen target is the cylinder");
+  bench::Metric("perception.noisy.f_test_alone.detect_rate", found_old / c, "ratio",
+                "one scan, the circle-vs-line F test alone (before issue 15)");
+  bench::Metric("perception.noisy.centre_error_mm.median", es.median, "mm", "one scan");
+  bench::Metric("perception.noisy.centre_error_mm.p95", es.p95, "mm", "one scan");
+  bench::Metric("perception.noisy.centre_sigma_mm.median", bench::Summarize(sigma_single_mm).median,
+                "mm", "one scan, the detector's 1-sigma (no bias term)");
+  bench::Metric("perception.fused.detect_rate", found_fused / c, "ratio",
+                "8 scans fused by the tracker, chosen as the grab chooses");
+  bench::Metric("perception.fused.centre_error_mm.median", ef.median, "mm", "8 scans fused");
+  bench::Metric("perception.fused.centre_error_mm.p95", ef.p95, "mm", "8 scans fused");
+  bench::Metric("perception.fused.centre_sigma_mm.median", bench::Summarize(sigma_fused_mm).median,
+                "mm", "the fused 1-sigma (largest axis), range bias included");
+  bench::Metric("perception.fused.within_2sigma_rate",
+                static_cast<double>(covered) / std::max(found_fused, 1), "ratio",
+                "fused errors inside the 2-sigma ellipse (0.865 if the covariance is right)");
+}
 
 void Figures() {
   namespace bench = armplan::bench;
@@ -117,6 +215,7 @@ void Figures() {
   bench::Metric("perception.circle_rate", static_cast<double>(circles) / found_fit, "ratio",
                 "share of the target cylinders classified as circles");
   bench::Metric("perception.cases", found_fit, "count", "accuracy cases");
+  NoisyFigures();
 }
 
 }  // namespace

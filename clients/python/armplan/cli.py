@@ -11,7 +11,7 @@
          [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
       calibrate SAMPLES.csv --out FILE.yaml [--hold-lengths] [--hold-offsets] [--hold-lidar]
       detect --scan FILE.json [--method fit|seed] [--plot PNG]
-      scan [--method fit|seed] [--plot PNG]   the server's live LIDAR (--lidar-port)
+      scan [--method fit|seed] [--fuse N] [--plot PNG]   the server's live LIDAR (--lidar-port)
       plan (--joints J J J J | --position X Y Z | --grasp X Y) [--start J J J J]
            [--scene FILE.json] [--planner RRTConnect|RRTstar] [--seed N] [--plot PNG]
       check J J J J [--scene FILE.json]
@@ -219,7 +219,7 @@ def _detect_arguments(det: argparse.ArgumentParser) -> None:
 def _run_detection(arm: ArmPlannerClient, args: argparse.Namespace,
                    scan: pb.LaserScan | None) -> int:
     """DetectTargets on scan (None: the server's live LIDAR), printed and optionally plotted."""
-    r = arm.detect(scan, method=args.method)
+    r = arm.detect(scan, method=args.method, fuse_scans=getattr(args, "fuse", 0))
     if scan is None:
         scan = r.live_scan
     if args.plot:
@@ -246,6 +246,8 @@ def _detect(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
 
 def _scan_arguments(live: argparse.ArgumentParser) -> None:
     live.add_argument("--method", choices=["fit", "seed"], default="fit")
+    live.add_argument("--fuse", type=int, default=8, metavar="N",
+                      help="fuse N consecutive scans through the tracker (default 8; 1 = one)")
     live.add_argument("--plot", metavar="PNG", help="draw the scan, targets and reach")
 
 

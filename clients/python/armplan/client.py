@@ -487,13 +487,14 @@ class ArmPlannerClient(MotionMixin, SimMixin):
 
     @_wrap
     def detect(self, scan: pb.LaserScan | None = None,
-               method: str = "fit") -> pb.DetectTargetsResponse:
+               method: str = "fit", fuse_scans: int = 0) -> pb.DetectTargetsResponse:
         """Targets in a LaserScan message (see scan_from_json), or in a scan the server grabs
-        from its live sensor when scan is None; method "fit" (ours) or "seed"."""
+        from its live sensor when scan is None; method "fit" (ours) or "seed". fuse_scans > 1
+        (live only): that many scans fused through the server's tracker (fused_* fields)."""
         methods = {"fit": pb.DETECTION_METHOD_FIT, "seed": pb.DETECTION_METHOD_SEED}
         if method not in methods:
             raise ValueError(f"method: expected one of {sorted(methods)}, got {method!r}")
-        req = pb.DetectTargetsRequest(method=methods[method])
+        req = pb.DetectTargetsRequest(method=methods[method], fuse_scans=fuse_scans)
         if scan is not None:
             req.scan.CopyFrom(scan)
         return self._rpc.DetectTargets(req, timeout=self.timeout_s)

@@ -79,14 +79,20 @@ def print_ik(r: pb.ComputeIkResponse) -> None:
 
 def print_detection(r: pb.DetectTargetsResponse) -> None:
     print(f"{len(r.targets)} object(s); "
-          + (f"chosen: #{r.chosen_index}" if r.chosen_index >= 0 else "no graspable target"))
+          + (f"chosen: #{r.chosen_index}" if r.chosen_index >= 0 else "no graspable target")
+          + (f"; {r.scans_fused} scans fused" if r.scans_fused > 1 else ""))
     for k, t in enumerate(r.targets):
         c = t.center_arm
         mark = "*" if k == r.chosen_index else " "
+        fused = ""
+        if t.fused_scans_seen:
+            f = t.fused_center_arm
+            fused = (f", fused ({f.x_m:+.4f}, {f.y_m:+.4f}) m +- "
+                     f"{t.fused_center_sigma_m * 1000:.1f} mm (1 sigma, {t.fused_scans_seen} scans)")
         print(f" {mark}#{k} {t.shape:<6} centre ({c.x_m:+.4f}, {c.y_m:+.4f}) m arm frame, "
               f"width {t.width_m * 1000:.1f} mm, reach {t.reach_m:.3f} m"
               + (f", sigma {t.center_sigma_m * 1000:.1f} mm" if t.center_sigma_m else "")
-              + f": {t.reason}")
+              + fused + f": {t.reason}")
 
 
 def format_point(p: pb.Point3) -> str:
@@ -96,6 +102,8 @@ def format_point(p: pb.Point3) -> str:
 def print_event(e: pb.GrabEvent) -> None:
     state = pb.GrabState.Name(e.state).removeprefix("GRAB_STATE_")
     target = f" target {format_point(e.target)} m" if e.HasField("target") else ""
+    if e.HasField("target") and e.target_sigma_m > 0:
+        target += f" +- {e.target_sigma_m * 1000:.1f} mm"
     print(f"{e.time_s:10.3f}  {state:<8} {e.condition}: {e.message}{target}", flush=True)
 
 

@@ -38,6 +38,7 @@ struct GrabController::Run {
   bool has_target = false;
   Eigen::Vector2d target_xy_m = Eigen::Vector2d::Zero();
   double target_radius_m = 0;
+  double target_sigma_m = 0;  // of the chosen centre (fused), 0 when no scan saw it
   double jaw_opening_m = 0;  // for the approach
   double gripper_open_rad = 0;
   perception::Detection detection;  // the latest, for the scene
