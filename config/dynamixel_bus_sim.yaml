@@ -23,7 +23,8 @@ grab:                        # the executor's and the grab state machine's numbe
     gripper_squeeze_rad: 0.1             # held past the contact so the paddles press
   approach_distance_m: 0.05              # pre-grasp this far short of the target
   jaw_clearance_m: 0.02                  # jaws open to the target's width + this
-  replan_threshold_m: 0.01               # the target moved farther: re-plan
+  replan_threshold_m: 0.01               # the target moved farther: re-plan ...
+  replan_chi2: 9.21                      # ... and significantly (99 %, 2 dof; docs/GRAB.md)
   max_replans: 5
   max_grip_attempts: 2
   target_association_m: 0.05             # a point target takes the cylinder detected this near
@@ -50,5 +51,6 @@ grab:                        # the executor's and the grab state machine's numbe
   lift_height_m: 0.04
   self_filter_margin_m: 0.02             # scan segments this near an arm link are the arm
   target_fuse_scans: 8                   # the target is chosen from this many scans (fused)
+  known_radius_sigma_m: 0.002            # the fused radius's 1-sigma, when the arm hides part of the target
   target_unseen_timeout_s: 1.0           # a target hidden this long is lost
   place_poll_period_s: 0.02              # waiting in PLACE: Place and Stop checked this often

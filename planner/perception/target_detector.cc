@@ -111,6 +111,21 @@ long SilhouetteRay(const LaserScan& scan, const DetectorOptions& o, std::size_t 
   return -1;
 }
 
+// Whether the segment end at edge_ray is hidden by a nearer surface: the next valid ray beyond
+// it (over at most max_gap_rays invalid ones) sees something in front of the segment's end.
+bool OccludedEnd(const LaserScan& scan, const DetectorOptions& o, std::size_t edge_ray, int dir) {
+  const long n = static_cast<long>(scan.ranges_m.size());
+  const double edge_m = scan.ranges_m[edge_ray];
+  for (long step = 1; step <= o.max_gap_rays + 1; ++step) {
+    const long nb = static_cast<long>(edge_ray) + dir * step;
+    if (nb < 0 || nb >= n) return false;
+    const std::size_t i = static_cast<std::size_t>(nb);
+    if (ClassifyRay(scan, i) != RayStatus::kValid) continue;
+    return scan.ranges_m[i] < edge_m - 3 * o.range_sigma_m;
+  }
+  return false;
+}
+
 }  // namespace
 
 std::string_view DetectionMethodName(DetectionMethod method) {
@@ -214,6 +229,77 @@ Target TargetDetector::Rejudge(const Target& target, const Eigen::Vector2d& cent
   if (t.shape != TargetShape::kCircle || t.verdict == TargetVerdict::kArm) return t;
   t.radius_m = radius_m;
   t.width_m = 2 * radius_m;
+  t.verdict_value = t.verdict_limit = 0;
+  Judge(&t);
+  return t;
+}
+
+std::optional<Target> TargetDetector::FitKnownRadius(const LaserScan& scan, const Target& target,
+                                                     double radius_m,
+                                                     double radius_sigma_m) const {
+  const DetectorOptions& o = options_;
+  if (!(radius_m > 0) || target.last_ray >= scan.ranges_m.size()) return std::nullopt;
+  std::vector<Eigen::Vector2d> points;
+  points.reserve(target.last_ray - target.first_ray + 1);
+  for (std::size_t i = target.first_ray; i <= target.last_ray; ++i) {
+    if (ClassifyRay(scan, i) != RayStatus::kValid || scan.ranges_m[i] > o.max_range_m) continue;
+    const double a = RayAngle(scan, i);
+    points.emplace_back(scan.ranges_m[i] * std::cos(a), scan.ranges_m[i] * std::sin(a));
+  }
+  const std::size_t n = points.size();
+  if (n < std::max<std::size_t>(o.min_points, 3)) return std::nullopt;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& p : points) mean += p;
+  mean /= static_cast<double>(n);
+  if (mean.norm() < 1e-9) return std::nullopt;
+  // From behind the points along the line of sight (the sensor sees the near side); Gauss-Newton
+  // on the geometric residuals |p - c| - r, two parameters.
+  Eigen::Vector2d c = mean + radius_m * mean.normalized();
+  Eigen::Matrix2d jtj = Eigen::Matrix2d::Identity();
+  double rss_m2 = 0;
+  bool converged = false;
+  for (int iteration = 0; iteration < 30; ++iteration) {
+    jtj.setZero();
+    Eigen::Vector2d jte = Eigen::Vector2d::Zero();
+    rss_m2 = 0;
+    for (const Eigen::Vector2d& p : points) {
+      const Eigen::Vector2d d = p - c;
+      const double dist = d.norm();
+      if (dist < 1e-9) continue;
+      const Eigen::Vector2d j = -d / dist;  // d(|p - c| - r)/dc
+      const double e = dist - radius_m;
+      jtj += j * j.transpose();
+      jte += j * e;
+      rss_m2 += e * e;
+    }
+    if (std::abs(jtj.determinant()) < 1e-12) return std::nullopt;
+    const Eigen::Vector2d step = -jtj.ldlt().solve(jte);
+    c += step;
+    if (step.norm() < 1e-7) {
+      converged = true;
+      break;
+    }
+  }
+  // The centre must stay behind the points: a circle seen from inside is no cylinder.
+  if (!converged || c.norm() <= mean.norm()) return std::nullopt;
+  const double sigma2 = o.range_sigma_m * o.range_sigma_m;
+  const double dof = static_cast<double>(n) - 2.0;
+  if (rss_m2 / sigma2 > ChiSquareQuantile(dof, o.circle_fit_z)) return std::nullopt;
+  Target t = target;
+  t.shape = TargetShape::kCircle;
+  t.radius_known = true;
+  t.center_sensor_m = c;
+  t.radius_m = radius_m;
+  t.width_m = 2 * radius_m;
+  t.num_points = n;
+  t.fit_rms_m = std::sqrt(rss_m2 / static_cast<double>(n));
+  const Eigen::Vector2d los = c.normalized();
+  const Eigen::Matrix2d cov_sensor = std::max(rss_m2 / dof, sigma2) * jtj.inverse() +
+                                     radius_sigma_m * radius_sigma_m * (los * los.transpose());
+  t.center_covariance_m2 = mount_rotation_ * cov_sensor * mount_rotation_.transpose();
+  t.center_sigma_m = std::sqrt(LargestEigenvalue(t.center_covariance_m2));
+  t.radius_sigma_m = radius_sigma_m;
+  t.verdict = TargetVerdict::kGraspable;
   t.verdict_value = t.verdict_limit = 0;
   Judge(&t);
   return t;
@@ -362,6 +448,8 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
     t->verdict_limit = static_cast<double>(o.min_points);
     return;
   }
+  t->occluded_ends = static_cast<int>(OccludedEnd(scan, o, t->first_ray, -1)) +
+                     static_cast<int>(OccludedEnd(scan, o, t->last_ray, +1));
   const LineFit line = FitLine(seg);
   auto as_line = [&] {
     t->shape = TargetShape::kLine;

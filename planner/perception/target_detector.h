@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -72,6 +73,12 @@ struct Target {
   double center_sigma_m = 0;  //!< sqrt of the largest eigenvalue of the covariance [m].
   double radius_sigma_m = 0;  //!< [m].
   double fit_rms_m = 0;       //!< RMS residual of the shape fit [m].
+  //! Segment ends (0-2) next to a nearer surface, e.g. the arm in front of the target: the
+  //! object goes on behind it, so that end is no silhouette and a free fit's radius and centre
+  //! are unreliable there (a short arc); FitKnownRadius fits such a target again.
+  int occluded_ends = 0;
+  //! The radius was given (FitKnownRadius), not fitted.
+  bool radius_known = false;
   TargetVerdict verdict = TargetVerdict::kGraspable;
   double verdict_value = 0, verdict_limit = 0;
   bool graspable() const { return verdict == TargetVerdict::kGraspable; }
@@ -148,6 +155,14 @@ class TargetDetector {
   //! estimate: its centre, radius, width, ranges and verdict follow; a target that is the arm
   //! (kArm) or not a circle keeps its verdict.
   Target Rejudge(const Target& target, const Eigen::Vector2d& center_arm_m, double radius_m) const;
+  //! A segment of scan (target's rays, DetectFit's) fitted again as a circle of a known radius
+  //! (e.g. the track's, when the arm hides part of the target): the centre by a geometric fit of
+  //! the visible arc, two parameters, from behind the points along the line of sight; its
+  //! covariance from the residuals (at least the range noise) plus radius_sigma_m along the line
+  //! of sight; then judged. Nullopt when the segment has too few points, the fit does not
+  //! converge or the circle does not explain the ranges within the noise (chi-square).
+  std::optional<Target> FitKnownRadius(const LaserScan& scan, const Target& target,
+                                       double radius_m, double radius_sigma_m) const;
   //! LIDAR frame -> arm base frame (the model's lidar_mount), and back.
   Eigen::Vector2d SensorToArm(const Eigen::Vector2d& p_sensor_m) const;
   Eigen::Vector2d ArmToSensor(const Eigen::Vector2d& p_arm_m) const;

@@ -61,7 +61,8 @@ void TargetTracker::Fuse(Track* t, const TrackMeasurement* m) const {
     info_z += inv * w.center_m;
     radius_sum_m += w.radius_m;
   }
-  t->fused_covariance_m2 = info.inverse();
+  t->fused_noise_covariance_m2 = info.inverse();
+  t->fused_covariance_m2 = t->fused_noise_covariance_m2;
   t->fused_center_m = t->fused_covariance_m2 * info_z;
   t->fused_radius_m = radius_sum_m / static_cast<double>(t->window.size());
   // The range bias moves every scan's points alike, along the line of sight from the LIDAR.

@@ -57,6 +57,9 @@ struct Track {
   //! bias along the line of sight), 1-sigma (largest axis), mean radius.
   Eigen::Vector2d fused_center_m = Eigen::Vector2d::Zero();
   Eigen::Matrix2d fused_covariance_m2 = Eigen::Matrix2d::Zero();
+  //! The same without the range bias: what the scans' noise leaves (the bias is common to two
+  //! estimates from one sensor, so it cancels in their difference: a move test uses this).
+  Eigen::Matrix2d fused_noise_covariance_m2 = Eigen::Matrix2d::Zero();
   double fused_sigma_m = 0;
   double fused_radius_m = 0;
   //! The latest associated detection as the detector gave it (its verdict and extent), and its

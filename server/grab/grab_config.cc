@@ -40,6 +40,7 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("approach_distance_m", 0.0, 0.2, o->approach_distance_m);
   s.Number("jaw_clearance_m", 0.0, 0.1, o->jaw_clearance_m);
   s.Number("replan_threshold_m", 0.001, 0.2, o->replan_threshold_m);
+  s.Number("replan_chi2", 0.0, 100.0, o->replan_chi2);
   s.Number("max_replans", 0, 100, o->max_replans);
   s.Number("max_grip_attempts", 1, 20, o->max_grip_attempts);
   s.Number("target_association_m", 0.001, 0.5, o->target_association_m);
@@ -62,6 +63,7 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("lift_height_m", 0.0, 0.3, o->lift_height_m);
   s.Number("self_filter_margin_m", 0.0, 0.2, o->self_filter_margin_m);
   s.Number("target_fuse_scans", 1, 40, o->target_fuse_scans);
+  s.Number("known_radius_sigma_m", 0.0, 0.02, o->known_radius_sigma_m);
   s.Number("target_unseen_timeout_s", 0.0, 60.0, o->target_unseen_timeout_s);
   s.Number("place_poll_period_s", 0.001, 1.0, o->place_poll_period_s);
 }

@@ -119,7 +119,13 @@ struct GrabOptions {
   ExecutorOptions executor;
   double approach_distance_m = 0.05;  //!< Pre-grasp this far short of the target [m].
   double jaw_clearance_m = 0.02;      //!< Jaw opening = target width + this [m].
-  double replan_threshold_m = 0.01;   //!< Target moved farther than this: re-plan [m].
+  //! Target moved farther than this, and significantly (replan_chi2): re-plan [m].
+  double replan_threshold_m = 0.01;
+  //! A move is significant when d^T (C_planned + C_now)^-1 d exceeds this, with the estimates'
+  //! covariances without the range bias (common to both, it cancels); 9.21: 99 % for 2 dof.
+  double replan_chi2 = 9.21;
+  //! 1-sigma of the target's radius as known from the fused scans, for FitKnownRadius [m].
+  double known_radius_sigma_m = 0.002;
   int max_replans = 5;
   int max_grip_attempts = 2;
   //! A point target takes the detected cylinder within this distance [m]; else it is modelled
@@ -358,6 +364,11 @@ class GrabController {
                                        perception::Target* judged) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
+  // A segment within target_association_m of near_xy_m whose end the arm (or anything nearer)
+  // hides is a short arc a free fit gets wrong by centimetres under noise: fitted again with the
+  // known radius (FitKnownRadius), when that explains its ranges.
+  void RefitHiddenTarget(const perception::LaserScan& scan, const Eigen::Vector2d& near_xy_m,
+                         double radius_m, perception::Detection* d) const;
   // The live scan's cylinders; the target's radius grows by target_padding_m (its uncertainty
   // before the jaws are around it, TargetPadding).
   collision::Scene BuildScene(const Run& run, int* grasp_index, double target_padding_m = 0) const;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "common/str_format.h"
@@ -41,6 +42,13 @@ const char* PlacementOutcome(PlacementKind kind, GrabOutcome* outcome) {
   }
   *outcome = GrabOutcome::kSucceeded;
   return "placed_upright";
+}
+
+// The squared Mahalanobis distance of a move d under covariance c; +inf when c is singular (no
+// uncertainty known: every move counts).
+double MoveChi2(const Eigen::Vector2d& d, const Eigen::Matrix2d& c) {
+  if (!(c.determinant() > 1e-18)) return std::numeric_limits<double>::infinity();
+  return d.dot(c.ldlt().solve(d));
 }
 
 }  // namespace
@@ -118,6 +126,8 @@ GrabController::Transition GrabController::Approach(Run& run) {
     if (Ending end = Move(run, hop, run.gripper_open_rad)) return *end;
   }
   const Eigen::Vector2d planned_xy = run.target_xy_m;
+  const Eigen::Matrix2d planned_covariance_m2 = run.target_noise_covariance_m2;
+  const double planned_sigma_m = run.target_sigma_m;
   bool lost = false;
   if (Status s = UpdateTarget(run, &lost); !s.ok()) {
     return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
@@ -126,8 +136,22 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return AbortToNeutral(run, "target_lost", "the tracked cylinder is gone from the scan",
                           GrabOutcome::kAborted, "target lost");
   }
-  const double moved_m = (run.target_xy_m - planned_xy).norm();
-  if (moved_m > options_.replan_threshold_m) {
+  const Eigen::Vector2d moved = run.target_xy_m - planned_xy;
+  const double moved_m = moved.norm();
+  const double moved_chi2 =
+      MoveChi2(moved, planned_covariance_m2 + run.target_noise_covariance_m2);
+  if (moved_m > options_.replan_threshold_m && moved_chi2 <= options_.replan_chi2) {
+    // Farther than the threshold but within what the two estimates' noise explains (a scan the
+    // arm half hides, say): no move; the plan's estimate, from more scans, stands.
+    if (log_) {
+      log_(StrFormat("target seen %.3f m from the planned estimate, not significant "
+                     "(chi2 %.1f <= %.2f): no re-plan",
+                     moved_m, moved_chi2, options_.replan_chi2));
+    }
+    run.target_xy_m = planned_xy;
+    run.target_noise_covariance_m2 = planned_covariance_m2;
+    run.target_sigma_m = planned_sigma_m;
+  } else if (moved_m > options_.replan_threshold_m) {
     const kinematics::IkResult ik = kinematics_.SolveFourVector(
         run.target_xy_m, kinematics::FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
     if (!ik.ok()) {
@@ -142,8 +166,9 @@ GrabController::Transition GrabController::Approach(Run& run) {
     }
     ++run.result.replans;
     return {GrabState::kApproach, "target_moved",
-            StrFormat("moved %.3f m (threshold %.3f m): re-plan %d of at most %d", moved_m,
-                      options_.replan_threshold_m, run.result.replans, options_.max_replans)};
+            StrFormat("moved %.3f m (threshold %.3f m; chi2 %.1f > %.2f): re-plan %d of at most %d",
+                      moved_m, options_.replan_threshold_m, moved_chi2, options_.replan_chi2,
+                      run.result.replans, options_.max_replans)};
   }
   if (Ending end = Move(run, run.plan.approach, run.gripper_open_rad)) return *end;
   ++run.result.grip_attempts;

@@ -1,7 +1,6 @@
 // The grab's target: fresh scans through perception (the arm's own segments dropped in each), the
 // request resolved to a cylinder from the tracker's fused estimate over them, the track followed
 // between stages, the planner's scene.
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -34,13 +33,6 @@ Status NoGraspableTarget(const perception::Detection& detection) {
   return Status(StatusCode::kNotFound, why);
 }
 
-// sqrt of the largest eigenvalue of the track's position covariance [m].
-double TrackSigma(const perception::Track& t) {
-  const Eigen::Matrix2d p = t.covariance.topLeftCorner<2, 2>();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(p);
-  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
-}
-
 }  // namespace
 
 void GrabController::DropArmSegments(const JointVector& q, perception::Detection* d) const {
@@ -57,12 +49,33 @@ void GrabController::DropArmSegments(const JointVector& q, perception::Detection
   d->chosen_index = chosen_index;
 }
 
+void GrabController::RefitHiddenTarget(const perception::LaserScan& scan,
+                                       const Eigen::Vector2d& near_xy_m, double radius_m,
+                                       perception::Detection* d) const {
+  for (perception::Target& t : d->targets) {
+    if (t.occluded_ends == 0 || (t.shape != perception::TargetShape::kCircle &&
+                                 t.shape != perception::TargetShape::kLine)) {
+      continue;
+    }
+    if ((t.center_arm_m - near_xy_m).norm() > options_.target_association_m) continue;
+    if (std::optional<perception::Target> refit =
+            detector_.FitKnownRadius(scan, t, radius_m, options_.known_radius_sigma_m)) {
+      t = *refit;
+    }
+  }
+}
+
 StatusOr<GrabController::Seen> GrabController::LookOnce(Run& run) {
   StatusOr<perception::LaserScan> scan = scans_->NextScan();
   if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
   if (observer_.scan) observer_.scan(*scan);
   StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
   if (!d.ok()) return d.status();
+  // The arm half hides the target at the pre-grasp, and the placed object at the back-out pose.
+  if (run.has_target) RefitHiddenTarget(*scan, run.target_xy_m, run.target_radius_m, &*d);
+  if (run.released && run.place_m) {
+    RefitHiddenTarget(*scan, run.place_m->head<2>(), run.target_radius_m, &*d);
+  }
   DropArmSegments(run.joints_rad, &*d);
   if (observer_.detection) observer_.detection(*d);
   return Seen{std::move(*d), scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS()};
@@ -122,6 +135,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     run.target_xy_m = chosen.center_arm_m;
     run.target_radius_m = chosen.radius_m;
     run.target_sigma_m = track->fused_sigma_m;
+    run.target_noise_covariance_m2 = track->fused_noise_covariance_m2;
     run.track_id = track->id;
     width_m = chosen.width_m;
   } else {
@@ -137,6 +151,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       run.target_xy_m = fused.center_arm_m;
       run.target_radius_m = fused.radius_m;
       run.target_sigma_m = track->fused_sigma_m;
+      run.target_noise_covariance_m2 = track->fused_noise_covariance_m2;
       run.track_id = track->id;
       width_m = fused.width_m;
     } else if (detection) {
@@ -146,6 +161,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
           run.target_xy_m = t.center_arm_m;
           run.target_radius_m = t.radius_m;
           run.target_sigma_m = t.center_sigma_m;
+          run.target_noise_covariance_m2 = t.center_covariance_m2;
           width_m = t.width_m;
           break;
         }
@@ -180,7 +196,8 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       run.track_id < 0 && t &&
       (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
     run.track_id = t->id;
-    run.target_sigma_m = TrackSigma(*t);
+    run.target_sigma_m = t->fused_sigma_m;
+    run.target_noise_covariance_m2 = t->fused_noise_covariance_m2;
   }
   return OkStatus();
 }
@@ -224,7 +241,10 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   run.seen_velocity_m_per_s = t->velocity_m_per_s();
   run.track_id = t->id;
   run.target_xy_m = t->position_m();
-  run.target_sigma_m = TrackSigma(*t);
+  // Where it is now is the filter's (it follows a moving target); how sure, against the planned
+  // estimate, its covariance; the padding's sigma stays the fused estimate's.
+  run.target_noise_covariance_m2 = t->covariance.topLeftCorner<2, 2>();
+  run.target_sigma_m = t->fused_sigma_m;
   return OkStatus();
 }
 

@@ -38,7 +38,12 @@ struct GrabController::Run {
   bool has_target = false;
   Eigen::Vector2d target_xy_m = Eigen::Vector2d::Zero();
   double target_radius_m = 0;
-  double target_sigma_m = 0;  // the centre's uncertainty: the fused track's, else the fit's
+  // The centre's 1-sigma: the track's fused estimate (range bias included), else the one fit's;
+  // what the padding and GrabEvent.target_sigma_m use.
+  double target_sigma_m = 0;
+  // The covariance of target_xy_m without the range bias (common to every estimate from the one
+  // LIDAR, it cancels in a difference): APPROACH's move test. Zero: unknown (no scan saw it).
+  Eigen::Matrix2d target_noise_covariance_m2 = Eigen::Matrix2d::Zero();
   double jaw_opening_m = 0;  // for the approach
   double gripper_open_rad = 0;
   perception::Detection detection;  // the latest, for the scene
