@@ -24,7 +24,7 @@ grab:                        # the executor's and the grab state machine's numbe
   approach_distance_m: 0.05              # pre-grasp this far short of the target
   jaw_clearance_m: 0.02                  # jaws open to the target's width + this
   replan_threshold_m: 0.01               # the target moved farther: re-plan ...
-  replan_chi2: 9.21                      # ... and significantly (99 %, 2 dof; docs/GRAB.md)
+  replan_chi2: 13.82                     # ... and significantly (99.9 %, 2 dof; docs/GRAB.md)
   max_replans: 5
   max_grip_attempts: 2
   target_association_m: 0.05             # a point target takes the cylinder detected this near

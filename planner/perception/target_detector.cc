@@ -282,9 +282,22 @@ std::optional<Target> TargetDetector::FitKnownRadius(const LaserScan& scan, cons
   }
   // The centre must stay behind the points: a circle seen from inside is no cylinder.
   if (!converged || c.norm() <= mean.norm()) return std::nullopt;
+  // A circle of that radius shows at most 2 r across the line of sight (plus the noise), and it
+  // must explain the ranges, the sensor's noise model, within the noise: chi^2_{n-2}.
+  const Eigen::Vector2d across(-c.y(), c.x());
+  double lo_m = std::numeric_limits<double>::infinity(), hi_m = -lo_m;
+  for (const Eigen::Vector2d& p : points) {
+    const double s = p.dot(across) / c.norm();
+    lo_m = std::min(lo_m, s);
+    hi_m = std::max(hi_m, s);
+  }
+  if (hi_m - lo_m > 2 * radius_m + o.range_sigma_m) return std::nullopt;
   const double sigma2 = o.range_sigma_m * o.range_sigma_m;
   const double dof = static_cast<double>(n) - 2.0;
-  if (rss_m2 / sigma2 > ChiSquareQuantile(dof, o.circle_fit_z)) return std::nullopt;
+  const double range_rss_m2 = CircleRangeRss(points, c, radius_m);
+  if (std::max(rss_m2, range_rss_m2) / sigma2 > ChiSquareQuantile(dof, o.circle_fit_z)) {
+    return std::nullopt;
+  }
   Target t = target;
   t.shape = TargetShape::kCircle;
   t.radius_known = true;

@@ -65,8 +65,8 @@ struct GrabEvent {
   std::string message;    //!< Numbers behind the condition.
   bool has_target = false;
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Arm base frame [m].
-  //! 1-sigma of the target centre as chosen (the fused estimate over the first scans, range bias
-  //! included; 0 when no scan saw it) [m].
+  //! 1-sigma of the target centre: its track's fused estimate (range bias included; the padding
+  //! uses it; 0 when no scan saw it) [m].
   double target_sigma_m = 0;
   JointVector joints_rad{};                            //!< Read back at the event.
   double time_s = 0;                                   //!< Controller clock [s].
@@ -122,8 +122,10 @@ struct GrabOptions {
   //! Target moved farther than this, and significantly (replan_chi2): re-plan [m].
   double replan_threshold_m = 0.01;
   //! A move is significant when d^T (C_planned + C_now)^-1 d exceeds this, with the estimates'
-  //! covariances without the range bias (common to both, it cancels); 9.21: 99 % for 2 dof.
-  double replan_chi2 = 9.21;
+  //! covariances without the range bias (common to both, it cancels). 13.82: 99.9 % for 2 dof; a
+  //! false re-plan (the grip then misses and may tip the target) costs more than a real 10 mm
+  //! move left unfollowed (the jaws open 20 mm wider than the target).
+  double replan_chi2 = 13.82;
   //! 1-sigma of the target's radius as known from the fused scans, for FitKnownRadius [m].
   double known_radius_sigma_m = 0.002;
   int max_replans = 5;
@@ -363,10 +365,11 @@ class GrabController {
   const perception::Track* ChooseFused(const Run& run, const Eigen::Vector2d* near_m,
                                        perception::Target* judged) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
+  // One look into the run's tracker; then the target is where its track is now.
   Status UpdateTarget(Run& run, bool* lost);
   // A segment within target_association_m of near_xy_m whose end the arm (or anything nearer)
   // hides is a short arc a free fit gets wrong by centimetres under noise: fitted again with the
-  // known radius (FitKnownRadius), when that explains its ranges.
+  // known radius (FitKnownRadius), or left out of d when no such circle explains its ranges.
   void RefitHiddenTarget(const perception::LaserScan& scan, const Eigen::Vector2d& near_xy_m,
                          double radius_m, perception::Detection* d) const;
   // The live scan's cylinders; the target's radius grows by target_padding_m (its uncertainty

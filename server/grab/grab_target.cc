@@ -52,15 +52,28 @@ void GrabController::DropArmSegments(const JointVector& q, perception::Detection
 void GrabController::RefitHiddenTarget(const perception::LaserScan& scan,
                                        const Eigen::Vector2d& near_xy_m, double radius_m,
                                        perception::Detection* d) const {
+  const perception::Target* chosen = d->chosen();
+  const long chosen_ray = chosen ? static_cast<long>(chosen->first_ray) : -1;
+  std::vector<perception::Target> kept;
+  kept.reserve(d->targets.size());
   for (perception::Target& t : d->targets) {
-    if (t.occluded_ends == 0 || (t.shape != perception::TargetShape::kCircle &&
-                                 t.shape != perception::TargetShape::kLine)) {
-      continue;
-    }
-    if ((t.center_arm_m - near_xy_m).norm() > options_.target_association_m) continue;
-    if (std::optional<perception::Target> refit =
-            detector_.FitKnownRadius(scan, t, radius_m, options_.known_radius_sigma_m)) {
+    const bool hidden = t.occluded_ends > 0 && (t.shape == perception::TargetShape::kCircle ||
+                                                t.shape == perception::TargetShape::kLine);
+    if (hidden && (t.center_arm_m - near_xy_m).norm() <= options_.target_association_m) {
+      std::optional<perception::Target> refit =
+          detector_.FitKnownRadius(scan, t, radius_m, options_.known_radius_sigma_m);
+      // A hidden arc that no circle of the known radius explains says nothing about where the
+      // object is: left out (the track goes on as last seen), not fed in as a wrong centre.
+      if (!refit) continue;
       t = *refit;
+    }
+    kept.push_back(t);
+  }
+  d->targets = std::move(kept);
+  d->chosen_index = -1;
+  for (std::size_t i = 0; i < d->targets.size(); ++i) {
+    if (static_cast<long>(d->targets[i].first_ray) == chosen_ray) {
+      d->chosen_index = static_cast<int>(i);
     }
   }
 }

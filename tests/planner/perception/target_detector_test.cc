@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include "planner/perception/circle_fit.h"
@@ -257,6 +258,74 @@ TEST_F(TargetDetectorTest, PartlyOccludedCylinderIsStillCentred) {
   EXPECT_GE(circles, kTrials * 95 / 100);
   EXPECT_LT(std::sqrt(sum2 / circles), 0.012);
   EXPECT_GT(sigma_occluded, 1.5 * sigma_alone);
+}
+
+// The grab's pre-grasp pose in the twin: the forearm crosses the scan plane in front of the
+// 15 mm target and hides a third of it (13 of 20 rays). The free fit of what is left scatters by
+// centimetres in radius and over 10 mm in centre; with the radius known (the fused scans' from
+// before the arm came in) the centre is back to a few millimetres, and its sigma says so.
+TEST_F(TargetDetectorTest, AHalfHiddenThinCylinderIsCentredWithItsKnownRadius) {
+  PlanarScene scene, alone;
+  scene.cylinders.push_back({0.169, 0.037, 0.022});  // the forearm, nearer
+  scene.cylinders.push_back({0.32, 0.12, 0.015});
+  alone.cylinders.push_back(scene.cylinders[1]);
+  const Eigen::Vector2d truth(0.32, 0.12);
+  double free2 = 0, known2 = 0, chi2 = 0;
+  int hidden = 0, refits = 0;
+  const int kTrials = 200;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const LaserScan scan = Scan(scene, 0.005);
+    const StatusOr<Detection> d = detector_.DetectFit(scan);
+    const StatusOr<Detection> a = detector_.DetectFit(Scan(alone, 0.005));
+    ASSERT_TRUE(d.ok() && a.ok());
+    const Target* t = Nearest(*d, truth);
+    const Target* u = Nearest(*a, truth);
+    ASSERT_NE(t, nullptr);
+    ASSERT_NE(u, nullptr);
+    EXPECT_EQ(u->occluded_ends, 0);  // in plain view both ends are silhouettes
+    if (t->occluded_ends == 0) continue;
+    ++hidden;
+    free2 += (t->center_sensor_m - truth).squaredNorm();
+    const std::optional<Target> k = detector_.FitKnownRadius(scan, *t, 0.015, 0.002);
+    if (!k) continue;
+    ++refits;
+    EXPECT_TRUE(k->radius_known);
+    EXPECT_EQ(k->shape, TargetShape::kCircle);
+    EXPECT_DOUBLE_EQ(k->radius_m, 0.015);
+    const Eigen::Vector2d e = k->center_sensor_m - truth;
+    known2 += e.squaredNorm();
+    // Mahalanobis in the sensor frame (the reference mount has no yaw: the same axes).
+    chi2 += e.dot(k->center_covariance_m2.ldlt().solve(e));
+  }
+  EXPECT_GE(hidden, kTrials * 95 / 100);
+  EXPECT_GE(refits, hidden * 95 / 100);
+  const double free_rms = std::sqrt(free2 / hidden), known_rms = std::sqrt(known2 / refits);
+  EXPECT_GT(free_rms, 0.006);  // the failure this guards against is real
+  EXPECT_LT(known_rms, 0.004);
+  EXPECT_LT(known_rms, 0.5 * free_rms);
+  // The covariance is honest: the mean squared Mahalanobis distance is about 2 (2 dof).
+  EXPECT_LT(chi2 / refits, 4.0);
+  EXPECT_GT(chi2 / refits, 0.5);
+}
+
+// A flat face seen past an occluder is no circle of a thin cylinder's radius: refused.
+TEST_F(TargetDetectorTest, AKnownRadiusIsRefusedWhereTheRangesSayOtherwise) {
+  PlanarScene scene;
+  scene.cylinders.push_back({0.25, 0.0, 0.02});        // nearer, hides the face's left end
+  scene.boxes.push_back({0.40, -0.04, 0.02, 0.10, 0.0});  // a 100 mm face, 60 mm of it seen
+  int refused = 0, seen = 0;
+  for (int trial = 0; trial < 50; ++trial) {
+    const LaserScan scan = Scan(scene, 0.005);
+    const StatusOr<Detection> d = detector_.DetectFit(scan);
+    ASSERT_TRUE(d.ok());
+    const Target* face = Nearest(*d, {0.39, -0.04});
+    ASSERT_NE(face, nullptr);
+    if (face->occluded_ends == 0) continue;
+    ++seen;
+    if (!detector_.FitKnownRadius(scan, *face, 0.015, 0.002)) ++refused;
+  }
+  EXPECT_GE(seen, 40);
+  EXPECT_GE(refused, seen * 95 / 100);
 }
 
 TEST_F(TargetDetectorTest, FlatFacesAreLinesNotTargets) {
