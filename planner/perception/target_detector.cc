@@ -111,6 +111,21 @@ long SilhouetteRay(const LaserScan& scan, const DetectorOptions& o, std::size_t 
   return -1;
 }
 
+// Whether the segment end at edge_ray is hidden by a nearer surface: the next valid ray beyond
+// it (over at most max_gap_rays invalid ones) sees something in front of the segment's end.
+bool OccludedEnd(const LaserScan& scan, const DetectorOptions& o, std::size_t edge_ray, int dir) {
+  const long n = static_cast<long>(scan.ranges_m.size());
+  const double edge_m = scan.ranges_m[edge_ray];
+  for (long step = 1; step <= o.max_gap_rays + 1; ++step) {
+    const long nb = static_cast<long>(edge_ray) + dir * step;
+    if (nb < 0 || nb >= n) return false;
+    const std::size_t i = static_cast<std::size_t>(nb);
+    if (ClassifyRay(scan, i) != RayStatus::kValid) continue;
+    return scan.ranges_m[i] < edge_m - 3 * o.range_sigma_m;
+  }
+  return false;
+}
+
 }  // namespace
 
 std::string_view DetectionMethodName(DetectionMethod method) {
@@ -198,6 +213,109 @@ TargetDetector::TargetDetector(const ArmModel& model, DetectorOptions options)
 
 Eigen::Vector2d TargetDetector::SensorToArm(const Eigen::Vector2d& p) const {
   return mount_translation_m_ + mount_rotation_ * p;
+}
+
+Eigen::Vector2d TargetDetector::ArmToSensor(const Eigen::Vector2d& p) const {
+  return mount_rotation_.transpose() * (p - mount_translation_m_);
+}
+
+Target TargetDetector::Rejudge(const Target& target, const Eigen::Vector2d& center_arm_m,
+                               double radius_m) const {
+  Target t = target;
+  t.center_sensor_m = ArmToSensor(center_arm_m);
+  t.center_arm_m = center_arm_m;
+  t.range_m = t.center_sensor_m.norm();
+  t.reach_m = center_arm_m.norm();
+  if (t.shape != TargetShape::kCircle || t.verdict == TargetVerdict::kArm) return t;
+  t.radius_m = radius_m;
+  t.width_m = 2 * radius_m;
+  t.verdict_value = t.verdict_limit = 0;
+  Judge(&t);
+  return t;
+}
+
+std::optional<Target> TargetDetector::FitKnownRadius(const LaserScan& scan, const Target& target,
+                                                     double radius_m,
+                                                     double radius_sigma_m) const {
+  const DetectorOptions& o = options_;
+  if (!(radius_m > 0) || target.last_ray >= scan.ranges_m.size()) return std::nullopt;
+  std::vector<Eigen::Vector2d> points;
+  points.reserve(target.last_ray - target.first_ray + 1);
+  for (std::size_t i = target.first_ray; i <= target.last_ray; ++i) {
+    if (ClassifyRay(scan, i) != RayStatus::kValid || scan.ranges_m[i] > o.max_range_m) continue;
+    const double a = RayAngle(scan, i);
+    points.emplace_back(scan.ranges_m[i] * std::cos(a), scan.ranges_m[i] * std::sin(a));
+  }
+  const std::size_t n = points.size();
+  if (n < std::max<std::size_t>(o.min_points, 3)) return std::nullopt;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& p : points) mean += p;
+  mean /= static_cast<double>(n);
+  if (mean.norm() < 1e-9) return std::nullopt;
+  // From behind the points along the line of sight (the sensor sees the near side); Gauss-Newton
+  // on the geometric residuals |p - c| - r, two parameters.
+  Eigen::Vector2d c = mean + radius_m * mean.normalized();
+  Eigen::Matrix2d jtj = Eigen::Matrix2d::Identity();
+  double rss_m2 = 0;
+  bool converged = false;
+  for (int iteration = 0; iteration < 30; ++iteration) {
+    jtj.setZero();
+    Eigen::Vector2d jte = Eigen::Vector2d::Zero();
+    rss_m2 = 0;
+    for (const Eigen::Vector2d& p : points) {
+      const Eigen::Vector2d d = p - c;
+      const double dist = d.norm();
+      if (dist < 1e-9) continue;
+      const Eigen::Vector2d j = -d / dist;  // d(|p - c| - r)/dc
+      const double e = dist - radius_m;
+      jtj += j * j.transpose();
+      jte += j * e;
+      rss_m2 += e * e;
+    }
+    if (std::abs(jtj.determinant()) < 1e-12) return std::nullopt;
+    const Eigen::Vector2d step = -jtj.ldlt().solve(jte);
+    c += step;
+    if (step.norm() < 1e-7) {
+      converged = true;
+      break;
+    }
+  }
+  // The centre must stay behind the points: a circle seen from inside is no cylinder.
+  if (!converged || c.norm() <= mean.norm()) return std::nullopt;
+  // A circle of that radius shows at most 2 r across the line of sight (plus the noise), and it
+  // must explain the ranges, the sensor's noise model, within the noise: chi^2_{n-2}.
+  const Eigen::Vector2d across(-c.y(), c.x());
+  double lo_m = std::numeric_limits<double>::infinity(), hi_m = -lo_m;
+  for (const Eigen::Vector2d& p : points) {
+    const double s = p.dot(across) / c.norm();
+    lo_m = std::min(lo_m, s);
+    hi_m = std::max(hi_m, s);
+  }
+  if (hi_m - lo_m > 2 * radius_m + o.range_sigma_m) return std::nullopt;
+  const double sigma2 = o.range_sigma_m * o.range_sigma_m;
+  const double dof = static_cast<double>(n) - 2.0;
+  const double range_rss_m2 = CircleRangeRss(points, c, radius_m);
+  if (std::max(rss_m2, range_rss_m2) / sigma2 > ChiSquareQuantile(dof, o.circle_fit_z)) {
+    return std::nullopt;
+  }
+  Target t = target;
+  t.shape = TargetShape::kCircle;
+  t.radius_known = true;
+  t.center_sensor_m = c;
+  t.radius_m = radius_m;
+  t.width_m = 2 * radius_m;
+  t.num_points = n;
+  t.fit_rms_m = std::sqrt(rss_m2 / static_cast<double>(n));
+  const Eigen::Vector2d los = c.normalized();
+  const Eigen::Matrix2d cov_sensor = std::max(rss_m2 / dof, sigma2) * jtj.inverse() +
+                                     radius_sigma_m * radius_sigma_m * (los * los.transpose());
+  t.center_covariance_m2 = mount_rotation_ * cov_sensor * mount_rotation_.transpose();
+  t.center_sigma_m = std::sqrt(LargestEigenvalue(t.center_covariance_m2));
+  t.radius_sigma_m = radius_sigma_m;
+  t.verdict = TargetVerdict::kGraspable;
+  t.verdict_value = t.verdict_limit = 0;
+  Judge(&t);
+  return t;
 }
 
 StatusOr<Detection> TargetDetector::Detect(const LaserScan& scan, DetectionMethod method) const {
@@ -344,6 +462,8 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
     t->verdict_limit = static_cast<double>(o.min_points);
     return;
   }
+  t->occluded_ends = static_cast<int>(OccludedEnd(scan, o, t->first_ray, -1)) +
+                     static_cast<int>(OccludedEnd(scan, o, t->last_ray, +1));
   const LineFit line = FitLine(seg);
   auto as_line = [&] {
     t->shape = TargetShape::kLine;
@@ -354,8 +474,11 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
     t->width_m = line.length_m;
     t->radius_m = 0.5 * line.length_m;
     t->fit_rms_m = line.rms_residual_m;
+    t->center_covariance_m2.setZero();
+    t->center_sigma_m = t->radius_sigma_m = 0;
     t->verdict = TargetVerdict::kFlatFace;
     t->verdict_value = line.length_m;
+    t->verdict_limit = 0;
   };
   // Long and straight: a wall or a box side; no circle fit needed.
   if (line.length_m > 2 * o.max_circle_radius_m && line.rms_residual_m < 3 * o.range_sigma_m) {
@@ -385,7 +508,17 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
   const double f = circle.ok && circle.rss_m2 > 0
                        ? (line.rss_m2 - circle.rss_m2) / (circle.rss_m2 / std::max(dof, 1.0))
                        : (circle.ok ? std::numeric_limits<double>::infinity() : 0.0);
-  if (!circle.ok || circle.radius_m > o.max_circle_radius_m || f < o.circle_f_threshold) {
+  if (!circle.ok || circle.radius_m > o.max_circle_radius_m) {
+    as_line();
+    return;
+  }
+  // Curvature not significant (the F test) is not yet evidence of a flat face: a thin cylinder's
+  // sagitta is about the range noise (10-16 mm at sigma = 10 mm). A flat face needs one of: a
+  // segment longer than a graspable cylinder shows, the line significantly better than the
+  // circle, or the circle not fitting the noise (CircleStillPlausible).
+  const bool ambiguous = f < o.circle_f_threshold;
+  if (ambiguous &&
+      !CircleStillPlausible(seg, std::span<const TangentRay>(tangents, num_tangents), circle)) {
     as_line();
     return;
   }
@@ -399,6 +532,38 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
   t->center_sigma_m = std::sqrt(LargestEigenvalue(t->center_covariance_m2));
   t->radius_sigma_m = std::sqrt(std::max(circle.covariance_m2(2, 2), 0.0));
   Judge(t);
+  // A segment kept only because it could be a cylinder stays one only when it is a target.
+  if (ambiguous && !t->graspable()) as_line();
+}
+
+bool TargetDetector::CircleStillPlausible(std::span<const Eigen::Vector2d> seg,
+                                          std::span<const TangentRay> tangents,
+                                          const CircleFit& circle) const {
+  const DetectorOptions& o = options_;
+  // Both models judged by their range residuals, the sensor's noise model: a line fitted across
+  // the points would turn along the rays when the noise is larger than the segment is wide.
+  const LineFit line = FitLineAlongRays(seg);
+  // Longer than the widest cylinder the jaws span shows (its chord is at most 2 r).
+  if (line.length_m + o.jaw_clearance_m > jaw_range_m_[1]) return false;
+  const double sigma2 = o.range_sigma_m * o.range_sigma_m;
+  // The circle at its best under the same noise model: the fitted one or, with both
+  // silhouettes, the one between them with the least range residuals.
+  const double rss_circle = std::min(CircleRangeRss(seg, circle.center_m, circle.radius_m),
+                                     SilhouetteCircleRangeRss(seg, tangents));
+  // The silhouettes pin the circle's radius, so a flat face shows as a circle with larger range
+  // residuals than the line; (rss_circle - rss_line) / sigma^2 is then significant at
+  // chi^2_1(0.99) = 6.63 (a one-parameter difference: the circle's curvature).
+  if ((rss_circle - line.rss_m2) / sigma2 > o.flat_face_chi2_1) return false;
+  // The circle must explain the ranges to within the noise: rss / sigma^2 <= chi^2_{n-3}.
+  const double dof = static_cast<double>(seg.size()) - 3.0;
+  return dof >= 1 && rss_circle / sigma2 <= ChiSquareQuantile(dof, o.circle_fit_z);
+}
+
+double ChiSquareQuantile(double dof, double z) {
+  // Wilson-Hilferty: (chi^2_k / k)^(1/3) is about normal, mean 1 - 2/(9k), variance 2/(9k).
+  const double v = 2.0 / (9.0 * dof);
+  const double c = 1.0 - v + z * std::sqrt(v);
+  return dof * c * c * c;
 }
 
 }  // namespace armplan::perception

@@ -65,6 +65,9 @@ struct GrabEvent {
   std::string message;    //!< Numbers behind the condition.
   bool has_target = false;
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Arm base frame [m].
+  //! 1-sigma of the target centre: its track's fused estimate (range bias included; the padding
+  //! uses it; 0 when no scan saw it) [m].
+  double target_sigma_m = 0;
   JointVector joints_rad{};                            //!< Read back at the event.
   double time_s = 0;                                   //!< Controller clock [s].
   bool final = false;                                  //!< The last event of a Grab or Home.
@@ -116,7 +119,15 @@ struct GrabOptions {
   ExecutorOptions executor;
   double approach_distance_m = 0.05;  //!< Pre-grasp this far short of the target [m].
   double jaw_clearance_m = 0.02;      //!< Jaw opening = target width + this [m].
-  double replan_threshold_m = 0.01;   //!< Target moved farther than this: re-plan [m].
+  //! Target moved farther than this, and significantly (replan_chi2): re-plan [m].
+  double replan_threshold_m = 0.01;
+  //! A move is significant when d^T (C_planned + C_now)^-1 d exceeds this, with the estimates'
+  //! covariances without the range bias (common to both, it cancels). 13.82: 99.9 % for 2 dof; a
+  //! false re-plan (the grip then misses and may tip the target) costs more than a real 10 mm
+  //! move left unfollowed (the jaws open 20 mm wider than the target).
+  double replan_chi2 = 13.82;
+  //! 1-sigma of the target's radius as known from the fused scans, for FitKnownRadius [m].
+  double known_radius_sigma_m = 0.002;
   int max_replans = 5;
   int max_grip_attempts = 2;
   //! A point target takes the detected cylinder within this distance [m]; else it is modelled
@@ -156,6 +167,9 @@ struct GrabOptions {
   //! A segment this close to where an arm link crosses the scan plane (beyond both radii) is
   //! the arm itself, not a target [m].
   double self_filter_margin_m = 0.02;
+  //! The target is chosen from this many consecutive scans (0.2 s at 40 Hz), the arm masked in
+  //! each: the tracker's fused estimate of a track seen in at least half of them.
+  int target_fuse_scans = 8;
   //! A tracked target not seen for this long is lost (the arm hides it as it closes in) [s].
   double target_unseen_timeout_s = 1.0;
   //! Waiting in PLACE, Place and Stop are checked this often (real time, whatever the clock) [s].
@@ -343,8 +357,21 @@ class GrabController {
   // Removes the segments that are the arm itself crossing the scan plane at joints q (the LIDAR
   // sees the upper arm at neutral as a 22 mm "cylinder"), re-choosing the nearest graspable.
   void DropArmSegments(const JointVector& q, perception::Detection* d) const;
+  // Looks options_.target_fuse_scans times into a fresh tracker; the last detection.
+  StatusOr<perception::Detection> LookFused(Run& run);
+  // The track seen in at least half the fused scans whose fused estimate, judged again, is
+  // graspable and nearest the yaw axis; or (near_m set) the one nearest near_m within the
+  // association distance, graspable or not. Null for none; *judged gets the fused target.
+  const perception::Track* ChooseFused(const Run& run, const Eigen::Vector2d* near_m,
+                                       perception::Target* judged) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
+  // One look into the run's tracker; then the target is where its track is now.
   Status UpdateTarget(Run& run, bool* lost);
+  // A segment within target_association_m of near_xy_m whose end the arm (or anything nearer)
+  // hides is a short arc a free fit gets wrong by centimetres under noise: fitted again with the
+  // known radius (FitKnownRadius), or left out of d when no such circle explains its ranges.
+  void RefitHiddenTarget(const perception::LaserScan& scan, const Eigen::Vector2d& near_xy_m,
+                         double radius_m, perception::Detection* d) const;
   // The live scan's cylinders; the target's radius grows by target_padding_m (its uncertainty
   // before the jaws are around it, TargetPadding).
   collision::Scene BuildScene(const Run& run, int* grasp_index, double target_padding_m = 0) const;

@@ -1,6 +1,6 @@
-// The grab's target: a fresh scan through perception (the arm's own segments dropped), the
-// request resolved to a cylinder, the track followed between stages, the planner's scene.
-#include <Eigen/Eigenvalues>
+// The grab's target: fresh scans through perception (the arm's own segments dropped in each), the
+// request resolved to a cylinder from the tracker's fused estimate over them, the track followed
+// between stages, the planner's scene.
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -33,13 +33,6 @@ Status NoGraspableTarget(const perception::Detection& detection) {
       StrFormat("no graspable cylinder in the scan (%zu segments)", detection.targets.size());
   if (best) why += "; nearest cylinder: " + perception::VerdictMessage(*best);
   return Status(StatusCode::kNotFound, why);
-}
-
-// sqrt of the largest eigenvalue of the track's position covariance [m].
-double TrackSigma(const perception::Track& t) {
-  const Eigen::Matrix2d p = t.covariance.topLeftCorner<2, 2>();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(p);
-  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
 }
 
 // The target (width_m wide at xy_m) and every other cylinder of the detection, for CheckJawFit.
@@ -86,12 +79,46 @@ void GrabController::DropArmSegments(const JointVector& q, perception::Detection
   d->chosen_index = chosen_index;
 }
 
+void GrabController::RefitHiddenTarget(const perception::LaserScan& scan,
+                                       const Eigen::Vector2d& near_xy_m, double radius_m,
+                                       perception::Detection* d) const {
+  const perception::Target* chosen = d->chosen();
+  const long chosen_ray = chosen ? static_cast<long>(chosen->first_ray) : -1;
+  std::vector<perception::Target> kept;
+  kept.reserve(d->targets.size());
+  for (perception::Target& t : d->targets) {
+    const bool hidden = t.occluded_ends > 0 && (t.shape == perception::TargetShape::kCircle ||
+                                                t.shape == perception::TargetShape::kLine);
+    if (hidden && (t.center_arm_m - near_xy_m).norm() <= options_.target_association_m) {
+      std::optional<perception::Target> refit =
+          detector_.FitKnownRadius(scan, t, radius_m, options_.known_radius_sigma_m);
+      // A hidden arc that no circle of the known radius explains says nothing about where the
+      // object is: left out (the track goes on as last seen), not fed in as a wrong centre.
+      if (!refit) continue;
+      t = *refit;
+    }
+    kept.push_back(t);
+  }
+  d->targets = std::move(kept);
+  d->chosen_index = -1;
+  for (std::size_t i = 0; i < d->targets.size(); ++i) {
+    if (static_cast<long>(d->targets[i].first_ray) == chosen_ray) {
+      d->chosen_index = static_cast<int>(i);
+    }
+  }
+}
+
 StatusOr<GrabController::Seen> GrabController::LookOnce(Run& run) {
   StatusOr<perception::LaserScan> scan = scans_->NextScan();
   if (!scan.ok()) return UnavailableError("LIDAR scan failed: " + scan.status().message());
   if (observer_.scan) observer_.scan(*scan);
   StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
   if (!d.ok()) return d.status();
+  // The arm half hides the target at the pre-grasp, and the placed object at the back-out pose.
+  if (run.has_target) RefitHiddenTarget(*scan, run.target_xy_m, run.target_radius_m, &*d);
+  if (run.released && run.place_m) {
+    RefitHiddenTarget(*scan, run.place_m->head<2>(), run.target_radius_m, &*d);
+  }
   DropArmSegments(run.joints_rad, &*d);
   if (observer_.detection) observer_.detection(*d);
   return Seen{std::move(*d), scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS()};
@@ -104,12 +131,34 @@ StatusOr<perception::Detection> GrabController::Look(Run& run) {
   return std::move(seen.detection);
 }
 
+StatusOr<perception::Detection> GrabController::LookFused(Run& run) {
+  perception::TrackerOptions tracking;
+  tracking.fuse_window_scans = std::max(options_.target_fuse_scans, 1);
+  run.tracker = perception::TargetTracker(tracking, detector_.lidar_xy_m());
+  StatusOr<perception::Detection> d = Status(StatusCode::kInternal, "no scan");
+  for (int k = 0; k < tracking.fuse_window_scans; ++k) {
+    d = Look(run);  // each: a fresh scan, the arm masked at the joints read back, the tracker
+    if (!d.ok()) return d.status();
+  }
+  return d;
+}
+
+const perception::Track* GrabController::ChooseFused(const Run& run, const Eigen::Vector2d* near_m,
+                                                     perception::Target* judged) const {
+  const std::size_t min_seen =
+      static_cast<std::size_t>(std::max(options_.target_fuse_scans, 1) + 1) / 2;
+  perception::FusedChoice c = perception::ChooseFusedTarget(run.tracker, detector_, min_seen,
+                                                            near_m, options_.target_association_m);
+  if (c.track != nullptr) *judged = c.target;
+  return c.track;
+}
+
 Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   const auto jaw_range = model_.JawOpeningRange();
   double width_m = 2 * options_.default_target_radius_m;
   std::optional<perception::Detection> detection;
   if (scans_ != nullptr) {
-    StatusOr<perception::Detection> d = Look(run);
+    StatusOr<perception::Detection> d = LookFused(run);
     if (!d.ok()) return d.status();
     detection = *d;
   }
@@ -118,25 +167,44 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       return FailedPreconditionError(
           "target 'nearest' needs a live scan: expected a LIDAR (--lidar-port), got none");
     }
-    const perception::Target* chosen = detection->chosen();
-    if (chosen == nullptr) return NoGraspableTarget(*detection);
-    run.target_xy_m = chosen->center_arm_m;
-    run.target_radius_m = chosen->radius_m;
-    run.target_sigma_m = chosen->center_sigma_m;
-    width_m = chosen->width_m;
+    perception::Target chosen;
+    const perception::Track* track = ChooseFused(run, nullptr, &chosen);
+    if (track == nullptr) {
+      Status why = NoGraspableTarget(*detection);
+      return Status(why.code(), why.message() + StrFormat(" (last of %d scans; none seen in half "
+                                                          "of them as a graspable cylinder)",
+                                                          options_.target_fuse_scans));
+    }
+    run.target_xy_m = chosen.center_arm_m;
+    run.target_radius_m = chosen.radius_m;
+    run.target_sigma_m = track->fused_sigma_m;
+    run.target_noise_covariance_m2 = track->fused_noise_covariance_m2;
+    run.track_id = track->id;
+    width_m = chosen.width_m;
   } else {
     if (!request.target_m.allFinite()) {
       return InvalidArgumentError("target: expected finite coordinates, got NaN or infinity");
     }
     run.target_xy_m = request.target_m.head<2>();
     run.target_radius_m = options_.default_target_radius_m;
-    if (detection) {
+    const Eigen::Vector2d asked_m = run.target_xy_m;
+    perception::Target fused;
+    if (const perception::Track* track = detection ? ChooseFused(run, &asked_m, &fused) : nullptr;
+        track != nullptr && fused.shape == perception::TargetShape::kCircle) {
+      run.target_xy_m = fused.center_arm_m;
+      run.target_radius_m = fused.radius_m;
+      run.target_sigma_m = track->fused_sigma_m;
+      run.target_noise_covariance_m2 = track->fused_noise_covariance_m2;
+      run.track_id = track->id;
+      width_m = fused.width_m;
+    } else if (detection) {
       for (const perception::Target& t : detection->targets) {
         if (t.shape == perception::TargetShape::kCircle &&
             (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
           run.target_xy_m = t.center_arm_m;
           run.target_radius_m = t.radius_m;
           run.target_sigma_m = t.center_sigma_m;
+          run.target_noise_covariance_m2 = t.center_covariance_m2;
           width_m = t.width_m;
           break;
         }
@@ -172,9 +240,11 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   }
   run.has_target = true;
   if (const perception::Track* t = run.tracker.Nearest(run.target_xy_m);
-      t && (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
+      run.track_id < 0 && t &&
+      (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
     run.track_id = t->id;
-    run.target_sigma_m = TrackSigma(*t);
+    run.target_sigma_m = t->fused_sigma_m;
+    run.target_noise_covariance_m2 = t->fused_noise_covariance_m2;
   }
   return OkStatus();
 }
@@ -218,7 +288,10 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   run.seen_velocity_m_per_s = t->velocity_m_per_s();
   run.track_id = t->id;
   run.target_xy_m = t->position_m();
-  run.target_sigma_m = TrackSigma(*t);
+  // Where it is now is the filter's (it follows a moving target); how sure, against the planned
+  // estimate, its covariance; the padding's sigma stays the fused estimate's.
+  run.target_noise_covariance_m2 = t->covariance.topLeftCorner<2, 2>();
+  run.target_sigma_m = t->fused_sigma_m;
   return OkStatus();
 }
 
