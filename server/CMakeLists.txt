@@ -18,6 +18,7 @@ add_library(armplan_service
   rpc/grip_rpcs.cc
   rpc/move_requests.cc
   rpc/move_rpcs.cc
+  rpc/calibrate_auto_rpc.cc
   rpc/sim_rpcs.cc
   rpc/record_rpcs.cc
   rpc/rpc_recording.cc

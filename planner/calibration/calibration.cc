@@ -45,6 +45,8 @@ const char* Hint(CalibrationParam p) {
     case CalibrationParam::kLidarYaw:
       return "add LIDAR samples with the target at several places across the scan (different "
              "base_yaw and reach)";
+    case CalibrationParam::kHeldTubeTilt:
+      return "tilt the gripper and vary the height of the gripper below the scan plane";
   }
   return "add samples spread over the workspace";
 }
@@ -88,7 +90,7 @@ Conditioning Condition(const Eigen::MatrixXd& j) {
 StatusOr<Fit> BuildFit(const ArmModel& nominal, std::span<const CalibrationSample> samples,
                        const CalibrationOptions& options) {
   Fit fit;
-  int lidar_samples = 0;
+  int lidar_samples = 0, tube_samples = 0;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const CalibrationSample& s = samples[i];
     if (!s.observed_m.allFinite() || !std::isfinite(s.jaw_opening_m) ||
@@ -98,22 +100,24 @@ StatusOr<Fit> BuildFit(const ArmModel& nominal, std::span<const CalibrationSampl
     }
     const bool lidar = s.frame == SampleFrame::kLidar;
     lidar_samples += lidar;
+    tube_samples += lidar && s.held_tube;
     fit.samples.push_back({s.joints_rad,
                            nominal.GripperReachFromJawOpening(s.jaw_opening_m) -
                                nominal.geometry.gripper.palm_reach_m,
-                           lidar, s.observed_m});
+                           lidar, s.observed_m, lidar && s.held_tube, nominal.lidar_mount.z_m});
     fit.rows += lidar ? 2 : 3;
   }
   for (int k = 0; k < kN; ++k) {
     const P p = static_cast<P>(k);
     const bool mount = p == P::kLidarX || p == P::kLidarY || p == P::kLidarYaw;
     const bool offset = p == P::kBaseYawZero || p == P::kShoulderZero || p == P::kElbowZero;
-    const bool fitted = mount                        ? options.fit_lidar_mount && lidar_samples > 0
+    const bool fitted = p == P::kHeldTubeTilt ? options.fit_held_tube_tilt && tube_samples > 0
+                        : mount                      ? options.fit_lidar_mount && lidar_samples > 0
                         : offset                     ? options.fit_joint_offsets
                         : p == P::kShoulderElevation ? options.fit_shoulder_elevation
                         : p == P::kPalmReach         ? options.fit_palm_reach
                                                      : options.fit_link_lengths;
-    if (fitted) fit.free.push_back(k);
+    if (fitted && !options.hold[static_cast<std::size_t>(k)]) fit.free.push_back(k);
   }
   fit.base = NominalParams(nominal);
   if (fit.free.empty()) {

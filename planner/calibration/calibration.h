@@ -33,6 +33,10 @@ struct CalibrationSample {
   double jaw_opening_m = 0.05;  //!< Jaw opening at the sample (sets |D|) [m].
   SampleFrame frame = SampleFrame::kArmBase;
   Eigen::Vector3d observed_m = Eigen::Vector3d::Zero();  //!< In `frame` [m].
+  //! kLidar only: the target is a tube held in the jaws, seen where it crosses the scan plane
+  //! (z = lidar_mount.z_m), not at the gripper centre: the tube turns with the gripper's pitch,
+  //! plus a fixed tilt in the jaws (CalibrationParam::kHeldTubeTilt).
+  bool held_tube = false;
 };
 
 //! The fitted parameters, in this order in CalibrationReport::parameters.
@@ -48,8 +52,11 @@ enum class CalibrationParam : int {
   kLidarX,              //!< lidar_mount.x_m [m]
   kLidarY,              //!< lidar_mount.y_m [m]
   kLidarYaw,            //!< lidar_mount.yaw_rad [rad]
+  //! How far a held tube's axis leans from the gripper's (pad-line) normal, in the arm plane,
+  //! outward positive [rad]; only with held_tube samples (not a config value).
+  kHeldTubeTilt,
 };
-inline constexpr int kNumCalibrationParams = 11;
+inline constexpr int kNumCalibrationParams = 12;
 //! Config-style name, e.g. "geometry.upper_arm_m" or "joints.shoulder.zero_offset_rad".
 const char* CalibrationParamName(CalibrationParam p);
 
@@ -62,6 +69,11 @@ struct CalibrationOptions {
   bool fit_shoulder_elevation = true;  //!< alpha.
   bool fit_joint_offsets = true;       //!< base_yaw, shoulder, elbow zero offsets.
   bool fit_lidar_mount = true;         //!< x, y, yaw; only when there are LIDAR samples.
+  bool fit_held_tube_tilt = true;      //!< Only when there are held_tube samples.
+  //! Single parameters held at the config's value on top of the groups above, indexed by
+  //! CalibrationParam (e.g. LIDAR-only samples: alpha, and base_yaw's zero, which the mount's yaw
+  //! cannot be told from; CalibrateAuto holds what its samples cannot identify).
+  std::array<bool, kNumCalibrationParams> hold{};
   //! Refuse when the column-normalised Jacobian's condition number exceeds this.
   double max_condition_number = 1e4;
   int max_evaluations = 2000;  //!< NLopt budget.
@@ -108,8 +120,10 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
                                       const CalibrationOptions& options = {});
 
 //! Where the model puts a sample's observation (arm base frame or LIDAR frame) [m]; the LIDAR
-//! prediction has z = 0. Uses the model's zero offsets as they are (no extra offset).
-Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSample& sample);
+//! prediction has z = 0. Uses the model's zero offsets as they are (no extra offset); a held
+//! tube leans held_tube_tilt_rad from the gripper's normal.
+Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSample& sample,
+                                   double held_tube_tilt_rad = 0);
 
 //! CSV samples (docs/CALIBRATION.md): a header row naming the columns, '#' comments. Joint
 //! columns in radians (`*_rad`) or in ticks of the joint's first servo (`*_ticks`, converted

@@ -5,6 +5,9 @@
 //   r = |A| cos(alpha) + |B| sin q1' + |C_new| cos s + D sin s
 //   z = |A| sin(alpha) + |B| cos q1' - |C_new| sin s + D cos s,   D = D0 + finger reach(jaw)
 //   base frame: (r cos q0', r sin q0', z);  LIDAR frame: R(-yaw_m) ((x, y) - (x_m, y_m)).
+// A held tube (LIDAR samples): its axis is the gripper's normal in the arm plane turned by the
+// tilt t, (-cos u, sin u) with u = s + t, so it crosses the scan plane z_l at
+//   r_tube = r - (z_l - z) cot u.
 #include "planner/calibration/internal/calibration_model.h"
 
 #include <cmath>
@@ -39,6 +42,8 @@ int Residual(const SampleModel& s, const Params& p, double* res, Row* jac) {
   const double z = a * sa + b * c1 - c * ss + d * cs;
   // d(r, z)/d(param) for the planar parameters.
   Row dr = Row::Zero(), dz = Row::Zero();
+  Row ds = Row::Zero();  // d(q1' + q2')
+  ds[Idx(P::kShoulderZero)] = 1, ds[Idx(P::kElbowZero)] = 1;
   dr[Idx(P::kShoulderOffset)] = ca, dz[Idx(P::kShoulderOffset)] = sa;
   dr[Idx(P::kShoulderElevation)] = -a * sa, dz[Idx(P::kShoulderElevation)] = a * ca;
   dr[Idx(P::kUpperArm)] = s1, dz[Idx(P::kUpperArm)] = c1;
@@ -47,10 +52,20 @@ int Residual(const SampleModel& s, const Params& p, double* res, Row* jac) {
   const double dr_ds = -c * ss + d * cs, dz_ds = -c * cs - d * ss;
   dr[Idx(P::kShoulderZero)] = b * c1 + dr_ds, dz[Idx(P::kShoulderZero)] = -b * s1 + dz_ds;
   dr[Idx(P::kElbowZero)] = dr_ds, dz[Idx(P::kElbowZero)] = dz_ds;
-  const double x = r * c0, y = r * s0;
-  Row dx = c0 * dr, dy = s0 * dr;
-  dx[Idx(P::kBaseYawZero)] = -r * s0;
-  dy[Idx(P::kBaseYawZero)] = r * c0;
+  double rr = r;  // radial distance of what is observed
+  Row drr = dr;
+  if (s.lidar && s.held_tube) {
+    const double u = sum + p[Idx(P::kHeldTubeTilt)], su = std::sin(u), cu = std::cos(u);
+    const double h = s.plane_z_m - z, cot = cu / su;
+    Row du = ds;
+    du[Idx(P::kHeldTubeTilt)] = 1;
+    rr = r - h * cot;
+    drr = dr + cot * dz + (h / (su * su)) * du;
+  }
+  const double x = rr * c0, y = rr * s0;
+  Row dx = c0 * drr, dy = s0 * drr;
+  dx[Idx(P::kBaseYawZero)] = -rr * s0;
+  dy[Idx(P::kBaseYawZero)] = rr * c0;
   if (!s.lidar) {
     res[0] = x - s.observed.x();
     res[1] = y - s.observed.y();
@@ -132,17 +147,23 @@ const char* CalibrationParamName(CalibrationParam p) {
       return "lidar_mount.y_m";
     case CalibrationParam::kLidarYaw:
       return "lidar_mount.yaw_rad";
+    case CalibrationParam::kHeldTubeTilt:
+      return "held_tube.tilt_rad";
   }
   return "unknown";
 }
 
-Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSample& sample) {
+Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSample& sample,
+                                   double held_tube_tilt_rad) {
   SampleModel s{
       sample.joints_rad,
       model.GripperReachFromJawOpening(sample.jaw_opening_m) - model.geometry.gripper.palm_reach_m,
-      sample.frame == SampleFrame::kLidar, Eigen::Vector3d::Zero()};
+      sample.frame == SampleFrame::kLidar, Eigen::Vector3d::Zero(), sample.held_tube,
+      model.lidar_mount.z_m};
   double res[3] = {0, 0, 0};
-  Residual(s, NominalParams(model), res, nullptr);
+  Params p = NominalParams(model);
+  p[Idx(CalibrationParam::kHeldTubeTilt)] = held_tube_tilt_rad;
+  Residual(s, p, res, nullptr);
   return {res[0], res[1], s.lidar ? 0.0 : res[2]};
 }
 

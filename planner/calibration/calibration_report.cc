@@ -114,6 +114,7 @@ std::string CalibrationReport::Summary() const {
     << StrFormat("condition number (normalised Jacobian): %.1f\n", condition_number);
   o << StrFormat("%-34s %12s %12s %12s\n", "parameter", "nominal", "estimate", "1-sigma");
   for (const CalibrationParameterEstimate& e : parameters) {
+    if (e.param == P::kHeldTubeTilt && !e.fitted) continue;  // no held-tube samples
     if (e.fitted) {
       o << StrFormat("%-34s %12.6f %12.6f %12.6f\n", CalibrationParamName(e.param), e.nominal,
                      e.estimate, e.sigma);

@@ -9,6 +9,7 @@ add_library(armplan_grab
   grip.cc
   grip_tuning.cc
   arm_moves.cc
+  calibrate_auto.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)
 target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})

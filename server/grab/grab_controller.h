@@ -30,6 +30,7 @@
 #include "planner/perception/target_detector.h"
 #include "planner/perception/target_tracker.h"
 #include "server/grab/arm_moves.h"
+#include "server/grab/calibrate_auto.h"
 #include "server/grab/clock.h"
 #include "server/grab/executor.h"
 #include "server/grab/gripper_command.h"
@@ -210,6 +211,14 @@ class GrabController {
   //! outside [0, 1023] or an opening outside the gripper's limits, UNAVAILABLE when the servos do
   //! not answer. Needs no Home. A device fault ends it kFaulted and leaves the controller in FAULT.
   StatusOr<GripResult> OperateGripper(const GripRequest& request, const GripSampleSink& sink);
+  //! Self-calibration (calibrate_auto.cc): closes the jaws on the tube they are around, carries
+  //! it through a pose set chosen by the calibration's condition number, scans and detects it at
+  //! each pose, fits, goes back to the start pose and opens the jaws (unless keep_holding).
+  //! Refused before anything moves: INVALID_ARGUMENT for a malformed request, FAILED_PRECONDITION
+  //! without a LIDAR, while another motion runs, when no candidate pose set is identifiable
+  //! (the reason), or when the jaws close on nothing. Needs no Home (the hand-off comes first).
+  StatusOr<CalibrateAutoResult> CalibrateAuto(const CalibrateAutoRequest& request,
+                                              const CalibrateSink& sink);
 
   //! The latest state; reads the servos itself when no motion is running. Callers at once share
   //! one read: a caller that arrives while another's read runs waits for that read and takes

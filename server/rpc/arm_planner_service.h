@@ -100,6 +100,9 @@ class ArmPlannerService final : public v1::ArmPlanner::CallbackService {
       grpc::CallbackServerContext* ctx, const v1::MoveToPointRequest* request) override;
   grpc::ServerWriteReactor<v1::MoveEvent>* ExecuteTrajectory(
       grpc::CallbackServerContext* ctx, const v1::ExecuteTrajectoryRequest* request) override;
+  // Self-calibration (calibrate_auto_rpc.cc).
+  grpc::ServerWriteReactor<v1::CalibrateAutoEvent>* CalibrateAuto(
+      grpc::CallbackServerContext* ctx, const v1::CalibrateAutoRequest* request) override;
   // Sim-only RPCs (sim_rpcs.cc).
   grpc::ServerUnaryReactor* GetSimTruth(grpc::CallbackServerContext* ctx,
                                         const v1::GetSimTruthRequest* request,

@@ -391,6 +391,21 @@ Status ArmPlannerService::Fit(const v1::CalibrateRequest& req, v1::CalibrateResp
   options.fit_shoulder_elevation = !req.hold_shoulder_elevation();
   options.fit_joint_offsets = !req.hold_joint_offsets();
   options.fit_lidar_mount = !req.hold_lidar_mount();
+  for (int i = 0; i < req.hold_parameters_size(); ++i) {
+    const std::string& name = req.hold_parameters(i);
+    int found = -1;
+    for (int k = 0; k < calibration::kNumCalibrationParams; ++k) {
+      if (name == calibration::CalibrationParamName(static_cast<calibration::CalibrationParam>(k))) {
+        found = k;
+      }
+    }
+    if (found < 0) {
+      return FieldError("hold_parameters[" + std::to_string(i) + "]",
+                        "a parameter name such as \"joints.base_yaw.zero_offset_rad\"",
+                        "\"" + name + "\"");
+    }
+    options.hold[static_cast<std::size_t>(found)] = true;
+  }
   if (req.has_max_condition_number()) {
     if (!(req.max_condition_number() > 1)) {
       return FieldError("max_condition_number", "a number > 1", Got(req.max_condition_number()));

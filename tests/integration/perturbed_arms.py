@@ -9,6 +9,8 @@ import random
 import yaml
 
 # The servo map of config/crustcrawler_ax18a.yaml: 300 deg over 1024 ticks.
+import pathlib
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 RAD_PER_TICK = math.radians(300.0) / 1023.0
 
 
@@ -104,3 +106,61 @@ def from_lidar(doc, xy):
     m = doc["lidar_mount"]
     c, s = math.cos(m["yaw_rad"]), math.sin(m["yaw_rad"])
     return (m["x_m"] + c * xy[0] - s * xy[1], m["y_m"] + s * xy[0] + c * xy[1])
+
+
+# The twin's scene tube (config/scenes/sim_default.yaml, docs/TWIN.md): 0.45 m tall, its grasp
+# 0.29 m up; the scan plane is the true arm's lidar_mount.z_m.
+TUBE_HEIGHT_M = 0.45
+# config/scenes/sim_calibration.yaml: a 0.6 m tube, grasped about 0.25 m above the ground.
+CALIBRATION_SCENE = "config/scenes/sim_calibration.yaml"
+CALIBRATION_TUBE_HEIGHT_M = 0.6
+
+
+def tube_extent(c, doc, height_m=CALIBRATION_TUBE_HEIGHT_M):
+    """How far the standing tube reaches below and above the true gripper centre, by the twin's
+    truth (what a user measures on the real arm with a rule): (below, above) [m]."""
+    truth = c.sim_truth(events_after=2**63)
+    q = list(truth.joints_rad)
+    jaw = 2 * (0.012 + 0.05 * math.sin(q[4]))
+    zg = gripper_centre(doc, q, jaw)[2]
+    bottom = tube(truth).position.z_m - height_m / 2
+    return zg - bottom, bottom + height_m - zg
+
+
+def tube(truth, name="cylinder0"):
+    return next(o for o in truth.objects if o.name == name)
+
+
+def axis_at_height(obj, z_m):
+    """Where the tube's axis crosses the height z_m (arm base frame), from its pose in the
+    twin's truth (centre of mass and quaternion; the body's z axis is the tube's)."""
+    w, x, y, z = obj.qw, obj.qx, obj.qy, obj.qz
+    ax = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    t = (z_m - obj.position.z_m) / ax[2]
+    return (obj.position.x_m + t * ax[0], obj.position.y_m + t * ax[1])
+
+
+def hand_off(c, place_attempts=1):
+    """Grab the scene's tube, take it back to where it stood and Stop there with the jaws around
+    it (the hand-off `calibrate auto` starts from). Returns the grab's final event."""
+    from armplan._generated import pb
+    d = c.detect()
+    target = d.targets[d.chosen_index]
+    place = (target.center_arm.x_m, target.center_arm.y_m, 0.0)
+    final = None
+    for e in c.grab(nearest=True, place_m=place, max_grip_attempts=place_attempts):
+        if e.condition == "at_place_position":
+            c.stop(mode="hold")
+        if e.final:
+            final = e
+    return final
+
+
+def grab_success(c, place_m, true_doc=None):
+    """One grab of the nearest tube to place_m, judged by the twin: succeeded, and the tube then
+    stands upright near the place (within 25 mm, in the true arm's base frame)."""
+    from armplan._generated import pb
+    events = list(c.grab(nearest=True, place_m=place_m))
+    ok = bool(events) and events[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED
+    t = tube(c.sim_truth())
+    return ok and not t.tipped, events[-1] if events else None

@@ -96,6 +96,8 @@ class CalibrationTest : public ::testing::Test {
         return m.lidar_mount.y_m;
       case P::kLidarYaw:
         return m.lidar_mount.yaw_rad;
+      case P::kHeldTubeTilt:
+        return 0;  // no held-tube samples here
     }
     return 0;
   }
@@ -131,10 +133,11 @@ TEST_F(CalibrationTest, RecoversAPerturbedModelWithinItsStatedUncertainty) {
   const std::vector<calibration::CalibrationSample> samples = Samples(40, 30, 0.5e-3, 2e-3);
   const StatusOr<calibration::CalibrationReport> rep = Calibrate(nominal_, samples);
   ASSERT_TRUE(rep.ok()) << rep.status().ToString();
-  EXPECT_EQ(rep->num_fitted, calibration::kNumCalibrationParams - 1);  // D0 is held by default
+  // D0 is held by default; the held tube's lean has no held-tube samples here.
+  EXPECT_EQ(rep->num_fitted, calibration::kNumCalibrationParams - 2);
   // Stated tolerance: lengths within 1 mm, angles within 5 mrad, and within 4 sigma.
   for (const calibration::CalibrationParameterEstimate& e : rep->parameters) {
-    if (e.param == P::kPalmReach) {
+    if (e.param == P::kPalmReach || e.param == P::kHeldTubeTilt) {
       EXPECT_FALSE(e.fitted);
       continue;
     }

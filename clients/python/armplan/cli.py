@@ -10,6 +10,8 @@
       ik X Y [Z] [--model four|three] [--jaw M | --width M] [--height MIN MAX] [--front-only]
          [--exact-height] [--tilt-tol RAD] [--objective ...] [--approximate M] [--analytic-only]
       calibrate SAMPLES.csv --out FILE.yaml [--hold-lengths] [--hold-offsets] [--hold-lidar]
+      calibrate auto [--poses N] [--held-out N] [--scans N] [--max-tilt R] [--keep-holding]
+                [--out FILE.yaml]   self-calibration from the LIDAR, the jaws around a tall tube
       detect --scan FILE.json [--method fit|seed] [--plot PNG]
       scan [--method fit|seed] [--plot PNG]   the server's live LIDAR (--lidar-port)
       plan (--joints J J J J | --position X Y Z | --grasp X Y) [--start J J J J]
@@ -338,9 +340,18 @@ def _check(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
 
 
 def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
-    cal.add_argument("samples", help="CSV of samples (docs/CALIBRATION.md)")
-    cal.add_argument("--out", required=True, metavar="FILE.yaml",
-                     help="where to write the calibrated config")
+    cal.add_argument("samples", help="CSV of samples (docs/CALIBRATION.md), or 'auto': "
+                     "self-calibration with the jaws around a tall tube")
+    cal.add_argument("--out", metavar="FILE.yaml",
+                     help="where to write the calibrated config (required with a CSV)")
+    cal.add_argument("--poses", type=int, default=0, help="auto: fitted poses (default 12)")
+    cal.add_argument("--held-out", type=int, default=None,
+                     help="auto: more poses measured but not fitted (default 4)")
+    cal.add_argument("--scans", type=int, default=0, help="auto: scans per pose (default 3)")
+    cal.add_argument("--max-tilt", type=_finite, default=None, metavar="RAD",
+                     help="auto: gripper tilt of the poses (default 0.35; 0: level only)")
+    cal.add_argument("--keep-holding", action="store_true",
+                     help="auto: keep the tube in the jaws at the end")
     cal.add_argument("--hold-lengths", action="store_true", help="keep |A|, |B|, |C_new|")
     cal.add_argument("--fit-palm-reach", action="store_true", help="also fit D0")
     cal.add_argument("--hold-alpha", action="store_true", help="keep the shoulder elevation")
@@ -348,8 +359,47 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
     cal.add_argument("--hold-lidar", action="store_true", help="keep the LIDAR mount")
 
 
+def _calibrate_auto(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    """Streams the calibration's progress; writes the config when there is a fit."""
+    final = None
+    for e in arm.calibrate_auto(poses=args.poses, held_out_poses=args.held_out,
+                                scans_per_pose=args.scans, max_tilt_rad=args.max_tilt,
+                                keep_holding=args.keep_holding):
+        if args.json:
+            print(json.dumps(printers.to_json(e)), flush=True)
+        elif e.phase == pb.CALIBRATE_AUTO_PHASE_SAMPLE or e.phase == pb.CALIBRATE_AUTO_PHASE_SKIPPED:
+            kind = "held-out" if e.held_out else "pose"
+            print(f"{kind} {e.pose_index + 1}/{e.num_poses}: "
+                  f"{pb.CalibrateAutoPhase.Name(e.phase)[len('CALIBRATE_AUTO_PHASE_'):]} "
+                  f"{e.message}", flush=True)
+        elif not e.final:
+            print(f"{pb.CalibrateAutoPhase.Name(e.phase)[len('CALIBRATE_AUTO_PHASE_'):]}: "
+                  f"{e.message}", flush=True)
+        if e.final:
+            final = e
+    if final is None:
+        print("armctl: calibrate auto: the stream ended without a final event", file=sys.stderr)
+        return 1
+    if not args.json:
+        print(final.message)
+    if not final.HasField("report"):
+        return 1
+    if not args.json:
+        print(final.report.summary)
+    if args.out:
+        with open(args.out, "w") as f:
+            f.write(final.report.calibrated_config_yaml)
+        if not args.json:
+            print(f"wrote {args.out}; restart armplan-server with --config {args.out}")
+    return 0
+
+
 @command("calibrate", "fit the arm model to measured samples", _calibrate_arguments)
 def _calibrate(arm: ArmPlannerClient, args: argparse.Namespace) -> int:
+    if args.samples == "auto":
+        return _calibrate_auto(arm, args)
+    if not args.out:
+        raise UsageError("calibrate SAMPLES.csv: expected --out FILE.yaml")
     try:
         with open(args.samples) as f:
             text = f.read()

@@ -479,6 +479,28 @@ class ArmPlannerClient(MotionMixin, SimMixin):
         return out
 
     @_wrap
+    def calibrate_auto(self, poses: int = 0, held_out_poses: int | None = None,
+                       scans_per_pose: int = 0, max_tilt_rad: float | None = None,
+                       keep_holding: bool = False, timeout_s: float = 1800.0,
+                       **tube: float) -> _Stream[pb.CalibrateAutoEvent]:
+        """Self-calibration (docs/CALIBRATION.md "calibrate auto"): the jaws around a tall tube,
+        the server grips it, moves it through its pose set and fits. Yields CalibrateAutoEvent
+        messages (GRIPPED, POSE_SET, SAMPLE or SKIPPED per pose, the last DONE with final = True
+        and the report); refusals raise ArmplanError before anything moves. tube: tube_below_m,
+        tube_above_m, tube_radius_m."""
+        req = pb.CalibrateAutoRequest(poses=int(poses), scans_per_pose=int(scans_per_pose),
+                                      keep_holding=bool(keep_holding))
+        if held_out_poses is not None:
+            req.held_out_poses = int(held_out_poses)
+        if max_tilt_rad is not None:
+            req.max_tilt_rad = float(max_tilt_rad)
+        for key, value in tube.items():
+            if key not in ("tube_below_m", "tube_above_m", "tube_radius_m"):
+                raise ValueError(f"{key}: expected tube_below_m, tube_above_m or tube_radius_m")
+            setattr(req, key, float(value))
+        return _Stream(self._rpc.CalibrateAuto(req, timeout=timeout_s))
+
+    @_wrap
     def calibrate(self, samples_csv: str, **options: Any) -> pb.CalibrateResponse:
         """Fits the arm model to CSV samples (docs/CALIBRATION.md); options are CalibrateRequest
         fields (hold_link_lengths, fit_palm_reach, hold_joint_offsets, ...)."""

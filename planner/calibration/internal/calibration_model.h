@@ -31,6 +31,8 @@ struct SampleModel {
   double finger_reach_m = 0;  // |D| - D0, fixed by the jaw opening
   bool lidar = false;
   Eigen::Vector3d observed = Eigen::Vector3d::Zero();
+  bool held_tube = false;  // lidar: a held tube crossing the scan plane at plane_z_m
+  double plane_z_m = 0;
 };
 
 //! Writes the sample's residuals (predicted - observed) into res and, if jac, their rows of the

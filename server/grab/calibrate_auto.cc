@@ -1,0 +1,509 @@
+// GrabController::CalibrateAuto (calibrate_auto.h): grip the tube, choose the poses by the
+// calibration's condition number, visit them (planned joint moves, the tube attached), scan and
+// detect the tube at each, fit, go back and let go.
+//
+// The sample model: the LIDAR sees the tube where it crosses the scan plane. In the twin the
+// tube turns with the gripper's pitch (the paddles hold it rigidly) but not along the gripper's
+// normal: it settles in the jaws leaning by a fixed angle (0.07 rad measured), so the samples
+// are held_tube ones (calibration.h): the crossing is the gripper centre plus the scan plane's
+// height above it times the cotangent of the tube's angle, and the fit finds the lean. Poses
+// keep the gripper away from the scan plane
+// (its palm would hide the tube) and every arm link that crosses the plane clear of the tube's
+// bearing, and the tube's bottom above the ground and the chassis.
+#include "server/grab/calibrate_auto.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "common/str_format.h"
+#include "server/grab/grab_controller.h"
+#include "server/grab/internal/grab_run.h"
+
+namespace armplan::grab {
+namespace {
+
+using calibration::CalibrationOptions;
+using calibration::CalibrationParam;
+using calibration::CalibrationSample;
+using calibration::SampleFrame;
+
+constexpr double kJointMarginRad = 0.05;    // candidate poses stay this far inside the limits
+constexpr double kPlaneClearanceM = 0.035;  // the palm (radius 0.02) stays off the scan plane
+constexpr double kTubeEndMarginM = 0.03;    // the scan plane this far inside the tube's ends
+constexpr double kGroundMarginM = 0.02;     // the tube's bottom above the ground and the chassis
+constexpr double kSearchRadiusM = 0.06;     // the tube's circle within this of the prediction
+constexpr double kSettleS = 0.6;            // the hanging tube stops swinging
+constexpr double kBearingMarginM = 0.05;    // around a link crossing the plane, and the tube
+
+int Idx(CalibrationParam p) { return static_cast<int>(p); }
+
+// The arm plane's points for (q1, s): shoulder, elbow, wrist, gripper centre as (r, z) [m].
+struct PlanePoints {
+  Eigen::Vector2d shoulder, elbow, wrist, gripper;
+};
+PlanePoints ArmPlane(const ArmModel& m, double q1, double q2, double reach_m) {
+  const auto& g = m.geometry;
+  const double s = q1 + q2;
+  PlanePoints p;
+  p.shoulder = Eigen::Vector2d(g.shoulder_offset_m * std::cos(g.shoulder_elevation_rad),
+                               g.shoulder_offset_m * std::sin(g.shoulder_elevation_rad));
+  p.elbow = p.shoulder + g.upper_arm_m * Eigen::Vector2d(std::sin(q1), std::cos(q1));
+  p.wrist = p.elbow + g.forearm_m * Eigen::Vector2d(std::cos(s), -std::sin(s));
+  p.gripper = p.wrist + reach_m * Eigen::Vector2d(std::sin(s), std::cos(s));
+  return p;
+}
+
+Eigen::Vector2d ToLidar(const ArmModel& m, const Eigen::Vector2d& xy) {
+  const double c = std::cos(m.lidar_mount.yaw_rad), s = std::sin(m.lidar_mount.yaw_rad);
+  const Eigen::Vector2d v = xy - Eigen::Vector2d(m.lidar_mount.x_m, m.lidar_mount.y_m);
+  return {c * v.x() + s * v.y(), -s * v.x() + c * v.y()};
+}
+
+double WrapPi(double a) { return std::remainder(a, 2 * std::numbers::pi); }
+
+// Why a candidate pose is no good for a sample, or "" when it is.
+std::string PoseProblem(const ArmModel& m, const CalibrateAutoRequest& req, const ArmJoints& q,
+                        double reach_m) {
+  for (std::size_t i = 0; i < 3; ++i) {
+    const JointSpec& j = m.joints[i];
+    if (q[i] < j.min_rad + kJointMarginRad || q[i] > j.max_rad - kJointMarginRad) return "limits";
+  }
+  const PlanePoints p = ArmPlane(m, q[1], q[2], reach_m);
+  const double z_scan = m.lidar_mount.z_m, zg = p.gripper.y();
+  if (std::abs(zg - z_scan) < kPlaneClearanceM) return "palm in the scan plane";
+  if (zg - req.tube_below_m + kTubeEndMarginM > z_scan ||
+      zg + req.tube_above_m - kTubeEndMarginM < z_scan) {
+    return "tube does not cross the scan plane";
+  }
+  const Eigen::Vector2d dir(std::cos(q[0]), std::sin(q[0]));
+  const Eigen::Vector2d tube_xy = p.gripper.x() * dir;
+  const double bottom = zg - req.tube_below_m;
+  if (m.collision.configured) {
+    if (bottom < m.collision.ground_z_m + kGroundMarginM) return "tube on the ground";
+    const AlignedBoxSpec& c = m.collision.chassis;
+    const double pad = req.tube_radius_m + kGroundMarginM;
+    if (bottom < c.z_max_m + kGroundMarginM && tube_xy.x() > c.x_min_m - pad &&
+        tube_xy.x() < c.x_max_m + pad && tube_xy.y() > c.y_min_m - pad &&
+        tube_xy.y() < c.y_max_m + pad) {
+      return "tube over the chassis";
+    }
+  }
+  // The tube's bearing from the LIDAR against every link that crosses the scan plane.
+  const Eigen::Vector2d tube_l = ToLidar(m, tube_xy);
+  if (tube_l.norm() < 0.1) return "tube too near the LIDAR";
+  const double tube_half = std::atan((req.tube_radius_m + kBearingMarginM) / tube_l.norm());
+  const double tube_bearing = std::atan2(tube_l.y(), tube_l.x());
+  const Eigen::Vector2d chain[] = {p.shoulder, p.elbow, p.wrist, p.gripper};
+  const double link_radius_m = 0.035;  // the servo bodies at the joints
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector2d a = chain[k], b = chain[k + 1];
+    if ((a.y() - z_scan) * (b.y() - z_scan) > 0) continue;  // this link stays on one side
+    const double t = std::abs(b.y() - a.y()) < 1e-9 ? 0.5 : (z_scan - a.y()) / (b.y() - a.y());
+    const double r = a.x() + t * (b.x() - a.x());
+    const Eigen::Vector2d link_l = ToLidar(m, r * dir);
+    const double link_half = std::atan((link_radius_m + kBearingMarginM) / link_l.norm());
+    const double sep = std::abs(WrapPi(std::atan2(link_l.y(), link_l.x()) - tube_bearing));
+    if (sep < tube_half + link_half) return "a link hides the tube";
+  }
+  return "";
+}
+
+CalibrationSample Predicted(const ArmModel& m, const ArmJoints& q, double jaw_m) {
+  CalibrationSample s;
+  s.joints_rad = q;
+  s.jaw_opening_m = jaw_m;
+  s.frame = SampleFrame::kLidar;
+  s.held_tube = true;
+  s.observed_m = calibration::PredictObservation(m, s);
+  return s;
+}
+
+// The condition number of a pose set by the calibration itself (its observations as the config
+// predicts them), or infinity with the reason when it refuses the set.
+double Condition(const ArmModel& m, const std::vector<CalibrationSample>& set,
+                 const CalibrationOptions& options, std::string* why = nullptr) {
+  StatusOr<calibration::CalibrationReport> r = calibration::Calibrate(m, set, options);
+  if (!r.ok()) {
+    if (why) *why = r.status().message();
+    return std::numeric_limits<double>::infinity();
+  }
+  return r->condition_number;
+}
+
+// A joint's angle as a config with other zero offsets maps the same ticks.
+double Remapped(const ArmModel& from, const ArmModel& to, std::size_t joint, double q) {
+  const ServoSpec& a = from.joints[joint].servos.front();
+  const ServoSpec& b = to.joints[joint].servos.front();
+  return q - a.direction * (b.zero_offset_ticks - a.zero_offset_ticks) * from.servo.rad_per_tick();
+}
+
+double Rms(double sum_sq, int n) { return n > 0 ? std::sqrt(sum_sq / n) : 0.0; }
+
+}  // namespace
+
+const char* CalibratePhaseName(CalibratePhase phase) {
+  switch (phase) {
+    case CalibratePhase::kGripped:
+      return "GRIPPED";
+    case CalibratePhase::kPoseSet:
+      return "POSE_SET";
+    case CalibratePhase::kSample:
+      return "SAMPLE";
+    case CalibratePhase::kSkipped:
+      return "SKIPPED";
+    case CalibratePhase::kDone:
+      return "DONE";
+  }
+  return "UNKNOWN";
+}
+
+CalibrationOptions LidarOnlyOptions(bool level_only) {
+  // A held tube's lean and level poses only: the lean is a constant radial shift there, like
+  // alpha; it is held too.
+  CalibrationOptions o;
+  o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kShoulderOffset))] = true;
+  o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kBaseYawZero))] = true;
+  // |C_new| runs along the forearm, which is along the held tube: moving the wrist along the
+  // tube does not move where the tube crosses the scan plane.
+  o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kForearm))] = true;
+  if (level_only) {
+    o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kElbowZero))] = true;
+    o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kHeldTubeTilt))] = true;
+  }
+  return o;
+}
+
+StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoRequest& req,
+                                                           const CalibrateSink& sink) {
+  if (req.num_poses < 6 || req.num_poses > 60) {
+    return InvalidArgumentError(StrFormat("poses: expected 6..60, got %d", req.num_poses));
+  }
+  if (req.held_out_poses < 0 || req.held_out_poses > 30) {
+    return InvalidArgumentError(
+        StrFormat("held_out_poses: expected 0..30, got %d", req.held_out_poses));
+  }
+  if (req.scans_per_pose < 1 || req.scans_per_pose > 20) {
+    return InvalidArgumentError(
+        StrFormat("scans_per_pose: expected 1..20, got %d", req.scans_per_pose));
+  }
+  if (!(req.max_tilt_rad >= 0 && req.max_tilt_rad <= 0.8)) {
+    return InvalidArgumentError(
+        StrFormat("max_tilt_rad: expected [0, 0.8] rad, got %g", req.max_tilt_rad));
+  }
+  if (!(req.tube_below_m >= 0 && req.tube_above_m >= 0 && req.tube_below_m + req.tube_above_m > 0.1 &&
+        req.tube_radius_m > 0 && req.tube_radius_m < 0.1)) {
+    return InvalidArgumentError(StrFormat(
+        "tube: expected below + above > 0.1 m and a radius in (0, 0.1) m, got %g, %g, %g",
+        req.tube_below_m, req.tube_above_m, req.tube_radius_m));
+  }
+  if (scans_ == nullptr) {
+    return FailedPreconditionError("calibrate auto: expected a LIDAR (--lidar-port), got none");
+  }
+  const double t0_s = clock_.NowS();
+  CalibrateAutoEvent ev;
+  auto emit = [&](CalibrateAutoEvent e) {
+    e.duration_s = clock_.NowS() - t0_s;
+    if (sink) sink(e);
+  };
+
+  // The poses first (nothing moves before they pass), for the jaws closed on the tube.
+  const ArmSnapshot snap = Snapshot();
+  if (!snap.has_feedback) {
+    return UnavailableError("servos: expected a read-back of the joints, got " +
+                            snap.feedback_error);
+  }
+  const JointVector start = snap.feedback.joints_rad;
+  std::string why;
+  const JointSpec& gripper = model_.joints[kGripperJoint];
+  const double reach_m = model_.GripperReachFromJawOpening(2 * req.tube_radius_m);
+  const double jaw_est_m = 2 * req.tube_radius_m;
+
+  // Candidates: base yaw across the front, the shoulder over its range, the gripper level and
+  // tilted; those where the tube is seen and stays clear of the ground.
+  const bool level_only = req.max_tilt_rad == 0;
+  const CalibrationOptions options = LidarOnlyOptions(level_only);
+  std::vector<ArmJoints> candidates;
+  std::vector<Eigen::Vector3d> features;  // for spreading the poses: (q0 / 2, q1, s)
+  std::vector<double> tilts{0.0};
+  if (!level_only) {
+    for (int k = 1; k <= 3; ++k) {
+      tilts.push_back(k * req.max_tilt_rad / 3);
+      tilts.push_back(-k * req.max_tilt_rad / 3);
+    }
+  }
+  int rejected = 0;
+  for (int i = 0; i <= 10; ++i) {
+    const double q0 = -1.0 + 0.2 * i;
+    for (int k = 0; k <= 48; ++k) {
+      const double q1 = -0.8 + 0.05 * k;
+      for (double tilt : tilts) {
+        const double s = 0.5 * std::numbers::pi + tilt;
+        const ArmJoints q{q0, q1, s - q1, start[3]};
+        if (!PoseProblem(model_, req, q, reach_m).empty()) {
+          ++rejected;
+          continue;
+        }
+        candidates.push_back(q);
+        features.emplace_back(0.5 * q0, q1, s);
+      }
+    }
+  }
+  const int wanted = req.num_poses + req.held_out_poses;
+  if (static_cast<int>(candidates.size()) < wanted) {
+    return FailedPreconditionError(StrFormat(
+        "calibrate auto: %zu candidate poses see the tube clear of the arm and the ground "
+        "(%d rejected), expected at least %d: check tube_below_m/tube_above_m against the scan "
+        "plane (%.3f m)",
+        candidates.size(), rejected, wanted, model_.lidar_mount.z_m));
+  }
+  // Farthest-point spread, then swaps that lower the condition number.
+  std::vector<int> chosen;
+  std::vector<double> dist(candidates.size(), std::numeric_limits<double>::infinity());
+  auto take = [&](int idx) {
+    chosen.push_back(idx);
+    for (std::size_t c = 0; c < candidates.size(); ++c) {
+      dist[c] = std::min(dist[c], (features[c] - features[static_cast<std::size_t>(idx)]).norm());
+    }
+  };
+  take(0);
+  while (static_cast<int>(chosen.size()) < req.num_poses) {
+    take(static_cast<int>(std::max_element(dist.begin(), dist.end()) - dist.begin()));
+  }
+  auto predicted_set = [&](const std::vector<int>& idx) {
+    std::vector<CalibrationSample> set;
+    set.reserve(idx.size());
+    for (int i : idx) {
+      set.push_back(Predicted(model_, candidates[static_cast<std::size_t>(i)], jaw_est_m));
+    }
+    return set;
+  };
+  double best = Condition(model_, predicted_set(chosen), options, &why);
+  const std::size_t stride = std::max<std::size_t>(1, candidates.size() / 40);
+  for (std::size_t slot = 0; slot < chosen.size(); ++slot) {
+    for (std::size_t c = slot % stride; c < candidates.size(); c += stride) {
+      if (std::find(chosen.begin(), chosen.end(), static_cast<int>(c)) != chosen.end()) continue;
+      std::vector<int> trial = chosen;
+      trial[slot] = static_cast<int>(c);
+      const double k = Condition(model_, predicted_set(trial), options);
+      if (k < best) {
+        best = k;
+        chosen = trial;
+      }
+    }
+  }
+  if (!std::isfinite(best) || best > options.max_condition_number) {
+    return FailedPreconditionError("calibrate auto: no identifiable pose set: " + why);
+  }
+  // Held out: spread among the rest.
+  std::fill(dist.begin(), dist.end(), std::numeric_limits<double>::infinity());
+  for (int i : chosen) {
+    for (std::size_t c = 0; c < candidates.size(); ++c) {
+      dist[c] = std::min(dist[c], (features[c] - features[static_cast<std::size_t>(i)]).norm());
+    }
+  }
+  const std::size_t num_fit = chosen.size();
+  while (static_cast<int>(chosen.size()) < wanted) {
+    take(static_cast<int>(std::max_element(dist.begin(), dist.end()) - dist.begin()));
+  }
+  ev = {};
+  ev.phase = CalibratePhase::kPoseSet;
+  ev.num_poses = wanted;
+  ev.condition_number = best;
+  ev.message = StrFormat(
+      "%zu fitted + %d held-out poses of %zu candidates; condition number %.1f (%s)", num_fit,
+      req.held_out_poses, candidates.size(), best,
+      level_only ? "level gripper: |C_new| and the elbow zero held"
+                 : "level and tilted gripper");
+  emit(ev);
+
+  // The grip on the tube, then the poses.
+  GripRequest close;
+  close.action = GripAction::kClose;
+  close.load_threshold = req.load_threshold;
+  ASSIGN_OR_RETURN(const GripResult grip, OperateGripper(close, {}));
+  if (grip.outcome != GripOutcome::kHolding) {
+    if (grip.outcome == GripOutcome::kClosedOnAir || grip.outcome == GripOutcome::kContact) {
+      GripRequest reopen;  // as they were
+      reopen.action = GripAction::kOpen;
+      reopen.open_gripper_rad = std::clamp(start[kGripperJoint], gripper.min_rad, gripper.max_rad);
+      (void)OperateGripper(reopen, {});
+    }
+    return FailedPreconditionError("calibrate auto: expected a tube between the jaws: " +
+                                   grip.message);
+  }
+  const double hold_rad = grip.hold_rad;
+  const double jaw_m = model_.JawOpeningFromGripperAngle(
+      std::clamp(grip.gripper_rad, gripper.min_rad, gripper.max_rad));
+  ev = {};
+  ev.phase = CalibratePhase::kGripped;
+  ev.num_poses = wanted;
+  ev.message = grip.message;
+  emit(ev);
+  if (!TryBegin(&why, /*need_homed=*/false, "a calibration")) return FailedPreconditionError(why);
+  MotionGuard guard{this};
+
+  collision::Scene scene = req.scene;
+  scene.attached =
+      collision::AttachedCylinder{req.tube_radius_m, options_.held_object_height_m,
+                                  options_.held_object_padding_m};
+  CalibrateAutoResult result;
+  std::vector<CalibrationSample> fit_samples, held_samples;
+  JointVector now = start;
+  now[kGripperJoint] = grip.gripper_rad;
+  auto move_to = [&](const ArmJoints& goal, double gripper_goal_rad,
+                     std::string* failed) -> StatusOr<bool> {
+    motion::PlanRequest plan_req = PlanFrom(now, jaw_m);
+    plan_req.goal = motion::PlanGoal::Joints(goal);
+    plan_req.scene = scene;
+    const motion::PlanResult plan = planner_->Plan(plan_req);
+    if (plan.code != motion::PlanCode::kSuccess) {
+      *failed = std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message;
+      return false;
+    }
+    if (observer_.trajectory) observer_.trajectory(plan.trajectory, gripper_goal_rad);
+    const ExecutionResult exec = executor_.Execute(
+        plan.trajectory, gripper_goal_rad, [this](const dynamixel::ArmFeedback& f) { Observe(f); });
+    if (exec.has_feedback) now = exec.last_feedback.joints_rad;
+    if (exec.code == ExecutionCode::kFinished) return true;
+    const MoveResult r = FinishMove(exec);
+    if (r.outcome == MoveOutcome::kStopped) {
+      result.stopped = true;
+      result.message = "stopped: " + r.message;
+      return false;
+    }
+    return InternalError("calibrate auto: " + r.message);
+  };
+
+  for (std::size_t n = 0; n < chosen.size() && !result.stopped; ++n) {
+    const ArmJoints goal = candidates[static_cast<std::size_t>(chosen[n])];
+    ev = {};
+    ev.pose_index = static_cast<int>(n);
+    ev.num_poses = wanted;
+    ev.held_out = n >= num_fit;
+    std::string failed;
+    ASSIGN_OR_RETURN(const bool there, move_to(goal, hold_rad, &failed));
+    if (result.stopped) break;
+    if (!there) {
+      ev.phase = CalibratePhase::kSkipped;
+      ev.message = "no plan to the pose: " + failed;
+      emit(ev);
+      continue;
+    }
+    clock_.SleepUntil(clock_.NowS() + kSettleS);
+    ASSIGN_OR_RETURN(const dynamixel::ArmFeedback fb, ReadNow());
+    Observe(fb);
+    now = fb.joints_rad;
+    CalibrationSample s = Predicted(model_, ArmPart(fb.joints_rad), jaw_m);
+    const Eigen::Vector2d predicted = s.observed_m.head<2>();
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int seen = 0;
+    for (int k = 0; k < req.scans_per_pose; ++k) {
+      StatusOr<perception::LaserScan> scan = scans_->NextScan();
+      if (!scan.ok()) return UnavailableError("LIDAR: " + scan.status().message());
+      if (observer_.scan) observer_.scan(*scan);
+      StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
+      if (!d.ok()) continue;
+      const perception::Target* nearest = nullptr;
+      for (const perception::Target& t : d->targets) {
+        if (t.shape != perception::TargetShape::kCircle) continue;
+        if (t.radius_m < 0.5 * req.tube_radius_m || t.radius_m > 2 * req.tube_radius_m) continue;
+        if ((t.center_sensor_m - predicted).norm() > kSearchRadiusM) continue;
+        if (!nearest || (t.center_sensor_m - predicted).norm() <
+                            (nearest->center_sensor_m - predicted).norm()) {
+          nearest = &t;
+        }
+      }
+      if (nearest) {
+        sum += nearest->center_sensor_m;
+        ++seen;
+      }
+    }
+    ev.joints_rad = fb.joints_rad;
+    ev.predicted_lidar_m = predicted;
+    ev.scans_used = seen;
+    if (seen == 0) {
+      ev.phase = CalibratePhase::kSkipped;
+      ev.message = StrFormat("no circle of radius %.0f mm within %.0f mm of (%.3f, %.3f) m in %d "
+                             "scans",
+                             1e3 * req.tube_radius_m, 1e3 * kSearchRadiusM, predicted.x(),
+                             predicted.y(), req.scans_per_pose);
+      emit(ev);
+      continue;
+    }
+    s.observed_m = Eigen::Vector3d(sum.x() / seen, sum.y() / seen, 0.0);
+    ev.phase = CalibratePhase::kSample;
+    ev.observed_lidar_m = s.observed_m.head<2>();
+    ev.message = StrFormat("tube at (%.4f, %.4f) m, %.1f mm from the prediction",
+                           s.observed_m.x(), s.observed_m.y(),
+                           1e3 * (ev.observed_lidar_m - predicted).norm());
+    emit(ev);
+    (n < num_fit ? fit_samples : held_samples).push_back(s);
+  }
+
+  // Fit (unless stopped), then back to the start and let go.
+  Status fit_status = OkStatus();
+  if (!result.stopped) {
+    StatusOr<calibration::CalibrationReport> report =
+        calibration::Calibrate(model_, fit_samples, options);
+    if (report.ok()) {
+      result.report = std::move(*report);
+    } else {
+      fit_status = report.status();
+    }
+  }
+  ev = {};
+  ev.phase = CalibratePhase::kDone;
+  ev.final = true;
+  ev.num_poses = wanted;
+  if (result.report) {
+    double before = 0, after = 0;
+    for (const CalibrationSample& s : held_samples) {
+      before += (calibration::PredictObservation(model_, s) - s.observed_m).squaredNorm();
+      CalibrationSample c = s;
+      for (std::size_t j = 0; j < 3; ++j) {
+        c.joints_rad[j] = Remapped(model_, result.report->model, j, s.joints_rad[j]);
+      }
+      const double tilt =
+          result.report->parameters[static_cast<std::size_t>(Idx(CalibrationParam::kHeldTubeTilt))]
+              .estimate;
+      after += (calibration::PredictObservation(result.report->model, c, tilt) - c.observed_m)
+                   .squaredNorm();
+    }
+    const int rows = 2 * static_cast<int>(held_samples.size());
+    ev.held_out_rms_before_m = Rms(before, rows);
+    ev.held_out_rms_after_m = Rms(after, rows);
+    ev.held_out_samples = static_cast<int>(held_samples.size());
+    ev.report = &*result.report;
+  }
+  if (!result.stopped) {
+    std::string failed;
+    StatusOr<bool> back = move_to(ArmPart(start), hold_rad, &failed);
+    if (!back.ok()) return back.status();
+    if (!*back && !result.stopped) {
+      log_("calibrate auto: no plan back to the start pose: " + failed);
+    } else if (*back && !req.keep_holding) {
+      const double open_rad = std::max(start[kGripperJoint], grip.gripper_rad + 0.2);
+      (void)executor_.MoveGripper(ArmPart(start), std::min(open_rad, gripper.max_rad),
+                                  motion::MovingSpeedUnits(gripper.max_velocity_rad_per_s),
+                                  /*stop_on_load=*/false);
+    }
+  }
+  ev.message = result.stopped ? result.message
+               : result.report
+                   ? StrFormat("fitted %zu samples; held-out residual RMS %.2f mm before, %.2f "
+                               "mm after (%zu samples)",
+                               fit_samples.size(), 1e3 * ev.held_out_rms_before_m,
+                               1e3 * ev.held_out_rms_after_m, held_samples.size())
+                   : "no fit: " + fit_status.message();
+  result.num_fitted_samples = static_cast<int>(fit_samples.size());
+  result.samples = fit_samples;
+  result.samples.insert(result.samples.end(), held_samples.begin(), held_samples.end());
+  if (!result.stopped && !result.report) result.message = ev.message;
+  emit(ev);
+  log_("calibrate auto: " + ev.message);
+  return result;
+}
+
+}  // namespace armplan::grab
