@@ -34,6 +34,7 @@
 #include "server/grab/clock.h"
 #include "server/grab/executor.h"
 #include "server/grab/gripper_command.h"
+#include "server/grab/placement_check.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
 
@@ -44,20 +45,25 @@ enum class GrabState { kNeutral = 0, kApproach, kGrip, kLift, kPlace, kRelease, 
 const char* GrabStateName(GrabState state);
 
 enum class GrabOutcome {
-  kSucceeded = 0,  //!< Placed, released and back at neutral.
+  kSucceeded = 0,  //!< Placed, released, seen upright at the place point, back at neutral.
   kMissed,         //!< Every grip closed on nothing; the arm went back to neutral.
   kAborted,        //!< No plan, or the target was lost or left the reach; back to neutral.
   kStopped,        //!< Stop: the arm holds (or is limp) where it was.
   kFaulted,        //!< A device fault: FAULT state, holding where the arm is.
+  //! Released, but the looks after the release saw it upright farther from the place point than
+  //! the placement tolerance; back at neutral.
+  kPlacedOffTarget,
+  //! Released, but nothing upright at the place point (fell, tipped, gone); back at neutral.
+  kDropped,
 };
 const char* GrabOutcomeName(GrabOutcome outcome);
 
 //! One transition (or a note within a state, e.g. "target_moved").
 struct GrabEvent {
-  GrabState state = GrabState::kNeutral;     //!< The state entered (or stayed in).
+  GrabState state = GrabState::kNeutral;  //!< The state entered (or stayed in).
   GrabState previous = GrabState::kNeutral;
-  std::string condition;                     //!< Named condition, e.g. "load_threshold_reached".
-  std::string message;                       //!< Numbers behind the condition.
+  std::string condition;  //!< Named condition, e.g. "load_threshold_reached".
+  std::string message;    //!< Numbers behind the condition.
   bool has_target = false;
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  //!< Arm base frame [m].
   JointVector joints_rad{};                            //!< Read back at the event.
@@ -121,6 +127,11 @@ struct GrabOptions {
   //! (3 x target_association_m) [m].
   double target_reacquire_m = 0.15;
   double default_target_radius_m = 0.015;
+  //! Until the jaws are around it the target is an obstacle of its measured radius plus this
+  //! many sigmas of its centre's uncertainty (the fused track's) ...
+  double target_padding_sigmas = 2.0;
+  //! ... but padded by no more than this (a fresh track's sigma is its first fit's) [m].
+  double max_target_padding_m = 0.01;
   double target_top_z_m = 0.30;  //!< Detected cylinders are obstacles up to this height [m].
   //! The held cylinder in the planner's model: this tall, padded by held_object_padding_m [m].
   double held_object_height_m = 0.08;
@@ -128,6 +139,15 @@ struct GrabOptions {
   //! The back-out's copy of the placed cylinder is thinner by half the jaw clearance, but never
   //! thinner than this [m].
   double placed_min_radius_m = 0.002;
+  //! After the release the placed cylinder is an obstacle of its measured radius plus this for
+  //! the way back to neutral (the radial back-out slides the open jaws off it first) [m].
+  double placed_obstacle_margin_m = 0.02;
+  //! ... and that tall (arm base frame): the scan sees one plane, the object may stand higher
+  //! than target_top_z_m (the twin's 0.45 m tubes reach 0.32 m; with 0.30 the forearm on its
+  //! way to neutral hit the top of the placed tube) [m].
+  double placed_top_z_m = 0.5;
+  //! The looks after the release that decide SUCCEEDED (placement_check.h).
+  PlacementCheckOptions placement;
   //! Obstacles start here when the arm model has no collision section (no ground) [m].
   double unconfigured_ground_z_m = -0.2;
   double plan_time_budget_s = 1.0;
@@ -147,7 +167,7 @@ struct GrabOptions {
 //! What WatchState shows.
 struct ArmSnapshot {
   GrabState state = GrabState::kNeutral;
-  bool busy = false;   //!< A Grab or Home is running.
+  bool busy = false;  //!< A Grab or Home is running.
   //! Home succeeded and nothing lost the arm since: a finished grab or move keeps it, Stop
   //! and FAULT clear it. Grab and the moves need it.
   bool homed = false;
@@ -156,7 +176,7 @@ struct ArmSnapshot {
   bool has_feedback = false;
   dynamixel::ArmFeedback feedback;
   double feedback_time_s = 0;
-  std::string fault_reason;  //!< In FAULT: why.
+  std::string fault_reason;    //!< In FAULT: why.
   std::string feedback_error;  //!< The last read's failure, when it failed.
 };
 
@@ -239,6 +259,17 @@ class GrabController {
                  GrabOptions options, std::unique_ptr<motion::MotionPlanner> planner);
   struct Run;         // one grab's working state (internal/grab_run.h)
   struct Transition;  // a state's result: the next state and its condition (same header)
+  //! What the jaws hold, from a grip that passed its threshold (a grab's, or Grip CLOSE's) to the
+  //! jaws opening again: Home puts it down where it is rather than open the jaws in the air.
+  struct HeldObject {
+    double radius_m = 0;
+    double grip_rad = 0;          //!< The gripper goal that holds it.
+    double gripper_open_rad = 0;  //!< The opening that lets it go.
+    //! Where a grab picked it up [m]: the level grasp's height follows the reach, so it goes
+    //! down again at that reach (on the arm's bearing). None (the jaws closed by Grip): where
+    //! the gripper stands.
+    std::optional<Eigen::Vector2d> picked_xy_m;
+  };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
 
   // grab_controller.cc: bookkeeping, and the helpers every state uses.
@@ -271,7 +302,13 @@ class GrabController {
                             GrabOutcome outcome, const std::string& result_message);
   // Plans to neutral and goes there (gripper to its neutral angle).
   // scene: what to keep clear of on the way (none: the arm's own envelope only).
-  Ending GoNeutral(Run& run, const collision::Scene* scene = nullptr);
+  //! carried: the jaws hold it closed on the way (and the planner carries its cylinder).
+  Ending GoNeutral(Run& run, const collision::Scene* scene = nullptr,
+                   const HeldObject* carried = nullptr);
+  //! PLACE's plan request: from where the arm is to the level pose over run.place_m, holding.
+  motion::PlanRequest PlaceRequest(const Run& run) const;
+  //! Home with an object in the jaws: PLACE where the gripper stands, RELEASE, NEUTRAL.
+  StatusOr<GrabResult> PutDownAndHome(Run& run, const HeldObject& held);
 
   // arm_moves.cc: the moves' shared path. prepare turns the measured joints and the scene into
   // the plan to run; RunMove checks it again and runs it.
@@ -296,16 +333,32 @@ class GrabController {
   Transition WaitForPlace(Run& run);
   Transition Release(Run& run);
   Transition ReturnToNeutral(Run& run);
+  // After the release: back out along the straight level radial line, the open jaws sliding off
+  // the placed cylinder (*retreated false when the line has no IK or leaves it: then BackOut).
+  Ending RadialRetreat(Run& run, bool* retreated);
   Ending BackOut(Run& run, const collision::Scene& placed, bool* backed_out);
+  // The looks after the release (options_.placement.scans), judged by JudgePlacement.
+  StatusOr<PlacementVerdict> CheckPlacement(Run& run);
 
   // grab_target.cc: perception, a fresh scan, detection and tracker update.
   StatusOr<perception::Detection> Look(Run& run);
+  //! One scan through perception with the arm's own segments dropped (observers told), as Look
+  //! but without the tracker.
+  struct Seen {
+    perception::Detection detection;
+    double stamp_s = 0;
+  };
+  StatusOr<Seen> LookOnce(Run& run);
   // Removes the segments that are the arm itself crossing the scan plane at joints q (the LIDAR
   // sees the upper arm at neutral as a 22 mm "cylinder"), re-choosing the nearest graspable.
   void DropArmSegments(const JointVector& q, perception::Detection* d) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
   Status UpdateTarget(Run& run, bool* lost);
-  collision::Scene BuildScene(const Run& run, int* grasp_index) const;
+  // The live scan's cylinders; the target's radius grows by target_padding_m (its uncertainty
+  // before the jaws are around it, TargetPadding).
+  collision::Scene BuildScene(const Run& run, int* grasp_index, double target_padding_m = 0) const;
+  // target_padding_sigmas x the target centre's sigma, capped at max_target_padding_m [m].
+  double TargetPadding(const Run& run) const;
   collision::CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,
                                              double radius_m) const;
 
@@ -337,6 +390,7 @@ class GrabController {
   bool torque_off_ = false;   // a Stop disabled it; Home turns it on again
   std::optional<Eigen::Vector3d> place_given_m_;
   ArmSnapshot snapshot_;
+  std::optional<HeldObject> held_;  // see HeldObject
 };
 
 }  // namespace armplan::grab

@@ -1,23 +1,16 @@
-// CalibrateAuto: reads the request here, then the grab controller grips, moves, scans and fits on
-// a thread of its own (like the moves), its events handed over through a queue to the stream.
-#include <condition_variable>
-#include <deque>
-#include <memory>
-#include <mutex>
-#include <optional>
-#include <thread>
+// CalibrateAuto: a motion stream (internal/motion_stream.h) like the moves: the grab controller
+// grips, moves, scans and fits on the stream's motion thread.
+#include <utility>
 
 #include "planner/model/arm_config.h"
 #include "server/grab/grab_controller.h"
 #include "server/rpc/arm_planner_service.h"
 #include "server/rpc/conversions.h"
-#include "server/rpc/internal/reactors.h"
+#include "server/rpc/internal/motion_stream.h"
 #include "server/rpc/request_checks.h"
 #include "server/rpc/status_mapping.h"
 
 namespace armplan::rpc {
-
-using internal::ThreadedWriter;
 
 namespace {
 
@@ -85,60 +78,20 @@ StatusOr<grab::CalibrateAutoRequest> ReadCalibrateAuto(const v1::CalibrateAutoRe
 
 grpc::ServerWriteReactor<v1::CalibrateAutoEvent>* ArmPlannerService::CalibrateAuto(
     grpc::CallbackServerContext* ctx, const v1::CalibrateAutoRequest* request) {
-  Status allowed = CallAuthorized(ctx);
-  StatusOr<ConcurrencyLimit::Slot> slot = stream_limit().Acquire();
-  if (allowed.ok() && !slot.ok()) allowed = slot.status();
-  grab::GrabController* c = allowed.ok() ? Controller() : nullptr;
-  auto held = std::make_shared<std::optional<ConcurrencyLimit::Slot>>();
-  if (slot.ok()) held->emplace(std::move(*slot));
   const int max_objects = limits_.max_scene_objects;
-  auto on_cancel = [c] {
-    if (c) (void)c->Stop(grab::StopMode::kHoldPosition);
-  };
-  return new ThreadedWriter<v1::CalibrateAutoEvent>(
-      [c, req = *request, allowed, held,
-       max_objects](ThreadedWriter<v1::CalibrateAutoEvent>* writer) -> grpc::Status {
-        if (!allowed.ok()) return ToGrpcStatus(allowed);
-        if (!c) return ToGrpcStatus(NoServosStatus());
-        StatusOr<grab::CalibrateAutoRequest> r = ReadCalibrateAuto(req, max_objects);
-        if (!r.ok()) return ToGrpcStatus(r.status());
-        // The controller runs on its own thread; a slow client never holds the arm.
-        struct Handoff {
-          std::mutex mutex;
-          std::condition_variable cv;
-          std::deque<v1::CalibrateAutoEvent> events;
-          bool done = false;
-          Status status;
-        };
-        auto handoff = std::make_shared<Handoff>();
-        std::thread runner([c, request = *r, handoff] {
-          StatusOr<grab::CalibrateAutoResult> result =
-              c->CalibrateAuto(request, [handoff](const grab::CalibrateAutoEvent& e) {
-                v1::CalibrateAutoEvent out = ToProto(e, false);
-                if (e.final && e.message.rfind("stopped", 0) == 0) out.set_stopped(true);
-                std::lock_guard<std::mutex> lock(handoff->mutex);
-                handoff->events.push_back(std::move(out));
-                handoff->cv.notify_all();
-              });
-          std::lock_guard<std::mutex> lock(handoff->mutex);
-          if (!result.ok()) handoff->status = result.status();
-          handoff->done = true;
-          handoff->cv.notify_all();
-        });
-        bool client_gone = false;
-        for (;;) {
-          std::unique_lock<std::mutex> lock(handoff->mutex);
-          handoff->cv.wait(lock, [&] { return handoff->done || !handoff->events.empty(); });
-          if (handoff->events.empty()) break;
-          v1::CalibrateAutoEvent e = std::move(handoff->events.front());
-          handoff->events.pop_front();
-          lock.unlock();
-          if (!client_gone && !writer->Write(e)) client_gone = true;
-        }
-        runner.join();
-        return ToGrpcStatus(handoff->status);
-      },
-      on_cancel);
+  return internal::StreamMotion<v1::CalibrateAutoEvent>(
+      ctx, stream_limit(), Controller(),
+      [req = *request, max_objects](grab::GrabController& c,
+                                    internal::EventQueue<v1::CalibrateAutoEvent>& events) -> Status {
+        ASSIGN_OR_RETURN(grab::CalibrateAutoRequest r, ReadCalibrateAuto(req, max_objects));
+        StatusOr<grab::CalibrateAutoResult> result =
+            c.CalibrateAuto(r, [&events](const grab::CalibrateAutoEvent& e) {
+              v1::CalibrateAutoEvent out = ToProto(e, false);
+              if (e.final && e.message.rfind("stopped", 0) == 0) out.set_stopped(true);
+              events.Push(std::move(out));
+            });
+        return result.ok() ? OkStatus() : result.status();
+      });
 }
 
 }  // namespace armplan::rpc
