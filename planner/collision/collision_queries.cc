@@ -138,15 +138,16 @@ inline ArmPose CollisionWorld::Impl::Pose(const ArmJoints& q) const {
     p.attached_tf = fcl::Transform3d::Identity();
     p.attached_tf.linear() =
         rg * Eigen::AngleAxisd(-std::numbers::pi / 2, Vector3d::UnitX()).toRotationMatrix();
-    p.attached_tf.translation() = f.tool.translation();
     const Vector3d axis = rg.col(1);
+    const Vector3d centre = f.tool.translation() + a.axis_offset_m * axis;
+    p.attached_tf.translation() = centre;
     const double r = a.radius_m + a.padding_m, h = 0.5 * a.height_m + a.padding_m;
     Vector3d extent;
     for (int i = 0; i < 3; ++i) {
       extent[i] = std::abs(axis[i]) * h + r * std::sqrt(std::max(0.0, 1 - axis[i] * axis[i]));
     }
-    p.attached_lo = f.tool.translation() - extent;
-    p.attached_hi = f.tool.translation() + extent;
+    p.attached_lo = centre - extent;
+    p.attached_hi = centre + extent;
   }
   return p;
 }

@@ -69,6 +69,12 @@ Status ValidateScene(const ArmModel& model, const Scene& scene, double jaw_openi
     if (Status s = bad_size("attached.radius_m", scene.attached->radius_m); !s.ok()) return s;
     if (Status s = bad_size("attached.height_m", scene.attached->height_m); !s.ok()) return s;
     if (Status s = bad_pad("attached.padding_m", scene.attached->padding_m); !s.ok()) return s;
+    const double off = scene.attached->axis_offset_m;
+    if (!(std::abs(off) <= 0.5 * scene.attached->height_m)) {
+      return InvalidArgumentError(StrFormat(
+          "attached.axis_offset_m: expected within half the height (%.4g m), got %.4g",
+          0.5 * scene.attached->height_m, off));
+    }
   }
   return OkStatus();
 }
@@ -253,7 +259,8 @@ std::array<double, kNumArmJoints> CollisionWorld::JointLeverArms_m() const {
   double held = 0;  // farthest point of the held object from the gripper centre
   if (m.scene.attached) {
     const AttachedCylinder& a = *m.scene.attached;
-    held = std::hypot(0.5 * a.height_m + a.padding_m, a.radius_m + a.padding_m);
+    held = std::hypot(0.5 * a.height_m + std::abs(a.axis_offset_m) + a.padding_m,
+                      a.radius_m + a.padding_m);
   }
   // Farthest point of the gripper from the wrist centre, and from the gripper's own axis.
   const double finger_tip =

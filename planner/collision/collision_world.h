@@ -43,13 +43,14 @@ struct BoxObstacle {
   double padding_m = 0;
 };
 
-//! A cylinder held between the fingers: centred at the gripper centre, its axis along the tool
-//! frame's y (vertical when the gripper is level and the wrist roll is +-pi/2, the jaws then
-//! being horizontal).
+//! A cylinder held between the fingers: its axis along the tool frame's y (vertical when the
+//! gripper is level and the wrist roll is +-pi/2, the jaws then being horizontal), centred at the
+//! gripper centre plus axis_offset_m along that axis (a tall tube held off its middle).
 struct AttachedCylinder {
   double radius_m = 0;
   double height_m = 0;
   double padding_m = 0;
+  double axis_offset_m = 0;  //!< Its centre from the gripper centre along the tool's y [m].
 };
 
 struct Scene {

@@ -15,9 +15,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numbers>
 
 #include "common/str_format.h"
+#include "planner/kinematics/arm_kinematics.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
 
@@ -32,10 +34,14 @@ using calibration::SampleFrame;
 constexpr double kJointMarginRad = 0.05;    // candidate poses stay this far inside the limits
 constexpr double kPlaneClearanceM = 0.035;  // the palm (radius 0.02) stays off the scan plane
 constexpr double kTubeEndMarginM = 0.03;    // the scan plane this far inside the tube's ends
-constexpr double kGroundMarginM = 0.02;     // the tube's bottom above the ground and the chassis
+// The tube's bottom above the ground and the chassis, beyond its padding: the arm settles a little
+// off a pose under the tube's weight, and the next move starts from where it settled.
+constexpr double kGroundMarginM = 0.04;
 constexpr double kSearchRadiusM = 0.06;     // the tube's circle within this of the prediction
 constexpr double kSettleS = 0.6;            // the hanging tube stops swinging
 constexpr double kBearingMarginM = 0.05;    // around a link crossing the plane, and the tube
+constexpr double kLiftClearanceM = 0.03;
+constexpr double kTubeLeanRad = 0.1;  // the tube's lean from the tool axis, for its padding    // the tube's bottom off the ground at the start
 
 int Idx(CalibrationParam p) { return static_cast<int>(p); }
 
@@ -65,7 +71,7 @@ double WrapPi(double a) { return std::remainder(a, 2 * std::numbers::pi); }
 
 // Why a candidate pose is no good for a sample, or "" when it is.
 std::string PoseProblem(const ArmModel& m, const CalibrateAutoRequest& req, const ArmJoints& q,
-                        double reach_m) {
+                        double reach_m, double tube_padding_m) {
   for (std::size_t i = 0; i < 3; ++i) {
     const JointSpec& j = m.joints[i];
     if (q[i] < j.min_rad + kJointMarginRad || q[i] > j.max_rad - kJointMarginRad) return "limits";
@@ -81,10 +87,11 @@ std::string PoseProblem(const ArmModel& m, const CalibrateAutoRequest& req, cons
   const Eigen::Vector2d tube_xy = p.gripper.x() * dir;
   const double bottom = zg - req.tube_below_m;
   if (m.collision.configured) {
-    if (bottom < m.collision.ground_z_m + kGroundMarginM) return "tube on the ground";
+    const double margin = kGroundMarginM + tube_padding_m;
+    if (bottom < m.collision.ground_z_m + margin) return "tube on the ground";
     const AlignedBoxSpec& c = m.collision.chassis;
-    const double pad = req.tube_radius_m + kGroundMarginM;
-    if (bottom < c.z_max_m + kGroundMarginM && tube_xy.x() > c.x_min_m - pad &&
+    const double pad = req.tube_radius_m + margin;
+    if (bottom < c.z_max_m + margin && tube_xy.x() > c.x_min_m - pad &&
         tube_xy.x() < c.x_max_m + pad && tube_xy.y() > c.y_min_m - pad &&
         tube_xy.y() < c.y_max_m + pad) {
       return "tube over the chassis";
@@ -137,6 +144,22 @@ double Remapped(const ArmModel& from, const ArmModel& to, std::size_t joint, dou
   const ServoSpec& a = from.joints[joint].servos.front();
   const ServoSpec& b = to.joints[joint].servos.front();
   return q - a.direction * (b.zero_offset_ticks - a.zero_offset_ticks) * from.servo.rad_per_tick();
+}
+
+// "N candidates (tilt -0.35: n, ...; rejected: why n, ...)": what the grid left and why.
+std::string CandidateSummary(const std::vector<double>& tilts, const std::vector<int>& per_tilt,
+                             const std::map<std::string, int>& rejected_by) {
+  int total = 0;
+  std::string by_tilt, why;
+  for (std::size_t i = 0; i < tilts.size(); ++i) {
+    total += per_tilt[i];
+    by_tilt += StrFormat("%s%+.2f: %d", by_tilt.empty() ? "" : ", ", tilts[i], per_tilt[i]);
+  }
+  for (const auto& [problem, n] : rejected_by) {
+    why += StrFormat("%s%s %d", why.empty() ? "" : ", ", problem.c_str(), n);
+  }
+  return StrFormat("%d candidate poses (by gripper tilt [rad] %s; rejected: %s)", total,
+                   by_tilt.c_str(), why.empty() ? "none" : why.c_str());
 }
 
 double Rms(double sum_sq, int n) { return n > 0 ? std::sqrt(sum_sq / n) : 0.0; }
@@ -208,16 +231,32 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     if (sink) sink(e);
   };
 
-  // The poses first (nothing moves before they pass), for the jaws closed on the tube.
+  // The arm is claimed for the whole calibration (the grip, the poses, the way back); the poses
+  // are chosen first, and nothing moves before they pass.
+  std::string why;
+  if (!TryBegin(&why, /*need_homed=*/false, "a calibration")) return FailedPreconditionError(why);
+  MotionGuard guard{this};
   const ArmSnapshot snap = Snapshot();
   if (!snap.has_feedback) {
     return UnavailableError("servos: expected a read-back of the joints, got " +
                             snap.feedback_error);
   }
   const JointVector start = snap.feedback.joints_rad;
-  std::string why;
-  const JointSpec& gripper = model_.joints[kGripperJoint];
   const double reach_m = model_.GripperReachFromJawOpening(2 * req.tube_radius_m);
+  // The whole tube in the planner's model: from tube_below_m below the gripper centre to
+  // tube_above_m above it, along the tool's y (pointing up or down by the wrist roll at the
+  // start, which every pose keeps).
+  const kinematics::LinkFrames frames =
+      planner_->world().kinematics().Frames(ArmPart(start), reach_m);
+  const double up = frames.tool.linear().col(1).z() >= 0 ? 1.0 : -1.0;
+  collision::Scene scene = req.scene;
+  // Padded for its lean in the jaws (about 0.07 rad on the twin: 30 mm at the top of 0.43 m).
+  const double tube_padding_m =
+      options_.held_object_padding_m + kTubeLeanRad * std::max(req.tube_below_m, req.tube_above_m);
+  scene.attached = collision::AttachedCylinder{
+      req.tube_radius_m, req.tube_below_m + req.tube_above_m, tube_padding_m,
+      up * 0.5 * (req.tube_above_m - req.tube_below_m)};
+  const JointSpec& gripper = model_.joints[kGripperJoint];
   const double jaw_est_m = 2 * req.tube_radius_m;
 
   // Candidates: base yaw across the front, the shoulder over its range, the gripper level and
@@ -234,17 +273,28 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     }
   }
   int rejected = 0;
+  std::map<std::string, int> rejected_by;  // why, how many
+  std::vector<int> per_tilt(tilts.size(), 0);
   for (int i = 0; i <= 10; ++i) {
     const double q0 = -1.0 + 0.2 * i;
-    for (int k = 0; k <= 48; ++k) {
-      const double q1 = -0.8 + 0.05 * k;
-      for (double tilt : tilts) {
-        const double s = 0.5 * std::numbers::pi + tilt;
+    // The upper arm leaning forward: leaning back it brings the tube's top over the arm and the
+    // gripper next to the LIDAR (on the twin the tube then touched the upper arm).
+    for (int k = 0; k <= 32; ++k) {
+      const double q1 = 0.05 * k;
+      for (std::size_t ti = 0; ti < tilts.size(); ++ti) {
+        const double s = 0.5 * std::numbers::pi + tilts[ti];
         const ArmJoints q{q0, q1, s - q1, start[3]};
-        if (!PoseProblem(model_, req, q, reach_m).empty()) {
+        std::string problem = PoseProblem(model_, req, q, reach_m, tube_padding_m);
+        if (problem.empty()) {
+          const motion::StateCheckResult check = planner_->CheckState(q, jaw_est_m, scene);
+          if (!check.valid) problem = "in collision";
+        }
+        if (!problem.empty()) {
           ++rejected;
+          ++rejected_by[problem];
           continue;
         }
+        ++per_tilt[ti];
         candidates.push_back(q);
         features.emplace_back(0.5 * q0, q1, s);
       }
@@ -255,8 +305,9 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     return FailedPreconditionError(StrFormat(
         "calibrate auto: %zu candidate poses see the tube clear of the arm and the ground "
         "(%d rejected), expected at least %d: check tube_below_m/tube_above_m against the scan "
-        "plane (%.3f m)",
-        candidates.size(), rejected, wanted, model_.lidar_mount.z_m));
+        "plane (%.3f m); %s",
+        candidates.size(), rejected, wanted, model_.lidar_mount.z_m,
+        CandidateSummary(tilts, per_tilt, rejected_by).c_str()));
   }
   // Farthest-point spread, then swaps that lower the condition number.
   std::vector<int> chosen;
@@ -294,7 +345,8 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     }
   }
   if (!std::isfinite(best) || best > options.max_condition_number) {
-    return FailedPreconditionError("calibrate auto: no identifiable pose set: " + why);
+    return FailedPreconditionError("calibrate auto: no identifiable pose set among " +
+                                   CandidateSummary(tilts, per_tilt, rejected_by) + ": " + why);
   }
   // Held out: spread among the rest.
   std::fill(dist.begin(), dist.end(), std::numeric_limits<double>::infinity());
@@ -322,13 +374,13 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
   GripRequest close;
   close.action = GripAction::kClose;
   close.load_threshold = req.load_threshold;
-  ASSIGN_OR_RETURN(const GripResult grip, OperateGripper(close, {}));
+  ASSIGN_OR_RETURN(const GripResult grip, OperateGripperClaimed(close, {}));
   if (grip.outcome != GripOutcome::kHolding) {
     if (grip.outcome == GripOutcome::kClosedOnAir || grip.outcome == GripOutcome::kContact) {
       GripRequest reopen;  // as they were
       reopen.action = GripAction::kOpen;
       reopen.open_gripper_rad = std::clamp(start[kGripperJoint], gripper.min_rad, gripper.max_rad);
-      (void)OperateGripper(reopen, {});
+      (void)OperateGripperClaimed(reopen, {});
     }
     return FailedPreconditionError("calibrate auto: expected a tube between the jaws: " +
                                    grip.message);
@@ -341,22 +393,23 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
   ev.num_poses = wanted;
   ev.message = grip.message;
   emit(ev);
-  if (!TryBegin(&why, /*need_homed=*/false, "a calibration")) return FailedPreconditionError(why);
-  MotionGuard guard{this};
-
-  collision::Scene scene = req.scene;
-  scene.attached =
-      collision::AttachedCylinder{req.tube_radius_m, options_.held_object_height_m,
-                                  options_.held_object_padding_m};
   CalibrateAutoResult result;
   std::vector<CalibrationSample> fit_samples, held_samples;
   JointVector now = start;
   now[kGripperJoint] = grip.gripper_rad;
+  // The tube may stand on the ground at the start (handed in there): the move off the start and
+  // the move back to it model it kLiftClearanceM (and its padding) shorter at the bottom, so that the start is
+  // not taken for a collision with the ground; every pose itself has the whole tube clear.
+  collision::Scene scene_at_start = scene;
+  const double trim_m = kLiftClearanceM + scene.attached->padding_m;
+  scene_at_start.attached->height_m -= trim_m;
+  scene_at_start.attached->axis_offset_m += up * 0.5 * trim_m;
+  bool at_start = true;
   auto move_to = [&](const ArmJoints& goal, double gripper_goal_rad,
                      std::string* failed) -> StatusOr<bool> {
     motion::PlanRequest plan_req = PlanFrom(now, jaw_m);
     plan_req.goal = motion::PlanGoal::Joints(goal);
-    plan_req.scene = scene;
+    plan_req.scene = at_start ? scene_at_start : scene;
     const motion::PlanResult plan = planner_->Plan(plan_req);
     if (plan.code != motion::PlanCode::kSuccess) {
       *failed = std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message;
@@ -384,6 +437,7 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     ev.held_out = n >= num_fit;
     std::string failed;
     ASSIGN_OR_RETURN(const bool there, move_to(goal, hold_rad, &failed));
+    if (there) at_start = false;
     if (result.stopped) break;
     if (!there) {
       ev.phase = CalibratePhase::kSkipped;
@@ -479,6 +533,7 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
   }
   if (!result.stopped) {
     std::string failed;
+    at_start = true;
     StatusOr<bool> back = move_to(ArmPart(start), hold_rad, &failed);
     if (!back.ok()) return back.status();
     if (!*back && !result.stopped) {

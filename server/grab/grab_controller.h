@@ -272,6 +272,9 @@ class GrabController {
   };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
 
+  // OperateGripper's work, with the arm already claimed by TryBegin (CalibrateAuto's grip).
+  StatusOr<GripResult> OperateGripperClaimed(const GripRequest& request,
+                                             const GripSampleSink& sink);
   // grab_controller.cc: bookkeeping, and the helpers every state uses.
   // what: the motion, for the refusal of the next one while it runs.
   bool TryBegin(std::string* why_not, bool need_homed, const char* what = "a grab or home");

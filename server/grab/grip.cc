@@ -139,6 +139,12 @@ StatusOr<GripResult> GrabController::OperateGripper(const GripRequest& request,
     return FailedPreconditionError(why);
   }
   MotionGuard guard{this};
+  return OperateGripperClaimed(request, sink);
+}
+
+StatusOr<GripResult> GrabController::OperateGripperClaimed(const GripRequest& request,
+                                                           const GripSampleSink& sink) {
+  RETURN_IF_ERROR(CheckGripRequest(model_, options_.executor, request));
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (torque_off_) {

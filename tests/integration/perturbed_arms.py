@@ -164,3 +164,39 @@ def grab_success(c, place_m, true_doc=None):
     ok = bool(events) and events[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED
     t = tube(c.sim_truth())
     return ok and not t.tipped, events[-1] if events else None
+
+
+def start_joints(doc):
+    """The twin's true joint angles when it starts: the config's neutral pose (armplan-twin
+    resets its joints to it in its own, true, angles; the server then reads them through its
+    nominal zero offsets)."""
+    n = doc["neutral_rad"]
+    return [n["base_yaw"], n["shoulder"], n["elbow"], n["wrist_roll"], n["gripper"]]
+
+
+# Where the twin starts for the hand-off (true joint angles): the gripper level and low, reaching
+# forward (its centre about 0.17 m above the ground, 0.33 m out), the jaws open (0.072 m) and
+# rolled to close across a vertical tube (wrist_roll pi/2, as a grab's level grasp has it). Low,
+# so that the tube is held near its bottom: carried higher it must still clear the ground, and
+# the LIDAR plane (0.38 m above the ground) then crosses it at every height the gripper reaches
+# below that plane.
+HAND_OFF_JOINTS_RAD = {"base_yaw": 0.0, "shoulder": 1.2, "elbow": round(math.pi / 2 - 1.2, 6),
+                       "wrist_roll": round(math.pi / 2, 6), "gripper": 0.5}
+
+
+def hand_off_scene(doc, path, height_m=CALIBRATION_TUBE_HEIGHT_M, radius_m=0.015):
+    """The twin's stand-in for a tube handed into the jaws (`armctl grip close`,
+    docs/CALIBRATION.md): the true doc's neutral pose becomes HAND_OFF_JOINTS_RAD (the pose the
+    twin starts in; the server's neutral is --config's), and the scene (config/scenes/
+    sim_calibration.yaml's, one tall tube) has the tube standing between the open jaws there.
+    Written in the true LIDAR frame; returns the tube's (x, y) in the arm base frame [m]."""
+    doc["neutral_rad"] = dict(HAND_OFF_JOINTS_RAD)
+    q = start_joints(doc)
+    jaw = 2 * (0.012 + 0.05 * math.sin(q[4]))
+    x, y, _ = gripper_centre(doc, q, jaw)
+    lx, ly = to_lidar(doc, (x, y))
+    scene = load(ROOT / CALIBRATION_SCENE)
+    scene["cylinders"] = [{"x_m": round(lx, 6), "y_m": round(ly, 6), "radius_m": radius_m,
+                           "height_m": height_m}]
+    save(scene, path)
+    return x, y

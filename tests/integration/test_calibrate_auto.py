@@ -1,10 +1,14 @@
-"""CalibrateAuto's refusals against a perturbed twin (`--sim-arm`): nothing between the jaws,
-a tube that never crosses the scan plane, a malformed request. Each leaves the arm's joints where
+"""CalibrateAuto's refusals against a perturbed twin (`--sim-arm`) started at the hand-off
+pose (perturbed_arms.hand_off_scene) with nothing between the jaws: the jaws close on air, a
+tube that never crosses the scan plane, a malformed request. Each leaves the arm's joints where
 they were.
 
-Not covered yet: the end-to-end fit (docs/CALIBRATION.md "calibrate auto": the tube is not
-detected at about half of the chosen poses, so the fit is refused for too few samples).
+Not covered yet: the end-to-end fit (docs/CALIBRATION.md "calibrate auto": on the twin the tall
+tube, held near its bottom, turns in the jaws at tilted poses, and the tube is not detected at
+most poses, so the fit is refused for too few samples).
 """
+import math
+
 import pytest
 
 import perturbed_arms as pa
@@ -16,20 +20,26 @@ from armplan import ArmPlannerClient, ArmplanError
 @pytest.fixture
 def perturbed(tmp_path):
     doc = pa.perturbed(pa.load(CONFIG), seed=3)
+    scene = tmp_path / "scene.yaml"
+    pa.hand_off_scene(doc, scene)  # the twin starts at the hand-off pose
+    empty = pa.load(scene)
+    empty["cylinders"] = []  # and nothing is handed in
+    pa.save(empty, scene)
     path = tmp_path / "true_arm.yaml"
     pa.save(doc, path)
-    s = SimServer("--sim-arm", str(path), "--scene", str(pa.ROOT / pa.CALIBRATION_SCENE))
+    s = SimServer("--sim-arm", str(path), "--scene", str(scene))
     with ArmPlannerClient(s.address, timeout_s=20.0) as c:
-        c.home()
+        c.doc = doc
         yield c
     code, log = s.stop()
     assert code == 0, log[-2000:]
 
 
-# The arm held where it was: the grip's hold re-commands the joints read back, so the servos'
-# compliance under the arm's weight may settle them by up to a few ticks-per-joint more (measured:
-# 0.016 rad on the elbow pair); a move would be tenths of a radian.
-HELD_RAD = 0.03
+# The arm held where it was: the grip's hold re-commands the joints read back, and the servos'
+# compliance under the arm's weight settles them lower each time (measured at the hand-off pose,
+# reaching 0.33 m out: 0.06 rad on the shoulder pair over the close and the re-open; at neutral
+# 0.016 rad). A move to a calibration pose changes the joints by 0.3 to 1 rad.
+HELD_RAD = 0.1
 
 
 def joints(c):
@@ -39,8 +49,13 @@ def joints(c):
 def test_calibrate_auto_refuses_empty_jaws_and_bad_requests_without_moving(perturbed):
     c = perturbed
     before = joints(c)
+    # The tube the hand-off would have given: standing on the ground, the jaws at its height.
+    q = pa.start_joints(c.doc)
+    zg = pa.gripper_centre(c.doc, q, 2 * (0.012 + 0.05 * math.sin(q[4])))[2]
+    below = zg - c.doc["collision"]["ground_z_m"]
+    tube = dict(tube_below_m=below, tube_above_m=pa.CALIBRATION_TUBE_HEIGHT_M - below)
     with pytest.raises(ArmplanError) as e:
-        list(c.calibrate_auto())  # nothing between the jaws: they close on air
+        list(c.calibrate_auto(**tube))  # nothing between the jaws: they close on air
     assert e.value.code == "FAILED_PRECONDITION" and "expected a tube" in e.value.details
     after = joints(c)
     assert all(abs(a - b) < HELD_RAD for a, b in zip(after[:4], before[:4])), (before, after)
@@ -50,7 +65,7 @@ def test_calibrate_auto_refuses_empty_jaws_and_bad_requests_without_moving(pertu
         list(c.calibrate_auto(tube_below_m=0.05, tube_above_m=0.06))
     assert e.value.code == "FAILED_PRECONDITION" and "candidate poses" in e.value.details
     with pytest.raises(ArmplanError) as e:
-        list(c.calibrate_auto(poses=3))
+        list(c.calibrate_auto(poses=3, **tube))
     assert e.value.code == "INVALID_ARGUMENT" and "poses" in e.value.details
     final = joints(c)
     assert all(abs(a - b) < HELD_RAD for a, b in zip(final, after)), (after, final)

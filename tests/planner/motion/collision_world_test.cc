@@ -286,6 +286,32 @@ TEST(CollisionWorldTest, HeldObjectMovesWithTheGripper) {
   EXPECT_LT(testing::ReferenceGeometry(m, scene, 0.06, true).Margin(s.joints_rad), 0.0);
 }
 
+TEST(CollisionWorldTest, AHeldCylinderOffItsMiddleIsCheckedWhereItIs) {
+  // A tall tube held near one end (CalibrateAuto's): its centre axis_offset_m along the tool's
+  // y. Over a shelf just below the jaws, the tube shifted up clears it and shifted down hits it.
+  const ArmModel m = testing::ReferenceModel();
+  const kinematics::ArmKinematics kin(m);
+  kinematics::FourVectorOptions opt{
+      .jaw_opening_m = 0.06, .wrist_roll_rad = kPi / 2, .allow_back = false};
+  kinematics::IkResult ik = kin.SolveFourVector({0.28, 0.0}, opt);
+  ASSERT_TRUE(ik.ok()) << ik.Message();
+  const kinematics::IkSolution& s = ik.solutions()[0];
+  collision::Scene scene;
+  const double z = s.gripper_center_m.z();
+  scene.boxes.push_back({"shelf", {0.28, 0.0, z - 0.06}, {0.1, 0.1, 0.02}, 0.0, 0.0});
+  StatusOr<collision::CollisionWorld> w = World(scene, 0.06);
+  ASSERT_TRUE(w.ok());
+  int valid = 0;
+  for (double offset : {0.04, -0.04}) {
+    scene.attached = collision::AttachedCylinder{0.025, 0.12, 0.0, offset};
+    ASSERT_TRUE(w->SetScene(scene, 0.06).ok());
+    valid += w->IsValid(s.joints_rad);
+  }
+  EXPECT_EQ(valid, 1);
+  scene.attached = collision::AttachedCylinder{0.025, 0.12, 0.0, 0.07};  // beyond its half height
+  EXPECT_FALSE(w->SetScene(scene, 0.06).ok());
+}
+
 TEST(CollisionWorldTest, VehicleGroundAndSelfContactsAreNamed) {
   StatusOr<collision::CollisionWorld> w = World({}, 0.06);
   ASSERT_TRUE(w.ok());
