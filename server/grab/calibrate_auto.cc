@@ -104,15 +104,24 @@ std::string PoseProblem(const ArmModel& m, const CalibrateAutoRequest& req, cons
   const double tube_bearing = std::atan2(tube_l.y(), tube_l.x());
   const Eigen::Vector2d chain[] = {p.shoulder, p.elbow, p.wrist, p.gripper};
   const double link_radius_m = 0.035;  // the servo bodies at the joints
+  auto hides = [&](double r) {
+    const Eigen::Vector2d link_l = ToLidar(m, r * dir);
+    const double link_half = std::atan((link_radius_m + kBearingMarginM) / link_l.norm());
+    const double sep = std::abs(WrapPi(std::atan2(link_l.y(), link_l.x()) - tube_bearing));
+    return sep < tube_half + link_half;
+  };
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector2d a = chain[k], b = chain[k + 1];
     if ((a.y() - z_scan) * (b.y() - z_scan) > 0) continue;  // this link stays on one side
     const double t = std::abs(b.y() - a.y()) < 1e-9 ? 0.5 : (z_scan - a.y()) / (b.y() - a.y());
-    const double r = a.x() + t * (b.x() - a.x());
-    const Eigen::Vector2d link_l = ToLidar(m, r * dir);
-    const double link_half = std::atan((link_radius_m + kBearingMarginM) / link_l.norm());
-    const double sep = std::abs(WrapPi(std::atan2(link_l.y(), link_l.x()) - tube_bearing));
-    if (sep < tube_half + link_half) return "a link hides the tube";
+    if (hides(a.x() + t * (b.x() - a.x()))) return "a link hides the tube";
+  }
+  // A joint's servo body reaching into the plane from just below or above it (on the twin the
+  // elbow, 10 mm under the plane, left the tube 4 of its 20 rays).
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(chain[k].y() - z_scan) < link_radius_m && hides(chain[k].x())) {
+      return "a joint hides the tube";
+    }
   }
   return "";
 }
@@ -453,12 +462,24 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     const Eigen::Vector2d predicted = s.observed_m.head<2>();
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
     int seen = 0;
+    std::string nearby;  // what the last scan had near the prediction, for a skipped pose
     for (int k = 0; k < req.scans_per_pose; ++k) {
       StatusOr<perception::LaserScan> scan = scans_->NextScan();
       if (!scan.ok()) return UnavailableError("LIDAR: " + scan.status().message());
       if (observer_.scan) observer_.scan(*scan);
       StatusOr<perception::Detection> d = detector_.DetectFit(*scan);
-      if (!d.ok()) continue;
+      if (!d.ok()) {
+        nearby = d.status().message();
+        continue;
+      }
+      nearby.clear();
+      for (const perception::Target& t : d->targets) {
+        const double off_m = (t.center_sensor_m - predicted).norm();
+        if (off_m > 2.5 * kSearchRadiusM) continue;
+        nearby += StrFormat("%s%s r %.0f mm, %d points, %.0f mm off", nearby.empty() ? "" : "; ",
+                            std::string(perception::TargetShapeName(t.shape)).c_str(),
+                            1e3 * t.radius_m, static_cast<int>(t.num_points), 1e3 * off_m);
+      }
       const perception::Target* nearest = nullptr;
       for (const perception::Target& t : d->targets) {
         if (t.shape != perception::TargetShape::kCircle) continue;
@@ -480,9 +501,10 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     if (seen == 0) {
       ev.phase = CalibratePhase::kSkipped;
       ev.message = StrFormat("no circle of radius %.0f mm within %.0f mm of (%.3f, %.3f) m in %d "
-                             "scans",
+                             "scans (the last one near there: %s)",
                              1e3 * req.tube_radius_m, 1e3 * kSearchRadiusM, predicted.x(),
-                             predicted.y(), req.scans_per_pose);
+                             predicted.y(), req.scans_per_pose,
+                             nearby.empty() ? "nothing" : nearby.c_str());
       emit(ev);
       continue;
     }

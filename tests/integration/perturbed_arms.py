@@ -196,7 +196,9 @@ def hand_off_scene(doc, path, height_m=CALIBRATION_TUBE_HEIGHT_M, radius_m=0.015
     x, y, _ = gripper_centre(doc, q, jaw)
     lx, ly = to_lidar(doc, (x, y))
     scene = load(ROOT / CALIBRATION_SCENE)
-    scene["cylinders"] = [{"x_m": round(lx, 6), "y_m": round(ly, 6), "radius_m": radius_m,
-                           "height_m": height_m}]
+    tube = dict(scene["cylinders"][0])  # its mass and the rest as the scene has them
+    tube.update({"x_m": round(lx, 6), "y_m": round(ly, 6), "radius_m": radius_m,
+                 "height_m": height_m})
+    scene["cylinders"] = [tube]
     save(scene, path)
     return x, y
