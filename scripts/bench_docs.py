@@ -443,6 +443,7 @@ SECTIONS = {
                                                exclude=("plan.hard.", "plan.optimized.")),
                   "plan-hard": hard_table},
     "VIEW.md": {"view-figures": binary_table("armplan_bench_view")},
+    "CALIBRATION.md": {"calib-auto-figures": binary_table("armplan_bench_calib_auto")},
 }
 
 

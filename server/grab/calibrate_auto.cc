@@ -200,6 +200,9 @@ CalibrationOptions LidarOnlyOptions(bool level_only) {
   // |C_new| runs along the forearm, which is along the held tube: moving the wrist along the
   // tube does not move where the tube crosses the scan plane.
   o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kForearm))] = true;
+  // alpha moves the shoulder by |A| d(alpha) only (2 mm for 2 deg); with the shoulder's zero free
+  // the fit drove it to its bound on the twin (1.57 rad, 1-sigma 1.2 rad).
+  o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kShoulderElevation))] = true;
   if (level_only) {
     o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kElbowZero))] = true;
     o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kHeldTubeTilt))] = true;

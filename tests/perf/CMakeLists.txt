@@ -80,3 +80,8 @@ endif()
 armplan_add_benchmark(grab_campaign grab_campaign.cc)
 target_link_libraries(armplan_bench_grab_campaign PRIVATE armplan::grab armplan::twin)
 target_compile_definitions(armplan_bench_grab_campaign PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Self-calibration against perturbed twins (issue 17, docs/CALIBRATION.md): a Python bench that
+# drives real `armplan-server --sim --sim-arm` processes through the client (needs the server and
+# the Python stubs of this build tree); copied here so that scripts/bench finds it by its name.
+configure_file(calib_auto_bench.py ${CMAKE_CURRENT_BINARY_DIR}/armplan_bench_calib_auto COPYONLY)
