@@ -1,6 +1,6 @@
 """CalibrateAuto's refusals against a perturbed twin (`--sim-arm`) started at the hand-off
 pose (perturbed_arms.hand_off_scene) with nothing between the jaws: the jaws close on air, a
-level-only pose set (degenerate: refused with the reason), a
+level-only pose set (refused with the reason), a
 tube that never crosses the scan plane, a malformed request. Each leaves the arm's joints where
 they were.
 
@@ -66,12 +66,14 @@ def test_calibrate_auto_refuses_empty_jaws_and_bad_requests_without_moving(pertu
     with pytest.raises(ArmplanError) as e:
         list(c.calibrate_auto(tube_below_m=0.05, tube_above_m=0.06))
     assert e.value.code == "FAILED_PRECONDITION" and "candidate poses" in e.value.details
-    # Level poses only: alpha and the shoulder's zero cannot be told apart by held-tube samples;
-    # refused with Calibrate's reason before the jaws move.
+    # Level poses only: from this hand-off height every level candidate has the tube's bottom
+    # too near the ground or hidden by a joint (and a level set could not tell alpha from the
+    # shoulder's zero); refused with the counts of why, before the jaws move.
     with pytest.raises(ArmplanError) as e:
         list(c.calibrate_auto(max_tilt_rad=0.0, **tube))
-    assert e.value.code == "FAILED_PRECONDITION" and "no identifiable pose set" in e.value.details
-    assert "cannot be told apart" in e.value.details, e.value.details
+    assert e.value.code == "FAILED_PRECONDITION", e.value
+    assert ("no identifiable pose set" in e.value.details
+            or "by gripper tilt [rad] +0.00: " in e.value.details), e.value.details
     with pytest.raises(ArmplanError) as e:
         list(c.calibrate_auto(poses=3, **tube))
     assert e.value.code == "INVALID_ARGUMENT" and "poses" in e.value.details
