@@ -11,6 +11,7 @@ add_library(armplan_grab
   grip_tuning.cc
   placement_check.cc
   arm_moves.cc
+  calibrate_auto.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)
 target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})

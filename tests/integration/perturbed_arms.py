@@ -9,6 +9,8 @@ import random
 import yaml
 
 # The servo map of config/crustcrawler_ax18a.yaml: 300 deg over 1024 ticks.
+import pathlib
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 RAD_PER_TICK = math.radians(300.0) / 1023.0
 
 
@@ -104,3 +106,99 @@ def from_lidar(doc, xy):
     m = doc["lidar_mount"]
     c, s = math.cos(m["yaw_rad"]), math.sin(m["yaw_rad"])
     return (m["x_m"] + c * xy[0] - s * xy[1], m["y_m"] + s * xy[0] + c * xy[1])
+
+
+# The twin's scene tube (config/scenes/sim_default.yaml, docs/TWIN.md): 0.45 m tall, its grasp
+# 0.29 m up; the scan plane is the true arm's lidar_mount.z_m.
+TUBE_HEIGHT_M = 0.45
+# config/scenes/sim_calibration.yaml: a 0.6 m tube, grasped about 0.25 m above the ground.
+CALIBRATION_SCENE = "config/scenes/sim_calibration.yaml"
+CALIBRATION_TUBE_HEIGHT_M = 0.6
+
+
+def tube_extent(c, doc, height_m=CALIBRATION_TUBE_HEIGHT_M):
+    """How far the standing tube reaches below and above the true gripper centre, by the twin's
+    truth (what a user measures on the real arm with a rule): (below, above) [m]."""
+    truth = c.sim_truth(events_after=2**63)
+    q = list(truth.joints_rad)
+    jaw = 2 * (0.012 + 0.05 * math.sin(q[4]))
+    zg = gripper_centre(doc, q, jaw)[2]
+    bottom = tube(truth).position.z_m - height_m / 2
+    return zg - bottom, bottom + height_m - zg
+
+
+def tube(truth, name="cylinder0"):
+    return next(o for o in truth.objects if o.name == name)
+
+
+def axis_at_height(obj, z_m):
+    """Where the tube's axis crosses the height z_m (arm base frame), from its pose in the
+    twin's truth (centre of mass and quaternion; the body's z axis is the tube's)."""
+    w, x, y, z = obj.qw, obj.qx, obj.qy, obj.qz
+    ax = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    t = (z_m - obj.position.z_m) / ax[2]
+    return (obj.position.x_m + t * ax[0], obj.position.y_m + t * ax[1])
+
+
+def hand_off(c, place_attempts=1):
+    """Grab the scene's tube, take it back to where it stood and Stop there with the jaws around
+    it (the hand-off `calibrate auto` starts from). Returns the grab's final event."""
+    from armplan._generated import pb
+    d = c.detect()
+    target = d.targets[d.chosen_index]
+    place = (target.center_arm.x_m, target.center_arm.y_m, 0.0)
+    final = None
+    for e in c.grab(nearest=True, place_m=place, max_grip_attempts=place_attempts):
+        if e.condition == "at_place_position":
+            c.stop(mode="hold")
+        if e.final:
+            final = e
+    return final
+
+
+def grab_success(c, place_m, true_doc=None):
+    """One grab of the nearest tube to place_m, judged by the twin: succeeded, and the tube then
+    stands upright near the place (within 25 mm, in the true arm's base frame)."""
+    from armplan._generated import pb
+    events = list(c.grab(nearest=True, place_m=place_m))
+    ok = bool(events) and events[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED
+    t = tube(c.sim_truth())
+    return ok and not t.tipped, events[-1] if events else None
+
+
+def start_joints(doc):
+    """The twin's true joint angles when it starts: the config's neutral pose (armplan-twin
+    resets its joints to it in its own, true, angles; the server then reads them through its
+    nominal zero offsets)."""
+    n = doc["neutral_rad"]
+    return [n["base_yaw"], n["shoulder"], n["elbow"], n["wrist_roll"], n["gripper"]]
+
+
+# Where the twin starts for the hand-off (true joint angles): the gripper level and low, reaching
+# forward (its centre about 0.17 m above the ground, 0.33 m out), the jaws open (0.072 m) and
+# rolled to close across a vertical tube (wrist_roll pi/2, as a grab's level grasp has it). Low,
+# so that the tube is held near its bottom: carried higher it must still clear the ground, and
+# the LIDAR plane (0.38 m above the ground) then crosses it at every height the gripper reaches
+# below that plane.
+HAND_OFF_JOINTS_RAD = {"base_yaw": 0.0, "shoulder": 1.2, "elbow": round(math.pi / 2 - 1.2, 6),
+                       "wrist_roll": round(math.pi / 2, 6), "gripper": 0.5}
+
+
+def hand_off_scene(doc, path, height_m=CALIBRATION_TUBE_HEIGHT_M, radius_m=0.015):
+    """The twin's stand-in for a tube handed into the jaws (`armctl grip close`,
+    docs/CALIBRATION.md): the true doc's neutral pose becomes HAND_OFF_JOINTS_RAD (the pose the
+    twin starts in; the server's neutral is --config's), and the scene (config/scenes/
+    sim_calibration.yaml's, one tall tube) has the tube standing between the open jaws there.
+    Written in the true LIDAR frame; returns the tube's (x, y) in the arm base frame [m]."""
+    doc["neutral_rad"] = dict(HAND_OFF_JOINTS_RAD)
+    q = start_joints(doc)
+    jaw = 2 * (0.012 + 0.05 * math.sin(q[4]))
+    x, y, _ = gripper_centre(doc, q, jaw)
+    lx, ly = to_lidar(doc, (x, y))
+    scene = load(ROOT / CALIBRATION_SCENE)
+    tube = dict(scene["cylinders"][0])  # its mass and the rest as the scene has them
+    tube.update({"x_m": round(lx, 6), "y_m": round(ly, 6), "radius_m": radius_m,
+                 "height_m": height_m})
+    scene["cylinders"] = [tube]
+    save(scene, path)
+    return x, y

@@ -3,10 +3,14 @@ import json
 import pathlib
 import shutil
 import subprocess
+import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BENCH = [str(ROOT / "scripts" / "bench")]
-DOCS = ("PERFORMANCE.md", "BENCHMARKS.md", "FAULTS.md", "GRAB.md", "MOTION.md", "VIEW.md")
+sys.path.insert(0, str(ROOT / "scripts"))
+import bench_docs  # noqa: E402  (scripts/ is not a package)
+
+DOCS = tuple(bench_docs.SECTIONS)  # every doc with a generated section
 
 
 def docs_only(tmp, *extra):
