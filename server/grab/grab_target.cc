@@ -154,6 +154,15 @@ const perception::Track* GrabController::ChooseFused(const Run& run, const Eigen
 }
 
 Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
+  // The run's target from the tracker's fused estimate; returns the target's width [m].
+  auto adopt_fused = [&run](const perception::Target& fused, const perception::Track& track) {
+    run.target_xy_m = fused.center_arm_m;
+    run.target_radius_m = fused.radius_m;
+    run.target_sigma_m = track.fused_sigma_m;
+    run.target_noise_covariance_m2 = track.fused_noise_covariance_m2;
+    run.track_id = track.id;
+    return fused.width_m;
+  };
   const auto jaw_range = model_.JawOpeningRange();
   double width_m = 2 * options_.default_target_radius_m;
   std::optional<perception::Detection> detection;
@@ -175,12 +184,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
                                                           "of them as a graspable cylinder)",
                                                           options_.target_fuse_scans));
     }
-    run.target_xy_m = chosen.center_arm_m;
-    run.target_radius_m = chosen.radius_m;
-    run.target_sigma_m = track->fused_sigma_m;
-    run.target_noise_covariance_m2 = track->fused_noise_covariance_m2;
-    run.track_id = track->id;
-    width_m = chosen.width_m;
+    width_m = adopt_fused(chosen, *track);
   } else {
     if (!request.target_m.allFinite()) {
       return InvalidArgumentError("target: expected finite coordinates, got NaN or infinity");
@@ -191,12 +195,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     perception::Target fused;
     if (const perception::Track* track = detection ? ChooseFused(run, &asked_m, &fused) : nullptr;
         track != nullptr && fused.shape == perception::TargetShape::kCircle) {
-      run.target_xy_m = fused.center_arm_m;
-      run.target_radius_m = fused.radius_m;
-      run.target_sigma_m = track->fused_sigma_m;
-      run.target_noise_covariance_m2 = track->fused_noise_covariance_m2;
-      run.track_id = track->id;
-      width_m = fused.width_m;
+      width_m = adopt_fused(fused, *track);
     } else if (detection) {
       for (const perception::Target& t : detection->targets) {
         if (t.shape == perception::TargetShape::kCircle &&
@@ -211,8 +210,9 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       }
     }
   }
-  if (Status fit = CheckJawFit(
-          model_, JawFitQueryFor(options_, run.target_xy_m, width_m, detection)); !fit.ok()) {
+  if (Status fit =
+          CheckJawFit(model_, JawFitQueryFor(options_, run.target_xy_m, width_m, detection));
+      !fit.ok()) {
     return fit;  // too wide or too tight: refused before any motion (docs/GRAB.md)
   }
   run.jaw_opening_m = std::clamp(width_m + options_.jaw_clearance_m, jaw_range[0], jaw_range[1]);
