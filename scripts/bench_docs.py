@@ -28,6 +28,11 @@ BASELINES = {
 }
 
 
+def cell(text):
+    """Text for a Markdown table cell: a '|' (as in |tilt|) would end the cell."""
+    return text.replace("|", "\\|")
+
+
 def fmt(v, spec=""):
     """A figure as the docs print it: 4 significant digits, thousands separated.
     spec: "%" a ratio as a percentage, "mm" metres as mm, "ms" µs as ms, "x" a ratio with ×."""
@@ -275,7 +280,7 @@ def metrics_table(data):
         ratio = m.get("ratio")
         base_text = f"`{base['metric']}` {fmt(base['value'])}" if base else ""
         lines.append(f"| `{name}` | {fmt(m['value'])} | {m['unit']} | {base_text} | "
-                     f"{fmt(ratio['value']) if ratio else ''} | {m['description']} | "
+                     f"{fmt(ratio['value']) if ratio else ''} | {cell(m['description'])} | "
                      f"{m['binary'].removeprefix('armplan_bench_')} |")
     return "\n".join(lines)
 
@@ -325,7 +330,7 @@ def binary_table(binary, exclude=()):
                  "| metric | value | unit | what |", "|---|---:|---|---|"]
         for name, m in data.get("metrics", {}).items():
             if m["binary"] == binary and not name.startswith(tuple(exclude)):
-                lines.append(f"| `{name}` | {fmt(m['value'])} | {m['unit']} | {m['description']} |")
+                lines.append(f"| `{name}` | {fmt(m['value'])} | {m['unit']} | {cell(m['description'])} |")
         return "\n".join(lines)
     return table
 
