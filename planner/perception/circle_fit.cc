@@ -2,8 +2,8 @@
 #include "planner/perception/circle_fit.h"
 
 #include <Eigen/Dense>
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -151,7 +151,8 @@ namespace {
 // bisector (radius d sin a, a the half-angle between them): the d beyond min_distance_m whose
 // circle has the least squared range residuals (a grid, then golden section).
 bool SilhouetteDistance(std::span<const Eigen::Vector2d> points,
-                        std::span<const TangentRay> tangents, double min_distance_m, double* d_out) {
+                        std::span<const TangentRay> tangents, double min_distance_m,
+                        double* d_out) {
   if (tangents.size() != 2 || points.empty()) return false;
   const double a1 = tangents[0].angle_rad, a2 = tangents[1].angle_rad;
   const double sin_half = std::sin(0.5 * std::abs(a2 - a1));
@@ -270,9 +271,26 @@ CircleFit FitCircle(std::span<const Eigen::Vector2d> points, std::span<const Tan
   return fit;
 }
 
-LineFit FitLine(std::span<const Eigen::Vector2d> points) {
+namespace {
+
+// A line through m along dir whose points span [lo, hi] along it, with their residuals' sum of
+// squares rss over n points.
+LineFit FinishedLine(const Eigen::Vector2d& m, const Eigen::Vector2d& dir, double lo, double hi,
+                     double rss, std::size_t n) {
   LineFit fit;
-  if (points.size() < 2) return fit;
+  fit.ok = true;
+  fit.centroid_m = m + 0.5 * (lo + hi) * dir;
+  fit.direction = dir;
+  fit.length_m = hi - lo;
+  fit.rss_m2 = rss;
+  fit.rms_residual_m = std::sqrt(rss / static_cast<double>(n));
+  return fit;
+}
+
+}  // namespace
+
+LineFit FitLine(std::span<const Eigen::Vector2d> points) {
+  if (points.size() < 2) return LineFit{};
   const Eigen::Vector2d m = Centroid(points);
   double sxx = 0, sxy = 0, syy = 0;
   for (const auto& p : points) {
@@ -293,13 +311,7 @@ LineFit FitLine(std::span<const Eigen::Vector2d> points) {
     hi = std::max(hi, along);
     rss += across * across;
   }
-  fit.ok = true;
-  fit.centroid_m = m + 0.5 * (lo + hi) * dir;
-  fit.direction = dir;
-  fit.length_m = hi - lo;
-  fit.rss_m2 = rss;
-  fit.rms_residual_m = std::sqrt(rss / static_cast<double>(points.size()));
-  return fit;
+  return FinishedLine(m, dir, lo, hi, rss, points.size());
 }
 
 namespace {
@@ -308,8 +320,7 @@ constexpr double kMinIncidenceCos = 0.05;
 }  // namespace
 
 LineFit FitLineAlongRays(std::span<const Eigen::Vector2d> points) {
-  LineFit fit;
-  if (points.size() < 2) return fit;
+  if (points.size() < 2) return LineFit{};
   Eigen::Vector2d dir = points.back() - points.front();
   if (dir.norm() < 1e-12) return FitLine(points);
   dir.normalize();
@@ -349,20 +360,14 @@ LineFit FitLineAlongRays(std::span<const Eigen::Vector2d> points) {
   for (const auto& p : points) {
     const double r = p.norm();
     const double c = normal.dot(p / r);
-    const double e = std::abs(c) >= kMinIncidenceCos ? r - offset / c
-                                                     : normal.dot(p - m) / kMinIncidenceCos;
+    const double e =
+        std::abs(c) >= kMinIncidenceCos ? r - offset / c : normal.dot(p - m) / kMinIncidenceCos;
     const double along = (p - m).dot(dir);
     lo = std::min(lo, along);
     hi = std::max(hi, along);
     rss += e * e;
   }
-  fit.ok = true;
-  fit.centroid_m = m + 0.5 * (lo + hi) * dir;
-  fit.direction = dir;
-  fit.length_m = hi - lo;
-  fit.rss_m2 = rss;
-  fit.rms_residual_m = std::sqrt(rss / static_cast<double>(points.size()));
-  return fit;
+  return FinishedLine(m, dir, lo, hi, rss, points.size());
 }
 
 double CircleRangeRss(std::span<const Eigen::Vector2d> points, const Eigen::Vector2d& center_m,
