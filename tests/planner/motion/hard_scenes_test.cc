@@ -48,12 +48,16 @@ TEST_F(HardScenesTest, StartAndGoalValidAndStraightLineMostlyBlocked) {
       EXPECT_EQ(p.straight_line_valid, ref_->StraightLineValid(r.start_rad, r.goal.joints_rad));
       if (!p.straight_line_valid) {
         ++straight_failed;
+        // Coarse to fine over 401 states; one touching state is the evidence.
         double worst = 1e9;
-        for (int i = 0; i <= 400; ++i) {
-          ArmJoints q;
-          for (std::size_t j = 0; j < kNumArmJoints; ++j)
-            q[j] = r.start_rad[j] + (r.goal.joints_rad[j] - r.start_rad[j]) * i / 400.0;
-          worst = std::min(worst, padded.Margin(q));
+        for (int stride = 256; stride >= 1 && worst >= 0.002; stride /= 2) {
+          for (int i = stride % 256 == 0 ? 0 : stride; i <= 400 && worst >= 0.002;
+               i += stride == 256 ? 256 : 2 * stride) {
+            ArmJoints q;
+            for (std::size_t j = 0; j < kNumArmJoints; ++j)
+              q[j] = r.start_rad[j] + (r.goal.joints_rad[j] - r.start_rad[j]) * i / 400.0;
+            worst = std::min(worst, padded.Margin(q));
+          }
         }
         EXPECT_LT(worst, 0.002) << family << " #" << k << ": the line was called blocked";
       }
