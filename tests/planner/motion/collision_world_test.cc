@@ -268,18 +268,24 @@ TEST(CollisionWorldTest, FingersFollowTheJawOpening) {
   }
 }
 
-// The held object hangs below the jaws: a low box the empty gripper clears stops the loaded one.
-TEST(CollisionWorldTest, HeldObjectMovesWithTheGripper) {
-  const ArmModel m = testing::ReferenceModel();
+// A level grasp pose 0.28 m out, jaws 6 cm open, and a shelf 6 cm below its gripper centre.
+void LevelPoseOverAShelf(const ArmModel& m, kinematics::IkSolution* s, collision::Scene* scene) {
   const kinematics::ArmKinematics kin(m);
   kinematics::FourVectorOptions opt{
       .jaw_opening_m = 0.06, .wrist_roll_rad = kPi / 2, .allow_back = false};
   kinematics::IkResult ik = kin.SolveFourVector({0.28, 0.0}, opt);
   ASSERT_TRUE(ik.ok()) << ik.Message();
-  const kinematics::IkSolution& s = ik.solutions()[0];
+  *s = ik.solutions()[0];
+  const double z = s->gripper_center_m.z();
+  scene->boxes.push_back({"shelf", {0.28, 0.0, z - 0.06}, {0.1, 0.1, 0.02}, 0.0, 0.0});
+}
+
+// The held object hangs below the jaws: a low box the empty gripper clears stops the loaded one.
+TEST(CollisionWorldTest, HeldObjectMovesWithTheGripper) {
+  const ArmModel m = testing::ReferenceModel();
+  kinematics::IkSolution s;
   collision::Scene scene;
-  const double z = s.gripper_center_m.z();
-  scene.boxes.push_back({"shelf", {0.28, 0.0, z - 0.06}, {0.1, 0.1, 0.02}, 0.0, 0.0});
+  ASSERT_NO_FATAL_FAILURE(LevelPoseOverAShelf(m, &s, &scene));
   StatusOr<collision::CollisionWorld> w = World(scene, 0.06);
   ASSERT_TRUE(w.ok());
   EXPECT_TRUE(w->IsValid(s.joints_rad)) << w->Check(s.joints_rad).Describe(scene);
@@ -297,15 +303,9 @@ TEST(CollisionWorldTest, AHeldCylinderOffItsMiddleIsCheckedWhereItIs) {
   // A tall tube held near one end (CalibrateAuto's): its centre axis_offset_m along the tool's
   // y. Over a shelf just below the jaws, the tube shifted up clears it and shifted down hits it.
   const ArmModel m = testing::ReferenceModel();
-  const kinematics::ArmKinematics kin(m);
-  kinematics::FourVectorOptions opt{
-      .jaw_opening_m = 0.06, .wrist_roll_rad = kPi / 2, .allow_back = false};
-  kinematics::IkResult ik = kin.SolveFourVector({0.28, 0.0}, opt);
-  ASSERT_TRUE(ik.ok()) << ik.Message();
-  const kinematics::IkSolution& s = ik.solutions()[0];
+  kinematics::IkSolution s;
   collision::Scene scene;
-  const double z = s.gripper_center_m.z();
-  scene.boxes.push_back({"shelf", {0.28, 0.0, z - 0.06}, {0.1, 0.1, 0.02}, 0.0, 0.0});
+  ASSERT_NO_FATAL_FAILURE(LevelPoseOverAShelf(m, &s, &scene));
   StatusOr<collision::CollisionWorld> w = World(scene, 0.06);
   ASSERT_TRUE(w.ok());
   int valid = 0;
