@@ -39,8 +39,8 @@ grab:                        # the executor's and the grab state machine's numbe
   placed_obstacle_margin_m: 0.02         # after the release: the placed cylinder, radius + this, on the way to neutral
   placed_top_z_m: 0.5                    # ... up to this height (the object may stand taller than target_top_z_m)
   placement:                             # the looks after RELEASE that decide SUCCEEDED (docs/GRAB.md "Checking the placement")
-    scans: 3
-    place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + 3 sigma of the 3-look mean centre (4.5 mm at 10 mm noise)
+    scans: 5
+    place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + ~3 sigma of the looks' median axis (under 2 mm at 10 mm noise)
     search_radius_m: 0.08                # segments farther from the place point are something else
     upright_extent_margin_m: 0.02        # a segment longer than 2 r + this is a cylinder lying in the plane
     min_upright_fraction: 0.5            # upright in at least half the looks

@@ -120,6 +120,10 @@ StatusOr<GrabController::Seen> GrabController::LookOnce(Run& run) {
     RefitHiddenTarget(*scan, run.place_m->head<2>(), run.target_radius_m, &*d);
   }
   DropArmSegments(run.joints_rad, &*d);
+  if (run.released && run.place_m) {
+    RefitNearPlace(detector_, *scan, run.place_m->head<2>(), run.target_radius_m,
+                   options_.placement, &*d);
+  }
   if (observer_.detection) observer_.detection(*d);
   return Seen{std::move(*d), scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS()};
 }

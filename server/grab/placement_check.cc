@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 
 #include "common/str_format.h"
 
@@ -31,7 +33,93 @@ Seen AxisOf(const perception::Target& t, double radius_m, const Eigen::Vector2d&
   return s;
 }
 
+// The middle value (the mean of the two middle ones for an even count); values non-empty.
+double Median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const std::size_t n = values.size();
+  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+// The axis of a standing cylinder of known radius r from its segment's rays: the bearing is the
+// middle of the segment's rays (they end where the silhouette does), the distance D is where the
+// mean modelled range of the central rays equals their mean measured range. The range of ray a
+// (angle from the axis' bearing) on a circle at D is rho(a) = D cos a - sqrt(r^2 - D^2 sin^2 a),
+// increasing in D. Range noise is additive and zero-mean, so matching means is unbiased in D
+// where a geometric circle fit is not: at 10 mm noise on a 15 mm circle the fitted axis sits about
+// 5 mm toward the sensor (placement_check_test). Only the central 70 % of the arc's angular width
+// is used: near the silhouette rho's slope in a is steep and a bearing error would bias it.
+std::optional<Eigen::Vector2d> AxisFromRanges(const perception::TargetDetector& detector,
+                                              const perception::LaserScan& scan,
+                                              const perception::Target& t, double radius_m) {
+  if (t.last_ray >= scan.ranges_m.size() || t.last_ray < t.first_ray) return std::nullopt;
+  std::size_t lo = t.last_ray + 1, hi = 0;
+  for (std::size_t i = t.first_ray; i <= t.last_ray; ++i) {
+    if (!perception::RayValid(scan, i)) continue;
+    lo = std::min(lo, i);
+    hi = std::max(hi, i);
+  }
+  if (lo > hi) return std::nullopt;
+  const double bearing = 0.5 * (perception::RayAngle(scan, lo) + perception::RayAngle(scan, hi));
+  double sum_m = 0, min_m = std::numeric_limits<double>::infinity();
+  for (std::size_t i = lo; i <= hi; ++i) {
+    if (perception::RayValid(scan, i)) min_m = std::min(min_m, scan.ranges_m[i]);
+  }
+  const double d0 = min_m + radius_m;
+  const double half_width_rad = 0.7 * std::asin(std::min(1.0, radius_m / d0));
+  std::vector<double> angles;
+  for (std::size_t i = lo; i <= hi; ++i) {
+    const double a = perception::RayAngle(scan, i) - bearing;
+    if (!perception::RayValid(scan, i) || std::abs(a) > half_width_rad) continue;
+    angles.push_back(a);
+    sum_m += scan.ranges_m[i];
+  }
+  if (angles.size() < 3) return std::nullopt;
+  const double mean_m = sum_m / static_cast<double>(angles.size());
+  // Mean modelled range minus the measured mean, and its slope in D: Newton from d0.
+  double d = d0;
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    double f = 0, df = 0;
+    for (const double a : angles) {
+      const double s = d * std::sin(a);
+      const double root = std::sqrt(std::max(1e-12, radius_m * radius_m - s * s));
+      f += d * std::cos(a) - root;
+      df += std::cos(a) + s * std::sin(a) / root;
+    }
+    const double step = (f / static_cast<double>(angles.size()) - mean_m) /
+                        (df / static_cast<double>(angles.size()));
+    d -= step;
+    if (!(d > radius_m)) return std::nullopt;
+    if (std::abs(step) < 1e-7) {
+      return detector.SensorToArm(d * Eigen::Vector2d(std::cos(bearing), std::sin(bearing)));
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
+
+void RefitNearPlace(const perception::TargetDetector& detector, const perception::LaserScan& scan,
+                    const Eigen::Vector2d& place_xy_m, double radius_m,
+                    const PlacementCheckOptions& options, perception::Detection* d) {
+  const Eigen::Vector2d lidar_xy_m = detector.lidar_xy_m();
+  for (perception::Target& t : d->targets) {
+    // The arm, and a segment with a hidden end (its bearing is not the middle of its rays; it
+    // was refitted with the known radius already, RefitHiddenTarget), keep their fit.
+    if (t.verdict == perception::TargetVerdict::kArm || t.occluded_ends > 0) continue;
+    const Seen s = AxisOf(t, radius_m, lidar_xy_m);
+    if ((s.axis_m - place_xy_m).norm() > options.search_radius_m ||
+        s.extent_m > 2 * radius_m + options.upright_extent_margin_m) {
+      continue;
+    }
+    if (std::optional<Eigen::Vector2d> axis = AxisFromRanges(detector, scan, t, radius_m)) {
+      t.shape = perception::TargetShape::kCircle;
+      t.center_arm_m = *axis;
+      t.radius_m = radius_m;
+      t.width_m = 2 * radius_m;
+      t.radius_known = true;
+    }
+  }
+}
 
 const char* PlacementKindName(PlacementKind kind) {
   switch (kind) {
@@ -52,7 +140,7 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
   PlacementVerdict v;
   v.looks = static_cast<int>(looks.size());
   const double max_extent_m = 2 * radius_m + options.upright_extent_margin_m;
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  std::vector<double> upright_x_m, upright_y_m;
   double nearest_other_m = -1;  // the nearest segment beyond the search radius, for the message
   for (const perception::Detection& d : looks) {
     // The segment nearest the place point within the search radius.
@@ -80,14 +168,15 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
       v.longest_extent_m = std::max(v.longest_extent_m, best_seen.extent_m);
     } else {
       ++v.upright;
-      sum += best_seen.axis_m;
+      upright_x_m.push_back(best_seen.axis_m.x());
+      upright_y_m.push_back(best_seen.axis_m.y());
     }
   }
   const std::string counts =
       StrFormat("%d look(s): %d upright, %d lying, %d empty", v.looks, v.upright, v.lying, v.empty);
   const std::string place = StrFormat("place point (%.3f, %.3f) m", place_xy_m.x(), place_xy_m.y());
   if (v.looks > 0 && v.upright >= std::max(1.0, options.min_upright_fraction * v.looks)) {
-    v.seen_xy_m = sum / v.upright;
+    v.seen_xy_m = {Median(upright_x_m), Median(upright_y_m)};
     v.error_m = (v.seen_xy_m - place_xy_m).norm();
     v.kind =
         v.error_m <= options.place_tolerance_m ? PlacementKind::kPlaced : PlacementKind::kOffTarget;

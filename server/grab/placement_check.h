@@ -23,11 +23,14 @@ namespace armplan::grab {
 
 //! GrabOptions::placement; docs/GRAB.md "Checking the placement" says why each is what it is.
 struct PlacementCheckOptions {
-  int scans = 3;  //!< Looks taken after the release.
+  //! Looks taken after the release. The median of their axes (per coordinate) is where the
+  //! object is: a 10 mm cylinder's axis scatters by about 3 mm per look at 10 mm range noise
+  //! (its arc has some 14 rays), and an outlying look is outvoted rather than averaged in.
+  int scans = 5;
   //! The axis seen this near the place point is placed [m]: the place accuracy the grab is held
-  //! to (issue 15: p95 within 15 mm) plus three sigma of the centre averaged over the looks
-  //! (about 1.5 mm each at 10 mm range noise: 4.5 mm). A cylinder 30 mm off is seen 24 mm or
-  //! more off (the fit pulls it up to 6 mm toward the LIDAR at that noise): off target.
+  //! to (issue 15: p95 within 15 mm) plus about three sigma of the looks' median axis (under 2 mm
+  //! for 10-33 mm radii at 10 mm noise, RefitNearPlace). 12 mm off is placed and 28 mm off is off
+  //! target in every one of 480 trials over four radii and three places (placement_check_test).
   double place_tolerance_m = 0.02;
   //! Segments farther than this from the place point are someone else [m].
   double search_radius_m = 0.08;
@@ -54,8 +57,20 @@ struct PlacementVerdict {
   std::string message;          //!< The numbers: where it was seen vs the place point.
 };
 
-//! looks: detections with the arm's segments already dropped. radius_m: the object's measured
-//! radius. lidar_xy_m: the LIDAR origin in the arm base frame.
+//! Each segment of d (a detection of scan) whose axis, as JudgePlacement sees it, is within
+//! options.search_radius_m of the place point and that is no longer than an upright object gets
+//! its axis from its ranges with the object's known radius: the bearing from the segment's ends,
+//! the distance by matching the mean range of the arc's central rays, which is unbiased under
+//! additive range noise. A free circle fit of a 15 mm cylinder at 10 mm noise sits 5 mm toward
+//! the LIDAR on average, so 20 mm off was judged placed in half the looks and 25 mm off in one in
+//! ten (placement_check_test measures both ways). A segment with fewer than 3 central rays keeps
+//! its fit.
+void RefitNearPlace(const perception::TargetDetector& detector, const perception::LaserScan& scan,
+                    const Eigen::Vector2d& place_xy_m, double radius_m,
+                    const PlacementCheckOptions& options, perception::Detection* d);
+
+//! looks: detections with the arm's segments already dropped (and RefitNearPlace applied).
+//! radius_m: the object's measured radius. lidar_xy_m: the LIDAR origin in the arm base frame.
 PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
                                 const Eigen::Vector2d& place_xy_m, double radius_m,
                                 const Eigen::Vector2d& lidar_xy_m,

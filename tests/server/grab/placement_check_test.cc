@@ -29,12 +29,18 @@ class PlacementCheck : public ::testing::Test {
   double Lx(double x_arm) const { return x_arm - lidar_xy_.x(); }
   double Ly(double y_arm) const { return y_arm - lidar_xy_.y(); }
 
-  // Three looks at the scene, each with its own noise, through the detector.
-  std::vector<perception::Detection> Looks(const perception::PlanarScene& scene) {
+  // The grab's looks at the scene (placement.scans), each with its own noise, through the detector
+  // and the known-radius axis near the place point, as the grab takes them.
+  std::vector<perception::Detection> Looks(const perception::PlanarScene& scene,
+                                           double radius_m = kRadiusM) {
+    return Looks(scene, place_, radius_m);
+  }
+  std::vector<perception::Detection> Looks(const perception::PlanarScene& scene,
+                                           const Eigen::Vector2d& place_xy_m, double radius_m) {
     const perception::TargetDetector detector(model_);
     std::vector<perception::Detection> looks;
     std::normal_distribution<double> noise(0.0, kSigmaM);
-    for (int i = 0; i < 3; ++i) {
+    for (int i = 0; i < options_.scans; ++i) {
       perception::LaserScan scan;
       scan.angle_min_rad = -0.75 * std::numbers::pi;
       scan.angle_increment_rad = std::numbers::pi / 720;
@@ -47,6 +53,7 @@ class PlacementCheck : public ::testing::Test {
       }
       StatusOr<perception::Detection> d = detector.DetectFit(scan);
       EXPECT_TRUE(d.ok()) << d.status().ToString();
+      if (d.ok()) RefitNearPlace(detector, scan, place_xy_m, radius_m, options_, &*d);
       if (d.ok()) looks.push_back(*d);
     }
     return looks;
@@ -67,8 +74,8 @@ class PlacementCheck : public ::testing::Test {
 TEST_F(PlacementCheck, UprightAtThePlacePointIsPlaced) {
   for (int trial = 0; trial < 10; ++trial) {
     perception::PlanarScene s = WithWall();
-    s.cylinders.push_back({.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()),
-                           .radius_m = kRadiusM});
+    s.cylinders.push_back(
+        {.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()), .radius_m = kRadiusM});
     const PlacementVerdict v = JudgePlacement(Looks(s), place_, kRadiusM, lidar_xy_, options_);
     EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
     EXPECT_LT(v.error_m, 0.01) << v.message;
@@ -80,10 +87,10 @@ TEST_F(PlacementCheck, ThirtyMillimetresOffIsOffTargetWithTheNumbers) {
   for (int trial = 0; trial < 10; ++trial) {
     perception::PlanarScene s = WithWall();
     // 30 mm off across the ray (the noise is along it) and 30 mm along it.
-    const Eigen::Vector2d at = trial % 2 ? place_ + Eigen::Vector2d(0, 0.03)
-                                         : place_ + Eigen::Vector2d(0.03, 0);
-    s.cylinders.push_back({.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()),
-                           .radius_m = kRadiusM});
+    const Eigen::Vector2d at =
+        trial % 2 ? place_ + Eigen::Vector2d(0, 0.03) : place_ + Eigen::Vector2d(0.03, 0);
+    s.cylinders.push_back(
+        {.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()), .radius_m = kRadiusM});
     const PlacementVerdict v = JudgePlacement(Looks(s), place_, kRadiusM, lidar_xy_, options_);
     EXPECT_EQ(v.kind, PlacementKind::kOffTarget) << v.message;
     EXPECT_NEAR(v.error_m, 0.03, 0.01) << v.message;
@@ -95,7 +102,7 @@ TEST_F(PlacementCheck, NothingThereIsDropped) {
   const PlacementVerdict v =
       JudgePlacement(Looks(WithWall()), place_, kRadiusM, lidar_xy_, options_);
   EXPECT_EQ(v.kind, PlacementKind::kDropped) << v.message;
-  EXPECT_EQ(v.empty, 3) << v.message;
+  EXPECT_EQ(v.empty, options_.scans) << v.message;
   EXPECT_NE(v.message.find("nothing upright"), std::string::npos) << v.message;
 }
 
@@ -106,8 +113,11 @@ TEST_F(PlacementCheck, ATippedCylinderLyingInThePlaneIsDropped) {
   for (double yaw : {1.89, 1.10, 2.40}) {
     perception::PlanarScene s = WithWall();
     // 80 mm long, 30 mm thick, lying at the place point.
-    s.boxes.push_back({.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()),
-                       .size_x_m = 0.08, .size_y_m = 2 * kRadiusM, .yaw_rad = yaw});
+    s.boxes.push_back({.center_x_m = Lx(place_.x()),
+                       .center_y_m = Ly(place_.y()),
+                       .size_x_m = 0.08,
+                       .size_y_m = 2 * kRadiusM,
+                       .yaw_rad = yaw});
     const PlacementVerdict v = JudgePlacement(Looks(s), place_, kRadiusM, lidar_xy_, options_);
     EXPECT_EQ(v.kind, PlacementKind::kDropped) << "yaw " << yaw << ": " << v.message;
     EXPECT_GT(v.lying, 0) << v.message;
@@ -116,14 +126,58 @@ TEST_F(PlacementCheck, ATippedCylinderLyingInThePlaneIsDropped) {
 
 TEST_F(PlacementCheck, ArmSegmentsAreNotTheObject) {
   perception::PlanarScene s = WithWall();
-  s.cylinders.push_back({.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()),
-                         .radius_m = kRadiusM});
+  s.cylinders.push_back(
+      {.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()), .radius_m = kRadiusM});
   std::vector<perception::Detection> looks = Looks(s);
   for (perception::Detection& d : looks) {
     for (perception::Target& t : d.targets) t.verdict = perception::TargetVerdict::kArm;
   }
   EXPECT_EQ(JudgePlacement(looks, place_, kRadiusM, lidar_xy_, options_).kind,
             PlacementKind::kDropped);
+}
+
+// Every radius the jaws span (10-33 mm), at three places across the reach, 40 placements each:
+// the axis seen is unbiased along the LIDAR's ray (a free circle fit sat 5 mm toward the sensor
+// at 15 mm) and within a few millimetres, and the 20 mm tolerance is a sharp edge: 12 mm off is
+// placed, 28 mm off is off target, in every trial.
+TEST_F(PlacementCheck, TheSeenAxisIsUnbiasedAndTheToleranceSharpForEveryRadius) {
+  const std::vector<Eigen::Vector2d> places{{0.20, 0.10}, {0.28, -0.12}, {0.15, 0.22}};
+  for (const double radius_m : {0.010, 0.015, 0.025, 0.033}) {
+    for (const Eigen::Vector2d& place : places) {
+      const Eigen::Vector2d ray = (place - lidar_xy_).normalized();
+      double along_sum_m = 0, worst_m = 0;
+      int placed = 0, near_placed = 0, far_off = 0;
+      const int n = 40;
+      for (int trial = 0; trial < n; ++trial) {
+        const double a = 0.7 * trial;  // the offsets' directions go round
+        const Eigen::Vector2d dir(std::cos(a), std::sin(a));
+        for (const double off_m : {0.0, 0.012, 0.028}) {
+          const Eigen::Vector2d at = place + off_m * dir;
+          perception::PlanarScene s = WithWall();
+          s.cylinders.push_back(
+              {.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()), .radius_m = radius_m});
+          const PlacementVerdict v =
+              JudgePlacement(Looks(s, place, radius_m), place, radius_m, lidar_xy_, options_);
+          if (off_m == 0.0) {
+            placed += v.kind == PlacementKind::kPlaced;
+            along_sum_m += (v.seen_xy_m - at).dot(ray);
+            worst_m = std::max(worst_m, (v.seen_xy_m - at).norm());
+          } else if (off_m < options_.place_tolerance_m) {
+            near_placed += v.kind == PlacementKind::kPlaced;
+          } else {
+            far_off += v.kind == PlacementKind::kOffTarget;
+          }
+        }
+      }
+      const std::string where = "radius " + std::to_string(radius_m) + " at (" +
+                                std::to_string(place.x()) + ", " + std::to_string(place.y()) + ")";
+      EXPECT_EQ(placed, n) << where;
+      EXPECT_LT(std::abs(along_sum_m / n), 0.0015) << where;
+      EXPECT_LT(worst_m, 0.008) << where;
+      EXPECT_EQ(near_placed, n) << where;
+      EXPECT_EQ(far_off, n) << where;
+    }
+  }
 }
 
 }  // namespace
