@@ -76,10 +76,12 @@ if(ARMPLAN_BUILD_SERVICE)
   armplan_add_server_benchmark(faults fault_campaign.cc)
 endif()
 
-# Grab campaign in the twin, lockstep (issue 8).
-armplan_add_benchmark(grab_campaign grab_campaign.cc)
-target_link_libraries(armplan_bench_grab_campaign PRIVATE armplan::grab armplan::twin)
-target_compile_definitions(armplan_bench_grab_campaign PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Grab campaign in the twin, in families: lockstep, and a fifth through armplan-server --sim
+# (issues 8 and 15, docs/GRAB.md).
+if(ARMPLAN_BUILD_SERVICE)
+  armplan_add_server_benchmark(grab_campaign grab_campaign.cc)
+  target_link_libraries(armplan_bench_grab_campaign PRIVATE armplan::grab armplan::twin)
+endif()
 
 # Self-calibration against perturbed twins (issue 17, docs/CALIBRATION.md): a Python bench that
 # drives real `armplan-server --sim --sim-arm` processes through the client (needs the server and

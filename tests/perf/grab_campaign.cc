@@ -1,34 +1,66 @@
-// Grab campaign in the MuJoCo twin (issue 8): the real GrabController, executor, perception and
-// planner in lockstep with the twin, faster than real time, fixed seed. Each trial builds a
-// fresh twin with a random cylinder in reach (some with clutter, some carried at a slow speed),
-// homes, grabs the nearest cylinder, places it, and judges the result by the twin's ground truth.
+// Grab campaign in the MuJoCo twin (issues 8 and 15): the scenes a user meets, in families, each
+// with its own fixed seed and counts, LIDAR noise sigma 10 mm and a per-scene range bias drawn
+// within +-10 mm, every trial judged by the twin's ground truth (docs/GRAB.md "Grab campaign").
 //
-//   build/tests/perf/armplan_bench_grab_campaign [--quick] --metrics_out=FILE
+//   build/tests/perf/armplan_bench_grab_campaign [--quick] [--family NAME] [--server-log FILE]
+//                                               [--metrics_out=FILE]
 //
-// Lockstep: a ManualClock whose advance hook steps the twin; servo I/O goes straight to
-// Twin::SetServoCommand / ServoState, and scans straight from Twin::CastScan. The bus and the
-// LIDAR driver between them are covered by the pty tests (tests/integration/test_grab_sim.py).
+// Families: thin, wide, clutter, edge, shadow, too_wide (must be refused before any motion) and
+// moving (5 mm/s). Every fifth trial of each family runs through the real drivers over the ptys:
+// its own `armplan-server --sim --scene FILE` (server_process.h), Home, the gRPC Grab, judged by
+// GetSimTruth. The others run in lockstep: the real GrabController, executor, perception and
+// planner on a ManualClock whose advance hook steps the twin; servo I/O straight to
+// Twin::SetServoCommand / ServoState and scans straight from Twin::CastScan.
+#include <grpcpp/grpcpp.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <limits>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <random>
+#include <string>
+#include <vector>
 
+#include "armplan/v1/arm_planner.grpc.pb.h"
+#include "common/str_format.h"
 #include "drivers/twin/twin.h"
+#include "planner/kinematics/arm_kinematics.h"
 #include "planner/model/arm_config.h"
 #include "planner/model/servo_map.h"
 #include "server/grab/clock.h"
 #include "server/grab/grab_controller.h"
+#include "server/grab/jaw_fit.h"
 #include "tests/perf/bench_metrics.h"
+#include "tests/perf/server_process.h"
 
 namespace {
 
 using namespace armplan;
+namespace v1 = armplan::v1;
 using Wall = std::chrono::steady_clock;
 
 double WallS() { return std::chrono::duration<double>(Wall::now().time_since_epoch()).count(); }
+constexpr double kDeg = std::numbers::pi / 180;
+
+// The campaign's noise and judgement.
+constexpr double kSigmaM = 0.010;       // LIDAR range noise, 1-sigma
+constexpr double kMaxBiasM = 0.010;     // per-scene range bias, uniform within +-this
+constexpr double kPlaceToleranceM = 0.025;  // placed: within this of the place point ...
+constexpr double kUprightRad = 0.1;         // ... and tilted less than this
+constexpr double kStillRad = 0.01;          // a refusal: no joint moved more than this
+constexpr double kSimSpeed = 2;             // the pty trials (as tests/integration/test_grab_sim.py)
+constexpr int kPtyEvery = 5;                // every fifth trial of a family through the ptys
+const char* const kTarget = "cylinder0";    // the scene's first cylinder is the target
+
+// ---- Lockstep plumbing ----
 
 // The servos as the executor sees them, in the twin's control tables.
 class TwinServoIo final : public grab::ServoIo {
@@ -82,11 +114,6 @@ class TwinServoIo final : public grab::ServoIo {
           fb.max_pair_mismatch_rad = std::max(fb.max_pair_mismatch_rad, std::abs(rad - first));
         }
         fb.servos.push_back(f);
-        if (trace_ && s.id == model_.joints[kNumJoints - 1].servos.front().id) {
-          std::fprintf(stderr, "    t=%.3f gripper goal %d at %d load %d | z %.4f grasped %d\n",
-                       twin_.time_s(), commands_[s.id].goal_position_ticks, f.position_ticks,
-                       f.load, twin_.Objects()[0].position_m.z(), twin_.Objects()[0].grasped);
-        }
       }
     }
     return fb;
@@ -103,7 +130,6 @@ class TwinServoIo final : public grab::ServoIo {
   const ArmModel& model_;
   twin::Twin& twin_;
   std::map<int, dynamixel::PlantCommand> commands_;
-  bool trace_ = std::getenv("ARMPLAN_CAMPAIGN_TRACE") != nullptr;
 };
 
 // One scan per call, cast in the twin now, converted like UrgDriver does.
@@ -111,8 +137,7 @@ class TwinScans final : public grab::ScanSource {
  public:
   TwinScans(twin::Twin& twin, grab::Clock& clock) : twin_(twin), clock_(clock) {}
   StatusOr<perception::LaserScan> NextScan() override {
-    // A scan takes 25 ms of the sensor's time.
-    clock_.SleepUntil(clock_.NowS() + 0.025);
+    clock_.SleepUntil(clock_.NowS() + 0.025);  // a scan takes 25 ms of the sensor's time
     std::vector<std::uint32_t> raw;
     twin_.CastScan(sensor_, &raw);
     perception::LaserScan scan;
@@ -139,49 +164,387 @@ class TwinScans final : public grab::ScanSource {
   hokuyo::SensorParameters sensor_;
 };
 
-struct Trial {
-  bool moving = false;
-  bool clutter = false;
-  double x_m = 0, y_m = 0;  // arm base frame
-  double vx = 0, vy = 0;    // [m/s]
+// ---- Scenes ----
+
+struct Post {  // a static tall cylinder (clutter)
+  double x_m = 0, y_m = 0, radius_m = 0;
+};
+
+struct Scene {
+  std::string family, kind;  // kind: the family's variant, e.g. "post_in_the_way"
+  int index = 0;             // within the family
+  bool pty = false;
+  double x_m = 0, y_m = 0, radius_m = 0;  // the target, arm base frame
+  double vx = 0, vy = 0;                  // [m/s]
+  std::optional<Post> post;
   double place_x_m = 0, place_y_m = 0;
+  double bias_m = 0;
+  unsigned noise_seed = 1;
+  bool graspable = true;  // false: too_wide, a correct refusal is the success
+
+  std::string Describe() const {
+    std::string s = StrFormat(
+        "%s #%d (%s%s): target (%.4f, %.4f) m r %.1f mm (reach %.3f m, bearing %.1f deg), place "
+        "(%.3f, %.3f), bias %+.1f mm, noise seed %u",
+        family.c_str(), index, kind.c_str(), pty ? ", pty" : ", lockstep", x_m, y_m,
+        1000 * radius_m, std::hypot(x_m, y_m), std::atan2(y_m, x_m) / kDeg, place_x_m, place_y_m,
+        1000 * bias_m, noise_seed);
+    if (post) {
+      s += StrFormat(", post (%.4f, %.4f) m r %.1f mm", post->x_m, post->y_m,
+                     1000 * post->radius_m);
+    }
+    if (vx != 0 || vy != 0) s += StrFormat(", velocity (%.4f, %.4f) m/s", vx, vy);
+    return s;
+  }
 };
 
-struct Outcome {
-  bool success = false, tipped = false;
-  // The twin's events on the target (cylinder0): pushed, tipped or hit by an arm geom before
-  // the grab's GRIP began (or with no GRIP at all); pushed or tipped after RELEASE ended.
-  bool touched_before_grip = false, pushed_after_release = false;
-  std::string outcome;  // the grab's, e.g. "SUCCEEDED", "DROPPED"
-  std::string events;   // the target's twin events, for the failure lines
-  double cycle_s = 0, motion_s = 0, compute_s = 0;
-  std::string why;
-};
-
-Outcome RunTrial(const ArmModel& model, const Trial& t, unsigned seed) {
-  Outcome out;
+// The scene as the twin and the server's --scene read it (LIDAR frame, docs/LIDAR.md).
+hokuyo::SceneFile ToSceneFile(const ArmModel& model, const Scene& s) {
   hokuyo::SceneFile scene;
-  scene.noise.sigma_m = 0.005;
-  scene.noise.seed = seed;
+  scene.noise.sigma_m = kSigmaM;
+  scene.noise.bias_m = s.bias_m;
+  scene.noise.seed = s.noise_seed;
   const double lx = -model.lidar_mount.x_m, ly = -model.lidar_mount.y_m;  // arm -> LIDAR frame
-  scene.scene.cylinders.push_back({t.x_m + lx, t.y_m + ly, 0.015});
+  scene.scene.cylinders.push_back({s.x_m + lx, s.y_m + ly, s.radius_m});
   hokuyo::ObjectPhysics p = hokuyo::kDefaultCylinderPhysics;
-  p.velocity_x_m_per_s = t.vx;
-  p.velocity_y_m_per_s = t.vy;
+  p.velocity_x_m_per_s = s.vx;
+  p.velocity_y_m_per_s = s.vy;
   scene.cylinder_physics.push_back(p);
-  if (t.clutter) {
-    // A wide static post behind the target and off to its side: in the scan, not in the way.
-    const double a = std::atan2(t.y_m, t.x_m) + (t.y_m > 0 ? -0.5 : 0.5);
-    scene.scene.cylinders.push_back({0.42 * std::cos(a) + lx, 0.42 * std::sin(a) + ly, 0.04});
+  if (s.post) {
+    scene.scene.cylinders.push_back({s.post->x_m + lx, s.post->y_m + ly, s.post->radius_m});
     hokuyo::ObjectPhysics post = hokuyo::kDefaultCylinderPhysics;
     post.is_static = true;
     scene.cylinder_physics.push_back(post);
   }
   scene.scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
-  auto created = twin::Twin::Create(model, scene, {});
+  return scene;
+}
+
+std::string ToSceneYaml(const ArmModel& model, const Scene& s) {
+  const double lx = -model.lidar_mount.x_m, ly = -model.lidar_mount.y_m;
+  std::string y = StrFormat(
+      "# grab campaign: %s\nframe: lidar\nnoise: {sigma_m: %.4f, bias_m: %.6f, seed: %u, "
+      "max_range_m: 30.0}\ncylinders:\n",
+      s.Describe().c_str(), kSigmaM, s.bias_m, s.noise_seed);
+  y += StrFormat("  - {x_m: %.6f, y_m: %.6f, radius_m: %.6f", s.x_m + lx, s.y_m + ly, s.radius_m);
+  if (s.vx != 0 || s.vy != 0) y += StrFormat(", velocity_m_per_s: [%.6f, %.6f]", s.vx, s.vy);
+  y += "}\n";
+  if (s.post) {
+    y += StrFormat("  - {x_m: %.6f, y_m: %.6f, radius_m: %.6f, static: true}\n", s.post->x_m + lx,
+                   s.post->y_m + ly, s.post->radius_m);
+  }
+  y += "boxes: []\nwalls:\n  - {x1_m: 2.0, y1_m: -3.0, x2_m: 2.0, y2_m: 3.0}\n";
+  return y;
+}
+
+// Where scenes may put a cylinder: on the ground outside the vehicle's footprint and the mast
+// (collision.chassis and lidar_housing of the arm config, + 10 mm).
+bool ClearOfVehicle(const ArmModel& model, double x_m, double y_m, double radius_m) {
+  auto clear = [&](const AlignedBoxSpec& b) {
+    const double m = radius_m + b.padding_m + 0.01;
+    return x_m > b.x_max_m + m || x_m < b.x_min_m - m || y_m > b.y_max_m + m ||
+           y_m < b.y_min_m - m;
+  };
+  if (!model.collision.configured) return true;
+  return clear(model.collision.chassis) && clear(model.collision.lidar_housing);
+}
+
+// The bearing of an arm-frame point as the LIDAR sees it [rad].
+double LidarBearing(const ArmModel& model, double x_m, double y_m) {
+  return std::atan2(y_m - model.lidar_mount.y_m, x_m - model.lidar_mount.x_m);
+}
+
+struct Geometry {
+  const ArmModel& model;
+  kinematics::ArmKinematics kin;
+  double clearance_m;      // the grab's jaw clearance (GrabOptions)
+  double max_level_r_m;    // MaxLevelGraspRadius
+  explicit Geometry(const ArmModel& m)
+      : model(m), kin(m), clearance_m(grab::GrabOptions{}.jaw_clearance_m),
+        max_level_r_m(MaxLevelGraspRadius(m, grab::GrabOptions{}.jaw_clearance_m)) {}
+  // The outer end of the level grasp's reach for a cylinder of this radius on this bearing:
+  // the farthest reach the four-vector IK solves [m].
+  double OuterLevelReach(double radius_m, double bearing_rad) const {
+    const kinematics::FourVectorOptions o{.jaw_opening_m = 2 * radius_m + clearance_m};
+    double lo = 0.15, hi = 0.6;
+    for (int i = 0; i < 40; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      const bool ok = kin.SolveFourVector(
+                             Eigen::Vector2d(mid * std::cos(bearing_rad), mid * std::sin(bearing_rad)),
+                             o)
+                          .ok();
+      (ok ? lo : hi) = mid;
+    }
+    return lo;
+  }
+};
+
+using Rng = std::mt19937;
+double U(Rng& rng, double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
+double Sign(Rng& rng) { return U(rng, 0, 1) < 0.5 ? -1.0 : 1.0; }
+
+void SetPolar(double reach_m, double bearing_rad, double* x, double* y) {
+  *x = reach_m * std::cos(bearing_rad);
+  *y = reach_m * std::sin(bearing_rad);
+}
+
+// The place point: the target's mirror image across the arm's axis, at a middle reach.
+void MirrorPlace(Rng& rng, Scene* s) {
+  SetPolar(U(rng, 0.18, 0.24), -std::atan2(s->y_m, s->x_m), &s->place_x_m, &s->place_y_m);
+}
+
+// A target of radius r at a middle reach, in plain view (20-63 deg off the arm's axis), clear
+// of the vehicle.
+void PlainViewTarget(const Geometry& g, Rng& rng, double r, Scene* s) {
+  do {
+    SetPolar(U(rng, 0.16, 0.28), Sign(rng) * U(rng, 20, 63) * kDeg, &s->x_m, &s->y_m);
+  } while (!ClearOfVehicle(g.model, s->x_m, s->y_m, r));
+  s->radius_m = r;
+}
+
+// One scene of a family (the family's rng draws it whole).
+Scene MakeScene(const Geometry& g, const std::string& family, int index, Rng& rng) {
+  Scene s;
+  s.family = family;
+  s.index = index;
+  s.pty = index % kPtyEvery == kPtyEvery - 1;
+  s.bias_m = U(rng, -kMaxBiasM, kMaxBiasM);
+  s.noise_seed = static_cast<unsigned>(rng());
+  const ArmModel& model = g.model;
+  if (family == "thin") {
+    s.kind = "radius 10-16 mm";
+    PlainViewTarget(g, rng, U(rng, 0.010, 0.016), &s);
+    MirrorPlace(rng, &s);
+  } else if (family == "wide") {
+    s.kind = StrFormat("radius 17-%.1f mm", 1000 * (g.max_level_r_m - 0.002));
+    PlainViewTarget(g, rng, U(rng, 0.017, g.max_level_r_m - 0.002), &s);
+    MirrorPlace(rng, &s);
+  } else if (family == "too_wide") {
+    s.kind = StrFormat("radius %.1f-55 mm", 1000 * (g.max_level_r_m + 0.005));
+    s.graspable = false;
+    PlainViewTarget(g, rng, U(rng, g.max_level_r_m + 0.005, 0.055), &s);
+    MirrorPlace(rng, &s);
+  } else if (family == "moving") {
+    s.kind = "5 mm/s along its circle";
+    const double r = U(rng, 0.17, 0.26), a = Sign(rng) * U(rng, 20, 63) * kDeg;
+    SetPolar(r, a, &s.x_m, &s.y_m);
+    s.radius_m = 0.015;
+    s.vx = -0.005 * std::sin(a);
+    s.vy = 0.005 * std::cos(a);
+    SetPolar(r, -a, &s.place_x_m, &s.place_y_m);
+  } else if (family == "shadow") {
+    // On a LIDAR ray within +-8 deg of straight ahead: behind the upper arm at neutral (which
+    // hides about +-11 deg), at a middle reach; placed in plain view.
+    s.kind = "behind the arm at neutral";
+    s.radius_m = U(rng, 0.012, 0.020);
+    const double reach = U(rng, 0.17, 0.28), beta = U(rng, -8, 8) * kDeg;
+    const double lx = model.lidar_mount.x_m;  // the LIDAR at (lx, 0): |(lx + d cos b, d sin b)|
+    const double d = -lx * std::cos(beta) + std::sqrt(reach * reach - lx * lx * std::sin(beta) *
+                                                                           std::sin(beta));
+    s.x_m = lx + d * std::cos(beta);
+    s.y_m = d * std::sin(beta);
+    SetPolar(U(rng, 0.18, 0.24), Sign(rng) * U(rng, 35, 55) * kDeg, &s.place_x_m, &s.place_y_m);
+  } else if (family == "edge") {
+    s.radius_m = U(rng, 0.012, 0.020);
+    const double pick = U(rng, 0, 1);
+    for (;;) {
+      const double a = Sign(rng) * U(rng, 20, 55) * kDeg;
+      double reach = 0;
+      if (pick < 0.4) {
+        // The inner end: as near the yaw axis as the vehicle's footprint and the arm's own
+        // shadow leave room for.
+        s.kind = "inner end";
+        reach = U(rng, 0.115, 0.145);
+      } else {
+        const double outer = g.OuterLevelReach(s.radius_m, a);
+        if (pick < 0.8) {
+          s.kind = "outer end";
+          reach = U(rng, outer - 0.025, outer - 0.001);
+        } else {
+          // Past the level grasp's reach by a few mm: the gripper must tilt (the refinement).
+          s.kind = "past the level reach";
+          reach = U(rng, outer + 0.001, outer + 0.005);
+        }
+      }
+      SetPolar(reach, a, &s.x_m, &s.y_m);
+      if (ClearOfVehicle(model, s.x_m, s.y_m, s.radius_m) &&
+          std::abs(LidarBearing(model, s.x_m, s.y_m)) > 15 * kDeg) {
+        break;
+      }
+    }
+    MirrorPlace(rng, &s);
+  } else if (family == "clutter") {
+    s.radius_m = U(rng, 0.012, 0.020);
+    const bool in_the_way = U(rng, 0, 1) < 0.5;
+    s.kind = in_the_way ? "post in the way of the transfer" : "post beside the target";
+    for (;;) {
+      const double reach = U(rng, 0.18, 0.26), a = Sign(rng) * U(rng, 40, 63) * kDeg;
+      SetPolar(reach, a, &s.x_m, &s.y_m);
+      SetPolar(reach, -a, &s.place_x_m, &s.place_y_m);
+      Post p;
+      p.radius_m = U(rng, 0.015, 0.030);
+      if (in_the_way) {
+        // On the arc the transfer sweeps from the target to its mirror image, out of the arm's
+        // shadow.
+        SetPolar(reach + U(rng, -0.02, 0.02), Sign(rng) * U(rng, 22, 32) * kDeg, &p.x_m, &p.y_m);
+      } else {
+        // To one side of the approach line, beyond the strip a finger sweeps (CheckJawFit on the
+        // truth with the post 8 mm wider: the detection's scatter does not make it too tight).
+        const Eigen::Vector2d t(s.x_m, s.y_m), u = t.normalized(), n(-u.y(), u.x());
+        const Eigen::Vector2d c = t + Sign(rng) * (s.radius_m + p.radius_m + U(rng, 0.02, 0.05)) * n +
+                                  U(rng, -0.02, 0.02) * u;
+        p.x_m = c.x();
+        p.y_m = c.y();
+        grab::JawFitQuery q{.target_xy_m = t,
+                            .radius_m = s.radius_m,
+                            .jaw_clearance_m = g.clearance_m,
+                            .approach_distance_m = grab::GrabOptions{}.approach_distance_m,
+                            .others = {{c, p.radius_m + 0.008}}};
+        if (!grab::CheckJawFit(model, q).ok()) continue;
+      }
+      const double to_target = std::hypot(p.x_m - s.x_m, p.y_m - s.y_m);
+      const double to_place = std::hypot(p.x_m - s.place_x_m, p.y_m - s.place_y_m);
+      if (to_target < s.radius_m + p.radius_m + 0.02 || to_place < s.radius_m + p.radius_m + 0.06 ||
+          !ClearOfVehicle(model, p.x_m, p.y_m, p.radius_m) ||
+          !ClearOfVehicle(model, s.x_m, s.y_m, s.radius_m) ||
+          std::abs(LidarBearing(model, p.x_m, p.y_m)) < 14 * kDeg) {
+        continue;
+      }
+      s.post = p;
+      break;
+    }
+  }
+  return s;
+}
+
+// ---- What a trial saw, from the lockstep twin or from GetSimTruth ----
+
+struct Event {
+  double time_s = 0;
+  std::string kind, object, detail;
+};
+
+struct TrialData {
+  bool refused = false;          // the Grab call itself failed (nothing streamed / status)
+  std::string refusal;           // its status
+  std::string outcome;           // e.g. "SUCCEEDED"
+  std::string message;           // the final event's
+  double grip_s = -1, released_s = -1;  // simulated time the grab entered GRIP, left RELEASE
+  double cycle_s = 0, compute_s = 0;
+  bool have_target = false;
+  double target_x_m = 0, target_y_m = 0, tilt_rad = 0;
+  bool tipped = false, grasped = false;
+  double joints_moved_rad = 0;   // max over the arm joints, before vs after the grab
+  std::vector<Event> events;     // the twin's, since Home
+  std::vector<std::string> log;  // the grab's transitions, for the failure lines
+  std::string error;             // the trial could not run (server did not start, ...)
+};
+
+struct Verdict {
+  bool success = false, tipped = false, touched_before_grip = false, pushed_after_release = false;
+  bool succeeded_not_placed = false, placed = false;
+  double place_error_m = -1;  // released upright: distance from the place point
+  std::string why;            // for a failure: the grab's outcome/message, the twin's events
+  std::string cause;          // a short key to group failures by
+};
+
+bool Concerns(const Event& e, const std::string& object) {
+  return e.object == object || (e.kind == "collision" && e.detail.find(object) != std::string::npos);
+}
+
+std::string EventsText(const std::vector<Event>& events) {
+  std::string s;
+  for (const Event& e : events) {
+    if (e.kind == "grasped" || e.kind == "released") continue;  // the normal grab
+    s += StrFormat(" [t=%.2f %s %s %s]", e.time_s, e.kind.c_str(), e.object.c_str(),
+                   e.detail.c_str());
+  }
+  return s;
+}
+
+Verdict Judge(const Scene& s, const TrialData& d) {
+  Verdict v;
+  if (!d.error.empty()) {
+    v.why = "trial did not run: " + d.error;
+    v.cause = "trial did not run";
+    return v;
+  }
+  bool other_contact = false;
+  std::string other;
+  for (const Event& e : d.events) {
+    const bool on_target = Concerns(e, kTarget);
+    const bool contact = e.kind == "pushed" || e.kind == "tipped" || e.kind == "collision";
+    if (on_target && contact && (d.grip_s < 0 || e.time_s < d.grip_s)) v.touched_before_grip = true;
+    if (on_target && (e.kind == "pushed" || e.kind == "tipped") && d.released_s >= 0 &&
+        e.time_s >= d.released_s) {
+      v.pushed_after_release = true;
+    }
+    if (e.kind == "tipped") v.tipped = true;
+    if (!on_target && (e.kind == "collision" || e.kind == "pushed" || e.kind == "tipped")) {
+      other_contact = true;
+      other = e.kind + " " + e.object + " " + e.detail;
+    }
+  }
+  v.tipped = v.tipped || d.tipped;
+  const std::string events = EventsText(d.events);
+  if (!s.graspable) {
+    const bool quiet = std::none_of(d.events.begin(), d.events.end(), [](const Event& e) {
+      return e.kind == "pushed" || e.kind == "tipped" || e.kind == "grasped" ||
+             e.kind == "collision";
+    });
+    v.success = d.refused && d.joints_moved_rad < kStillRad && quiet;
+    if (!v.success) {
+      v.cause = !d.refused ? "not refused: " + d.outcome
+                           : (d.joints_moved_rad >= kStillRad ? "refused after moving"
+                                                              : "refused, twin events");
+      v.why = StrFormat("%s; joints moved %.3f rad; %s%s", v.cause.c_str(), d.joints_moved_rad,
+                        d.refused ? d.refusal.c_str() : d.message.c_str(), events.c_str());
+    }
+    return v;
+  }
+  if (d.refused) {
+    v.cause = "refused: " + d.refusal.substr(0, d.refusal.find(':'));
+    v.why = "refused: " + d.refusal + events;
+    return v;
+  }
+  double err = -1;
+  if (d.have_target) err = std::hypot(d.target_x_m - s.place_x_m, d.target_y_m - s.place_y_m);
+  const bool upright = d.have_target && !d.tipped && d.tilt_rad < kUprightRad && !d.grasped;
+  if (d.released_s >= 0 && upright) v.place_error_m = err;
+  v.placed = upright && err >= 0 && err < kPlaceToleranceM;
+  v.success = d.outcome == "SUCCEEDED" && v.placed && !v.touched_before_grip && !other_contact;
+  v.succeeded_not_placed = d.outcome == "SUCCEEDED" && !v.placed;
+  if (!v.success) {
+    if (d.outcome != "SUCCEEDED") {
+      v.cause = d.outcome;
+    } else if (!v.placed) {
+      v.cause = "SUCCEEDED but not placed (twin)";
+    } else if (v.touched_before_grip) {
+      v.cause = "SUCCEEDED but the target was touched before GRIP";
+    } else {
+      v.cause = "SUCCEEDED but the arm touched something else";
+    }
+    if (v.tipped) v.cause += ", tipped";
+    v.why = StrFormat("%s: %s; target now %.3f m from the place, tilt %.2f rad%s%s%s",
+                      d.outcome.c_str(), d.message.c_str(), err, d.tilt_rad,
+                      d.grasped ? ", still grasped" : "",
+                      other_contact ? (", other contact: " + other).c_str() : "", events.c_str());
+  }
+  return v;
+}
+
+double MaxJointDelta(const JointVector& a, const JointVector& b) {
+  double m = 0;
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) m = std::max(m, std::abs(a[j] - b[j]));
+  return m;
+}
+
+TrialData RunLockstep(const ArmModel& model, const Scene& s) {
+  TrialData d;
+  auto created = twin::Twin::Create(model, ToSceneFile(model, s), {});
   if (!created.ok()) {
-    out.why = created.status().ToString();
-    return out;
+    d.error = created.status().ToString();
+    return d;
   }
   twin::Twin& tw = **created;
   grab::ManualClock clock(0);
@@ -195,145 +558,343 @@ Outcome RunTrial(const ArmModel& model, const Trial& t, unsigned seed) {
   TwinScans scans(tw, clock);
   auto controller = grab::GrabController::Create(model, io, &scans, clock, {});
   if (!controller.ok()) {
-    out.why = controller.status().ToString();
-    return out;
+    d.error = controller.status().ToString();
+    return d;
   }
+  (*controller)->SetLogger([&d](const std::string& line) { d.log.push_back(line); });
   auto home = (*controller)->Home({});
   if (!home.ok() || home->outcome != grab::GrabOutcome::kSucceeded) {
-    out.why = "home: " + (home.ok() ? home->message : home.status().ToString());
-    return out;
+    d.error = "home: " + (home.ok() ? home->message : home.status().ToString());
+    return d;
   }
+  clock.SleepUntil(clock.NowS() + 1.0);  // Home settles within 0.06 rad: let the arm come to rest
+  d.log.clear();
+  std::vector<twin::TwinEvent> events = tw.DrainEvents();  // Home's, if any, are kept
+  StatusOr<dynamixel::ArmFeedback> before = io.ReadFeedback();
   const double t0 = clock.NowS(), w0 = WallS(), step0 = stepping_s;
-  double grip_s = -1, released_s = -1;  // simulated time the grab entered GRIP, left RELEASE
   auto r = (*controller)->Grab(
-      grab::GrabRequest::Nearest(Eigen::Vector3d(t.place_x_m, t.place_y_m, 0)),
+      grab::GrabRequest::Nearest(Eigen::Vector3d(s.place_x_m, s.place_y_m, 0)),
       [&](const grab::GrabEvent& e) {
-        if (e.state == grab::GrabState::kGrip && grip_s < 0) grip_s = e.time_s;
-        if (e.previous == grab::GrabState::kRelease && released_s < 0) released_s = e.time_s;
+        if (e.state == grab::GrabState::kGrip && d.grip_s < 0) d.grip_s = e.time_s;
+        if (e.previous == grab::GrabState::kRelease && d.released_s < 0) d.released_s = e.time_s;
       });
-  out.cycle_s = clock.NowS() - t0;
-  out.compute_s = (WallS() - w0) - (stepping_s - step0);
-  out.motion_s = out.cycle_s;
+  d.cycle_s = clock.NowS() - t0;
+  d.compute_s = (WallS() - w0) - (stepping_s - step0);
   tw.Step(1.0);  // let it come to rest
-  const twin::ObjectState o = tw.Objects()[0];
-  out.tipped = o.tipped;
-  for (const twin::TwinEvent& e : tw.DrainEvents()) {
-    const bool on_target = e.object == o.name || (e.kind == twin::EventKind::kCollision &&
-                                                  e.detail.find(o.name) != std::string::npos);
-    if (!on_target) continue;
-    const bool contact = e.kind == twin::EventKind::kPushed ||
-                         e.kind == twin::EventKind::kTipped ||
-                         e.kind == twin::EventKind::kCollision;
-    if (contact && (grip_s < 0 || e.time_s < grip_s)) out.touched_before_grip = true;
-    if ((e.kind == twin::EventKind::kPushed || e.kind == twin::EventKind::kTipped) &&
-        released_s >= 0 && e.time_s >= released_s) {
-      out.pushed_after_release = true;
-    }
-    char line[240];
-    std::snprintf(line, sizeof line, " [t=%.2f %s %s]", e.time_s, twin::EventKindName(e.kind),
-                  e.detail.c_str());
-    out.events += line;
+  StatusOr<dynamixel::ArmFeedback> after = io.ReadFeedback();
+  if (before.ok() && after.ok()) d.joints_moved_rad = MaxJointDelta(before->joints_rad, after->joints_rad);
+  for (const twin::ObjectState& o : tw.Objects()) {
+    if (o.name != kTarget) continue;
+    d.have_target = true;
+    d.target_x_m = o.position_m.x();
+    d.target_y_m = o.position_m.y();
+    d.tilt_rad = o.tilt_rad;
+    d.tipped = o.tipped;
+    d.grasped = o.grasped;
   }
-  if (r.ok()) out.outcome = grab::GrabOutcomeName(r->outcome);
+  for (const twin::TwinEvent& e : tw.DrainEvents()) events.push_back(e);
+  for (const twin::TwinEvent& e : events) {
+    d.events.push_back({e.time_s, twin::EventKindName(e.kind), e.object, e.detail});
+  }
   if (!r.ok()) {
-    out.why = "refused: " + r.status().ToString();
-    return out;
+    d.refused = true;
+    d.refusal = r.status().ToString();
+    return d;
   }
-  const double err = std::hypot(o.position_m.x() - t.place_x_m, o.position_m.y() - t.place_y_m);
-  out.success = r->outcome == grab::GrabOutcome::kSucceeded && err < 0.025 && o.tilt_rad < 0.1 &&
-                !o.tipped && !o.grasped;
-  if (!out.success && std::getenv("ARMPLAN_CAMPAIGN_EVENTS")) {
-    std::fprintf(stderr, "  target events (GRIP at %.2f s, released at %.2f s):%s\n", grip_s,
-                 released_s, out.events.c_str());
+  d.outcome = grab::GrabOutcomeName(r->outcome);
+  d.message = r->message;
+  return d;
+}
+
+std::chrono::system_clock::time_point Deadline(double s) {
+  return std::chrono::system_clock::now() + std::chrono::microseconds(static_cast<long>(s * 1e6));
+}
+
+std::string g_server_log = "/dev/null";
+
+// As common/status.h names the codes (the lockstep trials' refusals), for grouping.
+std::string GrpcCodeName(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::StatusCode::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
+    case grpc::StatusCode::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
+    case grpc::StatusCode::NOT_FOUND: return "NOT_FOUND";
+    case grpc::StatusCode::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
+    case grpc::StatusCode::ABORTED: return "ABORTED";
+    case grpc::StatusCode::OUT_OF_RANGE: return "OUT_OF_RANGE";
+    case grpc::StatusCode::UNAVAILABLE: return "UNAVAILABLE";
+    default: return "grpc code " + std::to_string(static_cast<int>(code));
   }
-  if (!out.success) {
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "%s: %s; placed %.3f m off, tilt %.2f rad",
-                  grab::GrabOutcomeName(r->outcome), r->message.c_str(), err, o.tilt_rad);
-    out.why = buf;
+}
+
+// The simulated time now, from the twin's truth (no events).
+double SimNow(v1::ArmPlanner::Stub& arm) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(Deadline(10));
+  v1::GetSimTruthRequest req;
+  req.set_events_after(std::numeric_limits<std::uint64_t>::max() / 2);
+  v1::SimTruth truth;
+  return arm.GetSimTruth(&ctx, req, &truth).ok() ? truth.time_s() : -1;
+}
+
+TrialData RunPty(const ArmModel& model, const Scene& s) {
+  TrialData d;
+  char path[] = "/tmp/armplan_campaign_XXXXXX.yaml";
+  const int fd = mkstemps(path, 5);
+  if (fd < 0) {
+    d.error = "cannot create the scene file";
+    return d;
   }
-  return out;
+  close(fd);
+  std::ofstream(path) << ToSceneYaml(model, s);
+  bench::ServerProcess server;
+  server.stderr_path = g_server_log;
+  const bool started =
+      server.Start({"--sim", "--scene", path, "--sim-speed", StrFormat("%g", kSimSpeed)});
+  std::remove(path);
+  if (!started) {
+    d.error = "the server did not start";
+    return d;
+  }
+  auto arm = v1::ArmPlanner::NewStub(
+      grpc::CreateChannel(server.address, grpc::InsecureChannelCredentials()));
+  auto truth_now = [&](v1::SimTruth* truth) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(Deadline(10));
+    return arm->GetSimTruth(&ctx, v1::GetSimTruthRequest(), truth).ok();
+  };
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(Deadline(60));
+    v1::HomeResponse res;
+    if (const grpc::Status st = arm->Home(&ctx, v1::HomeRequest(), &res); !st.ok()) {
+      d.error = "Home: " + st.error_message();
+      server.Stop();
+      return d;
+    }
+  }
+  usleep(static_cast<useconds_t>(1e6 / kSimSpeed));  // 1 s (simulated) for the arm to settle
+  v1::SimTruth before;
+  truth_now(&before);
+  const double w0 = WallS();
+  v1::GrabRequest req;
+  req.set_nearest(true);
+  req.mutable_place()->set_x_m(s.place_x_m);
+  req.mutable_place()->set_y_m(s.place_y_m);
+  grpc::ClientContext grab_ctx;
+  grab_ctx.set_deadline(Deadline(240));
+  std::unique_ptr<grpc::ClientReader<v1::GrabEvent>> reader = arm->Grab(&grab_ctx, req);
+  v1::GrabEvent e, last;
+  bool any = false;
+  while (reader->Read(&e)) {
+    any = true;
+    if (e.state() == v1::GRAB_STATE_GRIP && d.grip_s < 0) d.grip_s = SimNow(*arm);
+    if (e.previous_state() == v1::GRAB_STATE_RELEASE && d.released_s < 0) {
+      d.released_s = SimNow(*arm);
+    }
+    d.log.push_back(StrFormat("%s -> %s [%s] %s",
+                              v1::GrabState_Name(e.previous_state()).substr(11).c_str(),
+                              v1::GrabState_Name(e.state()).substr(11).c_str(),
+                              e.condition().c_str(), e.message().c_str()));
+    last = e;
+  }
+  const grpc::Status end = reader->Finish();
+  d.compute_s = WallS() - w0;  // wall time of the whole grab (not split: reported in cycle only)
+  usleep(static_cast<useconds_t>(1e6 / kSimSpeed));  // 1 s of simulated time to come to rest
+  v1::SimTruth truth;
+  if (!truth_now(&truth)) {
+    d.error = "GetSimTruth failed";
+    server.Stop();
+    return d;
+  }
+  d.cycle_s = truth.time_s() - before.time_s() - 1.0;
+  for (int j = 0; j < 4 && j < before.joints_rad_size() && j < truth.joints_rad_size(); ++j) {
+    d.joints_moved_rad = std::max(d.joints_moved_rad, std::abs(before.joints_rad(j) - truth.joints_rad(j)));
+  }
+  for (const v1::SimObject& o : truth.objects()) {
+    if (o.name() != kTarget) continue;
+    d.have_target = true;
+    d.target_x_m = o.position().x_m();
+    d.target_y_m = o.position().y_m();
+    d.tilt_rad = o.tilt_rad();
+    d.tipped = o.tipped();
+    d.grasped = o.grasped();
+  }
+  for (const v1::SimEvent& ev : truth.events()) {
+    d.events.push_back({ev.time_s(), ev.kind(), ev.object(), ev.detail()});
+  }
+  if (!end.ok() || !any || !last.final()) {
+    d.refused = true;
+    d.refusal = end.ok() ? "stream ended without a final event"
+                         : GrpcCodeName(end.error_code()) + ": " + end.error_message();
+  } else {
+    d.outcome = v1::GrabOutcome_Name(last.outcome()).substr(std::strlen("GRAB_OUTCOME_"));
+    d.message = last.message();
+  }
+  if (!server.Stop()) d.message += " (the server did not exit on SIGTERM)";
+  return d;
+}
+
+struct FamilySpec {
+  const char* name;
+  int trials, quick_trials;
+  unsigned seed;
+  const char* what;  // for the metric's description
+};
+
+const FamilySpec kFamilies[] = {
+    {"thin", 60, 10, 1501, "radius 10-16 mm, reach 0.16-0.28 m, 20-63 deg off the axis"},
+    {"wide", 60, 10, 1502, "radius 17 mm to 2 mm inside the level grasp's limit"},
+    {"clutter", 60, 10, 1503, "a static post on the transfer's arc, or beside the target"},
+    {"edge", 60, 10, 1504, "inner end of the reach, outer end, a few mm past the level reach"},
+    {"shadow", 40, 10, 1505, "behind the upper arm at neutral (LIDAR bearing within 8 deg)"},
+    {"too_wide", 30, 5, 1506, "radius 5 mm past the level grasp's limit to 55 mm: refused"},
+    {"moving", 40, 5, 1507, "15 mm, carried at 5 mm/s along its circle"},
+};
+
+std::string g_only_family;
+
+void Campaign() {
+  auto loaded = LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "%s\n", loaded.status().ToString().c_str());
+    return;
+  }
+  const ArmModel& model = *loaded;
+  const Geometry geometry(model);
+  struct Tally {
+    int trials = 0, ok = 0;
+  };
+  std::map<std::string, Tally> family, pty_tally;
+  Tally graspable, refusal, pty;
+  int tipped = 0, touched = 0, pushed_after = 0, succeeded_not_placed = 0, refused_graspable = 0;
+  std::vector<double> cycles, place_errors_mm;
+  double compute_s = 0, motion_s = 0;
+  std::map<std::string, std::vector<std::string>> failures;  // cause -> trials
+  std::map<std::string, int> outcomes;
+  const double w_start = WallS();
+  for (const FamilySpec& f : kFamilies) {
+    if (!g_only_family.empty() && g_only_family != f.name) continue;
+    Rng rng(f.seed);
+    const int n = bench::Quick() ? f.quick_trials : f.trials;
+    const double wf = WallS();
+    for (int i = 0; i < n; ++i) {
+      const Scene s = MakeScene(geometry, f.name, i, rng);
+      const TrialData d = s.pty ? RunPty(model, s) : RunLockstep(model, s);
+      const Verdict v = Judge(s, d);
+      Tally& t = family[f.name];
+      ++t.trials;
+      t.ok += v.success ? 1 : 0;
+      if (s.pty) {
+        ++pty.trials;
+        pty.ok += v.success ? 1 : 0;
+      }
+      if (s.graspable) {
+        ++graspable.trials;
+        graspable.ok += v.success ? 1 : 0;
+        refused_graspable += d.refused ? 1 : 0;
+      } else {
+        ++refusal.trials;
+        refusal.ok += v.success ? 1 : 0;
+      }
+      tipped += v.tipped ? 1 : 0;
+      touched += v.touched_before_grip ? 1 : 0;
+      pushed_after += v.pushed_after_release ? 1 : 0;
+      succeeded_not_placed += v.succeeded_not_placed ? 1 : 0;
+      ++outcomes[d.refused ? "(refused)" : d.outcome.empty() ? "(no run)" : d.outcome];
+      if (v.place_error_m >= 0) place_errors_mm.push_back(1000 * v.place_error_m);
+      if (v.success && s.graspable) cycles.push_back(d.cycle_s);
+      if (!s.pty && !d.refused && d.error.empty()) {
+        compute_s += d.compute_s;
+        motion_s += d.cycle_s;
+      }
+      if (!v.success) {
+        std::fprintf(stderr, "FAILED %s\n    %s\n", s.Describe().c_str(), v.why.c_str());
+        for (const std::string& line : d.log) {
+          std::fprintf(stderr, "      | %s\n", line.substr(0, 220).c_str());
+        }
+        failures[std::string(f.name) + ": " + v.cause].push_back(
+            StrFormat("#%d%s", i, s.pty ? "(pty)" : ""));
+      } else if (v.touched_before_grip || v.pushed_after_release) {
+        std::fprintf(stderr, "succeeded, but %s: %s\n   %s\n",
+                     v.touched_before_grip ? "touched before the grip" : "pushed after the release",
+                     s.Describe().c_str(), EventsText(d.events).c_str());
+      }
+    }
+    std::fprintf(stderr, "family %-9s %3d/%-3d succeeded (%.0f s wall)\n", f.name, family[f.name].ok,
+                 family[f.name].trials, WallS() - wf);
+  }
+  std::fprintf(stderr, "\nfailures by cause:\n");
+  for (const auto& [cause, trials] : failures) {
+    std::string list;
+    for (const std::string& t : trials) list += " " + t;
+    std::fprintf(stderr, "%4zu x %s:%s\n", trials.size(), cause.c_str(), list.c_str());
+  }
+  for (const auto& [name, k] : outcomes) std::fprintf(stderr, "outcome %s: %d\n", name.c_str(), k);
+  std::fprintf(stderr, "campaign wall time %.0f s\n", WallS() - w_start);
+
+  auto rate = [](const Tally& t) { return t.trials > 0 ? static_cast<double>(t.ok) / t.trials : 0; };
+  for (const FamilySpec& f : kFamilies) {
+    if (!family.count(f.name)) continue;
+    const Tally& t = family.at(f.name);
+    const std::string name = f.name;
+    bench::Metric("grab.family." + name + ".success_rate", rate(t), "ratio",
+                  StrFormat("%s: %d trials (%d through the ptys); %s", f.name, t.trials,
+                            (t.trials + 1) / kPtyEvery, f.what) +
+                      (name == "too_wide" ? "; success = refused with no motion, no twin event"
+                                          : "; grabbed and placed upright within 25 mm"));
+  }
+  if (family.count("moving")) {
+    bench::Metric("grab.moving.success_rate", rate(family.at("moving")), "ratio",
+                  "targets carried at 5 mm/s grabbed and placed (= grab.family.moving)");
+  }
+  bench::Metric("grab.success_rate", rate(graspable), "ratio",
+                StrFormat("all graspable families, %d trials: SUCCEEDED and by the twin's truth "
+                          "placed upright within 25 mm, no touch before GRIP, no other contact",
+                          graspable.trials));
+  bench::Metric("grab.refusal.correct_rate", rate(refusal), "ratio",
+                "too-wide targets refused before any motion (joints still, no twin event)");
+  bench::Metric("grab.refused_graspable_count", refused_graspable, "count",
+                "graspable targets the grab refused (NOT_FOUND, OUT_OF_RANGE, ...)");
+  bench::Metric("grab.pty.success_rate", rate(pty), "ratio",
+                StrFormat("the %d trials through armplan-server --sim and the gRPC Grab "
+                          "(real drivers over the ptys, sim speed %g)",
+                          pty.trials, kSimSpeed));
+  bench::Metric("grab.tipped_count", tipped, "count", "trials in which an object tipped over");
+  bench::Metric("grab.target_touched_before_grip", touched, "count",
+                "trials whose target the twin saw pushed, tipped or hit before GRIP began");
+  bench::Metric("grab.place_error_mm.p95", bench::Summarize(place_errors_mm).p95, "mm",
+                StrFormat("target standing upright after the release: distance from the place "
+                          "point, p95 of %zu",
+                          place_errors_mm.size()));
+  bench::Metric("grab.pushed_after_release", pushed_after, "count",
+                "trials whose placed cylinder the twin saw pushed or tipped after RELEASE");
+  bench::Metric("grab.succeeded_not_placed", succeeded_not_placed, "count",
+                "trials the grab reported SUCCEEDED that the twin's truth judges not placed");
+  bench::Metric("grab.cycle_s.median", bench::Summarize(cycles).median, "s",
+                "neutral to neutral, simulated time, successful graspable trials");
+  bench::Metric("grab.planner_fraction", motion_s > 0 ? compute_s / motion_s : 0, "ratio",
+                "lockstep: controller wall time outside physics (planning, IK, perception: an "
+                "upper bound on planning) / simulated grab time");
+  bench::Metric("grab.campaign_trials", graspable.trials + refusal.trials, "count",
+                StrFormat("trials, %d of them through the ptys; sigma %.0f mm, bias within "
+                          "+-%.0f mm",
+                          pty.trials, 1000 * kSigmaM, 1000 * kMaxBiasM));
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  return armplan::bench::Main(argc, argv, [] {
-    auto model = LoadArmModel(std::string(ARMPLAN_SOURCE_DIR) + "/config/crustcrawler_ax18a.yaml");
-    if (!model.ok()) {
-      std::fprintf(stderr, "%s\n", model.status().ToString().c_str());
-      return;
+  std::vector<char*> rest;
+  for (int i = 0; i < argc; ++i) {
+    const bool has_value = i + 1 < argc;
+    if (std::strcmp(argv[i], "--family") == 0 && has_value) {
+      g_only_family = argv[++i];
+    } else if (std::strcmp(argv[i], "--server-log") == 0 && has_value) {
+      g_server_log = argv[++i];
+    } else {
+      rest.push_back(argv[i]);
     }
-    const int n_static = bench::Quick() ? 20 : 200, n_moving = bench::Quick() ? 5 : 50;
-    std::mt19937 rng(20261213);
-    std::uniform_real_distribution<double> radius(0.17, 0.26), side(0.35, 1.1), u(0, 1);
-    std::vector<Trial> trials;
-    for (int i = 0; i < n_static + n_moving; ++i) {
-      Trial t;
-      t.moving = i >= n_static;
-      t.clutter = u(rng) < 0.3;
-      const double r = radius(rng), a = (u(rng) < 0.5 ? -1 : 1) * side(rng);
-      t.x_m = r * std::cos(a);
-      t.y_m = r * std::sin(a);
-      t.place_x_m = r * std::cos(-a);  // the mirror image across the arm's axis
-      t.place_y_m = r * std::sin(-a);
-      if (t.moving) {  // 5 mm/s along the circle of its reach
-        t.vx = -0.005 * std::sin(a);
-        t.vy = 0.005 * std::cos(a);
-      }
-      trials.push_back(t);
-    }
-    std::vector<double> cycles;
-    int ok_static = 0, ok_moving = 0, tipped = 0, touched = 0, pushed_after = 0;
-    int succeeded_but_failed = 0;  // the grab said SUCCEEDED, the twin's truth says otherwise
-    std::map<std::string, int> outcomes;
-    double compute_s = 0, motion_s = 0;
-    std::map<std::string, int> failures;
-    for (std::size_t i = 0; i < trials.size(); ++i) {
-      const Outcome o = RunTrial(*model, trials[i], static_cast<unsigned>(i + 1));
-      (trials[i].moving ? ok_moving : ok_static) += o.success ? 1 : 0;
-      tipped += o.tipped ? 1 : 0;
-      touched += o.touched_before_grip ? 1 : 0;
-      pushed_after += o.pushed_after_release ? 1 : 0;
-      ++outcomes[o.outcome.empty() ? "REFUSED" : o.outcome];
-      succeeded_but_failed += o.outcome == "SUCCEEDED" && !o.success ? 1 : 0;
-      compute_s += o.compute_s;
-      motion_s += o.motion_s;
-      if (o.success) cycles.push_back(o.cycle_s);
-      if (o.success && (o.touched_before_grip || o.pushed_after_release)) {
-        std::fprintf(stderr, "trial %zu (%s, (%.3f, %.3f)%s): succeeded, but the target was %s:%s\n",
-                     i, trials[i].moving ? "moving" : "static", trials[i].x_m, trials[i].y_m,
-                     trials[i].clutter ? ", clutter" : "",
-                     o.touched_before_grip ? "touched before the grip" : "pushed after the release",
-                     o.events.c_str());
-      }
-      if (!o.success) {
-        ++failures[o.why.substr(0, 60)];
-        std::fprintf(stderr, "trial %zu (%s, r %.3f, (%.3f, %.3f)%s): %s\n", i,
-                     trials[i].moving ? "moving" : "static", std::hypot(trials[i].x_m, trials[i].y_m),
-                     trials[i].x_m, trials[i].y_m, trials[i].clutter ? ", clutter" : "",
-                     o.why.c_str());
-      }
-    }
-    for (const auto& [why, n] : failures) std::fprintf(stderr, "%4d x %s\n", n, why.c_str());
-    for (const auto& [name, n] : outcomes) std::fprintf(stderr, "outcome %s: %d\n", name.c_str(), n);
-    bench::Metric("grab.success_rate", static_cast<double>(ok_static) / n_static, "ratio",
-                  "static random placements in the twin grabbed and placed upright within 25 mm");
-    bench::Metric("grab.moving.success_rate", static_cast<double>(ok_moving) / n_moving, "ratio",
-                  "targets carried at 5 mm/s grabbed and placed");
-    bench::Metric("grab.tipped_count", tipped, "count", "trials whose cylinder tipped over");
-    bench::Metric("grab.target_touched_before_grip", touched, "count",
-                  "trials whose target the twin saw pushed, tipped or hit before GRIP began");
-    bench::Metric("grab.pushed_after_release", pushed_after, "count",
-                  "trials whose placed cylinder the twin saw pushed or tipped after RELEASE");
-    bench::Metric("grab.succeeded_not_placed", succeeded_but_failed, "count",
-                  "trials the grab reported SUCCEEDED that the twin's truth judges not placed");
-    bench::Metric("grab.cycle_s.median", bench::Summarize(cycles).median, "s",
-                  "neutral to neutral, simulated time, successful trials");
-    bench::Metric("grab.planner_fraction", motion_s > 0 ? compute_s / motion_s : 0, "ratio",
-                  "controller wall time outside physics (planning, IK, perception: an upper bound "
-                  "on planning) / simulated motion time");
-    bench::Metric("grab.campaign_trials", static_cast<double>(trials.size()), "count",
-                  "static + moving trials");
-  });
+  }
+  signal(SIGPIPE, SIG_IGN);
+  return armplan::bench::Main(static_cast<int>(rest.size()), rest.data(), Campaign);
 }
