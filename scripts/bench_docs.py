@@ -93,6 +93,10 @@ def judge_load(f):
                   ("RSS growth", f.get("load.rss_growth_fraction") <= 0.05)])
 
 
+# The grab campaign's families (tests/perf/grab_campaign.cc, docs/GRAB.md "Grab campaign").
+GRAB_FAMILIES = ["thin", "wide", "clutter", "edge", "shadow", "too_wide", "moving"]
+
+
 # Rows of docs/PERFORMANCE.md's target table: (figure, target (the design's), measured as a
 # template over metrics, verdict from the metrics (f.get) or None when there is no target).
 TARGETS = [
@@ -188,14 +192,25 @@ TARGETS = [
      "{load.rss_growth_fraction} (ComputeIk p99 {load.ik.p99_us:ms}, WatchState p99 "
      "{load.watch.p99_us:ms}, 64 in flight)",
      lambda f: judge_load(f)),
-    ("grab campaign in the twin, lockstep, fixed seed (200 static, 50 carried at 5 mm/s)",
-     "static ≥ 99 %, moving ≥ 95 %, 0 tipped, planner fraction ≤ 1 %",
-     "static {grab.success_rate:%}, moving {grab.moving.success_rate:%}, {grab.tipped_count} "
-     "tipped, cycle {grab.cycle_s.median} s median (simulated), planner fraction "
-     "{grab.planner_fraction:%} (an upper bound: all controller compute)",
-     lambda f: judge([("static", f.get("grab.success_rate") >= 0.99),
-                      ("moving", f.get("grab.moving.success_rate") >= 0.95),
+    ("grab campaign in the twin: 7 families, σ = 10 mm, range bias within ±10 mm, a fifth of "
+     "the trials through `armplan-server --sim` (docs/GRAB.md)",
+     "each family ≥ 98 %, all graspable ≥ 99 %, 0 tipped, 0 touched before the grip, too-wide "
+     "refused 100 %, place p95 ≤ 15 mm, through the ptys ≥ 98 %, planner fraction ≤ 1 %",
+     "all graspable {grab.success_rate:%} (thin {grab.family.thin.success_rate:%}, wide "
+     "{grab.family.wide.success_rate:%}, clutter {grab.family.clutter.success_rate:%}, edge "
+     "{grab.family.edge.success_rate:%}, shadow {grab.family.shadow.success_rate:%}, moving "
+     "{grab.family.moving.success_rate:%}), too wide refused {grab.refusal.correct_rate:%}, "
+     "{grab.tipped_count} tipped, {grab.target_touched_before_grip} touched before the grip, "
+     "place p95 {grab.place_error_mm.p95} mm, through the ptys {grab.pty.success_rate:%}, "
+     "planner fraction {grab.planner_fraction:%}",
+     lambda f: judge([(fam, f.get(f"grab.family.{fam}.success_rate") >= 0.98)
+                      for fam in GRAB_FAMILIES if fam != "too_wide"] +
+                     [("all", f.get("grab.success_rate") >= 0.99),
                       ("tipped", f.get("grab.tipped_count") == 0),
+                      ("touched", f.get("grab.target_touched_before_grip") == 0),
+                      ("refusal", f.get("grab.refusal.correct_rate") >= 1),
+                      ("place p95", f.get("grab.place_error_mm.p95") <= 15),
+                      ("pty", f.get("grab.pty.success_rate") >= 0.98),
                       ("planner fraction", f.get("grab.planner_fraction") <= 0.01)])),
     ("fault campaign on `armplan-server --sim` (docs/FAULTS.md)",
      "0 unsafe commands, 0 unsafe twin events, 0 hangs, ≥ 50 faults, every trial safe",
@@ -335,6 +350,30 @@ def binary_table(binary, exclude=()):
     return table
 
 
+def grab_campaign_table(data):
+    """docs/GRAB.md: one row per family of the grab campaign, then the campaign's other figures."""
+    binary = "armplan_bench_grab_campaign"
+    run = data.get("binaries", {}).get(binary, {})
+    if not run.get("measured"):
+        return f"`{binary}`: {run.get('why', NOT_MEASURED)}."
+    f = Figures(data)
+    lines = [f"`{binary}` at {when(run)}, {run['machine']['cores']} cores, "
+             f"{fmt(run['wall_s'])} s{' (--quick)' if run.get('quick') else ''}:", "",
+             "| family | success | target | trials, scenes |", "|---|---:|---|---|"]
+    for fam in GRAB_FAMILIES:
+        m = f.metrics.get(f"grab.family.{fam}.success_rate")
+        if m is None:
+            lines.append(f"| `{fam}` | {NOT_MEASURED} | | |")
+            continue
+        target = "1 (refused)" if fam == "too_wide" else "≥ 0.98"
+        lines.append(f"| `{fam}` | {fmt(m['value'])} | {target} | {cell(m['description'])} |")
+    lines += ["", "| metric | value | unit | what |", "|---|---:|---|---|"]
+    for name, m in data.get("metrics", {}).items():
+        if m["binary"] == binary and not name.startswith("grab.family."):
+            lines.append(f"| `{name}` | {fmt(m['value'])} | {m['unit']} | {cell(m['description'])} |")
+    return "\n".join(lines)
+
+
 HARD_FAMILIES = ["forest", "gap", "carry", "shelf"]
 
 
@@ -445,7 +484,8 @@ SECTIONS = {
     "PERFORMANCE.md": {"targets": targets_table},
     "BENCHMARKS.md": {"runs": runs_table, "metrics": metrics_table},
     "FAULTS.md": {"last-run": faults_table},
-    "GRAB.md": {"grab-figures": binary_table("armplan_bench_grab")},
+    "GRAB.md": {"grab-figures": binary_table("armplan_bench_grab"),
+                "grab-campaign": grab_campaign_table},
     "MOTION.md": {"plan-figures": binary_table("armplan_bench_plan",
                                                exclude=("plan.hard.", "plan.optimized.")),
                   "plan-hard": hard_table},

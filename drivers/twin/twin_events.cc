@@ -125,16 +125,12 @@ void Twin::ReportTipLocked(Object& o, double tilt_rad) {
 
 void Twin::ReportPushLocked(Object& o, const Eigen::Vector2d& xy, double speed_m_per_s) {
   // A push is a displacement from where the object last came to rest, while not held.
-  const bool at_rest = speed_m_per_s < options_.rest_speed_m_per_s;
-  if (o.carried) {
-    // On its conveyor (until the arm first touches it): its own motion is no push; a push is
-    // measured from where the arm met it.
-    o.reference_xy = xy;
-    o.reference_valid = true;
-    o.push_reported = false;
-  } else if (o.fingers_on_both) {
+  // On its conveyor (until the arm first touches it) an object's own motion is no push: the
+  // reference follows it, so a push is measured from where the arm met it.
+  const bool at_rest = speed_m_per_s < options_.rest_speed_m_per_s || o.carried;
+  if (o.fingers_on_both) {
     o.reference_valid = false;
-  } else if ((!o.reference_valid || o.push_reported) && at_rest) {
+  } else if ((!o.reference_valid || o.push_reported || o.carried) && at_rest) {
     o.reference_xy = xy;
     o.reference_valid = true;
     o.push_reported = false;

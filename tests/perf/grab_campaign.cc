@@ -525,8 +525,9 @@ Verdict Judge(const Scene& s, const TrialData& d) {
       v.cause = "SUCCEEDED but the arm touched something else";
     }
     if (v.tipped) v.cause += ", tipped";
-    v.why = StrFormat("%s: %s; target now %.3f m from the place, tilt %.2f rad%s%s%s",
-                      d.outcome.c_str(), d.message.c_str(), err, d.tilt_rad,
+    v.why = StrFormat("%s: %s; GRIP at %.2f s, RELEASE left at %.2f s (simulated); target now "
+                      "%.3f m from the place, tilt %.2f rad%s%s%s",
+                      d.outcome.c_str(), d.message.c_str(), d.grip_s, d.released_s, err, d.tilt_rad,
                       d.grasped ? ", still grasped" : "",
                       other_contact ? (", other contact: " + other).c_str() : "", events.c_str());
   }
@@ -593,6 +594,7 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
     d.grasped = o.grasped;
   }
   for (const twin::TwinEvent& e : tw.DrainEvents()) events.push_back(e);
+  d.events.reserve(events.size());
   for (const twin::TwinEvent& e : events) {
     d.events.push_back({e.time_s, twin::EventKindName(e.kind), e.object, e.detail});
   }
@@ -719,6 +721,7 @@ TrialData RunPty(const ArmModel& model, const Scene& s) {
     d.tipped = o.tipped();
     d.grasped = o.grasped();
   }
+  d.events.reserve(static_cast<std::size_t>(truth.events_size()));
   for (const v1::SimEvent& ev : truth.events()) {
     d.events.push_back({ev.time_s(), ev.kind(), ev.object(), ev.detail()});
   }

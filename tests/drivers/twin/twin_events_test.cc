@@ -151,6 +151,32 @@ TEST(TwinEvents, AnOffCentreApproachNudgesTheCylinderWithAFinger) {
   EXPECT_FALSE(twin->Objects()[0].grasped);
 }
 
+TEST(TwinEvents, ACarriedCylindersOwnMotionIsNoPushButTheArmsIs) {
+  const ArmModel model = armplan::testing::ReferenceModel();
+  // 0.25 m in front of the arm, carried sideways at 5 mm/s; the arm swung away from it.
+  StatusOr<std::unique_ptr<Twin>> t = Twin::Create(
+      model, testing::Scene("cylinders:\n  - {x_m: 0.35, y_m: 0.0, radius_m: 0.03, "
+                            "velocity_m_per_s: [0.0, 0.005]}\n"));
+  ASSERT_TRUE(t.ok()) << t.status().ToString();
+  Twin& twin = **t;
+  JointVector away = model.neutral_rad;
+  away[0] = -1.2;
+  MoveTo(twin, away, 6.0, 200);  // 30 mm carried
+  std::vector<TwinEvent> events = twin.DrainEvents();
+  EXPECT_FALSE(Has(events, EventKind::kPushed)) << Describe(events);
+  EXPECT_GT(twin.Objects()[0].position_m.y(), 0.025);
+  // Swung through it at its height: the arm's push is one.
+  JointVector through = testing::LevelPose(model, kCylinderAxisM, 0.02, -0.15);
+  ASSERT_TRUE(twin.ResetJoints(through).ok());
+  for (double y = -0.15; y <= 0.12; y += 0.01) {
+    MoveTo(twin, testing::LevelPose(model, kCylinderAxisM, 0.02, y), 0.1, 300);
+  }
+  twin.Step(1.0);
+  events = twin.DrainEvents();
+  EXPECT_TRUE(Has(events, EventKind::kPushed) || Has(events, EventKind::kTipped))
+      << Describe(events);
+}
+
 TEST(TwinEvents, DrivingIntoTheGroundIsACollision) {
   const ArmModel model = armplan::testing::ReferenceModel();
   std::unique_ptr<Twin> twin = MakeTwin(model);
