@@ -1,10 +1,15 @@
 // An independent collision check for tests: the arm as points sampled every 1 mm along each
-// link axis, the held object as points on its surface, and plain point-to-shape distances. It
-// shares nothing with planner/collision but the forward kinematics (tested on its own).
+// link axis, the held object as points on its surface, plain point-to-shape distances, and for
+// the gripper's boxes exact box-to-shape distances in closed form (plane: the lowest corner;
+// box: the nearest of the 24 edges, each a piecewise-quadratic segment-to-box distance;
+// vertical cylinder: a golden-section search over the box's heights of the 2-D distance to the
+// box's horizontal slice). It shares nothing with planner/collision but the forward kinematics
+// (tested on its own).
 #pragma once
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -81,30 +86,188 @@ class ReferenceGeometry {
     return (local.cwiseAbs() - s.half).cwiseMax(0.0).norm();
   }
 
-  //! Minimum of a convex function over a box link, by nested golden-section searches (to about
-  //! 1e-6 of each extent; the minimum of a convex function over the other coordinates is convex).
-  static double BoxMinimum(const RefSegment& s, const std::function<double(const Eigen::Vector3d&)>& f) {
-    const Eigen::Vector3d c = 0.5 * (s.a + s.b);
-    auto golden = [](double lo, double hi, const std::function<double(double)>& g) {
-      constexpr double kInvPhi = 0.6180339887498949;
-      double x1 = hi - kInvPhi * (hi - lo), x2 = lo + kInvPhi * (hi - lo);
-      double f1 = g(x1), f2 = g(x2);
-      for (int i = 0; i < 30; ++i) {
-        if (f1 < f2) {
-          hi = x2, x2 = x1, f2 = f1, x1 = hi - kInvPhi * (hi - lo), f1 = g(x1);
-        } else {
-          lo = x1, x1 = x2, f1 = f2, x2 = lo + kInvPhi * (hi - lo), f2 = g(x2);
+  //! A world body: the ground plane z = z0, a box (centre, axes the columns of rot, half
+  //! extents, padding included) or a vertical cylinder (axis at (cx, cy), z in [z0, z1], radius).
+  struct Shape {
+    enum class Kind { kPlane, kBox, kCylinder } kind = Kind::kPlane;
+    Eigen::Vector3d center = Eigen::Vector3d::Zero(), half = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
+    double cx = 0, cy = 0, z0 = 0, z1 = 0, radius = 0;
+
+    //! Distance from a point (0 inside; below the ground plane negative).
+    double Distance(const Eigen::Vector3d& p) const {
+      switch (kind) {
+        case Kind::kPlane:
+          return p.z() - z0;
+        case Kind::kBox:
+          return ((rot.transpose() * (p - center)).cwiseAbs() - half).cwiseMax(0.0).norm();
+        case Kind::kCylinder: {
+          const double dr = std::max(0.0, std::hypot(p.x() - cx, p.y() - cy) - radius);
+          const double dz = std::max({0.0, z0 - p.z(), p.z() - z1});
+          return std::hypot(dr, dz);
         }
       }
-      return std::min({g(lo), g(hi), f1, f2});
+      return std::numeric_limits<double>::infinity();
+    }
+  };
+
+  //! Exact distance from the segment a-b to a box (centre c, axes rot, half extents h): the
+  //! squared distance along the segment is a sum of per-axis terms max(0, |x_i(t)| - h_i)^2,
+  //! quadratic between the (at most six) parameters where a coordinate crosses a face plane,
+  //! so its minimum is the least of the pieces' clamped vertex values.
+  static double SegmentBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                           const Eigen::Vector3d& c, const Eigen::Matrix3d& rot,
+                           const Eigen::Vector3d& h) {
+    const Eigen::Vector3d p0 = rot.transpose() * (a - c), d = rot.transpose() * (b - a);
+    auto sq = [&](double t) {
+      return ((p0 + t * d).cwiseAbs() - h).cwiseMax(0.0).squaredNorm();
     };
-    return golden(-s.half.x(), s.half.x(), [&](double u) {
-      return golden(-s.half.y(), s.half.y(), [&](double v) {
-        return golden(-s.half.z(), s.half.z(), [&](double w) {
-          return f(c + u * s.rot.col(0) + v * s.rot.col(1) + w * s.rot.col(2));
-        });
-      });
+    std::array<double, 8> cuts{};
+    int n = 0;
+    cuts[n++] = 0;
+    cuts[n++] = 1;
+    for (int i = 0; i < 3; ++i) {
+      if (d[i] == 0) continue;
+      for (double face : {-h[i], h[i]}) {
+        const double t = (face - p0[i]) / d[i];
+        if (t > 0 && t < 1) {  // kept in order (insertion)
+          int j = n++;
+          for (; j > 0 && cuts[j - 1] > t; --j) cuts[j] = cuts[j - 1];
+          cuts[j] = t;
+        }
+      }
+    }
+    double best = std::min(sq(0), sq(1));
+    for (int k = 0; k + 1 < n; ++k) {
+      const double lo = cuts[k], hi = cuts[k + 1];
+      if (hi - lo <= 0) continue;
+      const double mid = 0.5 * (lo + hi);
+      double qa = 0, qb = 0;  // the piece's quadratic qa t^2 + qb t + ...
+      for (int i = 0; i < 3; ++i) {
+        const double x = p0[i] + mid * d[i];
+        if (x > h[i] || x < -h[i]) {
+          const double off = p0[i] - (x > h[i] ? h[i] : -h[i]);
+          qa += d[i] * d[i];
+          qb += 2 * off * d[i];
+        }
+      }
+      if (qa > 0) best = std::min(best, sq(std::clamp(-qb / (2 * qa), lo, hi)));
+    }
+    return std::sqrt(best);
+  }
+
+  //! The 8 corners of a box link, and its 12 edges as corner index pairs.
+  static std::array<Eigen::Vector3d, 8> Corners(const Eigen::Vector3d& c, const Eigen::Matrix3d& rot,
+                                                const Eigen::Vector3d& h) {
+    std::array<Eigen::Vector3d, 8> out;
+    for (int i = 0; i < 8; ++i) {
+      out[i] = c + rot * Eigen::Vector3d((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(),
+                                         (i & 4) ? h.z() : -h.z());
+    }
+    return out;
+  }
+  static constexpr std::array<std::array<int, 2>, 12> kEdges = {
+      {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3}, {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}}};
+
+  //! Exact distance from a box link to a world body (0 touching; the ground's negative below).
+  //! Two convex polytopes' nearest points (or, when they overlap, a vertex of their
+  //! intersection) can be taken on an edge of one of them, so box to box is the nearest of the
+  //! 24 edges to the other box. For a vertical cylinder the nearest distance at height z is
+  //! hypot(2-D distance from the axis to the box's slice at z less the radius, the height gap),
+  //! convex in z: golden-section search over the box's heights.
+  static double BoxToShape(const RefSegment& s, const Shape& w) {
+    const Eigen::Vector3d c = 0.5 * (s.a + s.b);
+    const std::array<Eigen::Vector3d, 8> k = Corners(c, s.rot, s.half);
+    switch (w.kind) {
+      case Shape::Kind::kPlane: {
+        double lo = std::numeric_limits<double>::infinity();
+        for (const Eigen::Vector3d& p : k) lo = std::min(lo, p.z());
+        return lo - w.z0;
+      }
+      case Shape::Kind::kBox: {
+        double d = std::numeric_limits<double>::infinity();
+        const std::array<Eigen::Vector3d, 8> kw = Corners(w.center, w.rot, w.half);
+        for (const auto& e : kEdges) {
+          d = std::min(d, SegmentBox(k[e[0]], k[e[1]], w.center, w.rot, w.half));
+          d = std::min(d, SegmentBox(kw[e[0]], kw[e[1]], c, s.rot, s.half));
+        }
+        return d;
+      }
+      case Shape::Kind::kCylinder:
+        break;
+    }
+    double z_lo = k[0].z(), z_hi = k[0].z();
+    for (const Eigen::Vector3d& p : k) z_lo = std::min(z_lo, p.z()), z_hi = std::max(z_hi, p.z());
+    auto at = [&](double z) {
+      // The slice's vertices: where the edges cross height z (edge ends included).
+      std::array<Eigen::Vector2d, 24> v;
+      int n = 0;
+      for (const auto& e : kEdges) {
+        const Eigen::Vector3d& p = k[e[0]];
+        const Eigen::Vector3d& q = k[e[1]];
+        const double dz = q.z() - p.z();
+        if (std::abs(dz) < 1e-15) {
+          if (std::abs(p.z() - z) < 1e-15) v[n++] = p.head<2>(), v[n++] = q.head<2>();
+          continue;
+        }
+        const double t = (z - p.z()) / dz;
+        if (t >= 0 && t <= 1) v[n++] = (p + t * (q - p)).head<2>();
+      }
+      const double gap_z = std::max({0.0, w.z0 - z, z - w.z1});
+      if (n == 0) return std::numeric_limits<double>::infinity();
+      const double r2 = Polygon2dDistance(Eigen::Vector2d(w.cx, w.cy), v.data(), n);
+      return std::hypot(std::max(0.0, r2 - w.radius), gap_z);
+    };
+    constexpr double kInvPhi = 0.6180339887498949;
+    double lo = z_lo, hi = z_hi;
+    double x1 = hi - kInvPhi * (hi - lo), x2 = lo + kInvPhi * (hi - lo);
+    double f1 = at(x1), f2 = at(x2);
+    for (int i = 0; i < 60; ++i) {
+      if (f1 < f2) {
+        hi = x2, x2 = x1, f2 = f1, x1 = hi - kInvPhi * (hi - lo), f1 = at(x1);
+      } else {
+        lo = x1, x1 = x2, f1 = f2, x2 = lo + kInvPhi * (hi - lo), f2 = at(x2);
+      }
+    }
+    return std::min({at(z_lo), at(z_hi), f1, f2});
+  }
+
+  //! 2-D distance from a point to the convex hull of n points (0 inside).
+  static double Polygon2dDistance(const Eigen::Vector2d& p, Eigen::Vector2d* v, int n) {
+    std::sort(v, v + n, [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
     });
+    auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+    };
+    // Andrew's monotone chain, counter-clockwise.
+    std::array<Eigen::Vector2d, 50> hull;
+    int m = 0;
+    for (int i = 0; i < n; ++i) {
+      while (m >= 2 && cross(hull[m - 2], hull[m - 1], v[i]) <= 0) --m;
+      hull[m++] = v[i];
+    }
+    for (int i = n - 2, lower = m + 1; i >= 0; --i) {
+      while (m >= lower && cross(hull[m - 2], hull[m - 1], v[i]) <= 0) --m;
+      hull[m++] = v[i];
+    }
+    if (m > 1) --m;  // the last point repeats the first
+    auto seg = [](const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      const Eigen::Vector2d ab = b - a;
+      const double len2 = ab.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+      return (a + t * ab - q).norm();
+    };
+    if (m == 1) return (hull[0] - p).norm();
+    bool inside = m >= 3;
+    double d = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < m; ++i) {
+      const Eigen::Vector2d& a = hull[i];
+      const Eigen::Vector2d& b = hull[(i + 1) % m];
+      if (cross(a, b, p) < 0) inside = false;
+      d = std::min(d, seg(p, a, b));
+    }
+    return inside ? 0.0 : d;
   }
 
   //! Smallest (distance - radius) over every checked pair [m]; negative means collision.
@@ -114,21 +277,20 @@ class ReferenceGeometry {
                 double skip_beyond_m = std::numeric_limits<double>::infinity()) const {
     const std::vector<RefSegment> segs = Segments(q);
     double m = std::numeric_limits<double>::infinity();
-    const auto& shapes = shapes_;
-    std::vector<const std::function<double(const Eigen::Vector3d&)>*> near;
+    std::vector<const Shape*> near;
     for (std::size_t k = 0; k < segs.size(); ++k) {
       const RefSegment& s = segs[k];
       const double len = (s.b - s.a).norm();
       const Eigen::Vector3d mid = 0.5 * (s.a + s.b);
       near.clear();
       const double reach = s.is_box ? s.half.norm() : 0.5 * len + s.radius;
-      for (const auto& f : shapes) {
-        if (f(mid) - reach < skip_beyond_m) near.push_back(&f);
+      for (const Shape& f : shapes_) {
+        if (f.Distance(mid) - reach < skip_beyond_m) near.push_back(&f);
       }
       if (s.is_box) {  // a touching box reads -1 mm, as a touching held object
-        for (const auto* f : near) {
-          if ((*f)(mid) - reach >= m) continue;  // 1-Lipschitz: cannot come nearer than m
-          const double d = BoxMinimum(s, *f);
+        for (const Shape* f : near) {
+          if (f->Distance(mid) - reach >= m) continue;  // 1-Lipschitz: cannot come nearer than m
+          const double d = BoxToShape(s, *f);
           m = std::min(m, d <= 0 ? -0.001 : d);
         }
         continue;
@@ -143,7 +305,7 @@ class ReferenceGeometry {
       const int n = std::max(1, static_cast<int>(std::ceil(len / 0.001)));
       for (int i = 0; i <= n; ++i) {
         const Eigen::Vector3d p = s.a + (s.b - s.a) * (static_cast<double>(i) / n);
-        for (const auto* f : near) m = std::min(m, (*f)(p)-s.radius);
+        for (const Shape* f : near) m = std::min(m, f->Distance(p) - s.radius);
         if (k == 0 && self_near) {  // upper arm against the fingers (the palm passes beside it)
           for (std::size_t j = 3; j < segs.size(); ++j) {
             m = std::min(m, SelfDistance(p, segs[j]) - s.radius);
@@ -160,12 +322,12 @@ class ReferenceGeometry {
     double bound = 0;
     for (const Eigen::Vector3d& p : held) bound = std::max(bound, (p - centre).norm());
     near.clear();
-    for (const auto& f : shapes) {
-      if (f(centre) - bound < skip_beyond_m) near.push_back(&f);
+    for (const Shape& f : shapes_) {
+      if (f.Distance(centre) - bound < skip_beyond_m) near.push_back(&f);
     }
     for (const Eigen::Vector3d& p : held) {
       double d = std::numeric_limits<double>::infinity();
-      for (const auto* f : near) d = std::min(d, (*f)(p));
+      for (const Shape* f : near) d = std::min(d, f->Distance(p));
       m = std::min(m, d <= 0 ? -0.001 : d);
       m = std::min(m, PointSegment(p, segs[0].a, segs[0].b) - segs[0].radius);
     }
@@ -174,7 +336,8 @@ class ReferenceGeometry {
 
   //! The exact smallest (distance - radius) over every pair of a link and a world body, and of
   //! the upper arm and a finger [m], without the held object: a point's distance to a convex
-  //! body is convex along a segment, so a ternary search per pair finds its minimum to 1e-9.
+  //! body is convex along a segment, so a ternary search per capsule pair finds its minimum to
+  //! 1e-9; box links use BoxToShape.
   double ExactLinkMargin(const ArmJoints& q) const {
     const std::vector<RefSegment> segs = Segments(q);
     auto minimum = [](const std::function<double(double)>& f) {
@@ -193,10 +356,11 @@ class ReferenceGeometry {
     for (std::size_t k = 0; k < segs.size(); ++k) {
       const RefSegment& s = segs[k];
       auto at = [&s](double t) -> Eigen::Vector3d { return s.a + t * (s.b - s.a); };
-      for (const auto& shape : shapes_) {
-        if (s.is_box && shape(0.5 * (s.a + s.b)) - s.half.norm() >= m) continue;  // 1-Lipschitz
-        m = std::min(m, s.is_box ? BoxMinimum(s, shape)
-                                 : minimum([&](double t) { return shape(at(t)); }) - s.radius);
+      for (const Shape& shape : shapes_) {
+        if (s.is_box && shape.Distance(0.5 * (s.a + s.b)) - s.half.norm() >= m) continue;
+        m = std::min(m, s.is_box ? BoxToShape(s, shape)
+                                 : minimum([&](double t) { return shape.Distance(at(t)); }) -
+                                       s.radius);
       }
       for (std::size_t j = 3; k == 0 && j < segs.size(); ++j) {
         m = std::min(m, minimum([&](double t) { return SelfDistance(at(t), segs[j]); }) - s.radius);
@@ -208,47 +372,48 @@ class ReferenceGeometry {
   //! Distance from a point to the nearest world body (ground, vehicle, obstacles); 0 inside.
   double WorldDistance(const Eigen::Vector3d& p) const {
     double d = std::numeric_limits<double>::infinity();
-    for (const auto& f : shapes_) d = std::min(d, f(p));
+    for (const Shape& f : shapes_) d = std::min(d, f.Distance(p));
     return d;
   }
 
-  //! One distance function per world body.
-  std::vector<std::function<double(const Eigen::Vector3d&)>> Shapes() const {
-    std::vector<std::function<double(const Eigen::Vector3d&)>> out;
+  //! One shape per world body: the ground, the vehicle's boxes, the scene's cylinders and boxes.
+  std::vector<Shape> Shapes() const {
+    std::vector<Shape> out;
     const CollisionGeometry& c = model_.collision;
-    const double ground = c.ground_z_m;
-    out.push_back([ground](const Eigen::Vector3d& p) { return p.z() - ground; });
+    Shape ground;
+    ground.z0 = c.ground_z_m;
+    out.push_back(ground);
     for (const AlignedBoxSpec* b : {&c.chassis, &c.lidar_housing}) {
       collision::BoxObstacle box;
       box.center_m = {0.5 * (b->x_min_m + b->x_max_m), 0.5 * (b->y_min_m + b->y_max_m),
                       0.5 * (b->z_min_m + b->z_max_m)};
       box.size_m = {b->x_max_m - b->x_min_m, b->y_max_m - b->y_min_m, b->z_max_m - b->z_min_m};
       box.padding_m = b->padding_m;
-      out.push_back([this, box](const Eigen::Vector3d& p) { return BoxDistance(p, box); });
+      out.push_back(BoxShape(box));
     }
     for (const collision::CylinderObstacle& cyl : scene_.cylinders) {
       const double pad = padded_ ? cyl.padding_m : 0.0;
-      out.push_back([cyl, pad](const Eigen::Vector3d& p) {
-        const double dr =
-            std::max(0.0, std::hypot(p.x() - cyl.x_m, p.y() - cyl.y_m) - cyl.radius_m - pad);
-        const double dz = std::max({0.0, cyl.z_min_m - pad - p.z(), p.z() - cyl.z_max_m - pad});
-        return std::hypot(dr, dz);
-      });
+      Shape s;
+      s.kind = Shape::Kind::kCylinder;
+      s.cx = cyl.x_m;
+      s.cy = cyl.y_m;
+      s.z0 = cyl.z_min_m - pad;
+      s.z1 = cyl.z_max_m + pad;
+      s.radius = cyl.radius_m + pad;
+      out.push_back(s);
     }
-    for (const collision::BoxObstacle& b : scene_.boxes) {
-      out.push_back([this, b](const Eigen::Vector3d& p) { return BoxDistance(p, b); });
-    }
+    for (const collision::BoxObstacle& b : scene_.boxes) out.push_back(BoxShape(b));
     return out;
   }
 
  private:
-  double BoxDistance(const Eigen::Vector3d& p, const collision::BoxObstacle& b) const {
-    const Eigen::Matrix3d rot =
-        Eigen::AngleAxisd(b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    const Eigen::Vector3d local = rot.transpose() * (p - b.center_m);
-    const Eigen::Vector3d half =
-        0.5 * b.size_m + Eigen::Vector3d::Constant(padded_ ? b.padding_m : 0.0);
-    return (local.cwiseAbs() - half).cwiseMax(0.0).norm();
+  Shape BoxShape(const collision::BoxObstacle& b) const {
+    Shape s;
+    s.kind = Shape::Kind::kBox;
+    s.rot = Eigen::AngleAxisd(b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    s.center = b.center_m;
+    s.half = 0.5 * b.size_m + Eigen::Vector3d::Constant(padded_ ? b.padding_m : 0.0);
+    return s;
   }
 
   // Distance from a point on the upper arm's axis to a finger (box or capsule), less nothing
@@ -293,7 +458,7 @@ class ReferenceGeometry {
   collision::Scene scene_;
   double jaw_m_;
   bool padded_;
-  std::vector<std::function<double(const Eigen::Vector3d&)>> shapes_;
+  std::vector<Shape> shapes_;
 };
 
 }  // namespace armplan::testing
