@@ -1,6 +1,7 @@
 // CollisionWorld queries, the planner's hot path: the arm's pose for a state, then cheap bounds
 // (segment AABBs, a 2-D bound for vertical cylinders, analytic capsule tests against the ground
-// and between links) and FCL's narrow phase only for the pairs that may touch; and clearance.
+// and between links), closed-form tests against boxes, and FCL's narrow phase only for the
+// cylinder pairs that may touch; and clearance.
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/distance.h>
 
@@ -9,6 +10,7 @@
 #include <limits>
 #include <numbers>
 
+#include "planner/collision/internal/analytic_distance.h"
 #include "planner/collision/internal/collision_world_impl.h"
 
 namespace armplan::collision {
@@ -81,6 +83,10 @@ bool Overlap(const Vector3d& lo1, const Vector3d& hi1, const Vector3d& lo2, cons
   return (lo1.array() <= hi2.array()).all() && (lo2.array() <= hi1.array()).all();
 }
 
+analytic::OrientedBox ObstacleBox(const Obstacle& o) {
+  return {o.center, o.rot_t.transpose(), o.half};
+}
+
 bool Narrow(const fcl::CollisionGeometryd* g, const fcl::Transform3d& tf, const Obstacle& o) {
   fcl::CollisionRequestd request;
   fcl::CollisionResultd result;
@@ -125,8 +131,7 @@ inline ArmPose CollisionWorld::Impl::Pose(const ArmJoints& q) const {
   p.rotations[2] = rg;
   for (int k = 0; k < 2; ++k) {
     const double sign = k == 0 ? 1.0 : -1.0;
-    const Matrix3d rf =
-        rg * Eigen::AngleAxisd(sign * finger_angle_rad, Vector3d::UnitY()).toRotationMatrix();
+    const Matrix3d rf = rg * finger_turn[k];
     const Vector3d pivot = palm_end + sign * g.pivot_offset_m * rg.col(0);
     p.capsules[3 + k] = {pivot, pivot + finger_reach_m * rf.col(2), radius[3 + k]};
     p.rotations[3 + k] = rf;
@@ -136,8 +141,9 @@ inline ArmPose CollisionWorld::Impl::Pose(const ArmJoints& q) const {
     p.has_attached = true;
     // FCL cylinders run along their z: turn the tool frame so that z is the tool's y.
     p.attached_tf = fcl::Transform3d::Identity();
-    p.attached_tf.linear() =
-        rg * Eigen::AngleAxisd(-std::numbers::pi / 2, Vector3d::UnitX()).toRotationMatrix();
+    static const Matrix3d kToolYUp =
+        Eigen::AngleAxisd(-std::numbers::pi / 2, Vector3d::UnitX()).toRotationMatrix();
+    p.attached_tf.linear() = rg * kToolYUp;
     const Vector3d axis = rg.col(1);
     const Vector3d centre = f.tool.translation() + a.axis_offset_m * axis;
     p.attached_tf.translation() = centre;
@@ -157,6 +163,10 @@ inline void CollisionWorld::Impl::InnerSegment(const ArmPose& p, int k, Vector3d
   const Vector3d step = inner_inset[k] * p.rotations[k].col(2);
   *a = p.capsules[k].a_m + step;
   *b = p.capsules[k].b_m - step;
+}
+
+inline analytic::OrientedBox CollisionWorld::Impl::LinkBox(const ArmPose& p, int k) const {
+  return {0.5 * (p.capsules[k].a_m + p.capsules[k].b_m), p.rotations[k], box_half[k]};
 }
 
 inline std::array<Vector3d, 8> CollisionWorld::Impl::BoxCorners(const ArmPose& p, int k) const {
@@ -179,8 +189,9 @@ inline double CollisionWorld::Impl::LowestZ(const ArmPose& p, int k) const {
 }
 
 // Link vs obstacle (a capsule, or a box inside its bounding capsule). Exact without FCL for a
-// capsule when a vertical cylinder spans the segment's heights: every segment point's nearest
-// cylinder point is then at its own height.
+// capsule when a vertical cylinder spans the segment's heights (every segment point's nearest
+// cylinder point is then at its own height), and against boxes (analytic_distance.h); FCL's
+// GJK decides a box link or the held object against a cylinder.
 inline bool CollisionWorld::Impl::CapsuleHits(const ArmPose& p, int link, const Obstacle& o) const {
   const Capsule& c = p.capsules[link];
   Vector3d lo, hi;
@@ -204,6 +215,12 @@ inline bool CollisionWorld::Impl::CapsuleHits(const ArmPose& p, int link, const 
     const Vector3d a = o.rot_t * (c.a_m - o.center), b = o.rot_t * (c.b_m - o.center);
     const Vector3d r = Vector3d::Constant(c.radius_m);
     if (!Overlap(a.cwiseMin(b) - r, a.cwiseMax(b) + r, -o.half, o.half)) return false;
+    // Closed form against a box: a capsule's segment-to-box distance, a box's separating axes.
+    if (!is_box[link]) {
+      return analytic::SegmentBoxSquaredDistanceLocal(a, b - a, o.half) <
+             c.radius_m * c.radius_m;
+    }
+    return analytic::BoxesOverlap(LinkBox(p, link), ObstacleBox(o));
   }
   return Narrow(link_geometry[link].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[link]), o);
 }
@@ -228,15 +245,11 @@ inline bool CollisionWorld::Impl::SelfHit(const ArmPose& p, CollisionReport* rep
     const Capsule& c = p.capsules[k];
     if (SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) >= ua.radius_m + c.radius_m) continue;
     bool hit = true;
-    if (is_box[k]) {  // the bounding capsule touches: the inner one, or FCL on the box
+    if (is_box[k]) {  // the bounding capsule touches: the inner one, or the exact distance
       Vector3d a, b;
       InnerSegment(p, k, &a, &b);
       if (SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) >= ua.radius_m + inner_radius[k]) {
-        fcl::CollisionRequestd request;
-        fcl::CollisionResultd result;
-        hit = fcl::collide(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
-                           link_geometry[k].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[k]),
-                           request, result) > 0;
+        hit = analytic::SegmentBoxDistance(ua.a_m, ua.b_m, LinkBox(p, k)) < ua.radius_m;
       }
     }
     if (hit) {
@@ -419,6 +432,7 @@ inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int b
     lo = p.attached_lo, hi = p.attached_hi;
     HeldAxis(p, *attached_geometry, &axis_a, &axis_b);
     radius = attached_geometry->radius;
+    if (bounding) CapsuleBounds({axis_a, axis_b, radius}, &lo, &hi);  // its bounding capsule's
     g = attached_geometry.get();
     tf = p.attached_tf;
   }
@@ -427,10 +441,25 @@ inline double CollisionWorld::Impl::BodyObstacleDistance(const ArmPose& p, int b
   if (bound >= best && (!signed_distance || bound > 0)) return best;
   double d;
   const double z_lo = std::min(axis_a.z(), axis_b.z()), z_hi = std::max(axis_a.z(), axis_b.z());
-  if (body < kNumLinkCapsules && !box && o.vertical_cylinder && z_lo >= o.z_min &&
-      z_hi <= o.z_max) {
+  // A capsule: a link's, a box's bounding one, or with `bounding` the held cylinder's (the
+  // capsule of its radius about its whole axis contains it).
+  const bool capsule = body < kNumLinkCapsules ? !box : bounding;
+  if (capsule && o.vertical_cylinder && z_lo >= o.z_min && z_hi <= o.z_max) {
     // Exact without FCL: every axis point's nearest cylinder point is at its own height.
     d = PointSegmentDistance2d(o.cx, o.cy, axis_a, axis_b) - o.radius - radius;
+  } else if (capsule && o.vertical_cylinder) {
+    // The larger of the horizontal and the vertical gap bounds the distance from below (a far
+    // pair is skipped on it); else the least signed distance along the segment (convex).
+    const double horizontal = PointSegmentDistance2d(o.cx, o.cy, axis_a, axis_b) - o.radius;
+    const double vertical = std::max(o.z_min - z_hi, z_lo - o.z_max);
+    const double lower = std::max(horizontal, vertical) - radius;
+    if (lower >= best && lower > 0) return best;
+    d = SignedSegmentDistance(axis_a, axis_b, o) - radius;
+  } else if (capsule) {
+    // Closed form: the segment's distance to a box, less the radius.
+    d = analytic::SegmentBoxDistance(axis_a, axis_b, ObstacleBox(o)) - radius;
+  } else if (box && !o.vertical_cylinder) {
+    d = analytic::BoxBoxDistance(LinkBox(p, body), ObstacleBox(o));
   } else {
     d = FclDistance(g, tf, o.geometry.get(), o.tf);
   }
@@ -464,11 +493,11 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q, bool 
   const Capsule& ua = p.capsules[0];
   for (int k = kFirstSelfLink; k < kNumLinkCapsules; ++k) {
     const Capsule& c = p.capsules[k];
-    // For a box a lower bound (its bounding capsule); FCL when that bound could be the closest.
+    // For a box a lower bound (its bounding capsule); the exact segment-to-box distance when that
+    // bound could be the closest.
     double d = SegmentSegmentDistance(ua.a_m, ua.b_m, c.a_m, c.b_m) - ua.radius_m - c.radius_m;
     if (is_box[k] && !bounding && (d < best.distance_m || signed_distance)) {
-      d = FclDistance(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
-                      link_geometry[k].get(), SegmentTransform(c.a_m, c.b_m, p.rotations[k]));
+      d = analytic::SegmentBoxDistance(ua.a_m, ua.b_m, LinkBox(p, k)) - ua.radius_m;
       if (d <= 0) {
         Vector3d a, b;
         InnerSegment(p, k, &a, &b);
@@ -485,7 +514,14 @@ inline ClearanceReport CollisionWorld::Impl::Clearance(const ArmJoints& q, bool 
   if (p.has_attached) {  // the held object against the upper arm, as Collides checks it
     Vector3d lo, hi;
     CapsuleBounds(ua, &lo, &hi);
-    if (BoxDistance(lo, hi, p.attached_lo, p.attached_hi) < best.distance_m || signed_distance) {
+    if (bounding) {  // the held cylinder's bounding capsule
+      Vector3d a, b;
+      HeldAxis(p, *attached_geometry, &a, &b);
+      consider(SegmentSegmentDistance(ua.a_m, ua.b_m, a, b) - ua.radius_m -
+                   attached_geometry->radius,
+               {BodyKind::kUpperArm}, {BodyKind::kAttachedObject});
+    } else if (BoxDistance(lo, hi, p.attached_lo, p.attached_hi) < best.distance_m ||
+               signed_distance) {
       double d =
           FclDistance(link_geometry[0].get(), SegmentTransform(ua.a_m, ua.b_m, p.rotations[0]),
                       attached_geometry.get(), p.attached_tf);

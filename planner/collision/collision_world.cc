@@ -243,6 +243,11 @@ Status CollisionWorld::SetScene(const Scene& scene, double jaw_opening_m) {
   m.jaw_m = jaw_opening_m;
   m.gripper_reach_m = m.model.GripperReachFromJawOpening(jaw_opening_m);
   m.finger_angle_rad = m.model.GripperAngleFromJawOpening(jaw_opening_m);
+  for (int k = 0; k < 2; ++k) {
+    m.finger_turn[k] = Eigen::AngleAxisd((k == 0 ? 1.0 : -1.0) * m.finger_angle_rad,
+                                         Vector3d::UnitY())
+                           .toRotationMatrix();
+  }
   m.finger_contact_cylinder = -1;
   m.obstacles.resize(2);  // keep the vehicle
   for (std::size_t i = 0; i < scene.cylinders.size(); ++i) {

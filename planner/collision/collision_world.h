@@ -9,8 +9,9 @@
 //   if (!world->IsValid(q)) std::cout << world->Check(q).Describe(world->scene());
 //
 // Checks run cheap bounds first (segment AABBs, a 2-D bound for vertical cylinders, analytic
-// capsule tests against the ground and between links) and call FCL only for pairs that may
-// touch. FCL stays behind this header: users need neither its headers nor its library.
+// capsule tests against the ground and between links), decide pairs with a box in closed form,
+// and call FCL only for the cylinder pairs that may touch. FCL stays behind this header: users
+// need neither its headers nor its library.
 #pragma once
 
 #include <Eigen/Core>
@@ -152,10 +153,11 @@ class CollisionWorld {
   //! As Clearance, but a touching pair gives minus its penetration depth [m] (the deepest pair
   //! found): a distance that keeps its slope inside, for optimisers.
   ClearanceReport SignedClearance(const ArmJoints& q) const;
-  //! As SignedClearance with the gripper's boxes (palm, paddles) taken as their bounding
-  //! capsules: never more than SignedClearance where that is positive, and as cheap as
-  //! capsules (FCL's GJK on a box is several times slower). For an optimiser whose result is
-  //! re-checked against the exact bodies.
+  //! As SignedClearance with the gripper's boxes (palm, paddles) and the held cylinder taken as
+  //! their bounding capsules: never more than SignedClearance where that is positive, and
+  //! closed form for every pair (capsules against boxes and vertical cylinders; FCL's GJK on a
+  //! box or a cylinder is several times slower). For an optimiser whose result is re-checked
+  //! against the exact bodies.
   ClearanceReport SignedClearanceBound(const ArmJoints& q) const;
 
   //! Padded link capsules for q, in BodyKind order (kNumLinkCapsules entries). The palm and the

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "planner/collision/collision_world.h"
+#include "planner/collision/internal/analytic_distance.h"
 
 namespace armplan::collision {
 
@@ -49,6 +50,8 @@ struct CollisionWorld::Impl {
   double jaw_m = 0, gripper_reach_m = 0, finger_angle_rad = 0;
   double finger_reach_m = 0;  // pivot to finger tip
   int finger_contact_cylinder = -1;
+  // Each paddle's rotation in the gripper frame (about its y by +-finger_angle_rad).
+  std::array<Eigen::Matrix3d, 2> finger_turn{};
   // Per link: the capsule's radius (upper arm, forearm) or, for the boxes of the palm and the
   // paddles, the radius of the capsule about the box's axis that bounds it; padding included.
   std::array<double, kNumLinkCapsules> radius{};
@@ -80,6 +83,8 @@ struct CollisionWorld::Impl {
   ArmPose Pose(const ArmJoints& q) const;
   //! The inner capsule's segment of box link k.
   void InnerSegment(const ArmPose& p, int k, Eigen::Vector3d* a, Eigen::Vector3d* b) const;
+  //! Box link k as an oriented box, padding included.
+  analytic::OrientedBox LinkBox(const ArmPose& p, int k) const;
   //! The 8 corners of box link k, padding included.
   std::array<Eigen::Vector3d, 8> BoxCorners(const ArmPose& p, int k) const;
   //! Lowest point of link k (capsule or box), padding included.

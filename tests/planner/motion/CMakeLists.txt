@@ -16,3 +16,8 @@ target_link_libraries(armplan_hard_scenes PUBLIC armplan::motion PRIVATE armplan
 armplan_add_unit_test(hard_scenes_test hard_scenes_test.cc)
 target_link_libraries(hard_scenes_test PRIVATE armplan_hard_scenes)
 target_compile_definitions(hard_scenes_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The closed-form box distances (planner and reference model) against FCL.
+find_package(fcl REQUIRED)
+armplan_add_unit_test(analytic_distance_test analytic_distance_test.cc)
+target_link_libraries(analytic_distance_test PRIVATE armplan::motion fcl)
