@@ -88,6 +88,10 @@ int MotionPlanner::MotionSteps(const ArmJoints& a, const ArmJoints& b) const {
   return impl_->Steps(a, b);
 }
 
+bool MotionPlanner::MotionValid(const ArmJoints& a, const ArmJoints& b) const {
+  return impl_->MotionValid(a, b);
+}
+
 PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {
   const Clock::time_point t0 = Clock::now();
   const std::uint64_t checks0 = world.num_checks();

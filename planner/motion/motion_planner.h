@@ -180,6 +180,11 @@ class MotionPlanner {
   const collision::CollisionWorld& world() const;
   //! Joint-space interpolation steps for a motion a -> b at the configured workspace resolution.
   int MotionSteps(const ArmJoints& a, const ArmJoints& b) const;
+  //! The planner's own check of the motion a -> b in the world as the last call left it: b and
+  //! the MotionSteps - 1 states between, coarse to fine, against the motion's scope
+  //! (docs/MOTION.md "Validity resolution"); a is not checked. For tests: the verdict of
+  //! checking every one of those states against the whole world.
+  bool MotionValid(const ArmJoints& a, const ArmJoints& b) const;
 
   struct Impl;
 

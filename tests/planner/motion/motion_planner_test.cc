@@ -307,6 +307,54 @@ TEST(MotionPlannerTest, ApproachIsStraightAndLevel) {
 
 // The motion check's step count: between consecutive checked states of a motion no sampled
 // point of the arm or the held object moves more than the workspace resolution.
+// The planner's motion check (scoped, coarse to fine) has the verdict of checking every state
+// against the whole world: random motions among posts and boards, with and without a held
+// object, short and long.
+TEST(MotionPlannerTest, AMotionCheckHasTheVerdictOfEveryState) {
+  std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
+  ASSERT_TRUE(planner);
+  const ArmModel& m = planner->model();
+  std::mt19937_64 rng(1912);
+  int valid_motions = 0, invalid_motions = 0;
+  for (int world = 0; world < 6; ++world) {
+    collision::Scene scene;
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int i = 0; i < 3 + 2 * world; ++i) {
+      const double r = 0.15 + 0.12 * (1 + u(rng)), a = 1.3 * u(rng);
+      scene.cylinders.push_back({"post", r * std::cos(a), r * std::sin(a), -0.13,
+                                 0.05 + 0.1 * (1 + u(rng)), 0.015 + 0.02 * (1 + u(rng)), 0.002});
+    }
+    scene.boxes.push_back({"board", {0.22, 0.05 * u(rng), 0.2}, {0.1, 0.15, 0.01}, u(rng), 0.002});
+    scene.boxes.push_back({"wall", {0.2, 0.12, 0.05}, {0.1, 0.01, 0.3}, 0.3 * u(rng), 0.002});
+    if (world % 2) scene.attached = collision::AttachedCylinder{0.02, 0.08, 0.002};
+    planner->CheckState({0, 0, kPi / 2, 0}, 0.05, scene);  // sets the scene
+    const collision::CollisionWorld& w = planner->world();
+    ASSERT_EQ(w.scene().boxes.size(), 2u);
+    for (int i = 0; i < 300; ++i) {
+      ArmJoints a, b;
+      for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+        std::uniform_real_distribution<double> q(m.joints[j].min_rad, m.joints[j].max_rad);
+        a[j] = q(rng);
+        b[j] = i % 2 ? q(rng) : std::clamp(a[j] + 0.4 * u(rng), m.joints[j].min_rad,
+                                           m.joints[j].max_rad);
+      }
+      if (!w.IsValid(a)) continue;
+      const int n = planner->MotionSteps(a, b);
+      bool every = w.IsValid(b);
+      for (int k = 1; k < n && every; ++k) {
+        ArmJoints q;
+        for (std::size_t j = 0; j < kNumArmJoints; ++j)
+          q[j] = a[j] + (b[j] - a[j]) * (static_cast<double>(k) / n);
+        every = w.IsValid(q);
+      }
+      ASSERT_EQ(planner->MotionValid(a, b), every) << "world " << world << " motion " << i;
+      ++(every ? valid_motions : invalid_motions);
+    }
+  }
+  EXPECT_GT(valid_motions, 100);
+  EXPECT_GT(invalid_motions, 100);
+}
+
 TEST(MotionPlannerTest, CheckedStatesAreAtMostTheResolutionApart) {
   std::unique_ptr<motion::MotionPlanner> planner = MakePlanner();
   ASSERT_TRUE(planner);
