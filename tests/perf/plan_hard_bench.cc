@@ -401,7 +401,63 @@ FamilyRun Merge(const std::vector<FamilyRun>& runs) {
 
 }  // namespace
 
+// ARMPLAN_PLAN_PROFILE=FAMILY[:ROUNDS]: the family's problems only, then our planner alone on
+// them ROUNDS times (sampled, then with the optimiser), for `perf record -p` once "profiling"
+// is printed; nothing is reported to the JSON.
+void ProfileFamily(const std::string& spec) {
+  const std::size_t colon = spec.find(':');
+  const std::string family = spec.substr(0, colon);
+  const int rounds = colon == std::string::npos ? 20 : std::atoi(spec.c_str() + colon + 1);
+  std::unique_ptr<motion::MotionPlanner> planner =
+      motion::MotionPlanner::Create(bench::ReferenceModel()).value();
+  std::unique_ptr<testing::OmplReference> ref =
+      testing::OmplReference::Create(bench::ReferenceModel()).value();
+  testing::HardSceneGenerator gen(ref.get(), 2026, {.oracle_budget_s = kOracleBudgetS});
+  std::vector<testing::HardProblem> problems;
+  for (const std::string& f : testing::HardFamilies()) {
+    for (int k = 0; k < (bench::Quick() ? 12 : 30); ++k) {
+      testing::HardProblem p = gen.Make(f);
+      if (f == family) problems.push_back(std::move(p));
+    }
+    if (f == family) break;
+  }
+  std::fprintf(stderr, "plan_bench: profiling %s, %zu problems x %d rounds\n", family.c_str(),
+               problems.size(), rounds);
+  for (bool optimize : {false, true}) {
+    std::vector<double> us, search, simplify, timing, opt, checks;
+    std::map<std::string, int> outcomes;
+    for (int r = 0; r < rounds; ++r) {
+      for (const testing::HardProblem& p : problems) {
+        motion::PlanRequest req = p.request;
+        req.optimize = optimize;
+        const double t0 = WallUs();
+        const motion::PlanResult res = planner->Plan(req);
+        us.push_back(WallUs() - t0);
+        search.push_back(res.stats.planning_s * 1e6);
+        simplify.push_back(res.stats.simplify_s * 1e6);
+        timing.push_back(res.stats.parameterize_s * 1e6);
+        opt.push_back(res.stats.optimize_s * 1e6);
+        checks.push_back(static_cast<double>(res.stats.collision_checks));
+        if (optimize && r == 0) {
+          const std::string& why = res.stats.optimizer_outcome;
+          ++outcomes[why.substr(0, why.find(':'))];
+        }
+      }
+    }
+    std::fprintf(stderr,
+                 "plan_bench: profile %s optimize=%d: median %.0f us (search %.0f, simplify %.0f, "
+                 "timing %.0f, optimise %.0f), %.0f checks\n",
+                 family.c_str(), optimize, Median(us), Median(search), Median(simplify),
+                 Median(timing), Median(opt), Median(checks));
+    for (const auto& [why, n] : outcomes) std::fprintf(stderr, "  %s: %d\n", why.c_str(), n);
+  }
+}
+
 void HardFigures() {
+  if (const char* spec = std::getenv("ARMPLAN_PLAN_PROFILE")) {
+    ProfileFamily(spec);
+    return;
+  }
   std::unique_ptr<motion::MotionPlanner> planner =
       motion::MotionPlanner::Create(bench::ReferenceModel()).value();
   std::unique_ptr<testing::OmplReference> ref =
