@@ -137,14 +137,18 @@ TARGETS = [
                       ("median", f.get("plan.total.median_us") <= 300),
                       ("p99", f.get("plan.total.p99_us") <= 3000)])),
     ("planning on the hard families (forest, gap, carry, shelf), 100 ms budget",
-     "success ≥ 0.99, median ≤ 2,000 µs, p99 ≤ 20,000 µs, ≥ 3× the fair baseline",
+     "success ≥ 0.99, median ≤ 2,000 µs, p99 ≤ 20,000 µs, ≥ 3× the fair baseline per family",
      "{plan.hard.success_rate:%}, median {plan.hard.median_us} µs, p99 {plan.hard.p99_us} µs, "
-     "{plan.hard.speedup_vs_fair_baseline:x} the fair baseline (straight line fails on "
+     "{plan.hard.speedup_vs_fair_baseline:x} the fair baseline (forest "
+     "{plan.hard.forest.speedup_vs_fair_baseline:x}, gap {plan.hard.gap.speedup_vs_fair_baseline:x}, "
+     "carry {plan.hard.carry.speedup_vs_fair_baseline:x}, shelf "
+     "{plan.hard.shelf.speedup_vs_fair_baseline:x}; straight line fails on "
      "{plan.hard.straight_line_failure_fraction:%})",
      lambda f: judge([("success", f.get("plan.hard.success_rate") >= 0.99),
                       ("median", f.get("plan.hard.median_us") <= 2000),
-                      ("p99", f.get("plan.hard.p99_us") <= 20000),
-                      ("speedup", f.get("plan.hard.speedup_vs_fair_baseline") >= 3)])),
+                      ("p99", f.get("plan.hard.p99_us") <= 20000)] +
+                     [(family, f.get(f"plan.hard.{family}.speedup_vs_fair_baseline") >= 3)
+                      for family in ("forest", "gap", "carry", "shelf")])),
     ("trajectory optimiser on the hard families (default options)",
      "duration vs sampled ≤ 0.8, vs RRT* 1 s ≤ 1.0, clearance ≥ requested",
      "{plan.optimized.duration_vs_sampled.median} of the sampled duration (improved only "
