@@ -479,6 +479,18 @@ void TargetDetector::ClassifySegment(const LaserScan& scan, std::span<const Eige
     t->verdict = TargetVerdict::kFlatFace;
     t->verdict_value = line.length_m;
     t->verdict_limit = 0;
+    double lo = 0, hi = 0;
+    for (const Eigen::Vector2d& p : seg) {
+      const double s = (p - line.centroid_m).dot(line.direction);
+      lo = std::min(lo, s);
+      hi = std::max(hi, s);
+    }
+    const Eigen::Vector2d a = line.centroid_m + lo * line.direction;
+    const Eigen::Vector2d b = line.centroid_m + hi * line.direction;
+    // In ray order: the end nearer the segment's first point first.
+    const bool swap = (seg.front() - b).norm() < (seg.front() - a).norm();
+    t->face_ends_arm_m = {SensorToArm(swap ? b : a), SensorToArm(swap ? a : b)};
+    t->face_end_gap_m = std::max(a.norm(), b.norm()) * scan.angle_increment_rad;
   };
   // Long and straight: a wall or a box side; no circle fit needed.
   if (line.length_m > 2 * o.max_circle_radius_m && line.rms_residual_m < 3 * o.range_sigma_m) {

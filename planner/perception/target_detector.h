@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
@@ -79,6 +80,13 @@ struct Target {
   int occluded_ends = 0;
   //! The radius was given (FitKnownRadius), not fitted.
   bool radius_known = false;
+  //! A line: the face's two ends (the extremes of its points along the fitted line), in ray
+  //! order, arm frame [m] ...
+  std::array<Eigen::Vector2d, 2> face_ends_arm_m = {Eigen::Vector2d::Zero(),
+                                                    Eigen::Vector2d::Zero()};
+  //! ... and how far the face may go on unseen past either end: the spacing of two rays at the
+  //! farther end's range (the next ray missed it) [m].
+  double face_end_gap_m = 0;
   TargetVerdict verdict = TargetVerdict::kGraspable;
   double verdict_value = 0, verdict_limit = 0;
   bool graspable() const { return verdict == TargetVerdict::kGraspable; }

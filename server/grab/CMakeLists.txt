@@ -7,10 +7,12 @@ add_library(armplan_grab
   grab_states.cc
   grab_target.cc
   jaw_fit.cc
+  scan_obstacles.cc
   grip.cc
   grip_tuning.cc
   placement_check.cc
   arm_moves.cc
+  arm_shadow.cc
   calibrate_auto.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)

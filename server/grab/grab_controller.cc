@@ -223,7 +223,15 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
       request.max_grip_attempts > 0 ? request.max_grip_attempts : options_.max_grip_attempts;
   RETURN_IF_ERROR(ReadStart(run));
   // Refusals happen here, before anything moves.
-  if (Status s = ResolveTarget(request, run); !s.ok()) return s;
+  if (Status s = ResolveTarget(request, run); !s.ok()) {
+    if (run.shadow_moved && s.code() != StatusCode::kAborted) {
+      // Refused after the shadow move looked: the arm goes back to where it was.
+      collision::Scene scene;
+      AddRunObstacles(run, {}, &scene);
+      if (GoNeutral(run, &scene)) return Status(s.code(), s.message() + "; " + run.result.message);
+    }
+    return s;
+  }
 
   // NEUTRAL -> APPROACH -> GRIP -> LIFT -> PLACE -> RELEASE -> NEUTRAL: each state's method
   // runs its stage and names the next state; every transition is an event.
@@ -334,7 +342,16 @@ GrabController::Transition GrabController::AbortToNeutral(Run& run, const std::s
 GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scene* scene,
                                                  const HeldObject* carried) {
   const JointSpec& gripper = model_.joints[kGripperJoint];
-  const double gripper_rad = carried ? carried->grip_rad : run.joints_rad[kGripperJoint];
+  const double present_rad =
+      std::clamp(run.joints_rad[kGripperJoint], gripper.min_rad, gripper.max_rad);
+  const double gripper_rad = carried ? carried->grip_rad : present_rad;
+  // The executor takes the gripper to its goal at once: with something to keep clear of, jaws
+  // that would open wider than they are (the neutral opening is wider than a grasp's) stay as
+  // they are until the arm is at neutral, and the plan's fingers are the fingers that move.
+  const double neutral_gripper_rad = model_.neutral_rad[kGripperJoint];
+  const bool hold_jaws = carried == nullptr && scene != nullptr &&
+                         model_.JawOpeningFromGripperAngle(neutral_gripper_rad) >
+                             model_.JawOpeningFromGripperAngle(present_rad);
   motion::PlanRequest req = PlanFrom(
       run.joints_rad,
       model_.JawOpeningFromGripperAngle(std::clamp(gripper_rad, gripper.min_rad, gripper.max_rad)));
@@ -346,12 +363,12 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
   req.goal = motion::PlanGoal::Joints(ArmPart(model_.neutral_rad));
   motion::PlanResult plan = planner_->Plan(req);
   if (plan.code == motion::PlanCode::kStartStateInCollision && scene != nullptr) {
-    // The arm already touches the padded object (it was pushed, or the padding reaches the
-    // arm where it stopped): the object cannot be kept clear of, only the arm's envelope.
-    log_("to neutral: " + plan.message + "; planning without the object");
-    collision::Scene bare;
-    bare.attached = req.scene.attached;  // a carried object stays with the arm
-    req.scene = bare;
+    // The arm already touches a padded object (it was pushed, or the padding reaches the arm
+    // where it stopped): that object, not the others, is shrunk until the start is clear of it
+    // (down to its bare core), and left out only when even that touches.
+    const std::string why = plan.message;
+    req.scene = ClearOfStart(req.scene, ArmPart(run.joints_rad), req.jaw_opening_m);
+    if (log_) log_("to neutral: " + why + "; planning around what the start is clear of");
     plan = planner_->Plan(req);
   }
   if (plan.code != motion::PlanCode::kSuccess) {
@@ -360,14 +377,51 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
                  run.joints_rad);
   }
   const ExecutionResult exec = executor_.Execute(
-      plan.trajectory, carried ? carried->grip_rad : model_.neutral_rad[kGripperJoint],
+      plan.trajectory,
+      carried ? carried->grip_rad : (hold_jaws ? present_rad : neutral_gripper_rad),
       [this](const dynamixel::ArmFeedback& fb) { Observe(fb); });
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
   run.joints_rad = exec.last_feedback.joints_rad;
+  if (hold_jaws) {
+    if (Ending end = MoveGripperTo(run, neutral_gripper_rad)) return end;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   homed_ = true;
   snapshot_.fault_reason.clear();
   return std::nullopt;
+}
+
+collision::Scene GrabController::ClearOfStart(collision::Scene scene, const ArmJoints& start_rad,
+                                              double jaw_opening_m) const {
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  constexpr double kShrinkStepM = 0.002;
+  for (int guard = 0; world.ok() && guard < 200; ++guard) {
+    if (!world->SetScene(scene, jaw_opening_m).ok()) break;
+    const collision::CollisionReport c = world->Check(start_rad);
+    if (!c.in_collision) return scene;
+    const auto is_obstacle = [](const collision::BodyRef& r) {
+      return r.kind == collision::BodyKind::kCylinder || r.kind == collision::BodyKind::kBox;
+    };
+    const collision::BodyRef& ob = is_obstacle(c.b) ? c.b : c.a;
+    const auto index = static_cast<std::size_t>(std::max(ob.index, 0));
+    const bool cylinder = ob.kind == collision::BodyKind::kCylinder;
+    const bool box = ob.kind == collision::BodyKind::kBox;
+    if (cylinder && index < scene.cylinders.size()) {
+      collision::CylinderObstacle& o = scene.cylinders[index];
+      if (o.radius_m - kShrinkStepM >= options_.placed_min_radius_m) {
+        o.radius_m -= kShrinkStepM;
+      } else {
+        scene.cylinders.erase(scene.cylinders.begin() + static_cast<std::ptrdiff_t>(index));
+      }
+    } else if (box && index < scene.boxes.size()) {
+      scene.boxes.erase(scene.boxes.begin() + static_cast<std::ptrdiff_t>(index));
+    } else {
+      break;  // the arm's envelope itself (vehicle, ground, self): nothing to take out
+    }
+  }
+  collision::Scene bare;
+  bare.attached = scene.attached;  // a carried object stays with the arm
+  return bare;
 }
 
 StatusOr<GrabResult> GrabController::Home(const EventSink& sink) {

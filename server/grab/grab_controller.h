@@ -21,6 +21,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/status.h"
 #include "drivers/dynamixel/arm_servos.h"
@@ -35,6 +36,7 @@
 #include "server/grab/executor.h"
 #include "server/grab/gripper_command.h"
 #include "server/grab/placement_check.h"
+#include "server/grab/scan_obstacles.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
 
@@ -157,6 +159,23 @@ struct GrabOptions {
   //! than target_top_z_m (the twin's 0.45 m tubes reach 0.32 m; with 0.30 the forearm on its
   //! way to neutral hit the top of the placed tube) [m].
   double placed_top_z_m = 0.5;
+  //! Obstacles from the scan (scan_obstacles.h, docs/GRAB.md "Obstacles"): a cylinder other
+  //! than the target grows by target_padding_sigmas of its centre's sigma, up to this [m] ...
+  double max_obstacle_padding_m = 0.02;
+  //! ... a flat face is a box this deep behind the face: its length, within the two [m] ...
+  double face_box_min_depth_m = 0.05;
+  double face_box_max_depth_m = 0.15;
+  //! ... and both stand this tall (the scan sees one plane; an object of unknown height is not
+  //! passed over) [m].
+  double obstacle_top_z_m = 0.5;
+  //! The shadow move (docs/GRAB.md): a nearest-target grab whose look at neutral may miss a
+  //! nearer cylinder wholly hidden by the arm first moves the arm out of that view and looks
+  //! again. Off by default for now: on, the twin's base yaw lagged its command on one shadow
+  //! move (tracking_error) and two grab_controller_test cases (an out-of-reach refusal before
+  //! any motion, a servo silenced mid-grab) see the extra motion.
+  bool shadow_move = false;
+  //! The hidden places are sampled this far apart [m].
+  double shadow_grid_m = 0.015;
   //! The looks after the release that decide SUCCEEDED (placement_check.h).
   PlacementCheckOptions placement;
   //! Obstacles start here when the arm model has no collision section (no ground) [m].
@@ -322,6 +341,16 @@ class GrabController {
   //! carried: the jaws hold it closed on the way (and the planner carries its cylinder).
   Ending GoNeutral(Run& run, const collision::Scene* scene = nullptr,
                    const HeldObject* carried = nullptr);
+  // scene with the obstacles the arm at start_rad touches shrunk (cylinders, by 2 mm steps down
+  // to placed_min_radius_m) or left out (boxes, and cylinders thinner than that) until the start
+  // is clear; without any obstacle when the arm's own envelope touches.
+  collision::Scene ClearOfStart(collision::Scene scene, const ArmJoints& start_rad,
+                                double jaw_opening_m) const;
+  // PLACE's level way round (when the planned path tilts the carried object or there is none):
+  // radially to a reach, round the yaw axis at it, radially to the place, every pose level,
+  // checked against req's scene; the reach nearest the straight way that is clear.
+  StatusOr<motion::JointTrajectory> LevelTransfer(const Run& run,
+                                                  const motion::PlanRequest& req) const;
   //! PLACE's plan request: from where the arm is to the level pose over run.place_m, holding.
   motion::PlanRequest PlaceRequest(const Run& run) const;
   //! Home with an object in the jaws: PLACE where the gripper stands, RELEASE, NEUTRAL.
@@ -377,6 +406,18 @@ class GrabController {
   const perception::Track* ChooseFused(const Run& run, const Eigen::Vector2d* near_m,
                                        perception::Target* judged) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
+  // The shadow move: the places within reach where a cylinder of the default radius, its axis
+  // nearer the yaw axis than nearer_than_m, stands wholly hidden by the arm at q (ArmShadow),
+  // on a shadow_grid_m grid; then the nearest pose of a candidate grid that is clear of d's
+  // obstacles and of every hidden place and from which none of must_see_xy_m (nor
+  // keep_visible_m) is hidden even in part, planned to and moved to. *moved false when no
+  // candidate has a plan; an error when the move did not finish.
+  std::vector<Eigen::Vector2d> HiddenReachable(const JointVector& q_rad,
+                                               double nearer_than_m) const;
+  Status ShadowMove(Run& run, const perception::Detection& d,
+                    const std::vector<Eigen::Vector2d>& hidden_xy_m,
+                    const std::vector<Eigen::Vector2d>& must_see_xy_m,
+                    const Eigen::Vector2d* keep_visible_m, bool* moved);
   // One look into the run's tracker; then the target is where its track is now.
   Status UpdateTarget(Run& run, bool* lost);
   // A segment within target_association_m of near_xy_m whose end the arm (or anything nearer)
@@ -387,6 +428,18 @@ class GrabController {
   // The live scan's cylinders; the target's radius grows by target_padding_m (its uncertainty
   // before the jaws are around it, TargetPadding).
   collision::Scene BuildScene(const Run& run, int* grasp_index, double target_padding_m = 0) const;
+  // Every circle (circles true) and flat face of d into scene as obstacles (scan_obstacles.h),
+  // but those that are an object near one of skip_xy_m (the target, held or placed: their own
+  // cylinders stand for them): a circle within target_association_m, a face no longer than the
+  // jaws open whose centre is that near.
+  ScanObstacleOptions ObstacleOptions() const;
+  void AddScanObstacles(const perception::Detection& d, bool circles,
+                        const std::vector<Eigen::Vector2d>& skip_xy_m,
+                        collision::Scene* scene) const;
+  // The obstacles of the run's two detections (the latest and the one the target was chosen
+  // from) but the objects near skip_xy_m (both targets' positions are always skipped).
+  void AddRunObstacles(const Run& run, std::vector<Eigen::Vector2d> skip_xy_m,
+                       collision::Scene* scene) const;
   // target_padding_sigmas x the target centre's sigma, capped at max_target_padding_m [m].
   double TargetPadding(const Run& run) const;
   collision::CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,

@@ -51,6 +51,17 @@ double MoveChi2(const Eigen::Vector2d& d, const Eigen::Matrix2d& c) {
   return d.dot(c.ldlt().solve(d));
 }
 
+// The largest gripper tilt along a trajectory [rad].
+double MaxTilt(const motion::JointTrajectory& t) {
+  double tilt = 0;
+  for (const motion::TrajectoryPoint& p : t.points) {
+    tilt = std::max(tilt, std::abs(kinematics::ArmKinematics::GripperTilt(
+                              {p.positions_rad[0], p.positions_rad[1], p.positions_rad[2],
+                               p.positions_rad[3]})));
+  }
+  return tilt;
+}
+
 }  // namespace
 
 // APPROACH: plan from where the arm is to the pre-grasp, the approach and the lift; go to the
@@ -249,11 +260,29 @@ GrabController::Transition GrabController::WaitForPlace(Run& run) {
 // PLACE: to the level pose over the place position, holding the object; then RELEASE.
 GrabController::Transition GrabController::PlaceObject(Run& run) {
   if (!run.place_m) return WaitForPlace(run);
-  const motion::PlanResult to_place = planner_->Plan(PlaceRequest(run));
-  if (to_place.code != motion::PlanCode::kSuccess) {
-    return Fault(run, "no_plan_to_place",
-                 std::string(motion::PlanCodeName(to_place.code)) + ": " + to_place.message,
-                 run.joints_rad);
+  const motion::PlanRequest req = PlaceRequest(run);
+  motion::PlanResult to_place = planner_->Plan(req);
+  // The carried object stands in the jaws: a detour around an obstacle that tips the gripper
+  // (4 DOF: shoulder and elbow set the tilt) swings it over. Then the level way around.
+  const double max_tilt_rad =
+      std::max(req.max_lift_tilt_rad,
+               std::abs(kinematics::ArmKinematics::GripperTilt(ArmPart(run.joints_rad)))) +
+      0.05;
+  const double tilt_rad = MaxTilt(to_place.trajectory);
+  if (to_place.code != motion::PlanCode::kSuccess || tilt_rad > max_tilt_rad) {
+    const std::string why =
+        to_place.code != motion::PlanCode::kSuccess
+            ? std::string(motion::PlanCodeName(to_place.code)) + ": " + to_place.message
+            : StrFormat("the planned path tilts the carried object by %.2f rad, expected at "
+                        "most %.2f rad",
+                        tilt_rad, max_tilt_rad);
+    StatusOr<motion::JointTrajectory> level = LevelTransfer(run, req);
+    if (!level.ok()) {
+      return Fault(run, "no_plan_to_place", why + "; no level path: " + level.status().message(),
+                   run.joints_rad);
+    }
+    if (log_) log_("to the place: " + why + "; the level way around instead");
+    to_place.trajectory = *std::move(level);
   }
   if (Ending end = Move(run, to_place.trajectory, run.grip_rad)) return *end;
   return {GrabState::kRelease, "at_place_position", "opening the gripper"};
@@ -267,6 +296,8 @@ motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
   req.goal = motion::PlanGoal::LevelGrasp(run.place_m->head<2>(), 0.0);
   req.scene.attached = collision::AttachedCylinder{
       run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
+  // Around everything the scans saw but the object in the jaws (where it was picked).
+  AddRunObstacles(run, {}, &req.scene);
   return req;
 }
 
@@ -325,9 +356,11 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
   placed.cylinders[0] =
       TargetObstacle("placed", placed_xy, run.target_radius_m + options_.placed_obstacle_margin_m);
   placed.cylinders[0].z_max_m = std::max(placed.cylinders[0].z_max_m, options_.placed_top_z_m);
-  // Without a back-out the jaws may still be around it in the planner's model (every plan from
-  // here would start in collision): the direct way is all there is.
-  if (Ending end = GoNeutral(run, backed_out ? &placed : nullptr)) return *end;
+  // And around everything else the scans saw (the placed object's own segments left out).
+  AddRunObstacles(run, {run.place_m->head<2>(), placed_xy}, &placed);
+  // Without a back-out the jaws may still be around it in the planner's model: GoNeutral then
+  // shrinks it until the start is clear of it (ClearOfStart), rather than forget it.
+  if (Ending end = GoNeutral(run, &placed)) return *end;
   if (look_again) {
     // Nothing at all where it should stand: the arm at the back-out pose may hide the place
     // point from the LIDAR behind it. Judged again from neutral.
@@ -473,6 +506,89 @@ GrabController::Ending GrabController::BackOut(Run& run, const collision::Scene&
   if (Ending end = Move(run, back.trajectory, run.gripper_open_rad)) return end;
   *backed_out = true;
   return std::nullopt;
+}
+
+StatusOr<motion::JointTrajectory> GrabController::LevelTransfer(
+    const Run& run, const motion::PlanRequest& req) const {
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  if (!world.ok()) return world.status();
+  RETURN_IF_ERROR(world->SetScene(req.scene, req.jaw_opening_m));
+  const ArmJoints q0 = ArmPart(run.joints_rad);
+  const kinematics::FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
+                                          .wrist_roll_rad = q0[3],
+                                          .allow_back = false};
+  const Eigen::Vector3d c0 = kinematics_.GripperCenter(
+      q0, model_.GripperReachFromJawOpening(req.jaw_opening_m));
+  const double r0 = c0.head<2>().norm(), b0 = std::atan2(c0.y(), c0.x());
+  const Eigen::Vector2d place = run.place_m->head<2>();
+  const double r1 = place.norm(), b1 = std::atan2(place.y(), place.x());
+  // The level pose at (reach, bearing) nearest q, or none.
+  const auto level_at = [&](double r, double b, const ArmJoints& q) -> std::optional<ArmJoints> {
+    const kinematics::IkResult ik =
+        kinematics_.SolveFourVector(r * Eigen::Vector2d(std::cos(b), std::sin(b)), opt);
+    std::optional<ArmJoints> best;
+    double best_d = 0;
+    for (const kinematics::IkSolution& s : ik.solutions()) {
+      double d = 0;
+      for (std::size_t j = 0; j < kNumArmJoints; ++j) d += std::abs(s.joints_rad[j] - q[j]);
+      if (!best || d < best_d) {
+        best = s.joints_rad;
+        best_d = d;
+      }
+    }
+    return best;
+  };
+  // Radially from r0 to the arc's reach, round the yaw axis at that reach (only the yaw turns:
+  // level throughout), radially to the place; the arc's reach nearest the straight way first.
+  constexpr double kStepM = 0.005, kYawStepRad = 0.05, kReachStepM = 0.01;
+  std::vector<double> reaches;
+  for (double r = 0.08; r <= 0.45; r += kReachStepM) reaches.push_back(r);
+  const double mid = 0.5 * (r0 + r1);
+  std::sort(reaches.begin(), reaches.end(),
+            [mid](double a, double b) { return std::abs(a - mid) < std::abs(b - mid); });
+  std::string last_why = "no level pose along any arc";
+  for (const double rk : reaches) {
+    std::vector<ArmJoints> path{q0};
+    bool ok = true;
+    const auto radial = [&](double from, double to, double b) {
+      const int n = std::max(1, static_cast<int>(std::ceil(std::abs(to - from) / kStepM)));
+      for (int k = 1; ok && k <= n; ++k) {
+        const std::optional<ArmJoints> q = level_at(from + (to - from) * k / n, b, path.back());
+        if (!q) ok = false;
+        else path.push_back(*q);
+      }
+    };
+    radial(r0, rk, b0);
+    if (ok) {
+      const ArmJoints at = path.back();
+      const int n = std::max(1, static_cast<int>(std::ceil(std::abs(b1 - b0) / kYawStepRad)));
+      for (int k = 1; k <= n; ++k) {
+        ArmJoints q = at;
+        q[0] = at[0] + (b1 - b0) * k / n;
+        path.push_back(q);
+      }
+      radial(rk, r1, b1);
+    }
+    if (!ok) continue;
+    // Gently: a standing tube held at its middle swings in the jaws when the arm brakes hard,
+    // and leans on them after the release (the twin: released, grasped again, tipped).
+    StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(
+        path,
+        motion::LimitsFromModel(model_, options_.velocity_scaling * 0.5,
+                                options_.acceleration_scaling * 0.25),
+        options_.executor.control_period_s);
+    if (!t.ok()) {
+      last_why = t.status().message();
+      continue;
+    }
+    const motion::TrajectoryCheck c = motion::CheckTrajectory(model_, &*world, q0, *t);
+    if (c.ok()) {
+      if (log_) log_(StrFormat("level way round at reach %.2f m (from %.2f m to %.2f m)", rk, r0, r1));
+      return t;
+    }
+    last_why = StrFormat("at reach %.2f m: ", rk) + c.message;
+  }
+  return Status(StatusCode::kAborted, last_why);
 }
 
 }  // namespace armplan::grab

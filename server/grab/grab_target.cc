@@ -3,13 +3,17 @@
 // between stages, the planner's scene.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <vector>
 
 #include "common/str_format.h"
+#include "planner/collision/collision_world.h"
+#include "server/grab/arm_shadow.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
 #include "server/grab/jaw_fit.h"
+#include "server/grab/scan_obstacles.h"
 
 namespace armplan::grab {
 namespace {
@@ -178,6 +182,40 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     }
     perception::Target chosen;
     const perception::Track* track = ChooseFused(run, nullptr, &chosen);
+    // Not when the scan already refuses (the nearest cylinder out of reach or too wide: refused
+    // before any motion).
+    if (options_.shadow_move &&
+        (track != nullptr || NoGraspableTarget(*detection).code() == StatusCode::kNotFound)) {
+      // A nearer cylinder the arm hides would be the nearest: look from out of its way first.
+      const Eigen::Vector2d chosen_xy = chosen.center_arm_m;
+      const std::vector<Eigen::Vector2d> hidden =
+          HiddenReachable(run.joints_rad, std::numeric_limits<double>::infinity());
+      std::vector<Eigen::Vector2d> nearer;  // where a hidden cylinder would be the nearest
+      nearer.reserve(hidden.size());
+      for (const Eigen::Vector2d& xy : hidden) {
+        if (!track || xy.norm() < chosen.reach_m) nearer.push_back(xy);
+      }
+      bool moved = false;
+      if (!nearer.empty()) {
+        RETURN_IF_ERROR(
+            ShadowMove(run, *detection, hidden, nearer, track ? &chosen_xy : nullptr, &moved));
+      }
+      if (moved) {
+        perception::Detection at_neutral = std::move(*detection);
+        StatusOr<perception::Detection> d = LookFused(run);
+        if (!d.ok()) return d.status();
+        detection = *d;
+        track = ChooseFused(run, nullptr, &chosen);
+        if (log_) {
+          log_(StrFormat("shadow move: %zu hidden places; from the new view ", hidden.size()) +
+               (track ? StrFormat("the nearest cylinder is at (%.3f, %.3f) m",
+                                  chosen.center_arm_m.x(), chosen.center_arm_m.y())
+                      : std::string("no graspable cylinder")));
+        }
+        // The neutral view's obstacles stay known (the new pose hides another sector).
+        run.chosen_from = std::move(at_neutral);
+      }
+    }
     if (track == nullptr) {
       Status why = NoGraspableTarget(*detection);
       return Status(why.code(), why.message() + StrFormat(" (last of %d scans; none seen in half "
@@ -239,6 +277,13 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     }
   }
   run.has_target = true;
+  if (detection) {
+    // The view the target was chosen from, and the neutral one's obstacles after a shadow move.
+    std::vector<perception::Target> before = std::move(run.chosen_from.targets);
+    run.chosen_from = *detection;
+    for (perception::Target& t : before) run.chosen_from.targets.push_back(std::move(t));
+    run.chosen_target_xy_m = run.target_xy_m;
+  }
   if (const perception::Track* t = run.tracker.Nearest(run.target_xy_m);
       run.track_id < 0 && t &&
       (t->position_m() - run.target_xy_m).norm() <= options_.target_association_m) {
@@ -318,24 +363,234 @@ collision::Scene GrabController::BuildScene(const Run& run, int* grasp_index,
                                             double target_padding_m) const {
   collision::Scene scene;
   *grasp_index = -1;
+  const ScanObstacleOptions o = ObstacleOptions();
   for (const perception::Target& t : run.detection.targets) {
     if (t.shape != perception::TargetShape::kCircle) continue;
-    collision::CylinderObstacle c = TargetObstacle(
-        "cylinder " + std::to_string(scene.cylinders.size()), t.center_arm_m, t.radius_m);
     if (*grasp_index < 0 &&
         (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
       *grasp_index = static_cast<int>(scene.cylinders.size());
       // The track's estimate is newer than any one detection.
-      c = TargetObstacle("target", run.target_xy_m, t.radius_m + target_padding_m);
+      scene.cylinders.push_back(
+          TargetObstacle("target", run.target_xy_m, t.radius_m + target_padding_m));
+      continue;
     }
-    scene.cylinders.push_back(c);
+    scene.cylinders.push_back(CircleCylinder(t, o));
+    scene.cylinders.back().name = "cylinder " + std::to_string(scene.cylinders.size() - 1);
   }
   if (*grasp_index < 0) {
     *grasp_index = static_cast<int>(scene.cylinders.size());
     scene.cylinders.push_back(
         TargetObstacle("target", run.target_xy_m, run.target_radius_m + target_padding_m));
   }
+  // The latest detection's faces (its circles are above), then the first look's obstacles.
+  AddScanObstacles(run.detection, /*circles=*/false, {run.target_xy_m}, &scene);
+  if (!run.chosen_from.targets.empty()) {
+    AddScanObstacles(run.chosen_from, /*circles=*/true,
+                     {run.chosen_target_xy_m, run.target_xy_m}, &scene);
+  }
   return scene;
+}
+
+ScanObstacleOptions GrabController::ObstacleOptions() const {
+  ScanObstacleOptions o;
+  o.padding_sigmas = options_.target_padding_sigmas;
+  o.max_padding_m = options_.max_obstacle_padding_m;
+  o.range_sigma_m = detector_.options().range_sigma_m;
+  o.min_depth_m = options_.face_box_min_depth_m;
+  o.max_depth_m = options_.face_box_max_depth_m;
+  o.z_min_m =
+      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  o.z_max_m = options_.obstacle_top_z_m;
+  return o;
+}
+
+void GrabController::AddScanObstacles(const perception::Detection& d, bool circles,
+                                      const std::vector<Eigen::Vector2d>& skip_xy_m,
+                                      collision::Scene* scene) const {
+  const ScanObstacleOptions o = ObstacleOptions();
+  const double widest_m = model_.JawOpeningRange()[1];
+  const auto near_skipped = [&](const Eigen::Vector2d& xy) {
+    return std::any_of(skip_xy_m.begin(), skip_xy_m.end(), [&](const Eigen::Vector2d& s) {
+      return (xy - s).norm() <= options_.target_association_m;
+    });
+  };
+  for (const perception::Target& t : d.targets) {
+    if (t.verdict == perception::TargetVerdict::kArm) continue;
+    if (t.shape == perception::TargetShape::kCircle && circles) {
+      if (near_skipped(t.center_arm_m)) continue;
+      scene->cylinders.push_back(CircleCylinder(t, o));
+      scene->cylinders.back().name = "cylinder " + std::to_string(scene->cylinders.size() - 1);
+    } else if (t.shape == perception::TargetShape::kLine) {
+      // A short face at a skipped object is that object seen flat under noise.
+      if (t.width_m <= widest_m && near_skipped(t.center_arm_m)) continue;
+      scene->boxes.push_back(FaceBox(t, detector_.lidar_xy_m(), o));
+      scene->boxes.back().name = "face " + std::to_string(scene->boxes.size() - 1);
+    }
+  }
+}
+
+void GrabController::AddRunObstacles(const Run& run, std::vector<Eigen::Vector2d> skip_xy_m,
+                                     collision::Scene* scene) const {
+  skip_xy_m.push_back(run.target_xy_m);
+  skip_xy_m.push_back(run.chosen_target_xy_m);
+  AddScanObstacles(run.detection, /*circles=*/true, skip_xy_m, scene);
+  AddScanObstacles(run.chosen_from, /*circles=*/true, skip_xy_m, scene);
+}
+
+std::vector<Eigen::Vector2d> GrabController::HiddenReachable(const JointVector& q_rad,
+                                                             double nearer_than_m) const {
+  std::vector<Eigen::Vector2d> hidden;
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  const double r = options_.default_target_radius_m;
+  const double jaw_m = 2 * r + options_.jaw_clearance_m;
+  if (!world.ok() || !world->SetScene({}, model_.JawOpeningFromGripperAngle(q_rad[4])).ok()) {
+    return hidden;
+  }
+  const std::vector<ShadowSector> sectors = ArmShadow(world->LinkCapsules(ArmPart(q_rad)), model_);
+  const Eigen::Vector2d lidar(model_.lidar_mount.x_m, model_.lidar_mount.y_m);
+  const double step = options_.shadow_grid_m;
+  for (const ShadowSector& s : sectors) {
+    // Polar samples about the LIDAR, as far out as the arm could reach.
+    const ArmGeometry& g = model_.geometry;
+    const double far_m = lidar.norm() + g.shoulder_offset_m + g.upper_arm_m + g.forearm_m +
+                         g.gripper.palm_reach_m + g.gripper.finger_length_m + r;
+    for (double d = s.range_m + r; d <= far_m; d += step) {
+      const double dbearing = step / d;
+      for (double b = s.bearing_min_rad; b <= s.bearing_max_rad; b += dbearing) {
+        const double a = b + model_.lidar_mount.yaw_rad;
+        const Eigen::Vector2d xy = lidar + d * Eigen::Vector2d(std::cos(a), std::sin(a));
+        if (!(xy.norm() < nearer_than_m) || !InShadow(sectors, xy, r, model_)) continue;
+        if (!kinematics_.SolveFourVector(xy, {.jaw_opening_m = jaw_m}).ok()) continue;
+        hidden.push_back(xy);
+      }
+    }
+  }
+  return hidden;
+}
+
+Status GrabController::ShadowMove(Run& run, const perception::Detection& d,
+                                  const std::vector<Eigen::Vector2d>& hidden_xy_m,
+                                  const std::vector<Eigen::Vector2d>& must_see_xy_m,
+                                  const Eigen::Vector2d* keep_visible_m, bool* moved) {
+  *moved = false;
+  const double jaw_m = model_.JawOpeningFromGripperAngle(run.joints_rad[kGripperJoint]);
+  // What is seen, and wherever a hidden cylinder may stand: the arm keeps clear of both.
+  collision::Scene scene;
+  AddScanObstacles(d, /*circles=*/true, {}, &scene);
+  const double r = options_.default_target_radius_m + options_.shadow_grid_m / std::sqrt(2.0);
+  for (const Eigen::Vector2d& xy : hidden_xy_m) {
+    scene.cylinders.push_back(TargetObstacle("hidden", xy, r));
+    scene.cylinders.back().z_max_m = options_.obstacle_top_z_m;  // of unknown height
+  }
+  scene = ClearOfStart(scene, ArmPart(run.joints_rad), jaw_m);
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  if (!world.ok() || !world->SetScene(scene, jaw_m).ok()) return OkStatus();
+  // Plan-view test: some capsule point of the arm at q within a hidden place's reach.
+  const auto stands_over = [&](const std::array<collision::Capsule, collision::kNumLinkCapsules>& cs,
+                               const Eigen::Vector2d& h) {
+    for (const collision::Capsule& c : cs) {
+      constexpr int kSamples = 16;
+      for (int k = 0; k <= kSamples; ++k) {
+        const Eigen::Vector2d p =
+            (c.a_m + (c.b_m - c.a_m) * (static_cast<double>(k) / kSamples)).head<2>();
+        if ((p - h).norm() < r + c.radius_m) return true;
+      }
+    }
+    return false;
+  };
+  // The hidden places the arm at the start does not stand over (near the yaw axis it always
+  // does: nothing crossing the scan plane stands there).
+  std::vector<Eigen::Vector2d> keep_off;
+  keep_off.reserve(hidden_xy_m.size());
+  {
+    const auto start = world->LinkCapsules(ArmPart(run.joints_rad));
+    for (const Eigen::Vector2d& h : hidden_xy_m) {
+      if (!stands_over(start, h)) keep_off.push_back(h);
+    }
+  }
+  // The candidates: the arm leant to either side (yaw, then shoulder and elbow), nearest first.
+  struct Candidate {
+    ArmJoints q;
+    double distance;
+  };
+  std::vector<Candidate> candidates;
+  const ArmJoints q0 = ArmPart(run.joints_rad);
+  const JointSpec& yaw = model_.joints[0];
+  constexpr double kYawStep = 0.2, kStep = 0.3;
+  for (double y = yaw.min_rad; y <= yaw.max_rad; y += kYawStep) {
+    for (double sh = -1.2; sh <= 1.2 + 1e-9; sh += kStep) {
+      for (double el = 0.3; el <= 2.1 + 1e-9; el += kStep) {
+        const ArmJoints q{y, sh, el, q0[3]};
+        bool inside = true;
+        for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+          inside = inside && q[j] >= model_.joints[j].min_rad && q[j] <= model_.joints[j].max_rad;
+        }
+        if (!inside || !world->IsValid(q)) continue;
+        // Over none of the hidden places (in plan view): whatever stands there, however tall or
+        // short, the arm there cannot touch it.
+        const auto capsules = world->LinkCapsules(q);
+        if (std::any_of(keep_off.begin(), keep_off.end(),
+                        [&](const Eigen::Vector2d& h) { return stands_over(capsules, h); })) {
+          continue;
+        }
+        const std::vector<ShadowSector> shadow = ArmShadow(capsules, model_);
+        const double radius_m = options_.default_target_radius_m;
+        bool clears = keep_visible_m == nullptr || !InShadow(shadow, *keep_visible_m, 0, model_);
+        for (std::size_t k = 0; clears && k < must_see_xy_m.size(); ++k) {
+          // Not even partly hidden: a cylinder there must show its whole silhouette.
+          for (const ShadowSector& s : shadow) {
+            const Eigen::Vector2d rel =
+                must_see_xy_m[k] - Eigen::Vector2d(model_.lidar_mount.x_m, model_.lidar_mount.y_m);
+            const double b = std::atan2(rel.y(), rel.x()) - model_.lidar_mount.yaw_rad;
+            const double half = std::asin(std::min(1.0, radius_m / rel.norm()));
+            if (b + half >= s.bearing_min_rad && b - half <= s.bearing_max_rad &&
+                rel.norm() + radius_m >= s.range_m) {
+              clears = false;
+              break;
+            }
+          }
+        }
+        if (!clears) continue;
+        double dist = 0;
+        for (std::size_t j = 0; j < kNumArmJoints; ++j) dist += std::abs(q[j] - q0[j]);
+        candidates.push_back({q, dist});
+      }
+    }
+  }
+  std::sort(candidates.begin(), candidates.end(),
+            [](const Candidate& a, const Candidate& b) { return a.distance < b.distance; });
+  constexpr std::size_t kTries = 3;
+  for (std::size_t i = 0; i < std::min(kTries, candidates.size()); ++i) {
+    motion::PlanRequest req = PlanFrom(run.joints_rad, jaw_m);
+    req.goal = motion::PlanGoal::Joints(candidates[i].q);
+    req.scene = scene;
+    const motion::PlanResult plan = planner_->Plan(req);
+    if (plan.code != motion::PlanCode::kSuccess) continue;
+    if (log_) {
+      log_(StrFormat("shadow move: %zu places within reach hidden by the arm; to joints "
+                     "(%.2f, %.2f, %.2f, %.2f) rad to look again",
+                     hidden_xy_m.size(), candidates[i].q[0], candidates[i].q[1],
+                     candidates[i].q[2], candidates[i].q[3]));
+    }
+    if (observer_.trajectory) observer_.trajectory(plan.trajectory, run.joints_rad[kGripperJoint]);
+    const ExecutionResult exec =
+        executor_.Execute(plan.trajectory, run.joints_rad[kGripperJoint], run.progress);
+    run.shadow_moved = true;
+    if (exec.code != ExecutionCode::kFinished) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      homed_ = false;
+      return Status(StatusCode::kAborted, "the shadow move did not finish: " + exec.message);
+    }
+    run.joints_rad = exec.last_feedback.joints_rad;
+    *moved = true;
+    return OkStatus();
+  }
+  if (log_) {
+    log_(StrFormat("shadow move: %zu places hidden by the arm, but none of %zu candidate poses "
+                   "has a plan; choosing from the neutral view",
+                   hidden_xy_m.size(), candidates.size()));
+  }
+  return OkStatus();
 }
 
 }  // namespace armplan::grab

@@ -47,6 +47,11 @@ struct GrabController::Run {
   double jaw_opening_m = 0;  // for the approach
   double gripper_open_rad = 0;
   perception::Detection detection;  // the latest, for the scene
+  // The detection the target was chosen from (at neutral, the widest view) and where the target
+  // was then: its obstacles stay in the scene (the arm hides others from later looks).
+  perception::Detection chosen_from;
+  Eigen::Vector2d chosen_target_xy_m = Eigen::Vector2d::Zero();
+  bool shadow_moved = false;  // the shadow move took the arm away from neutral to look
   double last_seen_s = -1;          // controller clock when the target was last in a scan
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
   Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
