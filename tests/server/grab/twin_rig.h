@@ -148,7 +148,7 @@ struct TwinGrab {
 };
 
 inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scene,
-                            const Eigen::Vector2d& place_m, GrabOptions options = {}) {
+                            const Eigen::Vector2d& place_m, const GrabOptions& options = {}) {
   TwinGrab out;
   auto created = twin::Twin::Create(model, scene, {});
   if (!created.ok()) {
@@ -160,7 +160,7 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
   clock.SetOnAdvance([&](double, double to_s) { tw.AdvanceTo(to_s); });
   TwinServoIo io(model, tw);
   TwinScans scans(tw, clock);
-  auto controller = GrabController::Create(model, io, &scans, clock, std::move(options));
+  auto controller = GrabController::Create(model, io, &scans, clock, options);
   if (!controller.ok()) {
     out.result = controller.status();
     return out;
