@@ -33,6 +33,9 @@ grab:                        # the executor's and the grab state machine's numbe
   target_padding_sigmas: 2.0             # before the grip the target is an obstacle: radius + 2 sigma of its centre
   max_target_padding_m: 0.01             # ... padded by no more than this
   target_top_z_m: 0.30                   # detected cylinders are obstacles up to this height
+  grasp_tilt_tolerance_rad: 0.2          # beyond the level grasp: the refinement may tilt the gripper this far (measured in the twin, docs/GRAB.md)
+  grasp_min_above_ground_m: 0.03         # grasp height window: the gripper centre this far above the ground ...
+  grasp_max_below_scan_m: 0.015          # ... and this far below the scan plane
   held_object_height_m: 0.08             # the held cylinder in the planner's model
   held_object_padding_m: 0.002
   placed_min_radius_m: 0.002             # floor of the back-out's thinned copy of the placed cylinder

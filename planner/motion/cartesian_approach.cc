@@ -22,6 +22,15 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const kinemati
   const int n = std::max(1, static_cast<int>(std::ceil(d / req.approach_step_m)));
   const Eigen::Vector3d a = pre.gripper_center_m, b = grasp.gripper_center_m;
   const Eigen::Vector3d dir = (b - a).normalized();
+  if (grasp_path == kinematics::IkPath::kRefined) {
+    // The refined grasp is off the level model: the straight line in the radial plane from the
+    // pre-grasp to the grasp by position-only IK, the tilt within the goal's bound at every step.
+    out->assign(1, pre.joints_rad);
+    world.AllowFingerContact(req.grasp_cylinder_index);
+    std::string why = CartesianLine(req, a, b, "approach", g.max_tilt_rad, out);
+    world.AllowFingerContact(-1);
+    return why;
+  }
   const kinematics::ArmKinematics& kin = world.kinematics();
   kinematics::FourVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
                                     .wrist_roll_rad = g.wrist_roll_rad,
@@ -64,6 +73,7 @@ std::string MotionPlanner::Impl::Approach(const PlanRequest& req, const kinemati
 // solution nearest the previous joints (out->back()); appends to *out, or says why not.
 std::string MotionPlanner::Impl::CartesianLine(const PlanRequest& req, const Eigen::Vector3d& from,
                                                const Eigen::Vector3d& to, const char* what,
+                                               double max_tilt_rad,
                                                std::vector<ArmJoints>* out) const {
   const kinematics::ArmKinematics& kin = world.kinematics();
   const kinematics::ThreeVectorOptions opt{.jaw_opening_m = req.jaw_opening_m,
@@ -83,9 +93,9 @@ std::string MotionPlanner::Impl::CartesianLine(const PlanRequest& req, const Eig
       return std::string(what) + ": no IK solution at height " + StrFormat("%.4g", p.z()) +
              " m: " + ik.Message();
     const double tilt = std::abs(kinematics::ArmKinematics::GripperTilt(best->joints_rad));
-    if (tilt > req.max_lift_tilt_rad) {
+    if (tilt > max_tilt_rad) {
       return std::string(what) + ": the gripper would tilt " + StrFormat("%.4g", tilt) +
-             " rad; the bound is " + StrFormat("%.4g", req.max_lift_tilt_rad) + " rad";
+             " rad; the bound is " + StrFormat("%.4g", max_tilt_rad) + " rad";
     }
     if (!MotionValid(out->back(), best->joints_rad)) {
       return std::string(what) + " blocked at (" + StrFormat("%.4g", p.x()) + ", " +
@@ -100,6 +110,7 @@ std::string MotionPlanner::Impl::CartesianLine(const PlanRequest& req, const Eig
 // Lift straight up, then retreat radially, holding the object (the grasped cylinder leaves the
 // scene and the held object is attached for both).
 std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const ArmJoints& grasp,
+                                                const ArmJoints& pre_grasp,
                                                 std::vector<ArmJoints>* lift,
                                                 std::vector<ArmJoints>* retreat) {
   collision::Scene held = req.scene;
@@ -114,11 +125,16 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
   const Eigen::Vector3d top = start + Eigen::Vector3d(0, 0, req.lift_height_m);
   Eigen::Vector3d back = top;
   back.head<2>() -= req.goal.approach_distance_m * radial;
+  if (grasp_path == kinematics::IkPath::kRefined) {
+    // A refined approach may rise or fall: back along it, lifted (the same heights' tilts).
+    back = world.kinematics().GripperCenter(pre_grasp, d) +
+           Eigen::Vector3d(0, 0, req.lift_height_m);
+  }
   lift->assign(1, grasp);
-  std::string why = CartesianLine(req, start, top, "lift", lift);
+  std::string why = CartesianLine(req, start, top, "lift", req.max_lift_tilt_rad, lift);
   if (why.empty()) {
     retreat->assign(1, lift->back());
-    why = CartesianLine(req, top, back, "retreat", retreat);
+    why = CartesianLine(req, top, back, "retreat", req.max_lift_tilt_rad, retreat);
   }
   // Leave the world as the request described it (CheckState and clearance read it).
   if (Status s = world.SetScene(req.scene, req.jaw_opening_m); !s.ok() && why.empty())

@@ -1,6 +1,8 @@
 // The goals a plan may end at: a joint goal as it is, or every IK branch of a Cartesian goal
 // (with its level approach for a grasp) that is free of collisions.
+#include <algorithm>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -11,6 +13,8 @@ namespace armplan::motion {
 PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCandidate>* goals,
                                     std::string* msg) {
   const PlanGoal& g = req.goal;
+  grasp_path = kinematics::IkPath::kNone;
+  grasp_tilt_rad = 0;
   std::vector<kinematics::IkSolution> pre_solutions, grasp_solutions;
   if (g.kind == PlanGoal::Kind::kJoints) {
     if (std::string v = LimitsViolation(g.joints_rad); !v.empty()) {
@@ -48,7 +52,7 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
 // by four-vector IK, paired by branch: pre[k] and grasp[k] are on the same branch.
 PlanCode MotionPlanner::Impl::LevelGraspBranches(
     const PlanRequest& req, std::vector<kinematics::IkSolution>* pre_solutions,
-    std::vector<kinematics::IkSolution>* grasp_solutions, std::string* msg) const {
+    std::vector<kinematics::IkSolution>* grasp_solutions, std::string* msg) {
   const PlanGoal& g = req.goal;
   const kinematics::ArmKinematics& kin = world.kinematics();
   const double r = g.grasp_xy_m.norm();
@@ -82,8 +86,62 @@ PlanCode MotionPlanner::Impl::LevelGraspBranches(
            (grasp.ok() ? "pre-grasp " + StrFormat("%.4g", g.approach_distance_m) +
                              " m short: " + pre.Message()
                        : grasp.Message());
+    if (g.max_tilt_rad > 0) return RefinedGraspPair(req, pre_solutions, grasp_solutions, msg);
     return PlanCode::kNoIkSolution;
   }
+  grasp_path = kinematics::IkPath::kAnalytic;
+  return PlanCode::kSuccess;
+}
+
+// No level pair: the NLopt refinement puts the gripper centre on the object's axis inside the
+// height window with the least tilt within the bound, then the pre-grasp the approach distance
+// short on the radial line, inside the window, nearest the grasp's joints (the same bound).
+// *msg holds the level model's reason on entry and gets both on failure.
+PlanCode MotionPlanner::Impl::RefinedGraspPair(const PlanRequest& req,
+                                               std::vector<kinematics::IkSolution>* pre_solutions,
+                                               std::vector<kinematics::IkSolution>* grasp_solutions,
+                                               std::string* msg) {
+  const PlanGoal& g = req.goal;
+  if (!refiner) refiner = std::make_unique<kinematics::IkRefiner>(model);
+  const double lo = std::max(g.min_height_m, -1.0), hi = std::min(g.max_height_m, 1.0);
+  kinematics::IkRequest ik;
+  ik.target_m = {g.grasp_xy_m.x(), g.grasp_xy_m.y(), 0.5 * (lo + hi)};
+  ik.kind = kinematics::IkTargetKind::kColumn;
+  ik.jaw_opening_m = req.jaw_opening_m;
+  ik.wrist_roll_rad = g.wrist_roll_rad;
+  ik.position_tolerance_m = 1e-4;
+  ik.max_tilt_rad = g.max_tilt_rad;
+  ik.min_height_m = g.min_height_m;
+  ik.max_height_m = g.max_height_m;
+  ik.objective = kinematics::IkObjective::kLeastTilt;
+  ik.allow_back = g.allow_back;
+  ik.time_cap_s = 0.05;
+  ik.max_evaluations = 20000;
+  const kinematics::IkSolveResult grasp = refiner->SolveIk(ik);
+  const std::string bound = StrFormat("; refined within |tilt| <= %.4g rad", g.max_tilt_rad);
+  if (!grasp.ok()) {
+    *msg += bound + ": " + grasp.Message();
+    return PlanCode::kNoIkSolution;
+  }
+  // At the outer end the grasp's height is far from any the tolerance allows 5 cm nearer (the
+  // arm stretched low): the pre-grasp is on the radial line's column, inside the window, nearest
+  // the grasp's joints, and the approach runs straight from there down or up to the grasp.
+  const Eigen::Vector2d radial = g.grasp_xy_m.normalized();
+  ik.target_m = grasp.gripper_center_m;
+  ik.target_m.head<2>() -= g.approach_distance_m * radial;
+  ik.objective = kinematics::IkObjective::kNearestSeed;
+  ik.seed_rad = grasp.joints_rad;
+  const kinematics::IkSolveResult pre = refiner->SolveIk(ik);
+  if (!pre.ok()) {
+    *msg += bound + StrFormat(": grasp at height %.4g m, tilt %.4g rad; pre-grasp %.4g m short: ",
+                              grasp.gripper_center_m.z(), grasp.tilt_rad, g.approach_distance_m) +
+            pre.Message();
+    return PlanCode::kNoIkSolution;
+  }
+  pre_solutions->push_back({pre.joints_rad, pre.branch, pre.gripper_center_m});
+  grasp_solutions->push_back({grasp.joints_rad, grasp.branch, grasp.gripper_center_m});
+  grasp_path = kinematics::IkPath::kRefined;
+  grasp_tilt_rad = grasp.tilt_rad;
   return PlanCode::kSuccess;
 }
 

@@ -105,6 +105,8 @@ void MotionPlanner::Impl::RunPlan(const PlanRequest& req, Clock::time_point t0, 
                                               std::chrono::duration<double>(req.time_budget_s));
   std::vector<GoalCandidate> goals;
   r->code = Goals(req, &goals, &r->message);
+  r->stats.grasp_ik_path = grasp_path;
+  r->stats.grasp_tilt_rad = grasp_tilt_rad;
   if (r->code != PlanCode::kSuccess) return;
   std::vector<ArmJoints> path;
   const GoalCandidate* reached = ConnectDirect(req, &goals, deadline, &path, &r->stats);
@@ -203,7 +205,8 @@ bool MotionPlanner::Impl::TimeSegments(const PlanRequest& req, const GoalCandida
   }
   if (req.append_lift_retreat) {
     std::string why =
-        LiftAndRetreat(req, reached.approach.back(), &r->lift_path_rad, &r->retreat_path_rad);
+        LiftAndRetreat(req, reached.approach.back(), reached.approach.front(), &r->lift_path_rad,
+                       &r->retreat_path_rad);
     StatusOr<JointTrajectory> lift = InternalError("not timed");
     StatusOr<JointTrajectory> retreat = InternalError("not timed");
     if (why.empty()) {

@@ -25,6 +25,7 @@
 #include "common/status.h"
 #include "planner/collision/collision_world.h"
 #include "planner/kinematics/arm_kinematics.h"
+#include "planner/kinematics/ik_refinement.h"
 #include "planner/model/arm_model.h"
 #include "planner/motion/time_parameterization.h"
 #include "planner/motion/trajectory_optimizer.h"
@@ -66,6 +67,13 @@ struct PlanGoal {
   double wrist_roll_rad = 1.5707963267948966;      //!< IK goals; pi/2 puts the jaws horizontal.
   bool allow_back = true;                          //!< IK goals: also try over-the-back branches.
   double min_height_m = -1e9, max_height_m = 1e9;  //!< kLevelGrasp: grasp height window [m].
+  //! kLevelGrasp, the design card's fallback: when no four-vector (level) branch pair reaches the
+  //! grasp inside the height window, the NLopt refinement (ik_refinement.h) looks for a grasp on
+  //! the object's axis inside the window with |tilt| within this (the least tilt), the pre-grasp
+  //! the approach distance short on the radial line inside the window (nearest the grasp's
+  //! joints), and the approach follows the straight line between them by position-only IK within
+  //! the same bound. 0: level only [rad].
+  double max_tilt_rad = 0;
 
   static PlanGoal Joints(const ArmJoints& q);
   static PlanGoal Position(const Eigen::Vector3d& p_m);
@@ -127,6 +135,10 @@ struct PlanStats {
   std::uint32_t seed = 0;          //!< The seed used (given or drawn).
   bool direct_connection = false;  //!< The straight joint-space line was valid: no sampling.
   int goal_branch = -1;            //!< IkBranch of the goal reached, -1 for a joint goal.
+  //! kLevelGrasp: which IK found the grasp (ANALYTIC: the four-vector model, level; REFINED: the
+  //! NLopt fallback within PlanGoal::max_tilt_rad), and the grasp's GripperTilt [rad].
+  kinematics::IkPath grasp_ik_path = kinematics::IkPath::kNone;
+  double grasp_tilt_rad = 0;
   std::size_t raw_waypoints = 0, final_waypoints = 0;
   double path_length_rad = 0;          //!< Euclidean joint-space length of the final path.
   //! Over the final waypoints when report_clearance or min_clearance_m > 0, else -1.

@@ -66,6 +66,10 @@ std::string MotionPlanner::Impl::ValidateRequest(const PlanRequest& req) const {
       return "approach distance: expected a value in [0, 0.3] m, got " +
              StrFormat("%.4g", g.approach_distance_m);
     }
+    if (!(g.max_tilt_rad >= 0 && g.max_tilt_rad < 1.0)) {
+      return "grasp tilt tolerance: expected a value in [0, 1) rad, got " +
+             StrFormat("%.4g", g.max_tilt_rad);
+    }
   }
   if (g.kind != PlanGoal::Kind::kLevelGrasp && req.append_approach) {
     return "append_approach: expected a level-grasp goal";

@@ -49,6 +49,9 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("target_padding_sigmas", 0.0, 10.0, o->target_padding_sigmas);
   s.Number("max_target_padding_m", 0.0, 0.1, o->max_target_padding_m);
   s.Number("target_top_z_m", 0.0, 2.0, o->target_top_z_m);
+  s.Number("grasp_tilt_tolerance_rad", 0.0, 0.9, o->grasp_tilt_tolerance_rad);
+  s.Number("grasp_min_above_ground_m", 0.0, 0.5, o->grasp_min_above_ground_m);
+  s.Number("grasp_max_below_scan_m", 0.0, 0.5, o->grasp_max_below_scan_m);
   s.Number("held_object_height_m", 0.0, 1.0, o->held_object_height_m);
   s.Number("held_object_padding_m", 0.0, 0.05, o->held_object_padding_m);
   s.Number("placed_min_radius_m", 0.0, 0.05, o->placed_min_radius_m);

@@ -102,6 +102,7 @@ GrabController::GrabController(const ArmModel& model, ServoIo& io, ScanSource* s
       options_(options),
       planner_(std::move(planner)),
       kinematics_(model),
+      refiner_(std::make_unique<kinematics::IkRefiner>(model)),
       detector_(model),
       executor_(model, io, clock, options.executor),
       log_([](const std::string& line) { std::fprintf(stderr, "grab: %s\n", line.c_str()); }) {}
@@ -156,11 +157,8 @@ void GrabController::Emit(Run& run, const Transition& t) {
   e.message = t.message;
   e.has_target = run.has_target;
   if (run.has_target) {
-    // The level grasp's height follows from the reach (four-vector model).
-    kinematics::FourVectorOptions opt{.jaw_opening_m = run.jaw_opening_m};
-    kinematics::IkResult ik = kinematics_.SolveFourVector(run.target_xy_m, opt);
-    const double z = ik.ok() ? ik.solutions().front().gripper_center_m.z() : 0.0;
-    e.target_m = {run.target_xy_m.x(), run.target_xy_m.y(), z};
+    // The grasp's height (the level model's follows from the reach; GraspIk).
+    e.target_m = {run.target_xy_m.x(), run.target_xy_m.y(), run.grasp_z_m};
     e.target_sigma_m = run.target_sigma_m;
   }
   {
@@ -229,9 +227,10 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
   // runs its stage and names the next state; every transition is an event.
   Transition t{
       GrabState::kApproach, "grab_accepted",
-      StrFormat("target (%.3f, %.3f) m +- %.3f m (1 sigma), radius %.3f m; jaws open to %.3f m",
+      StrFormat("target (%.3f, %.3f) m +- %.3f m (1 sigma), radius %.3f m; jaws open to %.3f m; "
+                "grasp by %s",
                 run.target_xy_m.x(), run.target_xy_m.y(), run.target_sigma_m,
-                run.target_radius_m, run.jaw_opening_m)};
+                run.target_radius_m, run.jaw_opening_m, run.grasp_ik.c_str())};
   for (;;) {
     Emit(run, t);
     if (t.final) return run.result;
@@ -455,17 +454,18 @@ Status GrabController::Place(const Eigen::Vector3d& place_m) {
   if (!place_m.allFinite()) {
     return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
   }
-  const kinematics::IkResult ik =
-      kinematics_.SolveFourVector(place_m.head<2>(), kinematics::FourVectorOptions{});
-  if (!ik.ok()) {
-    return OutOfRangeError(StrFormat("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) +
-                           ik.Message());
-  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (!waiting_for_place_) {
     return FailedPreconditionError(std::string("no grab is waiting for a place position (state ") +
                                    GrabStateName(snapshot_.state) +
                                    "): expected a grab in PLACE started without one");
+  }
+  // The grab's thread waits for this (it does not use the refiner meanwhile).
+  StatusOr<kinematics::IkSolveResult> ik = GraspIk(place_m.head<2>(), place_jaw_opening_m_);
+  if (!ik.ok()) {
+    return Status(ik.status().code(),
+                  StrFormat("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) +
+                      ik.status().message());
   }
   place_given_m_ = place_m;
   place_cv_.notify_all();

@@ -25,6 +25,7 @@
 #include "common/status.h"
 #include "drivers/dynamixel/arm_servos.h"
 #include "planner/kinematics/arm_kinematics.h"
+#include "planner/kinematics/ik_refinement.h"
 #include "planner/model/arm_model.h"
 #include "planner/motion/motion_planner.h"
 #include "planner/perception/target_detector.h"
@@ -165,6 +166,15 @@ struct GrabOptions {
   double velocity_scaling = 0.5;  //!< Of the configured joint limits, (0, 1].
   double acceleration_scaling = 0.5;
   double lift_height_m = 0.04;
+  //! The design card's fallback (docs/GRAB.md "Beyond the level grasp"): a grasp or place the
+  //! level model cannot reach inside the height window may tilt the gripper by up to this, found
+  //! by the NLopt refinement; measured in the twin (tests/drivers/twin/grasp_tilt_test.cc) [rad].
+  double grasp_tilt_tolerance_rad = 0.2;
+  //! The grasp height window: the gripper centre at least this far above the ground (the 30 mm
+  //! paddles clear it) ...
+  double grasp_min_above_ground_m = 0.03;
+  //! ... and at least this far below the scan plane (a cylinder the LIDAR sees reaches it) [m].
+  double grasp_max_below_scan_m = 0.015;
   //! A segment this close to where an arm link crosses the scan plane (beyond both radii) is
   //! the arm itself, not a target [m].
   double self_filter_margin_m = 0.02;
@@ -391,6 +401,15 @@ class GrabController {
   double TargetPadding(const Run& run) const;
   collision::CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,
                                              double radius_m) const;
+  // The grasp (or place) at xy_m by the design card's chain: the level four-vector model inside
+  // the height window, else the NLopt refinement within grasp_tilt_tolerance_rad; OUT_OF_RANGE
+  // with the reason and numbers when neither reaches.
+  StatusOr<kinematics::IkSolveResult> GraspIk(const Eigen::Vector2d& xy_m,
+                                              double jaw_opening_m) const;
+  // A level-grasp goal at xy_m with the height window and the tilt fallback.
+  motion::PlanGoal GraspGoal(const Eigen::Vector2d& xy_m, double approach_distance_m) const;
+  // "IK ANALYTIC (level), height 0.152 m" / "IK REFINED, tilt 0.081 rad, height 0.240 m".
+  static std::string IkPathText(const kinematics::IkSolveResult& ik);
 
   const ArmModel& model_;
   ServoIo& io_;
@@ -399,6 +418,7 @@ class GrabController {
   GrabOptions options_;
   std::unique_ptr<motion::MotionPlanner> planner_;
   kinematics::ArmKinematics kinematics_;
+  std::unique_ptr<kinematics::IkRefiner> refiner_;  // GraspIk's; guarded by the claimed motion
   perception::TargetDetector detector_;
   TrajectoryExecutor executor_;
   std::function<void(const std::string&)> log_;
@@ -419,6 +439,7 @@ class GrabController {
   const char* running_ = "";  // TryBegin's what, while busy_
   bool torque_off_ = false;   // a Stop disabled it; Home turns it on again
   std::optional<Eigen::Vector3d> place_given_m_;
+  double place_jaw_opening_m_ = 0.05;  // the waiting grab's, for Place's reach check
   ArmSnapshot snapshot_;
   std::optional<HeldObject> held_;  // see HeldObject
 };

@@ -68,7 +68,7 @@ GrabController::Transition GrabController::Approach(Run& run) {
   // uncertainty. The transfer to the pre-grasp keeps clear of that (nothing may touch it) ...
   const double padding_m = TargetPadding(run);
   motion::PlanRequest transfer = PlanFrom(run.joints_rad, run.jaw_opening_m);
-  transfer.goal = motion::PlanGoal::LevelGrasp(run.target_xy_m, options_.approach_distance_m);
+  transfer.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
   int padded_index = -1;
   transfer.scene = BuildScene(run, &padded_index, padding_m);
   motion::PlanResult to_pre = planner_->Plan(transfer);
@@ -85,13 +85,16 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
                           "no plan to the target: " + why);
   }
-  // ... and from the pre-grasp the straight, level, radial approach, where only the fingers may
-  // enter the target's measured cylinder, then the lift and the retreat holding it.
+  // ... and from the pre-grasp the straight, level (or within the tilt tolerance), radial
+  // approach, where only the fingers may enter the target's padded cylinder (padded as far as
+  // the palm's front leaves room: MaxLevelGraspRadius), then the lift and the retreat holding it.
   motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
   req.start_rad = to_pre.trajectory.points.back().positions_rad;
   int grasp_index = -1;
   req.goal = transfer.goal;
-  req.scene = BuildScene(run, &grasp_index);
+  const double approach_padding_m = std::clamp(
+      MaxLevelGraspRadius(model_, options_.jaw_clearance_m) - run.target_radius_m, 0.0, padding_m);
+  req.scene = BuildScene(run, &grasp_index, approach_padding_m);
   req.grasp_cylinder_index = grasp_index;
   req.append_approach = true;
   req.append_lift_retreat = true;
@@ -101,7 +104,8 @@ GrabController::Transition GrabController::Approach(Run& run) {
   run.plan = planner_->Plan(req);
   if (run.plan.code != motion::PlanCode::kSuccess) {
     const std::string why =
-        std::string(motion::PlanCodeName(run.plan.code)) + ": " + run.plan.message;
+        std::string(motion::PlanCodeName(run.plan.code)) + ": " + run.plan.message +
+        StrFormat(" (target padded by %.1f mm along the approach)", 1000 * approach_padding_m);
     return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
                           "no plan to the target: " + why);
   }
@@ -152,12 +156,12 @@ GrabController::Transition GrabController::Approach(Run& run) {
     run.target_noise_covariance_m2 = planned_covariance_m2;
     run.target_sigma_m = planned_sigma_m;
   } else if (moved_m > options_.replan_threshold_m) {
-    const kinematics::IkResult ik = kinematics_.SolveFourVector(
-        run.target_xy_m, kinematics::FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
+    const StatusOr<kinematics::IkSolveResult> ik = GraspIk(run.target_xy_m, run.jaw_opening_m);
     if (!ik.ok()) {
-      return AbortToNeutral(run, "target_left_reach", ik.Message(), GrabOutcome::kAborted,
-                            "target_left_reach: " + ik.Message());
+      return AbortToNeutral(run, "target_left_reach", ik.status().message(),
+                            GrabOutcome::kAborted, "target_left_reach: " + ik.status().message());
     }
+    run.grasp_z_m = ik->gripper_center_m.z();
     if (run.result.replans >= options_.max_replans) {
       const std::string msg =
           StrFormat("moved %.3f m after %d re-plans", moved_m, run.result.replans);
@@ -172,8 +176,11 @@ GrabController::Transition GrabController::Approach(Run& run) {
   }
   if (Ending end = Move(run, run.plan.approach, run.gripper_open_rad)) return *end;
   ++run.result.grip_attempts;
+  const bool refined = run.plan.stats.grasp_ik_path == kinematics::IkPath::kRefined;
   return {GrabState::kGrip, "at_grasp_pose",
-          StrFormat("closing (attempt %d of %d)", run.result.grip_attempts, run.max_grip_attempts)};
+          StrFormat("closing (attempt %d of %d); grasp by IK %s, tilt %.4f rad",
+                    run.result.grip_attempts, run.max_grip_attempts,
+                    refined ? "REFINED" : "ANALYTIC (level)", run.plan.stats.grasp_tilt_rad)};
 }
 
 // GRIP: close until the load threshold (then LIFT), or closed on nothing: open again, back off
@@ -222,6 +229,7 @@ GrabController::Transition GrabController::Lift(Run& run) {
     // Before the event: a caller may answer it with Place at once.
     std::lock_guard<std::mutex> lock(mutex_);
     waiting_for_place_ = true;
+    place_jaw_opening_m_ = run.jaw_opening_m;
   }
   return {GrabState::kPlace, "lifted_waiting_for_place", "holding; waiting for Place"};
 }
@@ -264,7 +272,7 @@ motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
   motion::PlanRequest req =
       PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(
                                    std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad)));
-  req.goal = motion::PlanGoal::LevelGrasp(run.place_m->head<2>(), 0.0);
+  req.goal = GraspGoal(run.place_m->head<2>(), 0.0);
   req.scene.attached = collision::AttachedCylinder{
       run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
   return req;
@@ -455,7 +463,7 @@ StatusOr<PlacementVerdict> GrabController::CheckPlacement(Run& run) {
 GrabController::Ending GrabController::BackOut(Run& run, const collision::Scene& placed,
                                                bool* backed_out) {
   motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
-  req.goal = motion::PlanGoal::LevelGrasp(run.place_m->head<2>(), options_.approach_distance_m);
+  req.goal = GraspGoal(run.place_m->head<2>(), options_.approach_distance_m);
   // The jaws stand around it, within the place error: the back-out's copy is thinner so that
   // the start (fingers beside the cylinder) is not already a collision in the model.
   req.scene = placed;

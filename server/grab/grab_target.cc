@@ -217,25 +217,27 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   }
   run.jaw_opening_m = std::clamp(width_m + options_.jaw_clearance_m, jaw_range[0], jaw_range[1]);
   run.gripper_open_rad = model_.GripperAngleFromJawOpening(run.jaw_opening_m);
-  const kinematics::IkResult ik = kinematics_.SolveFourVector(
-      run.target_xy_m,
-      kinematics::FourVectorOptions{.jaw_opening_m = run.jaw_opening_m, .wrist_roll_rad = 0});
+  // The design card's chain (GraspIk): level first, then the refinement within the tilt
+  // tolerance; neither: refused before any motion.
+  StatusOr<kinematics::IkSolveResult> ik = GraspIk(run.target_xy_m, run.jaw_opening_m);
   if (!ik.ok()) {
-    return OutOfRangeError(
-        StrFormat("target (%.3f, %.3f) m: ", run.target_xy_m.x(), run.target_xy_m.y()) +
-        ik.Message());
+    return Status(ik.status().code(),
+                  StrFormat("target (%.3f, %.3f) m: ", run.target_xy_m.x(), run.target_xy_m.y()) +
+                      ik.status().message() + "; nothing moved");
   }
+  run.grasp_z_m = ik->gripper_center_m.z();
+  run.grasp_ik = IkPathText(*ik);
   if (request.place_m) {
     if (!request.place_m->allFinite()) {
       return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
     }
-    const kinematics::IkResult place = kinematics_.SolveFourVector(
-        request.place_m->head<2>(),
-        kinematics::FourVectorOptions{.jaw_opening_m = run.jaw_opening_m});
+    StatusOr<kinematics::IkSolveResult> place =
+        GraspIk(request.place_m->head<2>(), run.jaw_opening_m);
     if (!place.ok()) {
-      return OutOfRangeError(
-          StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(), request.place_m->y()) +
-          place.Message());
+      return Status(place.status().code(),
+                    StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(),
+                              request.place_m->y()) +
+                        place.status().message() + "; nothing moved");
     }
   }
   run.has_target = true;
@@ -307,6 +309,64 @@ collision::CylinderObstacle GrabController::TargetObstacle(const std::string& na
   c.z_max_m = options_.target_top_z_m;
   c.radius_m = radius_m;
   return c;
+}
+
+motion::PlanGoal GrabController::GraspGoal(const Eigen::Vector2d& xy_m,
+                                           double approach_distance_m) const {
+  motion::PlanGoal g = motion::PlanGoal::LevelGrasp(xy_m, approach_distance_m);
+  const double ground_z_m =
+      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  g.min_height_m = ground_z_m + options_.grasp_min_above_ground_m;
+  g.max_height_m = model_.lidar_mount.z_m - options_.grasp_max_below_scan_m;
+  g.max_tilt_rad = options_.grasp_tilt_tolerance_rad;
+  return g;
+}
+
+StatusOr<kinematics::IkSolveResult> GrabController::GraspIk(const Eigen::Vector2d& xy_m,
+                                                            double jaw_opening_m) const {
+  const motion::PlanGoal g = GraspGoal(xy_m, 0.0);
+  kinematics::IkRequest ik;
+  ik.target_m = {xy_m.x(), xy_m.y(), 0.5 * (g.min_height_m + g.max_height_m)};
+  ik.kind = kinematics::IkTargetKind::kColumn;
+  ik.jaw_opening_m = jaw_opening_m;
+  ik.wrist_roll_rad = g.wrist_roll_rad;
+  ik.position_tolerance_m = options_.move.ik_position_tolerance_m;
+  ik.min_height_m = g.min_height_m;
+  ik.max_height_m = g.max_height_m;
+  ik.allow_back = g.allow_back;
+  ik.time_cap_s = options_.move.ik_time_cap_s;
+  ik.max_evaluations = 20000;
+  // Level first (the analytic four-vector model answers a level column inside the window) ...
+  ik.max_tilt_rad = options_.move.level_tilt_rad;
+  kinematics::IkSolveResult level = refiner_->SolveIk(ik);
+  if (level.ok()) return level;
+  // ... then the refinement within the tolerance, the least tilt.
+  ik.max_tilt_rad = options_.grasp_tilt_tolerance_rad;
+  ik.objective = kinematics::IkObjective::kLeastTilt;
+  kinematics::IkSolveResult tilted = refiner_->SolveIk(ik);
+  if (tilted.ok()) return tilted;
+  // The level model's own reason names the limit (too far, too near, a joint, the window).
+  const kinematics::IkResult four = kinematics_.SolveFourVector(
+      xy_m, {.jaw_opening_m = jaw_opening_m,
+             .wrist_roll_rad = g.wrist_roll_rad,
+             .allow_back = g.allow_back,
+             .min_height_m = g.min_height_m,
+             .max_height_m = g.max_height_m});
+  const std::string why = StrFormat(
+      "no grasp with the gripper centre on its axis at a height in [%.3f, %.3f] m: level: %s; "
+      "within the tilt tolerance (|tilt| <= %.3f rad): %s",
+      g.min_height_m, g.max_height_m, four.ok() ? level.Message().c_str() : four.Message().c_str(),
+      options_.grasp_tilt_tolerance_rad, tilted.Message().c_str());
+  if (tilted.failure == kinematics::IkFailure::kInvalidInput) return InvalidArgumentError(why);
+  if (tilted.failure == kinematics::IkFailure::kTimeout) {
+    return Status(StatusCode::kAborted, "IK timed out: " + why);
+  }
+  return OutOfRangeError(why);
+}
+
+std::string GrabController::IkPathText(const kinematics::IkSolveResult& ik) {
+  return StrFormat("IK %s, tilt %.4f rad, height %.3f m", kinematics::IkPathName(ik.path),
+                   ik.tilt_rad, ik.gripper_center_m.z());
 }
 
 double GrabController::TargetPadding(const Run& run) const {

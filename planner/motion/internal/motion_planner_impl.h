@@ -197,7 +197,14 @@ struct MotionPlanner::Impl {
   // goal_candidates.cc
   PlanCode Goals(const PlanRequest& req, std::vector<GoalCandidate>* goals, std::string* msg);
   PlanCode LevelGraspBranches(const PlanRequest& req, std::vector<kinematics::IkSolution>* pre,
-                              std::vector<kinematics::IkSolution>* grasp, std::string* msg) const;
+                              std::vector<kinematics::IkSolution>* grasp, std::string* msg);
+  // PlanGoal::max_tilt_rad's fallback: one refined (pre-grasp, grasp) pair, or why none.
+  PlanCode RefinedGraspPair(const PlanRequest& req, std::vector<kinematics::IkSolution>* pre,
+                            std::vector<kinematics::IkSolution>* grasp, std::string* msg);
+  // The grasp of this plan's level-grasp goal: which IK found it (the approach follows), its tilt.
+  kinematics::IkPath grasp_path = kinematics::IkPath::kNone;
+  double grasp_tilt_rad = 0;
+  std::unique_ptr<kinematics::IkRefiner> refiner;  // made at the first fallback
   PlanCode FreeBranches(const PlanRequest& req, const std::vector<kinematics::IkSolution>& pre,
                         const std::vector<kinematics::IkSolution>& grasp,
                         std::vector<GoalCandidate>* goals, std::string* msg);
@@ -219,9 +226,10 @@ struct MotionPlanner::Impl {
   std::string Approach(const PlanRequest& req, const kinematics::IkSolution& pre,
                        const kinematics::IkSolution& grasp, std::vector<ArmJoints>* out);
   std::string LiftAndRetreat(const PlanRequest& req, const ArmJoints& grasp,
-                             std::vector<ArmJoints>* lift, std::vector<ArmJoints>* retreat);
+                             const ArmJoints& pre_grasp, std::vector<ArmJoints>* lift,
+                             std::vector<ArmJoints>* retreat);
   std::string CartesianLine(const PlanRequest& req, const Eigen::Vector3d& from,
-                            const Eigen::Vector3d& to, const char* what,
+                            const Eigen::Vector3d& to, const char* what, double max_tilt_rad,
                             std::vector<ArmJoints>* out) const;
 };
 

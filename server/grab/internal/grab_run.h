@@ -45,6 +45,8 @@ struct GrabController::Run {
   // LIDAR, it cancels in a difference): APPROACH's move test. Zero: unknown (no scan saw it).
   Eigen::Matrix2d target_noise_covariance_m2 = Eigen::Matrix2d::Zero();
   double jaw_opening_m = 0;  // for the approach
+  double grasp_z_m = 0;      // the grasp's height (GraspIk at the target) [m]
+  std::string grasp_ik;      // how GraspIk reached it, for grab_accepted (IkPathText)
   double gripper_open_rad = 0;
   perception::Detection detection;  // the latest, for the scene
   double last_seen_s = -1;          // controller clock when the target was last in a scan

@@ -20,3 +20,9 @@ target_link_libraries(gripper_geometry_test PRIVATE armplan::twin armplan::colli
   ${MUJOCO_LIBRARY})
 target_include_directories(gripper_geometry_test SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
 target_compile_definitions(gripper_geometry_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Issue 15: how far the gripper may tilt from level gripping and lifting a tall cylinder
+# (GrabOptions::grasp_tilt_tolerance_rad's figure, docs/GRAB.md "Beyond the level grasp").
+armplan_add_unit_test(grasp_tilt_test grasp_tilt_test.cc)
+target_link_libraries(grasp_tilt_test PRIVATE armplan::twin armplan_grab)
+target_compile_definitions(grasp_tilt_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,223 @@
+// Issue 15, "The design card's fallback" and "Never touch the target before the grip", on the
+// lockstep rig (simulated servos, ray-cast scans, a ManualClock): which IK path the grab takes for
+// a target at the outer end of the reach and for one in the middle, the refusal of one beyond
+// every configuration within the tolerances before anything moves, and the geometry of every
+// motion before GRIP against the target's padded cylinder: the transfer keeps clear of it
+// entirely, the final approach lets only the fingers in.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "planner/collision/collision_world.h"
+#include "planner/model/arm_config.h"
+#include "planner/motion/trajectory_checks.h"
+#include "server/grab/grab_controller.h"
+#include "tests/server/grab/lockstep_arm.h"
+
+namespace armplan::grab {
+namespace {
+
+constexpr double kRadiusM = 0.015;
+constexpr double kBearingRad = 0.35;  // 20 deg left: the upper arm at neutral hides nothing
+
+ArmModel LoadModel() {
+  StatusOr<ArmModel> m = LoadArmModel(ARMPLAN_SOURCE_DIR "/config/crustcrawler_ax18a.yaml");
+  EXPECT_TRUE(m.ok()) << m.status().ToString();
+  return *m;
+}
+
+Eigen::Vector3d AtReach(double reach_m, double bearing_rad) {
+  return {reach_m * std::cos(bearing_rad), reach_m * std::sin(bearing_rad), 0};
+}
+
+// The level (four-vector) grasp's outer end on the bearing, to the millimetre [m].
+double LevelOuterEnd(const ArmModel& model, double jaw_m) {
+  const kinematics::ArmKinematics kin(model);
+  double r = 0.2;
+  while (kin.SolveFourVector(AtReach(r + 0.001, kBearingRad).head<2>(), {.jaw_opening_m = jaw_m})
+             .ok()) {
+    r += 0.001;
+  }
+  return r;
+}
+
+// What a grab did, in order: its events and the trajectories it ran (with their gripper goal).
+struct Trace {
+  struct Step {
+    bool is_event = false;
+    GrabEvent event;
+    motion::JointTrajectory trajectory;
+    double gripper_rad = 0;
+  };
+  std::vector<Step> steps;
+};
+
+class GrabReachTest : public ::testing::Test {
+ protected:
+  // One cylinder at this reach and bearing from the yaw axis (the LIDAR is 0.10 m behind it).
+  void Start(double reach_m) {
+    model_ = LoadModel();
+    arm_ = std::make_unique<testing::LockstepArm>(model_, clock_);
+    perception::PlanarScene scene;
+    const Eigen::Vector3d c = AtReach(reach_m, kBearingRad);
+    scene.cylinders.push_back({c.x() - model_.lidar_mount.x_m, c.y(), kRadiusM});
+    scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
+    scans_ = std::make_unique<testing::CastScanSource>(scene, clock_);
+    StatusOr<std::unique_ptr<GrabController>> made =
+        GrabController::Create(model_, *arm_, scans_.get(), clock_, {});
+    ASSERT_TRUE(made.ok()) << made.status().ToString();
+    controller_ = std::move(*made);
+    controller_->SetLogger([](const std::string&) {});
+    GrabObserver o;
+    o.trajectory = [this](const motion::JointTrajectory& t, double gripper_rad) {
+      Trace::Step s;
+      s.trajectory = t;
+      s.gripper_rad = gripper_rad;
+      trace_.steps.push_back(std::move(s));
+    };
+    o.event = [this](const GrabEvent& e) {
+      Trace::Step s;
+      s.is_event = true;
+      s.event = e;
+      trace_.steps.push_back(std::move(s));
+    };
+    controller_->SetObserver(std::move(o));
+    // Something between the jaws: the gripper's load rises past a 30 mm opening.
+    const double contact =
+        JointToTicksExact(model_.servo, model_.joint(Joint::kGripper).servos.front(),
+                          model_.GripperAngleFromJawOpening(2 * kRadiusM));
+    arm_->plant(7).SetExternalTorque([=](double ticks) {
+      return ticks < contact ? std::min(1.0, 0.05 * (contact - ticks)) : 0.0;
+    });
+    ASSERT_TRUE(controller_->Home({}).ok());
+    trace_.steps.clear();
+  }
+
+  // Every trajectory before the jaws close, checked densely against the target's cylinder
+  // padded as the grab pads it: the ones before the last with no contact at all, the last (the
+  // final approach) with only the fingers allowed in. Returns the number of trajectories.
+  int CheckMotionsBeforeGrip(double approach_padding_cap_m) {
+    const GrabEvent* accepted = nullptr;
+    std::vector<const Trace::Step*> motions;
+    for (const Trace::Step& s : trace_.steps) {
+      if (s.is_event && s.event.condition == "grab_accepted") accepted = &s.event;
+      if (s.is_event && s.event.condition == "at_grasp_pose") break;
+      if (!s.is_event) motions.push_back(&s);
+    }
+    EXPECT_NE(accepted, nullptr);
+    if (accepted == nullptr || motions.empty()) return 0;
+    const GrabOptions& o = controller_->options();
+    const double padding_m =
+        std::min(o.max_target_padding_m, o.target_padding_sigmas * accepted->target_sigma_m);
+    StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+    EXPECT_TRUE(world.ok());
+    if (!world.ok()) return 0;
+    for (std::size_t k = 0; k < motions.size(); ++k) {
+      const bool approach = k + 1 == motions.size();
+      collision::Scene scene;
+      collision::CylinderObstacle c;
+      c.name = "padded target";
+      c.x_m = accepted->target_m.x();
+      c.y_m = accepted->target_m.y();
+      c.z_min_m = model_.collision.ground_z_m;
+      c.z_max_m = o.target_top_z_m;
+      c.radius_m = kRadiusM + (approach ? std::min(padding_m, approach_padding_cap_m) : padding_m);
+      scene.cylinders.push_back(c);
+      const double jaw_m = model_.JawOpeningFromGripperAngle(motions[k]->gripper_rad);
+      EXPECT_TRUE(world->SetScene(scene, jaw_m).ok());
+      world->AllowFingerContact(approach ? 0 : -1);
+      const motion::JointTrajectory& t = motions[k]->trajectory;
+      const motion::TrajectoryCheck check =
+          motion::CheckTrajectory(model_, &*world, t.points.front().positions_rad, t);
+      EXPECT_TRUE(check.ok()) << (approach ? "the final approach" : "a transfer") << " (motion "
+                              << k << " of " << motions.size() << ", padding "
+                              << 1000 * c.radius_m - 1000 * kRadiusM << " mm): " << check.message;
+    }
+    return static_cast<int>(motions.size());
+  }
+
+  std::string Condition(const std::string& name) const {
+    for (const Trace::Step& s : trace_.steps) {
+      if (s.is_event && s.event.condition == name) return s.event.message;
+    }
+    return "(no " + name + " event)";
+  }
+
+  ArmModel model_;
+  ManualClock clock_;
+  std::unique_ptr<testing::LockstepArm> arm_;
+  std::unique_ptr<testing::CastScanSource> scans_;
+  std::unique_ptr<GrabController> controller_;
+  Trace trace_;
+};
+
+TEST_F(GrabReachTest, ATargetInTheMiddleOfTheReachIsGraspedLevelByTheAnalyticModel) {
+  Start(0.22);
+  StatusOr<GrabResult> r = controller_->Grab(
+      GrabRequest::AtPoint(AtReach(0.22, kBearingRad), AtReach(0.22, -kBearingRad)), {});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_NE(Condition("grab_accepted").find("grasp by IK ANALYTIC"), std::string::npos)
+      << Condition("grab_accepted");
+  EXPECT_NE(Condition("at_grasp_pose").find("IK ANALYTIC (level)"), std::string::npos)
+      << Condition("at_grasp_pose");
+  EXPECT_GE(CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM), 2);
+}
+
+TEST_F(GrabReachTest, ATargetPastTheLevelReachIsGraspedByTheRefinementWithinTheTolerance) {
+  // 5 mm past the level model's outer end at the grab's jaw opening: it does not reach it at all.
+  const double reach_m = LevelOuterEnd(LoadModel(), 2 * kRadiusM + 0.02) + 0.005;
+  Start(reach_m);
+  const kinematics::ArmKinematics kin(model_);
+  ASSERT_FALSE(kin.SolveFourVector(AtReach(reach_m, kBearingRad).head<2>(),
+                                   {.jaw_opening_m = 2 * kRadiusM + 0.02})
+                   .ok());
+  StatusOr<GrabResult> r = controller_->Grab(
+      GrabRequest::AtPoint(AtReach(reach_m, kBearingRad), AtReach(0.25, -kBearingRad)), {});
+  std::printf("level outer end + 5 mm: %.3f m\n", reach_m);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const std::string accepted = Condition("grab_accepted");
+  EXPECT_NE(accepted.find("grasp by IK REFINED"), std::string::npos) << accepted;
+  const std::string at_grasp = Condition("at_grasp_pose");
+  ASSERT_NE(at_grasp.find("IK REFINED, tilt "), std::string::npos) << at_grasp << "; " << r->message;
+  const double tilt = std::stod(at_grasp.substr(at_grasp.find("tilt ") + 5));
+  EXPECT_GT(std::abs(tilt), controller_->options().move.level_tilt_rad) << at_grasp;
+  EXPECT_LE(std::abs(tilt), controller_->options().grasp_tilt_tolerance_rad + 1e-9) << at_grasp;
+  // Every sample of the final approach (the last motion before GRIP) is within the tolerance.
+  const motion::JointTrajectory* approach = nullptr;
+  for (const Trace::Step& s : trace_.steps) {
+    if (s.is_event && s.event.condition == "at_grasp_pose") break;
+    if (!s.is_event) approach = &s.trajectory;
+  }
+  ASSERT_NE(approach, nullptr);
+  for (const motion::TrajectoryPoint& p : approach->points) {
+    EXPECT_LE(std::abs(kinematics::ArmKinematics::GripperTilt(p.positions_rad)),
+              controller_->options().grasp_tilt_tolerance_rad + 1e-3);
+  }
+  EXPECT_GE(CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM), 2);
+  // The grip closed on it and it was lifted (the ray-cast scene has no physics: the looks after
+  // the release still see it where it stood, so the outcome is DROPPED, as in lockstep_test).
+  EXPECT_NE(Condition("load_threshold_reached"), "(no load_threshold_reached event)");
+  EXPECT_NE(Condition("lifted"), "(no lifted event)") << r->message;
+}
+
+TEST_F(GrabReachTest, ATargetBeyondEveryTiltWithinTheToleranceIsRefusedBeforeAnythingMoves) {
+  Start(0.40);
+  const int writes = arm_->writes();
+  StatusOr<GrabResult> r = controller_->Grab(
+      GrabRequest::AtPoint(AtReach(0.40, kBearingRad), AtReach(0.25, -kBearingRad)), {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kOutOfRange) << r.status().ToString();
+  for (const char* words : {"no grasp with the gripper centre on its axis at a height in [",
+                            "level: ", "within the tilt tolerance (|tilt| <= 0.200 rad)",
+                            "nothing moved"}) {
+    EXPECT_NE(r.status().message().find(words), std::string::npos) << r.status().message();
+  }
+  EXPECT_EQ(arm_->writes(), writes);
+  EXPECT_TRUE(trace_.steps.empty());
+}
+
+}  // namespace
+}  // namespace armplan::grab
