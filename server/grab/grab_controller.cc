@@ -461,7 +461,7 @@ Status GrabController::Place(const Eigen::Vector3d& place_m) {
                                    "): expected a grab in PLACE started without one");
   }
   // The grab's thread waits for this (it does not use the refiner meanwhile).
-  StatusOr<kinematics::IkSolveResult> ik = GraspIk(place_m.head<2>(), place_jaw_opening_m_);
+  StatusOr<GraspIkResult> ik = GraspIk(place_m.head<2>(), place_jaw_opening_m_);
   if (!ik.ok()) {
     return Status(ik.status().code(),
                   StrFormat("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) +

@@ -404,12 +404,16 @@ class GrabController {
   // The grasp (or place) at xy_m by the design card's chain: the level four-vector model inside
   // the height window, else the NLopt refinement within grasp_tilt_tolerance_rad; OUT_OF_RANGE
   // with the reason and numbers when neither reaches.
-  StatusOr<kinematics::IkSolveResult> GraspIk(const Eigen::Vector2d& xy_m,
-                                              double jaw_opening_m) const;
+  struct GraspIkResult {
+    kinematics::IkSolveResult ik;
+    bool tilted = false;  //!< The fallback within the tolerance answered, not the level stage.
+  };
+  StatusOr<GraspIkResult> GraspIk(const Eigen::Vector2d& xy_m, double jaw_opening_m) const;
   // A level-grasp goal at xy_m with the height window and the tilt fallback.
   motion::PlanGoal GraspGoal(const Eigen::Vector2d& xy_m, double approach_distance_m) const;
-  // "IK ANALYTIC (level), height 0.152 m" / "IK REFINED, tilt 0.081 rad, height 0.240 m".
-  static std::string IkPathText(const kinematics::IkSolveResult& ik);
+  // "the level IK ANALYTIC, tilt 0.0000 rad, height 0.152 m" / "the tilted fallback's IK
+  // REFINED, tilt 0.0810 rad, height -0.020 m".
+  static std::string IkPathText(const GraspIkResult& r);
 
   const ArmModel& model_;
   ServoIo& io_;

@@ -156,12 +156,12 @@ GrabController::Transition GrabController::Approach(Run& run) {
     run.target_noise_covariance_m2 = planned_covariance_m2;
     run.target_sigma_m = planned_sigma_m;
   } else if (moved_m > options_.replan_threshold_m) {
-    const StatusOr<kinematics::IkSolveResult> ik = GraspIk(run.target_xy_m, run.jaw_opening_m);
+    const StatusOr<GraspIkResult> ik = GraspIk(run.target_xy_m, run.jaw_opening_m);
     if (!ik.ok()) {
       return AbortToNeutral(run, "target_left_reach", ik.status().message(),
                             GrabOutcome::kAborted, "target_left_reach: " + ik.status().message());
     }
-    run.grasp_z_m = ik->gripper_center_m.z();
+    run.grasp_z_m = ik->ik.gripper_center_m.z();
     if (run.result.replans >= options_.max_replans) {
       const std::string msg =
           StrFormat("moved %.3f m after %d re-plans", moved_m, run.result.replans);

@@ -219,20 +219,19 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   run.gripper_open_rad = model_.GripperAngleFromJawOpening(run.jaw_opening_m);
   // The design card's chain (GraspIk): level first, then the refinement within the tilt
   // tolerance; neither: refused before any motion.
-  StatusOr<kinematics::IkSolveResult> ik = GraspIk(run.target_xy_m, run.jaw_opening_m);
+  StatusOr<GraspIkResult> ik = GraspIk(run.target_xy_m, run.jaw_opening_m);
   if (!ik.ok()) {
     return Status(ik.status().code(),
                   StrFormat("target (%.3f, %.3f) m: ", run.target_xy_m.x(), run.target_xy_m.y()) +
                       ik.status().message() + "; nothing moved");
   }
-  run.grasp_z_m = ik->gripper_center_m.z();
+  run.grasp_z_m = ik->ik.gripper_center_m.z();
   run.grasp_ik = IkPathText(*ik);
   if (request.place_m) {
     if (!request.place_m->allFinite()) {
       return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
     }
-    StatusOr<kinematics::IkSolveResult> place =
-        GraspIk(request.place_m->head<2>(), run.jaw_opening_m);
+    StatusOr<GraspIkResult> place = GraspIk(request.place_m->head<2>(), run.jaw_opening_m);
     if (!place.ok()) {
       return Status(place.status().code(),
                     StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(),
@@ -322,8 +321,8 @@ motion::PlanGoal GrabController::GraspGoal(const Eigen::Vector2d& xy_m,
   return g;
 }
 
-StatusOr<kinematics::IkSolveResult> GrabController::GraspIk(const Eigen::Vector2d& xy_m,
-                                                            double jaw_opening_m) const {
+StatusOr<GrabController::GraspIkResult> GrabController::GraspIk(const Eigen::Vector2d& xy_m,
+                                                                double jaw_opening_m) const {
   const motion::PlanGoal g = GraspGoal(xy_m, 0.0);
   kinematics::IkRequest ik;
   ik.target_m = {xy_m.x(), xy_m.y(), 0.5 * (g.min_height_m + g.max_height_m)};
@@ -339,12 +338,12 @@ StatusOr<kinematics::IkSolveResult> GrabController::GraspIk(const Eigen::Vector2
   // Level first (the analytic four-vector model answers a level column inside the window) ...
   ik.max_tilt_rad = options_.move.level_tilt_rad;
   kinematics::IkSolveResult level = refiner_->SolveIk(ik);
-  if (level.ok()) return level;
+  if (level.ok()) return GraspIkResult{level, /*tilted=*/false};
   // ... then the refinement within the tolerance, the least tilt.
   ik.max_tilt_rad = options_.grasp_tilt_tolerance_rad;
   ik.objective = kinematics::IkObjective::kLeastTilt;
   kinematics::IkSolveResult tilted = refiner_->SolveIk(ik);
-  if (tilted.ok()) return tilted;
+  if (tilted.ok()) return GraspIkResult{tilted, /*tilted=*/true};
   // The level model's own reason names the limit (too far, too near, a joint, the window).
   const kinematics::IkResult four = kinematics_.SolveFourVector(
       xy_m, {.jaw_opening_m = jaw_opening_m,
@@ -364,9 +363,10 @@ StatusOr<kinematics::IkSolveResult> GrabController::GraspIk(const Eigen::Vector2
   return OutOfRangeError(why);
 }
 
-std::string GrabController::IkPathText(const kinematics::IkSolveResult& ik) {
-  return StrFormat("IK %s, tilt %.4f rad, height %.3f m", kinematics::IkPathName(ik.path),
-                   ik.tilt_rad, ik.gripper_center_m.z());
+std::string GrabController::IkPathText(const GraspIkResult& r) {
+  return StrFormat("%s IK %s, tilt %.4f rad, height %.3f m",
+                   r.tilted ? "the tilted fallback's" : "the level", kinematics::IkPathName(r.ik.path),
+                   r.ik.tilt_rad, r.ik.gripper_center_m.z());
 }
 
 double GrabController::TargetPadding(const Run& run) const {

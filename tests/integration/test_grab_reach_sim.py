@@ -45,7 +45,7 @@ def test_a_cylinder_at_the_outer_end_of_the_reach_is_grabbed_by_the_refinement(s
     place = arm_xy(0.25, -bearing)
     events = run_grab(c, point_m=arm_xy(reach, bearing), place_m=place)
     accepted = next(e for e in events if e.condition == "grab_accepted")
-    assert "IK REFINED" in accepted.message, accepted.message
+    assert "the tilted fallback's IK" in accepted.message, accepted.message
     final = events[-1]
     truth = c.sim_truth()
     story = [f"{e.condition}: {e.message}" for e in events] + \
@@ -73,7 +73,7 @@ def test_a_level_grab_does_not_touch_its_target_before_the_grip(sim_with):
     c = sim_with([(*lidar_xy(0.22, bearing), 0.015)])
     events = run_grab(c, nearest=True, place_m=arm_xy(0.22, -bearing))
     accepted = next(e for e in events if e.condition == "grab_accepted")
-    assert "IK ANALYTIC" in accepted.message, accepted.message
+    assert "the level IK ANALYTIC" in accepted.message, accepted.message
     assert events[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED, events[-1].message
     truth = c.sim_truth()
     assert not touched_before_grasp(truth), touched_before_grasp(truth)

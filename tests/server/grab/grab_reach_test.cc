@@ -159,7 +159,7 @@ TEST_F(GrabReachTest, ATargetInTheMiddleOfTheReachIsGraspedLevelByTheAnalyticMod
   StatusOr<GrabResult> r = controller_->Grab(
       GrabRequest::AtPoint(AtReach(0.22, kBearingRad), AtReach(0.22, -kBearingRad)), {});
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  EXPECT_NE(Condition("grab_accepted").find("grasp by IK ANALYTIC"), std::string::npos)
+  EXPECT_NE(Condition("grab_accepted").find("grasp by the level IK ANALYTIC"), std::string::npos)
       << Condition("grab_accepted");
   EXPECT_NE(Condition("at_grasp_pose").find("IK ANALYTIC (level)"), std::string::npos)
       << Condition("at_grasp_pose");
@@ -179,7 +179,7 @@ TEST_F(GrabReachTest, ATargetPastTheLevelReachIsGraspedByTheRefinementWithinTheT
   std::printf("level outer end + 5 mm: %.3f m\n", reach_m);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   const std::string accepted = Condition("grab_accepted");
-  EXPECT_NE(accepted.find("grasp by IK REFINED"), std::string::npos) << accepted;
+  EXPECT_NE(accepted.find("grasp by the tilted fallback's IK"), std::string::npos) << accepted;
   const std::string at_grasp = Condition("at_grasp_pose");
   ASSERT_NE(at_grasp.find("IK REFINED, tilt "), std::string::npos) << at_grasp << "; " << r->message;
   const double tilt = std::stod(at_grasp.substr(at_grasp.find("tilt ") + 5));
