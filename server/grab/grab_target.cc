@@ -37,7 +37,8 @@ Status NoGraspableTarget(const perception::Detection& detection) {
 
 // The target (width_m wide at xy_m) and every other cylinder of the detection, for CheckJawFit.
 JawFitQuery JawFitQueryFor(const GrabOptions& o, const Eigen::Vector2d& xy_m, double width_m,
-                           const std::optional<perception::Detection>& d) {
+                           const std::optional<perception::Detection>& d,
+                           double scan_increment_rad) {
   JawFitQuery q{.target_xy_m = xy_m,
                 .radius_m = 0.5 * width_m,
                 .jaw_clearance_m = o.jaw_clearance_m,
@@ -53,6 +54,25 @@ JawFitQuery JawFitQueryFor(const GrabOptions& o, const Eigen::Vector2d& xy_m, do
         (!self || (t.center_arm_m - xy_m).norm() < (self->center_arm_m - xy_m).norm())) {
       self = &t;
     }
+  }
+  // The silhouette: the segment nearest the target whatever its shape (at sigma 10 mm a wide
+  // cylinder's arc is often judged a line in one scan); a line's range is to its surface, so
+  // its axis lies one radius further (r = range sin h / (1 - sin h)).
+  const perception::Target* seen = nullptr;
+  for (const perception::Target& t : d->targets) {
+    if (t.verdict != perception::TargetVerdict::kArm &&
+        (t.center_arm_m - xy_m).norm() <= o.target_association_m &&
+        (!seen || (t.center_arm_m - xy_m).norm() < (seen->center_arm_m - xy_m).norm())) {
+      seen = &t;
+    }
+  }
+  if (seen != nullptr) {
+    const std::size_t rays = seen->last_ray + 1 - seen->first_ray;
+    const double at_range_m = SilhouetteRadius(seen->range_m, rays, scan_increment_rad);
+    q.silhouette_radius_m =
+        seen->shape == perception::TargetShape::kCircle || seen->range_m <= at_range_m
+            ? at_range_m
+            : at_range_m / (1 - at_range_m / seen->range_m);
   }
   for (const perception::Target& t : d->targets) {
     if (t.shape == perception::TargetShape::kCircle && &t != self &&
@@ -125,6 +145,7 @@ StatusOr<GrabController::Seen> GrabController::LookOnce(Run& run) {
                    options_.placement, &*d);
   }
   if (observer_.detection) observer_.detection(*d);
+  run.scan_increment_rad = scan->angle_increment_rad;
   return Seen{std::move(*d), scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS()};
 }
 
@@ -215,7 +236,8 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     }
   }
   if (Status fit =
-          CheckJawFit(model_, JawFitQueryFor(options_, run.target_xy_m, width_m, detection));
+          CheckJawFit(model_, JawFitQueryFor(options_, run.target_xy_m, width_m, detection,
+                                             run.scan_increment_rad));
       !fit.ok()) {
     return fit;  // too wide or too tight: refused before any motion (docs/GRAB.md)
   }

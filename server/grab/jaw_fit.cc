@@ -3,24 +3,34 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "common/str_format.h"
 
 namespace armplan::grab {
 
+double SilhouetteRadius(double range_m, std::size_t rays_spanned, double increment_rad) {
+  if (rays_spanned == 0 || !(range_m > 0) || !(increment_rad > 0)) return 0;
+  const double half_rad = 0.5 * static_cast<double>(rays_spanned) * increment_rad;
+  return range_m * std::sin(std::min(half_rad, 0.5 * std::numbers::pi));
+}
+
 Status CheckJawFit(const ArmModel& model, const JawFitQuery& q) {
   const std::array<double, 2> range = model.JawOpeningRange();
-  const double jaw_m = 2 * q.radius_m + q.jaw_clearance_m;
+  const double wide_r = std::max(q.radius_m, q.silhouette_radius_m);
+  const double wide_jaw_m = 2 * wide_r + q.jaw_clearance_m;
   const double max_r = MaxLevelGraspRadius(model, q.jaw_clearance_m);
-  if (jaw_m > range[1] || q.radius_m > max_r) {
+  if (wide_jaw_m > range[1] || wide_r > max_r) {
     return OutOfRangeError(StrFormat(
-        "target at (%.3f, %.3f) m is too wide for the jaws: radius %.1f mm needs a jaw opening "
-        "of %.1f mm (diameter + %.1f mm clearance); a level grasp fits at most %.1f mm radius "
-        "(jaws open to %.1f mm, the palm's padded front stays %.1f mm clear of the cylinder)",
-        q.target_xy_m.x(), q.target_xy_m.y(), 1000 * q.radius_m, 1000 * jaw_m,
-        1000 * q.jaw_clearance_m, 1000 * max_r, 1000 * range[1],
-        1000 * model.collision.palm_padding_m));
+        "target at (%.3f, %.3f) m is too wide for the jaws: radius %.1f mm (fitted %.1f mm, "
+        "from its silhouette in the scan %.1f mm) needs a jaw opening of %.1f mm (diameter + "
+        "%.1f mm clearance); a level grasp fits at most %.1f mm radius (jaws open to %.1f mm, "
+        "the palm's padded front stays %.1f mm clear of the cylinder)",
+        q.target_xy_m.x(), q.target_xy_m.y(), 1000 * wide_r, 1000 * q.radius_m,
+        1000 * q.silhouette_radius_m, 1000 * wide_jaw_m, 1000 * q.jaw_clearance_m,
+        1000 * max_r, 1000 * range[1], 1000 * model.collision.palm_padding_m));
   }
+  const double jaw_m = 2 * q.radius_m + q.jaw_clearance_m;
   // The strip a finger sweeps: along the radial line from the pre-grasp to the grasp, and
   // laterally out to the finger's farthest point (its tip, the paddle's outer face, padding).
   const GripperGeometry& g = model.geometry.gripper;

@@ -47,6 +47,7 @@ struct GrabController::Run {
   double jaw_opening_m = 0;  // for the approach
   double gripper_open_rad = 0;
   perception::Detection detection;  // the latest, for the scene
+  double scan_increment_rad = 0;    // the latest scan's angle between rays (SilhouetteRadius)
   double last_seen_s = -1;          // controller clock when the target was last in a scan
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
   Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved

@@ -39,6 +39,45 @@ TEST(JawFitTest, EveryRadiusUpToTheLevelGraspLimitFitsAndWiderIsOutOfRange) {
   EXPECT_EQ(wider.code(), StatusCode::kOutOfRange) << wider.ToString();
 }
 
+// A cylinder of radius r at D from the LIDAR hides the rays within asin(r / D) of its bearing:
+// the silhouette's ray count gives r back within a ray step, whatever the range noise.
+TEST(JawFitTest, TheSilhouettesRayCountGivesTheRadiusBack) {
+  const double increment_rad = 0.25 * 3.14159265358979 / 180;  // the UTM-30LX
+  for (const double d_m : {0.20, 0.28}) {
+    for (const double r_m : {0.010, 0.032, 0.041, 0.055}) {
+      const double half_rad = std::asin(r_m / d_m);
+      // Rays at k * increment from the bearing (offset by a fraction of a step) that hit it.
+      for (const double offset : {0.0, 0.3, 0.5}) {
+        std::size_t hits = 0;
+        for (int k = -400; k <= 400; ++k) {
+          if (std::abs((k + offset) * increment_rad) <= half_rad) ++hits;
+        }
+        EXPECT_NEAR(SilhouetteRadius(d_m, hits, increment_rad), r_m, d_m * increment_rad)
+            << "D " << d_m << " r " << r_m << " offset " << offset;
+      }
+    }
+  }
+  EXPECT_EQ(SilhouetteRadius(0.25, 0, increment_rad), 0);
+  EXPECT_EQ(SilhouetteRadius(0, 10, increment_rad), 0);
+}
+
+// Issue 15: at sigma 10 mm a 41 mm cylinder was fitted as 29 mm and grabbed. Its silhouette says
+// 41 mm: refused. A graspable one whose silhouette agrees is not.
+TEST(JawFitTest, AFitTooSmallIsRefusedWhenTheSilhouetteIsTooWide) {
+  const ArmModel m = armplan::testing::ReferenceModel();
+  const double max_r = MaxLevelGraspRadius(m, kClearanceM);
+  JawFitQuery q = Query(max_r - 0.005);
+  q.silhouette_radius_m = max_r + 0.005;
+  const Status wide = CheckJawFit(m, q);
+  EXPECT_EQ(wide.code(), StatusCode::kOutOfRange) << wide.ToString();
+  EXPECT_NE(wide.message().find("from its silhouette in the scan"), std::string::npos)
+      << wide.message();
+  q.silhouette_radius_m = max_r - 0.002;
+  EXPECT_TRUE(CheckJawFit(m, q).ok()) << CheckJawFit(m, q).ToString();
+  q.silhouette_radius_m = 0;  // unknown: the fit alone
+  EXPECT_TRUE(CheckJawFit(m, q).ok());
+}
+
 TEST(JawFitTest, ACylinderInAFingersStripIsRefusedAndOneClearOfItIsNot) {
   const ArmModel m = armplan::testing::ReferenceModel();
   JawFitQuery q = Query(0.015);
