@@ -54,6 +54,7 @@ struct GrabController::Run {
   perception::Detection chosen_from;
   Eigen::Vector2d chosen_target_xy_m = Eigen::Vector2d::Zero();
   bool shadow_moved = false;  // the shadow move took the arm away from neutral to look
+  double scan_increment_rad = 0;    // the latest scan's angle between rays (SilhouetteRadius)
   double last_seen_s = -1;          // controller clock when the target was last in a scan
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
   Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
