@@ -48,6 +48,7 @@ double Median(std::vector<double> values) {
 // where a geometric circle fit is not: at 10 mm noise on a 15 mm circle the fitted axis sits about
 // 5 mm toward the sensor (placement_check_test). Only the central 70 % of the arc's angular width
 // is used: near the silhouette rho's slope in a is steep and a bearing error would bias it.
+// Nullopt (the segment keeps its fit) when the segment's rays do not span the silhouette.
 std::optional<Eigen::Vector2d> AxisFromRanges(const perception::TargetDetector& detector,
                                               const perception::LaserScan& scan,
                                               const perception::Target& t, double radius_m) {
@@ -90,6 +91,12 @@ std::optional<Eigen::Vector2d> AxisFromRanges(const perception::TargetDetector& 
     d -= step;
     if (!(d > radius_m)) return std::nullopt;
     if (std::abs(step) < 1e-7) {
+      // The rays that hit span the circle's silhouette, 2 asin(r / D), less up to a ray at each
+      // end. A segment much wider (merged with something beside it, e.g. a finger) or narrower
+      // (partly hidden) has no middle at the axis' bearing: its fit stands.
+      const double span_rad = (static_cast<double>(hi - lo)) * scan.angle_increment_rad;
+      const double silhouette_rad = 2 * std::asin(std::min(1.0, radius_m / d));
+      if (std::abs(span_rad - silhouette_rad) > 3 * scan.angle_increment_rad) return std::nullopt;
       return detector.SensorToArm(d * Eigen::Vector2d(std::cos(bearing), std::sin(bearing)));
     }
   }
