@@ -9,15 +9,15 @@ ends of the reach) and `shadow` (behind the arm at neutral) fail today (the camp
 why); their tests come with the changes that make them pass.
 """
 import math
-import os
 import tempfile
 import time
 
 import pytest
 
-from armplan import ArmPlannerClient, ArmplanError
+from armplan import ArmplanError
 from armplan._generated import pb
-from test_grab_sim import SimServer, cylinder, run_grab
+from test_grab_fit_sim import start_homed, stop_all
+from test_grab_sim import cylinder, run_grab
 
 # LIDAR frame: the LIDAR is 0.10 m behind the arm's yaw axis (config/crustcrawler_ax18a.yaml).
 SCENE = """frame: lidar
@@ -40,18 +40,10 @@ def sim_scene():
                                         delete=False)
         f.write(SCENE.format(x=round(x + 0.10, 4), y=round(y, 4), r=r, bias=bias, seed=seed))
         f.close()
-        server = SimServer("--scene", f.name)
-        client = ArmPlannerClient(server.address, timeout_s=10.0)
-        started.append((server, client, f.name))
-        client.home()
-        return client
+        return start_homed(f.name, started)
 
     yield start
-    for server, client, path in started:
-        client.close()
-        code, log = server.stop()
-        os.unlink(path)
-        assert code == 0, log[-2000:]
+    stop_all(started)
 
 
 def polar(reach_m, bearing_deg):

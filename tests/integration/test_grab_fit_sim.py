@@ -37,25 +37,31 @@ def scene_file(cylinders):
     return f.name
 
 
-@pytest.fixture
-def sim_with():
-    """sim_with([(x, y, r), ...]) -> a homed client on a --sim server with that scene."""
-    started = []
+def start_homed(path, started):
+    """A --sim server on the scene file at path and a homed client on it; (server, client, path)
+    is appended to started for stop_all."""
+    server = SimServer("--scene", path)
+    client = ArmPlannerClient(server.address, timeout_s=10.0)
+    started.append((server, client, path))
+    client.home()
+    return client
 
-    def start(cylinders):
-        path = scene_file(cylinders)
-        server = SimServer("--scene", path)
-        client = ArmPlannerClient(server.address, timeout_s=10.0)
-        started.append((server, client, path))
-        client.home()
-        return client
 
-    yield start
+def stop_all(started):
+    """Closes the clients, stops the servers (each must exit 0) and removes their scene files."""
     for server, client, path in started:
         client.close()
         code, log = server.stop()
         os.unlink(path)
         assert code == 0, log[-2000:]
+
+
+@pytest.fixture
+def sim_with():
+    """sim_with([(x, y, r), ...]) -> a homed client on a --sim server with that scene."""
+    started = []
+    yield lambda cylinders: start_homed(scene_file(cylinders), started)
+    stop_all(started)
 
 
 def arm_joints(c):

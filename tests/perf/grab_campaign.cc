@@ -40,6 +40,7 @@
 #include "server/grab/jaw_fit.h"
 #include "tests/perf/bench_metrics.h"
 #include "tests/perf/server_process.h"
+#include "tests/server/grab/twin_io.h"
 
 namespace {
 
@@ -51,118 +52,19 @@ double WallS() { return std::chrono::duration<double>(Wall::now().time_since_epo
 constexpr double kDeg = std::numbers::pi / 180;
 
 // The campaign's noise and judgement.
-constexpr double kSigmaM = 0.010;       // LIDAR range noise, 1-sigma
-constexpr double kMaxBiasM = 0.010;     // per-scene range bias, uniform within +-this
+constexpr double kSigmaM = 0.010;           // LIDAR range noise, 1-sigma
+constexpr double kMaxBiasM = 0.010;         // per-scene range bias, uniform within +-this
 constexpr double kPlaceToleranceM = 0.025;  // placed: within this of the place point ...
 constexpr double kUprightRad = 0.1;         // ... and tilted less than this
 constexpr double kStillRad = 0.01;          // a refusal: no joint moved more than this
-constexpr double kSimSpeed = 2;             // the pty trials (as tests/integration/test_grab_sim.py)
-constexpr int kPtyEvery = 5;                // every fifth trial of a family through the ptys
-const char* const kTarget = "cylinder0";    // the scene's first cylinder is the target
+constexpr double kSimSpeed = 2;           // the pty trials (as tests/integration/test_grab_sim.py)
+constexpr int kPtyEvery = 5;              // every fifth trial of a family through the ptys
+const char* const kTarget = "cylinder0";  // the scene's first cylinder is the target
 
-// ---- Lockstep plumbing ----
+// ---- Lockstep plumbing (tests/server/grab/twin_io.h) ----
 
-// The servos as the executor sees them, in the twin's control tables.
-class TwinServoIo final : public grab::ServoIo {
- public:
-  TwinServoIo(const ArmModel& model, twin::Twin& twin) : model_(model), twin_(twin) {
-    for (const JointSpec& j : model_.joints) {
-      for (const ServoSpec& s : j.servos) {
-        dynamixel::PlantCommand c;
-        c.torque_enabled = true;  // the arm held at neutral when the trial starts
-        c.goal_position_ticks = static_cast<int>(std::lround(
-            twin_.ServoState(s.id).ok() ? twin_.ServoState(s.id)->position_ticks : 512));
-        commands_[s.id] = c;
-        (void)twin_.SetServoCommand(s.id, c);
-      }
-    }
-  }
-  Status WriteGoals(const JointVector& goal_rad,
-                    const std::array<int, kNumJoints>& speeds) override {
-    for (std::size_t j = 0; j < kNumJoints; ++j) {
-      for (const ServoSpec& s : model_.joints[j].servos) {
-        dynamixel::PlantCommand& c = commands_[s.id];
-        c.goal_position_ticks = static_cast<int>(std::clamp<long>(
-            std::lround(JointToTicksExact(model_.servo, s, goal_rad[j])), model_.servo.min_ticks,
-            model_.servo.max_ticks));
-        c.moving_speed = speeds[j];
-        if (Status st = twin_.SetServoCommand(s.id, c); !st.ok()) return st;
-      }
-    }
-    return OkStatus();
-  }
-  StatusOr<dynamixel::ArmFeedback> ReadFeedback() override {
-    dynamixel::ArmFeedback fb;
-    const double units_per_tick_s =
-        model_.servo.rad_per_tick() * 60.0 / (2 * std::numbers::pi) / 0.111;
-    for (std::size_t j = 0; j < kNumJoints; ++j) {
-      double first = 0;
-      for (std::size_t k = 0; k < model_.joints[j].servos.size(); ++k) {
-        const ServoSpec& s = model_.joints[j].servos[k];
-        StatusOr<dynamixel::PlantState> p = twin_.ServoState(s.id);
-        if (!p.ok()) return p.status();
-        dynamixel::ServoFeedback f;
-        f.id = s.id;
-        f.position_ticks = static_cast<int>(std::lround(p->position_ticks));
-        f.speed = static_cast<int>(std::lround(p->speed_ticks_per_s * units_per_tick_s));
-        f.load = static_cast<int>(std::lround(p->load_fraction * 1023));
-        const double rad = TicksToJoint(model_.servo, s, f.position_ticks);
-        if (k == 0) {
-          first = rad;
-          fb.joints_rad[j] = rad;
-        } else {
-          fb.max_pair_mismatch_rad = std::max(fb.max_pair_mismatch_rad, std::abs(rad - first));
-        }
-        fb.servos.push_back(f);
-      }
-    }
-    return fb;
-  }
-  Status SetTorqueEnabled(bool enabled) override {
-    for (auto& [id, c] : commands_) {
-      c.torque_enabled = enabled;
-      if (Status s = twin_.SetServoCommand(id, c); !s.ok()) return s;
-    }
-    return OkStatus();
-  }
-
- private:
-  const ArmModel& model_;
-  twin::Twin& twin_;
-  std::map<int, dynamixel::PlantCommand> commands_;
-};
-
-// One scan per call, cast in the twin now, converted like UrgDriver does.
-class TwinScans final : public grab::ScanSource {
- public:
-  TwinScans(twin::Twin& twin, grab::Clock& clock) : twin_(twin), clock_(clock) {}
-  StatusOr<perception::LaserScan> NextScan() override {
-    clock_.SleepUntil(clock_.NowS() + 0.025);  // a scan takes 25 ms of the sensor's time
-    std::vector<std::uint32_t> raw;
-    twin_.CastScan(sensor_, &raw);
-    perception::LaserScan scan;
-    const double step = 2 * std::numbers::pi / sensor_.ares;
-    scan.angle_increment_rad = step;
-    scan.angle_min_rad = (sensor_.amin - sensor_.afrt) * step;
-    scan.angle_max_rad = scan.angle_min_rad + (static_cast<double>(raw.size()) - 1) * step;
-    scan.range_min_m = sensor_.dmin_mm / 1000.0;
-    scan.range_max_m = sensor_.dmax_mm / 1000.0;
-    scan.scan_time_s = 0.025;
-    scan.ranges_m.resize(raw.size());
-    for (std::size_t i = 0; i < raw.size(); ++i) {
-      scan.ranges_m[i] = raw[i] < static_cast<std::uint32_t>(sensor_.dmin_mm)
-                             ? std::numeric_limits<double>::quiet_NaN()
-                             : raw[i] / 1000.0;
-    }
-    scan.stamp_s = clock_.NowS();
-    return scan;
-  }
-
- private:
-  twin::Twin& twin_;
-  grab::Clock& clock_;
-  hokuyo::SensorParameters sensor_;
-};
+using grab::testing::TwinScans;
+using grab::testing::TwinServoIo;
 
 // ---- Scenes ----
 
@@ -190,8 +92,8 @@ struct Scene {
         1000 * radius_m, std::hypot(x_m, y_m), std::atan2(y_m, x_m) / kDeg, place_x_m, place_y_m,
         1000 * bias_m, noise_seed);
     if (post) {
-      s += StrFormat(", post (%.4f, %.4f) m r %.1f mm", post->x_m, post->y_m,
-                     1000 * post->radius_m);
+      s +=
+          StrFormat(", post (%.4f, %.4f) m r %.1f mm", post->x_m, post->y_m, 1000 * post->radius_m);
     }
     if (vx != 0 || vy != 0) s += StrFormat(", velocity (%.4f, %.4f) m/s", vx, vy);
     return s;
@@ -242,8 +144,7 @@ std::string ToSceneYaml(const ArmModel& model, const Scene& s) {
 bool ClearOfVehicle(const ArmModel& model, double x_m, double y_m, double radius_m) {
   auto clear = [&](const AlignedBoxSpec& b) {
     const double m = radius_m + b.padding_m + 0.01;
-    return x_m > b.x_max_m + m || x_m < b.x_min_m - m || y_m > b.y_max_m + m ||
-           y_m < b.y_min_m - m;
+    return x_m > b.x_max_m + m || x_m < b.x_min_m - m || y_m > b.y_max_m + m || y_m < b.y_min_m - m;
   };
   if (!model.collision.configured) return true;
   return clear(model.collision.chassis) && clear(model.collision.lidar_housing);
@@ -257,10 +158,12 @@ double LidarBearing(const ArmModel& model, double x_m, double y_m) {
 struct Geometry {
   const ArmModel& model;
   kinematics::ArmKinematics kin;
-  double clearance_m;      // the grab's jaw clearance (GrabOptions)
-  double max_level_r_m;    // MaxLevelGraspRadius
+  double clearance_m;    // the grab's jaw clearance (GrabOptions)
+  double max_level_r_m;  // MaxLevelGraspRadius
   explicit Geometry(const ArmModel& m)
-      : model(m), kin(m), clearance_m(grab::GrabOptions{}.jaw_clearance_m),
+      : model(m),
+        kin(m),
+        clearance_m(grab::GrabOptions{}.jaw_clearance_m),
         max_level_r_m(MaxLevelGraspRadius(m, grab::GrabOptions{}.jaw_clearance_m)) {}
   // The outer end of the level grasp's reach for a cylinder of this radius on this bearing:
   // the farthest reach the four-vector IK solves [m].
@@ -269,10 +172,10 @@ struct Geometry {
     double lo = 0.15, hi = 0.6;
     for (int i = 0; i < 40; ++i) {
       const double mid = 0.5 * (lo + hi);
-      const bool ok = kin.SolveFourVector(
-                             Eigen::Vector2d(mid * std::cos(bearing_rad), mid * std::sin(bearing_rad)),
-                             o)
-                          .ok();
+      const bool ok =
+          kin.SolveFourVector(
+                 Eigen::Vector2d(mid * std::cos(bearing_rad), mid * std::sin(bearing_rad)), o)
+              .ok();
       (ok ? lo : hi) = mid;
     }
     return lo;
@@ -339,8 +242,8 @@ Scene MakeScene(const Geometry& g, const std::string& family, int index, Rng& rn
     s.radius_m = U(rng, 0.012, 0.020);
     const double reach = U(rng, 0.17, 0.28), beta = U(rng, -8, 8) * kDeg;
     const double lx = model.lidar_mount.x_m;  // the LIDAR at (lx, 0): |(lx + d cos b, d sin b)|
-    const double d = -lx * std::cos(beta) + std::sqrt(reach * reach - lx * lx * std::sin(beta) *
-                                                                           std::sin(beta));
+    const double d =
+        -lx * std::cos(beta) + std::sqrt(reach * reach - lx * lx * std::sin(beta) * std::sin(beta));
     s.x_m = lx + d * std::cos(beta);
     s.y_m = d * std::sin(beta);
     SetPolar(U(rng, 0.18, 0.24), Sign(rng) * U(rng, 35, 55) * kDeg, &s.place_x_m, &s.place_y_m);
@@ -391,7 +294,8 @@ Scene MakeScene(const Geometry& g, const std::string& family, int index, Rng& rn
         // To one side of the approach line, beyond the strip a finger sweeps (CheckJawFit on the
         // truth with the post 8 mm wider: the detection's scatter does not make it too tight).
         const Eigen::Vector2d t(s.x_m, s.y_m), u = t.normalized(), n(-u.y(), u.x());
-        const Eigen::Vector2d c = t + Sign(rng) * (s.radius_m + p.radius_m + U(rng, 0.02, 0.05)) * n +
+        const Eigen::Vector2d c = t +
+                                  Sign(rng) * (s.radius_m + p.radius_m + U(rng, 0.02, 0.05)) * n +
                                   U(rng, -0.02, 0.02) * u;
         p.x_m = c.x();
         p.y_m = c.y();
@@ -425,10 +329,10 @@ struct Event {
 };
 
 struct TrialData {
-  bool refused = false;          // the Grab call itself failed (nothing streamed / status)
-  std::string refusal;           // its status
-  std::string outcome;           // e.g. "SUCCEEDED"
-  std::string message;           // the final event's
+  bool refused = false;                 // the Grab call itself failed (nothing streamed / status)
+  std::string refusal;                  // its status
+  std::string outcome;                  // e.g. "SUCCEEDED"
+  std::string message;                  // the final event's
   double grip_s = -1, released_s = -1;  // simulated time the grab entered GRIP, left RELEASE
   double cycle_s = 0, compute_s = 0;
   bool have_target = false;
@@ -449,7 +353,8 @@ struct Verdict {
 };
 
 bool Concerns(const Event& e, const std::string& object) {
-  return e.object == object || (e.kind == "collision" && e.detail.find(object) != std::string::npos);
+  return e.object == object ||
+         (e.kind == "collision" && e.detail.find(object) != std::string::npos);
 }
 
 std::string EventsText(const std::vector<Event>& events) {
@@ -525,11 +430,12 @@ Verdict Judge(const Scene& s, const TrialData& d) {
       v.cause = "SUCCEEDED but the arm touched something else";
     }
     if (v.tipped) v.cause += ", tipped";
-    v.why = StrFormat("%s: %s; GRIP at %.2f s, RELEASE left at %.2f s (simulated); target now "
-                      "%.3f m from the place, tilt %.2f rad%s%s%s",
-                      d.outcome.c_str(), d.message.c_str(), d.grip_s, d.released_s, err, d.tilt_rad,
-                      d.grasped ? ", still grasped" : "",
-                      other_contact ? (", other contact: " + other).c_str() : "", events.c_str());
+    v.why = StrFormat(
+        "%s: %s; GRIP at %.2f s, RELEASE left at %.2f s (simulated); target now "
+        "%.3f m from the place, tilt %.2f rad%s%s%s",
+        d.outcome.c_str(), d.message.c_str(), d.grip_s, d.released_s, err, d.tilt_rad,
+        d.grasped ? ", still grasped" : "",
+        other_contact ? (", other contact: " + other).c_str() : "", events.c_str());
   }
   return v;
 }
@@ -573,17 +479,19 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
   std::vector<twin::TwinEvent> events = tw.DrainEvents();  // Home's, if any, are kept
   StatusOr<dynamixel::ArmFeedback> before = io.ReadFeedback();
   const double t0 = clock.NowS(), w0 = WallS(), step0 = stepping_s;
-  auto r = (*controller)->Grab(
-      grab::GrabRequest::Nearest(Eigen::Vector3d(s.place_x_m, s.place_y_m, 0)),
-      [&](const grab::GrabEvent& e) {
-        if (e.state == grab::GrabState::kGrip && d.grip_s < 0) d.grip_s = e.time_s;
-        if (e.previous == grab::GrabState::kRelease && d.released_s < 0) d.released_s = e.time_s;
-      });
+  auto r = (*controller)
+               ->Grab(grab::GrabRequest::Nearest(Eigen::Vector3d(s.place_x_m, s.place_y_m, 0)),
+                      [&](const grab::GrabEvent& e) {
+                        if (e.state == grab::GrabState::kGrip && d.grip_s < 0) d.grip_s = e.time_s;
+                        if (e.previous == grab::GrabState::kRelease && d.released_s < 0)
+                          d.released_s = e.time_s;
+                      });
   d.cycle_s = clock.NowS() - t0;
   d.compute_s = (WallS() - w0) - (stepping_s - step0);
   tw.Step(1.0);  // let it come to rest
   StatusOr<dynamixel::ArmFeedback> after = io.ReadFeedback();
-  if (before.ok() && after.ok()) d.joints_moved_rad = MaxJointDelta(before->joints_rad, after->joints_rad);
+  if (before.ok() && after.ok())
+    d.joints_moved_rad = MaxJointDelta(before->joints_rad, after->joints_rad);
   for (const twin::ObjectState& o : tw.Objects()) {
     if (o.name != kTarget) continue;
     d.have_target = true;
@@ -617,14 +525,22 @@ std::string g_server_log = "/dev/null";
 // As common/status.h names the codes (the lockstep trials' refusals), for grouping.
 std::string GrpcCodeName(grpc::StatusCode code) {
   switch (code) {
-    case grpc::StatusCode::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
-    case grpc::StatusCode::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
-    case grpc::StatusCode::NOT_FOUND: return "NOT_FOUND";
-    case grpc::StatusCode::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
-    case grpc::StatusCode::ABORTED: return "ABORTED";
-    case grpc::StatusCode::OUT_OF_RANGE: return "OUT_OF_RANGE";
-    case grpc::StatusCode::UNAVAILABLE: return "UNAVAILABLE";
-    default: return "grpc code " + std::to_string(static_cast<int>(code));
+    case grpc::StatusCode::INVALID_ARGUMENT:
+      return "INVALID_ARGUMENT";
+    case grpc::StatusCode::DEADLINE_EXCEEDED:
+      return "DEADLINE_EXCEEDED";
+    case grpc::StatusCode::NOT_FOUND:
+      return "NOT_FOUND";
+    case grpc::StatusCode::FAILED_PRECONDITION:
+      return "FAILED_PRECONDITION";
+    case grpc::StatusCode::ABORTED:
+      return "ABORTED";
+    case grpc::StatusCode::OUT_OF_RANGE:
+      return "OUT_OF_RANGE";
+    case grpc::StatusCode::UNAVAILABLE:
+      return "UNAVAILABLE";
+    default:
+      return "grpc code " + std::to_string(static_cast<int>(code));
   }
 }
 
@@ -710,7 +626,8 @@ TrialData RunPty(const ArmModel& model, const Scene& s) {
   }
   d.cycle_s = truth.time_s() - before.time_s() - 1.0;
   for (int j = 0; j < 4 && j < before.joints_rad_size() && j < truth.joints_rad_size(); ++j) {
-    d.joints_moved_rad = std::max(d.joints_moved_rad, std::abs(before.joints_rad(j) - truth.joints_rad(j)));
+    d.joints_moved_rad =
+        std::max(d.joints_moved_rad, std::abs(before.joints_rad(j) - truth.joints_rad(j)));
   }
   for (const v1::SimObject& o : truth.objects()) {
     if (o.name() != kTarget) continue;
@@ -823,8 +740,8 @@ void Campaign() {
                      s.Describe().c_str(), EventsText(d.events).c_str());
       }
     }
-    std::fprintf(stderr, "family %-9s %3d/%-3d succeeded (%.0f s wall)\n", f.name, family[f.name].ok,
-                 family[f.name].trials, WallS() - wf);
+    std::fprintf(stderr, "family %-9s %3d/%-3d succeeded (%.0f s wall)\n", f.name,
+                 family[f.name].ok, family[f.name].trials, WallS() - wf);
   }
   std::fprintf(stderr, "\nfailures by cause:\n");
   for (const auto& [cause, trials] : failures) {
@@ -835,7 +752,9 @@ void Campaign() {
   for (const auto& [name, k] : outcomes) std::fprintf(stderr, "outcome %s: %d\n", name.c_str(), k);
   std::fprintf(stderr, "campaign wall time %.0f s\n", WallS() - w_start);
 
-  auto rate = [](const Tally& t) { return t.trials > 0 ? static_cast<double>(t.ok) / t.trials : 0; };
+  auto rate = [](const Tally& t) {
+    return t.trials > 0 ? static_cast<double>(t.ok) / t.trials : 0;
+  };
   for (const FamilySpec& f : kFamilies) {
     if (!family.count(f.name)) continue;
     const Tally& t = family.at(f.name);
