@@ -41,6 +41,11 @@ grab:                        # the executor's and the grab state machine's numbe
   placed_min_radius_m: 0.002             # floor of the back-out's thinned copy of the placed cylinder
   placed_obstacle_margin_m: 0.02         # after the release: the placed cylinder, radius + this, on the way to neutral
   placed_top_z_m: 0.5                    # ... up to this height (the object may stand taller than target_top_z_m)
+  max_obstacle_padding_m: 0.02           # scan obstacles (docs/GRAB.md "Obstacles"): a cylinder grows by 2 sigma of its centre, up to this
+  face_box_min_depth_m: 0.05             # a flat face is a box as deep as the face is long, within these
+  face_box_max_depth_m: 0.15
+  obstacle_top_z_m: 0.5                  # scan obstacles stand this tall (one plane says nothing of height)
+  shadow_grid_m: 0.015                   # the shadow move's hidden places this far apart (the move itself is off: docs/GRAB.md)
   placement:                             # the looks after RELEASE that decide SUCCEEDED (docs/GRAB.md "Checking the placement")
     scans: 5
     place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + ~3 sigma of the looks' median axis (under 2 mm at 10 mm noise)

@@ -57,6 +57,12 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("placed_min_radius_m", 0.0, 0.05, o->placed_min_radius_m);
   s.Number("placed_obstacle_margin_m", 0.0, 0.1, o->placed_obstacle_margin_m);
   s.Number("placed_top_z_m", 0.0, 2.0, o->placed_top_z_m);
+  s.Number("max_obstacle_padding_m", 0.0, 0.1, o->max_obstacle_padding_m);
+  s.Number("face_box_max_depth_m", 0.0, 1.0, o->face_box_max_depth_m);
+  // No deeper than the largest (std::clamp's bounds must be ordered).
+  s.Number("face_box_min_depth_m", 0.0, o->face_box_max_depth_m, o->face_box_min_depth_m);
+  s.Number("obstacle_top_z_m", 0.0, 2.0, o->obstacle_top_z_m);
+  s.Number("shadow_grid_m", 0.001, 0.1, o->shadow_grid_m);
   dynamixel::ConfigSection placement = s.Map("placement");
   ReadPlacementSection(placement, &o->placement);
   s.Number("unconfigured_ground_z_m", -2.0, 0.0, o->unconfigured_ground_z_m);

@@ -56,6 +56,17 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.self_filter_margin_m, b.self_filter_margin_m);
   EXPECT_EQ(a.target_unseen_timeout_s, b.target_unseen_timeout_s);
   EXPECT_EQ(a.place_poll_period_s, b.place_poll_period_s);
+  EXPECT_EQ(a.replan_chi2, b.replan_chi2);
+  EXPECT_EQ(a.grasp_tilt_tolerance_rad, b.grasp_tilt_tolerance_rad);
+  EXPECT_EQ(a.grasp_min_above_ground_m, b.grasp_min_above_ground_m);
+  EXPECT_EQ(a.grasp_max_below_scan_m, b.grasp_max_below_scan_m);
+  EXPECT_EQ(a.max_obstacle_padding_m, b.max_obstacle_padding_m);
+  EXPECT_EQ(a.face_box_max_depth_m, b.face_box_max_depth_m);
+  EXPECT_EQ(a.face_box_min_depth_m, b.face_box_min_depth_m);
+  EXPECT_EQ(a.obstacle_top_z_m, b.obstacle_top_z_m);
+  EXPECT_EQ(a.shadow_grid_m, b.shadow_grid_m);
+  EXPECT_EQ(a.known_radius_sigma_m, b.known_radius_sigma_m);
+  EXPECT_EQ(a.target_fuse_scans, b.target_fuse_scans);
 }
 
 // Every option moved off its default, so a key that is read into the wrong field shows.
@@ -97,11 +108,21 @@ GrabOptions Poisoned() {
                     &o.lift_height_m,
                     &o.self_filter_margin_m,
                     &o.target_unseen_timeout_s,
-                    &o.place_poll_period_s}) {
+                    &o.place_poll_period_s,
+                    &o.replan_chi2,
+                    &o.grasp_tilt_tolerance_rad,
+                    &o.grasp_min_above_ground_m,
+                    &o.grasp_max_below_scan_m,
+                    &o.max_obstacle_padding_m,
+                    &o.face_box_max_depth_m,
+                    &o.face_box_min_depth_m,
+                    &o.obstacle_top_z_m,
+                    &o.shadow_grid_m,
+                    &o.known_radius_sigma_m}) {
     *d = -99;
   }
   for (int* i : {&x.gripper_load_threshold, &x.gripper_moving_speed_units, &o.max_replans,
-                 &o.max_grip_attempts, &o.placement.scans}) {
+                 &o.max_grip_attempts, &o.placement.scans, &o.target_fuse_scans}) {
     *i = -99;
   }
   return o;
@@ -146,6 +167,9 @@ TEST(GrabConfig, BadValuesNameTheKeyAndChangeNothing) {
       "bus.yaml: grab.executor.settle_tolerance_rad: expected a value in [0.001, 0.5], got 2");
   EXPECT_EQ(Refusal(Replace(Shipped(), "velocity_scaling: 0.5", "velocity_scaling: 1.5"), &o),
             "bus.yaml: grab.velocity_scaling: expected a value in [0.01, 1], got 1.5");
+  EXPECT_EQ(
+      Refusal(Replace(Shipped(), "face_box_min_depth_m: 0.05", "face_box_min_depth_m: 0.2"), &o),
+      "bus.yaml: grab.face_box_min_depth_m: expected a value in [0, 0.15], got 0.2");
   EXPECT_EQ(Refusal(Replace(Shipped(), "max_grip_attempts: 2", "max_grip_attempts: 0"), &o),
             "bus.yaml: grab.max_grip_attempts: expected a value in [1, 20], got 0");
   EXPECT_EQ(Refusal(Replace(Shipped(), "lift_height_m: 0.04", "lift_height_m: high"), &o),
