@@ -15,7 +15,12 @@ foreach(t executor_test grab_controller_test arm_moves_test lockstep_test grab_c
   target_link_libraries(${t} PRIVATE armplan::grab)
   target_compile_definitions(${t} PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
-# The scan's obstacles: the face box (pure geometry) and grabs around them in the twin, lockstep.
-armplan_add_unit_test(scan_obstacles_test scan_obstacles_test.cc)
-target_link_libraries(scan_obstacles_test PRIVATE armplan::grab armplan::twin armplan::perception)
-target_compile_definitions(scan_obstacles_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The scan's obstacles: the face box (pure geometry) and grabs around them in the twin, lockstep
+# (tests/server/grab/twin_rig.h): only with the twin.
+if(ARMPLAN_WITH_TWIN)
+  armplan_add_unit_test(scan_obstacles_test scan_obstacles_test.cc)
+  target_link_libraries(scan_obstacles_test PRIVATE armplan::grab armplan::twin
+                                                    armplan::perception)
+  target_compile_definitions(scan_obstacles_test
+                             PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
