@@ -817,6 +817,15 @@ int main(int argc, char** argv) {
       rest.push_back(argv[i]);
     }
   }
+  if (!g_only_family.empty() &&
+      std::none_of(std::begin(kFamilies), std::end(kFamilies),
+                   [](const FamilySpec& f) { return g_only_family == f.name; })) {
+    std::string names;
+    for (const FamilySpec& f : kFamilies) names += std::string(names.empty() ? "" : ", ") + f.name;
+    std::fprintf(stderr, "--family: expected one of %s, got '%s'\n", names.c_str(),
+                 g_only_family.c_str());
+    return 2;
+  }
   signal(SIGPIPE, SIG_IGN);
   return armplan::bench::Main(static_cast<int>(rest.size()), rest.data(), Campaign);
 }
