@@ -522,26 +522,10 @@ std::chrono::system_clock::time_point Deadline(double s) {
 
 std::string g_server_log = "/dev/null";
 
-// As common/status.h names the codes (the lockstep trials' refusals), for grouping.
+// As common/status.h names the codes (the lockstep trials' refusals), for grouping: gRPC's codes
+// are the canonical ones, number for number.
 std::string GrpcCodeName(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::StatusCode::INVALID_ARGUMENT:
-      return "INVALID_ARGUMENT";
-    case grpc::StatusCode::DEADLINE_EXCEEDED:
-      return "DEADLINE_EXCEEDED";
-    case grpc::StatusCode::NOT_FOUND:
-      return "NOT_FOUND";
-    case grpc::StatusCode::FAILED_PRECONDITION:
-      return "FAILED_PRECONDITION";
-    case grpc::StatusCode::ABORTED:
-      return "ABORTED";
-    case grpc::StatusCode::OUT_OF_RANGE:
-      return "OUT_OF_RANGE";
-    case grpc::StatusCode::UNAVAILABLE:
-      return "UNAVAILABLE";
-    default:
-      return "grpc code " + std::to_string(static_cast<int>(code));
-  }
+  return std::string(StatusCodeName(static_cast<StatusCode>(code)));
 }
 
 // The simulated time now, from the twin's truth (no events).
