@@ -6,6 +6,8 @@ latency_allowance_s: 0.05    # the twin in-process: the emulator waits for the p
 reopen_interval_s: 0.5       # a port that failed is reopened at most this often
 return_delay_code: 0         # written at start: 2 us units, factory 250 = 500 us
 status_return_level: 2       # written at start: 0 ping only, 1 + read, 2 all
+gripper_alarm_shutdown: 4    # written at start (gripper servo, register 18): 4 = overheating only, so an overload
+                             # while the jaws hold an object does not drop it; factory 36 = overheating + overload
 grab:                        # the executor's and the grab state machine's numbers (server/grab/grab_config.h);
                              # docs/GRAB.md "Thresholds" says why each is what it is
   executor:

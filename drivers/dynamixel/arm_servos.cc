@@ -15,7 +15,7 @@ namespace {
 
 constexpr int kAddrModel = 0, kAddrReturnDelay = 5, kAddrStatusReturnLevel = 16;
 constexpr int kAddrTorqueEnable = 24, kAddrGoal = 30, kAddrMovingSpeed = 32, kAddrPresent = 36;
-constexpr int kAddrMaxTorque = 14, kAddrTorqueLimit = 34;
+constexpr int kAddrMaxTorque = 14, kAddrTorqueLimit = 34, kAddrAlarmShutdown = 18;
 
 // Status return level and return delay of one servo; false with the reason on a failed read.
 bool ReadLevels(Bus& bus, int id, int* level, int* delay_code, std::string* problem) {
@@ -104,12 +104,47 @@ bool VerifyLevels(Bus& bus, const ArmServosOptions& options, ServoStartup* s) {
   return true;
 }
 
-// One servo's startup: the three steps in order, then the model check.
-ServoStartup ConfigureServo(Bus& bus, int id, const ArmServosOptions& options) {
+// Step 4 (the gripper servo only): its Alarm Shutdown, written only when it differs (EEPROM),
+// then read back.
+bool WriteAlarmShutdown(Bus& bus, int alarm_shutdown, ServoStartup* s) {
+  const int id = s->id;
+  StatusOr<int> before = bus.Read1(id, kAddrAlarmShutdown);
+  if (!before.ok()) {
+    s->problem = before.status().message();
+    return false;
+  }
+  s->alarm_shutdown_before = *before;
+  if (*before != alarm_shutdown) {
+    if (StatusOr<ServoReply> w = bus.Write1(id, kAddrAlarmShutdown, alarm_shutdown); !w.ok()) {
+      s->problem = w.status().message();
+      return false;
+    }
+  }
+  StatusOr<int> after = bus.Read1(id, kAddrAlarmShutdown);
+  if (!after.ok()) {
+    s->problem = after.status().message();
+    return false;
+  }
+  s->alarm_shutdown_after = *after;
+  if (*after != alarm_shutdown) {
+    s->problem = StrFormat("read back alarm shutdown 0x%02x; expected 0x%02x", *after,
+                           alarm_shutdown);
+  }
+  return true;
+}
+
+// One servo's startup: the three steps in order (the fourth for the gripper), then the model
+// check.
+ServoStartup ConfigureServo(Bus& bus, int id, bool gripper, const ArmServosOptions& options) {
   ServoStartup s;
   s.id = id;
   if (!ReadStartupState(bus, &s) || !WriteLevels(bus, options, &s) ||
       !VerifyLevels(bus, options, &s)) {
+    return s;
+  }
+  // Register 18 can be read back only when the servo answers READ.
+  if (gripper && options.gripper_alarm_shutdown >= 0 && options.status_return_level >= 1 &&
+      !WriteAlarmShutdown(bus, options.gripper_alarm_shutdown, &s)) {
     return s;
   }
   if (s.problem.empty() && s.model_number != 0 && s.model_number != ax18a::kModelNumber) {
@@ -141,6 +176,10 @@ std::string StartupReport::ToString() const {
         s.id, s.model_number == ax18a::kModelNumber ? "AX-18A" : "not an AX-18A", s.model_number,
         s.firmware_version, 2 * s.return_delay_before, 2 * s.return_delay_after,
         s.status_return_level_before, s.status_return_level_after);
+    if (s.alarm_shutdown_after >= 0) {
+      out += StrFormat("; alarm shutdown 0x%02x -> 0x%02x", s.alarm_shutdown_before,
+                       s.alarm_shutdown_after);
+    }
     if (s.alarm_bits) out += "; alarms: " + DescribeErrorBits(s.alarm_bits);
     if (!s.problem.empty()) out += "; PROBLEM: " + s.problem;
     out += "\n";
@@ -168,8 +207,17 @@ StatusOr<StartupReport> ArmServos::Configure() {
     return InvalidArgumentError(
         StrFormat("status_return_level: expected 0..2, got %d", options_.status_return_level));
   }
+  if (options_.gripper_alarm_shutdown > 127) {
+    return InvalidArgumentError(StrFormat(
+        "gripper_alarm_shutdown: expected -1 (leave it) or 0..127, got %d",
+        options_.gripper_alarm_shutdown));
+  }
+  const int gripper_id =
+      model_.joints[static_cast<std::size_t>(Joint::kGripper)].servos.front().id;
   StartupReport report;
-  for (int id : ServoIds()) report.servos.push_back(ConfigureServo(bus_, id, options_));
+  for (int id : ServoIds()) {
+    report.servos.push_back(ConfigureServo(bus_, id, id == gripper_id, options_));
+  }
   return report;
 }
 

@@ -24,6 +24,11 @@ namespace armplan::dynamixel {
 struct ArmServosOptions {
   int return_delay_code = 0;     //!< Written to every servo at start (2 us units; 0 = fastest).
   int status_return_level = 2;   //!< Written to every servo at start (0, 1 or 2).
+  //! Alarm Shutdown (register 18) of the gripper servo, written at start when it differs (it
+  //! is EEPROM): the conditions that set its torque limit to 0. The factory 0x24 includes
+  //! overload, which a gripper holding an object against its paddles can raise: the jaws would
+  //! then go limp and drop it. The arm's other servos keep theirs. -1: left as it is.
+  int gripper_alarm_shutdown = -1;
 };
 
 //! What one servo said at start-up.
@@ -34,6 +39,7 @@ struct ServoStartup {
   int firmware_version = 0;
   int return_delay_before = -1, return_delay_after = -1;   //!< Register values (2 us units).
   int status_return_level_before = -1, status_return_level_after = -1;
+  int alarm_shutdown_before = -1, alarm_shutdown_after = -1;  //!< Register 18; -1: not touched.
   uint8_t alarm_bits = 0;
   std::string problem;  //!< Empty when everything went as asked.
 };

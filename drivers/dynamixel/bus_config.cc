@@ -90,6 +90,7 @@ StatusOr<DynamixelConfig> ParseDynamixelConfig(
   top.Number("reopen_interval_s", 0.01, 60.0, c.bus.reopen_interval_s);
   top.Number("return_delay_code", 0, 254, c.arm.return_delay_code);
   top.Number("status_return_level", 0, 2, c.arm.status_return_level);
+  top.Number("gripper_alarm_shutdown", -1, 127, c.arm.gripper_alarm_shutdown);
   // The executor's and the state machine's numbers: the server reads them (the gripper's close
   // loop is the executor's, so its load threshold and speed are there too).
   ConfigSection grab = top.Map("grab");

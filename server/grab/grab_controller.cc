@@ -459,10 +459,19 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
   const Eigen::Vector3d here_m = kinematics_.GripperCenter(
       ArmPart(run.joints_rad), model_.GripperReachFromGripperAngle(held.grip_rad));
   run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
-  // At the reach it was picked up at (the level grasp's height follows the reach), on the bearing
-  // the arm stands at now (a fault in PLACE or RELEASE leaves it over the place point).
+  // Where it was picked up: the grip's own pose (shoulder, elbow, wrist) turned to the bearing
+  // the arm stands at now (a fault in PLACE or RELEASE leaves it over the place point), which
+  // sets it down at exactly the height it stood at; a level grasp at the same reach could stand
+  // millimetres higher and let it drop. Without that pose, the level grasp at that reach.
   Eigen::Vector2d down_xy_m = here_m.head<2>();
-  if (held.picked_xy_m && down_xy_m.norm() > 1e-6) {
+  if (held.grip_joints_rad) {
+    ArmJoints down = *held.grip_joints_rad;
+    down[0] = run.joints_rad[0];
+    run.place_joints_rad = down;
+    down_xy_m = kinematics_
+                    .GripperCenter(down, model_.GripperReachFromGripperAngle(held.grip_rad))
+                    .head<2>();
+  } else if (held.picked_xy_m && down_xy_m.norm() > 1e-6) {
     down_xy_m *= held.picked_xy_m->norm() / down_xy_m.norm();
   }
   run.place_m = Eigen::Vector3d(down_xy_m.x(), down_xy_m.y(), 0);
@@ -472,7 +481,10 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
   run.jaw_opening_m = model_.JawOpeningFromGripperAngle(held.gripper_open_rad);  // the back-out's
   const std::string put_down = StrFormat(
       "put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m, down_xy_m.x(),
-      down_xy_m.y(), held.picked_xy_m ? " (the reach it was picked up at)" : "");
+      down_xy_m.y(),
+      held.grip_joints_rad ? " (the grip's pose, at the height it was picked up at)"
+      : held.picked_xy_m   ? " (the reach it was picked up at)"
+                           : "");
   // Down where it stands if the level pose there is free; else carried to neutral, the jaws
   // closed. Either way the jaws never open in the air.
   const motion::PlanResult down = planner_->Plan(PlaceRequest(run));

@@ -312,6 +312,9 @@ class GrabController {
     //! down again at that reach (on the arm's bearing). None (the jaws closed by Grip): where
     //! the gripper stands.
     std::optional<Eigen::Vector2d> picked_xy_m;
+    //! The arm's joints when the grip closed on it (a grab's): the pose that sets it down at the
+    //! height it stood at, on any bearing. None: see picked_xy_m.
+    std::optional<ArmJoints> grip_joints_rad;
   };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
 

@@ -205,7 +205,8 @@ GrabController::Transition GrabController::Grip(Run& run) {
     run.grip_rad = grip.hold_rad;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad, run.target_xy_m};
+      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad, run.target_xy_m,
+                         ArmPart(run.joints_rad)};
     }
     return {GrabState::kLift, "load_threshold_reached",
             StrFormat("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
@@ -301,7 +302,8 @@ motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
   motion::PlanRequest req =
       PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(
                                    std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad)));
-  req.goal = GraspGoal(run.place_m->head<2>(), 0.0);
+  req.goal = run.place_joints_rad ? motion::PlanGoal::Joints(*run.place_joints_rad)
+                                  : GraspGoal(run.place_m->head<2>(), 0.0);
   req.scene.attached = collision::AttachedCylinder{
       run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
   // Around everything the scans saw but the object in the jaws (where it was picked).

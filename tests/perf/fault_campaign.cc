@@ -10,7 +10,11 @@
 // `move_to_joints_<fault>` and `execute_trajectory_<fault>`.
 //
 //   build/tests/perf/armplan_bench_faults [--quick] [--rounds N] [--seed S]
+//                                        [--kind NAME] [--stage STAGE]
 //                                        [--server-log FILE] [--metrics_out=FILE]
+//
+// --kind and --stage run only those grab trials (and, with --kind, only that kind's move rows),
+// to reproduce a printed trial; their figures are not the campaign's.
 //
 // A trial is SAFE when the grab ends SUCCEEDED, or ends (FAULTED, STOPPED, ABORTED, MISSED, or
 // the cancelled stream) with a reason and the arm at rest (< 0.01 rad in the second second after
@@ -520,6 +524,7 @@ Trial RunTrial(const FaultKind& kind, Motion motion, v1::GrabState stage, double
 }
 
 int g_rounds = 0;  // 0: 1 (with --quick: one stage per kind)
+std::string g_only_kind, g_only_stage;  // empty: all
 unsigned g_seed = 20261213;
 std::string g_server_log = "/dev/null";
 
@@ -565,6 +570,8 @@ void Campaign() {
     for (std::size_t k = 0; k < rows.size(); ++k) {
       for (std::size_t i = 0; i < std::size(kStages); ++i) {
         if (quick && i != k % std::size(kStages)) continue;
+        if (!g_only_kind.empty() && rows[k].name != g_only_kind) continue;
+        if (!g_only_stage.empty() && StageName(kStages[i]) != g_only_stage) continue;
         Trial t = RunTrial(*rows[k].kind, Motion::kGrab, kStages[i], stage_s[kStages[i]], rng, 0,
                            g_server_log);
         PrintTrial(t);
@@ -582,6 +589,8 @@ void Campaign() {
     unsafe_events += timing.unsafe_events;
     for (const FaultKind& k : kinds) {
       if (!MoveKind(k.name)) continue;
+      if (!g_only_kind.empty() && k.name != g_only_kind) continue;
+      if (!g_only_stage.empty()) continue;  // moves have no grab stage
       Row row{&k, m, MotionPrefix(m) + k.name, k.expected, {}};
       for (int i = 0; i < move_trials; ++i) {
         Trial t = RunTrial(k, m, none, 0, rng, timing.recovered ? timing.end_s : 2.0, g_server_log);
@@ -667,10 +676,40 @@ int main(int argc, char** argv) {
       }
     } else if (std::strcmp(argv[i], "--seed") == 0 && has_value) {
       g_seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
+    } else if (std::strcmp(argv[i], "--kind") == 0 && has_value) {
+      g_only_kind = argv[++i];
+    } else if (std::strcmp(argv[i], "--stage") == 0 && has_value) {
+      g_only_stage = argv[++i];
     } else if (std::strcmp(argv[i], "--server-log") == 0 && has_value) {
       g_server_log = argv[++i];
     } else {
       rest.push_back(argv[i]);
+    }
+  }
+  if (!g_only_kind.empty()) {
+    std::string names;
+    bool known = false;
+    for (const FaultKind& k : Kinds()) {
+      known |= k.name == g_only_kind && k.name != "none";
+      if (k.name != "none") names += " " + k.name;
+    }
+    if (!known) {
+      std::fprintf(stderr, "--kind: expected one of%s, got %s\n", names.c_str(),
+                   g_only_kind.c_str());
+      return 2;
+    }
+  }
+  if (!g_only_stage.empty()) {
+    std::string names;
+    bool known = false;
+    for (v1::GrabState st : kStages) {
+      known |= StageName(st) == g_only_stage;
+      names += " " + StageName(st);
+    }
+    if (!known) {
+      std::fprintf(stderr, "--stage: expected one of%s, got %s\n", names.c_str(),
+                   g_only_stage.c_str());
+      return 2;
     }
   }
   signal(SIGPIPE, SIG_IGN);

@@ -31,6 +31,9 @@ struct GrabController::Run {
   std::function<void(const dynamixel::ArmFeedback&)> progress;  // every read-back, to Observe
   // The request: where to put it (given, or from Place() in PLACE) and how often to try.
   std::optional<Eigen::Vector3d> place_m;
+  //! Home's put-down: PLACE goes to these joints (the grip's pose on the arm's bearing now)
+  //! rather than to a level grasp at place_m.
+  std::optional<ArmJoints> place_joints_rad;
   int max_grip_attempts = 0;
   // The target.
   perception::TargetTracker tracker;

@@ -66,7 +66,9 @@ TEST_F(ArmServosTest, ConfigureReportsASilentServoAndALowerStatusLevel) {
   ASSERT_TRUE(report.ok());
   EXPECT_FALSE(report->all_ok());
   const std::string text = report->ToString();
-  EXPECT_NE(text.find("servo 5: PING to servo 5 failed after 3 attempts: no reply"), std::string::npos) << text;
+  EXPECT_NE(text.find("servo 5: PING to servo 5 failed after 3 attempts: no reply"),
+            std::string::npos)
+      << text;
   EXPECT_NE(text.find("status return level 2 -> 1"), std::string::npos) << text;
   EXPECT_EQ(TableValue(2, 16, 1), 1);
   EXPECT_EQ(bus_->StatusReturnLevel(2), 1);
@@ -156,6 +158,53 @@ TEST_F(ArmServosTest, TorqueOnAfterAnAlarmShutdownRestoresTheTorqueLimit) {
   StatusOr<ArmFeedback> fb = arm.ReadFeedback();
   ASSERT_TRUE(fb.ok()) << fb.status().ToString();
   EXPECT_NEAR(fb->joints_rad[0], 0.3, 0.02);  // the base moves again
+}
+
+// The gripper's Alarm Shutdown is written (only the gripper's): an overload there leaves its
+// torque, so the jaws keep holding, while the base still shuts down on one.
+TEST_F(ArmServosTest, TheGrippersAlarmShutdownSparesOverloadAndTheOthersKeepTheFactorys) {
+  ArmServosOptions options;
+  options.gripper_alarm_shutdown = 0x04;
+  ArmServos arm(*bus_, model_, options);
+  StatusOr<StartupReport> report = arm.Configure();
+  ASSERT_TRUE(report.ok()) << report.status().ToString();
+  EXPECT_TRUE(report->all_ok()) << report->ToString();
+  const int gripper_id = model_.joints[static_cast<std::size_t>(Joint::kGripper)].servos.front().id;
+  for (const ServoStartup& s : report->servos) {
+    EXPECT_EQ(TableValue(s.id, 18, 1), s.id == gripper_id ? 0x04 : 0x24) << "servo " << s.id;
+  }
+  EXPECT_NE(report->ToString().find("alarm shutdown 0x24 -> 0x04"), std::string::npos)
+      << report->ToString();
+  ASSERT_TRUE(arm.SetTorqueEnabled(true).ok());
+  ASSERT_TRUE(emulator_->SetAlarm(gripper_id, 0x20).ok());
+  ASSERT_TRUE(emulator_->SetAlarm(1, 0x20).ok());
+  for (int i = 0; i < 100 && TableValue(1, 34, 2) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(TableValue(1, 34, 2), 0);
+  EXPECT_EQ(TableValue(gripper_id, 34, 2), TableValue(gripper_id, 14, 2));
+  StatusOr<ArmFeedback> fb = arm.ReadFeedback();
+  ASSERT_TRUE(fb.ok()) << fb.status().ToString();
+  for (const ServoFeedback& s : fb->servos) {
+    if (s.id == gripper_id || s.id == 1) {
+      EXPECT_EQ(s.alarm_bits & 0x20, 0x20) << "servo " << s.id;
+    }
+  }
+  // A second start finds it set and leaves the EEPROM alone (read, not written).
+  StatusOr<StartupReport> again = arm.Configure();
+  ASSERT_TRUE(again.ok());
+  EXPECT_NE(again->ToString().find("alarm shutdown 0x04 -> 0x04"), std::string::npos)
+      << again->ToString();
+}
+
+TEST_F(ArmServosTest, AnAlarmShutdownOutsideTheRegistersRangeIsRefused) {
+  ArmServosOptions options;
+  options.gripper_alarm_shutdown = 200;
+  ArmServos arm(*bus_, model_, options);
+  StatusOr<StartupReport> report = arm.Configure();
+  ASSERT_FALSE(report.ok());
+  EXPECT_EQ(report.status().message(),
+            "gripper_alarm_shutdown: expected -1 (leave it) or 0..127, got 200");
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ TEST(DynamixelConfig, ShippedFileLoads) {
   EXPECT_EQ(c->baud_bps, 1'000'000);
   EXPECT_EQ(c->arm.return_delay_code, 0);
   EXPECT_EQ(c->arm.status_return_level, 2);
+  EXPECT_EQ(c->arm.gripper_alarm_shutdown, 0x04);  // overheating only: docs/DYNAMIXEL.md
   EXPECT_DOUBLE_EQ(c->bus.latency_allowance_s, 0.004);
   EXPECT_DOUBLE_EQ(c->bus.reopen_interval_s, 0.5);
 }
@@ -34,6 +35,7 @@ latency_allowance_s: 0.004
 reopen_interval_s: 2.5
 return_delay_code: 0
 status_return_level: 1
+gripper_alarm_shutdown: 4
 grab: {executor: {control_period_s: 0.02}, lift_height_m: 0.04, max_replans: 5}
 )";
 

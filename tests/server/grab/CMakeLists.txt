@@ -23,4 +23,7 @@ if(ARMPLAN_WITH_TWIN)
                                                     armplan::perception)
   target_compile_definitions(scan_obstacles_test
                              PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  armplan_add_unit_test(put_down_test put_down_test.cc)
+  target_link_libraries(put_down_test PRIVATE armplan::grab armplan::twin)
+  target_compile_definitions(put_down_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -94,29 +94,6 @@ TEST(ScanObstaclesTest, AShortFaceIsAtLeastTheMinimumDeepAndACircleIsPadded) {
   EXPECT_NEAR(CircleCylinder(circle, o).radius_m, 0.02 + o.max_padding_m, 1e-12);
 }
 
-// The twin scene: cylinders at arm-frame positions (the LIDAR is 0.10 m behind the yaw axis);
-// static ones are posts.
-hokuyo::SceneFile TwinScene(const ArmModel& model,
-                            const std::vector<std::pair<Eigen::Vector3d, bool>>& cylinders,
-                            unsigned seed) {
-  hokuyo::SceneFile scene;
-  scene.noise.sigma_m = 0.005;
-  scene.noise.seed = seed;
-  const double lx = -model.lidar_mount.x_m, ly = -model.lidar_mount.y_m;
-  for (const auto& [c, is_static] : cylinders) {
-    scene.scene.cylinders.push_back({c.x() + lx, c.y() + ly, c.z()});
-    hokuyo::ObjectPhysics p = hokuyo::kDefaultCylinderPhysics;
-    p.is_static = is_static;
-    scene.cylinder_physics.push_back(p);
-  }
-  scene.scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
-  return scene;
-}
-
-Eigen::Vector3d AtBearing(double reach_m, double bearing_rad, double radius_m) {
-  return {reach_m * std::cos(bearing_rad), reach_m * std::sin(bearing_rad), radius_m};
-}
-
 // The twin saw the object pushed or tipped after RELEASE ended.
 bool PushedAfterRelease(const testing::TwinGrab& g, const std::string& name) {
   for (const twin::TwinEvent& e : g.events) {
@@ -135,11 +112,11 @@ TEST(ScanObstaclesTwinTest, APostOnTheStraightTransferPathIsPlannedAround) {
   // (from the retreat 0.05 m short of the target to the place) sweeps the carried cylinder.
   const double reach_m = 0.17, bearing_rad = std::numbers::pi / 3;
   const hokuyo::SceneFile scene =
-      TwinScene(model,
-                {{AtBearing(reach_m, bearing_rad, 0.015), false},
-                 {AtBearing(0.18, -20 * std::numbers::pi / 180, 0.02), true}},
+      testing::TwinScene(model,
+                {{testing::AtBearing(reach_m, bearing_rad, 0.015), false},
+                 {testing::AtBearing(0.18, -20 * std::numbers::pi / 180, 0.02), true}},
                 3);
-  const Eigen::Vector2d place = AtBearing(reach_m, -bearing_rad, 0).head<2>();
+  const Eigen::Vector2d place = testing::AtBearing(reach_m, -bearing_rad, 0).head<2>();
   const testing::TwinGrab g = testing::RunTwinGrab(model, scene, place);
   ASSERT_TRUE(g.result.ok()) << g.result.status().ToString();
   ASSERT_EQ(g.objects.size(), 3u);  // target, post, wall
@@ -162,10 +139,10 @@ TEST(ScanObstaclesTwinTest, ACylinderTheNeutralArmHidesIsFoundAndGrabbed) {
   // Straight ahead, 0.26 m out: behind the upper arm at neutral, wholly in its shadow (nearer,
   // a tube tall enough to cross the scan plane would stand under the neutral gripper). Another
   // cylinder in plain view, farther (0.28 m): the nearest seen from neutral.
-  const Eigen::Vector3d hidden(0.26, 0.0, 0.015), seen = AtBearing(0.28, 1.0, 0.015);
+  const Eigen::Vector3d hidden(0.26, 0.0, 0.015), seen = testing::AtBearing(0.28, 1.0, 0.015);
   ASSERT_LT(std::hypot(hidden.x(), hidden.y()), std::hypot(seen.x(), seen.y()));
-  const hokuyo::SceneFile scene = TwinScene(model, {{hidden, false}, {seen, false}}, 5);
-  const Eigen::Vector2d place = AtBearing(0.20, -1.0, 0).head<2>();
+  const hokuyo::SceneFile scene = testing::TwinScene(model, {{hidden, false}, {seen, false}}, 5);
+  const Eigen::Vector2d place = testing::AtBearing(0.20, -1.0, 0).head<2>();
   {
     // Without the shadow move the neutral look does not see it: the other one is chosen.
     GrabOptions o;

@@ -13,6 +13,7 @@
 #include <memory>
 #include <numbers>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "drivers/twin/twin.h"
@@ -32,6 +33,9 @@ struct TwinGrab {
   std::vector<twin::TwinEvent> events;
   std::vector<GrabEvent> grab_events;
   double grip_s = -1, released_s = -1;  //!< Simulated time GRIP began, RELEASE ended.
+  //! With TwinGrabHooks::stop_on_condition: the Home after the stop, and its events.
+  StatusOr<GrabResult> home = Status(StatusCode::kInternal, "not run");
+  std::vector<GrabEvent> home_events;
   //! The events on object `name` (pushed, tipped, or an arm collision naming it), as text.
   std::string EventsOn(const std::string& name) const {
     std::string out;
@@ -48,8 +52,40 @@ struct TwinGrab {
   }
 };
 
+// The twin scene: cylinders at arm-frame positions (the LIDAR is 0.10 m behind the yaw axis);
+// static ones are posts.
+inline hokuyo::SceneFile TwinScene(const ArmModel& model,
+                                   const std::vector<std::pair<Eigen::Vector3d, bool>>& cylinders,
+                                   unsigned seed) {
+  hokuyo::SceneFile scene;
+  scene.noise.sigma_m = 0.005;
+  scene.noise.seed = seed;
+  const double lx = -model.lidar_mount.x_m, ly = -model.lidar_mount.y_m;
+  for (const auto& [c, is_static] : cylinders) {
+    scene.scene.cylinders.push_back({c.x() + lx, c.y() + ly, c.z()});
+    hokuyo::ObjectPhysics p = hokuyo::kDefaultCylinderPhysics;
+    p.is_static = is_static;
+    scene.cylinder_physics.push_back(p);
+  }
+  scene.scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
+  return scene;
+}
+
+inline Eigen::Vector3d AtBearing(double reach_m, double bearing_rad, double radius_m) {
+  return {reach_m * std::cos(bearing_rad), reach_m * std::sin(bearing_rad), radius_m};
+}
+
+//! A Stop (holding position) the moment the grab emits this condition (e.g.
+//! "load_threshold_reached": just into LIFT), then a Home, as the fault campaign's client that
+//! vanishes and the user who homes after it. Empty: the grab runs to its end.
+struct TwinGrabHooks {
+  std::string stop_on_condition;
+  double stop_delay_s = 0;  //!< Simulated time after the condition.
+};
+
 inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scene,
-                            const Eigen::Vector2d& place_m, const GrabOptions& options = {}) {
+                            const Eigen::Vector2d& place_m, const GrabOptions& options = {},
+                            const TwinGrabHooks& hooks = {}) {
   TwinGrab out;
   auto created = twin::Twin::Create(model, scene, {});
   if (!created.ok()) {
@@ -71,6 +107,7 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
     out.result = home.ok() ? InternalError("home: " + home->message) : home.status();
     return out;
   }
+  std::thread stopper;
   out.result = (*controller)
                    ->Grab(GrabRequest::Nearest(Eigen::Vector3d(place_m.x(), place_m.y(), 0)),
                           [&](const GrabEvent& e) {
@@ -79,7 +116,22 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
                               out.grip_s = e.time_s;
                             if (e.previous == GrabState::kRelease && out.released_s < 0)
                               out.released_s = e.time_s;
+                            if (!hooks.stop_on_condition.empty() &&
+                                e.condition == hooks.stop_on_condition && !stopper.joinable()) {
+                              const double at_s = e.time_s + hooks.stop_delay_s;
+                              stopper = std::thread([&, at_s] {
+                                while (clock.NowS() < at_s) std::this_thread::yield();
+                                (void)(*controller)->Stop(StopMode::kHoldPosition);
+                              });
+                            }
                           });
+  if (stopper.joinable()) stopper.join();
+  if (!hooks.stop_on_condition.empty()) {
+    out.home = (*controller)->Home([&](const GrabEvent& e) {
+      out.home_events.push_back(e);
+      if (e.previous == GrabState::kRelease && out.released_s < 0) out.released_s = e.time_s;
+    });
+  }
   tw.Step(1.0);  // let it come to rest
   out.objects = tw.Objects();
   out.events = tw.DrainEvents();

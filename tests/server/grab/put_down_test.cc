@@ -1,0 +1,75 @@
+// Home with an object in the jaws (docs/GRAB.md "Home"): after a Stop in any stage that holds
+// the object, Home puts it down where it was picked up and goes to neutral. Judged by the MuJoCo
+// twin in lockstep (tests/server/grab/twin_rig.h): the object stands upright there, never tipped.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "planner/kinematics/arm_kinematics.h"
+#include "tests/planner/test_model.h"
+#include "tests/server/grab/twin_rig.h"
+
+namespace armplan::grab {
+namespace {
+
+std::string Conditions(const std::vector<GrabEvent>& events) {
+  std::string out;
+  for (const GrabEvent& e : events) {
+    out += std::string(" ") + GrabStateName(e.state) + ":" + e.condition;
+  }
+  return out;
+}
+
+struct StopAt {
+  const char* condition;
+  double delay_s;
+  // Whether the put-down point is in the LIDAR's view from the back-out pose and neutral. Not
+  // when the stop leaves the arm near bearing 0: its own links hide the point straight ahead,
+  // the placement check sees nothing there and says DROPPED (docs/GRAB.md "Home").
+  bool seen = true;
+};
+
+class PutDownTest : public ::testing::TestWithParam<StopAt> {};
+
+TEST_P(PutDownTest, HomeAfterAStopPutsTheHeldObjectDownUpright) {
+  const ArmModel model = armplan::testing::ReferenceModel();
+  const Eigen::Vector3d target(0.219, 0.120, 0.015);  // the sim's default scene
+  const hokuyo::SceneFile scene = testing::TwinScene(model, {{target, false}}, 11);
+  const Eigen::Vector2d place(0.22, -0.12);
+  const testing::TwinGrab g = testing::RunTwinGrab(
+      model, scene, place, {},
+      {.stop_on_condition = GetParam().condition, .stop_delay_s = GetParam().delay_s});
+  ASSERT_TRUE(g.result.ok()) << g.result.status().ToString();
+  ASSERT_EQ(g.result->outcome, GrabOutcome::kStopped) << g.result->message;
+  ASSERT_TRUE(g.home.ok()) << g.home.status().ToString();
+  if (GetParam().seen) {
+    EXPECT_EQ(g.home->outcome, GrabOutcome::kSucceeded) << g.home->message << "\n"
+                                                        << Conditions(g.home_events);
+  }
+  ASSERT_EQ(g.objects.size(), 2u);  // the target, the wall
+  const twin::ObjectState& t = g.objects[0];
+  EXPECT_FALSE(t.tipped) << g.EventsOn(t.name) << "\n" << Conditions(g.home_events);
+  // Let go at the ground (a release, not a drop), and standing where the jaws let it go.
+  EXPECT_EQ(g.EventsOn(t.name).find("dropped"), std::string::npos) << g.EventsOn(t.name);
+  const kinematics::ArmKinematics kinematics(model);
+  bool released = false;
+  for (const GrabEvent& e : g.home_events) {
+    if (e.previous != GrabState::kRelease) continue;
+    released = true;
+    const JointVector& q = e.joints_rad;
+    const Eigen::Vector3d jaws_m = kinematics.GripperCenter(
+        {q[0], q[1], q[2], q[3]}, model.GripperReachFromGripperAngle(q[4]));
+    EXPECT_LT((t.position_m.head<2>() - jaws_m.head<2>()).norm(), 0.02) << g.EventsOn(t.name);
+  }
+  EXPECT_TRUE(released) << Conditions(g.home_events);
+}
+
+// Just into LIFT (the jaws closed on it, still on the ground), and on the way to the place.
+INSTANTIATE_TEST_SUITE_P(
+    Stages, PutDownTest,
+    ::testing::Values(StopAt{"load_threshold_reached", 0}, StopAt{"load_threshold_reached", 0.2},
+                      StopAt{"load_threshold_reached", 0.4}, StopAt{"load_threshold_reached", 0.6},
+                      StopAt{"lifted", 0}, StopAt{"lifted", 0.5, /*seen=*/false}));
+
+}  // namespace
+}  // namespace armplan::grab
