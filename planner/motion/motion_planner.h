@@ -134,6 +134,7 @@ struct PlanStats {
   double parameterize_s = 0;       //!< Time parameterisation (and the approach).
   std::uint32_t seed = 0;          //!< The seed used (given or drawn).
   bool direct_connection = false;  //!< The straight joint-space line was valid: no sampling.
+  int via_points = 0;              //!< A via-point path was valid (its vias): no sampling.
   int goal_branch = -1;            //!< IkBranch of the goal reached, -1 for a joint goal.
   //! kLevelGrasp: which IK found the grasp (ANALYTIC: the four-vector model, level; REFINED: the
   //! NLopt fallback within PlanGoal::max_tilt_rad), and the grasp's GripperTilt [rad].

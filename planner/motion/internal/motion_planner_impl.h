@@ -179,6 +179,9 @@ struct MotionPlanner::Impl {
   const GoalCandidate* ConnectDirect(const PlanRequest& req, std::vector<GoalCandidate>* goals,
                                      Clock::time_point deadline, std::vector<ArmJoints>* path,
                                      PlanStats* stats);
+  const GoalCandidate* ConnectVia(const PlanRequest& req, const std::vector<GoalCandidate>& goals,
+                                  Clock::time_point deadline, std::vector<ArmJoints>* path,
+                                  PlanStats* stats);
   bool TimeSegments(const PlanRequest& req, const GoalCandidate& reached,
                     const std::vector<ArmJoints>& path, PlanResult* r);
   void FillPathStats(const PlanRequest& req, const std::vector<ArmJoints>& path, PlanStats* stats);

@@ -7,8 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
+#include "planner/motion/motion_planner.h"
 #include "tests/planner/motion/reference_geometry.h"
+#include "tests/planner/motion/trajectory_checks.h"
 #include "tests/planner/test_model.h"
 
 namespace armplan {
@@ -111,6 +115,33 @@ TEST_F(HardScenesTest, SameSeedSameProblems) {
     EXPECT_EQ(ra.scene.cylinders.size(), rb.scene.cylinders.size()) << family;
     EXPECT_EQ(ra.scene.boxes.size(), rb.scene.boxes.size()) << family;
     EXPECT_EQ(ra.seed, rb.seed) << family;
+  }
+}
+
+// The via-point paths tried before sampling (docs/MOTION.md, "Planning"): on shelf and carry
+// problems some plans take one, every returned trajectory is clear of the real arm every 1 mm
+// by the independent model, and the same seed gives the same path.
+TEST_F(HardScenesTest, ViaPointPathsAreTakenAndDenselyClear) {
+  StatusOr<std::unique_ptr<motion::MotionPlanner>> planner =
+      motion::MotionPlanner::Create(testing::ReferenceModel());
+  ASSERT_TRUE(planner.ok()) << planner.status().ToString();
+  testing::HardSceneGenerator gen(ref_.get(), 1920, {.oracle_budget_s = 2.0});
+  for (const char* family : {"shelf", "carry"}) {
+    int via = 0;
+    for (int k = 0; k < 8; ++k) {
+      motion::PlanRequest r = gen.Make(family).request;
+      r.optimize = false;
+      r.time_budget_s = 30;  // validity, not speed
+      const std::string what = std::string(family) + " #" + std::to_string(k);
+      const motion::PlanResult res = (*planner)->Plan(r);
+      ASSERT_EQ(res.code, motion::PlanCode::kSuccess) << what << ": " << res.message;
+      EXPECT_FALSE(res.stats.direct_connection && res.stats.via_points > 0) << what;
+      via += res.stats.via_points > 0;
+      testing::ExpectDenselyClear(**planner, r, res.trajectory, what);
+      EXPECT_EQ((*planner)->Plan(r).path_rad, res.path_rad) << what << ": the seed replays";
+    }
+    std::printf("%s: %d of 8 plans by a via-point path\n", family, via);
+    EXPECT_GE(via, 1) << family;
   }
 }
 
