@@ -191,8 +191,8 @@ const GoalCandidate* MotionPlanner::Impl::ConnectDirect(const PlanRequest& req,
 // turn first at the start's arm shape, then move the arm; the tuck with the goal's wrist roll
 // throughout. The via states are checked first (cheap refutations), then each motion's interior
 // coarse to fine; the first shape whose every motion is valid is the raw path, simplified and
-// timed as a searched one. In the bench's profile the tuck solved 22 of 30 shelf and 58 of 60
-// carry problems, 1 of 30 forest ones.
+// timed as a searched one. The tuck is for the hard families' shelf (in under the board from
+// the base side) and carry (turn with the load close in); forest's posts mostly block it.
 const GoalCandidate* MotionPlanner::Impl::ConnectVia(const PlanRequest& req,
                                                      const std::vector<GoalCandidate>& goals,
                                                      Clock::time_point deadline,
