@@ -218,7 +218,8 @@ const GoalCandidate* MotionPlanner::Impl::ConnectVia(const PlanRequest& req,
     p.assign(1, s);
     p.insert(p.end(), via.begin(), via.end());
     p.push_back(g);
-    for (std::size_t k = 1; ok && k < p.size(); ++k) ok = InteriorValid(p[k - 1], p[k]);
+    for (std::size_t k = 1; ok && k < p.size(); ++k)
+      ok = Clock::now() < deadline && InteriorValid(p[k - 1], p[k]);
     if (ok) {
       *path = std::move(p);
       stats->via_points = static_cast<int>(via.size());
