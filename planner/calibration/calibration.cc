@@ -120,6 +120,22 @@ StatusOr<Fit> BuildFit(const ArmModel& nominal, std::span<const CalibrationSampl
     if (fitted && !options.hold[static_cast<std::size_t>(k)]) fit.free.push_back(k);
   }
   fit.base = NominalParams(nominal);
+  fit.sample_rows = fit.rows;
+  for (int k : fit.free) {
+    const double sigma = options.prior_sigma[static_cast<std::size_t>(k)];
+    if (!(sigma >= 0) || !std::isfinite(sigma)) {
+      return InvalidArgumentError(StrFormat("calibration: prior_sigma of %s: expected >= 0, got %g",
+                                            CalibrationParamName(static_cast<P>(k)), sigma));
+    }
+    if (sigma > 0) {
+      if (!(options.prior_noise_m > 0)) {
+        return InvalidArgumentError(StrFormat(
+            "calibration: prior_noise_m: expected > 0 with priors, got %g", options.prior_noise_m));
+      }
+      fit.prior_weight[static_cast<std::size_t>(k)] = options.prior_noise_m / sigma;
+      ++fit.rows;
+    }
+  }
   if (fit.free.empty()) {
     return InvalidArgumentError("calibration: every parameter group is switched off");
   }
@@ -130,12 +146,12 @@ StatusOr<Fit> BuildFit(const ArmModel& nominal, std::span<const CalibrationSampl
 Status RefuseDegenerate(std::span<const CalibrationSample> samples, const Fit& fit) {
   const int n = static_cast<int>(fit.free.size());
   const int min_samples = std::max(6, (n + 1) / 2 + 2);
-  if (static_cast<int>(samples.size()) < min_samples || fit.rows < 2 * n) {
+  if (static_cast<int>(samples.size()) < min_samples || fit.sample_rows < 2 * n) {
     return InvalidArgumentError(
         "calibration: too few samples: expected at least " + std::to_string(min_samples) +
         " samples and " + std::to_string(2 * n) + " residuals for " + std::to_string(n) +
         " fitted parameters, got " + std::to_string(samples.size()) + " samples (" +
-        std::to_string(fit.rows) + " residuals); collect 20-40 poses spread over the workspace");
+        std::to_string(fit.sample_rows) + " residuals); collect 20-40 poses spread over the workspace");
   }
   std::vector<ArmJoints> poses;
   for (const CalibrationSample& s : samples) {
@@ -266,7 +282,8 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
   const int n = static_cast<int>(fit.free.size());
   Eigen::MatrixXd j(fit.rows, n);
   Eigen::VectorXd r(fit.rows);
-  const double ssr_before = fit.Evaluate(fit.base, &r, &j);
+  fit.Evaluate(fit.base, &r, &j);
+  const double ssr_before = SampleSsr(fit, r);
   const Conditioning at_nominal = Condition(j);
   if (!(at_nominal.condition <= options.max_condition_number)) {
     return ConditioningError(fit, at_nominal, "at the nominal model", options.max_condition_number);
@@ -274,7 +291,8 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
   std::vector<double> lb, ub;
   ScaledBounds(fit, &lb, &ub);
   Params p = Lbfgs(&fit, lb, ub, options.max_evaluations);
-  const double ssr = GaussNewton(fit, lb, ub, &p, &r, &j);
+  GaussNewton(fit, lb, ub, &p, &r, &j);
+  const double ssr = SampleSsr(fit, r);
   const Conditioning at_optimum = Condition(j);
   if (!(at_optimum.condition <= options.max_condition_number)) {
     return ConditioningError(fit, at_optimum, "at the fitted model", options.max_condition_number);

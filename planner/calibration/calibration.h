@@ -74,6 +74,15 @@ struct CalibrationOptions {
   //! CalibrationParam (e.g. LIDAR-only samples: alpha, and base_yaw's zero, which the mount's yaw
   //! cannot be told from; CalibrateAuto holds what its samples cannot identify).
   std::array<bool, kNumCalibrationParams> hold{};
+  //! A prior on single parameters, indexed by CalibrationParam: the 1-sigma uncertainty of the
+  //! config's value [m or rad] (0: none, the default). A parameter with a prior gets one more
+  //! residual row, prior_noise_m * (estimate - config value) / sigma, so the fit is the maximum
+  //! a posteriori one for samples of noise prior_noise_m: what the samples cannot tell apart
+  //! stays near the config instead of wandering (CalibrateAuto: the elbow zero and the tube's
+  //! lean). The report's residual RMS and num_residuals count the samples' rows only; the
+  //! condition number is the regularised problem's.
+  std::array<double, kNumCalibrationParams> prior_sigma{};
+  double prior_noise_m = 0.002;  //!< The samples' noise the priors are weighed against [m].
   //! Refuse when the column-normalised Jacobian's condition number exceeds this.
   double max_condition_number = 1e4;
   int max_evaluations = 2000;  //!< NLopt budget.
@@ -107,6 +116,9 @@ struct CalibrationReport {
   int num_residuals = 0;
   int num_fitted = 0;
   int evaluations = 0;
+  //! What the calibration changed beyond the fit, e.g. a joint limit narrowed so that it still
+  //! maps to ticks the servo can reach after the zero offset moved.
+  std::vector<std::string> notes;
 
   //! A readable table: parameter, nominal, estimate, +- sigma; RMS before/after; condition.
   std::string Summary() const;
@@ -124,6 +136,11 @@ StatusOr<CalibrationReport> Calibrate(const ArmModel& nominal,
 //! tube leans held_tube_tilt_rad from the gripper's normal.
 Eigen::Vector3d PredictObservation(const ArmModel& model, const CalibrationSample& sample,
                                    double held_tube_tilt_rad = 0);
+
+//! Narrows each joint limit that maps past the ticks a servo of the joint reaches (a zero offset
+//! the calibration moved) to the last angle every servo reaches; *notes gets one line per limit
+//! changed. Calibrate does it for its model; a limit with nothing left is left to Validate.
+void NarrowJointLimitsToTicks(ArmModel* model, std::vector<std::string>* notes);
 
 //! CSV samples (docs/CALIBRATION.md): a header row naming the columns, '#' comments. Joint
 //! columns in radians (`*_rad`) or in ticks of the joint's first servo (`*_ticks`, converted

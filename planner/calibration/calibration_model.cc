@@ -107,6 +107,19 @@ double Fit::Evaluate(const Params& p, Eigen::VectorXd* r, Eigen::MatrixXd* j) co
       }
     }
   }
+  for (std::size_t f = 0; f < free.size(); ++f) {
+    const int k = free[f];
+    const double w = prior_weight[static_cast<std::size_t>(k)];
+    if (w <= 0) continue;
+    const double res_k = w * (p[k] - base[k]);
+    ssr += res_k * res_k;
+    if (r) (*r)[row] = res_k;
+    if (j) {
+      j->row(row).setZero();
+      (*j)(row, static_cast<Eigen::Index>(f)) = w;
+    }
+    ++row;
+  }
   return ssr;
 }
 

@@ -19,7 +19,7 @@ using P = CalibrationParam;
 void FillEstimates(const ArmModel& nominal, const Fit& fit, const Params& p,
                    const Eigen::MatrixXd& j, double ssr, CalibrationReport* rep) {
   const int n = static_cast<int>(fit.free.size());
-  const double dof = std::max(1, fit.rows - n);
+  const double dof = std::max(1, fit.sample_rows - n);
   const Eigen::MatrixXd cov =
       (ssr / dof) * (j.transpose() * j).ldlt().solve(Eigen::MatrixXd::Identity(n, n));
   const Params nominal_params = NominalParams(nominal);
@@ -74,17 +74,52 @@ ArmModel CalibratedModel(const ArmModel& nominal, const Params& p, Params* round
 
 }  // namespace
 
+// A zero offset moved by the calibration can push a joint limit past the ticks its servo reaches
+// (the limit was set up to the servo's end): the limit is narrowed to the last whole tick every
+// servo of the joint reaches, and *notes says so.
+void NarrowJointLimitsToTicks(ArmModel* m, std::vector<std::string>* notes) {
+  const ServoModel& s = m->servo;
+  const double rad_per_tick = s.rad_per_tick();
+  for (std::size_t ji = 0; ji < m->joints.size(); ++ji) {
+    JointSpec& j = m->joints[ji];
+    const std::string name(JointName(ji));
+    double lo = j.min_rad, hi = j.max_rad;
+    for (const ServoSpec& sv : j.servos) {
+      // ticks = center + direction * angle / rad_per_tick + zero_offset, within [min, max].
+      const double a = sv.direction * (s.min_ticks - s.center_ticks - sv.zero_offset_ticks) *
+                       rad_per_tick;
+      const double b = sv.direction * (s.max_ticks - s.center_ticks - sv.zero_offset_ticks) *
+                       rad_per_tick;
+      lo = std::max(lo, std::min(a, b));
+      hi = std::min(hi, std::max(a, b));
+    }
+    if (lo == j.min_rad && hi == j.max_rad) continue;
+    if (!(lo < hi)) continue;  // nothing left: Validate refuses it with its reason
+    if (lo != j.min_rad) {
+      notes->push_back(StrFormat("joints.%s.min_rad narrowed from %.4f to %.4f rad (the fitted "
+                                 "zero offset moved it past the servo's ticks)",
+                                 name.c_str(), j.min_rad, lo));
+    }
+    if (hi != j.max_rad) {
+      notes->push_back(StrFormat("joints.%s.max_rad narrowed from %.4f to %.4f rad (the fitted "
+                                 "zero offset moved it past the servo's ticks)",
+                                 name.c_str(), j.max_rad, hi));
+    }
+    j.min_rad = lo, j.max_rad = hi;
+  }
+}
+
 StatusOr<CalibrationReport> MakeReport(const ArmModel& nominal, const Fit& fit, const Params& p,
                                        const Eigen::VectorXd& r, const Eigen::MatrixXd& j,
                                        double ssr_before, double ssr, double condition_number) {
   CalibrationReport rep;
   rep.num_samples = static_cast<int>(fit.samples.size());
-  rep.num_residuals = fit.rows;
+  rep.num_residuals = fit.sample_rows;
   rep.num_fitted = static_cast<int>(fit.free.size());
   rep.evaluations = fit.evaluations;
   rep.condition_number = condition_number;
-  rep.rms_before_m = Rms(ssr_before, fit.rows);
-  rep.rms_after_m = Rms(ssr, fit.rows);
+  rep.rms_before_m = Rms(ssr_before, fit.sample_rows);
+  rep.rms_after_m = Rms(ssr, fit.sample_rows);
   int row = 0;
   for (const SampleModel& s : fit.samples) {
     const int k = s.lidar ? 2 : 3;
@@ -94,7 +129,10 @@ StatusOr<CalibrationReport> MakeReport(const ArmModel& nominal, const Fit& fit, 
   FillEstimates(nominal, fit, p, j, ssr, &rep);
   Params rounded{};
   ArmModel m = CalibratedModel(nominal, p, &rounded, &rep.servo_offsets);
-  rep.rms_after_rounding_m = Rms(fit.Evaluate(rounded, nullptr, nullptr), fit.rows);
+  Eigen::VectorXd r_rounded(fit.rows);
+  fit.Evaluate(rounded, &r_rounded, nullptr);
+  rep.rms_after_rounding_m = Rms(SampleSsr(fit, r_rounded), fit.sample_rows);
+  NarrowJointLimitsToTicks(&m, &rep.notes);
   if (Status s = m.Validate(); !s.ok()) {
     return FailedPreconditionError("calibration: the fitted model is not a valid config (" +
                                    s.message() + "); check the samples and the joint limits");
@@ -126,6 +164,7 @@ std::string CalibrationReport::Summary() const {
   for (const ServoOffsetChange& c : servo_offsets) {
     o << StrFormat("servo %d zero_offset_ticks: %d -> %d\n", c.id, c.before_ticks, c.after_ticks);
   }
+  for (const std::string& note : notes) o << note << "\n";
   return o.str();
 }
 

@@ -13,6 +13,7 @@
 #include "server/grab/calibrate_auto.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -22,6 +23,7 @@
 #include "planner/kinematics/arm_kinematics.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
+#include "server/grab/placement_check.h"
 
 namespace armplan::grab {
 namespace {
@@ -173,6 +175,64 @@ std::string CandidateSummary(const std::vector<double>& tilts, const std::vector
 
 double Rms(double sum_sq, int n) { return n > 0 ? std::sqrt(sum_sq / n) : 0.0; }
 
+// The mirrored pairs' readings: at each pose both servos of a pair read the one joint, so their
+// difference (as the config maps their ticks) is how far the second's zero is off the first's.
+struct PairReadings {
+  std::array<double, 3> sum_rad{};
+  std::array<int, 3> count{};
+};
+
+void AddPairReadings(const ArmModel& m, const dynamixel::ArmFeedback& fb, PairReadings* pairs) {
+  std::size_t k = 0;  // fb.servos is in config order
+  for (std::size_t j = 0; j < m.joints.size(); ++j) {
+    const std::vector<ServoSpec>& servos = m.joints[j].servos;
+    if (j < 3 && servos.size() == 2 && k + 1 < fb.servos.size() &&
+        fb.servos[k].id == servos[0].id && fb.servos[k + 1].id == servos[1].id) {
+      pairs->sum_rad[j] += TicksToJoint(m.servo, servos[1], fb.servos[k + 1].position_ticks) -
+                           TicksToJoint(m.servo, servos[0], fb.servos[k].position_ticks);
+      ++pairs->count[j];
+    }
+    k += servos.size();
+  }
+}
+
+// The second servo of each mirrored pair moved onto the first (the fit's zero offset is the
+// first's, which the joint angle is read from): the written pair no longer fights. Whole ticks;
+// the joint limits narrowed again if the move took them past the servo's ticks.
+Status MatchPairs(const PairReadings& pairs, calibration::CalibrationReport* report) {
+  ArmModel& m = report->model;
+  const double rad_per_tick = m.servo.rad_per_tick();
+  for (std::size_t j = 0; j < 3; ++j) {
+    if (pairs.count[j] == 0) continue;
+    const double mismatch_rad = pairs.sum_rad[j] / pairs.count[j];
+    ServoSpec& second = m.joints[j].servos[1];
+    const int move = static_cast<int>(std::lround(second.direction * mismatch_rad / rad_per_tick));
+    if (move == 0) continue;
+    const int before = second.zero_offset_ticks;
+    second.zero_offset_ticks += move;
+    auto change = std::find_if(report->servo_offsets.begin(), report->servo_offsets.end(),
+                               [&](const calibration::ServoOffsetChange& c) {
+                                 return c.id == second.id;
+                               });
+    if (change == report->servo_offsets.end()) {
+      report->servo_offsets.push_back({second.id, before, second.zero_offset_ticks});
+    } else {
+      change->after_ticks = second.zero_offset_ticks;
+    }
+    report->notes.push_back(StrFormat(
+        "joints.%s: servo %d read %.4f rad off servo %d (mean of %d poses): its zero moved %+d "
+        "ticks onto the first's",
+        std::string(JointName(j)).c_str(), second.id, mismatch_rad, m.joints[j].servos[0].id,
+        pairs.count[j], move));
+  }
+  calibration::NarrowJointLimitsToTicks(&m, &report->notes);
+  if (Status s = m.Validate(); !s.ok()) {
+    return FailedPreconditionError("calibrate auto: the mirrored pairs matched, the model is not "
+                                   "a valid config: " + s.message());
+  }
+  return OkStatus();
+}
+
 }  // namespace
 
 const char* CalibratePhaseName(CalibratePhase phase) {
@@ -207,6 +267,34 @@ CalibrationOptions LidarOnlyOptions(bool level_only) {
     o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kElbowZero))] = true;
     o.hold[static_cast<std::size_t>(Idx(CalibrationParam::kHeldTubeTilt))] = true;
   }
+  return o;
+}
+
+CalibrationOptions LidarOnlyFitOptions(bool level_only) {
+  CalibrationOptions o = LidarOnlyOptions(level_only);
+  // With the priors, what the samples cannot identify is fitted too (it then stays near the
+  // config, within its prior, while what the samples do see corrects it): held at the config's
+  // value, |A|, alpha and |C_new|'s errors (mm, 0.02 rad) bent the elbow zero 0.08 rad off.
+  for (CalibrationParam p : {CalibrationParam::kShoulderOffset, CalibrationParam::kForearm,
+                             CalibrationParam::kShoulderElevation}) {
+    o.hold[static_cast<std::size_t>(Idx(p))] = false;
+  }
+  auto prior = [&](CalibrationParam p, double sigma) {
+    o.prior_sigma[static_cast<std::size_t>(Idx(p))] = sigma;
+  };
+  constexpr double kLengthM = 0.005, kZeroRad = 3 * std::numbers::pi / 180;
+  prior(CalibrationParam::kShoulderOffset, kLengthM);
+  prior(CalibrationParam::kUpperArm, kLengthM);
+  prior(CalibrationParam::kForearm, kLengthM);
+  prior(CalibrationParam::kShoulderElevation, 2 * std::numbers::pi / 180);
+  prior(CalibrationParam::kBaseYawZero, kZeroRad);
+  prior(CalibrationParam::kShoulderZero, kZeroRad);
+  prior(CalibrationParam::kElbowZero, kZeroRad);
+  prior(CalibrationParam::kLidarX, 0.010);
+  prior(CalibrationParam::kLidarY, 0.010);
+  prior(CalibrationParam::kLidarYaw, kZeroRad);
+  prior(CalibrationParam::kHeldTubeTilt, 0.3);
+  o.prior_noise_m = 0.002;  // a circle centre averaged over a few scans (1-5 mm on the twin)
   return o;
 }
 
@@ -407,6 +495,7 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
   emit(ev);
   CalibrateAutoResult result;
   std::vector<CalibrationSample> fit_samples, held_samples;
+  PairReadings pairs;
   JointVector now = start;
   now[kGripperJoint] = grip.gripper_rad;
   // The tube may stand on the ground at the start (handed in there): the move off the start and
@@ -461,6 +550,7 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     ASSIGN_OR_RETURN(const dynamixel::ArmFeedback fb, ReadNow());
     Observe(fb);
     now = fb.joints_rad;
+    AddPairReadings(model_, fb, &pairs);
     CalibrationSample s = Predicted(model_, ArmPart(fb.joints_rad), jaw_m);
     const Eigen::Vector2d predicted = s.observed_m.head<2>();
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
@@ -474,6 +564,16 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
       if (!d.ok()) {
         nearby = d.status().message();
         continue;
+      }
+      // The tube's radius is known: its axis from the arc's ranges with it (RefitNearPlace). A
+      // free circle fit sat 0-5 mm toward the LIDAR on the twin (across the line of sight it
+      // was within 0.6 mm), which the fit took up in the zero offsets.
+      PlacementCheckOptions refit;
+      refit.search_radius_m = kSearchRadiusM;
+      RefitNearPlace(detector_, *scan, detector_.SensorToArm(predicted), req.tube_radius_m, refit,
+                     &*d);
+      for (perception::Target& t : d->targets) {
+        if (t.radius_known) t.center_sensor_m = detector_.ArmToSensor(t.center_arm_m);
       }
       nearby.clear();
       for (const perception::Target& t : d->targets) {
@@ -525,9 +625,13 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
   Status fit_status = OkStatus();
   if (!result.stopped) {
     StatusOr<calibration::CalibrationReport> report =
-        calibration::Calibrate(model_, fit_samples, options);
+        calibration::Calibrate(model_, fit_samples, LidarOnlyFitOptions(level_only));
     if (report.ok()) {
       result.report = std::move(*report);
+      if (Status s = MatchPairs(pairs, &*result.report); !s.ok()) {
+        result.report.reset();
+        fit_status = s;
+      }
     } else {
       fit_status = report.status();
     }

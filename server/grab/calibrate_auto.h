@@ -80,4 +80,12 @@ struct CalibrateAutoResult {
 //! 0 also the elbow zero and the tube's lean.
 calibration::CalibrationOptions LidarOnlyOptions(bool level_only);
 
+//! LidarOnlyOptions with priors on what is fitted (CalibrationOptions::prior_sigma): how far the
+//! config's values may be off on an arm built to its drawing (links 5 mm, zero offsets 3 deg:
+//! the horn's spline, LIDAR bracket 10 mm and 3 deg), and a broad 0.3 rad on the tube's lean.
+//! The samples alone tell the elbow zero from the lean only through the palm reach's share of
+//! a radial shift (condition numbers of 100-200 on the twin), so without the priors the two and
+//! |B| came out tenths of a radian and centimetres off together.
+calibration::CalibrationOptions LidarOnlyFitOptions(bool level_only);
+
 }  // namespace armplan::grab

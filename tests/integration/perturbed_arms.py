@@ -39,9 +39,13 @@ def true_angle_correction_rad(doc, joint):
 
 
 def perturbed(nominal, seed, lengths_m=0.005, alpha_rad=math.radians(2),
-              offset_ticks=10, mount_m=0.010, mount_yaw_rad=math.radians(3)):
+              offset_ticks=10, mount_m=0.010, mount_yaw_rad=math.radians(3),
+              pair_mismatch_ticks=6):
     """A copy of nominal with every perturbation drawn uniformly within +- its bound, then pushed
-    to at least half the bound (so no parameter comes out nearly unperturbed)."""
+    to at least half the bound (so no parameter comes out nearly unperturbed). Then one mirrored
+    pair (the shoulder's or the elbow's, drawn) is mismatched: its second servo's zero is off the
+    first's by +-pair_mismatch_ticks (0: none), so the two fight and the joint settles between
+    them (drawn last: the other draws are those of the arms without it)."""
     rng = random.Random(seed)
 
     def draw(bound):
@@ -59,7 +63,19 @@ def perturbed(nominal, seed, lengths_m=0.005, alpha_rad=math.radians(2),
     m["x_m"] = round(m["x_m"] + draw(mount_m), 6)
     m["y_m"] = round(m["y_m"] + draw(mount_m), 6)
     m["yaw_rad"] = round(m["yaw_rad"] + draw(mount_yaw_rad), 6)
+    if pair_mismatch_ticks:
+        joint = rng.choice(("shoulder", "elbow"))
+        second = doc["joints"][joint]["servos"][1]
+        second["zero_offset_ticks"] += int(round(draw(pair_mismatch_ticks))) * second["direction"]
     return doc
+
+
+def pair_mismatch_rad(doc, joint):
+    """How far the second servo of a mirrored pair is off the first, as joint angle [rad]: what it
+    reads minus what the first reads on the same joint (0 for a matched pair)."""
+    a, b = doc["joints"][joint]["servos"][:2]
+    return (-b["direction"] * b["zero_offset_ticks"] + a["direction"] * a["zero_offset_ticks"]) \
+        * RAD_PER_TICK
 
 
 def true_parameters(doc):
@@ -77,6 +93,8 @@ def true_parameters(doc):
         "lidar_mount.x_m": m["x_m"],
         "lidar_mount.y_m": m["y_m"],
         "lidar_mount.yaw_rad": m["yaw_rad"],
+        "joints.shoulder.pair_mismatch_rad": pair_mismatch_rad(doc, "shoulder"),
+        "joints.elbow.pair_mismatch_rad": pair_mismatch_rad(doc, "elbow"),
     }
 
 

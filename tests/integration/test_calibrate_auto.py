@@ -4,10 +4,9 @@ level-only pose set (refused with the reason), a
 tube that never crosses the scan plane, a malformed request. Each leaves the arm's joints where
 they were.
 
-Not covered: the whole loop on a perturbed twin. It runs (armplan_bench_calib_auto), but not
-reliably enough to assert: the elbow's zero and the tube's lean in the jaws trade against each
-other, and on one run of seed 3 the fitted elbow zero put the joint limit outside the servo's
-ticks, so the fit was refused as an invalid config (docs/CALIBRATION.md "Where it stands").
+And the whole loop (test_calibrate_auto_calibrates_a_perturbed_twin_back): a perturbed twin
+calibrated back, judged by the written config's parameters against the true arm and by a grab
+with it afterwards, judged by the twin.
 """
 import math
 
@@ -80,3 +79,102 @@ def test_calibrate_auto_refuses_empty_jaws_and_bad_requests_without_moving(pertu
     final = joints(c)
     assert all(abs(a - b) < HELD_RAD for a, b in zip(final, after)), (after, final)
 
+
+
+class ConfigServer(SimServer):
+    """SimServer with a --config of its own (the written, calibrated one)."""
+
+    def __init__(self, config, *extra_args):
+        import subprocess
+        import tempfile
+        from conftest import SERVER_BIN
+        from test_grab_sim import SPEED
+        self.client_options = {}
+        self.log = tempfile.NamedTemporaryFile("w+", prefix="armplan_calib_", suffix=".log")
+        self.proc = subprocess.Popen(
+            [SERVER_BIN, "--config", str(config), "--listen", "127.0.0.1:0", "--sim",
+             "--sim-speed", SPEED, *extra_args], stdout=subprocess.PIPE, stderr=self.log, text=True)
+        self.address = self._wait_listening(timeout_s=30.0)
+        self._wait_serving(timeout_s=20.0)
+
+
+def test_calibrate_auto_calibrates_a_perturbed_twin_back(tmp_path):
+    """The tube handed in at the hand-off pose of a perturbed twin (seed 3: links, alpha, zero
+    offsets, the LIDAR mount, and the shoulder pair mismatched by 3 ticks); calibrate auto fits
+    and writes a config. Judged against the true arm: the written config predicts the held-out
+    poses to under 1.5 mm (the nominal one misses by centimetres); the LIDAR mount's x, y, the
+    base bearing (mount yaw minus base zero), |B| and the pair's mismatch come out closer to the
+    true arm than nominal. Then a grab with the written config on the same twin, judged by the
+    twin's truth. Not asserted, because it is not so: the shoulder and elbow zeros themselves
+    (the gripper's pitch and the tube's lean in the jaws trade; docs/CALIBRATION.md)."""
+    import yaml
+    from armplan._generated import pb
+    nominal = pa.load(CONFIG)
+    doc = pa.perturbed(nominal, seed=3)
+    truth, nominal_p = pa.true_parameters(doc), pa.true_parameters(nominal)
+    hand_off = json_copy(doc)
+    scene = tmp_path / "scene.yaml"
+    pa.hand_off_scene(hand_off, scene)
+    path = tmp_path / "true_hand_off.yaml"
+    pa.save(hand_off, path)
+    s = SimServer("--sim-arm", str(path), "--scene", str(scene))
+    try:
+        with ArmPlannerClient(s.address, timeout_s=60.0) as c:
+            below, above = pa.tube_extent(c, hand_off)
+            events = list(c.calibrate_auto(tube_below_m=below, tube_above_m=above))
+            truth_after = c.sim_truth()
+    finally:
+        code, log = s.stop()
+    assert code == 0, log[-2000:]
+    final = events[-1]
+    assert final.final and final.phase == pb.CALIBRATE_AUTO_PHASE_DONE, final
+    assert final.HasField("report") and final.report.calibrated_config_yaml, final.message
+    samples = [e for e in events if e.phase == pb.CALIBRATE_AUTO_PHASE_SAMPLE]
+    assert len(samples) >= 14, [e.message for e in events]
+    assert final.held_out_samples >= 3
+    assert final.held_out_rms_before_m > 0.01, final.message
+    assert final.held_out_rms_after_m < 0.0015, final.message
+    assert not pa.tube(truth_after).tipped and not pa.tube(truth_after).grasped
+    written_path = tmp_path / "calibrated.yaml"
+    written_path.write_text(final.report.calibrated_config_yaml)
+    fitted = pa.true_parameters(yaml.safe_load(final.report.calibrated_config_yaml))
+
+    def bearing(p):  # what the LIDAR's bearing of a target needs: mount yaw minus base zero
+        return p["lidar_mount.yaw_rad"] - p["joints.base_yaw.zero_offset_rad"]
+
+    for k in ("lidar_mount.x_m", "lidar_mount.y_m", "geometry.upper_arm_m",
+              "joints.shoulder.pair_mismatch_rad"):
+        assert abs(fitted[k] - truth[k]) < abs(nominal_p[k] - truth[k]), (k, fitted[k], truth[k])
+    assert abs(fitted["joints.shoulder.pair_mismatch_rad"]
+               - truth["joints.shoulder.pair_mismatch_rad"]) <= 1.5 * pa.RAD_PER_TICK, fitted
+    assert abs(bearing(fitted) - bearing(truth)) < abs(bearing(nominal_p) - bearing(truth))
+
+    # A grab with the written config on the true twin (not at the hand-off pose): a 30 mm tube
+    # 0.24 m out, 0.5 rad to the left, placed at its mirror image; judged by the twin's truth.
+    arm = tmp_path / "true_arm.yaml"
+    pa.save(doc, arm)
+    reach, b = 0.24, 0.5
+    lx, ly = pa.to_lidar(doc, (reach * math.cos(b), reach * math.sin(b)))
+    grab_scene = pa.load(pa.ROOT / "config" / "scenes" / "sim_default.yaml")
+    tube = dict(grab_scene["cylinders"][0])
+    tube.update({"x_m": round(lx, 6), "y_m": round(ly, 6), "radius_m": 0.015})
+    grab_scene["cylinders"], grab_scene["boxes"] = [tube], []
+    pa.save(grab_scene, tmp_path / "grab_scene.yaml")
+    place = (reach * math.cos(-b), reach * math.sin(-b), 0.0)
+    s = ConfigServer(written_path, "--sim-arm", str(arm), "--scene", str(tmp_path / "grab_scene.yaml"))
+    try:
+        with ArmPlannerClient(s.address, timeout_s=60.0) as c:
+            c.home()
+            grab = list(c.grab(nearest=True, place_m=place))
+            t = pa.tube(c.sim_truth(events_after=2**63))
+    finally:
+        code, log = s.stop()
+    assert code == 0, log[-2000:]
+    assert grab and grab[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED, grab[-1].message if grab else ""
+    assert not t.tipped
+    assert math.hypot(t.position.x_m - place[0], t.position.y_m - place[1]) <= 0.025, t.position
+
+
+def json_copy(doc):
+    import json
+    return json.loads(json.dumps(doc))

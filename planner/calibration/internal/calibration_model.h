@@ -45,7 +45,11 @@ struct Fit {
   std::vector<int> free;  // indices of the fitted parameters
   Params base{};          // values of every parameter; free ones are overwritten from u
   std::array<double, kN> lower{}, upper{};
-  int rows = 0;
+  //! Prior rows after the samples' rows: weight [m per m or rad] of (p - base) per parameter,
+  //! 0 for none (CalibrationOptions::prior_sigma).
+  std::array<double, kN> prior_weight{};
+  int sample_rows = 0;  // the samples' residual rows
+  int rows = 0;         // sample_rows plus one per prior
   int evaluations = 0;
 
   Params FromU(const double* u) const {
@@ -54,11 +58,17 @@ struct Fit {
     return p;
   }
 
-  // Sum of squared residuals [m^2]; fills r and J (physical units, fitted columns) if given.
+  // Sum of squared residuals [m^2], the prior rows included; fills r and J (physical units,
+  // fitted columns; the samples' rows first) if given.
   double Evaluate(const Params& p, Eigen::VectorXd* r, Eigen::MatrixXd* j) const;
   // NLopt's cost in the scaled parameters u, with its gradient.
   static double Objective(unsigned n, const double* u, double* grad, void* data);
 };
+
+// The samples' part of a residual vector's sum of squares [m^2].
+inline double SampleSsr(const Fit& fit, const Eigen::VectorXd& r) {
+  return r.head(fit.sample_rows).squaredNorm();
+}
 
 inline double Rms(double ssr, int rows) { return rows > 0 ? std::sqrt(ssr / rows) : 0; }
 
