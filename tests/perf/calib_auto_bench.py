@@ -42,6 +42,9 @@ GROUPS = {
                          "joints.elbow.zero_offset_rad"],
     "lidar_xy_m": ["lidar_mount.x_m", "lidar_mount.y_m"],
     "lidar_yaw_rad": ["lidar_mount.yaw_rad"],
+    # How far the second servo of a mirrored pair is off the first (each arm has one pair
+    # mismatched by 2-6 ticks, perturbed_arms.perturbed).
+    "pair_mismatch_rad": ["joints.shoulder.pair_mismatch_rad", "joints.elbow.pair_mismatch_rad"],
 }
 
 
