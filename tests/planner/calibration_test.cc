@@ -233,6 +233,52 @@ TEST_F(CalibrationTest, DegenerateSampleSetsAreRefusedWithWhatWouldHelp) {
   EXPECT_TRUE(held.ok()) << held.status().ToString();
 }
 
+// LIDAR samples alone cannot place the shoulder (refused above); with priors on |A| and alpha
+// the fit keeps them within their prior of the config while the rest is still recovered, and the
+// report's RMS and residual count are the samples' only.
+TEST_F(CalibrationTest, PriorsKeepWhatTheSamplesCannotSeeNearTheConfig) {
+  const std::vector<calibration::CalibrationSample> samples = Samples(0, 40, 0, 1e-3);
+  calibration::CalibrationOptions o;
+  o.prior_sigma[static_cast<int>(P::kShoulderOffset)] = 0.005;
+  o.prior_sigma[static_cast<int>(P::kShoulderElevation)] = 0.05;
+  o.prior_sigma[static_cast<int>(P::kBaseYawZero)] = 0.05;
+  o.prior_noise_m = 1e-3;
+  const StatusOr<calibration::CalibrationReport> rep = Calibrate(nominal_, samples, o);
+  ASSERT_TRUE(rep.ok()) << rep.status().ToString();
+  EXPECT_EQ(rep->num_residuals, 80);
+  EXPECT_LT(rep->rms_after_m, 2e-3);
+  const auto& a = rep->parameters[static_cast<int>(P::kShoulderOffset)];
+  EXPECT_TRUE(a.fitted);
+  EXPECT_LT(std::abs(a.estimate - nominal_.geometry.shoulder_offset_m), 3 * 0.005);
+  EXPECT_NEAR(rep->model.lidar_mount.x_m, truth_.model.lidar_mount.x_m, 3e-3);
+  EXPECT_NEAR(rep->model.geometry.upper_arm_m, truth_.model.geometry.upper_arm_m, 3e-3);
+  // A negative prior is refused with what was expected.
+  o.prior_sigma[static_cast<int>(P::kUpperArm)] = -1;
+  const StatusOr<calibration::CalibrationReport> bad = Calibrate(nominal_, samples, o);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("expected >= 0"), std::string::npos);
+}
+
+// A zero offset that takes a joint limit past the servo's ticks narrows the limit (and says so)
+// instead of leaving a config that does not validate.
+TEST_F(CalibrationTest, LimitsPastTheServosTicksAreNarrowed) {
+  ArmModel m = nominal_;
+  JointSpec& elbow = m.joints[2];
+  const double rad_per_tick = m.servo.rad_per_tick();
+  // The limit at the servo's last tick, then the zero moved 20 ticks towards it.
+  elbow.max_rad = (m.servo.max_ticks - m.servo.center_ticks - elbow.servos[0].zero_offset_ticks) *
+                  rad_per_tick * elbow.servos[0].direction;
+  if (elbow.max_rad < 0) elbow.max_rad = -elbow.max_rad;
+  const double limit_before = elbow.max_rad;
+  for (ServoSpec& s : elbow.servos) s.zero_offset_ticks += 20 * s.direction;
+  std::vector<std::string> notes;
+  calibration::NarrowJointLimitsToTicks(&m, &notes);
+  EXPECT_TRUE(m.Validate().ok()) << m.Validate().ToString();
+  EXPECT_LT(m.joints[2].max_rad, limit_before);
+  ASSERT_FALSE(notes.empty());
+  EXPECT_NE(notes.front().find("joints.elbow"), std::string::npos) << notes.front();
+}
+
 TEST_F(CalibrationTest, TheWrittenConfigLoadsAndRoundTrips) {
   const StatusOr<calibration::CalibrationReport> rep =
       Calibrate(nominal_, Samples(40, 30, 0.5e-3, 2e-3));
