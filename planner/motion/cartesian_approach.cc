@@ -135,6 +135,20 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
   if (why.empty()) {
     retreat->assign(1, lift->back());
     why = CartesianLine(req, top, back, "retreat", req.max_lift_tilt_rad, retreat);
+    if (!why.empty()) {
+      // Back toward the yaw axis is blocked (at the inner end of the reach the upper arm folds
+      // onto the LIDAR housing): out along the radial line instead, the object held and lifted.
+      Eigen::Vector3d out = top;
+      out.head<2>() += req.goal.approach_distance_m * radial;
+      retreat->assign(1, lift->back());
+      const std::string outward =
+          CartesianLine(req, top, out, "retreat", req.max_lift_tilt_rad, retreat);
+      if (outward.empty()) {
+        why.clear();
+      } else {
+        why += "; outward: " + outward;
+      }
+    }
   }
   // Leave the world as the request described it (CheckState and clearance read it).
   if (Status s = world.SetScene(req.scene, req.jaw_opening_m); !s.ok() && why.empty())

@@ -1,6 +1,7 @@
 // The goals a plan may end at: a joint goal as it is, or every IK branch of a Cartesian goal
 // (with its level approach for a grasp) that is free of collisions.
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <memory>
 #include <string>
@@ -45,7 +46,34 @@ PlanCode MotionPlanner::Impl::Goals(const PlanRequest& req, std::vector<GoalCand
              code != PlanCode::kSuccess) {
     return code;
   }
-  return FreeBranches(req, pre_solutions, grasp_solutions, goals, msg);
+  const PlanCode free = FreeBranches(req, pre_solutions, grasp_solutions, goals, msg);
+  if (free != PlanCode::kGoalInCollision || g.kind != PlanGoal::Kind::kLevelGrasp ||
+      !(g.max_tilt_rad > 0)) {
+    return free;
+  }
+  // Every pair collides (at the inner end of the reach the level pose folds the upper arm onto
+  // the LIDAR housing) or its approach, lift or retreat does: the refinement within the tilt
+  // bound, several configurations along the tilt family, each judged by the same checks.
+  const std::string first = *msg;
+  std::vector<kinematics::IkSolution> seeds = grasp_solutions;
+  pre_solutions.clear();
+  grasp_solutions.clear();
+  std::string why = first;
+  if (RefinedGraspPair(req, &pre_solutions, &grasp_solutions, &why, &seeds) !=
+      PlanCode::kSuccess) {
+    *msg = first + "; the refinement: " + why;
+    return free;
+  }
+  goals->clear();
+  const PlanCode refined = FreeBranches(req, pre_solutions, grasp_solutions, goals, &why);
+  if (refined != PlanCode::kSuccess) {
+    *msg = first + StrFormat("; and every one of %zu refined pairs within |tilt| <= %.4g rad: ",
+                             pre_solutions.size(), g.max_tilt_rad) +
+           why;
+    grasp_path = kinematics::IkPath::kNone;
+    return refined;
+  }
+  return refined;
 }
 
 // The pre-grasp (approach_distance_m short of the grasp along the radial line) and the grasp
@@ -86,7 +114,9 @@ PlanCode MotionPlanner::Impl::LevelGraspBranches(
            (grasp.ok() ? "pre-grasp " + StrFormat("%.4g", g.approach_distance_m) +
                              " m short: " + pre.Message()
                        : grasp.Message());
-    if (g.max_tilt_rad > 0) return RefinedGraspPair(req, pre_solutions, grasp_solutions, msg);
+    if (g.max_tilt_rad > 0) {
+      return RefinedGraspPair(req, pre_solutions, grasp_solutions, msg, nullptr);
+    }
     return PlanCode::kNoIkSolution;
   }
   grasp_path = kinematics::IkPath::kAnalytic;
@@ -97,10 +127,10 @@ PlanCode MotionPlanner::Impl::LevelGraspBranches(
 // height window with the least tilt within the bound, then the pre-grasp the approach distance
 // short on the radial line, inside the window, nearest the grasp's joints (the same bound).
 // *msg holds the level model's reason on entry and gets both on failure.
-PlanCode MotionPlanner::Impl::RefinedGraspPair(const PlanRequest& req,
-                                               std::vector<kinematics::IkSolution>* pre_solutions,
-                                               std::vector<kinematics::IkSolution>* grasp_solutions,
-                                               std::string* msg) {
+PlanCode MotionPlanner::Impl::RefinedGraspPair(
+    const PlanRequest& req, std::vector<kinematics::IkSolution>* pre_solutions,
+    std::vector<kinematics::IkSolution>* grasp_solutions, std::string* msg,
+    const std::vector<kinematics::IkSolution>* seeds) {
   const PlanGoal& g = req.goal;
   if (!refiner) refiner = std::make_unique<kinematics::IkRefiner>(model);
   const double lo = std::max(g.min_height_m, -1.0), hi = std::min(g.max_height_m, 1.0);
@@ -132,16 +162,86 @@ PlanCode MotionPlanner::Impl::RefinedGraspPair(const PlanRequest& req,
   ik.objective = kinematics::IkObjective::kNearestSeed;
   ik.seed_rad = grasp.joints_rad;
   const kinematics::IkSolveResult pre = refiner->SolveIk(ik);
-  if (!pre.ok()) {
+  if (!pre.ok() && seeds == nullptr) {
     *msg += bound + StrFormat(": grasp at height %.4g m, tilt %.4g rad; pre-grasp %.4g m short: ",
                               grasp.gripper_center_m.z(), grasp.tilt_rad, g.approach_distance_m) +
             pre.Message();
     return PlanCode::kNoIkSolution;
   }
-  pre_solutions->push_back({pre.joints_rad, pre.branch, pre.gripper_center_m});
-  grasp_solutions->push_back({grasp.joints_rad, grasp.branch, grasp.gripper_center_m});
+  if (pre.ok()) {
+    pre_solutions->push_back({pre.joints_rad, pre.branch, pre.gripper_center_m});
+    grasp_solutions->push_back({grasp.joints_rad, grasp.branch, grasp.gripper_center_m});
+  }
   grasp_path = kinematics::IkPath::kRefined;
   grasp_tilt_rad = grasp.tilt_rad;
+  if (seeds != nullptr) {
+    // Collision-aware: more of the tilt family than the least tilt, for FreeBranches to judge
+    // (the configuration whose arm clears the vehicle and the LIDAR housing is often not the
+    // least tilted one). The grasps nearest each seed (the level branches, and the least-tilt
+    // answer) with the shoulder turned either way; each with its pre-grasp.
+    std::vector<ArmJoints> starts;
+    starts.reserve(4 * (seeds->size() + 1));
+    std::vector<ArmJoints> bases{grasp.joints_rad};
+    for (const kinematics::IkSolution& s : *seeds) bases.push_back(s.joints_rad);
+    for (const ArmJoints& b : bases) {
+      for (const double d_rad : {-0.3, -0.15, 0.15, 0.3}) {
+        ArmJoints q = b;
+        q[1] += d_rad;
+        q[2] -= d_rad;
+        starts.push_back(q);
+      }
+    }
+    const double same_rad = 0.02;  // a configuration this near one found already adds nothing
+    for (const ArmJoints& start : starts) {
+      kinematics::IkRequest gk = ik;
+      gk.target_m = {g.grasp_xy_m.x(), g.grasp_xy_m.y(), 0.5 * (lo + hi)};
+      gk.objective = kinematics::IkObjective::kNearestSeed;
+      gk.seed_rad = start;
+      gk.time_cap_s = 0.02;
+      gk.max_evaluations = 4000;
+      const kinematics::IkSolveResult alt = refiner->SolveIk(gk);
+      if (!alt.ok()) continue;
+      const bool known = std::any_of(
+          grasp_solutions->begin(), grasp_solutions->end(),
+          [&](const kinematics::IkSolution& s) {
+            double dq = 0;
+            for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+              dq = std::max(dq, std::abs(s.joints_rad[j] - alt.joints_rad[j]));
+            }
+            return dq < same_rad;
+          });
+      if (known) continue;
+      // Its pre-grasp nearest it, and with the shoulder turned either way (another height on the
+      // radial line's column: at the inner end the nearest one folds the upper arm onto the
+      // LIDAR housing).
+      gk.target_m = alt.gripper_center_m;
+      gk.target_m.head<2>() -= g.approach_distance_m * radial;
+      for (const double d_rad : {0.0, 0.25, -0.25}) {
+        ArmJoints seed = alt.joints_rad;
+        seed[1] += d_rad;
+        seed[2] -= d_rad;
+        gk.seed_rad = seed;
+        const kinematics::IkSolveResult alt_pre = refiner->SolveIk(gk);
+        if (!alt_pre.ok()) continue;
+        const bool same_pre = std::any_of(
+            pre_solutions->begin(), pre_solutions->end(), [&](const kinematics::IkSolution& s) {
+              double dq = 0;
+              for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+                dq = std::max(dq, std::abs(s.joints_rad[j] - alt_pre.joints_rad[j]));
+              }
+              return dq < same_rad;
+            });
+        if (same_pre) continue;
+        pre_solutions->push_back({alt_pre.joints_rad, alt_pre.branch, alt_pre.gripper_center_m});
+        grasp_solutions->push_back({alt.joints_rad, alt.branch, alt.gripper_center_m});
+      }
+    }
+    if (pre_solutions->empty()) {
+      *msg += bound + ": no refined grasp with its pre-grasp " +
+              StrFormat("%.4g m short", g.approach_distance_m);
+      return PlanCode::kNoIkSolution;
+    }
+  }
   return PlanCode::kSuccess;
 }
 
@@ -168,6 +268,16 @@ PlanCode MotionPlanner::Impl::FreeBranches(
       if (!why.empty()) {
         if (first_reason.empty()) first_reason = branch + ": " + why;
         continue;
+      }
+      if (req.append_lift_retreat) {
+        // A goal whose lift or retreat is blocked (the retreat at the inner end runs the upper
+        // arm into the LIDAR housing) is no goal: the next branch, or the fallback.
+        std::vector<ArmJoints> lift, retreat;
+        why = LiftAndRetreat(req, c.approach.back(), c.approach.front(), &lift, &retreat);
+        if (!why.empty()) {
+          if (first_reason.empty()) first_reason = branch + ": " + why;
+          continue;
+        }
       }
     }
     goals->push_back(std::move(c));

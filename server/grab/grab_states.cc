@@ -120,6 +120,14 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
                           "no plan to the target: " + why);
   }
+  // The planner may have grasped otherwise than GraspIk (the refinement when every level pair
+  // collides): the grasp's height is the plan's.
+  if (!run.plan.approach_path_rad.empty()) {
+    run.grasp_z_m = kinematics_
+                        .GripperCenter(run.plan.approach_path_rad.back(),
+                                       model_.GripperReachFromJawOpening(run.jaw_opening_m))
+                        .z();
+  }
   // The approach plan starts at the transfer's pre-grasp; when it chose another branch's
   // pre-grasp, the way there must keep clear of the padded target too.
   const motion::JointTrajectory& hop = run.plan.trajectory;

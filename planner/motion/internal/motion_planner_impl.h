@@ -198,9 +198,11 @@ struct MotionPlanner::Impl {
   PlanCode Goals(const PlanRequest& req, std::vector<GoalCandidate>* goals, std::string* msg);
   PlanCode LevelGraspBranches(const PlanRequest& req, std::vector<kinematics::IkSolution>* pre,
                               std::vector<kinematics::IkSolution>* grasp, std::string* msg);
-  // PlanGoal::max_tilt_rad's fallback: one refined (pre-grasp, grasp) pair, or why none.
+  // PlanGoal::max_tilt_rad's fallback: one refined (pre-grasp, grasp) pair, or why none; with
+  // seeds (the level grasps that collided), more pairs along the tilt family near them.
   PlanCode RefinedGraspPair(const PlanRequest& req, std::vector<kinematics::IkSolution>* pre,
-                            std::vector<kinematics::IkSolution>* grasp, std::string* msg);
+                            std::vector<kinematics::IkSolution>* grasp, std::string* msg,
+                            const std::vector<kinematics::IkSolution>* seeds);
   // The grasp of this plan's level-grasp goal: which IK found it (the approach follows), its tilt.
   kinematics::IkPath grasp_path = kinematics::IkPath::kNone;
   double grasp_tilt_rad = 0;
