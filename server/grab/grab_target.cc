@@ -39,6 +39,56 @@ Status NoGraspableTarget(const perception::Detection& detection) {
   return Status(StatusCode::kNotFound, why);
 }
 
+// A partly hidden target's radius from its ranges (OneEdgeRadius): the rays of the segment at
+// xy_m with exactly one hidden end, pooled over the looks, the free end the outermost seen; 0
+// when it is not hidden in half the looks or they disagree which end is.
+double HiddenArcRadius(const std::vector<std::pair<perception::LaserScan, perception::Detection>>&
+                           looks,
+                       const Eigen::Vector2d& xy_m, double association_m, double range_sigma_m) {
+  int hidden_low = 0, hidden_high = 0;
+  double low_free_rad = std::numeric_limits<double>::infinity();    // hidden above: min angle
+  double high_free_rad = -std::numeric_limits<double>::infinity();  // hidden below: max angle
+  std::vector<ArcRay> low_rays, high_rays;
+  double increment_rad = 0;
+  for (const auto& [scan, d] : looks) {
+    const perception::Target* seen = nullptr;
+    for (const perception::Target& t : d.targets) {
+      if (t.verdict != perception::TargetVerdict::kArm &&
+          (t.center_arm_m - xy_m).norm() <= association_m &&
+          (!seen || (t.center_arm_m - xy_m).norm() < (seen->center_arm_m - xy_m).norm())) {
+        seen = &t;
+      }
+    }
+    if (!seen || seen->occluded_ends != 1 || seen->last_ray >= scan.ranges_m.size()) continue;
+    increment_rad = scan.angle_increment_rad;
+    // Which end: the valid ray just below the first one nearer than it (as the detector judges).
+    bool below = false;
+    for (std::size_t i = seen->first_ray; i-- > 0 && seen->first_ray - i <= 3;) {
+      if (!perception::RayValid(scan, i)) continue;
+      below = scan.ranges_m[i] < scan.ranges_m[seen->first_ray] - 3 * range_sigma_m;
+      break;
+    }
+    std::vector<ArcRay>& into = below ? high_rays : low_rays;
+    for (std::size_t i = seen->first_ray; i <= seen->last_ray; ++i) {
+      if (perception::RayValid(scan, i)) {
+        into.push_back({perception::RayAngle(scan, i), scan.ranges_m[i]});
+      }
+    }
+    if (below) {
+      ++hidden_high;  // the axis lies toward the hidden, lower angles; the free end is the last
+      high_free_rad = std::max(high_free_rad, perception::RayAngle(scan, seen->last_ray));
+    } else {
+      ++hidden_low;
+      low_free_rad = std::min(low_free_rad, perception::RayAngle(scan, seen->first_ray));
+    }
+  }
+  const int n = static_cast<int>(looks.size());
+  if (hidden_low > 0 && hidden_high > 0) return 0;  // they disagree: no one free end
+  if (2 * (hidden_low + hidden_high) < n || n == 0) return 0;
+  return hidden_low > 0 ? OneEdgeRadius(low_rays, low_free_rad, +1, increment_rad)
+                        : OneEdgeRadius(high_rays, high_free_rad, -1, increment_rad);
+}
+
 // The target (width_m wide at xy_m) and every other cylinder of the detection, for CheckJawFit.
 JawFitQuery JawFitQueryFor(const GrabOptions& o, const Eigen::Vector2d& xy_m, double width_m,
                            const std::optional<perception::Detection>& d,
@@ -150,6 +200,7 @@ StatusOr<GrabController::Seen> GrabController::LookOnce(Run& run) {
   }
   if (observer_.detection) observer_.detection(*d);
   run.scan_increment_rad = scan->angle_increment_rad;
+  run.last_scan = *scan;
   return Seen{std::move(*d), scan->stamp_s > 0 ? scan->stamp_s : clock_.NowS()};
 }
 
@@ -165,9 +216,11 @@ StatusOr<perception::Detection> GrabController::LookFused(Run& run) {
   tracking.fuse_window_scans = std::max(options_.target_fuse_scans, 1);
   run.tracker = perception::TargetTracker(tracking, detector_.lidar_xy_m());
   StatusOr<perception::Detection> d = Status(StatusCode::kInternal, "no scan");
+  run.fused_looks.clear();
   for (int k = 0; k < tracking.fuse_window_scans; ++k) {
     d = Look(run);  // each: a fresh scan, the arm masked at the joints read back, the tracker
     if (!d.ok()) return d.status();
+    run.fused_looks.emplace_back(run.last_scan, *d);
   }
   return d;
 }
@@ -273,10 +326,12 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       }
     }
   }
-  if (Status fit =
-          CheckJawFit(model_, JawFitQueryFor(options_, run.target_xy_m, width_m, detection,
-                                             run.scan_increment_rad));
-      !fit.ok()) {
+  JawFitQuery jaw_query =
+      JawFitQueryFor(options_, run.target_xy_m, width_m, detection, run.scan_increment_rad);
+  jaw_query.hidden_arc_radius_m =
+      HiddenArcRadius(run.fused_looks, run.target_xy_m, options_.target_association_m,
+                      detector_.options().range_sigma_m);
+  if (Status fit = CheckJawFit(model_, jaw_query); !fit.ok()) {
     return fit;  // too wide or too tight: refused before any motion (docs/GRAB.md)
   }
   run.jaw_opening_m = std::clamp(width_m + options_.jaw_clearance_m, jaw_range[0], jaw_range[1]);

@@ -31,6 +31,10 @@ struct JawFitQuery {
   //! [m]. The too-wide refusal takes the larger of it and radius_m: at sigma 10 mm a free circle
   //! fit of a 41 mm cylinder can come out at 29 mm, while the rays' angular extent barely moves.
   double silhouette_radius_m = 0;
+  //! With one end of its arc hidden the silhouette is a lower bound: the radius its ranges and
+  //! its free end imply (OneEdgeRadius over the fused looks), 0 if not hidden [m]. The too-wide
+  //! refusal takes the largest of the three.
+  double hidden_arc_radius_m = 0;
   std::vector<NearbyCylinder> others;  //!< Every other cylinder seen (not the target).
 };
 
@@ -39,6 +43,24 @@ struct JawFitQuery {
 //! counted as rays_spanned steps (each edge ray lies within a step of its tangent, half a step on
 //! average). Independent of the range noise but for D's; 0 for no rays or no range.
 double SilhouetteRadius(double range_m, std::size_t rays_spanned, double increment_rad);
+
+//! One ray of a target's arc: its angle in the LIDAR frame and its measured range [rad, m].
+struct ArcRay {
+  double angle_rad = 0;
+  double range_m = 0;
+};
+
+//! The radius of a standing cylinder from an arc whose one end is hidden (a nearer surface, e.g.
+//! the arm, covers it), so that its ray count says only how wide it is at least: the free end's
+//! ray is within a step of one tangent, so the axis bearing is b0 = free_edge + toward (theta -
+//! step / 2) for the silhouette's half angle theta, and every ray's range is D g(a, theta) with
+//! g = cos a - sqrt(sin^2 theta - sin^2 a) (a from b0), linear in D. Over theta (quarter-step
+//! grid, every ray inside the silhouette) the least squares D; the best theta's r = D sin theta.
+//! Unbiased under zero-mean range noise; one 10 mm-noise scan scatters it by 5-8 mm for 15-41 mm
+//! radii, so the grab pools the rays of its fused looks (jaw_fit_test). toward: +1 when the hidden
+//! end (and the axis) lies at larger angles than the free end, -1 else. 0 with fewer than 6 rays.
+double OneEdgeRadius(const std::vector<ArcRay>& rays, double free_edge_rad, int toward,
+                     double increment_rad);
 
 //! OUT_OF_RANGE when 2 r + clearance is wider than the jaws open or the level grasp would put
 //! the target into the palm (MaxLevelGraspRadius); FAILED_PRECONDITION when another cylinder

@@ -5,6 +5,8 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "server/grab/grab_controller.h"
 
@@ -55,6 +57,10 @@ struct GrabController::Run {
   Eigen::Vector2d chosen_target_xy_m = Eigen::Vector2d::Zero();
   bool shadow_moved = false;  // the shadow move took the arm away from neutral to look
   double scan_increment_rad = 0;    // the latest scan's angle between rays (SilhouetteRadius)
+  perception::LaserScan last_scan;  // the latest scan (LookOnce) ...
+  // ... and LookFused's looks, each scan with its detection (the arm's segments dropped): the
+  // too-wide refusal pools a partly hidden target's rays over them (OneEdgeRadius).
+  std::vector<std::pair<perception::LaserScan, perception::Detection>> fused_looks;
   double last_seen_s = -1;          // controller clock when the target was last in a scan
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
   Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved

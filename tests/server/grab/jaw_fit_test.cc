@@ -5,6 +5,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
+#include <random>
+#include <vector>
 
 #include "tests/planner/test_model.h"
 
@@ -76,6 +79,70 @@ TEST(JawFitTest, AFitTooSmallIsRefusedWhenTheSilhouetteIsTooWide) {
   EXPECT_TRUE(CheckJawFit(m, q).ok()) << CheckJawFit(m, q).ToString();
   q.silhouette_radius_m = 0;  // unknown: the fit alone
   EXPECT_TRUE(CheckJawFit(m, q).ok());
+}
+
+// The arc of a cylinder (axis at bearing 0, range d_m) in five looks at 10 mm range noise and a
+// per-scene bias, the rays past frac of its silhouette hidden at larger angles; the free end's
+// angle (the outermost of the looks) in *free_edge_rad.
+std::vector<ArcRay> HiddenArc(double d_m, double r_m, double frac, std::mt19937& rng,
+                              double* free_edge_rad) {
+  constexpr double kIncrement = std::numbers::pi / 720;
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::uniform_real_distribution<double> bias(-0.01, 0.01), phase(0.0, 1.0);
+  const double b = bias(rng), offset = phase(rng) * kIncrement;
+  std::vector<ArcRay> rays;
+  *free_edge_rad = 0;
+  for (int look = 0; look < 5; ++look) {
+    std::vector<ArcRay> arc;
+    for (int k = -400; k < 400; ++k) {
+      const double a = k * kIncrement + offset, s = d_m * std::sin(a);
+      if (std::abs(s) >= r_m) continue;
+      arc.push_back({a, d_m * std::cos(a) - std::sqrt(r_m * r_m - s * s)});
+    }
+    const std::size_t keep = static_cast<std::size_t>(std::lround(frac * arc.size()));
+    *free_edge_rad = std::min(*free_edge_rad, arc.front().angle_rad);
+    for (std::size_t i = 0; i < keep; ++i) {
+      rays.push_back({arc[i].angle_rad, arc[i].range_m + noise(rng) + b});
+    }
+  }
+  return rays;
+}
+
+// The too-wide campaign's miss: a 41 mm cylinder seen as 55 of its 95 rays (the arm hid the
+// rest), so its fit and silhouette read under the level grasp's limit. Its ranges and its free
+// end say how wide it is: refused; a 20 mm one hidden as much is not.
+TEST(JawFitTest, APartlyHiddenCylinderIsJudgedByTheRangesOfItsArc) {
+  const ArmModel m = armplan::testing::ReferenceModel();
+  const double max_r = MaxLevelGraspRadius(m, kClearanceM);
+  constexpr double kIncrement = std::numbers::pi / 720;
+  std::mt19937 rng(1506);
+  std::uniform_real_distribution<double> range(0.18, 0.30);
+  constexpr int kTrials = 40;
+  for (const double r_m : {0.015, 0.020, 0.025, 0.041}) {
+    double sum_m = 0;
+    int wider = 0;
+    for (int trial = 0; trial < kTrials; ++trial) {
+      const double d_m = range(rng);
+      double free_edge_rad = 0;
+      const std::vector<ArcRay> rays = HiddenArc(d_m, r_m, 0.58, rng, &free_edge_rad);
+      const double est_m = OneEdgeRadius(rays, free_edge_rad, +1, kIncrement);
+      sum_m += est_m;
+      JawFitQuery q = Query(0.028);  // what the fit and the silhouette said
+      q.hidden_arc_radius_m = est_m;
+      wider += CheckJawFit(m, q).code() == StatusCode::kOutOfRange;
+    }
+    EXPECT_NEAR(sum_m / kTrials, r_m, 0.003) << "radius " << r_m;
+    if (r_m > max_r) {
+      EXPECT_GE(wider, kTrials * 9 / 10) << "radius " << r_m << " (limit " << max_r << ")";
+    } else if (r_m <= 0.020) {
+      EXPECT_EQ(wider, 0) << "radius " << r_m << " (limit " << max_r << ")";
+    }
+  }
+  // Too few rays, or no side: nothing known.
+  EXPECT_EQ(OneEdgeRadius({{0.0, 0.2}, {0.001, 0.2}}, 0.0, +1, kIncrement), 0.0);
+  double edge = 0;
+  std::mt19937 rng2(7);
+  EXPECT_EQ(OneEdgeRadius(HiddenArc(0.2, 0.02, 0.6, rng2, &edge), edge, 0, kIncrement), 0.0);
 }
 
 TEST(JawFitTest, ACylinderInAFingersStripIsRefusedAndOneClearOfItIsNot) {
