@@ -184,14 +184,24 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
   const std::string place = StrFormat("place point (%.3f, %.3f) m", place_xy_m.x(), place_xy_m.y());
   if (v.looks > 0 && v.upright >= std::max(1.0, options.min_upright_fraction * v.looks)) {
     v.seen_xy_m = {Median(upright_x_m), Median(upright_y_m)};
-    v.error_m = (v.seen_xy_m - place_xy_m).norm();
-    v.kind =
-        v.error_m <= options.place_tolerance_m ? PlacementKind::kPlaced : PlacementKind::kOffTarget;
+    const Eigen::Vector2d off = v.seen_xy_m - place_xy_m;
+    v.error_m = off.norm();
+    // The range bias moves what is seen along the LIDAR's ray to the place point only.
+    const Eigen::Vector2d ray = place_xy_m - lidar_xy_m;
+    const Eigen::Vector2d u = ray.norm() > 0 ? Eigen::Vector2d(ray.normalized())
+                                             : Eigen::Vector2d(1, 0);
+    const double along_m = off.dot(u);
+    const double across_m = (off - along_m * u).norm();
+    v.worst_error_m = std::hypot(across_m, std::abs(along_m) + options.range_bias_bound_m);
+    v.kind = v.worst_error_m <= options.place_tolerance_m ? PlacementKind::kPlaced
+                                                          : PlacementKind::kOffTarget;
     v.message = StrFormat(
-                    "object seen upright at (%.3f, %.3f) m, %.1f mm from the %s "
-                    "(tolerance %.1f mm); ",
+                    "object seen upright at (%.3f, %.3f) m, %.1f mm from the %s (%.1f mm along "
+                    "the LIDAR's ray, %.1f mm across); with the range bias bound %.1f mm at most "
+                    "%.1f mm off (tolerance %.1f mm); ",
                     v.seen_xy_m.x(), v.seen_xy_m.y(), 1000 * v.error_m, place.c_str(),
-                    1000 * options.place_tolerance_m) +
+                    1000 * along_m, 1000 * across_m, 1000 * options.range_bias_bound_m,
+                    1000 * v.worst_error_m, 1000 * options.place_tolerance_m) +
                 counts;
     return v;
   }

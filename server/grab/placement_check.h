@@ -27,11 +27,18 @@ struct PlacementCheckOptions {
   //! object is: a 10 mm cylinder's axis scatters by about 3 mm per look at 10 mm range noise
   //! (its arc has some 14 rays), and an outlying look is outvoted rather than averaged in.
   int scans = 5;
-  //! The axis seen this near the place point is placed [m]: the place accuracy the grab is held
-  //! to (issue 15: p95 within 15 mm) plus about three sigma of the looks' median axis (under 2 mm
-  //! for 10-33 mm radii at 10 mm noise, RefitNearPlace). 12 mm off is placed and 28 mm off is off
-  //! target in every one of 480 trials over four radii and three places (placement_check_test).
-  double place_tolerance_m = 0.02;
+  //! Placed: the object stands within this of the place point for every range bias within
+  //! range_bias_bound_m [m]: the campaign's truth criterion (25 mm). With no bias assumed, 12 mm
+  //! off is placed and 34 mm off is off target in every one of 480 trials over four radii and
+  //! three places (placement_check_test); the looks' median axis scatters by under 2 mm (1 sigma)
+  //! for 10-33 mm radii at 10 mm noise (RefitNearPlace).
+  double place_tolerance_m = 0.025;
+  //! The LIDAR's range bias may be anything within +-this in a scene (the campaign draws it
+  //! within +-10 mm; the UTM-30LX's datasheet allows +-30 mm): it moves the seen axis along the
+  //! LIDAR's ray by as much, and the same bias misled the grasp, so the object can stand off by
+  //! it where it is seen at the place point. Placed means within place_tolerance_m for every bias
+  //! in the bound: the seen error along the ray counts this much more [m]. 0: no bias assumed.
+  double range_bias_bound_m = 0.01;
   //! Segments farther than this from the place point are someone else [m].
   double search_radius_m = 0.08;
   //! A segment longer than the diameter plus this is a cylinder lying in the plane [m]: the
@@ -52,6 +59,9 @@ struct PlacementVerdict {
   PlacementKind kind = PlacementKind::kDropped;
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();  //!< Mean axis of the upright looks.
   double error_m = 0;                                   //!< |seen - place| when seen upright [m].
+  //! The farthest the object may stand from the place point given the range bias bound: the
+  //! error along the LIDAR's ray grown by range_bias_bound_m [m]; judged against the tolerance.
+  double worst_error_m = 0;
   int looks = 0, upright = 0, lying = 0, empty = 0;
   double longest_extent_m = 0;  //!< Of the lying segments [m].
   std::string message;          //!< The numbers: where it was seen vs the place point.

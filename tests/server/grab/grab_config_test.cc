@@ -45,6 +45,7 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.max_target_padding_m, b.max_target_padding_m);
   EXPECT_EQ(a.placement.scans, b.placement.scans);
   EXPECT_EQ(a.placement.place_tolerance_m, b.placement.place_tolerance_m);
+  EXPECT_EQ(a.placement.range_bias_bound_m, b.placement.range_bias_bound_m);
   EXPECT_EQ(a.placement.search_radius_m, b.placement.search_radius_m);
   EXPECT_EQ(a.placement.upright_extent_margin_m, b.placement.upright_extent_margin_m);
   EXPECT_EQ(a.placement.min_upright_fraction, b.placement.min_upright_fraction);
@@ -98,6 +99,7 @@ GrabOptions Poisoned() {
                     &o.target_padding_sigmas,
                     &o.max_target_padding_m,
                     &o.placement.place_tolerance_m,
+                    &o.placement.range_bias_bound_m,
                     &o.placement.search_radius_m,
                     &o.placement.upright_extent_margin_m,
                     &o.placement.min_upright_fraction,

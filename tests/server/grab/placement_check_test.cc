@@ -36,7 +36,8 @@ class PlacementCheck : public ::testing::Test {
     return Looks(scene, place_, radius_m);
   }
   std::vector<perception::Detection> Looks(const perception::PlanarScene& scene,
-                                           const Eigen::Vector2d& place_xy_m, double radius_m) {
+                                           const Eigen::Vector2d& place_xy_m, double radius_m,
+                                           double bias_m = 0) {
     const perception::TargetDetector detector(model_);
     std::vector<perception::Detection> looks;
     std::normal_distribution<double> noise(0.0, kSigmaM);
@@ -49,7 +50,7 @@ class PlacementCheck : public ::testing::Test {
       scan.scan_time_s = 0.025;
       for (int k = 0; k < 1081; ++k) {
         const double r = scene.CastRay(scan.angle_min_rad + k * scan.angle_increment_rad);
-        scan.ranges_m.push_back(std::isfinite(r) ? r + noise(rng_) : std::nan(""));
+        scan.ranges_m.push_back(std::isfinite(r) ? r + bias_m + noise(rng_) : std::nan(""));
       }
       StatusOr<perception::Detection> d = detector.DetectFit(scan);
       EXPECT_TRUE(d.ok()) << d.status().ToString();
@@ -138,9 +139,10 @@ TEST_F(PlacementCheck, ArmSegmentsAreNotTheObject) {
 
 // Every radius the jaws span (10-33 mm), at three places across the reach, 40 placements each:
 // the axis seen is unbiased along the LIDAR's ray (a free circle fit sat 5 mm toward the sensor
-// at 15 mm) and within a few millimetres, and the 20 mm tolerance is a sharp edge: 12 mm off is
-// placed, 28 mm off is off target, in every trial.
+// at 15 mm) and within a few millimetres, and the 25 mm tolerance is a sharp edge: 12 mm off is
+// placed, 34 mm off is off target, in every trial.
 TEST_F(PlacementCheck, TheSeenAxisIsUnbiasedAndTheToleranceSharpForEveryRadius) {
+  options_.range_bias_bound_m = 0;  // these scans have no range bias
   const std::vector<Eigen::Vector2d> places{{0.20, 0.10}, {0.28, -0.12}, {0.15, 0.22}};
   for (const double radius_m : {0.010, 0.015, 0.025, 0.033}) {
     for (const Eigen::Vector2d& place : places) {
@@ -151,7 +153,7 @@ TEST_F(PlacementCheck, TheSeenAxisIsUnbiasedAndTheToleranceSharpForEveryRadius) 
       for (int trial = 0; trial < n; ++trial) {
         const double a = 0.7 * trial;  // the offsets' directions go round
         const Eigen::Vector2d dir(std::cos(a), std::sin(a));
-        for (const double off_m : {0.0, 0.012, 0.028}) {
+        for (const double off_m : {0.0, 0.012, 0.034}) {
           const Eigen::Vector2d at = place + off_m * dir;
           perception::PlanarScene s = WithWall();
           s.cylinders.push_back(
@@ -176,6 +178,45 @@ TEST_F(PlacementCheck, TheSeenAxisIsUnbiasedAndTheToleranceSharpForEveryRadius) 
       EXPECT_LT(worst_m, 0.008) << where;
       EXPECT_EQ(near_placed, n) << where;
       EXPECT_EQ(far_off, n) << where;
+    }
+  }
+}
+
+// The campaign's succeeded_not_placed: a scene's range bias (within +-10 mm) moves the seen axis
+// along the LIDAR's ray, and the same bias misled the grasp, so an object standing 25 mm off
+// along the ray was seen 14 mm off and judged placed. Placed now means within the tolerance
+// (25 mm) for every bias in the bound (10 mm): off by 30 mm along the ray is never placed
+// whatever the bias (seen as near as 20 mm), nor 19 mm off along the ray with no bias; 4 mm off
+// seen within 6 mm (the bias toward the place point) is placed, and 12 mm across the ray is
+// placed (the bias does not move it across).
+TEST_F(PlacementCheck, TheRangeBiasBoundCountsAlongTheRay) {
+  ASSERT_EQ(options_.range_bias_bound_m, 0.01);
+  const Eigen::Vector2d ray = (place_ - lidar_xy_).normalized(), across(-ray.y(), ray.x());
+  struct Case {
+    Eigen::Vector2d at;
+    double bias_m;
+    PlacementKind expected;
+  };
+  const std::vector<Case> cases{
+      {place_ + 0.030 * ray, -0.01, PlacementKind::kOffTarget},
+      {place_ + 0.030 * ray, 0.01, PlacementKind::kOffTarget},
+      {place_ - 0.030 * ray, 0.01, PlacementKind::kOffTarget},
+      {place_ + 0.019 * ray, 0.0, PlacementKind::kOffTarget},
+      {place_ - 0.004 * ray, 0.01, PlacementKind::kPlaced},
+      {place_ + 0.004 * ray, -0.01, PlacementKind::kPlaced},
+      {place_ + 0.012 * across, 0.0, PlacementKind::kPlaced},
+  };
+  for (const Case& c : cases) {
+    for (int trial = 0; trial < 10; ++trial) {
+      perception::PlanarScene s = WithWall();
+      s.cylinders.push_back(
+          {.center_x_m = Lx(c.at.x()), .center_y_m = Ly(c.at.y()), .radius_m = kRadiusM});
+      const PlacementVerdict v =
+          JudgePlacement(Looks(s, place_, kRadiusM, c.bias_m), place_, kRadiusM, lidar_xy_,
+                         options_);
+      EXPECT_EQ(v.kind, c.expected) << "at (" << c.at.x() << ", " << c.at.y() << "), bias "
+                                    << c.bias_m << ": " << v.message;
+      EXPECT_NE(v.message.find("range bias bound 10.0 mm"), std::string::npos) << v.message;
     }
   }
 }
