@@ -4,9 +4,9 @@ and the Python client, judged by the twin's truth (GetSimTruth), at the campaign
 "Grab campaign").
 
 Only the families today's grab does are here: `thin`, `wide`, `too_wide` (refused before any
-motion). `moving` is test_grab_sim.py's. `clutter` (a post on the transfer's arc), `edge` (the
-ends of the reach) and `shadow` (behind the arm at neutral) fail today (the campaign prints
-why); their tests come with the changes that make them pass.
+motion). `moving` is test_grab_sim.py's; `clutter` and `edge` (its outer end) are
+test_grab_clutter_edge_sim.py's. The edge's inner end and `shadow` (behind the arm at neutral)
+fail today (the campaign prints why); their tests come with the changes that make them pass.
 """
 import math
 import tempfile
