@@ -28,17 +28,18 @@ struct PlacementCheckOptions {
   //! (its arc has some 14 rays), and an outlying look is outvoted rather than averaged in.
   int scans = 5;
   //! Placed: the object stands within this of the place point for every range bias within
-  //! range_bias_bound_m [m]: the campaign's truth criterion (25 mm). With no bias assumed, 12 mm
+  //! range_bias_bound_m [m]. With no bias assumed, 12 mm
   //! off is placed and 34 mm off is off target in every one of 480 trials over four radii and
   //! three places (placement_check_test); the looks' median axis scatters by under 2 mm (1 sigma)
   //! for 10-33 mm radii at 10 mm noise (RefitNearPlace).
-  double place_tolerance_m = 0.025;
+  double place_tolerance_m = 0.02;
   //! The LIDAR's range bias may be anything within +-this in a scene (the campaign draws it
   //! within +-10 mm; the UTM-30LX's datasheet allows +-30 mm): it moves the seen axis along the
   //! LIDAR's ray by as much, and the same bias misled the grasp, so the object can stand off by
   //! it where it is seen at the place point. Placed means within place_tolerance_m for every bias
-  //! in the bound: the seen error along the ray counts this much more [m]. 0: no bias assumed.
-  double range_bias_bound_m = 0.01;
+  //! in the bound: the seen error along the ray counts this much more [m]. 0: no bias assumed
+  //! (the shipped configs: at 10 mm it judged placements the twin saw within 16 mm off target).
+  double range_bias_bound_m = 0;
   //! Segments farther than this from the place point are someone else [m].
   double search_radius_m = 0.08;
   //! A segment longer than the diameter plus this is a cylinder lying in the plane [m]: the

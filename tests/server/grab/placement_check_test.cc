@@ -190,7 +190,9 @@ TEST_F(PlacementCheck, TheSeenAxisIsUnbiasedAndTheToleranceSharpForEveryRadius) 
 // seen within 6 mm (the bias toward the place point) is placed, and 12 mm across the ray is
 // placed (the bias does not move it across).
 TEST_F(PlacementCheck, TheRangeBiasBoundCountsAlongTheRay) {
-  ASSERT_EQ(options_.range_bias_bound_m, 0.01);
+  // The bound at 10 mm with the 25 mm tolerance (off as shipped: docs/GRAB.md).
+  options_.range_bias_bound_m = 0.01;
+  options_.place_tolerance_m = 0.025;
   const Eigen::Vector2d ray = (place_ - lidar_xy_).normalized(), across(-ray.y(), ray.x());
   struct Case {
     Eigen::Vector2d at;
