@@ -237,8 +237,8 @@ StatusOr<GrabResult> GrabController::Grab(const GrabRequest& request, const Even
       GrabState::kApproach, "grab_accepted",
       StrFormat("target (%.3f, %.3f) m +- %.3f m (1 sigma), radius %.3f m; jaws open to %.3f m; "
                 "grasp by %s",
-                run.target_xy_m.x(), run.target_xy_m.y(), run.target_sigma_m,
-                run.target_radius_m, run.jaw_opening_m, run.grasp_ik.c_str())};
+                run.target_xy_m.x(), run.target_xy_m.y(), run.target_sigma_m, run.target_radius_m,
+                run.jaw_opening_m, run.grasp_ik.c_str())};
   for (;;) {
     Emit(run, t);
     if (t.final) return run.result;
@@ -456,8 +456,10 @@ StatusOr<GrabResult> GrabController::Home(const EventSink& sink) {
 }
 
 StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& held) {
-  const Eigen::Vector3d here_m = kinematics_.GripperCenter(
-      ArmPart(run.joints_rad), model_.GripperReachFromGripperAngle(held.grip_rad));
+  // The object's axis between the fingers: where they touch it (a jaw opening of its diameter),
+  // not the squeezed hold goal, whose finger centres stand farther out along the gripper.
+  const double object_reach_m = model_.GripperReachFromJawOpening(2 * held.radius_m);
+  const Eigen::Vector3d here_m = kinematics_.GripperCenter(ArmPart(run.joints_rad), object_reach_m);
   run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
   // Where it was picked up: the grip's own pose (shoulder, elbow, wrist) turned to the bearing
   // the arm stands at now (a fault in PLACE or RELEASE leaves it over the place point), which
@@ -468,9 +470,7 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
     ArmJoints down = *held.grip_joints_rad;
     down[0] = run.joints_rad[0];
     run.place_joints_rad = down;
-    down_xy_m = kinematics_
-                    .GripperCenter(down, model_.GripperReachFromGripperAngle(held.grip_rad))
-                    .head<2>();
+    down_xy_m = kinematics_.GripperCenter(down, object_reach_m).head<2>();
   } else if (held.picked_xy_m && down_xy_m.norm() > 1e-6) {
     down_xy_m *= held.picked_xy_m->norm() / down_xy_m.norm();
   }
@@ -479,12 +479,12 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
   run.grip_rad = held.grip_rad;
   run.gripper_open_rad = held.gripper_open_rad;
   run.jaw_opening_m = model_.JawOpeningFromGripperAngle(held.gripper_open_rad);  // the back-out's
-  const std::string put_down = StrFormat(
-      "put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m, down_xy_m.x(),
-      down_xy_m.y(),
-      held.grip_joints_rad ? " (the grip's pose, at the height it was picked up at)"
-      : held.picked_xy_m   ? " (the reach it was picked up at)"
-                           : "");
+  const std::string put_down =
+      StrFormat("put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m,
+                down_xy_m.x(), down_xy_m.y(),
+                held.grip_joints_rad ? " (the grip's pose, at the height it was picked up at)"
+                : held.picked_xy_m   ? " (the reach it was picked up at)"
+                                     : "");
   // Down where it stands if the level pose there is free; else carried to neutral, the jaws
   // closed. Either way the jaws never open in the air.
   const motion::PlanResult down = planner_->Plan(PlaceRequest(run));
@@ -529,9 +529,9 @@ Status GrabController::Place(const Eigen::Vector3d& place_m) {
   // The grab's thread waits for this (it does not use the refiner meanwhile).
   StatusOr<GraspIkResult> ik = GraspIk(place_m.head<2>(), place_jaw_opening_m_);
   if (!ik.ok()) {
-    return Status(ik.status().code(),
-                  StrFormat("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) +
-                      ik.status().message());
+    return Status(
+        ik.status().code(),
+        StrFormat("place (%.3f, %.3f) m: ", place_m.x(), place_m.y()) + ik.status().message());
   }
   place_given_m_ = place_m;
   place_cv_.notify_all();
