@@ -104,31 +104,26 @@ bool VerifyLevels(Bus& bus, const ArmServosOptions& options, ServoStartup* s) {
   return true;
 }
 
-// Step 4 (the gripper servo only): its Alarm Shutdown, written only when it differs (EEPROM),
-// then read back.
+// Step 4 (the gripper servo only): its Alarm Shutdown, written (EEPROM) and read back only when
+// it differs.
 bool WriteAlarmShutdown(Bus& bus, int alarm_shutdown, ServoStartup* s) {
-  const int id = s->id;
-  StatusOr<int> before = bus.Read1(id, kAddrAlarmShutdown);
-  if (!before.ok()) {
-    s->problem = before.status().message();
+  const auto read = [&](int* out) {
+    StatusOr<int> r = bus.Read1(s->id, kAddrAlarmShutdown);
+    if (!r.ok()) s->problem = r.status().message();
+    *out = r.ok() ? *r : -1;
+    return r.ok();
+  };
+  if (!read(&s->alarm_shutdown_before)) return false;
+  s->alarm_shutdown_after = s->alarm_shutdown_before;
+  if (s->alarm_shutdown_before == alarm_shutdown) return true;
+  if (StatusOr<ServoReply> w = bus.Write1(s->id, kAddrAlarmShutdown, alarm_shutdown); !w.ok()) {
+    s->problem = w.status().message();
     return false;
   }
-  s->alarm_shutdown_before = *before;
-  if (*before != alarm_shutdown) {
-    if (StatusOr<ServoReply> w = bus.Write1(id, kAddrAlarmShutdown, alarm_shutdown); !w.ok()) {
-      s->problem = w.status().message();
-      return false;
-    }
-  }
-  StatusOr<int> after = bus.Read1(id, kAddrAlarmShutdown);
-  if (!after.ok()) {
-    s->problem = after.status().message();
-    return false;
-  }
-  s->alarm_shutdown_after = *after;
-  if (*after != alarm_shutdown) {
-    s->problem = StrFormat("read back alarm shutdown 0x%02x; expected 0x%02x", *after,
-                           alarm_shutdown);
+  if (!read(&s->alarm_shutdown_after)) return false;
+  if (s->alarm_shutdown_after != alarm_shutdown) {
+    s->problem = StrFormat("read back alarm shutdown 0x%02x; expected 0x%02x",
+                           s->alarm_shutdown_after, alarm_shutdown);
   }
   return true;
 }
@@ -208,12 +203,11 @@ StatusOr<StartupReport> ArmServos::Configure() {
         StrFormat("status_return_level: expected 0..2, got %d", options_.status_return_level));
   }
   if (options_.gripper_alarm_shutdown > 127) {
-    return InvalidArgumentError(StrFormat(
-        "gripper_alarm_shutdown: expected -1 (leave it) or 0..127, got %d",
-        options_.gripper_alarm_shutdown));
+    return InvalidArgumentError(
+        StrFormat("gripper_alarm_shutdown: expected -1 (leave it) or 0..127, got %d",
+                  options_.gripper_alarm_shutdown));
   }
-  const int gripper_id =
-      model_.joints[static_cast<std::size_t>(Joint::kGripper)].servos.front().id;
+  const int gripper_id = model_.joints[static_cast<std::size_t>(Joint::kGripper)].servos.front().id;
   StartupReport report;
   for (int id : ServoIds()) {
     report.servos.push_back(ConfigureServo(bus_, id, id == gripper_id, options_));
@@ -269,9 +263,9 @@ Status ArmServos::SetMovingSpeed(int moving_speed) {
   }
   std::vector<SyncWriteEntry> entries;
   for (int id : ServoIds()) {
-    entries.push_back({static_cast<uint8_t>(id),
-                       {static_cast<uint8_t>(moving_speed & 0xFF),
-                        static_cast<uint8_t>(moving_speed >> 8)}});
+    entries.push_back(
+        {static_cast<uint8_t>(id),
+         {static_cast<uint8_t>(moving_speed & 0xFF), static_cast<uint8_t>(moving_speed >> 8)}});
   }
   return bus_.SyncWrite(kAddrMovingSpeed, 2, entries);
 }
@@ -290,7 +284,8 @@ Status ArmServos::SetTorqueEnabled(bool enabled) {
     if (Status s = bus_.SyncWrite(kAddrTorqueLimit, 2, limits); !s.ok()) return s;
   }
   std::vector<SyncWriteEntry> entries;
-  for (int id : ServoIds()) entries.push_back({static_cast<uint8_t>(id), {enabled ? uint8_t{1} : uint8_t{0}}});
+  for (int id : ServoIds())
+    entries.push_back({static_cast<uint8_t>(id), {enabled ? uint8_t{1} : uint8_t{0}}});
   return bus_.SyncWrite(kAddrTorqueEnable, 1, entries);
 }
 

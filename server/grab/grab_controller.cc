@@ -459,32 +459,27 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
   // The object's axis between the fingers: where they touch it (a jaw opening of its diameter),
   // not the squeezed hold goal, whose finger centres stand farther out along the gripper.
   const double object_reach_m = model_.GripperReachFromJawOpening(2 * held.radius_m);
-  const Eigen::Vector3d here_m = kinematics_.GripperCenter(ArmPart(run.joints_rad), object_reach_m);
   run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
   // Where it was picked up: the grip's own pose (shoulder, elbow, wrist) turned to the bearing
   // the arm stands at now (a fault in PLACE or RELEASE leaves it over the place point), which
   // sets it down at exactly the height it stood at; a level grasp at the same reach could stand
-  // millimetres higher and let it drop. Without that pose, the level grasp at that reach.
-  Eigen::Vector2d down_xy_m = here_m.head<2>();
+  // millimetres higher and let it drop. Without that pose (handed in), where the gripper stands.
+  ArmJoints down_rad = ArmPart(run.joints_rad);
   if (held.grip_joints_rad) {
-    ArmJoints down = *held.grip_joints_rad;
-    down[0] = run.joints_rad[0];
-    run.place_joints_rad = down;
-    down_xy_m = kinematics_.GripperCenter(down, object_reach_m).head<2>();
-  } else if (held.picked_xy_m && down_xy_m.norm() > 1e-6) {
-    down_xy_m *= held.picked_xy_m->norm() / down_xy_m.norm();
+    down_rad = *held.grip_joints_rad;
+    down_rad[0] = run.joints_rad[0];
+    run.place_joints_rad = down_rad;
   }
+  const Eigen::Vector2d down_xy_m = kinematics_.GripperCenter(down_rad, object_reach_m).head<2>();
   run.place_m = Eigen::Vector3d(down_xy_m.x(), down_xy_m.y(), 0);
   run.target_radius_m = held.radius_m;
   run.grip_rad = held.grip_rad;
   run.gripper_open_rad = held.gripper_open_rad;
   run.jaw_opening_m = model_.JawOpeningFromGripperAngle(held.gripper_open_rad);  // the back-out's
-  const std::string put_down =
-      StrFormat("put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m,
-                down_xy_m.x(), down_xy_m.y(),
-                held.grip_joints_rad ? " (the grip's pose, at the height it was picked up at)"
-                : held.picked_xy_m   ? " (the reach it was picked up at)"
-                                     : "");
+  const std::string put_down = StrFormat(
+      "put the held object (radius %.3f m) down at (%.3f, %.3f) m%s", held.radius_m, down_xy_m.x(),
+      down_xy_m.y(),
+      held.grip_joints_rad ? " (the grip's pose, at the height it was picked up at)" : "");
   // Down where it stands if the level pose there is free; else carried to neutral, the jaws
   // closed. Either way the jaws never open in the air.
   const motion::PlanResult down = planner_->Plan(PlaceRequest(run));

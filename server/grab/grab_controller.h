@@ -308,12 +308,9 @@ class GrabController {
     double radius_m = 0;
     double grip_rad = 0;          //!< The gripper goal that holds it.
     double gripper_open_rad = 0;  //!< The opening that lets it go.
-    //! Where a grab picked it up [m]: the level grasp's height follows the reach, so it goes
-    //! down again at that reach (on the arm's bearing). None (the jaws closed by Grip): where
-    //! the gripper stands.
-    std::optional<Eigen::Vector2d> picked_xy_m;
-    //! The arm's joints when the grip closed on it (a grab's): the pose that sets it down at the
-    //! height it stood at, on any bearing. None: see picked_xy_m.
+    //! The arm's joints when a grab's grip closed on it: the pose that sets it down at the
+    //! height it stood at, on any bearing. None (the jaws closed by Grip): where the gripper
+    //! stands.
     std::optional<ArmJoints> grip_joints_rad;
   };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition

@@ -213,7 +213,7 @@ GrabController::Transition GrabController::Grip(Run& run) {
     run.grip_rad = grip.hold_rad;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad, run.target_xy_m,
+      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad,
                          ArmPart(run.joints_rad)};
     }
     return {GrabState::kLift, "load_threshold_reached",

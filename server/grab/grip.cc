@@ -216,7 +216,7 @@ StatusOr<GripResult> GrabController::OperateGripperClaimed(const GripRequest& re
       const double open_rad =
           std::clamp(model_.GripperAngleFromJawOpening(opening_m + options_.jaw_clearance_m),
                      gripper.min_rad, gripper.max_rad);
-      held_ = HeldObject{opening_m / 2, out.hold_rad, open_rad, std::nullopt, std::nullopt};
+      held_ = HeldObject{opening_m / 2, out.hold_rad, open_rad, std::nullopt};
     } else {
       held_.reset();
     }
