@@ -443,11 +443,14 @@ StatusOr<GrabResult> GrabController::Home(const EventSink& sink) {
     torque_off_ = false;
   }
   std::optional<HeldObject> held;
+  std::optional<AroundTarget> around;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     held = held_;
+    around = around_;
   }
   if (held) return PutDownAndHome(run, *held);
+  if (around) return LetGoAndHome(run, *around);
   Emit(run, {GrabState::kNeutral, "home_requested", "moving to the neutral pose"});
   Transition end = GoNeutral(run).value_or(Transition{GrabState::kNeutral, "at_neutral", "homed",
                                                       /*final=*/true, GrabOutcome::kSucceeded});
@@ -509,6 +512,50 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
     if (t.final) return run.result;
     t = Step(run);
   }
+}
+
+StatusOr<GrabResult> GrabController::LetGoAndHome(Run& run, const AroundTarget& around) {
+  run.progress = [this](const dynamixel::ArmFeedback& f) { Observe(f); };
+  // What RadialRetreat and BackOut back out of.
+  run.place_m = Eigen::Vector3d(around.xy_m.x(), around.xy_m.y(), 0);
+  run.target_radius_m = around.radius_m;
+  run.gripper_open_rad = around.gripper_open_rad;
+  run.jaw_opening_m = around.jaw_opening_m;
+  Emit(run, {GrabState::kNeutral, "home_letting_go",
+             StrFormat("the jaws stand around the target (radius %.3f m) at (%.3f, %.3f) m "
+                       "without holding it: opening them and backing out along the radial line "
+                       "before going to neutral",
+                       around.radius_m, around.xy_m.x(), around.xy_m.y())});
+  const auto finish = [&](Ending end) {
+    const Transition t = end.value_or(
+        Transition{GrabState::kNeutral, "at_neutral",
+                   StrFormat("let go of the target at (%.3f, %.3f) m, backed out, then homed",
+                             around.xy_m.x(), around.xy_m.y()),
+                   /*final=*/true, GrabOutcome::kSucceeded});
+    run.result.outcome = t.outcome;
+    run.result.message = t.message;
+    Emit(run, t);
+    return run.result;
+  };
+  // Open first: jaws that were closing squeeze it, and a squeezed target goes with the arm.
+  if (Ending end = MoveGripperTo(run, around.gripper_open_rad)) return finish(end);
+  bool retreated = false;
+  if (Ending end = RadialRetreat(run, &retreated)) return finish(end);
+  collision::Scene target;
+  target.cylinders.push_back(TargetObstacle("target", around.xy_m, around.radius_m));
+  if (!retreated) {
+    bool backed_out = false;
+    if (Ending end = BackOut(run, target, &backed_out)) return finish(end);
+  }
+  // The way to neutral keeps clear of it, padded; GoNeutral shrinks it if the arm still touches.
+  target.cylinders[0].radius_m = around.radius_m + options_.placed_obstacle_margin_m;
+  target.cylinders[0].z_max_m = std::max(target.cylinders[0].z_max_m, options_.placed_top_z_m);
+  Ending end = GoNeutral(run, &target);
+  if (!end) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    around_.reset();
+  }
+  return finish(end);
 }
 
 Status GrabController::Place(const Eigen::Vector3d& place_m) {

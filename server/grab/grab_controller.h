@@ -313,6 +313,16 @@ class GrabController {
     //! stands.
     std::optional<ArmJoints> grip_joints_rad;
   };
+  //! The jaws around a target they do not hold: from the start of a grab's final approach to
+  //! the grip holding it (then HeldObject) or the jaws backing off it. A Stop or fault there
+  //! leaves the fingers beside it: Home opens them and backs out along the radial line before
+  //! going to neutral; a path straight to neutral swept the target along and over.
+  struct AroundTarget {
+    Eigen::Vector2d xy_m = Eigen::Vector2d::Zero();
+    double radius_m = 0;
+    double gripper_open_rad = 0;  //!< The approach's opening.
+    double jaw_opening_m = 0;     //!< ... as a jaw opening.
+  };
   using Ending = std::optional<Transition>;  // empty: go on; else the run's final transition
 
   // OperateGripper's work, with the arm already claimed by TryBegin (CalibrateAuto's grip).
@@ -365,6 +375,8 @@ class GrabController {
   motion::PlanRequest PlaceRequest(const Run& run) const;
   //! Home with an object in the jaws: PLACE where the gripper stands, RELEASE, NEUTRAL.
   StatusOr<GrabResult> PutDownAndHome(Run& run, const HeldObject& held);
+  //! Home with the jaws around a target they do not hold: open, back out, NEUTRAL around it.
+  StatusOr<GrabResult> LetGoAndHome(Run& run, const AroundTarget& around);
 
   // arm_moves.cc: the moves' shared path. prepare turns the measured joints and the scene into
   // the plan to run; RunMove checks it again and runs it.
@@ -498,7 +510,8 @@ class GrabController {
   std::optional<Eigen::Vector3d> place_given_m_;
   double place_jaw_opening_m_ = 0.05;  // the waiting grab's, for Place's reach check
   ArmSnapshot snapshot_;
-  std::optional<HeldObject> held_;  // see HeldObject
+  std::optional<HeldObject> held_;      // see HeldObject
+  std::optional<AroundTarget> around_;  // see AroundTarget
 };
 
 }  // namespace armplan::grab

@@ -193,6 +193,12 @@ GrabController::Transition GrabController::Approach(Run& run) {
                       moved_m, options_.replan_threshold_m, moved_chi2, options_.replan_chi2,
                       run.result.replans, options_.max_replans)};
   }
+  {
+    // From here until the grip holds it or the jaws back off it, the fingers are beside it.
+    std::lock_guard<std::mutex> lock(mutex_);
+    around_ =
+        AroundTarget{run.target_xy_m, run.target_radius_m, run.gripper_open_rad, run.jaw_opening_m};
+  }
   if (Ending end = Move(run, run.plan.approach, run.gripper_open_rad)) return *end;
   ++run.result.grip_attempts;
   const bool refined = run.plan.stats.grasp_ik_path == kinematics::IkPath::kRefined;
@@ -215,6 +221,7 @@ GrabController::Transition GrabController::Grip(Run& run) {
       std::lock_guard<std::mutex> lock(mutex_);
       held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad,
                          ArmPart(run.joints_rad)};
+      around_.reset();
     }
     return {GrabState::kLift, "load_threshold_reached",
             StrFormat("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
@@ -224,6 +231,10 @@ GrabController::Transition GrabController::Grip(Run& run) {
                                      grip.gripper_rad, grip.load, threshold);
   if (Ending end = MoveGripperTo(run, run.gripper_open_rad)) return *end;
   if (Ending end = Move(run, Reversed(run.plan.approach), run.gripper_open_rad)) return *end;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    around_.reset();
+  }
   const int max_attempts = run.max_grip_attempts;
   if (run.result.grip_attempts >= max_attempts) {
     return AbortToNeutral(
@@ -440,14 +451,21 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
   padded.cylinders[0].z_max_m = std::max(padded.cylinders[0].z_max_m, options_.placed_top_z_m);
   const bool can_check = clear_world.ok() && clear_world->SetScene(padded, run.jaw_opening_m).ok();
   constexpr double kStepM = 0.005;
-  const int n_min = std::max(1, static_cast<int>(std::ceil(d / kStepM)));
-  const int n_max = static_cast<int>(std::floor(std::min(2 * d, r - 0.01) / kStepM));
+  // From where the gripper centre stands along the line (short of the object's axis when a stop
+  // left the arm part way along its approach) to the approach distance short of the axis, on to
+  // twice that.
+  const double from_m = std::min(
+      r, kinematics_.GripperCenter(q0, model_.GripperReachFromJawOpening(run.jaw_opening_m))
+             .head<2>()
+             .dot(xy / r));
+  const int n_min = std::max(1, static_cast<int>(std::ceil((from_m - (r - d)) / kStepM)));
+  const int n_max = static_cast<int>(std::floor((from_m - std::max(r - 2 * d, 0.01)) / kStepM));
   std::vector<ArmJoints> path;
   path.reserve(static_cast<std::size_t>(std::max(n_min, n_max)) + 1);
   path.push_back(q0);
   constexpr double kMaxStepRad = 0.2;  // a larger jump between 5 mm samples is a branch flip
   for (int k = 1; k <= std::max(n_min, n_max); ++k) {
-    const double reach = r - kStepM * k;
+    const double reach = from_m - kStepM * k;
     const kinematics::IkResult ik = kinematics_.SolveFourVector(xy * (reach / r), opt);
     const kinematics::IkSolution* s = nearest(ik, path.back(), &branch);
     bool jump = s == nullptr;

@@ -76,5 +76,44 @@ INSTANTIATE_TEST_SUITE_P(Stages, PutDownTest,
                                            StopAt{"lifted", 0, /*verdict=*/false},
                                            StopAt{"lifted", 0.5, /*verdict=*/false}));
 
+// A Stop in GRIP, the jaws closing on the target but not yet holding it (docs/GRAB.md "Home with
+// the jaws around a target"): Home opens them, backs out and goes to neutral, and the target
+// stands, untipped, where it stood when the arm stopped.
+class LetGoTest : public ::testing::TestWithParam<double> {};
+
+TEST_P(LetGoTest, HomeAfterAStopInGripLetsGoAndLeavesTheTargetStanding) {
+  const ArmModel model = armplan::testing::ReferenceModel();
+  const Eigen::Vector3d target(0.219, 0.120, 0.015);
+  const hokuyo::SceneFile scene = testing::TwinScene(model, {{target, false}}, 11);
+  const testing::TwinGrab g =
+      testing::RunTwinGrab(model, scene, Eigen::Vector2d(0.22, -0.12), {},
+                           {.stop_on_condition = "at_grasp_pose", .stop_delay_s = GetParam()});
+  ASSERT_TRUE(g.result.ok()) << g.result.status().ToString();
+  ASSERT_EQ(g.result->outcome, GrabOutcome::kStopped) << g.result->message;
+  // Stopped before the grip held it (a hold is PutDownTest's case).
+  ASSERT_EQ(Conditions(g.grab_events).find("load_threshold_reached"), std::string::npos)
+      << Conditions(g.grab_events);
+  ASSERT_TRUE(g.home.ok()) << g.home.status().ToString();
+  EXPECT_EQ(g.home->outcome, GrabOutcome::kSucceeded) << g.home->message;
+  EXPECT_NE(Conditions(g.home_events).find("NEUTRAL:home_letting_go"), std::string::npos)
+      << Conditions(g.home_events);
+  ASSERT_EQ(g.objects.size(), 2u);
+  ASSERT_EQ(g.objects_at_stop.size(), 2u);
+  const twin::ObjectState& t = g.objects[0];
+  EXPECT_FALSE(t.tipped) << g.EventsOn(t.name) << "\n" << Conditions(g.home_events);
+  const double moved_m =
+      (t.position_m.head<2>() - g.objects_at_stop[0].position_m.head<2>()).norm();
+  EXPECT_LT(moved_m, 0.005) << "Home moved the target " << 1000 * moved_m << " mm;"
+                            << g.EventsOn(t.name) << "\n"
+                            << Conditions(g.home_events);
+  // Back at neutral with the jaws open (nothing in them).
+  ASSERT_FALSE(g.home_events.empty());
+  const JointVector& q = g.home_events.back().joints_rad;
+  for (std::size_t j = 0; j < 4; ++j) EXPECT_NEAR(q[j], model.neutral_rad[j], 0.05) << j;
+}
+
+// As the jaws start to close, and part way.
+INSTANTIATE_TEST_SUITE_P(Closing, LetGoTest, ::testing::Values(0.0, 0.07, 0.14));
+
 }  // namespace
 }  // namespace armplan::grab

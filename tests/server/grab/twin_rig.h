@@ -36,6 +36,7 @@ struct TwinGrab {
   //! With TwinGrabHooks::stop_on_condition: the Home after the stop, and its events.
   StatusOr<GrabResult> home = Status(StatusCode::kInternal, "not run");
   std::vector<GrabEvent> home_events;
+  std::vector<twin::ObjectState> objects_at_stop;  //!< As the stopped grab returned.
   //! The events on object `name` (pushed, tipped, or an arm collision naming it), as text.
   std::string EventsOn(const std::string& name) const {
     std::string out;
@@ -127,6 +128,7 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
                           });
   if (stopper.joinable()) stopper.join();
   if (!hooks.stop_on_condition.empty()) {
+    out.objects_at_stop = tw.Objects();
     out.home = (*controller)->Home([&](const GrabEvent& e) {
       out.home_events.push_back(e);
       if (e.previous == GrabState::kRelease && out.released_s < 0) out.released_s = e.time_s;
