@@ -37,6 +37,16 @@ struct ConfigSection::Impl {
     }
     out = v;
   }
+  void Bool(const std::string& key, bool& out) {
+    seen.insert(key);
+    const YAML::Node n = node[key];
+    if (!n) return Fail(key, "missing key");
+    try {
+      out = n.as<bool>();
+    } catch (const YAML::Exception&) {
+      Fail(key, "expected true or false, got '" + n.as<std::string>("?") + "'");
+    }
+  }
 };
 
 ConfigSection::ConfigSection(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -51,6 +61,8 @@ void ConfigSection::Number(const std::string& key, double min, double max, doubl
 void ConfigSection::Number(const std::string& key, int min, int max, int& out) {
   impl_->Number(key, min, max, out);
 }
+
+void ConfigSection::Bool(const std::string& key, bool& out) { impl_->Bool(key, out); }
 
 ConfigSection ConfigSection::Map(const std::string& key) {
   impl_->seen.insert(key);

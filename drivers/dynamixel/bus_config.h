@@ -35,6 +35,8 @@ class ConfigSection {
 
   void Number(const std::string& key, double min, double max, double& out);
   void Number(const std::string& key, int min, int max, int& out);
+  //! YAML's true/false (also yes/no, on/off); out unchanged on a failure.
+  void Bool(const std::string& key, bool& out);
   //! The mapping under key (empty, and an error, when it is missing or not a mapping).
   ConfigSection Map(const std::string& key);
   void RejectUnknownKeys();

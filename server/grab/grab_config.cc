@@ -63,6 +63,7 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   // No deeper than the largest (std::clamp's bounds must be ordered).
   s.Number("face_box_min_depth_m", 0.0, o->face_box_max_depth_m, o->face_box_min_depth_m);
   s.Number("obstacle_top_z_m", 0.0, 2.0, o->obstacle_top_z_m);
+  s.Bool("shadow_move", o->shadow_move);
   s.Number("shadow_grid_m", 0.001, 0.1, o->shadow_grid_m);
   dynamixel::ConfigSection placement = s.Map("placement");
   ReadPlacementSection(placement, &o->placement);

@@ -526,7 +526,7 @@ StatusOr<GrabResult> GrabController::LetGoAndHome(Run& run, const AroundTarget& 
                        "without holding it: opening them and backing out along the radial line "
                        "before going to neutral",
                        around.radius_m, around.xy_m.x(), around.xy_m.y())});
-  const auto finish = [&](Ending end) {
+  const auto finish = [&](const Ending& end) {
     const Transition t = end.value_or(
         Transition{GrabState::kNeutral, "at_neutral",
                    StrFormat("let go of the target at (%.3f, %.3f) m, backed out, then homed",

@@ -253,6 +253,18 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     if (!d.ok()) return d.status();
     detection = *d;
   }
+  // The place is checked again below with the target's own jaw opening.
+  const auto check_place = [&](double jaw_opening_m) -> Status {
+    if (!request.place_m) return OkStatus();
+    if (!request.place_m->allFinite()) {
+      return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
+    }
+    StatusOr<GraspIkResult> place = GraspIk(request.place_m->head<2>(), jaw_opening_m);
+    if (place.ok()) return OkStatus();
+    return Status(place.status().code(),
+                  StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(), request.place_m->y()) +
+                      place.status().message() + "; nothing moved");
+  };
   if (request.nearest) {
     if (!detection) {
       return FailedPreconditionError(
@@ -264,6 +276,10 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
     // before any motion).
     if (options_.shadow_move &&
         (track != nullptr || NoGraspableTarget(*detection).code() == StatusCode::kNotFound)) {
+      // An unreachable place is refused before the move (with the default target's opening).
+      RETURN_IF_ERROR(
+          check_place(std::clamp(2 * options_.default_target_radius_m + options_.jaw_clearance_m,
+                                 jaw_range[0], jaw_range[1])));
       // A nearer cylinder the arm hides would be the nearest: look from out of its way first.
       const Eigen::Vector2d chosen_xy = chosen.center_arm_m;
       const std::vector<Eigen::Vector2d> hidden =
@@ -346,18 +362,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   }
   run.grasp_z_m = ik->ik.gripper_center_m.z();
   run.grasp_ik = IkPathText(*ik);
-  if (request.place_m) {
-    if (!request.place_m->allFinite()) {
-      return InvalidArgumentError("place: expected finite coordinates, got NaN or infinity");
-    }
-    StatusOr<GraspIkResult> place = GraspIk(request.place_m->head<2>(), run.jaw_opening_m);
-    if (!place.ok()) {
-      return Status(place.status().code(),
-                    StrFormat("place (%.3f, %.3f) m: ", request.place_m->x(),
-                              request.place_m->y()) +
-                        place.status().message() + "; nothing moved");
-    }
-  }
+  RETURN_IF_ERROR(check_place(run.jaw_opening_m));
   run.has_target = true;
   if (detection) {
     // The view the target was chosen from, and the neutral one's obstacles after a shadow move.

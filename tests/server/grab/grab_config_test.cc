@@ -65,6 +65,7 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.face_box_max_depth_m, b.face_box_max_depth_m);
   EXPECT_EQ(a.face_box_min_depth_m, b.face_box_min_depth_m);
   EXPECT_EQ(a.obstacle_top_z_m, b.obstacle_top_z_m);
+  EXPECT_EQ(a.shadow_move, b.shadow_move);
   EXPECT_EQ(a.shadow_grid_m, b.shadow_grid_m);
   EXPECT_EQ(a.known_radius_sigma_m, b.known_radius_sigma_m);
   EXPECT_EQ(a.target_fuse_scans, b.target_fuse_scans);
@@ -123,6 +124,7 @@ GrabOptions Poisoned() {
                     &o.known_radius_sigma_m}) {
     *d = -99;
   }
+  o.shadow_move = !o.shadow_move;
   for (int* i : {&x.gripper_load_threshold, &x.gripper_moving_speed_units, &o.max_replans,
                  &o.max_grip_attempts, &o.placement.scans, &o.target_fuse_scans}) {
     *i = -99;
@@ -181,6 +183,8 @@ TEST(GrabConfig, BadValuesNameTheKeyAndChangeNothing) {
       "bus.yaml: grab.max_replan: unknown key");
   EXPECT_EQ(Refusal(Replace(Shipped(), "  target_top_z_m: 0.30", "  top_z_m: 0.30"), &o),
             "bus.yaml: grab.target_top_z_m: missing key");
+  EXPECT_EQ(Refusal(Replace(Shipped(), "shadow_move: false", "shadow_move: maybe"), &o),
+            "bus.yaml: grab.shadow_move: expected true or false, got 'maybe'");
   EXPECT_EQ(o.lift_height_m, 0.07);  // a refused file leaves the options as they were
 }
 

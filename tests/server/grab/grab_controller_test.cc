@@ -211,8 +211,14 @@ TEST_F(GrabControllerTest, WaitsInPlaceForAPlacePosition) {
   EXPECT_NE(std::find(c.begin(), c.end(), "PLACE:place_received"), c.end()) << Join(c);
 }
 
-TEST_F(GrabControllerTest, ATargetOutOfReachIsRefusedWithAReasonBeforeAnythingMoves) {
-  MakeController();
+class GrabControllerRefusalTest : public GrabControllerTest,
+                                  public ::testing::WithParamInterface<bool> {};
+
+// With the shadow move on too: an unreachable place is refused before the arm moves to look.
+TEST_P(GrabControllerRefusalTest, ATargetOutOfReachIsRefusedWithAReasonBeforeAnythingMoves) {
+  GrabOptions options = Tolerant();
+  options.shadow_move = GetParam();
+  MakeController(options);
   HomeArm();
   const int writes = SyncWrites();
   Recorder rec;
@@ -231,6 +237,8 @@ TEST_F(GrabControllerTest, ATargetOutOfReachIsRefusedWithAReasonBeforeAnythingMo
   EXPECT_NE(r.status().message().find("place (0.000, 0.900) m:"), std::string::npos);
   EXPECT_EQ(SyncWrites(), writes);
 }
+
+INSTANTIATE_TEST_SUITE_P(ShadowMove, GrabControllerRefusalTest, ::testing::Bool());
 
 // SUCCEEDED means placed: released 30 mm off the place point is PLACED_OFF_TARGET, and nothing
 // standing there (the static scene still has it where it was picked) is DROPPED, each with the
@@ -353,10 +361,16 @@ TEST_F(GrabControllerTest, AServoThatStopsAnsweringMidGrabLeadsToFaultAndAHold) 
   EXPECT_EQ(last.condition, "servo_not_answering");
   EXPECT_NE(last.message.find("servo 4"), std::string::npos) << last.message;
   EXPECT_NE(last.message.find("holding position"), std::string::npos) << last.message;
-  // The servos still listening hold still: base goal = base position.
+  // The servos still listening hold still: the base's goal is where it was when the fault came
+  // (it may have been turning: it comes back to it within a moment), and stays there.
   const int base_goal = TableValue(1, 30, 2);
-  const int base_now = TableValue(1, 36, 2);
+  int base_now = TableValue(1, 36, 2);
+  for (int i = 0; i < 50 && std::abs(base_now - base_goal) > 3; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    base_now = TableValue(1, 36, 2);
+  }
   EXPECT_NEAR(base_goal, base_now, 3);
+  EXPECT_EQ(TableValue(1, 30, 2), base_goal);
   const ArmSnapshot s = controller_->Snapshot();
   EXPECT_EQ(s.state, GrabState::kFault);
   EXPECT_NE(s.fault_reason.find("servo_not_answering"), std::string::npos);
