@@ -40,6 +40,7 @@ add_library(armplan_planner
   calibration/calibration_model.cc
   calibration/calibration_report.cc
   calibration/calibration_csv.cc
+  calibration/tube_section.cc
 )
 add_library(armplan::planner ALIAS armplan_planner)
 find_package(NLopt 2.7 REQUIRED CONFIG)

@@ -20,6 +20,7 @@
 #include <numbers>
 
 #include "common/str_format.h"
+#include "planner/calibration/tube_section.h"
 #include "planner/kinematics/arm_kinematics.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
@@ -174,6 +175,48 @@ std::string CandidateSummary(const std::vector<double>& tilts, const std::vector
 }
 
 double Rms(double sum_sq, int n) { return n > 0 ? std::sqrt(sum_sq / n) : 0.0; }
+
+// What one pose's scans saw of the tube: each scan's arc (its rays), and the circle fit's centre
+// there (the section fit's start), scan frame.
+struct PoseScans {
+  ArmJoints joints_rad{};  // read back, as model_ maps the ticks
+  std::vector<calibration::TubeArc> arcs;
+  std::vector<Eigen::Vector2d> circle_centers_m;
+};
+
+// The rays of the scan that the target spans.
+calibration::TubeArc ArcOf(const perception::LaserScan& scan, const perception::Target& t) {
+  calibration::TubeArc arc;
+  arc.first_angle_rad = perception::RayAngle(scan, t.first_ray);
+  arc.angle_increment_rad = scan.angle_increment_rad;
+  arc.ranges_m.reserve(t.last_ray - t.first_ray + 1);
+  for (std::size_t i = t.first_ray; i <= t.last_ray && i < scan.ranges_m.size(); ++i) {
+    arc.ranges_m.push_back(perception::RayValid(scan, i)
+                               ? scan.ranges_m[i]
+                               : std::numeric_limits<double>::quiet_NaN());
+  }
+  return arc;
+}
+
+// The tube's axis at a pose: the mean over its scans of the tilted tube's section fitted to the
+// arc (tube_section.h), its tilt and heading from `m` at joints q (as `m` maps them) with the
+// lean lean_rad. *fitted: how many scans gave a centre; nullopt when none did.
+std::optional<Eigen::Vector2d> SectionAxis(const ArmModel& m, const ArmJoints& q,
+                                           double lean_rad, double radius_m,
+                                           const PoseScans& seen, int* fitted) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  *fitted = 0;
+  for (std::size_t k = 0; k < seen.arcs.size(); ++k) {
+    const calibration::TubeSection t =
+        calibration::HeldTubeSection(m, q, lean_rad, radius_m, seen.circle_centers_m[k]);
+    if (std::optional<Eigen::Vector2d> c = calibration::FitTubeSection(t, seen.arcs[k])) {
+      sum += *c;
+      ++*fitted;
+    }
+  }
+  if (*fitted == 0) return std::nullopt;
+  return Eigen::Vector2d(sum / static_cast<double>(*fitted));
+}
 
 // The mirrored pairs' readings: at each pose both servos of a pair read the one joint, so their
 // difference (as the config maps their ticks) is how far the second's zero is off the first's.
@@ -495,6 +538,7 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
   emit(ev);
   CalibrateAutoResult result;
   std::vector<CalibrationSample> fit_samples, held_samples;
+  std::vector<PoseScans> fit_scans, held_scans;  // what each sample's scans saw
   PairReadings pairs;
   JointVector now = start;
   now[kGripperJoint] = grip.gripper_rad;
@@ -553,7 +597,8 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     AddPairReadings(model_, fb, &pairs);
     CalibrationSample s = Predicted(model_, ArmPart(fb.joints_rad), jaw_m);
     const Eigen::Vector2d predicted = s.observed_m.head<2>();
-    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    PoseScans pose_scans;
+    pose_scans.joints_rad = ArmPart(fb.joints_rad);
     int seen = 0;
     std::string nearby;  // what the last scan had near the prediction, for a skipped pose
     for (int k = 0; k < req.scans_per_pose; ++k) {
@@ -594,7 +639,8 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
         }
       }
       if (nearest) {
-        sum += nearest->center_sensor_m;
+        pose_scans.arcs.push_back(ArcOf(*scan, *nearest));
+        pose_scans.circle_centers_m.push_back(nearest->center_sensor_m);
         ++seen;
       }
     }
@@ -611,7 +657,21 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
       emit(ev);
       continue;
     }
-    s.observed_m = Eigen::Vector3d(sum.x() / seen, sum.y() / seen, 0.0);
+    // The axis from the arcs with the tube's section as the config and no lean see it (it is
+    // measured again with the fitted model and lean after the fit).
+    int sections = 0;
+    const std::optional<Eigen::Vector2d> axis = SectionAxis(
+        model_, pose_scans.joints_rad, 0.0, req.tube_radius_m, pose_scans, &sections);
+    if (!axis) {
+      ev.phase = CalibratePhase::kSkipped;
+      ev.message = StrFormat("the tube's circle seen in %d scans, but the tilted tube's section "
+                             "fitted none of the arcs (%.0f mm from the prediction)",
+                             seen, 1e3 * (pose_scans.circle_centers_m.front() - predicted).norm());
+      emit(ev);
+      continue;
+    }
+    ev.scans_used = sections;
+    s.observed_m = Eigen::Vector3d(axis->x(), axis->y(), 0.0);
     ev.phase = CalibratePhase::kSample;
     ev.observed_lidar_m = s.observed_m.head<2>();
     ev.message = StrFormat("tube at (%.4f, %.4f) m, %.1f mm from the prediction",
@@ -619,13 +679,37 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
                            1e3 * (ev.observed_lidar_m - predicted).norm());
     emit(ev);
     (n < num_fit ? fit_samples : held_samples).push_back(s);
+    (n < num_fit ? fit_scans : held_scans).push_back(std::move(pose_scans));
   }
 
   // Fit (unless stopped), then back to the start and let go.
   Status fit_status = OkStatus();
+  // The samples' axes measured again with the tube's section as a fitted model and lean see it
+  // (the tilt is the true joints' plus the lean: 0.05 rad of error there is 0.5 mm in the long
+  // semi-axis at 0.56 rad of tilt).
+  auto lean_of = [](const calibration::CalibrationReport& r) {
+    return r.parameters[static_cast<std::size_t>(Idx(CalibrationParam::kHeldTubeTilt))].estimate;
+  };
+  auto remeasured = [&](const calibration::CalibrationReport& r,
+                        std::vector<CalibrationSample> samples, const std::vector<PoseScans>& scans) {
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      ArmJoints q = scans[i].joints_rad;
+      for (std::size_t j = 0; j < 3; ++j) q[j] = Remapped(model_, r.model, j, q[j]);
+      int sections = 0;
+      if (const std::optional<Eigen::Vector2d> axis =
+              SectionAxis(r.model, q, lean_of(r), req.tube_radius_m, scans[i], &sections)) {
+        samples[i].observed_m = Eigen::Vector3d(axis->x(), axis->y(), 0.0);
+      }
+    }
+    return samples;
+  };
   if (!result.stopped) {
     StatusOr<calibration::CalibrationReport> report =
         calibration::Calibrate(model_, fit_samples, LidarOnlyFitOptions(level_only));
+    for (int pass = 0; pass < 2 && report.ok(); ++pass) {
+      fit_samples = remeasured(*report, fit_samples, fit_scans);
+      report = calibration::Calibrate(model_, fit_samples, LidarOnlyFitOptions(level_only));
+    }
     if (report.ok()) {
       result.report = std::move(*report);
       if (Status s = MatchPairs(pairs, &*result.report); !s.ok()) {
@@ -642,16 +726,18 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
   ev.num_poses = wanted;
   if (result.report) {
     double before = 0, after = 0;
-    for (const CalibrationSample& s : held_samples) {
+    // Before: the axes as the config sees the tube's section; after: as the fitted model does.
+    const std::vector<CalibrationSample> held_after =
+        remeasured(*result.report, held_samples, held_scans);
+    for (std::size_t i = 0; i < held_samples.size(); ++i) {
+      const CalibrationSample& s = held_samples[i];
       before += (calibration::PredictObservation(model_, s) - s.observed_m).squaredNorm();
-      CalibrationSample c = s;
+      CalibrationSample c = held_after[i];
       for (std::size_t j = 0; j < 3; ++j) {
         c.joints_rad[j] = Remapped(model_, result.report->model, j, s.joints_rad[j]);
       }
-      const double tilt =
-          result.report->parameters[static_cast<std::size_t>(Idx(CalibrationParam::kHeldTubeTilt))]
-              .estimate;
-      after += (calibration::PredictObservation(result.report->model, c, tilt) - c.observed_m)
+      after += (calibration::PredictObservation(result.report->model, c, lean_of(*result.report)) -
+                c.observed_m)
                    .squaredNorm();
     }
     const int rows = 2 * static_cast<int>(held_samples.size());
