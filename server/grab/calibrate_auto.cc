@@ -337,7 +337,11 @@ CalibrationOptions LidarOnlyFitOptions(bool level_only) {
   prior(CalibrationParam::kLidarY, 0.010);
   prior(CalibrationParam::kLidarYaw, kZeroRad);
   prior(CalibrationParam::kHeldTubeTilt, 0.3);
-  o.prior_noise_m = 0.002;  // a circle centre averaged over a few scans (1-5 mm on the twin)
+  // The tube's section fitted to its arcs, averaged over a few scans: the fitted samples' residuals
+  // are 0.2-1.3 mm on the twin (a circle of the tube's radius: 1-5 mm). With 2 mm here the priors
+  // held the lean at -0.14 rad against the twin's -0.07 and seed 8's held-out residual at 0.93 mm;
+  // with 1 mm, -0.08 rad and 0.79 mm (24 poses).
+  o.prior_noise_m = 0.001;
   return o;
 }
 

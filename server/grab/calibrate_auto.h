@@ -2,7 +2,7 @@
 // with a tall tube in the jaws, the arm carries it through a pose set chosen by the calibration's
 // own condition number, scans it at each pose, and fits the model (planner/calibration/).
 //
-//   CalibrateAutoRequest req;  // 12 fitted poses, 4 held out, 3 scans each
+//   CalibrateAutoRequest req;  // 24 fitted poses, 4 held out, 3 scans each
 //   StatusOr<CalibrateAutoResult> r = controller->CalibrateAuto(req, [](const auto& e) { ... });
 //   if (r.ok() && r->report) SaveArmModel(r->report->model, "calibrated.yaml");
 #pragma once
@@ -20,7 +20,10 @@
 namespace armplan::grab {
 
 struct CalibrateAutoRequest {
-  int num_poses = 12;       //!< Poses whose samples are fitted.
+  //! Poses whose samples are fitted. 24: with 12 on the twin the held-out poses found parameter
+  //! directions the fitted ones had left to the priors (seed 8: 2.7 mm held-out residual, 0.9 mm
+  //! with 24).
+  int num_poses = 24;
   int held_out_poses = 4;   //!< More poses, measured but not fitted: the held-out residual.
   int scans_per_pose = 3;   //!< Circle centres averaged per pose.
   //! Largest gripper tilt from level among the candidate poses [rad]. 0: level poses only, which

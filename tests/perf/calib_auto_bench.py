@@ -177,7 +177,7 @@ def main(argv):
                f"held-out residual RMS with the fitted config, worst of {len(rms)} arms (4 "
                "held-out poses each; target <= 0.001)")
         metric("calib.auto.duration_s", sum(durations) / len(durations), "s",
-               "calibrate auto's simulated duration (16 poses, 3 scans each), mean")
+               "calibrate auto's simulated duration (28 poses, 3 scans each), mean")
         for g in GROUPS:
             metric(f"calib.auto.param_error.{g}", max(e[g] for e in errors),
                    g.rsplit("_", 1)[1],

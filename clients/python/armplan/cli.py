@@ -346,7 +346,7 @@ def _calibrate_arguments(cal: argparse.ArgumentParser) -> None:
                      "self-calibration with the jaws around a tall tube")
     cal.add_argument("--out", metavar="FILE.yaml",
                      help="where to write the calibrated config (required with a CSV)")
-    cal.add_argument("--poses", type=int, default=0, help="auto: fitted poses (default 12)")
+    cal.add_argument("--poses", type=int, default=0, help="auto: fitted poses (default 24)")
     cal.add_argument("--held-out", type=int, default=None,
                      help="auto: more poses measured but not fitted (default 4)")
     cal.add_argument("--scans", type=int, default=0, help="auto: scans per pose (default 3)")
