@@ -394,25 +394,40 @@ collision::Scene GrabController::ClearOfStart(collision::Scene scene, const ArmJ
                                               double jaw_opening_m) const {
   StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
   constexpr double kShrinkStepM = 0.002;
-  for (int guard = 0; world.ok() && guard < 200; ++guard) {
+  const auto is_obstacle = [](const collision::BodyRef& r) {
+    return r.kind == collision::BodyKind::kCylinder || r.kind == collision::BodyKind::kBox;
+  };
+  // Whether the arm at the start touches the one obstacle in `alone` (with what it carries).
+  const auto touches_alone = [&](collision::Scene alone) {
+    alone.attached = scene.attached;
+    if (!world->SetScene(alone, jaw_opening_m).ok()) return true;
+    const collision::CollisionReport c = world->Check(start_rad);
+    return c.in_collision && (is_obstacle(c.a) || is_obstacle(c.b));
+  };
+  // Each obstacle the start touches is settled alone (shrunk until clear, or left out) before the
+  // whole scene is checked again: each pass settles one, however many the start touches.
+  const std::size_t obstacles = scene.cylinders.size() + scene.boxes.size();
+  for (std::size_t pass = 0; world.ok() && pass <= obstacles; ++pass) {
     if (!world->SetScene(scene, jaw_opening_m).ok()) break;
     const collision::CollisionReport c = world->Check(start_rad);
     if (!c.in_collision) return scene;
-    const auto is_obstacle = [](const collision::BodyRef& r) {
-      return r.kind == collision::BodyKind::kCylinder || r.kind == collision::BodyKind::kBox;
-    };
     const collision::BodyRef& ob = is_obstacle(c.b) ? c.b : c.a;
     const auto index = static_cast<std::size_t>(std::max(ob.index, 0));
-    const bool cylinder = ob.kind == collision::BodyKind::kCylinder;
-    const bool box = ob.kind == collision::BodyKind::kBox;
-    if (cylinder && index < scene.cylinders.size()) {
-      collision::CylinderObstacle& o = scene.cylinders[index];
-      if (o.radius_m - kShrinkStepM >= options_.placed_min_radius_m) {
+    if (ob.kind == collision::BodyKind::kCylinder && index < scene.cylinders.size()) {
+      collision::Scene alone;
+      alone.cylinders = {scene.cylinders[index]};
+      collision::CylinderObstacle& o = alone.cylinders.front();
+      bool touches = touches_alone(alone);
+      while (touches && o.radius_m - kShrinkStepM >= options_.placed_min_radius_m) {
         o.radius_m -= kShrinkStepM;
-      } else {
-        scene.cylinders.erase(scene.cylinders.begin() + static_cast<std::ptrdiff_t>(index));
+        touches = touches_alone(alone);
       }
-    } else if (box && index < scene.boxes.size()) {
+      if (touches) {
+        scene.cylinders.erase(scene.cylinders.begin() + static_cast<std::ptrdiff_t>(index));
+      } else {
+        scene.cylinders[index] = o;
+      }
+    } else if (ob.kind == collision::BodyKind::kBox && index < scene.boxes.size()) {
       scene.boxes.erase(scene.boxes.begin() + static_cast<std::ptrdiff_t>(index));
     } else {
       break;  // the arm's envelope itself (vehicle, ground, self): nothing to take out

@@ -171,12 +171,9 @@ struct GrabOptions {
   double obstacle_top_z_m = 0.5;
   //! The shadow move (docs/GRAB.md): a nearest-target grab whose look at neutral may miss a
   //! nearer cylinder wholly hidden by the arm first moves the arm out of that view and looks
-  //! again. Off by default: on, in scan_obstacles_test's straight-transfer scene the move's turn
-  //! swept a finger into a 20 mm post the arm at neutral half hides (the twin: collision
-  //! finger_left - cylinder1; the executor then aborts on base-yaw lag): the move's obstacles are
-  //! only the places that hide a whole default-radius cylinder, and those the arm stands over at
-  //! the start are shrunk away.
-  bool shadow_move = false;
+  //! again. On the way it keeps clear of what it sees and of every hidden place, each as tall as
+  //! the arm at the start lets it be (ShadowMove).
+  bool shadow_move = true;
   //! The hidden places are sampled this far apart [m].
   double shadow_grid_m = 0.015;
   //! The looks after the release that decide SUCCEEDED (placement_check.h).

@@ -137,6 +137,27 @@ JawFitQuery JawFitQueryFor(const GrabOptions& o, const Eigen::Vector2d& xy_m, do
   return q;
 }
 
+// The lowest a cylinder of radius_m at xy_m can reach up to without touching the arm (its
+// capsules), +infinity where the arm stands over no part of it.
+double CeilingOver(const std::array<collision::Capsule, collision::kNumLinkCapsules>& arm,
+                   const Eigen::Vector2d& xy_m, double radius_m) {
+  // Sampled along each capsule: the capsule's underside above the disc (over its axis where
+  // that crosses the disc, else where its surface meets the disc's edge), less 1 mm.
+  constexpr int kSamples = 32;
+  constexpr double kMarginM = 0.001;
+  double ceiling_m = std::numeric_limits<double>::infinity();
+  for (const collision::Capsule& c : arm) {
+    for (int k = 0; k <= kSamples; ++k) {
+      const Eigen::Vector3d p = c.a_m + (c.b_m - c.a_m) * (static_cast<double>(k) / kSamples);
+      const double off_m = std::max(0.0, (p.head<2>() - xy_m).norm() - radius_m);
+      if (off_m >= c.radius_m) continue;
+      ceiling_m = std::min(ceiling_m,
+                           p.z() - std::sqrt(c.radius_m * c.radius_m - off_m * off_m) - kMarginM);
+    }
+  }
+  return ceiling_m;
+}
+
 }  // namespace
 
 void GrabController::DropArmSegments(const JointVector& q, perception::Detection* d) const {
@@ -621,16 +642,23 @@ Status GrabController::ShadowMove(Run& run, const perception::Detection& d,
   *moved = false;
   const double jaw_m = model_.JawOpeningFromGripperAngle(run.joints_rad[kGripperJoint]);
   // What is seen, and wherever a hidden cylinder may stand: the arm keeps clear of both.
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  if (!world.ok()) return OkStatus();
+  const auto start = world->LinkCapsules(ArmPart(run.joints_rad));
   collision::Scene scene;
   AddScanObstacles(d, /*circles=*/true, {}, &scene);
   const double r = options_.default_target_radius_m + options_.shadow_grid_m / std::sqrt(2.0);
   for (const Eigen::Vector2d& xy : hidden_xy_m) {
+    // Of unknown height, but crossing the scan plane (or no look would see it either), and
+    // lower than the arm at the start wherever that stands over it (it is there untouched):
+    // where the arm itself crosses the scan plane over it, nothing that could be seen stands.
+    const double top_m = std::min(options_.obstacle_top_z_m, CeilingOver(start, xy, r));
+    if (top_m < model_.lidar_mount.z_m) continue;
     scene.cylinders.push_back(TargetObstacle("hidden", xy, r));
-    scene.cylinders.back().z_max_m = options_.obstacle_top_z_m;  // of unknown height
+    scene.cylinders.back().z_max_m = top_m;
   }
   scene = ClearOfStart(scene, ArmPart(run.joints_rad), jaw_m);
-  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
-  if (!world.ok() || !world->SetScene(scene, jaw_m).ok()) return OkStatus();
+  if (!world->SetScene(scene, jaw_m).ok()) return OkStatus();
   // Plan-view test: some capsule point of the arm at q within a hidden place's reach.
   const auto stands_over = [&](const std::array<collision::Capsule, collision::kNumLinkCapsules>& cs,
                                const Eigen::Vector2d& h) {
@@ -648,11 +676,8 @@ Status GrabController::ShadowMove(Run& run, const perception::Detection& d,
   // does: nothing crossing the scan plane stands there).
   std::vector<Eigen::Vector2d> keep_off;
   keep_off.reserve(hidden_xy_m.size());
-  {
-    const auto start = world->LinkCapsules(ArmPart(run.joints_rad));
-    for (const Eigen::Vector2d& h : hidden_xy_m) {
-      if (!stands_over(start, h)) keep_off.push_back(h);
-    }
+  for (const Eigen::Vector2d& h : hidden_xy_m) {
+    if (!stands_over(start, h)) keep_off.push_back(h);
   }
   // The candidates: the arm leant to either side (yaw, then shoulder and elbow), nearest first.
   struct Candidate {
