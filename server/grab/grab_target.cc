@@ -647,6 +647,11 @@ Status GrabController::ShadowMove(Run& run, const perception::Detection& d,
   const auto start = world->LinkCapsules(ArmPart(run.joints_rad));
   collision::Scene scene;
   AddScanObstacles(d, /*circles=*/true, {}, &scene);
+  // A look, not a reach: it keeps as wide of what it sees as the way from a placed object does
+  // (in the quick campaign's too_wide family it brushed a 40 mm cylinder it saw in part).
+  for (collision::CylinderObstacle& c : scene.cylinders)
+    c.padding_m += options_.placed_obstacle_margin_m;
+  for (collision::BoxObstacle& b : scene.boxes) b.padding_m += options_.placed_obstacle_margin_m;
   const double r = options_.default_target_radius_m + options_.shadow_grid_m / std::sqrt(2.0);
   for (const Eigen::Vector2d& xy : hidden_xy_m) {
     // Of unknown height, but crossing the scan plane (or no look would see it either), and
