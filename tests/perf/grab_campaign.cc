@@ -311,7 +311,10 @@ Scene MakeScene(const Geometry& g, const std::string& family, int index, Rng& rn
       if (to_target < s.radius_m + p.radius_m + 0.02 || to_place < s.radius_m + p.radius_m + 0.06 ||
           !ClearOfVehicle(model, p.x_m, p.y_m, p.radius_m) ||
           !ClearOfVehicle(model, s.x_m, s.y_m, s.radius_m) ||
-          std::abs(LidarBearing(model, p.x_m, p.y_m)) < 14 * kDeg) {
+          std::abs(LidarBearing(model, p.x_m, p.y_m)) < 14 * kDeg ||
+          // Farther out than the target by more than the looks' scatter: a nearer post would be
+          // the nearest cylinder, which a `nearest` grab rightly takes (it then lifts a post).
+          std::hypot(p.x_m, p.y_m) < std::hypot(s.x_m, s.y_m) + 0.01) {
         continue;
       }
       s.post = p;
