@@ -72,6 +72,8 @@ const char* GrabOutcomeName(GrabOutcome outcome) {
       return "PLACED_OFF_TARGET";
     case GrabOutcome::kDropped:
       return "DROPPED";
+    case GrabOutcome::kTargetEvades:
+      return "TARGET_EVADES";
   }
   return "UNKNOWN";
 }

@@ -58,6 +58,9 @@ enum class GrabOutcome {
   kPlacedOffTarget,
   //! Released, but nothing upright at the place point (fell, tipped, gone); back at neutral.
   kDropped,
+  //! The chase gate held max_chase_events times: the target receded in step with the arm's
+  //! advance (a finger or the palm pushing it); not chased across the ground; back at neutral.
+  kTargetEvades,
 };
 const char* GrabOutcomeName(GrabOutcome outcome);
 
@@ -205,6 +208,27 @@ struct GrabOptions {
   //! Waiting in PLACE, Place and Stop are checked this often (real time, whatever the clock) [s].
   double place_poll_period_s = 0.02;
   MoveOptions move;  //!< MoveToJoints, MoveToPoint, ExecuteTrajectory (arm_moves.h).
+  // The closed loop (docs/GRAB.md "The closed loop"; issue 16).
+  //! The straight approach runs in steps this long (gripper centre), the arm at rest for a look
+  //! after each, masked at the joints read back (the pose of that scan's time) [m] ...
+  double approach_step_m = 0.01;
+  //! ... each look through the chase gate: a target receding beyond its own motion once the jaws
+  //! reach it is being pushed. Stop, back off to the pre-grasp, look again and re-approach with
+  //! the contact's correction; after this many such events: TARGET_EVADES.
+  int max_chase_events = 2;
+  perception::ChaseGateOptions chase;
+  //! A re-approach after a hold stops this far short of the depth (jaws' centre relative to the
+  //! target's estimate) at which the contact began [m].
+  double chase_backoff_margin_m = 0.005;
+  //! Centring at the grasp pose, before the jaws close: this many looks ...
+  int centring_scans = 4;
+  //! ... must put the target's centre within this fraction of the room each side of it in the
+  //! open jaws, (jaw opening / 2 - radius), of the jaws' centre (0.5: 5 mm with the 20 mm jaw
+  //! clearance). Off along the approach line: corrected along it, re-checked ...
+  double centring_tolerance_fraction = 0.5;
+  //! ... at most this many times; then (or off across the line) back to the pre-grasp, look and
+  //! re-approach once; a second time off-centre closes anyway (the message says so).
+  int max_centring_corrections = 2;
 };
 
 //! What WatchState shows.
@@ -383,6 +407,18 @@ class GrabController {
 
   // grab_states.cc: one method per state, each returning where to go next.
   Transition Approach(Run& run);
+  // The closed loop (grab_states.cc). The approach in approach_step_m steps with a look and the
+  // chase gate after each; *held: the gate held (the arm already backed off to the pre-grasp).
+  Ending WatchedApproach(Run& run, std::optional<perception::ChaseVerdict>* held);
+  // Centring at the grasp pose (centring_* options); *back_off: the arm went back to the
+  // pre-grasp (off-centre beyond what the corrections fixed). *note: what the looks measured.
+  Ending CentreAtGrasp(Run& run, bool* backed_off, std::string* note);
+  // The jaws' centre moved by along_m along the level approach line (IK samples on the arm's
+  // branch, collision-checked with finger contact on the target). *moved false: no such line.
+  Ending MoveAlongApproach(Run& run, double along_m, bool* moved);
+  // Back from the grasp (or part way) to the pre-grasp: the approach path up to where the arm
+  // is, reversed and timed.
+  Ending BackToPreGrasp(Run& run, std::size_t reached_index);
   Transition Grip(Run& run);
   Transition Lift(Run& run);
   Transition PlaceObject(Run& run);

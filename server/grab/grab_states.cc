@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "common/str_format.h"
@@ -185,13 +187,259 @@ GrabController::Transition GrabController::Approach(Run& run) {
                       moved_m, options_.replan_threshold_m, moved_chi2, options_.replan_chi2,
                       run.result.replans, options_.max_replans)};
   }
-  if (Ending end = Move(run, run.plan.approach, run.gripper_open_rad)) return *end;
+  std::optional<perception::ChaseVerdict> held;
+  if (Ending end = WatchedApproach(run, &held)) return *end;
+  if (held) {
+    ++run.chase_events;
+    const std::string why =
+        held->reason + StrFormat("; contact correction now (%+.1f, %+.1f) mm",
+                                 1000 * run.contact_correction_m.x(),
+                                 1000 * run.contact_correction_m.y());
+    if (run.chase_events >= options_.max_chase_events) {
+      const std::string msg = StrFormat("the chase gate held %d times (at most %d): ",
+                                        run.chase_events, options_.max_chase_events) +
+                              why;
+      return AbortToNeutral(run, "target_evades", msg, GrabOutcome::kTargetEvades,
+                            "target_evades: " + msg);
+    }
+    run.rescan = true;
+    return {GrabState::kApproach, "target_pushed",
+            why + StrFormat("; backed off to the pre-grasp, re-approach (hold %d of at most %d)",
+                            run.chase_events, options_.max_chase_events)};
+  }
+  bool backed_off = false;
+  std::string centring;
+  if (Ending end = CentreAtGrasp(run, &backed_off, &centring)) return *end;
+  if (backed_off) {
+    run.rescan = true;
+    return {GrabState::kApproach, "off_centre",
+            centring + "; backed off to the pre-grasp, re-approach"};
+  }
   ++run.result.grip_attempts;
   const bool refined = run.plan.stats.grasp_ik_path == kinematics::IkPath::kRefined;
   return {GrabState::kGrip, "at_grasp_pose",
-          StrFormat("closing (attempt %d of %d); grasp by IK %s, tilt %.4f rad",
+          StrFormat("closing (attempt %d of %d); grasp by IK %s, tilt %.4f rad; ",
                     run.result.grip_attempts, run.max_grip_attempts,
-                    refined ? "REFINED" : "ANALYTIC (level)", run.plan.stats.grasp_tilt_rad)};
+                    refined ? "REFINED" : "ANALYTIC (level)", run.plan.stats.grasp_tilt_rad) +
+              centring};
+}
+
+namespace {
+
+// The slow limits the planner times the approach with (PlanRequest::approach_velocity_scaling).
+motion::JointLimits ApproachLimits(const ArmModel& model, const GrabOptions& o) {
+  return motion::LimitsFromModel(
+      model, o.velocity_scaling * motion::PlanRequest{}.approach_velocity_scaling,
+      o.acceleration_scaling);
+}
+
+double MaxJointStep(const ArmJoints& a, const ArmJoints& b) {
+  double m = 0;
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) m = std::max(m, std::abs(a[j] - b[j]));
+  return m;
+}
+
+}  // namespace
+
+GrabController::Ending GrabController::WatchedApproach(
+    Run& run, std::optional<perception::ChaseVerdict>* held) {
+  held->reset();
+  const std::vector<ArmJoints>& path = run.plan.approach_path_rad;
+  if (scans_ == nullptr || run.track_id < 0 || path.size() < 2 || !(options_.approach_step_m > 0)) {
+    return Move(run, run.plan.approach, run.gripper_open_rad);
+  }
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const auto centre_xy = [&](const ArmJoints& q) -> Eigen::Vector2d {
+    return kinematics_.GripperCenter(q, reach_m).head<2>();
+  };
+  const motion::JointLimits limits = ApproachLimits(model_, options_);
+  perception::ChaseGate gate(options_.chase);
+  std::size_t from = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const bool last = i + 1 == path.size();
+    if (!last && (centre_xy(path[i]) - centre_xy(path[from])).norm() < options_.approach_step_m) {
+      continue;
+    }
+    const std::vector<ArmJoints> piece(path.begin() + static_cast<std::ptrdiff_t>(from),
+                                       path.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+    StatusOr<motion::JointTrajectory> step =
+        motion::TimeParameterize(piece, limits, options_.executor.control_period_s);
+    if (!step.ok()) {
+      return Fault(run, "approach_untimed", "a step of the approach: " + step.status().message(),
+                   run.joints_rad);
+    }
+    if (Ending end = Move(run, *step, run.gripper_open_rad)) return end;
+    from = i;
+    if (last) break;  // at the grasp pose: the centring's looks come next
+    // A look with the arm at rest (masked at the joints read back, the pose of the scan's time).
+    bool lost = false;
+    if (Status s = UpdateTarget(run, &lost); !s.ok()) {
+      return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
+    }
+    const perception::Track* seen = run.tracker.Find(run.track_id);
+    if (seen == nullptr || seen->misses > 0) continue;  // hidden by the arm: nothing to judge
+    perception::Track track = *seen;
+    track.state.head<2>() += run.contact_correction_m;
+    const Eigen::Vector2d jaw = centre_xy(ArmPart(run.joints_rad));
+    const perception::ChaseVerdict v = gate.Evaluate(track, jaw, clock_.NowS());
+    if (v.decision != perception::ChaseDecision::kHold) continue;
+    // Being pushed: since the contact began the target went along with the jaws, so the jaws'
+    // depth relative to its estimate now (FK against the scans) is the depth at which the
+    // contact began, whatever the range bias. Short of the estimate's centre (the target stands
+    // nearer than the scans say), every later estimate moves along the line by the difference
+    // plus chase_backoff_margin_m: the re-approach stops short of the contact.
+    const Eigen::Vector2d u = jaw.norm() > 1e-9 ? Eigen::Vector2d(jaw.normalized())
+                                                : Eigen::Vector2d::UnitX();
+    const double contact_depth_m = (jaw - track.position_m()).dot(u);
+    const double short_m = std::min(0.0, contact_depth_m - options_.chase_backoff_margin_m);
+    run.contact_correction_m += short_m * u;
+    if (log_) log_("chase gate: " + v.reason);
+    *held = v;
+    return BackToPreGrasp(run, i);
+  }
+  return std::nullopt;
+}
+
+GrabController::Ending GrabController::BackToPreGrasp(Run& run, std::size_t reached_index) {
+  const std::vector<ArmJoints>& path = run.plan.approach_path_rad;
+  if (path.empty()) return Move(run, Reversed(run.plan.approach), run.gripper_open_rad);
+  std::vector<ArmJoints> back{ArmPart(run.joints_rad)};
+  for (std::size_t i = std::min(reached_index, path.size() - 1) + 1; i-- > 0;) {
+    if (MaxJointStep(path[i], back.back()) > 1e-4) back.push_back(path[i]);
+  }
+  if (back.size() < 2) return std::nullopt;  // already there
+  StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(
+      back, ApproachLimits(model_, options_), options_.executor.control_period_s);
+  if (!t.ok()) {
+    return Fault(run, "approach_untimed", "the way back to the pre-grasp: " + t.status().message(),
+                 run.joints_rad);
+  }
+  return Move(run, *t, run.gripper_open_rad);
+}
+
+GrabController::Ending GrabController::MoveAlongApproach(Run& run, double along_m, bool* moved) {
+  *moved = false;
+  // A tilted grasp (the refinement's) has no level line to slide along.
+  if (run.plan.stats.grasp_ik_path == kinematics::IkPath::kRefined) return std::nullopt;
+  const ArmJoints q0 = ArmPart(run.joints_rad);
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const Eigen::Vector2d c0 = kinematics_.GripperCenter(q0, reach_m).head<2>();
+  if (c0.norm() < 1e-3) return std::nullopt;
+  const Eigen::Vector2d u = c0.normalized();
+  const kinematics::FourVectorOptions opt{.jaw_opening_m = run.jaw_opening_m,
+                                          .wrist_roll_rad = q0[3]};
+  constexpr double kStepM = 0.005;
+  constexpr double kMaxStepRad = 0.2;  // a larger jump between 5 mm samples is a branch flip
+  const int n = std::max(1, static_cast<int>(std::ceil(std::abs(along_m) / kStepM)));
+  std::vector<ArmJoints> path{q0};
+  path.reserve(static_cast<std::size_t>(n) + 1);
+  for (int k = 1; k <= n; ++k) {
+    const kinematics::IkResult ik = kinematics_.SolveFourVector(c0 + u * (along_m * k / n), opt);
+    const ArmJoints* best = nullptr;
+    for (const kinematics::IkSolution& s : ik.solutions()) {
+      if (!best || MaxJointStep(s.joints_rad, path.back()) < MaxJointStep(*best, path.back())) {
+        best = &s.joints_rad;
+      }
+    }
+    if (best == nullptr || MaxJointStep(*best, path.back()) > kMaxStepRad) return std::nullopt;
+    path.push_back(*best);
+  }
+  StatusOr<motion::JointTrajectory> line = motion::TimeParameterize(
+      path, ApproachLimits(model_, options_), options_.executor.control_period_s);
+  if (!line.ok()) return std::nullopt;
+  // As the approach is checked: only the fingers may enter the target's cylinder.
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  if (!world.ok()) return std::nullopt;
+  int grasp_index = -1;
+  const collision::Scene scene = BuildScene(run, &grasp_index, 0.0);
+  if (!world->SetScene(scene, run.jaw_opening_m).ok()) return std::nullopt;
+  if (grasp_index >= 0) world->AllowFingerContact(grasp_index);
+  const motion::TrajectoryCheck c = motion::CheckTrajectory(model_, &*world, q0, *line);
+  if (!c.ok()) {
+    if (log_) log_("the centring correction is blocked (" + c.message + ")");
+    return std::nullopt;
+  }
+  if (Ending end = Move(run, *line, run.gripper_open_rad)) return end;
+  *moved = true;
+  return std::nullopt;
+}
+
+GrabController::Ending GrabController::CentreAtGrasp(Run& run, bool* backed_off,
+                                                     std::string* note) {
+  *backed_off = false;
+  if (scans_ == nullptr || options_.centring_scans <= 0 || run.track_id < 0) {
+    *note = "centring not checked (no LIDAR or no tracked target)";
+    return std::nullopt;
+  }
+  // Each paddle has (opening / 2 - radius) of room beside a centred target; the tolerance keeps
+  // a share of it for what the looks do not see (their noise is added as 2 sigma of their mean).
+  const double room_m = std::max(0.0, 0.5 * run.jaw_opening_m - run.target_radius_m);
+  const double tolerance_m = options_.centring_tolerance_fraction * room_m;
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const std::size_t grasp_index =
+      run.plan.approach_path_rad.empty() ? 0 : run.plan.approach_path_rad.size() - 1;
+  for (int corrections = 0;; ++corrections) {
+    const Eigen::Vector2d expected_raw = run.target_xy_m - run.contact_correction_m;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    double variance_sum_m2 = 0;
+    int seen = 0;
+    for (int k = 0; k < options_.centring_scans; ++k) {
+      StatusOr<perception::Detection> d = Look(run);
+      if (!d.ok()) return Fault(run, "lidar_unavailable", d.status().message(), run.joints_rad);
+      const perception::Target* best = nullptr;
+      for (const perception::Target& t : d->targets) {
+        if (t.shape != perception::TargetShape::kCircle) continue;
+        const double e_m = (t.center_arm_m - expected_raw).norm();
+        if (e_m <= options_.target_association_m &&
+            (best == nullptr || e_m < (best->center_arm_m - expected_raw).norm())) {
+          best = &t;
+        }
+      }
+      if (best == nullptr) continue;
+      sum += best->center_arm_m;
+      variance_sum_m2 += best->center_sigma_m * best->center_sigma_m;
+      ++seen;
+    }
+    if (seen == 0) {
+      *note = StrFormat("centring: the target unseen in %d looks at the grasp pose (the arm hides "
+                        "it): closing on the approach's estimate",
+                        options_.centring_scans);
+      return std::nullopt;
+    }
+    const Eigen::Vector2d measured = sum / static_cast<double>(seen) + run.contact_correction_m;
+    const double mean_sigma_m = std::sqrt(variance_sum_m2) / seen;
+    const Eigen::Vector2d jaw =
+        kinematics_.GripperCenter(ArmPart(run.joints_rad), reach_m).head<2>();
+    const Eigen::Vector2d u =
+        jaw.norm() > 1e-9 ? Eigen::Vector2d(jaw.normalized()) : Eigen::Vector2d::UnitX();
+    const Eigen::Vector2d across_u(-u.y(), u.x());
+    const double along_m = (measured - jaw).dot(u), across_m = (measured - jaw).dot(across_u);
+    const double limit_m = tolerance_m + 2 * mean_sigma_m;
+    *note = StrFormat(
+        "centring: target %+.1f mm along, %+.1f mm across the jaws' centre, limit %.1f mm "
+        "(tolerance %.2f x (jaw opening %.1f / 2 - radius %.1f) = %.1f mm, + 2 x the looks' "
+        "sigma %.1f mm; %d of %d looks saw it; %d correction(s))",
+        1000 * along_m, 1000 * across_m, 1000 * limit_m, options_.centring_tolerance_fraction,
+        1000 * run.jaw_opening_m, 1000 * run.target_radius_m, 1000 * tolerance_m,
+        1000 * mean_sigma_m, seen, options_.centring_scans, corrections);
+    if (std::abs(along_m) <= limit_m && std::abs(across_m) <= limit_m) return std::nullopt;
+    if (std::abs(across_m) <= limit_m && corrections < options_.max_centring_corrections) {
+      bool moved = false;
+      if (Ending end = MoveAlongApproach(run, along_m, &moved)) return end;
+      if (moved) {
+        if (log_) log_(*note + ": corrected along the approach line");
+        continue;
+      }
+    }
+    if (run.centring_backoffs >= 1) {
+      *note += "; still off-centre after a re-approach: closing anyway";
+      return std::nullopt;
+    }
+    ++run.centring_backoffs;
+    if (Ending end = BackToPreGrasp(run, grasp_index)) return end;
+    *backed_off = true;
+    return std::nullopt;
+  }
 }
 
 // GRIP: close until the load threshold (then LIFT), or closed on nothing: open again, back off
@@ -214,7 +462,7 @@ GrabController::Transition GrabController::Grip(Run& run) {
   const std::string miss = StrFormat("gripper closed to %.3f rad with load %d, below %d",
                                      grip.gripper_rad, grip.load, threshold);
   if (Ending end = MoveGripperTo(run, run.gripper_open_rad)) return *end;
-  if (Ending end = Move(run, Reversed(run.plan.approach), run.gripper_open_rad)) return *end;
+  if (Ending end = BackToPreGrasp(run, run.plan.approach_path_rad.size())) return *end;
   const int max_attempts = run.max_grip_attempts;
   if (run.result.grip_attempts >= max_attempts) {
     return AbortToNeutral(

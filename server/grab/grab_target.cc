@@ -351,7 +351,8 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
       run.last_seen_s = now_s;
       run.seen_xy_m = run.target_xy_m;
     }
-    run.target_xy_m = run.seen_xy_m + run.seen_velocity_m_per_s * (now_s - run.last_seen_s);
+    run.target_xy_m = run.seen_xy_m + run.seen_velocity_m_per_s * (now_s - run.last_seen_s) +
+                      run.contact_correction_m;
     *lost = now_s - run.last_seen_s > options_.target_unseen_timeout_s;
     return OkStatus();
   }
@@ -359,7 +360,8 @@ Status GrabController::UpdateTarget(Run& run, bool* lost) {
   run.seen_xy_m = t->position_m();
   run.seen_velocity_m_per_s = t->velocity_m_per_s();
   run.track_id = t->id;
-  run.target_xy_m = t->position_m();
+  // Plus what a contact taught about the range bias (WatchedApproach; zero until one).
+  run.target_xy_m = t->position_m() + run.contact_correction_m;
   // Where it is now is the filter's (it follows a moving target); how sure, against the planned
   // estimate, its covariance; the padding's sigma stays the fused estimate's.
   run.target_noise_covariance_m2 = t->covariance.topLeftCorner<2, 2>();

@@ -144,6 +144,8 @@ v1::GrabOutcome ToProto(grab::GrabOutcome outcome) {
       return v1::GRAB_OUTCOME_PLACED_OFF_TARGET;
     case grab::GrabOutcome::kDropped:
       return v1::GRAB_OUTCOME_DROPPED;
+    case grab::GrabOutcome::kTargetEvades:
+      return v1::GRAB_OUTCOME_TARGET_EVADES;
   }
   return v1::GRAB_OUTCOME_UNSPECIFIED;
 }

@@ -64,6 +64,12 @@ struct GrabController::Run {
   double grip_rad = 0;       // the gripper goal held from GRIP to RELEASE
   bool rescan = false;       // APPROACH after a miss: look again before planning
   bool released = false;     // NEUTRAL after RELEASE (back out first), not after an abort
+  // The closed loop: chase-gate holds so far, centring back-offs so far, and the correction a
+  // contact taught (the palm's front at the pushed target, from FK: what the range bias hid),
+  // added to every later estimate of the target's centre [m].
+  int chase_events = 0;
+  int centring_backoffs = 0;
+  Eigen::Vector2d contact_correction_m = Eigen::Vector2d::Zero();
   GrabResult result;
 };
 

@@ -23,4 +23,7 @@ if(ARMPLAN_WITH_TWIN)
                                                     armplan::perception)
   target_compile_definitions(scan_obstacles_test
                              PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  armplan_add_unit_test(closed_loop_test closed_loop_test.cc)
+  target_link_libraries(closed_loop_test PRIVATE armplan::grab armplan::twin armplan::perception)
+  target_compile_definitions(closed_loop_test PRIVATE ARMPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

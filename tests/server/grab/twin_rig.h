@@ -31,6 +31,8 @@ struct TwinGrab {
   std::vector<twin::ObjectState> objects;  //!< After a second of rest.
   std::vector<twin::TwinEvent> events;
   std::vector<GrabEvent> grab_events;
+  //! The twin's truth just before the Grab, and when GRIP began (empty without a GRIP).
+  std::vector<twin::ObjectState> at_start, at_grip;
   double grip_s = -1, released_s = -1;  //!< Simulated time GRIP began, RELEASE ended.
   //! The events on object `name` (pushed, tipped, or an arm collision naming it), as text.
   std::string EventsOn(const std::string& name) const {
@@ -71,12 +73,15 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
     out.result = home.ok() ? InternalError("home: " + home->message) : home.status();
     return out;
   }
+  out.at_start = tw.Objects();
   out.result = (*controller)
                    ->Grab(GrabRequest::Nearest(Eigen::Vector3d(place_m.x(), place_m.y(), 0)),
                           [&](const GrabEvent& e) {
                             out.grab_events.push_back(e);
-                            if (e.state == GrabState::kGrip && out.grip_s < 0)
+                            if (e.state == GrabState::kGrip && out.grip_s < 0) {
                               out.grip_s = e.time_s;
+                              out.at_grip = tw.Objects();
+                            }
                             if (e.previous == GrabState::kRelease && out.released_s < 0)
                               out.released_s = e.time_s;
                           });
