@@ -220,6 +220,13 @@ struct GrabOptions {
   //! A re-approach after a hold stops this far short of the depth (jaws' centre relative to the
   //! target's estimate) at which the contact began [m].
   double chase_backoff_margin_m = 0.005;
+  //! The gate is asked only once the jaws are deep enough for the palm to reach a target seen
+  //! up to this much farther than it stands (the range bias; the offcentre family's largest) [m].
+  double chase_max_bias_m = 0.02;
+  //! After a miss (no contact stopped the approach) the next approach aims this much deeper
+  //! along the line: the target stands farther than the scans say (about the paddles' half
+  //! length) [m].
+  double miss_advance_m = 0.012;
   //! Centring at the grasp pose, before the jaws close: this many looks ...
   int centring_scans = 4;
   //! ... must put the target's centre within this fraction of the room each side of it in the

@@ -253,6 +253,7 @@ GrabController::Ending GrabController::WatchedApproach(
     return kinematics_.GripperCenter(q, reach_m).head<2>();
   };
   const motion::JointLimits limits = ApproachLimits(model_, options_);
+  const double palm_to_centre_m = reach_m - model_.geometry.gripper.palm_reach_m;
   perception::ChaseGate gate(options_.chase);
   std::size_t from = 0;
   for (std::size_t i = 1; i < path.size(); ++i) {
@@ -281,6 +282,14 @@ GrabController::Ending GrabController::WatchedApproach(
     perception::Track track = *seen;
     track.state.head<2>() += run.contact_correction_m;
     const Eigen::Vector2d jaw = centre_xy(ArmPart(run.joints_rad));
+    const Eigen::Vector2d u = jaw.norm() > 1e-9 ? Eigen::Vector2d(jaw.normalized())
+                                                : Eigen::Vector2d::UnitX();
+    // Nothing along the line can touch the target before the palm's front reaches its near face:
+    // the jaws' centre (palm-to-centre - radius) past its centre, less what a range bias of up to
+    // chase_max_bias_m may hide. Shallower, a "recession" is the scans' (the arm hiding part of
+    // the arc shifts the fit away), not a push: the gate is not asked.
+    const double depth_m = (jaw - track.position_m()).dot(u);
+    if (depth_m < palm_to_centre_m - run.target_radius_m - options_.chase_max_bias_m) continue;
     const perception::ChaseVerdict v = gate.Evaluate(track, jaw, clock_.NowS());
     if (v.decision != perception::ChaseDecision::kHold) continue;
     // Being pushed: since the contact began the target went along with the jaws, so the jaws'
@@ -288,14 +297,16 @@ GrabController::Ending GrabController::WatchedApproach(
     // contact began, whatever the range bias. Short of the estimate's centre (the target stands
     // nearer than the scans say), every later estimate moves along the line by the difference
     // plus chase_backoff_margin_m: the re-approach stops short of the contact.
-    const Eigen::Vector2d u = jaw.norm() > 1e-9 ? Eigen::Vector2d(jaw.normalized())
-                                                : Eigen::Vector2d::UnitX();
-    const double contact_depth_m = (jaw - track.position_m()).dot(u);
-    const double short_m = std::min(0.0, contact_depth_m - options_.chase_backoff_margin_m);
+    const double short_m = std::min(0.0, depth_m - options_.chase_backoff_margin_m);
     run.contact_correction_m += short_m * u;
     if (log_) log_("chase gate: " + v.reason);
     *held = v;
-    return BackToPreGrasp(run, i);
+    if (Ending end = BackToPreGrasp(run, i)) return end;
+    // The corrected target stands nearer: back as far again, so that the re-approach starts
+    // clear of it (no line there: the re-plan starts from the pre-grasp).
+    bool moved = false;
+    if (short_m < 0) return MoveAlongApproach(run, short_m, &moved);
+    return std::nullopt;
   }
   return std::nullopt;
 }
@@ -463,6 +474,12 @@ GrabController::Transition GrabController::Grip(Run& run) {
                                      grip.gripper_rad, grip.load, threshold);
   if (Ending end = MoveGripperTo(run, run.gripper_open_rad)) return *end;
   if (Ending end = BackToPreGrasp(run, run.plan.approach_path_rad.size())) return *end;
+  // Closed on nothing after an approach no contact stopped: the target is not beside the
+  // paddles, and not nearer (the palm would have met it first, and the chase gate seen that):
+  // it stands farther than the scans say (a range bias). The next approach goes deeper.
+  if (options_.miss_advance_m > 0 && run.target_xy_m.norm() > 1e-9) {
+    run.contact_correction_m += options_.miss_advance_m * run.target_xy_m.normalized();
+  }
   const int max_attempts = run.max_grip_attempts;
   if (run.result.grip_attempts >= max_attempts) {
     return AbortToNeutral(
