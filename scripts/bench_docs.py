@@ -94,7 +94,15 @@ def judge_load(f):
 
 
 # The grab campaign's families (tests/perf/grab_campaign.cc, docs/GRAB.md "Grab campaign").
-GRAB_FAMILIES = ["thin", "wide", "clutter", "edge", "shadow", "too_wide", "moving"]
+GRAB_FAMILIES = ["thin", "wide", "clutter", "edge", "shadow", "too_wide", "moving", "nudge",
+                 "offcentre"]
+# The closed loop's figures (issue 16): moving per speed [mm/s].
+GRAB_MOVING_SPEEDS = [5, 10, 15, 20]
+
+
+def within(v, lo=None, hi=None):
+    """v measured and inside [lo, hi] (either bound may be left out)."""
+    return v is not None and (lo is None or v >= lo) and (hi is None or v <= hi)
 
 
 # Rows of docs/PERFORMANCE.md's target table: (figure, target (the design's), measured as a
@@ -216,6 +224,22 @@ TARGETS = [
                       ("place p95", f.get("grab.place_error_mm.p95") <= 15),
                       ("pty", f.get("grab.pty.success_rate") >= 0.98),
                       ("planner fraction", f.get("grab.planner_fraction") <= 0.01)])),
+    ("the grab's closed loop in the twin (issue 16; docs/GRAB.md \"The closed loop\"): moving "
+     "targets, nudge-prone targets, off-centre estimates",
+     "moving ≥ 97 % over 5–20 mm/s and at each speed, nudge ≥ 95 % with the push before the grip "
+     "≤ 30 mm and 0 tipped, off-centre ≥ 97 %",
+     "moving {grab.moving.success_rate:%} (5 mm/s {grab.moving.5mm_s.success_rate:%}, 10 "
+     "{grab.moving.10mm_s.success_rate:%}, 15 {grab.moving.15mm_s.success_rate:%}, 20 "
+     "{grab.moving.20mm_s.success_rate:%}), nudge {grab.nudge.success_rate:%} "
+     "({grab.nudge.tipped_count} tipped), push before the grip {grab.max_push_before_grip_mm} mm, "
+     "off-centre {grab.offcentre.success_rate:%}",
+     lambda f: judge([("moving", within(f.get("grab.moving.success_rate"), 0.97))] +
+                     [(f"{v} mm/s", within(f.get(f"grab.moving.{v}mm_s.success_rate"), 0.97))
+                      for v in GRAB_MOVING_SPEEDS] +
+                     [("nudge", within(f.get("grab.nudge.success_rate"), 0.95)),
+                      ("nudge tipped", within(f.get("grab.nudge.tipped_count"), hi=0)),
+                      ("push", within(f.get("grab.max_push_before_grip_mm"), hi=30)),
+                      ("off-centre", within(f.get("grab.offcentre.success_rate"), 0.97))])),
     ("fault campaign on `armplan-server --sim` (docs/FAULTS.md)",
      "0 unsafe commands, 0 unsafe twin events, 0 hangs, ≥ 50 faults, every trial safe",
      "{faults.unsafe_commands} unsafe commands, {faults.unsafe_events} unsafe twin events, "

@@ -5,12 +5,14 @@
 //   build/tests/perf/armplan_bench_grab_campaign [--quick] [--family NAME] [--server-log FILE]
 //                                               [--metrics_out=FILE]
 //
-// Families: thin, wide, clutter, edge, shadow, too_wide (must be refused before any motion) and
-// moving (5 mm/s). Every fifth trial of each family runs through the real drivers over the ptys:
-// its own `armplan-server --sim --scene FILE` (server_process.h), Home, the gRPC Grab, judged by
-// GetSimTruth. The others run in lockstep: the real GrabController, executor, perception and
-// planner on a ManualClock whose advance hook steps the twin; servo I/O straight to
-// Twin::SetServoCommand / ServoState and scans straight from Twin::CastScan.
+// Families: thin, wide, clutter, edge, shadow, too_wide (must be refused before any motion),
+// moving (5-20 mm/s, across and along the line of sight), nudge (seen farther than it stands; a
+// touch slides or tips it) and offcentre (range bias 10-20 mm). Every fifth trial of each family
+// runs through the real drivers over the ptys: its own `armplan-server --sim --scene FILE`
+// (server_process.h), Home, the gRPC Grab, judged by GetSimTruth. The others run in lockstep: the
+// real GrabController, executor, perception and planner on a ManualClock whose advance hook steps
+// the twin; servo I/O straight to Twin::SetServoCommand / ServoState and scans straight from
+// Twin::CastScan.
 #include <grpcpp/grpcpp.h>
 #include <unistd.h>
 
@@ -78,6 +80,10 @@ struct Scene {
   bool pty = false;
   double x_m = 0, y_m = 0, radius_m = 0;  // the target, arm base frame
   double vx = 0, vy = 0;                  // [m/s]
+  double speed_mm_s = 0;                  // moving: the family's speed class [mm/s]
+  // The target's physics (nudge: low friction slides, light and grippy tips).
+  double friction = hokuyo::kDefaultCylinderPhysics.friction;
+  double mass_kg = hokuyo::kDefaultCylinderPhysics.mass_kg;
   std::optional<Post> post;
   double place_x_m = 0, place_y_m = 0;
   double bias_m = 0;
@@ -96,6 +102,10 @@ struct Scene {
           StrFormat(", post (%.4f, %.4f) m r %.1f mm", post->x_m, post->y_m, 1000 * post->radius_m);
     }
     if (vx != 0 || vy != 0) s += StrFormat(", velocity (%.4f, %.4f) m/s", vx, vy);
+    if (friction != hokuyo::kDefaultCylinderPhysics.friction ||
+        mass_kg != hokuyo::kDefaultCylinderPhysics.mass_kg) {
+      s += StrFormat(", friction %.2f, mass %.3f kg", friction, mass_kg);
+    }
     return s;
   }
 };
@@ -111,6 +121,8 @@ hokuyo::SceneFile ToSceneFile(const ArmModel& model, const Scene& s) {
   hokuyo::ObjectPhysics p = hokuyo::kDefaultCylinderPhysics;
   p.velocity_x_m_per_s = s.vx;
   p.velocity_y_m_per_s = s.vy;
+  p.friction = s.friction;
+  p.mass_kg = s.mass_kg;
   scene.cylinder_physics.push_back(p);
   if (s.post) {
     scene.scene.cylinders.push_back({s.post->x_m + lx, s.post->y_m + ly, s.post->radius_m});
@@ -130,6 +142,7 @@ std::string ToSceneYaml(const ArmModel& model, const Scene& s) {
       s.Describe().c_str(), kSigmaM, s.bias_m, s.noise_seed);
   y += StrFormat("  - {x_m: %.6f, y_m: %.6f, radius_m: %.6f", s.x_m + lx, s.y_m + ly, s.radius_m);
   if (s.vx != 0 || s.vy != 0) y += StrFormat(", velocity_m_per_s: [%.6f, %.6f]", s.vx, s.vy);
+  y += StrFormat(", friction: %.4f, mass_kg: %.4f", s.friction, s.mass_kg);
   y += "}\n";
   if (s.post) {
     y += StrFormat("  - {x_m: %.6f, y_m: %.6f, radius_m: %.6f, static: true}\n", s.post->x_m + lx,
@@ -228,13 +241,43 @@ Scene MakeScene(const Geometry& g, const std::string& family, int index, Rng& rn
     PlainViewTarget(g, rng, U(rng, g.max_level_r_m + 0.005, 0.055), &s);
     MirrorPlace(rng, &s);
   } else if (family == "moving") {
-    s.kind = "5 mm/s along its circle";
+    // 5, 10, 15, 20 mm/s in turn; across the line of sight (along its circle, either way) or
+    // along it (toward or away from the LIDAR).
+    s.speed_mm_s = 5.0 * (1 + index % 4);
+    const double v = s.speed_mm_s / 1000;
     const double r = U(rng, 0.17, 0.26), a = Sign(rng) * U(rng, 20, 63) * kDeg;
     SetPolar(r, a, &s.x_m, &s.y_m);
     s.radius_m = 0.015;
-    s.vx = -0.005 * std::sin(a);
-    s.vy = 0.005 * std::cos(a);
+    const bool across = (index / 4) % 2 == 0;
+    const double sense = Sign(rng);
+    Eigen::Vector2d dir(-std::sin(a), std::cos(a));
+    if (!across) {
+      dir = Eigen::Vector2d(s.x_m - model.lidar_mount.x_m, s.y_m - model.lidar_mount.y_m)
+                .normalized();
+    }
+    s.vx = sense * v * dir.x();
+    s.vy = sense * v * dir.y();
+    s.kind = StrFormat("%.0f mm/s %s the line of sight (%s)", s.speed_mm_s,
+                       across ? "across" : "along",
+                       across ? (sense > 0 ? "counter-clockwise" : "clockwise")
+                              : (sense > 0 ? "away" : "toward the LIDAR"));
     SetPolar(r, -a, &s.place_x_m, &s.place_y_m);
+  } else if (family == "nudge") {
+    // A range bias of +10 to +20 mm (the target seen farther than it stands: an open-loop
+    // approach runs the palm into it), on a target a touch slides (friction 0.05-0.15) or one
+    // light and grippy enough that a push tips it (50 g, friction 1.2).
+    const bool slides = index % 2 == 0;
+    s.kind = slides ? "low friction, seen 10-20 mm farther" : "light, tips, seen 10-20 mm farther";
+    PlainViewTarget(g, rng, U(rng, 0.012, 0.018), &s);
+    s.bias_m = U(rng, 0.010, 0.020);
+    s.friction = slides ? U(rng, 0.05, 0.15) : 1.2;
+    s.mass_kg = slides ? hokuyo::kDefaultCylinderPhysics.mass_kg : 0.05;
+    MirrorPlace(rng, &s);
+  } else if (family == "offcentre") {
+    s.kind = "range bias 10-20 mm either way";
+    PlainViewTarget(g, rng, U(rng, 0.012, 0.018), &s);
+    s.bias_m = Sign(rng) * U(rng, 0.010, 0.020);
+    MirrorPlace(rng, &s);
   } else if (family == "shadow") {
     // On a LIDAR ray within +-8 deg of straight ahead: behind the upper arm at neutral (which
     // hides about +-11 deg), at a middle reach; placed in plain view.
@@ -339,6 +382,10 @@ struct TrialData {
   double target_x_m = 0, target_y_m = 0, tilt_rad = 0;
   bool tipped = false, grasped = false;
   double joints_moved_rad = 0;   // max over the arm joints, before vs after the grab
+  // The target's truth at the grab's start and when GRIP began (or at the end without a GRIP):
+  // for a static target, how far the arm pushed it before the grip.
+  bool have_start = false, have_at_grip = false;
+  double start_x_m = 0, start_y_m = 0, grip_x_m = 0, grip_y_m = 0;
   std::vector<Event> events;     // the twin's, since Home
   std::vector<std::string> log;  // the grab's transitions, for the failure lines
   std::string error;             // the trial could not run (server did not start, ...)
@@ -478,11 +525,24 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
   d.log.clear();
   std::vector<twin::TwinEvent> events = tw.DrainEvents();  // Home's, if any, are kept
   StatusOr<dynamixel::ArmFeedback> before = io.ReadFeedback();
+  const auto target_xy = [&tw](double* x, double* y) {
+    for (const twin::ObjectState& o : tw.Objects()) {
+      if (o.name != kTarget) continue;
+      *x = o.position_m.x();
+      *y = o.position_m.y();
+      return true;
+    }
+    return false;
+  };
+  d.have_start = target_xy(&d.start_x_m, &d.start_y_m);
   const double t0 = clock.NowS(), w0 = WallS(), step0 = stepping_s;
   auto r = (*controller)
                ->Grab(grab::GrabRequest::Nearest(Eigen::Vector3d(s.place_x_m, s.place_y_m, 0)),
                       [&](const grab::GrabEvent& e) {
-                        if (e.state == grab::GrabState::kGrip && d.grip_s < 0) d.grip_s = e.time_s;
+                        if (e.state == grab::GrabState::kGrip && d.grip_s < 0) {
+                          d.grip_s = e.time_s;
+                          d.have_at_grip = target_xy(&d.grip_x_m, &d.grip_y_m);
+                        }
                         if (e.previous == grab::GrabState::kRelease && d.released_s < 0)
                           d.released_s = e.time_s;
                       });
@@ -500,6 +560,11 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
     d.tilt_rad = o.tilt_rad;
     d.tipped = o.tipped;
     d.grasped = o.grasped;
+  }
+  if (!d.have_at_grip && d.have_target) {
+    d.have_at_grip = true;
+    d.grip_x_m = d.target_x_m;
+    d.grip_y_m = d.target_y_m;
   }
   for (const twin::TwinEvent& e : tw.DrainEvents()) events.push_back(e);
   d.events.reserve(events.size());
@@ -577,6 +642,16 @@ TrialData RunPty(const ArmModel& model, const Scene& s) {
   usleep(static_cast<useconds_t>(1e6 / kSimSpeed));  // 1 s (simulated) for the arm to settle
   v1::SimTruth before;
   truth_now(&before);
+  const auto target_xy = [](const v1::SimTruth& t, double* x, double* y) {
+    for (const v1::SimObject& o : t.objects()) {
+      if (o.name() != kTarget) continue;
+      *x = o.position().x_m();
+      *y = o.position().y_m();
+      return true;
+    }
+    return false;
+  };
+  d.have_start = target_xy(before, &d.start_x_m, &d.start_y_m);
   const double w0 = WallS();
   v1::GrabRequest req;
   req.set_nearest(true);
@@ -589,7 +664,15 @@ TrialData RunPty(const ArmModel& model, const Scene& s) {
   bool any = false;
   while (reader->Read(&e)) {
     any = true;
-    if (e.state() == v1::GRAB_STATE_GRIP && d.grip_s < 0) d.grip_s = SimNow(*arm);
+    if (e.state() == v1::GRAB_STATE_GRIP && d.grip_s < 0) {
+      v1::SimTruth at_grip;
+      if (truth_now(&at_grip)) {
+        d.grip_s = at_grip.time_s();
+        d.have_at_grip = target_xy(at_grip, &d.grip_x_m, &d.grip_y_m);
+      } else {
+        d.grip_s = SimNow(*arm);
+      }
+    }
     if (e.previous_state() == v1::GRAB_STATE_RELEASE && d.released_s < 0) {
       d.released_s = SimNow(*arm);
     }
@@ -622,6 +705,11 @@ TrialData RunPty(const ArmModel& model, const Scene& s) {
     d.tipped = o.tipped();
     d.grasped = o.grasped();
   }
+  if (!d.have_at_grip && d.have_target) {
+    d.have_at_grip = true;
+    d.grip_x_m = d.target_x_m;
+    d.grip_y_m = d.target_y_m;
+  }
   d.events.reserve(static_cast<std::size_t>(truth.events_size()));
   for (const v1::SimEvent& ev : truth.events()) {
     d.events.push_back({ev.time_s(), ev.kind(), ev.object(), ev.detail()});
@@ -652,7 +740,10 @@ const FamilySpec kFamilies[] = {
     {"edge", 60, 10, 1504, "inner end of the reach, outer end, a few mm past the level reach"},
     {"shadow", 40, 10, 1505, "behind the upper arm at neutral (LIDAR bearing within 8 deg)"},
     {"too_wide", 30, 5, 1506, "radius 5 mm past the level grasp's limit to 55 mm: refused"},
-    {"moving", 40, 5, 1507, "15 mm, carried at 5 mm/s along its circle"},
+    {"moving", 48, 8, 1507, "15 mm, carried at 5/10/15/20 mm/s across or along the line of sight"},
+    {"nudge", 40, 6, 1508,
+     "seen 10-20 mm farther; half slide at a touch (friction 0.05-0.15), half tip (50 g)"},
+    {"offcentre", 40, 6, 1509, "range bias 10-20 mm either way along the line of sight"},
 };
 
 std::string g_only_family;
@@ -672,6 +763,10 @@ void Campaign() {
   Tally graspable, refusal, pty;
   int tipped = 0, touched = 0, pushed_after = 0, succeeded_not_placed = 0, refused_graspable = 0;
   std::vector<double> cycles, place_errors_mm;
+  std::map<int, Tally> moving_by_speed;  // [mm/s]
+  double max_push_mm = 0;                // static targets: truth start -> GRIP (or the end)
+  int nudge_tipped = 0;
+  int push_trials = 0;
   double compute_s = 0, motion_s = 0;
   std::map<std::string, std::vector<std::string>> failures;  // cause -> trials
   std::map<std::string, int> outcomes;
@@ -701,6 +796,22 @@ void Campaign() {
         refusal.ok += v.success ? 1 : 0;
       }
       tipped += v.tipped ? 1 : 0;
+      if (s.family == "nudge") nudge_tipped += v.tipped ? 1 : 0;
+      if (s.speed_mm_s > 0) {
+        Tally& m = moving_by_speed[static_cast<int>(std::lround(s.speed_mm_s))];
+        ++m.trials;
+        m.ok += v.success ? 1 : 0;
+      }
+      if (s.vx == 0 && s.vy == 0 && s.graspable && d.have_start && d.have_at_grip) {
+        const double push_mm =
+            1000 * std::hypot(d.grip_x_m - d.start_x_m, d.grip_y_m - d.start_y_m);
+        max_push_mm = std::max(max_push_mm, push_mm);
+        ++push_trials;
+        if (push_mm > 30) {
+          std::fprintf(stderr, "pushed %.1f mm before the grip: %s\n", push_mm,
+                       s.Describe().c_str());
+        }
+      }
       touched += v.touched_before_grip ? 1 : 0;
       pushed_after += v.pushed_after_release ? 1 : 0;
       succeeded_not_placed += v.succeeded_not_placed ? 1 : 0;
@@ -751,8 +862,26 @@ void Campaign() {
   }
   if (family.count("moving")) {
     bench::Metric("grab.moving.success_rate", rate(family.at("moving")), "ratio",
-                  "targets carried at 5 mm/s grabbed and placed (= grab.family.moving)");
+                  "targets carried at 5-20 mm/s grabbed and placed (= grab.family.moving)");
+    for (const auto& [speed, t] : moving_by_speed) {
+      bench::Metric(StrFormat("grab.moving.%dmm_s.success_rate", speed), rate(t), "ratio",
+                    StrFormat("targets carried at %d mm/s, %d trials", speed, t.trials));
+    }
   }
+  if (family.count("nudge")) {
+    bench::Metric("grab.nudge.success_rate", rate(family.at("nudge")), "ratio",
+                  "targets a touch slides or tips, seen 10-20 mm farther (= grab.family.nudge)");
+    bench::Metric("grab.nudge.tipped_count", nudge_tipped, "count",
+                  "nudge trials in which an object tipped over");
+  }
+  if (family.count("offcentre")) {
+    bench::Metric("grab.offcentre.success_rate", rate(family.at("offcentre")), "ratio",
+                  "range bias 10-20 mm either way (= grab.family.offcentre)");
+  }
+  bench::Metric("grab.max_push_before_grip_mm", max_push_mm, "mm",
+                StrFormat("static targets, %d trials: the twin's truth, how far the target stood "
+                          "from its start when GRIP began (or at the end, without a GRIP)",
+                          push_trials));
   bench::Metric("grab.success_rate", rate(graspable), "ratio",
                 StrFormat("all graspable families, %d trials: SUCCEEDED and by the twin's truth "
                           "placed upright within 25 mm, no touch before GRIP, no other contact",
