@@ -495,7 +495,21 @@ GrabController::Transition GrabController::Grip(Run& run) {
 
 // LIFT: straight up, then back along the radial line, holding the object; then PLACE.
 GrabController::Transition GrabController::Lift(Run& run) {
-  if (Ending end = Move(run, run.plan.lift, run.grip_rad)) return *end;
+  motion::JointTrajectory lift = run.plan.lift;
+  if (!lift.points.empty() &&
+      MaxJointStep(ArmPart(run.joints_rad), lift.points.front().positions_rad) > 0.01) {
+    // The centring moved the jaws along the approach line: from where they are to the planned
+    // lift's end (a few centimetres up and along the line, the object held).
+    StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(
+        {ArmPart(run.joints_rad), lift.points.back().positions_rad},
+        ApproachLimits(model_, options_), options_.executor.control_period_s);
+    if (!t.ok()) {
+      return Fault(run, "no_lift", "the lift from the centred grasp: " + t.status().message(),
+                   run.joints_rad);
+    }
+    lift = *std::move(t);
+  }
+  if (Ending end = Move(run, lift, run.grip_rad)) return *end;
   if (Ending end = Move(run, run.plan.retreat, run.grip_rad)) return *end;
   if (run.place_m) {
     return {GrabState::kPlace, "lifted",
