@@ -6,6 +6,8 @@ latency_allowance_s: 0.004   # added to each reply timeout (FTDI latency timer a
 reopen_interval_s: 0.5       # a port that failed (adapter unplugged) is reopened at most this often
 return_delay_code: 0         # written at start: 2 us units, factory 250 = 500 us
 status_return_level: 2       # written at start: 0 ping only, 1 + read, 2 all
+gripper_alarm_shutdown: 4    # written at start (gripper servo, register 18): 4 = overheating only, so an overload
+                             # while the jaws hold an object does not drop it; factory 36 = overheating + overload
 grab:                        # the executor's and the grab state machine's numbers (server/grab/grab_config.h);
                              # docs/GRAB.md "Thresholds" says why each is what it is
   executor:
@@ -48,7 +50,8 @@ grab:                        # the executor's and the grab state machine's numbe
   shadow_grid_m: 0.015                   # the shadow move's hidden places this far apart (the move itself is off: docs/GRAB.md)
   placement:                             # the looks after RELEASE that decide SUCCEEDED (docs/GRAB.md "Checking the placement")
     scans: 5
-    place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + ~3 sigma of the looks' median axis (under 2 mm at 10 mm noise)
+    place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + ~3 sigma of the looks' median axis; for every bias within range_bias_bound_m
+    range_bias_bound_m: 0.0              # off: at 0.01 it judged real placements off target (docs/GRAB.md "Checking the placement")
     search_radius_m: 0.08                # segments farther from the place point are something else
     upright_extent_margin_m: 0.02        # a segment longer than 2 r + this is a cylinder lying in the plane
     min_upright_fraction: 0.5            # upright in at least half the looks

@@ -122,6 +122,14 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
                           "no plan to the target: " + why);
   }
+  // The planner may have grasped otherwise than GraspIk (the refinement when every level pair
+  // collides): the grasp's height is the plan's.
+  if (!run.plan.approach_path_rad.empty()) {
+    run.grasp_z_m = kinematics_
+                        .GripperCenter(run.plan.approach_path_rad.back(),
+                                       model_.GripperReachFromJawOpening(run.jaw_opening_m))
+                        .z();
+  }
   // The approach plan starts at the transfer's pre-grasp; when it chose another branch's
   // pre-grasp, the way there must keep clear of the padded target too.
   const motion::JointTrajectory& hop = run.plan.trajectory;
@@ -464,7 +472,8 @@ GrabController::Transition GrabController::Grip(Run& run) {
     run.grip_rad = grip.hold_rad;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad, run.target_xy_m};
+      held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad,
+                         ArmPart(run.joints_rad)};
     }
     return {GrabState::kLift, "load_threshold_reached",
             StrFormat("load %d at gripper %.3f rad (threshold %d)", grip.load, grip.gripper_rad,
@@ -580,7 +589,8 @@ motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
   motion::PlanRequest req =
       PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(
                                    std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad)));
-  req.goal = GraspGoal(run.place_m->head<2>(), 0.0);
+  req.goal = run.place_joints_rad ? motion::PlanGoal::Joints(*run.place_joints_rad)
+                                  : GraspGoal(run.place_m->head<2>(), 0.0);
   req.scene.attached = collision::AttachedCylinder{
       run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
   // Around everything the scans saw but the object in the jaws (where it was picked).

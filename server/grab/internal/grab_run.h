@@ -5,6 +5,8 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "server/grab/grab_controller.h"
 
@@ -31,6 +33,9 @@ struct GrabController::Run {
   std::function<void(const dynamixel::ArmFeedback&)> progress;  // every read-back, to Observe
   // The request: where to put it (given, or from Place() in PLACE) and how often to try.
   std::optional<Eigen::Vector3d> place_m;
+  //! Home's put-down: PLACE goes to these joints (the grip's pose on the arm's bearing now)
+  //! rather than to a level grasp at place_m.
+  std::optional<ArmJoints> place_joints_rad;
   int max_grip_attempts = 0;
   // The target.
   perception::TargetTracker tracker;
@@ -55,6 +60,10 @@ struct GrabController::Run {
   Eigen::Vector2d chosen_target_xy_m = Eigen::Vector2d::Zero();
   bool shadow_moved = false;  // the shadow move took the arm away from neutral to look
   double scan_increment_rad = 0;    // the latest scan's angle between rays (SilhouetteRadius)
+  perception::LaserScan last_scan;  // the latest scan (LookOnce) ...
+  // ... and LookFused's looks, each scan with its detection (the arm's segments dropped): the
+  // too-wide refusal pools a partly hidden target's rays over them (OneEdgeRadius).
+  std::vector<std::pair<perception::LaserScan, perception::Detection>> fused_looks;
   double last_seen_s = -1;          // controller clock when the target was last in a scan
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
   Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
