@@ -115,6 +115,7 @@ GrabController::Transition GrabController::Approach(Run& run) {
                                                 options_.held_object_padding_m};
   req.lift_height_m = options_.lift_height_m;
   run.plan = planner_->Plan(req);
+  run.centring_moved = false;
   if (run.plan.code != motion::PlanCode::kSuccess) {
     const std::string why =
         std::string(motion::PlanCodeName(run.plan.code)) + ": " + run.plan.message +
@@ -446,6 +447,7 @@ GrabController::Ending GrabController::CentreAtGrasp(Run& run, bool* backed_off,
       bool moved = false;
       if (Ending end = MoveAlongApproach(run, along_m, &moved)) return end;
       if (moved) {
+        run.centring_moved = true;
         if (log_) log_(*note + ": corrected along the approach line");
         continue;
       }
@@ -505,10 +507,13 @@ GrabController::Transition GrabController::Grip(Run& run) {
 // LIFT: straight up, then back along the radial line, holding the object; then PLACE.
 GrabController::Transition GrabController::Lift(Run& run) {
   motion::JointTrajectory lift = run.plan.lift;
-  if (!lift.points.empty() &&
+  if (run.centring_moved && !lift.points.empty() &&
       MaxJointStep(ArmPart(run.joints_rad), lift.points.front().positions_rad) > 0.01) {
     // The centring moved the jaws along the approach line: from where they are to the planned
-    // lift's end (a few centimetres up and along the line, the object held).
+    // lift's end (a few centimetres up and along the line, the object held). Not for the sag
+    // of the grip alone (the read-back joints a few hundredths off the plan's): the planned,
+    // straight-up lift then, as without the centring (a joint-space line from the sagged grasp
+    // drags the object before it rises).
     StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(
         {ArmPart(run.joints_rad), lift.points.back().positions_rad},
         ApproachLimits(model_, options_), options_.executor.control_period_s);

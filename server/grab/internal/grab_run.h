@@ -78,6 +78,9 @@ struct GrabController::Run {
   // added to every later estimate of the target's centre [m].
   int chase_events = 0;
   int centring_backoffs = 0;
+  // The centring moved the jaws along the approach line off the planned grasp (LIFT starts
+  // from there, not the planned lift); reset by each approach's plan.
+  bool centring_moved = false;
   Eigen::Vector2d contact_correction_m = Eigen::Vector2d::Zero();
   GrabResult result;
 };
