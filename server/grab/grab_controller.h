@@ -40,6 +40,7 @@
 #include "server/grab/scan_obstacles.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
+#include "server/grab/target_lead.h"
 
 namespace armplan::grab {
 
@@ -236,6 +237,16 @@ struct GrabOptions {
   //! ... at most this many times; then (or off across the line) back to the pre-grasp, look and
   //! re-approach once; a second time off-centre closes anyway (the message says so).
   int max_centring_corrections = 2;
+  //! The lead (target_lead.h): a target that moved significantly between the estimate a plan
+  //! was made from and the look at the pre-grasp (as the re-plan judges: beyond
+  //! replan_threshold_m and replan_chi2) moves at that displacement over the time between; the
+  //! re-plan aims where it will be when the jaws arrive (the transfer, the watched approach's
+  //! steps and looks, the centring's looks), and the look at the pre-grasp judges where the jaws
+  //! would meet it.
+  bool lead = true;
+  LeadOptions lead_limits;
+  //! ... each look of the approach counted this long (a fresh scan at 40 Hz and the rest) [s].
+  double lead_look_s = 0.04;
 };
 
 //! What WatchState shows.
@@ -426,6 +437,9 @@ class GrabController {
   // Back from the grasp (or part way) to the pre-grasp: the approach path up to where the arm
   // is, reversed and timed.
   Ending BackToPreGrasp(Run& run, std::size_t reached_index);
+  // The time from the pre-grasp until the jaws close: the watched approach's steps, their
+  // looks and the centring's looks (lead_look_s each) [s].
+  double ApproachToGripS(const Run& run) const;
   Transition Grip(Run& run);
   Transition Lift(Run& run);
   Transition PlaceObject(Run& run);

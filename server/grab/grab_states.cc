@@ -77,45 +77,102 @@ GrabController::Transition GrabController::Approach(Run& run) {
       return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
     }
   }
-  // Until the jaws are around it the target is an obstacle: its cylinder padded by its centre's
-  // uncertainty. The transfer to the pre-grasp keeps clear of that (nothing may touch it) ...
-  const double padding_m = TargetPadding(run);
-  motion::PlanRequest transfer = PlanFrom(run.joints_rad, run.jaw_opening_m);
-  transfer.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
-  int padded_index = -1;
-  transfer.scene = BuildScene(run, &padded_index, padding_m);
-  motion::PlanResult to_pre = planner_->Plan(transfer);
-  if (to_pre.code == motion::PlanCode::kStartStateInCollision && padding_m > 0) {
-    // Back at a pre-grasp after a miss or a re-plan, a target that came nearer may put the
-    // padding around the arm: the bare cylinder then, the arm already stands clear of it.
-    if (log_) log_("the start touches the padded target; planning around its bare cylinder");
-    transfer.scene = BuildScene(run, &padded_index, 0.0);
+  // Planned at the present estimate; a target whose tracked velocity is significant is then
+  // planned again at where it will be when the jaws arrive (the lead: this plan's transfer and
+  // approach timed, target_lead.h); once, the look at the pre-grasp re-plans what is left.
+  motion::PlanRequest transfer;
+  motion::PlanResult to_pre;
+  double padding_m = 0, approach_padding_m = 0;
+  run.lead_note.clear();
+  // The first pass's, kept while the led aim is planned: a led aim with no plan is not led.
+  struct Unled {
+    Eigen::Vector2d target_xy_m;
+    motion::PlanRequest transfer;
+    motion::PlanResult to_pre, plan;
+    double padding_m, approach_padding_m;
+  };
+  std::optional<Unled> unled;
+  run.observed_xy_m = run.target_xy_m;  // a look's (the plan's first pass is at it)
+  run.observed_covariance_m2 = run.target_noise_covariance_m2;
+  run.observed_s = clock_.NowS();
+  const auto RestoreUnled = [&](const Unled& u) {
+    run.target_xy_m = u.target_xy_m;
+    transfer = u.transfer;
+    to_pre = u.to_pre;
+    run.plan = u.plan;
+    padding_m = u.padding_m;
+    approach_padding_m = u.approach_padding_m;
+    run.lead_note.clear();
+  };
+  for (int pass = 0; pass < 2; ++pass) {
+    // Until the jaws are around it the target is an obstacle: its cylinder padded by its centre's
+    // uncertainty. The transfer to the pre-grasp keeps clear of that (nothing may touch it) ...
+    padding_m = TargetPadding(run);
+    transfer = PlanFrom(run.joints_rad, run.jaw_opening_m);
+    transfer.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
+    int padded_index = -1;
+    transfer.scene = BuildScene(run, &padded_index, padding_m);
     to_pre = planner_->Plan(transfer);
+    if (to_pre.code == motion::PlanCode::kStartStateInCollision && padding_m > 0) {
+      // Back at a pre-grasp after a miss or a re-plan, a target that came nearer may put the
+      // padding around the arm: the bare cylinder then, the arm already stands clear of it.
+      if (log_) log_("the start touches the padded target; planning around its bare cylinder");
+      transfer.scene = BuildScene(run, &padded_index, 0.0);
+      to_pre = planner_->Plan(transfer);
+    }
+    if (to_pre.code != motion::PlanCode::kSuccess && unled) {  // the led aim: no plan there
+      if (log_) log_("lead: no transfer to the led aim (" + to_pre.message + "); not led");
+      RestoreUnled(*unled);
+      break;
+    }
+    if (to_pre.code != motion::PlanCode::kSuccess) {
+      const std::string why = std::string(motion::PlanCodeName(to_pre.code)) + ": " +
+                              to_pre.message +
+                              StrFormat(" (target padded by %.1f mm)", 1000 * padding_m);
+      return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
+                            "no plan to the target: " + why);
+    }
+    // ... and from the pre-grasp the straight, level (or within the tilt tolerance), radial
+    // approach, where only the fingers may enter the target's padded cylinder (padded as far as
+    // the palm's front leaves room: MaxLevelGraspRadius), then the lift and the retreat holding it.
+    motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
+    req.start_rad = to_pre.trajectory.points.back().positions_rad;
+    int grasp_index = -1;
+    req.goal = transfer.goal;
+    approach_padding_m = std::clamp(
+        MaxLevelGraspRadius(model_, options_.jaw_clearance_m) - run.target_radius_m, 0.0,
+        padding_m);
+    req.scene = BuildScene(run, &grasp_index, approach_padding_m);
+    req.grasp_cylinder_index = grasp_index;
+    req.append_approach = true;
+    req.append_lift_retreat = true;
+    req.held_object = collision::AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
+                                                  options_.held_object_padding_m};
+    req.lift_height_m = options_.lift_height_m;
+    run.plan = planner_->Plan(req);
+    run.centring_moved = false;
+    if (run.plan.code != motion::PlanCode::kSuccess && unled) {
+      if (log_) log_("lead: no approach to the led aim (" + run.plan.message + "); not led");
+      RestoreUnled(*unled);
+      break;
+    }
+    if (pass > 0 || !options_.lead || !run.lead_velocity_m_per_s ||
+        run.plan.code != motion::PlanCode::kSuccess) {
+      break;
+    }
+    const double arrive_in_s = to_pre.trajectory.duration_s + run.plan.trajectory.duration_s +
+                               options_.lead_look_s + ApproachToGripS(run);
+    const Lead lead = LeadTarget(run.target_xy_m, *run.lead_velocity_m_per_s, clock_.NowS(),
+                                 clock_.NowS(), arrive_in_s, options_.lead_limits);
+    if (lead.lead_m.norm() < 0.5 * options_.replan_threshold_m) break;
+    run.lead_note = StrFormat("; led by (%+.1f, %+.1f) mm: %.1f mm/s over %.2f s to the grip%s",
+                              1000 * lead.lead_m.x(), 1000 * lead.lead_m.y(),
+                              1000 * run.lead_velocity_m_per_s->norm(), lead.horizon_s,
+                              lead.clipped ? " (clipped)" : "");
+    if (log_) log_("lead" + run.lead_note);
+    unled = Unled{run.target_xy_m, transfer, to_pre, run.plan, padding_m, approach_padding_m};
+    run.target_xy_m = lead.aim_m;
   }
-  if (to_pre.code != motion::PlanCode::kSuccess) {
-    const std::string why = std::string(motion::PlanCodeName(to_pre.code)) + ": " + to_pre.message +
-                            StrFormat(" (target padded by %.1f mm)", 1000 * padding_m);
-    return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
-                          "no plan to the target: " + why);
-  }
-  // ... and from the pre-grasp the straight, level (or within the tilt tolerance), radial
-  // approach, where only the fingers may enter the target's padded cylinder (padded as far as
-  // the palm's front leaves room: MaxLevelGraspRadius), then the lift and the retreat holding it.
-  motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
-  req.start_rad = to_pre.trajectory.points.back().positions_rad;
-  int grasp_index = -1;
-  req.goal = transfer.goal;
-  const double approach_padding_m = std::clamp(
-      MaxLevelGraspRadius(model_, options_.jaw_clearance_m) - run.target_radius_m, 0.0, padding_m);
-  req.scene = BuildScene(run, &grasp_index, approach_padding_m);
-  req.grasp_cylinder_index = grasp_index;
-  req.append_approach = true;
-  req.append_lift_retreat = true;
-  req.held_object = collision::AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
-                                                options_.held_object_padding_m};
-  req.lift_height_m = options_.lift_height_m;
-  run.plan = planner_->Plan(req);
-  run.centring_moved = false;
   if (run.plan.code != motion::PlanCode::kSuccess) {
     const std::string why =
         std::string(motion::PlanCodeName(run.plan.code)) + ": " + run.plan.message +
@@ -162,7 +219,24 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return AbortToNeutral(run, "target_lost", "the tracked cylinder is gone from the scan",
                           GrabOutcome::kAborted, "target lost");
   }
-  const Eigen::Vector2d moved = run.target_xy_m - planned_xy;
+  // A target moving significantly is judged where it will be when the jaws close (the lead the
+  // plan aimed at), not where it is now.
+  // Its velocity: the displacement since the estimate the plan was made from, when significant.
+  const TwoPointVelocity tv =
+      VelocityBetween(run.observed_xy_m, run.observed_covariance_m2, run.observed_s,
+                      run.target_xy_m, run.target_noise_covariance_m2, clock_.NowS());
+  run.lead_velocity_m_per_s.reset();
+  if (options_.lead && tv.valid && tv.chi2 > options_.replan_chi2 &&
+      (run.target_xy_m - run.observed_xy_m).norm() > options_.replan_threshold_m) {
+    run.lead_velocity_m_per_s = tv.velocity_m_per_s;
+  }
+  Eigen::Vector2d expected_xy = run.target_xy_m;
+  if (run.lead_velocity_m_per_s) {
+    expected_xy = LeadTarget(run.target_xy_m, *run.lead_velocity_m_per_s, clock_.NowS(),
+                             clock_.NowS(), ApproachToGripS(run), options_.lead_limits)
+                      .aim_m;
+  }
+  const Eigen::Vector2d moved = expected_xy - planned_xy;
   const double moved_m = moved.norm();
   const double moved_chi2 =
       MoveChi2(moved, planned_covariance_m2 + run.target_noise_covariance_m2);
@@ -194,7 +268,9 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return {GrabState::kApproach, "target_moved",
             StrFormat("moved %.3f m (threshold %.3f m; chi2 %.1f > %.2f): re-plan %d of at most %d",
                       moved_m, options_.replan_threshold_m, moved_chi2, options_.replan_chi2,
-                      run.result.replans, options_.max_replans)};
+                      run.result.replans, options_.max_replans) +
+                (expected_xy != run.target_xy_m ? " (where the jaws would meet it)" : "") +
+                run.lead_note};
   }
   std::optional<perception::ChaseVerdict> held;
   if (Ending end = WatchedApproach(run, &held)) return *end;
@@ -249,6 +325,36 @@ double MaxJointStep(const ArmJoints& a, const ArmJoints& b) {
 }
 
 }  // namespace
+
+double GrabController::ApproachToGripS(const Run& run) const {
+  const std::vector<ArmJoints>& path = run.plan.approach_path_rad;
+  const double looks_s = options_.lead_look_s * std::max(0, options_.centring_scans);
+  if (scans_ == nullptr) return run.plan.approach.duration_s;  // no looks, no steps
+  if (path.size() < 2 || !(options_.approach_step_m > 0)) {
+    return run.plan.approach.duration_s + looks_s;
+  }
+  // As WatchedApproach steps it: each step timed from rest to rest, a look after each.
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const motion::JointLimits limits = ApproachLimits(model_, options_);
+  double total_s = looks_s;
+  std::size_t from = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const bool last = i + 1 == path.size();
+    if (!last && (kinematics_.GripperCenter(path[i], reach_m).head<2>() -
+                  kinematics_.GripperCenter(path[from], reach_m).head<2>())
+                         .norm() < options_.approach_step_m) {
+      continue;
+    }
+    const std::vector<ArmJoints> piece(path.begin() + static_cast<std::ptrdiff_t>(from),
+                                       path.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+    StatusOr<motion::JointTrajectory> step =
+        motion::TimeParameterize(piece, limits, options_.executor.control_period_s);
+    total_s += step.ok() ? step->duration_s : 0.0;
+    if (!last) total_s += options_.lead_look_s;
+    from = i;
+  }
+  return total_s;
+}
 
 GrabController::Ending GrabController::WatchedApproach(
     Run& run, std::optional<perception::ChaseVerdict>* held) {

@@ -67,6 +67,13 @@ struct GrabController::Run {
   double last_seen_s = -1;          // controller clock when the target was last in a scan
   Eigen::Vector2d seen_xy_m = Eigen::Vector2d::Zero();              // ... where, and
   Eigen::Vector2d seen_velocity_m_per_s = Eigen::Vector2d::Zero();  // how fast it moved
+  // The lead: the estimate the latest plan was made from (where, how sure, when) and the
+  // velocity the look at the pre-grasp found since (none: not moving significantly).
+  Eigen::Vector2d observed_xy_m = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d observed_covariance_m2 = Eigen::Matrix2d::Zero();
+  double observed_s = -1;
+  std::optional<Eigen::Vector2d> lead_velocity_m_per_s;
+  std::string lead_note;  // the latest plan's lead, for the events
   // The motion.
   JointVector joints_rad{};  // the last read-back
   motion::PlanResult plan;   // APPROACH's plan: transfer, approach, lift, retreat
