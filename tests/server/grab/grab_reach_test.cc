@@ -3,9 +3,11 @@
 // a target at the outer end of the reach and for one in the middle, the refusal of one beyond
 // every configuration within the tolerances before anything moves, and the geometry of every
 // motion before GRIP against the target's padded cylinder: the transfer keeps clear of it
-// entirely, the final approach lets only the fingers in.
+// entirely, the final approach (the straight pre-grasp-to-grasp segment, run in watched steps)
+// lets only the fingers in.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -13,6 +15,7 @@
 
 #include "planner/collision/collision_world.h"
 #include "planner/model/arm_config.h"
+#include "planner/motion/motion_planner.h"
 #include "planner/motion/trajectory_checks.h"
 #include "server/grab/grab_controller.h"
 #include "tests/server/grab/lockstep_arm.h"
@@ -96,10 +99,22 @@ class GrabReachTest : public ::testing::Test {
     trace_.steps.clear();
   }
 
+  // The trajectories before the jaws close, in order: the final approach's are those whose every
+  // sample of the gripper centre lies on the straight segment from the pre-grasp (where the first
+  // motion, the transfer, ends) to the grasp pose (where the last one ends), within the planner's
+  // bound on the approach's deviation from it: the approach's watched steps with a look between
+  // them, and any centring correction along it. Every other one (the transfer, a branch change at
+  // the pre-grasp) is a transfer.
+  struct Motions {
+    std::vector<const Trace::Step*> transfers;
+    std::vector<const Trace::Step*> approach;
+  };
+
   // Every trajectory before the jaws close, checked densely against the target's cylinder
-  // padded as the grab pads it: the ones before the last with no contact at all, the last (the
-  // final approach) with only the fingers allowed in. Returns the number of trajectories.
-  int CheckMotionsBeforeGrip(double approach_padding_cap_m) {
+  // padded as the grab pads it: the transfers with no contact at all, the final approach with
+  // only the fingers allowed in (and the padding capped at approach_padding_cap_m).
+  Motions CheckMotionsBeforeGrip(double approach_padding_cap_m) {
+    Motions out;
     const GrabEvent* accepted = nullptr;
     std::vector<const Trace::Step*> motions;
     for (const Trace::Step& s : trace_.steps) {
@@ -108,15 +123,49 @@ class GrabReachTest : public ::testing::Test {
       if (!s.is_event) motions.push_back(&s);
     }
     EXPECT_NE(accepted, nullptr);
-    if (accepted == nullptr || motions.empty()) return 0;
+    if (accepted == nullptr || motions.size() < 2) {
+      ADD_FAILURE() << "expected a transfer and an approach before the grip, got " << motions.size()
+                    << " motions";
+      return out;
+    }
     const GrabOptions& o = controller_->options();
+    const kinematics::ArmKinematics kin(model_);
+    const auto centre = [&](const Trace::Step& m, const ArmJoints& q) -> Eigen::Vector3d {
+      const double jaw_m = model_.JawOpeningFromGripperAngle(m.gripper_rad);
+      return kin.GripperCenter(q, model_.GripperReachFromJawOpening(jaw_m));
+    };
+    const Eigen::Vector3d pre =
+        centre(*motions.front(), motions.front()->trajectory.points.back().positions_rad);
+    const Eigen::Vector3d grasp =
+        centre(*motions.back(), motions.back()->trajectory.points.back().positions_rad);
+    // The pre-grasp: approach_distance_m short of the grasp along the target's bearing.
+    const Eigen::Vector2d bearing = accepted->target_m.head<2>().normalized();
+    const Eigen::Vector2d short_of = (grasp - pre).head<2>();
+    EXPECT_NEAR(short_of.dot(bearing), o.approach_distance_m, 0.002);
+    EXPECT_NEAR(std::abs(short_of.x() * bearing.y() - short_of.y() * bearing.x()), 0, 0.002);
+    const double length_m = (grasp - pre).norm();
+    const Eigen::Vector3d along = (grasp - pre) / length_m;
+    const double deviation_m = motion::PlanRequest{}.max_approach_deviation_m;
+    for (std::size_t k = 0; k < motions.size(); ++k) {
+      double off_m = 0;
+      for (const motion::TrajectoryPoint& p : motions[k]->trajectory.points) {
+        const Eigen::Vector3d d = centre(*motions[k], p.positions_rad) - pre;
+        const double t_m = d.dot(along);
+        off_m = std::max({off_m, (d - t_m * along).norm(), -t_m, t_m - length_m});
+      }
+      (k > 0 && off_m <= deviation_m ? out.approach : out.transfers).push_back(motions[k]);
+    }
+    EXPECT_EQ(out.transfers.front(), motions.front());
+    EXPECT_FALSE(out.approach.empty() || out.approach.back() != motions.back())
+        << "the last motion before the grip is not on the approach segment";
     const double padding_m =
         std::min(o.max_target_padding_m, o.target_padding_sigmas * accepted->target_sigma_m);
     StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
     EXPECT_TRUE(world.ok());
-    if (!world.ok()) return 0;
+    if (!world.ok()) return out;
     for (std::size_t k = 0; k < motions.size(); ++k) {
-      const bool approach = k + 1 == motions.size();
+      const bool approach =
+          std::find(out.approach.begin(), out.approach.end(), motions[k]) != out.approach.end();
       collision::Scene scene;
       collision::CylinderObstacle c;
       c.name = "padded target";
@@ -132,11 +181,11 @@ class GrabReachTest : public ::testing::Test {
       const motion::JointTrajectory& t = motions[k]->trajectory;
       const motion::TrajectoryCheck check =
           motion::CheckTrajectory(model_, &*world, t.points.front().positions_rad, t);
-      EXPECT_TRUE(check.ok()) << (approach ? "the final approach" : "a transfer") << " (motion "
-                              << k << " of " << motions.size() << ", padding "
+      EXPECT_TRUE(check.ok()) << (approach ? "a step of the final approach" : "a transfer")
+                              << " (motion " << k << " of " << motions.size() << ", padding "
                               << 1000 * c.radius_m - 1000 * kRadiusM << " mm): " << check.message;
     }
-    return static_cast<int>(motions.size());
+    return out;
   }
 
   std::string Condition(const std::string& name) const {
@@ -163,7 +212,9 @@ TEST_F(GrabReachTest, ATargetInTheMiddleOfTheReachIsGraspedLevelByTheAnalyticMod
       << Condition("grab_accepted");
   EXPECT_NE(Condition("at_grasp_pose").find("IK ANALYTIC (level)"), std::string::npos)
       << Condition("at_grasp_pose");
-  EXPECT_GE(CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM), 2);
+  const Motions m = CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM);
+  EXPECT_GE(m.transfers.size(), 1u);
+  EXPECT_GE(m.approach.size(), 1u);
 }
 
 TEST_F(GrabReachTest, ATargetPastTheLevelReachIsGraspedByTheRefinementWithinTheTolerance) {
@@ -185,18 +236,17 @@ TEST_F(GrabReachTest, ATargetPastTheLevelReachIsGraspedByTheRefinementWithinTheT
   const double tilt = std::stod(at_grasp.substr(at_grasp.find("tilt ") + 5));
   EXPECT_GT(std::abs(tilt), controller_->options().move.level_tilt_rad) << at_grasp;
   EXPECT_LE(std::abs(tilt), controller_->options().grasp_tilt_tolerance_rad + 1e-9) << at_grasp;
-  // Every sample of the final approach (the last motion before GRIP) is within the tolerance.
-  const motion::JointTrajectory* approach = nullptr;
-  for (const Trace::Step& s : trace_.steps) {
-    if (s.is_event && s.event.condition == "at_grasp_pose") break;
-    if (!s.is_event) approach = &s.trajectory;
+  const Motions m = CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM);
+  EXPECT_GE(m.transfers.size(), 1u);
+  ASSERT_GE(m.approach.size(), 1u);
+  // Every sample of the final approach (its steps, the last motions before GRIP) is within the
+  // tolerance.
+  for (const Trace::Step* s : m.approach) {
+    for (const motion::TrajectoryPoint& p : s->trajectory.points) {
+      EXPECT_LE(std::abs(kinematics::ArmKinematics::GripperTilt(p.positions_rad)),
+                controller_->options().grasp_tilt_tolerance_rad + 1e-3);
+    }
   }
-  ASSERT_NE(approach, nullptr);
-  for (const motion::TrajectoryPoint& p : approach->points) {
-    EXPECT_LE(std::abs(kinematics::ArmKinematics::GripperTilt(p.positions_rad)),
-              controller_->options().grasp_tilt_tolerance_rad + 1e-3);
-  }
-  EXPECT_GE(CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM), 2);
   // The grip closed on it and it was lifted (the ray-cast scene has no physics: the looks after
   // the release still see it where it stood, so the outcome is DROPPED, as in lockstep_test).
   EXPECT_NE(Condition("load_threshold_reached"), "(no load_threshold_reached event)");
