@@ -40,6 +40,7 @@
 #include "server/grab/scan_obstacles.h"
 #include "server/grab/scan_source.h"
 #include "server/grab/servo_io.h"
+#include "server/grab/target_lead.h"
 
 namespace armplan::grab {
 
@@ -58,6 +59,9 @@ enum class GrabOutcome {
   kPlacedOffTarget,
   //! Released, but nothing upright at the place point (fell, tipped, gone); back at neutral.
   kDropped,
+  //! The chase gate held max_chase_events times: the target receded in step with the arm's
+  //! advance (a finger or the palm pushing it); not chased across the ground; back at neutral.
+  kTargetEvades,
 };
 const char* GrabOutcomeName(GrabOutcome outcome);
 
@@ -204,6 +208,44 @@ struct GrabOptions {
   //! Waiting in PLACE, Place and Stop are checked this often (real time, whatever the clock) [s].
   double place_poll_period_s = 0.02;
   MoveOptions move;  //!< MoveToJoints, MoveToPoint, ExecuteTrajectory (arm_moves.h).
+  // The closed loop (docs/GRAB.md "The closed loop"; issue 16).
+  //! The straight approach runs in steps this long (gripper centre), the arm at rest for a look
+  //! after each, masked at the joints read back (the pose of that scan's time) [m] ...
+  double approach_step_m = 0.01;
+  //! ... each look through the chase gate: a target receding beyond its own motion once the jaws
+  //! reach it is being pushed. Stop, back off to the pre-grasp, look again and re-approach with
+  //! the contact's correction; after this many such events: TARGET_EVADES.
+  int max_chase_events = 2;
+  perception::ChaseGateOptions chase;
+  //! A re-approach after a hold stops this far short of the depth (jaws' centre relative to the
+  //! target's estimate) at which the contact began [m].
+  double chase_backoff_margin_m = 0.005;
+  //! The gate is asked only once the jaws are deep enough for the palm to reach a target seen
+  //! up to this much farther than it stands (the range bias; the offcentre family's largest) [m].
+  double chase_max_bias_m = 0.02;
+  //! After a miss (no contact stopped the approach) the next approach aims this much deeper
+  //! along the line: the target stands farther than the scans say (about the paddles' half
+  //! length) [m].
+  double miss_advance_m = 0.012;
+  //! Centring at the grasp pose, before the jaws close: this many looks ...
+  int centring_scans = 4;
+  //! ... must put the target's centre within this fraction of the room each side of it in the
+  //! open jaws, (jaw opening / 2 - radius), of the jaws' centre (0.5: 5 mm with the 20 mm jaw
+  //! clearance). Off along the approach line: corrected along it, re-checked ...
+  double centring_tolerance_fraction = 0.5;
+  //! ... at most this many times; then (or off across the line) back to the pre-grasp, look and
+  //! re-approach once; a second time off-centre closes anyway (the message says so).
+  int max_centring_corrections = 2;
+  //! The lead (target_lead.h): a target that moved significantly between the estimate a plan
+  //! was made from and the look at the pre-grasp (as the re-plan judges: beyond
+  //! replan_threshold_m and replan_chi2) moves at that displacement over the time between; the
+  //! re-plan aims where it will be when the jaws arrive (the transfer, the watched approach's
+  //! steps and looks, the centring's looks), and the look at the pre-grasp judges where the jaws
+  //! would meet it.
+  bool lead = true;
+  LeadOptions lead_limits;
+  //! ... each look of the approach counted this long (a fresh scan at 40 Hz and the rest) [s].
+  double lead_look_s = 0.04;
 };
 
 //! What WatchState shows.
@@ -394,6 +436,21 @@ class GrabController {
 
   // grab_states.cc: one method per state, each returning where to go next.
   Transition Approach(Run& run);
+  // The closed loop (grab_states.cc). The approach in approach_step_m steps with a look and the
+  // chase gate after each; *held: the gate held (the arm already backed off to the pre-grasp).
+  Ending WatchedApproach(Run& run, std::optional<perception::ChaseVerdict>* held);
+  // Centring at the grasp pose (centring_* options); *back_off: the arm went back to the
+  // pre-grasp (off-centre beyond what the corrections fixed). *note: what the looks measured.
+  Ending CentreAtGrasp(Run& run, bool* backed_off, std::string* note);
+  // The jaws' centre moved by along_m along the level approach line (IK samples on the arm's
+  // branch, collision-checked with finger contact on the target). *moved false: no such line.
+  Ending MoveAlongApproach(Run& run, double along_m, bool* moved);
+  // Back from the grasp (or part way) to the pre-grasp: the approach path up to where the arm
+  // is, reversed and timed.
+  Ending BackToPreGrasp(Run& run, std::size_t reached_index);
+  // The time from the pre-grasp until the jaws close: the watched approach's steps, their
+  // looks and the centring's looks (lead_look_s each) [s].
+  double ApproachToGripS(const Run& run) const;
   Transition Grip(Run& run);
   Transition Lift(Run& run);
   Transition PlaceObject(Run& run);

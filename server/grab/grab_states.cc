@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "common/str_format.h"
@@ -75,44 +77,102 @@ GrabController::Transition GrabController::Approach(Run& run) {
       return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
     }
   }
-  // Until the jaws are around it the target is an obstacle: its cylinder padded by its centre's
-  // uncertainty. The transfer to the pre-grasp keeps clear of that (nothing may touch it) ...
-  const double padding_m = TargetPadding(run);
-  motion::PlanRequest transfer = PlanFrom(run.joints_rad, run.jaw_opening_m);
-  transfer.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
-  int padded_index = -1;
-  transfer.scene = BuildScene(run, &padded_index, padding_m);
-  motion::PlanResult to_pre = planner_->Plan(transfer);
-  if (to_pre.code == motion::PlanCode::kStartStateInCollision && padding_m > 0) {
-    // Back at a pre-grasp after a miss or a re-plan, a target that came nearer may put the
-    // padding around the arm: the bare cylinder then, the arm already stands clear of it.
-    if (log_) log_("the start touches the padded target; planning around its bare cylinder");
-    transfer.scene = BuildScene(run, &padded_index, 0.0);
+  // Planned at the present estimate; a target whose tracked velocity is significant is then
+  // planned again at where it will be when the jaws arrive (the lead: this plan's transfer and
+  // approach timed, target_lead.h); once, the look at the pre-grasp re-plans what is left.
+  motion::PlanRequest transfer;
+  motion::PlanResult to_pre;
+  double padding_m = 0, approach_padding_m = 0;
+  run.lead_note.clear();
+  // The first pass's, kept while the led aim is planned: a led aim with no plan is not led.
+  struct Unled {
+    Eigen::Vector2d target_xy_m;
+    motion::PlanRequest transfer;
+    motion::PlanResult to_pre, plan;
+    double padding_m, approach_padding_m;
+  };
+  std::optional<Unled> unled;
+  run.observed_xy_m = run.target_xy_m;  // a look's (the plan's first pass is at it)
+  run.observed_covariance_m2 = run.target_noise_covariance_m2;
+  run.observed_s = clock_.NowS();
+  const auto RestoreUnled = [&](const Unled& u) {
+    run.target_xy_m = u.target_xy_m;
+    transfer = u.transfer;
+    to_pre = u.to_pre;
+    run.plan = u.plan;
+    padding_m = u.padding_m;
+    approach_padding_m = u.approach_padding_m;
+    run.lead_note.clear();
+  };
+  for (int pass = 0; pass < 2; ++pass) {
+    // Until the jaws are around it the target is an obstacle: its cylinder padded by its centre's
+    // uncertainty. The transfer to the pre-grasp keeps clear of that (nothing may touch it) ...
+    padding_m = TargetPadding(run);
+    transfer = PlanFrom(run.joints_rad, run.jaw_opening_m);
+    transfer.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
+    int padded_index = -1;
+    transfer.scene = BuildScene(run, &padded_index, padding_m);
     to_pre = planner_->Plan(transfer);
+    if (to_pre.code == motion::PlanCode::kStartStateInCollision && padding_m > 0) {
+      // Back at a pre-grasp after a miss or a re-plan, a target that came nearer may put the
+      // padding around the arm: the bare cylinder then, the arm already stands clear of it.
+      if (log_) log_("the start touches the padded target; planning around its bare cylinder");
+      transfer.scene = BuildScene(run, &padded_index, 0.0);
+      to_pre = planner_->Plan(transfer);
+    }
+    if (to_pre.code != motion::PlanCode::kSuccess && unled) {  // the led aim: no plan there
+      if (log_) log_("lead: no transfer to the led aim (" + to_pre.message + "); not led");
+      RestoreUnled(*unled);
+      break;
+    }
+    if (to_pre.code != motion::PlanCode::kSuccess) {
+      const std::string why = std::string(motion::PlanCodeName(to_pre.code)) + ": " +
+                              to_pre.message +
+                              StrFormat(" (target padded by %.1f mm)", 1000 * padding_m);
+      return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
+                            "no plan to the target: " + why);
+    }
+    // ... and from the pre-grasp the straight, level (or within the tilt tolerance), radial
+    // approach, where only the fingers may enter the target's padded cylinder (padded as far as
+    // the palm's front leaves room: MaxLevelGraspRadius), then the lift and the retreat holding it.
+    motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
+    req.start_rad = to_pre.trajectory.points.back().positions_rad;
+    int grasp_index = -1;
+    req.goal = transfer.goal;
+    approach_padding_m = std::clamp(
+        MaxLevelGraspRadius(model_, options_.jaw_clearance_m) - run.target_radius_m, 0.0,
+        padding_m);
+    req.scene = BuildScene(run, &grasp_index, approach_padding_m);
+    req.grasp_cylinder_index = grasp_index;
+    req.append_approach = true;
+    req.append_lift_retreat = true;
+    req.held_object = collision::AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
+                                                  options_.held_object_padding_m};
+    req.lift_height_m = options_.lift_height_m;
+    run.plan = planner_->Plan(req);
+    run.centring_moved = false;
+    if (run.plan.code != motion::PlanCode::kSuccess && unled) {
+      if (log_) log_("lead: no approach to the led aim (" + run.plan.message + "); not led");
+      RestoreUnled(*unled);
+      break;
+    }
+    if (pass > 0 || !options_.lead || !run.lead_velocity_m_per_s ||
+        run.plan.code != motion::PlanCode::kSuccess) {
+      break;
+    }
+    const double arrive_in_s = to_pre.trajectory.duration_s + run.plan.trajectory.duration_s +
+                               options_.lead_look_s + ApproachToGripS(run);
+    const Lead lead = LeadTarget(run.target_xy_m, *run.lead_velocity_m_per_s, clock_.NowS(),
+                                 clock_.NowS(), arrive_in_s, options_.lead_limits);
+    if (lead.lead_m.norm() < 0.5 * options_.replan_threshold_m) break;
+    run.lead_note = StrFormat("; led by (%+.1f, %+.1f) mm: %.1f mm/s over %.2f s to the grip%s",
+                              1000 * lead.lead_m.x(), 1000 * lead.lead_m.y(),
+                              1000 * run.lead_velocity_m_per_s->norm(), lead.horizon_s,
+                              lead.clipped ? " (clipped)" : "");
+    if (log_) log_("lead" + run.lead_note);
+    unled = Unled{run.target_xy_m, transfer, to_pre, run.plan, padding_m, approach_padding_m};
+    run.target_xy_m = lead.aim_m;
   }
-  if (to_pre.code != motion::PlanCode::kSuccess) {
-    const std::string why = std::string(motion::PlanCodeName(to_pre.code)) + ": " + to_pre.message +
-                            StrFormat(" (target padded by %.1f mm)", 1000 * padding_m);
-    return AbortToNeutral(run, "no_plan_to_target", why, GrabOutcome::kAborted,
-                          "no plan to the target: " + why);
-  }
-  // ... and from the pre-grasp the straight, level (or within the tilt tolerance), radial
-  // approach, where only the fingers may enter the target's padded cylinder (padded as far as
-  // the palm's front leaves room: MaxLevelGraspRadius), then the lift and the retreat holding it.
-  motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
-  req.start_rad = to_pre.trajectory.points.back().positions_rad;
-  int grasp_index = -1;
-  req.goal = transfer.goal;
-  const double approach_padding_m = std::clamp(
-      MaxLevelGraspRadius(model_, options_.jaw_clearance_m) - run.target_radius_m, 0.0, padding_m);
-  req.scene = BuildScene(run, &grasp_index, approach_padding_m);
-  req.grasp_cylinder_index = grasp_index;
-  req.append_approach = true;
-  req.append_lift_retreat = true;
-  req.held_object = collision::AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
-                                                options_.held_object_padding_m};
-  req.lift_height_m = options_.lift_height_m;
-  run.plan = planner_->Plan(req);
   if (run.plan.code != motion::PlanCode::kSuccess) {
     const std::string why =
         std::string(motion::PlanCodeName(run.plan.code)) + ": " + run.plan.message +
@@ -159,7 +219,24 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return AbortToNeutral(run, "target_lost", "the tracked cylinder is gone from the scan",
                           GrabOutcome::kAborted, "target lost");
   }
-  const Eigen::Vector2d moved = run.target_xy_m - planned_xy;
+  // A target moving significantly is judged where it will be when the jaws close (the lead the
+  // plan aimed at), not where it is now.
+  // Its velocity: the displacement since the estimate the plan was made from, when significant.
+  const TwoPointVelocity tv =
+      VelocityBetween(run.observed_xy_m, run.observed_covariance_m2, run.observed_s,
+                      run.target_xy_m, run.target_noise_covariance_m2, clock_.NowS());
+  run.lead_velocity_m_per_s.reset();
+  if (options_.lead && tv.valid && tv.chi2 > options_.replan_chi2 &&
+      (run.target_xy_m - run.observed_xy_m).norm() > options_.replan_threshold_m) {
+    run.lead_velocity_m_per_s = tv.velocity_m_per_s;
+  }
+  Eigen::Vector2d expected_xy = run.target_xy_m;
+  if (run.lead_velocity_m_per_s) {
+    expected_xy = LeadTarget(run.target_xy_m, *run.lead_velocity_m_per_s, clock_.NowS(),
+                             clock_.NowS(), ApproachToGripS(run), options_.lead_limits)
+                      .aim_m;
+  }
+  const Eigen::Vector2d moved = expected_xy - planned_xy;
   const double moved_m = moved.norm();
   const double moved_chi2 =
       MoveChi2(moved, planned_covariance_m2 + run.target_noise_covariance_m2);
@@ -191,7 +268,9 @@ GrabController::Transition GrabController::Approach(Run& run) {
     return {GrabState::kApproach, "target_moved",
             StrFormat("moved %.3f m (threshold %.3f m; chi2 %.1f > %.2f): re-plan %d of at most %d",
                       moved_m, options_.replan_threshold_m, moved_chi2, options_.replan_chi2,
-                      run.result.replans, options_.max_replans)};
+                      run.result.replans, options_.max_replans) +
+                (expected_xy != run.target_xy_m ? " (where the jaws would meet it)" : "") +
+                run.lead_note};
   }
   {
     // From here until the grip holds it or the jaws back off it, the fingers are beside it.
@@ -199,13 +278,309 @@ GrabController::Transition GrabController::Approach(Run& run) {
     around_ =
         AroundTarget{run.target_xy_m, run.target_radius_m, run.gripper_open_rad, run.jaw_opening_m};
   }
-  if (Ending end = Move(run, run.plan.approach, run.gripper_open_rad)) return *end;
+  std::optional<perception::ChaseVerdict> held;
+  if (Ending end = WatchedApproach(run, &held)) return *end;
+  if (held) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      around_.reset();  // backed off to the pre-grasp
+    }
+    ++run.chase_events;
+    const std::string why =
+        held->reason + StrFormat("; contact correction now (%+.1f, %+.1f) mm",
+                                 1000 * run.contact_correction_m.x(),
+                                 1000 * run.contact_correction_m.y());
+    if (run.chase_events >= options_.max_chase_events) {
+      const std::string msg = StrFormat("the chase gate held %d times (at most %d): ",
+                                        run.chase_events, options_.max_chase_events) +
+                              why;
+      return AbortToNeutral(run, "target_evades", msg, GrabOutcome::kTargetEvades,
+                            "target_evades: " + msg);
+    }
+    run.rescan = true;
+    return {GrabState::kApproach, "target_pushed",
+            why + StrFormat("; backed off to the pre-grasp, re-approach (hold %d of at most %d)",
+                            run.chase_events, options_.max_chase_events)};
+  }
+  bool backed_off = false;
+  std::string centring;
+  if (Ending end = CentreAtGrasp(run, &backed_off, &centring)) return *end;
+  if (backed_off) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      around_.reset();
+    }
+    run.rescan = true;
+    return {GrabState::kApproach, "off_centre",
+            centring + "; backed off to the pre-grasp, re-approach"};
+  }
   ++run.result.grip_attempts;
   const bool refined = run.plan.stats.grasp_ik_path == kinematics::IkPath::kRefined;
   return {GrabState::kGrip, "at_grasp_pose",
-          StrFormat("closing (attempt %d of %d); grasp by IK %s, tilt %.4f rad",
+          StrFormat("closing (attempt %d of %d); grasp by IK %s, tilt %.4f rad; ",
                     run.result.grip_attempts, run.max_grip_attempts,
-                    refined ? "REFINED" : "ANALYTIC (level)", run.plan.stats.grasp_tilt_rad)};
+                    refined ? "REFINED" : "ANALYTIC (level)", run.plan.stats.grasp_tilt_rad) +
+              centring};
+}
+
+namespace {
+
+// The slow limits the planner times the approach with (PlanRequest::approach_velocity_scaling).
+motion::JointLimits ApproachLimits(const ArmModel& model, const GrabOptions& o) {
+  return motion::LimitsFromModel(
+      model, o.velocity_scaling * motion::PlanRequest{}.approach_velocity_scaling,
+      o.acceleration_scaling);
+}
+
+double MaxJointStep(const ArmJoints& a, const ArmJoints& b) {
+  double m = 0;
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) m = std::max(m, std::abs(a[j] - b[j]));
+  return m;
+}
+
+}  // namespace
+
+double GrabController::ApproachToGripS(const Run& run) const {
+  const std::vector<ArmJoints>& path = run.plan.approach_path_rad;
+  const double looks_s = options_.lead_look_s * std::max(0, options_.centring_scans);
+  if (scans_ == nullptr) return run.plan.approach.duration_s;  // no looks, no steps
+  if (path.size() < 2 || !(options_.approach_step_m > 0)) {
+    return run.plan.approach.duration_s + looks_s;
+  }
+  // As WatchedApproach steps it: each step timed from rest to rest, a look after each.
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const motion::JointLimits limits = ApproachLimits(model_, options_);
+  double total_s = looks_s;
+  std::size_t from = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const bool last = i + 1 == path.size();
+    if (!last && (kinematics_.GripperCenter(path[i], reach_m).head<2>() -
+                  kinematics_.GripperCenter(path[from], reach_m).head<2>())
+                         .norm() < options_.approach_step_m) {
+      continue;
+    }
+    const std::vector<ArmJoints> piece(path.begin() + static_cast<std::ptrdiff_t>(from),
+                                       path.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+    StatusOr<motion::JointTrajectory> step =
+        motion::TimeParameterize(piece, limits, options_.executor.control_period_s);
+    total_s += step.ok() ? step->duration_s : 0.0;
+    if (!last) total_s += options_.lead_look_s;
+    from = i;
+  }
+  return total_s;
+}
+
+GrabController::Ending GrabController::WatchedApproach(
+    Run& run, std::optional<perception::ChaseVerdict>* held) {
+  held->reset();
+  const std::vector<ArmJoints>& path = run.plan.approach_path_rad;
+  if (scans_ == nullptr || run.track_id < 0 || path.size() < 2 || !(options_.approach_step_m > 0)) {
+    return Move(run, run.plan.approach, run.gripper_open_rad);
+  }
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const auto centre_xy = [&](const ArmJoints& q) -> Eigen::Vector2d {
+    return kinematics_.GripperCenter(q, reach_m).head<2>();
+  };
+  const motion::JointLimits limits = ApproachLimits(model_, options_);
+  const double palm_to_centre_m = reach_m - model_.geometry.gripper.palm_reach_m;
+  perception::ChaseGate gate(options_.chase);
+  std::size_t from = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const bool last = i + 1 == path.size();
+    if (!last && (centre_xy(path[i]) - centre_xy(path[from])).norm() < options_.approach_step_m) {
+      continue;
+    }
+    const std::vector<ArmJoints> piece(path.begin() + static_cast<std::ptrdiff_t>(from),
+                                       path.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+    StatusOr<motion::JointTrajectory> step =
+        motion::TimeParameterize(piece, limits, options_.executor.control_period_s);
+    if (!step.ok()) {
+      return Fault(run, "approach_untimed", "a step of the approach: " + step.status().message(),
+                   run.joints_rad);
+    }
+    if (Ending end = Move(run, *step, run.gripper_open_rad)) return end;
+    from = i;
+    if (last) break;  // at the grasp pose: the centring's looks come next
+    // A look with the arm at rest (masked at the joints read back, the pose of the scan's time).
+    bool lost = false;
+    if (Status s = UpdateTarget(run, &lost); !s.ok()) {
+      return Fault(run, "lidar_unavailable", s.message(), run.joints_rad);
+    }
+    const perception::Track* seen = run.tracker.Find(run.track_id);
+    if (seen == nullptr || seen->misses > 0) continue;  // hidden by the arm: nothing to judge
+    perception::Track track = *seen;
+    track.state.head<2>() += run.contact_correction_m;
+    const Eigen::Vector2d jaw = centre_xy(ArmPart(run.joints_rad));
+    const Eigen::Vector2d u = jaw.norm() > 1e-9 ? Eigen::Vector2d(jaw.normalized())
+                                                : Eigen::Vector2d::UnitX();
+    // Nothing along the line can touch the target before the palm's front reaches its near face:
+    // the jaws' centre (palm-to-centre - radius) past its centre, less what a range bias of up to
+    // chase_max_bias_m may hide. Shallower, a "recession" is the scans' (the arm hiding part of
+    // the arc shifts the fit away), not a push: the gate is not asked.
+    const double depth_m = (jaw - track.position_m()).dot(u);
+    if (depth_m < palm_to_centre_m - run.target_radius_m - options_.chase_max_bias_m) continue;
+    const perception::ChaseVerdict v = gate.Evaluate(track, jaw, clock_.NowS());
+    if (v.decision != perception::ChaseDecision::kHold) continue;
+    // Being pushed: since the contact began the target went along with the jaws, so the jaws'
+    // depth relative to its estimate now (FK against the scans) is the depth at which the
+    // contact began, whatever the range bias. Short of the estimate's centre (the target stands
+    // nearer than the scans say), every later estimate moves along the line by the difference
+    // plus chase_backoff_margin_m: the re-approach stops short of the contact.
+    const double short_m = std::min(0.0, depth_m - options_.chase_backoff_margin_m);
+    run.contact_correction_m += short_m * u;
+    if (log_) log_("chase gate: " + v.reason);
+    *held = v;
+    if (Ending end = BackToPreGrasp(run, i)) return end;
+    // The corrected target stands nearer: back as far again, so that the re-approach starts
+    // clear of it (no line there: the re-plan starts from the pre-grasp).
+    bool moved = false;
+    if (short_m < 0) return MoveAlongApproach(run, short_m, &moved);
+    return std::nullopt;
+  }
+  return std::nullopt;
+}
+
+GrabController::Ending GrabController::BackToPreGrasp(Run& run, std::size_t reached_index) {
+  const std::vector<ArmJoints>& path = run.plan.approach_path_rad;
+  if (path.empty()) return Move(run, Reversed(run.plan.approach), run.gripper_open_rad);
+  std::vector<ArmJoints> back{ArmPart(run.joints_rad)};
+  for (std::size_t i = std::min(reached_index, path.size() - 1) + 1; i-- > 0;) {
+    if (MaxJointStep(path[i], back.back()) > 1e-4) back.push_back(path[i]);
+  }
+  if (back.size() < 2) return std::nullopt;  // already there
+  StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(
+      back, ApproachLimits(model_, options_), options_.executor.control_period_s);
+  if (!t.ok()) {
+    return Fault(run, "approach_untimed", "the way back to the pre-grasp: " + t.status().message(),
+                 run.joints_rad);
+  }
+  return Move(run, *t, run.gripper_open_rad);
+}
+
+GrabController::Ending GrabController::MoveAlongApproach(Run& run, double along_m, bool* moved) {
+  *moved = false;
+  // A tilted grasp (the refinement's) has no level line to slide along.
+  if (run.plan.stats.grasp_ik_path == kinematics::IkPath::kRefined) return std::nullopt;
+  const ArmJoints q0 = ArmPart(run.joints_rad);
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const Eigen::Vector2d c0 = kinematics_.GripperCenter(q0, reach_m).head<2>();
+  if (c0.norm() < 1e-3) return std::nullopt;
+  const Eigen::Vector2d u = c0.normalized();
+  const kinematics::FourVectorOptions opt{.jaw_opening_m = run.jaw_opening_m,
+                                          .wrist_roll_rad = q0[3]};
+  constexpr double kStepM = 0.005;
+  constexpr double kMaxStepRad = 0.2;  // a larger jump between 5 mm samples is a branch flip
+  const int n = std::max(1, static_cast<int>(std::ceil(std::abs(along_m) / kStepM)));
+  std::vector<ArmJoints> path{q0};
+  path.reserve(static_cast<std::size_t>(n) + 1);
+  for (int k = 1; k <= n; ++k) {
+    const kinematics::IkResult ik = kinematics_.SolveFourVector(c0 + u * (along_m * k / n), opt);
+    const ArmJoints* best = nullptr;
+    for (const kinematics::IkSolution& s : ik.solutions()) {
+      if (!best || MaxJointStep(s.joints_rad, path.back()) < MaxJointStep(*best, path.back())) {
+        best = &s.joints_rad;
+      }
+    }
+    if (best == nullptr || MaxJointStep(*best, path.back()) > kMaxStepRad) return std::nullopt;
+    path.push_back(*best);
+  }
+  StatusOr<motion::JointTrajectory> line = motion::TimeParameterize(
+      path, ApproachLimits(model_, options_), options_.executor.control_period_s);
+  if (!line.ok()) return std::nullopt;
+  // As the approach is checked: only the fingers may enter the target's cylinder.
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
+  if (!world.ok()) return std::nullopt;
+  int grasp_index = -1;
+  const collision::Scene scene = BuildScene(run, &grasp_index, 0.0);
+  if (!world->SetScene(scene, run.jaw_opening_m).ok()) return std::nullopt;
+  if (grasp_index >= 0) world->AllowFingerContact(grasp_index);
+  const motion::TrajectoryCheck c = motion::CheckTrajectory(model_, &*world, q0, *line);
+  if (!c.ok()) {
+    if (log_) log_("the centring correction is blocked (" + c.message + ")");
+    return std::nullopt;
+  }
+  if (Ending end = Move(run, *line, run.gripper_open_rad)) return end;
+  *moved = true;
+  return std::nullopt;
+}
+
+GrabController::Ending GrabController::CentreAtGrasp(Run& run, bool* backed_off,
+                                                     std::string* note) {
+  *backed_off = false;
+  if (scans_ == nullptr || options_.centring_scans <= 0 || run.track_id < 0) {
+    *note = "centring not checked (no LIDAR or no tracked target)";
+    return std::nullopt;
+  }
+  // Each paddle has (opening / 2 - radius) of room beside a centred target; the tolerance keeps
+  // a share of it for what the looks do not see (their noise is added as 2 sigma of their mean).
+  const double room_m = std::max(0.0, 0.5 * run.jaw_opening_m - run.target_radius_m);
+  const double tolerance_m = options_.centring_tolerance_fraction * room_m;
+  const double reach_m = model_.GripperReachFromJawOpening(run.jaw_opening_m);
+  const std::size_t grasp_index =
+      run.plan.approach_path_rad.empty() ? 0 : run.plan.approach_path_rad.size() - 1;
+  for (int corrections = 0;; ++corrections) {
+    const Eigen::Vector2d expected_raw = run.target_xy_m - run.contact_correction_m;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    double variance_sum_m2 = 0;
+    int seen = 0;
+    for (int k = 0; k < options_.centring_scans; ++k) {
+      StatusOr<perception::Detection> d = Look(run);
+      if (!d.ok()) return Fault(run, "lidar_unavailable", d.status().message(), run.joints_rad);
+      const perception::Target* best = nullptr;
+      for (const perception::Target& t : d->targets) {
+        if (t.shape != perception::TargetShape::kCircle) continue;
+        const double e_m = (t.center_arm_m - expected_raw).norm();
+        if (e_m <= options_.target_association_m &&
+            (best == nullptr || e_m < (best->center_arm_m - expected_raw).norm())) {
+          best = &t;
+        }
+      }
+      if (best == nullptr) continue;
+      sum += best->center_arm_m;
+      variance_sum_m2 += best->center_sigma_m * best->center_sigma_m;
+      ++seen;
+    }
+    if (seen == 0) {
+      *note = StrFormat("centring: the target unseen in %d looks at the grasp pose (the arm hides "
+                        "it): closing on the approach's estimate",
+                        options_.centring_scans);
+      return std::nullopt;
+    }
+    const Eigen::Vector2d measured = sum / static_cast<double>(seen) + run.contact_correction_m;
+    const double mean_sigma_m = std::sqrt(variance_sum_m2) / seen;
+    const Eigen::Vector2d jaw =
+        kinematics_.GripperCenter(ArmPart(run.joints_rad), reach_m).head<2>();
+    const Eigen::Vector2d u =
+        jaw.norm() > 1e-9 ? Eigen::Vector2d(jaw.normalized()) : Eigen::Vector2d::UnitX();
+    const Eigen::Vector2d across_u(-u.y(), u.x());
+    const double along_m = (measured - jaw).dot(u), across_m = (measured - jaw).dot(across_u);
+    const double limit_m = tolerance_m + 2 * mean_sigma_m;
+    *note = StrFormat(
+        "centring: target %+.1f mm along, %+.1f mm across the jaws' centre, limit %.1f mm "
+        "(tolerance %.2f x (jaw opening %.1f / 2 - radius %.1f) = %.1f mm, + 2 x the looks' "
+        "sigma %.1f mm; %d of %d looks saw it; %d correction(s))",
+        1000 * along_m, 1000 * across_m, 1000 * limit_m, options_.centring_tolerance_fraction,
+        1000 * run.jaw_opening_m, 1000 * run.target_radius_m, 1000 * tolerance_m,
+        1000 * mean_sigma_m, seen, options_.centring_scans, corrections);
+    if (std::abs(along_m) <= limit_m && std::abs(across_m) <= limit_m) return std::nullopt;
+    if (std::abs(across_m) <= limit_m && corrections < options_.max_centring_corrections) {
+      bool moved = false;
+      if (Ending end = MoveAlongApproach(run, along_m, &moved)) return end;
+      if (moved) {
+        run.centring_moved = true;
+        if (log_) log_(*note + ": corrected along the approach line");
+        continue;
+      }
+    }
+    if (run.centring_backoffs >= 1) {
+      *note += "; still off-centre after a re-approach: closing anyway";
+      return std::nullopt;
+    }
+    ++run.centring_backoffs;
+    if (Ending end = BackToPreGrasp(run, grasp_index)) return end;
+    *backed_off = true;
+    return std::nullopt;
+  }
 }
 
 // GRIP: close until the load threshold (then LIFT), or closed on nothing: open again, back off
@@ -230,10 +605,16 @@ GrabController::Transition GrabController::Grip(Run& run) {
   const std::string miss = StrFormat("gripper closed to %.3f rad with load %d, below %d",
                                      grip.gripper_rad, grip.load, threshold);
   if (Ending end = MoveGripperTo(run, run.gripper_open_rad)) return *end;
-  if (Ending end = Move(run, Reversed(run.plan.approach), run.gripper_open_rad)) return *end;
+  if (Ending end = BackToPreGrasp(run, run.plan.approach_path_rad.size())) return *end;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     around_.reset();
+  }
+  // Closed on nothing after an approach no contact stopped: the target is not beside the
+  // paddles, and not nearer (the palm would have met it first, and the chase gate seen that):
+  // it stands farther than the scans say (a range bias). The next approach goes deeper.
+  if (options_.miss_advance_m > 0 && run.target_xy_m.norm() > 1e-9) {
+    run.contact_correction_m += options_.miss_advance_m * run.target_xy_m.normalized();
   }
   const int max_attempts = run.max_grip_attempts;
   if (run.result.grip_attempts >= max_attempts) {
@@ -250,7 +631,24 @@ GrabController::Transition GrabController::Grip(Run& run) {
 
 // LIFT: straight up, then back along the radial line, holding the object; then PLACE.
 GrabController::Transition GrabController::Lift(Run& run) {
-  if (Ending end = Move(run, run.plan.lift, run.grip_rad)) return *end;
+  motion::JointTrajectory lift = run.plan.lift;
+  if (run.centring_moved && !lift.points.empty() &&
+      MaxJointStep(ArmPart(run.joints_rad), lift.points.front().positions_rad) > 0.01) {
+    // The centring moved the jaws along the approach line: from where they are to the planned
+    // lift's end (a few centimetres up and along the line, the object held). Not for the sag
+    // of the grip alone (the read-back joints a few hundredths off the plan's): the planned,
+    // straight-up lift then, as without the centring (a joint-space line from the sagged grasp
+    // drags the object before it rises).
+    StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(
+        {ArmPart(run.joints_rad), lift.points.back().positions_rad},
+        ApproachLimits(model_, options_), options_.executor.control_period_s);
+    if (!t.ok()) {
+      return Fault(run, "no_lift", "the lift from the centred grasp: " + t.status().message(),
+                   run.joints_rad);
+    }
+    lift = *std::move(t);
+  }
+  if (Ending end = Move(run, lift, run.grip_rad)) return *end;
   if (Ending end = Move(run, run.plan.retreat, run.grip_rad)) return *end;
   if (run.place_m) {
     return {GrabState::kPlace, "lifted",

@@ -32,6 +32,8 @@ struct TwinGrab {
   std::vector<twin::ObjectState> objects;  //!< After a second of rest.
   std::vector<twin::TwinEvent> events;
   std::vector<GrabEvent> grab_events;
+  //! The twin's truth just before the Grab, and when GRIP began (empty without a GRIP).
+  std::vector<twin::ObjectState> at_start, at_grip;
   double grip_s = -1, released_s = -1;  //!< Simulated time GRIP began, RELEASE ended.
   //! With TwinGrabHooks::stop_on_condition: the Home after the stop, and its events.
   StatusOr<GrabResult> home = Status(StatusCode::kInternal, "not run");
@@ -108,13 +110,16 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
     out.result = home.ok() ? InternalError("home: " + home->message) : home.status();
     return out;
   }
+  out.at_start = tw.Objects();
   std::thread stopper;
   out.result = (*controller)
                    ->Grab(GrabRequest::Nearest(Eigen::Vector3d(place_m.x(), place_m.y(), 0)),
                           [&](const GrabEvent& e) {
                             out.grab_events.push_back(e);
-                            if (e.state == GrabState::kGrip && out.grip_s < 0)
+                            if (e.state == GrabState::kGrip && out.grip_s < 0) {
                               out.grip_s = e.time_s;
+                              out.at_grip = tw.Objects();
+                            }
                             if (e.previous == GrabState::kRelease && out.released_s < 0)
                               out.released_s = e.time_s;
                             if (!hooks.stop_on_condition.empty() &&
