@@ -214,6 +214,97 @@ StatusOr<JointTrajectory> TimeParameterize(const std::vector<ArmJoints>& waypoin
   return InternalError("time parameterisation: limits still exceeded after 8 time stretches");
 }
 
+double RestToRestDuration(double distance, double max_velocity, double max_acceleration) {
+  const double d = std::abs(distance);
+  if (d <= 0 || max_velocity <= 0 || max_acceleration <= 0) return 0;
+  const double v = max_velocity, a = max_acceleration;
+  return d > v * v / a ? d / v + v / a : 2 * std::sqrt(d / a);
+}
+
+double MinimumPathDuration(const std::vector<ArmJoints>& waypoints, const JointLimits& limits) {
+  if (waypoints.size() < 2) return 0;
+  const Grid g = MakeGrid(waypoints);
+  const std::size_t n = g.q.size();
+  if (n < 2) return 0;
+  // Path derivatives q'(s), q''(s) by finite differences, as PhasePlane.
+  std::vector<ArmJoints> d1(n), d2(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t lo = k == 0 ? 0 : k - 1, hi = k + 1 == n ? n - 1 : k + 1;
+    const double ds_m = k == 0 ? 0 : g.s[k] - g.s[k - 1];
+    const double ds_p = k + 1 == n ? 0 : g.s[k + 1] - g.s[k];
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      d1[k][i] = (g.q[hi][i] - g.q[lo][i]) / (g.s[hi] - g.s[lo]);
+      d2[k][i] = 0;
+      if (ds_m > 0 && ds_p > 0) {
+        const double back = (g.q[k][i] - g.q[k - 1][i]) / ds_m;
+        const double fwd = (g.q[k + 1][i] - g.q[k][i]) / ds_p;
+        d2[k][i] = (fwd - back) / (0.5 * (ds_m + ds_p));
+      }
+    }
+  }
+  // The range of sddot that keeps every joint within its acceleration at (k, x = sdot^2); empty
+  // (lo > hi) above the maximum-velocity curve.
+  auto u_bounds = [&](std::size_t k, double x, double* u_lo, double* u_hi) {
+    *u_lo = -std::numeric_limits<double>::infinity();
+    *u_hi = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      const double a = limits.max_acceleration_rad_per_s2[i], p = d1[k][i], c = d2[k][i] * x;
+      if (std::abs(p) < 1e-12) {
+        if (std::abs(c) > a) {  // no sddot helps a joint the path does not move
+          *u_lo = std::numeric_limits<double>::infinity();
+          *u_hi = -std::numeric_limits<double>::infinity();
+        }
+        continue;
+      }
+      double lo = (-a - c) / p, hi = (a - c) / p;
+      if (p < 0) std::swap(lo, hi);
+      *u_lo = std::max(*u_lo, lo);
+      *u_hi = std::min(*u_hi, hi);
+    }
+  };
+  // The maximum-velocity curve: the velocity limits, then the largest x at which some sddot
+  // keeps every joint within its acceleration (the feasible x form an interval from 0: bisect).
+  std::vector<double> x_max(n, std::numeric_limits<double>::infinity());
+  for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      const double v = limits.max_velocity_rad_per_s[i];
+      if (std::abs(d1[k][i]) > 1e-12) x_max[k] = std::min(x_max[k], v * v / (d1[k][i] * d1[k][i]));
+    }
+    double lo, hi;
+    u_bounds(k, x_max[k], &lo, &hi);
+    if (lo <= hi) continue;
+    double ok = 0, bad = x_max[k];
+    if (!std::isfinite(bad)) bad = 1e6;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (ok + bad);
+      u_bounds(k, mid, &lo, &hi);
+      (lo <= hi ? ok : bad) = mid;
+    }
+    x_max[k] = ok;
+  }
+  // Forward at the largest sddot, backward at the largest deceleration, from rest to rest.
+  std::vector<double> x(n, 0);
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    double lo, hi;
+    u_bounds(k, x[k], &lo, &hi);
+    const double ds = g.s[k + 1] - g.s[k];
+    x[k + 1] = std::clamp(x[k] + 2 * ds * std::max(hi, 0.0), 0.0, x_max[k + 1]);
+  }
+  x[n - 1] = 0;
+  for (std::size_t k = n - 1; k > 0; --k) {
+    double lo, hi;
+    u_bounds(k, x[k], &lo, &hi);
+    const double ds = g.s[k] - g.s[k - 1];
+    x[k - 1] = std::min(x[k - 1], std::max(0.0, x[k] - 2 * ds * std::min(lo, 0.0)));
+  }
+  double t = 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    const double v = std::sqrt(x[k - 1]) + std::sqrt(x[k]);
+    if (v > 0) t += 2 * (g.s[k] - g.s[k - 1]) / v;
+  }
+  return t;
+}
+
 int MovingSpeedUnits(double speed_rad_per_s) {
   const double rpm = std::abs(speed_rad_per_s) * 60.0 / (2 * std::numbers::pi);
   return std::clamp(static_cast<int>(std::ceil(rpm / kAx18RpmPerSpeedUnit - 1e-9)), 1,

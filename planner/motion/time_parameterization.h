@@ -51,6 +51,17 @@ struct JointTrajectory {
 StatusOr<JointTrajectory> TimeParameterize(const std::vector<ArmJoints>& waypoints,
                                            const JointLimits& limits, double control_period_s);
 
+//! Rest-to-rest time over distance under a speed and an acceleration limit: the trapezoid
+//! d / v + v / a, or the triangle 2 sqrt(d / a) when d < v^2 / a [s].
+double RestToRestDuration(double distance, double max_velocity, double max_acceleration);
+
+//! The physical floor of a path: the least time to follow the piecewise-linear path through the
+//! waypoints from rest to rest under the limits (the phase plane's maximum-velocity curve on the
+//! same grid as TimeParameterize, but with the whole acceleration budget at every point and no
+//! sampling at the control period) [s]. A single joint's straight move gives
+//! RestToRestDuration; 0 for a path without length. Limits must be positive.
+double MinimumPathDuration(const std::vector<ArmJoints>& waypoints, const JointLimits& limits);
+
 //! One servo command: move to goal_rad over duration_s at the given moving speeds.
 struct ServoSegment {
   double duration_s = 0;

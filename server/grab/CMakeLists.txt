@@ -14,6 +14,7 @@ add_library(armplan_grab
   arm_moves.cc
   arm_shadow.cc
   calibrate_auto.cc
+  cycle_floor.cc
 )
 add_library(armplan::grab ALIAS armplan_grab)
 target_include_directories(armplan_grab PUBLIC ${PROJECT_SOURCE_DIR})

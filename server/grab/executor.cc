@@ -290,7 +290,10 @@ ExecutionResult TrajectoryExecutor::Execute(const motion::JointTrajectory& traje
   if (!FollowSegments(trajectory, segments, gripper_rad, on_cycle, &result)) return result;
   // Settle on the last point (a single-point trajectory is a "go and hold there").
   const JointVector final_goal = WithGripper(trajectory.points.back().positions_rad, gripper_rad);
-  if (!Settle(final_goal, segments.empty(), on_cycle, &result)) return result;
+  const double settle_from_s = clock_.NowS();
+  const bool settled = Settle(final_goal, segments.empty(), on_cycle, &result);
+  result.settle_s = clock_.NowS() - settle_from_s;
+  if (!settled) return result;
   result.code = ExecutionCode::kFinished;
   return result;
 }

@@ -81,6 +81,7 @@ struct ExecutionResult {
   dynamixel::ArmFeedback last_feedback;  //!< The last successful read-back.
   bool has_feedback = false;
   JointVector last_command_rad{};  //!< The last goal sent (or the start when none was).
+  double settle_s = 0;  //!< Of the motion: the wait for the joints to settle after the last point [s].
 };
 
 //! Outcome of CloseGripper.

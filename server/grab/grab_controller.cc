@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "common/str_format.h"
+#include "server/grab/cycle_floor.h"
 #include "server/grab/internal/grab_run.h"
 
 namespace armplan::grab {
@@ -281,20 +282,31 @@ motion::PlanRequest GrabController::PlanFrom(const JointVector& q_rad, double ja
 GrabController::Ending GrabController::Move(Run& run, const motion::JointTrajectory& trajectory,
                                             double gripper_rad) {
   if (observer_.trajectory) observer_.trajectory(trajectory, gripper_rad);
+  const double t0_s = clock_.NowS();
   const ExecutionResult exec = executor_.Execute(trajectory, gripper_rad, run.progress);
+  RecordStep(run, /*gripper=*/false, t0_s, exec.settle_s, TrajectoryFloorS(model_, trajectory));
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
   run.joints_rad = exec.last_feedback.joints_rad;
   return std::nullopt;
 }
 
 GrabController::Ending GrabController::MoveGripperTo(Run& run, double gripper_rad) {
-  const GripperCloseResult moved = executor_.MoveGripper(
-      ArmPart(run.joints_rad), gripper_rad,
-      motion::MovingSpeedUnits(model_.joints[kGripperJoint].max_velocity_rad_per_s),
-      /*stop_on_load=*/false, run.progress);
+  const double t0_s = clock_.NowS(), from_rad = run.joints_rad[kGripperJoint];
+  const int speed_units =
+      motion::MovingSpeedUnits(model_.joints[kGripperJoint].max_velocity_rad_per_s);
+  const GripperCloseResult moved = executor_.MoveGripper(ArmPart(run.joints_rad), gripper_rad,
+                                                         speed_units,
+                                                         /*stop_on_load=*/false, run.progress);
+  RecordStep(run, /*gripper=*/true, t0_s, 0,
+             GripperFloorS(model_, from_rad, moved.gripper_rad, speed_units));
   if (moved.execution.code != ExecutionCode::kFinished) return Interrupted(run, moved.execution);
   run.joints_rad = moved.execution.last_feedback.joints_rad;
   return std::nullopt;
+}
+
+void GrabController::RecordStep(Run& run, bool gripper, double t0_s, double settle_s,
+                                double floor_s) {
+  run.result.steps.push_back({run.state, gripper, clock_.NowS() - t0_s, settle_s, floor_s});
 }
 
 GrabController::Transition GrabController::Fault(Run& run, const std::string& condition,
@@ -375,10 +387,13 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
                  std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message,
                  run.joints_rad);
   }
+  const double t0_s = clock_.NowS();
   const ExecutionResult exec = executor_.Execute(
       plan.trajectory,
       carried ? carried->grip_rad : (hold_jaws ? present_rad : neutral_gripper_rad),
       [this](const dynamixel::ArmFeedback& fb) { Observe(fb); });
+  RecordStep(run, /*gripper=*/false, t0_s, exec.settle_s,
+             TrajectoryFloorS(model_, plan.trajectory));
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
   run.joints_rad = exec.last_feedback.joints_rad;
   if (hold_jaws) {

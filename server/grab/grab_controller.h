@@ -109,11 +109,22 @@ struct GrabRequest {
   }
 };
 
+//! One timed motion of a grab's cycle (the arm along a trajectory, or the gripper), for the
+//! cycle's breakdown against its physical floor (cycle_floor.h).
+struct CycleStep {
+  GrabState state = GrabState::kNeutral;  //!< The state it ran in.
+  bool gripper = false;                   //!< A gripper move (else the arm along a trajectory).
+  double time_s = 0;                      //!< Taken, on the controller's clock [s].
+  double settle_s = 0;  //!< Of time_s: the wait for the joints to settle after the last point [s].
+  double floor_s = 0;   //!< The least time the same motion could take (cycle_floor.h) [s].
+};
+
 struct GrabResult {
   GrabOutcome outcome = GrabOutcome::kSucceeded;
   std::string message;
   int grip_attempts = 0;
   int replans = 0;
+  std::vector<CycleStep> steps;  //!< Every motion of the grab, in order (the rest is looking).
 };
 
 //! The state machine's thresholds and tolerances. The shipped values are the `grab:` section of
@@ -339,6 +350,8 @@ class GrabController {
   // Follows a trajectory (gripper held at gripper_rad), or moves only the gripper at full speed.
   Ending Move(Run& run, const motion::JointTrajectory& trajectory, double gripper_rad);
   Ending MoveGripperTo(Run& run, double gripper_rad);
+  // Appends a motion that began at t0_s to run.result.steps (its floor: cycle_floor.h).
+  void RecordStep(Run& run, bool gripper, double t0_s, double settle_s, double floor_s);
   // Ends a motion that did not finish: STOPPED or FAULT.
   Transition Interrupted(Run& run, const ExecutionResult& exec);
   Transition Fault(Run& run, const std::string& condition, const std::string& message,

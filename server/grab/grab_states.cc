@@ -9,6 +9,7 @@
 #include "common/str_format.h"
 #include "planner/motion/time_parameterization.h"
 #include "planner/motion/trajectory_checks.h"
+#include "server/grab/cycle_floor.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
 
@@ -197,7 +198,11 @@ GrabController::Transition GrabController::Approach(Run& run) {
 // GRIP: close until the load threshold (then LIFT), or closed on nothing: open again, back off
 // along the approach line and try again from APPROACH, or give up after the last attempt.
 GrabController::Transition GrabController::Grip(Run& run) {
+  const double close_from_s = clock_.NowS(), close_from_rad = run.joints_rad[kGripperJoint];
   const GripperCloseResult grip = executor_.CloseGripper(ArmPart(run.joints_rad), run.progress);
+  RecordStep(run, /*gripper=*/true, close_from_s, 0,
+             GripperFloorS(model_, close_from_rad, grip.gripper_rad,
+                           options_.executor.gripper_moving_speed_units));
   if (grip.execution.code != ExecutionCode::kFinished) return Interrupted(run, grip.execution);
   run.joints_rad = grip.execution.last_feedback.joints_rad;
   const int threshold = options_.executor.gripper_load_threshold;

@@ -335,6 +335,9 @@ struct TrialData {
   std::string message;                  // the final event's
   double grip_s = -1, released_s = -1;  // simulated time the grab entered GRIP, left RELEASE
   double cycle_s = 0, compute_s = 0;
+  //! Lockstep: the sum of the motions' physical floors (GrabResult::steps), -1 when unknown.
+  double floor_s = -1;
+  std::vector<grab::CycleStep> steps;  // lockstep: every motion of the grab
   bool have_target = false;
   double target_x_m = 0, target_y_m = 0, tilt_rad = 0;
   bool tipped = false, grasped = false;
@@ -513,8 +516,50 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
   }
   d.outcome = grab::GrabOutcomeName(r->outcome);
   d.message = r->message;
+  d.steps = r->steps;
+  d.floor_s = 0;
+  for (const grab::CycleStep& step : r->steps) d.floor_s += step.floor_s;
   return d;
 }
+
+// Where a cycle's time goes: per state, the arm's motions (of which settling), the gripper's, and
+// their floors; the rest of the cycle is looking (scans) and waiting.
+struct CycleBreakdown {
+  struct Part {
+    double motion_s = 0, settle_s = 0, gripper_s = 0, floor_s = 0;
+    int count = 0;
+  };
+  std::map<std::string, Part> by_state;
+  double cycle_s = 0;
+  int trials = 0;
+
+  void Add(const TrialData& d) {
+    ++trials;
+    cycle_s += d.cycle_s;
+    for (const grab::CycleStep& step : d.steps) {
+      Part& p = by_state[grab::GrabStateName(step.state)];
+      ++p.count;
+      (step.gripper ? p.gripper_s : p.motion_s) += step.time_s;
+      p.settle_s += step.settle_s;
+      p.floor_s += step.floor_s;
+    }
+  }
+  void Print() const {
+    if (trials == 0) return;
+    std::fprintf(stderr,
+                 "\ncycle breakdown, mean of %d successful lockstep trials (simulated s): cycle "
+                 "%.2f\n  %-9s %7s %7s %7s %7s %6s\n",
+                 trials, cycle_s / trials, "state", "arm", "settle", "gripper", "floor", "moves");
+    double moving = 0;
+    for (const auto& [state, p] : by_state) {
+      std::fprintf(stderr, "  %-9s %7.2f %7.2f %7.2f %7.2f %6.1f\n", state.c_str(),
+                   p.motion_s / trials, p.settle_s / trials, p.gripper_s / trials,
+                   p.floor_s / trials, static_cast<double>(p.count) / trials);
+      moving += p.motion_s + p.gripper_s;
+    }
+    std::fprintf(stderr, "  looking and waiting (the rest): %.2f\n", (cycle_s - moving) / trials);
+  }
+};
 
 std::chrono::system_clock::time_point Deadline(double s) {
   return std::chrono::system_clock::now() + std::chrono::microseconds(static_cast<long>(s * 1e6));
@@ -671,7 +716,8 @@ void Campaign() {
   std::map<std::string, Tally> family, pty_tally;
   Tally graspable, refusal, pty;
   int tipped = 0, touched = 0, pushed_after = 0, succeeded_not_placed = 0, refused_graspable = 0;
-  std::vector<double> cycles, place_errors_mm;
+  std::vector<double> cycles, place_errors_mm, cycle_vs_floor;
+  CycleBreakdown breakdown;
   double compute_s = 0, motion_s = 0;
   std::map<std::string, std::vector<std::string>> failures;  // cause -> trials
   std::map<std::string, int> outcomes;
@@ -707,6 +753,10 @@ void Campaign() {
       ++outcomes[d.refused ? "(refused)" : d.outcome.empty() ? "(no run)" : d.outcome];
       if (v.place_error_m >= 0) place_errors_mm.push_back(1000 * v.place_error_m);
       if (v.success && s.graspable) cycles.push_back(d.cycle_s);
+      if (v.success && s.graspable && d.floor_s > 0 && s.vx == 0 && s.vy == 0) {
+        cycle_vs_floor.push_back(d.cycle_s / d.floor_s);
+        breakdown.Add(d);
+      }
       if (!s.pty && !d.refused && d.error.empty()) {
         compute_s += d.compute_s;
         motion_s += d.cycle_s;
@@ -734,6 +784,7 @@ void Campaign() {
     std::fprintf(stderr, "%4zu x %s:%s\n", trials.size(), cause.c_str(), list.c_str());
   }
   for (const auto& [name, k] : outcomes) std::fprintf(stderr, "outcome %s: %d\n", name.c_str(), k);
+  breakdown.Print();
   std::fprintf(stderr, "campaign wall time %.0f s\n", WallS() - w_start);
 
   auto rate = [](const Tally& t) {
@@ -778,6 +829,12 @@ void Campaign() {
                 "trials the grab reported SUCCEEDED that the twin's truth judges not placed");
   bench::Metric("grab.cycle_s.median", bench::Summarize(cycles).median, "s",
                 "neutral to neutral, simulated time, successful graspable trials");
+  bench::Metric("grab.cycle_vs_floor.median", bench::Summarize(cycle_vs_floor).median, "ratio",
+                StrFormat("successful static lockstep trials (%zu): the cycle over its physical "
+                          "floor, the sum of each motion's least time along the same path at "
+                          "100 %% of the config's joint limits and each gripper move at its "
+                          "moving speed (server/grab/cycle_floor.h)",
+                          cycle_vs_floor.size()));
   bench::Metric("grab.planner_fraction", motion_s > 0 ? compute_s / motion_s : 0, "ratio",
                 "lockstep: controller wall time outside physics (planning, IK, perception: an "
                 "upper bound on planning) / simulated grab time");

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -90,6 +91,71 @@ TEST(TimeParameterizationTest, RandomPathsStayWithinLimitsAndOnThePath) {
     EXPECT_EQ(t->points.back().positions_rad, path.back());
     EXPECT_NEAR(t->points.back().time_from_start_s, t->duration_s, 1e-12);
   }
+}
+
+// The floor (MinimumPathDuration) of one joint's straight move is the trapezoid's (or the
+// triangle's) closed form, from a short move that never reaches full speed to a long one.
+TEST(MinimumPathDurationTest, SingleJointIsTheTrapezoidsClosedForm) {
+  const motion::JointLimits l = Limits();
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+    const double v = l.max_velocity_rad_per_s[j], a = l.max_acceleration_rad_per_s2[j];
+    for (double d : {0.02, 0.3, v * v / a, 1.5, 3.0}) {
+      ArmJoints goal{0, 0, 0, 0};
+      goal[j] = -d;
+      const double closed = d > v * v / a ? d / v + v / a : 2 * std::sqrt(d / a);
+      EXPECT_NEAR(motion::RestToRestDuration(d, v, a), closed, 1e-12);
+      EXPECT_NEAR(motion::RestToRestDuration(-d, v, a), closed, 1e-12);
+      const double floor_s = motion::MinimumPathDuration({{0, 0, 0, 0}, goal}, l);
+      EXPECT_NEAR(floor_s, closed, 0.005 * closed) << "joint " << j << " d " << d;
+    }
+  }
+  // Splitting the line at a waypoint changes nothing (no corner: no stop).
+  const double one = motion::MinimumPathDuration({{0, 0, 0, 0}, {0, 1.2, 0, 0}}, l);
+  const double split =
+      motion::MinimumPathDuration({{0, 0, 0, 0}, {0, 0.4, 0, 0}, {0, 1.2, 0, 0}}, l);
+  EXPECT_NEAR(split, one, 0.005 * one);
+  EXPECT_EQ(motion::MinimumPathDuration({{0.1, 0.2, 0.3, 0.4}}, l), 0);
+  EXPECT_EQ(motion::RestToRestDuration(0, 3, 6), 0);
+}
+
+// A straight line of several joints: along its length L the path speed is bounded by the
+// tightest joint's v_i L / |dq_i| and the path acceleration by a_i L / |dq_i| (the two may bind
+// at different joints).
+TEST(MinimumPathDurationTest, StraightLineOfSeveralJoints) {
+  motion::JointLimits l = Limits();
+  l.max_acceleration_rad_per_s2[2] = 1.0;  // the elbow binds the acceleration, the yaw the speed
+  const ArmJoints goal{2.0, -0.3, 0.6, 0.2};
+  double length = 0;
+  for (double q : goal) length += q * q;
+  length = std::sqrt(length);
+  double v = 1e9, a = 1e9;
+  for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+    v = std::min(v, l.max_velocity_rad_per_s[i] * length / std::abs(goal[i]));
+    a = std::min(a, l.max_acceleration_rad_per_s2[i] * length / std::abs(goal[i]));
+  }
+  const double closed = motion::RestToRestDuration(length, v, a);
+  EXPECT_NEAR(motion::MinimumPathDuration({{0, 0, 0, 0}, goal}, l), closed, 0.005 * closed);
+}
+
+// The floor is a floor: never above what TimeParameterize gives the same path at the same
+// limits, and a corner costs time (the joints must turn).
+TEST(MinimumPathDurationTest, NeverAboveTheTimedTrajectory) {
+  const motion::JointLimits l = Limits();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int c = 0; c < 30; ++c) {
+    std::vector<ArmJoints> path(2 + c % 5);
+    for (ArmJoints& q : path) q = {u(rng), u(rng), u(rng), u(rng)};
+    StatusOr<motion::JointTrajectory> t = motion::TimeParameterize(path, l, 0.02);
+    ASSERT_TRUE(t.ok());
+    const double floor_s = motion::MinimumPathDuration(path, l);
+    EXPECT_GT(floor_s, 0);
+    EXPECT_LE(floor_s, t->duration_s * (1 + 1e-6)) << "path " << c;
+  }
+  const double straight = motion::MinimumPathDuration({{0, 0, 0, 0}, {0, 1, 1, 0}}, l);
+  const double corner =
+      motion::MinimumPathDuration({{0, 0, 0, 0}, {0, 1, 0, 0}, {0, 1, 1, 0}}, l);
+  EXPECT_GT(corner, straight * 1.1);
 }
 
 TEST(TimeParameterizationTest, RejectsBadInput) {
