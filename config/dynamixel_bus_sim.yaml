@@ -54,9 +54,11 @@ grab:                        # the executor's and the grab state machine's numbe
     min_upright_fraction: 0.5            # upright in at least half the looks
   unconfigured_ground_z_m: -0.2          # obstacles' bottom when the arm config has no ground
   plan_time_budget_s: 1.0
-  velocity_scaling: 0.5                  # of the configured joint limits
-  acceleration_scaling: 0.5
-  lift_height_m: 0.04
+  velocity_scaling: 1.0                  # of the configured joint limits (docs/GRAB.md "The cycle")
+  acceleration_scaling: 1.0
+  approach_velocity_scaling: 0.5         # the approach, lift and retreats at this of velocity_scaling
+  lift_height_m: 0.02                    # the held object's bottom off the ground
+  lift_retreat_m: 0.02                   # then back radially, clear of what stood beside it
   self_filter_margin_m: 0.02             # scan segments this near an arm link are the arm
   target_fuse_scans: 8                   # the target is chosen from this many scans (fused)
   known_radius_sigma_m: 0.002            # the fused radius's 1-sigma, when the arm hides part of the target

@@ -124,7 +124,9 @@ std::string MotionPlanner::Impl::LiftAndRetreat(const PlanRequest& req, const Ar
   const Eigen::Vector2d radial = start.head<2>().normalized();
   const Eigen::Vector3d top = start + Eigen::Vector3d(0, 0, req.lift_height_m);
   Eigen::Vector3d back = top;
-  back.head<2>() -= req.goal.approach_distance_m * radial;
+  back.head<2>() -=
+      (req.retreat_distance_m >= 0 ? req.retreat_distance_m : req.goal.approach_distance_m) *
+      radial;
   if (grasp_path == kinematics::IkPath::kRefined) {
     // A refined approach may rise or fall: back along it, lifted (the same heights' tilts).
     back = world.kinematics().GripperCenter(pre_grasp, d) +

@@ -113,6 +113,9 @@ struct PlanRequest {
   bool append_lift_retreat = false;
   collision::AttachedCylinder held_object{0.015, 0.08, 0.002};
   double lift_height_m = 0.04;
+  //! The retreat after the lift runs this far back along the radial line; negative: the
+  //! approach distance (to above the pre-grasp) [m].
+  double retreat_distance_m = -1;
   //! The lift and retreat use position-only IK, so the gripper may tilt; this bounds it [rad].
   double max_lift_tilt_rad = 0.35;
   //! After a sampled (not direct) path: optimise knots and durations (trajectory_optimizer.h);

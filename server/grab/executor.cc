@@ -275,7 +275,8 @@ bool TrajectoryExecutor::Settle(const JointVector& final_goal, bool single_point
 }
 
 ExecutionResult TrajectoryExecutor::Execute(const motion::JointTrajectory& trajectory,
-                                            double gripper_rad, const FeedbackSink& on_cycle) {
+                                            double gripper_rad, const FeedbackSink& on_cycle,
+                                            bool settle) {
   ExecutionResult result;
   if (!CheckTrajectory(trajectory, gripper_rad, &result)) return result;
   result.last_command_rad = WithGripper(trajectory.points.front().positions_rad, gripper_rad);
@@ -288,6 +289,10 @@ ExecutionResult TrajectoryExecutor::Execute(const motion::JointTrajectory& traje
   if (!CheckStart(trajectory, &result)) return result;
   const std::vector<motion::ServoSegment> segments = motion::ToServoSegments(trajectory);
   if (!FollowSegments(trajectory, segments, gripper_rad, on_cycle, &result)) return result;
+  if (!settle && !segments.empty()) {
+    result.code = ExecutionCode::kFinished;
+    return result;
+  }
   // Settle on the last point (a single-point trajectory is a "go and hold there").
   const JointVector final_goal = WithGripper(trajectory.points.back().positions_rad, gripper_rad);
   const double settle_from_s = clock_.NowS();

@@ -118,8 +118,11 @@ class TrajectoryExecutor {
 
   //! Follows the trajectory's points at their times, the gripper held at gripper_rad; then waits
   //! for the joints to settle on the last point. on_cycle (optional) sees every read-back.
+  //! settle false: done once the last point is sent and read back, for a motion the next one
+  //! continues from (the next Execute's start check still bounds the lag).
   ExecutionResult Execute(const motion::JointTrajectory& trajectory, double gripper_rad,
-                          const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {});
+                          const std::function<void(const dynamixel::ArmFeedback&)>& on_cycle = {},
+                          bool settle = true);
   //! Moves the gripper to gripper_rad at moving_speed_units with the arm held at arm_rad, until
   //! it is within tolerance (or, with stop_on_load, until its load passes the threshold in the
   //! closing direction: it then holds where it is).

@@ -69,7 +69,9 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("plan_time_budget_s", 0.01, 60.0, o->plan_time_budget_s);
   s.Number("velocity_scaling", 0.01, 1.0, o->velocity_scaling);
   s.Number("acceleration_scaling", 0.01, 1.0, o->acceleration_scaling);
+  s.Number("approach_velocity_scaling", 0.01, 1.0, o->approach_velocity_scaling);
   s.Number("lift_height_m", 0.0, 0.3, o->lift_height_m);
+  s.Number("lift_retreat_m", 0.0, 0.3, o->lift_retreat_m);
   s.Number("self_filter_margin_m", 0.0, 0.2, o->self_filter_margin_m);
   s.Number("target_fuse_scans", 1, 40, o->target_fuse_scans);
   s.Number("known_radius_sigma_m", 0.0, 0.02, o->known_radius_sigma_m);

@@ -274,16 +274,18 @@ motion::PlanRequest GrabController::PlanFrom(const JointVector& q_rad, double ja
   req.jaw_opening_m = jaw_opening_m;
   req.time_budget_s = options_.plan_time_budget_s;
   req.velocity_scaling = options_.velocity_scaling;
+  req.approach_velocity_scaling = options_.approach_velocity_scaling;
+  req.retreat_distance_m = options_.lift_retreat_m;
   req.acceleration_scaling = options_.acceleration_scaling;
   req.control_period_s = options_.executor.control_period_s;
   return req;
 }
 
 GrabController::Ending GrabController::Move(Run& run, const motion::JointTrajectory& trajectory,
-                                            double gripper_rad) {
+                                            double gripper_rad, bool settle) {
   if (observer_.trajectory) observer_.trajectory(trajectory, gripper_rad);
   const double t0_s = clock_.NowS();
-  const ExecutionResult exec = executor_.Execute(trajectory, gripper_rad, run.progress);
+  const ExecutionResult exec = executor_.Execute(trajectory, gripper_rad, run.progress, settle);
   RecordStep(run, /*gripper=*/false, t0_s, exec.settle_s, TrajectoryFloorS(model_, trajectory));
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);
   run.joints_rad = exec.last_feedback.joints_rad;

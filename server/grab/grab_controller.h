@@ -193,9 +193,17 @@ struct GrabOptions {
   //! Obstacles start here when the arm model has no collision section (no ground) [m].
   double unconfigured_ground_z_m = -0.2;
   double plan_time_budget_s = 1.0;
-  double velocity_scaling = 0.5;  //!< Of the configured joint limits, (0, 1].
-  double acceleration_scaling = 0.5;
-  double lift_height_m = 0.04;
+  double velocity_scaling = 1.0;  //!< Of the configured joint limits, (0, 1].
+  double acceleration_scaling = 1.0;
+  //! The straight approach, the lift, the retreat and the radial back-out after the release run
+  //! at this fraction of velocity_scaling (the planner's approach_velocity_scaling): the fingers
+  //! pass within millimetres of the target there.
+  double approach_velocity_scaling = 0.5;
+  //! Up by this after the grip: the held object's bottom clears the ground (the grasp stands
+  //! on it) [m] ...
+  double lift_height_m = 0.02;
+  //! ... then back along the radial line by this, clear of what stood beside it [m].
+  double lift_retreat_m = 0.02;
   //! The design card's fallback (docs/GRAB.md "Beyond the level grasp"): a grasp or place the
   //! level model cannot reach inside the height window may tilt the gripper by up to this, found
   //! by the NLopt refinement; measured in the twin (tests/drivers/twin/grasp_tilt_test.cc) [rad].
@@ -348,7 +356,10 @@ class GrabController {
   // A plan request from q with the grab's time budget, scalings and control period.
   motion::PlanRequest PlanFrom(const JointVector& q_rad, double jaw_opening_m) const;
   // Follows a trajectory (gripper held at gripper_rad), or moves only the gripper at full speed.
-  Ending Move(Run& run, const motion::JointTrajectory& trajectory, double gripper_rad);
+  // settle false: no wait for the joints to settle on the last point (the next motion continues
+  // from there; TrajectoryExecutor::Execute).
+  Ending Move(Run& run, const motion::JointTrajectory& trajectory, double gripper_rad,
+              bool settle = true);
   Ending MoveGripperTo(Run& run, double gripper_rad);
   // Appends a motion that began at t0_s to run.result.steps (its floor: cycle_floor.h).
   void RecordStep(Run& run, bool gripper, double t0_s, double settle_s, double floor_s);

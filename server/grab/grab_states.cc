@@ -235,8 +235,9 @@ GrabController::Transition GrabController::Grip(Run& run) {
 
 // LIFT: straight up, then back along the radial line, holding the object; then PLACE.
 GrabController::Transition GrabController::Lift(Run& run) {
-  if (Ending end = Move(run, run.plan.lift, run.grip_rad)) return *end;
-  if (Ending end = Move(run, run.plan.retreat, run.grip_rad)) return *end;
+  // Neither waits to settle: the retreat continues from the lift's end, PLACE from the retreat's.
+  if (Ending end = Move(run, run.plan.lift, run.grip_rad, /*settle=*/false)) return *end;
+  if (Ending end = Move(run, run.plan.retreat, run.grip_rad, /*settle=*/false)) return *end;
   if (run.place_m) {
     return {GrabState::kPlace, "lifted",
             StrFormat("to the place position (%.3f, %.3f) m", run.place_m->x(), run.place_m->y())};
@@ -458,8 +459,10 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
   }
   StatusOr<motion::JointTrajectory> line =
       motion::TimeParameterize(path,
-                               motion::LimitsFromModel(model_, options_.velocity_scaling * 0.3,
-                                                       options_.acceleration_scaling),
+                               motion::LimitsFromModel(
+                                   model_,
+                                   options_.velocity_scaling * options_.approach_velocity_scaling,
+                                   options_.acceleration_scaling),
                                options_.executor.control_period_s);
   if (!line.ok()) return std::nullopt;
   // Checked like the grasp's approach: only the fingers may touch the placed cylinder (a copy
@@ -480,7 +483,8 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
       }
     }
   }
-  if (Ending end = Move(run, *line, run.gripper_open_rad)) return end;
+  // No settling: the looks and the way to neutral start from where the read-back puts the arm.
+  if (Ending end = Move(run, *line, run.gripper_open_rad, /*settle=*/false)) return end;
   *retreated = true;
   return std::nullopt;
 }

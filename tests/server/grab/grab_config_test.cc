@@ -53,6 +53,8 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.velocity_scaling, b.velocity_scaling);
   EXPECT_EQ(a.acceleration_scaling, b.acceleration_scaling);
   EXPECT_EQ(a.lift_height_m, b.lift_height_m);
+  EXPECT_EQ(a.approach_velocity_scaling, b.approach_velocity_scaling);
+  EXPECT_EQ(a.lift_retreat_m, b.lift_retreat_m);
   EXPECT_EQ(a.self_filter_margin_m, b.self_filter_margin_m);
   EXPECT_EQ(a.target_unseen_timeout_s, b.target_unseen_timeout_s);
   EXPECT_EQ(a.place_poll_period_s, b.place_poll_period_s);
@@ -106,6 +108,8 @@ GrabOptions Poisoned() {
                     &o.velocity_scaling,
                     &o.acceleration_scaling,
                     &o.lift_height_m,
+                    &o.approach_velocity_scaling,
+                    &o.lift_retreat_m,
                     &o.self_filter_margin_m,
                     &o.target_unseen_timeout_s,
                     &o.place_poll_period_s,
@@ -165,14 +169,14 @@ TEST(GrabConfig, BadValuesNameTheKeyAndChangeNothing) {
   EXPECT_EQ(
       Refusal(Replace(Shipped(), "settle_tolerance_rad: 0.06", "settle_tolerance_rad: 2"), &o),
       "bus.yaml: grab.executor.settle_tolerance_rad: expected a value in [0.001, 0.5], got 2");
-  EXPECT_EQ(Refusal(Replace(Shipped(), "velocity_scaling: 0.5", "velocity_scaling: 1.5"), &o),
+  EXPECT_EQ(Refusal(Replace(Shipped(), "velocity_scaling: 1.0 ", "velocity_scaling: 1.5 "), &o),
             "bus.yaml: grab.velocity_scaling: expected a value in [0.01, 1], got 1.5");
   EXPECT_EQ(
       Refusal(Replace(Shipped(), "face_box_min_depth_m: 0.05", "face_box_min_depth_m: 0.2"), &o),
       "bus.yaml: grab.face_box_min_depth_m: expected a value in [0, 0.15], got 0.2");
   EXPECT_EQ(Refusal(Replace(Shipped(), "max_grip_attempts: 2", "max_grip_attempts: 0"), &o),
             "bus.yaml: grab.max_grip_attempts: expected a value in [1, 20], got 0");
-  EXPECT_EQ(Refusal(Replace(Shipped(), "lift_height_m: 0.04", "lift_height_m: high"), &o),
+  EXPECT_EQ(Refusal(Replace(Shipped(), "lift_height_m: 0.02", "lift_height_m: high"), &o),
             "bus.yaml: grab.lift_height_m: expected a number, got 'high'");
   EXPECT_EQ(
       Refusal(Replace(Shipped(), "  max_replans: 5", "  max_replans: 5\n  max_replan: 5"), &o),
