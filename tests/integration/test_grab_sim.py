@@ -345,16 +345,21 @@ def test_a_target_pushed_slowly_across_the_reach_is_followed_and_grabbed():
 
 def test_a_place_point_half_on_a_step_is_not_reported_succeeded(tmp_path):
     # A 6 mm static step below the scan plane (the LIDAR cannot see it, the planner is not told)
-    # whose edge runs under the place point: the placed cylinder stands on the edge and falls or
-    # leans (a 20 mm step held the carried tube up and the arm faulted before RELEASE). The grab's look after the release must say so: PLACED_OFF_TARGET or DROPPED with the
-    # numbers, never SUCCEEDED; the twin's truth agrees that it is not standing at the place point.
+    # whose edge runs under the placed cylinder, 5 mm past the place point (a third of the
+    # footprint on the step, its centre of mass over the ground): it cannot stand there and leans
+    # or falls (a 20 mm step held the carried tube up and the arm faulted before RELEASE). With
+    # the edge exactly under the place point the centre of mass stands over the edge itself and
+    # the outcome is a coin toss: at the full-speed scalings the tube came to rest upright on the
+    # step, 14 mm off, which the twin's truth counts as placed. The grab's look after the
+    # release must say so: PLACED_OFF_TARGET or DROPPED with the numbers, never SUCCEEDED; the
+    # twin's truth agrees that it is not standing at the place point.
     scene = tmp_path / "step.yaml"
     lx, ly = PLACE[0] + 0.10, PLACE[1]  # LIDAR frame: 0.10 m behind the yaw axis
     scene.write_text(
         "frame: lidar\n"
         "noise: {sigma_m: 0.005, bias_m: 0.0, seed: 42, max_range_m: 30.0}\n"
         "cylinders:\n  - {x_m: 0.32, y_m: 0.12, radius_m: 0.015}\n"
-        f"boxes:\n  - {{x_m: {lx + 0.05:.3f}, y_m: {ly:.3f}, size_x_m: 0.10, size_y_m: 0.10, "
+        f"boxes:\n  - {{x_m: {lx + 0.055:.3f}, y_m: {ly:.3f}, size_x_m: 0.10, size_y_m: 0.10, "
         "yaw_rad: 0.0, height_m: 0.006, static: true}\n"
         "walls:\n  - {x1_m: 2.0, y1_m: -3.0, x2_m: 2.0, y2_m: 3.0}\n")
     s = SimServer("--scene", str(scene))
