@@ -399,6 +399,12 @@ class GrabController {
                                                   const motion::PlanRequest& req) const;
   //! PLACE's plan request: from where the arm is to the level pose over run.place_m, holding.
   motion::PlanRequest PlaceRequest(const Run& run) const;
+  // PLACE's set-down: the transfer to lift_height_m above the place pose (q_place, the end of a
+  // plan of req), then straight down to it at the approach speed. Empty when there is no such
+  // pose or either plan fails (the caller then goes straight to q_place).
+  std::vector<motion::JointTrajectory> SetDown(const motion::PlanRequest& req,
+                                               const ArmJoints& q_place,
+                                               double max_tilt_rad) const;
   //! Home with an object in the jaws: PLACE where the gripper stands, RELEASE, NEUTRAL.
   StatusOr<GrabResult> PutDownAndHome(Run& run, const HeldObject& held);
   //! Home with the jaws around a target they do not hold: open, back out, NEUTRAL around it.

@@ -63,6 +63,12 @@ double MaxTilt(const motion::JointTrajectory& t) {
   return tilt;
 }
 
+double L1Distance(const ArmJoints& a, const ArmJoints& b) {
+  double d = 0;
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) d += std::abs(a[j] - b[j]);
+  return d;
+}
+
 }  // namespace
 
 // APPROACH: plan from where the arm is to the pre-grasp, the approach and the lift; go to the
@@ -317,9 +323,62 @@ GrabController::Transition GrabController::PlaceObject(Run& run) {
     }
     if (log_) log_("to the place: " + why + "; the level way around instead");
     to_place.trajectory = *std::move(level);
+  } else if (!run.place_joints_rad) {
+    // The grab's own place (not Home's put-down, which starts over the place point): carried
+    // at the lift's height, then set down.
+    const std::vector<motion::JointTrajectory> legs =
+        SetDown(req, to_place.trajectory.points.back().positions_rad, max_tilt_rad);
+    if (legs.size() == 2) {
+      // The transfer needs no settling: the descent continues from its end and settles.
+      if (Ending end = Move(run, legs[0], run.grip_rad, /*settle=*/false)) return *end;
+      if (Ending end = Move(run, legs[1], run.grip_rad)) return *end;
+      return {GrabState::kRelease, "at_place_position", "opening the gripper"};
+    }
+    if (log_) log_("to the place: no set-down from above it; straight to the place pose");
   }
   if (Ending end = Move(run, to_place.trajectory, run.grip_rad)) return *end;
   return {GrabState::kRelease, "at_place_position", "opening the gripper"};
+}
+
+// A transfer straight to the place pose descends the lift's height along its whole arc: with the
+// lift at 2 cm the held tube's bottom met the ground half-way round and slid on it for the last
+// ~0.5 rad of base yaw (the twin's truth, issue 16's clutter pytest), which held the base 0.033 rad
+// short of its goal (inside settle_tolerance_rad), tilted the tube in the jaws and left it
+// 10 mm across the ray from the place point.
+std::vector<motion::JointTrajectory> GrabController::SetDown(const motion::PlanRequest& req,
+                                                             const ArmJoints& q_place,
+                                                             double max_tilt_rad) const {
+  if (options_.lift_height_m <= 0) return {};
+  const double reach_m = model_.GripperReachFromJawOpening(req.jaw_opening_m);
+  const Eigen::Vector3d above =
+      kinematics_.GripperCenter(q_place, reach_m) + Eigen::Vector3d(0, 0, options_.lift_height_m);
+  // Position-only IK (the lift's own: a 4-DOF arm cannot rise level), the nearest solution.
+  const kinematics::IkResult ik = kinematics_.SolveThreeVector(
+      above, {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = q_place[3]});
+  const kinematics::IkSolution* best = nullptr;
+  for (const kinematics::IkSolution& s : ik.solutions()) {
+    if (!best || L1Distance(s.joints_rad, q_place) < L1Distance(best->joints_rad, q_place)) {
+      best = &s;
+    }
+  }
+  if (!best || std::abs(kinematics::ArmKinematics::GripperTilt(best->joints_rad)) > max_tilt_rad)
+    return {};
+  motion::PlanRequest transfer = req;
+  transfer.goal = motion::PlanGoal::Joints(best->joints_rad);
+  motion::PlanResult over = planner_->Plan(transfer);
+  if (over.code != motion::PlanCode::kSuccess || MaxTilt(over.trajectory) > max_tilt_rad)
+    return {};
+  motion::PlanRequest down = req;
+  down.start_rad = best->joints_rad;
+  down.goal = motion::PlanGoal::Joints(q_place);
+  down.velocity_scaling = req.velocity_scaling * options_.approach_velocity_scaling;
+  motion::PlanResult descent = planner_->Plan(down);
+  if (descent.code != motion::PlanCode::kSuccess) return {};
+  std::vector<motion::JointTrajectory> legs;
+  legs.reserve(2);
+  legs.push_back(std::move(over.trajectory));
+  legs.push_back(std::move(descent.trajectory));
+  return legs;
 }
 
 motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
