@@ -401,7 +401,8 @@ class GrabController {
   motion::PlanRequest PlaceRequest(const Run& run) const;
   // PLACE's set-down: the transfer to lift_height_m above the place pose (q_place, the end of a
   // plan of req), then straight down to it at the approach speed. Empty when there is no such
-  // pose or either plan fails (the caller then goes straight to q_place).
+  // pose, the transfer would not come down onto the ground, or either plan fails (the caller
+  // then goes straight to q_place).
   std::vector<motion::JointTrajectory> SetDown(const motion::PlanRequest& req,
                                                const ArmJoints& q_place,
                                                double max_tilt_rad) const;

@@ -350,8 +350,17 @@ std::vector<motion::JointTrajectory> GrabController::SetDown(const motion::PlanR
                                                              double max_tilt_rad) const {
   if (options_.lift_height_m <= 0) return {};
   const double reach_m = model_.GripperReachFromJawOpening(req.jaw_opening_m);
-  const Eigen::Vector3d above =
-      kinematics_.GripperCenter(q_place, reach_m) + Eigen::Vector3d(0, 0, options_.lift_height_m);
+  const Eigen::Vector3d place_m = kinematics_.GripperCenter(q_place, reach_m);
+  // Only where the straight transfer would come down by more than half the lift, i.e. onto the
+  // ground it was lifted off: a place pose as high as the start (a level pose at another reach
+  // stands higher) is reached in the air, and a set-down there swings the tube with the
+  // gripper's pitch just before the release (the twin: ScanObstaclesTwinTest's hidden
+  // cylinder, placed from 35 mm up, tipped).
+  if (place_m.z() >
+      kinematics_.GripperCenter(req.start_rad, reach_m).z() - 0.5 * options_.lift_height_m) {
+    return {};
+  }
+  const Eigen::Vector3d above = place_m + Eigen::Vector3d(0, 0, options_.lift_height_m);
   // Position-only IK (the lift's own: a 4-DOF arm cannot rise level), the nearest solution.
   const kinematics::IkResult ik = kinematics_.SolveThreeVector(
       above, {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = q_place[3]});
