@@ -113,11 +113,22 @@ struct GrabRequest {
   }
 };
 
+//! One timed motion of a grab's cycle (the arm along a trajectory, or the gripper), for the
+//! cycle's breakdown against its physical floor (cycle_floor.h).
+struct CycleStep {
+  GrabState state = GrabState::kNeutral;  //!< The state it ran in.
+  bool gripper = false;                   //!< A gripper move (else the arm along a trajectory).
+  double time_s = 0;                      //!< Taken, on the controller's clock [s].
+  double settle_s = 0;  //!< Of time_s: the wait for the joints to settle after the last point [s].
+  double floor_s = 0;   //!< The least time the same motion could take (cycle_floor.h) [s].
+};
+
 struct GrabResult {
   GrabOutcome outcome = GrabOutcome::kSucceeded;
   std::string message;
   int grip_attempts = 0;
   int replans = 0;
+  std::vector<CycleStep> steps;  //!< Every motion of the grab, in order (the rest is looking).
 };
 
 //! The state machine's thresholds and tolerances. The shipped values are the `grab:` section of
@@ -185,9 +196,17 @@ struct GrabOptions {
   //! Obstacles start here when the arm model has no collision section (no ground) [m].
   double unconfigured_ground_z_m = -0.2;
   double plan_time_budget_s = 1.0;
-  double velocity_scaling = 0.5;  //!< Of the configured joint limits, (0, 1].
-  double acceleration_scaling = 0.5;
-  double lift_height_m = 0.04;
+  double velocity_scaling = 1.0;  //!< Of the configured joint limits, (0, 1].
+  double acceleration_scaling = 1.0;
+  //! The straight approach, the lift, the retreat and the radial back-out after the release run
+  //! at this fraction of velocity_scaling (the planner's approach_velocity_scaling): the fingers
+  //! pass within millimetres of the target there.
+  double approach_velocity_scaling = 0.5;
+  //! Up by this after the grip: the held object's bottom clears the ground (the grasp stands
+  //! on it) [m] ...
+  double lift_height_m = 0.02;
+  //! ... then back along the radial line by this, clear of what stood beside it [m].
+  double lift_retreat_m = 0.02;
   //! The design card's fallback (docs/GRAB.md "Beyond the level grasp"): a grasp or place the
   //! level model cannot reach inside the height window may tilt the gripper by up to this, found
   //! by the NLopt refinement; measured in the twin (tests/drivers/twin/grasp_tilt_test.cc) [rad].
@@ -388,8 +407,13 @@ class GrabController {
   // A plan request from q with the grab's time budget, scalings and control period.
   motion::PlanRequest PlanFrom(const JointVector& q_rad, double jaw_opening_m) const;
   // Follows a trajectory (gripper held at gripper_rad), or moves only the gripper at full speed.
-  Ending Move(Run& run, const motion::JointTrajectory& trajectory, double gripper_rad);
+  // settle false: no wait for the joints to settle on the last point (the next motion continues
+  // from there; TrajectoryExecutor::Execute).
+  Ending Move(Run& run, const motion::JointTrajectory& trajectory, double gripper_rad,
+              bool settle = true);
   Ending MoveGripperTo(Run& run, double gripper_rad);
+  // Appends a motion that began at t0_s to run.result.steps (its floor: cycle_floor.h).
+  void RecordStep(Run& run, bool gripper, double t0_s, double settle_s, double floor_s);
   // Ends a motion that did not finish: STOPPED or FAULT.
   Transition Interrupted(Run& run, const ExecutionResult& exec);
   Transition Fault(Run& run, const std::string& condition, const std::string& message,
@@ -414,6 +438,13 @@ class GrabController {
                                                   const motion::PlanRequest& req) const;
   //! PLACE's plan request: from where the arm is to the level pose over run.place_m, holding.
   motion::PlanRequest PlaceRequest(const Run& run) const;
+  // PLACE's set-down: the transfer to lift_height_m above the place pose (q_place, the end of a
+  // plan of req), then straight down to it at the approach speed. Empty when there is no such
+  // pose, the transfer would not come down onto the ground, or either plan fails (the caller
+  // then goes straight to q_place).
+  std::vector<motion::JointTrajectory> SetDown(const motion::PlanRequest& req,
+                                               const ArmJoints& q_place,
+                                               double max_tilt_rad) const;
   //! Home with an object in the jaws: PLACE where the gripper stands, RELEASE, NEUTRAL.
   StatusOr<GrabResult> PutDownAndHome(Run& run, const HeldObject& held);
   //! Home with the jaws around a target they do not hold: open, back out, NEUTRAL around it.

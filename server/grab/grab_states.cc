@@ -11,6 +11,7 @@
 #include "common/str_format.h"
 #include "planner/motion/time_parameterization.h"
 #include "planner/motion/trajectory_checks.h"
+#include "server/grab/cycle_floor.h"
 #include "server/grab/grab_controller.h"
 #include "server/grab/internal/grab_run.h"
 
@@ -62,6 +63,12 @@ double MaxTilt(const motion::JointTrajectory& t) {
                                p.positions_rad[3]})));
   }
   return tilt;
+}
+
+double L1Distance(const ArmJoints& a, const ArmJoints& b) {
+  double d = 0;
+  for (std::size_t j = 0; j < kNumArmJoints; ++j) d += std::abs(a[j] - b[j]);
+  return d;
 }
 
 }  // namespace
@@ -586,7 +593,11 @@ GrabController::Ending GrabController::CentreAtGrasp(Run& run, bool* backed_off,
 // GRIP: close until the load threshold (then LIFT), or closed on nothing: open again, back off
 // along the approach line and try again from APPROACH, or give up after the last attempt.
 GrabController::Transition GrabController::Grip(Run& run) {
+  const double close_from_s = clock_.NowS(), close_from_rad = run.joints_rad[kGripperJoint];
   const GripperCloseResult grip = executor_.CloseGripper(ArmPart(run.joints_rad), run.progress);
+  RecordStep(run, /*gripper=*/true, close_from_s, 0,
+             GripperFloorS(model_, close_from_rad, grip.gripper_rad,
+                           options_.executor.gripper_moving_speed_units));
   if (grip.execution.code != ExecutionCode::kFinished) return Interrupted(run, grip.execution);
   run.joints_rad = grip.execution.last_feedback.joints_rad;
   const int threshold = options_.executor.gripper_load_threshold;
@@ -648,8 +659,9 @@ GrabController::Transition GrabController::Lift(Run& run) {
     }
     lift = *std::move(t);
   }
-  if (Ending end = Move(run, lift, run.grip_rad)) return *end;
-  if (Ending end = Move(run, run.plan.retreat, run.grip_rad)) return *end;
+  // Neither waits to settle: the retreat continues from the lift's end, PLACE from the retreat's.
+  if (Ending end = Move(run, lift, run.grip_rad, /*settle=*/false)) return *end;
+  if (Ending end = Move(run, run.plan.retreat, run.grip_rad, /*settle=*/false)) return *end;
   if (run.place_m) {
     return {GrabState::kPlace, "lifted",
             StrFormat("to the place position (%.3f, %.3f) m", run.place_m->x(), run.place_m->y())};
@@ -709,9 +721,71 @@ GrabController::Transition GrabController::PlaceObject(Run& run) {
     }
     if (log_) log_("to the place: " + why + "; the level way around instead");
     to_place.trajectory = *std::move(level);
+  } else if (!run.place_joints_rad) {
+    // The grab's own place (not Home's put-down, which starts over the place point): carried
+    // at the lift's height, then set down.
+    const std::vector<motion::JointTrajectory> legs =
+        SetDown(req, to_place.trajectory.points.back().positions_rad, max_tilt_rad);
+    if (legs.size() == 2) {
+      // The transfer needs no settling: the descent continues from its end and settles.
+      if (Ending end = Move(run, legs[0], run.grip_rad, /*settle=*/false)) return *end;
+      if (Ending end = Move(run, legs[1], run.grip_rad)) return *end;
+      return {GrabState::kRelease, "at_place_position", "opening the gripper"};
+    }
+    if (log_) log_("to the place: no set-down from above it; straight to the place pose");
   }
   if (Ending end = Move(run, to_place.trajectory, run.grip_rad)) return *end;
   return {GrabState::kRelease, "at_place_position", "opening the gripper"};
+}
+
+// A transfer straight to the place pose descends the lift's height along its whole arc: with the
+// lift at 2 cm the held tube's bottom met the ground half-way round and slid on it for the last
+// ~0.5 rad of base yaw (the twin's truth, issue 16's clutter pytest), which held the base 0.033 rad
+// short of its goal (inside settle_tolerance_rad), tilted the tube in the jaws and left it
+// 10 mm across the ray from the place point.
+std::vector<motion::JointTrajectory> GrabController::SetDown(const motion::PlanRequest& req,
+                                                             const ArmJoints& q_place,
+                                                             double max_tilt_rad) const {
+  if (options_.lift_height_m <= 0) return {};
+  const double reach_m = model_.GripperReachFromJawOpening(req.jaw_opening_m);
+  const Eigen::Vector3d place_m = kinematics_.GripperCenter(q_place, reach_m);
+  // Only where the straight transfer would come down by more than half the lift, i.e. onto the
+  // ground it was lifted off: a place pose as high as the start (a level pose at another reach
+  // stands higher) is reached in the air, and a set-down there swings the tube with the
+  // gripper's pitch just before the release (the twin: ScanObstaclesTwinTest's hidden
+  // cylinder, placed from 35 mm up, tipped).
+  if (place_m.z() >
+      kinematics_.GripperCenter(req.start_rad, reach_m).z() - 0.5 * options_.lift_height_m) {
+    return {};
+  }
+  const Eigen::Vector3d above = place_m + Eigen::Vector3d(0, 0, options_.lift_height_m);
+  // Position-only IK (the lift's own: a 4-DOF arm cannot rise level), the nearest solution.
+  const kinematics::IkResult ik = kinematics_.SolveThreeVector(
+      above, {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = q_place[3]});
+  const kinematics::IkSolution* best = nullptr;
+  for (const kinematics::IkSolution& s : ik.solutions()) {
+    if (!best || L1Distance(s.joints_rad, q_place) < L1Distance(best->joints_rad, q_place)) {
+      best = &s;
+    }
+  }
+  if (!best || std::abs(kinematics::ArmKinematics::GripperTilt(best->joints_rad)) > max_tilt_rad)
+    return {};
+  motion::PlanRequest transfer = req;
+  transfer.goal = motion::PlanGoal::Joints(best->joints_rad);
+  motion::PlanResult over = planner_->Plan(transfer);
+  if (over.code != motion::PlanCode::kSuccess || MaxTilt(over.trajectory) > max_tilt_rad)
+    return {};
+  motion::PlanRequest down = req;
+  down.start_rad = best->joints_rad;
+  down.goal = motion::PlanGoal::Joints(q_place);
+  down.velocity_scaling = req.velocity_scaling * options_.approach_velocity_scaling;
+  motion::PlanResult descent = planner_->Plan(down);
+  if (descent.code != motion::PlanCode::kSuccess) return {};
+  std::vector<motion::JointTrajectory> legs;
+  legs.reserve(2);
+  legs.push_back(std::move(over.trajectory));
+  legs.push_back(std::move(descent.trajectory));
+  return legs;
 }
 
 motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
@@ -879,8 +953,10 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
   }
   StatusOr<motion::JointTrajectory> line =
       motion::TimeParameterize(path,
-                               motion::LimitsFromModel(model_, options_.velocity_scaling * 0.3,
-                                                       options_.acceleration_scaling),
+                               motion::LimitsFromModel(
+                                   model_,
+                                   options_.velocity_scaling * options_.approach_velocity_scaling,
+                                   options_.acceleration_scaling),
                                options_.executor.control_period_s);
   if (!line.ok()) return std::nullopt;
   // Checked like the grasp's approach: only the fingers may touch the placed cylinder (a copy
@@ -901,7 +977,8 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
       }
     }
   }
-  if (Ending end = Move(run, *line, run.gripper_open_rad)) return end;
+  // No settling: the looks and the way to neutral start from where the read-back puts the arm.
+  if (Ending end = Move(run, *line, run.gripper_open_rad, /*settle=*/false)) return end;
   *retreated = true;
   return std::nullopt;
 }
