@@ -187,7 +187,7 @@ TEST(GrabConfig, BadValuesNameTheKeyAndChangeNothing) {
       "bus.yaml: grab.max_replan: unknown key");
   EXPECT_EQ(Refusal(Replace(Shipped(), "  target_top_z_m: 0.30", "  top_z_m: 0.30"), &o),
             "bus.yaml: grab.target_top_z_m: missing key");
-  EXPECT_EQ(Refusal(Replace(Shipped(), "shadow_move: true", "shadow_move: maybe"), &o),
+  EXPECT_EQ(Refusal(Replace(Shipped(), "shadow_move: false", "shadow_move: maybe"), &o),
             "bus.yaml: grab.shadow_move: expected true or false, got 'maybe'");
   EXPECT_EQ(o.lift_height_m, 0.07);  // a refused file leaves the options as they were
 }

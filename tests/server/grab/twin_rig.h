@@ -97,7 +97,18 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
   }
   twin::Twin& tw = **created;
   ManualClock clock(0);
-  clock.SetOnAdvance([&](double, double to_s) { tw.AdvanceTo(to_s); });
+  // A stop hook's Stop lands on the first clock step past its time, on the controller's own
+  // thread: a thread watching the clock stopped later in simulated time the busier the machine
+  // (LetGoTest's 0.14 s stop then came after the grip held).
+  GrabController* stop_target = nullptr;
+  double stop_at_s = std::numeric_limits<double>::infinity();
+  clock.SetOnAdvance([&](double, double to_s) {
+    tw.AdvanceTo(to_s);
+    if (stop_target != nullptr && to_s >= stop_at_s) {
+      stop_at_s = std::numeric_limits<double>::infinity();
+      (void)stop_target->Stop(StopMode::kHoldPosition);
+    }
+  });
   TwinServoIo io(model, tw);
   TwinScans scans(tw, clock);
   auto controller = GrabController::Create(model, io, &scans, clock, options);
@@ -105,13 +116,14 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
     out.result = controller.status();
     return out;
   }
+  stop_target = controller->get();
   auto home = (*controller)->Home({});
   if (!home.ok() || home->outcome != GrabOutcome::kSucceeded) {
     out.result = home.ok() ? InternalError("home: " + home->message) : home.status();
     return out;
   }
   out.at_start = tw.Objects();
-  std::thread stopper;
+  bool stop_armed = false;
   out.result = (*controller)
                    ->Grab(GrabRequest::Nearest(Eigen::Vector3d(place_m.x(), place_m.y(), 0)),
                           [&](const GrabEvent& e) {
@@ -123,15 +135,12 @@ inline TwinGrab RunTwinGrab(const ArmModel& model, const hokuyo::SceneFile& scen
                             if (e.previous == GrabState::kRelease && out.released_s < 0)
                               out.released_s = e.time_s;
                             if (!hooks.stop_on_condition.empty() &&
-                                e.condition == hooks.stop_on_condition && !stopper.joinable()) {
-                              const double at_s = e.time_s + hooks.stop_delay_s;
-                              stopper = std::thread([&, at_s] {
-                                while (clock.NowS() < at_s) std::this_thread::yield();
-                                (void)(*controller)->Stop(StopMode::kHoldPosition);
-                              });
+                                e.condition == hooks.stop_on_condition && !stop_armed) {
+                              stop_armed = true;
+                              stop_at_s = e.time_s + hooks.stop_delay_s;
                             }
                           });
-  if (stopper.joinable()) stopper.join();
+  stop_at_s = std::numeric_limits<double>::infinity();
   if (!hooks.stop_on_condition.empty()) {
     out.objects_at_stop = tw.Objects();
     out.home = (*controller)->Home([&](const GrabEvent& e) {
