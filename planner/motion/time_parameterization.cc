@@ -47,24 +47,36 @@ Grid MakeGrid(const std::vector<ArmJoints>& waypoints) {
   return g;
 }
 
+// The path's derivatives at each grid point, q'(s) (central differences) and q''(s) (0 at the
+// ends).
+void PathDerivatives(const Grid& g, std::vector<ArmJoints>* d1, std::vector<ArmJoints>* d2) {
+  const std::size_t n = g.q.size();
+  d1->assign(n, ArmJoints{});
+  d2->assign(n, ArmJoints{});
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t lo = k == 0 ? 0 : k - 1, hi = k + 1 == n ? n - 1 : k + 1;
+    const double ds_m = k == 0 ? 0 : g.s[k] - g.s[k - 1];
+    const double ds_p = k + 1 == n ? 0 : g.s[k + 1] - g.s[k];
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      (*d1)[k][i] = (g.q[hi][i] - g.q[lo][i]) / (g.s[hi] - g.s[lo]);
+      if (ds_m > 0 && ds_p > 0) {
+        const double back = (g.q[k][i] - g.q[k - 1][i]) / ds_m;
+        const double fwd = (g.q[k + 1][i] - g.q[k][i]) / ds_p;
+        (*d2)[k][i] = (fwd - back) / (0.5 * (ds_m + ds_p));
+      }
+    }
+  }
+}
+
 // Forward/backward pass for x = sdot^2 with q'' from finite differences on the grid; a corner
 // shows up as a large q'' at its grid point and so caps the speed there.
 void PhasePlane(const JointLimits& lim, Grid* g) {
   const std::size_t n = g->q.size();
-  std::vector<ArmJoints> d1(n), d2(n);
+  std::vector<ArmJoints> d1, d2;
+  PathDerivatives(*g, &d1, &d2);
   std::vector<double> x_max(n, std::numeric_limits<double>::infinity());
   for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t lo = k == 0 ? 0 : k - 1, hi = k + 1 == n ? n - 1 : k + 1;
-    const double ds_m = k == 0 ? 0 : g->s[k] - g->s[k - 1];
-    const double ds_p = k + 1 == n ? 0 : g->s[k + 1] - g->s[k];
     for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-      d1[k][i] = (g->q[hi][i] - g->q[lo][i]) / (g->s[hi] - g->s[lo]);
-      d2[k][i] = 0;
-      if (ds_m > 0 && ds_p > 0) {
-        const double back = (g->q[k][i] - g->q[k - 1][i]) / ds_m;
-        const double fwd = (g->q[k + 1][i] - g->q[k][i]) / ds_p;
-        d2[k][i] = (fwd - back) / (0.5 * (ds_m + ds_p));
-      }
       const double v = lim.max_velocity_rad_per_s[i], a = lim.max_acceleration_rad_per_s2[i];
       if (std::abs(d1[k][i]) > 1e-12) x_max[k] = std::min(x_max[k], v * v / (d1[k][i] * d1[k][i]));
       // Half the acceleration budget goes to the curvature term, half to speeding up.
@@ -226,22 +238,8 @@ double MinimumPathDuration(const std::vector<ArmJoints>& waypoints, const JointL
   const Grid g = MakeGrid(waypoints);
   const std::size_t n = g.q.size();
   if (n < 2) return 0;
-  // Path derivatives q'(s), q''(s) by finite differences, as PhasePlane.
-  std::vector<ArmJoints> d1(n), d2(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t lo = k == 0 ? 0 : k - 1, hi = k + 1 == n ? n - 1 : k + 1;
-    const double ds_m = k == 0 ? 0 : g.s[k] - g.s[k - 1];
-    const double ds_p = k + 1 == n ? 0 : g.s[k + 1] - g.s[k];
-    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-      d1[k][i] = (g.q[hi][i] - g.q[lo][i]) / (g.s[hi] - g.s[lo]);
-      d2[k][i] = 0;
-      if (ds_m > 0 && ds_p > 0) {
-        const double back = (g.q[k][i] - g.q[k - 1][i]) / ds_m;
-        const double fwd = (g.q[k + 1][i] - g.q[k][i]) / ds_p;
-        d2[k][i] = (fwd - back) / (0.5 * (ds_m + ds_p));
-      }
-    }
-  }
+  std::vector<ArmJoints> d1, d2;
+  PathDerivatives(g, &d1, &d2);
   // The range of sddot that keeps every joint within its acceleration at (k, x = sdot^2); empty
   // (lo > hi) above the maximum-velocity curve.
   auto u_bounds = [&](std::size_t k, double x, double* u_lo, double* u_hi) {
