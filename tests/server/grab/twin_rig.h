@@ -13,7 +13,6 @@
 #include <memory>
 #include <numbers>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "drivers/twin/twin.h"
