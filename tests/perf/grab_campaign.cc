@@ -3,7 +3,11 @@
 // within +-10 mm, every trial judged by the twin's ground truth (docs/GRAB.md "Grab campaign").
 //
 //   build/tests/perf/armplan_bench_grab_campaign [--quick] [--family NAME] [--server-log FILE]
-//                                               [--metrics_out=FILE]
+//                                               [--trace N] [--metrics_out=FILE]
+//
+// --trace N (with --family): trial N's timeline on stderr (a lockstep trial): every 20 ms of
+// simulated time the target's centre, tilt and the fingers' centres, with the controller's log
+// and the twin's events where they happen.
 //
 // Families: thin, wide, clutter, edge, shadow, too_wide (must be refused before any motion),
 // moving (5-20 mm/s, across and along the line of sight), nudge (seen farther than it stands; a
@@ -392,6 +396,9 @@ struct TrialData {
   // for a static target, how far the arm pushed it before the grip.
   bool have_start = false, have_at_grip = false;
   double start_x_m = 0, start_y_m = 0, grip_x_m = 0, grip_y_m = 0;
+  //! Lockstep, when the lift began: the target's axis beyond the fingers' centres along the
+  //! jaws (+: toward the tips), and the held object's tilt at the end of the lift [m, rad].
+  double grip_depth_m = std::numeric_limits<double>::quiet_NaN(), lift_tilt_rad = 0;
   std::vector<Event> events;     // the twin's, since Home
   std::vector<std::string> log;  // the grab's transitions, for the failure lines
   std::string error;             // the trial could not run (server did not start, ...)
@@ -499,6 +506,30 @@ double MaxJointDelta(const JointVector& a, const JointVector& b) {
   return m;
 }
 
+int g_trace_trial = -1;  // --trace N
+bool g_trace_now = false;  // the trial running is the traced one
+
+// One line of --trace: the target and the fingers at the twin's time.
+void TraceLine(twin::Twin& tw) {
+  std::string line = StrFormat("t=%.2f", tw.time_s());
+  for (const twin::ObjectState& o : tw.Objects()) {
+    if (o.name != kTarget) continue;
+    line += StrFormat(" target (%.4f, %.4f, %.4f) tilt %.3f%s", o.position_m.x(), o.position_m.y(),
+                      o.position_m.z(), o.tilt_rad, o.grasped ? " grasped" : "");
+  }
+  for (const char* site : {"finger_left_center", "finger_right_center"}) {
+    StatusOr<Eigen::Vector3d> p = tw.SitePosition(site);
+    if (p.ok()) line += StrFormat(" %s (%.4f, %.4f, %.4f)", site, p->x(), p->y(), p->z());
+  }
+  // The gripper's pitch: its body x axis' angle above the horizontal.
+  StatusOr<Eigen::Isometry3d> g = tw.BodyPose("gripper");
+  if (g.ok()) {
+    const Eigen::Vector3d x = g->linear().col(0);
+    line += StrFormat(" gripper pitch %.3f", std::atan2(x.z(), x.head<2>().norm()));
+  }
+  std::fprintf(stderr, "  trace %s\n", line.c_str());
+}
+
 TrialData RunLockstep(const ArmModel& model, const Scene& s) {
   TrialData d;
   auto created = twin::Twin::Create(model, ToSceneFile(model, s), {});
@@ -509,9 +540,28 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
   twin::Twin& tw = **created;
   grab::ManualClock clock(0);
   double stepping_s = 0;
+  bool tracing = false;  // from the grab's start
+  double next_trace_s = 0;
+  std::vector<twin::TwinEvent> traced_events;
   clock.SetOnAdvance([&](double, double to_s) {
     const double w0 = WallS();
-    tw.AdvanceTo(to_s);
+    if (!tracing) {
+      tw.AdvanceTo(to_s);
+    } else {
+      while (tw.time_s() < to_s - 1e-9) {
+        tw.AdvanceTo(std::min(to_s, next_trace_s));
+        const std::vector<twin::TwinEvent> now = tw.DrainEvents();
+        for (const twin::TwinEvent& e : now) {
+          std::fprintf(stderr, "  trace t=%.3f event %s %s %s\n", e.time_s,
+                       twin::EventKindName(e.kind), e.object.c_str(), e.detail.c_str());
+        }
+        traced_events.insert(traced_events.end(), now.begin(), now.end());
+        if (tw.time_s() >= next_trace_s - 1e-9) {
+          TraceLine(tw);
+          next_trace_s += 0.02;
+        }
+      }
+    }
     stepping_s += WallS() - w0;
   });
   TwinServoIo io(model, tw);
@@ -521,7 +571,10 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
     d.error = controller.status().ToString();
     return d;
   }
-  (*controller)->SetLogger([&d](const std::string& line) { d.log.push_back(line); });
+  (*controller)->SetLogger([&d, &clock, &tracing](const std::string& line) {
+    if (tracing) std::fprintf(stderr, "  trace t=%.3f log %s\n", clock.NowS(), line.c_str());
+    d.log.push_back(line);
+  });
   auto home = (*controller)->Home({});
   if (!home.ok() || home->outcome != grab::GrabOutcome::kSucceeded) {
     d.error = "home: " + (home.ok() ? home->message : home.status().ToString());
@@ -542,15 +595,36 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
   };
   d.have_start = target_xy(&d.start_x_m, &d.start_y_m);
   const double t0 = clock.NowS(), w0 = WallS(), step0 = stepping_s;
+  tracing = g_trace_now;
+  next_trace_s = clock.NowS();
   auto r = (*controller)
                ->Grab(grab::GrabRequest::Nearest(Eigen::Vector3d(s.place_x_m, s.place_y_m, 0)),
                       [&](const grab::GrabEvent& e) {
+                        if (tracing) {
+                          std::fprintf(stderr, "  trace t=%.3f %s -> %s [%s] %s\n", e.time_s,
+                                       grab::GrabStateName(e.previous),
+                                       grab::GrabStateName(e.state), e.condition.c_str(),
+                                       e.message.c_str());
+                        }
                         if (e.state == grab::GrabState::kGrip && d.grip_s < 0) {
                           d.grip_s = e.time_s;
                           d.have_at_grip = target_xy(&d.grip_x_m, &d.grip_y_m);
                         }
                         if (e.previous == grab::GrabState::kRelease && d.released_s < 0)
                           d.released_s = e.time_s;
+                        if (e.state == grab::GrabState::kLift && std::isnan(d.grip_depth_m)) {
+                          StatusOr<Eigen::Vector3d> l = tw.SitePosition("finger_left_center");
+                          StatusOr<Eigen::Vector3d> r = tw.SitePosition("finger_right_center");
+                          double x = 0, y = 0;
+                          if (l.ok() && r.ok() && target_xy(&x, &y)) {
+                            const Eigen::Vector2d mid = 0.5 * (l->head<2>() + r->head<2>());
+                            d.grip_depth_m = (Eigen::Vector2d(x, y) - mid).dot(mid.normalized());
+                          }
+                        }
+                        if (e.previous == grab::GrabState::kLift) {
+                          for (const twin::ObjectState& o : tw.Objects())
+                            if (o.name == kTarget) d.lift_tilt_rad = o.tilt_rad;
+                        }
                       });
   d.cycle_s = clock.NowS() - t0;
   d.compute_s = (WallS() - w0) - (stepping_s - step0);
@@ -572,6 +646,7 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
     d.grip_x_m = d.target_x_m;
     d.grip_y_m = d.target_y_m;
   }
+  events.insert(events.end(), traced_events.begin(), traced_events.end());
   for (const twin::TwinEvent& e : tw.DrainEvents()) events.push_back(e);
   d.events.reserve(events.size());
   for (const twin::TwinEvent& e : events) {
@@ -827,6 +902,8 @@ void Campaign() {
     const double wf = WallS();
     for (int i = 0; i < n; ++i) {
       const Scene s = MakeScene(geometry, f.name, i, rng);
+      g_trace_now = i == g_trace_trial;
+      if (g_trace_now && s.pty) std::fprintf(stderr, "--trace %d: a pty trial, not traced\n", i);
       const TrialData d = s.pty ? RunPty(model, s) : RunLockstep(model, s);
       const Verdict v = Judge(s, d);
       Tally& t = family[f.name];
@@ -876,13 +953,18 @@ void Campaign() {
         motion_s += d.cycle_s;
       }
       if (!v.success) {
-        std::fprintf(stderr, "FAILED %s\n    %s\n", s.Describe().c_str(), v.why.c_str());
+        std::fprintf(stderr, "FAILED %s\n    grip depth %+.1f mm, tilt after the lift %.3f rad\n    %s\n",
+                     s.Describe().c_str(), 1e3 * d.grip_depth_m, d.lift_tilt_rad, v.why.c_str());
         for (const std::string& line : d.log) {
           std::fprintf(stderr, "      | %s\n", line.substr(0, 220).c_str());
         }
         failures[std::string(f.name) + ": " + v.cause].push_back(
             StrFormat("#%d%s", i, s.pty ? "(pty)" : ""));
-      } else if (v.touched_before_grip || v.pushed_after_release) {
+      } else {
+        std::fprintf(stderr, "ok %s: grip depth %+.1f mm, tilt after the lift %.3f rad\n",
+                     s.Describe().c_str(), 1e3 * d.grip_depth_m, d.lift_tilt_rad);
+      }
+      if (v.success && (v.touched_before_grip || v.pushed_after_release)) {
         std::fprintf(stderr, "succeeded, but %s: %s\n   %s\n",
                      v.touched_before_grip ? "touched before the grip" : "pushed after the release",
                      s.Describe().c_str(), EventsText(d.events).c_str());
@@ -986,6 +1068,8 @@ int main(int argc, char** argv) {
       g_only_family = argv[++i];
     } else if (std::strcmp(argv[i], "--server-log") == 0 && has_value) {
       g_server_log = argv[++i];
+    } else if (std::strcmp(argv[i], "--trace") == 0 && has_value) {
+      g_trace_trial = std::atoi(argv[++i]);
     } else {
       rest.push_back(argv[i]);
     }
