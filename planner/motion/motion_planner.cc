@@ -10,6 +10,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -92,6 +93,27 @@ int MotionPlanner::MotionSteps(const ArmJoints& a, const ArmJoints& b) const {
 
 bool MotionPlanner::MotionValid(const ArmJoints& a, const ArmJoints& b) const {
   return impl_->MotionValid(a, b);
+}
+
+std::uint32_t PlanSeed(const PlanRequest& request) {
+  std::uint64_t h = 14695981039346656037ULL;  // FNV-1a, 64 bit
+  const auto mix = [&h](double v) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &v, sizeof bits);
+    for (int i = 0; i < 8; ++i) {
+      h ^= (bits >> (8 * i)) & 0xff;
+      h *= 1099511628211ULL;
+    }
+  };
+  for (const double q : request.start_rad) mix(q);
+  mix(request.jaw_opening_m);
+  const PlanGoal& g = request.goal;
+  mix(static_cast<double>(g.kind));
+  for (const double q : g.joints_rad) mix(q);
+  for (int i = 0; i < 3; ++i) mix(g.position_m[i]);
+  for (int i = 0; i < 2; ++i) mix(g.grasp_xy_m[i]);
+  mix(g.approach_distance_m);
+  return static_cast<std::uint32_t>(h ^ (h >> 32));
 }
 
 PlanResult MotionPlanner::Impl::Plan(const PlanRequest& req) {

@@ -180,6 +180,11 @@ struct StateCheckResult {
   std::string closest_pair;  //!< "forearm - cylinder 0 'c0' ..."
 };
 
+//! A seed that is a function of the request's start, jaw opening and goal (FNV-1a over their
+//! values): a caller that plans without choosing seeds gets the same plan for the same request,
+//! and a different stream for a different start or goal.
+std::uint32_t PlanSeed(const PlanRequest& request);
+
 class MotionPlanner {
  public:
   static StatusOr<std::unique_ptr<MotionPlanner>> Create(const ArmModel& model);

@@ -123,7 +123,7 @@ StatusOr<MovePlan> GrabController::PlanJointMove(const JointVector& measured_rad
   motion::PlanRequest req = PlanFrom(measured_rad, jaw_opening_m);
   req.goal = motion::PlanGoal::Joints(goal_rad);
   req.scene = scene;
-  const motion::PlanResult plan = planner_->Plan(req);
+  const motion::PlanResult plan = Plan(req);
   RETURN_IF_ERROR(PlanStatus(plan));
   MovePlan out;
   out.trajectory = plan.trajectory;

@@ -559,7 +559,7 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     motion::PlanRequest plan_req = PlanFrom(now, jaw_m);
     plan_req.goal = motion::PlanGoal::Joints(goal);
     plan_req.scene = at_start ? scene_at_start : scene;
-    const motion::PlanResult plan = planner_->Plan(plan_req);
+    const motion::PlanResult plan = Plan(plan_req);
     if (plan.code != motion::PlanCode::kSuccess) {
       *failed = std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message;
       return false;

@@ -283,6 +283,11 @@ motion::PlanRequest GrabController::PlanFrom(const JointVector& q_rad, double ja
   return req;
 }
 
+motion::PlanResult GrabController::Plan(motion::PlanRequest req) const {
+  if (!req.seed) req.seed = motion::PlanSeed(req);
+  return planner_->Plan(req);
+}
+
 GrabController::Ending GrabController::Move(Run& run, const motion::JointTrajectory& trajectory,
                                             double gripper_rad, bool settle) {
   if (observer_.trajectory) observer_.trajectory(trajectory, gripper_rad);
@@ -376,7 +381,7 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
         carried->radius_m, options_.held_object_height_m, options_.held_object_padding_m};
   }
   req.goal = motion::PlanGoal::Joints(ArmPart(model_.neutral_rad));
-  motion::PlanResult plan = planner_->Plan(req);
+  motion::PlanResult plan = Plan(req);
   if (plan.code == motion::PlanCode::kStartStateInCollision && scene != nullptr) {
     // The arm already touches a padded object (it was pushed, or the padding reaches the arm
     // where it stopped): that object, not the others, is shrunk until the start is clear of it
@@ -384,7 +389,7 @@ GrabController::Ending GrabController::GoNeutral(Run& run, const collision::Scen
     const std::string why = plan.message;
     req.scene = ClearOfStart(req.scene, ArmPart(run.joints_rad), req.jaw_opening_m);
     if (log_) log_("to neutral: " + why + "; planning around what the start is clear of");
-    plan = planner_->Plan(req);
+    plan = Plan(req);
   }
   if (plan.code != motion::PlanCode::kSuccess) {
     return Fault(run, "no_path_to_neutral",
@@ -519,7 +524,7 @@ StatusOr<GrabResult> GrabController::PutDownAndHome(Run& run, const HeldObject& 
       held.grip_joints_rad ? " (the grip's pose, at the height it was picked up at)" : "");
   // Down where it stands if the level pose there is free; else carried to neutral, the jaws
   // closed. Either way the jaws never open in the air.
-  const motion::PlanResult down = planner_->Plan(PlaceRequest(run));
+  const motion::PlanResult down = Plan(PlaceRequest(run));
   if (down.code != motion::PlanCode::kSuccess) {
     Emit(run, {GrabState::kNeutral, "home_carrying_object",
                StrFormat("the jaws hold an object that cannot be put down here (%s: %s): "

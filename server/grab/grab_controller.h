@@ -408,6 +408,9 @@ class GrabController {
   Transition Step(Run& run);
   // A plan request from q with the grab's time budget, scalings and control period.
   motion::PlanRequest PlanFrom(const JointVector& q_rad, double jaw_opening_m) const;
+  // The planner's answer, seeded from the request (PlanSeed) when it carries no seed: the same
+  // grab from the same state plans the same paths, so a campaign trial or a failure replays.
+  motion::PlanResult Plan(motion::PlanRequest req) const;
   // Follows a trajectory (gripper held at gripper_rad), or moves only the gripper at full speed.
   // settle false: no wait for the joints to settle on the last point (the next motion continues
   // from there; TrajectoryExecutor::Execute).

@@ -119,13 +119,13 @@ GrabController::Transition GrabController::Approach(Run& run) {
     transfer.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
     int padded_index = -1;
     transfer.scene = BuildScene(run, &padded_index, padding_m);
-    to_pre = planner_->Plan(transfer);
+    to_pre = Plan(transfer);
     if (to_pre.code == motion::PlanCode::kStartStateInCollision && padding_m > 0) {
       // Back at a pre-grasp after a miss or a re-plan, a target that came nearer may put the
       // padding around the arm: the bare cylinder then, the arm already stands clear of it.
       if (log_) log_("the start touches the padded target; planning around its bare cylinder");
       transfer.scene = BuildScene(run, &padded_index, 0.0);
-      to_pre = planner_->Plan(transfer);
+      to_pre = Plan(transfer);
     }
     if (to_pre.code != motion::PlanCode::kSuccess && unled) {  // the led aim: no plan there
       if (log_) log_("lead: no transfer to the led aim (" + to_pre.message + "); not led");
@@ -156,7 +156,7 @@ GrabController::Transition GrabController::Approach(Run& run) {
     req.held_object = collision::AttachedCylinder{run.target_radius_m, options_.held_object_height_m,
                                                   options_.held_object_padding_m};
     req.lift_height_m = options_.lift_height_m;
-    run.plan = planner_->Plan(req);
+    run.plan = Plan(req);
     run.centring_moved = false;
     if (run.plan.code != motion::PlanCode::kSuccess && unled) {
       if (log_) log_("lead: no approach to the led aim (" + run.plan.message + "); not led");
@@ -699,7 +699,7 @@ GrabController::Transition GrabController::WaitForPlace(Run& run) {
 GrabController::Transition GrabController::PlaceObject(Run& run) {
   if (!run.place_m) return WaitForPlace(run);
   const motion::PlanRequest req = PlaceRequest(run);
-  motion::PlanResult to_place = planner_->Plan(req);
+  motion::PlanResult to_place = Plan(req);
   // The carried object stands in the jaws: a detour around an obstacle that tips the gripper
   // (4 DOF: shoulder and elbow set the tilt) swings it over. Then the level way around.
   const double max_tilt_rad =
@@ -772,14 +772,14 @@ std::vector<motion::JointTrajectory> GrabController::SetDown(const motion::PlanR
     return {};
   motion::PlanRequest transfer = req;
   transfer.goal = motion::PlanGoal::Joints(best->joints_rad);
-  motion::PlanResult over = planner_->Plan(transfer);
+  motion::PlanResult over = Plan(transfer);
   if (over.code != motion::PlanCode::kSuccess || MaxTilt(over.trajectory) > max_tilt_rad)
     return {};
   motion::PlanRequest down = req;
   down.start_rad = best->joints_rad;
   down.goal = motion::PlanGoal::Joints(q_place);
   down.velocity_scaling = req.velocity_scaling * options_.approach_velocity_scaling;
-  motion::PlanResult descent = planner_->Plan(down);
+  motion::PlanResult descent = Plan(down);
   if (descent.code != motion::PlanCode::kSuccess) return {};
   std::vector<motion::JointTrajectory> legs;
   legs.reserve(2);
@@ -1006,7 +1006,7 @@ GrabController::Ending GrabController::BackOut(Run& run, const collision::Scene&
   req.scene.cylinders[0].radius_m =
       std::max(options_.placed_min_radius_m, run.target_radius_m - options_.jaw_clearance_m / 2);
   req.grasp_cylinder_index = 0;
-  const motion::PlanResult back = planner_->Plan(req);
+  const motion::PlanResult back = Plan(req);
   if (back.code != motion::PlanCode::kSuccess) {
     if (log_) {
       log_(std::string("no retreat plan from the place pose (") +

@@ -742,7 +742,7 @@ Status GrabController::ShadowMove(Run& run, const perception::Detection& d,
     motion::PlanRequest req = PlanFrom(run.joints_rad, jaw_m);
     req.goal = motion::PlanGoal::Joints(candidates[i].q);
     req.scene = scene;
-    const motion::PlanResult plan = planner_->Plan(req);
+    const motion::PlanResult plan = Plan(req);
     if (plan.code != motion::PlanCode::kSuccess) continue;
     if (log_) {
       log_(StrFormat("shadow move: %zu places within reach hidden by the arm; to joints "

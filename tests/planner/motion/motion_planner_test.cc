@@ -161,6 +161,34 @@ TEST(MotionPlannerTest, SameSeedGivesTheSamePath) {
   EXPECT_EQ(a->Plan(req).path_rad, b->Plan(req).path_rad);
 }
 
+TEST(MotionPlannerTest, PlanSeedIsAFunctionOfTheStartJawAndGoal) {
+  motion::PlanRequest req;
+  req.start_rad = {0.1, 0.2, 0.3, 1.5};
+  req.goal = motion::PlanGoal::LevelGrasp({0.2, -0.1}, 0.05);
+  const std::uint32_t seed = motion::PlanSeed(req);
+  EXPECT_EQ(motion::PlanSeed(req), seed);
+  motion::PlanRequest other = req;
+  other.scene.cylinders.push_back({});  // not part of it: a re-plan around more keeps its seed
+  other.time_budget_s = 7;
+  EXPECT_EQ(motion::PlanSeed(other), seed);
+  // Each of the start, the jaw opening and the goal changes it.
+  other = req;
+  other.start_rad[2] += 1e-9;
+  EXPECT_NE(motion::PlanSeed(other), seed);
+  other = req;
+  other.jaw_opening_m += 0.001;
+  EXPECT_NE(motion::PlanSeed(other), seed);
+  other = req;
+  other.goal.grasp_xy_m.y() = -0.1001;
+  EXPECT_NE(motion::PlanSeed(other), seed);
+  other = req;
+  other.goal.approach_distance_m = 0.0;
+  EXPECT_NE(motion::PlanSeed(other), seed);
+  other = req;
+  other.goal = motion::PlanGoal::Joints(req.start_rad);
+  EXPECT_NE(motion::PlanSeed(other), seed);
+}
+
 TEST(MotionPlannerTest, RrtStarWithAnIterationCapIsReproducibleAndValid) {
   std::unique_ptr<motion::MotionPlanner> a = MakePlanner();
   ASSERT_TRUE(a);
