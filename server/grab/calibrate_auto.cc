@@ -358,6 +358,10 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     return InvalidArgumentError(
         StrFormat("scans_per_pose: expected 1..20, got %d", req.scans_per_pose));
   }
+  if (!(req.acceleration_scaling > 0 && req.acceleration_scaling <= 1)) {
+    return InvalidArgumentError(StrFormat("acceleration_scaling: expected (0, 1], got %g",
+                                          req.acceleration_scaling));
+  }
   if (!(req.max_tilt_rad >= 0 && req.max_tilt_rad <= 0.8)) {
     return InvalidArgumentError(
         StrFormat("max_tilt_rad: expected [0, 0.8] rad, got %g", req.max_tilt_rad));
@@ -559,6 +563,8 @@ StatusOr<CalibrateAutoResult> GrabController::CalibrateAuto(const CalibrateAutoR
     motion::PlanRequest plan_req = PlanFrom(now, jaw_m);
     plan_req.goal = motion::PlanGoal::Joints(goal);
     plan_req.scene = at_start ? scene_at_start : scene;
+    plan_req.acceleration_scaling *= req.acceleration_scaling;
+    plan_req.velocity_scaling *= std::sqrt(req.acceleration_scaling);
     const motion::PlanResult plan = planner_->Plan(plan_req);
     if (plan.code != motion::PlanCode::kSuccess) {
       *failed = std::string(motion::PlanCodeName(plan.code)) + ": " + plan.message;

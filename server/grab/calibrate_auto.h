@@ -36,6 +36,13 @@ struct CalibrateAutoRequest {
   double tube_above_m = 0.16;
   double tube_radius_m = 0.015;
   bool keep_holding = false;  //!< false: back at the start pose, the jaws open again.
+  //! The moves between poses at this share of the configured acceleration (and its square root
+  //! of the velocity). Every move's accelerations slide the held tube a little in the jaws,
+  //! along the gripper's axis, and the samples then see it further out or in than the model's
+  //! gripper centre, by how many moves came before: on the twin 3.2 mm over the 28 poses at the
+  //! configured limits, the held-out poses (measured last) off the fit by 1.3 mm RMS; 1.6 mm
+  //! and 0.9 mm at 0.25 (seed 3; the simulated duration 46 s to about 56 s).
+  double acceleration_scaling = 0.25;
   collision::Scene scene;     //!< What to keep clear of (no live scan obstacles: the tube is one).
 };
 

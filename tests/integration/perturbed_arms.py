@@ -220,3 +220,20 @@ def hand_off_scene(doc, path, height_m=CALIBRATION_TUBE_HEIGHT_M, radius_m=0.015
     scene["cylinders"] = [tube]
     save(scene, path)
     return x, y
+
+
+def tube_seat_m(truth, doc, name="cylinder0"):
+    """Where the held tube sits in the jaws, by the twin's truth: how far its axis is from the
+    true gripper centre (doc's kinematics at the truth's joints), perpendicular to the axis in
+    the arm plane, i.e. along the gripper's axis for a tube across the jaws [m]."""
+    q = list(truth.joints_rad)
+    o = tube(truth, name)
+    w, x, y, z = o.qw, o.qx, o.qy, o.qz
+    ax = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    g = gripper_centre(doc, q, 2 * (0.012 + 0.05 * math.sin(q[4])))
+    er = (math.cos(q[0]), math.sin(q[0]))
+    a_r, a_z = ax[0] * er[0] + ax[1] * er[1], ax[2]
+    n = math.hypot(a_r, a_z)
+    d_r = (o.position.x_m - g[0]) * er[0] + (o.position.y_m - g[1]) * er[1]
+    d_z = o.position.z_m - g[2]
+    return (-d_r * a_z + d_z * a_r) / n

@@ -183,6 +183,40 @@ def test_calibrate_auto_calibrates_a_perturbed_twin_back(tmp_path):
     assert math.hypot(t.position.x_m - place[0], t.position.y_m - place[1]) <= 0.025, t.position
 
 
+def test_calibrate_auto_keeps_the_held_tube_seated(tmp_path):
+    """The samples assume the tube stays where the jaws took it. Every move's accelerations slide
+    it along the gripper's axis (the twin's truth: 3.2 mm over the 28 poses at the configured
+    limits, seed 3, which biased the fit by how many moves came before each pose and left the
+    held-out poses, measured last, 1.3 mm off); calibrate auto moves at a quarter of the
+    acceleration (CalibrateAutoRequest::acceleration_scaling): under 2.5 mm from the grip to the
+    end, measured with the tube still held at the start pose."""
+    from armplan._generated import pb
+    doc = pa.perturbed(pa.load(CONFIG), seed=3)
+    hand_off = json_copy(doc)
+    scene = tmp_path / "scene.yaml"
+    pa.hand_off_scene(hand_off, scene)
+    path = tmp_path / "true_hand_off.yaml"
+    pa.save(hand_off, path)
+    s = SimServer("--sim-arm", str(path), "--scene", str(scene))
+    seats, final = [], None
+    try:
+        with ArmPlannerClient(s.address, timeout_s=60.0) as c:
+            below, above = pa.tube_extent(c, hand_off)
+            for e in c.calibrate_auto(tube_below_m=below, tube_above_m=above, keep_holding=True):
+                if e.phase in (pb.CALIBRATE_AUTO_PHASE_GRIPPED, pb.CALIBRATE_AUTO_PHASE_DONE):
+                    truth = c.sim_truth(events_after=2**63)
+                    assert pa.tube(truth).grasped, e.message
+                    seats.append(pa.tube_seat_m(truth, hand_off))
+                if e.final:
+                    final = e
+    finally:
+        code, log = s.stop()
+    assert code == 0, log[-2000:]
+    assert final is not None and final.HasField("report"), final
+    assert len(seats) == 2, seats
+    assert abs(seats[1] - seats[0]) < 0.0025, (seats, final.message)
+
+
 def json_copy(doc):
     import json
     return json.loads(json.dumps(doc))
