@@ -112,12 +112,7 @@ def test_calibrate_auto_calibrates_a_perturbed_twin_back(tmp_path):
     nominal = pa.load(CONFIG)
     doc = pa.perturbed(nominal, seed=3)
     truth, nominal_p = pa.true_parameters(doc), pa.true_parameters(nominal)
-    hand_off = json_copy(doc)
-    scene = tmp_path / "scene.yaml"
-    pa.hand_off_scene(hand_off, scene)
-    path = tmp_path / "true_hand_off.yaml"
-    pa.save(hand_off, path)
-    s = SimServer("--sim-arm", str(path), "--scene", str(scene))
+    hand_off, s = hand_off_server(doc, tmp_path)
     try:
         with ArmPlannerClient(s.address, timeout_s=60.0) as c:
             below, above = pa.tube_extent(c, hand_off)
@@ -191,13 +186,7 @@ def test_calibrate_auto_keeps_the_held_tube_seated(tmp_path):
     acceleration (CalibrateAutoRequest::acceleration_scaling): under 2.5 mm from the grip to the
     end, measured with the tube still held at the start pose."""
     from armplan._generated import pb
-    doc = pa.perturbed(pa.load(CONFIG), seed=3)
-    hand_off = json_copy(doc)
-    scene = tmp_path / "scene.yaml"
-    pa.hand_off_scene(hand_off, scene)
-    path = tmp_path / "true_hand_off.yaml"
-    pa.save(hand_off, path)
-    s = SimServer("--sim-arm", str(path), "--scene", str(scene))
+    hand_off, s = hand_off_server(pa.perturbed(pa.load(CONFIG), seed=3), tmp_path)
     seats, final = [], None
     try:
         with ArmPlannerClient(s.address, timeout_s=60.0) as c:
@@ -215,6 +204,17 @@ def test_calibrate_auto_keeps_the_held_tube_seated(tmp_path):
     assert final is not None and final.HasField("report"), final
     assert len(seats) == 2, seats
     assert abs(seats[1] - seats[0]) < 0.0025, (seats, final.message)
+
+
+def hand_off_server(doc, tmp_path):
+    """A --sim server whose twin is the true arm doc at the hand-off pose with the tube in the
+    jaws (perturbed_arms.hand_off_scene); the copy of doc that pose was written into."""
+    hand_off = json_copy(doc)
+    scene = tmp_path / "scene.yaml"
+    pa.hand_off_scene(hand_off, scene)
+    path = tmp_path / "true_hand_off.yaml"
+    pa.save(hand_off, path)
+    return hand_off, SimServer("--sim-arm", str(path), "--scene", str(scene))
 
 
 def json_copy(doc):
