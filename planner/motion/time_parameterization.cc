@@ -17,6 +17,9 @@ namespace {
 // path, so that switching points missed between grid points cost well under 1 % of the time.
 constexpr double kGridStepRad = 0.01;
 constexpr int kMinGridSteps = 200;
+// A trajectory longer than this many control periods is refused (limits scaled to nearly
+// nothing: the fuzzer's 1e-300 velocity scaling made a 4e162 s path overflow the sample count).
+constexpr double kMaxSamples = 1e6;
 
 struct Grid {
   std::vector<ArmJoints> q;
@@ -122,6 +125,7 @@ JointTrajectory Resample(const Grid& g, double dt, double scale) {
     t[k] = t[k - 1] + (v > 0 ? 2 * (g.s[k] - g.s[k - 1]) / v : 0);
   }
   traj.duration_s = t[n - 1];
+  if (!(traj.duration_s / dt < kMaxSamples)) return traj;  // no points: the caller refuses it
   const int samples = static_cast<int>(std::floor(traj.duration_s / dt + 1e-9));
   traj.points.reserve(samples + 2);
   std::size_t k = 0;
@@ -218,6 +222,12 @@ StatusOr<JointTrajectory> TimeParameterize(const std::vector<ArmJoints>& waypoin
   double scale = 1;
   for (int attempt = 0; attempt < 8; ++attempt) {
     JointTrajectory t = Resample(g, control_period_s, scale);
+    if (t.points.empty()) {
+      return InvalidArgumentError(StrFormat(
+          "limits: the path would last %.6g s at them, expected at most %.6g control periods "
+          "of %.6g s",
+          t.duration_s, kMaxSamples, control_period_s));
+    }
     double v_ratio, a_ratio;
     Worst(t, limits, &v_ratio, &a_ratio);
     if (v_ratio <= 1 + 1e-9 && a_ratio <= 1 + 1e-9) return t;

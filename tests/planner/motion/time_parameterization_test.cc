@@ -182,5 +182,21 @@ TEST(TimeParameterizationTest, ServoSegmentsUseTheAx18SpeedRegister) {
   EXPECT_NEAR(total, t->duration_s, 1e-12);
 }
 
+TEST(TimeParameterizationTest, LimitsScaledToNearlyNothingAreRefusedWithTheDuration) {
+  // As the fuzzer's PlanMotion request, whose scaled limits made a path of 4e162 s, whose
+  // sample count overflowed an int.
+  motion::JointLimits l;
+  for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+    l.max_velocity_rad_per_s[i] = 1e-120;
+    l.max_acceleration_rad_per_s2[i] = 1e-120;
+  }
+  const StatusOr<motion::JointTrajectory> t =
+      motion::TimeParameterize({{0, 0, 0, 0}, {0.5, 0.2, -0.3, 0.1}}, l, 0.02);
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(t.status().message().find("control periods"), std::string::npos)
+      << t.status().message();
+}
+
 }  // namespace
 }  // namespace armplan
