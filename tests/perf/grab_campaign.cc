@@ -7,7 +7,7 @@
 //
 // --trace N (with --family): trial N's timeline on stderr (a lockstep trial): every 20 ms of
 // simulated time the target's centre, tilt and the fingers' centres, with the controller's log
-// and the twin's events where they happen.
+// (its transitions among them) and the twin's events where they happen.
 //
 // Families: thin, wide, clutter, edge, shadow, too_wide (must be refused before any motion),
 // moving (5-20 mm/s, across and along the line of sight), nudge (seen farther than it stands; a
@@ -600,12 +600,6 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
   auto r = (*controller)
                ->Grab(grab::GrabRequest::Nearest(Eigen::Vector3d(s.place_x_m, s.place_y_m, 0)),
                       [&](const grab::GrabEvent& e) {
-                        if (tracing) {
-                          std::fprintf(stderr, "  trace t=%.3f %s -> %s [%s] %s\n", e.time_s,
-                                       grab::GrabStateName(e.previous),
-                                       grab::GrabStateName(e.state), e.condition.c_str(),
-                                       e.message.c_str());
-                        }
                         if (e.state == grab::GrabState::kGrip && d.grip_s < 0) {
                           d.grip_s = e.time_s;
                           d.have_at_grip = target_xy(&d.grip_x_m, &d.grip_y_m);
