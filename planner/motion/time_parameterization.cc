@@ -122,7 +122,10 @@ JointTrajectory Resample(const Grid& g, double dt, double scale) {
   std::vector<double> t(n, 0);
   for (std::size_t k = 1; k < n; ++k) {
     const double v = (std::sqrt(g.x[k - 1]) + std::sqrt(g.x[k])) / scale;
-    t[k] = t[k - 1] + (v > 0 ? 2 * (g.s[k] - g.s[k - 1]) / v : 0);
+    const double ds = g.s[k] - g.s[k - 1];
+    // No speed over a stretch of path (limits so small that sdot^2 underflowed): it would take
+    // forever, and the duration check below refuses it.
+    t[k] = t[k - 1] + (ds <= 0 ? 0 : v > 0 ? 2 * ds / v : std::numeric_limits<double>::infinity());
   }
   traj.duration_s = t[n - 1];
   if (!(traj.duration_s / dt < kMaxSamples)) return traj;  // no points: the caller refuses it

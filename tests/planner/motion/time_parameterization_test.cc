@@ -198,5 +198,20 @@ TEST(TimeParameterizationTest, LimitsScaledToNearlyNothingAreRefusedWithTheDurat
       << t.status().message();
 }
 
+TEST(TimeParameterizationTest, LimitsWhoseSpeedUnderflowsAreRefusedNotMadeInstant) {
+  // At 1e-300 rad/s the phase plane's sdot^2 underflows to zero: the path took no time at all.
+  motion::JointLimits l;
+  for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+    l.max_velocity_rad_per_s[i] = 1e-300;
+    l.max_acceleration_rad_per_s2[i] = 1e-300;
+  }
+  const StatusOr<motion::JointTrajectory> t =
+      motion::TimeParameterize({{0, 0, 0, 0}, {0.5, 0.2, -0.3, 0.1}}, l, 0.02);
+  ASSERT_FALSE(t.ok()) << "a trajectory of " << t->duration_s << " s";
+  EXPECT_EQ(t.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(t.status().message().find("would last inf s"), std::string::npos)
+      << t.status().message();
+}
+
 }  // namespace
 }  // namespace armplan
