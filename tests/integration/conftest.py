@@ -21,6 +21,20 @@ sys.path[:0] = [p for p in CLIENT_PATH if p not in sys.path]
 ARMCTL = ["/usr/bin/python3", "-m", "armplan"]
 
 
+def wait_sim_s(c, sim_s, timeout_s=120.0):
+    """Waits until the twin's clock (SimTruth.time_s) has advanced by sim_s simulated seconds.
+    A test that lets the twin's physics run (the arm comes to rest, the jaws settle) waits this,
+    not a wall-clock sleep: the twin steps at --sim-speed only when the machine keeps up, and on
+    a loaded one (CI: 2 cores, an ASan server) it falls behind, so a sleep covers less physics
+    than it says. The wall deadline only bounds a stalled twin."""
+    start_s = c.sim_truth(events_after=2**63).time_s
+    deadline = time.monotonic() + timeout_s
+    while (now_s := c.sim_truth(events_after=2**63).time_s) < start_s + sim_s:
+        assert time.monotonic() < deadline, \
+            f"the twin's clock went {now_s - start_s:.3f} s of {sim_s} s in {timeout_s} s of wall time"
+        time.sleep(0.02)
+
+
 class Server:
     """armplan-server started with port 0; the port is read from its 'listening on' line."""
 

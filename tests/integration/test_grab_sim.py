@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from conftest import ARMCTL, Server
+from conftest import ARMCTL, Server, wait_sim_s
 from armplan import ArmPlannerClient, ArmplanError
 from armplan._generated import pb
 
@@ -92,12 +92,27 @@ def joints(c):
 def assert_holds(c, at_stop):
     """The arm comes to rest near where it was stopped (it does not go on toward a goal, and it
     does not slump) and then stays there."""
-    time.sleep(0.5)  # one simulated second: the hold absorbs the arm's momentum
+    wait_sim_s(c, 1.0)  # the hold absorbs the arm's momentum
     b = joints(c)
-    time.sleep(0.5)
+    wait_sim_s(c, 1.0)
     d = joints(c)
     assert max(abs(x - y) for x, y in zip(at_stop, d)) < 0.08, (at_stop, d)
     assert max(abs(x - y) for x, y in zip(b, d)) < 0.01, (b, d)
+
+
+def wait_moving(c, timeout_s=60.0):
+    """Waits until the arm moves (its joints change by over 5 mrad in 0.2 simulated seconds) and
+    returns the joints then. A grab plans before it moves (longer on a loaded machine, and under
+    ASan), so a fixed sleep after APPROACH may end before the arm sets off."""
+    deadline = time.monotonic() + timeout_s
+    a = joints(c)
+    while True:
+        wait_sim_s(c, 0.2)
+        b = joints(c)
+        if max(abs(x - y) for x, y in zip(a, b)) > 0.005:
+            return b
+        assert time.monotonic() < deadline, f"expected the arm moving: {a} then {b}"
+        a = b
 
 
 def test_a_live_scan_names_the_arm_itself_and_chooses_the_cylinder(sim):
@@ -121,7 +136,7 @@ def test_full_grab_places_the_cylinder_upright_and_the_arm_ends_at_neutral(sim):
     states = [e.state for e in events]
     for s in (pb.GRAB_STATE_APPROACH, pb.GRAB_STATE_GRIP, pb.GRAB_STATE_LIFT, pb.GRAB_STATE_PLACE, pb.GRAB_STATE_RELEASE, pb.GRAB_STATE_NEUTRAL):
         assert s in states, f"{pb.GrabState.Name(s)} missing from {states}"
-    time.sleep(1.0)  # let it come to rest (2 s simulated)
+    wait_sim_s(sim, 2.0)  # let it come to rest
     truth = sim.sim_truth()
     cyl = cylinder(truth)
     # At the place position (the gripper centre's error plus the jaws' play), upright, free.
@@ -212,10 +227,7 @@ def test_a_miss_is_retried_then_reported_and_the_arm_returns_to_neutral(sim):
 def test_stop_mid_motion_halts_the_arm_where_it_is(sim):
     stream = iter(sim.grab(nearest=True, place_m=PLACE))
     wait_for_state(stream, pb.GRAB_STATE_APPROACH)
-    time.sleep(0.4)  # under way toward the target
-    a = joints(sim)
-    time.sleep(0.1)
-    assert max(abs(x - y) for x, y in zip(a, joints(sim))) > 0.005, "expected the arm moving"
+    wait_moving(sim)  # under way toward the target
     r = sim.stop(mode="hold")
     at_stop = joints(sim)
     assert r.motion_was_running
@@ -233,7 +245,7 @@ def test_stop_mid_motion_halts_the_arm_where_it_is(sim):
 def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
     stream = iter(sim.grab(nearest=True, place_m=PLACE))
     wait_for_state(stream, pb.GRAB_STATE_APPROACH)
-    time.sleep(0.3)
+    wait_moving(sim)
     sim.inject_sim_fault("disconnect", servo_id=6)  # the wrist roll servo falls silent
     at_fault = joints(sim)
     rest = list(stream)
@@ -248,7 +260,7 @@ def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
     assert not any(e.kind == "collision" and "ground" in e.detail for e in truth.events)
     # Still serving RPCs that need no servo; health says a device is down.
     assert sim.fk(neutral(sim)[:4]).gripper_center.x_m > 0
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 60  # bounds a hang; the health poll is 1 s of wall time
     while sim.health() != "NOT_SERVING" and time.monotonic() < deadline:
         time.sleep(0.1)
     assert sim.health() == "NOT_SERVING"
@@ -256,7 +268,7 @@ def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
     sim.inject_sim_fault("reconnect", servo_id=6)
     sim.home()
     assert sim.sim_truth().unsafe_commands == 0
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 60
     while sim.health() != "SERVING" and time.monotonic() < deadline:
         time.sleep(0.1)
     assert sim.health() == "SERVING"
@@ -309,7 +321,7 @@ def test_a_target_pushed_slowly_across_the_reach_is_followed_and_grabbed():
         with ArmPlannerClient(s.address, timeout_s=10.0) as c:
             c.home()
             before = cylinder(c.sim_truth())
-            time.sleep(0.5)
+            wait_sim_s(c, 1.0)  # 5 mm at 5 mm/s
             assert cylinder(c.sim_truth()).position.y_m < before.position.y_m - 0.002
             at_start = cylinder(c.sim_truth()).position
             at_grip = lifted = None
@@ -371,7 +383,7 @@ def test_a_place_point_half_on_a_step_is_not_reported_succeeded(tmp_path):
             trail = [(pb.GrabState.Name(e.state), e.condition, e.message) for e in events]
             assert final.outcome != pb.GRAB_OUTCOME_SUCCEEDED, trail
             assert pb.GRAB_STATE_RELEASE in [e.state for e in events], trail
-            time.sleep(1.0)
+            wait_sim_s(c, 2.0)  # it comes to rest
             cyl = cylinder(c.sim_truth())
             off_m = math.hypot(cyl.position.x_m - PLACE[0], cyl.position.y_m - PLACE[1])
             if final.outcome == pb.GRAB_OUTCOME_DROPPED:

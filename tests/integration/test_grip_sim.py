@@ -10,11 +10,10 @@ import json
 import math
 import shutil
 import subprocess
-import time
 
 import pytest
 
-from conftest import ARMCTL, ROOT
+from conftest import ARMCTL, ROOT, wait_sim_s
 from test_grab_sim import PLACE, SimServer, cylinder
 from armplan import ArmPlannerClient, ArmplanError
 from armplan._generated import pb
@@ -54,7 +53,7 @@ def stop_at_the_place(c):
     final = events[-1]
     assert final.final and final.outcome == pb.GRAB_OUTCOME_STOPPED, \
         [(pb.GrabState.Name(e.state), e.condition) for e in events]
-    time.sleep(0.5)
+    wait_sim_s(c, 1.0)
     truth = c.sim_truth()
     cyl = cylinder(truth)
     # Standing at the place, the gripper centre at its axis (the jaws around it).
@@ -97,7 +96,7 @@ def test_grip_close_on_the_cylinder_holds_it_and_open_lets_go(sim):
     stop_at_the_place(sim)
     samples, r = sim.grip_run("open")
     assert r.outcome == pb.GRIP_OUTCOME_OPENED, r.message
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     assert not cylinder(sim.sim_truth()).grasped
     samples, r = sim.grip_run("close")
     assert r.outcome == pb.GRIP_OUTCOME_HOLDING, r.message
@@ -105,7 +104,7 @@ def test_grip_close_on_the_cylinder_holds_it_and_open_lets_go(sim):
     lo, _, _ = gripper_limits(sim)
     assert r.gripper_rad > lo + 0.1, r  # stopped on the 30 mm cylinder, not at the closed limit
     assert 0.02 < r.jaw_opening_m < 0.04, r
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     truth = sim.sim_truth()
     assert cylinder(truth).grasped, cylinder(truth)  # both paddles on it, by the twin
     assert not cylinder(truth).tipped
@@ -114,7 +113,7 @@ def test_grip_close_on_the_cylinder_holds_it_and_open_lets_go(sim):
     _, r = sim.grip_run("close", load_threshold=150)
     assert r.outcome == pb.GRIP_OUTCOME_HOLDING and r.load_threshold == 150, r.message
     _, r = sim.grip_run("open")
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     assert not cylinder(sim.sim_truth()).grasped
 
 
@@ -156,7 +155,7 @@ def test_grip_tune_writes_a_threshold_that_separates_and_loads(sim, tmp_path):
     assert f"gripper_load_threshold: {threshold}" in changed[0][1], changed
     assert "# present load" in changed[0][1], changed
     # Released at the end, still standing.
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     cyl = cylinder(sim.sim_truth())
     assert not cyl.grasped and not cyl.tipped, cyl
     # The strict loader (grab_config.cc) takes the written file, and the grip then uses it.
@@ -186,7 +185,7 @@ def test_grip_is_refused_while_a_grab_runs_and_stop_preempts_it(sim):
     # target's width + 20 mm (~0.26 rad) and holds them there; a close would have gone on to the
     # closed limit (-0.2 rad), an open back to neutral.
     lo, _, neutral = gripper_limits(sim)
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     g = sim.sim_truth().joints_rad[4]
     assert lo + 0.3 < g < neutral - 0.15, g
     rest = list(stream)
@@ -201,7 +200,7 @@ def test_grip_is_refused_while_a_grab_runs_and_stop_preempts_it(sim):
     assert e.HasField("result") and e.result.outcome == pb.GRIP_OUTCOME_STOPPED, e
     at_stop = sim.sim_truth().joints_rad[4]
     assert at_stop > lo + 0.2, at_stop
-    time.sleep(0.5)
+    wait_sim_s(sim, 1.0)
     assert abs(sim.sim_truth().joints_rad[4] - at_stop) < 0.02
     # Torque off: refused (Home first). The limp twin arm slumps onto the deck, so this test
     # ends here.

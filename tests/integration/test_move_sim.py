@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from conftest import ARMCTL
+from conftest import ARMCTL, wait_sim_s
 from test_grab_sim import SimServer
 from armplan import ArmPlannerClient, ArmplanError
 from armplan._generated import pb
@@ -84,7 +84,7 @@ def assert_refused(c, make_stream, code, words):
     assert e.value.code == code, e.value
     assert words in e.value.details, e.value.details
     assert not events, events
-    time.sleep(0.3)
+    wait_sim_s(c, 0.6)
     after = truth_joints(c)
     assert max(abs(a - b) for a, b in zip(before, after)) < UNCHANGED_RAD, (before, after)
     assert c.sim_truth().unsafe_commands == 0
@@ -103,7 +103,7 @@ def test_move_to_joints_reaches_the_goal_by_the_twin_and_streams_progress(sim):
     fractions = [e.fraction_done for e in moving]
     assert fractions == sorted(fractions) and fractions[-1] == pytest.approx(1.0)
     assert all(0 <= e.tracking_error_rad < 0.25 for e in moving)
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     truth = truth_joints(sim)
     for q, g in zip(truth[:4], goal):
         assert abs(q - g) < GOAL_TOLERANCE_RAD, (truth, goal)
@@ -126,7 +126,7 @@ def test_move_to_point_puts_the_gripper_centre_there(sim):
     target = (0.20, -0.08, level_height(sim, 0.20, -0.08, 0.072) + 0.03)
     final = run(sim.move_to_point(target, max_tilt_rad=0.35))[-1]
     assert final.outcome == pb.MOVE_OUTCOME_SUCCEEDED, final.message
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     p, tilt = truth_gripper(sim, final.jaw_opening_m)
     assert math.dist(p, target) < POINT_TOLERANCE_M, (p, target)
     assert abs(tilt) < 0.35 + 0.02
@@ -135,7 +135,7 @@ def test_move_to_point_puts_the_gripper_centre_there(sim):
     level = (0.24, 0.05, level_height(sim, 0.24, 0.05, final.jaw_opening_m))
     final = run(sim.move_to_point(level))[-1]
     assert final.outcome == pb.MOVE_OUTCOME_SUCCEEDED, final.message
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     p, tilt = truth_gripper(sim, final.jaw_opening_m)
     assert math.dist(p, level) < POINT_TOLERANCE_M, (p, level)
     assert abs(tilt) < 0.02 + 0.01, tilt
@@ -231,17 +231,17 @@ def test_stop_preempts_a_long_execute_trajectory(sim):
         done.set()
 
     threading.Thread(target=follow, daemon=True).start()
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 60  # bounds a hang
     while not any(e.fraction_done > 0.25 for e in events) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert sim.stop().motion_was_running
-    assert done.wait(5.0), "the stream did not end after Stop"
+    assert done.wait(30.0), "the stream did not end after Stop"
     final = events[-1]
     assert final.final and final.outcome == pb.MOVE_OUTCOME_STOPPED, final
     assert 0.25 < final.fraction_done < 0.9, final.fraction_done
-    time.sleep(0.5)
+    wait_sim_s(sim, 1.0)
     a = truth_joints(sim)
-    time.sleep(0.5)
+    wait_sim_s(sim, 1.0)
     b = truth_joints(sim)
     assert max(abs(x - y) for x, y in zip(a, b)) < 0.01, (a, b)  # at rest, holding
     assert abs(b[0] - goal[0]) > 0.3, (b, goal)  # it did not go on to the goal
@@ -270,7 +270,7 @@ def test_armctl_execute_runs_what_armctl_plan_json_wrote(server, sim):
         r = armctl(server, "execute", f.name)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "ACCEPTED" in r.stdout and "SUCCEEDED" in r.stdout, r.stdout
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     truth = truth_joints(sim)
     for q, g in zip(truth[:4], goal):
         assert abs(q - g) < GOAL_TOLERANCE_RAD, (truth, goal)
@@ -291,7 +291,7 @@ def test_armctl_move_joints_and_to(server, sim):
     target = (0.2, 0.05, level_height(sim, 0.2, 0.05, 0.06) - 0.02)
     r = armctl(server, "move", "to", *map(str, target), "--tilt-max", "0.4")
     assert r.returncode == 0, r.stdout + r.stderr
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     p, _ = truth_gripper(sim, 0.06)
     assert math.dist(p, target) < POINT_TOLERANCE_M, p
     r = armctl(server, "move", "to", "0.9", "0", "0.1")
@@ -359,7 +359,7 @@ def test_armctl_jog_in_a_real_terminal(server, sim):
         tmux("-L", sock, "kill-server")
     for m in modes:  # cooked again, not raw
         assert "icanon" in m and "echo" in m and "isig" in m, m
-    time.sleep(0.3)
+    wait_sim_s(sim, 0.6)
     after, _ = truth_gripper(sim, None)
     moved = [a - b for a, b in zip(after, before)]
     assert moved == pytest.approx([0.02, 0.01, 0.0], abs=STEP_TOLERANCE_M), (before, after)
