@@ -20,7 +20,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, wait_sim_s
 from test_grab_sim import PLACE, SimServer, run_grab
 from test_security import make_ca, make_cert
 from armplan import ArmPlannerClient
@@ -147,10 +147,11 @@ def foxglove_port(server):
 
 
 def watch_into(client, samples, stop):
-    """WatchState at 20 Hz into samples as (wall ns at receipt, joints) until stop is set."""
+    """WatchState at 20 Hz into samples as (wall ns at receipt, the read's server time_s,
+    joints) until stop is set."""
     stream = client.watch(rate_hz=20.0)
     for state in stream:
-        samples.append((time.time_ns(), list(state.joints_rad)))
+        samples.append((time.time_ns(), state.time_s, list(state.joints_rad)))
         if stop.is_set():
             stream.cancel()
             break
@@ -184,7 +185,7 @@ def test_foxglove_client_sees_every_channel_and_it_agrees_with_the_rpcs(foxglove
     watcher.start()
     events = run_grab(c, nearest=True, place_m=PLACE)
     assert events[-1].outcome == pb.GRAB_OUTCOME_SUCCEEDED, events[-1].message
-    time.sleep(1.0)  # the cylinder comes to rest
+    wait_sim_s(c, 2.0)  # the cylinder comes to rest
     stop.set()
     watcher.join(timeout=10)
     truth_asked_ns = time.time_ns()
@@ -203,11 +204,22 @@ def test_foxglove_client_sees_every_channel_and_it_agrees_with_the_rpcs(foxglove
         assert stamps == sorted(stamps), f"{topic}: timestamps go back"
 
     # /joint_states: every WatchState sample is one of the servo reads the stream carried (the
-    # same feedback, to the bit), stamped within 0.25 s of when WatchState delivered it.
+    # same feedback, to the bit), stamped within 0.25 s of the moment the server read it. That
+    # moment is the sample's time_s (the controller's steady clock at the read; the hub stamps
+    # the same read on the wall clock) put on the wall clock by the smallest delivery delay
+    # seen: not the moment this process received it, which on a loaded machine (an ASan server,
+    # this process's grab stream holding the GIL) can be any later. The delivery delays are
+    # printed, not asserted.
     joint_msgs = by_topic["/joint_states"]
     stream = [(int(m["timestamp_ns"]), m["message"]["position"]) for m in joint_msgs]
     first, last = stream[0][0], stream[-1][0]
-    window = [(t, q) for t, q in samples if first + 500_000_000 < t < last - 500_000_000]
+    read = [(arrival, round(t_s * 1e9), q) for arrival, t_s, q in samples if t_s > 0]
+    offset_ns = min(arrival - t_ns for arrival, t_ns, _ in read)
+    delays_ms = sorted((arrival - t_ns - offset_ns) / 1e6 for arrival, t_ns, _ in read)
+    print(f"WatchState delivery delays beyond the smallest: median "
+          f"{delays_ms[len(delays_ms) // 2]:.1f} ms, max {delays_ms[-1]:.1f} ms of {len(read)}")
+    read_at = [(t_ns + offset_ns, q) for _, t_ns, q in read]
+    window = [(t, q) for t, q in read_at if first + 500_000_000 < t < last - 500_000_000]
     assert len(window) > 20, (len(samples), len(window))
     unmatched = []
     for t, q in window:
