@@ -176,7 +176,10 @@ TEST(Server, ServiceCoreFromManyThreads) {
         for (double q : {-1.0 + 0.05 * t, 0.5, 0.8, 0.0}) {
           plan.mutable_goal()->mutable_joints()->add_joints_rad(q);
         }
-        plan.set_time_budget_s(0.05);
+        // The direct connection takes ~0.1 ms (Release); the budget only bounds a hang. A tight
+        // one (it was 0.05 s) times out when this thread is descheduled on a loaded machine
+        // (TSan, 6 threads on 2 cores), and a TIMED_OUT plan counts as a failure below.
+        plan.set_time_budget_s(10.0);
         v1::MotionPlanResponse plan_res;
         const Status p = service.Plan(plan, &plan_res);
         if (p.ok() && plan_res.code() == v1::PLAN_CODE_SUCCESS) {
