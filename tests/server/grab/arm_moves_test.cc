@@ -128,12 +128,21 @@ TEST_F(ArmMovesTest, StopPreemptsALongTrajectory) {
   HomeArm();
   const motion::JointTrajectory slow = Swing(1.2, 0.1);
   ASSERT_GT(slow.duration_s, 2.0);
-  std::thread stopper([this] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    EXPECT_TRUE(controller_->Stop(StopMode::kHoldPosition).ok());
-  });
+  // Stopped once the move is under way (a tenth of it), not at a wall-clock time: a stop 0.5 s
+  // after a thread started could land before the move begins on a loaded machine (TSan), and
+  // the move would then run to its end.
+  std::thread stopper;
   Recorder rec;
-  StatusOr<MoveResult> r = controller_->ExecuteTrajectory(Execute(slow), rec.Sink());
+  const MoveSink record = rec.Sink();
+  StatusOr<MoveResult> r =
+      controller_->ExecuteTrajectory(Execute(slow), [&](const MoveEvent& e) {
+        record(e);
+        if (e.fraction_done > 0.1 && !stopper.joinable()) {
+          stopper = std::thread(
+              [this] { EXPECT_TRUE(controller_->Stop(StopMode::kHoldPosition).ok()); });
+        }
+      });
+  ASSERT_TRUE(stopper.joinable()) << "the move never got a tenth of the way";
   stopper.join();
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->outcome, MoveOutcome::kStopped) << r->message;
@@ -144,11 +153,15 @@ TEST_F(ArmMovesTest, StopPreemptsALongTrajectory) {
 
 TEST_F(ArmMovesTest, AServoLostMidMoveFaultsAndHolds) {
   HomeArm();
-  std::thread cutter([this] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(400));
-    EXPECT_TRUE(emulator_->SetConnected(4, false).ok());
-  });
-  StatusOr<MoveResult> r = controller_->ExecuteTrajectory(Execute(Swing(1.2, 0.2)), {});
+  // Cut once the move is under way (as above: not at a wall-clock time).
+  std::thread cutter;
+  StatusOr<MoveResult> r =
+      controller_->ExecuteTrajectory(Execute(Swing(1.2, 0.2)), [&](const MoveEvent& e) {
+        if (e.fraction_done > 0.1 && !cutter.joinable()) {
+          cutter = std::thread([this] { EXPECT_TRUE(emulator_->SetConnected(4, false).ok()); });
+        }
+      });
+  ASSERT_TRUE(cutter.joinable()) << "the move never got a tenth of the way";
   cutter.join();
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->outcome, MoveOutcome::kFaulted) << r->message;
