@@ -104,17 +104,34 @@ def test_plans_beyond_the_concurrency_cap_are_refused():
 
         def long_plan():
             with ArmPlannerClient(s.address, timeout_s=20) as c:
-                first["r"] = c.plan([-1.0, 0.5, 0.8, 0.0], joints_rad=[1.0, 0.5, 0.8, 0.0],
-                                    scene=post, planner_id="RRTstar", time_budget_s=3.0, seed=3)
+                while True:
+                    try:
+                        first["r"] = c.plan([-1.0, 0.5, 0.8, 0.0], joints_rad=[1.0, 0.5, 0.8, 0.0],
+                                            scene=post, planner_id="RRTstar", time_budget_s=3.0,
+                                            seed=3)
+                        return
+                    except ArmplanError as e:  # a probe below held the slot for its moment
+                        if e.code != "RESOURCE_EXHAUSTED":
+                            raise
+                        time.sleep(0.05)
 
         t = threading.Thread(target=long_plan)
         t.start()
-        time.sleep(0.5)
+        # Probes until one is refused, not once after a fixed sleep: on a loaded machine (an
+        # ASan server) the long plan's call may not have arrived 0.5 s after its thread started,
+        # and a probe then takes the free slot and succeeds (a direct connection, ~1 ms). The
+        # long plan is the only other caller, so a refusal is its slot; it must still be running.
+        refused = None
         with ArmPlannerClient(s.address, timeout_s=20) as c:
-            with pytest.raises(ArmplanError) as e:
-                c.plan([0, 0, 1.5707963, 0], joints_rad=[-1.0, 0.5, 0.8, 0.0])
-            assert e.value.code == "RESOURCE_EXHAUSTED"
-            assert "at most 1 PlanMotion calls at once" in e.value.details
+            while refused is None and t.is_alive():
+                try:
+                    c.plan([0, 0, 1.5707963, 0], joints_rad=[-1.0, 0.5, 0.8, 0.0])
+                    time.sleep(0.05)
+                except ArmplanError as e:
+                    refused = e
+        assert refused is not None, "no probe was refused while the 3 s plan ran"
+        assert refused.code == "RESOURCE_EXHAUSTED", refused
+        assert "at most 1 PlanMotion calls at once" in refused.details
         t.join(timeout=30)
         assert first["r"].code == 1, first["r"].message  # PLAN_CODE_SUCCESS
         assert not first["r"].stats.direct_connection
@@ -158,12 +175,16 @@ def test_plot_shows_the_sampled_and_the_optimised_path(armctl, tmp_path):
     scene.write_text(json.dumps({"cylinders": [
         {"name": "post", "x_m": 0.22, "y_m": 0.0, "z_min_m": -0.13, "z_max_m": 0.35,
          "radius_m": 0.03}]}))
+    # The budgets only bound a hang: SLSQP stops when it converges (30-150 ms in Release here).
+    # The plan's own budget (1 s by default) caps the optimiser's (the 2 s this asked for were
+    # never given), and under ASan on a loaded machine 1 s can run out before it converges
+    # (kTimedOut keeps the sampled path, and no seed shows an optimised one).
     optimised = None
     for seed in range(1, 9):
         png = tmp_path / f"plan{seed}.png"
         r = armctl("--json", "plan", "--joints", "-0.8", "0.6", "0.9", "1.5707963", "--start",
                    "0.8", "0.6", "0.9", "1.5707963", "--scene", str(scene), "--seed", str(seed),
-                   "--optimize-budget", "2", "--plot", str(png))  # 2 s: also under ASan
+                   "--budget", "10", "--optimize-budget", "10", "--plot", str(png))
         assert r.returncode == 0, r.stderr
         plan = json.loads(r.stdout)
         assert plan["code"] == "PLAN_CODE_SUCCESS"
