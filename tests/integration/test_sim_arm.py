@@ -5,12 +5,11 @@ stands where the true LIDAR mount puts it, not where the nominal one would.
 """
 import math
 import subprocess
-import time
 
 import pytest
 
 import perturbed_arms as pa
-from conftest import CONFIG, SERVER_BIN
+from conftest import CONFIG, SERVER_BIN, wait_sim_s
 from test_grab_sim import SimServer, cylinder
 from armplan import ArmPlannerClient
 
@@ -52,7 +51,7 @@ def test_the_twin_follows_the_true_arm_and_the_server_the_nominal_one(true_arm):
             goal = [0.3, 0.4, 0.9, 0.0]
             events = list(c.move_to_joints(goal))
             assert events[-1].final, events[-1]
-            time.sleep(0.5)
+            wait_sim_s(c, 1.0)  # at rest
             measured = readback(c)
             truth = list(c.sim_truth(events_after=2**63).joints_rad)
             # The same ticks stand for different angles: truth = read back + correction, to the

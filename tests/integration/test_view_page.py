@@ -22,7 +22,7 @@ import urllib.request
 
 import pytest
 
-from conftest import CONFIG, ROOT, SERVER_BIN, Server
+from conftest import CONFIG, ROOT, SERVER_BIN, Server, wait_sim_s
 from armplan import ArmPlannerClient
 from armplan._generated import pb
 
@@ -163,8 +163,8 @@ def test_the_page_follows_watchstate_and_its_grab_button_succeeds():
         assert any("SUCCEEDED" in line for line in report["timeline"]), report["timeline"]
 
         # ... and the twin agrees: the cylinder stands at the place position, upright, free.
-        time.sleep(1.0)
         with ArmPlannerClient(server.address, timeout_s=10.0) as c:
+            wait_sim_s(c, 2.0)  # the cylinder comes to rest
             truth = c.sim_truth()
             model = c.model()
         cyl = next(o for o in truth.objects if o.name == "cylinder0")
