@@ -24,7 +24,6 @@ import pytest
 
 from conftest import CONFIG, ROOT, SERVER_BIN, Server, wait_sim_s
 from armplan import ArmPlannerClient
-from armplan._generated import pb
 
 NODE_MODULES = ROOT / "scripts" / "node" / "node_modules"
 ARTIFACTS = pathlib.Path(SERVER_BIN).resolve().parents[1] / "tests" / "artifacts" / "view"
