@@ -53,6 +53,7 @@ grab:                        # the executor's and the grab state machine's numbe
     scans: 5
     place_tolerance_m: 0.02              # place accuracy 15 mm (p95) + ~3 sigma of the looks' median axis; for every bias within range_bias_bound_m
     range_bias_bound_m: 0.0              # off: at 0.01 it judged real placements off target (docs/GRAB.md "Checking the placement")
+    radius_fit_bound_m: 0.01             # the radius is fitted at the place point within this of the pick's estimate (docs/GRAB.md "Checking the placement")
     search_radius_m: 0.08                # segments farther from the place point are something else
     upright_extent_margin_m: 0.02        # a segment longer than 2 r + this is a cylinder lying in the plane
     min_upright_fraction: 0.5            # upright in at least half the looks

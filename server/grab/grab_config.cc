@@ -27,6 +27,7 @@ void ReadPlacementSection(dynamixel::ConfigSection& s, PlacementCheckOptions* o)
   s.Number("scans", 1, 40, o->scans);
   s.Number("place_tolerance_m", 0.001, 0.2, o->place_tolerance_m);
   s.Number("range_bias_bound_m", 0.0, 0.1, o->range_bias_bound_m);
+  s.Number("radius_fit_bound_m", 0.0, 0.05, o->radius_fit_bound_m);
   s.Number("search_radius_m", 0.01, 0.5, o->search_radius_m);
   s.Number("upright_extent_margin_m", 0.0, 0.2, o->upright_extent_margin_m);
   s.Number("min_upright_fraction", 0.0, 1.0, o->min_upright_fraction);

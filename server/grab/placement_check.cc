@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 
 #include "common/str_format.h"
@@ -33,6 +34,13 @@ Seen AxisOf(const perception::Target& t, double radius_m, const Eigen::Vector2d&
   return s;
 }
 
+// The longest segment an upright object of estimated radius radius_m makes: its diameter at the
+// largest radius the fit may find, plus the margin [m].
+double MaxUprightExtent(double radius_m, const PlacementCheckOptions& options) {
+  return 2 * (radius_m + std::max(0.0, options.radius_fit_bound_m)) +
+         options.upright_extent_margin_m;
+}
+
 // The middle value (the mean of the two middle ones for an even count); values non-empty.
 double Median(std::vector<double> values) {
   std::sort(values.begin(), values.end());
@@ -40,43 +48,18 @@ double Median(std::vector<double> values) {
   return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
-// The axis of a standing cylinder of known radius r from its segment's rays: the bearing is the
-// middle of the segment's rays (they end where the silhouette does), the distance D is where the
-// mean modelled range of the central rays equals their mean measured range. The range of ray a
-// (angle from the axis' bearing) on a circle at D is rho(a) = D cos a - sqrt(r^2 - D^2 sin^2 a),
-// increasing in D. Range noise is additive and zero-mean, so matching means is unbiased in D
-// where a geometric circle fit is not: at 10 mm noise on a 15 mm circle the fitted axis sits about
-// 5 mm toward the sensor (placement_check_test). Only the central 70 % of the arc's angular width
-// is used: near the silhouette rho's slope in a is steep and a bearing error would bias it.
-// Nullopt (the segment keeps its fit) when the segment's rays do not span the silhouette.
-std::optional<Eigen::Vector2d> AxisFromRanges(const perception::TargetDetector& detector,
-                                              const perception::LaserScan& scan,
-                                              const perception::Target& t, double radius_m) {
-  if (t.last_ray >= scan.ranges_m.size() || t.last_ray < t.first_ray) return std::nullopt;
-  std::size_t lo = t.last_ray + 1, hi = 0;
-  for (std::size_t i = t.first_ray; i <= t.last_ray; ++i) {
-    if (!perception::RayValid(scan, i)) continue;
-    lo = std::min(lo, i);
-    hi = std::max(hi, i);
-  }
-  if (lo > hi) return std::nullopt;
-  const double bearing = 0.5 * (perception::RayAngle(scan, lo) + perception::RayAngle(scan, hi));
-  double sum_m = 0, min_m = std::numeric_limits<double>::infinity();
-  for (std::size_t i = lo; i <= hi; ++i) {
-    if (perception::RayValid(scan, i)) min_m = std::min(min_m, scan.ranges_m[i]);
-  }
-  const double d0 = min_m + radius_m;
-  const double half_width_rad = 0.7 * std::asin(std::min(1.0, radius_m / d0));
-  std::vector<double> angles;
-  for (std::size_t i = lo; i <= hi; ++i) {
-    const double a = perception::RayAngle(scan, i) - bearing;
-    if (!perception::RayValid(scan, i) || std::abs(a) > half_width_rad) continue;
-    angles.push_back(a);
-    sum_m += scan.ranges_m[i];
-  }
-  if (angles.size() < 3) return std::nullopt;
-  const double mean_m = sum_m / static_cast<double>(angles.size());
-  // Mean modelled range minus the measured mean, and its slope in D: Newton from d0.
+// Where a standing cylinder's segment puts its axis, and the radius it has.
+struct Fit {
+  Eigen::Vector2d axis_m = Eigen::Vector2d::Zero();
+  double radius_m = 0;
+};
+
+// The distance D of the axis of a cylinder of radius r on the bearing whose rays (angles from
+// the bearing) have the mean measured range mean_m: where the mean modelled range equals it. The
+// range of ray a on a circle at D is rho(a) = D cos a - sqrt(r^2 - D^2 sin^2 a), increasing in D;
+// Newton from d0. Nullopt: no such D beyond r.
+std::optional<double> DistanceFromRanges(const std::vector<double>& angles, double mean_m,
+                                         double radius_m, double d0) {
   double d = d0;
   for (int iteration = 0; iteration < 20; ++iteration) {
     double f = 0, df = 0;
@@ -90,17 +73,77 @@ std::optional<Eigen::Vector2d> AxisFromRanges(const perception::TargetDetector& 
                         (df / static_cast<double>(angles.size()));
     d -= step;
     if (!(d > radius_m)) return std::nullopt;
-    if (std::abs(step) < 1e-7) {
-      // The rays that hit span the circle's silhouette, 2 asin(r / D), less up to a ray at each
-      // end. A segment much wider (merged with something beside it, e.g. a finger) or narrower
-      // (partly hidden) has no middle at the axis' bearing: its fit stands.
-      const double span_rad = (static_cast<double>(hi - lo)) * scan.angle_increment_rad;
-      const double silhouette_rad = 2 * std::asin(std::min(1.0, radius_m / d));
-      if (std::abs(span_rad - silhouette_rad) > 3 * scan.angle_increment_rad) return std::nullopt;
-      return detector.SensorToArm(d * Eigen::Vector2d(std::cos(bearing), std::sin(bearing)));
-    }
+    if (std::abs(step) < 1e-7) return d;
   }
   return std::nullopt;
+}
+
+// The axis of a standing cylinder from its segment's rays, its radius fitted within
+// +-radius_bound_m of the estimate radius_m (the pick's, which can be wrong: issue 15). The
+// bearing is the middle of the segment's rays (they end where the silhouette does); the distance
+// D is where the mean modelled range of the central rays equals their mean measured range (range
+// noise is additive and zero-mean, so matching means is unbiased in D where a geometric circle
+// fit is not: at 10 mm noise on a 15 mm circle the fitted axis sat about 5 mm toward the sensor,
+// placement_check_test). Only the central 70 % of the arc's angular width is used: near the
+// silhouette rho's slope in a is steep and a bearing error would bias it. The radius is the one
+// whose silhouette, 2 asin(r / D), the rays span: the first and last ray that hit lie each up to
+// a ray inside it, half a ray on average, so the silhouette is the span plus one ray. D and r
+// are fitted in turn (D moves with r by about as much, r with D by r / D of it: a few rounds).
+// A wrong radius put the axis off along the ray by its error; the silhouette's width at 10 mm
+// range noise gives it within about a millimetre (no range noise in it, only the rays' spacing).
+// Nullopt (the segment keeps its fit) when the segment's rays do not span the silhouette of any
+// radius within the bound (merged with something beside it, e.g. a finger, or partly hidden).
+std::optional<Fit> AxisFromRanges(const perception::TargetDetector& detector,
+                                  const perception::LaserScan& scan, const perception::Target& t,
+                                  double radius_m, double radius_bound_m) {
+  if (t.last_ray >= scan.ranges_m.size() || t.last_ray < t.first_ray) return std::nullopt;
+  std::size_t lo = t.last_ray + 1, hi = 0;
+  for (std::size_t i = t.first_ray; i <= t.last_ray; ++i) {
+    if (!perception::RayValid(scan, i)) continue;
+    lo = std::min(lo, i);
+    hi = std::max(hi, i);
+  }
+  if (lo > hi) return std::nullopt;
+  const double bearing = 0.5 * (perception::RayAngle(scan, lo) + perception::RayAngle(scan, hi));
+  double min_m = std::numeric_limits<double>::infinity();
+  for (std::size_t i = lo; i <= hi; ++i) {
+    if (perception::RayValid(scan, i)) min_m = std::min(min_m, scan.ranges_m[i]);
+  }
+  const double span_rad = static_cast<double>(hi - lo) * scan.angle_increment_rad;
+  const double r_min_m = std::max(1e-3, radius_m - std::max(0.0, radius_bound_m));
+  const double r_max_m = radius_m + std::max(0.0, radius_bound_m);
+  double r = radius_m, d = min_m + radius_m;
+  std::vector<double> angles;
+  for (int round = 0; round < 8; ++round) {
+    // The central rays for this radius, their mean range, and the distance that matches it.
+    const double d0 = min_m + r;
+    const double half_width_rad = 0.7 * std::asin(std::min(1.0, r / d0));
+    angles.clear();
+    double sum_m = 0;
+    for (std::size_t i = lo; i <= hi; ++i) {
+      const double a = perception::RayAngle(scan, i) - bearing;
+      if (!perception::RayValid(scan, i) || std::abs(a) > half_width_rad) continue;
+      angles.push_back(a);
+      sum_m += scan.ranges_m[i];
+    }
+    if (angles.size() < 3) return std::nullopt;
+    const std::optional<double> dd =
+        DistanceFromRanges(angles, sum_m / static_cast<double>(angles.size()), r, d0);
+    if (!dd) return std::nullopt;
+    d = *dd;
+    // The radius whose silhouette the rays span, within the bound.
+    const double r_next = std::clamp(
+        d * std::sin(std::min(0.5 * std::numbers::pi, 0.5 * (span_rad + scan.angle_increment_rad))),
+        r_min_m, r_max_m);
+    const bool converged = std::abs(r_next - r) < 1e-6;
+    r = r_next;
+    if (converged) break;
+  }
+  // The rays that hit span the circle's silhouette less up to a ray at each end. A segment much
+  // wider or narrower than any radius in the bound has no middle at the axis' bearing.
+  const double silhouette_rad = 2 * std::asin(std::min(1.0, r / d));
+  if (std::abs(span_rad - silhouette_rad) > 3 * scan.angle_increment_rad) return std::nullopt;
+  return Fit{detector.SensorToArm(d * Eigen::Vector2d(std::cos(bearing), std::sin(bearing))), r};
 }
 
 }  // namespace
@@ -115,14 +158,15 @@ void RefitNearPlace(const perception::TargetDetector& detector, const perception
     if (t.verdict == perception::TargetVerdict::kArm || t.occluded_ends > 0) continue;
     const Seen s = AxisOf(t, radius_m, lidar_xy_m);
     if ((s.axis_m - place_xy_m).norm() > options.search_radius_m ||
-        s.extent_m > 2 * radius_m + options.upright_extent_margin_m) {
+        s.extent_m > MaxUprightExtent(radius_m, options)) {
       continue;
     }
-    if (std::optional<Eigen::Vector2d> axis = AxisFromRanges(detector, scan, t, radius_m)) {
+    if (std::optional<Fit> fit =
+            AxisFromRanges(detector, scan, t, radius_m, options.radius_fit_bound_m)) {
       t.shape = perception::TargetShape::kCircle;
-      t.center_arm_m = *axis;
-      t.radius_m = radius_m;
-      t.width_m = 2 * radius_m;
+      t.center_arm_m = fit->axis_m;
+      t.radius_m = fit->radius_m;
+      t.width_m = 2 * fit->radius_m;
       t.radius_known = true;
     }
   }
@@ -146,8 +190,8 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
                                 const PlacementCheckOptions& options) {
   PlacementVerdict v;
   v.looks = static_cast<int>(looks.size());
-  const double max_extent_m = 2 * radius_m + options.upright_extent_margin_m;
-  std::vector<double> upright_x_m, upright_y_m;
+  const double max_extent_m = MaxUprightExtent(radius_m, options);
+  std::vector<double> upright_x_m, upright_y_m, fitted_radius_m;
   double nearest_other_m = -1;  // the nearest segment beyond the search radius, for the message
   for (const perception::Detection& d : looks) {
     // The segment nearest the place point within the search radius.
@@ -177,6 +221,7 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
       ++v.upright;
       upright_x_m.push_back(best_seen.axis_m.x());
       upright_y_m.push_back(best_seen.axis_m.y());
+      if (best->radius_known) fitted_radius_m.push_back(best->radius_m);
     }
   }
   const std::string counts =
@@ -184,6 +229,7 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
   const std::string place = StrFormat("place point (%.3f, %.3f) m", place_xy_m.x(), place_xy_m.y());
   if (v.looks > 0 && v.upright >= std::max(1.0, options.min_upright_fraction * v.looks)) {
     v.seen_xy_m = {Median(upright_x_m), Median(upright_y_m)};
+    if (!fitted_radius_m.empty()) v.fitted_radius_m = Median(fitted_radius_m);
     const Eigen::Vector2d off = v.seen_xy_m - place_xy_m;
     v.error_m = off.norm();
     // The range bias moves what is seen along the LIDAR's ray to the place point only.
@@ -195,14 +241,18 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
     v.worst_error_m = std::hypot(across_m, std::abs(along_m) + options.range_bias_bound_m);
     v.kind = v.worst_error_m <= options.place_tolerance_m ? PlacementKind::kPlaced
                                                           : PlacementKind::kOffTarget;
-    v.message = StrFormat(
-                    "object seen upright at (%.3f, %.3f) m, %.1f mm from the %s (%.1f mm along "
-                    "the LIDAR's ray, %.1f mm across); with the range bias bound %.1f mm at most "
-                    "%.1f mm off (tolerance %.1f mm); ",
-                    v.seen_xy_m.x(), v.seen_xy_m.y(), 1000 * v.error_m, place.c_str(),
-                    1000 * along_m, 1000 * across_m, 1000 * options.range_bias_bound_m,
-                    1000 * v.worst_error_m, 1000 * options.place_tolerance_m) +
-                counts;
+    v.message =
+        StrFormat(
+            "object seen upright at (%.3f, %.3f) m, %.1f mm from the %s (%.1f mm along "
+            "the LIDAR's ray, %.1f mm across); with the range bias bound %.1f mm at most "
+            "%.1f mm off (tolerance %.1f mm); radius %s (estimate %.1f mm); ",
+            v.seen_xy_m.x(), v.seen_xy_m.y(), 1000 * v.error_m, place.c_str(), 1000 * along_m,
+            1000 * across_m, 1000 * options.range_bias_bound_m, 1000 * v.worst_error_m,
+            1000 * options.place_tolerance_m,
+            v.fitted_radius_m > 0 ? StrFormat("fitted %.1f mm", 1000 * v.fitted_radius_m).c_str()
+                                  : "not fitted",
+            1000 * radius_m) +
+        counts;
     return v;
   }
   v.kind = PlacementKind::kDropped;

@@ -40,6 +40,12 @@ struct PlacementCheckOptions {
   //! in the bound: the seen error along the ray counts this much more [m]. 0: no bias assumed
   //! (the shipped configs: at 10 mm it judged placements the twin saw within 16 mm off target).
   double range_bias_bound_m = 0;
+  //! The radius is fitted at the place point within +-this of the pick's estimate (RefitNearPlace)
+  //! [m]: the estimate can be wrong (the campaign's wide #0: 18 mm for a 24.8 mm cylinder), and
+  //! with the estimate as the known radius the axis sat off along the LIDAR's ray by the error.
+  //! An upright segment may be up to 2 (estimate + this) + upright_extent_margin_m long. 0: the
+  //! estimate is the radius.
+  double radius_fit_bound_m = 0.01;
   //! Segments farther than this from the place point are someone else [m].
   double search_radius_m = 0.08;
   //! A segment longer than the diameter plus this is a cylinder lying in the plane [m]: the
@@ -63,6 +69,8 @@ struct PlacementVerdict {
   //! The farthest the object may stand from the place point given the range bias bound: the
   //! error along the LIDAR's ray grown by range_bias_bound_m [m]; judged against the tolerance.
   double worst_error_m = 0;
+  //! The median radius RefitNearPlace fitted in the upright looks; 0: none fitted [m].
+  double fitted_radius_m = 0;
   int looks = 0, upright = 0, lying = 0, empty = 0;
   double longest_extent_m = 0;  //!< Of the lying segments [m].
   std::string message;          //!< The numbers: where it was seen vs the place point.
@@ -70,8 +78,9 @@ struct PlacementVerdict {
 
 //! Each segment of d (a detection of scan) whose axis, as JudgePlacement sees it, is within
 //! options.search_radius_m of the place point and that is no longer than an upright object gets
-//! its axis from its ranges with the object's known radius: the bearing from the segment's ends,
-//! the distance by matching the mean range of the arc's central rays, which is unbiased under
+//! its axis and radius from its ranges: the bearing from the segment's ends, the radius from the
+//! silhouette the rays span (within options.radius_fit_bound_m of the estimate radius_m), the
+//! distance by matching the mean range of the arc's central rays, which is unbiased under
 //! additive range noise. A free circle fit of a 15 mm cylinder at 10 mm noise sits 5 mm toward
 //! the LIDAR on average, so 20 mm off was judged placed in half the looks and 25 mm off in one in
 //! ten (placement_check_test measures both ways). A segment with fewer than 3 central rays keeps
@@ -81,7 +90,8 @@ void RefitNearPlace(const perception::TargetDetector& detector, const perception
                     const PlacementCheckOptions& options, perception::Detection* d);
 
 //! looks: detections with the arm's segments already dropped (and RefitNearPlace applied).
-//! radius_m: the object's measured radius. lidar_xy_m: the LIDAR origin in the arm base frame.
+//! radius_m: the object's radius as the pick estimated it (RefitNearPlace fits it). lidar_xy_m: the
+//! LIDAR origin in the arm base frame.
 PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
                                 const Eigen::Vector2d& place_xy_m, double radius_m,
                                 const Eigen::Vector2d& lidar_xy_m,

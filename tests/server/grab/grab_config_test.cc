@@ -46,6 +46,7 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.placement.scans, b.placement.scans);
   EXPECT_EQ(a.placement.place_tolerance_m, b.placement.place_tolerance_m);
   EXPECT_EQ(a.placement.range_bias_bound_m, b.placement.range_bias_bound_m);
+  EXPECT_EQ(a.placement.radius_fit_bound_m, b.placement.radius_fit_bound_m);
   EXPECT_EQ(a.placement.search_radius_m, b.placement.search_radius_m);
   EXPECT_EQ(a.placement.upright_extent_margin_m, b.placement.upright_extent_margin_m);
   EXPECT_EQ(a.placement.min_upright_fraction, b.placement.min_upright_fraction);
@@ -103,6 +104,7 @@ GrabOptions Poisoned() {
                     &o.max_target_padding_m,
                     &o.placement.place_tolerance_m,
                     &o.placement.range_bias_bound_m,
+                    &o.placement.radius_fit_bound_m,
                     &o.placement.search_radius_m,
                     &o.placement.upright_extent_margin_m,
                     &o.placement.min_upright_fraction,

@@ -223,5 +223,77 @@ TEST_F(PlacementCheck, TheRangeBiasBoundCountsAlongTheRay) {
   }
 }
 
+// Issue 15: the pick's radius estimate can be wrong (the campaign's wide #0: 18 mm estimated for
+// a 24.8 mm cylinder). The known-radius refit then did not match the segment's silhouette and the
+// segment kept its free fit, which sat 3-6 mm toward the LIDAR (worst 8-13 mm over 60 looks, 12 mm
+// off placed in 57-58 of 60 for 15 and 20 mm cylinders): the radius is now fitted at the place
+// point within PlacementCheckOptions::radius_fit_bound_m of the estimate. With the estimate 3-7 mm
+// off either way: the axis seen is unbiased along the ray, the radius within 1 mm, and standing at
+// the place point or 12 mm off is placed, 34 mm off is off target, every time.
+TEST_F(PlacementCheck, AWrongRadiusEstimateIsFittedAtThePlacePoint) {
+  options_.range_bias_bound_m = 0;  // these scans have no range bias
+  struct Case {
+    double true_radius_m, estimate_m;
+  };
+  const std::vector<Case> cases{{0.0248, 0.018}, {0.015, 0.021}, {0.030, 0.024}, {0.020, 0.013}};
+  const std::vector<Eigen::Vector2d> places{{0.20, 0.10}, {0.28, -0.12}, {0.15, 0.22}};
+  for (const Case& c : cases) {
+    for (const Eigen::Vector2d& place : places) {
+      const Eigen::Vector2d ray = (place - lidar_xy_).normalized();
+      int placed = 0, near_placed = 0, far_off = 0;
+      double along_sum_m = 0, worst_m = 0, worst_radius_error_m = 0;
+      const int n = 20;
+      for (int trial = 0; trial < n; ++trial) {
+        const double a = 0.7 * trial;  // the offsets' directions go round
+        const Eigen::Vector2d dir(std::cos(a), std::sin(a));
+        for (const double off_m : {0.0, 0.012, 0.034}) {
+          const Eigen::Vector2d at = place + off_m * dir;
+          perception::PlanarScene s = WithWall();
+          s.cylinders.push_back(
+              {.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()), .radius_m = c.true_radius_m});
+          const PlacementVerdict v = JudgePlacement(Looks(s, place, c.estimate_m), place,
+                                                    c.estimate_m, lidar_xy_, options_);
+          if (off_m == 0.0) {
+            placed += v.kind == PlacementKind::kPlaced;
+            along_sum_m += (v.seen_xy_m - at).dot(ray);
+            worst_m = std::max(worst_m, (v.seen_xy_m - at).norm());
+            worst_radius_error_m =
+                std::max(worst_radius_error_m, std::abs(v.fitted_radius_m - c.true_radius_m));
+            EXPECT_NE(v.message.find("radius fitted"), std::string::npos) << v.message;
+          } else if (off_m < options_.place_tolerance_m) {
+            near_placed += v.kind == PlacementKind::kPlaced;
+          } else {
+            far_off += v.kind == PlacementKind::kOffTarget;
+          }
+        }
+      }
+      const std::string where = "radius " + std::to_string(c.true_radius_m) + " estimated " +
+                                std::to_string(c.estimate_m) + " at (" + std::to_string(place.x()) +
+                                ", " + std::to_string(place.y()) + ")";
+      EXPECT_EQ(placed, n) << where;
+      EXPECT_EQ(near_placed, n) << where;
+      EXPECT_EQ(far_off, n) << where;
+      EXPECT_LT(std::abs(along_sum_m / n), 0.0015) << where;
+      EXPECT_LT(worst_m, 0.008) << where;
+      EXPECT_LT(worst_radius_error_m, 0.001) << where;
+    }
+  }
+}
+
+// Beyond the bound the radius is not fitted: a 25 mm cylinder judged with a 15 mm estimate and a
+// 5 mm bound keeps its free fit (its silhouette matches no radius within 10-20 mm), which is
+// still placed at the place point.
+TEST_F(PlacementCheck, BeyondTheRadiusBoundTheFreeFitStands) {
+  options_.radius_fit_bound_m = 0.005;
+  perception::PlanarScene s = WithWall();
+  s.cylinders.push_back(
+      {.center_x_m = Lx(place_.x()), .center_y_m = Ly(place_.y()), .radius_m = 0.025});
+  const PlacementVerdict v =
+      JudgePlacement(Looks(s, place_, kRadiusM), place_, kRadiusM, lidar_xy_, options_);
+  EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
+  EXPECT_EQ(v.fitted_radius_m, 0.0) << v.message;
+  EXPECT_NE(v.message.find("radius not fitted"), std::string::npos) << v.message;
+}
+
 }  // namespace
 }  // namespace armplan::grab
