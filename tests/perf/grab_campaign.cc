@@ -521,11 +521,14 @@ void TraceLine(twin::Twin& tw) {
     StatusOr<Eigen::Vector3d> p = tw.SitePosition(site);
     if (p.ok()) line += StrFormat(" %s (%.4f, %.4f, %.4f)", site, p->x(), p->y(), p->z());
   }
-  // The gripper's pitch: its body x axis' angle above the horizontal.
+  // The gripper's pitch: its tool axis' (the body z axis: the wrist roll axis, along which the
+  // finger pivots sit) angle above the horizontal. Not the body x axis: that is the jaws'
+  // closing axis, level whenever the fingers close side by side, whatever the pitch (a held
+  // tube tilts with the tool axis: issue 15's lean).
   StatusOr<Eigen::Isometry3d> g = tw.BodyPose("gripper");
   if (g.ok()) {
-    const Eigen::Vector3d x = g->linear().col(0);
-    line += StrFormat(" gripper pitch %.3f", std::atan2(x.z(), x.head<2>().norm()));
+    const Eigen::Vector3d z = g->linear().col(2);
+    line += StrFormat(" gripper pitch %.3f", std::atan2(z.z(), z.head<2>().norm()));
   }
   std::fprintf(stderr, "  trace %s\n", line.c_str());
 }
