@@ -399,6 +399,10 @@ struct TrialData {
   //! Lockstep, when the lift began: the target's axis beyond the fingers' centres along the
   //! jaws (+: toward the tips), and the held object's tilt at the end of the lift [m, rad].
   double grip_depth_m = std::numeric_limits<double>::quiet_NaN(), lift_tilt_rad = 0;
+  //! Lockstep: the tool axis' pitch (the truth) when the lift began and when the release began,
+  //! and the held object's tilt then [rad]. A clamped tube tilts with the pitch (issue 15).
+  double grip_pitch_rad = std::numeric_limits<double>::quiet_NaN(),
+         release_pitch_rad = std::numeric_limits<double>::quiet_NaN(), release_tilt_rad = 0;
   std::vector<Event> events;     // the twin's, since Home
   std::vector<std::string> log;  // the grab's transitions, for the failure lines
   std::string error;             // the trial could not run (server did not start, ...)
@@ -510,6 +514,17 @@ int g_trace_trial = -1;  // --trace N
 bool g_trace_now = false;  // the trial running is the traced one
 
 // One line of --trace: the target and the fingers at the twin's time.
+// The gripper's pitch (the truth): its tool axis' (the body z axis: the wrist roll axis, along
+// which the finger pivots sit) angle above the horizontal [rad]; NaN without the body. Not the
+// body x axis: that is the jaws' closing axis, level whenever the fingers close side by side,
+// whatever the pitch (a held tube tilts with the tool axis: issue 15's lean).
+double ToolPitch(twin::Twin& tw) {
+  StatusOr<Eigen::Isometry3d> g = tw.BodyPose("gripper");
+  if (!g.ok()) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d z = g->linear().col(2);
+  return std::atan2(z.z(), z.head<2>().norm());
+}
+
 void TraceLine(twin::Twin& tw) {
   std::string line = StrFormat("t=%.2f", tw.time_s());
   for (const twin::ObjectState& o : tw.Objects()) {
@@ -521,15 +536,7 @@ void TraceLine(twin::Twin& tw) {
     StatusOr<Eigen::Vector3d> p = tw.SitePosition(site);
     if (p.ok()) line += StrFormat(" %s (%.4f, %.4f, %.4f)", site, p->x(), p->y(), p->z());
   }
-  // The gripper's pitch: its tool axis' (the body z axis: the wrist roll axis, along which the
-  // finger pivots sit) angle above the horizontal. Not the body x axis: that is the jaws'
-  // closing axis, level whenever the fingers close side by side, whatever the pitch (a held
-  // tube tilts with the tool axis: issue 15's lean).
-  StatusOr<Eigen::Isometry3d> g = tw.BodyPose("gripper");
-  if (g.ok()) {
-    const Eigen::Vector3d z = g->linear().col(2);
-    line += StrFormat(" gripper pitch %.3f", std::atan2(z.z(), z.head<2>().norm()));
-  }
+  line += StrFormat(" gripper pitch %.3f", ToolPitch(tw));
   std::fprintf(stderr, "  trace %s\n", line.c_str());
 }
 
@@ -617,6 +624,14 @@ TrialData RunLockstep(const ArmModel& model, const Scene& s) {
                             const Eigen::Vector2d mid = 0.5 * (l->head<2>() + r->head<2>());
                             d.grip_depth_m = (Eigen::Vector2d(x, y) - mid).dot(mid.normalized());
                           }
+                        }
+                        if (e.state == grab::GrabState::kLift && std::isnan(d.grip_pitch_rad))
+                          d.grip_pitch_rad = ToolPitch(tw);
+                        if (e.state == grab::GrabState::kRelease &&
+                            std::isnan(d.release_pitch_rad)) {
+                          d.release_pitch_rad = ToolPitch(tw);
+                          for (const twin::ObjectState& o : tw.Objects())
+                            if (o.name == kTarget) d.release_tilt_rad = o.tilt_rad;
                         }
                         if (e.previous == grab::GrabState::kLift) {
                           for (const twin::ObjectState& o : tw.Objects())
@@ -950,16 +965,22 @@ void Campaign() {
         motion_s += d.cycle_s;
       }
       if (!v.success) {
-        std::fprintf(stderr, "FAILED %s\n    grip depth %+.1f mm, tilt after the lift %.3f rad\n    %s\n",
-                     s.Describe().c_str(), 1e3 * d.grip_depth_m, d.lift_tilt_rad, v.why.c_str());
+        std::fprintf(stderr,
+                     "FAILED %s\n    grip depth %+.1f mm, tilt after the lift %.3f rad; pitch %+.3f "
+                     "rad at the lift, %+.3f at the release, tilt then %.3f\n    %s\n",
+                     s.Describe().c_str(), 1e3 * d.grip_depth_m, d.lift_tilt_rad,
+                     d.grip_pitch_rad, d.release_pitch_rad, d.release_tilt_rad, v.why.c_str());
         for (const std::string& line : d.log) {
           std::fprintf(stderr, "      | %s\n", line.substr(0, 220).c_str());
         }
         failures[std::string(f.name) + ": " + v.cause].push_back(
             StrFormat("#%d%s", i, s.pty ? "(pty)" : ""));
       } else {
-        std::fprintf(stderr, "ok %s: grip depth %+.1f mm, tilt after the lift %.3f rad\n",
-                     s.Describe().c_str(), 1e3 * d.grip_depth_m, d.lift_tilt_rad);
+        std::fprintf(stderr,
+                     "ok %s: grip depth %+.1f mm, tilt after the lift %.3f rad; pitch %+.3f rad at "
+                     "the lift, %+.3f at the release, tilt then %.3f\n",
+                     s.Describe().c_str(), 1e3 * d.grip_depth_m, d.lift_tilt_rad,
+                     d.grip_pitch_rad, d.release_pitch_rad, d.release_tilt_rad);
       }
       if (v.success && (v.touched_before_grip || v.pushed_after_release)) {
         std::fprintf(stderr, "succeeded, but %s: %s\n   %s\n",
