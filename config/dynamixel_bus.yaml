@@ -57,6 +57,9 @@ grab:                        # the executor's and the grab state machine's numbe
     search_radius_m: 0.08                # segments farther from the place point are something else
     upright_extent_margin_m: 0.02        # a segment longer than 2 r + this is a cylinder lying in the plane
     min_upright_fraction: 0.5            # upright in at least half the looks
+    settle_timeout_s: 1.5                # the looks wait this long at most for the object to come to rest (docs/GRAB.md "Checking the placement")
+    settle_sigmas: 3.0                   # at rest: two groups of looks agree within this many sigma of the looks' own scatter
+    settle_min_motion_m: 0.002           # ... and within at least this
   unconfigured_ground_z_m: -0.2          # obstacles' bottom when the arm config has no ground
   plan_time_budget_s: 1.0
   velocity_scaling: 1.0                  # of the configured joint limits (docs/GRAB.md "The cycle")

@@ -31,6 +31,9 @@ void ReadPlacementSection(dynamixel::ConfigSection& s, PlacementCheckOptions* o)
   s.Number("search_radius_m", 0.01, 0.5, o->search_radius_m);
   s.Number("upright_extent_margin_m", 0.0, 0.2, o->upright_extent_margin_m);
   s.Number("min_upright_fraction", 0.0, 1.0, o->min_upright_fraction);
+  s.Number("settle_timeout_s", 0.0, 10.0, o->settle_timeout_s);
+  s.Number("settle_sigmas", 0.0, 10.0, o->settle_sigmas);
+  s.Number("settle_min_motion_m", 0.0, 0.05, o->settle_min_motion_m);
   s.RejectUnknownKeys();
 }
 

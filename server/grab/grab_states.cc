@@ -984,15 +984,19 @@ GrabController::Ending GrabController::RadialRetreat(Run& run, bool* retreated) 
 }
 
 StatusOr<PlacementVerdict> GrabController::CheckPlacement(Run& run) {
+  // Until the object is at rest (placement.settle_timeout_s): each look a fresh scan, so the
+  // wait is in the grab's clock (the lockstep twin steps while the scans come).
   std::vector<perception::Detection> looks;
-  looks.reserve(static_cast<std::size_t>(std::max(0, options_.placement.scans)));
-  for (int i = 0; i < options_.placement.scans; ++i) {
+  std::vector<double> stamps_s;
+  const Eigen::Vector2d lidar_xy_m(model_.lidar_mount.x_m, model_.lidar_mount.y_m);
+  do {
     ASSIGN_OR_RETURN(Seen seen, LookOnce(run));
     looks.push_back(std::move(seen.detection));
-  }
-  return JudgePlacement(looks, run.place_m->head<2>(), run.target_radius_m,
-                        Eigen::Vector2d(model_.lidar_mount.x_m, model_.lidar_mount.y_m),
-                        options_.placement);
+    stamps_s.push_back(seen.stamp_s);
+  } while (!EnoughLooks(looks, stamps_s, run.place_m->head<2>(), run.target_radius_m, lidar_xy_m,
+                        options_.placement));
+  return JudgePlacementAtRest(looks, stamps_s, run.place_m->head<2>(), run.target_radius_m,
+                              lidar_xy_m, options_.placement);
 }
 
 // To the pre-grasp pose short of the placed cylinder; no plan is no failure (*backed_out false).

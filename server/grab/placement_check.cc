@@ -2,6 +2,7 @@
 #include "server/grab/placement_check.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -266,6 +267,145 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
   }
   if (nearest_other_m >= 0) {
     v.message += StrFormat("; the nearest segment is %.0f mm away", 1000 * nearest_other_m);
+  }
+  return v;
+}
+
+namespace {
+
+// The axis of the upright segment nearest the place point in look d, as JudgePlacement picks it.
+std::optional<Eigen::Vector2d> UprightAxis(const perception::Detection& d,
+                                           const Eigen::Vector2d& place_xy_m, double radius_m,
+                                           const Eigen::Vector2d& lidar_xy_m,
+                                           const PlacementCheckOptions& options) {
+  std::optional<Seen> best;
+  double best_d = 0;
+  for (const perception::Target& t : d.targets) {
+    if (t.verdict == perception::TargetVerdict::kArm) continue;
+    const Seen s = AxisOf(t, radius_m, lidar_xy_m);
+    const double dist = (s.axis_m - place_xy_m).norm();
+    if (dist > options.search_radius_m) continue;
+    if (!best || dist < best_d) {
+      best = s;
+      best_d = dist;
+    }
+  }
+  if (!best || best->extent_m > MaxUprightExtent(radius_m, options)) return std::nullopt;
+  return best->axis_m;
+}
+
+}  // namespace
+
+SettleCheck CheckSettled(const std::vector<perception::Detection>& looks,
+                         const Eigen::Vector2d& place_xy_m, double radius_m,
+                         const Eigen::Vector2d& lidar_xy_m, const PlacementCheckOptions& options) {
+  SettleCheck c;
+  const std::size_t n = static_cast<std::size_t>(std::max(1, options.scans));
+  if (looks.size() < 2 * n) return c;
+  // In the LIDAR's ray frame at the place point: the range noise is along the ray, the bearing
+  // (from the segment's ends) is sharper across it.
+  const Eigen::Vector2d ray = place_xy_m - lidar_xy_m;
+  const Eigen::Vector2d u =
+      ray.norm() > 0 ? Eigen::Vector2d(ray.normalized()) : Eigen::Vector2d(1, 0);
+  const Eigen::Vector2d w(-u.y(), u.x());
+  std::array<std::vector<double>, 2> along, across;
+  std::vector<Eigen::Vector2d> all;
+  all.reserve(2 * n);
+  for (std::size_t i = looks.size() - 2 * n; i < looks.size(); ++i) {
+    const std::optional<Eigen::Vector2d> a =
+        UprightAxis(looks[i], place_xy_m, radius_m, lidar_xy_m, options);
+    if (!a) continue;
+    const std::size_t g = i < looks.size() - n ? 0 : 1;
+    along[g].push_back(a->dot(u));
+    across[g].push_back(a->dot(w));
+    all.push_back(*a);
+  }
+  if (along[0].empty() && along[1].empty()) {
+    c.settled = true;
+    return c;
+  }
+  if (along[0].empty() || along[1].empty()) return c;
+  c.moved_along_m = Median(along[1]) - Median(along[0]);
+  c.moved_across_m = Median(across[1]) - Median(across[0]);
+  c.moved_m = std::hypot(c.moved_along_m, c.moved_across_m);
+  // The per-look scatter from the successive differences' MAD (a steady slide adds only its
+  // step per look, a jump in one difference is outvoted).
+  std::vector<double> d_along, d_across;
+  d_along.reserve(all.size());
+  d_across.reserve(all.size());
+  for (std::size_t i = 1; i < all.size(); ++i) {
+    d_along.push_back(std::abs((all[i] - all[i - 1]).dot(u)));
+    d_across.push_back(std::abs((all[i] - all[i - 1]).dot(w)));
+  }
+  const double mad_to_sigma = 1.4826 / std::sqrt(2.0);
+  c.look_sigma_along_m = d_along.empty() ? 0 : mad_to_sigma * Median(d_along);
+  c.look_sigma_across_m = d_across.empty() ? 0 : mad_to_sigma * Median(d_across);
+  // A median of k looks scatters ~1.25 sigma / sqrt k; the difference of two by the root sum.
+  const double spread = 1.25 * std::sqrt(1.0 / static_cast<double>(along[0].size()) +
+                                         1.0 / static_cast<double>(along[1].size()));
+  c.threshold_along_m =
+      std::max(options.settle_min_motion_m, options.settle_sigmas * spread * c.look_sigma_along_m);
+  c.threshold_across_m =
+      std::max(options.settle_min_motion_m, options.settle_sigmas * spread * c.look_sigma_across_m);
+  c.settled = std::abs(c.moved_along_m) <= c.threshold_along_m &&
+              std::abs(c.moved_across_m) <= c.threshold_across_m;
+  return c;
+}
+
+bool EnoughLooks(const std::vector<perception::Detection>& looks,
+                 const std::vector<double>& stamps_s, const Eigen::Vector2d& place_xy_m,
+                 double radius_m, const Eigen::Vector2d& lidar_xy_m,
+                 const PlacementCheckOptions& options) {
+  const std::size_t n = static_cast<std::size_t>(std::max(1, options.scans));
+  if (looks.size() < n) return false;
+  if (!(options.settle_timeout_s > 0)) return true;
+  if (!stamps_s.empty() && stamps_s.back() - stamps_s.front() >= options.settle_timeout_s) {
+    return true;
+  }
+  // A scan source without stamps (a fake clock) still ends: no LIDAR scans faster than 100 Hz.
+  if (static_cast<double>(looks.size()) >=
+      static_cast<double>(n) + std::ceil(100 * options.settle_timeout_s)) {
+    return true;
+  }
+  return CheckSettled(looks, place_xy_m, radius_m, lidar_xy_m, options).settled;
+}
+
+PlacementVerdict JudgePlacementAtRest(const std::vector<perception::Detection>& looks,
+                                      const std::vector<double>& stamps_s,
+                                      const Eigen::Vector2d& place_xy_m, double radius_m,
+                                      const Eigen::Vector2d& lidar_xy_m,
+                                      const PlacementCheckOptions& options) {
+  const std::size_t n =
+      std::min(looks.size(), static_cast<std::size_t>(std::max(1, options.scans)));
+  const std::vector<perception::Detection> last(looks.end() - static_cast<std::ptrdiff_t>(n),
+                                                looks.end());
+  PlacementVerdict v = JudgePlacement(last, place_xy_m, radius_m, lidar_xy_m, options);
+  if (!(options.settle_timeout_s > 0)) return v;
+  v.waited_s = stamps_s.size() >= 2 ? stamps_s.back() - stamps_s.front() : 0;
+  const SettleCheck c = CheckSettled(looks, place_xy_m, radius_m, lidar_xy_m, options);
+  v.at_rest = c.settled;
+  v.moved_m = c.moved_m;
+  const std::size_t taken = looks.size();
+  const std::string moved = StrFormat(
+      "the last %zu looks' axis moved %.1f mm from the %zu before (%.1f mm along the LIDAR's "
+      "ray, %.1f mm across; at rest within %.1f and %.1f mm: %.1f sigma of %.1f and %.1f mm "
+      "per look)",
+      n, 1000 * c.moved_m, n, 1000 * c.moved_along_m, 1000 * c.moved_across_m,
+      1000 * c.threshold_along_m, 1000 * c.threshold_across_m, options.settle_sigmas,
+      1000 * c.look_sigma_along_m, 1000 * c.look_sigma_across_m);
+  if (c.settled) {
+    v.message +=
+        StrFormat("; at rest after %.2f s (%zu looks: %s)", v.waited_s, taken, moved.c_str());
+  } else if (taken < 2 * n) {
+    v.message += StrFormat(
+        "; NOT known at rest: %.2f s (settle_timeout_s %.2f) gave %zu looks, fewer than the %zu "
+        "to compare",
+        v.waited_s, options.settle_timeout_s, taken, 2 * n);
+  } else {
+    v.message += StrFormat(
+        "; NOT at rest after %.2f s (settle_timeout_s %.2f, %zu looks): %s; judged on the last "
+        "%zu looks",
+        v.waited_s, options.settle_timeout_s, taken, moved.c_str(), n);
   }
   return v;
 }

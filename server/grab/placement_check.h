@@ -53,6 +53,17 @@ struct PlacementCheckOptions {
   double upright_extent_margin_m = 0.02;
   //! Upright in at least this share of the looks (the others may miss it to noise or shadow).
   double min_upright_fraction = 0.5;
+  //! The released object may still slide and rock (the campaign's wide --quick #1, #5, #6: 26-38
+  //! mm off and tilting during the looks, 20-26 mm at rest): the looks go on until the median
+  //! axis of the last `scans` looks agrees with that of the `scans` before them (CheckSettled),
+  //! at most this long after the first look, in the grab's clock [s]. Judged on the last `scans`
+  //! looks; run out, the verdict says the object had not come to rest. 0: no waiting.
+  double settle_timeout_s = 1.5;
+  //! At rest: the two groups' medians differ by at most this many sigma of their difference,
+  //! the sigma from the looks' own scatter (successive differences, robust to a slow drift) [-].
+  double settle_sigmas = 3.0;
+  //! ... and at most this floor [m] when the looks scatter less (a noiseless twin's scan).
+  double settle_min_motion_m = 0.002;
 };
 
 enum class PlacementKind {
@@ -73,6 +84,11 @@ struct PlacementVerdict {
   double fitted_radius_m = 0;
   int looks = 0, upright = 0, lying = 0, empty = 0;
   double longest_extent_m = 0;  //!< Of the lying segments [m].
+  //! The wait for the object to come to rest (settle_timeout_s): how long from the first look
+  //! to the last [s], whether the last two groups agreed, how far apart they were [m].
+  double waited_s = 0;
+  bool at_rest = true;
+  double moved_m = 0;
   std::string message;          //!< The numbers: where it was seen vs the place point.
 };
 
@@ -96,5 +112,43 @@ PlacementVerdict JudgePlacement(const std::vector<perception::Detection>& looks,
                                 const Eigen::Vector2d& place_xy_m, double radius_m,
                                 const Eigen::Vector2d& lidar_xy_m,
                                 const PlacementCheckOptions& options);
+
+//! Whether the object near the place point has come to rest: the median axis of the last
+//! options.scans looks against that of the options.scans before them (fewer looks: not
+//! settled). The threshold: options.settle_sigmas sigma of the medians' difference, at least
+//! options.settle_min_motion_m, along the LIDAR's ray and across it apart (the range noise is
+//! along it); the per-look sigma is 1.4826 MAD / sqrt 2 of the successive differences of the
+//! upright looks' axes (a slide of a few mm per look hardly moves it), a median of n looks
+//! scatters about 1.25 sigma / sqrt n. No upright look in either group:
+//! settled (nothing stands there to wait for); upright in one only: not settled.
+struct SettleCheck {
+  bool settled = false;
+  double moved_m = 0;  //!< Between the two groups' medians [m].
+  //! Its components along the LIDAR's ray to the place point and across it (signed) [m].
+  double moved_along_m = 0, moved_across_m = 0;
+  //! What each component is judged against [m].
+  double threshold_along_m = 0, threshold_across_m = 0;
+  //! The per-look scatter estimated from the looks, along and across the ray [m].
+  double look_sigma_along_m = 0, look_sigma_across_m = 0;
+};
+SettleCheck CheckSettled(const std::vector<perception::Detection>& looks,
+                         const Eigen::Vector2d& place_xy_m, double radius_m,
+                         const Eigen::Vector2d& lidar_xy_m, const PlacementCheckOptions& options);
+
+//! The grab takes looks (each at stamps_s[i], the grab's clock) one by one until this is true:
+//! options.scans looks with settle_timeout_s 0; else CheckSettled says settled, or
+//! settle_timeout_s has passed since the first look (or scans + 100 per second of it were taken:
+//! a source without stamps still ends).
+bool EnoughLooks(const std::vector<perception::Detection>& looks,
+                 const std::vector<double>& stamps_s, const Eigen::Vector2d& place_xy_m,
+                 double radius_m, const Eigen::Vector2d& lidar_xy_m,
+                 const PlacementCheckOptions& options);
+//! JudgePlacement on the last options.scans looks, with the wait in v.waited_s, v.at_rest,
+//! v.moved_m and the message (how long, how far the axis moved, against what at rest allows).
+PlacementVerdict JudgePlacementAtRest(const std::vector<perception::Detection>& looks,
+                                      const std::vector<double>& stamps_s,
+                                      const Eigen::Vector2d& place_xy_m, double radius_m,
+                                      const Eigen::Vector2d& lidar_xy_m,
+                                      const PlacementCheckOptions& options);
 
 }  // namespace armplan::grab

@@ -50,6 +50,9 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.placement.search_radius_m, b.placement.search_radius_m);
   EXPECT_EQ(a.placement.upright_extent_margin_m, b.placement.upright_extent_margin_m);
   EXPECT_EQ(a.placement.min_upright_fraction, b.placement.min_upright_fraction);
+  EXPECT_EQ(a.placement.settle_timeout_s, b.placement.settle_timeout_s);
+  EXPECT_EQ(a.placement.settle_sigmas, b.placement.settle_sigmas);
+  EXPECT_EQ(a.placement.settle_min_motion_m, b.placement.settle_min_motion_m);
   EXPECT_EQ(a.unconfigured_ground_z_m, b.unconfigured_ground_z_m);
   EXPECT_EQ(a.plan_time_budget_s, b.plan_time_budget_s);
   EXPECT_EQ(a.velocity_scaling, b.velocity_scaling);
@@ -108,6 +111,9 @@ GrabOptions Poisoned() {
                     &o.placement.search_radius_m,
                     &o.placement.upright_extent_margin_m,
                     &o.placement.min_upright_fraction,
+                    &o.placement.settle_timeout_s,
+                    &o.placement.settle_sigmas,
+                    &o.placement.settle_min_motion_m,
                     &o.unconfigured_ground_z_m,
                     &o.plan_time_budget_s,
                     &o.velocity_scaling,

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <random>
 
@@ -37,11 +38,11 @@ class PlacementCheck : public ::testing::Test {
   }
   std::vector<perception::Detection> Looks(const perception::PlanarScene& scene,
                                            const Eigen::Vector2d& place_xy_m, double radius_m,
-                                           double bias_m = 0) {
+                                           double bias_m = 0, int count = -1) {
     const perception::TargetDetector detector(model_);
     std::vector<perception::Detection> looks;
     std::normal_distribution<double> noise(0.0, kSigmaM);
-    for (int i = 0; i < options_.scans; ++i) {
+    for (int i = 0; i < (count < 0 ? options_.scans : count); ++i) {
       perception::LaserScan scan;
       scan.angle_min_rad = -0.75 * std::numbers::pi;
       scan.angle_increment_rad = std::numbers::pi / 720;
@@ -58,6 +59,37 @@ class PlacementCheck : public ::testing::Test {
       if (d.ok()) looks.push_back(*d);
     }
     return looks;
+  }
+  // One look with the cylinder's axis at `at` (arm frame).
+  perception::Detection LookAt(const Eigen::Vector2d& at) {
+    perception::PlanarScene s = WithWall();
+    s.cylinders.push_back(
+        {.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()), .radius_m = kRadiusM});
+    std::vector<perception::Detection> one = Looks(s, place_, kRadiusM, 0, 1);
+    return one.empty() ? perception::Detection{} : one.front();
+  }
+  // The grab's loop (CheckPlacement): a look each scan_time (25 ms) with the axis at where(t),
+  // until EnoughLooks; judged at rest. *first_looks: the first placement.scans looks, all that
+  // the grab took before the wait.
+  PlacementVerdict WatchUntilAtRest(const std::function<Eigen::Vector2d(double)>& where,
+                                    std::vector<perception::Detection>* first_looks,
+                                    std::size_t* taken) {
+    std::vector<perception::Detection> looks;
+    std::vector<double> stamps_s;
+    do {
+      const double t_s = 0.025 * static_cast<double>(looks.size());
+      looks.push_back(LookAt(where(t_s)));
+      stamps_s.push_back(t_s);
+    } while (!EnoughLooks(looks, stamps_s, place_, kRadiusM, lidar_xy_, options_));
+    const std::size_t n = std::min(static_cast<std::size_t>(options_.scans), looks.size());
+    first_looks->assign(looks.begin(), looks.begin() + static_cast<std::ptrdiff_t>(n));
+    *taken = looks.size();
+    return JudgePlacementAtRest(looks, stamps_s, place_, kRadiusM, lidar_xy_, options_);
+  }
+  // Across the LIDAR's ray to the place point (the axis is seen sharpest that way).
+  Eigen::Vector2d Across() const {
+    const Eigen::Vector2d u = (place_ - lidar_xy_).normalized();
+    return {-u.y(), u.x()};
   }
   perception::PlanarScene WithWall() const {
     perception::PlanarScene s;
@@ -293,6 +325,73 @@ TEST_F(PlacementCheck, BeyondTheRadiusBoundTheFreeFitStands) {
   EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
   EXPECT_EQ(v.fitted_radius_m, 0.0) << v.message;
   EXPECT_NE(v.message.find("radius not fitted"), std::string::npos) << v.message;
+}
+
+// Issue 15: the released cylinder slid and rocked during the looks (the campaign's wide --quick
+// #1, #5, #6: 26-38 mm off during the looks, 20-26 mm at rest). A cylinder sliding from 35 mm
+// off to rest 10 mm off (decelerating over 0.4 s): the first looks alone judge it off target;
+// the looks wait, and the verdict is on the rest position.
+TEST_F(PlacementCheck, ACylinderSlidingToRestIsJudgedAtRest) {
+  const Eigen::Vector2d rest = place_ + 0.010 * Across();
+  const auto where = [&](double t_s) {
+    const double f = std::max(0.0, 1 - t_s / 0.4);
+    return Eigen::Vector2d(rest + 0.025 * f * f * Across());
+  };
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<perception::Detection> first;
+    std::size_t taken = 0;
+    const PlacementVerdict v = WatchUntilAtRest(where, &first, &taken);
+    // Without the wait: the first placement.scans looks, 35-24 mm off.
+    const PlacementVerdict early = JudgePlacement(first, place_, kRadiusM, lidar_xy_, options_);
+    EXPECT_EQ(early.kind, PlacementKind::kOffTarget) << early.message;
+    EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
+    EXPECT_TRUE(v.at_rest) << v.message;
+    EXPECT_LT((v.seen_xy_m - rest).norm(), 0.006) << v.message;
+    EXPECT_LT(v.waited_s, options_.settle_timeout_s) << v.message;
+    EXPECT_GE(v.waited_s, 0.3) << v.message;  // it waited for the slide
+    EXPECT_NE(v.message.find("at rest after"), std::string::npos) << v.message;
+    EXPECT_GT(taken, static_cast<std::size_t>(2 * options_.scans));
+  }
+}
+
+// At rest from the first look: two groups of looks and no more.
+TEST_F(PlacementCheck, ACylinderAtRestNeedsTwoGroupsOfLooks) {
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<perception::Detection> first;
+    std::size_t taken = 0;
+    const PlacementVerdict v = WatchUntilAtRest([&](double) { return place_; }, &first, &taken);
+    EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
+    EXPECT_TRUE(v.at_rest) << v.message;
+    EXPECT_LE(taken, static_cast<std::size_t>(2 * options_.scans + 5)) << v.message;
+  }
+}
+
+// Rocking +-15 mm across the ray every 5 looks (0.125 s) for ever: the wait runs out, and the
+// verdict says it had not come to rest, how long it waited and how far it moved.
+TEST_F(PlacementCheck, ACylinderThatNeverSettlesSaysSo) {
+  const auto where = [&](double t_s) {
+    const bool plus = static_cast<int>(std::floor(t_s / 0.125 + 1e-9)) % 2 == 0;
+    return Eigen::Vector2d(place_ + (plus ? 0.015 : -0.015) * Across());
+  };
+  std::vector<perception::Detection> first;
+  std::size_t taken = 0;
+  const PlacementVerdict v = WatchUntilAtRest(where, &first, &taken);
+  EXPECT_FALSE(v.at_rest) << v.message;
+  EXPECT_GE(v.waited_s, options_.settle_timeout_s) << v.message;
+  EXPECT_GT(v.moved_m, 0.015) << v.message;
+  EXPECT_NE(v.message.find("NOT at rest after 1.50 s"), std::string::npos) << v.message;
+  EXPECT_NE(v.message.find("mm from the 5 before"), std::string::npos) << v.message;
+}
+
+// settle_timeout_s 0: placement.scans looks, no waiting (the check as it was).
+TEST_F(PlacementCheck, NoSettleTimeoutTakesTheScansOnly) {
+  options_.settle_timeout_s = 0;
+  std::vector<perception::Detection> first;
+  std::size_t taken = 0;
+  const PlacementVerdict v = WatchUntilAtRest([&](double) { return place_; }, &first, &taken);
+  EXPECT_EQ(taken, static_cast<std::size_t>(options_.scans));
+  EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
+  EXPECT_EQ(v.message.find("rest"), std::string::npos) << v.message;
 }
 
 }  // namespace
