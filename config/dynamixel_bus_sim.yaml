@@ -60,6 +60,7 @@ grab:                        # the executor's and the grab state machine's numbe
     settle_timeout_s: 1.5                # the looks wait this long at most for the object to come to rest (docs/GRAB.md "Checking the placement")
     settle_sigmas: 3.0                   # at rest: two groups of looks agree within this many sigma of the looks' own scatter
     settle_min_motion_m: 0.002           # ... and within at least this
+    settle_hold_s: 0.25                  # ... at every look for this long (a rocking cylinder agrees for a moment at its turning point)
   unconfigured_ground_z_m: -0.2          # obstacles' bottom when the arm config has no ground
   plan_time_budget_s: 1.0
   velocity_scaling: 1.0                  # of the configured joint limits (docs/GRAB.md "The cycle")

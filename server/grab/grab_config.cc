@@ -34,6 +34,7 @@ void ReadPlacementSection(dynamixel::ConfigSection& s, PlacementCheckOptions* o)
   s.Number("settle_timeout_s", 0.0, 10.0, o->settle_timeout_s);
   s.Number("settle_sigmas", 0.0, 10.0, o->settle_sigmas);
   s.Number("settle_min_motion_m", 0.0, 0.05, o->settle_min_motion_m);
+  s.Number("settle_hold_s", 0.0, 5.0, o->settle_hold_s);
   s.RejectUnknownKeys();
 }
 

@@ -296,12 +296,18 @@ std::optional<Eigen::Vector2d> UprightAxis(const perception::Detection& d,
 
 }  // namespace
 
-SettleCheck CheckSettled(const std::vector<perception::Detection>& looks,
-                         const Eigen::Vector2d& place_xy_m, double radius_m,
-                         const Eigen::Vector2d& lidar_xy_m, const PlacementCheckOptions& options) {
+namespace {
+
+// CheckSettled on the first `end` looks.
+SettleCheck CheckSettledAt(const std::vector<perception::Detection>& all_looks, std::size_t end,
+                           const Eigen::Vector2d& place_xy_m, double radius_m,
+                           const Eigen::Vector2d& lidar_xy_m,
+                           const PlacementCheckOptions& options) {
   SettleCheck c;
   const std::size_t n = static_cast<std::size_t>(std::max(1, options.scans));
-  if (looks.size() < 2 * n) return c;
+  if (end < 2 * n || end > all_looks.size()) return c;
+  const auto first = all_looks.begin() + static_cast<std::ptrdiff_t>(end - 2 * n);
+  const std::vector<perception::Detection> looks(first, first + static_cast<std::ptrdiff_t>(2 * n));
   // In the LIDAR's ray frame at the place point: the range noise is along the ray, the bearing
   // (from the segment's ends) is sharper across it.
   const Eigen::Vector2d ray = place_xy_m - lidar_xy_m;
@@ -352,6 +358,27 @@ SettleCheck CheckSettled(const std::vector<perception::Detection>& looks,
   return c;
 }
 
+}  // namespace
+
+SettleCheck CheckSettled(const std::vector<perception::Detection>& looks,
+                         const std::vector<double>& stamps_s, const Eigen::Vector2d& place_xy_m,
+                         double radius_m, const Eigen::Vector2d& lidar_xy_m,
+                         const PlacementCheckOptions& options) {
+  SettleCheck c = CheckSettledAt(looks, looks.size(), place_xy_m, radius_m, lidar_xy_m, options);
+  if (!c.settled || !(options.settle_hold_s > 0) || stamps_s.size() != looks.size()) return c;
+  // Held: the check true at every look of the last settle_hold_s (a rocking cylinder's two
+  // groups agree for a moment at its turning point: the campaign's wide --quick #5).
+  const std::size_t n = static_cast<std::size_t>(std::max(1, options.scans));
+  c.held_s = 0;
+  for (std::size_t end = looks.size(); end >= 2 * n; --end) {
+    if (!CheckSettledAt(looks, end, place_xy_m, radius_m, lidar_xy_m, options).settled) break;
+    c.held_s = stamps_s.back() - stamps_s[end - 1];
+    if (c.held_s >= options.settle_hold_s) break;
+  }
+  c.settled = c.held_s >= options.settle_hold_s;
+  return c;
+}
+
 bool EnoughLooks(const std::vector<perception::Detection>& looks,
                  const std::vector<double>& stamps_s, const Eigen::Vector2d& place_xy_m,
                  double radius_m, const Eigen::Vector2d& lidar_xy_m,
@@ -367,7 +394,7 @@ bool EnoughLooks(const std::vector<perception::Detection>& looks,
       static_cast<double>(n) + std::ceil(100 * options.settle_timeout_s)) {
     return true;
   }
-  return CheckSettled(looks, place_xy_m, radius_m, lidar_xy_m, options).settled;
+  return CheckSettled(looks, stamps_s, place_xy_m, radius_m, lidar_xy_m, options).settled;
 }
 
 PlacementVerdict JudgePlacementAtRest(const std::vector<perception::Detection>& looks,
@@ -382,7 +409,7 @@ PlacementVerdict JudgePlacementAtRest(const std::vector<perception::Detection>& 
   PlacementVerdict v = JudgePlacement(last, place_xy_m, radius_m, lidar_xy_m, options);
   if (!(options.settle_timeout_s > 0)) return v;
   v.waited_s = stamps_s.size() >= 2 ? stamps_s.back() - stamps_s.front() : 0;
-  const SettleCheck c = CheckSettled(looks, place_xy_m, radius_m, lidar_xy_m, options);
+  const SettleCheck c = CheckSettled(looks, stamps_s, place_xy_m, radius_m, lidar_xy_m, options);
   v.at_rest = c.settled;
   v.moved_m = c.moved_m;
   const std::size_t taken = looks.size();
@@ -403,9 +430,10 @@ PlacementVerdict JudgePlacementAtRest(const std::vector<perception::Detection>& 
         v.waited_s, options.settle_timeout_s, taken, 2 * n);
   } else {
     v.message += StrFormat(
-        "; NOT at rest after %.2f s (settle_timeout_s %.2f, %zu looks): %s; judged on the last "
-        "%zu looks",
-        v.waited_s, options.settle_timeout_s, taken, moved.c_str(), n);
+        "; NOT at rest after %.2f s (settle_timeout_s %.2f, %zu looks; held %.2f s of the %.2f "
+        "s at rest needs): %s; judged on the last %zu looks",
+        v.waited_s, options.settle_timeout_s, taken, c.held_s, options.settle_hold_s, moved.c_str(),
+        n);
   }
   return v;
 }

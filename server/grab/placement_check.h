@@ -64,6 +64,9 @@ struct PlacementCheckOptions {
   double settle_sigmas = 3.0;
   //! ... and at most this floor [m] when the looks scatter less (a noiseless twin's scan).
   double settle_min_motion_m = 0.002;
+  //! ... and that at every look for this long [s]: a rocking cylinder's two groups agree for a
+  //! moment at its turning point (wide --quick #5 judged placed at 10 mm, the truth 26 mm).
+  double settle_hold_s = 0.25;
 };
 
 enum class PlacementKind {
@@ -130,10 +133,15 @@ struct SettleCheck {
   double threshold_along_m = 0, threshold_across_m = 0;
   //! The per-look scatter estimated from the looks, along and across the ray [m].
   double look_sigma_along_m = 0, look_sigma_across_m = 0;
+  //! How long (stamps_s) the check has held up to the last look [s].
+  double held_s = 0;
 };
+//! stamps_s: each look's time (the grab's clock); settled also needs the check to have held at
+//! every look for options.settle_hold_s.
 SettleCheck CheckSettled(const std::vector<perception::Detection>& looks,
-                         const Eigen::Vector2d& place_xy_m, double radius_m,
-                         const Eigen::Vector2d& lidar_xy_m, const PlacementCheckOptions& options);
+                         const std::vector<double>& stamps_s, const Eigen::Vector2d& place_xy_m,
+                         double radius_m, const Eigen::Vector2d& lidar_xy_m,
+                         const PlacementCheckOptions& options);
 
 //! The grab takes looks (each at stamps_s[i], the grab's clock) one by one until this is true:
 //! options.scans looks with settle_timeout_s 0; else CheckSettled says settled, or

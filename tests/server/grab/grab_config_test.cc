@@ -53,6 +53,7 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.placement.settle_timeout_s, b.placement.settle_timeout_s);
   EXPECT_EQ(a.placement.settle_sigmas, b.placement.settle_sigmas);
   EXPECT_EQ(a.placement.settle_min_motion_m, b.placement.settle_min_motion_m);
+  EXPECT_EQ(a.placement.settle_hold_s, b.placement.settle_hold_s);
   EXPECT_EQ(a.unconfigured_ground_z_m, b.unconfigured_ground_z_m);
   EXPECT_EQ(a.plan_time_budget_s, b.plan_time_budget_s);
   EXPECT_EQ(a.velocity_scaling, b.velocity_scaling);
@@ -114,6 +115,7 @@ GrabOptions Poisoned() {
                     &o.placement.settle_timeout_s,
                     &o.placement.settle_sigmas,
                     &o.placement.settle_min_motion_m,
+                    &o.placement.settle_hold_s,
                     &o.unconfigured_ground_z_m,
                     &o.plan_time_budget_s,
                     &o.velocity_scaling,

@@ -354,7 +354,7 @@ TEST_F(PlacementCheck, ACylinderSlidingToRestIsJudgedAtRest) {
   }
 }
 
-// At rest from the first look: two groups of looks and no more.
+// At rest from the first look: two groups of looks and settle_hold_s (10 looks) more, about.
 TEST_F(PlacementCheck, ACylinderAtRestNeedsTwoGroupsOfLooks) {
   for (int trial = 0; trial < 5; ++trial) {
     std::vector<perception::Detection> first;
@@ -362,7 +362,7 @@ TEST_F(PlacementCheck, ACylinderAtRestNeedsTwoGroupsOfLooks) {
     const PlacementVerdict v = WatchUntilAtRest([&](double) { return place_; }, &first, &taken);
     EXPECT_EQ(v.kind, PlacementKind::kPlaced) << v.message;
     EXPECT_TRUE(v.at_rest) << v.message;
-    EXPECT_LE(taken, static_cast<std::size_t>(2 * options_.scans + 5)) << v.message;
+    EXPECT_LE(taken, static_cast<std::size_t>(2 * options_.scans + 10 + 5)) << v.message;
   }
 }
 
