@@ -183,34 +183,24 @@ TEST(TimeParameterizationTest, ServoSegmentsUseTheAx18SpeedRegister) {
 }
 
 TEST(TimeParameterizationTest, LimitsScaledToNearlyNothingAreRefusedWithTheDuration) {
-  // As the fuzzer's PlanMotion request, whose scaled limits made a path of 4e162 s, whose
-  // sample count overflowed an int.
-  motion::JointLimits l;
-  for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-    l.max_velocity_rad_per_s[i] = 1e-120;
-    l.max_acceleration_rad_per_s2[i] = 1e-120;
+  // 1e-120: as the fuzzer's PlanMotion request, whose scaled limits made a path of 4e162 s, whose
+  // sample count overflowed an int. 1e-300: the phase plane's sdot^2 underflows to zero, and the
+  // path took no time at all.
+  for (const auto& [limit, expected] :
+       {std::pair{1e-120, "would last "}, std::pair{1e-300, "would last inf s"}}) {
+    motion::JointLimits l;
+    for (std::size_t i = 0; i < kNumArmJoints; ++i) {
+      l.max_velocity_rad_per_s[i] = limit;
+      l.max_acceleration_rad_per_s2[i] = limit;
+    }
+    const StatusOr<motion::JointTrajectory> t =
+        motion::TimeParameterize({{0, 0, 0, 0}, {0.5, 0.2, -0.3, 0.1}}, l, 0.02);
+    ASSERT_FALSE(t.ok()) << limit << " rad/s: a trajectory of " << t->duration_s << " s";
+    EXPECT_EQ(t.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(t.status().message().find(expected), std::string::npos) << t.status().message();
+    EXPECT_NE(t.status().message().find("control periods"), std::string::npos)
+        << t.status().message();
   }
-  const StatusOr<motion::JointTrajectory> t =
-      motion::TimeParameterize({{0, 0, 0, 0}, {0.5, 0.2, -0.3, 0.1}}, l, 0.02);
-  ASSERT_FALSE(t.ok());
-  EXPECT_EQ(t.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(t.status().message().find("control periods"), std::string::npos)
-      << t.status().message();
-}
-
-TEST(TimeParameterizationTest, LimitsWhoseSpeedUnderflowsAreRefusedNotMadeInstant) {
-  // At 1e-300 rad/s the phase plane's sdot^2 underflows to zero: the path took no time at all.
-  motion::JointLimits l;
-  for (std::size_t i = 0; i < kNumArmJoints; ++i) {
-    l.max_velocity_rad_per_s[i] = 1e-300;
-    l.max_acceleration_rad_per_s2[i] = 1e-300;
-  }
-  const StatusOr<motion::JointTrajectory> t =
-      motion::TimeParameterize({{0, 0, 0, 0}, {0.5, 0.2, -0.3, 0.1}}, l, 0.02);
-  ASSERT_FALSE(t.ok()) << "a trajectory of " << t->duration_s << " s";
-  EXPECT_EQ(t.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(t.status().message().find("would last inf s"), std::string::npos)
-      << t.status().message();
 }
 
 }  // namespace

@@ -86,6 +86,44 @@ class PlacementCheck : public ::testing::Test {
     *taken = looks.size();
     return JudgePlacementAtRest(looks, stamps_s, place_, kRadiusM, lidar_xy_, options_);
   }
+  // n placements of a cylinder of true_radius_m at `place`, judged with the radius estimate_m:
+  // at the place point, 12 mm off and 34 mm off (the offsets' directions go round).
+  struct SweepResult {
+    int placed = 0, near_placed = 0, far_off = 0;  // of n at the place, 12 mm off, 34 mm off
+    int not_fitted = 0;  // verdicts at the place point whose message has no fitted radius
+    double along_mean_m = 0, worst_m = 0, worst_radius_error_m = 0;  // at the place point
+  };
+  SweepResult Sweep(const Eigen::Vector2d& place, double true_radius_m, double estimate_m, int n) {
+    SweepResult r;
+    const Eigen::Vector2d ray = (place - lidar_xy_).normalized();
+    double along_sum_m = 0;
+    for (int trial = 0; trial < n; ++trial) {
+      const double a = 0.7 * trial;
+      const Eigen::Vector2d dir(std::cos(a), std::sin(a));
+      for (const double off_m : {0.0, 0.012, 0.034}) {
+        const Eigen::Vector2d at = place + off_m * dir;
+        perception::PlanarScene s = WithWall();
+        s.cylinders.push_back(
+            {.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()), .radius_m = true_radius_m});
+        const PlacementVerdict v =
+            JudgePlacement(Looks(s, place, estimate_m), place, estimate_m, lidar_xy_, options_);
+        if (off_m == 0.0) {
+          r.placed += v.kind == PlacementKind::kPlaced;
+          along_sum_m += (v.seen_xy_m - at).dot(ray);
+          r.worst_m = std::max(r.worst_m, (v.seen_xy_m - at).norm());
+          r.worst_radius_error_m =
+              std::max(r.worst_radius_error_m, std::abs(v.fitted_radius_m - true_radius_m));
+          r.not_fitted += v.message.find("radius fitted") == std::string::npos;
+        } else if (off_m < options_.place_tolerance_m) {
+          r.near_placed += v.kind == PlacementKind::kPlaced;
+        } else {
+          r.far_off += v.kind == PlacementKind::kOffTarget;
+        }
+      }
+    }
+    r.along_mean_m = along_sum_m / n;
+    return r;
+  }
   // Across the LIDAR's ray to the place point (the axis is seen sharpest that way).
   Eigen::Vector2d Across() const {
     const Eigen::Vector2d u = (place_ - lidar_xy_).normalized();
@@ -178,38 +216,15 @@ TEST_F(PlacementCheck, TheSeenAxisIsUnbiasedAndTheToleranceSharpForEveryRadius) 
   const std::vector<Eigen::Vector2d> places{{0.20, 0.10}, {0.28, -0.12}, {0.15, 0.22}};
   for (const double radius_m : {0.010, 0.015, 0.025, 0.033}) {
     for (const Eigen::Vector2d& place : places) {
-      const Eigen::Vector2d ray = (place - lidar_xy_).normalized();
-      double along_sum_m = 0, worst_m = 0;
-      int placed = 0, near_placed = 0, far_off = 0;
       const int n = 40;
-      for (int trial = 0; trial < n; ++trial) {
-        const double a = 0.7 * trial;  // the offsets' directions go round
-        const Eigen::Vector2d dir(std::cos(a), std::sin(a));
-        for (const double off_m : {0.0, 0.012, 0.034}) {
-          const Eigen::Vector2d at = place + off_m * dir;
-          perception::PlanarScene s = WithWall();
-          s.cylinders.push_back(
-              {.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()), .radius_m = radius_m});
-          const PlacementVerdict v =
-              JudgePlacement(Looks(s, place, radius_m), place, radius_m, lidar_xy_, options_);
-          if (off_m == 0.0) {
-            placed += v.kind == PlacementKind::kPlaced;
-            along_sum_m += (v.seen_xy_m - at).dot(ray);
-            worst_m = std::max(worst_m, (v.seen_xy_m - at).norm());
-          } else if (off_m < options_.place_tolerance_m) {
-            near_placed += v.kind == PlacementKind::kPlaced;
-          } else {
-            far_off += v.kind == PlacementKind::kOffTarget;
-          }
-        }
-      }
+      const SweepResult r = Sweep(place, radius_m, radius_m, n);
       const std::string where = "radius " + std::to_string(radius_m) + " at (" +
                                 std::to_string(place.x()) + ", " + std::to_string(place.y()) + ")";
-      EXPECT_EQ(placed, n) << where;
-      EXPECT_LT(std::abs(along_sum_m / n), 0.0015) << where;
-      EXPECT_LT(worst_m, 0.008) << where;
-      EXPECT_EQ(near_placed, n) << where;
-      EXPECT_EQ(far_off, n) << where;
+      EXPECT_EQ(r.placed, n) << where;
+      EXPECT_LT(std::abs(r.along_mean_m), 0.0015) << where;
+      EXPECT_LT(r.worst_m, 0.008) << where;
+      EXPECT_EQ(r.near_placed, n) << where;
+      EXPECT_EQ(r.far_off, n) << where;
     }
   }
 }
@@ -271,43 +286,18 @@ TEST_F(PlacementCheck, AWrongRadiusEstimateIsFittedAtThePlacePoint) {
   const std::vector<Eigen::Vector2d> places{{0.20, 0.10}, {0.28, -0.12}, {0.15, 0.22}};
   for (const Case& c : cases) {
     for (const Eigen::Vector2d& place : places) {
-      const Eigen::Vector2d ray = (place - lidar_xy_).normalized();
-      int placed = 0, near_placed = 0, far_off = 0;
-      double along_sum_m = 0, worst_m = 0, worst_radius_error_m = 0;
       const int n = 20;
-      for (int trial = 0; trial < n; ++trial) {
-        const double a = 0.7 * trial;  // the offsets' directions go round
-        const Eigen::Vector2d dir(std::cos(a), std::sin(a));
-        for (const double off_m : {0.0, 0.012, 0.034}) {
-          const Eigen::Vector2d at = place + off_m * dir;
-          perception::PlanarScene s = WithWall();
-          s.cylinders.push_back(
-              {.center_x_m = Lx(at.x()), .center_y_m = Ly(at.y()), .radius_m = c.true_radius_m});
-          const PlacementVerdict v = JudgePlacement(Looks(s, place, c.estimate_m), place,
-                                                    c.estimate_m, lidar_xy_, options_);
-          if (off_m == 0.0) {
-            placed += v.kind == PlacementKind::kPlaced;
-            along_sum_m += (v.seen_xy_m - at).dot(ray);
-            worst_m = std::max(worst_m, (v.seen_xy_m - at).norm());
-            worst_radius_error_m =
-                std::max(worst_radius_error_m, std::abs(v.fitted_radius_m - c.true_radius_m));
-            EXPECT_NE(v.message.find("radius fitted"), std::string::npos) << v.message;
-          } else if (off_m < options_.place_tolerance_m) {
-            near_placed += v.kind == PlacementKind::kPlaced;
-          } else {
-            far_off += v.kind == PlacementKind::kOffTarget;
-          }
-        }
-      }
+      const SweepResult r = Sweep(place, c.true_radius_m, c.estimate_m, n);
       const std::string where = "radius " + std::to_string(c.true_radius_m) + " estimated " +
                                 std::to_string(c.estimate_m) + " at (" + std::to_string(place.x()) +
                                 ", " + std::to_string(place.y()) + ")";
-      EXPECT_EQ(placed, n) << where;
-      EXPECT_EQ(near_placed, n) << where;
-      EXPECT_EQ(far_off, n) << where;
-      EXPECT_LT(std::abs(along_sum_m / n), 0.0015) << where;
-      EXPECT_LT(worst_m, 0.008) << where;
-      EXPECT_LT(worst_radius_error_m, 0.001) << where;
+      EXPECT_EQ(r.placed, n) << where;
+      EXPECT_EQ(r.near_placed, n) << where;
+      EXPECT_EQ(r.far_off, n) << where;
+      EXPECT_EQ(r.not_fitted, 0) << where;
+      EXPECT_LT(std::abs(r.along_mean_m), 0.0015) << where;
+      EXPECT_LT(r.worst_m, 0.008) << where;
+      EXPECT_LT(r.worst_radius_error_m, 0.001) << where;
     }
   }
 }
