@@ -513,7 +513,6 @@ double MaxJointDelta(const JointVector& a, const JointVector& b) {
 int g_trace_trial = -1;  // --trace N
 bool g_trace_now = false;  // the trial running is the traced one
 
-// One line of --trace: the target and the fingers at the twin's time.
 // The gripper's pitch (the truth): its tool axis' (the body z axis: the wrist roll axis, along
 // which the finger pivots sit) angle above the horizontal [rad]; NaN without the body. Not the
 // body x axis: that is the jaws' closing axis, level whenever the fingers close side by side,
@@ -525,6 +524,7 @@ double ToolPitch(twin::Twin& tw) {
   return std::atan2(z.z(), z.head<2>().norm());
 }
 
+// One line of --trace: the target and the fingers at the twin's time.
 void TraceLine(twin::Twin& tw) {
   std::string line = StrFormat("t=%.2f", tw.time_s());
   for (const twin::ObjectState& o : tw.Objects()) {
