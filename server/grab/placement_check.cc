@@ -294,10 +294,6 @@ std::optional<Eigen::Vector2d> UprightAxis(const perception::Detection& d,
   return best->axis_m;
 }
 
-}  // namespace
-
-namespace {
-
 // CheckSettled on the first `end` looks.
 SettleCheck CheckSettledAt(const std::vector<perception::Detection>& all_looks, std::size_t end,
                            const Eigen::Vector2d& place_xy_m, double radius_m,
