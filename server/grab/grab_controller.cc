@@ -292,6 +292,7 @@ GrabController::Ending GrabController::Move(Run& run, const motion::JointTraject
                                             double gripper_rad, bool settle) {
   if (observer_.trajectory) observer_.trajectory(trajectory, gripper_rad);
   const double t0_s = clock_.NowS();
+  if (!trajectory.points.empty()) run.last_goal_rad = trajectory.points.back().positions_rad;
   const ExecutionResult exec = executor_.Execute(trajectory, gripper_rad, run.progress, settle);
   RecordStep(run, /*gripper=*/false, t0_s, exec.settle_s, TrajectoryFloorS(model_, trajectory));
   if (exec.code != ExecutionCode::kFinished) return Interrupted(run, exec);

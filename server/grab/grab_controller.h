@@ -209,6 +209,16 @@ struct GrabOptions {
   double lift_height_m = 0.02;
   //! ... then back along the radial line by this, clear of what stood beside it [m].
   double lift_retreat_m = 0.02;
+  //! The set-down never presses the held object into the ground (docs/GRAB.md "Why placed tubes
+  //! tip"): where the level pose at the place is lower than the grasp was (a place farther out
+  //! than a short-reach grasp), PLACE goes to the pose this far above the grasp's height, the
+  //! object dropping that far at the release [m] ...
+  double place_drop_m = 0.0;
+  //! ... whose gripper pitch is within this of the grasp's (the clamped object turns with the
+  //! jaws: it is released tilted by the difference); where the place needs more, the farthest
+  //! point on its bearing that does not, and the outcome is judged against the place asked for
+  //! [rad].
+  double place_pitch_tolerance_rad = 0.03;
   //! The design card's fallback (docs/GRAB.md "Beyond the level grasp"): a grasp or place the
   //! level model cannot reach inside the height window may tilt the gripper by up to this, found
   //! by the NLopt refinement; measured in the twin (tests/drivers/twin/grasp_tilt_test.cc) [rad].
@@ -443,6 +453,19 @@ class GrabController {
                                                   const motion::PlanRequest& req) const;
   //! PLACE's plan request: from where the arm is to the level pose over run.place_m, holding.
   motion::PlanRequest PlaceRequest(const Run& run) const;
+  //! PLACE's set-down pose when the level one would press the object into the ground
+  //! (place_drop_m, place_pitch_tolerance_rad): the joints, and where on the place's bearing it
+  //! sets the object down. None: the level pose is at or above the grasp's height, or no grip
+  //! pose is known (handed in).
+  struct UprightPlace {
+    ArmJoints joints_rad{};
+    Eigen::Vector2d xy_m = Eigen::Vector2d::Zero();
+    double pitch_change_rad = 0;  //!< Its gripper pitch minus the grip's [rad].
+    double level_below_m = 0;     //!< How far below the grasp's height the level pose is [m].
+  };
+  std::optional<UprightPlace> UprightPlacePose(const Run& run) const;
+  //! The jaw opening of the gripper goal that holds the object (the planner's model of it).
+  double HoldJawOpening(const Run& run) const;
   // PLACE's set-down: the transfer to lift_height_m above the place pose (q_place, the end of a
   // plan of req), then straight down to it at the approach speed. Empty when there is no such
   // pose, the transfer would not come down onto the ground, or either plan fails (the caller

@@ -603,6 +603,7 @@ GrabController::Transition GrabController::Grip(Run& run) {
   const int threshold = options_.executor.gripper_load_threshold;
   if (grip.load_reached) {
     run.grip_rad = grip.hold_rad;
+    run.grip_goal_rad = run.last_goal_rad;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       held_ = HeldObject{run.target_radius_m, run.grip_rad, run.gripper_open_rad,
@@ -698,6 +699,28 @@ GrabController::Transition GrabController::WaitForPlace(Run& run) {
 // PLACE: to the level pose over the place position, holding the object; then RELEASE.
 GrabController::Transition GrabController::PlaceObject(Run& run) {
   if (!run.place_m) return WaitForPlace(run);
+  if (!run.place_joints_rad && !run.set_down_rad) {
+    if (std::optional<UprightPlace> up = UprightPlacePose(run)) {
+      const Eigen::Vector2d asked = run.place_m->head<2>();
+      const double moved_m = (up->xy_m - asked).norm();
+      run.set_down_rad = up->joints_rad;
+      std::string note = StrFormat(
+          "the level pose at (%.3f, %.3f) m is %.1f mm below the grasp's height and would press "
+          "the object into the ground: set down with the gripper centre %.1f mm above the "
+          "grasp's height, its pitch %+.3f rad from the grasp's",
+          asked.x(), asked.y(), 1000 * up->level_below_m, 1000 * options_.place_drop_m,
+          up->pitch_change_rad);
+      if (moved_m > 1e-4) {
+        run.asked_place_xy_m = asked;
+        run.place_m = Eigen::Vector3d(up->xy_m.x(), up->xy_m.y(), run.place_m->z());
+        note += StrFormat(
+            ", at (%.3f, %.3f) m, %.1f mm toward the grasp's reach on its bearing "
+            "(more pitch than %.3f rad would release it leaning)",
+            up->xy_m.x(), up->xy_m.y(), 1000 * moved_m, options_.place_pitch_tolerance_rad);
+      }
+      Emit(run, {GrabState::kPlace, "set_down_at_grasp_height", note});
+    }
+  }
   const motion::PlanRequest req = PlaceRequest(run);
   motion::PlanResult to_place = Plan(req);
   // The carried object stands in the jaws: a detour around an obstacle that tips the gripper
@@ -788,12 +811,84 @@ std::vector<motion::JointTrajectory> GrabController::SetDown(const motion::PlanR
   return legs;
 }
 
-motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
+double GrabController::HoldJawOpening(const Run& run) const {
   const JointSpec& gripper = model_.joints[kGripperJoint];
-  motion::PlanRequest req =
-      PlanFrom(run.joints_rad, model_.JawOpeningFromGripperAngle(
-                                   std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad)));
+  return model_.JawOpeningFromGripperAngle(
+      std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad));
+}
+
+std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(const Run& run) const {
+  if (!run.grip_goal_rad || !run.place_m) return std::nullopt;
+  const double jaw_opening_m = HoldJawOpening(run);
+  const ArmJoints& q_grip = *run.grip_goal_rad;
+  const double reach_m = model_.GripperReachFromJawOpening(jaw_opening_m);
+  const Eigen::Vector3d grasp_m = kinematics_.GripperCenter(q_grip, reach_m);
+  const double grip_pitch_rad = kinematics::ArmKinematics::GripperTilt(q_grip);
+  const Eigen::Vector2d asked = run.place_m->head<2>();
+  const double r_asked = asked.norm();
+  if (!(r_asked > 1e-6)) return std::nullopt;
+  const auto nearest = [&](const kinematics::IkResult& ik) -> const kinematics::IkSolution* {
+    const kinematics::IkSolution* best = nullptr;
+    for (const kinematics::IkSolution& s : ik.solutions()) {
+      if (!best || L1Distance(s.joints_rad, q_grip) < L1Distance(best->joints_rad, q_grip)) {
+        best = &s;
+      }
+    }
+    return best;
+  };
+  // A level pose at the place as high as the grasp or higher releases the object in the air (it
+  // drops and stands: docs/GRAB.md); none at all is the planner's to refuse or refine.
+  const kinematics::IkSolution* level = nearest(kinematics_.SolveFourVector(
+      asked, {.jaw_opening_m = jaw_opening_m, .wrist_roll_rad = q_grip[3]}));
+  if (level == nullptr) return std::nullopt;
+  const double level_z_m = kinematics_.GripperCenter(level->joints_rad, reach_m).z();
+  if (level_z_m >= grasp_m.z()) return std::nullopt;
+  // With no wrist pitch the gripper centre's reach and height fix the pitch: the pose at the
+  // release height at reach r, if its pitch is within the tolerance of the grip's.
+  const double z_m = grasp_m.z() + options_.place_drop_m;
+  const auto pose_at = [&](double r_m) -> std::optional<UprightPlace> {
+    const Eigen::Vector2d xy = asked * (r_m / r_asked);
+    const kinematics::IkSolution* s = nearest(kinematics_.SolveThreeVector(
+        {xy.x(), xy.y(), z_m}, {.jaw_opening_m = jaw_opening_m, .wrist_roll_rad = q_grip[3]}));
+    if (s == nullptr) return std::nullopt;
+    const double change_rad =
+        kinematics::ArmKinematics::GripperTilt(s->joints_rad) - grip_pitch_rad;
+    if (!(std::abs(change_rad) <= options_.place_pitch_tolerance_rad)) return std::nullopt;
+    return UprightPlace{s->joints_rad, xy, change_rad, grasp_m.z() - level_z_m};
+  };
+  if (std::optional<UprightPlace> at = pose_at(r_asked)) return at;
+  // Near the grasp's reach the pitch is near the grasp's (at it, place_drop_m higher needs a
+  // little; a few millimetres nearer, where the level pose stands that much higher, none): the
+  // nearest such reach in 2 mm steps, then the farthest from it toward the place's that stays
+  // within the tolerance (bisected to 0.1 mm).
+  const double r_grasp = grasp_m.head<2>().norm();
+  const double toward = r_asked > r_grasp ? 1.0 : -1.0;
+  double good_m = r_grasp, bad_m = r_asked;
+  std::optional<UprightPlace> best;
+  for (int k = 0; k <= 25 && !best; ++k) {
+    for (const double side : {toward, -toward}) {
+      if (k == 0 && side != toward) continue;
+      good_m = r_grasp + side * 0.002 * k;
+      if ((best = pose_at(good_m))) break;
+    }
+  }
+  if (!best) return std::nullopt;
+  while (std::abs(bad_m - good_m) > 1e-4) {
+    const double mid_m = 0.5 * (good_m + bad_m);
+    if (std::optional<UprightPlace> p = pose_at(mid_m)) {
+      best = p;
+      good_m = mid_m;
+    } else {
+      bad_m = mid_m;
+    }
+  }
+  return best;
+}
+
+motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
+  motion::PlanRequest req = PlanFrom(run.joints_rad, HoldJawOpening(run));
   req.goal = run.place_joints_rad ? motion::PlanGoal::Joints(*run.place_joints_rad)
+             : run.set_down_rad   ? motion::PlanGoal::Joints(*run.set_down_rad)
                                   : GraspGoal(run.place_m->head<2>(), 0.0);
   req.scene.attached = collision::AttachedCylinder{
       run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
@@ -995,8 +1090,22 @@ StatusOr<PlacementVerdict> GrabController::CheckPlacement(Run& run) {
     stamps_s.push_back(seen.stamp_s);
   } while (!EnoughLooks(looks, stamps_s, run.place_m->head<2>(), run.target_radius_m, lidar_xy_m,
                         options_.placement));
-  return JudgePlacementAtRest(looks, stamps_s, run.place_m->head<2>(), run.target_radius_m,
-                              lidar_xy_m, options_.placement);
+  PlacementVerdict v = JudgePlacementAtRest(looks, stamps_s, run.place_m->head<2>(),
+                                            run.target_radius_m, lidar_xy_m, options_.placement);
+  // Set down nearer than asked (UprightPlacePose): standing there is not at the place asked for.
+  if (run.asked_place_xy_m && v.kind == PlacementKind::kPlaced) {
+    const double asked_error_m = (v.seen_xy_m - *run.asked_place_xy_m).norm();
+    if (asked_error_m > options_.placement.place_tolerance_m) {
+      v.kind = PlacementKind::kOffTarget;
+      v.message += StrFormat(
+          "; %.1f mm from the place asked for (%.3f, %.3f) m, expected at most "
+          "%.1f mm (set down toward the grasp's reach on its bearing: a level pose there "
+          "presses it into the ground)",
+          1000 * asked_error_m, run.asked_place_xy_m->x(), run.asked_place_xy_m->y(),
+          1000 * options_.placement.place_tolerance_m);
+    }
+  }
+  return v;
 }
 
 // To the pre-grasp pose short of the placed cylinder; no plan is no failure (*backed_out false).

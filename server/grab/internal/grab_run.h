@@ -36,6 +36,11 @@ struct GrabController::Run {
   //! Home's put-down: PLACE goes to these joints (the grip's pose on the arm's bearing now)
   //! rather than to a level grasp at place_m.
   std::optional<ArmJoints> place_joints_rad;
+  //! The grab's own place, where the level pose would press the object into the ground
+  //! (UprightPlacePose): PLACE goes to these joints; and the place asked for, when they set it
+  //! down nearer on its bearing (place_m is then where they do; the outcome is judged on this).
+  std::optional<ArmJoints> set_down_rad;
+  std::optional<Eigen::Vector2d> asked_place_xy_m;
   int max_grip_attempts = 0;
   // The target.
   perception::TargetTracker tracker;
@@ -78,6 +83,11 @@ struct GrabController::Run {
   JointVector joints_rad{};  // the last read-back
   motion::PlanResult plan;   // APPROACH's plan: transfer, approach, lift, retreat
   double grip_rad = 0;       // the gripper goal held from GRIP to RELEASE
+  // The last arm goal Move sent, and that goal when the grip held the object (the approach's or
+  // the centring's end: the pose it was picked at without the servos' sag, which the set-down
+  // pose sags by as much).
+  std::optional<ArmJoints> last_goal_rad;
+  std::optional<ArmJoints> grip_goal_rad;
   bool rescan = false;       // APPROACH after a miss: look again before planning
   bool released = false;     // NEUTRAL after RELEASE (back out first), not after an abort
   // The closed loop: chase-gate holds so far, centring back-offs so far, and the correction a

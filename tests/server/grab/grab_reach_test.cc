@@ -4,7 +4,8 @@
 // every configuration within the tolerances before anything moves, and the geometry of every
 // motion before GRIP against the target's padded cylinder: the transfer keeps clear of it
 // entirely, the final approach (the straight pre-grasp-to-grasp segment, run in watched steps)
-// lets only the fingers in.
+// lets only the fingers in; and where PLACE sets the held object down when the level pose at the
+// place stands lower than the grasp (docs/GRAB.md "Why placed tubes tip").
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -267,6 +268,78 @@ TEST_F(GrabReachTest, ATargetBeyondEveryTiltWithinTheToleranceIsRefusedBeforeAny
   }
   EXPECT_EQ(arm_->writes(), writes);
   EXPECT_TRUE(trace_.steps.empty());
+}
+
+// The last trajectory before the first event with this condition.
+const Trace::Step* LastMotionBefore(const Trace& trace, const std::string& condition) {
+  const Trace::Step* last = nullptr;
+  for (const Trace::Step& s : trace.steps) {
+    if (s.is_event && s.event.condition == condition) return last;
+    if (!s.is_event) last = &s;
+  }
+  return nullptr;
+}
+
+// "Why placed tubes tip" (docs/GRAB.md): a level place pose lower than the grasp presses the
+// clamped object into the ground. A place 80 mm farther out than a grasp at 0.16 m is set down
+// place_drop_m above the grasp's height (0: at it), its gripper pitch within the tolerance of
+// the grasp's, on the place's bearing: nearer than asked, since the pitch there would be more.
+TEST_F(GrabReachTest, APlaceFartherOutThanTheGraspIsSetDownAtTheGraspsHeightNeverPressed) {
+  Start(0.16);
+  const Eigen::Vector3d asked = AtReach(0.24, -kBearingRad);
+  StatusOr<GrabResult> r =
+      controller_->Grab(GrabRequest::AtPoint(AtReach(0.16, kBearingRad), asked), {});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const std::string raised = Condition("set_down_at_grasp_height");
+  ASSERT_NE(raised.find("below the grasp's height and would press"), std::string::npos) << raised;
+  EXPECT_NE(raised.find("toward the grasp's reach on its bearing"), std::string::npos) << raised;
+  const Trace::Step* grasp = LastMotionBefore(trace_, "at_grasp_pose");
+  const Trace::Step* place = LastMotionBefore(trace_, "at_place_position");
+  ASSERT_NE(grasp, nullptr);
+  ASSERT_NE(place, nullptr);
+  const kinematics::ArmKinematics kin(model_);
+  const double reach_m =
+      model_.GripperReachFromJawOpening(model_.JawOpeningFromGripperAngle(place->gripper_rad));
+  const ArmJoints& q_grasp = grasp->trajectory.points.back().positions_rad;
+  const ArmJoints& q_place = place->trajectory.points.back().positions_rad;
+  const Eigen::Vector3d c_grasp = kin.GripperCenter(q_grasp, reach_m);
+  const Eigen::Vector3d c_place = kin.GripperCenter(q_place, reach_m);
+  const GrabOptions& o = controller_->options();
+  // The level pose at the asked place stands lower than the grasp (what pressed before).
+  const kinematics::IkResult level = kin.SolveFourVector(
+      asked.head<2>(), {.jaw_opening_m = model_.JawOpeningFromGripperAngle(place->gripper_rad),
+                        .wrist_roll_rad = q_place[3]});
+  ASSERT_TRUE(level.ok()) << level.Message();
+  EXPECT_LT(kin.GripperCenter(level.solutions().front().joints_rad, reach_m).z(), c_grasp.z());
+  EXPECT_NEAR(c_place.z(), c_grasp.z() + o.place_drop_m, 1e-4);
+  const double pitch_change_rad = kinematics::ArmKinematics::GripperTilt(q_place) -
+                                  kinematics::ArmKinematics::GripperTilt(q_grasp);
+  EXPECT_LE(std::abs(pitch_change_rad), o.place_pitch_tolerance_rad + 1e-6);
+  // On the asked place's bearing, between the grasp's reach and the asked one (the pitch there
+  // is within the tolerance, farther out it would not be).
+  EXPECT_NEAR(std::atan2(c_place.y(), c_place.x()), -kBearingRad, 1e-3);
+  EXPECT_GT(c_place.head<2>().norm(), c_grasp.head<2>().norm());
+  EXPECT_LT(c_place.head<2>().norm(), asked.head<2>().norm());
+  EXPECT_GT(std::abs(pitch_change_rad), o.place_pitch_tolerance_rad - 1e-3);
+}
+
+// Nearer than the grasp the level pose stands higher: set down level there, as before.
+TEST_F(GrabReachTest, APlaceWhoseLevelPoseIsAboveTheGraspIsSetDownLevelWhereAsked) {
+  Start(0.22);
+  const Eigen::Vector3d asked = AtReach(0.18, -kBearingRad);
+  StatusOr<GrabResult> r =
+      controller_->Grab(GrabRequest::AtPoint(AtReach(0.22, kBearingRad), asked), {});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(Condition("set_down_at_grasp_height"), "(no set_down_at_grasp_height event)");
+  const Trace::Step* place = LastMotionBefore(trace_, "at_place_position");
+  ASSERT_NE(place, nullptr);
+  const ArmJoints& q_place = place->trajectory.points.back().positions_rad;
+  EXPECT_LE(std::abs(kinematics::ArmKinematics::GripperTilt(q_place)), 1e-3);
+  const kinematics::ArmKinematics kin(model_);
+  const Eigen::Vector3d c = kin.GripperCenter(
+      q_place,
+      model_.GripperReachFromJawOpening(model_.JawOpeningFromGripperAngle(place->gripper_rad)));
+  EXPECT_LT((c.head<2>() - asked.head<2>()).norm(), 1e-3);
 }
 
 }  // namespace
