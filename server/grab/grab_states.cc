@@ -902,8 +902,12 @@ GrabController::Transition GrabController::Release(Run& run) {
   if (Ending end = MoveGripperTo(run, run.gripper_open_rad)) return *end;
   run.released = true;
   {
+    // Until the arm is back at neutral the open jaws stand at the placed object: a Stop there
+    // leaves Home to back out of it first (a path straight to neutral knocked it over).
     std::lock_guard<std::mutex> lock(mutex_);
     held_.reset();
+    around_ = AroundTarget{run.place_m->head<2>(), run.target_radius_m, run.gripper_open_rad,
+                           run.jaw_opening_m};
   }
   return {GrabState::kNeutral, "released", "returning to the neutral pose"};
 }
@@ -941,6 +945,14 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
   if (scans_ != nullptr) {
     StatusOr<PlacementVerdict> v = CheckPlacement(run);
     if (!v.ok()) return Fault(run, "lidar_unavailable", v.status().message(), run.joints_rad);
+    if (executor_.stop_requested()) {
+      ExecutionResult stop;
+      stop.code = ExecutionCode::kStopped;
+      stop.message = StrFormat(
+          "stopped while looking at the placed object (%d look(s), not judged): holding position",
+          v->looks);
+      return Interrupted(run, stop);
+    }
     placement = v->message;
     const char* condition = PlacementOutcome(v->kind, &outcome);
     if (v->kind == PlacementKind::kOffTarget) placed_xy = v->seen_xy_m;
@@ -957,6 +969,10 @@ GrabController::Transition GrabController::ReturnToNeutral(Run& run) {
   // Without a back-out the jaws may still be around it in the planner's model: GoNeutral then
   // shrinks it until the start is clear of it (ClearOfStart), rather than forget it.
   if (Ending end = GoNeutral(run, &placed)) return *end;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    around_.reset();
+  }
   if (look_again) {
     // Nothing at all where it should stand: the arm at the back-out pose may hide the place
     // point from the LIDAR behind it. Judged again from neutral.
@@ -1084,11 +1100,13 @@ StatusOr<PlacementVerdict> GrabController::CheckPlacement(Run& run) {
   std::vector<perception::Detection> looks;
   std::vector<double> stamps_s;
   const Eigen::Vector2d lidar_xy_m(model_.lidar_mount.x_m, model_.lidar_mount.y_m);
+  // A Stop ends the wait at the next look (ReturnToNeutral then stops).
   do {
     ASSIGN_OR_RETURN(Seen seen, LookOnce(run));
     looks.push_back(std::move(seen.detection));
     stamps_s.push_back(seen.stamp_s);
-  } while (!EnoughLooks(looks, stamps_s, run.place_m->head<2>(), run.target_radius_m, lidar_xy_m,
+  } while (!executor_.stop_requested() &&
+           !EnoughLooks(looks, stamps_s, run.place_m->head<2>(), run.target_radius_m, lidar_xy_m,
                         options_.placement));
   PlacementVerdict v = JudgePlacementAtRest(looks, stamps_s, run.place_m->head<2>(),
                                             run.target_radius_m, lidar_xy_m, options_.placement);

@@ -3,6 +3,7 @@
 // twin in lockstep (tests/server/grab/twin_rig.h): the object stands upright there, never tipped.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <string>
 
 #include "planner/kinematics/arm_kinematics.h"
@@ -114,6 +115,46 @@ TEST_P(LetGoTest, HomeAfterAStopInGripLetsGoAndLeavesTheTargetStanding) {
 
 // As the jaws start to close, and part way.
 INSTANTIATE_TEST_SUITE_P(Closing, LetGoTest, ::testing::Values(0.0, 0.07, 0.14));
+
+// A Stop after the release, while the arm backs out, looks at the placed object (the looks wait
+// up to placement.settle_timeout_s for it to come to rest) or goes to neutral: the grab ends
+// STOPPED within a control cycle and a scan of it, in the twin's simulated time, and Home then
+// backs out of the placed object (the open jaws stand at it) and goes to neutral leaving it
+// standing (a Home straight to neutral from the back-out knocked it over).
+class StopAfterReleaseTest : public ::testing::TestWithParam<double> {};
+
+TEST_P(StopAfterReleaseTest, EndsTheGrabAtOnceAndLeavesThePlacedObjectStanding) {
+  const ArmModel model = armplan::testing::ReferenceModel();
+  const Eigen::Vector3d target(0.219, 0.120, 0.015);
+  const hokuyo::SceneFile scene = testing::TwinScene(model, {{target, false}}, 11);
+  const testing::TwinGrab g =
+      testing::RunTwinGrab(model, scene, Eigen::Vector2d(0.22, -0.12), {},
+                           {.stop_on_condition = "released", .stop_delay_s = GetParam()});
+  ASSERT_TRUE(g.result.ok()) << g.result.status().ToString();
+  ASSERT_EQ(g.result->outcome, GrabOutcome::kStopped) << g.result->message << "\n"
+                                                      << Conditions(g.grab_events);
+  ASSERT_FALSE(g.grab_events.empty());
+  double released_s = -1;
+  for (const GrabEvent& e : g.grab_events) {
+    if (e.condition == "released") released_s = e.time_s;
+  }
+  ASSERT_GE(released_s, 0) << Conditions(g.grab_events);
+  const double stop_s = released_s + GetParam();
+  std::printf("stop %.2f s after the release: %s\n", GetParam(), g.result->message.c_str());
+  EXPECT_LE(g.grab_events.back().time_s - stop_s, 0.1) << g.result->message << "\n"
+                                                       << Conditions(g.grab_events);
+  ASSERT_TRUE(g.home.ok()) << g.home.status().ToString();
+  ASSERT_EQ(g.objects.size(), 2u);
+  EXPECT_FALSE(g.objects[0].tipped) << g.EventsOn(g.objects[0].name);
+  ASSERT_FALSE(g.home_events.empty());
+  const JointVector& q = g.home_events.back().joints_rad;
+  for (std::size_t j = 0; j < 4; ++j) EXPECT_NEAR(q[j], model.neutral_rad[j], 0.05) << j;
+}
+
+// In the back-out (0.2, 0.6 s), in the looks after it (1.0 s: their wait for rest lasts up to
+// 1.5 s) and on the way to neutral (1.4 s); the printed message says which.
+INSTANTIATE_TEST_SUITE_P(AfterTheRelease, StopAfterReleaseTest,
+                         ::testing::Values(0.2, 0.6, 1.0, 1.4));
 
 }  // namespace
 }  // namespace armplan::grab
