@@ -71,6 +71,16 @@ double L1Distance(const ArmJoints& a, const ArmJoints& b) {
   return d;
 }
 
+// The IK solution nearest q (L1 over the joints); none when there is none.
+std::optional<kinematics::IkSolution> Nearest(const kinematics::IkResult& ik, const ArmJoints& q) {
+  const kinematics::IkSolution* best = nullptr;
+  for (const kinematics::IkSolution& s : ik.solutions()) {
+    if (!best || L1Distance(s.joints_rad, q) < L1Distance(best->joints_rad, q)) best = &s;
+  }
+  if (best == nullptr) return std::nullopt;
+  return *best;
+}
+
 }  // namespace
 
 // APPROACH: plan from where the arm is to the pre-grasp, the approach and the lift; go to the
@@ -783,14 +793,10 @@ std::vector<motion::JointTrajectory> GrabController::SetDown(const motion::PlanR
   }
   const Eigen::Vector3d above = place_m + Eigen::Vector3d(0, 0, options_.lift_height_m);
   // Position-only IK (the lift's own: a 4-DOF arm cannot rise level), the nearest solution.
-  const kinematics::IkResult ik = kinematics_.SolveThreeVector(
-      above, {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = q_place[3]});
-  const kinematics::IkSolution* best = nullptr;
-  for (const kinematics::IkSolution& s : ik.solutions()) {
-    if (!best || L1Distance(s.joints_rad, q_place) < L1Distance(best->joints_rad, q_place)) {
-      best = &s;
-    }
-  }
+  const std::optional<kinematics::IkSolution> best =
+      Nearest(kinematics_.SolveThreeVector(
+                  above, {.jaw_opening_m = req.jaw_opening_m, .wrist_roll_rad = q_place[3]}),
+              q_place);
   if (!best || std::abs(kinematics::ArmKinematics::GripperTilt(best->joints_rad)) > max_tilt_rad)
     return {};
   motion::PlanRequest transfer = req;
@@ -827,20 +833,13 @@ std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(con
   const Eigen::Vector2d asked = run.place_m->head<2>();
   const double r_asked = asked.norm();
   if (!(r_asked > 1e-6)) return std::nullopt;
-  const auto nearest = [&](const kinematics::IkResult& ik) -> const kinematics::IkSolution* {
-    const kinematics::IkSolution* best = nullptr;
-    for (const kinematics::IkSolution& s : ik.solutions()) {
-      if (!best || L1Distance(s.joints_rad, q_grip) < L1Distance(best->joints_rad, q_grip)) {
-        best = &s;
-      }
-    }
-    return best;
-  };
   // A level pose at the place as high as the grasp or higher releases the object in the air (it
   // drops and stands: docs/GRAB.md); none at all is the planner's to refuse or refine.
-  const kinematics::IkSolution* level = nearest(kinematics_.SolveFourVector(
-      asked, {.jaw_opening_m = jaw_opening_m, .wrist_roll_rad = q_grip[3]}));
-  if (level == nullptr) return std::nullopt;
+  const std::optional<kinematics::IkSolution> level =
+      Nearest(kinematics_.SolveFourVector(
+                  asked, {.jaw_opening_m = jaw_opening_m, .wrist_roll_rad = q_grip[3]}),
+              q_grip);
+  if (!level) return std::nullopt;
   const double level_z_m = kinematics_.GripperCenter(level->joints_rad, reach_m).z();
   if (level_z_m >= grasp_m.z()) return std::nullopt;
   // With no wrist pitch the gripper centre's reach and height fix the pitch: the pose at the
@@ -848,9 +847,11 @@ std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(con
   const double z_m = grasp_m.z() + options_.place_drop_m;
   const auto pose_at = [&](double r_m) -> std::optional<UprightPlace> {
     const Eigen::Vector2d xy = asked * (r_m / r_asked);
-    const kinematics::IkSolution* s = nearest(kinematics_.SolveThreeVector(
-        {xy.x(), xy.y(), z_m}, {.jaw_opening_m = jaw_opening_m, .wrist_roll_rad = q_grip[3]}));
-    if (s == nullptr) return std::nullopt;
+    const std::optional<kinematics::IkSolution> s = Nearest(
+        kinematics_.SolveThreeVector({xy.x(), xy.y(), z_m},
+                                     {.jaw_opening_m = jaw_opening_m, .wrist_roll_rad = q_grip[3]}),
+        q_grip);
+    if (!s) return std::nullopt;
     const double change_rad =
         kinematics::ArmKinematics::GripperTilt(s->joints_rad) - grip_pitch_rad;
     if (!(std::abs(change_rad) <= options_.place_pitch_tolerance_rad)) return std::nullopt;
