@@ -24,6 +24,7 @@ grab:                        # the executor's and the grab state machine's numbe
     gripper_closed_tolerance_rad: 0.03   # this near the closed limit: closed on nothing
     gripper_squeeze_rad: 0.1             # held past the contact so the paddles press
   approach_distance_m: 0.05              # pre-grasp this far short of the target
+  min_approach_distance_m: 0.02          # ... or shorter, to this, where that far short collides
   jaw_clearance_m: 0.02                  # jaws open to the target's width + this
   replan_threshold_m: 0.01               # the target moved farther: re-plan ...
   replan_chi2: 13.82                     # ... and significantly (99.9 %, 2 dof; docs/GRAB.md)

@@ -44,6 +44,7 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   dynamixel::ConfigSection executor = s.Map("executor");
   ReadExecutorSection(executor, &o->executor);
   s.Number("approach_distance_m", 0.0, 0.2, o->approach_distance_m);
+  s.Number("min_approach_distance_m", 0.0, 0.2, o->min_approach_distance_m);
   s.Number("jaw_clearance_m", 0.0, 0.1, o->jaw_clearance_m);
   s.Number("replan_threshold_m", 0.001, 0.2, o->replan_threshold_m);
   s.Number("replan_chi2", 0.0, 100.0, o->replan_chi2);

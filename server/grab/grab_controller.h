@@ -136,7 +136,11 @@ struct GrabResult {
 //! without --bus-config and for tests. docs/GRAB.md says why each number is what it is.
 struct GrabOptions {
   ExecutorOptions executor;
-  double approach_distance_m = 0.05;  //!< Pre-grasp this far short of the target [m].
+  double approach_distance_m = 0.05;  //!< Pre-grasp this far short of the target [m] ...
+  //! ... or, where every pre-grasp that far short collides (at the inner end of the reach it
+  //! folds the upper arm onto the LIDAR housing), shorter in 10 mm steps down to this; the
+  //! checker judges each, the fingers against the padded target included [m].
+  double min_approach_distance_m = 0.02;
   double jaw_clearance_m = 0.02;      //!< Jaw opening = target width + this [m].
   //! Target moved farther than this, and significantly (replan_chi2): re-plan [m].
   double replan_threshold_m = 0.01;
@@ -421,6 +425,11 @@ class GrabController {
   // The planner's answer, seeded from the request (PlanSeed) when it carries no seed: the same
   // grab from the same state plans the same paths, so a campaign trial or a failure replays.
   motion::PlanResult Plan(motion::PlanRequest req) const;
+  // A plan whose trajectory, as it will run, stays clear of the request's scene: the planner
+  // checks states at the workspace resolution, this every segment of the timed trajectory (a
+  // transfer that ends close beside the padded target can clip it between two checked states).
+  // Up to three seeds; else kPlanningFailed with the contact.
+  motion::PlanResult PlanClear(motion::PlanRequest req) const;
   // Follows a trajectory (gripper held at gripper_rad), or moves only the gripper at full speed.
   // settle false: no wait for the joints to settle on the last point (the next motion continues
   // from there; TrajectoryExecutor::Execute).

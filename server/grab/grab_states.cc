@@ -81,7 +81,36 @@ std::optional<kinematics::IkSolution> Nearest(const kinematics::IkResult& ik, co
   return *best;
 }
 
+// The trajectory, every segment, against the scene (no finger allowed into anything).
+motion::TrajectoryCheck CheckClear(const ArmModel& model, const collision::Scene& scene,
+                                   double jaw_opening_m, const motion::JointTrajectory& t) {
+  if (t.points.empty()) return {};
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model);
+  if (!world.ok() || !world->SetScene(scene, jaw_opening_m).ok()) return {};
+  return motion::CheckTrajectory(model, &*world, t.points.front().positions_rad, t);
+}
+
 }  // namespace
+
+motion::PlanResult GrabController::PlanClear(motion::PlanRequest req) const {
+  if (!req.seed) req.seed = motion::PlanSeed(req);
+  motion::PlanResult r;
+  std::string touched;
+  for (int attempt = 0; attempt < 3; ++attempt, ++*req.seed) {
+    r = planner_->Plan(req);
+    if (r.code != motion::PlanCode::kSuccess) return r;
+    const motion::TrajectoryCheck c =
+        CheckClear(model_, req.scene, req.jaw_opening_m, r.trajectory);
+    if (c.ok()) return r;
+    touched = c.message;
+  }
+  r.code = motion::PlanCode::kPlanningFailed;
+  r.message =
+      "each of 3 paths found, as timed, touches the scene between the states the planner "
+      "checked; the last: " +
+      touched;
+  return r;
+}
 
 // APPROACH: plan from where the arm is to the pre-grasp, the approach and the lift; go to the
 // pre-grasp; a target that moved since the plan gets a new one from here (seed §3.5); else the
@@ -129,13 +158,30 @@ GrabController::Transition GrabController::Approach(Run& run) {
     transfer.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
     int padded_index = -1;
     transfer.scene = BuildScene(run, &padded_index, padding_m);
-    to_pre = Plan(transfer);
+    to_pre = PlanClear(transfer);
     if (to_pre.code == motion::PlanCode::kStartStateInCollision && padding_m > 0) {
       // Back at a pre-grasp after a miss or a re-plan, a target that came nearer may put the
       // padding around the arm: the bare cylinder then, the arm already stands clear of it.
       if (log_) log_("the start touches the padded target; planning around its bare cylinder");
       transfer.scene = BuildScene(run, &padded_index, 0.0);
-      to_pre = Plan(transfer);
+      to_pre = PlanClear(transfer);
+    }
+    // At the inner end of the reach every pre-grasp that far short folds the upper arm onto the
+    // LIDAR housing: a shorter approach, as long as the checker finds the open fingers clear of
+    // the padded target there.
+    const std::string full_why = to_pre.message;
+    for (double d_m = options_.approach_distance_m - 0.01;
+         to_pre.code == motion::PlanCode::kGoalInCollision &&
+         d_m >= options_.min_approach_distance_m - 1e-9;
+         d_m -= 0.01) {
+      transfer.goal.approach_distance_m = d_m;
+      to_pre = PlanClear(transfer);
+      if (to_pre.code == motion::PlanCode::kSuccess && log_) {
+        log_(StrFormat("approach shortened to %.0f mm (%.0f mm short: %s)", 1000 * d_m,
+                       1000 * options_.approach_distance_m, full_why.c_str()));
+      } else if (to_pre.code != motion::PlanCode::kSuccess) {
+        to_pre.message = full_why + StrFormat("; and %.0f mm short: ", 1000 * d_m) + to_pre.message;
+      }
     }
     if (to_pre.code != motion::PlanCode::kSuccess && unled) {  // the led aim: no plan there
       if (log_) log_("lead: no transfer to the led aim (" + to_pre.message + "); not led");
@@ -209,11 +255,7 @@ GrabController::Transition GrabController::Approach(Run& run) {
   // pre-grasp, the way there must keep clear of the padded target too.
   const motion::JointTrajectory& hop = run.plan.trajectory;
   if (hop.duration_s > 0) {
-    StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model_);
-    const motion::TrajectoryCheck c =
-        world.ok() && world->SetScene(transfer.scene, run.jaw_opening_m).ok()
-            ? motion::CheckTrajectory(model_, &*world, hop.points.front().positions_rad, hop)
-            : motion::TrajectoryCheck{};
+    const motion::TrajectoryCheck c = CheckClear(model_, transfer.scene, run.jaw_opening_m, hop);
     if (!c.ok()) {
       return AbortToNeutral(run, "no_plan_to_target", c.message, GrabOutcome::kAborted,
                             "no plan to the target: the pre-grasp's branch change touches the "

@@ -538,9 +538,11 @@ collision::Scene GrabController::BuildScene(const Run& run, int* grasp_index,
     if (*grasp_index < 0 &&
         (t.center_arm_m - run.target_xy_m).norm() <= options_.target_association_m) {
       *grasp_index = static_cast<int>(scene.cylinders.size());
-      // The track's estimate is newer than any one detection.
+      // The track's estimate is newer than any one detection, and its radius (fused over
+      // several scans) surer: one scan's fit scatters by millimetres, which a transfer ending
+      // beside the target (a short approach) would spend from the padding.
       scene.cylinders.push_back(
-          TargetObstacle("target", run.target_xy_m, t.radius_m + target_padding_m));
+          TargetObstacle("target", run.target_xy_m, run.target_radius_m + target_padding_m));
       continue;
     }
     scene.cylinders.push_back(CircleCylinder(t, o));

@@ -62,11 +62,11 @@ struct Trace {
 class GrabReachTest : public ::testing::Test {
  protected:
   // One cylinder at this reach and bearing from the yaw axis (the LIDAR is 0.10 m behind it).
-  void Start(double reach_m) {
+  void Start(double reach_m, double bearing_rad = kBearingRad) {
     model_ = LoadModel();
     arm_ = std::make_unique<testing::LockstepArm>(model_, clock_);
     perception::PlanarScene scene;
-    const Eigen::Vector3d c = AtReach(reach_m, kBearingRad);
+    const Eigen::Vector3d c = AtReach(reach_m, bearing_rad);
     scene.cylinders.push_back({c.x() - model_.lidar_mount.x_m, c.y(), kRadiusM});
     scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
     scans_ = std::make_unique<testing::CastScanSource>(scene, clock_);
@@ -113,8 +113,11 @@ class GrabReachTest : public ::testing::Test {
 
   // Every trajectory before the jaws close, checked densely against the target's cylinder
   // padded as the grab pads it: the transfers with no contact at all, the final approach with
-  // only the fingers allowed in (and the padding capped at approach_padding_cap_m).
-  Motions CheckMotionsBeforeGrip(double approach_padding_cap_m) {
+  // only the fingers allowed in (and the padding capped at approach_padding_cap_m). The
+  // pre-grasp stands approach_m short of the grasp (< 0: the options' approach_distance_m). The
+  // grab pads the radius it measured: radius_m is the target's, less what that may be short.
+  Motions CheckMotionsBeforeGrip(double approach_padding_cap_m, double approach_m = -1,
+                                 double radius_m = kRadiusM) {
     Motions out;
     const GrabEvent* accepted = nullptr;
     std::vector<const Trace::Step*> motions;
@@ -142,7 +145,7 @@ class GrabReachTest : public ::testing::Test {
     // The pre-grasp: approach_distance_m short of the grasp along the target's bearing.
     const Eigen::Vector2d bearing = accepted->target_m.head<2>().normalized();
     const Eigen::Vector2d short_of = (grasp - pre).head<2>();
-    EXPECT_NEAR(short_of.dot(bearing), o.approach_distance_m, 0.002);
+    EXPECT_NEAR(short_of.dot(bearing), approach_m < 0 ? o.approach_distance_m : approach_m, 0.002);
     EXPECT_NEAR(std::abs(short_of.x() * bearing.y() - short_of.y() * bearing.x()), 0, 0.002);
     const double length_m = (grasp - pre).norm();
     const Eigen::Vector3d along = (grasp - pre) / length_m;
@@ -174,7 +177,7 @@ class GrabReachTest : public ::testing::Test {
       c.y_m = accepted->target_m.y();
       c.z_min_m = model_.collision.ground_z_m;
       c.z_max_m = o.target_top_z_m;
-      c.radius_m = kRadiusM + (approach ? std::min(padding_m, approach_padding_cap_m) : padding_m);
+      c.radius_m = radius_m + (approach ? std::min(padding_m, approach_padding_cap_m) : padding_m);
       scene.cylinders.push_back(c);
       const double jaw_m = model_.JawOpeningFromGripperAngle(motions[k]->gripper_rad);
       EXPECT_TRUE(world->SetScene(scene, jaw_m).ok());
@@ -268,6 +271,63 @@ TEST_F(GrabReachTest, ATargetBeyondEveryTiltWithinTheToleranceIsRefusedBeforeAny
   }
   EXPECT_EQ(arm_->writes(), writes);
   EXPECT_TRUE(trace_.steps.empty());
+}
+
+// At the inner end of the reach the level pre-grasp approach_distance_m short folds the upper arm
+// onto the LIDAR housing though the grasp pose itself is clear of it: the grab approaches from
+// nearer (the checker judging each pre-grasp, the fingers against the padded target included)
+// rather than refuse a target it can get its jaws around.
+TEST_F(GrabReachTest, AnInnerEndTargetWhosePreGraspHitsTheLidarHousingIsApproachedFromNearer) {
+  constexpr double kBearing = 0.55;  // 31.5 deg: the upper arm leans back toward the housing
+  const ArmModel model = LoadModel();
+  const kinematics::ArmKinematics kin(model);
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model);
+  ASSERT_TRUE(world.ok()) << world.status().ToString();
+  const double jaw_m = 2 * kRadiusM + GrabOptions{}.jaw_clearance_m;
+  ASSERT_TRUE(world->SetScene({}, jaw_m).ok());
+  // The level pose at this reach on the bearing: free of the vehicle and the LIDAR housing?
+  const auto free_at = [&](double reach_m) {
+    const kinematics::IkResult ik =
+        kin.SolveFourVector(AtReach(reach_m, kBearing).head<2>(), {.jaw_opening_m = jaw_m});
+    return ik.ok() && std::any_of(ik.solutions().begin(), ik.solutions().end(),
+                                  [&](const kinematics::IkSolution& s) {
+                                    return world->IsValid(s.joints_rad);
+                                  });
+  };
+  // The farthest reach whose grasp is free but whose pre-grasp 50 mm short is not, and 30 mm
+  // short is.
+  const double approach_m = GrabOptions{}.approach_distance_m;
+  double reach_m = 0;
+  for (double r = 0.16; r > 0.11; r -= 0.001) {
+    if (free_at(r) && !free_at(r - approach_m) && free_at(r - 0.03)) {
+      reach_m = r;
+      break;
+    }
+  }
+  ASSERT_GT(reach_m, 0) << "no reach on this bearing where only the full approach collides";
+  std::printf("inner-end target at %.3f m (bearing %.2f rad)\n", reach_m, kBearing);
+  Start(reach_m, kBearing);
+  std::vector<std::string> logs;
+  controller_->SetLogger([&](const std::string& line) { logs.push_back(line); });
+  StatusOr<GrabResult> r = controller_->Grab(
+      GrabRequest::AtPoint(AtReach(reach_m, kBearing), AtReach(reach_m, -kBearing)), {});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_NE(Condition("load_threshold_reached"), "(no load_threshold_reached event)") << r->message;
+  const auto shortened = std::find_if(logs.begin(), logs.end(), [](const std::string& l) {
+    return l.rfind("approach shortened to ", 0) == 0;
+  });
+  ASSERT_NE(shortened, logs.end()) << r->message;
+  EXPECT_NE(shortened->find("LIDAR housing"), std::string::npos) << *shortened;
+  std::printf("%s\n", shortened->c_str());
+  const double used_m =
+      0.001 * std::stod(shortened->substr(std::string("approach shortened to ").size()));
+  EXPECT_LT(used_m, approach_m - 0.005);
+  EXPECT_GE(used_m, controller_->options().min_approach_distance_m - 1e-9);
+  // The shorter approach still keeps every motion before the grip off the padded target but for
+  // the fingers on the final approach. The transfer ends beside the target here and passes
+  // within a millimetre of the padding: checked against the radius the scans measure (14.7 mm
+  // for this 15 mm cylinder), 1 mm less than the truth.
+  CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM, used_m, kRadiusM - 0.001);
 }
 
 // The last trajectory before the first event with this condition.
