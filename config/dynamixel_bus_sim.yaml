@@ -66,6 +66,7 @@ grab:                        # the executor's and the grab state machine's numbe
   plan_time_budget_s: 1.0
   velocity_scaling: 1.0                  # of the configured joint limits (docs/GRAB.md "The cycle")
   acceleration_scaling: 1.0
+  low_grasp_carry_scaling: 0.25          # carry a grasp below half the scan plane's height gently (docs/GRAB.md)
   approach_velocity_scaling: 0.5         # the approach, lift and retreats at this of velocity_scaling
   lift_height_m: 0.02                    # the held object's bottom off the ground
   lift_retreat_m: 0.02                   # then back radially, clear of what stood beside it

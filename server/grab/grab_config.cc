@@ -77,6 +77,7 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("plan_time_budget_s", 0.01, 60.0, o->plan_time_budget_s);
   s.Number("velocity_scaling", 0.01, 1.0, o->velocity_scaling);
   s.Number("acceleration_scaling", 0.01, 1.0, o->acceleration_scaling);
+  s.Number("low_grasp_carry_scaling", 0.01, 1.0, o->low_grasp_carry_scaling);
   s.Number("approach_velocity_scaling", 0.01, 1.0, o->approach_velocity_scaling);
   s.Number("lift_height_m", 0.0, 0.3, o->lift_height_m);
   s.Number("lift_retreat_m", 0.0, 0.3, o->lift_retreat_m);

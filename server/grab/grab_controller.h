@@ -204,6 +204,10 @@ struct GrabOptions {
   double plan_time_budget_s = 1.0;
   double velocity_scaling = 1.0;  //!< Of the configured joint limits, (0, 1].
   double acceleration_scaling = 1.0;
+  //! A grasp below half the scan plane's height above the ground holds the object below its
+  //! centre of mass: the transfer to the place runs at this fraction of acceleration_scaling
+  //! (and its square root of velocity_scaling), so the servos' lag does not tip it in the jaws.
+  double low_grasp_carry_scaling = 0.25;
   //! The straight approach, the lift, the retreat and the radial back-out after the release run
   //! at this fraction of velocity_scaling (the planner's approach_velocity_scaling): the fingers
   //! pass within millimetres of the target there.

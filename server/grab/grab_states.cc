@@ -937,6 +937,17 @@ motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
       run.target_radius_m, options_.held_object_height_m, options_.held_object_padding_m};
   // Around everything the scans saw but the object in the jaws (where it was picked).
   AddRunObstacles(run, {}, &req.scene);
+  // The object stands at least as tall as the scan plane (the LIDAR saw it), so its centre of
+  // mass is at least half that high. A grasp lower than that (the outer end of the reach) holds
+  // it as an inverted pendulum on the jaws' friction, and the servos' lag in a brisk transfer
+  // (the gripper pitching 0.1 rad past the plan as it starts) turns it past what they hold:
+  // carried gently.
+  const double ground_z_m =
+      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  if (run.grasp_z_m - ground_z_m < 0.5 * (model_.lidar_mount.z_m - ground_z_m)) {
+    req.acceleration_scaling *= options_.low_grasp_carry_scaling;
+    req.velocity_scaling *= std::sqrt(options_.low_grasp_carry_scaling);
+  }
   return req;
 }
 

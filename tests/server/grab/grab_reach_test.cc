@@ -255,6 +255,38 @@ TEST_F(GrabReachTest, ATargetPastTheLevelReachIsGraspedByTheRefinementWithinTheT
   // the release still see it where it stood, so the outcome is DROPPED, as in lockstep_test).
   EXPECT_NE(Condition("load_threshold_reached"), "(no load_threshold_reached event)");
   EXPECT_NE(Condition("lifted"), "(no lifted event)") << r->message;
+  // Grasped below half the scan plane's height above the ground (the object's centre of mass is
+  // at least that high): the carry to the place runs at low_grasp_carry_scaling of the
+  // acceleration, the square root of it of the velocity (unscaled, this 0.7 rad yaw swing would
+  // reach 0.6 of the base's limit).
+  const GrabOptions& o = controller_->options();
+  const double ground_z_m = model_.collision.ground_z_m;
+  const Trace::Step& grasp = *m.approach.back();
+  const double grasp_z_m =
+      kinematics::ArmKinematics(model_)
+          .GripperCenter(grasp.trajectory.points.back().positions_rad,
+                         model_.GripperReachFromJawOpening(
+                             model_.JawOpeningFromGripperAngle(grasp.gripper_rad)))
+          .z();
+  ASSERT_LT(grasp_z_m - ground_z_m, 0.5 * (model_.lidar_mount.z_m - ground_z_m));
+  int carries = 0;
+  bool lifted = false;
+  for (const Trace::Step& s : trace_.steps) {
+    if (s.is_event && s.event.condition == "lifted") lifted = true;
+    if (s.is_event && s.event.condition == "at_place_position") break;
+    if (!lifted || s.is_event) continue;
+    ++carries;
+    for (const motion::TrajectoryPoint& p : s.trajectory.points) {
+      for (std::size_t j = 0; j < kNumArmJoints; ++j) {
+        EXPECT_LE(std::abs(p.velocities_rad_per_s[j]),
+                  std::sqrt(o.low_grasp_carry_scaling) * o.velocity_scaling *
+                          model_.joints[j].max_velocity_rad_per_s * (1 + 1e-3) +
+                      1e-9)
+            << "joint " << j << " at t = " << p.time_from_start_s << " s of a carry";
+      }
+    }
+  }
+  EXPECT_GE(carries, 1);
 }
 
 TEST_F(GrabReachTest, ATargetBeyondEveryTiltWithinTheToleranceIsRefusedBeforeAnythingMoves) {
