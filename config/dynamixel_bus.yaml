@@ -72,6 +72,8 @@ grab:                        # the executor's and the grab state machine's numbe
   lift_retreat_m: 0.02                   # then back radially, clear of what stood beside it
   place_drop_m: 0.0                      # a level place lower than the grasp: set down from this above the grasp's height ...
   place_pitch_tolerance_rad: 0.03        # ... the pitch within this of the grasp's, else nearer on the bearing (docs/GRAB.md)
+  place_tip_fraction: 0.6                # ... or this of the angle an object this wide and ...
+  place_object_height_m: 0.5             # ... this tall tips past, if more (docs/GRAB.md)
   self_filter_margin_m: 0.02             # scan segments this near an arm link are the arm
   target_fuse_scans: 8                   # the target is chosen from this many scans (fused)
   known_radius_sigma_m: 0.002            # the fused radius's 1-sigma, when the arm hides part of the target

@@ -83,6 +83,8 @@ void ReadGrabSection(dynamixel::ConfigSection& s, GrabOptions* o) {
   s.Number("lift_retreat_m", 0.0, 0.3, o->lift_retreat_m);
   s.Number("place_drop_m", 0.0, 0.05, o->place_drop_m);
   s.Number("place_pitch_tolerance_rad", 0.0, 0.5, o->place_pitch_tolerance_rad);
+  s.Number("place_tip_fraction", 0.0, 1.0, o->place_tip_fraction);
+  s.Number("place_object_height_m", 0.05, 5.0, o->place_object_height_m);
   s.Number("self_filter_margin_m", 0.0, 0.2, o->self_filter_margin_m);
   s.Number("target_fuse_scans", 1, 40, o->target_fuse_scans);
   s.Number("known_radius_sigma_m", 0.0, 0.02, o->known_radius_sigma_m);

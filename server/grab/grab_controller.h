@@ -222,11 +222,17 @@ struct GrabOptions {
   //! than a short-reach grasp), PLACE goes to the pose this far above the grasp's height, the
   //! object dropping that far at the release [m] ...
   double place_drop_m = 0.0;
-  //! ... whose gripper pitch is within this of the grasp's (the clamped object turns with the
-  //! jaws: it is released tilted by the difference); where the place needs more, the farthest
-  //! point on its bearing that does not, and the outcome is judged against the place asked for
-  //! [rad].
+  //! ... whose gripper pitch is within a tolerance of the grasp's (the clamped object turns with
+  //! the jaws: it is released tilted by about 1.1 times the difference); where the place needs
+  //! more, the farthest point on its bearing that does not, and the outcome is judged against
+  //! the place asked for. The tolerance: this [rad] ...
   double place_pitch_tolerance_rad = 0.03;
+  //! ... or, if more, this fraction of the angle past which an object of the held radius and
+  //! place_object_height_m tall tips over its rim, atan(2 r / h): a wide tube stands up from a
+  //! lean a thin one falls from ...
+  double place_tip_fraction = 0.6;
+  //! ... for objects up to this tall (the scan sees one plane; a taller one tips sooner) [m].
+  double place_object_height_m = 0.5;
   //! The design card's fallback (docs/GRAB.md "Beyond the level grasp"): a grasp or place the
   //! level model cannot reach inside the height window may tilt the gripper by up to this, found
   //! by the NLopt refinement; measured in the twin (tests/drivers/twin/grasp_tilt_test.cc) [rad].
@@ -472,11 +478,16 @@ class GrabController {
   //! pose is known (handed in).
   struct UprightPlace {
     ArmJoints joints_rad{};
-    Eigen::Vector2d xy_m = Eigen::Vector2d::Zero();
+    Eigen::Vector2d xy_m = Eigen::Vector2d::Zero();  //!< The gripper centre's [m].
+    //! Where the object then stands: its foot, turned out with the jaws' pitch change [m].
+    Eigen::Vector2d stand_xy_m = Eigen::Vector2d::Zero();
     double pitch_change_rad = 0;  //!< Its gripper pitch minus the grip's [rad].
     double level_below_m = 0;     //!< How far below the grasp's height the level pose is [m].
   };
   std::optional<UprightPlace> UprightPlacePose(const Run& run) const;
+  //! The set-down's pitch tolerance for a held object of this radius (place_pitch_tolerance_rad,
+  //! place_tip_fraction, place_object_height_m) [rad].
+  double PlacePitchToleranceRad(double radius_m) const;
   //! The jaw opening of the gripper goal that holds the object (the planner's model of it).
   double HoldJawOpening(const Run& run) const;
   // PLACE's set-down: the transfer to lift_height_m above the place pose (q_place, the end of a

@@ -169,9 +169,12 @@ GrabController::Transition GrabController::Approach(Run& run) {
     // At the inner end of the reach every pre-grasp that far short folds the upper arm onto the
     // LIDAR housing: a shorter approach, as long as the checker finds the open fingers clear of
     // the padded target there.
+    // (A nearer pre-grasp that is free may still be out of the search's reach in its pocket
+    // beside the housing, TIMED_OUT: the next nearer one then too.)
     const std::string full_why = to_pre.message;
+    const bool folded = to_pre.code == motion::PlanCode::kGoalInCollision;
     for (double d_m = options_.approach_distance_m - 0.01;
-         to_pre.code == motion::PlanCode::kGoalInCollision &&
+         folded && to_pre.code != motion::PlanCode::kSuccess &&
          d_m >= options_.min_approach_distance_m - 1e-9;
          d_m -= 0.01) {
       transfer.goal.approach_distance_m = d_m;
@@ -754,21 +757,25 @@ GrabController::Transition GrabController::PlaceObject(Run& run) {
   if (!run.place_joints_rad && !run.set_down_rad) {
     if (std::optional<UprightPlace> up = UprightPlacePose(run)) {
       const Eigen::Vector2d asked = run.place_m->head<2>();
-      const double moved_m = (up->xy_m - asked).norm();
+      const double moved_m = (up->stand_xy_m - asked).norm();
       run.set_down_rad = up->joints_rad;
       std::string note = StrFormat(
           "the level pose at (%.3f, %.3f) m is %.1f mm below the grasp's height and would press "
           "the object into the ground: set down with the gripper centre %.1f mm above the "
-          "grasp's height, its pitch %+.3f rad from the grasp's",
+          "grasp's height at (%.3f, %.3f) m, its pitch %+.3f rad from the grasp's, the object's "
+          "foot %.1f mm farther out",
           asked.x(), asked.y(), 1000 * up->level_below_m, 1000 * options_.place_drop_m,
-          up->pitch_change_rad);
+          up->xy_m.x(), up->xy_m.y(), up->pitch_change_rad,
+          1000 * (up->stand_xy_m - up->xy_m).dot(asked.normalized()));
+      // From the release on the object is where its foot stands.
+      run.place_m = Eigen::Vector3d(up->stand_xy_m.x(), up->stand_xy_m.y(), run.place_m->z());
       if (moved_m > 1e-4) {
         run.asked_place_xy_m = asked;
-        run.place_m = Eigen::Vector3d(up->xy_m.x(), up->xy_m.y(), run.place_m->z());
         note += StrFormat(
-            ", at (%.3f, %.3f) m, %.1f mm toward the grasp's reach on its bearing "
+            "; it stands at (%.3f, %.3f) m, %.1f mm toward the grasp's reach on its bearing "
             "(more pitch than %.3f rad would release it leaning)",
-            up->xy_m.x(), up->xy_m.y(), 1000 * moved_m, options_.place_pitch_tolerance_rad);
+            up->stand_xy_m.x(), up->stand_xy_m.y(), 1000 * moved_m,
+            PlacePitchToleranceRad(run.target_radius_m));
       }
       Emit(run, {GrabState::kPlace, "set_down_at_grasp_height", note});
     }
@@ -865,6 +872,12 @@ double GrabController::HoldJawOpening(const Run& run) const {
       std::clamp(run.grip_rad, gripper.min_rad, gripper.max_rad));
 }
 
+double GrabController::PlacePitchToleranceRad(double radius_m) const {
+  return std::max(
+      options_.place_pitch_tolerance_rad,
+      options_.place_tip_fraction * std::atan2(2 * radius_m, options_.place_object_height_m));
+}
+
 std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(const Run& run) const {
   if (!run.grip_goal_rad || !run.place_m) return std::nullopt;
   const double jaw_opening_m = HoldJawOpening(run);
@@ -885,10 +898,19 @@ std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(con
   const double level_z_m = kinematics_.GripperCenter(level->joints_rad, reach_m).z();
   if (level_z_m >= grasp_m.z()) return std::nullopt;
   // With no wrist pitch the gripper centre's reach and height fix the pitch: the pose at the
-  // release height at reach r, if its pitch is within the tolerance of the grip's.
+  // release height at reach r, if its pitch is within the tolerance of the grip's. The object
+  // turns with the jaws about the grip: its foot, the grasp's height below the gripper centre,
+  // stands that height x sin(the pitch change) farther out (nose up) than the gripper centre,
+  // and there it rights itself when the jaws open (the twin: released leaning 0.05-0.07 rad,
+  // wide tubes stood 20-26 mm past a gripper centre set at the place asked for).
   const double z_m = grasp_m.z() + options_.place_drop_m;
+  const double ground_z_m =
+      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  const double foot_below_m = std::max(grasp_m.z() - ground_z_m, 0.0);
+  const double tolerance_rad = PlacePitchToleranceRad(run.target_radius_m);
+  const Eigen::Vector2d bearing = asked / r_asked;
   const auto pose_at = [&](double r_m) -> std::optional<UprightPlace> {
-    const Eigen::Vector2d xy = asked * (r_m / r_asked);
+    const Eigen::Vector2d xy = bearing * r_m;
     const std::optional<kinematics::IkSolution> s = Nearest(
         kinematics_.SolveThreeVector({xy.x(), xy.y(), z_m},
                                      {.jaw_opening_m = jaw_opening_m, .wrist_roll_rad = q_grip[3]}),
@@ -896,17 +918,21 @@ std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(con
     if (!s) return std::nullopt;
     const double change_rad =
         kinematics::ArmKinematics::GripperTilt(s->joints_rad) - grip_pitch_rad;
-    if (!(std::abs(change_rad) <= options_.place_pitch_tolerance_rad)) return std::nullopt;
-    return UprightPlace{s->joints_rad, xy, change_rad, grasp_m.z() - level_z_m};
+    if (!(std::abs(change_rad) <= tolerance_rad)) return std::nullopt;
+    return UprightPlace{s->joints_rad, xy, xy + bearing * foot_below_m * std::sin(change_rad),
+                        change_rad, grasp_m.z() - level_z_m};
   };
-  if (std::optional<UprightPlace> at = pose_at(r_asked)) return at;
   // Near the grasp's reach the pitch is near the grasp's (at it, place_drop_m higher needs a
   // little; a few millimetres nearer, where the level pose stands that much higher, none): the
-  // nearest such reach in 2 mm steps, then the farthest from it toward the place's that stays
-  // within the tolerance (bisected to 0.1 mm).
+  // nearest such reach in 2 mm steps; then, toward the place asked for, the farthest whose foot
+  // does not pass it and whose pitch stays within the tolerance (bisected to 0.1 mm): the
+  // object stands where asked if any pose within the tolerance sets it there.
   const double r_grasp = grasp_m.head<2>().norm();
   const double toward = r_asked > r_grasp ? 1.0 : -1.0;
-  double good_m = r_grasp, bad_m = r_asked;
+  const auto short_of_asked = [&](const UprightPlace& p) {
+    return toward * (p.stand_xy_m.dot(bearing) - r_asked) <= 0;
+  };
+  double good_m = r_grasp, bad_m = r_asked + toward * 0.05;  // a gripper past it: a foot short
   std::optional<UprightPlace> best;
   for (int k = 0; k <= 25 && !best; ++k) {
     for (const double side : {toward, -toward}) {
@@ -918,7 +944,7 @@ std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(con
   if (!best) return std::nullopt;
   while (std::abs(bad_m - good_m) > 1e-4) {
     const double mid_m = 0.5 * (good_m + bad_m);
-    if (std::optional<UprightPlace> p = pose_at(mid_m)) {
+    if (std::optional<UprightPlace> p = pose_at(mid_m); p && short_of_asked(*p)) {
       best = p;
       good_m = mid_m;
     } else {

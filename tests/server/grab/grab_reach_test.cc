@@ -406,13 +406,35 @@ TEST_F(GrabReachTest, APlaceFartherOutThanTheGraspIsSetDownAtTheGraspsHeightNeve
   EXPECT_NEAR(c_place.z(), c_grasp.z() + o.place_drop_m, 1e-4);
   const double pitch_change_rad = kinematics::ArmKinematics::GripperTilt(q_place) -
                                   kinematics::ArmKinematics::GripperTilt(q_grasp);
-  EXPECT_LE(std::abs(pitch_change_rad), o.place_pitch_tolerance_rad + 1e-6);
+  // The tolerance the event states: the floor, or the tip fraction of the angle past which a
+  // place_object_height_m tube of the radius the scans measured (within 0.5 mm of the truth, a
+  // millirad of the tolerance) tips over its rim, whichever is more.
+  const std::size_t at = raised.find("more pitch than ");
+  ASSERT_NE(at, std::string::npos) << raised;
+  const double tolerance_rad =
+      std::stod(raised.substr(at + std::string("more pitch than ").size()));
+  EXPECT_NEAR(tolerance_rad,
+              std::max(o.place_pitch_tolerance_rad,
+                       o.place_tip_fraction * std::atan2(2 * kRadiusM, o.place_object_height_m)),
+              1.5e-3);
+  EXPECT_GT(tolerance_rad, o.place_pitch_tolerance_rad);  // 15 mm: more than the floor
+  EXPECT_LE(std::abs(pitch_change_rad), tolerance_rad + 1e-3);
   // On the asked place's bearing, between the grasp's reach and the asked one (the pitch there
   // is within the tolerance, farther out it would not be).
   EXPECT_NEAR(std::atan2(c_place.y(), c_place.x()), -kBearingRad, 1e-3);
   EXPECT_GT(c_place.head<2>().norm(), c_grasp.head<2>().norm());
   EXPECT_LT(c_place.head<2>().norm(), asked.head<2>().norm());
-  EXPECT_GT(std::abs(pitch_change_rad), o.place_pitch_tolerance_rad - 1e-3);
+  EXPECT_GT(std::abs(pitch_change_rad), tolerance_rad - 1e-3);
+  // The object turns with the jaws about the grip: its foot, the grasp's height above the
+  // ground below the gripper centre, stands out by that height x sin(the pitch change), and the
+  // outcome is judged there.
+  const std::size_t foot = raised.find("the object's foot ");
+  ASSERT_NE(foot, std::string::npos) << raised;
+  const double foot_mm = std::stod(raised.substr(foot + std::string("the object's foot ").size()));
+  EXPECT_NEAR(foot_mm,
+              1000 * (c_grasp.z() - model_.collision.ground_z_m) * std::sin(pitch_change_rad), 0.2)
+      << raised;
+  EXPECT_GT(foot_mm, 5.0) << raised;
 }
 
 // Nearer than the grasp the level pose stands higher: set down level there, as before.
