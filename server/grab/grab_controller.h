@@ -485,6 +485,11 @@ class GrabController {
     double level_below_m = 0;     //!< How far below the grasp's height the level pose is [m].
   };
   std::optional<UprightPlace> UprightPlacePose(const Run& run) const;
+  //! The ground in the arm base frame: the collision section's, else unconfigured_ground_z_m.
+  double GroundZM() const {
+    return model_.collision.configured ? model_.collision.ground_z_m
+                                       : options_.unconfigured_ground_z_m;
+  }
   //! The set-down's pitch tolerance for a held object of this radius (place_pitch_tolerance_rad,
   //! place_tip_fraction, place_object_height_m) [rad].
   double PlacePitchToleranceRad(double radius_m) const;

@@ -769,7 +769,7 @@ GrabController::Transition GrabController::PlaceObject(Run& run) {
           1000 * (up->stand_xy_m - up->xy_m).dot(asked.normalized()));
       // From the release on the object is where its foot stands.
       run.place_m = Eigen::Vector3d(up->stand_xy_m.x(), up->stand_xy_m.y(), run.place_m->z());
-      if (moved_m > 1e-4) {
+      if (moved_m > 5e-4) {  // the bisection's own 0.1 mm is no move
         run.asked_place_xy_m = asked;
         note += StrFormat(
             "; it stands at (%.3f, %.3f) m, %.1f mm toward the grasp's reach on its bearing "
@@ -904,8 +904,7 @@ std::optional<GrabController::UprightPlace> GrabController::UprightPlacePose(con
   // and there it rights itself when the jaws open (the twin: released leaning 0.05-0.07 rad,
   // wide tubes stood 20-26 mm past a gripper centre set at the place asked for).
   const double z_m = grasp_m.z() + options_.place_drop_m;
-  const double ground_z_m =
-      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  const double ground_z_m = GroundZM();
   const double foot_below_m = std::max(grasp_m.z() - ground_z_m, 0.0);
   const double tolerance_rad = PlacePitchToleranceRad(run.target_radius_m);
   const Eigen::Vector2d bearing = asked / r_asked;
@@ -968,8 +967,7 @@ motion::PlanRequest GrabController::PlaceRequest(const Run& run) const {
   // it as an inverted pendulum on the jaws' friction, and the servos' lag in a brisk transfer
   // (the gripper pitching 0.1 rad past the plan as it starts) turns it past what they hold:
   // carried gently.
-  const double ground_z_m =
-      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  const double ground_z_m = GroundZM();
   if (run.grasp_z_m - ground_z_m < 0.5 * (model_.lidar_mount.z_m - ground_z_m)) {
     req.acceleration_scaling *= options_.low_grasp_carry_scaling;
     req.velocity_scaling *= std::sqrt(options_.low_grasp_carry_scaling);

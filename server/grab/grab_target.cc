@@ -457,8 +457,7 @@ collision::CylinderObstacle GrabController::TargetObstacle(const std::string& na
   c.name = name;
   c.x_m = xy_m.x();
   c.y_m = xy_m.y();
-  c.z_min_m =
-      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  c.z_min_m = GroundZM();
   c.z_max_m = options_.target_top_z_m;
   c.radius_m = radius_m;
   return c;
@@ -467,8 +466,7 @@ collision::CylinderObstacle GrabController::TargetObstacle(const std::string& na
 motion::PlanGoal GrabController::GraspGoal(const Eigen::Vector2d& xy_m,
                                            double approach_distance_m) const {
   motion::PlanGoal g = motion::PlanGoal::LevelGrasp(xy_m, approach_distance_m);
-  const double ground_z_m =
-      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  const double ground_z_m = GroundZM();
   g.min_height_m = ground_z_m + options_.grasp_min_above_ground_m;
   g.max_height_m = model_.lidar_mount.z_m - options_.grasp_max_below_scan_m;
   g.max_tilt_rad = options_.grasp_tilt_tolerance_rad;
@@ -569,8 +567,7 @@ ScanObstacleOptions GrabController::ObstacleOptions() const {
   o.range_sigma_m = detector_.options().range_sigma_m;
   o.min_depth_m = options_.face_box_min_depth_m;
   o.max_depth_m = options_.face_box_max_depth_m;
-  o.z_min_m =
-      model_.collision.configured ? model_.collision.ground_z_m : options_.unconfigured_ground_z_m;
+  o.z_min_m = GroundZM();
   o.z_max_m = options_.obstacle_top_z_m;
   return o;
 }
