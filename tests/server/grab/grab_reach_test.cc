@@ -62,7 +62,7 @@ struct Trace {
 class GrabReachTest : public ::testing::Test {
  protected:
   // One cylinder at this reach and bearing from the yaw axis (the LIDAR is 0.10 m behind it).
-  void Start(double reach_m, double bearing_rad = kBearingRad) {
+  void Start(double reach_m, double bearing_rad = kBearingRad, GrabOptions options = {}) {
     model_ = LoadModel();
     arm_ = std::make_unique<testing::LockstepArm>(model_, clock_);
     perception::PlanarScene scene;
@@ -71,7 +71,7 @@ class GrabReachTest : public ::testing::Test {
     scene.walls.push_back({2.0, -3.0, 2.0, 3.0});
     scans_ = std::make_unique<testing::CastScanSource>(scene, clock_);
     StatusOr<std::unique_ptr<GrabController>> made =
-        GrabController::Create(model_, *arm_, scans_.get(), clock_, {});
+        GrabController::Create(model_, *arm_, scans_.get(), clock_, options);
     ASSERT_TRUE(made.ok()) << made.status().ToString();
     controller_ = std::move(*made);
     controller_->SetLogger([](const std::string&) {});
@@ -338,7 +338,12 @@ TEST_F(GrabReachTest, AnInnerEndTargetWhosePreGraspHitsTheLidarHousingIsApproach
   }
   ASSERT_GT(reach_m, 0) << "no reach on this bearing where only the full approach collides";
   std::printf("inner-end target at %.3f m (bearing %.2f rad)\n", reach_m, kBearing);
-  Start(reach_m, kBearing);
+  // The transfer into the pocket beside the housing is a long search: a budget no build runs
+  // out of (the sanitizers' is several times slower), so that the seeded planner finds the same
+  // path in every build. RRTConnect stops at its first path.
+  GrabOptions options;
+  options.plan_time_budget_s = 30;
+  Start(reach_m, kBearing, options);
   std::vector<std::string> logs;
   controller_->SetLogger([&](const std::string& line) { logs.push_back(line); });
   StatusOr<GrabResult> r = controller_->Grab(
