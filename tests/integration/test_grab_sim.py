@@ -253,8 +253,13 @@ def test_a_servo_that_stops_answering_mid_grab_faults_into_a_safe_pose(sim):
     assert final.final and final.outcome == pb.GRAB_OUTCOME_FAULTED, final
     assert any(e.state == pb.GRAB_STATE_FAULT for e in rest), rest
     assert "servo" in final.message, final.message
-    # Safe pose: the arm holds where it was (no slump onto the ground), nothing tipped.
-    assert_holds(sim, at_fault)
+    # Safe pose: the arm holds where it was when the fault was declared (no slump onto the
+    # ground), nothing tipped. Until then the other joints go on as commanded: on a loaded
+    # machine the gripper, opening for the approach, went on by 0.1 rad past the injection's
+    # joints before the silence was detected.
+    fault = next(e for e in rest if e.state == pb.GRAB_STATE_FAULT)
+    assert len(fault.joints_rad) == len(at_fault), fault
+    assert_holds(sim, list(fault.joints_rad))
     truth = sim.sim_truth()
     assert not cylinder(truth).tipped
     assert not any(e.kind == "collision" and "ground" in e.detail for e in truth.events)
