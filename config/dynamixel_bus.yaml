@@ -48,7 +48,7 @@ grab:                        # the executor's and the grab state machine's numbe
   face_box_min_depth_m: 0.05             # a flat face is a box as deep as the face is long, within these
   face_box_max_depth_m: 0.15
   obstacle_top_z_m: 0.5                  # scan obstacles stand this tall (one plane says nothing of height)
-  shadow_move: false                     # look again from out of the arm's own view first when it may hide a nearer target; off: docs/GRAB.md
+  shadow_move: true                      # look again from out of the arm's own view first when it may hide a nearer target (docs/GRAB.md "The shadow move")
   shadow_grid_m: 0.015                   # the shadow move's hidden places this far apart
   placement:                             # the looks after RELEASE that decide SUCCEEDED (docs/GRAB.md "Checking the placement")
     scans: 5

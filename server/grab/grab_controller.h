@@ -194,7 +194,7 @@ struct GrabOptions {
   //! the arm at the start lets it be (ShadowMove). Off as shipped: with the closed loop's
   //! approach, the transfer from the look's pose sometimes pushed closed_loop_test's slippery
   //! target (seen 18 mm farther than it stands) before the grip (docs/GRAB.md).
-  bool shadow_move = false;
+  bool shadow_move = true;
   //! The hidden places are sampled this far apart [m].
   double shadow_grid_m = 0.015;
   //! The looks after the release that decide SUCCEEDED (placement_check.h).
@@ -572,6 +572,13 @@ class GrabController {
   const perception::Track* ChooseFused(const Run& run, const Eigen::Vector2d* near_m,
                                        perception::Target* judged) const;
   Status ResolveTarget(const GrabRequest& request, Run& run);
+  // FAILED_PRECONDITION when no pre-grasp APPROACH would try can be reached: the one
+  // approach_distance_m short collides (the planner's goal check against the scene, the padded
+  // target and the robot's own bodies: at the inner end of the reach the upper arm meets the
+  // LIDAR housing), and no path is found to any nearer one (in 10 mm steps down to
+  // min_approach_distance_m; its fingers stand beside the target, reached only along the
+  // approach line). Refused before any motion rather than aborted after the look.
+  Status CheckPreGraspClear(const Run& run) const;
   // The shadow move: the places within reach where a cylinder of the default radius, its axis
   // nearer the yaw axis than nearer_than_m, stands wholly hidden by the arm at q (ArmShadow),
   // on a shadow_grid_m grid; then the nearest pose of a candidate grid that is clear of d's
@@ -608,6 +615,12 @@ class GrabController {
                        collision::Scene* scene) const;
   // target_padding_sigmas x the target centre's sigma, capped at max_target_padding_m [m].
   double TargetPadding(const Run& run) const;
+  //! Replaces the round padding of the target (scene->cylinders[index]) by its centre's
+  //! uncertainty as it is: target_padding_sigmas of the largest sigma (the range bias, along the
+  //! LIDAR's ray) along, of the scans' noise across (each capped at max_target_padding_m): two
+  //! cylinders at the ends of the spread along the ray joined by a box, a stadium in plan view.
+  //! A pre-grasp beside the target (a shortened approach) is judged by its clearance across.
+  void PadTargetAlongTheRay(const Run& run, int index, collision::Scene* scene) const;
   collision::CylinderObstacle TargetObstacle(const std::string& name, const Eigen::Vector2d& xy_m,
                                              double radius_m) const;
   // The grasp (or place) at xy_m by the design card's chain: the level four-vector model inside

@@ -173,6 +173,11 @@ GrabController::Transition GrabController::Approach(Run& run) {
     // beside the housing, TIMED_OUT: the next nearer one then too.)
     const std::string full_why = to_pre.message;
     const bool folded = to_pre.code == motion::PlanCode::kGoalInCollision;
+    if (folded) {
+      // Such a pre-grasp stands with the open fingers beside the target: judged by the
+      // uncertainty across the ray, not by its largest axis (the range bias, along it).
+      PadTargetAlongTheRay(run, padded_index, &transfer.scene);
+    }
     for (double d_m = options_.approach_distance_m - 0.01;
          folded && to_pre.code != motion::PlanCode::kSuccess &&
          d_m >= options_.min_approach_distance_m - 1e-9;

@@ -301,6 +301,17 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       RETURN_IF_ERROR(
           check_place(std::clamp(2 * options_.default_target_radius_m + options_.jaw_clearance_m,
                                  jaw_range[0], jaw_range[1])));
+      // A nearest cylinder seen whose every pre-grasp collides is refused before the look, as
+      // one out of reach is.
+      if (track != nullptr) {
+        Run probe = run;
+        probe.target_xy_m = chosen.center_arm_m;
+        probe.target_radius_m = chosen.radius_m;
+        probe.target_sigma_m = track->fused_sigma_m;
+        probe.jaw_opening_m =
+            std::clamp(chosen.width_m + options_.jaw_clearance_m, jaw_range[0], jaw_range[1]);
+        RETURN_IF_ERROR(CheckPreGraspClear(probe));
+      }
       // A nearer cylinder the arm hides would be the nearest: look from out of its way first.
       const Eigen::Vector2d chosen_xy = chosen.center_arm_m;
       const std::vector<Eigen::Vector2d> hidden =
@@ -384,6 +395,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   run.grasp_z_m = ik->ik.gripper_center_m.z();
   run.grasp_ik = IkPathText(*ik);
   RETURN_IF_ERROR(check_place(run.jaw_opening_m));
+  RETURN_IF_ERROR(CheckPreGraspClear(run));
   run.has_target = true;
   if (detection) {
     // The view the target was chosen from, and the neutral one's obstacles after a shadow move.
@@ -524,6 +536,72 @@ std::string GrabController::IkPathText(const GraspIkResult& r) {
 double GrabController::TargetPadding(const Run& run) const {
   return std::min(options_.max_target_padding_m,
                   options_.target_padding_sigmas * run.target_sigma_m);
+}
+
+Status GrabController::CheckPreGraspClear(const Run& run) const {
+  int index = -1;
+  const collision::Scene scene = BuildScene(run, &index, TargetPadding(run));
+  // The full approach's pre-grasp: its goal check needs no path (a short search budget; a clear
+  // goal answers SUCCESS or TIMED_OUT, either way not refused).
+  constexpr double kGoalCheckBudgetS = 0.05;
+  motion::PlanRequest req = PlanFrom(run.joints_rad, run.jaw_opening_m);
+  req.time_budget_s = std::min(req.time_budget_s, kGoalCheckBudgetS);
+  req.goal = GraspGoal(run.target_xy_m, options_.approach_distance_m);
+  req.scene = scene;
+  const motion::PlanResult full = Plan(req);
+  if (full.code != motion::PlanCode::kGoalInCollision) return OkStatus();
+  // A nearer one stands with the open fingers beside the target, where the only way in is along
+  // the approach line from farther back: clear as a goal is not enough, a path there must exist
+  // (found within the grab's planning budget, as APPROACH will plan it).
+  req.time_budget_s = options_.plan_time_budget_s;
+  std::string nearer = "none nearer is tried";
+  for (double d_m = options_.approach_distance_m - 0.01;
+       d_m >= options_.min_approach_distance_m - 1e-9; d_m -= 0.01) {
+    req.goal = GraspGoal(run.target_xy_m, d_m);
+    req.scene = scene;
+    PadTargetAlongTheRay(run, index, &req.scene);
+    const motion::PlanResult r = Plan(req);
+    if (r.code == motion::PlanCode::kSuccess) return OkStatus();
+    nearer = StrFormat("%.0f mm short: %s: %s", 1000 * d_m, motion::PlanCodeName(r.code),
+                       r.message.c_str());
+  }
+  return FailedPreconditionError(StrFormat(
+      "target (%.3f, %.3f) m: no pre-grasp on its approach line can be reached: %.0f mm short "
+      "(GOAL_IN_COLLISION): %s; ... %s; nothing moved",
+      run.target_xy_m.x(), run.target_xy_m.y(), 1000 * options_.approach_distance_m,
+      full.message.c_str(), nearer.c_str()));
+}
+
+void GrabController::PadTargetAlongTheRay(const Run& run, int index,
+                                          collision::Scene* scene) const {
+  if (index < 0 || index >= static_cast<int>(scene->cylinders.size())) return;
+  const Eigen::Vector2d ray =
+      run.target_xy_m - Eigen::Vector2d(model_.lidar_mount.x_m, model_.lidar_mount.y_m);
+  if (ray.norm() < 1e-9) return;
+  const Eigen::Vector2d u = ray.normalized(), n(-u.y(), u.x());
+  const double k = options_.target_padding_sigmas, cap = options_.max_target_padding_m;
+  const double along_m = std::min(cap, k * run.target_sigma_m);
+  const double across_m =
+      std::min(cap, k * std::sqrt(std::max(0.0, n.dot(run.target_noise_covariance_m2 * n))));
+  collision::CylinderObstacle& c = scene->cylinders[static_cast<std::size_t>(index)];
+  const double r_m = run.target_radius_m + across_m;
+  c.radius_m = r_m;
+  collision::CylinderObstacle nearer = c, farther = c;
+  nearer.name = c.name + " (nearer end of its spread along the ray)";
+  nearer.x_m -= along_m * u.x();
+  nearer.y_m -= along_m * u.y();
+  farther.name = c.name + " (farther end)";
+  farther.x_m += along_m * u.x();
+  farther.y_m += along_m * u.y();
+  collision::BoxObstacle between;
+  between.name = c.name + " (its spread along the ray)";
+  between.center_m = Eigen::Vector3d(c.x_m, c.y_m, 0.5 * (c.z_min_m + c.z_max_m));
+  between.size_m = Eigen::Vector3d(2 * along_m, 2 * r_m, c.z_max_m - c.z_min_m);
+  between.yaw_rad = std::atan2(u.y(), u.x());
+  between.padding_m = c.padding_m;
+  scene->cylinders.push_back(nearer);
+  scene->cylinders.push_back(farther);
+  if (along_m > 0) scene->boxes.push_back(between);
 }
 
 collision::Scene GrabController::BuildScene(const Run& run, int* grasp_index,

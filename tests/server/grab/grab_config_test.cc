@@ -28,6 +28,7 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(x.gripper_closed_tolerance_rad, y.gripper_closed_tolerance_rad);
   EXPECT_EQ(x.gripper_squeeze_rad, y.gripper_squeeze_rad);
   EXPECT_EQ(a.approach_distance_m, b.approach_distance_m);
+  EXPECT_EQ(a.min_approach_distance_m, b.min_approach_distance_m);
   EXPECT_EQ(a.jaw_clearance_m, b.jaw_clearance_m);
   EXPECT_EQ(a.replan_threshold_m, b.replan_threshold_m);
   EXPECT_EQ(a.max_replans, b.max_replans);
@@ -59,6 +60,11 @@ void ExpectSameOptions(const GrabOptions& a, const GrabOptions& b) {
   EXPECT_EQ(a.velocity_scaling, b.velocity_scaling);
   EXPECT_EQ(a.acceleration_scaling, b.acceleration_scaling);
   EXPECT_EQ(a.lift_height_m, b.lift_height_m);
+  EXPECT_EQ(a.low_grasp_carry_scaling, b.low_grasp_carry_scaling);
+  EXPECT_EQ(a.place_drop_m, b.place_drop_m);
+  EXPECT_EQ(a.place_pitch_tolerance_rad, b.place_pitch_tolerance_rad);
+  EXPECT_EQ(a.place_tip_fraction, b.place_tip_fraction);
+  EXPECT_EQ(a.place_object_height_m, b.place_object_height_m);
   EXPECT_EQ(a.approach_velocity_scaling, b.approach_velocity_scaling);
   EXPECT_EQ(a.lift_retreat_m, b.lift_retreat_m);
   EXPECT_EQ(a.self_filter_margin_m, b.self_filter_margin_m);
@@ -93,6 +99,7 @@ GrabOptions Poisoned() {
                     &x.gripper_closed_tolerance_rad,
                     &x.gripper_squeeze_rad,
                     &o.approach_distance_m,
+                    &o.min_approach_distance_m,
                     &o.jaw_clearance_m,
                     &o.replan_threshold_m,
                     &o.target_association_m,
@@ -121,6 +128,11 @@ GrabOptions Poisoned() {
                     &o.velocity_scaling,
                     &o.acceleration_scaling,
                     &o.lift_height_m,
+                    &o.low_grasp_carry_scaling,
+                    &o.place_drop_m,
+                    &o.place_pitch_tolerance_rad,
+                    &o.place_tip_fraction,
+                    &o.place_object_height_m,
                     &o.approach_velocity_scaling,
                     &o.lift_retreat_m,
                     &o.self_filter_margin_m,
@@ -197,7 +209,7 @@ TEST(GrabConfig, BadValuesNameTheKeyAndChangeNothing) {
       "bus.yaml: grab.max_replan: unknown key");
   EXPECT_EQ(Refusal(Replace(Shipped(), "  target_top_z_m: 0.30", "  top_z_m: 0.30"), &o),
             "bus.yaml: grab.target_top_z_m: missing key");
-  EXPECT_EQ(Refusal(Replace(Shipped(), "shadow_move: false", "shadow_move: maybe"), &o),
+  EXPECT_EQ(Refusal(Replace(Shipped(), "shadow_move: true", "shadow_move: maybe"), &o),
             "bus.yaml: grab.shadow_move: expected true or false, got 'maybe'");
   EXPECT_EQ(o.lift_height_m, 0.07);  // a refused file leaves the options as they were
 }

@@ -367,6 +367,60 @@ TEST_F(GrabReachTest, AnInnerEndTargetWhosePreGraspHitsTheLidarHousingIsApproach
   CheckMotionsBeforeGrip(MaxLevelGraspRadius(model_, 0.02) - kRadiusM, used_m, kRadiusM - 0.001);
 }
 
+// Nearer still at the inner end, every pre-grasp from approach_distance_m down to
+// min_approach_distance_m short folds the upper arm onto the LIDAR housing: no approach can
+// start, so the grab is refused before anything moves (not aborted after the look), for a point
+// target and for the nearest alike.
+TEST_F(GrabReachTest, AnInnerEndTargetWithNoClearPreGraspIsRefusedBeforeAnythingMoves) {
+  constexpr double kBearing = 0.55;
+  const ArmModel model = LoadModel();
+  const kinematics::ArmKinematics kin(model);
+  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model);
+  ASSERT_TRUE(world.ok()) << world.status().ToString();
+  const GrabOptions o;
+  const double jaw_m = 2 * kRadiusM + o.jaw_clearance_m;
+  ASSERT_TRUE(world->SetScene({}, jaw_m).ok());
+  const auto free_at = [&](double reach_m) {
+    const kinematics::IkResult ik =
+        kin.SolveFourVector(AtReach(reach_m, kBearing).head<2>(), {.jaw_opening_m = jaw_m});
+    return ik.ok() && std::any_of(ik.solutions().begin(), ik.solutions().end(),
+                                  [&](const kinematics::IkSolution& s) {
+                                    return world->IsValid(s.joints_rad);
+                                  });
+  };
+  // The farthest reach whose grasp pose is clear of the robot but none of whose pre-grasps is.
+  double reach_m = 0;
+  for (double r = 0.16; r > 0.09 && reach_m == 0; r -= 0.001) {
+    bool none = free_at(r);
+    for (double d = o.min_approach_distance_m; none && d <= o.approach_distance_m + 1e-9;
+         d += 0.01) {
+      none = !free_at(r - d);
+    }
+    if (none) reach_m = r;
+  }
+  ASSERT_GT(reach_m, 0) << "no reach on this bearing whose every pre-grasp collides";
+  std::printf("inner-end target at %.3f m (bearing %.2f rad)\n", reach_m, kBearing);
+  for (const bool nearest : {false, true}) {
+    SCOPED_TRACE(nearest ? "the nearest target" : "a point target");
+    trace_.steps.clear();
+    Start(reach_m, kBearing);
+    const int writes = arm_->writes();
+    const Eigen::Vector3d place = AtReach(0.2, -kBearing);
+    StatusOr<GrabResult> r =
+        controller_->Grab(nearest ? GrabRequest::Nearest(place)
+                                  : GrabRequest::AtPoint(AtReach(reach_m, kBearing), place),
+                          {});
+    ASSERT_FALSE(r.ok()) << GrabOutcomeName(r->outcome) << ": " << r->message;
+    EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition) << r.status().ToString();
+    for (const char* words : {"no pre-grasp on its approach line can be reached", "50 mm short",
+                              "LIDAR housing", "20 mm short: ", "nothing moved"}) {
+      EXPECT_NE(r.status().message().find(words), std::string::npos) << r.status().message();
+    }
+    EXPECT_EQ(arm_->writes(), writes);
+    EXPECT_TRUE(trace_.steps.empty());
+  }
+}
+
 // The last trajectory before the first event with this condition.
 const Trace::Step* LastMotionBefore(const Trace& trace, const std::string& condition) {
   const Trace::Step* last = nullptr;
