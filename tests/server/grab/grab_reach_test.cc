@@ -305,27 +305,43 @@ TEST_F(GrabReachTest, ATargetBeyondEveryTiltWithinTheToleranceIsRefusedBeforeAny
   EXPECT_TRUE(trace_.steps.empty());
 }
 
+// Whether a level (four-vector) pose at a reach on a bearing, the jaws open for a kRadiusM
+// target, is free of the robot's own bodies (the vehicle, the LIDAR housing) in an empty scene.
+class LevelPoseFree {
+ public:
+  LevelPoseFree(const ArmModel& model, double bearing_rad)
+      : kin_(model),
+        world_(collision::CollisionWorld::Create(model)),
+        bearing_rad_(bearing_rad),
+        jaw_m_(2 * kRadiusM + GrabOptions{}.jaw_clearance_m) {
+    ok_ = world_.ok() && world_->SetScene({}, jaw_m_).ok();
+  }
+  bool ok() const { return ok_; }
+  bool operator()(double reach_m) const {
+    const kinematics::IkResult ik =
+        kin_.SolveFourVector(AtReach(reach_m, bearing_rad_).head<2>(), {.jaw_opening_m = jaw_m_});
+    return ik.ok() && std::any_of(ik.solutions().begin(), ik.solutions().end(),
+                                  [&](const kinematics::IkSolution& s) {
+                                    return world_->IsValid(s.joints_rad);
+                                  });
+  }
+
+ private:
+  kinematics::ArmKinematics kin_;
+  StatusOr<collision::CollisionWorld> world_;
+  double bearing_rad_, jaw_m_;
+  bool ok_ = false;
+};
+
 // At the inner end of the reach the level pre-grasp approach_distance_m short folds the upper arm
 // onto the LIDAR housing though the grasp pose itself is clear of it: the grab approaches from
 // nearer (the checker judging each pre-grasp, the fingers against the padded target included)
 // rather than refuse a target it can get its jaws around.
 TEST_F(GrabReachTest, AnInnerEndTargetWhosePreGraspHitsTheLidarHousingIsApproachedFromNearer) {
   constexpr double kBearing = 0.55;  // 31.5 deg: the upper arm leans back toward the housing
-  const ArmModel model = LoadModel();
-  const kinematics::ArmKinematics kin(model);
-  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model);
-  ASSERT_TRUE(world.ok()) << world.status().ToString();
-  const double jaw_m = 2 * kRadiusM + GrabOptions{}.jaw_clearance_m;
-  ASSERT_TRUE(world->SetScene({}, jaw_m).ok());
-  // The level pose at this reach on the bearing: free of the vehicle and the LIDAR housing?
-  const auto free_at = [&](double reach_m) {
-    const kinematics::IkResult ik =
-        kin.SolveFourVector(AtReach(reach_m, kBearing).head<2>(), {.jaw_opening_m = jaw_m});
-    return ik.ok() && std::any_of(ik.solutions().begin(), ik.solutions().end(),
-                                  [&](const kinematics::IkSolution& s) {
-                                    return world->IsValid(s.joints_rad);
-                                  });
-  };
+  // The level pose at a reach on the bearing: free of the vehicle and the LIDAR housing?
+  const LevelPoseFree free_at(LoadModel(), kBearing);
+  ASSERT_TRUE(free_at.ok());
   // The farthest reach whose grasp is free but whose pre-grasp 50 mm short is not, and 30 mm
   // short is.
   const double approach_m = GrabOptions{}.approach_distance_m;
@@ -373,21 +389,9 @@ TEST_F(GrabReachTest, AnInnerEndTargetWhosePreGraspHitsTheLidarHousingIsApproach
 // target and for the nearest alike.
 TEST_F(GrabReachTest, AnInnerEndTargetWithNoClearPreGraspIsRefusedBeforeAnythingMoves) {
   constexpr double kBearing = 0.55;
-  const ArmModel model = LoadModel();
-  const kinematics::ArmKinematics kin(model);
-  StatusOr<collision::CollisionWorld> world = collision::CollisionWorld::Create(model);
-  ASSERT_TRUE(world.ok()) << world.status().ToString();
   const GrabOptions o;
-  const double jaw_m = 2 * kRadiusM + o.jaw_clearance_m;
-  ASSERT_TRUE(world->SetScene({}, jaw_m).ok());
-  const auto free_at = [&](double reach_m) {
-    const kinematics::IkResult ik =
-        kin.SolveFourVector(AtReach(reach_m, kBearing).head<2>(), {.jaw_opening_m = jaw_m});
-    return ik.ok() && std::any_of(ik.solutions().begin(), ik.solutions().end(),
-                                  [&](const kinematics::IkSolution& s) {
-                                    return world->IsValid(s.joints_rad);
-                                  });
-  };
+  const LevelPoseFree free_at(LoadModel(), kBearing);
+  ASSERT_TRUE(free_at.ok());
   // The farthest reach whose grasp pose is clear of the robot but none of whose pre-grasps is.
   double reach_m = 0;
   for (double r = 0.16; r > 0.09 && reach_m == 0; r -= 0.001) {
