@@ -191,9 +191,9 @@ struct GrabOptions {
   //! The shadow move (docs/GRAB.md): a nearest-target grab whose look at neutral may miss a
   //! nearer cylinder wholly hidden by the arm first moves the arm out of that view and looks
   //! again. On the way it keeps clear of what it sees and of every hidden place, each as tall as
-  //! the arm at the start lets it be (ShadowMove). Off as shipped: with the closed loop's
-  //! approach, the transfer from the look's pose sometimes pushed closed_loop_test's slippery
-  //! target (seen 18 mm farther than it stands) before the grip (docs/GRAB.md).
+  //! the arm at the start lets it be (ShadowMove). On as shipped; a target seen much farther than it
+  //! stands (a range bias past its uncertainty) may be pushed by the transfer from the look's
+  //! pose (docs/GRAB.md "The shadow move").
   bool shadow_move = true;
   //! The hidden places are sampled this far apart [m].
   double shadow_grid_m = 0.015;

@@ -269,6 +269,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   const auto jaw_range = model_.JawOpeningRange();
   double width_m = 2 * options_.default_target_radius_m;
   std::optional<perception::Detection> detection;
+  std::optional<Eigen::Vector2d> pre_grasp_checked_xy_m;  // CheckPreGraspClear before a look
   if (scans_ != nullptr) {
     StatusOr<perception::Detection> d = LookFused(run);
     if (!d.ok()) return d.status();
@@ -304,6 +305,7 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
       // A nearest cylinder seen whose every pre-grasp collides is refused before the look, as
       // one out of reach is.
       if (track != nullptr) {
+        pre_grasp_checked_xy_m = chosen.center_arm_m;
         Run probe = run;
         probe.target_xy_m = chosen.center_arm_m;
         probe.target_radius_m = chosen.radius_m;
@@ -395,7 +397,11 @@ Status GrabController::ResolveTarget(const GrabRequest& request, Run& run) {
   run.grasp_z_m = ik->ik.gripper_center_m.z();
   run.grasp_ik = IkPathText(*ik);
   RETURN_IF_ERROR(check_place(run.jaw_opening_m));
-  RETURN_IF_ERROR(CheckPreGraspClear(run));
+  // (Once: a target checked before a look that did not move the arm is the same one.)
+  if (!(pre_grasp_checked_xy_m && !run.shadow_moved &&
+        (*pre_grasp_checked_xy_m - run.target_xy_m).norm() <= options_.target_association_m)) {
+    RETURN_IF_ERROR(CheckPreGraspClear(run));
+  }
   run.has_target = true;
   if (detection) {
     // The view the target was chosen from, and the neutral one's obstacles after a shadow move.
